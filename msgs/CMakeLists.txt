@@ -1,0 +1,27 @@
+cmake_minimum_required(VERSION 3.8)
+project(gaze_intent_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/SceneObject.msg"
+  "msg/SceneState.msg"
+  "msg/TrialEvent.msg"
+  "msg/OperatorEye.msg"
+  "msg/OperatorHand.msg"
+  "msg/GazeSample.msg"
+  "msg/AoiLikelihoods.msg"
+  "msg/IntentEstimate.msg"
+  "msg/GripperCommand.msg"
+  "msg/ArbitrationState.msg"
+  "srv/StartTrial.srv"
+  "srv/ResetWorld.srv"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>gaze_intent_nodes</name>
+  <version>0.1.0</version>
+  <description>Gaze-based intention estimation and shared autonomy: AoI analysis, eye-tracker device node, numpy Gaussian HMMs, intent estimator, arbitration, bag recorder/player, training and evaluation tools.</description>
+  <maintainer email="maintainers@gaze-intent.example.org">Gaze Intent Maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>gaze_intent_msgs</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
