@@ -1,0 +1,84 @@
+"""The one bag schema: which topics a session has, their types and QoS kinds, and
+the `rosbags` typestore with this project's messages registered from the same
+`.msg` files colcon builds (so live recording, fast generation and offline
+reading share one set of definitions).
+
+This module does not import rclpy: offline tools (training, evaluation) read
+bags without a ROS middleware.
+"""
+import functools
+import glob
+import os
+from dataclasses import dataclass
+
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
+MSG_PACKAGE = "gaze_intent_msgs"
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    topic: str
+    msgtype: str          # rosbags / ROS 2 name, e.g. "gaze_intent_msgs/msg/SceneState"
+    qos: str              # "stream" | "latched" | "events" | "clock" (gaze_intent_nodes.qos)
+    rate_hz: float        # nominal rate in the default configuration, 0 = event-driven
+    description: str
+
+
+TOPICS = (
+    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "clock", 100.0, "sim time from the world"),
+    TopicSpec("/world/scene", "gaze_intent_msgs/msg/SceneState", "latched", 100.0, "scene as the operator sees it"),
+    TopicSpec("/world/gripper/pose", "geometry_msgs/msg/PoseStamped", "stream", 100.0, "gripper TCP pose"),
+    TopicSpec("/world/trial", "gaze_intent_msgs/msg/TrialEvent", "events", 0.0, "trial protocol events, ground truth"),
+    TopicSpec("/operator/eye", "gaze_intent_msgs/msg/OperatorEye", "stream", 200.0, "operator model: eyes"),
+    TopicSpec("/operator/hand", "gaze_intent_msgs/msg/OperatorHand", "stream", 200.0, "operator model: hand"),
+    TopicSpec("/teleop/controller/pose", "geometry_msgs/msg/PoseStamped", "stream", 90.0, "VR controller pose"),
+    TopicSpec("/teleop/controller/joy", "sensor_msgs/msg/Joy", "stream", 90.0, "VR controller trigger"),
+    TopicSpec("/gaze/sample", "gaze_intent_msgs/msg/GazeSample", "stream", 100.0, "eye-tracker samples"),
+    TopicSpec("/gaze/aoi", "gaze_intent_msgs/msg/AoiLikelihoods", "stream", 100.0, "AoI likelihoods"),
+    TopicSpec("/intent/estimate", "gaze_intent_msgs/msg/IntentEstimate", "stream", 100.0, "intent estimates"),
+    TopicSpec("/arbitration/command", "gaze_intent_msgs/msg/GripperCommand", "stream", 90.0, "command to the world"),
+    TopicSpec("/arbitration/state", "gaze_intent_msgs/msg/ArbitrationState", "stream", 90.0, "arbitration state"),
+)
+TOPIC_BY_NAME = {t.topic: t for t in TOPICS}
+
+
+def msg_dir():
+    """Directory of this project's .msg files: the installed share (ament index), else the source tree."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        d = os.path.join(get_package_share_directory(MSG_PACKAGE), "msg")
+        if os.path.isdir(d):
+            return d
+    except Exception:  # not built / not sourced: fall back to the checkout
+        pass
+    d = os.path.join(os.path.dirname(__file__), "..", "..", "..", "..", "msgs", "msg")
+    d = os.path.normpath(d)
+    if not os.path.isdir(d):
+        raise FileNotFoundError("cannot find the %s .msg files (build the workspace: make setup)" % MSG_PACKAGE)
+    return d
+
+
+@functools.lru_cache(maxsize=1)
+def typestore():
+    """A Jazzy typestore with every gaze_intent_msgs type registered from its .msg file."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for path in sorted(glob.glob(os.path.join(msg_dir(), "*.msg"))):
+        name = "%s/msg/%s" % (MSG_PACKAGE, os.path.splitext(os.path.basename(path))[0])
+        with open(path, encoding="utf-8") as f:
+            types.update(get_types_from_msg(f.read(), name))
+    store.register(types)
+    return store
+
+
+def rosbags_qos(kind):
+    """The offered QoS written into a bag for a QoS kind of gaze_intent_nodes.qos."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    zero = QosTime(0, 0)
+    depth = {"stream": 1000, "latched": 1, "events": 1000, "clock": 10}[kind]
+    durability = QosDurability.TRANSIENT_LOCAL if kind in ("latched", "events") else QosDurability.VOLATILE
+    return Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE, durability,
+               zero, zero, QosLiveliness.AUTOMATIC, zero, False)
