@@ -36,8 +36,14 @@ if [ "$(cat "$stamps/requirements" 2>/dev/null)" != "$req_hash" ]; then
   echo "setup: installing pinned requirements (a few minutes on a fresh machine)"
   find_links=()
   [ -d /opt/wheels ] && find_links=(--find-links /opt/wheels)
-  "$VENV/bin/python" -m pip install --quiet "${find_links[@]}" \
-    -r requirements.txt -r requirements-test.txt -c constraints.txt
+  # pip's log goes to a file: this machine's pip config names local indexes that
+  # may not exist, and pip warns about each of them for every package
+  if ! "$VENV/bin/python" -m pip install --quiet "${find_links[@]}" \
+       -r requirements.txt -r requirements-test.txt -c constraints.txt > "$stamps/pip.log" 2>&1; then
+    grep -v "^WARNING: Location" "$stamps/pip.log" >&2
+    echo "setup: pip install failed (full log: .stamps/pip.log)" >&2
+    exit 1
+  fi
   "$VENV/bin/python" tools/patch_cmake_exports.py "$VENV"
   echo "$req_hash" > "$stamps/requirements"
   rm -f "$stamps/build"

@@ -1,0 +1,97 @@
+"""Bag writing shared by the live recorder and the fast generator (one bag schema).
+
+`BagWriter` wraps a `rosbags` rosbag2 writer (MCAP by default, sqlite3 as an
+option) and takes already-serialized CDR messages, so the recorder never decodes
+what it receives. It never overwrites: a path that exists is refused.
+
+Crash safety (measured, see shared/design/ROS2_WHEELS.md): the rosbags MCAP
+writer keeps the open chunk (up to 1 MiB) in memory and writes metadata.yaml only
+on close; its sqlite3 writer commits only on close. `flush()` therefore closes
+the pending MCAP chunk and flushes/fsyncs the file (or commits sqlite3), so a
+SIGKILL loses at most what arrived since the last flush; `bag.recover` makes the
+rest readable again.
+"""
+import datetime
+import os
+
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from .schema import TOPIC_BY_NAME, rosbags_qos, typestore
+
+STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+
+
+class BagExistsError(FileExistsError):
+    pass
+
+
+def timestamped_path(directory, prefix="session"):
+    """bags/<prefix>_YYYYmmdd_HHMMSS[_N]: a new name, never an existing one."""
+    stem = "%s_%s" % (prefix, datetime.datetime.now().strftime("%Y%m%d_%H%M%S"))
+    path = os.path.join(directory, stem)
+    n = 1
+    while os.path.exists(path):
+        n += 1
+        path = os.path.join(directory, "%s_%d" % (stem, n))
+    return path
+
+
+class BagWriter:
+    def __init__(self, path, storage="mcap"):
+        if storage not in STORAGES:
+            raise ValueError("bag storage %r unknown (mcap or sqlite3)" % storage)
+        if os.path.exists(path):
+            raise BagExistsError("bag %s exists already; a bag is never overwritten" % path)
+        parent = os.path.dirname(os.path.abspath(path))
+        os.makedirs(parent, exist_ok=True)
+        self.path = path
+        self.storage = storage
+        self._writer = Writer(path, version=9, storage_plugin=STORAGES[storage])
+        self._writer.open()
+        self._conns = {}
+        self.counts = {}
+        self._store = typestore()
+
+    def add_topic(self, topic, msgtype=None, qos=None):
+        """Register a topic (type and QoS default to the bag schema's)."""
+        if topic in self._conns:
+            return self._conns[topic]
+        spec = TOPIC_BY_NAME.get(topic)
+        if msgtype is None:
+            if spec is None:
+                raise ValueError("topic %s is not in the bag schema; give its type" % topic)
+            msgtype = spec.msgtype
+        if qos is None:
+            qos = [rosbags_qos(spec.qos if spec else "stream")]
+        conn = self._writer.add_connection(topic, msgtype, typestore=self._store, offered_qos_profiles=qos)
+        self._conns[topic] = conn
+        self.counts[topic] = 0
+        return conn
+
+    def write(self, topic, t_ns, raw):
+        conn = self._conns.get(topic) or self.add_topic(topic)
+        self._writer.write(conn, int(t_ns), raw)
+        self.counts[topic] += 1
+
+    def flush(self):
+        """Put everything received so far on disk (see module docstring)."""
+        st = self._writer.storage
+        if st is None:
+            return
+        if self.storage == "mcap":
+            if st.chunk.bio.tell():
+                st.close_chunk()
+            st.bio.flush()
+            os.fsync(st.bio.fileno())
+        else:
+            st.conn.commit()
+
+    def close(self):
+        if self._writer.storage is not None:
+            self._writer.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
