@@ -68,6 +68,10 @@ class BagWriter:
         self.counts[topic] = 0
         return conn
 
+    def set_metadata(self, key, value):
+        """A key/value in the bag's metadata.yaml custom_data (e.g. participant, scene)."""
+        self._writer.set_custom_data(key, str(value))
+
     def write(self, topic, t_ns, raw):
         conn = self._conns.get(topic) or self.add_topic(topic)
         self._writer.write(conn, int(t_ns), raw)

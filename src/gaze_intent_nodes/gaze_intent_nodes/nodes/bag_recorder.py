@@ -36,10 +36,13 @@ class BagRecorderNode(Node):
             Param("output", "", "bag path to create; empty = a timestamped bag under bag_dir"),
             Param("bag_dir", "bags", "directory for timestamped bags"),
             Param("storage", "mcap", "rosbag2 storage: mcap | sqlite3", one_of(*STORAGES)),
+            Param("participant", "", "operator / participant id stored in the bag metadata (custom_data)"),
             Param("flush_interval_s", 1.0, "seconds between flushes to disk (bounds loss on SIGKILL)", positive),
         ])
         path = p["output"] or timestamped_path(p["bag_dir"])
         self.writer = BagWriter(path, p["storage"])  # refuses an existing path
+        if p["participant"]:
+            self.writer.set_metadata("participant", p["participant"])
         self.get_logger().info("recording %d topics to %s" % (len(p["topics"]), os.path.abspath(path)))
         self._subs = []
         for topic in p["topics"]:
