@@ -22,7 +22,7 @@ OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x03, 0x04, 0x05, 0x06
 
 def _string(buf, off):
     (n,) = struct.unpack_from("<I", buf, off)
-    return buf[off + 4:off + 4 + n].decode("utf-8"), off + 4 + n
+    return bytes(buf[off + 4:off + 4 + n]).decode("utf-8"), off + 4 + n
 
 
 def _records(buf):

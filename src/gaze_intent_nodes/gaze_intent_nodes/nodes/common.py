@@ -33,7 +33,7 @@ def run_node(node_factory, args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ParameterError, FileNotFoundError, ValueError) as exc:
+    except (ParameterError, OSError, ValueError) as exc:  # bad parameters or input files
         print("error: %s" % exc, file=sys.stderr)
         code = 2
     finally:
