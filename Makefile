@@ -3,12 +3,22 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ENV := source tools/env.sh &&
 
-.PHONY: help setup test test-fast run clean
+SPEC ?= config/datasets/paper.yaml
+BAGS ?= bags/dataset
+MODELS ?= models
+REPORT ?= paper
+JOBS ?= 2
+
+.PHONY: help setup test test-fast run dataset train eval bench closed-loop clean
 help:
 	@echo "make setup      build .venv and the colcon workspace (idempotent)"
 	@echo "make run        the main job: the live ROS 2 graph for a short session"
 	@echo "make test       setup if needed, then the whole pytest suite (incl. slow)"
 	@echo "make test-fast  the suite without tests marked slow"
+	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS)"
+	@echo "make train      train the GHMMs: BAGS=$(BAGS) MODELS=$(MODELS)"
+	@echo "make eval       evaluate: BAGS=$(BAGS) MODELS=$(MODELS) REPORT=$(REPORT)"
+	@echo "make bench      every benchmark in bench/"
 
 setup:
 	@tools/setup.sh
@@ -21,6 +31,18 @@ test-fast: setup
 
 run: setup
 	@$(ENV) python -m gaze_intent_nodes.tools.run_main
+
+dataset: setup
+	@$(ENV) python -m gaze_intent_nodes.datagen.generate --spec $(SPEC) --out $(BAGS) --jobs $(JOBS)
+
+train: setup
+	@$(ENV) python -m gaze_intent_nodes.intent.train --bags $(BAGS) --models $(MODELS)
+
+eval: setup
+	@$(ENV) python -m gaze_intent_nodes.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT)
+
+bench: setup
+	@$(ENV) python bench/run_all.py
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log .stamps
