@@ -1,0 +1,278 @@
+"""Bags -> trials -> labelled pick and place sequences (paper §3.2, §4.1).
+
+A bag in the project's one schema (`bag.schema`) is read without a ROS
+middleware (`rosbags` + the project typestore). From it:
+
+- the continuous AoI stream (`/gaze/aoi`, stamped by header): likelihoods,
+  validity and the AoI layout (`features.AoiLayout`, from the message's
+  names/kinds/indices); the stream keeps the samples before, between and after
+  trials because the live estimator sees a continuous stream and a window near
+  a phase start reaches back before it;
+- the grasp state at each AoI sample: the latest `/teleop/controller/joy`
+  `buttons[0]` with header stamp at or before the AoI stamp (0 before the
+  first Joy message: the trigger starts released);
+- trials from `/world/trial`: TRIAL_START ... GRASP ... TRIAL_END, with the
+  pick phase [start, grasp) labelled pick_<pick_target> and the place phase
+  [grasp, end] labelled place_<place_target>, plus success, grasp attempts,
+  failure reason, configuration, scene name and the participant from the bag's
+  metadata.yaml custom_data.
+
+`Trial.clean` is the paper's training filter (§4.1): successful, grasped at the
+first attempt, no topple/drop/fall.
+
+The estimator must never see /world/trial; only this offline module reads it.
+"""
+import hashlib
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from .features import AoiLayout
+
+EVENT_TRIAL_START = 2   # TrialEvent.EVENT_*
+EVENT_GRASP = 3
+EVENT_TRIAL_END = 6
+FAILURE_NONE = 0
+
+AOI_TOPIC = "/gaze/aoi"
+JOY_TOPIC = "/teleop/controller/joy"
+TRIAL_TOPIC = "/world/trial"
+
+
+def stamp_seconds(stamp):
+    """builtin_interfaces/Time -> float seconds (the one conversion offline and live)."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+@dataclass
+class AoiStream:
+    """A run of AoI samples with one layout, in stamp order."""
+    layout: AoiLayout
+    t: np.ndarray              # (T,) seconds
+    likelihoods: np.ndarray    # (T, K) in message column order
+    valid: np.ndarray          # (T,) bool
+    grasp: np.ndarray          # (T,) float 0/1, aligned by stamp
+    bag: str = ""
+    participant: str = ""
+
+    def __len__(self):
+        return len(self.t)
+
+
+@dataclass
+class Phase:
+    """One labelled action of a trial: samples [i0, i1) of `stream`."""
+    label: str                 # pick_<i> / place_<j>
+    action: str                # "pick" | "place"
+    t0: float
+    t1: float
+    i0: int
+    i1: int
+
+    @property
+    def n_samples(self):
+        return self.i1 - self.i0
+
+
+@dataclass
+class Trial:
+    trial_id: int
+    bag: str
+    participant: str
+    configuration: str
+    scene_name: str
+    pick_target: int
+    place_target: int
+    success: bool
+    grasp_attempts: int
+    failure_reason: int
+    failure_detail: str
+    t_start: float
+    t_grasp: float             # nan if no successful grasp
+    t_end: float               # nan if the trial never ended in the bag
+    stream: AoiStream = field(repr=False)
+    phases: list = field(default_factory=list)
+
+    @property
+    def key(self):
+        """Identifier unique over a dataset: <bag folder name>/<trial id>."""
+        return "%s/%d" % (os.path.basename(os.path.normpath(self.bag)), self.trial_id)
+
+    @property
+    def clean(self):
+        """The paper's training filter: successful, one grasp attempt, no failure."""
+        return (self.success and self.grasp_attempts == 1 and self.failure_reason == FAILURE_NONE
+                and len(self.phases) == 2)
+
+    def phase(self, action):
+        for p in self.phases:
+            if p.action == action:
+                return p
+        return None
+
+
+def bag_metadata(path):
+    """custom_data of a bag folder's metadata.yaml ({} if none)."""
+    meta = os.path.join(path, "metadata.yaml")
+    if not os.path.exists(meta):
+        return {}
+    with open(meta, encoding="utf-8") as f:
+        doc = yaml.safe_load(f) or {}
+    info = doc.get("rosbag2_bagfile_information", doc)
+    return dict(info.get("custom_data") or {})
+
+
+def find_bags(directory):
+    """Bag folders (with a metadata.yaml) at or below `directory`, sorted."""
+    if os.path.exists(os.path.join(directory, "metadata.yaml")):
+        return [directory]
+    out = []
+    for root, dirs, files in os.walk(directory):
+        if "metadata.yaml" in files:
+            out.append(root)
+            dirs[:] = []
+    if not out:
+        raise FileNotFoundError("no bags (folders with metadata.yaml) under %s" % directory)
+    return sorted(out)
+
+
+def _read_messages(path, topics):
+    from rosbags.rosbag2 import Reader
+
+    from ..bag.schema import typestore
+
+    store = typestore()
+    out = {t: [] for t in topics}
+    with Reader(path) as reader:
+        conns = [c for c in reader.connections if c.topic in out]
+        for conn, _t_ns, raw in reader.messages(connections=conns):
+            out[conn.topic].append(store.deserialize_cdr(raw, conn.msgtype))
+    return out
+
+
+def grasp_at(aoi_t, joy_t, joy_pressed):
+    """Latest joy state with stamp <= each AoI stamp; 0 before the first Joy (trigger released)."""
+    joy_t = np.asarray(joy_t, dtype=float)
+    if len(joy_t) == 0:
+        return np.zeros(len(aoi_t))
+    order = np.argsort(joy_t, kind="stable")
+    joy_t, pressed = joy_t[order], np.asarray(joy_pressed, dtype=float)[order]
+    k = np.searchsorted(joy_t, np.asarray(aoi_t, dtype=float), side="right") - 1
+    return np.where(k >= 0, pressed[np.clip(k, 0, None)], 0.0)
+
+
+def streams_from_messages(aoi_msgs, joy_msgs, bag="", participant=""):
+    """AoiLikelihoods + Joy messages -> list of AoiStream (a new stream where the layout changes)."""
+    joy_t = [stamp_seconds(m.header.stamp) for m in joy_msgs if len(m.buttons) >= 1]
+    joy_p = [float(bool(m.buttons[0])) for m in joy_msgs if len(m.buttons) >= 1]
+    items = sorted(((stamp_seconds(m.header.stamp), n, m) for n, m in enumerate(aoi_msgs)),
+                   key=lambda x: (x[0], x[1]))
+    streams, cur, cur_key = [], [], None
+    for t, _, m in items:
+        key = (tuple(m.names), tuple(int(k) for k in m.kinds), tuple(int(i) for i in m.indices))
+        if key != cur_key and cur:
+            streams.append((cur_key, cur))
+            cur = []
+        cur_key = key
+        cur.append((t, m))
+    if cur:
+        streams.append((cur_key, cur))
+    out = []
+    for key, samples in streams:
+        layout = AoiLayout.from_fields(*key)
+        t = np.array([s[0] for s in samples])
+        valid = np.array([bool(s[1].valid) for s in samples])
+        L = np.zeros((len(samples), layout.width))
+        for r, (_, m) in enumerate(samples):
+            if m.valid and len(m.likelihoods) == layout.width:
+                L[r] = m.likelihoods
+            else:
+                valid[r] = False  # a valid flag with a wrong-sized array cannot be used
+        out.append(AoiStream(layout, t, L, valid, grasp_at(t, joy_t, joy_p), bag, participant))
+    return out
+
+
+def trials_from_events(events, streams, bag="", participant=""):
+    """TrialEvent messages + streams -> [Trial] (only trials that started in the bag)."""
+    events = sorted(events, key=lambda e: (stamp_seconds(e.header.stamp), e.event))
+    open_trials = {}
+    trials = []
+    for e in events:
+        t = stamp_seconds(e.header.stamp)
+        if e.event == EVENT_TRIAL_START:
+            open_trials[e.trial_id] = dict(ev=e, t_start=t, t_grasp=np.nan, grasp_attempts=0)
+        elif e.trial_id in open_trials and e.event == EVENT_GRASP:
+            tr = open_trials[e.trial_id]
+            if np.isnan(tr["t_grasp"]):
+                tr["t_grasp"] = t
+            tr["grasp_attempts"] = max(tr["grasp_attempts"], int(e.grasp_attempts))
+        elif e.trial_id in open_trials and e.event == EVENT_TRIAL_END:
+            tr = open_trials.pop(e.trial_id)
+            tr.update(t_end=t, end=e)
+            trials.append(tr)
+    for tr in open_trials.values():   # started but not ended in this bag: pick phase only if it grasped
+        tr.update(t_end=np.nan, end=None)
+        trials.append(tr)
+    out = []
+    for tr in sorted(trials, key=lambda d: d["t_start"]):
+        ev, end = tr["ev"], tr["end"]
+        stream = next((s for s in streams if len(s) and s.t[0] <= tr["t_start"] <= s.t[-1]), None)
+        if stream is None:
+            continue  # no gaze during this trial
+        trial = Trial(
+            trial_id=int(ev.trial_id), bag=bag, participant=participant,
+            configuration=str(ev.configuration or ev.scene_name), scene_name=str(ev.scene_name),
+            pick_target=int(ev.pick_target), place_target=int(ev.place_target),
+            success=bool(end.success) if end is not None else False,
+            grasp_attempts=int(end.grasp_attempts) if end is not None else tr["grasp_attempts"],
+            failure_reason=int(end.failure_reason) if end is not None else 255,
+            failure_detail=str(end.failure_detail) if end is not None else "trial did not end in the bag",
+            t_start=tr["t_start"], t_grasp=tr["t_grasp"], t_end=tr["t_end"], stream=stream)
+        i = lambda t, side="left": int(np.searchsorted(stream.t, t, side=side))  # noqa: E731
+        if not np.isnan(tr["t_grasp"]):
+            trial.phases.append(Phase("pick_%d" % trial.pick_target, "pick", tr["t_start"], tr["t_grasp"],
+                                      i(tr["t_start"]), i(tr["t_grasp"])))
+            if not np.isnan(tr["t_end"]):
+                trial.phases.append(Phase("place_%d" % trial.place_target, "place", tr["t_grasp"], tr["t_end"],
+                                          i(tr["t_grasp"]), i(tr["t_end"], "right")))
+        elif not np.isnan(tr["t_end"]):
+            # never grasped: the whole trial was a (failed) pick attempt
+            trial.phases.append(Phase("pick_%d" % trial.pick_target, "pick", tr["t_start"], tr["t_end"],
+                                      i(tr["t_start"]), i(tr["t_end"], "right")))
+        out.append(trial)
+    return out
+
+
+@dataclass
+class BagData:
+    path: str
+    participant: str
+    streams: list
+    trials: list
+
+
+def read_bag(path):
+    """One bag folder -> BagData (streams with grasp aligned, trials with phases)."""
+    meta = bag_metadata(path)
+    participant = str(meta.get("participant", ""))
+    msgs = _read_messages(path, (AOI_TOPIC, JOY_TOPIC, TRIAL_TOPIC))
+    streams = streams_from_messages(msgs[AOI_TOPIC], msgs[JOY_TOPIC], path, participant)
+    trials = trials_from_events(msgs[TRIAL_TOPIC], streams, path, participant)
+    return BagData(path, participant, streams, trials)
+
+
+def load_trials(directory):
+    """Every trial of every bag under `directory`."""
+    trials = []
+    for path in find_bags(directory):
+        trials.extend(read_bag(path).trials)
+    return trials
+
+
+def in_train_split(trial, train_fraction, salt="gaze-intent-split"):
+    """Deterministic per-trial split of a training operator's trials (hash of the trial key),
+    independent of the order bags are read in."""
+    h = hashlib.sha256(("%s:%s" % (salt, trial.key)).encode()).digest()
+    return int.from_bytes(h[:8], "big") / 2.0 ** 64 < train_fraction

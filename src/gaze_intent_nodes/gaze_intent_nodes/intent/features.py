@@ -1,0 +1,218 @@
+"""The one feature builder of the intent estimator (paper §4.1, §4.3 eqs. 2-3).
+
+Training (`intent.train`), offline evaluation (`intent.evaluate`) and the live
+node (`nodes.intent_estimator`, via `intent.estimator`) all turn AoI
+likelihoods + grasp state into GHMM observations here and nowhere else.
+
+Two arrangements:
+
+- naive (§4.1): one 8-D vector per sample, the seven AoI likelihoods
+  a0 a1 a2 b0 b1 b2 R and the grasp (trigger) state, the same vector for every
+  intention's HMM. Only defined for n = m = 3 (the model has one HMM per
+  object/position of the training scene).
+- semantic (§4.3): for pick candidate i,
+  [a_i, sum_{j!=i} a_j, sum_k b_k, R, grasp]   (eq. 2)
+  and for place candidate i,
+  [b_i, sum_{j!=i} b_j, sum_k a_k, R, grasp]   (eq. 3),
+  for any n pickables and m place targets; the pick GHMM scores the n pick
+  arrangements, the place GHMM the m place arrangements.
+
+"no_gs" variants (§4.4, Tables 1-2) drop the grasp column.
+
+Which column is a0 or b2 comes from the AoI message's `kinds` and `indices`
+(SceneObject.KIND_*), never from the position in the arrays, so a device that
+orders its AoIs differently still feeds the right features.
+
+Invalid samples (AoiLikelihoods.valid false: blink, low confidence, lost, no
+scene) are *skipped*: they never enter a window, and a window ending at time t
+is the valid samples with stamps in (t - window_s, t]. `intent.scoring` and
+`intent.estimator` both apply this rule (see `window_bounds`).
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+KIND_PICKABLE = 0        # SceneObject.KIND_PICKABLE
+KIND_PLACE_TARGET = 1    # SceneObject.KIND_PLACE_TARGET
+KIND_EFFECTOR = 2        # SceneObject.KIND_EFFECTOR
+
+MODEL_KINDS = ("naive", "semantic")
+
+NAIVE_AOIS = ("a0", "a1", "a2", "b0", "b1", "b2", "R")
+SEMANTIC_COLUMNS = ("target", "same_kind_others", "other_kind_sum", "R")
+GRASP_COLUMN = "grasp"
+
+
+def feature_names(kind, grasp_state=True):
+    """Column names of the observation vector of a model kind (stored in model metadata)."""
+    if kind == "naive":
+        names = list(NAIVE_AOIS)
+    elif kind == "semantic":
+        names = list(SEMANTIC_COLUMNS)
+    else:
+        raise ValueError("model kind %r unknown (one of %s)" % (kind, ", ".join(MODEL_KINDS)))
+    return names + ([GRASP_COLUMN] if grasp_state else [])
+
+
+def pick_name(i):
+    return "pick_%d" % i
+
+
+def place_name(j):
+    return "place_%d" % j
+
+
+@dataclass(frozen=True)
+class AoiLayout:
+    """Where each AoI of an AoiLikelihoods message sits in its arrays.
+
+    `pick[i]` is the column of a_i, `place[j]` the column of b_j, `effector` the column of R.
+    """
+    pick: tuple
+    place: tuple
+    effector: int
+    names: tuple
+
+    @property
+    def n_pick(self):
+        return len(self.pick)
+
+    @property
+    def n_place(self):
+        return len(self.place)
+
+    @property
+    def width(self):
+        return len(self.names)
+
+    @classmethod
+    def from_fields(cls, names, kinds, indices):
+        """Build from the message's `names`, `kinds`, `indices`; ValueError names what is wrong."""
+        names, kinds, indices = tuple(names), [int(k) for k in kinds], [int(i) for i in indices]
+        if not (len(names) == len(kinds) == len(indices)):
+            raise ValueError("AoI message: names/kinds/indices have lengths %d/%d/%d"
+                             % (len(names), len(kinds), len(indices)))
+        by_kind = {KIND_PICKABLE: {}, KIND_PLACE_TARGET: {}, KIND_EFFECTOR: {}}
+        for col, (k, i) in enumerate(zip(kinds, indices)):
+            if k not in by_kind:
+                continue  # static scenery is not an AoI of the model
+            if i in by_kind[k]:
+                raise ValueError("AoI message: two AoIs of kind %d with index %d (%s, %s)"
+                                 % (k, i, names[by_kind[k][i]], names[col]))
+            by_kind[k][i] = col
+        for k, label in ((KIND_PICKABLE, "pickable"), (KIND_PLACE_TARGET, "place target")):
+            idx = sorted(by_kind[k])
+            if not idx:
+                raise ValueError("AoI message has no %s AoI" % label)
+            if idx != list(range(len(idx))):
+                raise ValueError("AoI message: %s indices %s are not 0..%d" % (label, idx, len(idx) - 1))
+        if len(by_kind[KIND_EFFECTOR]) != 1:
+            raise ValueError("AoI message: expected exactly one effector AoI (R), got %d"
+                             % len(by_kind[KIND_EFFECTOR]))
+        pick = tuple(by_kind[KIND_PICKABLE][i] for i in range(len(by_kind[KIND_PICKABLE])))
+        place = tuple(by_kind[KIND_PLACE_TARGET][i] for i in range(len(by_kind[KIND_PLACE_TARGET])))
+        return cls(pick=pick, place=place, effector=next(iter(by_kind[KIND_EFFECTOR].values())), names=names)
+
+    @classmethod
+    def from_msg(cls, msg):
+        return cls.from_fields(msg.names, msg.kinds, msg.indices)
+
+    def intent_names(self):
+        """pick_0..pick_{n-1}, place_0..place_{m-1}: the intentions this scene offers."""
+        return [pick_name(i) for i in range(self.n_pick)] + [place_name(j) for j in range(self.n_place)]
+
+
+def _as_inputs(likelihoods, grasp, layout):
+    L = np.asarray(likelihoods, dtype=float)
+    if L.ndim == 1:
+        L = L[None, :]
+    if L.ndim != 2 or L.shape[1] != layout.width:
+        raise ValueError("AoI likelihoods have shape %s, the layout has %d AoIs" % (L.shape, layout.width))
+    g = np.asarray(grasp, dtype=float).reshape(-1)
+    if g.shape[0] != L.shape[0]:
+        raise ValueError("grasp state has %d samples, likelihoods %d" % (g.shape[0], L.shape[0]))
+    return L, g
+
+
+def naive_features(likelihoods, grasp, layout, grasp_state=True):
+    """(T, 8) [a0 a1 a2 b0 b1 b2 R grasp] (or (T, 7) without grasp); n = m = 3 only."""
+    if layout.n_pick != 3 or layout.n_place != 3:
+        raise ValueError("the naive model needs 3 pickables and 3 place targets, the scene has %d and %d "
+                         "(use the semantic model)" % (layout.n_pick, layout.n_place))
+    L, g = _as_inputs(likelihoods, grasp, layout)
+    cols = list(layout.pick) + list(layout.place) + [layout.effector]
+    X = L[:, cols]
+    return np.column_stack([X, g]) if grasp_state else X.copy()
+
+
+def semantic_features(likelihoods, grasp, layout, grasp_state=True):
+    """{intent name: (T, 5)} eq. 2 for pick_i, eq. 3 for place_i ((T, 4) without grasp)."""
+    L, g = _as_inputs(likelihoods, grasp, layout)
+    A = L[:, list(layout.pick)]
+    B = L[:, list(layout.place)]
+    R = L[:, layout.effector]
+    sa, sb = A.sum(axis=1), B.sum(axis=1)
+    extra = [g] if grasp_state else []
+    out = {}
+    for i in range(layout.n_pick):
+        out[pick_name(i)] = np.column_stack([A[:, i], sa - A[:, i], sb, R] + extra)
+    for j in range(layout.n_place):
+        out[place_name(j)] = np.column_stack([B[:, j], sb - B[:, j], sa, R] + extra)
+    return out
+
+
+def model_of_intent(kind, intent):
+    """Which HMM of a model scores an intent: itself (naive) or its action's GHMM (semantic)."""
+    if kind == "naive":
+        return intent
+    return intent.split("_", 1)[0]
+
+
+class FeatureBuilder:
+    """kind + grasp_state -> observations per intent for a layout (the one place features are made)."""
+
+    def __init__(self, kind, grasp_state=True):
+        if kind not in MODEL_KINDS:
+            raise ValueError("model kind %r unknown (one of %s)" % (kind, ", ".join(MODEL_KINDS)))
+        self.kind = kind
+        self.grasp_state = bool(grasp_state)
+        self.names = feature_names(kind, grasp_state)
+
+    @property
+    def dim(self):
+        return len(self.names)
+
+    def check_layout(self, layout):
+        """Raise ValueError if this arrangement cannot be built for the layout."""
+        if self.kind == "naive" and (layout.n_pick != 3 or layout.n_place != 3):
+            raise ValueError("the naive model needs 3 pickables and 3 place targets, the scene has %d and %d "
+                             "(use the semantic model)" % (layout.n_pick, layout.n_place))
+
+    def build(self, likelihoods, grasp, layout):
+        """{intent name: (T, dim)} in layout.intent_names() order.
+
+        Naive: every intent gets the same array (one vector per sample, §4.1).
+        """
+        if self.kind == "naive":
+            X = naive_features(likelihoods, grasp, layout, self.grasp_state)
+            return {name: X for name in layout.intent_names()}
+        return semantic_features(likelihoods, grasp, layout, self.grasp_state)
+
+    def for_intent(self, likelihoods, grasp, layout, intent):
+        """(T, dim) observations of one intent (training: the labelled intention's arrangement)."""
+        return self.build(likelihoods, grasp, layout)[intent]
+
+
+def window_bounds(t, valid, window_s):
+    """For each sample k, the half-open range [start_k, end_k) into the *valid* samples
+    (in stamp order) that forms its window: valid samples with t in (t_k - window_s, t_k].
+
+    The skip rule of the module docstring, vectorised; `estimator.IntentEstimator`
+    computes the same ranges incrementally. Stamps must be non-decreasing.
+    """
+    t = np.asarray(t, dtype=float)
+    valid = np.asarray(valid, dtype=bool)
+    tv = t[valid]
+    end = np.searchsorted(tv, t, side="right")
+    start = np.searchsorted(tv, t - window_s, side="right")
+    return start, end
