@@ -20,6 +20,7 @@ uint8 FAILURE_PLACE_TIMEOUT=5       # no release at the target before the place 
 uint8 FAILURE_MISPLACED=6           # released farther than the success radius from the disk
 uint8 FAILURE_WRONG_OBJECT=7        # a cylinder other than the target was grasped
 uint8 FAILURE_ABORTED=8             # trial stopped by a reset or shutdown
+uint8 FAILURE_TOO_MANY_ATTEMPTS=9   # more failed grasp presses than the scene allows (protocol.max_grasp_attempts)
 
 uint32 trial_id
 uint8 event                    # EVENT_*

@@ -10,7 +10,8 @@ anyway.
 
 Grasp height: the pads are 0.10 m long and the palm's underside is 0.095 m
 above the TCP (assets/gripper.urdf), so a TCP 0.08 m below the cylinder top
-grips its upper 8 cm with 1.5 cm of clearance under the palm.
+grips its upper 8 cm with 1.5 cm of clearance under the palm. At the hover height
+(TCP 0.36 m) a held 0.20 m cylinder clears the others by 4 cm.
 """
 import numpy as np
 
@@ -18,7 +19,7 @@ UPRIGHT = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 class ScriptedPickPlace:
-    def __init__(self, rest_position, speed=0.5, hover_z=0.32, tolerance=0.01, patience_s=2.0):
+    def __init__(self, rest_position, speed=0.5, hover_z=0.36, tolerance=0.01, patience_s=2.0):
         self.rest = np.asarray(rest_position, float)
         self.speed = speed
         self.hover_z = hover_z

@@ -125,8 +125,9 @@ class WorldState:
 
     def __post_init__(self):
         if self.cylinder_tilts is None:
-            self.cylinder_tilts = np.array([
-                math.acos(min(1.0, abs(quat_to_matrix(q)[2, 2]))) for q in self.cylinder_orientations])
+            q = self.cylinder_orientations
+            cos_tilt = 1.0 - 2.0 * (q[:, 0] ** 2 + q[:, 1] ** 2)   # R[2, 2] of each unit quaternion
+            self.cylinder_tilts = np.arccos(np.clip(np.abs(cos_tilt), 0.0, 1.0))
 
 
 class GripperWorld:
@@ -137,7 +138,7 @@ class GripperWorld:
     show_place_target; load_scene switches to another scene file.
     """
 
-    def __init__(self, scene, time_step=0.01, substeps=5, gripper=None, seed=0):
+    def __init__(self, scene, time_step=0.01, substeps=3, gripper=None, seed=0):
         if not (time_step > 0 and substeps >= 1):
             raise ValueError("time_step must be > 0 and substeps >= 1, got %r, %r" % (time_step, substeps))
         self.time_step = float(time_step)
@@ -171,8 +172,10 @@ class GripperWorld:
         for i in range(scene.n_pick):
             vis = bc.createVisualShape(p.GEOM_CYLINDER, radius=r, length=h, rgbaColor=list(scene.colors[i]))
             body = bc.createMultiBody(scene.cylinder_mass, col, vis, scene.cylinder_center(i).tolist())
+            # Sleeping resting cylinders halves the cost of a step; any contact wakes them.
             bc.changeDynamics(body, -1, lateralFriction=scene.cylinder_friction,
-                              spinningFriction=0.001, rollingFriction=0.0001)
+                              spinningFriction=0.001, rollingFriction=0.0001,
+                              activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING)
             self.cylinders.append(body)
 
         # Place disks are what the screen shows, not obstacles: visual-only bodies.
@@ -340,9 +343,8 @@ class GripperWorld:
             right = bc.getContactPoints(self.gripper, body, self.fingers[1], -1)
             if not right:
                 continue
-            # contactNormalOnB points from the cylinder (B) to the pad (A); the pad pushes along -n.
-            pl, nl = np.array(left[0][6]), -np.array(left[0][7])
-            pr, nr = np.array(right[0][6]), -np.array(right[0][7])
+            pl, nl = _pad_contact(left)
+            pr, nr = _pad_contact(right)
             line = pr - pl
             d = np.linalg.norm(line)
             if d < 1e-6:
@@ -379,8 +381,8 @@ class GripperWorld:
     # ------------------------------------------------------------------ reading
     def tcp_pose(self):
         com, orn = self._bc.getBasePositionAndOrientation(self.gripper)
-        orn = np.array(orn)
-        return np.array(com) - quat_to_matrix(orn) @ self._com_in_tcp, orn
+        pos, _ = self._bc.multiplyTransforms(com, orn, (-self._com_in_tcp).tolist(), [0, 0, 0, 1])
+        return np.array(pos), np.array(orn)
 
     def finger_opening(self):
         return float(sum(self._bc.getJointState(self.gripper, j)[0] for j in self.fingers))
@@ -407,6 +409,19 @@ class GripperWorld:
         proj = self._bc.computeProjectionMatrixFOV(math.degrees(vfov), width / height, 0.05, 5.0)
         img = self._bc.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER)[2]
         return np.asarray(img, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+
+
+def _pad_contact(points):
+    """Centre of pressure and mean inward normal of one pad's contact manifold.
+
+    A flat pad touches a cylinder along a line (Bullet reports its ends), so a
+    single point would tilt the grasp axis. contactNormalOnB points from the
+    cylinder (B) to the pad (A); the pad pushes along its negative.
+    """
+    w = np.array([max(c[9], 1e-9) for c in points])
+    pos = np.average([c[6] for c in points], axis=0, weights=w)
+    n = -np.average([c[7] for c in points], axis=0, weights=w)
+    return pos, n / max(np.linalg.norm(n), 1e-12)
 
 
 def _angle(a, b):

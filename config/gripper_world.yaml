@@ -1,0 +1,19 @@
+# Parameters of the gripper_world node (teleop_sim_node/nodes/gripper_world.py).
+# Not `/**`: every other node runs with use_sim_time: true, but the world is the one that
+# publishes /clock; on sim time its own timer would wait for a /clock that never comes.
+# It ticks on a steady wall timer and refuses use_sim_time: true at start-up.
+gripper_world:
+  ros__parameters:
+    use_sim_time: false
+    scene: lined_up               # config/scenes/<scene>.yaml (or a path)
+    time_step: 0.01               # [s] per stepSimulation call
+    substeps: 3                   # solver sub-steps per time_step (3.3 ms; Bullet's default is 4.2 ms)
+    publish_rate: 100.0           # [Hz, sim time] /clock, /world/scene, /world/gripper/pose
+    real_time_factor: 1.0         # 1 = wall clock; larger runs faster (see bench/results/world.json)
+    rest_duration: 5.0            # [s] paper §3.2: "a resting time of 5 s"
+    schedule_trials: 0            # 0: wait for /world/start_trial; N: run N random trials unattended
+    schedule_scenes: [lined_up, triangle]
+    seed: 1
+    camera_rate: 0.0              # [Hz] operator-view images on /world/camera/image_raw; 0 = off
+    camera_width: 320
+    camera_height: 180

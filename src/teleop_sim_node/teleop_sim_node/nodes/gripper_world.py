@@ -1,0 +1,149 @@
+"""gripper_world: the PyBullet pick-and-place world and trial protocol as a ROS 2 node.
+
+The node only converts: the physics is teleop_sim_node.world.sim, the protocol
+teleop_sim_node.world.protocol, the messages teleop_sim_node.world.messages.
+Every tick of a wall (steady) timer advances the world by 1/publish_rate of sim
+time, so real_time_factor = 1 runs at wall-clock speed and larger runs faster;
+sim time goes out on /clock. The world cannot itself use sim time (it would wait
+for the /clock it is meant to publish), hence use_sim_time: false in
+config/gripper_world.yaml and a refusal at start-up otherwise.
+
+Topics: /clock (CLOCK), /world/scene (LATCHED), /world/gripper/pose (STREAM),
+/world/trial (EVENTS), /world/camera/image_raw (STREAM, only if camera_rate > 0);
+subscribes /arbitration/command (STREAM). Services /world/start_trial, /world/reset.
+"""
+import sys
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import Image
+
+from gaze_intent_msgs.msg import GripperCommand, SceneState, TrialEvent
+from gaze_intent_msgs.srv import ResetWorld, StartTrial
+from gaze_intent_nodes import qos
+from gaze_intent_nodes.nodes.common import run_node
+from gaze_intent_nodes.nodes.params import (Param, ParameterError, declare_validated, in_range,
+                                            non_negative, positive)
+
+from ..world import messages as m
+from ..world.protocol import ProtocolBusy, ProtocolConfig, Schedule, TrialProtocol, TrialSpec
+from ..world.scene import load_scene
+from ..world.sim import GripperWorld
+
+
+def _string_list(v):
+    return None if isinstance(v, list) and all(isinstance(s, str) and s for s in v) else "must be a list of scene names"
+
+
+PARAMS = [
+    Param("scene", "lined_up", "scene file stem in config/scenes/ or a path", read_only=True),
+    Param("time_step", 0.01, "physics step [s] (one stepSimulation call)", in_range(1e-4, 0.05), read_only=True),
+    Param("substeps", 3, "solver sub-steps per physics step (PyBullet numSubSteps)", in_range(1, 20), read_only=True),
+    Param("publish_rate", 100.0, "sim-time rate of /world/scene, /world/gripper/pose and /clock [Hz]",
+          in_range(1.0, 1000.0), read_only=True),
+    Param("real_time_factor", 1.0, "sim seconds per wall second (1 = wall clock, larger = faster)", positive),
+    Param("rest_duration", 5.0, "rest period before the fixation cross [s] (paper: 5 s)", non_negative, read_only=True),
+    Param("schedule_trials", 0, "automatic trials to run (0: wait for /world/start_trial)", non_negative, read_only=True),
+    Param("schedule_scenes", ["lined_up", "triangle"], "scenes the automatic trials are drawn from",
+          _string_list, read_only=True),
+    Param("seed", 1, "seed of every random draw of the world and the schedule", non_negative, read_only=True),
+    Param("camera_rate", 0.0, "operator-view image rate [Hz, sim time]; 0 = off", in_range(0.0, 30.0), read_only=True),
+    Param("camera_width", 320, "rendered image width [px]", in_range(16, 1920), read_only=True),
+    Param("camera_height", 180, "rendered image height [px]", in_range(16, 1080), read_only=True),
+]
+
+
+class GripperWorldNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("gripper_world", **kwargs)
+        v = declare_validated(self, PARAMS)
+        if self.get_parameter("use_sim_time").value:
+            raise ParameterError("node gripper_world: parameter 'use_sim_time' must be false: "
+                                 "the world publishes /clock and runs on wall timers")
+        self.world = GripperWorld(load_scene(v["scene"]), v["time_step"], v["substeps"], seed=v["seed"])
+        schedule = Schedule.random(v["schedule_trials"], v["schedule_scenes"], v["seed"]) if v["schedule_trials"] else None
+        self.protocol = TrialProtocol(self.world, schedule, ProtocolConfig(rest_s=v["rest_duration"]), seed=v["seed"])
+        self.period = 1.0 / v["publish_rate"]
+        self.camera_every = round(v["publish_rate"] / v["camera_rate"]) if v["camera_rate"] > 0 else 0
+        self.camera_size = (v["camera_width"], v["camera_height"])
+        self.ticks = 0
+
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", qos.CLOCK)
+        self.pub_scene = self.create_publisher(SceneState, "/world/scene", qos.LATCHED)
+        self.pub_pose = self.create_publisher(PoseStamped, "/world/gripper/pose", qos.STREAM)
+        self.pub_trial = self.create_publisher(TrialEvent, "/world/trial", qos.EVENTS)
+        self.pub_image = self.create_publisher(Image, "/world/camera/image_raw", qos.STREAM) if self.camera_every else None
+        self.create_subscription(GripperCommand, "/arbitration/command", self._on_command, qos.STREAM)
+        self.create_service(StartTrial, "/world/start_trial", self._on_start_trial)
+        self.create_service(ResetWorld, "/world/reset", self._on_reset)
+        # A steady clock: immune to /clock (which we publish) and to wall-clock jumps.
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer = self.create_timer(self.period / v["real_time_factor"], self._tick, clock=self.steady)
+        self.add_on_set_parameters_callback(self._on_rtf)
+
+    def _on_rtf(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+        for prm in params:
+            if prm.name == "real_time_factor" and isinstance(prm.value, (int, float)) and prm.value > 0:
+                self.timer.cancel()
+                self.destroy_timer(self.timer)
+                self.timer = self.create_timer(self.period / prm.value, self._tick, clock=self.steady)
+        return SetParametersResult(successful=True)
+
+    def _tick(self):
+        self.world.step(self.period)
+        st = self.world.state()
+        events = self.protocol.update(st)
+        self.pub_clock.publish(m.clock_to_msg(st.time))
+        self.pub_scene.publish(m.scene_to_msg(st, self.protocol.display, self.protocol.trial_id))
+        self.pub_pose.publish(m.gripper_pose_to_msg(st))
+        for ev in events:
+            self.pub_trial.publish(m.trial_event_to_msg(ev))
+        self.ticks += 1
+        if self.camera_every and self.ticks % self.camera_every == 0:
+            self.pub_image.publish(m.image_to_msg(self.world.render(*self.camera_size), st.time))
+
+    def _on_command(self, msg):
+        check = self.world.set_command(*m.command_from_msg(msg))
+        if check.problems:
+            verb = "clamped" if check.accepted else "rejected"
+            self.get_logger().warning("/arbitration/command %s: %s" % (verb, check.message), throttle_duration_sec=2.0)
+
+    def _on_start_trial(self, req, res):
+        try:
+            spec = self.protocol.start_trial(TrialSpec(scene=req.scene, pick=req.pick_target, place=req.place_target,
+                                                       seed=req.seed, skip_rest=req.skip_rest))
+        except (ValueError, ProtocolBusy) as exc:
+            res.success, res.message = False, str(exc)
+            return res
+        res.success, res.trial_id, res.pick_target, res.place_target = True, self.protocol.trial_id, spec.pick, spec.place
+        res.message = "trial %d: pick_%d place_%d in %s" % (res.trial_id, spec.pick, spec.place, self.world.scene.name)
+        return res
+
+    def _on_reset(self, req, res):
+        try:
+            self.protocol.reset(req.scene)
+        except ValueError as exc:
+            res.success, res.message = False, str(exc)
+            return res
+        res.success, res.message = True, "world reset to scene %s" % self.world.scene.name
+        return res
+
+    def destroy_node(self):
+        try:
+            for ev in self.protocol.abort("world node shut down"):
+                self.pub_trial.publish(m.trial_event_to_msg(ev))
+        except Exception:  # the context may already be gone at shutdown
+            pass
+        self.world.close()
+        return super().destroy_node()
+
+
+def main(args=None):
+    sys.exit(run_node(GripperWorldNode, args))
+
+
+if __name__ == "__main__":
+    main()
