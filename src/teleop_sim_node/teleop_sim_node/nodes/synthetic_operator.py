@@ -1,0 +1,148 @@
+"""synthetic_operator: the human model as a node (ARCHITECTURE.md, "People and devices").
+
+Subscribes what a person sees: /world/scene (SceneState, LATCHED) and
+/world/gripper/pose (PoseStamped, STREAM). Never /world/trial (ground truth).
+Publishes /operator/eye (OperatorEye) and /operator/hand (OperatorHand) at `rate_hz`
+on a timer of the node's clock (sim time under use_sim_time), STREAM QoS: both are
+recorded device inputs and must not drop samples on loopback.
+
+The model is teleop_sim_node.operator.OperatorModel; the message conversions are
+module-level functions so that the fast data generator builds the same percepts
+and messages without a Node (docs/CONVENTIONS.md).
+"""
+import numpy as np
+
+from gaze_intent_msgs.msg import OperatorEye, OperatorHand, SceneState
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
+from rclpy.node import Node
+from std_msgs.msg import Header
+
+from gaze_intent_nodes.nodes.common import run_node, sec_to_stamp, stamp_to_sec
+from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative
+from gaze_intent_nodes.qos import LATCHED, STREAM
+
+from ..operator.model import OperatorModel
+from ..operator.percept import Percept, SeenObject
+from ..operator.profile import load_profile
+
+VIEWER_FRAME = "viewer"
+WORLD_FRAME = "world"
+
+
+def _vec(p):
+    return np.array([p.x, p.y, p.z], float)
+
+
+def _quat(q):
+    return np.array([q.x, q.y, q.z, q.w], float)
+
+
+def objects_from_scene(scene):
+    """SeenObject tuple of a SceneState (static scenery dropped: it is not a task object)."""
+    out = []
+    for o in scene.objects:
+        if o.kind == 3:
+            continue
+        c = o.color
+        out.append(SeenObject(name=o.name, kind=int(o.kind), index=int(o.index), position=_vec(o.pose.position),
+                              quat=_quat(o.pose.orientation), dimensions=np.asarray(o.dimensions, float),
+                              shape=int(o.shape), color=(c.r, c.g, c.b, c.a), visible=bool(o.visible)))
+    return tuple(out)
+
+
+def percept_from_msgs(scene, gripper_pose=None, objects=None):
+    """Percept of a SceneState and an optional gripper PoseStamped (the fresher TCP pose).
+
+    `objects`: a precomputed objects_from_scene(scene), to save work when only the
+    gripper changed. The effector object takes the gripper pose so both agree.
+    """
+    if objects is None:
+        objects = objects_from_scene(scene)
+    gp = gq = None
+    if gripper_pose is not None:
+        gp, gq = _vec(gripper_pose.pose.position), _quat(gripper_pose.pose.orientation)
+        objects = tuple(SeenObject(o.name, o.kind, o.index, gp, gq, o.dimensions, o.shape, o.color, o.visible)
+                        if o.kind == 2 else o for o in objects)
+    else:
+        for o in objects:
+            if o.kind == 2:
+                gp, gq = o.position, o.quat
+    t = stamp_to_sec(gripper_pose.header.stamp) if gripper_pose is not None else stamp_to_sec(scene.header.stamp)
+    return Percept(t=t, display=int(scene.display), trial_id=int(scene.trial_id), configuration=scene.configuration,
+                   viewer_position=_vec(scene.viewer_pose.position), viewer_quat=_quat(scene.viewer_pose.orientation),
+                   viewer_hfov=float(scene.viewer_hfov), rest_position=_vec(scene.rest_pose.position),
+                   rest_quat=_quat(scene.rest_pose.orientation), objects=objects,
+                   gripper_position=gp, gripper_quat=gq)
+
+
+def eye_to_msg(eye, t, frame_id=VIEWER_FRAME):
+    d = eye.direction
+    p = eye.point_of_regard
+    return OperatorEye(header=Header(stamp=sec_to_stamp(t), frame_id=frame_id),
+                       direction=Vector3(x=float(d[0]), y=float(d[1]), z=float(d[2])),
+                       point_of_regard=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                       movement=int(eye.movement), eyes_open=bool(eye.eyes_open), fixated=eye.fixated)
+
+
+def hand_to_msg(hand, t):
+    p, q = hand.position, hand.quat
+    return OperatorHand(header=Header(stamp=sec_to_stamp(t), frame_id=WORLD_FRAME),
+                        pose=Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                                  orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))),
+                        trigger=float(hand.trigger), trigger_pressed=bool(hand.trigger_pressed))
+
+
+def _check_profile(path):
+    import os
+    if not isinstance(path, str) or not path:
+        return "must be the path of an operator profile YAML (config/operators/*.yaml)"
+    if not os.path.isfile(path):
+        return "file %s does not exist" % path
+    return None
+
+
+class SyntheticOperator(Node):
+    def __init__(self, **kwargs):
+        super().__init__("synthetic_operator", **kwargs)
+        p = declare_validated(self, [
+            Param("profile", "", "operator profile YAML (config/operators/*.yaml)", _check_profile, read_only=True),
+            Param("seed", 1, "seed of the operator's random generator", non_negative, read_only=True),
+            Param("rate_hz", 200.0, "publish rate of /operator/eye and /operator/hand [Hz]", in_range(50.0, 2000.0),
+                  read_only=True),
+        ])
+        self.profile = load_profile(p["profile"])     # a bad file raises ProfileError (a ValueError): exit 2
+        self.model = OperatorModel(self.profile, np.random.default_rng(int(p["seed"])))
+        self.scene = None
+        self.objects = None
+        self.gripper = None
+        self.pub_eye = self.create_publisher(OperatorEye, "/operator/eye", STREAM)
+        self.pub_hand = self.create_publisher(OperatorHand, "/operator/hand", STREAM)
+        self.create_subscription(SceneState, "/world/scene", self._on_scene, LATCHED)
+        self.create_subscription(PoseStamped, "/world/gripper/pose", self._on_gripper, STREAM)
+        self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
+        self.get_logger().info("operator %s (%s), seed %d, %.0f Hz"
+                               % (self.profile.name, self.profile.style, p["seed"], p["rate_hz"]))
+
+    def _on_scene(self, msg):
+        self.scene, self.objects = msg, objects_from_scene(msg)
+
+    def _on_gripper(self, msg):
+        self.gripper = msg
+
+    def _tick(self):
+        if self.scene is None:
+            return
+        t = self.get_clock().now().nanoseconds * 1e-9
+        eye, hand = self.model.update(t, percept_from_msgs(self.scene, self.gripper, self.objects))
+        if eye is None:
+            return
+        self.pub_eye.publish(eye_to_msg(eye, t))
+        self.pub_hand.publish(hand_to_msg(hand, t))
+
+
+def main(args=None):
+    return run_node(SyntheticOperator, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,312 @@
+"""The synthetic operator: eyes and hand of a participant of Fuchs & Belardinelli
+(2021, §3.2-3.4), driven by explicit time.
+
+    model = OperatorModel(load_profile("config/operators/op1.yaml"), np.random.default_rng(seed))
+    eye, hand = model.update(t, percept)      # any call rate >= 50 Hz
+
+The model only sees a `Percept` (what is on the screen: SceneState + the gripper
+pose); it never reads the trial's ground truth. It infers its pick target from
+the disk's colour, notices grasps, misses and topples from the cylinders' poses
+and follows the screen's display phase (rest, fixation cross, cue, done).
+
+Time: the state advances on an internal fixed tick (`tick_s`, 5 ms) up to the
+`t` of each call, and the outputs are evaluated at exactly `t` from analytic
+trajectories (minimum-jerk hand segments, saccade profiles). Decisions and
+random draws happen on ticks, so the behaviour does not depend on the call
+rate (only on how fresh the percept is).
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .eyes import CROSS, GRIPPER, MOVEMENT_BLINK, SCENE, Eyes
+from .hand import IDENTITY, UP, Hand
+from .motion import Segment
+from .percept import DISPLAY_CUE, DISPLAY_DONE, DISPLAY_FIXATION
+from .task import Task
+
+TICK_S = 0.005
+TRIGGER_CLICK = 0.5       # trigger travel at which the button registers (the grasp command)
+TOPPLE_TILT_RAD = 0.6     # a cylinder leaning this far is seen as toppled
+
+
+@dataclass(frozen=True)
+class EyeCommand:
+    direction: np.ndarray        # unit vector, viewer frame
+    point_of_regard: np.ndarray  # world frame
+    movement: int                # MOVEMENT_* (OperatorEye)
+    eyes_open: bool
+    fixated: str                 # diagnostic: the object the eyes mean to look at ("" for none)
+
+
+@dataclass(frozen=True)
+class HandCommand:
+    position: np.ndarray         # TCP, world frame
+    quat: np.ndarray             # x y z w, world frame (identity: upright gripper)
+    trigger: float               # travel in [0, 1]
+    trigger_pressed: bool
+
+
+class OperatorModel:
+    def __init__(self, profile, rng, tick_s=TICK_S):
+        self.profile = profile
+        self.rng = rng
+        self.tick_s = float(tick_s)
+        self.eyes = Eyes(profile, rng)
+        self.hand = None
+        self.task = None
+        self.tasks = []               # every task started, for calibration and tests
+        self.percept = None
+        self.t_tick = None
+        self.last_trial_id = None
+        self.display = None
+        self.rest_check = math.inf
+
+    # ------------------------------------------------------------------------------------
+    def update(self, t, percept=None):
+        """Advance to time t with the latest percept; return (EyeCommand, HandCommand) or (None, None)."""
+        if percept is not None:
+            self.percept = percept
+        if self.percept is None:
+            return None, None
+        if self.t_tick is None:
+            self.t_tick = t
+            self.hand = Hand(self.profile, self.rng, self.percept.rest_position, self.percept.rest_quat)
+            self._step(t)
+        while self.t_tick + self.tick_s <= t + 1e-9:
+            self.t_tick += self.tick_s
+            self._step(self.t_tick)
+        return self._eye_out(t), self._hand_out(t)
+
+    # ---- the task logic, once per tick ----------------------------------------------------------------
+    def _step(self, t):
+        pc = self.percept
+        disp = pc.display
+        if disp != self.display:
+            self._on_display(t, disp)
+            self.display = disp
+        if disp == DISPLAY_CUE and self.task is None and pc.trial_id != self.last_trial_id:
+            disk = pc.cue_disk()
+            pick = pc.pick_by_colour(disk)
+            if disk is not None and pick is not None:
+                self._start_task(t, pick.name, disk.name)
+        if self.task is not None and self.task.phase != "after":
+            self._task_step(t)
+        elif disp == DISPLAY_FIXATION and t >= self.rest_check:
+            self._rest_step(t)
+        ctx = "cross" if disp == DISPLAY_FIXATION else ("task" if self.task is not None else "rest")
+        self.eyes.step(t, self.tick_s, pc, self.task, ctx)
+
+    def _on_display(self, t, disp):
+        if disp != DISPLAY_CUE and self.task is not None:
+            if self.task.phase != "after":
+                self._abort(t, "ended")
+            if disp != DISPLAY_DONE:
+                self.task = None
+        if disp == DISPLAY_FIXATION:
+            self.task = None
+            h = self.hand
+            h.press(t, False)
+            pc = self.percept
+            end = h.move_through(t, [pc.rest_position], [2 * self.profile.hand.fitts_width_m],
+                                 bow_up=h.clearance_bow(t, pc.rest_position, pc))
+            h._orient(t, pc.rest_quat, end - t)
+            self.rest_check = end + self.profile.hand.correction_dwell_s
+            self.eyes.queue([CROSS])
+            self.eyes.interrupt(t, max(0.08, self.rng.normal(self.profile.gaze.cue_latency_mean_s,
+                                                             self.profile.gaze.cue_latency_sd_s)))
+
+    def _rest_step(self, t):
+        """At the fixation cross: correct toward the rest pose as the screen shows it."""
+        pc, h = self.percept, self.hand
+        hp = self.profile.hand
+        if h.moving(t):
+            return
+        seen = pc.gripper_position if pc.gripper_position is not None else h.planned_position(t)
+        err = h.judged_offset(pc.rest_position, seen, pc)
+        if np.linalg.norm(err) > hp.rest_tolerance_m:
+            end = h.correct(t, err)
+        else:
+            end = t
+        self.rest_check = end + hp.correction_dwell_s
+
+    def _start_task(self, t, pick, disk):
+        self.task = Task(trial_id=self.percept.trial_id, t_cue=t, pick=pick, disk=disk, t_phase=t)
+        self.task.set_phase(t, "onset")
+        self.tasks.append(self.task)
+        self.last_trial_id = self.percept.trial_id
+        hp = self.profile.hand
+        self.hand.onset_delay = max(0.05, self.rng.normal(hp.onset_after_gaze_s, hp.onset_sd_s))
+        self.hand.next_check = math.inf
+        self.eyes.start_cue(t, self.task)
+
+    def _abort(self, t, outcome):
+        task, h = self.task, self.hand
+        if h.trigger(t) > 0.0:
+            h.press(t, False)
+        if task.phase not in ("onset",):
+            h.move_through(t + self.profile.hand.trigger_press_s, [h.planned_position(t) + UP * self.profile.hand.retract_height_m],
+                           [2 * self.profile.hand.fitts_width_m])
+        task.outcome = task.outcome or outcome
+        task.set_phase(t, "after")
+
+    def _seen_tcp(self, t):
+        pc = self.percept
+        return pc.gripper_position if pc.gripper_position is not None else self.hand.planned_position(t)
+
+    def _task_step(self, t):
+        task, h, pc = self.task, self.hand, self.percept
+        hp = self.profile.hand
+        cyl = pc.by_name(task.pick)
+        if cyl is None:
+            self._abort(t, "ended")
+            return
+        ph = task.phase
+        if ph in ("approach", "press", "lift", "reach") and cyl.tilt() > TOPPLE_TILT_RAD:
+            self._abort(t, "toppled")
+            return
+        if ph == "onset":
+            if task.gaze_on_pick_t is not None and t >= task.gaze_on_pick_t + h.onset_delay:
+                self._plan_reach(t, cyl)
+        elif ph == "reach":
+            if t >= h.next_check:
+                task.set_phase(t, "approach")
+                h.corrections = 0
+                self._approach_check(t, cyl)
+        elif ph == "approach":
+            if t >= h.next_check:
+                self._approach_check(t, cyl)
+        elif ph == "press":
+            if t >= h.next_check:
+                h.grasp_ref = (float(self._seen_tcp(t)[2]), float(cyl.position[2]))
+                p0 = h.planned_position(t)
+                h.segments = [s for s in h.segments if s.t0 <= t][-1:]
+                dur = hp.lift_duration_s * max(0.3, 1.0 + self.rng.normal(0.0, hp.duration_sd_frac))
+                h.segments.append(Segment(t, dur, p0, p0 + UP * hp.lift_height_m))
+                h.next_check = t + dur + 0.3
+                task.set_phase(t, "lift")
+        elif ph == "lift":
+            dz_g = float(self._seen_tcp(t)[2]) - h.grasp_ref[0]
+            dz_c = float(cyl.position[2]) - h.grasp_ref[1]
+            if dz_c > hp.lift_detect_m:
+                task.held_t = t
+                task.check_done_t = t + self.profile.gaze.grasp_check_extra_s
+                h.load_offset = cyl.position - self._seen_tcp(t)
+                task.set_phase(t, "check")
+            elif (dz_g > 1.5 * hp.lift_detect_m and dz_c < 0.5 * hp.lift_detect_m) or t >= h.next_check:
+                self._miss(t, cyl)
+        elif ph == "check":
+            if task.check_done_t is not None and t >= task.check_done_t and not getattr(task, "_eyes_told", False):
+                task._eyes_told = True
+                self.eyes.interrupt(t, 0.05)
+            go = task.gaze_on_disk_t is not None and t >= task.gaze_on_disk_t + 0.5 * h.onset_delay
+            if go or t >= task.check_done_t + 2.0:
+                self._plan_transport(t, cyl)
+        elif ph in ("transport", "place"):
+            if np.linalg.norm(cyl.position - (self._seen_tcp(t) + h.load_offset)) > 0.08:
+                self._abort(t, "dropped")
+                return
+            if t >= h.next_check:
+                if ph == "transport":
+                    task.set_phase(t, "place")
+                    h.corrections = 0
+                self._place_check(t, cyl)
+        elif ph == "release":
+            if t >= h.next_check:
+                h.move_through(t, [h.planned_position(t) + UP * hp.retract_height_m], [2 * hp.fitts_width_m])
+                task.released_t = task.released_t or t
+                task.outcome = "placed"
+                task.set_phase(t, "after")
+
+    def _plan_reach(self, t, cyl, via=None):
+        h, pc, hp = self.hand, self.percept, self.profile.hand
+        grasp = h.judged(h.grasp_point(cyl), pc, cyl)
+        pre, above = h.pre_grasp(grasp, cyl, pc)
+        pts = ([via] if via is not None else []) + [pre, grasp]
+        widths = ([2 * hp.fitts_width_m] if via is not None else []) + [2 * hp.fitts_width_m, hp.fitts_width_m]
+        end = h.move_through(t, pts, widths, bow_up=h.clearance_bow(t, pts[0], pc, exclude=cyl.name))
+        h._orient(t, IDENTITY, end - t)
+        h.aim = grasp
+        h.next_check = end + hp.correction_dwell_s
+        self.task.set_phase(t, "reach")
+
+    def _approach_check(self, t, cyl):
+        h, hp, task = self.hand, self.profile.hand, self.task
+        if h.moving(t):
+            h.next_check = h.segments[-1].t1 + hp.correction_dwell_s
+            return
+        err = h.judged_offset(h.grasp_point(cyl), self._seen_tcp(t), self.percept, cyl)
+        if np.linalg.norm(err) > hp.correction_threshold_m and h.corrections < hp.max_corrections:
+            h.corrections += 1
+            h.next_check = h.correct(t, err) + hp.correction_dwell_s
+            return
+        h.press(t, True)
+        task.attempts += 1
+        h.next_check = t + hp.trigger_press_s + hp.grasp_settle_s
+        task.set_phase(t, "press")
+
+    def _miss(self, t, cyl):
+        h, hp, task = self.hand, self.profile.hand, self.task
+        task.set_phase(t, "miss")
+        h.press(t, False)
+        if task.attempts >= hp.max_grasp_attempts:
+            self._abort(t, "gave_up")
+            return
+        from .viewgeom import view_axes
+        depth, _ = view_axes(cyl.position, self.percept.viewer_position)
+        back = h.planned_position(t) + UP * hp.regrasp_back_m - depth * 0.5 * hp.regrasp_back_m
+        # Re-grasp: back off with the fingers open, look again, approach again (a fresh judgement).
+        self._plan_reach(t + hp.trigger_press_s, cyl, via=back)
+
+    def _plan_transport(self, t, cyl):
+        h, pc, hp, task = self.hand, self.percept, self.profile.hand, self.task
+        disk = pc.by_name(task.disk)
+        table_z = float(disk.position[2] - disk.half_height)
+        judged = h.judged(disk.position, pc, None)
+        off = h.load_offset
+        hh = cyl.half_height
+        over = np.array([judged[0] - off[0], judged[1] - off[1], table_z + hp.transport_clearance_m + hh - off[2]])
+        down = np.array([over[0], over[1], table_z + hp.place_release_height_m + hh - off[2]])
+        end = h.move_through(t, [over, down], [2 * hp.fitts_width_m, hp.fitts_width_m],
+                             bow_up=h.clearance_bow(t, over, pc, exclude=cyl.name))
+        h._orient(t, IDENTITY, end - t)
+        h.next_check = end + hp.correction_dwell_s
+        task.set_phase(t, "transport")
+
+    def _place_check(self, t, cyl):
+        h, hp, task, pc = self.hand, self.profile.hand, self.task, self.percept
+        if h.moving(t):
+            h.next_check = h.segments[-1].t1 + hp.correction_dwell_s
+            return
+        disk = pc.by_name(task.disk)
+        err = h.judged_offset(disk.position, cyl.position, pc)
+        err[2] = 0.0
+        if np.linalg.norm(err) > hp.place_tolerance_m and h.corrections < hp.max_corrections:
+            h.corrections += 1
+            h.next_check = h.correct(t, err) + hp.correction_dwell_s
+            return
+        h.press(t, False)
+        task.released_t = t
+        h.next_check = t + hp.trigger_press_s + 0.1
+        task.set_phase(t, "release")
+
+    # ---- outputs ------------------------------------------------------------------------------------
+    def _eye_out(self, t):
+        pc, e = self.percept, self.eyes
+        d, move = e.direction(t, pc)
+        closed = t < e.blink_until
+        por = e.point_of_regard(t, pc, d)
+        name = e.target
+        if name == GRIPPER:
+            eff = pc.effector()
+            name = eff.name if eff is not None else "gripper"
+        elif name == SCENE:
+            name = ""
+        return EyeCommand(direction=d, point_of_regard=np.asarray(por, float),
+                          movement=MOVEMENT_BLINK if closed else move, eyes_open=not closed, fixated=name)
+
+    def _hand_out(self, t):
+        h = self.hand
+        trig = float(h.trigger(t))
+        return HandCommand(position=h.position(t), quat=h.quat(t), trigger=trig, trigger_pressed=trig >= TRIGGER_CLICK)
