@@ -20,6 +20,8 @@ setup(
     entry_points={
         "console_scripts": [
             "gripper_world = teleop_sim_node.nodes.gripper_world:main",
+            "synthetic_operator = teleop_sim_node.nodes.synthetic_operator:main",
+            "vr_teleop = teleop_sim_node.nodes.vr_teleop:main",
         ],
     },
 )

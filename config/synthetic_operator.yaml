@@ -1,0 +1,9 @@
+# Node `synthetic_operator` (teleop_sim_node): the human model (eyes + hand).
+# profile: one of config/operators/*.yaml (schema: teleop_sim_node/operator/profile.py);
+# the path is relative to the working directory (scripts run from the repo root).
+/**:
+  ros__parameters:
+    use_sim_time: true
+    profile: "config/operators/op1.yaml"
+    seed: 1
+    rate_hz: 200.0     # /operator/eye and /operator/hand [Hz]; the model behaves the same at >= 50 Hz
