@@ -96,6 +96,8 @@ class GripperWorldNode(Node):
         self.world.step(self.period)
         st = self.world.state()
         events = self.protocol.update(st)
+        if events:  # the protocol may have changed the display (disk, colours, reset): read it again
+            st = self.world.state()
         self.pub_clock.publish(m.clock_to_msg(st.time))
         self.pub_scene.publish(m.scene_to_msg(st, self.protocol.display, self.protocol.trial_id))
         self.pub_pose.publish(m.gripper_pose_to_msg(st))
