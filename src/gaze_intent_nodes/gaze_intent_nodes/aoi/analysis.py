@@ -1,0 +1,437 @@
+"""AoI analysis of one gaze sample (paper §3.3, Fig. 3, eq. 1). ROS-free (numpy, cv2).
+
+What the paper does, and how it is done here:
+
+- Field of view: a hemispherical heatmap at 1 deg, 180 x 90 px, azimuth -90..90 and
+  elevation -45..45 deg about the viewer's +x (azimuth = atan2(y, x), positive to
+  the left; elevation = asin(z)). Row 0 is the top (el 44.5 deg), column 0 the far
+  left (az 89.5 deg), so the heatmap reads like the operator's view.
+- Gaze: a 2-D normal density centred on the gaze direction, sigma = 2 deg ("in
+  accordance with the size of the human fovea"). It is separable on the grid
+  (outer product of an azimuth and an elevation profile); each profile is the
+  exact integral over the pixel (erf), not a point sample, since sigma is only two
+  pixels. The azimuth profile is widened by 1/cos(el_gaze) so that the density is
+  isotropic on the sphere, not on the map (a no-op straight ahead, 6 % at 20 deg).
+- Objects: triangle meshes (mesh.py) moved into the viewer frame. Only triangles
+  facing the viewer count (back-face culling); their projections are rasterised
+  with cv2.fillPoly (pixel centres). Occlusion: a depth buffer on the grid. For
+  convex meshes (boxes, prisms) the depth of a pixel is the ray's entry distance
+  into the object (max over the facing face planes), and pixels whose ray misses
+  the object are dropped (this also removes the rasterised chords of curved
+  projected edges); non-convex meshes are depth-tested per facing triangle.
+  Objects with visible = false (a place position without its disk) get an AoI
+  value for a place target but do not occlude; the table (KIND_STATIC) occludes
+  and has no AoI.
+- Likelihood (eq. 1) = surface integral of the density over the object's visible
+  pixels (solid-angle weighted), normalised by the visible solid angle ("in order
+  to not overemphasize large objects"). The scale, stated explicitly because a
+  Gaussian HMM (variance floor 1e-3) consumes it:
+
+      L = 2 pi sigma^2 * (integral_vis N(g, sigma) dOmega) / Omega_vis
+        = mean over the visible area of exp(-theta^2 / (2 sigma^2))
+
+  with theta the angle from the gaze direction: in [0, 1], near 1 when the whole
+  visible object lies within a fraction of sigma of the gaze, ~0 beyond 3 sigma,
+  0 for an object with nothing visible. The paper's P(AoI | g) are these values
+  (it does not renormalise them across AoIs, nor do we).
+- visible_fraction = visible / facing solid angle (occlusion and leaving the
+  heatmap both lower it).
+
+Per-scene work (meshes, face planes, the grid's ray directions and pixel solid
+angles) is done once; a sample costs one batched transform of all vertices and a
+handful of numpy/cv2 calls per object (bench/bench_aoi.py).
+"""
+import math
+from dataclasses import dataclass
+from typing import Tuple
+
+import cv2
+import numpy as np
+from scipy.special import erf
+
+from .mesh import DEFAULT_SIDES, object_mesh
+from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, AoiInputError, SceneDesc, aoi_name
+
+WIDTH, HEIGHT = 180, 90          # px at RES_DEG: the paper's 180 x 90 hemispherical heatmap
+RES_DEG = 1.0
+DEFAULT_SIGMA_DEG = 2.0          # paper §3.3
+NEAR_M = 1e-4                    # triangles are clipped to x >= NEAR_M (in front of the eye)
+_SHIFT = 4                       # cv2 fixed-point bits: 1/16 px vertex precision
+_SCALE = float(1 << _SHIFT)
+
+
+@dataclass
+class AoiResult:
+    names: Tuple[str, ...]           # "a0".., "b0".., "R"
+    object_names: Tuple[str, ...]
+    kinds: Tuple[int, ...]
+    indices: Tuple[int, ...]
+    likelihoods: np.ndarray          # (n_aoi,) in [0, 1], see module docstring
+    visible_fraction: np.ndarray     # (n_aoi,) in [0, 1]
+    azimuth: float                   # of the gaze, rad
+    elevation: float
+
+
+def direction_to_az_el(d):
+    """Azimuth atan2(y, x), elevation asin(z) (radians) of a direction (any length > 0)."""
+    x, y, z = d
+    return float(np.arctan2(y, x)), float(np.arctan2(z, np.hypot(x, y)))
+
+
+class _Grid:
+    """Heatmap geometry: pixel ray directions, solid angles, bin edges (degrees)."""
+
+    def __init__(self):
+        self.az_edges = 90.0 - RES_DEG * np.arange(WIDTH + 1)        # column c spans [edge c+1, edge c]
+        self.el_edges = 45.0 - RES_DEG * np.arange(HEIGHT + 1)
+        az = np.radians(0.5 * (self.az_edges[:-1] + self.az_edges[1:]))
+        el = np.radians(0.5 * (self.el_edges[:-1] + self.el_edges[1:]))
+        ce = np.cos(el)[:, None]
+        self.dirs = np.stack([ce * np.cos(az)[None, :], ce * np.sin(az)[None, :],
+                              np.broadcast_to(np.sin(el)[:, None], (HEIGHT, WIDTH))], -1)
+        # exact solid angle of a pixel row: d_az * (sin el_top - sin el_bottom), steradians
+        self.row_sr = np.radians(RES_DEG) * -np.diff(np.sin(np.radians(self.el_edges)))
+
+
+_GRID = None
+
+
+def _grid():
+    global _GRID
+    if _GRID is None:
+        _GRID = _Grid()
+    return _GRID
+
+
+def gaussian_profiles(az_deg, el_deg, sigma_deg):
+    """Pixel-averaged peak-normalised Gaussian along columns and rows (outer product = heatmap)."""
+    g = _grid()
+    s_az = sigma_deg / max(math.cos(math.radians(el_deg)), 0.05)
+    # edges run from +90 (left) / +45 (top) down, so erf falls along them
+    ea = erf((g.az_edges - az_deg) * (1.0 / (math.sqrt(2.0) * s_az)))
+    ee = erf((g.el_edges - el_deg) * (1.0 / (math.sqrt(2.0) * sigma_deg)))
+    return ((ea[:-1] - ea[1:]) * (math.sqrt(math.pi / 2.0) * s_az / RES_DEG),
+            (ee[:-1] - ee[1:]) * (math.sqrt(math.pi / 2.0) * sigma_deg / RES_DEG))
+
+
+def heatmap(az_deg, el_deg, sigma_deg=DEFAULT_SIGMA_DEG):
+    """The gaze density on the 180 x 90 grid, peak-normalised (for figures and tests)."""
+    gaz, gel = gaussian_profiles(az_deg, el_deg, sigma_deg)
+    return np.outer(gel, gaz)
+
+
+def _clip_polygon_near(poly):
+    """Sutherland-Hodgman clip of a 3-D polygon (k,3) to the half-space x >= NEAR_M."""
+    out = []
+    for i in range(len(poly)):
+        a, b = poly[i], poly[(i + 1) % len(poly)]
+        ina, inb = a[0] >= NEAR_M, b[0] >= NEAR_M
+        if ina:
+            out.append(a)
+        if ina != inb:
+            s = (NEAR_M - a[0]) / (b[0] - a[0])
+            out.append(a + s * (b - a))
+    return np.array(out)
+
+
+def _project(v):
+    """Viewer-frame points (k,3), x > 0 -> heatmap pixel coordinates (k,2) (col, row)."""
+    az = np.degrees(np.arctan2(v[:, 1], v[:, 0]))
+    el = np.degrees(np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1])))
+    return np.column_stack([(90.0 - 0.5 * RES_DEG - az) / RES_DEG, (45.0 - 0.5 * RES_DEG - el) / RES_DEG])
+
+
+_LO, _HI_X, _HI_Y = -0.5 * _SCALE, (WIDTH - 0.5) * _SCALE, (HEIGHT - 0.5) * _SCALE
+_K = _SCALE * 180.0 / np.pi / RES_DEG
+
+
+def _project_fixed(v):
+    """Viewer-frame points (k,3) -> heatmap pixel coordinates (col, row) in cv2 fixed point."""
+    out = np.empty((len(v), 2))
+    out[:, 0] = np.arctan2(v[:, 1], v[:, 0])
+    out[:, 1] = np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1]))
+    out *= -_K
+    out += ((90.0 - 0.5 * RES_DEG) / RES_DEG * _SCALE, (45.0 - 0.5 * RES_DEG) / RES_DEG * _SCALE)
+    return np.rint(out).astype(np.int32)
+
+
+def _solid_angle(a, b, c):
+    """Solid angle (sr) of triangles (k,3) each seen from the origin (Van Oosterom & Strackee)."""
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    num = np.abs(np.einsum("ij,ij->i", a, np.cross(b, c)))
+    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb
+           + np.einsum("ij,ij->i", b, c) * la)
+    return 2.0 * np.arctan2(num, den)
+
+
+def _slab(rays, normals, offsets):
+    """Ray entry distance into convex bodies given by face planes n . x = off (outward n).
+
+    rays (N,3) unit, from the eye (origin); normals (N,P,3) / offsets (N,P) per ray, or
+    (P,3) / (P,) shared. Zero-padded planes (n = 0) never bind. inf where the ray misses.
+    """
+    if normals.ndim == 2:
+        den = rays @ normals.T
+    else:
+        den = np.einsum("nk,npk->np", rays, normals)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = offsets / den
+    enter = np.where(den < 0, t, -np.inf).max(1)
+    leave = np.where(den > 0, t, np.inf).min(1)
+    hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
+    return np.where(hit, np.maximum(enter, 0.0), np.inf)
+
+
+def _moeller_trumbore(rays, v0, v1, v2):
+    """Nearest hit distance of rays (N,3) from the origin with triangles (T,3) each; inf: miss."""
+    e1, e2 = v1 - v0, v2 - v0
+    pv = np.cross(rays[:, None, :], e2[None])                  # (N, T, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / np.einsum("ntk,tk->nt", pv, e1)
+        u = np.einsum("ntk,tk->nt", pv, -v0) * inv
+        q = np.cross(-v0, e1)                                   # (T, 3), the same for every ray
+        w = (rays @ q.T) * inv
+        t = np.einsum("tk,tk->t", e2, q)[None] * inv
+    ok = (u >= 0) & (w >= 0) & (u + w <= 1) & (t > 0) & np.isfinite(t)
+    return np.where(ok, t, np.inf).min(1) if t.shape[1] else np.full(len(rays), np.inf)
+
+
+class AoiAnalyzer:
+    """The §3.3 AoI analysis. `analyze(gaze_dir, scene)` is a pure function of its
+    arguments; the analyzer only caches the per-scene geometry (keyed by
+    SceneDesc.geometry_key), so a new pose needs no rebuild and a new scene
+    geometry rebuilds transparently.
+
+    Per sample: all vertices are moved into the viewer frame in one batch and the
+    facing triangles of each AoI object are rasterised (one cv2.fillPoly per
+    object). Depth is then ray-cast for the rasterised pixels only, in one batch:
+    each pixel against its own object (face planes; a ray that misses drops the
+    pixel), against the static scenery (which is never rasterised: it has no AoI
+    and only hides what lies behind it) and, through a depth buffer, against the
+    other AoI objects.
+    """
+
+    def __init__(self, sigma_deg=DEFAULT_SIGMA_DEG, sides=DEFAULT_SIDES):
+        if not (np.isfinite(sigma_deg) and sigma_deg > 0):
+            raise AoiInputError("sigma_deg must be finite and > 0, got %r" % (sigma_deg,))
+        self.sigma_deg = float(sigma_deg)
+        self.sides = int(sides)
+        self._key = None
+        self._grid = _grid()
+        self._dirs = self._grid.dirs.reshape(-1, 3)
+        self._mask = np.zeros((HEIGHT, WIDTH), np.uint8)
+        self._zbuf = np.empty(HEIGHT * WIDTH)
+
+    # ---- per scene -------------------------------------------------------------
+    def _prepare(self, scene: SceneDesc):
+        objs = scene.objects
+        meshes = [object_mesh(o, self.sides) for o in objs]
+        order = sorted((i for i, o in enumerate(objs) if o.kind in AOI_KINDS),
+                       key=lambda i: (AOI_KINDS.index(objs[i].kind), objs[i].index))
+        self.aoi_objects = np.array(order, int)
+        self.names = tuple(aoi_name(objs[i].kind, objs[i].index) for i in order)
+        self.object_names = tuple(objs[i].name for i in order)
+        self.kinds = tuple(int(objs[i].kind) for i in order)
+        self.indices = tuple(int(objs[i].index) for i in order)
+        self._meshes = meshes
+        # stacked vertices and triangles, one contiguous slice per object
+        nv = np.cumsum([0] + [len(m.vertices) for m in meshes])
+        nt = np.cumsum([0] + [len(m.triangles) for m in meshes])
+        self._vloc = np.vstack([m.vertices for m in meshes]) if meshes else np.zeros((0, 3))
+        self._vobj = np.repeat(np.arange(len(meshes)), np.diff(nv))
+        self._tris = (np.vstack([m.triangles + nv[k] for k, m in enumerate(meshes)])
+                      if meshes else np.zeros((0, 3), int))
+        self._tslice = [(int(nt[k]), int(nt[k + 1])) for k in range(len(meshes))]
+        self._tstart = nt[:-1]
+        self._vstart = nv[:-1]
+        self._vslice = [(int(nv[k]), int(nv[k + 1])) for k in range(len(meshes))]
+        self._tobj = np.repeat(np.arange(len(meshes)), np.diff(nt))
+        self._tidx = np.arange(len(self._tobj))
+        # object-frame face normals and offsets of every triangle (for back-face culling)
+        ta = self._vloc[self._tris[:, 0]]
+        self._tn = np.cross(self._vloc[self._tris[:, 1]] - ta, self._vloc[self._tris[:, 2]] - ta)
+        self._td = np.einsum("ij,ij->i", self._tn, ta)
+        # face planes of the convex bodies, zero-padded to a common count (never bind)
+        pmax = max([len(m.plane_offsets) for m in meshes if m.convex] + [1])
+        self._pn = np.zeros((len(meshes), pmax, 3))
+        self._po = np.zeros((len(meshes), pmax))
+        for k, m in enumerate(meshes):
+            if m.convex:
+                self._pn[k, :len(m.plane_offsets)] = m.plane_normals
+                self._po[k, :len(m.plane_offsets)] = m.plane_offsets
+        # rasterised: AoI objects on the screen, and place targets even when not drawn
+        self._raster = [k for k, o in enumerate(objs) if o.kind in AOI_KINDS
+                        and (o.visible or o.kind == KIND_PLACE_TARGET)]
+        self._raster_mesh = [k for k in self._raster if not meshes[k].convex]
+        self._static = [k for k, o in enumerate(objs) if o.kind == KIND_STATIC and o.visible]
+        self._static_convex = [k for k in self._static if meshes[k].convex]
+        self._static_mesh = [k for k in self._static if not meshes[k].convex]
+        self._writes_depth = np.array([o.visible for o in objs], bool)
+        self._key = scene.geometry_key
+
+    # ---- per sample ------------------------------------------------------------
+    def analyze(self, gaze_dir, scene: SceneDesc) -> AoiResult:
+        """AoI likelihoods of one gaze direction (viewer frame, any length > 0)."""
+        x, y, z = (float(c) for c in np.asarray(gaze_dir, float).reshape(3))
+        n = math.sqrt(x * x + y * y + z * z)
+        if not math.isfinite(n) or n < 1e-9:
+            raise AoiInputError("gaze direction %s is not a finite non-zero vector" % [x, y, z])
+        if scene.geometry_key != self._key:
+            self._prepare(scene)
+        az, el = math.atan2(y, x), math.atan2(z, math.hypot(x, y))
+        n_obj = len(scene.objects)
+        lik_o = np.zeros(n_obj)
+        frac_o = np.zeros(n_obj)
+        px = self._visible_pixels(scene) if self._raster else None
+        if px is not None:
+            rows, cols, oid, vis, hit, in_view = px
+            gaz, gel = gaussian_profiles(np.degrees(az), np.degrees(el), self.sigma_deg)
+            sr = self._grid.row_sr[rows]
+            area = np.bincount(oid, sr * vis, n_obj)
+            num = np.bincount(oid, sr * vis * gel[rows] * gaz[cols], n_obj)
+            own = np.bincount(oid, sr * hit, n_obj)
+            ok = area > 0
+            lik_o[ok] = num[ok] / area[ok]
+            frac_o[ok] = area[ok] / own[ok] * in_view[ok]
+        k = self.aoi_objects
+        return AoiResult(self.names, self.object_names, self.kinds, self.indices,
+                         np.clip(lik_o[k], 0.0, 1.0), np.clip(frac_o[k], 0.0, 1.0), az, el)
+
+    def _visible_pixels(self, scene):
+        """Heatmap pixels of the AoI objects: (rows, cols, object, visible, hit, in_view) or None."""
+        tris, starts = self._tris, self._tstart
+        # every vertex into the viewer frame in one batch: R = Rv^T Ro, t = Rv^T (po - pv)
+        rv = scene.viewer_rotation
+        rot = rv.T @ scene.rotations
+        trans = (scene.positions - scene.viewer_position) @ rv
+        v = np.einsum("nij,nj->ni", rot[self._vobj], self._vloc) + trans[self._vobj]
+        # back-face culling in each object's own frame: the eye sees the outer side of a face
+        eye_local = -np.einsum("nji,nj->ni", rot, trans)
+        facing = (self._tn @ eye_local.T)[self._tidx, self._tobj] > self._td
+        front = v[:, 0] >= NEAR_M
+        pfix = _project_fixed(v)               # behind-eye vertices are meaningless here, clipped below
+        tri_front = front[tris[:, 0]] & front[tris[:, 1]] & front[tris[:, 2]]
+        draw = facing & tri_front
+        vdraw = np.zeros(len(v), bool)         # vertices of a drawn triangle
+        vdraw[tris[draw].ravel()] = True
+        straddle = np.logical_or.reduceat(facing & ~tri_front, starts)
+        in_grid = front & (pfix[:, 0] >= _LO) & (pfix[:, 0] <= _HI_X) & (pfix[:, 1] >= _LO) & (pfix[:, 1] <= _HI_Y)
+        all_in = np.logical_and.reduceat(~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]]), starts)
+
+        buf = self._mask
+        rs, cs, ks, r0s, c0s, lens = [], [], [], [], [], []
+        for k in self._raster:
+            s, e = self._tslice[k]
+            convex = self._meshes[k].convex
+            if convex:                         # silhouette = hull of the facing vertices
+                vs, ve = self._vslice[k]
+                pts = pfix[vs:ve][vdraw[vs:ve]]
+            else:
+                polys = pfix[tris[s:e][draw[s:e]]]
+                pts = polys.reshape(-1, 2)
+            extra = self._clipped(v, tris[s:e][facing[s:e] & ~tri_front[s:e]]) if straddle[k] else []
+            if extra:
+                pts = np.vstack([pts] + extra)
+            if len(pts) < 3:
+                continue                       # nothing of it faces the viewer in front of the eye
+            hull = cv2.convexHull(pts)
+            x, y, bw, bh = cv2.boundingRect(hull)
+            c0, r0 = max(x >> _SHIFT, 0), max(y >> _SHIFT, 0)
+            c1, r1 = min(((x + bw) >> _SHIFT) + 2, WIDTH), min(((y + bh) >> _SHIFT) + 2, HEIGHT)
+            if c0 >= c1 or r0 >= r1:
+                continue                       # off the heatmap
+            if convex:
+                # the facing faces of a convex body tile its silhouette, a convex polygon:
+                # one hull instead of one polygon per triangle (same pixels, 10x cheaper)
+                cv2.fillConvexPoly(buf, hull, 1, cv2.LINE_8, _SHIFT)
+            else:                              # possibly overlapping faces: one by one
+                for p in list(polys) + extra:
+                    cv2.fillConvexPoly(buf, p, 1, cv2.LINE_8, _SHIFT)
+            r, c = np.nonzero(buf[r0:r1, c0:c1])
+            buf[r0:r1, c0:c1] = 0
+            rs.append(r)
+            cs.append(c)
+            ks.append(k)
+            r0s.append(r0)
+            c0s.append(c0)
+            lens.append(len(r))
+        if not ks:
+            return None
+        oid = np.repeat(ks, lens)
+        rows = np.concatenate(rs) + np.repeat(r0s, lens)
+        cols = np.concatenate(cs) + np.repeat(c0s, lens)
+        flat = rows * WIDTH + cols
+        hit = np.ones(len(flat), bool)
+        vis = hit.copy()
+
+        # Depth is needed only where something may hide a pixel: where two AoI rasters
+        # overlap, and for objects not cleared of the static scenery. An object is cleared
+        # of a convex static body when all its vertices lie on the eye's side of one of
+        # the body's face planes (the table top for everything standing on the table).
+        nv = np.einsum("oij,opj->opi", rot, self._pn)
+        off = self._po + np.einsum("opi,oi->op", nv, trans)
+        need = np.bincount(flat, minlength=HEIGHT * WIDTH)[flat] >= 2
+        if self._static:
+            cleared = np.zeros(len(scene.objects), bool)
+            if not self._static_mesh:
+                cleared[:] = True
+                for k in self._static_convex:
+                    outer = off[k] < 0         # planes with the eye on their outer side
+                    side = v @ nv[k][outer].T >= off[k][outer] - 1e-9
+                    cleared &= np.logical_and.reduceat(side, self._vstart, axis=0).any(1)
+            need |= ~cleared[oid]
+        self._n_depth = int(need.sum())
+        idx = np.flatnonzero(need)
+        if len(idx):
+            rays = self._dirs[flat[idx]]
+            o = oid[idx]
+            depth = _slab(rays, nv[o], off[o])
+            for k in self._raster_mesh:
+                sel = o == k
+                if sel.any():
+                    s, e = self._tslice[k]
+                    t = tris[s:e][facing[s:e]]
+                    depth[sel] = _moeller_trumbore(rays[sel], v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+            h = np.isfinite(depth)             # a rasterised pixel the ray misses is not the object's
+            vs = h.copy()
+            for k in self._static_convex:
+                vs &= depth < _slab(rays, nv[k], off[k])
+            for k in self._static_mesh:
+                s, e = self._tslice[k]
+                t = tris[s:e][facing[s:e]]
+                vs &= depth < _moeller_trumbore(rays, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+            # AoI objects among themselves: a depth buffer written by the visible ones
+            zbuf = self._zbuf
+            zbuf.fill(np.inf)
+            w = vs & self._writes_depth[o]
+            np.minimum.at(zbuf, flat[idx][w], depth[w])
+            vs &= depth <= zbuf[flat[idx]]
+            hit[idx] = h
+            vis[idx] = vs
+        in_view = np.ones(len(scene.objects))
+        for k in np.flatnonzero(~all_in):
+            in_view[k] = self._in_view(k, facing, v, self._grid.row_sr[rows[oid == k]] @ hit[oid == k])
+        return rows, cols, oid, vis, hit, in_view
+
+    def _clipped(self, v, tris):
+        """Triangles straddling the eye plane, clipped to x >= NEAR_M and projected (fixed point)."""
+        out = []
+        for t in tris:
+            p = _clip_polygon_near(v[t])
+            if len(p) >= 3:
+                out.append(_project_fixed(p))
+        return out
+
+    def _in_view(self, k, facing, v, own_sr):
+        """Fraction of object k's facing solid angle that falls on the heatmap."""
+        s, e = self._tslice[k]
+        tr = self._tris[s:e][facing[s:e]]
+        if len(tr) == 0:
+            return 0.0
+        total = _solid_angle(v[tr[:, 0]], v[tr[:, 1]], v[tr[:, 2]]).sum()
+        return min(1.0, own_sr / total) if total > 0 else 0.0
+
+
+def compute_aoi(gaze_dir, scene: SceneDesc, sigma_deg=DEFAULT_SIGMA_DEG, sides=DEFAULT_SIDES) -> AoiResult:
+    """One-shot convenience (builds the geometry every call): AoI likelihoods of a gaze direction."""
+    return AoiAnalyzer(sigma_deg, sides).analyze(gaze_dir, scene)

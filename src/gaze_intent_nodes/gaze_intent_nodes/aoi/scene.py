@@ -1,0 +1,160 @@
+"""The scene as the AoI analysis sees it: objects with a role, a shape and a pose.
+
+ROS-free mirror of `gaze_intent_msgs/SceneObject` and `SceneState` (the numeric
+KIND_* / SHAPE_* values are the message's). The eye-tracker node fills it from
+`/world/scene` (`nodes.eye_tracker.objects_from_scene_msg`) and the fast data
+generator fills it the same way from the world core, so both run the identical
+analysis. Poses are world frame (REP-103: metres, quaternions x y z w).
+
+Input is validated here, once per scene, with errors that name the object: the
+per-sample path (`analysis.AoiAnalyzer.analyze`) trusts a constructed SceneDesc.
+"""
+from dataclasses import dataclass
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+KIND_PICKABLE = 0       # AoIs a_0..a_{n-1}
+KIND_PLACE_TARGET = 1   # AoIs b_0..b_{m-1}
+KIND_EFFECTOR = 2       # AoI R
+KIND_STATIC = 3         # occludes, no AoI
+KIND_NAMES = {KIND_PICKABLE: "pickable", KIND_PLACE_TARGET: "place_target",
+              KIND_EFFECTOR: "effector", KIND_STATIC: "static"}
+AOI_KINDS = (KIND_PICKABLE, KIND_PLACE_TARGET, KIND_EFFECTOR)  # also the AoI order
+
+SHAPE_CYLINDER = 0      # dimensions = [radius_x, radius_y, height], axis local z, origin at the centre
+SHAPE_BOX = 1           # dimensions = [size_x, size_y, size_z], origin at the centre
+SHAPE_DISK = 2          # a flat cylinder: [radius_x, radius_y, thickness]
+SHAPE_MESH = 3          # mesh_vertices (N,3) / mesh_triangles (K,3), CCW seen from outside
+SHAPE_NAMES = {SHAPE_CYLINDER: "cylinder", SHAPE_BOX: "box", SHAPE_DISK: "disk", SHAPE_MESH: "mesh"}
+
+
+class AoiInputError(ValueError):
+    """The scene or gaze given to the AoI analysis is unusable; the text says which input and why."""
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectDesc:
+    name: str
+    kind: int
+    index: int
+    shape: int
+    dimensions: Tuple[float, float, float]
+    position: Tuple[float, float, float]
+    quat: Tuple[float, float, float, float]
+    visible: bool = True
+    mesh_vertices: Optional[np.ndarray] = None   # (N, 3) object frame, SHAPE_MESH only
+    mesh_triangles: Optional[np.ndarray] = None  # (K, 3) vertex indices, SHAPE_MESH only
+
+    def geometry_key(self):
+        """Everything except the pose: equal keys let the analysis reuse the prepared mesh."""
+        mesh = None
+        if self.shape == SHAPE_MESH:
+            mesh = (np.asarray(self.mesh_vertices, float).tobytes(),
+                    np.asarray(self.mesh_triangles, np.int64).tobytes())
+        return (self.name, int(self.kind), int(self.index), int(self.shape),
+                tuple(float(d) for d in self.dimensions), bool(self.visible), mesh)
+
+
+def aoi_name(kind, index):
+    """The paper's AoI names: a_i, b_j, R (§3.3)."""
+    if kind == KIND_PICKABLE:
+        return "a%d" % index
+    if kind == KIND_PLACE_TARGET:
+        return "b%d" % index
+    return "R" if index == 0 else "R%d" % index
+
+
+def _check_object(o):
+    where = "scene object '%s'" % o.name
+    if o.kind not in KIND_NAMES:
+        raise AoiInputError("%s: unknown kind %r (known: %s)" % (where, o.kind, KIND_NAMES))
+    if o.shape not in SHAPE_NAMES:
+        raise AoiInputError("%s: unknown shape %r (known: %s)" % (where, o.shape, SHAPE_NAMES))
+    pos = np.asarray(o.position, float)
+    q = np.asarray(o.quat, float)
+    if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+        raise AoiInputError("%s: position %s is not a finite 3-vector" % (where, pos.tolist()))
+    if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+        raise AoiInputError("%s: orientation %s is not a finite non-zero quaternion" % (where, q.tolist()))
+    if o.shape != SHAPE_MESH:
+        d = np.asarray(o.dimensions, float)
+        if d.shape != (3,) or not np.all(np.isfinite(d)) or np.any(d <= 0):
+            raise AoiInputError("%s: %s dimensions %s must be three finite values > 0"
+                                % (where, SHAPE_NAMES[o.shape], d.tolist()))
+
+
+class SceneDesc:
+    """Viewer pose + objects, with the poses stacked for the per-sample path.
+
+    `viewer_position`/`viewer_quat`: the viewer frame in the world (it looks along +x,
+    +z up; docs/CONVENTIONS.md). Raises AoiInputError on unknown kinds/shapes, bad
+    dimensions or poses, duplicate names or two objects claiming the same AoI.
+    """
+
+    def __init__(self, viewer_position, viewer_quat, objects: Sequence[ObjectDesc]):
+        self.viewer_position = np.asarray(viewer_position, float).reshape(3)
+        self.viewer_quat = np.asarray(viewer_quat, float).reshape(4)
+        if not (np.all(np.isfinite(self.viewer_position)) and np.all(np.isfinite(self.viewer_quat))
+                and np.linalg.norm(self.viewer_quat) > 1e-9):
+            raise AoiInputError("viewer pose %s %s is not finite" % (self.viewer_position.tolist(),
+                                                                   self.viewer_quat.tolist()))
+        self.objects = tuple(objects)
+        names, aois = set(), set()
+        for o in self.objects:
+            _check_object(o)
+            if o.name in names:
+                raise AoiInputError("scene object name '%s' is used twice" % o.name)
+            names.add(o.name)
+            if o.kind in AOI_KINDS:
+                key = (o.kind, int(o.index))
+                if key in aois:
+                    raise AoiInputError("scene object '%s': a second %s with index %d (AoI %s)"
+                                        % (o.name, KIND_NAMES[o.kind], o.index, aoi_name(*key)))
+                aois.add(key)
+        self.positions = np.array([o.position for o in self.objects], float).reshape(-1, 3)
+        self.quats = np.array([o.quat for o in self.objects], float).reshape(-1, 4)
+        # rotations once per scene: the per-sample path only composes them with the viewer's
+        self.geometry_key = tuple(o.geometry_key() for o in self.objects)
+        self.viewer_rotation = quats_to_matrices(self.viewer_quat[None])[0]
+        self.rotations = quats_to_matrices(self.quats)
+
+    def has_effector(self):
+        return any(o.kind == KIND_EFFECTOR for o in self.objects)
+
+    def with_effector_pose(self, position, quat):
+        """A copy whose effector(s) take this pose (the fresher /world/gripper/pose)."""
+        position = np.asarray(position, float).reshape(3)
+        quat = np.asarray(quat, float).reshape(4)
+        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(quat)) and np.linalg.norm(quat) > 1e-9):
+            raise AoiInputError("gripper pose %s %s is not finite" % (position.tolist(), quat.tolist()))
+        new = object.__new__(SceneDesc)
+        new.__dict__.update(self.__dict__)
+        new.positions = self.positions.copy()
+        new.quats = self.quats.copy()
+        new.rotations = self.rotations.copy()
+        rot = quats_to_matrices(quat[None])[0]
+        for i, o in enumerate(self.objects):
+            if o.kind == KIND_EFFECTOR:
+                new.positions[i] = position
+                new.quats[i] = quat
+                new.rotations[i] = rot
+        return new
+
+
+def quats_to_matrices(q):
+    """Rotation matrices (n,3,3) of quaternions (n,4) x y z w (normalised here)."""
+    q = np.asarray(q, float).reshape(-1, 4)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    x, y, z, w = q.T
+    r = np.empty((len(q), 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    r[:, 0, 1] = 2 * (x * y - z * w)
+    r[:, 0, 2] = 2 * (x * z + y * w)
+    r[:, 1, 0] = 2 * (x * y + z * w)
+    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    r[:, 1, 2] = 2 * (y * z - x * w)
+    r[:, 2, 0] = 2 * (x * z - y * w)
+    r[:, 2, 1] = 2 * (y * z + x * w)
+    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return r
