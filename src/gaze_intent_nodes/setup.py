@@ -18,6 +18,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "eye_tracker = gaze_intent_nodes.nodes.eye_tracker:main",
             "arbitration = gaze_intent_nodes.nodes.arbitration:main",
             "bag_recorder = gaze_intent_nodes.nodes.bag_recorder:main",
             "bag_player = gaze_intent_nodes.nodes.bag_player:main",

@@ -50,7 +50,7 @@ import numpy as np
 from scipy.special import erf
 
 from .mesh import DEFAULT_SIDES, object_mesh
-from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, AoiInputError, SceneDesc, aoi_name
+from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, AoiInputError, SceneDesc
 
 WIDTH, HEIGHT = 180, 90          # px at RES_DEG: the paper's 180 x 90 hemispherical heatmap
 RES_DEG = 1.0
@@ -226,13 +226,9 @@ class AoiAnalyzer:
     def _prepare(self, scene: SceneDesc):
         objs = scene.objects
         meshes = [object_mesh(o, self.sides) for o in objs]
-        order = sorted((i for i, o in enumerate(objs) if o.kind in AOI_KINDS),
-                       key=lambda i: (AOI_KINDS.index(objs[i].kind), objs[i].index))
-        self.aoi_objects = np.array(order, int)
-        self.names = tuple(aoi_name(objs[i].kind, objs[i].index) for i in order)
-        self.object_names = tuple(objs[i].name for i in order)
-        self.kinds = tuple(int(objs[i].kind) for i in order)
-        self.indices = tuple(int(objs[i].index) for i in order)
+        self.aoi_objects = np.array(scene.aoi_order, int)
+        self.names, self.object_names = scene.aoi_names, scene.aoi_object_names
+        self.kinds, self.indices = scene.aoi_kinds, scene.aoi_indices
         self._meshes = meshes
         # stacked vertices and triangles, one contiguous slice per object
         nv = np.cumsum([0] + [len(m.vertices) for m in meshes])

@@ -65,6 +65,16 @@ def aoi_name(kind, index):
     return "R" if index == 0 else "R%d" % index
 
 
+def aoi_layout(objects):
+    """AoI order of a scene: object positions sorted a_0..a_{n-1}, b_0..b_{m-1}, R, and
+    their (names, object_names, kinds, indices) (paper §3.3, eq. 1)."""
+    order = sorted((i for i, o in enumerate(objects) if o.kind in AOI_KINDS),
+                   key=lambda i: (AOI_KINDS.index(objects[i].kind), objects[i].index))
+    return (order, tuple(aoi_name(objects[i].kind, objects[i].index) for i in order),
+            tuple(objects[i].name for i in order), tuple(int(objects[i].kind) for i in order),
+            tuple(int(objects[i].index) for i in order))
+
+
 def _check_object(o):
     where = "scene object '%s'" % o.name
     if o.kind not in KIND_NAMES:
@@ -116,6 +126,8 @@ class SceneDesc:
         self.quats = np.array([o.quat for o in self.objects], float).reshape(-1, 4)
         # rotations once per scene: the per-sample path only composes them with the viewer's
         self.geometry_key = tuple(o.geometry_key() for o in self.objects)
+        self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds, self.aoi_indices = \
+            aoi_layout(self.objects)
         self.viewer_rotation = quats_to_matrices(self.viewer_quat[None])[0]
         self.rotations = quats_to_matrices(self.quats)
 

@@ -1,0 +1,191 @@
+"""eye_tracker: the eye-tracker device node, with the paper's AoI analysis (§3.3).
+
+Subscribes /operator/eye (OperatorEye, STREAM), /world/scene (SceneState, LATCHED),
+/world/gripper/pose (PoseStamped, STREAM; fresher than the scene's effector pose).
+On a timer at `rate_hz` of the node clock (sim time) it takes one sample from the
+gaze source, publishes /gaze/sample (GazeSample) and /gaze/aoi (AoiLikelihoods),
+both stamped with the sample's capture time and STREAM QoS (recorded and scored:
+reliable, no drops on loopback at 100 Hz). A sample that is not valid (blink, low
+confidence, lost, bad input, no scene yet) is published as valid = false with a
+status and zero likelihoods, never as zeros that look valid; what is wrong is
+logged as a throttled warning. Message construction is in module-level functions
+so the fast generator builds the same messages without a Node.
+
+Gaze sources (`source`): "sim" reads the operator model through aoi.device's
+tracker model; a Pupil Capture source only needs a class with `step(t)` in SOURCES.
+"""
+import math
+import time
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+
+from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, OperatorEye, SceneState
+
+from .. import qos
+from ..aoi import device
+from ..aoi.analysis import DEFAULT_SIGMA_DEG, AoiAnalyzer
+from ..aoi.scene import AoiInputError, ObjectDesc, SceneDesc
+from .common import run_node, sec_to_stamp
+from .params import Param, declare_validated, in_range, non_negative, one_of, positive
+
+# GazeSample and AoiLikelihoods number INVALID_INPUT differently (4 vs 5)
+AOI_STATUS = {device.STATUS_VALID: AoiLikelihoods.STATUS_VALID, device.STATUS_BLINK: AoiLikelihoods.STATUS_BLINK,
+              device.STATUS_LOW_CONFIDENCE: AoiLikelihoods.STATUS_LOW_CONFIDENCE,
+              device.STATUS_LOST: AoiLikelihoods.STATUS_LOST,
+              device.STATUS_INVALID_INPUT: AoiLikelihoods.STATUS_INVALID_INPUT}
+
+
+def _pose(p):
+    return (p.position.x, p.position.y, p.position.z), (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+
+
+def objects_from_scene_msg(msg: SceneState) -> SceneDesc:
+    """SceneState -> SceneDesc (raises AoiInputError naming the bad object)."""
+    objs = []
+    for o in msg.objects:
+        pos, quat = _pose(o.pose)
+        objs.append(ObjectDesc(o.name, int(o.kind), int(o.index), int(o.shape), tuple(o.dimensions), pos, quat,
+                               bool(o.visible), np.asarray(o.mesh_vertices, float), np.asarray(o.mesh_triangles)))
+    vp, vq = _pose(msg.viewer_pose)
+    return SceneDesc(vp, vq, objs)
+
+
+def gaze_sample_to_msg(s: device.GazeSampleData, frame_id="viewer") -> GazeSample:
+    m = GazeSample()
+    m.header.stamp = sec_to_stamp(s.t)
+    m.header.frame_id = frame_id
+    m.direction.x, m.direction.y, m.direction.z = s.direction
+    m.azimuth, m.elevation, m.confidence = s.azimuth, s.elevation, s.confidence
+    m.valid, m.status = s.valid, s.status
+    return m
+
+
+def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID, sigma_deg=DEFAULT_SIGMA_DEG,
+               frame_id="viewer") -> AoiLikelihoods:
+    """AoiLikelihoods of one sample; without a result: invalid, zeros, the scene's AoI names if known."""
+    m = AoiLikelihoods()
+    m.header.stamp = sec_to_stamp(t)
+    m.header.frame_id = frame_id
+    m.sigma_deg = float(sigma_deg)
+    if scene is not None:
+        m.names, m.object_names = list(scene.aoi_names), list(scene.aoi_object_names)
+        m.kinds, m.indices = list(scene.aoi_kinds), list(scene.aoi_indices)
+    n = len(m.names)
+    ok = result is not None and status == AoiLikelihoods.STATUS_VALID
+    m.likelihoods = [float(x) for x in result.likelihoods] if ok else [0.0] * n
+    m.visible_fraction = [float(x) for x in result.visible_fraction] if ok else [0.0] * n
+    m.valid = ok
+    m.status = status if (ok or status != AoiLikelihoods.STATUS_VALID) else AoiLikelihoods.STATUS_INVALID_INPUT
+    return m
+
+
+class SimEyeSource:
+    """Gaze from the operator model (/operator/eye) through the simulated tracker."""
+
+    def __init__(self, node, cfg, seed):
+        self.model = device.EyeTrackerModel(cfg, seed)
+        self.eye = None
+        node.create_subscription(OperatorEye, "/operator/eye", self._on_eye, qos.STREAM)
+
+    def _on_eye(self, m):
+        t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+        self.eye = device.EyeInput(t, (m.direction.x, m.direction.y, m.direction.z), m.eyes_open)
+
+    def step(self, t):
+        return self.model.step(t, self.eye)
+
+
+SOURCES = {"sim": SimEyeSource}
+_CFG = device.EyeTrackerConfig()
+PARAMS = [
+    Param("source", "sim", "gaze source: " + ", ".join(SOURCES), one_of(*SOURCES), read_only=True),
+    Param("rate_hz", _CFG.rate_hz, "tracker sampling rate (Pupil Core in the paper: 100 Hz)", positive, True),
+    Param("sigma_deg", DEFAULT_SIGMA_DEG, "gaze density sigma of the AoI analysis (paper §3.3: 2 deg)", positive, True),
+    Param("accuracy_deg", _CFG.accuracy_deg, "calibration offset (Pupil Core: 0.6 deg)", non_negative, True),
+    Param("drift_deg", _CFG.drift_deg, "RMS of the slow drift on top of the offset", non_negative, True),
+    Param("drift_tau_s", _CFG.drift_tau_s, "time constant of the drift", positive, True),
+    Param("precision_deg", _CFG.precision_deg, "RMS sample-to-sample noise (0.08 deg, seed 001)", non_negative, True),
+    Param("min_confidence", _CFG.min_confidence, "below: STATUS_LOW_CONFIDENCE", in_range(0.0, 1.0), True),
+    Param("dropout_rate_hz", _CFG.dropout_rate_hz, "tracking losses per second", non_negative, True),
+    Param("dropout_mean_s", _CFG.dropout_mean_s, "mean duration of a tracking loss", positive, True),
+    Param("latency_s", _CFG.latency_s, "delivery delay after capture", non_negative, True),
+    Param("eye_timeout_s", _CFG.eye_timeout_s, "older eye input counts as lost", positive, True),
+    Param("seed", 0, "random seed of the device model", non_negative, True),
+    Param("cylinder_sides", 16, "prism sides of cylinder and disk meshes", in_range(3, 256), True),
+    Param("warn_period_s", 2.0, "throttle period of input warnings (wall time)", positive, True),
+]
+
+
+class EyeTracker(Node):
+    def __init__(self, **kwargs):
+        super().__init__("eye_tracker", **kwargs)
+        p = declare_validated(self, PARAMS)
+        cfg = device.EyeTrackerConfig(**{k: float(p[k]) for k in (
+            "rate_hz", "accuracy_deg", "drift_deg", "drift_tau_s", "precision_deg", "min_confidence",
+            "dropout_rate_hz", "dropout_mean_s", "latency_s", "eye_timeout_s")})
+        self.sigma = float(p["sigma_deg"])
+        self.warn_period = float(p["warn_period_s"])
+        self.analyzer = AoiAnalyzer(self.sigma, int(p["cylinder_sides"]))
+        self.source = SOURCES[p["source"]](self, cfg, int(p["seed"]))
+        self.scene, self.scene_error, self.gripper = None, None, None
+        self._warned = {}
+        self.pub_sample = self.create_publisher(GazeSample, "/gaze/sample", qos.STREAM)
+        self.pub_aoi = self.create_publisher(AoiLikelihoods, "/gaze/aoi", qos.STREAM)
+        self.create_subscription(SceneState, "/world/scene", self._on_scene, qos.LATCHED)
+        self.create_subscription(PoseStamped, "/world/gripper/pose", self._on_gripper, qos.STREAM)
+        self.create_timer(1.0 / cfg.rate_hz, self._tick)
+
+    def _warn(self, key, text):
+        now = time.monotonic()
+        if now - self._warned.get(key, -math.inf) >= self.warn_period:
+            self._warned[key] = now
+            self.get_logger().warning(text)
+
+    def _on_scene(self, m):
+        try:
+            self.scene, self.scene_error = objects_from_scene_msg(m), None
+        except AoiInputError as exc:
+            self.scene, self.scene_error = None, "/world/scene unusable: %s" % exc
+
+    def _on_gripper(self, m):
+        self.gripper = _pose(m.pose)
+
+    def _tick(self):
+        t = self.get_clock().now().nanoseconds * 1e-9
+        for s in self.source.step(t):
+            self.pub_sample.publish(gaze_sample_to_msg(s))
+            self.pub_aoi.publish(self._analyze(s))
+
+    def _analyze(self, s):
+        scene = self.scene
+        if not s.valid:
+            if s.status == device.STATUS_INVALID_INPUT:
+                self._warn("eye", "/operator/eye gives a non-finite or zero gaze direction")
+            return aoi_to_msg(s.t, scene, status=AOI_STATUS[s.status], sigma_deg=self.sigma)
+        if scene is None:
+            self._warn("scene", self.scene_error or "no /world/scene received yet")
+            status = AoiLikelihoods.STATUS_INVALID_INPUT if self.scene_error else AoiLikelihoods.STATUS_NO_SCENE
+            return aoi_to_msg(s.t, None, status=status, sigma_deg=self.sigma)
+        if scene.has_effector() and self.gripper is None:
+            self._warn("gripper", "no /world/gripper/pose received yet: no gripper AoI")
+            return aoi_to_msg(s.t, scene, status=AoiLikelihoods.STATUS_NO_SCENE, sigma_deg=self.sigma)
+        try:
+            if scene.has_effector():
+                scene = scene.with_effector_pose(*self.gripper)
+            result = self.analyzer.analyze(s.direction, scene)
+            if not (np.all(np.isfinite(result.likelihoods)) and np.all(np.isfinite(result.visible_fraction))):
+                raise AoiInputError("non-finite likelihoods (scene poses?)")
+        except AoiInputError as exc:
+            self._warn("aoi", "AoI analysis refused its input: %s" % exc)
+            return aoi_to_msg(s.t, scene, status=AoiLikelihoods.STATUS_INVALID_INPUT, sigma_deg=self.sigma)
+        return aoi_to_msg(s.t, scene, result, sigma_deg=self.sigma)
+
+
+def main(args=None):
+    return run_node(EyeTracker, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
