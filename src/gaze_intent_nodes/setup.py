@@ -22,6 +22,7 @@ setup(
             "arbitration = gaze_intent_nodes.nodes.arbitration:main",
             "bag_recorder = gaze_intent_nodes.nodes.bag_recorder:main",
             "bag_player = gaze_intent_nodes.nodes.bag_player:main",
+            "intent_estimator = gaze_intent_nodes.nodes.intent_estimator:main",
         ],
     },
 )
