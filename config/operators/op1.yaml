@@ -3,7 +3,8 @@
 # Tuned with: python -m teleop_sim_node.operator.calibration (see its docstring).
 name: op1
 style: target_oriented
-description: target-oriented, skilled and steady; keeps the gaze on the goal with few monitoring glances
+description: target-oriented, skilled and steady; keeps the gaze on the goal, monitors
+  the gripper now and then
 gaze:
   fixation_mean_s: 0.32
   fixation_shape: 5.0
@@ -12,14 +13,14 @@ gaze:
   planning_glance_mean_s: 0.38
   cue_latency_mean_s: 0.24
   cue_latency_sd_s: 0.05
-  reach_monitor_prob: 0.45
+  reach_monitor_prob: 0.55
   reach_shift_prob: 0.45
   follower_target_prob: 0.3
   distractor_glance_prob: 1.2
   distractor_distance_m: 0.15
   final_approach_dist_m: 0.12
   grasp_check_extra_s: 0.35
-  place_monitor_prob: 0.35
+  place_monitor_prob: 0.5
   place_distractor_prob: 0.03
   rest_scan_radius_m: 0.3
   saccade_slope_s_per_deg: 0.0022
@@ -45,8 +46,8 @@ hand:
   duration_sd_frac: 0.12
   endpoint_sd_frac: 0.03
   path_curvature_frac: 0.05
-  approach_back_m: 0.12
-  approach_up_m: 0.04
+  approach_back_m: 0.08
+  approach_up_m: 0.1
   grasp_depth_m: 0.06
   correction_threshold_m: 0.012
   correction_gain: 0.85
@@ -71,8 +72,8 @@ hand:
   orientation_sway_rad: 0.01
 perception:
   localisation_sd_deg: 0.6
-  depth_gain: 2.0
+  depth_gain: 1.2
   depth_bias_frac: -0.02
-  relative_sd_deg: 0.3
+  relative_sd_deg: 0.25
   eccentricity_gain: 0.3
   occlusion_gain: 1.6

@@ -42,8 +42,8 @@ MOVEMENT_SMOOTH_PURSUIT = 3
 CROSS = "fixation_cross"   # pseudo-object: the screen centre
 SCENE = "scene"            # pseudo-object: a free-viewing point on the table
 GRIPPER = "gripper"        # the effector (name resolved from the scene)
-GRIPPER_CENTRE = np.array([0.0, 0.0, 0.06])   # TCP frame; palm at 0.11, wrist 0.16 (world/sim.py)
-GRIPPER_HALF_SIZE = (0.05, 0.06)               # horizontal, vertical half-size of the fingers + palm
+GRIPPER_CENTRE = np.array([0.0, 0.0, 0.12])   # TCP frame: the palm (0.11) and wrist (0.16) above the fingers (world/sim.py)
+GRIPPER_HALF_SIZE = (0.05, 0.03)               # horizontal, vertical half-size of palm + wrist
 
 
 class Eyes:
@@ -264,6 +264,7 @@ class Eyes:
         self.prev_ref = ref.copy()
 
     def _start_saccade(self, t, percept, task, ctx):
+        cur = self.direction(t, percept)[0]      # before free_point may move to the next scene point
         if self.corrective:
             name, glance = self.target, self.glance
             gain, aim_anchor = 1.0, self.aim_anchor
@@ -281,7 +282,6 @@ class Eyes:
             gain = self.rng.normal(self.g.saccade_gain, self.g.saccade_gain_sd)
         ref = self._ref(name, percept)
         aim_dir = direction_to(ref + aim_anchor, percept.viewer_position, percept.viewer_quat)
-        cur = self.direction(t, percept)[0]
         amp = angle_deg(cur, aim_dir)
         if amp < 0.3:
             # a refixation within the fovea is not a saccade: just a new fixation on the same spot

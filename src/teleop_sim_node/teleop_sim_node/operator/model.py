@@ -53,7 +53,10 @@ class OperatorModel:
         self.profile = profile
         self.rng = rng
         self.tick_s = float(tick_s)
-        self.eyes = Eyes(profile, rng)
+        # Separate streams: the eyes' draws must not shift the hand's (and vice versa)
+        # when percept timing changes the order of their events.
+        self._eye_rng, self._hand_rng, self._task_rng = rng.spawn(3)
+        self.eyes = Eyes(profile, self._eye_rng)
         self.hand = None
         self.task = None
         self.tasks = []               # every task started, for calibration and tests
@@ -66,13 +69,19 @@ class OperatorModel:
     # ------------------------------------------------------------------------------------
     def update(self, t, percept=None):
         """Advance to time t with the latest percept; return (EyeCommand, HandCommand) or (None, None)."""
+        if self.t_tick is not None and self.percept is not None:
+            # Ticks before t still see the previous percept: a look at the screen at t
+            # cannot inform decisions before t (this keeps the behaviour rate-independent).
+            while self.t_tick + self.tick_s < t - 1e-9:
+                self.t_tick += self.tick_s
+                self._step(self.t_tick)
         if percept is not None:
             self.percept = percept
         if self.percept is None:
             return None, None
         if self.t_tick is None:
             self.t_tick = t
-            self.hand = Hand(self.profile, self.rng, self.percept.rest_position, self.percept.rest_quat)
+            self.hand = Hand(self.profile, self._hand_rng, self.percept.rest_position, self.percept.rest_quat)
             self._step(t)
         while self.t_tick + self.tick_s <= t + 1e-9:
             self.t_tick += self.tick_s
@@ -101,7 +110,7 @@ class OperatorModel:
     def _on_display(self, t, disp):
         if disp != DISPLAY_CUE and self.task is not None:
             if self.task.phase != "after":
-                self._abort(t, "ended")
+                self._abort(t, "placed" if self.task.released_t is not None else "ended")
             if disp != DISPLAY_DONE:
                 self.task = None
         if disp == DISPLAY_FIXATION:
@@ -114,7 +123,7 @@ class OperatorModel:
             h._orient(t, pc.rest_quat, end - t)
             self.rest_check = end + self.profile.hand.correction_dwell_s
             self.eyes.queue([CROSS])
-            self.eyes.interrupt(t, max(0.08, self.rng.normal(self.profile.gaze.cue_latency_mean_s,
+            self.eyes.interrupt(t, max(0.08, self._task_rng.normal(self.profile.gaze.cue_latency_mean_s,
                                                              self.profile.gaze.cue_latency_sd_s)))
 
     def _rest_step(self, t):
@@ -137,7 +146,7 @@ class OperatorModel:
         self.tasks.append(self.task)
         self.last_trial_id = self.percept.trial_id
         hp = self.profile.hand
-        self.hand.onset_delay = max(0.05, self.rng.normal(hp.onset_after_gaze_s, hp.onset_sd_s))
+        self.hand.onset_delay = max(0.05, self._task_rng.normal(hp.onset_after_gaze_s, hp.onset_sd_s))
         self.hand.next_check = math.inf
         self.eyes.start_cue(t, self.task)
 
@@ -182,7 +191,7 @@ class OperatorModel:
                 h.grasp_ref = (float(self._seen_tcp(t)[2]), float(cyl.position[2]))
                 p0 = h.planned_position(t)
                 h.segments = [s for s in h.segments if s.t0 <= t][-1:]
-                dur = hp.lift_duration_s * max(0.3, 1.0 + self.rng.normal(0.0, hp.duration_sd_frac))
+                dur = hp.lift_duration_s * max(0.3, 1.0 + self._task_rng.normal(0.0, hp.duration_sd_frac))
                 h.segments.append(Segment(t, dur, p0, p0 + UP * hp.lift_height_m))
                 h.next_check = t + dur + 0.3
                 task.set_phase(t, "lift")
