@@ -1,0 +1,163 @@
+"""Train the naive and semantic GHMMs from bags (paper §4.1, §4.3, §4.4).
+
+    python -m gaze_intent_nodes.intent.train --bags BAGS --models MODELS \
+        [--config config/training.yaml] [--operators op1,op2] [--restarts 5] [--seed 2021]
+
+Protocol (defaults in config/training.yaml):
+- training data: clean trials (successful, one grasp attempt, no topple/drop)
+  of the training operators in the lined-up configuration, and of those the
+  deterministic `train_fraction` split (`dataset.in_train_split`); the others
+  are test data for `intent.evaluate`, which reads the list of training trials
+  from the model metadata;
+- naive: one 5-state GHMM per intention on the 8-D vectors of that intention's
+  phases (6 models); semantic: one 4-state GHMM for pick on the eq. 2
+  arrangement of the *target* object of every pick phase, one for place on eq. 3
+  (2 models, each with 3x the naive models' data);
+- naive_no_gs, semantic_no_gs: the same without the grasp column (§4.4);
+- each GHMM: `restarts` random initialisations, the best training
+  log-likelihood kept.
+
+Writes MODELS/{naive,semantic,naive_no_gs,semantic_no_gs}.npz (+ .json).
+"""
+import argparse
+import collections
+import os
+import sys
+import time
+
+import numpy as np
+import yaml
+
+from . import engine
+from .dataset import in_train_split, load_trials
+from .models import MODEL_NAMES, IntentModel, git_commit, model_spec, save_model
+
+DEFAULT_CONFIG = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), "config", "training.yaml")
+DEFAULTS = dict(training_operators=["op1", "op2"], train_configuration="lined_up", train_fraction=0.7,
+                n_states={"naive": 5, "semantic": 4}, restarts=5, n_iter=100, tol=0.01, min_covar=1e-3,
+                seed=2021, window_s=0.9, kappa=0.0)
+
+
+def load_config(path=None):
+    cfg = dict(DEFAULTS)
+    path = path or DEFAULT_CONFIG
+    if path and os.path.exists(path):
+        with open(path, encoding="utf-8") as f:
+            cfg.update(yaml.safe_load(f) or {})
+    return cfg
+
+
+def training_trials(trials, cfg):
+    ops = set(cfg["training_operators"])
+    return [t for t in trials if t.clean and t.participant in ops and t.configuration == cfg["train_configuration"]
+            and in_train_split(t, cfg["train_fraction"])]
+
+
+def phase_sequences(model_kind, grasp_state, trials):
+    """{hmm name: [X (T, D)]} training sequences: naive per intention, semantic per action (target arrangement)."""
+    from .features import FeatureBuilder, model_of_intent
+
+    fb = FeatureBuilder(model_kind, grasp_state)
+    out = collections.defaultdict(list)
+    for tr in trials:
+        s = tr.stream
+        fb.check_layout(s.layout)
+        for ph in tr.phases:
+            sl = slice(ph.i0, ph.i1)
+            v = s.valid[sl]
+            if v.sum() < 2:
+                continue
+            # invalid samples are skipped, as in every window (features docstring)
+            X = fb.for_intent(s.likelihoods[sl][v], s.grasp[sl][v], s.layout, ph.label)
+            out[model_of_intent(model_kind, ph.label)].append(X)
+    return out
+
+
+def fit_best(seqs, n_states, cfg, seed):
+    """Baum-Welch from `restarts` random initialisations; the best training log-likelihood wins."""
+    X = np.vstack(seqs)
+    lengths = [len(x) for x in seqs]
+    best, scores = None, []
+    for r in range(int(cfg["restarts"])):
+        h = engine.GaussianHMM(n_components=n_states, covariance_type="diag", n_iter=int(cfg["n_iter"]),
+                               tol=float(cfg["tol"]), random_state=seed + 1000 * r,
+                               min_covar=float(cfg["min_covar"]))
+        h.fit(X, lengths)
+        ll = h.score(X, lengths)
+        scores.append(ll)
+        if best is None or ll > best[0]:
+            best = (ll, h)
+    return best[1], scores
+
+
+def train_model(name, trials, cfg, log=print):
+    kind, gs = model_spec(name)
+    seqs = phase_sequences(kind, gs, trials)
+    expected = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"] if kind == "naive" else ["pick", "place"]
+    missing = [k for k in expected if not seqs.get(k)]
+    if missing:
+        raise ValueError("no training sequences for %s (%s): check --operators and the bags" % (name, ", ".join(missing)))
+    hmms, summary = {}, {}
+    for k, key in enumerate(expected):
+        h, scores = fit_best(seqs[key], cfg["n_states"][kind], cfg, int(cfg["seed"]) + 97 * k)
+        hmms[key] = h
+        summary[key] = {"sequences": len(seqs[key]), "samples": int(sum(len(x) for x in seqs[key])),
+                        "restart_log_likelihoods": [float(s) for s in scores]}
+        log("  %-16s %-8s %3d sequences, %6d samples, best log-likelihood %.1f of %d restarts"
+            % (name, key, len(seqs[key]), summary[key]["samples"], max(scores), len(scores)))
+    meta = {
+        "window_s": float(cfg["window_s"]), "kappa": float(cfg["kappa"]),
+        "n_states": int(cfg["n_states"][kind]),
+        "training": {
+            "operators": sorted(set(cfg["training_operators"])),
+            "configuration": cfg["train_configuration"],
+            "train_fraction": float(cfg["train_fraction"]),
+            "restarts": int(cfg["restarts"]), "seed": int(cfg["seed"]),
+            "trials": sorted(t.key for t in trials),
+            "per_hmm": summary,
+        },
+        "git_commit": git_commit(),
+        "created_unix": time.time(),
+    }
+    return IntentModel(kind, gs, hmms, meta, model_id=name)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--bags", required=True, help="folder of bags (searched recursively)")
+    ap.add_argument("--models", required=True, help="output folder for the model files")
+    ap.add_argument("--config", default=None, help="training config (default config/training.yaml)")
+    ap.add_argument("--operators", default=None, help="comma-separated training operators (default from config)")
+    ap.add_argument("--restarts", type=int, default=None)
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--only", default=None, help="comma-separated subset of %s" % ",".join(MODEL_NAMES))
+    a = ap.parse_args(argv)
+    cfg = load_config(a.config)
+    if a.operators:
+        cfg["training_operators"] = [s for s in a.operators.split(",") if s]
+    if a.restarts is not None:
+        cfg["restarts"] = a.restarts
+    if a.seed is not None:
+        cfg["seed"] = a.seed
+    t0 = time.time()
+    trials = load_trials(a.bags)
+    train = training_trials(trials, cfg)
+    print("bags %s: %d trials, %d clean; training on %d (operators %s, %s, fraction %.2f)"
+          % (a.bags, len(trials), sum(t.clean for t in trials), len(train), ",".join(cfg["training_operators"]),
+             cfg["train_configuration"], cfg["train_fraction"]))
+    if not train:
+        print("error: no training trials (operators in the bags: %s)"
+              % ", ".join(sorted({t.participant for t in trials})), file=sys.stderr)
+        return 2
+    names = a.only.split(",") if a.only else MODEL_NAMES
+    for name in names:
+        model = train_model(name, train, cfg)
+        path = os.path.join(a.models, name + ".npz")
+        save_model(path, model)
+        print("wrote %s" % path)
+    print("trained in %.1f s" % (time.time() - t0))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
