@@ -6,4 +6,5 @@
     use_sim_time: true
     profile: "config/operators/op1.yaml"
     seed: 1
-    rate_hz: 200.0     # /operator/eye and /operator/hand [Hz]; the model behaves the same at >= 50 Hz
+    rate_hz: 100.0     # [Hz] /operator/eye and /operator/hand; the model behaves the same at >= 50 Hz. Sim-time
+                       # timers fire at most once per /clock tick (100 Hz from the world), so more is not possible live

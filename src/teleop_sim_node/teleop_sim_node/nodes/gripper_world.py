@@ -46,8 +46,12 @@ PARAMS = [
     Param("real_time_factor", 1.0, "sim seconds per wall second (1 = wall clock, larger = faster)", positive),
     Param("rest_duration", 5.0, "rest period before the fixation cross [s] (paper: 5 s)", non_negative, read_only=True),
     Param("schedule_trials", 0, "automatic trials to run (0: wait for /world/start_trial)", non_negative, read_only=True),
-    Param("schedule_scenes", ["lined_up", "triangle"], "scenes the automatic trials are drawn from",
-          _string_list, read_only=True),
+    Param("schedule_scenes", ["lined_up", "triangle"], "scenes the automatic trials alternate over "
+          "(targets balanced over the pick/place pairs)", _string_list, read_only=True),
+    Param("exit_when_done", False, "shut the node down once the automatic schedule is finished "
+          "(scripts/graph.sh stops the graph then)", read_only=True),
+    Param("exit_grace_s", 1.0, "sim seconds to keep publishing after the last trial before exiting",
+          non_negative, read_only=True),
     Param("seed", 1, "seed of every random draw of the world and the schedule", non_negative, read_only=True),
     Param("camera_rate", 0.0, "operator-view image rate [Hz, sim time]; 0 = off", in_range(0.0, 30.0), read_only=True),
     Param("camera_width", 320, "rendered image width [px]", in_range(16, 1920), read_only=True),
@@ -63,7 +67,10 @@ class GripperWorldNode(Node):
             raise ParameterError("node gripper_world: parameter 'use_sim_time' must be false: "
                                  "the world publishes /clock and runs on wall timers")
         self.world = GripperWorld(load_scene(v["scene"]), v["time_step"], v["substeps"], seed=v["seed"])
-        schedule = Schedule.random(v["schedule_trials"], v["schedule_scenes"], v["seed"]) if v["schedule_trials"] else None
+        schedule = Schedule.cycled(v["schedule_trials"], v["schedule_scenes"], v["seed"]) if v["schedule_trials"] else None
+        self.exit_when_done = bool(v["exit_when_done"]) and schedule is not None
+        self.exit_grace_s = float(v["exit_grace_s"])
+        self._done_at = None
         self.protocol = TrialProtocol(self.world, schedule, ProtocolConfig(rest_s=v["rest_duration"]), seed=v["seed"])
         self.period = 1.0 / v["publish_rate"]
         self.camera_every = round(v["publish_rate"] / v["camera_rate"]) if v["camera_rate"] > 0 else 0
@@ -104,6 +111,11 @@ class GripperWorldNode(Node):
         for ev in events:
             self.pub_trial.publish(m.trial_event_to_msg(ev))
         self.ticks += 1
+        if self.exit_when_done and self.protocol.finished:
+            self._done_at = st.time if self._done_at is None else self._done_at
+            if st.time - self._done_at >= self.exit_grace_s:
+                self.get_logger().info("schedule finished (%d trials): shutting down" % self.protocol.trial_id)
+                raise SystemExit(0)
         if self.camera_every and self.ticks % self.camera_every == 0:
             self.pub_image.publish(m.image_to_msg(self.world.render(*self.camera_size), st.time))
 

@@ -127,6 +127,25 @@ class Schedule:
                                     place=int(rng.integers(loaded[k].n_place)), seed=int(rng.integers(1, 2 ** 63))))
         return cls(trials)
 
+    @classmethod
+    def cycled(cls, n, scenes, seed, scene_dir=None):
+        """n trials alternating over `scenes`; within a scene the targets cycle through every
+        (pick, place) pair, shuffled anew each cycle, so every configuration and pair is balanced."""
+        if not scenes:
+            raise ValueError("Schedule.cycled: the scene list is empty")
+        rng = np.random.default_rng(seed)
+        loaded = [load_scene(s, scene_dir) for s in scenes]
+        queues = [[] for _ in scenes]
+        trials = []
+        for k in range(int(n)):
+            i = k % len(scenes)
+            if not queues[i]:
+                pairs = [(a, b) for a in range(loaded[i].n_pick) for b in range(loaded[i].n_place)]
+                queues[i] = [pairs[j] for j in rng.permutation(len(pairs))]
+            pick, place = queues[i].pop()
+            trials.append(TrialSpec(scene=scenes[i], pick=pick, place=place, seed=int(rng.integers(1, 2 ** 62))))
+        return cls(trials)
+
     def __len__(self):
         return len(self.trials)
 

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# scripts/graph.sh: the whole live graph, every node its own process over Fast DDS.
+#
+#   scripts/graph.sh [--trials N] [--scenes lined_up,triangle] [--profile config/operators/op1.yaml]
+#                    [--bag bags/NAME] [--rtf 1.0] [--rest 5.0] [--seed 1] [--estimator] [--mode off]
+#
+# Starts bag_recorder, eye_tracker, synthetic_operator, vr_teleop, arbitration
+# (and intent_estimator with --estimator), then gripper_world, which owns /clock
+# and runs N trials (alternating over the scenes) and exits; then every other
+# node gets SIGINT and the recorder closes the bag. Ctrl-C stops all of them the
+# same way. Logs go to <bag>.logs/. Prints the bag path on the last line.
+set -uo pipefail
+top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+# shellcheck disable=SC1091
+source "$top/tools/env.sh"
+trials=4 scenes="lined_up,triangle" profile="$top/config/operators/op1.yaml" rtf=1.0 rest=5.0 seed=1
+bag="" estimator=0 mode=off
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --trials) trials=$2; shift 2;;
+    --scenes) scenes=$2; shift 2;;
+    --profile) profile=$2; shift 2;;
+    --bag) bag=$2; shift 2;;
+    --rtf) rtf=$2; shift 2;;
+    --rest) rest=$2; shift 2;;
+    --seed) seed=$2; shift 2;;
+    --estimator) estimator=1; shift;;
+    --mode) mode=$2; shift 2;;
+    -h|--help) sed -n '2,12p' "$0"; exit 0;;
+    *) echo "graph.sh: unknown option $1" >&2; exit 2;;
+  esac
+done
+if [ -z "$bag" ]; then
+  bag="$top/bags/session_$(date +%Y%m%d_%H%M%S)"
+fi
+if [ -e "$bag" ]; then echo "graph.sh: $bag exists; a bag is never overwritten" >&2; exit 2; fi
+logs="$bag.logs"
+mkdir -p "$logs"
+participant=$(basename "$profile" .yaml)
+scene_list="[$(echo "$scenes" | sed 's/,/, /g')]"
+pids=()
+run() { # name script args...
+  local name=$1; shift
+  "$@" > "$logs/$name.log" 2>&1 &
+  pids+=($!)
+}
+stop_all() {
+  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null; done
+  for pid in "${pids[@]}"; do
+    for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$pid" 2>/dev/null
+  done
+}
+trap 'echo "graph.sh: stopping"; stop_all; exit 130' INT TERM
+
+run bag_recorder "$top/scripts/bag_recorder.sh" -p "output:=$bag" -p "participant:=$participant"
+run eye_tracker "$top/scripts/eye_tracker.sh" -p "seed:=$((seed + 3))"
+run synthetic_operator "$top/scripts/synthetic_operator.sh" -p "profile:=$profile" -p "seed:=$((seed + 1))"
+run vr_teleop "$top/scripts/vr_teleop.sh" -p "seed:=$((seed + 2))"
+run arbitration "$top/scripts/arbitration.sh" -p "mode:='$mode'"
+if [ "$estimator" = 1 ]; then run intent_estimator "$top/scripts/intent_estimator.sh"; fi
+sleep 2   # discovery: the world starts /clock last, so every node sees the first trial
+"$top/scripts/gripper_world.sh" -p "schedule_trials:=$trials" -p "schedule_scenes:=$scene_list" \
+  -p "real_time_factor:=$rtf" -p "rest_duration:=$rest" -p "seed:=$seed" -p exit_when_done:=true \
+  > "$logs/gripper_world.log" 2>&1
+world_rc=$?
+sleep 0.5  # let the recorder take the last messages off the wire
+stop_all
+for name in bag_recorder eye_tracker synthetic_operator vr_teleop arbitration intent_estimator; do
+  [ -f "$logs/$name.log" ] && grep -E "Traceback|error:" "$logs/$name.log" >/dev/null && \
+    echo "graph.sh: $name reported errors, see $logs/$name.log" >&2
+done
+if [ $world_rc -ne 0 ]; then echo "graph.sh: gripper_world exited with $world_rc (see $logs/gripper_world.log)" >&2; exit 1; fi
+echo "$bag"
