@@ -357,16 +357,25 @@ class AoiAnalyzer:
         rows = np.concatenate(rs) + np.repeat(r0s, lens)
         cols = np.concatenate(cs) + np.repeat(c0s, lens)
         flat = rows * WIDTH + cols
-        hit = np.ones(len(flat), bool)
-        vis = hit.copy()
+        rays = self._dirs[flat]
 
-        # Depth is needed only where something may hide a pixel: where two AoI rasters
-        # overlap, and for objects not cleared of the static scenery. An object is cleared
-        # of a convex static body when all its vertices lie on the eye's side of one of
-        # the body's face planes (the table top for everything standing on the table).
+        # cv2 fills inclusively (a pixel whose centre lies within half a pixel of an edge
+        # is filled), which would grow a 4 px wide cylinder by a quarter. The exact ray
+        # test decides instead: the raster only proposes pixels, a pixel is the object's
+        # if the ray through its centre hits it; its depth is the entry distance.
         nv = np.einsum("oij,opj->opi", rot, self._pn)
         off = self._po + np.einsum("opi,oi->op", nv, trans)
-        need = np.bincount(flat, minlength=HEIGHT * WIDTH)[flat] >= 2
+        depth = _slab(rays, nv[oid], off[oid])
+        for k in self._raster_mesh:
+            sel = oid == k
+            s, e = self._tslice[k]
+            t = tris[s:e][facing[s:e]]
+            depth[sel] = _moeller_trumbore(rays[sel], v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+        hit = np.isfinite(depth)
+        vis = hit.copy()
+        # static scenery (the table) hides what lies behind it. An object is cleared of a
+        # convex static body when all its vertices lie on the eye's side of one of the
+        # body's face planes (the table top, for everything standing on the table).
         if self._static:
             cleared = np.zeros(len(scene.objects), bool)
             if not self._static_mesh:
@@ -375,35 +384,23 @@ class AoiAnalyzer:
                     outer = off[k] < 0         # planes with the eye on their outer side
                     side = v @ nv[k][outer].T >= off[k][outer] - 1e-9
                     cleared &= np.logical_and.reduceat(side, self._vstart, axis=0).any(1)
-            need |= ~cleared[oid]
-        self._n_depth = int(need.sum())
-        idx = np.flatnonzero(need)
-        if len(idx):
-            rays = self._dirs[flat[idx]]
-            o = oid[idx]
-            depth = _slab(rays, nv[o], off[o])
-            for k in self._raster_mesh:
-                sel = o == k
-                if sel.any():
+            idx = np.flatnonzero(hit & ~cleared[oid])
+            if len(idx):
+                for k in self._static_convex:
+                    vis[idx] &= depth[idx] < _slab(rays[idx], nv[k], off[k])
+                for k in self._static_mesh:
                     s, e = self._tslice[k]
                     t = tris[s:e][facing[s:e]]
-                    depth[sel] = _moeller_trumbore(rays[sel], v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
-            h = np.isfinite(depth)             # a rasterised pixel the ray misses is not the object's
-            vs = h.copy()
-            for k in self._static_convex:
-                vs &= depth < _slab(rays, nv[k], off[k])
-            for k in self._static_mesh:
-                s, e = self._tslice[k]
-                t = tris[s:e][facing[s:e]]
-                vs &= depth < _moeller_trumbore(rays, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
-            # AoI objects among themselves: a depth buffer written by the visible ones
+                    vis[idx] &= depth[idx] < _moeller_trumbore(rays[idx], v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+        # AoI objects among themselves, where they overlap: a depth buffer written by the
+        # visible ones (an invisible place target is tested but hides nothing)
+        idx = np.flatnonzero(hit & (np.bincount(flat[hit], minlength=HEIGHT * WIDTH)[flat] >= 2))
+        if len(idx):
             zbuf = self._zbuf
             zbuf.fill(np.inf)
-            w = vs & self._writes_depth[o]
-            np.minimum.at(zbuf, flat[idx][w], depth[w])
-            vs &= depth <= zbuf[flat[idx]]
-            hit[idx] = h
-            vis[idx] = vs
+            w = idx[vis[idx] & self._writes_depth[oid[idx]]]
+            np.minimum.at(zbuf, flat[w], depth[w])
+            vis[idx] &= depth[idx] <= zbuf[flat[idx]]
         in_view = np.ones(len(scene.objects))
         for k in np.flatnonzero(~all_in):
             in_view[k] = self._in_view(k, facing, v, self._grid.row_sr[rows[oid == k]] @ hit[oid == k])
