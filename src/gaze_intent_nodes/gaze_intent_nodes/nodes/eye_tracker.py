@@ -81,17 +81,20 @@ def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID, sigma_
     return m
 
 
+def eye_input_from_msg(m: OperatorEye) -> device.EyeInput:
+    t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+    return device.EyeInput(t, (m.direction.x, m.direction.y, m.direction.z), m.eyes_open)
+
+
 class SimEyeSource:
     """Gaze from the operator model (/operator/eye) through the simulated tracker."""
 
-    def __init__(self, node, cfg, seed):
+    def __init__(self, cfg, seed):
         self.model = device.EyeTrackerModel(cfg, seed)
         self.eye = None
-        node.create_subscription(OperatorEye, "/operator/eye", self._on_eye, qos.STREAM)
 
-    def _on_eye(self, m):
-        t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-        self.eye = device.EyeInput(t, (m.direction.x, m.direction.y, m.direction.z), m.eyes_open)
+    def push(self, eye_msg):
+        self.eye = eye_input_from_msg(eye_msg)
 
     def step(self, t):
         return self.model.step(t, self.eye)
@@ -116,60 +119,63 @@ PARAMS = [
     Param("cylinder_sides", 16, "prism sides of cylinder and disk meshes", in_range(3, 256), True),
     Param("warn_period_s", 2.0, "throttle period of input warnings (wall time)", positive, True),
 ]
+CFG_KEYS = ("rate_hz", "accuracy_deg", "drift_deg", "drift_tau_s", "precision_deg", "min_confidence",
+            "dropout_rate_hz", "dropout_mean_s", "latency_s", "eye_timeout_s")
 
 
-class EyeTracker(Node):
-    def __init__(self, **kwargs):
-        super().__init__("eye_tracker", **kwargs)
-        p = declare_validated(self, PARAMS)
-        cfg = device.EyeTrackerConfig(**{k: float(p[k]) for k in (
-            "rate_hz", "accuracy_deg", "drift_deg", "drift_tau_s", "precision_deg", "min_confidence",
-            "dropout_rate_hz", "dropout_mean_s", "latency_s", "eye_timeout_s")})
-        self.sigma = float(p["sigma_deg"])
-        self.warn_period = float(p["warn_period_s"])
-        self.analyzer = AoiAnalyzer(self.sigma, int(p["cylinder_sides"]))
-        self.source = SOURCES[p["source"]](self, cfg, int(p["seed"]))
+class EyeTrackerCore:
+    """The eye tracker without a Node: source + AoI analysis, message in, message out.
+
+    The node feeds it from its subscriptions and calls `tick(t)` on its timer; the
+    fast generator (datagen.loop) does the same on the stepped clock, so both
+    publish the same samples. `warn(key, text)` reports bad input (throttled by
+    the node).
+    """
+
+    def __init__(self, p, seed=None, warn=None):
+        cfg = device.EyeTrackerConfig(**{k: float(p[k]) for k in CFG_KEYS})
+        self.rate_hz = cfg.rate_hz
+        self.sigma = float(p.get("sigma_deg", DEFAULT_SIGMA_DEG))
+        self.analyzer = AoiAnalyzer(self.sigma, int(p.get("cylinder_sides", 16)))
+        self.source = SOURCES[p.get("source", "sim")](cfg, int(p.get("seed", 0) if seed is None else seed))
         self.scene, self.scene_error, self.gripper = None, None, None
-        self._warned = {}
-        self.pub_sample = self.create_publisher(GazeSample, "/gaze/sample", qos.STREAM)
-        self.pub_aoi = self.create_publisher(AoiLikelihoods, "/gaze/aoi", qos.STREAM)
-        self.create_subscription(SceneState, "/world/scene", self._on_scene, qos.LATCHED)
-        self.create_subscription(PoseStamped, "/world/gripper/pose", self._on_gripper, qos.STREAM)
-        self.create_timer(1.0 / cfg.rate_hz, self._tick)
+        self.warn = warn or (lambda key, text: None)
 
-    def _warn(self, key, text):
-        now = time.monotonic()
-        if now - self._warned.get(key, -math.inf) >= self.warn_period:
-            self._warned[key] = now
-            self.get_logger().warning(text)
+    @classmethod
+    def from_params(cls, params, seed=None, warn=None):
+        """From a parameter dict (e.g. config/eye_tracker.yaml); missing keys take the declared defaults."""
+        p = {spec.name: spec.default for spec in PARAMS}
+        p.update(params)
+        return cls(p, seed, warn)
 
-    def _on_scene(self, m):
+    def set_scene(self, m: SceneState):
         try:
             self.scene, self.scene_error = objects_from_scene_msg(m), None
         except AoiInputError as exc:
             self.scene, self.scene_error = None, "/world/scene unusable: %s" % exc
 
-    def _on_gripper(self, m):
+    def set_gripper(self, m: PoseStamped):
         self.gripper = _pose(m.pose)
 
-    def _tick(self):
-        t = self.get_clock().now().nanoseconds * 1e-9
-        for s in self.source.step(t):
-            self.pub_sample.publish(gaze_sample_to_msg(s))
-            self.pub_aoi.publish(self._analyze(s))
+    def set_eye(self, m: OperatorEye):
+        self.source.push(m)
 
-    def _analyze(self, s):
+    def tick(self, t):
+        """[(GazeSample, AoiLikelihoods)] delivered at time t."""
+        return [(gaze_sample_to_msg(s), self.analyze(s)) for s in self.source.step(t)]
+
+    def analyze(self, s):
         scene = self.scene
         if not s.valid:
             if s.status == device.STATUS_INVALID_INPUT:
-                self._warn("eye", "/operator/eye gives a non-finite or zero gaze direction")
+                self.warn("eye", "/operator/eye gives a non-finite or zero gaze direction")
             return aoi_to_msg(s.t, scene, status=AOI_STATUS[s.status], sigma_deg=self.sigma)
         if scene is None:
-            self._warn("scene", self.scene_error or "no /world/scene received yet")
+            self.warn("scene", self.scene_error or "no /world/scene received yet")
             status = AoiLikelihoods.STATUS_INVALID_INPUT if self.scene_error else AoiLikelihoods.STATUS_NO_SCENE
             return aoi_to_msg(s.t, None, status=status, sigma_deg=self.sigma)
         if scene.has_effector() and self.gripper is None:
-            self._warn("gripper", "no /world/gripper/pose received yet: no gripper AoI")
+            self.warn("gripper", "no /world/gripper/pose received yet: no gripper AoI")
             return aoi_to_msg(s.t, scene, status=AoiLikelihoods.STATUS_NO_SCENE, sigma_deg=self.sigma)
         try:
             if scene.has_effector():
@@ -178,9 +184,36 @@ class EyeTracker(Node):
             if not (np.all(np.isfinite(result.likelihoods)) and np.all(np.isfinite(result.visible_fraction))):
                 raise AoiInputError("non-finite likelihoods (scene poses?)")
         except AoiInputError as exc:
-            self._warn("aoi", "AoI analysis refused its input: %s" % exc)
+            self.warn("aoi", "AoI analysis refused its input: %s" % exc)
             return aoi_to_msg(s.t, scene, status=AoiLikelihoods.STATUS_INVALID_INPUT, sigma_deg=self.sigma)
         return aoi_to_msg(s.t, scene, result, sigma_deg=self.sigma)
+
+
+class EyeTracker(Node):
+    def __init__(self, **kwargs):
+        super().__init__("eye_tracker", **kwargs)
+        p = declare_validated(self, PARAMS)
+        self.warn_period = float(p["warn_period_s"])
+        self._warned = {}
+        self.core = EyeTrackerCore(p, warn=self._warn)
+        self.pub_sample = self.create_publisher(GazeSample, "/gaze/sample", qos.STREAM)
+        self.pub_aoi = self.create_publisher(AoiLikelihoods, "/gaze/aoi", qos.STREAM)
+        self.create_subscription(OperatorEye, "/operator/eye", self.core.set_eye, qos.STREAM)
+        self.create_subscription(SceneState, "/world/scene", self.core.set_scene, qos.LATCHED)
+        self.create_subscription(PoseStamped, "/world/gripper/pose", self.core.set_gripper, qos.STREAM)
+        self.create_timer(1.0 / self.core.rate_hz, self._tick)
+
+    def _warn(self, key, text):
+        now = time.monotonic()
+        if now - self._warned.get(key, -math.inf) >= self.warn_period:
+            self._warned[key] = now
+            self.get_logger().warning(text)
+
+    def _tick(self):
+        t = self.get_clock().now().nanoseconds * 1e-9
+        for sample_msg, aoi_msg in self.core.tick(t):
+            self.pub_sample.publish(sample_msg)
+            self.pub_aoi.publish(aoi_msg)
 
 
 def main(args=None):
