@@ -1,0 +1,167 @@
+"""The whole graph in one process with a stepped clock (ARCHITECTURE.md, "Two ways
+to run the same nodes", 2): world, synthetic operator, VR controller, eye tracker
+with AoI analysis, arbitration (and optionally the intent estimator), composed from
+the same cores the nodes run, with the same parameter files, emitting the same
+messages built by the nodes' own module-level converters.
+
+Each component runs at its own rate on the sim clock, exactly as its node's timer
+would under use_sim_time; the world steps at its time step and publishes every
+step (100 Hz). A message's bag timestamp is the sim time at which it is
+published, as the live recorder (node clock at reception, ~0 transport delay on
+loopback) writes it. The loop is deterministic given the seed.
+
+What the live graph has and this loop does not: DDS transport jitter and the
+scheduling jitter of separate processes. The test `test_generated_vs_live`
+holds the two paths together.
+"""
+import os
+
+import numpy as np
+import yaml
+
+from rclpy.serialization import serialize_message
+
+# realpath: under colcon --symlink-install the module is reached through ros2_ws/build
+REPO = os.environ.get("GAZE_INTENT_ROOT") or os.path.normpath(
+    os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "..", ".."))
+
+
+def node_params(name, config_dir=None):
+    """ros__parameters of config/<name>.yaml (the node's own parameter file)."""
+    path = os.path.join(config_dir or os.path.join(REPO, "config"), name + ".yaml")
+    with open(path, encoding="utf-8") as f:
+        data = yaml.safe_load(f)
+    for key in (name, "/**"):
+        if key in data:
+            return data[key]["ros__parameters"]
+    raise ValueError("%s: no '%s' or '/**' section with ros__parameters" % (path, name))
+
+
+class Periodic:
+    """Next due time of a component ticking at `rate_hz` on the sim clock."""
+
+    def __init__(self, rate_hz, t0=0.0):
+        self.period = 1.0 / float(rate_hz)
+        self.k = 0
+        self.t0 = t0
+
+    def due(self, t):
+        """Tick times <= t not yet run."""
+        out = []
+        while self.t0 + self.k * self.period <= t + 1e-9:
+            out.append(self.t0 + self.k * self.period)
+            self.k += 1
+        return out
+
+
+class SessionLoop:
+    """One operator in one scene for a schedule of trials, written to one bag."""
+
+    def __init__(self, scene, profile_path, trials, seed, rest_s, writer=None, estimator=None,
+                 arbitration_mode="off", config_dir=None, participant=""):
+        from teleop_sim_node.world.protocol import ProtocolConfig, Schedule, TrialProtocol
+        from teleop_sim_node.world.scene import load_scene
+        from teleop_sim_node.world.sim import GripperWorld
+        from teleop_sim_node.operator.model import OperatorModel
+        from teleop_sim_node.operator.profile import load_profile
+        from teleop_sim_node.operator.devices import SimControllerSource, TrackingNoise
+        from gaze_intent_nodes.arbitration.core import Arbitrator
+        from gaze_intent_nodes.nodes import eye_tracker as eyenode
+
+        wp = node_params("gripper_world", config_dir)
+        vp = node_params("vr_teleop", config_dir)
+        op = node_params("synthetic_operator", config_dir)
+        self.world = GripperWorld(load_scene(scene), time_step=float(wp["time_step"]),
+                                  substeps=int(wp["substeps"]), seed=seed)
+        self.protocol = TrialProtocol(self.world, Schedule(trials), ProtocolConfig(rest_s=rest_s), seed=seed)
+        self.operator = OperatorModel(load_profile(profile_path), np.random.default_rng(seed + 1))
+        self.vr = SimControllerSource(latency_s=float(vp["latency_s"]))
+        self.vr_noise = TrackingNoise(np.random.default_rng(seed + 2), float(vp["position_noise_m"]),
+                                      float(vp["orientation_noise_rad"]))
+        self.eye = eyenode.EyeTrackerCore.from_params(node_params("eye_tracker", config_dir), seed=seed + 3)
+        self.arbitrator = Arbitrator(arbitration_mode)
+        self.estimator = estimator
+        self.writer = writer
+        self.participant = participant
+        self.dt = float(wp["time_step"])
+        self.clocks = {"world": Periodic(float(wp["publish_rate"])), "operator": Periodic(float(op["rate_hz"])),
+                       "vr": Periodic(float(vp["rate_hz"])), "eye": Periodic(self.eye.rate_hz)}
+        self.events = []
+        self._scene_msg = None
+        self._gripper_msg = None
+        self._objects = None
+        self._last_vr_t = None
+
+    def _out(self, topic, t, msg):
+        if self.writer is not None:
+            self.writer.write(topic, int(round(t * 1e9)), serialize_message(msg))
+
+    def run(self, max_sim_s=1e6):
+        from teleop_sim_node.world import messages as wm
+        from teleop_sim_node.nodes.synthetic_operator import eye_to_msg, hand_to_msg, objects_from_scene, \
+            percept_from_msgs
+        from teleop_sim_node.nodes.vr_teleop import controller_joy_msg, controller_pose_msg, hand_sample_from_msg
+        from gaze_intent_nodes.nodes.arbitration import command_to_msg, joy_pressed, pose_arrays, state_to_msg
+
+        world, protocol = self.world, self.protocol
+        t = 0.0
+        while not protocol.finished and t < max_sim_s:
+            # world node: step, protocol, publish (every time step at the publish rate)
+            world.step(self.dt)
+            t = world.time
+            st = world.state()
+            events = protocol.update(st)
+            if events:
+                st = world.state()
+            for _ in self.clocks["world"].due(t):
+                self._scene_msg = wm.scene_to_msg(st, protocol.display, protocol.trial_id, t)
+                self._objects = objects_from_scene(self._scene_msg)
+                self._gripper_msg = wm.gripper_pose_to_msg(st)
+                self._out("/clock", t, wm.clock_to_msg(t))
+                self._out("/world/scene", t, self._scene_msg)
+                self._out("/world/gripper/pose", t, self._gripper_msg)
+                self.eye.set_scene(self._scene_msg)
+                self.eye.set_gripper(self._gripper_msg)
+            for ev in events:
+                self.events.append(ev)
+                self._out("/world/trial", t, wm.trial_event_to_msg(ev))
+            # synthetic_operator node
+            for tk in self.clocks["operator"].due(t):
+                eye, hand = self.operator.update(tk, percept_from_msgs(self._scene_msg, self._gripper_msg,
+                                                                       self._objects))
+                if eye is None:
+                    continue
+                eye_msg, hand_msg = eye_to_msg(eye, tk), hand_to_msg(hand, tk)
+                self._out("/operator/eye", tk, eye_msg)
+                self._out("/operator/hand", tk, hand_msg)
+                self.vr.push(hand_sample_from_msg(hand_msg))
+                self.eye.set_eye(eye_msg)
+            # vr_teleop node, then arbitration on each controller sample
+            for tk in self.clocks["vr"].due(t):
+                s = self.vr.sample(tk)
+                if s is None or (self._last_vr_t is not None and s.t <= self._last_vr_t):
+                    continue
+                self._last_vr_t = s.t
+                s = self.vr_noise(s)
+                pose_msg, joy_msg = controller_pose_msg(s), controller_joy_msg(s)
+                self._out("/teleop/controller/pose", tk, pose_msg)
+                self._out("/teleop/controller/joy", tk, joy_msg)
+                self.arbitrator.set_grasp(joy_pressed(joy_msg))
+                if self.estimator is not None:
+                    self.estimator.on_joy(joy_msg)
+                pos, quat = pose_arrays(pose_msg.pose)
+                result = self.arbitrator.step(s.t, pos, quat)
+                cmd = command_to_msg(result, pose_msg.header)
+                self._out("/arbitration/command", tk, cmd)
+                self._out("/arbitration/state", tk, state_to_msg(result, pose_msg.header))
+                world.set_command(*wm.command_from_msg(cmd))
+            # eye_tracker node (+ intent estimator on each AoI sample)
+            for tk in self.clocks["eye"].due(t):
+                for gaze_msg, aoi_msg in self.eye.tick(tk):
+                    self._out("/gaze/sample", tk, gaze_msg)
+                    self._out("/gaze/aoi", tk, aoi_msg)
+                    if self.estimator is not None:
+                        est = self.estimator.on_aoi(aoi_msg)
+                        if est is not None:
+                            self._out("/intent/estimate", tk, est)
+        return self.events
