@@ -1,0 +1,761 @@
+"""Gaussian HMM with hmmlearn's API and EM estimator, in numpy.
+
+The intent estimator (Fuchs & Belardinelli 2021, sections 4.1 and 4.3)
+trains one Gaussian HMM per intention offline and scores the last window of
+gaze features online. The paper used hmmlearn; this class keeps hmmlearn's
+names, shapes and M-step formulas (priors included) so code moves over
+unchanged, and fixes what breaks on this project's data, where degenerate
+features are the normal case (AoI likelihoods near 0 or constant, the 0/1
+grasp button):
+
+* ``min_covar`` floors every variance (every eigenvalue, for full
+  covariances) after each M-step. hmmlearn 0.3.3 documents it as a floor but
+  adds it only at initialisation, so a constant column sends a variance to
+  covars_prior / n_samples and a full covariance to singular.
+* A state that no sample reaches keeps its means and covariances, and a state
+  with no expected outgoing transition keeps its ``transmat_`` row
+  (hmmlearn: NaN means and all-zero rows; its issues #101, #110, #285).
+  Neither choice changes the likelihood, so EM stays monotone.
+* Parameters are validated when set (construction, assignment, fit, load) and
+  compiled once (log probabilities, emission weights); ``score`` does not
+  re-validate (hmmlearn re-checks on every call, its #314). The arrays are
+  read-only: assign a new array to change one, so the compiled form cannot go
+  stale.
+
+Numerics. Forward and backward run in the log domain, shifted by the running
+maximum at each step, ``log(exp(a - max a) @ A) + max a``, vectorised over
+all sequences of a batch (sorted longest first, so step t works on a prefix).
+Nothing underflows, whatever the sequence length or however far apart the
+states' log-densities are. The only truncation is of states whose forward
+(backward) probability is below 1e-308 of the most probable state's at the
+same step. The same forward serves fit, score, score_samples, predict_proba
+and :meth:`GaussianHMM.score_windows`. Viterbi is exact max-plus in the log
+domain. Cost is a few numpy calls per time step of the longest sequence, so
+many short sequences are cheap, and one very long sequence is slower than
+hmmlearn's C loop (see bench/bench_hmm.py).
+
+Differences from hmmlearn 0.3.3, all on purpose:
+
+* ``covars_`` returns full matrices for every type, as hmmlearn's property
+  does; ``_covars_`` is the compact form. For 'spherical' after a fit,
+  hmmlearn returns shape (n_components * n_features, n, n), we return
+  (n_components, n, n). The setter takes the compact or the full form.
+* A scalar ``covars_prior`` for 'full'/'tied' means ``covars_prior * I``.
+  hmmlearn adds the scalar to every matrix entry, a rank-one prior scale.
+  Pass ``covars_prior * np.eye(n_features)`` to hmmlearn to reproduce ours.
+* Initialisation: ``startprob_`` uniform, ``transmat_`` rows Dirichlet(1),
+  ``means_`` by k-means++ (robust when there are fewer distinct samples than
+  states). hmmlearn draws Dirichlet(1/n) rows, which start EM with
+  near-zero transitions it cannot recover from.
+* ``decode(algorithm='map')`` returns the sum of the logs of the per-sample
+  maximum posteriors (hmmlearn returns the sum of the posteriors).
+* ``implementation`` is accepted for compatibility; both values run the
+  recursion above.
+"""
+
+import logging
+import numbers
+import sys
+from collections import deque
+from typing import NamedTuple
+
+import numpy as np
+
+from ._emissions import (COVARIANCE_TYPES, GaussianTable, check_covars, floor_covars,
+                         full_covars, n_features_of)
+
+_log = logging.getLogger(__name__)
+
+DECODER_ALGORITHMS = ("viterbi", "map")
+_PARAM_CODES = "stmc"
+_SUM_TOL = 1e-6          # probability vectors must sum to 1 within this
+_MIN_OCCUPANCY = 1e-10   # expected number of samples below which a state is unvisited
+
+
+class NotFittedError(ValueError, AttributeError):
+    """The model has no parameters yet: fit it or assign them."""
+
+
+class ConvergenceMonitor:
+    """EM progress and the stopping rule, as hmmlearn's.
+
+    ``history`` holds the training log-likelihood at the start of each
+    iteration (before its M-step), ``iter`` the iterations done.
+    ``converged`` is true once ``iter == n_iter`` or the last gain is below
+    ``tol``. Subclass and override ``converged`` for another rule.
+    """
+
+    def __init__(self, tol, n_iter, verbose):
+        self.tol = tol
+        self.n_iter = n_iter
+        self.verbose = verbose
+        self.history = deque()
+        self.iter = 0
+
+    def __repr__(self):
+        return (f"{type(self).__name__}(tol={self.tol}, n_iter={self.n_iter}, "
+                f"iter={self.iter}, history={list(self.history)})")
+
+    def _reset(self):
+        self.iter = 0
+        self.history.clear()
+
+    def report(self, log_prob):
+        if self.verbose:
+            delta = log_prob - self.history[-1] if self.history else np.nan
+            print(f"{self.iter + 1:>10d} {log_prob:>16.8f} {delta:>+16.8f}", file=sys.stderr)
+        if self.history and log_prob - self.history[-1] < -np.sqrt(np.finfo(float).eps):
+            # Only expected with priors (EM maximises the posterior, not the likelihood).
+            _log.warning("EM log-likelihood decreased from %r to %r", self.history[-1], log_prob)
+        self.history.append(log_prob)
+        self.iter += 1
+
+    @property
+    def converged(self):
+        return (self.iter == self.n_iter
+                or (len(self.history) >= 2 and self.history[-1] - self.history[-2] < self.tol))
+
+
+# ---------------------------------------------------------------------------
+# Recursions over a batch of sequences.
+#
+# Vectors are state-major, (n_states, n_sequences): the per-step maximum is
+# then a reduction across rows, which numpy vectorises (a reduction along a
+# short last axis is up to 20x slower). Lattices are *packed* time-major,
+# like a PackedSequence: the columns of step t are the n_active[t] sequences
+# still running, longest first, so every step reads and writes contiguous
+# slices and nothing is gathered inside the loop.
+
+class _Batch:
+    """Sequences given as (first row, length) in one concatenated array."""
+
+    def __init__(self, starts, lengths, packed=True):
+        self.order = np.argsort(-lengths, kind="stable")
+        self.starts = starts[self.order]
+        self.lengths = lengths[self.order]
+        self.n_active = np.searchsorted(-self.lengths, -np.arange(self.lengths[0]), side="left")
+        if packed:
+            self.ptr = np.concatenate([[0], np.cumsum(self.n_active)])
+            step = np.repeat(np.arange(len(self.n_active)), self.n_active)
+            seq = np.arange(self.ptr[-1]) - self.ptr[step]
+            self.perm = self.starts[seq] + step      # packed column -> row
+            self.last = self.ptr[self.lengths - 1] + np.arange(len(self.starts))
+            nxt = self.n_active[1:]
+            step = np.repeat(np.arange(len(nxt)), nxt)
+            seq = np.arange(nxt.sum()) - np.concatenate([[0], np.cumsum(nxt)])[step]
+            self.pair = (self.ptr[step] + seq, self.ptr[step + 1] + seq)  # columns (t, t + 1)
+
+    def unsort(self, values):
+        out = np.empty_like(values)
+        out[self.order] = values
+        return out
+
+    def unpack(self, packed):
+        out = np.empty(packed.shape[::-1], dtype=packed.dtype)
+        out[self.perm] = packed.T
+        return out
+
+
+def _logsumexp0(a):
+    m = np.maximum.reduce(a, axis=0)
+    return m + np.log(np.exp(a - m).sum(axis=0))
+
+
+def _forward(log_startprob, transmat, frames, batch, packed=True):
+    """log P(x) of each sequence (input order), and log alpha if ``packed``.
+
+    ``frames`` are the emission log-densities, packed (n_states, n_rows) if
+    ``packed``; otherwise (n_rows, n_states) in row order, gathered step by
+    step, which needs memory for one vector per sequence only (the batch
+    window scorer runs one sequence per window).
+    """
+    st, n_active, ptr = batch.starts, batch.n_active, getattr(batch, "ptr", None)
+    k, n_seq = len(log_startprob), len(st)
+    transmat_t = np.ascontiguousarray(transmat.T)
+    out = np.empty_like(frames) if packed else np.empty((k, n_seq))
+    first = frames[:, :n_seq] if packed else frames[st].T
+    np.add(first, log_startprob[:, None], out=out[:, :n_seq])
+    tmp = np.empty((k, n_seq))
+    with np.errstate(divide="ignore", under="ignore"):
+        for t in range(1, len(n_active)):
+            n = n_active[t]
+            if packed:
+                prev, cur, f = out[:, ptr[t - 1]:ptr[t - 1] + n], out[:, ptr[t]:ptr[t] + n], frames[:, ptr[t]:ptr[t] + n]
+            else:
+                prev = cur = out[:, :n]
+                f = frames[st[:n] + t].T
+            e = tmp[:, :n]
+            m = np.maximum.reduce(prev, axis=0)
+            np.subtract(prev, m, out=e)
+            np.exp(e, out=e)
+            np.matmul(transmat_t, e, out=cur)
+            np.log(cur, out=cur)
+            cur += m
+            cur += f
+        log_prob = batch.unsort(_logsumexp0(out[:, batch.last] if packed else out))
+    return (log_prob, out) if packed else log_prob
+
+
+def _backward(transmat, frames, batch):
+    """log beta, packed like ``frames`` (n_states, n_rows)."""
+    n_active, ptr = batch.n_active, batch.ptr
+    out = np.zeros_like(frames)
+    tmp = np.empty((frames.shape[0], len(batch.starts)))
+    with np.errstate(divide="ignore", under="ignore"):
+        for t in range(len(n_active) - 2, -1, -1):
+            n, i, j = n_active[t + 1], ptr[t], ptr[t + 1]
+            v = tmp[:, :n]
+            np.add(out[:, j:j + n], frames[:, j:j + n], out=v)
+            m = np.maximum.reduce(v, axis=0)
+            v -= m
+            np.exp(v, out=v)
+            cur = out[:, i:i + n]
+            np.matmul(transmat, v, out=cur)
+            np.log(cur, out=cur)
+            cur += m
+    return out
+
+
+def _posteriors(log_alpha, log_beta):
+    """P(z_t | x), packed. Normalised per sample rather than by log P(x), so
+    rounding over long sequences cannot leave columns summing to 1 +- 1e-10."""
+    g = log_alpha + log_beta
+    g -= _logsumexp0(g)
+    with np.errstate(under="ignore"):
+        return np.exp(g, out=g)
+
+
+def _xi_sum(log_alpha, log_beta, frames, transmat, batch):
+    """Expected transition counts: sum over t of P(z_t = i, z_t+1 = j | x).
+
+    xi_t is proportional to u_t(i) A_ij w_t(j) with u = exp(log alpha_t - max)
+    and w = exp(log b_t+1 + log beta_t+1 - max). Normalising each t by its own
+    sum (instead of subtracting log P(x)) keeps every factor in [0, 1] and
+    turns the (t, i, j) sum into one (i, t) @ (t, j) matmul.
+    """
+    cur, nxt = batch.pair
+    if len(cur) == 0:
+        return np.zeros_like(transmat)
+    la = log_alpha[:, cur]
+    lw = frames[:, nxt] + log_beta[:, nxt]
+    with np.errstate(under="ignore", divide="ignore"):
+        u = np.exp(la - np.maximum.reduce(la, axis=0))
+        w = np.exp(lw - np.maximum.reduce(lw, axis=0))
+        norm = ((transmat.T @ u) * w).sum(axis=0)
+        w *= np.where(norm > 0, 1.0 / np.where(norm > 0, norm, 1.0), 0.0)
+    return transmat * (u @ w.T)
+
+
+def _viterbi(log_startprob, log_transmat, frames, batch):
+    """(log P(best path, x) per sequence in input order, packed path)."""
+    n_active, ptr, n_seq = batch.n_active, batch.ptr, len(batch.starts)
+    d = np.empty_like(frames)
+    back = np.empty(frames.shape, dtype=np.intp)
+    d[:, :n_seq] = frames[:, :n_seq] + log_startprob[:, None]
+    for t in range(1, len(n_active)):
+        n, i = n_active[t], ptr[t]
+        s = d[:, None, ptr[t - 1]:ptr[t - 1] + n] + log_transmat[:, :, None]   # (from, to, seq)
+        bp = s.argmax(axis=0)
+        back[:, i:i + n] = bp
+        np.add(np.take_along_axis(s, bp[None], axis=0)[0], frames[:, i:i + n], out=d[:, i:i + n])
+    final = d[:, batch.last]
+    state = final.argmax(axis=0)
+    path = np.empty(frames.shape[1], dtype=np.intp)
+    path[batch.last] = state
+    for t in range(len(n_active) - 1, 0, -1):
+        n, i = n_active[t], ptr[t]
+        path[ptr[t - 1]:ptr[t - 1] + n] = back[path[i:i + n], np.arange(i, i + n)]
+    return batch.unsort(final[state, np.arange(n_seq)]), path
+
+
+# ---------------------------------------------------------------------------
+# Input checks and helpers.
+
+def _rng(random_state):
+    if isinstance(random_state, (np.random.Generator, np.random.RandomState)):
+        return random_state
+    return np.random.default_rng(random_state)
+
+
+def _sequences(n_samples, lengths):
+    """(starts, lengths) of the sequences in X, checked."""
+    if lengths is None:
+        return np.array([0]), np.array([n_samples])
+    lens = np.asarray(lengths)
+    if lens.ndim != 1 or lens.size == 0:
+        raise ValueError(f"lengths must be a non-empty 1-D sequence, got shape {lens.shape}")
+    if not np.issubdtype(lens.dtype, np.integer):
+        if not (np.issubdtype(lens.dtype, np.floating) and np.all(lens == np.round(lens))):
+            raise ValueError(f"lengths must be integers, got {lengths!r}")
+    lens = lens.astype(np.intp)
+    if (lens < 1).any():
+        i = int(np.argmax(lens < 1))
+        raise ValueError(f"lengths[{i}] is {lens[i]}: every sequence needs at least one sample")
+    if lens.sum() != n_samples:
+        raise ValueError(f"lengths sum to {lens.sum()} but X has {n_samples} samples")
+    return np.concatenate([[0], np.cumsum(lens)[:-1]]), lens
+
+
+def _check_X(X, lengths, n_features):
+    try:
+        X = np.asarray(X, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"X is not a float array ({e})") from None
+    if X.ndim != 2:
+        raise ValueError(f"X must be 2-D (n_samples, n_features), got shape {X.shape}")
+    if X.shape[0] == 0:
+        raise ValueError("X has no samples")
+    if n_features is not None and X.shape[1] != n_features:
+        raise ValueError(f"X has {X.shape[1]} features, the model has {n_features}")
+    bad = ~np.isfinite(X)
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise ValueError(f"X[{r}, {c}] is {X[r, c]}")
+    return (X,) + _sequences(len(X), lengths)
+
+
+def _check_stochastic(name, value, shape):
+    """Probability vector(s) summing to 1 over the last axis, renormalised exactly."""
+    try:
+        p = np.array(value, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name} is not a float array ({e})") from None
+    if p.shape != shape:
+        raise ValueError(f"{name} has shape {p.shape}, expected {shape}")
+    bad = np.argwhere(~np.isfinite(p) | (p < 0) | (p > 1))
+    if bad.size:
+        raise ValueError(f"{name}{list(bad[0])} = {p[tuple(bad[0])]} is not a probability")
+    sums = p.sum(axis=-1, keepdims=True)
+    off = np.argwhere(np.abs(sums[..., 0] - 1) > _SUM_TOL)
+    if off.size:
+        where = f" row {off[0][0]}" if p.ndim == 2 else ""
+        raise ValueError(f"{name}{where} sums to {float(sums[tuple(off[0])][0])}")
+    return p / sums
+
+
+def _kmeans(X, k, rng, n_init=3, n_iter=100):
+    """Centres by Lloyd's k-means from k-means++ seeds (best of n_init).
+
+    Handles fewer distinct points than k (duplicate centres) and keeps the
+    centre of a cluster that empties.
+    """
+    n = len(X)
+    sq = (X * X).sum(axis=1)
+    best, best_cost = None, np.inf
+    for _ in range(n_init):
+        idx = [rng.choice(n)]
+        d2 = ((X - X[idx[0]]) ** 2).sum(axis=1)
+        for _ in range(1, k):
+            total = d2.sum()
+            i = rng.choice(n, p=d2 / total) if total > 0 else rng.choice(n)
+            idx.append(i)
+            d2 = np.minimum(d2, ((X - X[i]) ** 2).sum(axis=1))
+        centres = X[idx].copy()
+        for _ in range(n_iter):
+            dist = sq[:, None] - 2.0 * X @ centres.T + (centres * centres).sum(axis=1)
+            label = dist.argmin(axis=1)
+            counts = np.bincount(label, minlength=k)
+            sums = np.zeros_like(centres)
+            np.add.at(sums, label, X)
+            new = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], centres)
+            if np.array_equal(new, centres):
+                break
+            centres = new
+        cost = np.maximum(dist[np.arange(n), label], 0).sum()
+        if cost < best_cost:
+            best, best_cost = centres, cost
+    return best
+
+
+class _Compiled(NamedTuple):
+    log_startprob: np.ndarray
+    transmat: np.ndarray
+    log_transmat: np.ndarray
+    table: GaussianTable
+    n_features: int
+
+
+def _parameter(name, doc):
+    def fget(self):
+        try:
+            return self._params[name]
+        except KeyError:
+            raise AttributeError(f"{name} is not set: fit the model or assign it") from None
+
+    def fset(self, value):
+        self._set(name, self._check_parameter(name, value))
+
+    return property(fget, fset, doc=doc)
+
+
+class GaussianHMM:
+    """Hidden Markov model with Gaussian emissions (hmmlearn-compatible).
+
+    Parameters are hmmlearn's, with the same meaning and defaults
+    (``min_covar`` is a floor throughout fitting, see the module docstring).
+    ``params`` / ``init_params`` take any of 's' (startprob), 't' (transmat),
+    'm' (means), 'c' (covars).
+
+    Attributes: ``startprob_`` (n,), ``transmat_`` (n, n), ``means_`` (n, f),
+    ``covars_`` (n, f, f) for every covariance type, ``_covars_`` compact
+    (see :mod:`._emissions`), ``n_features``, ``monitor_``.
+    """
+
+    startprob_ = _parameter("startprob_", "Initial state distribution, shape (n_components,).")
+    transmat_ = _parameter("transmat_", "Transition matrix, rows sum to 1, shape (n, n).")
+    means_ = _parameter("means_", "State means, shape (n_components, n_features).")
+    _covars_ = _parameter("_covars_", "Covariances in the compact form of covariance_type.")
+
+    def __init__(self, n_components=1, covariance_type="diag", min_covar=1e-3,
+                 startprob_prior=1.0, transmat_prior=1.0, means_prior=0, means_weight=0,
+                 covars_prior=1e-2, covars_weight=1, algorithm="viterbi", random_state=None,
+                 n_iter=10, tol=1e-2, verbose=False, params="stmc", init_params="stmc",
+                 implementation="log"):
+        self.n_components = n_components
+        self.covariance_type = covariance_type
+        self.min_covar = min_covar
+        self.startprob_prior = startprob_prior
+        self.transmat_prior = transmat_prior
+        self.means_prior = means_prior
+        self.means_weight = means_weight
+        self.covars_prior = covars_prior
+        self.covars_weight = covars_weight
+        self.algorithm = algorithm
+        self.random_state = random_state
+        self.n_iter = n_iter
+        self.tol = tol
+        self.verbose = verbose
+        self.params = params
+        self.init_params = init_params
+        self.implementation = implementation
+        self._check_hyperparameters()
+        self.monitor_ = ConvergenceMonitor(tol, n_iter, verbose)
+        self._params = {}
+        self._compiled_cache = None
+
+    def __repr__(self):
+        return (f"{type(self).__name__}(n_components={self.n_components}, "
+                f"covariance_type={self.covariance_type!r}, min_covar={self.min_covar}, "
+                f"n_iter={self.n_iter}, tol={self.tol})")
+
+    # -- parameters ---------------------------------------------------------
+
+    @property
+    def covars_(self):
+        """Covariance matrices, (n_components, n_features, n_features) for every type."""
+        return full_covars(self._covars_, self.covariance_type, self.n_components, self.n_features)
+
+    @covars_.setter
+    def covars_(self, value):
+        self._covars_ = value
+
+    @property
+    def n_features(self):
+        if "means_" in self._params:
+            return self._params["means_"].shape[1]
+        if "_covars_" in self._params:
+            nf = n_features_of(self._params["_covars_"], self.covariance_type)
+            if nf is not None:
+                return nf
+        raise AttributeError("n_features is not known: set means_ or fit the model")
+
+    def _check_hyperparameters(self):
+        def positive_int(name, value, minimum):
+            if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
+                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        positive_int("n_components", self.n_components, 1)
+        positive_int("n_iter", self.n_iter, 0)
+        if self.covariance_type not in COVARIANCE_TYPES:
+            raise ValueError(f"covariance_type must be one of {COVARIANCE_TYPES}, "
+                             f"got {self.covariance_type!r}")
+        if not (isinstance(self.min_covar, numbers.Real) and np.isfinite(self.min_covar)
+                and self.min_covar > 0):
+            raise ValueError(f"min_covar must be a positive number, got {self.min_covar!r}")
+        if not isinstance(self.tol, numbers.Real) or np.isnan(self.tol):
+            raise ValueError(f"tol must be a number, got {self.tol!r}")
+        for name in ("params", "init_params"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or not set(value) <= set(_PARAM_CODES):
+                raise ValueError(f"{name} may contain only the letters {_PARAM_CODES!r}, got {value!r}")
+        if self.algorithm not in DECODER_ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {DECODER_ALGORITHMS}, got {self.algorithm!r}")
+        if self.implementation not in ("log", "scaling"):
+            raise ValueError(f"implementation must be 'log' or 'scaling', got {self.implementation!r}")
+        for name in ("startprob_prior", "transmat_prior", "means_prior", "means_weight",
+                     "covars_prior", "covars_weight"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if not np.isfinite(value).all():
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
+
+    def _check_parameter(self, name, value):
+        k = self.n_components
+        if name == "startprob_":
+            return _check_stochastic(name, value, (k,))
+        if name == "transmat_":
+            return _check_stochastic(name, value, (k, k))
+        if name == "means_":
+            try:
+                m = np.array(value, dtype=float)
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"means_ is not a float array ({e})") from None
+            if m.ndim != 2 or m.shape[0] != k:
+                raise ValueError(f"means_ has shape {m.shape}, expected ({k}, n_features)")
+            bad = np.argwhere(~np.isfinite(m))
+            if bad.size:
+                raise ValueError(f"means_{list(bad[0])} is {m[tuple(bad[0])]}")
+            return m
+        return check_covars(value, self.covariance_type, k, None, name="covars_")
+
+    def _set(self, name, value):
+        value = np.array(value, dtype=float)
+        value.flags.writeable = False
+        self._params[name] = value
+        self._compiled_cache = None
+
+    def _compiled(self):
+        """Validated, precomputed parameters; rebuilt only after a parameter changes."""
+        c = self._compiled_cache
+        if c is not None:
+            return c
+        missing = [n for n in ("startprob_", "transmat_", "means_", "_covars_") if n not in self._params]
+        if missing:
+            raise NotFittedError(f"{type(self).__name__} is not fitted: "
+                                 f"{', '.join(n.lstrip('_') for n in missing)} not set")
+        p = self._params
+        k, nf = self.n_components, p["means_"].shape[1]
+        for name in ("startprob_", "transmat_", "means_") + (("_covars_",) if self.covariance_type != "tied" else ()):
+            if p[name].shape[0] != k:
+                raise ValueError(f"{name.lstrip('_')} is for {p[name].shape[0]} states but n_components is {k}")
+        cnf = n_features_of(p["_covars_"], self.covariance_type)
+        if cnf is not None and cnf != nf:
+            raise ValueError(f"covars_ are for {cnf} features but means_ has {nf}")
+        with np.errstate(divide="ignore"):
+            c = _Compiled(np.log(p["startprob_"]), p["transmat_"], np.log(p["transmat_"]),
+                          GaussianTable([(p["means_"], p["_covars_"], self.covariance_type)]), nf)
+        self._compiled_cache = c
+        return c
+
+    # -- inference ----------------------------------------------------------
+
+    def _packed(self, X, lengths):
+        """Checked X, its batch, and the packed emission log-densities."""
+        c = self._compiled()
+        X, starts, lens = _check_X(X, lengths, c.n_features)
+        batch = _Batch(starts, lens)
+        Xp = X[batch.perm]
+        return c, Xp, batch, np.ascontiguousarray(c.table.log_prob(Xp).T)
+
+    def score(self, X, lengths=None):
+        """Log-likelihood of X (summed over its sequences)."""
+        c, _, batch, frames = self._packed(X, lengths)
+        return float(_forward(c.log_startprob, c.transmat, frames, batch)[0].sum())
+
+    def score_samples(self, X, lengths=None):
+        """(log-likelihood of X, posteriors (n_samples, n_components))."""
+        c, _, batch, frames = self._packed(X, lengths)
+        log_prob, log_alpha = _forward(c.log_startprob, c.transmat, frames, batch)
+        post = _posteriors(log_alpha, _backward(c.transmat, frames, batch))
+        return float(log_prob.sum()), batch.unpack(post)
+
+    def predict_proba(self, X, lengths=None):
+        return self.score_samples(X, lengths)[1]
+
+    def decode(self, X, lengths=None, algorithm=None):
+        """(log-probability, state sequence) by Viterbi or by per-sample MAP."""
+        algorithm = algorithm or self.algorithm
+        if algorithm not in DECODER_ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {DECODER_ALGORITHMS}, got {algorithm!r}")
+        if algorithm == "map":
+            post = self.predict_proba(X, lengths)
+            with np.errstate(divide="ignore"):
+                return float(np.log(post.max(axis=1)).sum()), post.argmax(axis=1)
+        c, _, batch, frames = self._packed(X, lengths)
+        log_prob, path = _viterbi(c.log_startprob, c.log_transmat, frames, batch)
+        return float(log_prob.sum()), batch.unpack(path[None])[:, 0]
+
+    def predict(self, X, lengths=None):
+        return self.decode(X, lengths)[1]
+
+    def score_windows(self, X, window, lengths=None):
+        """Log-likelihood of the window of ``window`` samples ending at each sample.
+
+        Entry t is ``score(X[max(s, t - window + 1):t + 1])`` where s is the
+        first sample of t's sequence: near a sequence start the window is
+        shorter (the score of what has arrived, as the streaming scorer
+        reports it). All windows run as one batch through the forward pass.
+        """
+        if not isinstance(window, numbers.Integral) or window < 1:
+            raise ValueError(f"window must be a positive integer number of samples, got {window!r}")
+        c = self._compiled()
+        X, starts, lens = _check_X(X, lengths, c.n_features)
+        t = np.arange(len(X))
+        win_len = np.minimum(t - np.repeat(starts, lens) + 1, window)
+        return _forward(c.log_startprob, c.transmat, c.table.log_prob(X),
+                        _Batch(t - win_len + 1, win_len, packed=False), packed=False)
+
+    def sample(self, n_samples=1, random_state=None, currstate=None):
+        """(X, states) drawn from the model; ``currstate`` fixes the first state."""
+        c = self._compiled()
+        rng = _rng(self.random_state if random_state is None else random_state)
+        u = rng.random(n_samples)
+        cdf0 = np.cumsum(self.startprob_)
+        cdf = np.cumsum(self.transmat_, axis=1)
+        cdf0 /= cdf0[-1]
+        cdf /= cdf[:, -1:]
+        states = np.empty(n_samples, dtype=np.intp)
+        s = int(currstate) if currstate is not None else int(cdf0.searchsorted(u[0], side="right"))
+        states[0] = s
+        for t in range(1, n_samples):
+            s = int(cdf[s].searchsorted(u[t], side="right"))
+            states[t] = s
+        chol = np.linalg.cholesky(self.covars_)
+        z = rng.standard_normal((n_samples, c.n_features))
+        return self.means_[states] + np.einsum("tij,tj->ti", chol[states], z), states
+
+    def _n_free_parameters(self):
+        k, f = self.n_components, self.n_features
+        cov = {"spherical": k, "diag": k * f, "full": k * f * (f + 1) // 2,
+               "tied": f * (f + 1) // 2}[self.covariance_type]
+        return (k - 1) + k * (k - 1) + k * f + cov
+
+    def aic(self, X, lengths=None):
+        return -2 * self.score(X, lengths) + 2 * self._n_free_parameters()
+
+    def bic(self, X, lengths=None):
+        return -2 * self.score(X, lengths) + self._n_free_parameters() * np.log(len(X))
+
+    # -- training -----------------------------------------------------------
+
+    def fit(self, X, lengths=None):
+        """Baum-Welch (MAP with hmmlearn's priors) from the parameters in init_params."""
+        self._check_hyperparameters()
+        X, starts, lens = _check_X(X, lengths, None)
+        self._init(X)
+        c = self._compiled()
+        if X.shape[1] != c.n_features:
+            raise ValueError(f"X has {X.shape[1]} features, the model has {c.n_features}")
+        batch = _Batch(starts, lens)
+        Xp = X[batch.perm]   # EM runs in packed order throughout
+        self.monitor_.tol, self.monitor_.n_iter, self.monitor_.verbose = self.tol, self.n_iter, self.verbose
+        self.monitor_._reset()
+        for _ in range(self.n_iter):
+            stats, log_prob = self._estep(Xp, batch)
+            self._mstep(stats)
+            self.monitor_.report(log_prob)
+            if self.monitor_.converged:
+                break
+        return self
+
+    def _init(self, X):
+        rng = _rng(self.random_state)
+        k = self.n_components
+
+        def needs(code, name):
+            return code in self.init_params or name not in self._params
+
+        if needs("s", "startprob_"):
+            self._set("startprob_", np.full(k, 1.0 / k))
+        if needs("t", "transmat_"):
+            self._set("transmat_", rng.dirichlet(np.ones(k), size=k))
+        if needs("m", "means_"):
+            self._set("means_", _kmeans(X, k, rng))
+        if needs("c", "_covars_"):
+            nf = X.shape[1]
+            cv = np.atleast_2d(np.cov(X.T, bias=len(X) < 2)) + self.min_covar * np.eye(nf)
+            cv = {"spherical": lambda: np.full(k, np.trace(cv) / nf),
+                  "diag": lambda: np.tile(np.diag(cv), (k, 1)),
+                  "full": lambda: np.tile(cv, (k, 1, 1)),
+                  "tied": lambda: cv}[self.covariance_type]()
+            self._set("_covars_", cv)
+
+    def _estep(self, Xp, batch):
+        c = self._compiled()
+        frames = np.ascontiguousarray(c.table.log_prob(Xp).T)
+        log_prob, log_alpha = _forward(c.log_startprob, c.transmat, frames, batch)
+        log_beta = _backward(c.transmat, frames, batch)
+        stats = {}
+        if "t" in self.params:
+            stats["trans"] = _xi_sum(log_alpha, log_beta, frames, c.transmat, batch)
+        post = _posteriors(log_alpha, log_beta)   # (n_components, n_samples), packed
+        if "s" in self.params:
+            stats["start"] = post[:, :len(batch.starts)].sum(axis=1)
+        if "m" in self.params or "c" in self.params:
+            stats["post"] = post.sum(axis=1)
+            stats["obs"] = post @ Xp
+        if "c" in self.params:
+            if self.covariance_type in ("spherical", "diag"):
+                stats["obs**2"] = post @ (Xp * Xp)
+            else:
+                stats["obs*obs.T"] = np.einsum("kt,ti,tj->kij", post, Xp, Xp, optimize=True)
+        return stats, float(log_prob.sum())
+
+    def _mstep(self, stats):
+        # hmmlearn's MAP updates (Huang, Acero & Hon, Spoken Language Processing,
+        # pp. 443-445), plus the floor and the guards for unvisited states.
+        if "s" in self.params:
+            sp = np.maximum(self.startprob_prior - 1 + stats["start"], 0)
+            sp = np.where(self.startprob_ == 0, 0, sp)  # structural zeros stay
+            if sp.sum() > 0:
+                self._set("startprob_", sp / sp.sum())
+        if "t" in self.params:
+            tm = np.maximum(self.transmat_prior - 1 + stats["trans"], 0)
+            tm = np.where(self.transmat_ == 0, 0, tm)
+            rows = tm.sum(axis=1, keepdims=True)
+            # No expected transition out of a state says nothing about its row.
+            self._set("transmat_", np.where(rows > 0, tm / np.where(rows > 0, rows, 1), self.transmat_))
+        if "m" not in self.params and "c" not in self.params:
+            return
+        post = stats["post"]
+        visited = post > _MIN_OCCUPANCY
+        if "m" in self.params:
+            denom = self.means_weight + post[:, None]
+            means = ((self.means_weight * self.means_prior + stats["obs"])
+                     / np.where(visited[:, None], denom, 1.0))
+            self._set("means_", np.where(visited[:, None], means, self.means_))
+        if "c" in self.params:
+            self._set("_covars_", self._covariance_update(stats, post, visited))
+
+    def _covariance_update(self, stats, post, visited):
+        means, obs = self.means_, stats["obs"]
+        meandiff = means - self.means_prior
+        old = self._covars_
+        if self.covariance_type in ("spherical", "diag"):
+            c_n = (self.means_weight * meandiff ** 2 + stats["obs**2"]
+                   - 2 * means * obs + means ** 2 * post[:, None])
+            c_d = np.maximum(self.covars_weight - 1, 0) + post[:, None]
+            cv = (self.covars_prior + c_n) / np.maximum(c_d, 1e-5)
+            if self.covariance_type == "spherical":
+                cv = cv.mean(axis=1)
+        else:
+            nf = means.shape[1]
+            outer = means[:, :, None] * obs[:, None, :]
+            c_n = (self.means_weight * meandiff[:, :, None] * meandiff[:, None, :]
+                   + stats["obs*obs.T"] - outer - np.swapaxes(outer, 1, 2)
+                   + means[:, :, None] * means[:, None, :] * post[:, None, None])
+            prior = self.covars_prior
+            if np.ndim(prior) == 0:
+                prior = prior * np.eye(nf)
+            cvweight = np.maximum(self.covars_weight - nf, 0)
+            if self.covariance_type == "tied":
+                cv = (prior + c_n.sum(axis=0)) / (cvweight + post.sum())
+            else:
+                cv = (prior + c_n) / (cvweight + np.where(visited, post, 1.0)[:, None, None])
+            cv = 0.5 * (cv + np.swapaxes(cv, -1, -2))
+        cv = floor_covars(cv, self.covariance_type, self.min_covar)
+        if self.covariance_type != "tied":
+            cv[~visited] = old[~visited]
+        return cv
+
+    # -- files --------------------------------------------------------------
+
+    def save(self, path, *, feature_names=None, window_s=None, metadata=None):
+        """Write the model to ``path`` (.npz + JSON metadata, see :mod:`.io`)."""
+        from .io import ModelBank
+        ModelBank({"model": self}, feature_names=feature_names, window_s=window_s,
+                  metadata=metadata or {}).save(path)
+
+    @classmethod
+    def load(cls, path):
+        """The model in a file written by :meth:`save` (or a bank with one model)."""
+        from .io import ModelBank
+        return ModelBank.load(path).single(path)
