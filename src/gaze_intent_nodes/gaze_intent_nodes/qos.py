@@ -4,8 +4,10 @@
   /world/gripper/pose, /intent/estimate, /arbitration/*). Reliable with a queue of
   1 s at 1 kHz, so that nothing is dropped on loopback at device rates; keep-last
   bounds memory if a subscriber stalls for longer than that.
-- LATCHED: state a late joiner needs at once (/world/scene): reliable,
-  transient-local, depth 1.
+- LATCHED: state a late joiner needs at once and that is also recorded at its
+  rate (/world/scene): reliable, transient-local, depth 100 (1 s at 100 Hz), so
+  a slow subscriber such as the recorder does not lose samples; a late joiner
+  gets the last second and keeps the newest.
 - EVENTS: trial events (/world/trial): reliable, transient-local, a long history
   so a recorder started late still gets the whole session's events.
 - CLOCK: /clock, as rclpy's TimeSource subscribes it (best effort is compatible
@@ -24,7 +26,7 @@ STREAM = QoSProfile(
 
 LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=1,
+    depth=100,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )

@@ -78,7 +78,7 @@ def rosbags_qos(kind):
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     zero = QosTime(0, 0)
-    depth = {"stream": 1000, "latched": 1, "events": 1000, "clock": 10}[kind]
+    depth = {"stream": 1000, "latched": 100, "events": 1000, "clock": 10}[kind]
     durability = QosDurability.TRANSIENT_LOCAL if kind in ("latched", "events") else QosDurability.VOLATILE
     return Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE, durability,
                zero, zero, QosLiveliness.AUTOMATIC, zero, False)

@@ -21,6 +21,8 @@ import yaml
 
 from rclpy.serialization import serialize_message
 
+from gaze_intent_nodes.timing import Periodic
+
 # realpath: under colcon --symlink-install the module is reached through ros2_ws/build
 REPO = os.environ.get("GAZE_INTENT_ROOT") or os.path.normpath(
     os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "..", ".."))
@@ -35,23 +37,6 @@ def node_params(name, config_dir=None):
         if key in data:
             return data[key]["ros__parameters"]
     raise ValueError("%s: no '%s' or '/**' section with ros__parameters" % (path, name))
-
-
-class Periodic:
-    """Next due time of a component ticking at `rate_hz` on the sim clock."""
-
-    def __init__(self, rate_hz, t0=0.0):
-        self.period = 1.0 / float(rate_hz)
-        self.k = 0
-        self.t0 = t0
-
-    def due(self, t):
-        """Tick times <= t not yet run."""
-        out = []
-        while self.t0 + self.k * self.period <= t + 1e-9:
-            out.append(self.t0 + self.k * self.period)
-            self.k += 1
-        return out
 
 
 class SessionLoop:
@@ -84,8 +69,8 @@ class SessionLoop:
         self.writer = writer
         self.participant = participant
         self.dt = float(wp["time_step"])
-        self.clocks = {"world": Periodic(float(wp["publish_rate"])), "operator": Periodic(float(op["rate_hz"])),
-                       "vr": Periodic(float(vp["rate_hz"])), "eye": Periodic(self.eye.rate_hz)}
+        self.clocks = {"world": Periodic(float(wp["publish_rate"]), 0.0), "operator": Periodic(float(op["rate_hz"]), 0.0),
+                       "vr": Periodic(float(vp["rate_hz"]), 0.0), "eye": Periodic(self.eye.rate_hz, 0.0)}
         self.events = []
         self._scene_msg = None
         self._gripper_msg = None

@@ -27,6 +27,7 @@ from .. import qos
 from ..aoi import device
 from ..aoi.analysis import DEFAULT_SIGMA_DEG, AoiAnalyzer
 from ..aoi.scene import AoiInputError, ObjectDesc, SceneDesc
+from ..timing import Periodic
 from .common import run_node, sec_to_stamp
 from .params import Param, declare_validated, in_range, non_negative, one_of, positive
 
@@ -201,6 +202,7 @@ class EyeTracker(Node):
         self.create_subscription(OperatorEye, "/operator/eye", self.core.set_eye, qos.STREAM)
         self.create_subscription(SceneState, "/world/scene", self.core.set_scene, qos.LATCHED)
         self.create_subscription(PoseStamped, "/world/gripper/pose", self.core.set_gripper, qos.STREAM)
+        self.samples = Periodic(self.core.rate_hz)
         self.create_timer(1.0 / self.core.rate_hz, self._tick)
 
     def _warn(self, key, text):
@@ -210,10 +212,11 @@ class EyeTracker(Node):
             self.get_logger().warning(text)
 
     def _tick(self):
-        t = self.get_clock().now().nanoseconds * 1e-9
-        for sample_msg, aoi_msg in self.core.tick(t):
-            self.pub_sample.publish(sample_msg)
-            self.pub_aoi.publish(aoi_msg)
+        # every sample time that has passed, even if this callback came late (timing.Periodic)
+        for t in self.samples.due(self.get_clock().now().nanoseconds * 1e-9):
+            for sample_msg, aoi_msg in self.core.tick(t):
+                self.pub_sample.publish(sample_msg)
+                self.pub_aoi.publish(aoi_msg)
 
 
 def main(args=None):

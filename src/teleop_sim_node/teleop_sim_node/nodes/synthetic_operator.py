@@ -20,6 +20,7 @@ from std_msgs.msg import Header
 from gaze_intent_nodes.nodes.common import run_node, sec_to_stamp, stamp_to_sec
 from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
+from gaze_intent_nodes.timing import Periodic
 
 from ..operator.model import OperatorModel
 from ..operator.percept import Percept, SeenObject
@@ -119,6 +120,7 @@ class SyntheticOperator(Node):
         self.pub_hand = self.create_publisher(OperatorHand, "/operator/hand", STREAM)
         self.create_subscription(SceneState, "/world/scene", self._on_scene, LATCHED)
         self.create_subscription(PoseStamped, "/world/gripper/pose", self._on_gripper, STREAM)
+        self.ticks = Periodic(p["rate_hz"])
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         self.get_logger().info("operator %s (%s), seed %d, %.0f Hz"
                                % (self.profile.name, self.profile.style, p["seed"], p["rate_hz"]))
@@ -132,12 +134,14 @@ class SyntheticOperator(Node):
     def _tick(self):
         if self.scene is None:
             return
-        t = self.get_clock().now().nanoseconds * 1e-9
-        eye, hand = self.model.update(t, percept_from_msgs(self.scene, self.gripper, self.objects))
-        if eye is None:
-            return
-        self.pub_eye.publish(eye_to_msg(eye, t))
-        self.pub_hand.publish(hand_to_msg(hand, t))
+        percept = percept_from_msgs(self.scene, self.gripper, self.objects)
+        # every tick time that has passed, even if this callback came late (gaze_intent_nodes.timing)
+        for t in self.ticks.due(self.get_clock().now().nanoseconds * 1e-9):
+            eye, hand = self.model.update(t, percept)
+            if eye is None:
+                continue
+            self.pub_eye.publish(eye_to_msg(eye, t))
+            self.pub_hand.publish(hand_to_msg(hand, t))
 
 
 def main(args=None):

@@ -24,6 +24,7 @@ from std_msgs.msg import Header
 from gaze_intent_nodes.nodes.common import run_node, sec_to_stamp, stamp_to_sec
 from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative, one_of
 from gaze_intent_nodes.qos import STREAM
+from gaze_intent_nodes.timing import Periodic
 
 from ..operator.devices import SOURCES, ControllerSample, SimControllerSource, TrackingNoise
 
@@ -69,6 +70,7 @@ class VrTeleop(Node):
             self.create_subscription(OperatorHand, "/operator/hand", self._on_hand, STREAM)
         self.pub_pose = self.create_publisher(PoseStamped, "/teleop/controller/pose", STREAM)
         self.pub_joy = self.create_publisher(Joy, "/teleop/controller/joy", STREAM)
+        self.samples = Periodic(p["rate_hz"])
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         self._last_t = None
 
@@ -76,14 +78,15 @@ class VrTeleop(Node):
         self.source.push(hand_sample_from_msg(msg))
 
     def _tick(self):
-        t = self.get_clock().now().nanoseconds * 1e-9
-        s = self.source.sample(t)
-        if s is None or (self._last_t is not None and s.t <= self._last_t):
-            return   # nothing new (or the clock stood still): a device does not repeat a sample
-        self._last_t = s.t
-        s = self.noise(s)
-        self.pub_pose.publish(controller_pose_msg(s))
-        self.pub_joy.publish(controller_joy_msg(s))
+        # every sample time that has passed, even if this callback came late (gaze_intent_nodes.timing)
+        for t in self.samples.due(self.get_clock().now().nanoseconds * 1e-9):
+            s = self.source.sample(t)
+            if s is None or (self._last_t is not None and s.t <= self._last_t):
+                continue   # nothing new (or the clock stood still): a device does not repeat a sample
+            self._last_t = s.t
+            s = self.noise(s)
+            self.pub_pose.publish(controller_pose_msg(s))
+            self.pub_joy.publish(controller_joy_msg(s))
 
     def destroy_node(self):
         self.source.close()

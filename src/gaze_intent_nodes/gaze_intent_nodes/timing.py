@@ -1,0 +1,30 @@
+"""Device sampling on a clock (ROS-free).
+
+A device samples at its own rate whatever the host's scheduling does: when a
+node's timer callback comes late (a busy core, a sim-time timer that fires at
+most once per /clock tick), the samples whose times have passed are all taken,
+each stamped with its own sample time. The fast generator uses the same class on
+its stepped clock, so both paths produce the same sample times.
+"""
+
+
+class Periodic:
+    """Sample times k / rate_hz (k = 0, 1, ...) from `t0`, handed out once each."""
+
+    def __init__(self, rate_hz, t0=None, max_catch_up=100):
+        self.period = 1.0 / float(rate_hz)
+        self.t0 = t0
+        self.k = 0
+        self.max_catch_up = max_catch_up  # after a long stall (paused clock) skip ahead instead of bursting
+
+    def due(self, t):
+        """Sample times <= t not handed out yet."""
+        if self.t0 is None:
+            self.t0 = t
+        out = []
+        while self.t0 + self.k * self.period <= t + 1e-9:
+            out.append(self.t0 + self.k * self.period)
+            self.k += 1
+        if len(out) > self.max_catch_up:
+            out = out[-1:]
+        return out

@@ -1,0 +1,47 @@
+"""scripts/graph.sh end to end: every node a separate process over Fast DDS, one
+short trial, a bag with every topic at its rate and without gaps."""
+import os
+import subprocess
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+pytestmark = [pytest.mark.process, pytest.mark.slow]
+
+# topic: nominal rate on the sim clock (config/*.yaml)
+RATES = {"/clock": 100.0, "/world/scene": 100.0, "/world/gripper/pose": 100.0, "/operator/eye": 100.0,
+         "/operator/hand": 100.0, "/teleop/controller/pose": 90.0, "/teleop/controller/joy": 90.0,
+         "/arbitration/command": 90.0, "/gaze/sample": 100.0, "/gaze/aoi": 100.0}
+
+
+def test_graph_one_trial_bag_has_every_topic_at_rate(tmp_path):
+    from rosbags.rosbag2 import Reader
+    from gaze_intent_nodes.bag.schema import typestore
+
+    bag = str(tmp_path / "graph")
+    out = subprocess.run([os.path.join(REPO, "scripts", "graph.sh"), "--trials", "1", "--rest", "1.0",
+                          "--scenes", "lined_up", "--bag", bag], capture_output=True, text=True, timeout=240)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert out.stdout.strip().splitlines()[-1] == bag
+    stamps = {t: [] for t in RATES}
+    events = []
+    with Reader(bag) as r:
+        for c, t, raw in r.messages():
+            if c.topic in stamps:
+                m = typestore().deserialize_cdr(raw, c.msgtype)
+                st = m.clock if c.topic == "/clock" else m.header.stamp
+                stamps[c.topic].append(st.sec + 1e-9 * st.nanosec)
+            elif c.topic == "/world/trial":
+                events.append(typestore().deserialize_cdr(raw, c.msgtype).event)
+    assert 2 in events and 6 in events, "no TRIAL_START / TRIAL_END in %s" % events
+    t0, t1 = stamps["/clock"][0] + 1.0, stamps["/clock"][-1] - 1.0  # start-up and shutdown excluded
+    problems = []
+    for topic, rate in RATES.items():
+        s = [x for x in stamps[topic] if t0 <= x <= t1]
+        expected = rate * (t1 - t0)
+        gaps = [b - a for a, b in zip(s, s[1:])]
+        if abs(len(s) - expected) > 0.01 * expected:
+            problems.append("%s: %d msgs, expected %.0f (%.1f Hz)" % (topic, len(s), expected, len(s) / (t1 - t0)))
+        if gaps and max(gaps) > 3.0 / rate:
+            problems.append("%s: gap of %.3f s" % (topic, max(gaps)))
+    assert not problems, "; ".join(problems)
