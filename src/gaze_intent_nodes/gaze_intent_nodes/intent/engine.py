@@ -28,6 +28,7 @@ import os
 import numpy as np
 
 LOG_2PI = np.log(2.0 * np.pi)
+EMISSION_FLOOR = 1e-200
 
 
 class GaussianHMM:
@@ -53,7 +54,10 @@ class GaussianHMM:
         """Per-sample emission densities scaled per row: (B (T,S), log scale (T,))."""
         lb = self._log_emission(np.asarray(X, dtype=float))
         m = lb.max(axis=1)
-        return np.exp(lb - m[:, None]), m
+        # floor each state at e^-460 of the sample's best state: a sample far off every state
+        # costs at most 460 nats more than under its best state, and the scaled forward never
+        # underflows to 0/0 (the window stays finite, offline and streaming alike)
+        return np.maximum(np.exp(lb - m[:, None]), EMISSION_FLOOR), m
 
     # -- fit / score -------------------------------------------------------
     def _init(self, X, rng):
@@ -184,6 +188,18 @@ def window_logliks(hmm, X, starts, max_len):
     C[:, 0] = 0.0
     if len(starts) == 0 or len(X) == 0:
         return C
+    with np.errstate(divide="ignore", invalid="ignore"):
+        C = _window_logliks(hmm, X, starts, max_len, C)
+    # an underflowed window (every state impossible) is -inf, as in SlidingWindowScorer
+    C[:, 1:][np.isnan(C[:, 1:]) & _inside(starts, len(X), max_len)] = -np.inf
+    return C
+
+
+def _inside(starts, n, max_len):
+    return (starts[:, None] + np.arange(1, max_len + 1)[None, :]) <= n
+
+
+def _window_logliks(hmm, X, starts, max_len, C):
     B, m = hmm.emission(X)
     A = hmm.transmat_
     active = starts < len(X)
@@ -223,32 +239,39 @@ class SlidingWindowScorer:
         self.clear()
 
     def clear(self):
-        # front: (b, suffix product of the elements after this one, its log scale, sum of log
-        # emission scales from this element to the end of the front part); last = queue head
+        # A matrix product is kept as (M, r): true = diag(exp(r)) M, every row of M with max 1, so
+        # no row underflows relative to another (a global scale would zero the improbable rows).
+        # front: (b, product of the elements after this one, sum of the log emission scales from
+        # this element to the end of the front part); last = queue head
         self._front = []
         self._back = []                            # (b, log emission scale)
-        self._back_prod = (np.eye(self.S), 0.0)
+        self._back_prod = self._identity()
         self._back_lm = 0.0
+
+    def _identity(self):
+        return np.eye(self.S), np.zeros(self.S)
 
     def __len__(self):
         return len(self._front) + len(self._back)
 
     def _g(self, b):
-        return self.hmm.transmat_ * b[None, :]
+        return self.hmm.transmat_ * b[None, :], np.zeros(self.S)
 
     @staticmethod
     def _mul(P, Q):
-        M = P[0] @ Q[0]
-        s = M.max()
-        if not s > 0:
-            return M, -np.inf
-        return M / s, P[1] + Q[1] + np.log(s)
+        (Pm, pr), (Qm, qr) = P, Q
+        qmax = qr.max()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            W = (Pm * np.exp(qr - qmax)[None, :]) @ Qm
+            rmax = W.max(axis=1)
+            M = np.where(rmax[:, None] > 0, W / rmax[:, None], 0.0)
+            return M, pr + qmax + np.log(rmax)
 
     def push(self, x):
         B, m = self.hmm.emission(np.asarray(x, dtype=float)[None, :])
         b, lm = B[0], float(m[0])
         self._back.append((b, lm))
-        self._back_prod = self._mul(self._back_prod, (self._g(b), 0.0))
+        self._back_prod = self._mul(self._back_prod, self._g(b))
         self._back_lm += lm
 
     def pop(self):
@@ -259,15 +282,15 @@ class SlidingWindowScorer:
 
     def _refill(self):
         # move the back stack to the front, computing the suffix products once (amortised O(S^3))
-        prod, lm_sum = (np.eye(self.S), 0.0), 0.0
+        prod, lm_sum = self._identity(), 0.0
         items = []
         for b, lm in reversed(self._back):
             lm_sum += lm
-            items.append((b, prod[0], prod[1], lm_sum))
-            prod = self._mul((self._g(b), 0.0), prod)
+            items.append((b, prod, lm_sum))
+            prod = self._mul(self._g(b), prod)
         self._front = items
         self._back = []
-        self._back_prod = (np.eye(self.S), 0.0)
+        self._back_prod = self._identity()
         self._back_lm = 0.0
 
     def log_likelihood(self):
@@ -276,12 +299,14 @@ class SlidingWindowScorer:
             return -np.inf
         if not self._front:
             self._refill()
-        b, after, after_log, front_lm = self._front[-1]
-        M, M_log = self._mul((after, after_log), self._back_prod)
-        tot = ((self.hmm.startprob_ * b) @ M).sum()
-        if not tot > 0:
+        b, after, front_lm = self._front[-1]
+        M, r = self._mul(after, self._back_prod)
+        with np.errstate(divide="ignore"):
+            terms = np.log(self.hmm.startprob_ * b) + r + np.log(M.sum(axis=1))
+        top = terms.max()
+        if not np.isfinite(top):
             return -np.inf
-        return float(np.log(tot) + M_log + front_lm + self._back_lm)
+        return float(top + np.log(np.exp(terms - top).sum()) + front_lm + self._back_lm)
 
 
 def save_bank(path, hmms, metadata):

@@ -54,6 +54,7 @@ class IntentEstimator:
         self.kappa = float(kappa)
         self.joy_history_s = joy_history_s
         self._joy_t, self._joy_p = [], []
+        self.n_joy = 0          # Joy states received (diagnostics, tests)
         self._layout_key = None
         self.layout = None
         self._scorers = {}
@@ -62,6 +63,7 @@ class IntentEstimator:
     # -- inputs ------------------------------------------------------------
     def on_joy(self, t, pressed):
         """Controller trigger state with its stamp (kept sorted by stamp)."""
+        self.n_joy += 1
         k = bisect.bisect_right(self._joy_t, t)
         self._joy_t.insert(k, t)
         self._joy_p.insert(k, 1.0 if pressed else 0.0)

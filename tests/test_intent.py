@@ -1,0 +1,306 @@
+"""Intent estimation (paper §4): features, extraction, training, metrics, fixation
+baseline, node start-up refusals, and live/offline agreement."""
+import json
+
+import numpy as np
+import pytest
+
+from gaze_intent_nodes.intent import engine, features as F, synthetic as S
+from gaze_intent_nodes.intent.dataset import grasp_at, load_trials, read_bag
+from gaze_intent_nodes.intent.decision import NONE, decide
+from gaze_intent_nodes.intent.fixation import fixation_predictions
+from gaze_intent_nodes.intent.metrics import Tally, accuracy_predictability
+
+
+def layout_of(n, m, order=None):
+    names = ["a%d" % i for i in range(n)] + ["b%d" % j for j in range(m)] + ["R"]
+    kinds = [0] * n + [1] * m + [2]
+    idx = list(range(n)) + list(range(m)) + [0]
+    order = order or list(range(len(names)))
+    return F.AoiLayout.from_fields([names[k] for k in order], [kinds[k] for k in order], [idx[k] for k in order]), order
+
+
+# -- features --------------------------------------------------------------------
+
+def test_semantic_arrangement_n3_and_naive_order_by_message_fields():
+    order = [6, 3, 0, 4, 1, 5, 2]           # R b0 a0 b1 a1 b2 a2 in the message
+    lay, order = layout_of(3, 3, order)
+    canon = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7])   # a0 a1 a2 b0 b1 b2 R
+    row = canon[order]
+    X = F.naive_features(row, [1.0], lay)
+    assert np.allclose(X[0], list(canon) + [1.0])
+    sem = F.semantic_features(row, [1.0], lay)
+    assert list(sem) == ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]
+    assert np.allclose(sem["pick_1"][0], [0.2, 0.1 + 0.3, 0.4 + 0.5 + 0.6, 0.7, 1.0])   # eq. 2
+    assert np.allclose(sem["place_2"][0], [0.6, 0.4 + 0.5, 0.1 + 0.2 + 0.3, 0.7, 1.0])  # eq. 3
+    nogs = F.semantic_features(row, [1.0], lay, grasp_state=False)
+    assert nogs["pick_1"].shape == (1, 4) and np.allclose(nogs["pick_1"][0], sem["pick_1"][0, :4])
+    assert F.naive_features(row, [0.0], lay, grasp_state=False).shape == (1, 7)
+
+
+def test_semantic_n5_m4_and_naive_refuses():
+    lay, _ = layout_of(5, 4, None)
+    L = np.arange(10, dtype=float)[None, :] / 10   # a0..a4 = 0..0.4, b0..b3 = 0.5..0.8, R = 0.9
+    sem = F.FeatureBuilder("semantic").build(L, [0.0], lay)
+    assert len(sem) == 9 and "pick_4" in sem and "place_3" in sem
+    assert np.allclose(sem["pick_4"][0], [0.4, 0.0 + 0.1 + 0.2 + 0.3, 0.5 + 0.6 + 0.7 + 0.8, 0.9, 0.0])
+    assert np.allclose(sem["place_0"][0], [0.5, 0.6 + 0.7 + 0.8, 1.0, 0.9, 0.0])
+    with pytest.raises(ValueError, match="naive model needs 3"):
+        F.FeatureBuilder("naive").build(L, [0.0], lay)
+
+
+def test_layout_refuses_duplicates_and_gaps():
+    with pytest.raises(ValueError, match="two AoIs"):
+        F.AoiLayout.from_fields(["a", "b", "c", "R"], [0, 0, 1, 2], [0, 0, 0, 0])
+    with pytest.raises(ValueError, match="not 0.."):
+        F.AoiLayout.from_fields(["a", "b", "R"], [0, 1, 2], [1, 0, 0])
+
+
+def test_window_bounds_skip_invalid():
+    t = np.arange(10) * 0.1
+    valid = np.array([1, 1, 0, 0, 1, 1, 1, 0, 1, 1], bool)
+    s, e = F.window_bounds(t, valid, 0.35)       # window (t - 0.35, t]
+    # sample 6 (t=0.6): valid samples with t in (0.25, 0.6] -> t=0.4, 0.5, 0.6 = valid idx 2..4
+    assert (s[6], e[6]) == (2, 5)
+    assert (s[3], e[3]) == (0, 2)                # t=0.3 is invalid: its window is t=0.0, 0.1
+
+
+# -- engine: batch windows == streaming == score ----------------------------------
+
+def test_window_tables_and_streaming_scorer_agree_with_score():
+    rng = np.random.default_rng(1)
+    X = np.vstack([rng.normal(0, 1, (60, 3)), rng.normal(2, 0.5, (60, 3))])
+    h = engine.GaussianHMM(3, random_state=0, n_iter=30).fit(X, [50, 70])
+    assert np.all(np.diff(h.monitor_history) > -1e-6)          # EM is monotone
+    C = engine.window_logliks(h, X, np.arange(len(X)), 25)
+    sc = engine.SlidingWindowScorer(h)
+    for t in range(len(X)):
+        sc.push(X[t])
+        while len(sc) > 1 + t % 23:
+            sc.pop()
+        a = t + 1 - len(sc)
+        ref = h.score(X[a:t + 1])
+        assert abs(sc.log_likelihood() - ref) < 1e-8
+        assert abs(C[a, len(sc)] - ref) < 1e-8
+
+
+# -- extraction ------------------------------------------------------------------
+
+def test_extraction_labels_grasp_alignment_invalid(tmp_path):
+    spec = S.SessionSpec(trials=4, participant="op7", column_order=(6, 3, 0, 4, 1, 5, 2), blink_prob=0.01, seed=3)
+    data = S.session(spec)
+    S.write_bag(tmp_path / "bag", spec, data)
+    bag = read_bag(str(tmp_path / "bag"))
+    assert bag.participant == "op7" and len(bag.trials) == 4 and len(bag.streams) == 1
+    st = bag.streams[0]
+    assert st.layout.pick == (2, 4, 6) and st.layout.effector == 0
+    assert len(st) == len(data["aoi"]) and st.valid.sum() == sum(f["valid"] for _, f in data["aoi"]) < len(st)
+    assert np.all(st.likelihoods[~st.valid] == 0)
+    for tr, (i, j) in zip(bag.trials, data["truth"]):
+        assert [p.label for p in tr.phases] == ["pick_%d" % i, "place_%d" % j] and tr.clean
+        pick, place = tr.phases
+        assert st.t[pick.i0] >= tr.t_start and st.t[pick.i1 - 1] < tr.t_grasp <= st.t[place.i0]
+        # grasp state by stamp: released during the pick, pressed during the place phase (after the
+        # first joy sample following the grasp: joy is 90 Hz on its own clock)
+        assert st.grasp[pick.i0:pick.i1].max() == 0.0
+        assert st.grasp[place.i0 + 2:place.i1 - 2].min() == 1.0
+    assert st.t[0] < bag.trials[0].t_start - 0.5          # the continuous stream reaches before the trial
+
+
+def test_grasp_at_latest_at_or_before():
+    g = grasp_at([0.0, 1.0, 1.5, 2.0, 3.0], [2.0, 1.0, 0.5], [0.0, 1.0, 0.0])
+    assert list(g) == [0.0, 1.0, 1.0, 0.0, 0.0]     # at 0.0 no joy yet; at 2.0 the joy stamped 2.0 counts
+
+
+# -- metrics, decision, fixation ---------------------------------------------------
+
+def test_metrics_definitions_on_hand_made_predictions():
+    acc, pred = accuracy_predictability("pick_0", [None, None, "pick_1", "pick_0", "pick_0", None, "pick_0", None])
+    assert acc == pytest.approx(3 / 4) and pred == pytest.approx(4 / 8)
+    acc, pred = accuracy_predictability("place_1", [None, None])
+    assert np.isnan(acc) and pred == 0.0
+    t = Tally(["pick_0", "pick_1"])
+    t.add("pick_0", ["pick_0", "pick_1", None, None])
+    t.add("pick_1", ["pick_1", "pick_1"])
+    s = t.summary()
+    assert s["accuracy"] == pytest.approx(3 / 4) and s["predictability"] == pytest.approx(4 / 6)   # pooled
+    assert s["confusion"] == [[1, 1], [0, 2]] and s["no_prediction"] == [2, 0]
+    assert s["per_intention"]["pick_0"]["accuracy"] == 0.5 and s["per_intention"]["pick_1"]["predictability"] == 1.0
+
+
+def test_decide_kappa_and_confidence():
+    w, p, c = decide([-5.0, 3.0, 1.0], 10, 0.0)
+    assert w == 1 and p.sum() == pytest.approx(1.0) and 0.33 < c < 0.9       # softmax of ll / N, not 0/1
+    assert decide([-5.0, -1.0], 10, 0.0)[0] == NONE
+    assert decide([-np.inf, -np.inf], 0, 0.0)[0] == NONE
+
+
+def test_fixation_baseline_on_hand_made_stream():
+    lay, _ = layout_of(3, 3)
+    t = np.arange(0, 2.0, 0.1)
+    L = np.zeros((len(t), 7))
+    L[:8, 0] = 0.9          # a0 for 0.0 .. 0.7
+    L[8:12, 6] = 0.9        # R for 0.8 .. 1.1
+    L[12:, 4] = 0.9         # b1 from 1.2
+    valid = np.ones(len(t), bool)
+    valid[15] = False       # a blink inside the b1 fixation is skipped, not a break
+    p = fixation_predictions(t, L, valid, lay, 0.5)
+    assert p[:5] == [None] * 5 and p[5:8] == ["pick_0"] * 3      # onset 0.0 <= t - 0.5 from t = 0.5
+    assert p[8:12] == [None] * 4                                   # the gripper is no intention
+    assert p[12:17] == [None] * 5 and p[17:] == ["place_1"] * 3   # onset 1.2, predicted from 1.7
+
+
+# -- training and evaluation on synthetic bags -------------------------------------
+
+def _bags(root, label_noise=0.0, share=0.9, trials=10):
+    for k, op in enumerate(["op1", "op2", "op3"]):
+        S.write_bag(root / ("%s_lu" % op), S.SessionSpec(trials=trials, participant=op, seed=k, target_share=share,
+                                                          label_noise=label_noise))
+    S.write_bag(root / "op3_tri", S.SessionSpec(trials=5, participant="op3", seed=9, target_share=share,
+                                                configuration="triangle", label_noise=label_noise))
+    return str(root)
+
+
+CFG = dict(training_operators=["op1", "op2"], train_configuration="lined_up", train_fraction=0.7,
+           n_states={"naive": 5, "semantic": 4}, restarts=1, n_iter=30, tol=0.1, min_covar=1e-3, seed=1,
+           window_s=0.9, kappa=0.0)
+
+
+def _train_eval(tmp_path, label_noise):
+    from gaze_intent_nodes.intent.evaluate import run
+    from gaze_intent_nodes.intent.models import save_model
+    from gaze_intent_nodes.intent.train import train_model, training_trials
+
+    bags = _bags(tmp_path / "bags", label_noise)
+    train = training_trials(load_trials(bags), CFG)
+    for name in ("semantic", "naive"):
+        save_model(str(tmp_path / "models" / (name + ".npz")), train_model(name, train, CFG, log=lambda *a: None))
+    return run(bags, str(tmp_path / "models"), str(tmp_path / "report"), CFG, sweep=(0.5, 1.3), log=lambda *a: None)
+
+
+def test_training_on_separable_data_scores_high(tmp_path):
+    m = _train_eval(tmp_path, 0.0)
+    assert m["semantic"]["lined_up"]["accuracy"] > 0.8
+    assert m["naive"]["lined_up"]["accuracy"] > 0.6
+    assert m["semantic"]["triangle"]["predictability"] > 0.5
+    saved = json.loads((tmp_path / "report" / "metrics.json").read_text())
+    for name in ("semantic", "naive", "fixation_0.5", "fixation_2.0"):
+        for c in ("lined_up", "triangle"):
+            b = saved[name][c]
+            assert 0 <= b["predictability"] <= 1 and len(b["confusion"]) == len(b["labels"])
+    assert set(saved["window_sweep"]["semantic"]["lined_up"]) == {"0.5", "0.9", "1.3"}
+    assert (tmp_path / "report" / "report.md").read_text().count("![") >= 4
+
+
+def test_training_on_shuffled_labels_is_near_chance(tmp_path):
+    m = _train_eval(tmp_path, 1.0)
+    # the grasp state still tells pick from place: chance is 1/3 (§4.4)
+    assert m["semantic"]["lined_up"]["accuracy"] < 0.55
+
+
+# -- the node: refusals and live/offline agreement ----------------------------------
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    from gaze_intent_nodes.intent.models import save_model
+    from gaze_intent_nodes.intent.train import train_model, training_trials
+
+    root = tmp_path_factory.mktemp("node")
+    spec = S.SessionSpec(trials=14, participant="op1", seed=5, blink_prob=0.01)
+    S.write_bag(root / "bags" / "b", spec)
+    train = training_trials(load_trials(str(root / "bags")), dict(CFG, train_fraction=1.0))
+    for name in ("semantic", "naive"):
+        save_model(str(root / (name + ".npz")), train_model(name, train, CFG, log=lambda *a: None))
+    return root
+
+
+def _node(ros, **params):
+    from rclpy.parameter import Parameter
+
+    from gaze_intent_nodes.nodes.intent_estimator import IntentEstimatorNode
+
+    return IntentEstimatorNode(context=ros.context,
+                               parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+
+
+def test_node_refuses_bad_model_file_and_feature_mismatch(ros, trained, tmp_path):
+    bad = tmp_path / "garbage.npz"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a readable"):
+        _node(ros, model_kind="semantic", model_file=str(bad))
+    with pytest.raises(ValueError, match="naive model"):
+        _node(ros, model_kind="semantic", model_file=str(trained / "naive.npz"))
+    # a semantic bank whose HMMs were trained on 4 features but whose metadata claims the 5-D arrangement
+    from gaze_intent_nodes.intent.models import load_model
+
+    m = load_model(str(trained / "semantic.npz"))
+    for h in m.hmms.values():
+        h.means_, h.covars_ = h.means_[:, :4], h.covars_[:, :4]
+    meta = dict(m.metadata)
+    engine.save_bank(str(tmp_path / "mismatch.npz"), m.hmms, meta)
+    with pytest.raises(ValueError, match="has 4 features"):
+        _node(ros, model_kind="semantic", model_file=str(tmp_path / "mismatch.npz"))
+    with pytest.raises(FileNotFoundError):
+        _node(ros, model_kind="semantic", model_file=str(tmp_path / "absent.npz"))
+
+
+def test_run_node_exits_2_on_bad_model(trained, tmp_path):
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"xx")
+    r = subprocess.run([sys.executable, "-c", "from gaze_intent_nodes.nodes.intent_estimator import main; "
+                        "raise SystemExit(main())", "--ros-args", "-p", "model_file:=%s" % bad],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "not a readable" in r.stderr
+
+
+@pytest.mark.parametrize("kind", ["semantic", "naive"])
+def test_node_agrees_with_offline_scorer(ros, trained, tmp_path, kind):
+    """The same AoI/joy messages through the node in-process and through the offline scorer."""
+    from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
+    from sensor_msgs.msg import Joy
+
+    from gaze_intent_nodes.intent.dataset import streams_from_messages
+    from gaze_intent_nodes.intent.models import load_model
+    from gaze_intent_nodes.intent.scoring import StreamScores
+    from gaze_intent_nodes.qos import STREAM
+
+    spec = S.SessionSpec(trials=2, participant="op3", seed=11, blink_prob=0.02)
+    msgs = S.to_messages(S.session(spec))
+    aoi, joy = msgs["aoi"][:700], msgs["joy"]
+    node = ros.add(_node(ros, model_kind=kind, model_file=str(trained / (kind + ".npz")), window_s=0.9))
+    helper = ros.node("feeder")
+    got = []
+    helper.create_subscription(IntentEstimate, "/intent/estimate", got.append, STREAM)
+    pub_aoi = helper.create_publisher(AoiLikelihoods, "/gaze/aoi", STREAM)
+    pub_joy = helper.create_publisher(Joy, "/teleop/controller/joy", STREAM)
+    assert ros.spin_until(lambda: pub_aoi.get_subscription_count() and pub_joy.get_subscription_count()
+                          and node.count_publishers("/intent/estimate") and len(helper.get_subscriptions_info_by_topic(
+                              "/intent/estimate")) and node.pub.get_subscription_count(), 10.0)
+    ji = 0
+    key = lambda s: s.sec + s.nanosec * 1e-9   # noqa: E731
+    for k, m in enumerate(aoi):
+        # joy up to this AoI's stamp first (what a live graph delivers in time)
+        while ji < len(joy) and key(joy[ji].header.stamp) <= key(m.header.stamp):
+            pub_joy.publish(joy[ji])
+            ji += 1
+        assert ros.spin_until(lambda: node.core.n_joy == ji, 5.0)
+        n_before = len(got)
+        pub_aoi.publish(m)
+        assert ros.spin_until(lambda: len(got) > n_before, 5.0), "no estimate for sample %d" % k
+    model = load_model(str(trained / (kind + ".npz")))
+    stream = streams_from_messages(aoi, joy[:ji])[0]
+    sc = StreamScores(model, stream, np.arange(len(stream)), 0.9)
+    pred, LL, n = sc.predictions(0.9, 0.0)
+    assert len(got) == len(aoi)
+    assert [g.window_samples for g in got] == list(n)
+    live = np.array([g.log_likelihoods for g in got])
+    both = np.isfinite(LL)
+    assert np.array_equal(both, np.isfinite(live))
+    err = np.abs(live[both] - LL[both]) / np.maximum(1.0, np.abs(LL[both]))
+    assert err.max() < 1e-9, (err.max(), np.argwhere(np.abs(live - LL) > 1e-6)[:5])
+    assert [g.winner for g in got] == list(pred)
+    assert list(got[0].intent_names) == sc.intents
+    assert sum(g.confident for g in got) > 0.5 * len(got)
