@@ -97,11 +97,11 @@ def check_covars(covars, covariance_type, n_components, n_features=None, name="c
                          f"for covariance_type={covariance_type!r}")
     bad = np.argwhere(~np.isfinite(c))
     if bad.size:
-        raise ValueError(f"{name}{list(bad[0])} is {c[tuple(bad[0])]}")
+        raise ValueError(f"{name}{bad[0].tolist()} is {c[tuple(bad[0])]}")
     if covariance_type in ("spherical", "diag"):
         bad = np.argwhere(c <= 0)
         if bad.size:
-            raise ValueError(f"{name}{list(bad[0])} = {c[tuple(bad[0])]} is not positive")
+            raise ValueError(f"{name}{bad[0].tolist()} = {c[tuple(bad[0])]} is not positive")
         return c
     mats = c.reshape((-1,) + c.shape[-2:])
     for k, s in enumerate(mats):

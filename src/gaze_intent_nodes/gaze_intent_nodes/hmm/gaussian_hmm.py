@@ -69,7 +69,7 @@ _log = logging.getLogger(__name__)
 DECODER_ALGORITHMS = ("viterbi", "map")
 _PARAM_CODES = "stmc"
 _SUM_TOL = 1e-6          # probability vectors must sum to 1 within this
-_MIN_OCCUPANCY = 1e-10   # expected number of samples below which a state is unvisited
+_MIN_OCCUPANCY = 1e-10   # expected samples (transitions) below which a state (row) is unvisited
 
 
 class NotFittedError(ValueError, AttributeError):
@@ -158,21 +158,28 @@ class _Batch:
 
 def _logsumexp0(a):
     m = np.maximum.reduce(a, axis=0)
-    return m + np.log(np.exp(a - m).sum(axis=0))
+    with np.errstate(under="ignore"):
+        return m + np.log(np.exp(a - m).sum(axis=0))
 
 
 def _forward(log_startprob, transmat, frames, batch, packed=True):
-    """log P(x) of each sequence (input order), and log alpha if ``packed``.
+    """log P(x) of each sequence (input order), and the forward lattice if ``packed``.
 
     ``frames`` are the emission log-densities, packed (n_states, n_rows) if
     ``packed``; otherwise (n_rows, n_states) in row order, gathered step by
     step, which needs memory for one vector per sequence only (the batch
     window scorer runs one sequence per window).
+
+    The lattice holds log alpha minus a per-sample constant (the running sum
+    of the shifts): keeping the constant out keeps the values at the scale of
+    one step's log-densities, so posteriors late in a long sequence, or after
+    one extreme sample, keep full precision.
     """
     st, n_active, ptr = batch.starts, batch.n_active, getattr(batch, "ptr", None)
     k, n_seq = len(log_startprob), len(st)
     transmat_t = np.ascontiguousarray(transmat.T)
     out = np.empty_like(frames) if packed else np.empty((k, n_seq))
+    offset = np.zeros(frames.shape[1] if packed else n_seq)
     first = frames[:, :n_seq] if packed else frames[st].T
     np.add(first, log_startprob[:, None], out=out[:, :n_seq])
     tmp = np.empty((k, n_seq))
@@ -180,24 +187,31 @@ def _forward(log_startprob, transmat, frames, batch, packed=True):
         for t in range(1, len(n_active)):
             n = n_active[t]
             if packed:
-                prev, cur, f = out[:, ptr[t - 1]:ptr[t - 1] + n], out[:, ptr[t]:ptr[t] + n], frames[:, ptr[t]:ptr[t] + n]
+                i, j = ptr[t - 1], ptr[t]
+                prev, cur, f = out[:, i:i + n], out[:, j:j + n], frames[:, j:j + n]
+                m = np.maximum.reduce(prev, axis=0)
+                np.add(offset[i:i + n], m, out=offset[j:j + n])
             else:
                 prev = cur = out[:, :n]
                 f = frames[st[:n] + t].T
+                m = np.maximum.reduce(prev, axis=0)
+                offset[:n] += m
             e = tmp[:, :n]
-            m = np.maximum.reduce(prev, axis=0)
             np.subtract(prev, m, out=e)
             np.exp(e, out=e)
             np.matmul(transmat_t, e, out=cur)
             np.log(cur, out=cur)
-            cur += m
             cur += f
-        log_prob = batch.unsort(_logsumexp0(out[:, batch.last] if packed else out))
+        if packed:
+            log_prob = _logsumexp0(out[:, batch.last]) + offset[batch.last]
+        else:
+            log_prob = _logsumexp0(out) + offset
+    log_prob = batch.unsort(log_prob)
     return (log_prob, out) if packed else log_prob
 
 
 def _backward(transmat, frames, batch):
-    """log beta, packed like ``frames`` (n_states, n_rows)."""
+    """log beta minus a per-sample constant, packed like ``frames``."""
     n_active, ptr = batch.n_active, batch.ptr
     out = np.zeros_like(frames)
     tmp = np.empty((frames.shape[0], len(batch.starts)))
@@ -206,23 +220,22 @@ def _backward(transmat, frames, batch):
             n, i, j = n_active[t + 1], ptr[t], ptr[t + 1]
             v = tmp[:, :n]
             np.add(out[:, j:j + n], frames[:, j:j + n], out=v)
-            m = np.maximum.reduce(v, axis=0)
-            v -= m
+            v -= np.maximum.reduce(v, axis=0)
             np.exp(v, out=v)
             cur = out[:, i:i + n]
             np.matmul(transmat, v, out=cur)
             np.log(cur, out=cur)
-            cur += m
     return out
 
 
 def _posteriors(log_alpha, log_beta):
-    """P(z_t | x), packed. Normalised per sample rather than by log P(x), so
-    rounding over long sequences cannot leave columns summing to 1 +- 1e-10."""
+    """P(z_t | x), packed, normalised sample by sample (the constants cancel)."""
     g = log_alpha + log_beta
-    g -= _logsumexp0(g)
+    g -= np.maximum.reduce(g, axis=0)
     with np.errstate(under="ignore"):
-        return np.exp(g, out=g)
+        np.exp(g, out=g)
+    g /= g.sum(axis=0)
+    return g
 
 
 def _xi_sum(log_alpha, log_beta, frames, transmat, batch):
@@ -247,17 +260,24 @@ def _xi_sum(log_alpha, log_beta, frames, transmat, batch):
 
 
 def _viterbi(log_startprob, log_transmat, frames, batch):
-    """(log P(best path, x) per sequence in input order, packed path)."""
+    """(log P(best path, x) per sequence in input order, packed path).
+
+    Exact max-plus in the log domain; each column is shifted to max 0 (the
+    shifts summed apart) so that near-ties are resolved at full precision.
+    """
     n_active, ptr, n_seq = batch.n_active, batch.ptr, len(batch.starts)
     d = np.empty_like(frames)
+    offset = np.zeros(frames.shape[1])
     back = np.empty(frames.shape, dtype=np.intp)
     d[:, :n_seq] = frames[:, :n_seq] + log_startprob[:, None]
     for t in range(1, len(n_active)):
-        n, i = n_active[t], ptr[t]
-        s = d[:, None, ptr[t - 1]:ptr[t - 1] + n] + log_transmat[:, :, None]   # (from, to, seq)
-        bp = s.argmax(axis=0)
-        back[:, i:i + n] = bp
-        np.add(np.take_along_axis(s, bp[None], axis=0)[0], frames[:, i:i + n], out=d[:, i:i + n])
+        n, i, j = n_active[t], ptr[t - 1], ptr[t]
+        prev = d[:, i:i + n]
+        m = np.maximum.reduce(prev, axis=0)
+        s = (prev - m)[:, None, :] + log_transmat[:, :, None]     # (from, to, sequence)
+        back[:, j:j + n] = s.argmax(axis=0)
+        np.add(np.maximum.reduce(s, axis=0), frames[:, j:j + n], out=d[:, j:j + n])
+        np.add(offset[i:i + n], m, out=offset[j:j + n])
     final = d[:, batch.last]
     state = final.argmax(axis=0)
     path = np.empty(frames.shape[1], dtype=np.intp)
@@ -265,7 +285,8 @@ def _viterbi(log_startprob, log_transmat, frames, batch):
     for t in range(len(n_active) - 1, 0, -1):
         n, i = n_active[t], ptr[t]
         path[ptr[t - 1]:ptr[t - 1] + n] = back[path[i:i + n], np.arange(i, i + n)]
-    return batch.unsort(final[state, np.arange(n_seq)]), path
+    log_prob = final[state, np.arange(n_seq)] + offset[batch.last]
+    return batch.unsort(log_prob), path
 
 
 # ---------------------------------------------------------------------------
@@ -324,12 +345,12 @@ def _check_stochastic(name, value, shape):
         raise ValueError(f"{name} has shape {p.shape}, expected {shape}")
     bad = np.argwhere(~np.isfinite(p) | (p < 0) | (p > 1))
     if bad.size:
-        raise ValueError(f"{name}{list(bad[0])} = {p[tuple(bad[0])]} is not a probability")
+        raise ValueError(f"{name}{bad[0].tolist()} = {p[tuple(bad[0])]} is not a probability")
     sums = p.sum(axis=-1, keepdims=True)
-    off = np.argwhere(np.abs(sums[..., 0] - 1) > _SUM_TOL)
+    off = np.flatnonzero(np.abs(sums - 1) > _SUM_TOL)
     if off.size:
-        where = f" row {off[0][0]}" if p.ndim == 2 else ""
-        raise ValueError(f"{name}{where} sums to {float(sums[tuple(off[0])][0])}")
+        where = f" row {off[0]}" if p.ndim == 2 else ""
+        raise ValueError(f"{name}{where} sums to {round(float(sums.flat[off[0]]), 12)!r}")
     return p / sums
 
 
@@ -502,7 +523,7 @@ class GaussianHMM:
                 raise ValueError(f"means_ has shape {m.shape}, expected ({k}, n_features)")
             bad = np.argwhere(~np.isfinite(m))
             if bad.size:
-                raise ValueError(f"means_{list(bad[0])} is {m[tuple(bad[0])]}")
+                raise ValueError(f"means_{bad[0].tolist()} is {m[tuple(bad[0])]}")
             return m
         return check_covars(value, self.covariance_type, k, None, name="covars_")
 
@@ -701,8 +722,9 @@ class GaussianHMM:
             tm = np.maximum(self.transmat_prior - 1 + stats["trans"], 0)
             tm = np.where(self.transmat_ == 0, 0, tm)
             rows = tm.sum(axis=1, keepdims=True)
-            # No expected transition out of a state says nothing about its row.
-            self._set("transmat_", np.where(rows > 0, tm / np.where(rows > 0, rows, 1), self.transmat_))
+            # (Almost) no expected transition out of a state says nothing about its row.
+            seen = rows > _MIN_OCCUPANCY
+            self._set("transmat_", np.where(seen, tm / np.where(seen, rows, 1.0), self.transmat_))
         if "m" not in self.params and "c" not in self.params:
             return
         post = stats["post"]
