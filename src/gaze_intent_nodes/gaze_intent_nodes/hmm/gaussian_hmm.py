@@ -351,7 +351,9 @@ def _check_stochastic(name, value, shape):
     if off.size:
         where = f" row {off[0]}" if p.ndim == 2 else ""
         raise ValueError(f"{name}{where} sums to {round(float(sums.flat[off[0]]), 12)!r}")
-    return p / sums
+    # Renormalised so the recursions see exact distributions, except where
+    # already exact to rounding: then a saved model loads back bit for bit.
+    return np.where(np.abs(sums - 1) > 1e-12, p / sums, p)
 
 
 def _kmeans(X, k, rng, n_init=3, n_iter=100):

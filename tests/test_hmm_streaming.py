@@ -1,0 +1,221 @@
+"""SlidingWindowScorer and score_windows against GaussianHMM.score of every window."""
+
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from gaze_intent_nodes.hmm import GaussianHMM, SlidingWindowScorer, score_windows
+from gaze_intent_nodes.hmm import streaming
+
+COV_TYPES = ["spherical", "diag", "full", "tied"]
+RTOL = 1e-9   # the issue's bound; observed differences are about 1e-13
+
+
+def random_model(rng, cov_type, k, d, spread=1.0):
+    m = GaussianHMM(k, cov_type)
+    m.startprob_ = rng.dirichlet(np.ones(k))
+    m.transmat_ = rng.dirichlet(np.ones(k), size=k)
+    m.means_ = rng.normal(0.0, spread, (k, d))
+    if cov_type == "spherical":
+        m.covars_ = rng.uniform(0.05, 1.0, k)
+    elif cov_type == "diag":
+        m.covars_ = rng.uniform(0.05, 1.0, (k, d))
+    elif cov_type == "full":
+        a = rng.normal(size=(k, d, d))
+        m.covars_ = 0.3 * a @ a.transpose(0, 2, 1) + 0.05 * np.eye(d)
+    else:
+        a = rng.normal(size=(d, d))
+        m.covars_ = 0.3 * a @ a.T + 0.05 * np.eye(d)
+    return m
+
+
+def reference(models, X, window, starts=(0,)):
+    """score() of the window ending at each sample, restarted at each start."""
+    starts = np.asarray(starts)
+    out = np.empty((len(X), len(models)))
+    for t in range(len(X)):
+        first = max(starts[starts <= t].max(), t - window + 1)
+        for c, m in enumerate(models):
+            x = X[first:t + 1] if X.ndim == 2 else X[first:t + 1, c]
+            out[t, c] = m.score(x)
+    return out
+
+
+def stream(scorer, X):
+    return np.array([scorer.update(x) for x in X])
+
+
+def assert_close(actual, desired):
+    np.testing.assert_allclose(actual, desired, rtol=RTOL, atol=RTOL)
+
+
+def test_bank_of_mixed_models_matches_score_of_every_window():
+    rng = np.random.default_rng(0)
+    models = [random_model(rng, t, k, 3) for t, k in zip(COV_TYPES, (3, 5, 2, 4))]
+    X = rng.normal(0, 1.5, (60, 3))
+    scorer = SlidingWindowScorer(models, 9)
+    out = stream(scorer, X)
+    assert out.shape == (60, 4)
+    assert_close(out, reference(models, X, 9))   # includes the first 8, shorter windows
+    assert scorer.n_seen == 60
+
+
+def test_per_channel_observations_like_the_semantic_model():
+    # 2 models x 3 candidate arrangements = 6 channels, each its own stream
+    rng = np.random.default_rng(1)
+    pick, place = random_model(rng, "diag", 4, 5), random_model(rng, "diag", 4, 5)
+    models = [pick] * 3 + [place] * 3
+    X = rng.random((40, 6, 5))
+    scorer = SlidingWindowScorer(models, 12)
+    assert_close(stream(scorer, X), reference(models, X, 12))
+
+
+def test_reset_starts_new_windows():
+    rng = np.random.default_rng(2)
+    models = [random_model(rng, "full", 3, 2)]
+    X = rng.normal(size=(30, 2))
+    scorer = SlidingWindowScorer(models, 6)
+    stream(scorer, X[:17])
+    scorer.reset()
+    assert_close(stream(scorer, X[17:]), reference(models, X[17:], 6))
+
+
+def test_exact_where_the_scaled_recursion_underflows(monkeypatch):
+    # One-hot startprob_, forbidden transitions (left-right chain into an
+    # absorbing state) and variances of 5e-4: a window that meets the data
+    # of an unreachable state is 1000 nats below it per sample, beyond what
+    # a scaled probability can hold.
+    m = GaussianHMM(3, "diag")
+    m.startprob_ = [1.0, 0.0, 0.0]
+    m.transmat_ = [[0.9, 0.1, 0.0], [0.0, 0.9, 0.1], [0.0, 0.0, 1.0]]
+    m.means_ = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]
+    m.covars_ = np.full((3, 2), 5e-4)
+    X = np.repeat(m.means_[[0, 1, 2, 0, 1]], 8, axis=0)
+    careful = []
+    orig = SlidingWindowScorer._careful_step
+    monkeypatch.setattr(SlidingWindowScorer, "_careful_step",
+                        lambda self, *a: careful.append(1) or orig(self, *a))
+    out = stream(SlidingWindowScorer([m], 5), X)
+    ref = reference([m], X, 5)
+    assert careful, "the test must reach the log-domain path"
+    assert ref.min() < -1e3
+    assert_close(out, ref)
+
+
+def test_non_finite_sample_raises_and_changes_nothing():
+    rng = np.random.default_rng(3)
+    models = [random_model(rng, "diag", 3, 2)]
+    X = rng.normal(size=(20, 2))
+    a, b = SlidingWindowScorer(models, 5), SlidingWindowScorer(models, 5)
+    stream(a, X[:10])
+    stream(b, X[:10])
+    with pytest.raises(ValueError, match="NaN or inf"):
+        a.update([np.nan, 0.0])
+    assert a.n_seen == 10
+    np.testing.assert_array_equal(stream(a, X[10:]), stream(b, X[10:]))
+
+
+def test_score_windows_matches_streaming_with_reset_per_sequence():
+    rng = np.random.default_rng(4)
+    models = [random_model(rng, t, 3, 2) for t in COV_TYPES]
+    lengths = [25, 3, 14]
+    X = rng.normal(size=(sum(lengths), 2))
+    batch = score_windows(models, X, 7, lengths)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    assert_close(batch, reference(models, X, 7, starts))
+    scorer = SlidingWindowScorer(models, 7)
+    rows = []
+    for seq in np.split(X, starts[1:]):
+        scorer.reset()
+        rows.append(stream(scorer, seq))
+    assert_close(np.vstack(rows), batch)
+    single = score_windows(models[1], X, 7, lengths)
+    assert single.shape == (len(X),)
+    np.testing.assert_array_equal(single, models[1].score_windows(X, 7, lengths))
+    assert_close(single, batch[:, 1])
+
+
+def test_score_windows_per_channel():
+    rng = np.random.default_rng(5)
+    models = [random_model(rng, "diag", 3, 2) for _ in range(2)]
+    X = rng.normal(size=(30, 2, 2))
+    assert_close(score_windows(models, X, 8), reference(models, X, 8))
+
+
+def test_work_per_sample_does_not_grow_with_the_window():
+    """Same Python lines, i.e. the same numpy calls, per sample for W = 8 and 800."""
+    rng = np.random.default_rng(6)
+    models = [random_model(rng, "diag", 5, 8) for _ in range(6)]
+    X = rng.random((5, 8))
+
+    def lines_per_update(window):
+        scorer = SlidingWindowScorer(models, window)
+        for x in rng.random((window + 3, 8)):
+            scorer.update(x)
+        count = [0]
+
+        def tracer(frame, event, arg):
+            if event == "line":
+                count[0] += 1
+            return tracer
+
+        sys.settrace(tracer)
+        try:
+            for x in X:
+                scorer.update(x)
+        finally:
+            sys.settrace(None)
+        return count[0]
+
+    small, large = lines_per_update(8), lines_per_update(800)
+    assert small == large and small > 5 * 10
+
+
+def test_paper_bank_shapes():
+    # naive model: 6 HMMs x 5 states x 8-D diag, 0.9 s at 100 Hz
+    rng = np.random.default_rng(7)
+    models = [random_model(rng, "diag", 5, 8, spread=0.5) for _ in range(6)]
+    X = np.clip(rng.normal(0.2, 0.3, (130, 8)), 0, 1)
+    X[:, 7] = rng.random(130) < 0.5               # grasp button
+    out = stream(SlidingWindowScorer(models, 90), X)
+    for t in (0, 45, 89, 90, 129):
+        assert_close(out[t], [m.score(X[max(0, t - 89):t + 1]) for m in models])
+
+
+def test_bad_arguments():
+    rng = np.random.default_rng(8)
+    m2, m3 = random_model(rng, "diag", 2, 2), random_model(rng, "diag", 2, 3)
+    with pytest.raises(ValueError, match="window"):
+        SlidingWindowScorer([m2], 0)
+    with pytest.raises(ValueError, match="same n_features"):
+        SlidingWindowScorer([m2, m3], 5)
+    with pytest.raises(ValueError, match="not fitted"):
+        SlidingWindowScorer([GaussianHMM(2)], 5)
+    scorer = SlidingWindowScorer({"a": m2, "b": m2}, 5)
+    assert scorer.names == ["a", "b"]
+    with pytest.raises(ValueError, match=r"shape \(2,\) or \(2, 2\)"):
+        scorer.update(np.zeros(3))
+
+
+bank_spec = st.tuples(
+    st.lists(st.tuples(st.sampled_from(COV_TYPES), st.integers(1, 4)), min_size=1, max_size=3),
+    st.integers(1, 3), st.integers(1, 12), st.integers(1, 30), st.integers(0, 2**32 - 1))
+
+
+@settings(max_examples=40, deadline=None)
+@given(bank_spec)
+def test_streaming_equals_score_property(spec):
+    kinds, d, window, n, seed = spec
+    rng = np.random.default_rng(seed)
+    models = [random_model(rng, t, k, d, spread=2.0) for t, k in kinds]
+    X = rng.normal(0, 2.0, (n, d))
+    assert_close(stream(SlidingWindowScorer(models, window), X), reference(models, X, window))
+    assert_close(score_windows(models, X, window), reference(models, X, window))
+
+
+def test_threshold_is_where_double_precision_ends():
+    # The fast path is exact down to column sums of 1e-250; the log-domain
+    # path takes over below (see the module docstring).
+    assert 1e-300 < streaming._TINY < 1e-200
