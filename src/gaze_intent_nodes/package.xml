@@ -14,6 +14,13 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>gaze_intent_msgs</exec_depend>
 
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- pip-only dependencies (requirements.txt): pybullet, rosbags; no rosdep keys exist for them -->
+
   <export>
     <build_type>ament_python</build_type>
   </export>
