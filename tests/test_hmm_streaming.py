@@ -145,32 +145,37 @@ def test_score_windows_per_channel():
 
 
 def test_work_per_sample_does_not_grow_with_the_window():
-    """Same Python lines, i.e. the same numpy calls, per sample for W = 8 and 800."""
+    """The same Python lines, hence the same numpy calls, per sample for W = 8 and 800.
+
+    The only extra lines are the rescale branch, taken at most once per W
+    samples (or when a column sum gets small), so its count is the same too.
+    """
     rng = np.random.default_rng(6)
-    models = [random_model(rng, "diag", 5, 8) for _ in range(6)]
-    X = rng.random((5, 8))
+    models = [random_model(rng, "diag", 5, 8, spread=0.5) for _ in range(6)]
 
     def lines_per_update(window):
         scorer = SlidingWindowScorer(models, window)
         for x in rng.random((window + 3, 8)):
             scorer.update(x)
-        count = [0]
+        counts = []
 
         def tracer(frame, event, arg):
             if event == "line":
-                count[0] += 1
+                counts[-1] += 1
             return tracer
 
-        sys.settrace(tracer)
-        try:
-            for x in X:
+        for x in rng.random((20, 8)):
+            counts.append(0)
+            sys.settrace(tracer)
+            try:
                 scorer.update(x)
-        finally:
-            sys.settrace(None)
-        return count[0]
+            finally:
+                sys.settrace(None)
+        return set(counts)
 
     small, large = lines_per_update(8), lines_per_update(800)
-    assert small == large and small > 5 * 10
+    assert min(small) == min(large) > 20
+    assert large <= small and len(small) <= 2
 
 
 def test_paper_bank_shapes():
@@ -215,7 +220,8 @@ def test_streaming_equals_score_property(spec):
     assert_close(score_windows(models, X, window), reference(models, X, window))
 
 
-def test_threshold_is_where_double_precision_ends():
-    # The fast path is exact down to column sums of 1e-250; the log-domain
-    # path takes over below (see the module docstring).
-    assert 1e-300 < streaming._TINY < 1e-200
+def test_thresholds_leave_room_for_double_precision():
+    # Columns are rescaled at 1e-100 and a step may shrink them by up to
+    # 1e-180 before the log-domain path takes over at 1e-280: entries that
+    # matter (1e-16 of their column) stay far above the smallest double.
+    assert streaming._RESCALE == 1e-100 and streaming._FAIL == 1e-280

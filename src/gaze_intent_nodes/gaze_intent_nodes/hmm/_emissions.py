@@ -31,6 +31,33 @@ import numpy as np
 
 COVARIANCE_TYPES = ("spherical", "diag", "full", "tied")
 _LOG_2PI = np.log(2.0 * np.pi)
+_SERIAL = 1 << 17   # m * n * k of one BLAS call, below OpenBLAS's threading threshold (2**18)
+
+
+def matmul_serial(a, b):
+    """a @ b for 2-D arrays, split so that no BLAS call starts threads.
+
+    OpenBLAS runs a product with m * n * k >= 2**18 on all cores. For the
+    skinny products here (samples x a few states) the threads cost more than
+    they save, and their spinning afterwards slows the many small calls of
+    the recursions: fit ran 2.5x slower on 2 busy cores. Splitting along the
+    longest dimension keeps every call serial.
+    """
+    (m, k), n = a.shape, b.shape[1]
+    if m * n * k < _SERIAL:
+        return a @ b
+    longest = max(m, n, k)
+    if longest == m:
+        step = max(1, _SERIAL // (n * k))
+        return np.concatenate([a[i:i + step] @ b for i in range(0, m, step)], axis=0)
+    if longest == n:
+        step = max(1, _SERIAL // (m * k))
+        return np.concatenate([a @ b[:, i:i + step] for i in range(0, n, step)], axis=1)
+    step = max(1, _SERIAL // (m * n))
+    out = a[:, :step] @ b[:step]
+    for i in range(step, k, step):
+        out += a[:, i:i + step] @ b[i:i + step]
+    return out
 
 
 def compact_shape(covariance_type, n_components, n_features):
@@ -185,25 +212,35 @@ class GaussianTable:
                                   for m, (_, c, t) in zip(means, blocks)])
         self.n_states = self.weights.shape[1]
 
-    def feature_buffer(self, n_rows):
-        """A buffer for :meth:`features` with the constant column set."""
+    def feature_writer(self, n_rows):
+        """(buffer, fill): ``fill(X)`` writes phi(X) of n_rows samples into buffer.
+
+        The buffer and its views are made once, so filling one sample per
+        call (the streaming scorer) costs two or three numpy calls.
+        """
+        d, nq = self.n_features, self._nq
         out = np.empty((n_rows, self.n_phi))
         out[:, -1] = 1.0
-        return out
-
-    def features(self, X, out=None):
-        """phi(X), shape (n, n_phi). ``out`` must come from :meth:`feature_buffer`."""
-        if out is None:
-            out = self.feature_buffer(X.shape[0])
-        nq = self._nq
-        xc = out[:, nq:nq + self.n_features]
-        np.subtract(X, self.x0, out=xc)
-        if self.full:
-            np.multiply(xc[:, self._iu[0]], xc[:, self._iu[1]], out=out[:, :nq])
+        xc, quad = out[:, nq:nq + d], out[:, :nq]
+        x0 = self.x0
+        if not self.full:
+            def fill(X):
+                np.subtract(X, x0, out=xc)
+                np.multiply(xc, xc, out=quad)
+                return out
         else:
-            np.multiply(xc, xc, out=out[:, :nq])
-        return out
+            i, j = self._iu
+
+            def fill(X):
+                np.subtract(X, x0, out=xc)
+                np.multiply(xc[:, i], xc[:, j], out=quad)
+                return out
+        return out, fill
+
+    def features(self, X):
+        """phi(X), shape (n, n_phi)."""
+        return self.feature_writer(X.shape[0])[1](X)
 
     def log_prob(self, X):
         """log N(x_t | state s) for every row of X (n, n_features): (n, n_states)."""
-        return self.features(X) @ self.weights
+        return matmul_serial(self.features(X), self.weights)

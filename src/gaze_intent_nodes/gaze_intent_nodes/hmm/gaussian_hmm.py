@@ -62,7 +62,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._emissions import (COVARIANCE_TYPES, GaussianTable, check_covars, floor_covars,
-                         full_covars, n_features_of)
+                         full_covars, matmul_serial, n_features_of)
 
 _log = logging.getLogger(__name__)
 
@@ -254,9 +254,9 @@ def _xi_sum(log_alpha, log_beta, frames, transmat, batch):
     with np.errstate(under="ignore", divide="ignore"):
         u = np.exp(la - np.maximum.reduce(la, axis=0))
         w = np.exp(lw - np.maximum.reduce(lw, axis=0))
-        norm = ((transmat.T @ u) * w).sum(axis=0)
+        norm = (matmul_serial(transmat.T, u) * w).sum(axis=0)
         w *= np.where(norm > 0, 1.0 / np.where(norm > 0, norm, 1.0), 0.0)
-    return transmat * (u @ w.T)
+    return transmat * matmul_serial(u, w.T)
 
 
 def _viterbi(log_startprob, log_transmat, frames, batch):
@@ -704,12 +704,12 @@ class GaussianHMM:
             stats["start"] = post[:, :len(batch.starts)].sum(axis=1)
         if "m" in self.params or "c" in self.params:
             stats["post"] = post.sum(axis=1)
-            stats["obs"] = post @ Xp
+            stats["obs"] = matmul_serial(post, Xp)
         if "c" in self.params:
             if self.covariance_type in ("spherical", "diag"):
-                stats["obs**2"] = post @ (Xp * Xp)
+                stats["obs**2"] = matmul_serial(post, Xp * Xp)
             else:
-                stats["obs*obs.T"] = np.einsum("kt,ti,tj->kij", post, Xp, Xp, optimize=True)
+                stats["obs*obs.T"] = np.stack([matmul_serial((Xp * p[:, None]).T, Xp) for p in post])
         return stats, float(log_prob.sum())
 
     def _mstep(self, stats):

@@ -6,28 +6,35 @@ HMM of a bank and predicts the best one. hmmlearn re-runs the forward pass
 over the whole window for every model at every sample; here each new sample
 costs a fixed number of numpy calls whatever the window length.
 
-Algorithm. The window starting at sample s has its own forward recursion
-(every window starts from ``startprob_``), so the scorer keeps a ring of W
-forward vectors per channel, one per window start, each normalised to sum 1,
-plus each one's accumulated log-normaliser. A new sample x_t:
+Algorithm. Every window starts from ``startprob_``, so each window start s
+needs its own forward recursion. The scorer keeps a ring of W forward
+vectors per channel (one per window start; the columns of a
+(channels, K, W) array), each with a log-scale L[s], and a per-channel
+running sum M of the emission shifts; the forward vector of window s is
+``ring[:, s] * exp(L[s] + M)``. A new sample x_t:
 
 1. scores x_t under every state of every channel with one matmul
-   (:class:`GaussianTable`, the code the batch methods use);
-2. advances all W vectors of all channels at once,
-   ``P = (A * b_t)^T @ R`` with b_t = exp(log p(x_t | state) - max), one
-   batched (channels, K, K) @ (channels, K, W) matmul;
-3. overwrites the expired slot with the window that starts at x_t,
+   (:class:`GaussianTable`, the code the batch methods use), and shifts each
+   channel's log-densities by their maximum m_t (M += m_t);
+2. advances all W vectors of all channels at once, ``ring = G @ ring`` with
+   ``G = A^T * exp(log p(x_t | state) - m_t)``, one batched
+   (channels, K, K) @ (channels, K, W) matmul;
+3. overwrites the expired column with the window that starts at x_t,
    computed in the log domain because startprob_ may be 0 exactly where x_t
    is likely (a fitted startprob_ is often one-hot);
-4. normalises the columns and adds their log-sums to the accumulators;
-5. returns the accumulator of the oldest window, which is now W long.
+4. returns, for the oldest window (now W long), log(sum of its column) + L + M.
 
-A column sum below 1e-250 would lose precision (or be 0 and give NaN): then
-that step is redone for the affected channels in the log domain
-(log(A^T R) + log p), so results stay equal to :meth:`GaussianHMM.score`
-of the same window to about 1e-12 relative in every case. A non-finite
-sample also takes that path and raises ValueError, leaving the state as it
-was.
+No normalisation per step: a column's sum only shrinks (the shifted
+densities are <= 1), and the columns are rescaled to sum 1 (and M folded
+into L) only when one sum falls below 1e-100, and at least every W samples.
+So the per-sample work is the matmul and one column-sum matmul, and the
+entries that matter stay at least 1e-200 from underflow. A step that leaves
+a column below 1e-280 (a sample some 600 nats less likely under every state
+a window can be in than under the best state) is redone for that channel in
+the log domain (log(A^T ring) + log p), so results equal
+:meth:`GaussianHMM.score` of the same window to about 1e-12 relative in
+every case. A non-finite sample takes that path too and raises ValueError,
+leaving the state as it was.
 
 Before W samples have arrived, ``update`` returns the log-likelihood of all
 samples so far (the window is shorter, not padded); ``n_seen`` tells how
@@ -41,7 +48,8 @@ import numpy as np
 from ._emissions import GaussianTable
 from .gaussian_hmm import GaussianHMM
 
-_TINY = 1e-250
+_RESCALE = 1e-100   # rescale the ring when a column sum falls below this
+_FAIL = 1e-280      # below this a column has lost precision: redo the step in the log domain
 
 
 def _channels(models):
@@ -79,16 +87,16 @@ class SlidingWindowScorer:
         n_features = {c.n_features for c in compiled}
         if len(n_features) != 1:
             raise ValueError(f"all models must have the same n_features, got {sorted(n_features)}")
-        self.window = int(window)
-        self.n_channels = m_ch = len(models)
+        self.window = w = int(window)
+        self.n_channels = n_ch = len(models)
         self.n_features = n_features.pop()
         k = max(m.n_components for m in models)
         self._table = table = GaussianTable([(m.means_, m._covars_, m.covariance_type) for m in models])
         # States are padded to the largest n_components: a padded state has
         # log-density -inf and no transitions, so it never holds mass.
-        cols = np.full((m_ch, k), -1)
-        log_pi = np.full((m_ch, k), -np.inf)
-        trans = np.zeros((m_ch, k, k))
+        cols = np.full((n_ch, k), -1)
+        log_pi = np.full((n_ch, k), -np.inf)
+        trans = np.zeros((n_ch, k, k))
         first = 0
         for i, (m, c) in enumerate(zip(models, compiled)):
             n = m.n_components
@@ -96,94 +104,120 @@ class SlidingWindowScorer:
             first += n
             log_pi[i, :n] = c.log_startprob
             trans[i, :n, :n] = c.transmat
-        weights = np.hstack([table.weights, np.zeros((table.n_phi, 1))])
-        weights[-1, -1] = -np.inf   # column -1, the padding state: constant term -inf
-        w = weights[:, cols]        # (n_phi, channels, k)
-        self._w_flat = np.ascontiguousarray(w.reshape(table.n_phi, -1))
-        self._w_chan = np.ascontiguousarray(w.transpose(1, 0, 2))
-        self._phi1 = table.feature_buffer(1)
-        self._phi_chan = table.feature_buffer(m_ch)
         self._real = cols >= 0
-        self._log_pi = log_pi
-        self._trans = trans                                        # A
-        self._trans_t = np.ascontiguousarray(trans.transpose(0, 2, 1))  # A^T
+        # One matmul gives both log p(x | state) and log startprob + log p(x | state):
+        # the second block is the first with log startprob_ added to the constant term.
+        weights = np.hstack([table.weights, np.zeros((table.n_phi, 1))])
+        weights[-1, -1] = -np.inf                           # column -1: the padding state
+        both = np.stack([weights[:, cols], weights[:, cols]])   # (2, n_phi, channels, k)
+        both[1, -1] += log_pi
+        self._w_shared = np.ascontiguousarray(both.transpose(1, 0, 2, 3).reshape(table.n_phi, -1))
+        self._w_chan = np.ascontiguousarray(both.transpose(2, 1, 0, 3).reshape(n_ch, table.n_phi, 2 * k))
+        self._phi_shared, self._fill_shared = table.feature_writer(1)
+        self._phi_chan, self._fill_chan = table.feature_writer(n_ch)
+        self._shape_shared, self._shape_chan = (self.n_features,), (n_ch, self.n_features)
+        self._lp_shared = np.empty(2 * n_ch * k)            # (2, channels, k) flat
+        self._lp_chan = np.empty((n_ch, 1, 2 * k))         # (channels, 2, k) flat
+        self._mx = np.empty((2, n_ch))
+        self._e = np.empty((2, n_ch, k))
+        # views made once (each costs as much as a small numpy call)
+        self._m, self._mf, self._mx_col = self._mx[0], self._mx[1], self._mx[:, :, None]
+        self._e0_col, self._e1 = self._e[0, :, :, None], self._e[1]
+        self._trans_t = np.ascontiguousarray(trans.transpose(0, 2, 1))   # A^T
         self._g = np.empty_like(trans)
-        self._ring = np.empty((m_ch, k, self.window))
-        self._p = np.empty_like(self._ring)
-        self._sums = np.empty((m_ch, 1, self.window))
-        self._ones = np.ones((m_ch, 1, k))
-        self._log_norm = np.empty((m_ch, self.window))
+        self._ring = np.empty((n_ch, k, w))
+        self._next = np.empty_like(self._ring)
+        self._sums = np.empty((n_ch, 1, w))
+        self._sums_next = np.empty_like(self._sums)
+        self._ones = np.ones((n_ch, 1, k))
+        self._log_scale = np.empty((n_ch, w))
+        self._shift = np.empty(n_ch)
         self.reset()
 
     def reset(self):
         """Forget all samples (e.g. at the start of a new trial)."""
-        # Unused slots hold any valid distribution; they are overwritten
-        # before they are read.
+        # Unused columns hold any valid distribution; each is overwritten
+        # by its window's start before it is read.
         self._ring[:] = (self._real / self._real.sum(axis=1, keepdims=True))[:, :, None]
-        self._log_norm[:] = 0.0
+        self._sums[:] = 1.0
+        self._log_scale[:] = 0.0
+        self._shift[:] = 0.0
         self.n_seen = 0
 
-    def _emission_log_prob(self, x):
-        if x.shape == (self.n_features,):
-            self._table.features(x[None], out=self._phi1)
-            return (self._phi1[0] @ self._w_flat).reshape(self.n_channels, -1)
-        if x.shape == (self.n_channels, self.n_features):
-            self._table.features(x, out=self._phi_chan)
-            return np.matmul(self._phi_chan[:, None, :], self._w_chan)[:, 0, :]
-        raise ValueError(f"sample must have shape ({self.n_features},) or "
-                         f"({self.n_channels}, {self.n_features}), got {x.shape}")
+    def _log_densities(self, x):
+        """(2, channels, k): log p(x | state), and the same plus log startprob_."""
+        if x.shape == self._shape_shared:
+            self._fill_shared(x)
+            return np.matmul(self._phi_shared[0], self._w_shared, out=self._lp_shared).reshape(self._e.shape)
+        if x.shape == self._shape_chan:
+            self._fill_chan(x)
+            out = np.matmul(self._phi_chan[:, None, :], self._w_chan, out=self._lp_chan)
+            return out.reshape(self.n_channels, 2, -1).transpose(1, 0, 2)
+        raise ValueError(f"sample must have shape {self._shape_shared} or {self._shape_chan}, got {x.shape}")
 
     def update(self, x):
         """Add sample ``x``; log-likelihood of the last min(n_seen, window) samples per channel."""
+        # Buffers are preallocated and calls write in place: at W = 90 the
+        # cost is the number of numpy calls, not their arithmetic.
         x = np.asarray(x, dtype=float)
-        lp = self._emission_log_prob(x)                      # (channels, k)
-        m = lp.max(axis=1, keepdims=True)
-        with np.errstate(under="ignore"):
-            b = np.exp(lp - m)
-            np.multiply(self._trans_t, b[:, :, None], out=self._g)   # g[c, j, i] = A_ij b_j
-            np.matmul(self._g, self._ring, out=self._p)
-            slot = self.n_seen % self.window
-            lf = lp + self._log_pi
-            mf = lf.max(axis=1, keepdims=True)
-            np.exp(lf - mf, out=self._p[:, :, slot])
-        np.matmul(self._ones, self._p, out=self._sums)
-        if self._sums.min() >= _TINY:
-            np.divide(self._p, self._sums, out=self._ring)
-            log_s = np.log(self._sums[:, 0, :])
-        else:
-            log_s = self._careful_step(x, lp, m)
-        log_s += m
-        self._log_norm[:, slot] = (mf - m)[:, 0]
-        self._log_norm += log_s
+        lp = self._log_densities(x)
+        m, mf, e = self._m, self._mf, self._e
+        np.maximum.reduce(lp, axis=2, out=self._mx)         # m (the shift) and mf (new window)
+        np.subtract(lp, self._mx_col, out=e)
+        np.exp(e, out=e)
+        np.multiply(self._trans_t, self._e0_col, out=self._g)   # g[c, j, i] = A_ij p(x | j) / e^m
+        nxt, sums = self._next, self._sums_next
+        np.matmul(self._g, self._ring, out=nxt)
+        slot = self.n_seen % self.window
+        nxt[:, :, slot] = self._e1                          # the window starting now
+        np.matmul(self._ones, nxt, out=sums)
+        low = np.minimum.reduce(sums, axis=None)
+        redo = None if low >= _FAIL else self._careful_step(x, lp[0], m, slot)   # may raise
+        # commit
+        self._shift += m
+        np.subtract(mf, self._shift, out=self._log_scale[:, slot])
+        if redo is not None:
+            self._log_scale += redo
+        self._ring, self._next = nxt, self._ring
+        self._sums, self._sums_next = sums, self._sums
+        if not low >= _RESCALE or slot == self.window - 1:
+            self._rescale()
         self.n_seen += 1
-        return self._log_norm[:, max(self.n_seen - self.window, 0) % self.window].copy()
+        oldest = max(self.n_seen - self.window, 0) % self.window
+        out = np.log(self._sums[:, 0, oldest])
+        out += self._log_scale[:, oldest]
+        out += self._shift
+        return out
 
-    def _careful_step(self, x, lp, m):
-        """The ring update for columns whose sum underflowed, in the log domain.
+    def _rescale(self):
+        self._ring /= self._sums
+        self._log_scale += np.log(self._sums[:, 0, :]) + self._shift[:, None]
+        self._shift[:] = 0.0
+        self._sums[:] = 1.0
 
-        Returns log column sums relative to the shift ``m`` like the fast path.
+    def _careful_step(self, x, lp, m, slot):
+        """Redo the advance in the log domain for channels whose column sums underflowed.
+
+        Fixes ``_next`` and ``_sums_next`` for those channels (columns
+        normalised to sum 1) and returns the change of their log-scales.
         """
         if not np.isfinite(x).all():
             raise ValueError(f"sample contains NaN or inf: {x}")
-        sums = self._sums[:, 0, :]
-        new = np.empty_like(self._ring)
-        log_s = np.empty_like(sums)
-        slot = self.n_seen % self.window
-        with np.errstate(divide="ignore", under="ignore", invalid="ignore"):
-            for c in range(self.n_channels):
-                if sums[c].min() >= _TINY:
-                    new[c] = self._p[c] / self._sums[c]
-                    log_s[c] = np.log(sums[c])
-                    continue
-                la = np.log(self._trans_t[c] @ self._ring[c]) + (lp[c] - m[c])[:, None]
-                la[:, slot] = np.log(self._p[c, :, slot])  # the new window is exact already
+        d_scale = np.zeros_like(self._log_scale)
+        nxt, sums = self._next, self._sums_next
+        with np.errstate(divide="ignore", under="ignore"):
+            for c in np.flatnonzero(~(sums[:, 0, :].min(axis=1) >= _FAIL)):
+                prev = self._ring[c] / self._sums[c]          # columns of sum 1
+                la = np.log(self._trans_t[c] @ prev) + (lp[c] - m[c])[:, None]
+                la[:, slot] = np.log(nxt[c, :, slot])          # the new window is exact already
                 top = la.max(axis=0)
                 e = np.exp(la - top)
                 total = e.sum(axis=0)
-                new[c] = e / total
-                log_s[c] = top + np.log(total)
-        self._ring[:] = new
-        return log_s
+                nxt[c] = e / total
+                sums[c] = 1.0
+                d_scale[c] = top + np.log(total) + np.log(self._sums[c, 0])
+                d_scale[c, slot] = top[slot] + np.log(total[slot])
+        return d_scale
 
 
 def score_windows(models, X, window, lengths=None):
