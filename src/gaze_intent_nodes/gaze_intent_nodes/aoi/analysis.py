@@ -41,6 +41,7 @@ Per-scene work (meshes, face planes, the grid's ray directions and pixel solid
 angles) is done once; a sample costs one batched transform of all vertices and a
 handful of numpy/cv2 calls per object (bench/bench_aoi.py).
 """
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Tuple
@@ -50,7 +51,7 @@ import numpy as np
 from scipy.special import erf
 
 from .mesh import DEFAULT_SIDES, object_mesh
-from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, AoiInputError, SceneDesc
+from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, SHAPE_MESH, AoiInputError, SceneDesc
 
 WIDTH, HEIGHT = 180, 90          # px at RES_DEG: the paper's 180 x 90 hemispherical heatmap
 RES_DEG = 1.0
@@ -196,6 +197,207 @@ def _moeller_trumbore(rays, v0, v1, v2):
     return np.where(ok, t, np.inf).min(1) if t.shape[1] else np.full(len(rays), np.inf)
 
 
+def _clipped(v, tris):
+    """Triangles straddling the eye plane, clipped to x >= NEAR_M and projected (fixed point)."""
+    out = []
+    for t in tris:
+        p = _clip_polygon_near(v[t])
+        if len(p) >= 3:
+            out.append(_project_fixed(p))
+    return out
+
+
+_GEOM_CACHE = 64                 # geometries kept per analyzer (a gripper mesh changes with its opening)
+_MESHES = {}                     # (shape, dimensions, sides) -> Mesh of the parametric shapes
+
+
+def _cached_mesh(obj, sides):
+    """object_mesh, shared between objects and analyzers for boxes and prisms (immutable)."""
+    if obj.shape == SHAPE_MESH:
+        return object_mesh(obj, sides)
+    key = (int(obj.shape), tuple(float(d) for d in obj.dimensions), int(sides))
+    m = _MESHES.get(key)
+    if m is None:
+        m = object_mesh(obj, sides)
+        for a in (m.vertices, m.triangles, m.plane_normals, m.plane_offsets):
+            if a is not None:
+                a.flags.writeable = False
+        if len(_MESHES) >= 256:
+            _MESHES.clear()
+        _MESHES[key] = m
+    return m
+
+
+class _Geom:
+    """Pose-independent data of one object: its mesh, object-frame triangle normals/offsets, face planes."""
+    __slots__ = ("convex", "vloc", "tris", "tn", "td", "pn", "po")
+
+    def __init__(self, mesh):
+        self.convex = mesh.convex
+        self.vloc, self.tris = mesh.vertices, mesh.triangles
+        ta = self.vloc[self.tris[:, 0]]
+        self.tn = np.cross(self.vloc[self.tris[:, 1]] - ta, self.vloc[self.tris[:, 2]] - ta)
+        self.td = np.einsum("ij,ij->i", self.tn, ta)
+        self.pn = mesh.plane_normals if mesh.convex else np.zeros((1, 3))
+        self.po = mesh.plane_offsets if mesh.convex else np.zeros(1)
+
+
+class _State:
+    """One object at one viewer-frame pose (rot, trans): AoiAnalyzer._visible_pixels for it alone."""
+    __slots__ = ("serial", "g", "v", "facing", "nv", "off", "n", "rows", "cols", "flat", "rays", "depth", "hit",
+                 "in_view", "box", "static_key", "vis_static")
+
+    def __init__(self, serial, g, rot, trans, raster, dirs, row_sr, buf):
+        self.serial, self.g = serial, g
+        self.static_key, self.vis_static = None, None
+        self.v = v = np.einsum("ij,nj->ni", rot, g.vloc) + trans
+        eye_local = -np.einsum("ji,j->i", rot, trans)
+        self.facing = facing = g.tn @ eye_local > g.td
+        self.nv = nv = np.einsum("ij,pj->pi", rot, g.pn)
+        self.off = g.po + np.einsum("pi,i->p", nv, trans)
+        self.n, self.in_view = 0, 1.0
+        if raster:
+            self._raster(dirs, row_sr, buf)
+
+    def _raster(self, dirs, row_sr, buf):
+        g, v, facing = self.g, self.v, self.facing
+        tris = g.tris
+        front = v[:, 0] >= NEAR_M
+        pfix = _project_fixed(v)
+        tri_front = front[tris[:, 0]] & front[tris[:, 1]] & front[tris[:, 2]]
+        draw = facing & tri_front
+        in_grid = front & (pfix[:, 0] >= _LO) & (pfix[:, 0] <= _HI_X) & (pfix[:, 1] >= _LO) & (pfix[:, 1] <= _HI_Y)
+        all_in = bool(np.all(~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]])))
+        if g.convex:                           # silhouette = hull of the facing vertices
+            vdraw = np.zeros(len(v), bool)
+            vdraw[tris[draw].ravel()] = True
+            pts = pfix[vdraw]
+        else:
+            polys = pfix[tris[draw]]
+            pts = polys.reshape(-1, 2)
+        strad = facing & ~tri_front
+        extra = _clipped(v, tris[strad]) if strad.any() else []
+        if extra:
+            pts = np.vstack([pts] + extra)
+        rows = None
+        if len(pts) >= 3:
+            hull = cv2.convexHull(pts)
+            x, y, bw, bh = cv2.boundingRect(hull)
+            c0, r0 = max(x >> _SHIFT, 0), max(y >> _SHIFT, 0)
+            c1, r1 = min(((x + bw) >> _SHIFT) + 2, WIDTH), min(((y + bh) >> _SHIFT) + 2, HEIGHT)
+            if c0 < c1 and r0 < r1:
+                if g.convex:
+                    cv2.fillConvexPoly(buf, hull, 1, cv2.LINE_8, _SHIFT)
+                else:
+                    for p in list(polys) + extra:
+                        cv2.fillConvexPoly(buf, p, 1, cv2.LINE_8, _SHIFT)
+                rows, cols = np.nonzero(buf[r0:r1, c0:c1])
+                buf[r0:r1, c0:c1] = 0
+                rows += r0
+                cols += c0
+        if rows is None:
+            rows = cols = np.zeros(0, np.intp)
+        self.rows, self.cols = rows, cols
+        self.n = len(rows)
+        self.flat = flat = rows * WIDTH + cols
+        self.rays = rays = dirs[flat]
+        if g.convex:
+            # per-ray planes as in _visible_pixels (the same arithmetic, bit for bit)
+            p = len(self.off)
+            self.depth = _slab(rays, np.broadcast_to(self.nv, (self.n, p, 3)), np.broadcast_to(self.off, (self.n, p)))
+        else:
+            t = tris[facing]
+            self.depth = _moeller_trumbore(rays, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+        self.hit = np.isfinite(self.depth)
+        if self.n:
+            self.box = (int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
+        if not all_in:
+            t = tris[facing]
+            if len(t) == 0:
+                self.in_view = 0.0
+            else:
+                total = _solid_angle(v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]).sum()
+                own_sr = row_sr[rows] @ self.hit
+                self.in_view = min(1.0, own_sr / total) if total > 0 else 0.0
+
+    def occlude_static(self, statics, static_key):
+        """vis_static: the pixels whose ray hits this object before any static body (the table)."""
+        vis = self.hit.copy()
+        if statics:
+            cleared = all(st.g.convex for st in statics)
+            for st in statics:
+                if not cleared:
+                    break
+                outer = st.off < 0             # planes with the eye on their outer side
+                side = self.v @ st.nv[outer].T >= st.off[outer] - 1e-9
+                cleared = bool(side.all(0).any())
+            if not cleared:
+                idx = np.flatnonzero(self.hit)
+                if len(idx):
+                    rays, depth = self.rays[idx], self.depth[idx]
+                    for st in statics:
+                        if st.g.convex:
+                            vis[idx] &= depth < _slab(rays, st.nv, st.off)
+                    for st in statics:
+                        if not st.g.convex:
+                            t = st.g.tris[st.facing]
+                            vis[idx] &= depth < _moeller_trumbore(rays, st.v[t[:, 0]], st.v[t[:, 1]], st.v[t[:, 2]])
+        self.static_key, self.vis_static = static_key, vis
+
+
+_SERIAL = itertools.count()
+
+
+def _concat(parts):
+    """Pixels of [(object, _State)]: rows, cols, oid, hit, vis_static, flat, depth, boxes, any boxes overlap."""
+    if not parts:
+        e = np.zeros(0, np.intp)
+        return e, e, e, np.zeros(0, bool), np.zeros(0, bool), e, np.zeros(0), np.zeros((0, 4), int), False
+    boxes = np.array([st.box for _, st in parts]).reshape(-1, 4)
+    if len(parts) == 1:
+        k, st = parts[0]
+        return (st.rows, st.cols, np.full(st.n, k), st.hit, st.vis_static, st.flat, st.depth, boxes, False)
+    b = boxes
+    over = ((b[:, None, 0] <= b[None, :, 1]) & (b[None, :, 0] <= b[:, None, 1])
+            & (b[:, None, 2] <= b[None, :, 3]) & (b[None, :, 2] <= b[:, None, 3]))
+    sts = [st for _, st in parts]
+    return (np.concatenate([st.rows for st in sts]), np.concatenate([st.cols for st in sts]),
+            np.repeat([k for k, _ in parts], [st.n for st in sts]),
+            np.concatenate([st.hit for st in sts]), np.concatenate([st.vis_static for st in sts]),
+            np.concatenate([st.flat for st in sts]), np.concatenate([st.depth for st in sts]),
+            boxes, bool(over.sum() > len(parts)))
+
+
+class _Layout:
+    """One scene geometry (SceneDesc.geometry_key): each object's role and its _State at
+    its last pose. States of objects whose geometry is unchanged come over from the
+    previous layout (a new gripper mesh does not redo the cylinders)."""
+
+    def __init__(self, scene, old=None):
+        objs = scene.objects
+        n = len(objs)
+        self.gkeys = scene.geometry_key
+        # role: 1 rasterised (AoI objects, and place targets even when not drawn), 2 static scenery, 0 neither
+        self.role = [1 if o.kind in AOI_KINDS and (o.visible or o.kind == KIND_PLACE_TARGET)
+                     else 2 if o.kind == KIND_STATIC and o.visible else 0 for o in objs]
+        self.raster = [k for k in range(n) if self.role[k] == 1]
+        self.static = [k for k in range(n) if self.role[k] == 2]
+        self.writes = np.array([o.visible for o in objs], bool)
+        self.states = [None] * n
+        self.rot = np.full((n, 3, 3), np.nan)  # NaN: no state yet, rebuilt on the first sample
+        self.trans = np.full((n, 3), np.nan)
+        self.base, self.base_key = None, None
+        if old is not None:
+            prev = {o.name: i for i, o in enumerate(old.objects)}
+            for k, o in enumerate(objs):
+                i = prev.get(o.name)
+                if (i is not None and old.states[i] is not None and old.role[i] == self.role[k]
+                        and old.gkeys[i] == self.gkeys[k]):
+                    self.states[k] = old.states[i]
+                    self.rot[k], self.trans[k] = old.rot[i], old.trans[i]
+        self.objects = objs
+
+
 class AoiAnalyzer:
     """The §3.3 AoI analysis. `analyze(gaze_dir, scene)` is a pure function of its
     arguments; the analyzer only caches the per-scene geometry (keyed by
@@ -211,12 +413,15 @@ class AoiAnalyzer:
     other AoI objects.
     """
 
-    def __init__(self, sigma_deg=DEFAULT_SIGMA_DEG, sides=DEFAULT_SIDES):
+    def __init__(self, sigma_deg=DEFAULT_SIGMA_DEG, sides=DEFAULT_SIDES, cache=True):
         if not (np.isfinite(sigma_deg) and sigma_deg > 0):
             raise AoiInputError("sigma_deg must be finite and > 0, got %r" % (sigma_deg,))
         self.sigma_deg = float(sigma_deg)
         self.sides = int(sides)
+        self.cache = bool(cache)
         self._key = None
+        self._geoms = {}                 # geometry key -> _Geom (pose-independent, bounded)
+        self._layout = None              # _Layout of the last scene geometry
         self._grid = _grid()
         self._dirs = self._grid.dirs.reshape(-1, 3)
         self._mask = np.zeros((HEIGHT, WIDTH), np.uint8)
@@ -272,13 +477,20 @@ class AoiAnalyzer:
         n = math.sqrt(x * x + y * y + z * z)
         if not math.isfinite(n) or n < 1e-9:
             raise AoiInputError("gaze direction %s is not a finite non-zero vector" % [x, y, z])
-        if scene.geometry_key != self._key:
-            self._prepare(scene)
         az, el = math.atan2(y, x), math.atan2(z, math.hypot(x, y))
         n_obj = len(scene.objects)
+        if self.cache:
+            px = self._visible_pixels_cached(scene)
+            names = (scene.aoi_names, scene.aoi_object_names, scene.aoi_kinds, scene.aoi_indices)
+            k = scene.aoi_order
+        else:
+            if scene.geometry_key != self._key:
+                self._prepare(scene)
+            px = self._visible_pixels(scene) if self._raster else None
+            names = (self.names, self.object_names, self.kinds, self.indices)
+            k = self.aoi_objects
         lik_o = np.zeros(n_obj)
         frac_o = np.zeros(n_obj)
-        px = self._visible_pixels(scene) if self._raster else None
         if px is not None:
             rows, cols, oid, vis, hit, in_view = px
             gaz, gel = gaussian_profiles(np.degrees(az), np.degrees(el), self.sigma_deg)
@@ -289,9 +501,87 @@ class AoiAnalyzer:
             ok = area > 0
             lik_o[ok] = num[ok] / area[ok]
             frac_o[ok] = area[ok] / own[ok] * in_view[ok]
-        k = self.aoi_objects
-        return AoiResult(self.names, self.object_names, self.kinds, self.indices,
-                         np.clip(lik_o[k], 0.0, 1.0), np.clip(frac_o[k], 0.0, 1.0), az, el)
+        return AoiResult(*names, np.clip(lik_o[k], 0.0, 1.0), np.clip(frac_o[k], 0.0, 1.0), az, el)
+
+    # ---- per sample, cached per object ---------------------------------------------
+    # The same computation as _prepare + _visible_pixels, split by object: what depends
+    # only on one object's geometry (_Geom) and on its pose relative to the viewer
+    # (_State: vertices, culling, raster, ray depths, in-view fraction, occlusion by the
+    # static scenery) is kept until that object's geometry or pose changes. A sample
+    # then redoes only the objects that moved (the gripper, a held cylinder), the depth
+    # test among overlapping AoI objects and the integration of the new gaze.
+    def _geom(self, key, obj):
+        g = self._geoms.get(key)
+        if g is None:
+            g = _Geom(_cached_mesh(obj, self.sides))
+            if len(self._geoms) >= _GEOM_CACHE:
+                del self._geoms[next(iter(self._geoms))]
+            self._geoms[key] = g
+        return g
+
+    def _visible_pixels_cached(self, scene):
+        objs = scene.objects
+        if not objs:
+            return None
+        lay = self._layout
+        if lay is None or (lay.gkeys is not scene.geometry_key and lay.gkeys != scene.geometry_key):
+            lay = self._layout = _Layout(scene, lay)
+        # the viewer-frame pose of every object, computed exactly as in _visible_pixels
+        rv = scene.viewer_rotation
+        rot = rv.T @ scene.rotations
+        trans = (scene.positions - scene.viewer_position) @ rv
+        moved = np.flatnonzero((rot != lay.rot).any((1, 2)) | (trans != lay.trans).any(1))
+        if len(moved):
+            try:
+                for k in moved:
+                    if lay.role[k]:
+                        lay.states[k] = _State(next(_SERIAL), self._geom(lay.gkeys[k], objs[k]), rot[k], trans[k],
+                                               lay.role[k] == 1, self._dirs, self._grid.row_sr, self._mask)
+            except Exception:
+                self._layout = None            # states and poses would disagree
+                raise
+            lay.rot, lay.trans = rot, trans
+        statics = [lay.states[k] for k in lay.static]
+        static_key = tuple(st.serial for st in statics)
+        in_view = np.ones(len(objs))
+        base, fresh = [], []
+        moved = set(moved.tolist())
+        for k in lay.raster:
+            st = lay.states[k]
+            in_view[k] = st.in_view
+            if st.n:
+                if st.static_key != static_key:
+                    st.occlude_static(statics, static_key)
+                (fresh if k in moved else base).append((k, st))
+        if not base and not fresh:
+            return None
+        # the unmoved objects' pixels are concatenated once (bincount and np.minimum.at do
+        # not depend on the order of the objects, so the result is the same bit for bit)
+        bkey = (tuple(st.serial for _, st in base), static_key)
+        if lay.base_key != bkey:
+            lay.base = _concat(base)
+            lay.base_key = bkey
+        parts = [lay.base] + [_concat([p]) for p in fresh] if fresh else [lay.base]
+        if len(parts) == 1:
+            rows, cols, oid, hit, vis, flat, depth, box, overlap = parts[0]
+            vis = vis.copy()
+        else:
+            rows, cols, oid, hit, vis, flat, depth = (np.concatenate([p[i] for p in parts]) for i in range(7))
+            boxes = np.vstack([p[7] for p in parts])
+            nf = len(fresh)
+            b, f = boxes, boxes[-nf:]
+            over = ((f[:, None, 0] <= b[None, :, 1]) & (b[None, :, 0] <= f[:, None, 1])
+                    & (f[:, None, 2] <= b[None, :, 3]) & (b[None, :, 2] <= f[:, None, 3]))
+            overlap = parts[0][8] or over.sum() > nf
+        if overlap:                            # AoI objects among themselves, where they overlap
+            idx = np.flatnonzero(hit & (np.bincount(flat[hit], minlength=HEIGHT * WIDTH)[flat] >= 2))
+            if len(idx):
+                zbuf = self._zbuf
+                zbuf.fill(np.inf)
+                w = idx[vis[idx] & lay.writes[oid[idx]]]
+                np.minimum.at(zbuf, flat[w], depth[w])
+                vis[idx] &= depth[idx] <= zbuf[flat[idx]]
+        return rows, cols, oid, vis, hit, in_view
 
     def _visible_pixels(self, scene):
         """Heatmap pixels of the AoI objects: (rows, cols, object, visible, hit, in_view) or None."""
@@ -407,13 +697,7 @@ class AoiAnalyzer:
         return rows, cols, oid, vis, hit, in_view
 
     def _clipped(self, v, tris):
-        """Triangles straddling the eye plane, clipped to x >= NEAR_M and projected (fixed point)."""
-        out = []
-        for t in tris:
-            p = _clip_polygon_near(v[t])
-            if len(p) >= 3:
-                out.append(_project_fixed(p))
-        return out
+        return _clipped(v, tris)
 
     def _in_view(self, k, facing, v, own_sr):
         """Fraction of object k's facing solid angle that falls on the heatmap."""

@@ -9,6 +9,7 @@ analysis. Poses are world frame (REP-103: metres, quaternions x y z w).
 Input is validated here, once per scene, with errors that name the object: the
 per-sample path (`analysis.AoiAnalyzer.analyze`) trusts a constructed SceneDesc.
 """
+import math
 from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
@@ -102,7 +103,10 @@ class SceneDesc:
     dimensions or poses, duplicate names or two objects claiming the same AoI.
     """
 
-    def __init__(self, viewer_position, viewer_quat, objects: Sequence[ObjectDesc]):
+    def __init__(self, viewer_position, viewer_quat, objects: Sequence[ObjectDesc], previous=None):
+        """`previous`: an earlier SceneDesc (the last /world/scene); objects that are the same
+        ObjectDesc, or share its geometry (same name, kind, index, shape, dimensions,
+        visibility and mesh arrays), reuse its checks and geometry key."""
         self.viewer_position = np.asarray(viewer_position, float).reshape(3)
         self.viewer_quat = np.asarray(viewer_quat, float).reshape(4)
         if not (np.all(np.isfinite(self.viewer_position)) and np.all(np.isfinite(self.viewer_quat))
@@ -110,9 +114,16 @@ class SceneDesc:
             raise AoiInputError("viewer pose %s %s is not finite" % (self.viewer_position.tolist(),
                                                                    self.viewer_quat.tolist()))
         self.objects = tuple(objects)
-        names, aois = set(), set()
+        prev = previous._by_name if previous is not None else {}
+        names, aois, gkeys = set(), set(), []
         for o in self.objects:
-            _check_object(o)
+            p = prev.get(o.name)
+            if p is not None and p[0] is o:
+                gkey = p[1]
+            else:
+                _check_object(o)
+                gkey = p[1] if p is not None and _same_geometry(o, p[0]) else o.geometry_key()
+            gkeys.append(gkey)
             if o.name in names:
                 raise AoiInputError("scene object name '%s' is used twice" % o.name)
             names.add(o.name)
@@ -124,34 +135,63 @@ class SceneDesc:
                 aois.add(key)
         self.positions = np.array([o.position for o in self.objects], float).reshape(-1, 3)
         self.quats = np.array([o.quat for o in self.objects], float).reshape(-1, 4)
-        # rotations once per scene: the per-sample path only composes them with the viewer's
-        self.geometry_key = tuple(o.geometry_key() for o in self.objects)
+        gkeys = tuple(gkeys)
+        # the same tuple object when nothing but poses changed (a cheap test for the analysis)
+        self.geometry_key = previous.geometry_key if previous is not None and gkeys == previous.geometry_key else gkeys
+        self._by_name = {o.name: (o, g) for o, g in zip(self.objects, gkeys)}
         self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds, self.aoi_indices = \
             aoi_layout(self.objects)
+        self._effectors = [i for i, o in enumerate(self.objects) if o.kind == KIND_EFFECTOR]
+        # rotations once per scene: the per-sample path only composes them with the viewer's
         self.viewer_rotation = quats_to_matrices(self.viewer_quat[None])[0]
         self.rotations = quats_to_matrices(self.quats)
 
     def has_effector(self):
-        return any(o.kind == KIND_EFFECTOR for o in self.objects)
+        return bool(self._effectors)
 
     def with_effector_pose(self, position, quat):
         """A copy whose effector(s) take this pose (the fresher /world/gripper/pose)."""
-        position = np.asarray(position, float).reshape(3)
-        quat = np.asarray(quat, float).reshape(4)
-        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(quat)) and np.linalg.norm(quat) > 1e-9):
-            raise AoiInputError("gripper pose %s %s is not finite" % (position.tolist(), quat.tolist()))
+        px, py, pz = position = _floats(position, 3)
+        qx, qy, qz, qw = quat = _floats(quat, 4)
+        nq = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)   # as np.linalg.norm of four, bit for bit
+        if not (math.isfinite(px + py + pz) and math.isfinite(nq) and nq > 1e-9):
+            raise AoiInputError("gripper pose %s %s is not finite" % (list(position), list(quat)))
         new = object.__new__(SceneDesc)
         new.__dict__.update(self.__dict__)
+        if not self._effectors:
+            return new
         new.positions = self.positions.copy()
         new.quats = self.quats.copy()
         new.rotations = self.rotations.copy()
-        rot = quats_to_matrices(quat[None])[0]
-        for i, o in enumerate(self.objects):
-            if o.kind == KIND_EFFECTOR:
-                new.positions[i] = position
-                new.quats[i] = quat
-                new.rotations[i] = rot
+        rot = _quat_to_matrix(qx / nq, qy / nq, qz / nq, qw / nq)
+        for i in self._effectors:
+            new.positions[i] = position
+            new.quats[i] = quat
+            new.rotations[i] = rot
         return new
+
+
+def _floats(v, n):
+    if isinstance(v, (tuple, list)) and len(v) == n:
+        try:
+            return tuple(float(c) for c in v)
+        except (TypeError, ValueError):
+            pass
+    return tuple(float(c) for c in np.asarray(v, float).reshape(n))
+
+
+def _quat_to_matrix(x, y, z, w):
+    """quats_to_matrices of one normalised quaternion, in Python floats (the same arithmetic)."""
+    return ((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+            (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+            (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+
+
+def _same_geometry(o, p):
+    """o and p share everything but the pose (mesh arrays by identity: no byte comparison)."""
+    return (o.name == p.name and o.kind == p.kind and o.index == p.index and o.shape == p.shape
+            and o.visible == p.visible and tuple(o.dimensions) == tuple(p.dimensions)
+            and o.mesh_vertices is p.mesh_vertices and o.mesh_triangles is p.mesh_triangles)
 
 
 def quats_to_matrices(q):

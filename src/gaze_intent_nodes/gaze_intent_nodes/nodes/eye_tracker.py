@@ -42,15 +42,45 @@ def _pose(p):
     return (p.position.x, p.position.y, p.position.z), (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
 
 
-def objects_from_scene_msg(msg: SceneState) -> SceneDesc:
-    """SceneState -> SceneDesc (raises AoiInputError naming the bad object)."""
+def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None) -> SceneDesc:
+    """SceneState -> SceneDesc (raises AoiInputError naming the bad object).
+
+    `previous`: the SceneDesc of the last message. An object whose fields are all
+    unchanged is that message's ObjectDesc again; one that only moved keeps its mesh
+    arrays; SceneDesc then skips their checks and geometry keys (at 100 Hz usually
+    only the gripper and a held cylinder change)."""
+    prev = {o.name: o for o in previous.objects} if previous is not None else {}
     objs = []
     for o in msg.objects:
         pos, quat = _pose(o.pose)
+        p = prev.get(o.name)
+        if p is not None and _same_fields(o, p):
+            if pos == p.position and quat == p.quat:
+                objs.append(p)
+                continue
+            else:
+                objs.append(ObjectDesc(p.name, p.kind, p.index, p.shape, p.dimensions, pos, quat, p.visible,
+                                       p.mesh_vertices, p.mesh_triangles))
+                continue
         objs.append(ObjectDesc(o.name, int(o.kind), int(o.index), int(o.shape), tuple(o.dimensions), pos, quat,
                                bool(o.visible), np.asarray(o.mesh_vertices, float), np.asarray(o.mesh_triangles)))
     vp, vq = _pose(msg.viewer_pose)
-    return SceneDesc(vp, vq, objs)
+    return SceneDesc(vp, vq, objs, previous=previous)
+
+
+def _same_fields(o, p):
+    """Whether the message's object o equals the ObjectDesc p in all but its pose."""
+    if not (o.kind == p.kind and o.index == p.index and o.shape == p.shape and bool(o.visible) == p.visible
+            and tuple(o.dimensions) == tuple(p.dimensions)):
+        return False
+    if p.mesh_vertices is None or p.mesh_triangles is None:
+        return False
+    if len(o.mesh_vertices) != p.mesh_vertices.size or len(o.mesh_triangles) != p.mesh_triangles.size:
+        return False
+    if len(o.mesh_vertices) and not (np.array_equal(np.asarray(o.mesh_vertices, float), p.mesh_vertices)
+                                     and np.array_equal(np.asarray(o.mesh_triangles), p.mesh_triangles)):
+        return False
+    return True
 
 
 def gaze_sample_to_msg(s: device.GazeSampleData, frame_id="viewer") -> GazeSample:
@@ -151,7 +181,7 @@ class EyeTrackerCore:
 
     def set_scene(self, m: SceneState):
         try:
-            self.scene, self.scene_error = objects_from_scene_msg(m), None
+            self.scene, self.scene_error = objects_from_scene_msg(m, self.scene), None
         except AoiInputError as exc:
             self.scene, self.scene_error = None, "/world/scene unusable: %s" % exc
 
