@@ -1,5 +1,37 @@
-# Node `arbitration` (gaze_intent_nodes): blends assistance into the user's command.
+# Node `arbitration` (gaze_intent_nodes): blends assistance into the user's command
+# (policy blending, Dragan & Srinivasa 2013; see gaze_intent_nodes/arbitration/core.py).
+# Read by the node and by the in-process loop (datagen.loop, arbitration.closed_loop).
 /**:
   ros__parameters:
     use_sim_time: true
-    mode: "off"        # off = pure teleoperation (user's command passed through)
+    mode: "off"                  # off = pure teleoperation | blend = toward the most probable goal
+                                 # | expected = toward the probability-weighted goal
+    # alpha = arbitration(confidence) x proximity(distance), rate-limited
+    confidence_threshold: 0.5    # goal probability (renormalised over the goals the grasp state allows)
+    confidence_full: 0.85        #   below threshold alpha = 0, linear to alpha_max at confidence_full
+    alpha_max: 0.6               # < 1: the user always keeps 40 % of the command
+    near_m: 0.10                 # full assistance within 10 cm of the goal pose,
+    far_m: 0.30                  #   none beyond 30 cm (the scenes' cylinders are 21-30 cm apart)
+    alpha_rise_per_s: 2.0
+    alpha_fall_per_s: 10.0       # 0.6 -> 0 in 60 ms on disagreement / no winner
+    disagree_speed: 0.08         # [m/s] hand speed above which its direction is judged
+    disagree_cos: -0.2           # hand moving away from the goal (> ~100 deg) = disagreement
+    disagree_min_dist_m: 0.03
+    disagree_hold_s: 0.6         # that goal is refused this long
+    velocity_tau_s: 0.06
+    estimate_timeout_s: 0.1      # by stamp; the QoS deadline (50 ms) / liveliness catch a dead stream live
+    # safety
+    max_speed: 1.5               # [m/s] the world's drive limit
+    workspace_min: [-0.60, -0.70, 0.005]   # = workspace of config/scenes/*.yaml
+    workspace_max: [0.60, 0.70, 0.60]
+    obstacle_clearance_m: 0.03
+    pick_max_offset_m: 0.025     # before the grasp the gripper stays within 2.5 cm of the hand's command: an
+                                 # operator who sees it farther during the final approach takes it for blocked
+    place_max_offset_m: 0.15     # while carrying
+    # goal poses
+    grasp_depth_m: 0.06
+    approach_back_m: 0.08
+    approach_up_m: 0.10
+    place_release_height_m: 0.01
+    latch_release_m: 0.04
+    latch_decay_speed: 0.08

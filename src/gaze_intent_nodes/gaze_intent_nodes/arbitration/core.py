@@ -1,16 +1,156 @@
-"""Arbitration core (ROS-free): turns the user's controller command, and later the
-intent estimate, into the command the gripper world executes.
+"""Arbitration core (ROS-free): confidence-based shared autonomy by policy blending.
 
-Mode `off` is pure teleoperation: the user's pose and trigger pass through
-unchanged (this closes the loop operator → devices → world before assistance
-exists). Blending modes build on the same `Arbitrator.step` contract: inputs are
-pushed as they arrive, `step(t)` returns one command and one state record.
+    arb = Arbitrator("blend", ArbitrationParams(...))
+    arb.set_scene(SceneInfo(...)); arb.set_gripper(t, pos, quat)
+    arb.set_grasp(pressed); arb.set_estimate(EstimateInfo(...))
+    result = arb.step(t, user_position, user_orientation)   # one command + one state record
+
+Policy (Dragan & Srinivasa 2013, "A policy-blending formalism for shared
+control"): command = (1 - α)·user + α·assist in position, slerp in orientation,
+α = arbitration(confidence) · proximity(distance to the goal), bounded by
+`alpha_max` < 1 so the user always keeps some control.
+
+- Goals are the intents the grasp button allows: with the trigger released only
+  pick_i (a pre-grasp pose behind/above cylinder i sliding into the grasp pose on
+  its axis as the user comes close), with the trigger pressed only place_j (the
+  TCP pose that puts the held cylinder's bottom `place_release_height_m` above
+  disk j). The estimate's probabilities are renormalised over those goals.
+- Modes: `off` (user's command passed through unchanged, α = 0), `blend` (toward
+  the most probable allowed goal), `expected` (toward the probability-weighted
+  mean of the allowed goals' poses, after Javdani et al. 2015's expectation over
+  goals; α from the top probability).
+- arbitration(c) is 0 below `confidence_threshold`, ramps linearly to
+  `alpha_max` at `confidence_full`; proximity(d) is 1 within `near_m` of the goal
+  and 0 beyond `far_m` (assistance helps the end of a movement, where precision
+  costs time, and far from the goal a wrong guess would drag the gripper across
+  the table). α rises at most `alpha_rise_per_s` and falls at `alpha_fall_per_s`.
+- α falls to 0 (quickly, `alpha_fall_per_s`) when the estimate has no winner,
+  when the scene shows no task, and when the user's hand moves away from the
+  assisted goal (velocity faster than `disagree_speed` at more than 90° + to the
+  goal direction: `disagree_cos`); a goal the user disagreed with is refused for
+  `disagree_hold_s` unless the estimate changes its mind.
+- The assist offset α·(assist - user) is capped: `pick_max_offset_m` before the
+  grasp (an operator who sees the gripper far from where its hand put it during
+  the careful final approach takes it for blocked and backs off: the synthetic
+  operator does so beyond 3 cm, operator/model.py `_bumped`), `place_max_offset_m`
+  while carrying.
+- Grasp transitions: at a trigger press or release the current offset
+  (command - user) is latched so the gripper does not jump while the fingers
+  close or open; it decays at `latch_decay_speed` once the hand has moved
+  `latch_release_m` away. The grasp button always stays the user's.
+- Safety (blend and expected): the commanded position is clamped to the
+  workspace box and its speed to `max_speed`; the assistance never lowers the
+  gripper into the footprint of a cylinder that is not the goal below the
+  user's own height. A stale estimate (`mark_stale`, from the node's QoS
+  deadline / liveliness events, or an estimate older than
+  `estimate_timeout_s` by stamp) means mode off for that command, α = 0, and the
+  state says so.
+
+Numbers (config/arbitration.yaml) are chosen against the synthetic operators'
+primary-movement errors (a few cm, operator/hand.py) and the scenes' 21-30 cm
+cylinder spacing; the closed-loop evaluation (arbitration.closed_loop) measures
+what they buy.
 """
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, fields
+from typing import List
 
 import numpy as np
 
-MODES = ("off",)
+from gaze_intent_nodes.geometry import slerp
+
+MODES = ("off", "blend", "expected")
+UP = np.array([0.0, 0.0, 1.0])
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class ArbitrationParams:
+    confidence_threshold: float = 0.5   # renormalised probability below which α = 0
+    confidence_full: float = 0.85       # ... at which α reaches alpha_max
+    alpha_max: float = 0.6              # < 1: the user always keeps 1 - alpha_max of the command
+    near_m: float = 0.10                # full assistance within this distance of the goal pose
+    far_m: float = 0.30                 # no assistance beyond it
+    alpha_rise_per_s: float = 2.0
+    alpha_fall_per_s: float = 10.0      # alpha_max -> 0 in 60 ms
+    disagree_speed: float = 0.08        # m/s of hand motion below which the direction is not judged
+    disagree_cos: float = -0.2          # cos(hand velocity, goal direction) below which the user disagrees
+    disagree_min_dist_m: float = 0.03   # closer than this to the goal, direction is not judged
+    disagree_hold_s: float = 0.6
+    velocity_tau_s: float = 0.06        # low-pass of the hand velocity
+    estimate_timeout_s: float = 0.1     # estimate older than this (by stamp) = stale
+    max_speed: float = 1.5              # m/s of the commanded position (the world's drive limit)
+    workspace_min: tuple = (-0.60, -0.70, 0.005)   # config/scenes/*.yaml workspace
+    workspace_max: tuple = (0.60, 0.70, 0.60)
+    grasp_depth_m: float = 0.06         # grasp point below the cylinder top (upper half of the cylinder)
+    approach_back_m: float = 0.08       # pre-grasp: toward the viewer ...
+    approach_up_m: float = 0.10         # ... and up
+    place_release_height_m: float = 0.01
+    obstacle_clearance_m: float = 0.03  # keep the assisted TCP this far above other cylinders' tops
+    latch_release_m: float = 0.04
+    latch_decay_speed: float = 0.08     # m/s
+    pick_max_offset_m: float = 0.025    # before the grasp the gripper stays this close to where the hand puts it
+    place_max_offset_m: float = 0.15    # ... while carrying
+
+    def __post_init__(self):
+        problems = []
+        if not 0.0 <= self.alpha_max < 1.0:
+            problems.append("alpha_max must be in [0, 1), got %r" % self.alpha_max)
+        if not 0.0 <= self.confidence_threshold < self.confidence_full <= 1.0:
+            problems.append("need 0 <= confidence_threshold < confidence_full <= 1, got %r, %r"
+                            % (self.confidence_threshold, self.confidence_full))
+        if not 0.0 <= self.near_m < self.far_m:
+            problems.append("need 0 <= near_m < far_m, got %r, %r" % (self.near_m, self.far_m))
+        for name in ("alpha_rise_per_s", "alpha_fall_per_s", "max_speed", "estimate_timeout_s", "velocity_tau_s"):
+            if not getattr(self, name) > 0:
+                problems.append("%s must be > 0, got %r" % (name, getattr(self, name)))
+        lo, hi = np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
+        if lo.shape != (3,) or hi.shape != (3,) or not np.all(lo < hi):
+            problems.append("workspace_min %r must be below workspace_max %r on every axis"
+                            % (self.workspace_min, self.workspace_max))
+        if problems:
+            raise ValueError("arbitration parameters: " + "; ".join(problems))
+
+    @classmethod
+    def from_dict(cls, d):
+        names = {f.name for f in fields(cls)}
+        kw = {k: (tuple(float(x) for x in v) if k.startswith("workspace") else float(v))
+              for k, v in d.items() if k in names}
+        return cls(**kw)
+
+
+@dataclass
+class Cylinder:
+    index: int
+    position: np.ndarray        # centre, world frame
+    orientation: np.ndarray     # x y z w
+    radius: float
+    half_height: float
+
+
+@dataclass
+class Disk:
+    index: int
+    position: np.ndarray        # centre of the disk
+    half_thickness: float
+
+
+@dataclass
+class SceneInfo:
+    """What arbitration needs from /world/scene (arbitration.nodes.scene_from_msg)."""
+    task_shown: bool            # display == CUE
+    viewer_position: np.ndarray
+    cylinders: List[Cylinder]
+    disks: List[Disk]
+
+
+@dataclass
+class EstimateInfo:
+    """What arbitration needs from /intent/estimate (nodes.arbitration.estimate_from_msg)."""
+    t: float
+    intent_names: list
+    probabilities: np.ndarray
+    winner: int                 # -1: none
 
 
 @dataclass
@@ -39,19 +179,319 @@ class ArbitrationResult:
     reason: str = ""
 
 
+def arbitration_alpha(confidence, params):
+    """α(c) of the policy blend: 0 below the threshold, linear up to alpha_max at confidence_full."""
+    c = float(confidence)
+    if not math.isfinite(c) or c <= params.confidence_threshold:
+        return 0.0
+    s = min(1.0, (c - params.confidence_threshold) / (params.confidence_full - params.confidence_threshold))
+    return params.alpha_max * s
+
+
+def proximity(distance, params):
+    if distance <= params.near_m:
+        return 1.0
+    if distance >= params.far_m:
+        return 0.0
+    return (params.far_m - distance) / (params.far_m - params.near_m)
+
+
+def _axis_quat(axis):
+    """The rotation taking +z to `axis` (shortest arc): an upright gripper aligned with a cylinder's axis."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    if a[2] < 0:
+        a = -a
+    c = float(a[2])
+    v = np.cross(UP, a)
+    s = float(np.linalg.norm(v))
+    if s < 1e-9:
+        return IDENTITY.copy()
+    ang = math.atan2(s, c)
+    v = v / s * math.sin(ang / 2)
+    return np.array([v[0], v[1], v[2], math.cos(ang / 2)])
+
+
+def _cyl_axis(q):
+    x, y, z, w = q
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
 class Arbitrator:
-    def __init__(self, mode="off"):
+    def __init__(self, mode="off", params=None):
         if mode not in MODES:
             raise ValueError("arbitration mode %r unknown (one of %s)" % (mode, ", ".join(MODES)))
         self.mode = mode
+        self.params = params or ArbitrationParams()
         self._grasp = False
+        self.scene = None
+        self.estimate = None
+        self._stale_event = ""        # reason text while the node's QoS events say stale
+        self.gripper = None           # (t, position, orientation) seen from the world
+        self._held_offset = None      # held cylinder centre - TCP, measured at the grasp
+        self._held_index = -1
+        self.alpha = 0.0
+        self.goal = None              # (name, index into estimate) of the current assistance
+        self._goal_target = None      # (position, quaternion) of that goal
+        self._refused = {}            # goal name -> time until which it is refused (disagreement)
+        self._last = None             # previous (t, user position, command position)
+        self._vel = np.zeros(3)
+        self._latch = np.zeros(3)     # latched offset command - user
+        self._latch_from = None       # user position at the latch
+        self._prev_grasp = False
 
+    # ---- inputs -------------------------------------------------------------------------
     def set_grasp(self, pressed):
         self._grasp = bool(pressed)
 
+    def set_scene(self, scene):
+        self.scene = scene
+
+    def set_gripper(self, t, position, orientation):
+        self.gripper = (float(t), np.asarray(position, float), np.asarray(orientation, float))
+
+    def set_estimate(self, estimate):
+        self.estimate = estimate
+        self._stale_event = ""
+
+    def mark_stale(self, reason):
+        """The estimate stream is gone (QoS deadline missed / liveliness lost): off until a new estimate."""
+        self._stale_event = reason or "estimate stream stale"
+
+    # ---- goals ------------------------------------------------------------------------------
+    def _pick_pose(self, cyl, user_pos):
+        p = self.params
+        axis = _cyl_axis(cyl.orientation)
+        axis = axis if axis[2] >= 0 else -axis
+        top = cyl.position + axis * cyl.half_height
+        grasp = top - axis * min(p.grasp_depth_m, cyl.half_height)
+        depth = cyl.position - self.scene.viewer_position
+        depth[2] = 0.0
+        depth /= max(np.linalg.norm(depth), 1e-9)
+        if self._front_blocked(cyl, depth):
+            pre = grasp + UP * (p.approach_up_m + p.grasp_depth_m)
+        else:
+            pre = grasp - depth * p.approach_back_m + UP * p.approach_up_m
+        # slide from the pre-grasp into the grasp as the hand nears the grasp point
+        d = float(np.linalg.norm(user_pos - grasp))
+        span = float(np.linalg.norm(pre - grasp))
+        s = min(1.0, max(0.0, (d - 0.5 * span) / span))
+        return grasp + s * (pre - grasp), _axis_quat(axis), grasp
+
+    def _front_blocked(self, cyl, depth):
+        lateral = np.array([-depth[1], depth[0], 0.0])
+        for o in self.scene.cylinders:
+            if o.index == cyl.index:
+                continue
+            d = o.position - cyl.position
+            along = -float(np.dot(d[:2], depth[:2]))
+            across = abs(float(np.dot(d[:2], lateral[:2])))
+            if 0 < along < self.params.approach_back_m + cyl.radius + o.radius + 0.05 and \
+                    across < cyl.radius + o.radius + 0.05:
+                return True
+        return False
+
+    def _place_pose(self, disk):
+        off = self._held_offset if self._held_offset is not None else np.array([0.0, 0.0, -0.04])
+        cyl_hh = self.scene.cylinders[0].half_height if self.scene.cylinders else 0.1
+        centre = disk.position + UP * (disk.half_thickness + self.params.place_release_height_m + cyl_hh)
+        return centre - off, IDENTITY.copy()
+
+    def _goal_pose(self, name, user_pos):
+        kind, _, idx = name.partition("_")
+        try:
+            i = int(idx)
+        except ValueError:
+            return None
+        sc = self.scene
+        if kind == "pick" and not self._grasp:
+            cyl = next((c for c in sc.cylinders if c.index == i), None)
+            if cyl is None or abs(_cyl_axis(cyl.orientation)[2]) < math.cos(0.5):
+                return None                      # toppled: nothing to align with
+            pos, quat, _ = self._pick_pose(cyl, user_pos)
+            return pos, quat
+        if kind == "place" and self._grasp:
+            disk = next((d for d in sc.disks if d.index == i), None)
+            return None if disk is None else self._place_pose(disk)
+        return None
+
+    def _allowed(self, est, user_pos):
+        """[(name, index in estimate, p renormalised, position, quat)] of the goals the grasp state allows."""
+        out = []
+        for k, name in enumerate(est.intent_names):
+            pose = self._goal_pose(name, user_pos)
+            if pose is not None and est.probabilities[k] > 0:
+                out.append([name, k, float(est.probabilities[k]), pose[0], pose[1]])
+        total = sum(g[2] for g in out)
+        if total <= 0:
+            return []
+        for g in out:
+            g[2] /= total
+        return out
+
+    # ---- held object -----------------------------------------------------------------------
+    def _track_held(self):
+        if not self._grasp:
+            self._held_offset, self._held_index = None, -1
+            return
+        if self.gripper is None or self.scene is None:
+            return
+        tcp = self.gripper[1]
+        best, bd = None, 0.08
+        for c in self.scene.cylinders:
+            d = float(np.linalg.norm((c.position - tcp)[:2]))
+            if d < bd:
+                best, bd = c, d
+        if best is not None and (self._held_index in (-1, best.index)):
+            self._held_index = best.index
+            self._held_offset = best.position - tcp
+
+    # ---- the step --------------------------------------------------------------------------
     def step(self, user_t, position, orientation):
         """One command for the user's pose at `user_t` (the latest trigger state applies)."""
-        user = UserCommand(user_t, np.asarray(position, float), np.asarray(orientation, float), self._grasp)
-        return ArbitrationResult(t=user_t, position=user.position, orientation=user.orientation,
-                                 grasp=user.grasp, mode=self.mode, user=user,
-                                 reason="mode off: teleoperation, command passed through")
+        pos = np.asarray(position, float).reshape(3)
+        quat = np.asarray(orientation, float).reshape(4)
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
+            raise ValueError("user pose is not finite (position %s, orientation %s)" % (pos, quat))
+        user = UserCommand(float(user_t), pos, quat, self._grasp)
+        if self.mode == "off":
+            return ArbitrationResult(t=user_t, position=pos, orientation=quat, grasp=user.grasp, mode="off",
+                                     user=user, reason="mode off: teleoperation, command passed through")
+        return self._assisted(user)
+
+    def _assisted(self, user):
+        p, t, u = self.params, user.t, user.position
+        dt = 0.0
+        if self._last is not None:
+            dt = max(0.0, t - self._last[0])
+            if dt > 0:
+                k = min(1.0, dt / p.velocity_tau_s)
+                self._vel = (1 - k) * self._vel + k * (u - self._last[1]) / dt
+        prev_cmd = self._last[2] if self._last is not None else u
+        # grasp transitions: latch the offset so the gripper does not jump as the fingers move
+        if self._grasp != self._prev_grasp:
+            self._latch = prev_cmd - u
+            self._latch_from = u.copy()
+            self._prev_grasp = self._grasp
+            self.alpha, self.goal = 0.0, None
+        if self._latch_from is not None and np.linalg.norm(u - self._latch_from) > p.latch_release_m:
+            n = float(np.linalg.norm(self._latch))
+            step = p.latch_decay_speed * dt
+            self._latch = np.zeros(3) if n <= step else self._latch * (1 - step / n)
+        self._track_held()
+        base = u + self._latch
+
+        stale = self._stale_reason(t)
+        target, alpha_to, goal, reason = None, 0.0, None, ""
+        fall_now = False
+        if stale:
+            reason = "estimate stale (%s): fallback to off" % stale
+            fall_now = True
+        elif self.scene is None:
+            reason = "no /world/scene yet: no goals"
+        elif not self.scene.task_shown:
+            reason = "no task on the screen"
+        elif self.estimate.winner < 0:
+            reason = "estimate: no winner above kappa"
+        else:
+            goals = self._allowed(self.estimate, u)
+            if not goals:
+                reason = "no goal allowed by the grasp state (%s)" % ("pressed" if self._grasp else "released")
+            else:
+                if self.mode == "blend":
+                    g = max(goals, key=lambda g: g[2])
+                    goal, conf, target_pos, target_q = (g[0], g[1]), g[2], g[3], g[4]
+                else:   # expected: probability-weighted goal pose
+                    w = np.array([g[2] for g in goals])
+                    target_pos = sum(wi * g[3] for wi, g in zip(w, goals))
+                    target_q = goals[int(np.argmax(w))][4]
+                    top = goals[int(np.argmax(w))]
+                    goal, conf = (top[0], top[1]), float(w.max())
+                target = (target_pos, target_q)
+                d = float(np.linalg.norm(target_pos - u))
+                a_conf = arbitration_alpha(conf, p)
+                alpha_to = a_conf * proximity(d, p)
+                reason = "%s p=%.2f d=%.2f m: alpha(conf)=%.2f x proximity %.2f" % (
+                    goal[0], conf, d, a_conf, proximity(d, p))
+                # disagreement: the hand moves away from the goal
+                speed = float(np.linalg.norm(self._vel))
+                if speed > p.disagree_speed and d > p.disagree_min_dist_m:
+                    cos = float(np.dot(self._vel, target_pos - u)) / (speed * d)
+                    if cos < p.disagree_cos:
+                        self._refused[goal[0]] = t + p.disagree_hold_s
+                if self._refused.get(goal[0], -math.inf) > t:
+                    alpha_to = 0.0
+                    reason = "user moves away from %s: assistance withdrawn" % goal[0]
+                if alpha_to == 0.0 and not reason.startswith("user"):
+                    reason = "no assistance: " + reason
+        # a change of goal passes through alpha = 0 (no jump from one goal to another)
+        if goal is not None and self.goal is not None and goal[0] != self.goal[0] and self.alpha > 0:
+            alpha_to = 0.0
+        if fall_now:
+            self.alpha = 0.0
+        elif alpha_to >= self.alpha:
+            self.alpha = min(alpha_to, self.alpha + p.alpha_rise_per_s * dt)
+        else:
+            self.alpha = max(alpha_to, self.alpha - p.alpha_fall_per_s * dt)
+        if goal is not None and (self.goal is None or self.alpha <= 0 or goal[0] == self.goal[0]):
+            self.goal = goal
+            self._goal_target = target
+        if self.alpha <= 0.0:
+            self.alpha = 0.0
+        a = self.alpha
+        res = ArbitrationResult(t=t, position=base, orientation=user.orientation, grasp=user.grasp,
+                                mode="off" if stale else self.mode, user=user, estimate_stale=bool(stale),
+                                reason=reason)
+        if a > 0 and self.goal is not None:
+            tp, tq = self._goal_target
+            res.alpha = a
+            res.assisted_goal, res.assisted_goal_index = self.goal
+            res.assist_position, res.assist_orientation = tp, tq
+            off = a * (tp - base)
+            cap = p.place_max_offset_m if self._grasp else p.pick_max_offset_m
+            n = float(np.linalg.norm(off))
+            if n > cap:
+                off *= cap / n
+            res.position = base + off
+            res.orientation = slerp(user.orientation, tq, a)
+        res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt, a > 0)
+        self._last = (t, u.copy(), res.position.copy())
+        return res
+
+    def _stale_reason(self, t):
+        if self._stale_event:
+            return self._stale_event
+        if self.estimate is None:
+            return "no estimate received"
+        age = t - self.estimate.t
+        if age > self.params.estimate_timeout_s:
+            return "last estimate %.3f s old" % age
+        return ""
+
+    def _safe(self, cmd, base, prev, dt, assisted):
+        p = self.params
+        out = np.array(cmd, float)
+        clamped = False
+        if assisted and self.scene is not None:
+            # the assistance never pushes the gripper down into another cylinder's footprint
+            goal_cyl = -1
+            if self.goal is not None and self.goal[0].startswith("pick_"):
+                goal_cyl = int(self.goal[0][5:])
+            for c in self.scene.cylinders:
+                if c.index == goal_cyl or c.index == self._held_index:
+                    continue
+                if np.linalg.norm((out - c.position)[:2]) < c.radius + 0.09:
+                    floor = min(base[2], c.position[2] + c.half_height + p.obstacle_clearance_m)
+                    if out[2] < floor:
+                        out[2], clamped = floor, True
+        lo, hi = np.asarray(p.workspace_min), np.asarray(p.workspace_max)
+        box = np.clip(out, lo, hi)
+        clamped |= bool(np.any(box != out))
+        out = box
+        if dt > 0:
+            step = out - prev
+            n = float(np.linalg.norm(step))
+            if n > p.max_speed * dt:
+                out = prev + step * (p.max_speed * dt / n)
+                clamped = True
+        return out, clamped

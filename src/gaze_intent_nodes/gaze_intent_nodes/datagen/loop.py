@@ -50,7 +50,7 @@ class SessionLoop:
         from teleop_sim_node.operator.model import OperatorModel
         from teleop_sim_node.operator.profile import load_profile
         from teleop_sim_node.operator.devices import SimControllerSource, TrackingNoise
-        from gaze_intent_nodes.arbitration.core import Arbitrator
+        from gaze_intent_nodes.arbitration.core import ArbitrationParams, Arbitrator
         from gaze_intent_nodes.nodes import eye_tracker as eyenode
 
         wp = node_params("gripper_world", config_dir)
@@ -64,8 +64,9 @@ class SessionLoop:
         self.vr_noise = TrackingNoise(np.random.default_rng(seed + 2), float(vp["position_noise_m"]),
                                       float(vp["orientation_noise_rad"]))
         self.eye = eyenode.EyeTrackerCore.from_params(node_params("eye_tracker", config_dir), seed=seed + 3)
-        self.arbitrator = Arbitrator(arbitration_mode)
-        self.estimator = estimator
+        ap = {k: v for k, v in node_params("arbitration", config_dir).items() if k not in ("mode", "use_sim_time")}
+        self.arbitrator = Arbitrator(arbitration_mode, ArbitrationParams.from_dict(ap))
+        self.estimator = estimator    # nodes.intent_estimator.EstimatorCore (messages in, IntentEstimate out)
         self.writer = writer
         self.participant = participant
         self.dt = float(wp["time_step"])
@@ -86,7 +87,8 @@ class SessionLoop:
         from teleop_sim_node.nodes.synthetic_operator import eye_to_msg, hand_to_msg, objects_from_scene, \
             percept_from_msgs
         from teleop_sim_node.nodes.vr_teleop import controller_joy_msg, controller_pose_msg, hand_sample_from_msg
-        from gaze_intent_nodes.nodes.arbitration import command_to_msg, joy_pressed, pose_arrays, state_to_msg
+        from gaze_intent_nodes.nodes.arbitration import command_to_msg, estimate_from_msg, joy_pressed, \
+            pose_arrays, scene_from_msg, stamp_s, state_to_msg
 
         world, protocol = self.world, self.protocol
         t = 0.0
@@ -107,6 +109,9 @@ class SessionLoop:
                 self._out("/world/gripper/pose", t, self._gripper_msg)
                 self.eye.set_scene(self._scene_msg)
                 self.eye.set_gripper(self._gripper_msg)
+                self.arbitrator.set_scene(scene_from_msg(self._scene_msg))
+                self.arbitrator.set_gripper(stamp_s(self._gripper_msg.header.stamp),
+                                            *pose_arrays(self._gripper_msg.pose))
             for ev in events:
                 self.events.append(ev)
                 self._out("/world/trial", t, wm.trial_event_to_msg(ev))
@@ -149,4 +154,5 @@ class SessionLoop:
                         est = self.estimator.on_aoi(aoi_msg)
                         if est is not None:
                             self._out("/intent/estimate", tk, est)
+                            self.arbitrator.set_estimate(estimate_from_msg(est))
         return self.events

@@ -9,10 +9,20 @@ Parameters (config/intent_estimator.yaml): model_kind (naive | semantic),
 model_file, window_s, kappa. A missing or bad model file, a model of the other
 kind, or a scene the model cannot score (naive with n, m != 3) is refused with
 a clear error (run_node: exit code 2). The core is
-gaze_intent_nodes.intent.estimator; `estimate_to_msg` builds the message so the
-fast generator publishes exactly what this node publishes.
+gaze_intent_nodes.intent.estimator; `EstimatorCore` is its message-level adapter
+(Joy / AoiLikelihoods in, IntentEstimate out) shared by this node and the fast
+in-process loop (datagen.loop), so both run one code path.
+
+QoS of /intent/estimate (ESTIMATE_QOS): STREAM plus a 50 ms deadline and
+automatic liveliness with a 100 ms lease. The estimator publishes at the AoI
+rate (100 Hz), so a subscriber that requests the same deadline (arbitration)
+is told within 50 ms when the stream stops, and at once when the publisher
+goes away, and can fall back to teleoperation. Subscribers that request
+nothing (the recorder) stay compatible.
 """
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.qos import LivelinessPolicy, QoSProfile
 from sensor_msgs.msg import Joy
 
 from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
@@ -23,6 +33,14 @@ from gaze_intent_nodes.intent.models import load_model
 from gaze_intent_nodes.nodes.common import run_node
 from gaze_intent_nodes.nodes.params import Param, declare_validated, non_negative, one_of, positive
 from gaze_intent_nodes.qos import LATCHED, STREAM
+
+
+ESTIMATE_DEADLINE_S = 0.05
+ESTIMATE_LEASE_S = 0.1
+ESTIMATE_QOS = QoSProfile(history=STREAM.history, depth=STREAM.depth, reliability=STREAM.reliability,
+                          durability=STREAM.durability, deadline=Duration(seconds=ESTIMATE_DEADLINE_S),
+                          liveliness=LivelinessPolicy.AUTOMATIC,
+                          liveliness_lease_duration=Duration(seconds=ESTIMATE_LEASE_S))
 
 
 def estimate_to_msg(est, header):
@@ -37,6 +55,47 @@ def estimate_to_msg(est, header):
         window_samples=int(est.window_samples), model_kind=est.model_kind, model_id=est.model_id)
 
 
+class EstimatorCore:
+    """The estimator at message level: `on_joy(Joy)`, `on_aoi(AoiLikelihoods) -> IntentEstimate | None`.
+
+    Used by the node and by the in-process loop. A malformed message is ignored
+    (`on_joy` returns False; `on_aoi` returns None and keeps the reason in
+    `last_error`), as the node logs it.
+    """
+
+    def __init__(self, model, window_s=0.9, kappa=0.0):
+        self.core = IntentEstimator(model, window_s=window_s, kappa=kappa)
+        self.last_error = ""
+
+    @classmethod
+    def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=0.0):
+        return cls(load_model(model_file, expect_kind=model_kind), window_s=window_s, kappa=kappa)
+
+    @property
+    def model(self):
+        return self.core.model
+
+    @property
+    def n_joy(self):
+        return self.core.n_joy
+
+    def on_joy(self, msg):
+        if len(msg.buttons) < 1:
+            self.last_error = "/teleop/controller/joy: no buttons[0] (trigger); ignored"
+            return False
+        self.core.on_joy(stamp_seconds(msg.header.stamp), bool(msg.buttons[0]))
+        return True
+
+    def on_aoi(self, msg):
+        try:
+            est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
+                                 msg.likelihoods, msg.valid)
+        except ValueError as exc:
+            self.last_error = "/gaze/aoi: %s; no estimate" % exc
+            return None
+        return estimate_to_msg(est, msg.header)
+
+
 class IntentEstimatorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("intent_estimator", **kwargs)
@@ -49,8 +108,8 @@ class IntentEstimatorNode(Node):
         ])
         _ = non_negative  # κ may be negative: log-likelihoods of densities have no sign
         model = load_model(p["model_file"], expect_kind=p["model_kind"])   # raises ValueError on a bad file
-        self.core = IntentEstimator(model, window_s=p["window_s"], kappa=p["kappa"])
-        self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", STREAM)
+        self.core = EstimatorCore(model, window_s=p["window_s"], kappa=p["kappa"])
+        self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
         self.create_subscription(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
         self.create_subscription(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
         self.create_subscription(SceneState, "/world/scene", self.on_scene, LATCHED)
@@ -59,11 +118,8 @@ class IntentEstimatorNode(Node):
                                % (model.model_id, model.name, len(model.hmms), p["window_s"], p["kappa"]))
 
     def on_joy(self, msg):
-        if len(msg.buttons) < 1:
-            self.get_logger().warn("/teleop/controller/joy: no buttons[0] (trigger); ignored",
-                                   throttle_duration_sec=2.0)
-            return
-        self.core.on_joy(stamp_seconds(msg.header.stamp), bool(msg.buttons[0]))
+        if not self.core.on_joy(msg):
+            self.get_logger().warn(self.core.last_error, throttle_duration_sec=2.0)
 
     def on_scene(self, msg):
         # the scene tells early whether the model can serve it (the AoI layout decides per sample)
@@ -75,13 +131,11 @@ class IntentEstimatorNode(Node):
                                         "serves 3 and 3 only (use model_kind semantic)" % (msg.scene_name, *shape))
 
     def on_aoi(self, msg):
-        try:
-            est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
-                                 msg.likelihoods, msg.valid)
-        except ValueError as exc:
-            self.get_logger().warn("/gaze/aoi: %s; no estimate" % exc, throttle_duration_sec=2.0)
+        out = self.core.on_aoi(msg)
+        if out is None:
+            self.get_logger().warn(self.core.last_error, throttle_duration_sec=2.0)
             return
-        self.pub.publish(estimate_to_msg(est, msg.header))
+        self.pub.publish(out)
 
 
 def main(args=None):

@@ -1,0 +1,186 @@
+"""Arbitration core: α in off / blend / expected, disagreement, stale estimates, safety clamps."""
+import numpy as np
+import pytest
+
+from gaze_intent_nodes.arbitration.core import (ArbitrationParams, Arbitrator, Cylinder, Disk, EstimateInfo,
+                                                SceneInfo, arbitration_alpha)
+
+Q = np.array([0.0, 0.0, 0.0, 1.0])
+NAMES = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]
+
+
+def lined_up_scene(task_shown=True):
+    cyl = [Cylinder(i, np.array([x, 0.25, 0.10]), Q.copy(), 0.05, 0.10) for i, x in enumerate((0.3, 0.0, -0.3))]
+    disks = [Disk(j, np.array([x, -0.25, 0.001]), 0.001) for j, x in enumerate((0.3, 0.0, -0.3))]
+    return SceneInfo(task_shown=task_shown, viewer_position=np.array([-1.1, 0.0, 0.75]), cylinders=cyl, disks=disks)
+
+
+def estimate(t, goal, p=0.9):
+    probs = np.full(len(NAMES), (1 - p) / (len(NAMES) - 1))
+    k = NAMES.index(goal) if goal else -1
+    if k >= 0:
+        probs[k] = p
+    return EstimateInfo(t=t, intent_names=NAMES, probabilities=probs, winner=k)
+
+
+def grasp_point(i):
+    return np.array([(0.3, 0.0, -0.3)[i], 0.25, 0.14])
+
+
+def run(arb, t0, t1, pos_fn, goal="pick_1", p=0.9, rate=90.0, estimate_until=None):
+    """Drive the arbitrator: estimates at 100 Hz (until estimate_until), user poses at `rate`."""
+    out, t, te = [], t0, t0
+    while t < t1:
+        while te <= t and (estimate_until is None or te <= estimate_until):
+            arb.set_estimate(estimate(te, goal, p))
+            te += 0.01
+        out.append(arb.step(t, pos_fn(t), Q))
+        t += 1.0 / rate
+    return out
+
+
+def make(mode, **kw):
+    arb = Arbitrator(mode, ArbitrationParams(**kw))
+    arb.set_scene(lined_up_scene())
+    arb.set_grasp(False)
+    return arb
+
+
+def test_alpha_function_zero_below_threshold_bounded_below_one():
+    p = ArbitrationParams()
+    assert arbitration_alpha(p.confidence_threshold, p) == 0.0
+    assert arbitration_alpha(0.0, p) == 0.0
+    assert arbitration_alpha(1.0, p) == pytest.approx(p.alpha_max)
+    assert 0 < arbitration_alpha(0.5 * (p.confidence_threshold + p.confidence_full), p) < p.alpha_max
+    assert p.alpha_max < 1.0
+    with pytest.raises(ValueError, match="alpha_max"):
+        ArbitrationParams(alpha_max=1.0)
+
+
+def test_off_passes_the_user_command_through_with_alpha_zero():
+    arb = make("off")
+    near = grasp_point(1) + np.array([-0.03, 0.02, 0.0])
+    for r in run(arb, 0.0, 1.0, lambda t: near):
+        assert r.alpha == 0.0 and r.mode == "off" and r.assisted_goal == ""
+        assert np.array_equal(r.position, near) and np.array_equal(r.orientation, Q)
+
+
+@pytest.mark.parametrize("mode", ["blend", "expected"])
+def test_blend_pulls_toward_the_goal_bounded(mode):
+    arb = make(mode)
+    g = grasp_point(1)
+    user = g + np.array([-0.01, 0.015, 0.0])      # near the grasp point, hand at rest
+    res = run(arb, 0.0, 1.5, lambda t: user, goal="pick_1", p=0.95)
+    alphas = np.array([r.alpha for r in res])
+    assert alphas.max() <= ArbitrationParams().alpha_max + 1e-12
+    assert alphas[-1] > 0.3                         # assistance on
+    last = res[-1]
+    assert last.assisted_goal == "pick_1" and last.mode == mode
+    # the command is the blend (1 - a) user + a assist, and closer to the grasp point than the user
+    assert np.linalg.norm(last.position - g) < np.linalg.norm(user - g)
+    expect = (1 - last.alpha) * user + last.alpha * last.assist_position
+    assert np.allclose(last.position, expect, atol=1e-9)
+    assert not last.estimate_stale
+
+
+def test_blend_ramps_alpha_at_the_rise_rate_and_not_far_from_the_goal():
+    arb = make("blend")
+    far = grasp_point(1) + np.array([-0.5, 0.0, 0.1])
+    assert all(r.alpha == 0.0 for r in run(arb, 0.0, 0.5, lambda t: far))   # beyond far_m: none
+    arb = make("blend")
+    res = run(arb, 0.0, 0.2, lambda t: grasp_point(1) + 0.01)
+    da = np.diff([r.alpha for r in res])
+    assert da.max() <= ArbitrationParams().alpha_rise_per_s / 90.0 + 1e-9
+
+
+def test_alpha_falls_to_zero_on_disagreement():
+    arb = make("blend")
+    g = grasp_point(1)
+    start = g + np.array([-0.02, 0.0, 0.0])
+    res = run(arb, 0.0, 1.0, lambda t: start, goal="pick_1", p=0.95)
+    assert res[-1].alpha > 0.3
+    # the hand now moves away from the goal at 0.3 m/s (toward the operator)
+    away = lambda t: start + np.array([-0.3, 0.0, 0.1]) * (t - 1.0)
+    res = run(arb, 1.0, 1.3, away, goal="pick_1", p=0.95)
+    t_zero = next(r.t for r in res if r.alpha == 0.0)
+    assert t_zero - 1.0 < 0.15                      # quickly
+    assert all(r.alpha == 0.0 for r in res if r.t > t_zero)
+    assert "moves away" in res[-1].reason
+
+
+def test_alpha_falls_when_the_estimate_turns_to_none_and_on_a_stale_estimate():
+    arb = make("blend")
+    user = grasp_point(1) + np.array([0.0, 0.015, 0.0])
+    assert run(arb, 0.0, 1.0, lambda t: user)[-1].alpha > 0.3
+    res = run(arb, 1.0, 1.2, lambda t: user, goal="")         # winner none
+    assert res[-1].alpha == 0.0 and "no winner" in res[-1].reason
+    # stale by stamp: no estimate after t = 2.0
+    arb = make("blend")
+    res = run(arb, 0.0, 2.3, lambda t: user, estimate_until=2.0)
+    late = [r for r in res if r.t > 2.0 + ArbitrationParams().estimate_timeout_s + 1e-6]
+    assert late and all(r.alpha == 0.0 and r.estimate_stale and r.mode == "off" for r in late)
+    assert "stale" in late[0].reason
+    # stale by the node's QoS event: at once
+    arb = make("blend")
+    assert run(arb, 0.0, 1.0, lambda t: user)[-1].alpha > 0.3
+    arb.mark_stale("deadline missed")
+    r = arb.step(1.0, user, Q)
+    assert r.alpha == 0.0 and r.estimate_stale and r.mode == "off" and "deadline" in r.reason
+    arb.set_estimate(estimate(1.01, "pick_1"))              # a new estimate: fresh again
+    assert not arb.step(1.02, user, Q).estimate_stale
+
+
+def test_goals_follow_the_grasp_state_and_the_button_stays_the_users():
+    arb = make("blend")
+    user = grasp_point(1) + 0.01
+    res = run(arb, 0.0, 1.0, lambda t: user, goal="place_1")   # trigger released: place goals are not allowed
+    assert all(r.alpha == 0.0 for r in res)
+    assert all(r.grasp is False for r in res)
+    arb.set_grasp(True)
+    r = arb.step(1.0, user, Q)
+    assert r.grasp is True
+
+
+def test_command_stays_in_the_workspace_and_under_the_speed_limit():
+    p = ArbitrationParams(max_speed=1.0)
+    arb = Arbitrator("blend", p)
+    arb.set_scene(lined_up_scene())
+    rng = np.random.default_rng(3)
+    t, prev = 0.0, None
+    for k in range(900):
+        # a wild user: jumps across (and out of) the workspace, estimates flipping between goals
+        user = rng.uniform([-1.0, -1.0, -0.2], [1.0, 1.0, 1.0]) if k % 7 == 0 else grasp_point(k % 3) + 0.01
+        arb.set_estimate(estimate(t, NAMES[(k // 30) % 3], 0.95))
+        r = arb.step(t, user, Q)
+        assert np.all(r.position >= np.array(p.workspace_min) - 1e-12)
+        assert np.all(r.position <= np.array(p.workspace_max) + 1e-12)
+        if prev is not None:
+            assert np.linalg.norm(r.position - prev) <= p.max_speed / 90.0 + 1e-9
+        assert 0.0 <= r.alpha <= p.alpha_max
+        prev = r.position
+        t += 1.0 / 90.0
+
+
+def test_expected_mode_blends_toward_the_probability_weighted_goal():
+    arb = make("expected", pick_max_offset_m=1.0)
+    probs = np.array([0.0, 0.6, 0.4, 0.0, 0.0, 0.0])
+    user = 0.5 * (grasp_point(1) + grasp_point(2))
+    t = 0.0
+    for _ in range(120):
+        arb.set_estimate(EstimateInfo(t, NAMES, probs, 1))
+        r = arb.step(t, user, Q)
+        t += 1 / 90
+    # the assist target is the probability-weighted mean of the two goals' poses
+    assert r.assisted_goal == "pick_1" and r.alpha > 0
+    g1, g2 = arb._goal_pose("pick_1", user)[0], arb._goal_pose("pick_2", user)[0]
+    assert np.allclose(r.assist_position, 0.6 * g1 + 0.4 * g2)
+
+
+def test_no_assistance_without_a_task_on_the_screen_and_bad_input():
+    arb = make("blend")
+    arb.set_scene(lined_up_scene(task_shown=False))
+    assert all(r.alpha == 0.0 for r in run(arb, 0.0, 1.0, lambda t: grasp_point(1) + 0.01))
+    with pytest.raises(ValueError, match="not finite"):
+        arb.step(2.0, [np.nan, 0, 0], Q)
+    with pytest.raises(ValueError, match="unknown"):
+        Arbitrator("autonomous")
