@@ -156,10 +156,24 @@ def _project_fixed(v):
     return np.rint(out).astype(np.int32)
 
 
+def _cross(a, b):
+    """np.cross of (..., 3) arrays, the same arithmetic without its axis handling (10x less overhead)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
+    return out
+
+
 def _solid_angle(a, b, c):
     """Solid angle (sr) of triangles (k,3) each seen from the origin (Van Oosterom & Strackee)."""
     la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
-    num = np.abs(np.einsum("ij,ij->i", a, np.cross(b, c)))
+    num = np.abs(np.einsum("ij,ij->i", a, _cross(b, c)))
     den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb
            + np.einsum("ij,ij->i", b, c) * la)
     return 2.0 * np.arctan2(num, den)
@@ -186,11 +200,11 @@ def _slab(rays, normals, offsets):
 def _moeller_trumbore(rays, v0, v1, v2):
     """Nearest hit distance of rays (N,3) from the origin with triangles (T,3) each; inf: miss."""
     e1, e2 = v1 - v0, v2 - v0
-    pv = np.cross(rays[:, None, :], e2[None])                  # (N, T, 3)
+    pv = _cross(rays[:, None, :], e2[None])                  # (N, T, 3)
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / np.einsum("ntk,tk->nt", pv, e1)
         u = np.einsum("ntk,tk->nt", pv, -v0) * inv
-        q = np.cross(-v0, e1)                                   # (T, 3), the same for every ray
+        q = _cross(-v0, e1)                                   # (T, 3), the same for every ray
         w = (rays @ q.T) * inv
         t = np.einsum("tk,tk->t", e2, q)[None] * inv
     ok = (u >= 0) & (w >= 0) & (u + w <= 1) & (t > 0) & np.isfinite(t)
@@ -236,7 +250,7 @@ class _Geom:
         self.convex = mesh.convex
         self.vloc, self.tris = mesh.vertices, mesh.triangles
         ta = self.vloc[self.tris[:, 0]]
-        self.tn = np.cross(self.vloc[self.tris[:, 1]] - ta, self.vloc[self.tris[:, 2]] - ta)
+        self.tn = _cross(self.vloc[self.tris[:, 1]] - ta, self.vloc[self.tris[:, 2]] - ta)
         self.td = np.einsum("ij,ij->i", self.tn, ta)
         self.pn = mesh.plane_normals if mesh.convex else np.zeros((1, 3))
         self.po = mesh.plane_offsets if mesh.convex else np.zeros(1)
@@ -450,7 +464,7 @@ class AoiAnalyzer:
         self._tidx = np.arange(len(self._tobj))
         # object-frame face normals and offsets of every triangle (for back-face culling)
         ta = self._vloc[self._tris[:, 0]]
-        self._tn = np.cross(self._vloc[self._tris[:, 1]] - ta, self._vloc[self._tris[:, 2]] - ta)
+        self._tn = _cross(self._vloc[self._tris[:, 1]] - ta, self._vloc[self._tris[:, 2]] - ta)
         self._td = np.einsum("ij,ij->i", self._tn, ta)
         # face planes of the convex bodies, zero-padded to a common count (never bind)
         pmax = max([len(m.plane_offsets) for m in meshes if m.convex] + [1])

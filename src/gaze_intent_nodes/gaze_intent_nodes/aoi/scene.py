@@ -143,8 +143,17 @@ class SceneDesc:
             aoi_layout(self.objects)
         self._effectors = [i for i, o in enumerate(self.objects) if o.kind == KIND_EFFECTOR]
         # rotations once per scene: the per-sample path only composes them with the viewer's
-        self.viewer_rotation = quats_to_matrices(self.viewer_quat[None])[0]
-        self.rotations = quats_to_matrices(self.quats)
+        if previous is not None and np.array_equal(self.viewer_quat, previous.viewer_quat):
+            self.viewer_rotation = previous.viewer_rotation
+        else:
+            self.viewer_rotation = quats_to_matrices(self.viewer_quat[None])[0]
+        if previous is not None and previous.quats.shape == self.quats.shape:
+            changed = (self.quats != previous.quats).any(1)   # row by row: the same values
+            self.rotations = previous.rotations.copy()
+            if changed.any():
+                self.rotations[changed] = quats_to_matrices(self.quats[changed])
+        else:
+            self.rotations = quats_to_matrices(self.quats)
 
     def has_effector(self):
         return bool(self._effectors)
