@@ -25,7 +25,7 @@
     workspace_min: [-0.60, -0.70, 0.005]   # = workspace of config/scenes/*.yaml
     workspace_max: [0.60, 0.70, 0.60]
     obstacle_clearance_m: 0.03
-    pick_max_offset_m: 0.025     # before the grasp the gripper stays within 2.5 cm of the hand's command: an
+    pick_max_offset_m: 0.012     # before the grasp the gripper stays within 1.2 cm of the hand's command: an
                                  # operator who sees it farther during the final approach takes it for blocked
     place_max_offset_m: 0.15     # while carrying
     # goal poses

@@ -32,7 +32,8 @@ control"): command = (1 - α)·user + α·assist in position, slerp in orientati
 - The assist offset α·(assist - user) is capped: `pick_max_offset_m` before the
   grasp (an operator who sees the gripper far from where its hand put it during
   the careful final approach takes it for blocked and backs off: the synthetic
-  operator does so beyond 3 cm, operator/model.py `_bumped`), `place_max_offset_m`
+  operator does so beyond 3 cm, operator/model.py `_bumped`; 1.2 cm leaves room for the
+  drive lag), `place_max_offset_m`
   while carrying.
 - Grasp transitions: at a trigger press or release the current offset
   (command - user) is latched so the gripper does not jump while the fingers
@@ -89,7 +90,7 @@ class ArbitrationParams:
     obstacle_clearance_m: float = 0.03  # keep the assisted TCP this far above other cylinders' tops
     latch_release_m: float = 0.04
     latch_decay_speed: float = 0.08     # m/s
-    pick_max_offset_m: float = 0.025    # before the grasp the gripper stays this close to where the hand puts it
+    pick_max_offset_m: float = 0.012    # before the grasp the gripper stays this close to where the hand puts it
     place_max_offset_m: float = 0.15    # ... while carrying
 
     def __post_init__(self):

@@ -1,0 +1,146 @@
+"""Node `arbitration` in-process: scripted estimates and user commands in, blended commands out;
+a destroyed estimate publisher makes the node fall back to off within 100 ms (QoS deadline/liveliness)."""
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+NAMES = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]
+
+
+def _scene_msg():
+    from gaze_intent_msgs.msg import SceneObject, SceneState
+    from gaze_intent_nodes.nodes.arbitration import pose_msg
+
+    objs = []
+    for i, x in enumerate((0.3, 0.0, -0.3)):
+        objs.append(SceneObject(name="cylinder_%d" % i, kind=SceneObject.KIND_PICKABLE, index=i,
+                                pose=pose_msg([x, 0.25, 0.1], [0, 0, 0, 1]), shape=SceneObject.SHAPE_CYLINDER,
+                                dimensions=[0.05, 0.05, 0.2], visible=True))
+        objs.append(SceneObject(name="place_%d" % i, kind=SceneObject.KIND_PLACE_TARGET, index=i,
+                                pose=pose_msg([x, -0.25, 0.001], [0, 0, 0, 1]), shape=SceneObject.SHAPE_DISK,
+                                dimensions=[0.06, 0.06, 0.002], visible=True))
+    return SceneState(scene_name="lined_up", configuration="lined_up", display=SceneState.DISPLAY_CUE,
+                      viewer_pose=pose_msg([-1.1, 0.0, 0.75], [0, 0, 0, 1]), objects=objs)
+
+
+def _estimate_msg(stamp, goal, p=0.95):
+    from gaze_intent_msgs.msg import IntentEstimate
+
+    probs = [(1 - p) / 5] * 6
+    k = NAMES.index(goal)
+    probs[k] = p
+    return IntentEstimate(header=_header(stamp), intent_names=NAMES, log_likelihoods=[1.0] * 6,
+                          probabilities=probs, winner=k, winner_name=goal, confident=True, confidence=p)
+
+
+def _header(stamp):
+    from std_msgs.msg import Header
+    from builtin_interfaces.msg import Time
+
+    sec = int(stamp)
+    return Header(stamp=Time(sec=sec, nanosec=int(round((stamp - sec) * 1e9))), frame_id="world")
+
+
+def _setup(ros, mode, extra=()):
+    from rclpy.parameter import Parameter
+    from geometry_msgs.msg import PoseStamped
+    from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneState
+    from gaze_intent_nodes.nodes.arbitration import ArbitrationNode
+    from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS
+    from gaze_intent_nodes.qos import LATCHED, STREAM
+
+    params = [Parameter("mode", value=mode)] + [Parameter(k, value=v) for k, v in extra]
+    node = ros.add(ArbitrationNode(context=ros.context, parameter_overrides=params))
+    helper = ros.node("arbitration_test_helper")
+    pubs = {"pose": helper.create_publisher(PoseStamped, "/teleop/controller/pose", STREAM),
+            "scene": helper.create_publisher(SceneState, "/world/scene", LATCHED)}
+    est_node = ros.node("fake_intent_estimator")
+    pubs["estimate"] = est_node.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
+    got = {"cmd": [], "state": []}
+    helper.create_subscription(GripperCommand, "/arbitration/command", got["cmd"].append, STREAM)
+    helper.create_subscription(ArbitrationState, "/arbitration/state", lambda m: got["state"].append(
+        (time.monotonic(), m)), STREAM)
+    pubs["scene"].publish(_scene_msg())
+    assert ros.spin_until(lambda: node.core.scene is not None and
+                          pubs["estimate"].get_subscription_count() > 0 and
+                          pubs["pose"].get_subscription_count() > 0, 10.0)
+    return node, est_node, pubs, got
+
+
+def _pose(stamp, pos):
+    from geometry_msgs.msg import PoseStamped
+    from gaze_intent_nodes.nodes.arbitration import pose_msg
+
+    return PoseStamped(header=_header(stamp), pose=pose_msg(pos, [0, 0, 0, 1]))
+
+
+def _drive(ros, pubs, got, t0, n, user, goal="pick_1", estimates=True, dt=0.01):
+    """Publish n (estimate, pose) pairs at 100 Hz wall rate; return the states received for them."""
+    start = len(got["state"])
+    for k in range(n):
+        t = t0 + k * dt
+        if estimates:
+            pubs["estimate"].publish(_estimate_msg(t, goal))
+        pubs["pose"].publish(_pose(t, user))
+        ros.spin_for(dt)
+    ros.spin_until(lambda: len(got["state"]) >= start + n, 3.0)
+    return [m for _, m in got["state"][start:]]
+
+
+def test_node_blends_scripted_estimates_into_the_users_command(ros):
+    node, _, pubs, got = _setup(ros, "blend")
+    g = np.array([0.0, 0.25, 0.14])          # grasp point of cylinder 1
+    user = g + np.array([-0.01, 0.015, 0.0])
+    states = _drive(ros, pubs, got, 100.0, 100, user)
+    last = states[-1]
+    assert last.mode_name == "blend" and last.assisted_goal == "pick_1" and not last.estimate_stale
+    assert 0.3 < last.alpha <= 0.6
+    cmd = got["cmd"][-1].pose.position
+    c = np.array([cmd.x, cmd.y, cmd.z])
+    a = last.alpha
+    assist = np.array([last.assist_pose.position.x, last.assist_pose.position.y, last.assist_pose.position.z])
+    assert np.allclose(c, (1 - a) * user + a * assist, atol=1e-9)
+    assert np.linalg.norm(c - g) < np.linalg.norm(user - g)
+    # the user's command and the command are both in the state
+    assert last.user_pose.position.x == pytest.approx(user[0])
+
+
+def test_node_off_mode_passes_through(ros):
+    node, _, pubs, got = _setup(ros, "off")
+    user = np.array([0.01, 0.26, 0.15])
+    states = _drive(ros, pubs, got, 100.0, 30, user)
+    assert all(s.alpha == 0.0 and s.mode_name == "off" for s in states)
+    cmd = got["cmd"][-1].pose.position
+    assert (cmd.x, cmd.y, cmd.z) == tuple(user)
+
+
+def test_killing_the_estimate_publisher_falls_back_to_off_within_100_ms(ros):
+    # stamp-based timeout made long: only the QoS deadline / liveliness events can trigger the fallback
+    node, est_node, pubs, got = _setup(ros, "blend", [("estimate_timeout_s", 100.0)])
+    user = np.array([-0.01, 0.265, 0.14])
+    states = _drive(ros, pubs, got, 100.0, 100, user)
+    assert states[-1].alpha > 0.3 and not states[-1].estimate_stale
+    # kill the estimator: destroy its publisher (and node)
+    ros.executor.remove_node(est_node)
+    ros.nodes.remove(est_node)
+    est_node.destroy_node()
+    t_kill = time.monotonic()
+    t = 101.0
+    fallback = None
+    while time.monotonic() - t_kill < 1.0:
+        pubs["pose"].publish(_pose(t, user))
+        ros.spin_for(0.005)
+        t += 0.005
+        late = [(tw, m) for tw, m in got["state"] if tw > t_kill and m.estimate_stale]
+        if late:
+            fallback = late[0]
+            break
+    assert fallback is not None, "no fallback within 1 s"
+    tw, m = fallback
+    assert tw - t_kill < 0.100 + 0.05, "fallback after %.0f ms" % (1e3 * (tw - t_kill))
+    assert m.alpha == 0.0 and m.mode_name == "off" and m.mode == 0
+    assert "deadline" in m.reason or "liveliness" in m.reason
+    assert node.stale_events >= 1
