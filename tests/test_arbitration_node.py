@@ -140,7 +140,28 @@ def test_killing_the_estimate_publisher_falls_back_to_off_within_100_ms(ros):
             break
     assert fallback is not None, "no fallback within 1 s"
     tw, m = fallback
+    print("fallback to off %.0f ms after the estimate publisher was destroyed (%s)" % (1e3 * (tw - t_kill), m.reason))
     assert tw - t_kill < 0.100 + 0.05, "fallback after %.0f ms" % (1e3 * (tw - t_kill))
     assert m.alpha == 0.0 and m.mode_name == "off" and m.mode == 0
     assert "deadline" in m.reason or "liveliness" in m.reason
     assert node.stale_events >= 1
+
+
+def test_a_silent_estimate_publisher_misses_the_deadline_and_falls_back_to_off(ros):
+    node, est_node, pubs, got = _setup(ros, "blend", [("estimate_timeout_s", 100.0)])
+    user = np.array([-0.01, 0.265, 0.14])
+    states = _drive(ros, pubs, got, 100.0, 100, user)
+    assert states[-1].alpha > 0.3
+    t_stop = time.monotonic()          # the publisher stays alive but publishes nothing more
+    t = 101.0
+    while time.monotonic() - t_stop < 1.0:
+        pubs["pose"].publish(_pose(t, user))
+        ros.spin_for(0.005)
+        t += 0.005
+        late = [(tw, m) for tw, m in got["state"] if tw > t_stop and m.estimate_stale]
+        if late:
+            break
+    assert late, "no fallback within 1 s"
+    tw, m = late[0]
+    print("deadline fallback %.0f ms after the last estimate" % (1e3 * (tw - t_stop)))
+    assert tw - t_stop < 0.100 + 0.05 and m.alpha == 0.0 and m.mode_name == "off" and "deadline" in m.reason
