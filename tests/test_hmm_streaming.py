@@ -220,8 +220,26 @@ def test_streaming_equals_score_property(spec):
     assert_close(score_windows(models, X, window), reference(models, X, window))
 
 
-def test_thresholds_leave_room_for_double_precision():
-    # Columns are rescaled at 1e-100 and a step may shrink them by up to
-    # 1e-180 before the log-domain path takes over at 1e-280: entries that
-    # matter (1e-16 of their column) stay far above the smallest double.
-    assert streaming._RESCALE == 1e-100 and streaming._FAIL == 1e-280
+@pytest.mark.parametrize("eps, var, path", [(1e-60, 1e-3, "rescale"), (1e-305, 1e-4, "log domain")])
+def test_windows_whose_likelihood_drops_by_eps_every_sample(eps, var, path, monkeypatch):
+    # Data alternate between two states that switch with probability eps, so
+    # each sample shrinks the windows by about eps: 1e-60 walks the columns
+    # down to the rescale threshold every few samples, 1e-305 takes them
+    # below the log-domain threshold in one step.
+    m = GaussianHMM(2, "diag")
+    m.startprob_ = [0.5, 0.5]
+    m.transmat_ = [[1 - eps, eps], [eps, 1 - eps]]
+    m.means_ = [[0.0], [1.0]]
+    m.covars_ = [[var], [var]]
+    X = (np.arange(60) % 2).astype(float)[:, None]
+    calls = {"rescale": 0, "log domain": 0}
+    rescale, careful = SlidingWindowScorer._rescale, SlidingWindowScorer._careful_step
+    monkeypatch.setattr(SlidingWindowScorer, "_rescale",
+                        lambda self: calls.__setitem__("rescale", calls["rescale"] + 1) or rescale(self))
+    monkeypatch.setattr(SlidingWindowScorer, "_careful_step",
+                        lambda self, *a: calls.__setitem__("log domain", calls["log domain"] + 1) or careful(self, *a))
+    out = stream(SlidingWindowScorer([m], 25), X)
+    ref = reference([m], X, 25)
+    assert calls[path] >= 10
+    assert ref.min() < 20 * np.log(eps)
+    assert_close(out, ref)

@@ -25,16 +25,15 @@ running sum M of the emission shifts; the forward vector of window s is
 4. returns, for the oldest window (now W long), log(sum of its column) + L + M.
 
 No normalisation per step: a column's sum only shrinks (the shifted
-densities are <= 1), and the columns are rescaled to sum 1 (and M folded
-into L) only when one sum falls below 1e-100, and at least every W samples.
-So the per-sample work is the matmul and one column-sum matmul, and the
-entries that matter stay at least 1e-200 from underflow. A step that leaves
-a column below 1e-280 (a sample some 600 nats less likely under every state
-a window can be in than under the best state) is redone for that channel in
-the log domain (log(A^T ring) + log p), so results equal
-:meth:`GaussianHMM.score` of the same window to about 1e-12 relative in
-every case. A non-finite sample takes that path too and raises ValueError,
-leaving the state as it was.
+densities are <= 1), and a column is rescaled to sum 1 (M folded into L)
+only when a sum falls below 1e-200, and at least every W samples. So the
+per-sample work is the advance matmul and one column-sum matmul, whatever W.
+A step that shrinks a column by more than 1e100 at once, below 1e-300 (a
+sample some 230 nats less likely under every state its window can be in
+than under the best state), is redone for that channel in the log domain
+(log(A^T ring) + log p), so results equal :meth:`GaussianHMM.score` of the
+same window to about 1e-12 relative in every case. A non-finite sample
+takes that path too and raises ValueError, leaving the state as it was.
 
 Before W samples have arrived, ``update`` returns the log-likelihood of all
 samples so far (the window is shorter, not padded); ``n_seen`` tells how
@@ -48,8 +47,12 @@ import numpy as np
 from ._emissions import GaussianTable
 from .gaussian_hmm import GaussianHMM
 
-_RESCALE = 1e-100   # rescale the ring when a column sum falls below this
-_FAIL = 1e-280      # below this a column has lost precision: redo the step in the log domain
+# A column is rescaled once its sum falls below _RESCALE. A step that takes a
+# column below _FAIL (a single step shrinking it by more than 1e100) is redone
+# in the log domain: below 1e-300 the subnormal spacing (5e-324) would cost
+# more than 1e-23 relative precision per step.
+_RESCALE = 1e-200
+_FAIL = 1e-300
 
 
 def _channels(models):
