@@ -114,18 +114,19 @@ class SlidingWindowScorer:
         weights[-1, -1] = -np.inf                           # column -1: the padding state
         both = np.stack([weights[:, cols], weights[:, cols]])   # (2, n_phi, channels, k)
         both[1, -1] += log_pi
-        self._w_shared = np.ascontiguousarray(both.transpose(1, 0, 2, 3).reshape(table.n_phi, -1))
+        # both layouts give (channels, 2, k) contiguous
+        self._w_shared = np.ascontiguousarray(both.transpose(1, 2, 0, 3).reshape(table.n_phi, -1))
         self._w_chan = np.ascontiguousarray(both.transpose(2, 1, 0, 3).reshape(n_ch, table.n_phi, 2 * k))
+        self._lp_chan = np.empty((n_ch, 1, 2 * k))
         self._phi_shared, self._fill_shared = table.feature_writer(1)
         self._phi_chan, self._fill_chan = table.feature_writer(n_ch)
         self._shape_shared, self._shape_chan = (self.n_features,), (n_ch, self.n_features)
-        self._lp_shared = np.empty(2 * n_ch * k)            # (2, channels, k) flat
-        self._lp_chan = np.empty((n_ch, 1, 2 * k))         # (channels, 2, k) flat
-        self._mx = np.empty((2, n_ch))
-        self._e = np.empty((2, n_ch, k))
+        self._lp_shared = np.empty(2 * n_ch * k)
+        self._mx = np.empty((n_ch, 2))
+        self._e = np.empty((n_ch, 2, k))
         # views made once (each costs as much as a small numpy call)
-        self._m, self._mf, self._mx_col = self._mx[0], self._mx[1], self._mx[:, :, None]
-        self._e0_col, self._e1 = self._e[0, :, :, None], self._e[1]
+        self._m, self._mf, self._mx_col = self._mx[:, 0], self._mx[:, 1], self._mx[:, :, None]
+        self._e0_col, self._e1 = self._e[:, 0, :, None], self._e[:, 1]
         self._trans_t = np.ascontiguousarray(trans.transpose(0, 2, 1))   # A^T
         self._g = np.empty_like(trans)
         self._ring = np.empty((n_ch, k, w))
@@ -148,14 +149,13 @@ class SlidingWindowScorer:
         self.n_seen = 0
 
     def _log_densities(self, x):
-        """(2, channels, k): log p(x | state), and the same plus log startprob_."""
+        """(channels, 2, k): log p(x | state), and the same plus log startprob_."""
         if x.shape == self._shape_shared:
             self._fill_shared(x)
             return np.matmul(self._phi_shared[0], self._w_shared, out=self._lp_shared).reshape(self._e.shape)
         if x.shape == self._shape_chan:
             self._fill_chan(x)
-            out = np.matmul(self._phi_chan[:, None, :], self._w_chan, out=self._lp_chan)
-            return out.reshape(self.n_channels, 2, -1).transpose(1, 0, 2)
+            return np.matmul(self._phi_chan[:, None, :], self._w_chan, out=self._lp_chan).reshape(self._e.shape)
         raise ValueError(f"sample must have shape {self._shape_shared} or {self._shape_chan}, got {x.shape}")
 
     def update(self, x):
@@ -175,7 +175,7 @@ class SlidingWindowScorer:
         nxt[:, :, slot] = self._e1                          # the window starting now
         np.matmul(self._ones, nxt, out=sums)
         low = np.minimum.reduce(sums, axis=None)
-        redo = None if low >= _FAIL else self._careful_step(x, lp[0], m, slot)   # may raise
+        redo = None if low >= _FAIL else self._careful_step(x, lp[:, 0], m, slot)   # may raise
         # commit
         self._shift += m
         np.subtract(mf, self._shift, out=self._log_scale[:, slot])
