@@ -243,3 +243,23 @@ def test_windows_whose_likelihood_drops_by_eps_every_sample(eps, var, path, monk
     assert calls[path] >= 10
     assert ref.min() < 20 * np.log(eps)
     assert_close(out, ref)
+
+
+def test_score_prefixes_gives_every_window_length_at_once():
+    rng = np.random.default_rng(9)
+    m = random_model(rng, "full", 3, 2)
+    lengths = [12, 5, 9]
+    X = rng.normal(size=(sum(lengths), 2))
+    ends = np.repeat(np.cumsum(lengths), lengths)
+    table = m.score_prefixes(X, 6, lengths=lengths)
+    assert table.shape == (len(X), 6)
+    for s in range(len(X)):
+        for n in range(1, 7):
+            if s + n > ends[s]:
+                assert np.isnan(table[s, n - 1])
+            else:
+                assert table[s, n - 1] == pytest.approx(m.score(X[s:s + n]), rel=RTOL, abs=RTOL)
+    some = m.score_prefixes(X, 4, starts=[3, 0, 20], lengths=lengths)
+    np.testing.assert_array_equal(some, table[[3, 0, 20], :4])
+    # the window ending at t of length W is the prefix of length W starting at t - W + 1
+    np.testing.assert_allclose(score_windows(m, X[:12], 4)[3:], table[:9, 3], rtol=RTOL)

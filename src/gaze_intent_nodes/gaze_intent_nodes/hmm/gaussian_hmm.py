@@ -162,13 +162,15 @@ def _logsumexp0(a):
         return m + np.log(np.exp(a - m).sum(axis=0))
 
 
-def _forward(log_startprob, transmat, frames, batch, packed=True):
+def _forward(log_startprob, transmat, frames, batch, packed=True, prefixes=None):
     """log P(x) of each sequence (input order), and the forward lattice if ``packed``.
 
     ``frames`` are the emission log-densities, packed (n_states, n_rows) if
     ``packed``; otherwise (n_rows, n_states) in row order, gathered step by
     step, which needs memory for one vector per sequence only (the batch
-    window scorer runs one sequence per window).
+    window scorer runs one sequence per window). If ``prefixes`` is an
+    (n_sequences, longest) array, the log-likelihood of every prefix of every
+    sequence is written into it (sorted order; unpacked mode only).
 
     The lattice holds log alpha minus a per-sample constant (the running sum
     of the shifts): keeping the constant out keeps the values at the scale of
@@ -184,6 +186,8 @@ def _forward(log_startprob, transmat, frames, batch, packed=True):
     np.add(first, log_startprob[:, None], out=out[:, :n_seq])
     tmp = np.empty((k, n_seq))
     with np.errstate(divide="ignore", under="ignore"):
+        if prefixes is not None:
+            prefixes[:, 0] = _logsumexp0(out)
         for t in range(1, len(n_active)):
             n = n_active[t]
             if packed:
@@ -202,6 +206,8 @@ def _forward(log_startprob, transmat, frames, batch, packed=True):
             np.matmul(transmat_t, e, out=cur)
             np.log(cur, out=cur)
             cur += f
+            if prefixes is not None:
+                prefixes[:n, t] = _logsumexp0(cur) + offset[:n]
         if packed:
             log_prob = _logsumexp0(out[:, batch.last]) + offset[batch.last]
         else:
@@ -375,11 +381,10 @@ def _kmeans(X, k, rng, n_init=3, n_iter=100):
             d2 = np.minimum(d2, ((X - X[i]) ** 2).sum(axis=1))
         centres = X[idx].copy()
         for _ in range(n_iter):
-            dist = sq[:, None] - 2.0 * X @ centres.T + (centres * centres).sum(axis=1)
+            dist = sq[:, None] - 2.0 * matmul_serial(X, centres.T) + (centres * centres).sum(axis=1)
             label = dist.argmin(axis=1)
             counts = np.bincount(label, minlength=k)
-            sums = np.zeros_like(centres)
-            np.add.at(sums, label, X)
+            sums = np.stack([np.bincount(label, X[:, f], minlength=k) for f in range(X.shape[1])], axis=1)
             new = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], centres)
             if np.array_equal(new, centres):
                 break
@@ -615,6 +620,29 @@ class GaussianHMM:
         win_len = np.minimum(t - np.repeat(starts, lens) + 1, window)
         return _forward(c.log_startprob, c.transmat, c.table.log_prob(X),
                         _Batch(t - win_len + 1, win_len, packed=False), packed=False)
+
+    def score_prefixes(self, X, max_len, starts=None, lengths=None):
+        """Log-likelihood of ``X[s:s + L]`` for every start s and L = 1..max_len.
+
+        Returns (n_starts, max_len); entry [i, L - 1] is
+        ``score(X[starts[i]:starts[i] + L])``, NaN where that runs past the
+        end of the sequence. ``starts`` defaults to every sample. One batched
+        forward pass gives every window length at once, e.g. for a sweep of
+        the window Delta t (the paper's Fig. 12).
+        """
+        if not isinstance(max_len, numbers.Integral) or max_len < 1:
+            raise ValueError(f"max_len must be a positive integer, got {max_len!r}")
+        c = self._compiled()
+        X, seq_starts, lens = _check_X(X, lengths, c.n_features)
+        starts = np.arange(len(X)) if starts is None else np.asarray(starts, dtype=np.intp)
+        if starts.ndim != 1 or starts.size == 0 or starts.min() < 0 or starts.max() >= len(X):
+            raise ValueError(f"starts must be sample indices in [0, {len(X)}), got {starts!r}")
+        ends = np.repeat(seq_starts + lens, lens)[starts]
+        batch = _Batch(starts, np.minimum(ends - starts, max_len), packed=False)
+        table = np.full((len(starts), max_len), np.nan)
+        _forward(c.log_startprob, c.transmat, c.table.log_prob(X), batch, packed=False,
+                 prefixes=table[:, :batch.lengths[0]])
+        return batch.unsort(table)
 
     def sample(self, n_samples=1, random_state=None, currstate=None):
         """(X, states) drawn from the model; ``currstate`` fixes the first state."""
