@@ -13,13 +13,13 @@ gaze:
   planning_glance_mean_s: 0.38
   cue_latency_mean_s: 0.24
   cue_latency_sd_s: 0.05
-  reach_monitor_prob: 0.55
-  reach_shift_prob: 0.45
+  reach_monitor_prob: 0.7
+  reach_shift_prob: 0.6
   follower_target_prob: 0.3
-  distractor_glance_prob: 1.2
+  distractor_glance_prob: 1.8
   distractor_distance_m: 0.15
   final_approach_dist_m: 0.12
-  grasp_check_extra_s: 0.35
+  grasp_check_extra_s: 0.45
   place_monitor_prob: 0.5
   place_distractor_prob: 0.03
   rest_scan_radius_m: 0.3
@@ -61,6 +61,10 @@ hand:
   lift_detect_m: 0.02
   max_grasp_attempts: 3
   regrasp_back_m: 0.06
+  final_approach_speed_m_s: 0.15
+  bump_detect_m: 0.012
+  bump_reaction_s: 0.25
+  max_bumps: 2
   transport_clearance_m: 0.06
   place_release_height_m: 0.01
   place_tolerance_m: 0.03

@@ -14,11 +14,11 @@ gaze:
   cue_latency_sd_s: 0.05
   reach_monitor_prob: 0.5
   reach_shift_prob: 0.45
-  follower_target_prob: 0.45
-  distractor_glance_prob: 1.2
+  follower_target_prob: 0.5
+  distractor_glance_prob: 1.8
   distractor_distance_m: 0.15
   final_approach_dist_m: 0.12
-  grasp_check_extra_s: 0.45
+  grasp_check_extra_s: 0.55
   place_monitor_prob: 0.5
   place_distractor_prob: 0.03
   rest_scan_radius_m: 0.3
@@ -60,6 +60,10 @@ hand:
   lift_detect_m: 0.02
   max_grasp_attempts: 3
   regrasp_back_m: 0.06
+  final_approach_speed_m_s: 0.15
+  bump_detect_m: 0.012
+  bump_reaction_s: 0.25
+  max_bumps: 2
   transport_clearance_m: 0.06
   place_release_height_m: 0.01
   place_tolerance_m: 0.03

@@ -161,20 +161,6 @@ def picking_times(records, configuration, n_positions):
 
 
 # ---------------------------------------------------------------- the closed loop
-def _aoi_scene(scene_msg):
-    from gaze_intent_nodes.aoi.scene import ObjectDesc, SceneDesc
-    objs = []
-    for o in scene_msg.objects:
-        p, q = o.pose.position, o.pose.orientation
-        mv = np.asarray(o.mesh_vertices, float).reshape(-1, 3) if o.shape == 3 else None
-        mt = np.asarray(o.mesh_triangles, int).reshape(-1, 3) if o.shape == 3 else None
-        objs.append(ObjectDesc(name=o.name, kind=int(o.kind), index=int(o.index), shape=int(o.shape),
-                               dimensions=tuple(o.dimensions), position=(p.x, p.y, p.z), quat=(q.x, q.y, q.z, q.w),
-                               visible=bool(o.visible), mesh_vertices=mv, mesh_triangles=mt))
-    vp, vq = scene_msg.viewer_pose.position, scene_msg.viewer_pose.orientation
-    return SceneDesc((vp.x, vp.y, vp.z), (vq.x, vq.y, vq.z, vq.w), objs)
-
-
 def run_session(profile, scene_name, n_trials, seed, rate_hz=100.0, aoi_every=2, rest_s=1.0, tracker_deg=0.6):
     """Run n_trials closed-loop trials of one operator in one scene; return TrialRecords.
 
@@ -183,6 +169,7 @@ def run_session(profile, scene_name, n_trials, seed, rate_hz=100.0, aoi_every=2,
     step (50 Hz at k = 2) to keep calibration quick.
     """
     from gaze_intent_nodes.aoi.analysis import AoiAnalyzer
+    from gaze_intent_nodes.nodes.eye_tracker import objects_from_scene_msg
     from teleop_sim_node.nodes.synthetic_operator import objects_from_scene, percept_from_msgs
     from teleop_sim_node.world import protocol as P
     from teleop_sim_node.world.messages import gripper_pose_to_msg, scene_to_msg
@@ -225,6 +212,7 @@ def run_session(profile, scene_name, n_trials, seed, rate_hz=100.0, aoi_every=2,
         if step % 2 == 1 or step == 1:
             smsg = scene_to_msg(st, proto.display, proto.trial_id)
             objs = objects_from_scene(smsg)
+            aoi_scene = objects_from_scene_msg(smsg)   # the eye tracker's own conversion
         eye, hand = model.update(t, percept_from_msgs(smsg, gripper_pose_to_msg(st), objs))
         world.set_command(hand.position, hand.quat, hand.trigger_pressed)
         if cur is not None:
@@ -232,7 +220,7 @@ def run_session(profile, scene_name, n_trials, seed, rate_hz=100.0, aoi_every=2,
                 aoi = ""
                 if eye.eyes_open:
                     d = _biased(eye.direction, bias)
-                    res = analyzer.analyze(d, _aoi_scene(smsg))
+                    res = analyzer.analyze(d, aoi_scene)
                     aoi = looked_at(res.names, res.likelihoods)
                 cur.gaze_t.append(t)
                 cur.gaze_aoi.append(aoi)

@@ -137,7 +137,7 @@ class Eyes:
         phase = task.phase
         if phase in ("onset",):
             return task.pick, False
-        if phase in ("reach", "approach", "press", "miss"):
+        if phase in ("reach", "align", "approach", "press", "miss"):
             grip_d = self._gripper_distance(percept, task.pick)
             final = grip_d is not None and grip_d < g.final_approach_dist_m and phase != "reach"
             home = task.pick
@@ -183,7 +183,8 @@ class Eyes:
                 return (task.disk, True) if rng.random() < g.follower_target_prob else (GRIPPER, False)
             p_mon = g.place_monitor_prob * (0.5 if near else 1.0)
             if rng.random() < p_mon:
-                return (GRIPPER if rng.random() < 0.6 else task.pick), True
+                # mostly the gripper; its load now and then (the grasp was checked already)
+                return (GRIPPER if rng.random() < 0.75 else task.pick), True
             return home, False
         # after the release, until the screen changes: the placed object and the disk
         return (task.disk if rng.random() < 0.6 else task.pick), False

@@ -83,11 +83,13 @@ class Hand:
         tau = min(1.0, max(0.0, (t - self.q_t0) / self.q_dur))
         return slerp(self.q_from, self.q_to, tau * tau * (3 - 2 * tau))
 
-    def move_through(self, t, points, widths, bow_up=0.0):
+    def move_through(self, t, points, widths, bow_up=0.0, max_speeds=None):
         """Chain of minimum-jerk sub-movements from the current plan through `points`.
 
         Each gets a Fitts duration, signal-dependent endpoint noise and a small
-        random bow; `bow_up` lifts the first one's path (clearing other objects).
+        random bow; `bow_up` lifts the first one's path (clearing other objects);
+        `max_speeds` (one per point, None: no limit) caps a sub-movement's mean speed
+        (the careful final approach).
         """
         p0 = self.planned_position(t)
         self.segments = [s for s in self.segments if s.t0 <= t][-1:]
@@ -96,6 +98,8 @@ class Hand:
             p1 = np.asarray(p1, float)
             d = float(np.linalg.norm(p1 - p0))
             dur = fitts_duration(d, self.p.fitts_a_s, self.p.fitts_b_s, w)
+            if max_speeds is not None and max_speeds[i] is not None:
+                dur = max(dur, d / max_speeds[i])
             dur *= max(0.3, 1.0 + self.rng.normal(0.0, self.p.duration_sd_frac))
             end = p1 + self.rng.normal(0.0, self.p.endpoint_sd_frac * d, 3)
             bow = self._bow(p0, end, d)
@@ -145,9 +149,14 @@ class Hand:
             point, percept.viewer_position, math.radians(self.per.localisation_sd_deg) * k,
             self.per.depth_gain, self.per.depth_bias_frac, self.rng)
 
-    def judged_offset(self, target_point, seen_point, percept, target_obj=None):
-        """The offset target - gripper as judged from the screen (relative, so no bias)."""
-        k = self.error_scale(target_point, percept, target_obj)
+    def judged_offset(self, target_point, seen_point, percept, target_obj=None, looks=1):
+        """The offset target - gripper as judged from the screen (relative, so no bias).
+
+        `looks`: how many successive checks of the same alignment the judgement pools (the
+        gripper held still beside the target, looked at again after each small correction):
+        independent looks average, so the error falls as 1/sqrt(looks).
+        """
+        k = self.error_scale(target_point, percept, target_obj) / math.sqrt(max(1, looks))
         return (np.asarray(target_point, float) - np.asarray(seen_point, float)) + perceived_offset(
             target_point, percept.viewer_position, math.radians(self.per.relative_sd_deg) * k,
             self.per.depth_gain, 0.0, self.rng)

@@ -172,17 +172,22 @@ class OperatorModel:
             self._abort(t, "ended")
             return
         ph = task.phase
-        if ph in ("approach", "press", "lift", "reach") and cyl.tilt() > TOPPLE_TILT_RAD:
+        if ph in ("reach", "align", "approach", "press", "lift") and cyl.tilt() > TOPPLE_TILT_RAD:
             self._abort(t, "toppled")
+            return
+        if ph in ("reach", "align", "approach") and self._bumped(t, cyl):
             return
         if ph == "onset":
             if task.gaze_on_pick_t is not None and t >= task.gaze_on_pick_t + h.onset_delay:
                 self._plan_reach(t, cyl)
         elif ph == "reach":
             if t >= h.next_check:
-                task.set_phase(t, "approach")
+                task.set_phase(t, "align")
                 h.corrections = 0
-                self._approach_check(t, cyl)
+                self._align_check(t, cyl)
+        elif ph == "align":
+            if t >= h.next_check:
+                self._align_check(t, cyl)
         elif ph == "approach":
             if t >= h.next_check:
                 self._approach_check(t, cyl)
@@ -229,23 +234,85 @@ class OperatorModel:
                 task.set_phase(t, "after")
 
     def _plan_reach(self, t, cyl, via=None):
+        """The primary movement to the pre-grasp point (beside and above the target as it seems to be)."""
         h, pc, hp = self.hand, self.percept, self.profile.hand
         grasp = h.judged(h.grasp_point(cyl), pc, cyl)
         pre, above = h.pre_grasp(grasp, cyl, pc)
-        pts = ([via] if via is not None else []) + [pre, grasp]
-        widths = ([2 * hp.fitts_width_m] if via is not None else []) + [2 * hp.fitts_width_m, hp.fitts_width_m]
+        pts = ([via] if via is not None else []) + [pre]
+        widths = [2 * hp.fitts_width_m] * len(pts)
         end = h.move_through(t, pts, widths, bow_up=h.clearance_bow(t, pts[0], pc, exclude=cyl.name))
         h._orient(t, IDENTITY, end - t)
-        h.aim = grasp
+        h.aim = pre
         h.next_check = end + hp.correction_dwell_s
+        self.task.bump_ref = np.array(cyl.position, float)
+        self.task.bump_t = None
         self.task.set_phase(t, "reach")
+
+    def _align_check(self, t, cyl):
+        """At the pre-grasp point: line the open gripper up with the target as seen, then the
+        slow, visually guided final approach (the fingers only go down around the cylinder once
+        they are seen beside it)."""
+        h, hp, pc = self.hand, self.profile.hand, self.percept
+        if h.moving(t):
+            h.next_check = h.segments[-1].t1 + hp.correction_dwell_s
+            return
+        gp = h.grasp_point(cyl)
+        pre, _ = h.pre_grasp(gp, cyl, pc)
+        err_grasp = h.judged_offset(gp, self._seen_tcp(t), pc, cyl)
+        err = err_grasp + (pre - gp)
+        if np.linalg.norm(err) > 2 * hp.correction_threshold_m and h.corrections < hp.max_corrections:
+            h.corrections += 1
+            h.next_check = h.correct(t, err) + hp.correction_dwell_s
+            return
+        target = self._seen_tcp(t) + err_grasp
+        end = h.move_through(t, [target], [hp.fitts_width_m], max_speeds=[hp.final_approach_speed_m_s])
+        h.aim = target
+        h.corrections = 0
+        h.next_check = end + hp.correction_dwell_s
+        self.task.set_phase(t, "approach")
+
+    def _bumped(self, t, cyl):
+        """A bump seen before the press: the target moved or tilted, or the gripper is stuck.
+
+        The operator stops after a visual reaction time, backs off and approaches
+        again with a fresh look (no haptics: the bump is only seen). Returns True
+        while the reaction is under way (the hand's plan is replaced).
+        """
+        task, h, hp = self.task, self.hand, self.profile.hand
+        if task.bump_t is not None:
+            if t < task.bump_t:
+                return True
+            task.bump_t = None
+            task.bumps += 1
+            self._back_off_and_reach(t, cyl)
+            return True
+        if task.bumps >= hp.max_bumps or getattr(task, "bump_ref", None) is None:
+            return False
+        moved = float(np.linalg.norm((cyl.position - task.bump_ref)[:2])) + cyl.half_height * cyl.tilt()
+        # The hand knows where it put the controller: at the pre-grasp point and in the slow final approach a gripper
+        # seen far from there is held up by something (the drive lags fast movements, so not before).
+        slow = task.phase in ("align", "approach")
+        stuck = float(np.linalg.norm(h.planned_position(t) - self._seen_tcp(t))) if slow else 0.0
+        if moved > hp.bump_detect_m or stuck > 2.5 * hp.bump_detect_m:
+            task.bump_t = t + hp.bump_reaction_s
+            return True
+        return False
+
+    def _back_off_and_reach(self, t, cyl):
+        h, hp = self.hand, self.profile.hand
+        from .viewgeom import view_axes
+        depth, _ = view_axes(cyl.position, self.percept.viewer_position)
+        back = self._seen_tcp(t) + UP * hp.regrasp_back_m - depth * hp.regrasp_back_m
+        self._plan_reach(t, cyl, via=back)
 
     def _approach_check(self, t, cyl):
         h, hp, task = self.hand, self.profile.hand, self.task
         if h.moving(t):
             h.next_check = h.segments[-1].t1 + hp.correction_dwell_s
             return
-        err = h.judged_offset(h.grasp_point(cyl), self._seen_tcp(t), self.percept, cyl)
+        # visual servoing of the last centimetres: each check after a small correction pools
+        # the looks before it (the error is judged better the longer the operator looks)
+        err = h.judged_offset(h.grasp_point(cyl), self._seen_tcp(t), self.percept, cyl, looks=1 + h.corrections)
         if np.linalg.norm(err) > hp.correction_threshold_m and h.corrections < hp.max_corrections:
             h.corrections += 1
             h.next_check = h.correct(t, err) + hp.correction_dwell_s

@@ -1,7 +1,7 @@
 """The operator's own understanding of the current trial (its beliefs, not ground truth).
 
 Phases (what the operator thinks it is doing), in order:
-  onset -> reach -> approach -> press -> lift -> check -> transport -> place -> release -> after
+  onset -> reach -> align -> approach -> press -> lift -> check -> transport -> place -> release -> after
 with `miss` looping back to the approach (a re-grasp) and `abort` when it
 sees the task fail (a toppled cylinder, too many misses, a dropped load).
 The eyes and the hand both read it; the eyes write the times they first land on
@@ -10,7 +10,7 @@ the pick target and on the place target, which is how the gaze leads the hand.
 from dataclasses import dataclass, field
 from typing import Optional
 
-PICK_PHASES = ("onset", "reach", "approach", "press", "miss")
+PICK_PHASES = ("onset", "reach", "align", "approach", "press", "miss")
 PLACE_PHASES = ("lift", "check", "transport", "place", "release")
 
 
@@ -23,6 +23,9 @@ class Task:
     phase: str = "onset"
     t_phase: float = 0.0
     attempts: int = 0               # trigger presses so far
+    bumps: int = 0                  # bumps seen and reacted to (stop, back off, re-approach)
+    bump_ref: Optional[object] = None        # the target's position when the current approach was planned
+    bump_t: Optional[float] = None           # when the hand reacts to a bump just seen
     gaze_on_pick_t: Optional[float] = None   # eyes first landed on the pick target
     gaze_on_disk_t: Optional[float] = None   # eyes landed on the disk after the grasp check
     held_t: Optional[float] = None           # hand saw the object rise with the gripper
