@@ -362,14 +362,18 @@ def _check_stochastic(name, value, shape):
     return np.where(np.abs(sums - 1) > 1e-12, p / sums, p)
 
 
-def _kmeans(X, k, rng, n_init=3, n_iter=100):
+def _kmeans(X, k, rng, n_init=3, n_iter=50, tol=1e-4):
     """Centres by Lloyd's k-means from k-means++ seeds (best of n_init).
 
-    Handles fewer distinct points than k (duplicate centres) and keeps the
-    centre of a cluster that empties.
+    Stops when the centres move less than ``tol`` times the data's spread
+    (as scikit-learn does); an HMM initialisation needs no more. Handles
+    fewer distinct points than k (duplicate centres) and keeps the centre of
+    a cluster that empties.
     """
     n = len(X)
+    still = (tol ** 2) * X.var(axis=0).sum()
     sq = (X * X).sum(axis=1)
+    xt = np.ascontiguousarray(X.T)   # distances as (k, n): argmin across rows is vectorised
     best, best_cost = None, np.inf
     for _ in range(n_init):
         idx = [rng.choice(n)]
@@ -381,15 +385,16 @@ def _kmeans(X, k, rng, n_init=3, n_iter=100):
             d2 = np.minimum(d2, ((X - X[i]) ** 2).sum(axis=1))
         centres = X[idx].copy()
         for _ in range(n_iter):
-            dist = sq[:, None] - 2.0 * matmul_serial(X, centres.T) + (centres * centres).sum(axis=1)
-            label = dist.argmin(axis=1)
+            dist = (centres * centres).sum(axis=1)[:, None] - 2.0 * matmul_serial(centres, xt) + sq
+            label = dist.argmin(axis=0)
             counts = np.bincount(label, minlength=k)
             sums = np.stack([np.bincount(label, X[:, f], minlength=k) for f in range(X.shape[1])], axis=1)
             new = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], centres)
-            if np.array_equal(new, centres):
-                break
+            moved = ((new - centres) ** 2).sum(axis=1).max()
             centres = new
-        cost = np.maximum(dist[np.arange(n), label], 0).sum()
+            if moved <= still:
+                break
+        cost = np.maximum(dist[label, np.arange(n)], 0).sum()
         if cost < best_cost:
             best, best_cost = centres, cost
     return best
