@@ -344,3 +344,51 @@ def test_same_behaviour_at_any_call_rate():
     bt = {round(t, 4): (e, h) for t, e, h, _ in b}
     diffs = [np.linalg.norm(h.position - bt[round(t, 4)][1].position) for t, e, h, _ in a if round(t, 4) in bt]
     assert len(diffs) > 100 and np.median(diffs) < 1e-3
+
+
+# ---------------------------------------------------------------- the final approach (issue 4 calibration)
+class NudgedWorld(ToyWorld):
+    """The pick target slides 3 cm once the operator is lining up at the pre-grasp point (a bump)."""
+
+    def __init__(self, model, **kw):
+        super().__init__(**kw)
+        self.model = model
+        self.nudged = None
+
+    def percept(self, t):
+        task = self.model.task
+        if self.nudged is None and task is not None and task.phase == "align":
+            self.cyl[self.pick] = self.cyl[self.pick] + np.array([0.03, 0.0, 0.0])
+            self.nudged = t
+        return super().percept(t)
+
+
+def test_lines_up_then_approaches_slowly():
+    prof = profile("op1")
+    w = ToyWorld(pick=0, place=1)
+    m = OperatorModel(prof, np.random.default_rng(2))
+    log = []
+    run(w, m, 30.0, log=log)
+    task = m.tasks[0]
+    phases = [ph for _, ph in task.log]
+    assert phases.index("reach") < phases.index("align") < phases.index("approach") < phases.index("press")
+    # the final approach (pre-grasp to grasp, ~0.13 m) is slow: no faster than the profile's cap on average
+    t_app = next(t for t, ph in task.log if ph == "approach")
+    pos = np.array([h.position for t, e, h, d in log if t_app <= t < t_app + 0.5])
+    speed = np.linalg.norm(pos[-1] - pos[0]) / 0.5
+    assert speed < 1.3 * prof.hand.final_approach_speed_m_s
+    assert task.outcome == "placed" and w.presses == 1
+
+
+def test_a_bump_before_the_press_stops_the_hand_and_it_approaches_again():
+    prof = profile("op1")
+    m = OperatorModel(prof, np.random.default_rng(4))
+    w = NudgedWorld(m, pick=1, place=0)
+    run(w, m, 40.0)
+    task = m.tasks[0]
+    assert w.nudged is not None and task.bumps == 1
+    after = [ph for t, ph in task.log if t > w.nudged]
+    assert after.index("reach") < after.index("press")       # backed off and re-planned before pressing
+    t_react = next(t for t, ph in task.log if t > w.nudged and ph == "reach")
+    assert t_react - w.nudged >= prof.hand.bump_reaction_s - 0.01
+    assert task.outcome == "placed" and w.presses == 1       # then grasped the moved cylinder at once

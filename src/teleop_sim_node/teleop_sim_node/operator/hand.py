@@ -4,7 +4,13 @@ Control scheme (a two-component model of aiming, Woodworth 1899; Meyer et al.
 1988): a planned primary minimum-jerk movement to where the target *seems* to
 be, then visually guided corrective sub-movements that compare the gripper and
 the target as seen on the screen, then the trigger once the operator believes
-the gripper is aligned. All visual estimates carry the depth foreshortening of
+the gripper is aligned. The primary movement ends at a pre-grasp point beside
+and above the target; there the open gripper is lined up with the target as
+seen, then a slow final approach (`final_approach_speed_m_s`) brings the
+fingers down around it, and the last corrections pool successive looks (the
+error falls as 1/sqrt(looks)). A bump seen before the press (the target moves
+or tilts, or the gripper is not where the hand put it) stops the hand after a
+visual reaction time; it backs off and approaches again (model._bumped). All visual estimates carry the depth foreshortening of
 a 2-D screen (viewgeom.perceived_offset), so the rear position gets worse
 primary movements, more corrections, longer picking times and more misses
 (§3.4, Fig. 7). The hand knows its own command (proprioception) but judges
