@@ -28,12 +28,14 @@ No normalisation per step: a column's sum only shrinks (the shifted
 densities are <= 1), and a column is rescaled to sum 1 (M folded into L)
 only when a sum falls below 1e-200, and at least every W samples. So the
 per-sample work is the advance matmul and one column-sum matmul, whatever W.
-A step that shrinks a column by more than 1e100 at once, below 1e-300 (a
-sample some 230 nats less likely under every state its window can be in
-than under the best state), is redone for that channel in the log domain
-(log(A^T ring) + log p), so results equal :meth:`GaussianHMM.score` of the
-same window to about 1e-12 relative in every case. A non-finite sample
-takes that path too and raises ValueError, leaving the state as it was.
+A step that leaves a column below 1e-300 (it shrank it by 1e100 or more at
+once: a sample at least 230 nats less likely under every state the window
+can be in than under the channel's best state) is redone for that channel
+in the log domain, log(A^T ring) + log p. Either way the result is
+:meth:`GaussianHMM.score` of the same window up to rounding (the tests hold
+it to 1e-9 relative; about 1e-13 is typical), with the same truncation of
+states below 1e-308 of the most probable one. A non-finite sample takes the
+log-domain path too and raises ValueError, leaving the state as it was.
 
 Before W samples have arrived, ``update`` returns the log-likelihood of all
 samples so far (the window is shorter, not padded); ``n_seen`` tells how
@@ -193,6 +195,7 @@ class SlidingWindowScorer:
         return out
 
     def _rescale(self):
+        """Columns to sum 1; the running shift folded into the log-scales."""
         self._ring /= self._sums
         self._log_scale += np.log(self._sums[:, 0, :]) + self._shift[:, None]
         self._shift[:] = 0.0
