@@ -14,15 +14,21 @@ RATES = {"/clock": 100.0, "/world/scene": 100.0, "/world/gripper/pose": 100.0, "
          "/arbitration/command": 90.0, "/gaze/sample": 100.0, "/gaze/aoi": 100.0}
 
 
-def test_graph_one_trial_bag_has_every_topic_at_rate(tmp_path):
-    from rosbags.rosbag2 import Reader
-    from gaze_intent_nodes.bag.schema import typestore
-
-    bag = str(tmp_path / "graph")
+@pytest.fixture(scope="module")
+def live_bag(tmp_path_factory):
+    bag = str(tmp_path_factory.mktemp("live") / "graph")
     out = subprocess.run([os.path.join(REPO, "scripts", "graph.sh"), "--trials", "1", "--rest", "1.0",
                           "--scenes", "lined_up", "--bag", bag], capture_output=True, text=True, timeout=240)
     assert out.returncode == 0, out.stdout + out.stderr
     assert out.stdout.strip().splitlines()[-1] == bag
+    return bag
+
+
+def test_graph_one_trial_bag_has_every_topic_at_rate(live_bag):
+    from rosbags.rosbag2 import Reader
+    from gaze_intent_nodes.bag.schema import typestore
+
+    bag = live_bag
     stamps = {t: [] for t in RATES}
     events = []
     with Reader(bag) as r:
@@ -45,3 +51,30 @@ def test_graph_one_trial_bag_has_every_topic_at_rate(tmp_path):
         if gaps and max(gaps) > 3.0 / rate:
             problems.append("%s: gap of %.3f s" % (topic, max(gaps)))
     assert not problems, "; ".join(problems)
+
+
+def test_generated_bag_has_the_live_schema(live_bag, tmp_path):
+    """The fast generator writes the same topics, types, definitions and QoS as a live recording."""
+    from rosbags.rosbag2 import Reader
+    from teleop_sim_node.world.protocol import Schedule
+    from gaze_intent_nodes.bag.writer import BagWriter
+    from gaze_intent_nodes.datagen.generate import profile_path
+    from gaze_intent_nodes.datagen.loop import SessionLoop
+
+    gen = str(tmp_path / "generated")
+    with BagWriter(gen) as w:
+        SessionLoop("lined_up", profile_path("op1"), Schedule.cycled(1, ["lined_up"], 5).trials, 5, 1.0,
+                    writer=w).run()
+
+    def schema(bag):
+        with Reader(bag) as r:
+            # depth and deadlines are not carried by DDS discovery; reliability and durability are
+            return {c.topic: (c.msgtype, c.msgdef.data, c.digest,
+                              tuple((q.reliability, q.durability) for q in c.ext.offered_qos_profiles))
+                    for c in r.connections if c.msgcount > 0}
+
+    live, generated = schema(live_bag), schema(gen)
+    assert set(generated) == set(live), (sorted(set(live) ^ set(generated)))
+    for topic in live:
+        assert generated[topic][:3] == live[topic][:3], topic
+        assert generated[topic][3] == live[topic][3], "offered QoS differ on " + topic

@@ -4,7 +4,8 @@ with `rosbags`, writing the serialized messages as received (never decoded).
 Parameters: `topics` (default: every topic of the bag schema), `output` (a bag
 path; "" = a new timestamped bag under `bag_dir`), `storage`, `flush_interval_s`
 (a SIGKILL loses at most this much; recover with `python -m
-gaze_intent_nodes.bag.recover`). Timestamps are the node clock at reception (sim
+gaze_intent_nodes.bag.recover`). Each topic's connection is created at its first message with the QoS its
+publishers offer (as discovered, like ros2 bag record). Timestamps are the node clock at reception (sim
 time under use_sim_time), as ros2 bag record does. SIGINT/SIGTERM close the bag.
 """
 import importlib
@@ -19,6 +20,24 @@ from gaze_intent_nodes.nodes.common import run_node
 from gaze_intent_nodes.nodes.params import Param, declare_validated, one_of, positive
 
 QOS = {"stream": Q.STREAM, "latched": Q.LATCHED, "events": Q.EVENTS, "clock": Q.CLOCK}
+
+
+def offered_qos(node, topic):
+    """The QoS the topic's publishers offer (as discovered), in rosbags' form; None if none known."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    def t(d):
+        ns = d.nanoseconds
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+    out = []
+    for info in node.get_publishers_info_by_topic(topic):
+        q = info.qos_profile
+        out.append(Qos(QosHistory(int(q.history)), int(q.depth), QosReliability(int(q.reliability)),
+                       QosDurability(int(q.durability)), t(q.deadline), t(q.lifespan),
+                       QosLiveliness(int(q.liveliness)), t(q.liveliness_lease_duration),
+                       bool(q.avoid_ros_namespace_conventions)))
+    return out or None
 
 
 def msg_class(msgtype):
@@ -47,13 +66,15 @@ class BagRecorderNode(Node):
         self._subs = []
         for topic in p["topics"]:
             spec = TOPIC_BY_NAME[topic]
-            self.writer.add_topic(topic, spec.msgtype)
             self._subs.append(self.create_subscription(
-                msg_class(spec.msgtype), topic, self._make_cb(topic), QOS[spec.qos], raw=True))
+                msg_class(spec.msgtype), topic, self._make_cb(topic, spec.msgtype), QOS[spec.qos], raw=True))
         self.create_timer(p["flush_interval_s"], self.writer.flush)
 
-    def _make_cb(self, topic):
+    def _make_cb(self, topic, msgtype):
         def cb(raw):
+            if topic not in self.writer.counts:
+                # the connection is made at the first message, with the QoS its publishers offer
+                self.writer.add_topic(topic, msgtype, offered_qos(self, topic))
             self.writer.write(topic, self.get_clock().now().nanoseconds, raw)
         return cb
 
