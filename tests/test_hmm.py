@@ -359,3 +359,21 @@ def test_aic_bic_count_free_parameters():
     n_free = 2 + 6 + 6 + 6
     assert m.aic(X) == pytest.approx(-2 * m.score(X) + 2 * n_free)
     assert m.bic(X) == pytest.approx(-2 * m.score(X) + n_free * np.log(10))
+
+
+@pytest.mark.parametrize("cov_type", COV_TYPES)
+def test_emission_log_densities_match_the_direct_formula(cov_type):
+    # The expanded quadratic (one matmul) against log N computed from the
+    # Cholesky factor directly, on near-degenerate variances and samples far
+    # from every mean.
+    rng = np.random.default_rng(14)
+    params = list(random_params(rng, cov_type, 3, 3))
+    params[3] = params[3] * 1e-3
+    m = with_params(GaussianHMM(3, cov_type), params)
+    X = np.vstack([rng.normal(0, 2, (50, 3)), rng.normal(0, 100, (5, 3))])
+    got = m._compiled().table.log_prob(X)
+    for k, (mu, cov) in enumerate(zip(m.means_, m.covars_)):
+        chol = np.linalg.cholesky(cov)
+        z = np.linalg.solve(chol, (X - mu).T)
+        want = -0.5 * (3 * np.log(2 * np.pi) + 2 * np.log(np.diag(chol)).sum() + (z * z).sum(axis=0))
+        np.testing.assert_allclose(got[:, k], want, rtol=1e-10)
