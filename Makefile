@@ -18,6 +18,7 @@ help:
 	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS)"
 	@echo "make train      train the GHMMs: BAGS=$(BAGS) MODELS=$(MODELS)"
 	@echo "make eval       evaluate: BAGS=$(BAGS) MODELS=$(MODELS) REPORT=$(REPORT)"
+	@echo "make closed-loop  assistance on/off on unseen operators: MODELS=$(MODELS) REPORT=$(REPORT)"
 	@echo "make bench      every benchmark in bench/"
 
 setup:
@@ -40,6 +41,9 @@ train: setup
 
 eval: setup
 	@$(ENV) python -m gaze_intent_nodes.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT)
+
+closed-loop: setup
+	@$(ENV) nice python -m gaze_intent_nodes.arbitration.closed_loop --models $(MODELS) --report $(REPORT)_closed_loop --trials 12 --jobs $(JOBS)
 
 bench: setup
 	@$(ENV) python bench/run_all.py
