@@ -15,7 +15,8 @@ grasp button):
 * A state that no sample reaches keeps its means and covariances, and a state
   with no expected outgoing transition keeps its ``transmat_`` row
   (hmmlearn: NaN means and all-zero rows; its issues #101, #110, #285).
-  Neither choice changes the likelihood, so EM stays monotone.
+  "No" means below 1e-10 expected samples (transitions): the likelihood does
+  not depend on these parameters, so EM stays monotone.
 * Parameters are validated when set (construction, assignment, fit, load) and
   compiled once (log probabilities, emission weights); ``score`` does not
   re-validate (hmmlearn re-checks on every call, its #314). The arrays are
