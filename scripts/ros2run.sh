@@ -11,6 +11,9 @@ if [ -z "${GAZE_INTENT_ROOT:-}" ]; then
   # shellcheck disable=SC1091
   source "$top/tools/env.sh"
 fi
+# nodes do many small matrix products at device rates: BLAS threads only contend
+# with the other nodes' processes on a small machine (measured in bench/bench_hmm.py)
+export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
 if command -v ros2 >/dev/null 2>&1; then
   exec ros2 run "$pkg" "$exe" "$@"
 fi
