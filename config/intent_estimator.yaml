@@ -5,5 +5,9 @@
     use_sim_time: true
     model_kind: "semantic"            # naive (n = m = 3 only) | semantic (any number of objects)
     model_file: "models/semantic.npz" # must hold a model of model_kind (refused at start-up otherwise)
+    # The window: the last W = round(window_s × rate_hz) *valid* AoI samples (W = 90 at 0.9 s, 100 Hz).
+    # Invalid samples (blink, low confidence, lost) are skipped and not counted; before W valid samples
+    # have arrived the window is all of them. Offline evaluation (intent.evaluate) uses the same rule.
     window_s: 0.9                     # Δt, seconds (§4.2: best lined-up 0.9, triangle 1.3)
+    rate_hz: 100.0                    # eye-tracker AoI rate: must equal rate_hz in config/eye_tracker.yaml
     kappa: 0.0                        # log-likelihood threshold κ (§4.1)

@@ -11,5 +11,7 @@ n_iter: 100                      # Baum-Welch iterations (at most)
 tol: 0.01                        # stop when the log-likelihood gains less than this (nats)
 min_covar: 0.001                 # variance floor; features are likelihoods in [0, 1]
 seed: 2021
-window_s: 0.9                    # stored in the model metadata: the live estimator's default Δt (§4.2)
+window_s: 0.9                    # stored in the model file: the live estimator's default Δt (§4.2)
+rate_hz: null                    # evaluation: the AoI rate of the bags; the window is the last
+                                 # round(Δt × rate_hz) valid samples. null = rate_hz of config/eye_tracker.yaml
 kappa: 0.0                       # §4.1

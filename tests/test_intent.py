@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.intent import engine, features as F, synthetic as S
+from gaze_intent_nodes import hmm
+from gaze_intent_nodes.intent import features as F, synthetic as S
 from gaze_intent_nodes.intent.dataset import grasp_at, load_trials, read_bag
 from gaze_intent_nodes.intent.decision import NONE, decide
 from gaze_intent_nodes.intent.fixation import fixation_predictions
@@ -56,32 +57,144 @@ def test_layout_refuses_duplicates_and_gaps():
         F.AoiLayout.from_fields(["a", "b", "R"], [0, 1, 2], [1, 0, 0])
 
 
-def test_window_bounds_skip_invalid():
-    t = np.arange(10) * 0.1
+def test_window_length_is_rounded_product():
+    assert F.window_length(0.9, 100.0) == 90 and F.window_length(1.3, 100.0) == 130
+    assert [F.window_length(w, 100.0) for w in (0.3, 0.7, 1.1, 2.0)] == [30, 70, 110, 200]
+    assert F.window_length(0.125, 100.0) == 13 and F.window_length(0.9, 120.0) == 108   # halves up
+    for bad in ((0.0, 100.0), (0.9, 0.0), (0.001, 100.0), (float("nan"), 100.0)):
+        with pytest.raises(ValueError):
+            F.window_length(*bad)
+
+
+def test_window_bounds_last_w_valid_samples():
     valid = np.array([1, 1, 0, 0, 1, 1, 1, 0, 1, 1], bool)
-    s, e = F.window_bounds(t, valid, 0.35)       # window (t - 0.35, t]
-    # sample 6 (t=0.6): valid samples with t in (0.25, 0.6] -> t=0.4, 0.5, 0.6 = valid idx 2..4
+    s, e = F.window_bounds(valid, 3)             # the last 3 valid samples, invalid ones not counted
+    # sample 6: valid samples 0, 1, 4, 5, 6 so far -> the last three (valid idx 2..4 = samples 4, 5, 6)
     assert (s[6], e[6]) == (2, 5)
-    assert (s[3], e[3]) == (0, 2)                # t=0.3 is invalid: its window is t=0.0, 0.1
+    assert (s[3], e[3]) == (0, 2)                # sample 3 is invalid: the window of sample 1 (only 2 so far)
+    assert (s[7], e[7]) == (s[6], e[6])          # an invalid sample repeats the last valid sample's window
+    assert list(e - s) == [1, 2, 2, 2, 3, 3, 3, 3, 3, 3]
+    s0, e0 = F.window_bounds(np.zeros(4, bool), 3)
+    assert list(e0 - s0) == [0, 0, 0, 0]         # nothing valid yet: empty windows
 
 
-# -- engine: batch windows == streaming == score ----------------------------------
+# -- scoring: the window rule through hmm.score_windows and the live estimator ----------
 
-def test_window_tables_and_streaming_scorer_agree_with_score():
-    rng = np.random.default_rng(1)
-    X = np.vstack([rng.normal(0, 1, (60, 3)), rng.normal(2, 0.5, (60, 3))])
-    h = engine.GaussianHMM(3, random_state=0, n_iter=30).fit(X, [50, 70])
-    assert np.all(np.diff(h.monitor_history) > -1e-6)          # EM is monotone
-    C = engine.window_logliks(h, X, np.arange(len(X)), 25)
-    sc = engine.SlidingWindowScorer(h)
-    for t in range(len(X)):
-        sc.push(X[t])
-        while len(sc) > 1 + t % 23:
-            sc.pop()
-        a = t + 1 - len(sc)
-        ref = h.score(X[a:t + 1])
-        assert abs(sc.log_likelihood() - ref) < 1e-8
-        assert abs(C[a, len(sc)] - ref) < 1e-8
+def _toy_model(kind):
+    from gaze_intent_nodes.intent.models import IntentModel
+
+    rng = np.random.default_rng(7)
+    names = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"] if kind == "naive" else ["pick", "place"]
+    dim = len(F.feature_names(kind))
+    hmms = {}
+    for k, name in enumerate(names):
+        X = np.clip(rng.normal(0.2 + 0.1 * k, 0.2, (300, dim)), 0, 1)
+        hmms[name] = hmm.GaussianHMM(3, n_iter=10, random_state=k).fit(X, [100, 200])
+    return IntentModel(kind, True, hmms, {}, model_id="toy")
+
+
+def _toy_stream(n=400, seed=3):
+    from gaze_intent_nodes.intent.dataset import AoiStream
+
+    rng = np.random.default_rng(seed)
+    lay, _ = layout_of(3, 3)
+    t = 10.0 + np.cumsum(rng.uniform(0.005, 0.015, n))      # irregular stamps: they do not matter
+    t[200:] += 3.0                                           # a 3 s gap: the window still holds W samples
+    valid = rng.random(n) > 0.15
+    valid[:5] = False                                        # nothing valid at first: no prediction
+    valid[5] = True
+    valid[120:170] = False                                   # a long loss of tracking
+    L = np.where(valid[:, None], rng.dirichlet(np.ones(7), n), 0.0)
+    grasp = (np.arange(n) > 250).astype(float)
+    return AoiStream(lay, t, L, valid, grasp)
+
+
+@pytest.mark.parametrize("kind", ["semantic", "naive"])
+def test_stream_scores_are_the_score_of_the_last_w_valid_samples(kind):
+    """Offline scores (hmm.score_windows) == GaussianHMM.score of the rule's window, for several Δt."""
+    from gaze_intent_nodes.intent.scoring import StreamScores
+
+    model, st = _toy_model(kind), _toy_stream()
+    ks = np.arange(len(st))
+    vi = np.flatnonzero(st.valid)
+    feats = model.builder.build(st.likelihoods[vi], st.grasp[vi], st.layout)
+    sc = StreamScores(model, st, ks, 0.5, 100.0)
+    for window_s in (0.2, 0.5):
+        w = F.window_length(window_s, 100.0)
+        LL, n = sc.logliks(window_s)
+        for k in ks:
+            e = int(st.valid[:k + 1].sum())
+            assert n[k] == min(e, w)
+            if e == 0:
+                assert np.all(LL[k] == -np.inf)
+                continue
+            for j, name in enumerate(sc.intents):
+                ref = model.hmm_for(name).score(feats[name][max(e - w, 0):e])
+                assert LL[k, j] == pytest.approx(ref, rel=1e-9, abs=1e-9)
+    # a part of the stream gives the same numbers as the whole (the tables are cut exactly)
+    part = np.arange(300, 400)
+    LLp, n_p = StreamScores(model, st, part, 0.5, 100.0).logliks(0.5)
+    LLa, n_a = sc.logliks(0.5)
+    assert np.array_equal(n_p, n_a[part]) and np.allclose(LLp, LLa[part], rtol=1e-12, atol=0)
+    with pytest.raises(ValueError, match="longer than the tables"):
+        sc.logliks(0.6)
+
+
+def _run_core(model, st, window_s, kappa):
+    """Every sample of a stream through IntentEstimator (live) and StreamScores (offline)."""
+    from gaze_intent_nodes.intent.estimator import IntentEstimator
+    from gaze_intent_nodes.intent.scoring import StreamScores
+
+    est = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=100.0)
+    # the stream's grasp state as joy states at its changes
+    est.on_joy(st.t[0] - 1.0, bool(st.grasp[0]))
+    for k in np.flatnonzero(np.diff(st.grasp)) + 1:
+        est.on_joy(float(st.t[k]), bool(st.grasp[k]))
+    lay = st.layout
+    kinds = [0 if c in lay.pick else 1 if c in lay.place else 2 for c in range(lay.width)]
+    idx = [lay.pick.index(c) if c in lay.pick else lay.place.index(c) if c in lay.place else 0
+           for c in range(lay.width)]
+    live = [est.step(float(st.t[k]), lay.names, kinds, idx, st.likelihoods[k], bool(st.valid[k]))
+            for k in range(len(st))]
+    pred, LL, n = StreamScores(model, st, np.arange(len(st)), window_s, 100.0).predictions(window_s, kappa)
+    return est, live, pred, LL, n
+
+
+def _assert_same(live, pred, LL, n):
+    assert [e.window_samples for e in live] == list(n)
+    got = np.array([e.log_likelihoods for e in live])
+    fin = np.isfinite(LL)
+    assert np.array_equal(fin, np.isfinite(got))
+    err = np.abs(got[fin] - LL[fin]) / np.maximum(1.0, np.abs(LL[fin]))
+    assert err.max() < 1e-9, (err.max(), np.argwhere(np.abs(got - LL) > 1e-6)[:5])
+    assert [e.winner for e in live] == list(pred)
+    return got
+
+
+@pytest.mark.parametrize("kind", ["semantic", "naive"])
+def test_live_estimator_core_equals_offline_sample_for_sample(kind):
+    """IntentEstimator (hmm.SlidingWindowScorer) == StreamScores (hmm.score_windows), no ROS."""
+    model, st = _toy_model(kind), _toy_stream()
+    est, live, pred, LL, n = _run_core(model, st, 0.4, -1e9)
+    assert est.window == 40
+    assert max(n) == 40 and n[180] == 40                     # full windows across the loss and the gap
+    fin = np.isfinite(LL)
+    assert not fin[:5].any() and fin[5:].all()               # no prediction before the first valid sample
+    got = _assert_same(live, pred, LL, n)
+    assert np.array_equal(got[130], got[119])                # samples in the loss repeat the last window
+
+
+@pytest.mark.parametrize("kind", ["semantic", "naive"])
+def test_live_estimator_core_equals_offline_with_trained_models(trained, kind):
+    """The same with trained GHMMs on a synthetic session: their densities span hundreds of
+    orders of magnitude between states (the node/offline agreement test's data, without ROS)."""
+    from gaze_intent_nodes.intent.dataset import streams_from_messages
+    from gaze_intent_nodes.intent.models import load_model
+
+    msgs = S.to_messages(S.session(S.SessionSpec(trials=2, participant="op3", seed=11, blink_prob=0.02)))
+    st = streams_from_messages(msgs["aoi"][:700], msgs["joy"])[0]
+    _, live, pred, LL, n = _run_core(load_model(str(trained / (kind + ".npz"))), st, 0.9, 0.0)
+    _assert_same(live, pred, LL, n)
 
 
 # -- extraction ------------------------------------------------------------------
@@ -234,12 +347,25 @@ def test_node_refuses_bad_model_file_and_feature_mismatch(ros, trained, tmp_path
     from gaze_intent_nodes.intent.models import load_model
 
     m = load_model(str(trained / "semantic.npz"))
-    for h in m.hmms.values():
-        h.means_, h.covars_ = h.means_[:, :4], h.covars_[:, :4]
-    meta = dict(m.metadata)
-    engine.save_bank(str(tmp_path / "mismatch.npz"), m.hmms, meta)
-    with pytest.raises(ValueError, match="has 4 features"):
+    cut = {}
+    for name, h in m.hmms.items():
+        c = hmm.GaussianHMM(h.n_components, min_covar=h.min_covar)
+        c.startprob_, c.transmat_, c.means_, c._covars_ = h.startprob_, h.transmat_, h.means_[:, :4], h._covars_[:, :4]
+        cut[name] = c
+    hmm.ModelBank(cut, feature_names=F.feature_names("semantic", False), window_s=0.9,
+                  metadata=dict(m.metadata)).save(str(tmp_path / "mismatch.npz"))   # metadata: grasp_state true
+    with pytest.raises(ValueError, match="HMMs have 4 features, the semantic arrangement has 5"):
         _node(ros, model_kind="semantic", model_file=str(tmp_path / "mismatch.npz"))
+    # the right number of features under other names (columns swapped)
+    names = F.feature_names("semantic")
+    hmm.ModelBank(m.hmms, feature_names=[names[1], names[0]] + names[2:], window_s=0.9,
+                  metadata=dict(m.metadata)).save(str(tmp_path / "swapped.npz"))
+    with pytest.raises(ValueError, match="feature_names .* do not match"):
+        _node(ros, model_kind="semantic", model_file=str(tmp_path / "swapped.npz"))
+    # a valid hmm file that is not an intent model
+    m.hmms["pick"].save(str(tmp_path / "single.npz"), feature_names=names, window_s=0.9)
+    with pytest.raises(ValueError, match="format None"):
+        _node(ros, model_kind="semantic", model_file=str(tmp_path / "single.npz"))
     with pytest.raises(FileNotFoundError):
         _node(ros, model_kind="semantic", model_file=str(tmp_path / "absent.npz"))
 
@@ -292,7 +418,9 @@ def test_node_agrees_with_offline_scorer(ros, trained, tmp_path, kind):
         assert ros.spin_until(lambda: len(got) > n_before, 5.0), "no estimate for sample %d" % k
     model = load_model(str(trained / (kind + ".npz")))
     stream = streams_from_messages(aoi, joy[:ji])[0]
-    sc = StreamScores(model, stream, np.arange(len(stream)), 0.9)
+    assert (~stream.valid).sum() > 10 and stream.valid.sum() > 3 * 90   # skipped samples, full windows
+    assert node.core.core.window == 90                        # 0.9 s at the default 100 Hz
+    sc = StreamScores(model, stream, np.arange(len(stream)), 0.9, 100.0)
     pred, LL, n = sc.predictions(0.9, 0.0)
     assert len(got) == len(aoi)
     assert [g.window_samples for g in got] == list(n)

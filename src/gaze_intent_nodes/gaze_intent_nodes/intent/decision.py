@@ -4,7 +4,7 @@ One function, used by the live estimator and the offline evaluation alike.
 
 - winner: "The HMM with the highest log-probability exceeding a given
   threshold (kappa = 0) is taken as prediction"; otherwise none. An empty window
-  (no valid sample in the last window_s) gives none.
+  (no valid sample yet since the stream started: `features` window rule) gives none.
 - probabilities: a softmax over intents of the *per-sample* log-likelihood,
   log p(window | intent) / N with N the window's valid samples. The plain
   softmax of window log-likelihoods is 0/1 to machine precision after a few

@@ -23,10 +23,21 @@ Which column is a0 or b2 comes from the AoI message's `kinds` and `indices`
 (SceneObject.KIND_*), never from the position in the arrays, so a device that
 orders its AoIs differently still feeds the right features.
 
-Invalid samples (AoiLikelihoods.valid false: blink, low confidence, lost, no
-scene) are *skipped*: they never enter a window, and a window ending at time t
-is the valid samples with stamps in (t - window_s, t]. `intent.scoring` and
-`intent.estimator` both apply this rule (see `window_bounds`).
+The window rule (one definition for training-time evaluation, offline scoring
+and the live node). The window at an AoI sample is the last W *valid* AoI
+samples up to and including it, W = `window_length(window_s, rate_hz)` =
+round(window_s x rate_hz) (halves up), with rate_hz the eye-tracker rate
+(config/eye_tracker.yaml, 100 Hz): Δt = 0.9 s is W = 90 samples. Invalid
+samples (AoiLikelihoods.valid false: blink, low confidence, lost, no scene)
+are skipped: they never enter a window and are not counted, so a window holds
+W valid samples however long the blinks in between were, and an invalid
+sample's window is the one of the last valid sample before it. Stamps do not
+enter the rule. Before W valid samples have arrived since the stream started
+(a new AoI layout starts a new stream) the window is all the valid samples so
+far; before the first one it is empty (no prediction). This is exactly a
+fixed-length `hmm.SlidingWindowScorer` fed the valid samples:
+`intent.estimator` (live) and `intent.scoring` (offline, `hmm.score_windows`)
+both apply it, through `window_length` and `window_bounds`.
 """
 from dataclasses import dataclass
 
@@ -203,16 +214,32 @@ class FeatureBuilder:
         return self.build(likelihoods, grasp, layout)[intent]
 
 
-def window_bounds(t, valid, window_s):
-    """For each sample k, the half-open range [start_k, end_k) into the *valid* samples
-    (in stamp order) that forms its window: valid samples with t in (t_k - window_s, t_k].
+def window_length(window_s, rate_hz):
+    """W, the window in valid samples: round(window_s x rate_hz), halves rounded up.
 
-    The skip rule of the module docstring, vectorised; `estimator.IntentEstimator`
-    computes the same ranges incrementally. Stamps must be non-decreasing.
+    ValueError unless both are positive and W >= 1.
     """
-    t = np.asarray(t, dtype=float)
+    window_s, rate_hz = float(window_s), float(rate_hz)
+    if not (window_s > 0 and np.isfinite(window_s)):
+        raise ValueError("window_s must be a positive number of seconds, got %r" % (window_s,))
+    if not (rate_hz > 0 and np.isfinite(rate_hz)):
+        raise ValueError("rate_hz must be a positive number of Hz, got %r" % (rate_hz,))
+    w = int(np.floor(window_s * rate_hz + 0.5))
+    if w < 1:
+        raise ValueError("window %g s at %g Hz is less than one sample" % (window_s, rate_hz))
+    return w
+
+
+def window_bounds(valid, window):
+    """For each sample k, the half-open range [start_k, end_k) into the *valid* samples
+    (in stream order) that forms its window: the last `window` (W) valid samples at or
+    before k, fewer while fewer have arrived (end_k - start_k = min(end_k, W)).
+
+    The rule of the module docstring, vectorised; `estimator.IntentEstimator` gets
+    the same windows from a `hmm.SlidingWindowScorer` fed the valid samples.
+    """
     valid = np.asarray(valid, dtype=bool)
-    tv = t[valid]
-    end = np.searchsorted(tv, t, side="right")
-    start = np.searchsorted(tv, t - window_s, side="right")
-    return start, end
+    if not isinstance(window, (int, np.integer)) or window < 1:
+        raise ValueError("window must be a positive integer number of samples, got %r" % (window,))
+    end = np.cumsum(valid)
+    return np.maximum(end - int(window), 0), end

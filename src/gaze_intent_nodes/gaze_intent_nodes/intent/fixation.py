@@ -5,14 +5,19 @@ likelihood", and the prediction is that AoI's intention: a_i -> pick_i,
 b_j -> place_j (each object has one action, so the baseline never confuses pick
 with place). The gripper R is not an intention: a fixation on it predicts nothing.
 
+Time-based, on purpose: unlike the GHMM window (the last round(Δt x rate_hz)
+valid samples, `features` docstring) the baseline's Δt is a duration in
+seconds, the paper's "time window Δt" of a fixation. It does not use the GHMM
+window and needs no sample rate.
+
 Operationally, at each AoI sample at time t: the *run* is the valid samples
-(invalid ones are skipped, as for the GHMMs; see the `features` docstring) whose
-most likely AoI is the current one, back to the last valid sample where it
-differed; its onset is the run's first sample. A prediction is delivered iff
-that AoI has been the most likely since at least t - Δt (onset <= t - Δt) and
-the window (t - Δt, t] holds at least one valid sample (a long dropout is no
-evidence of a fixation). A valid sample with every likelihood 0 (gaze on no
-AoI) has no most likely AoI and ends a run.
+(invalid ones are skipped, as for the GHMMs: they neither extend nor break a
+run) whose most likely AoI is the current one, back to the last valid sample
+where it differed; its onset is the run's first sample's stamp. A prediction
+is delivered iff that AoI has been the most likely since at least t - Δt
+(onset <= t - Δt) and (t - Δt, t] holds at least one valid sample (a dropout
+longer than Δt is no evidence of a fixation). A valid sample with every
+likelihood 0 (gaze on no AoI) has no most likely AoI and ends a run.
 """
 import numpy as np
 

@@ -5,19 +5,23 @@
 - semantic: two GHMMs named pick and place (4 states), observations
   `features.semantic_features`; scores any number of objects.
 
-A model file is the HMM bank (.npz) plus JSON metadata (`engine.save_bank`):
-kind, grasp_state, feature_names, window_s, kappa, n_states, training summary,
-git commit. `load_model` refuses a file whose metadata, HMM names or feature
-size do not match its kind, naming the file and what is wrong.
+A model file is one `hmm.ModelBank` (.npz, the library's format: the HMMs,
+feature_names, window_s, and free metadata in metadata.json, readable with
+`unzip -p semantic.npz metadata.json`). The metadata intent needs: format,
+kind, grasp_state, kappa, n_states, the training summary (operators, trials,
+per-HMM restart log-likelihoods) and the git commit. `load_model` refuses a
+file whose format, metadata, HMM names, feature size or feature names do not
+match its kind, naming the file and what is wrong (`hmm.ModelFileError`, a
+ValueError; FileNotFoundError for a missing file).
 """
 import os
 import subprocess
 from dataclasses import dataclass, field
 
-from . import engine
+from ..hmm import ModelBank
 from .features import MODEL_KINDS, FeatureBuilder, feature_names, model_of_intent
 
-FORMAT = "gaze_intent_model/1"
+FORMAT = "gaze_intent_model/2"   # 2: an hmm.ModelBank file (1 was the stand-in engine's .npz + .json)
 MODEL_NAMES = ("naive", "semantic", "naive_no_gs", "semantic_no_gs")
 
 
@@ -35,6 +39,7 @@ class IntentModel:
     hmms: dict
     metadata: dict = field(default_factory=dict)
     model_id: str = ""
+    window_s: float = 0.9     # the default Δt it was trained for (the node's window_s overrides it)
 
     def __post_init__(self):
         self.builder = FeatureBuilder(self.kind, self.grasp_state)
@@ -42,10 +47,6 @@ class IntentModel:
     @property
     def name(self):
         return self.kind + ("" if self.grasp_state else "_no_gs")
-
-    @property
-    def window_s(self):
-        return float(self.metadata.get("window_s", 0.9))
 
     def hmm_for(self, intent):
         key = model_of_intent(self.kind, intent)
@@ -70,15 +71,22 @@ def git_commit(repo_dir=None):
 
 
 def save_model(path, model):
+    """Write `model` as one hmm.ModelBank file (the directory is created)."""
     meta = dict(model.metadata)
-    meta.update(format=FORMAT, kind=model.kind, grasp_state=model.grasp_state,
-                feature_names=feature_names(model.kind, model.grasp_state))
-    engine.save_bank(path, model.hmms, meta)
+    meta.pop("window_s", None)           # a field of the bank, not free metadata
+    meta.update(format=FORMAT, kind=model.kind, grasp_state=model.grasp_state)
+    bank = ModelBank(dict(model.hmms), feature_names=feature_names(model.kind, model.grasp_state),
+                     window_s=float(model.window_s), metadata=meta)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    bank.save(path)
 
 
 def load_model(path, expect_kind=None):
-    """Load and validate a model file; ValueError/FileNotFoundError on anything wrong."""
-    hmms, meta = engine.load_bank(path)
+    """Load and validate a model file; ValueError (hmm.ModelFileError) / FileNotFoundError on anything wrong."""
+    if not os.path.exists(path):
+        raise FileNotFoundError("model file %s does not exist" % path)
+    bank = ModelBank.load(path)
+    meta = dict(bank.metadata)
     if meta.get("format") != FORMAT:
         raise ValueError("model file %s: format %r, expected %r" % (path, meta.get("format"), FORMAT))
     kind = meta.get("kind")
@@ -87,17 +95,23 @@ def load_model(path, expect_kind=None):
     if expect_kind is not None and kind != expect_kind:
         raise ValueError("model file %s holds a %s model, the node was configured for %s"
                          % (path, kind, expect_kind))
-    gs = bool(meta.get("grasp_state", True))
+    gs = meta.get("grasp_state", True)
+    if not isinstance(gs, bool):
+        raise ValueError("model file %s: grasp_state %r is not true/false" % (path, gs))
     names = feature_names(kind, gs)
-    if list(meta.get("feature_names", [])) != names:
-        raise ValueError("model file %s: feature_names %s do not match the %s%s arrangement %s"
-                         % (path, meta.get("feature_names"), kind, "" if gs else " (no grasp state)", names))
+    arrangement = "%s%s arrangement" % (kind, "" if gs else " (no grasp state)")
     expected = {"naive": {"pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"},
                 "semantic": {"pick", "place"}}[kind]
-    if set(hmms) != expected:
-        raise ValueError("model file %s: HMMs %s, a %s model has %s" % (path, sorted(hmms), kind, sorted(expected)))
-    for n, h in hmms.items():
-        if h.n_features != len(names):
-            raise ValueError("model file %s: HMM %s has %d features, the %s arrangement has %d (%s)"
-                             % (path, n, h.n_features, kind, len(names), ", ".join(names)))
-    return IntentModel(kind, gs, hmms, meta, model_id=os.path.basename(path))
+    if set(bank.models) != expected:
+        raise ValueError("model file %s: HMMs %s, a %s model has %s"
+                         % (path, sorted(bank.models), kind, sorted(expected)))
+    if bank.n_features != len(names):
+        raise ValueError("model file %s: its HMMs have %d features, the %s has %d (%s)"
+                         % (path, bank.n_features, arrangement, len(names), ", ".join(names)))
+    if bank.feature_names is None or list(bank.feature_names) != names:
+        raise ValueError("model file %s: feature_names %s do not match the %s %s"
+                         % (path, None if bank.feature_names is None else list(bank.feature_names),
+                            arrangement, names))
+    if bank.window_s is None:
+        raise ValueError("model file %s: no window_s" % path)
+    return IntentModel(kind, gs, dict(bank.models), meta, model_id=os.path.basename(path), window_s=bank.window_s)

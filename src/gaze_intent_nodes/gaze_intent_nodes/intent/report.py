@@ -106,9 +106,12 @@ def write_report(report_dir, metrics, traces):
          "ours / paper, percent. Accuracy = correct / delivered predictions, predictability = samples with a "
          "prediction above κ = %g / samples of the action (§4.2), pooled over all test samples." % (ds["bags"], ds["kappa"]),
          "",
-         "Dataset: %d trials (%d clean), operators %s, training operators %s. Windows: %s." % (
+         "Dataset: %d trials (%d clean), operators %s, training operators %s. Windows: %s. A GHMM window of Δt is "
+         "the last round(Δt × rate_hz) valid AoI samples (rate_hz %s Hz; invalid samples skipped, not counted); "
+         "the fixation baseline's Δt is in seconds." % (
              ds["trials"], ds["clean_trials"], ", ".join(ds["operators"]), ", ".join(ds["training_operators"]),
-             ", ".join("%s %.1f s" % kv for kv in ds["windows_s"].items())), ""]
+             ", ".join("%s %.1f s (%s samples)" % (c, w, (ds.get("window_samples") or {}).get(c, "?"))
+                       for c, w in ds["windows_s"].items()), "%g" % ds["rate_hz"] if "rate_hz" in ds else "?"), ""]
     L += ["| configuration | test trials | sequences | of them from training operators |", "|---|---|---|---|"]
     for c, d in ds["test_sequences"].items():
         L.append("| %s | %d | %d | %d trials |" % (c, d["trials"], d["sequences"], d["seen_operator_trials"]))

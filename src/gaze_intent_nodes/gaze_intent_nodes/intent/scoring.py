@@ -1,57 +1,81 @@
 """Offline scoring: every intent's window log-likelihood at chosen samples of a stream.
 
-The window at sample k is the valid samples with stamps in (t_k - Δt, t_k]
-(`features.window_bounds`, the skip rule), exactly what the live estimator
-scores. Features are built once per stream by the one `FeatureBuilder`; the
-valid samples form one sequence per intent arrangement, and
-`engine.window_logliks` gives, for every window start, the log-likelihood of
-every window length in one vectorised forward pass, so the Δt sweep of Fig. 12
-is a table look-up per window size.
+The window at sample k is the last W = `features.window_length(window_s,
+rate_hz)` valid samples at or before k, fewer before W have arrived since the
+stream start (`features.window_bounds`, the rule of the `features`
+docstring), exactly what the live estimator scores. Features are built once
+per stream by the one `FeatureBuilder` from its valid samples, which form one
+sequence; `hmm.score_windows` gives the log-likelihood of the window ending at
+every valid sample, one channel per intent (the semantic model's two GHMMs
+each serve several candidates), the same numbers as the live
+`hmm.SlidingWindowScorer`. A sample's window is the one ending at the last
+valid sample at or before it (an invalid sample repeats it).
+
+`StreamScores` keeps the features of one (model, stream) and scores every Δt
+of the Fig. 12 sweep from them, one `score_windows` pass per window length.
 """
 import numpy as np
 
-from . import engine
+from ..hmm import score_windows
 from .decision import winners
-from .features import window_bounds
+from .features import window_bounds, window_length
 
 
 class StreamScores:
-    """Tables of one (model, stream) over the samples `ks`, reusable for every Δt <= max_window_s."""
+    """One (model, stream) at the samples `ks`, reusable for every Δt <= max_window_s at `rate_hz`."""
 
-    def __init__(self, model, stream, ks, max_window_s):
+    def __init__(self, model, stream, ks, max_window_s, rate_hz):
         ks = np.asarray(ks, dtype=int)
         layout = stream.layout
         model.check_layout(layout)
         self.model = model
+        self.rate_hz = float(rate_hz)
         self.intents = layout.intent_names()
-        # only the part of the stream the windows can reach (exact: windows are cut by stamps)
-        lo = int(np.searchsorted(stream.t, stream.t[ks.min()] - max_window_s, side="right")) if len(ks) else 0
-        hi = int(ks.max()) + 1 if len(ks) else 0
-        self.t, self.valid = stream.t[lo:hi], stream.valid[lo:hi]
-        self.ks = ks - lo
-        valid = self.valid
-        feats = model.builder.build(stream.likelihoods[lo:hi][valid], stream.grasp[lo:hi][valid], layout)
-        s0, e0 = window_bounds(self.t, valid, max_window_s)
-        starts_needed = np.arange(s0[self.ks].min(), e0[self.ks].max()) if len(self.ks) else np.arange(0)
-        self.start_offset = int(starts_needed[0]) if len(starts_needed) else 0
-        self.max_len = int((e0[self.ks] - s0[self.ks]).max()) if len(self.ks) else 0
-        self.tables = {}
-        for name in self.intents:
-            self.tables[name] = engine.window_logliks(model.hmm_for(name), feats[name], starts_needed,
-                                                      self.max_len)
+        self.max_window = window_length(max_window_s, rate_hz)
+        self.ks = ks
+        self.valid = np.asarray(stream.valid, dtype=bool)
+        _, self.end = window_bounds(self.valid, self.max_window)     # valid samples at or before each k
+        # Only the valid samples the windows at ks can reach. A window is cut by the sample count
+        # since the stream start, so the part kept starts either at the stream start or at least
+        # max_window valid samples before the first window end: every window in it is then the
+        # same as in the whole stream.
+        e = self.end[ks] if len(ks) else np.zeros(0, dtype=int)
+        self.v0 = int(max(e.min() - self.max_window, 0)) if len(e) else 0
+        self.v1 = int(e.max()) if len(e) else 0
+        idx = np.flatnonzero(self.valid)[self.v0:self.v1]
+        self.n_valid = len(idx)
+        if self.n_valid:
+            feats = model.builder.build(stream.likelihoods[idx], stream.grasp[idx], layout)
+            if model.kind == "naive":   # one vector per sample for every intent
+                self.X = feats[self.intents[0]]
+            else:                       # (n, channels, features): each candidate's arrangement
+                self.X = np.stack([feats[name] for name in self.intents], axis=1)
+        self.hmms = [model.hmm_for(name) for name in self.intents]
+        self._tables = {}
+
+    def window(self, window_s):
+        """W, the window in valid samples, for a Δt (ValueError if longer than the tables)."""
+        w = window_length(window_s, self.rate_hz)
+        if w > self.max_window:
+            raise ValueError("window %.2f s (%d samples) is longer than the tables (%d samples)"
+                             % (window_s, w, self.max_window))
+        return w
+
+    def _table(self, w):
+        """(n_valid, K): log-likelihood of the window of w ending at each kept valid sample."""
+        if w not in self._tables:
+            self._tables[w] = score_windows(self.hmms, self.X, w)
+        return self._tables[w]
 
     def logliks(self, window_s):
         """(log-likelihoods (len(ks), K), valid samples per window (len(ks),)) for a window Δt."""
-        s, e = window_bounds(self.t, self.valid, window_s)
-        s, e = s[self.ks], e[self.ks]
-        n = e - s
-        if n.max(initial=0) > self.max_len:
-            raise ValueError("window %.2f s is longer than the tables (%d samples)" % (window_s, self.max_len))
+        w = self.window(window_s)
+        e = self.end[self.ks]
+        n = np.minimum(e, w)
         LL = np.full((len(self.ks), len(self.intents)), -np.inf)
-        rows = s - self.start_offset
         ok = n > 0
-        for j, name in enumerate(self.intents):
-            LL[ok, j] = self.tables[name][rows[ok], n[ok]]
+        if ok.any():
+            LL[ok] = self._table(w)[e[ok] - 1 - self.v0]
         return LL, n
 
     def predictions(self, window_s, kappa):
@@ -59,9 +83,9 @@ class StreamScores:
         return winners(LL, n, kappa), LL, n
 
 
-def score_stream(model, stream, window_s, ks=None):
+def score_stream(model, stream, window_s, rate_hz, ks=None):
     """(intent names, log-likelihoods (T', K), samples per window) at samples ks (default all)."""
     ks = np.arange(len(stream)) if ks is None else np.asarray(ks)
-    sc = StreamScores(model, stream, ks, window_s)
+    sc = StreamScores(model, stream, ks, window_s, rate_hz)
     LL, n = sc.logliks(window_s)
     return sc.intents, LL, n

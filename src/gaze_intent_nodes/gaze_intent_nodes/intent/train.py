@@ -14,10 +14,17 @@ Protocol (defaults in config/training.yaml):
   arrangement of the *target* object of every pick phase, one for place on eq. 3
   (2 models, each with 3x the naive models' data);
 - naive_no_gs, semantic_no_gs: the same without the grasp column (§4.4);
-- each GHMM: `restarts` random initialisations, the best training
-  log-likelihood kept.
+- each GHMM: an `hmm.GaussianHMM` (diagonal covariances, variances floored at
+  `min_covar`), Baum-Welch from `restarts` random initialisations (seeds
+  seed + 97 k + 1000 r), the best training log-likelihood kept; all restarts'
+  log-likelihoods go into the model metadata.
 
-Writes MODELS/{naive,semantic,naive_no_gs,semantic_no_gs}.npz (+ .json).
+Training sequences are the valid samples of each phase (invalid ones are
+skipped, as in every window: `features` docstring); no window is involved, so
+the models do not depend on Δt or on the eye-tracker rate beyond the data.
+
+Writes MODELS/{naive,semantic,naive_no_gs,semantic_no_gs}.npz, one
+`hmm.ModelBank` each (`models` docstring).
 """
 import argparse
 import collections
@@ -28,14 +35,14 @@ import time
 import numpy as np
 import yaml
 
-from . import engine
+from ..hmm import GaussianHMM
 from .dataset import in_train_split, load_trials
 from .models import MODEL_NAMES, IntentModel, git_commit, model_spec, save_model
 
 DEFAULT_CONFIG = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), "config", "training.yaml")
 DEFAULTS = dict(training_operators=["op1", "op2"], train_configuration="lined_up", train_fraction=0.7,
                 n_states={"naive": 5, "semantic": 4}, restarts=5, n_iter=100, tol=0.01, min_covar=1e-3,
-                seed=2021, window_s=0.9, kappa=0.0)
+                seed=2021, window_s=0.9, rate_hz=None, kappa=0.0)
 
 
 def load_config(path=None):
@@ -77,17 +84,17 @@ def fit_best(seqs, n_states, cfg, seed):
     """Baum-Welch from `restarts` random initialisations; the best training log-likelihood wins."""
     X = np.vstack(seqs)
     lengths = [len(x) for x in seqs]
-    best, scores = None, []
+    best, scores, iters = None, [], []
     for r in range(int(cfg["restarts"])):
-        h = engine.GaussianHMM(n_components=n_states, covariance_type="diag", n_iter=int(cfg["n_iter"]),
-                               tol=float(cfg["tol"]), random_state=seed + 1000 * r,
-                               min_covar=float(cfg["min_covar"]))
+        h = GaussianHMM(n_components=int(n_states), covariance_type="diag", n_iter=int(cfg["n_iter"]),
+                        tol=float(cfg["tol"]), random_state=seed + 1000 * r, min_covar=float(cfg["min_covar"]))
         h.fit(X, lengths)
         ll = h.score(X, lengths)
         scores.append(ll)
+        iters.append(int(h.monitor_.iter))
         if best is None or ll > best[0]:
             best = (ll, h)
-    return best[1], scores
+    return best[1], scores, iters
 
 
 def train_model(name, trials, cfg, log=print):
@@ -99,14 +106,15 @@ def train_model(name, trials, cfg, log=print):
         raise ValueError("no training sequences for %s (%s): check --operators and the bags" % (name, ", ".join(missing)))
     hmms, summary = {}, {}
     for k, key in enumerate(expected):
-        h, scores = fit_best(seqs[key], cfg["n_states"][kind], cfg, int(cfg["seed"]) + 97 * k)
+        h, scores, iters = fit_best(seqs[key], cfg["n_states"][kind], cfg, int(cfg["seed"]) + 97 * k)
         hmms[key] = h
         summary[key] = {"sequences": len(seqs[key]), "samples": int(sum(len(x) for x in seqs[key])),
-                        "restart_log_likelihoods": [float(s) for s in scores]}
+                        "restart_log_likelihoods": [float(s) for s in scores],
+                        "restart_em_iterations": iters}
         log("  %-16s %-8s %3d sequences, %6d samples, best log-likelihood %.1f of %d restarts"
             % (name, key, len(seqs[key]), summary[key]["samples"], max(scores), len(scores)))
     meta = {
-        "window_s": float(cfg["window_s"]), "kappa": float(cfg["kappa"]),
+        "kappa": float(cfg["kappa"]),
         "n_states": int(cfg["n_states"][kind]),
         "training": {
             "operators": sorted(set(cfg["training_operators"])),
@@ -119,7 +127,7 @@ def train_model(name, trials, cfg, log=print):
         "git_commit": git_commit(),
         "created_unix": time.time(),
     }
-    return IntentModel(kind, gs, hmms, meta, model_id=name)
+    return IntentModel(kind, gs, hmms, meta, model_id=name, window_s=float(cfg["window_s"]))
 
 
 def main(argv=None):

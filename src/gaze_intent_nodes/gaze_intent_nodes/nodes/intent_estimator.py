@@ -6,7 +6,11 @@ publishes /intent/estimate (IntentEstimate) for every AoI sample, stamped with
 that sample's stamp. It never subscribes /world/trial (ground truth).
 
 Parameters (config/intent_estimator.yaml): model_kind (naive | semantic),
-model_file, window_s, kappa. A missing or bad model file, a model of the other
+model_file, window_s, rate_hz, kappa. The window is the last
+W = round(window_s x rate_hz) valid AoI samples (invalid ones are skipped and
+not counted; fewer before W have arrived), rate_hz the eye-tracker rate
+(config/eye_tracker.yaml, 100 Hz); see gaze_intent_nodes.intent.features.
+A missing or bad model file, a model of the other
 kind, or a scene the model cannot score (naive with n, m != 3) is refused with
 a clear error (run_node: exit code 2). The core is
 gaze_intent_nodes.intent.estimator; `EstimatorCore` is its message-level adapter
@@ -63,13 +67,14 @@ class EstimatorCore:
     `last_error`), as the node logs it.
     """
 
-    def __init__(self, model, window_s=0.9, kappa=0.0):
-        self.core = IntentEstimator(model, window_s=window_s, kappa=kappa)
+    def __init__(self, model, window_s=0.9, kappa=0.0, rate_hz=100.0):
+        self.core = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=rate_hz)
         self.last_error = ""
 
     @classmethod
-    def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=0.0):
-        return cls(load_model(model_file, expect_kind=model_kind), window_s=window_s, kappa=kappa)
+    def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=0.0, rate_hz=100.0):
+        return cls(load_model(model_file, expect_kind=model_kind), window_s=window_s, kappa=kappa,
+                   rate_hz=rate_hz)
 
     @property
     def model(self):
@@ -103,19 +108,23 @@ class IntentEstimatorNode(Node):
             Param("model_kind", "semantic", "naive | semantic", one_of(*MODEL_KINDS), read_only=True),
             Param("model_file", "models/semantic.npz", "model file written by intent.train",
                   lambda v: None if v else "must name a model file", read_only=True),
-            Param("window_s", 0.9, "window Δt in seconds (§4.2)", positive, read_only=True),
+            Param("window_s", 0.9, "window Δt in seconds (§4.2): W = round(window_s × rate_hz) valid samples",
+                  positive, read_only=True),
+            Param("rate_hz", 100.0, "eye-tracker AoI rate in Hz (config/eye_tracker.yaml rate_hz)",
+                  positive, read_only=True),
             Param("kappa", 0.0, "log-likelihood threshold κ (§4.1)", read_only=True),
         ])
         _ = non_negative  # κ may be negative: log-likelihoods of densities have no sign
         model = load_model(p["model_file"], expect_kind=p["model_kind"])   # raises ValueError on a bad file
-        self.core = EstimatorCore(model, window_s=p["window_s"], kappa=p["kappa"])
+        self.core = EstimatorCore(model, window_s=p["window_s"], kappa=p["kappa"], rate_hz=p["rate_hz"])
         self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
         self.create_subscription(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
         self.create_subscription(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
         self.create_subscription(SceneState, "/world/scene", self.on_scene, LATCHED)
         self._scene_shape = None
-        self.get_logger().info("model %s (%s, %d HMMs), window %.2f s, kappa %g"
-                               % (model.model_id, model.name, len(model.hmms), p["window_s"], p["kappa"]))
+        self.get_logger().info("model %s (%s, %d HMMs), window %.2f s = last %d valid samples at %g Hz, kappa %g"
+                               % (model.model_id, model.name, len(model.hmms), p["window_s"],
+                                  self.core.core.window, p["rate_hz"], p["kappa"]))
 
     def on_joy(self, msg):
         if not self.core.on_joy(msg):
