@@ -75,7 +75,7 @@ hand:
   orientation_sway_rad: 0.01
 perception:
   localisation_sd_deg: 0.7
-  depth_gain: 1.3
+  depth_gain: 2.8
   depth_bias_frac: -0.02
   relative_sd_deg: 0.25
   eccentricity_gain: 0.3

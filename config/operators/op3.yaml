@@ -13,8 +13,8 @@ gaze:
   planning_glance_mean_s: 0.45
   cue_latency_mean_s: 0.24
   cue_latency_sd_s: 0.05
-  reach_monitor_prob: 0.72
-  reach_shift_prob: 0.6
+  reach_monitor_prob: 0.85
+  reach_shift_prob: 0.7
   follower_target_prob: 0.3
   distractor_glance_prob: 1.8
   distractor_distance_m: 0.15
@@ -76,7 +76,7 @@ hand:
   orientation_sway_rad: 0.01
 perception:
   localisation_sd_deg: 0.8
-  depth_gain: 1.6
+  depth_gain: 3.2
   depth_bias_frac: -0.04
   relative_sd_deg: 0.3
   eccentricity_gain: 0.3

@@ -76,7 +76,7 @@ hand:
   orientation_sway_rad: 0.01
 perception:
   localisation_sd_deg: 0.8
-  depth_gain: 1.5
+  depth_gain: 3.0
   depth_bias_frac: -0.02
   relative_sd_deg: 0.3
   eccentricity_gain: 0.3

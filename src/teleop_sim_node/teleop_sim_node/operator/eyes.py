@@ -184,7 +184,7 @@ class Eyes:
             p_mon = g.place_monitor_prob * (0.5 if near else 1.0)
             if rng.random() < p_mon:
                 # mostly the gripper; its load now and then (the grasp was checked already)
-                return (GRIPPER if rng.random() < 0.75 else task.pick), True
+                return (GRIPPER if rng.random() < 0.85 else task.pick), True
             return home, False
         # after the release, until the screen changes: the placed object and the disk
         return (task.disk if rng.random() < 0.6 else task.pick), False

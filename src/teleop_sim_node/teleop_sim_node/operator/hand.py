@@ -192,8 +192,12 @@ class Hand:
         depth, _ = view_axes(cyl.position, percept.viewer_position)
         return grasp - depth * self.p.approach_back_m + UP * self.p.approach_up_m, False
 
-    def clearance_bow(self, t, target, percept, exclude=None):
-        """Upward bow for a path that would pass through other cylinders."""
+    def clearance_bow(self, t, target, percept, exclude=None, hang=0.0, reach=0.0):
+        """Upward bow for a path that would pass through other cylinders.
+
+        hang: how far the carried load reaches below the TCP (its bottom), reach: its
+        radius; both 0 for the empty gripper (the fingertips are at the TCP).
+        """
         p0 = self.planned_position(t)
         need = 0.0
         for o in percept.pickables():
@@ -202,6 +206,7 @@ class Hand:
             top = o.position[2] + o.half_height + 0.06
             for s in (0.25, 0.5, 0.75):
                 q = p0 + s * (np.asarray(target) - p0)
-                if np.linalg.norm((q - o.position)[:2]) < o.radius + 0.08 and q[2] < top:
-                    need = max(need, (top - q[2]) / (16 * s * s * (1 - s) * (1 - s)))
+                low = q[2] - hang
+                if np.linalg.norm((q - o.position)[:2]) < o.radius + 0.08 + reach and low < top:
+                    need = max(need, (top - low) / (16 * s * s * (1 - s) * (1 - s)))
         return need

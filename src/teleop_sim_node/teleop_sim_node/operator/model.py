@@ -291,7 +291,8 @@ class OperatorModel:
         moved = float(np.linalg.norm((cyl.position - task.bump_ref)[:2])) + cyl.half_height * cyl.tilt()
         # The hand knows where it put the controller: at the pre-grasp point and in the slow final approach a gripper
         # seen far from there is held up by something (the drive lags fast movements, so not before).
-        slow = task.phase in ("align", "approach")
+        v = float(np.linalg.norm(h.planned_position(t) - h.planned_position(t - 0.05))) / 0.05
+        slow = task.phase in ("align", "approach") and v < 0.2
         stuck = float(np.linalg.norm(h.planned_position(t) - self._seen_tcp(t))) if slow else 0.0
         if moved > hp.bump_detect_m or stuck > 2.5 * hp.bump_detect_m:
             task.bump_t = t + hp.bump_reaction_s
@@ -344,8 +345,9 @@ class OperatorModel:
         hh = cyl.half_height
         over = np.array([judged[0] - off[0], judged[1] - off[1], table_z + hp.transport_clearance_m + hh - off[2]])
         down = np.array([over[0], over[1], table_z + hp.place_release_height_m + hh - off[2]])
-        end = h.move_through(t, [over, down], [2 * hp.fitts_width_m, hp.fitts_width_m],
-                             bow_up=h.clearance_bow(t, over, pc, exclude=cyl.name))
+        # the load hangs below the gripper: lift it over the other cylinders, not just the fingers
+        bow = h.clearance_bow(t, over, pc, exclude=cyl.name, hang=max(0.0, hh - off[2]), reach=cyl.radius)
+        end = h.move_through(t, [over, down], [2 * hp.fitts_width_m, hp.fitts_width_m], bow_up=bow)
         h._orient(t, IDENTITY, end - t)
         h.next_check = end + hp.correction_dwell_s
         task.set_phase(t, "transport")

@@ -122,7 +122,7 @@ class HandParams:
     lift_detect_m: float = _f(0.002, 0.2, "the object is seen as held when it rose this much with the gripper; as missed when the gripper rose this much without it, m")
     max_grasp_attempts: int = _i(1, 20, "grasp attempts before giving up on the trial")
     regrasp_back_m: float = _f(0.0, 0.3, "after a miss, back off this far (up and toward the viewer) before re-approaching, m")
-    final_approach_speed_m_s: float = _f(0.01, 2.0, "the last sub-movement, pre-grasp to grasp, is at most this fast on average (a careful, visually guided final approach; Jeannerod 1984: the slow phase of the reach), m/s")
+    final_approach_speed_m_s: float = _f(0.01, 2.0, "mean speed cap of the last sub-movement, pre-grasp to grasp: it takes at least distance / this before the duration noise (a careful, visually guided final approach; Jeannerod 1984: the slow phase of the reach), m/s")
     bump_detect_m: float = _f(0.002, 0.1, "before the press, the target seen moving this much (or the gripper seen this far from where the hand put it: blocked) is a bump: stop, back off, re-approach, m")
     bump_reaction_s: float = _f(0.05, 1.0, "visual reaction time to a bump before the hand stops and backs off, s (~0.2-0.3)")
     max_bumps: int = _i(0, 10, "bumps the operator reacts to per trial; later ones it ignores (impatience)")
