@@ -263,3 +263,25 @@ def test_score_prefixes_gives_every_window_length_at_once():
     np.testing.assert_array_equal(some, table[[3, 0, 20], :4])
     # the window ending at t of length W is the prefix of length W starting at t - W + 1
     np.testing.assert_allclose(score_windows(m, X[:12], 4)[3:], table[:9, 3], rtol=RTOL)
+
+
+def test_trained_gaze_models_do_not_lose_small_states():
+    """Regression: with trained semantic gaze models (states 1e-150..1e-360 apart) a
+    late rescale let small states underflow, and a dropped state later dominated
+    the window (0.4-32 % error). The scorer must equal score() of every window."""
+    import json
+    import os
+
+    from gaze_intent_nodes.hmm import ModelBank, SlidingWindowScorer
+
+    here = os.path.join(os.path.dirname(__file__), "data")
+    bank = ModelBank.load(os.path.join(here, "hmm_streaming_underflow.npz"))
+    models = list(bank.models.values())
+    channels = [models[k] for k in bank.metadata["channels"]]
+    X = np.load(os.path.join(here, "hmm_streaming_underflow_X.npy"))
+    w = 90
+    scorer = SlidingWindowScorer(channels, w)
+    for end in range(len(X)):
+        live = scorer.update(X[end])
+        ref = np.array([h.score(X[max(0, end - w + 1):end + 1, j]) for j, h in enumerate(channels)])
+        np.testing.assert_allclose(live, ref, rtol=1e-9, atol=0, err_msg="window ending at %d" % end)

@@ -25,8 +25,13 @@ running sum M of the emission shifts; the forward vector of window s is
 4. returns, for the oldest window (now W long), log(sum of its column) + L + M.
 
 No normalisation per step: a column's sum only shrinks (the shifted
-densities are <= 1), and a column is rescaled to sum 1 (M folded into L)
-only when a sum falls below 1e-200, and at least every W samples. So the
+densities are <= 1), and the columns are rescaled to sum 1 (M folded into L)
+when a sum falls below 1e-8, and at least every W samples. The threshold is
+that high because a column's small entries must stay representable: with the
+sum at 1e-200, a state 1e-108 below the column's best would underflow to 0
+although score() keeps it (to 1e-308 relative), and such a state can later
+dominate the window (measured on trained gaze models: 32 % error in a naive
+window's log-likelihood at 1e-200; agreement to 1e-13 at 1e-8). So the
 per-sample work is the advance matmul and one column-sum matmul, whatever W.
 A step that leaves a column below 1e-300 (it shrank it by 1e100 or more at
 once: a sample at least 230 nats less likely under every state the window
@@ -49,11 +54,11 @@ import numpy as np
 from ._emissions import GaussianTable
 from .gaussian_hmm import GaussianHMM
 
-# A column is rescaled once its sum falls below _RESCALE. A step that takes a
+# Columns are rescaled once a sum falls below _RESCALE (see the module docstring). A step that takes a
 # column below _FAIL (a single step shrinking it by more than 1e100) is redone
 # in the log domain: below 1e-300 the subnormal spacing (5e-324) would cost
 # more than 1e-23 relative precision per step.
-_RESCALE = 1e-200
+_RESCALE = 1e-8
 _FAIL = 1e-300
 
 
