@@ -20,7 +20,8 @@ numbers (Fuchs & Belardinelli 2021, §3.4):
   pick shares much with the pick target, the place target is "briefly looked
   at" in pick, pick distractors get some attention in pick (more when close),
   place distractors "do not receive any attention", and the pick target is
-  still looked at for "about the initial 30 %" of the place phase. PAPER_SHARES
+  still looked at for "about the initial 30 %" of the place phase (so its share
+  of the place phase is at least ~25 %). PAPER_SHARES
   below writes that reading down as approximate targets; treat them as such.
 A sample is assigned to the AoI with the highest likelihood (§3.4: "the AoI
 collecting the highest likelihood is considered the one currently looked at"),
@@ -50,7 +51,9 @@ PAPER_PICK_SUCCESS = {"lined_up": (71.4, 88.9, 79.6), "triangle": (68.6, 88.6, 8
 PAPER_SHARES = {
     "pick": {"pick_target": "largest (~40)", "pick_distractors": "some (~10-15)", "place_target": "brief (~10)",
              "place_distractors": "~0", "robot": "large, with the target (~30)"},
-    "place": {"pick_target": "first ~30 % of the phase (~20)", "pick_distractors": "little (<5)",
+    # "for about the initial 30 %" of the place phase the picked object is looked at: that alone is
+    # ~25-30 % of the phase, so the earlier reading of ~20 was too low.
+    "place": {"pick_target": "first ~30 % of the phase (~25-30)", "pick_distractors": "little (<5)",
               "place_target": "largest (~50)", "place_distractors": "~0", "robot": "discrete (~25)"},
 }
 
