@@ -337,7 +337,8 @@ def main(argv=None):
     p.add_argument("--models", required=True, help="directory with naive.npz / semantic.npz")
     p.add_argument("--rates", default="100,1000")
     p.add_argument("--kinds", default="semantic")
-    p.add_argument("--impls", default="ours,reference")
+    p.add_argument("--impls", default="ours,reference",
+                   help="ours = the product node; reference = bench/reference_estimator.py")
     p.add_argument("--duration", type=float, default=60.0)
     p.add_argument("--warmup", type=float, default=2.0)
     p.add_argument("--drain", type=float, default=5.0)
