@@ -18,6 +18,7 @@ the uncached path, real time, the offered rate) or a latency distribution.
     python bench/run_all.py            # full: about 10-15 min on 2 cores; results in bench/results/
     python bench/run_all.py --quick    # smoke run, about 2 min; results in bench/results/quick/
     python bench/run_all.py --only e2e,cost_growth --models models   # trained models instead of random ones
+    python bench/run_all.py --render bench/results/latest.json       # the tables again, no measurement
 
 Models: trained files from --models if both naive.npz and semantic.npz load,
 else random parameters of the paper's shapes (bench/bench_models.py); the
@@ -169,8 +170,8 @@ def markdown(doc):
               "publication). Lost = no estimate by the end of the replay + drain; late = over %g ms (the "
               "estimate QoS deadline)." % e2e["late_threshold_ms"], "",
               "| estimator | model | rate (window) | samples | p50 ms | p99 ms | max ms | lost | late | goal p99 | "
-              "goal met | CPU ms/sample | load (1 min) |",
-              "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|"]
+              "goal met | CPU ms/sample | publisher lag p99 / max ms | load (1 min) |",
+              "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|"]
         by = {}
         for r in e2e["cases"]:
             if "error" in r:
@@ -179,11 +180,12 @@ def markdown(doc):
             by[(r["impl"], r["kind"], r["rate_hz"])] = r
             lm = r["latency_ms"]
             met = lm["p99"] <= r["goal_p99_ms"] and r["lost"] == 0 and r["late_over_50ms"] == 0
-            L.append("| %s | %s | %d Hz (W %d) | %d | %.2f | %.2f | %.1f | %d | %d | %g ms | %s | %s | %.1f |"
+            lag = r["publisher_lag_ms"]
+            L.append("| %s | %s | %d Hz (W %d) | %d | %.2f | %.2f | %.1f | %d | %d | %g ms | %s | %s | %.1f / %.0f | %.1f |"
                      % ("product node" if r["impl"] == "ours" else "hmmlearn reference", r["kind"], r["rate_hz"],
                         r["window_samples"], r["samples"], lm["p50"], lm["p99"], lm["max"], r["lost"],
                         r["late_over_50ms"], r["goal_p99_ms"], "yes" if met else "**no**",
-                        f(r["estimator_cpu_ms_per_sample"], 2), r["load_average"][0][0]))
+                        f(r["estimator_cpu_ms_per_sample"], 2), lag["p99"], lag["max"], r["load_average"][0][0]))
         ratios = []
         for (impl, kind, rate), r in sorted(by.items()):
             ref = by.get(("reference", kind, rate))
@@ -191,7 +193,9 @@ def markdown(doc):
                 ratios.append("%s %d Hz: reference p99 / ours p99 = %.1fx (goal >= 10x), lost %d vs %d"
                               % (kind, rate, ref["latency_ms"]["p99"] / r["latency_ms"]["p99"],
                                  ref["lost"], r["lost"]))
-        L += [""] + ["- " + x for x in ratios] + [""]
+        L += [""] + ["- " + x for x in ratios] + [
+            "", "Publisher lag = how late the replay published against its schedule (it shares the machine); "
+            "after a stall it publishes the overdue samples at once, so the estimator sees a burst.", ""]
     cg = (s.get("cost_growth") or {}).get("result")
     if cg:
         L += ["## Cost growth (in process, CPU us per sample, all intents; plot: cost_growth.png)", "",
@@ -275,6 +279,11 @@ def markdown(doc):
 def main(argv=None):
     if argv is None and len(sys.argv) > 1 and sys.argv[1] in ("_quick_aoi", "_quick_world"):
         return {"_quick_aoi": quick_aoi, "_quick_world": quick_world}[sys.argv[1]]()
+    if argv is None and len(sys.argv) == 3 and sys.argv[1] == "--render":
+        # re-write latest.md from a latest.json (no measurement)
+        path = pathlib.Path(sys.argv[2])
+        (path.parent / "latest.md").write_text(markdown(json.loads(path.read_text())))
+        return 0
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="short smoke run (results in bench/results/quick/)")
     ap.add_argument("--only", default=",".join(STEPS), help="comma-separated steps, from: " + ", ".join(STEPS))
