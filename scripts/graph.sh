@@ -59,7 +59,13 @@ run synthetic_operator "$top/scripts/synthetic_operator.sh" -p "profile:=$profil
 run vr_teleop "$top/scripts/vr_teleop.sh" -p "seed:=$((seed + 2))"
 run arbitration "$top/scripts/arbitration.sh" -p "mode:='$mode'"
 if [ "$estimator" = 1 ]; then run intent_estimator "$top/scripts/intent_estimator.sh"; fi
-sleep 2   # discovery: the world starts /clock last, so every node sees the first trial
+# the world starts /clock last, once every node subscribes to what it needs: no node misses
+# the first samples (subscriber counts: the recorder takes every topic)
+est=0; [ "$estimator" = 1 ] && est=1
+python -m gaze_intent_nodes.tools.wait_for_graph --timeout 90 \
+  /world/scene:$((4 + est)) /world/gripper/pose:4 /operator/eye:2 /operator/hand:2 /intent/estimate:$((1 + est)) \
+  /teleop/controller/pose:2 /teleop/controller/joy:$((2 + est)) /arbitration/command:1 \
+  /gaze/aoi:$((1 + est)) /clock:$((5 + est)) || { echo "graph.sh: nodes did not come up (see $logs/)" >&2; stop_all; exit 1; }
 "$top/scripts/gripper_world.sh" -p "schedule_trials:=$trials" -p "schedule_scenes:=$scene_list" \
   -p "real_time_factor:=$rtf" -p "rest_duration:=$rest" -p "seed:=$seed" -p exit_when_done:=true \
   > "$logs/gripper_world.log" 2>&1

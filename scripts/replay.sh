@@ -18,7 +18,7 @@ pids+=($!)
 "$top/scripts/intent_estimator.sh" > "$logs/intent_estimator.log" 2>&1 & pids+=($!)
 "$top/scripts/arbitration.sh" > "$logs/arbitration.log" 2>&1 & pids+=($!)
 trap 'for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null; done; exit 130' INT TERM
-"$top/scripts/bag_player.sh" -p "bag:=$bag" -p publish_clock:=true -p start_delay_s:=3.0 \
+"$top/scripts/bag_player.sh" -p "bag:=$bag" -p publish_clock:=true -p start_delay_s:=0.5 -p wait_for_subscribers_s:=30.0 \
   -p "topics:=['/world/scene','/world/gripper/pose','/gaze/aoi','/teleop/controller/pose','/teleop/controller/joy']" \
   > "$logs/bag_player.log" 2>&1
 rc=$?

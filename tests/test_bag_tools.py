@@ -114,7 +114,7 @@ def test_player_reproduces_messages_and_timing(ros, tmp_path):
     node = ros.node("player_sink")
     got = []
     node.create_subscription(AoiLikelihoods, "/replayed/aoi", lambda m: got.append((time.monotonic(), m)), STREAM)
-    proc = start("bag_player.sh", "-p", "bag:=" + bag, "-p", "rate:=2.0", "-p", "start_delay_s:=2.0",
+    proc = start("bag_player.sh", "-p", "bag:=" + bag, "-p", "rate:=2.0", "-p", "wait_for_subscribers_s:=30.0",
                  "-p", "remap:=['/gaze/aoi:=/replayed/aoi']")
     try:
         assert ros.spin_until(lambda: len(got) >= n, 30.0), "got %d of %d" % (len(got), n)

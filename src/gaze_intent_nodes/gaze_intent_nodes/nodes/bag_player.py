@@ -43,7 +43,9 @@ class BagPlayerNode(Node):
             Param("remap", [""], "topic remaps 'from:=to'"),
             Param("publish_clock", False, "publish /clock from the bag's timestamps"),
             Param("loop", False, "start again at the end"),
-            Param("start_delay_s", 0.5, "wall seconds to wait for subscribers before playing"),
+            Param("start_delay_s", 0.5, "wall seconds to wait before playing"),
+            Param("wait_for_subscribers_s", 0.0, "before playing, wait up to this long (wall seconds) until "
+                  "every played topic has a subscriber (0 = do not wait)"),
             Param("exit_when_done", True, "shut down after the last message (unless loop)"),
         ])
         self.p = p
@@ -65,10 +67,19 @@ class BagPlayerNode(Node):
         self.done = False
         self.create_timer(p["start_delay_s"], self._play_once_started)
         self._started = False
+        self._wait_started = None
 
     def _play_once_started(self):
         if self._started:
             return
+        if self.p["wait_for_subscribers_s"] > 0:
+            if self._wait_started is None:
+                self._wait_started = time.monotonic()
+            missing = [t for t, pub in self.pubs.items() if pub.get_subscription_count() == 0]
+            if missing and time.monotonic() - self._wait_started < self.p["wait_for_subscribers_s"]:
+                return  # the timer comes back
+            if missing:
+                self.get_logger().warning("playing although nobody subscribes to %s" % ", ".join(missing))
         self._started = True
         while True:
             self._play()
