@@ -8,6 +8,7 @@ import pytest
 from gaze_intent_nodes import hmm
 from gaze_intent_nodes.intent import features as F, synthetic as S
 from gaze_intent_nodes.intent.dataset import grasp_at, load_trials, read_bag
+from gaze_intent_nodes.intent.features import GRASP_LAG_S
 from gaze_intent_nodes.intent.decision import NONE, decide
 from gaze_intent_nodes.intent.fixation import fixation_predictions
 from gaze_intent_nodes.intent.metrics import Tally, accuracy_predictability
@@ -146,10 +147,11 @@ def _run_core(model, st, window_s, kappa):
     from gaze_intent_nodes.intent.scoring import StreamScores
 
     est = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=100.0)
-    # the stream's grasp state as joy states at its changes
-    est.on_joy(st.t[0] - 1.0, bool(st.grasp[0]))
+    # the stream's grasp state as joy states at its changes (the estimator reads the trigger
+    # GRASP_LAG_S before each AoI stamp, as extraction does when it builds st.grasp)
+    est.on_joy(st.t[0] - 1.0 - GRASP_LAG_S, bool(st.grasp[0]))
     for k in np.flatnonzero(np.diff(st.grasp)) + 1:
-        est.on_joy(float(st.t[k]), bool(st.grasp[k]))
+        est.on_joy(float(st.t[k]) - GRASP_LAG_S, bool(st.grasp[k]))
     lay = st.layout
     kinds = [0 if c in lay.pick else 1 if c in lay.place else 2 for c in range(lay.width)]
     idx = [lay.pick.index(c) if c in lay.pick else lay.place.index(c) if c in lay.place else 0
@@ -212,7 +214,9 @@ def test_extraction_labels_grasp_alignment_invalid(tmp_path):
     for tr, (i, j) in zip(bag.trials, data["truth"]):
         assert [p.label for p in tr.phases] == ["pick_%d" % i, "place_%d" % j] and tr.clean
         pick, place = tr.phases
-        assert st.t[pick.i0] >= tr.t_start and st.t[pick.i1 - 1] < tr.t_grasp <= st.t[place.i0]
+        # phases are cut GRASP_LAG_S after the grasp event (features.GRASP_LAG_S)
+        t_cut = tr.t_grasp + GRASP_LAG_S
+        assert st.t[pick.i0] >= tr.t_start and st.t[pick.i1 - 1] < t_cut <= st.t[place.i0]
         # grasp state by stamp: released during the pick, pressed during the place phase (after the
         # first joy sample following the grasp: joy is 90 Hz on its own clock)
         assert st.grasp[pick.i0:pick.i1].max() == 0.0

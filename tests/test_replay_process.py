@@ -1,14 +1,9 @@
 """Replaying a recorded live session into a new intent_estimator process
-reproduces the estimates recorded live, sample for sample, except in the windows
-that contain a trigger change (uses the committed default model,
-config/intent_estimator.yaml).
-
-Known limitation, measured: the grasp state of an AoI sample is the latest Joy
-stamped at or before it *that has arrived*; live, a Joy can arrive a few ms
-after an AoI sample with a later stamp (two DDS streams), the replay delivers
-them in the recorder's order, and the windows after such a trigger change can
-differ (about 8 % of a one-trial session's estimates). Everything else must be
-identical."""
+reproduces the estimates recorded live, sample for sample (uses the committed
+default model, config/intent_estimator.yaml). The session's grasp press and
+release are where live and replay could part: the grasp state is read
+features.GRASP_LAG_S before each AoI stamp so that the order in which the Joy
+and AoI streams arrive does not matter."""
 import os
 import subprocess
 
@@ -63,15 +58,7 @@ def test_replay_reproduces_live_estimates(tmp_path):
     assert len(common) >= 0.99 * len(a), "replay produced %d of %d estimates" % (len(common), len(a))
     changes = trigger_changes(live)
     assert len(changes) >= 2, "the trial has no grasp press and release"
-    reach = 0.9 + 0.2   # window_s plus margin: a window that may hold a trigger change
-
-    def near_change(stamp):
-        t = stamp[0] + 1e-9 * stamp[1]
-        return bool(np.any((changes > t - reach) & (changes <= t + 0.05)))
-
-    clean = [s for s in common if not near_change(s)]
-    assert len(clean) >= 0.5 * len(common), "only %d of %d estimates away from trigger changes" % (len(clean), len(common))
-    differ = [s for s in clean if a[s][0] != b[s][0]
+    differ = [s for s in common if a[s][0] != b[s][0]
               or not np.allclose(a[s][1], b[s][1], rtol=1e-9, atol=0, equal_nan=True)]
     assert not differ, "%d of %d estimates differ, first at %s: %s vs %s" % (
-        len(differ), len(clean), differ[0], a[differ[0]], b[differ[0]])
+        len(differ), len(common), differ[0], a[differ[0]], b[differ[0]])

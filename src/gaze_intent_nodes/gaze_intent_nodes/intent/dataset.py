@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import yaml
 
-from .features import AoiLayout
+from .features import GRASP_LAG_S, AoiLayout
 
 EVENT_TRIAL_START = 2   # TrialEvent.EVENT_*
 EVENT_GRASP = 3
@@ -190,7 +190,7 @@ def streams_from_messages(aoi_msgs, joy_msgs, bag="", participant=""):
                 L[r] = m.likelihoods
             else:
                 valid[r] = False  # a valid flag with a wrong-sized array cannot be used
-        out.append(AoiStream(layout, t, L, valid, grasp_at(t, joy_t, joy_p), bag, participant))
+        out.append(AoiStream(layout, t, L, valid, grasp_at(t - GRASP_LAG_S, joy_t, joy_p), bag, participant))
     return out
 
 
@@ -232,11 +232,14 @@ def trials_from_events(events, streams, bag="", participant=""):
             t_start=tr["t_start"], t_grasp=tr["t_grasp"], t_end=tr["t_end"], stream=stream)
         i = lambda t, side="left": int(np.searchsorted(stream.t, t, side=side))  # noqa: E731
         if not np.isnan(tr["t_grasp"]):
-            trial.phases.append(Phase("pick_%d" % trial.pick_target, "pick", tr["t_start"], tr["t_grasp"],
-                                      i(tr["t_start"]), i(tr["t_grasp"])))
+            # the cut as the grasp feature sees it (features.GRASP_LAG_S)
+            t_cut = min(tr["t_grasp"] + GRASP_LAG_S, tr["t_end"]) if not np.isnan(tr["t_end"]) else \
+                tr["t_grasp"] + GRASP_LAG_S
+            trial.phases.append(Phase("pick_%d" % trial.pick_target, "pick", tr["t_start"], t_cut,
+                                      i(tr["t_start"]), i(t_cut)))
             if not np.isnan(tr["t_end"]):
-                trial.phases.append(Phase("place_%d" % trial.place_target, "place", tr["t_grasp"], tr["t_end"],
-                                          i(tr["t_grasp"]), i(tr["t_end"], "right")))
+                trial.phases.append(Phase("place_%d" % trial.place_target, "place", t_cut, tr["t_end"],
+                                          i(t_cut), i(tr["t_end"], "right")))
         elif not np.isnan(tr["t_end"]):
             # never grasped: the whole trial was a (failed) pick attempt
             trial.phases.append(Phase("pick_%d" % trial.pick_target, "pick", tr["t_start"], tr["t_end"],

@@ -17,10 +17,10 @@ softmax confidence of per-sample log-likelihoods). Offline evaluation
 (`scoring`, `hmm.score_windows`) computes the same numbers for the same
 samples; a test holds the two together.
 
-The grasp state of a sample is the latest controller trigger state with stamp
-at or before the AoI stamp (the same rule as `dataset.grasp_at`); Joy messages
-arriving with later stamps than the AoI being scored are kept for the next
-samples. Intent names come from the AoI message layout (pick_0..pick_{n-1},
+The grasp state of a sample stamped t is the latest controller trigger state
+with stamp at or before t - features.GRASP_LAG_S (the same rule as
+`dataset.grasp_at`), so it does not depend on the arrival order of the Joy and
+AoI streams; Joy messages with later stamps are kept for the next samples. Intent names come from the AoI message layout (pick_0..pick_{n-1},
 place_0..place_{m-1}); a change of layout (a new scene) restarts the window,
 as a new stream does offline.
 """
@@ -31,7 +31,7 @@ import numpy as np
 
 from ..hmm import SlidingWindowScorer
 from .decision import NONE, decide
-from .features import AoiLayout, window_length
+from .features import GRASP_LAG_S, AoiLayout, window_length
 
 
 @dataclass
@@ -113,7 +113,7 @@ class IntentEstimator:
         layout = self.layout
         if valid and len(likelihoods) == layout.width:
             feats = self.model.builder.build(np.asarray(likelihoods, dtype=float)[None, :],
-                                             [self.grasp_at(t)], layout)
+                                             [self.grasp_at(t - GRASP_LAG_S)], layout)
             if self.model.kind == "naive":   # one vector, shared by every intent's HMM
                 x = feats[self.intents[0]][0]
             else:                            # one arrangement per candidate

@@ -53,6 +53,20 @@ NAIVE_AOIS = ("a0", "a1", "a2", "b0", "b1", "b2", "R")
 SEMANTIC_COLUMNS = ("target", "same_kind_others", "other_kind_sum", "R")
 GRASP_COLUMN = "grasp"
 
+# The grasp state of an AoI sample stamped t is the controller trigger state at
+# t - GRASP_LAG_S (the latest Joy stamped at or before that). Live, the Joy for
+# t - 0.05 s was published some 30 ms before the AoI sample for t (the
+# controller reports 20 ms after capture), so it has arrived when that AoI
+# sample is scored, whatever order the two DDS streams are delivered in: live
+# estimation, replay and offline evaluation see the same grasp state. The pick
+# and place phases are cut at the grasp event + GRASP_LAG_S accordingly
+# (dataset.trials_from_events), so that, as without a lag, the pick phase has the
+# trigger released and the place phase pressed: with a variance floor on a binary
+# feature, a few mislabelled samples at the cut would teach the place model to
+# explain released-trigger windows (measured on synthetic data: semantic accuracy
+# 0.94 -> 0.54 with a 0.1 s lag and an unshifted cut).
+GRASP_LAG_S = 0.05
+
 
 def feature_names(kind, grasp_state=True):
     """Column names of the observation vector of a model kind (stored in model metadata)."""
