@@ -35,7 +35,7 @@ domain. Cost is a few numpy calls per time step of the longest sequence, so
 many short sequences are cheap, and one very long sequence is slower than
 hmmlearn's C loop (see bench/bench_hmm.py).
 
-Differences from hmmlearn 0.3.3, all on purpose:
+Deliberate differences to hmmlearn 0.3.3:
 
 * ``covars_`` returns full matrices for every type, as hmmlearn's property
   does; ``_covars_`` is the compact form. For 'spherical' after a fit,
