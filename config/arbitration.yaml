@@ -12,12 +12,17 @@
     alpha_max: 0.6               # < 1: the user always keeps 40 % of the command
     near_m: 0.10                 # full assistance within 10 cm of the goal pose,
     far_m: 0.30                  #   none beyond 30 cm (the scenes' cylinders are 21-30 cm apart)
+    pick_near_m: 0.05            # pick: full assistance with the hand within 5 cm (horizontally) of the
+    pick_far_m: 0.12             #   cylinder axis, none beyond 12 cm: only the final alignment is helped
+    place_near_m: 0.10           # place (horizontal help over the disk, the height stays the user's): full
+    place_far_m: 0.30            #   within 10 cm, none beyond 30 cm (recognition is most reliable there)
+    stable_s: 0.3                # the same goal must lead the estimate this long before alpha rises
     alpha_rise_per_s: 2.0
     alpha_fall_per_s: 10.0       # 0.6 -> 0 in 60 ms on disagreement / no winner
-    disagree_speed: 0.08         # [m/s] hand speed above which its direction is judged
-    disagree_cos: -0.2           # hand moving away from the goal (> ~100 deg) = disagreement
+    disagree_speed: 0.06         # [m/s] hand speed above which its direction is judged
+    disagree_cos: -0.1           # hand moving away from the goal (> ~95 deg) = disagreement
     disagree_min_dist_m: 0.03
-    disagree_hold_s: 0.6         # that goal is refused this long
+    disagree_hold_s: 1.0         # that goal is refused this long
     velocity_tau_s: 0.06
     estimate_timeout_s: 0.1      # by stamp; the QoS deadline (50 ms) / liveliness catch a dead stream live
     # safety
@@ -27,7 +32,8 @@
     obstacle_clearance_m: 0.03
     pick_max_offset_m: 0.012     # before the grasp the gripper stays within 1.2 cm of the hand's command: an
                                  # operator who sees it farther during the final approach takes it for blocked
-    place_max_offset_m: 0.15     # while carrying
+    place_max_offset_m: 0.06     # while carrying (horizontal only; the operator's judged disk errors are a few
+                                 # cm, and a small offset cannot jerk the load when alpha falls)
     # goal poses
     grasp_depth_m: 0.06
     approach_back_m: 0.08

@@ -162,7 +162,7 @@ def test_command_stays_in_the_workspace_and_under_the_speed_limit():
 
 
 def test_expected_mode_blends_toward_the_probability_weighted_goal():
-    arb = make("expected", pick_max_offset_m=1.0)
+    arb = make("expected", pick_max_offset_m=1.0, pick_far_m=0.2)   # the hand 15 cm from both axes
     probs = np.array([0.0, 0.6, 0.4, 0.0, 0.0, 0.0])
     user = 0.5 * (grasp_point(1) + grasp_point(2))
     t = 0.0
@@ -174,6 +174,79 @@ def test_expected_mode_blends_toward_the_probability_weighted_goal():
     assert r.assisted_goal == "pick_1" and r.alpha > 0
     g1, g2 = arb._goal_pose("pick_1", user)[0], arb._goal_pose("pick_2", user)[0]
     assert np.allclose(r.assist_position, 0.6 * g1 + 0.4 * g2)
+
+
+def test_alpha_waits_for_a_stable_estimate():
+    p = ArbitrationParams()
+    assert p.stable_s > 0
+    arb = make("blend")
+    user = grasp_point(1) + np.array([0.0, 0.015, 0.0])
+    res = run(arb, 0.0, 1.0, lambda t: user)
+    assert all(r.alpha == 0.0 and "not yet stable" in r.reason for r in res if r.t < p.stable_s - 0.02)
+    assert res[-1].alpha > 0.3
+    # the estimate flips to another goal and back: each new leader waits again
+    res = run(arb, 1.0, 1.1, lambda t: user, goal="pick_0")
+    assert res[-1].alpha == 0.0
+    res = run(arb, 1.1, 1.1 + p.stable_s - 0.03, lambda t: user, goal="pick_1")
+    assert all(r.alpha == 0.0 for r in res)
+    assert run(arb, 1.1 + p.stable_s - 0.03, 2.5, lambda t: user, goal="pick_1")[-1].alpha > 0.3
+
+
+def test_pick_assistance_only_in_the_final_alignment():
+    p = ArbitrationParams()
+    g = grasp_point(1)
+    # 3 cm above the cylinder top but beside it by more than pick_far_m: nothing, however confident
+    beside = g + np.array([-(p.pick_far_m + 0.01), 0.0, 0.13])
+    assert all(r.alpha == 0.0 for r in run(make("blend"), 0.0, 1.5, lambda t: beside, p=0.99))
+    # over the cylinder (within pick_near_m of its axis): full assistance, offset capped
+    over = g + np.array([-0.02, 0.02, 0.08])
+    last = run(make("blend"), 0.0, 1.5, lambda t: over, p=0.99)[-1]
+    assert last.alpha == pytest.approx(p.alpha_max)
+    assert np.linalg.norm(last.position - over) <= p.pick_max_offset_m + 1e-9
+    assert np.linalg.norm((last.position - g)[:2]) < np.linalg.norm((over - g)[:2])
+
+
+def test_place_assistance_is_horizontal_and_leaves_the_height_to_the_user():
+    p = ArbitrationParams()
+    arb = make("blend")
+    arb.set_grasp(True)
+    disk = np.array([0.0, -0.25, 0.001])
+    user = disk + np.array([0.06, 0.04, 0.25])
+    res = run(arb, 0.0, 1.5, lambda t: user, goal="place_1", p=0.95)
+    last = res[-1]
+    assert last.alpha > 0.3 and last.assisted_goal == "place_1"
+    assert last.position[2] == pytest.approx(user[2])
+    assert np.linalg.norm((last.position - disk)[:2]) < np.linalg.norm((user - disk)[:2]) - 0.02
+    # far from the disk (beyond place_far_m horizontally): no assistance
+    arb = make("blend")
+    arb.set_grasp(True)
+    far = disk + np.array([p.place_far_m + 0.02, 0.0, 0.2])
+    assert all(r.alpha == 0.0 for r in run(arb, 0.0, 1.0, lambda t: far, goal="place_1", p=0.95))
+
+
+def test_place_assistance_never_carries_the_load_into_another_cylinder():
+    p = ArbitrationParams()
+    sc = lined_up_scene()
+    sc.disks[1] = Disk(1, np.array([0.0, 0.38, 0.001]), 0.001)     # beyond cylinder 1 as seen from the hand
+    held = sc.cylinders[2]
+    arb = Arbitrator("blend", p)
+    arb.set_scene(sc)
+    arb.set_grasp(True)
+    arb.set_gripper(0.0, held.position + np.array([0.0, 0.0, 0.04]), Q)   # holding cylinder 2
+    low = np.array([0.0, 0.11, 0.20])          # the load's bottom is below cylinder 1's top, just beside it
+    res = run(arb, 0.0, 1.5, lambda t: low, goal="place_1", p=0.95)
+    assert arb._held_index == 2
+    assert res[-1].alpha > 0 and res[-1].assisted_goal == "place_1"
+    assert all(arb._load_clear(r.position) for r in res)
+    shift_low = res[-1].position[1] - low[1]
+    # high enough above cylinder 1 the same pull is not shrunk
+    arb = Arbitrator("blend", p)
+    arb.set_scene(sc)
+    arb.set_grasp(True)
+    arb.set_gripper(0.0, held.position + np.array([0.0, 0.0, 0.04]), Q)
+    high = low + np.array([0.0, 0.0, 0.2])
+    res = run(arb, 0.0, 1.5, lambda t: high, goal="place_1", p=0.95)
+    assert res[-1].position[1] - high[1] > shift_low + 0.005
 
 
 def test_no_assistance_without_a_task_on_the_screen_and_bad_input():

@@ -20,10 +20,17 @@ control"): command = (1 - α)·user + α·assist in position, slerp in orientati
   mean of the allowed goals' poses, after Javdani et al. 2015's expectation over
   goals; α from the top probability).
 - arbitration(c) is 0 below `confidence_threshold`, ramps linearly to
-  `alpha_max` at `confidence_full`; proximity(d) is 1 within `near_m` of the goal
-  and 0 beyond `far_m` (assistance helps the end of a movement, where precision
-  costs time, and far from the goal a wrong guess would drag the gripper across
-  the table). α rises at most `alpha_rise_per_s` and falls at `alpha_fall_per_s`.
+  `alpha_max` at `confidence_full`; proximity(d) is 1 within near and 0 beyond
+  far (assistance helps the end of a movement, where precision costs time, and
+  far from the goal a wrong guess would drag the gripper across the table).
+  Per phase: pick goals measure the hand's horizontal distance to the cylinder
+  axis (`pick_near_m`/`pick_far_m`: only the final alignment over the cylinder
+  is helped, where the right cylinder is unambiguous); place goals the
+  horizontal distance to the place pose (`place_near_m`/`place_far_m`), and the
+  place assistance is horizontal only (the height, lifting over the other
+  cylinders and putting down, stays the user's). α rises only after the same
+  goal has led the estimate for `stable_s`, at most `alpha_rise_per_s`, and
+  falls at `alpha_fall_per_s`.
 - α falls to 0 (quickly, `alpha_fall_per_s`) when the estimate has no winner,
   when the scene shows no task, and when the user's hand moves away from the
   assisted goal (velocity faster than `disagree_speed` at more than 90° + to the
@@ -34,7 +41,8 @@ control"): command = (1 - α)·user + α·assist in position, slerp in orientati
   the careful final approach takes it for blocked and backs off: the synthetic
   operator does so beyond 3 cm, operator/model.py `_bumped`; 1.2 cm leaves room for the
   drive lag), `place_max_offset_m`
-  while carrying.
+  while carrying (small, so α falling cannot jerk the load), shrunk further
+  where it would carry the held cylinder into another one.
 - Grasp transitions: at a trigger press or release the current offset
   (command - user) is latched so the gripper does not jump while the fingers
   close or open; it decays at `latch_decay_speed` once the hand has moved
@@ -71,13 +79,18 @@ class ArbitrationParams:
     confidence_full: float = 0.85       # ... at which α reaches alpha_max
     alpha_max: float = 0.6              # < 1: the user always keeps 1 - alpha_max of the command
     near_m: float = 0.10                # full assistance within this distance of the goal pose
-    far_m: float = 0.30                 # no assistance beyond it
+    far_m: float = 0.30                 # no assistance beyond it (goals other than pick_/place_)
+    pick_near_m: float = 0.05           # pick: full assistance with the hand this close to the cylinder axis
+    pick_far_m: float = 0.12            # ... none beyond it (horizontal distance to the grasp point)
+    place_near_m: float = 0.10          # place: full assistance this close to the place pose (horizontally)
+    place_far_m: float = 0.30           # ... none beyond it
+    stable_s: float = 0.3               # the same goal must lead this long before alpha rises
     alpha_rise_per_s: float = 2.0
     alpha_fall_per_s: float = 10.0      # alpha_max -> 0 in 60 ms
-    disagree_speed: float = 0.08        # m/s of hand motion below which the direction is not judged
-    disagree_cos: float = -0.2          # cos(hand velocity, goal direction) below which the user disagrees
+    disagree_speed: float = 0.06        # m/s of hand motion below which the direction is not judged
+    disagree_cos: float = -0.1          # cos(hand velocity, goal direction) below which the user disagrees
     disagree_min_dist_m: float = 0.03   # closer than this to the goal, direction is not judged
-    disagree_hold_s: float = 0.6
+    disagree_hold_s: float = 1.0
     velocity_tau_s: float = 0.06        # low-pass of the hand velocity
     estimate_timeout_s: float = 0.1     # estimate older than this (by stamp) = stale
     max_speed: float = 1.5              # m/s of the commanded position (the world's drive limit)
@@ -91,7 +104,7 @@ class ArbitrationParams:
     latch_release_m: float = 0.04
     latch_decay_speed: float = 0.08     # m/s
     pick_max_offset_m: float = 0.012    # before the grasp the gripper stays this close to where the hand puts it
-    place_max_offset_m: float = 0.15    # ... while carrying
+    place_max_offset_m: float = 0.06    # ... while carrying (horizontal: the judged disk errors are a few cm)
 
     def __post_init__(self):
         problems = []
@@ -100,8 +113,11 @@ class ArbitrationParams:
         if not 0.0 <= self.confidence_threshold < self.confidence_full <= 1.0:
             problems.append("need 0 <= confidence_threshold < confidence_full <= 1, got %r, %r"
                             % (self.confidence_threshold, self.confidence_full))
-        if not 0.0 <= self.near_m < self.far_m:
-            problems.append("need 0 <= near_m < far_m, got %r, %r" % (self.near_m, self.far_m))
+        for a, b in (("near_m", "far_m"), ("pick_near_m", "pick_far_m"), ("place_near_m", "place_far_m")):
+            if not 0.0 <= getattr(self, a) < getattr(self, b):
+                problems.append("need 0 <= %s < %s, got %r, %r" % (a, b, getattr(self, a), getattr(self, b)))
+        if not self.stable_s >= 0:
+            problems.append("stable_s must be >= 0, got %r" % self.stable_s)
         for name in ("alpha_rise_per_s", "alpha_fall_per_s", "max_speed", "estimate_timeout_s", "velocity_tau_s"):
             if not getattr(self, name) > 0:
                 problems.append("%s must be > 0, got %r" % (name, getattr(self, name)))
@@ -189,12 +205,14 @@ def arbitration_alpha(confidence, params):
     return params.alpha_max * s
 
 
-def proximity(distance, params):
-    if distance <= params.near_m:
+def proximity(distance, params, near=None, far=None):
+    near = params.near_m if near is None else near
+    far = params.far_m if far is None else far
+    if distance <= near:
         return 1.0
-    if distance >= params.far_m:
+    if distance >= far:
         return 0.0
-    return (params.far_m - distance) / (params.far_m - params.near_m)
+    return (far - distance) / (far - near)
 
 
 def _axis_quat(axis):
@@ -240,6 +258,8 @@ class Arbitrator:
         self._latch = np.zeros(3)     # latched offset command - user
         self._latch_from = None       # user position at the latch
         self._prev_grasp = False
+        self._lead = None             # goal name leading the allowed goals, and since when
+        self._lead_since = 0.0
 
     # ---- inputs -------------------------------------------------------------------------
     def set_grasp(self, pressed):
@@ -278,6 +298,12 @@ class Arbitrator:
         span = float(np.linalg.norm(pre - grasp))
         s = min(1.0, max(0.0, (d - 0.5 * span) / span))
         return grasp + s * (pre - grasp), _axis_quat(axis), grasp
+
+    def _grasp_point(self, i):
+        cyl = next((c for c in self.scene.cylinders if c.index == i), None)
+        axis = _cyl_axis(cyl.orientation)
+        axis = axis if axis[2] >= 0 else -axis
+        return cyl.position + axis * (cyl.half_height - min(self.params.grasp_depth_m, cyl.half_height))
 
     def _front_blocked(self, cyl, depth):
         lateral = np.array([-depth[1], depth[0], 0.0])
@@ -384,6 +410,7 @@ class Arbitrator:
 
         stale = self._stale_reason(t)
         target, alpha_to, goal, reason = None, 0.0, None, ""
+        lead_kept = False
         fall_now = False
         if stale:
             reason = "estimate stale (%s): fallback to off" % stale
@@ -408,12 +435,35 @@ class Arbitrator:
                     target_q = goals[int(np.argmax(w))][4]
                     top = goals[int(np.argmax(w))]
                     goal, conf = (top[0], top[1]), float(w.max())
+                if goal[0] != self._lead:
+                    self._lead, self._lead_since = goal[0], t
+                lead_kept = True
+                kind = goal[0].partition("_")[0]
+                if kind == "pick":
+                    # the final alignment only: full with the hand over the cylinder, none from afar
+                    # (there a wrong guess would drag the gripper toward another cylinder)
+                    gp = self._grasp_point(int(goal[0][5:]))
+                    hd = float(np.linalg.norm((gp - u)[:2]))
+                    prox = proximity(hd, p, p.pick_near_m, p.pick_far_m)
+                elif kind == "place":
+                    # horizontal help over the disk; the height (lifting over the others, putting down)
+                    # stays the user's
+                    target_pos = np.array([target_pos[0], target_pos[1], u[2]])
+                    hd = float(np.linalg.norm((target_pos - u)[:2]))
+                    prox = proximity(hd, p, p.place_near_m, p.place_far_m)
+                else:
+                    hd = float(np.linalg.norm(target_pos - u))
+                    prox = proximity(hd, p)
                 target = (target_pos, target_q)
                 d = float(np.linalg.norm(target_pos - u))
                 a_conf = arbitration_alpha(conf, p)
-                alpha_to = a_conf * proximity(d, p)
+                alpha_to = a_conf * prox
                 reason = "%s p=%.2f d=%.2f m: alpha(conf)=%.2f x proximity %.2f" % (
-                    goal[0], conf, d, a_conf, proximity(d, p))
+                    goal[0], conf, hd, a_conf, prox)
+                if alpha_to > 0 and t - self._lead_since < p.stable_s:
+                    alpha_to = 0.0
+                    reason = "%s leads for %.2f s < %.2f s: not yet stable" % (goal[0], t - self._lead_since,
+                                                                              p.stable_s)
                 # disagreement: the hand moves away from the goal
                 speed = float(np.linalg.norm(self._vel))
                 if speed > p.disagree_speed and d > p.disagree_min_dist_m:
@@ -425,6 +475,8 @@ class Arbitrator:
                     reason = "user moves away from %s: assistance withdrawn" % goal[0]
                 if alpha_to == 0.0 and not reason.startswith("user"):
                     reason = "no assistance: " + reason
+        if not lead_kept:
+            self._lead = None
         # a change of goal passes through alpha = 0 (no jump from one goal to another)
         if goal is not None and self.goal is not None and goal[0] != self.goal[0] and self.alpha > 0:
             alpha_to = 0.0
@@ -445,6 +497,8 @@ class Arbitrator:
                                 reason=reason)
         if a > 0 and self.goal is not None:
             tp, tq = self._goal_target
+            if self.goal[0].startswith("place_"):
+                tp = np.array([tp[0], tp[1], base[2]])      # horizontal only
             res.alpha = a
             res.assisted_goal, res.assisted_goal_index = self.goal
             res.assist_position, res.assist_orientation = tp, tq
@@ -453,11 +507,38 @@ class Arbitrator:
             n = float(np.linalg.norm(off))
             if n > cap:
                 off *= cap / n
+            if self._grasp and self.goal[0].startswith("place_"):
+                off = self._load_clear_offset(base, off)
             res.position = base + off
             res.orientation = slerp(user.orientation, tq, a)
         res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt, a > 0)
         self._last = (t, u.copy(), res.position.copy())
         return res
+
+    def _load_clear(self, tcp):
+        """The held cylinder, hanging at `tcp`, stays clear of the other cylinders (beside or above them)."""
+        held = next((c for c in self.scene.cylinders if c.index == self._held_index), None)
+        if held is None or self._held_offset is None:
+            return True
+        centre = tcp + self._held_offset
+        bottom = centre[2] - held.half_height
+        for c in self.scene.cylinders:
+            if c.index == held.index:
+                continue
+            if np.linalg.norm((centre - c.position)[:2]) < held.radius + c.radius + 0.03 and \
+                    bottom < c.position[2] + c.half_height + self.params.obstacle_clearance_m:
+                return False
+        return True
+
+    def _load_clear_offset(self, base, off):
+        """While carrying: shrink the (horizontal) assist offset until the load clears the other cylinders."""
+        if self.scene is None:
+            return off
+        for _ in range(4):
+            if self._load_clear(base + off):
+                return off
+            off = 0.5 * off
+        return off if self._load_clear(base + off) else np.zeros(3)
 
     def _stale_reason(self, t):
         if self._stale_event:
