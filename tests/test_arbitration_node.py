@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
+import rclpy  # noqa: F401  (make test sources the workspace: a missing rclpy is an error, not a skip)
 
 NAMES = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]
 

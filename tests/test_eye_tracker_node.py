@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-pytest.importorskip("rclpy")
+import rclpy  # noqa: F401  (make test sources the workspace: a missing rclpy is an error, not a skip)
 
 from builtin_interfaces.msg import Time  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402

@@ -11,7 +11,7 @@ from hypothesis import given, settings, strategies as st
 from gaze_intent_nodes.hmm import GaussianHMM, NotFittedError
 from gaze_intent_nodes.hmm import gaussian_hmm as ghmm
 
-hmmlearn_hmm = pytest.importorskip("hmmlearn.hmm")
+import hmmlearn.hmm as hmmlearn_hmm  # test-only oracle (requirements-test.txt): missing is an error
 logging.getLogger("hmmlearn").setLevel(logging.ERROR)
 
 COV_TYPES = ["spherical", "diag", "full", "tied"]

@@ -201,6 +201,22 @@ def test_live_estimator_core_equals_offline_with_trained_models(trained, kind):
 
 # -- extraction ------------------------------------------------------------------
 
+def test_samples_without_a_layout_are_not_a_stream():
+    """Before the eye tracker has a scene it publishes invalid samples with no AoI names
+    (STATUS_NO_SCENE): extraction leaves them out instead of failing on the empty layout."""
+    from gaze_intent_msgs.msg import AoiLikelihoods
+    from gaze_intent_nodes.intent.dataset import streams_from_messages
+
+    msgs = S.to_messages(S.session(S.SessionSpec(trials=1, participant="op3", seed=2)))
+    first = msgs["aoi"][0]
+    early = AoiLikelihoods(valid=False, status=AoiLikelihoods.STATUS_NO_SCENE)
+    early.header.stamp.sec, early.header.stamp.nanosec = first.header.stamp.sec - 1, first.header.stamp.nanosec
+    with_early = streams_from_messages([early] + msgs["aoi"], msgs["joy"])
+    plain = streams_from_messages(msgs["aoi"], msgs["joy"])
+    assert len(with_early) == len(plain) == 1
+    assert np.array_equal(with_early[0].t, plain[0].t)
+
+
 def test_extraction_labels_grasp_alignment_invalid(tmp_path):
     spec = S.SessionSpec(trials=4, participant="op7", column_order=(6, 3, 0, 4, 1, 5, 2), blink_prob=0.01, seed=3)
     data = S.session(spec)

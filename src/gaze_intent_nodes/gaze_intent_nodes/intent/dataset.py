@@ -171,6 +171,10 @@ def streams_from_messages(aoi_msgs, joy_msgs, bag="", participant=""):
                    key=lambda x: (x[0], x[1]))
     streams, cur, cur_key = [], [], None
     for t, _, m in items:
+        if not len(m.names):
+            # no AoI layout: the eye tracker had no scene yet (STATUS_NO_SCENE). Nothing to score,
+            # as live: the estimator publishes no estimate for such a sample.
+            continue
         key = (tuple(m.names), tuple(int(k) for k in m.kinds), tuple(int(i) for i in m.indices))
         if key != cur_key and cur:
             streams.append((cur_key, cur))
