@@ -11,9 +11,17 @@ import glob
 import os
 from dataclasses import dataclass
 
-from rosbags.typesys import Stores, get_typestore, get_types_from_msg
-
 MSG_PACKAGE = "gaze_intent_msgs"
+
+# The QoS kinds of the topic contract: (keep-last depth, transient local); all are
+# reliable. gaze_intent_nodes.qos builds the rclpy profiles from this table and
+# rosbags_qos() the offered QoS written into bags, so the two cannot disagree.
+QOS_KINDS = {
+    "stream": (1000, False),   # 1 s at 1 kHz: recorded and scored streams lose nothing on loopback
+    "latched": (100, True),    # /world/scene: late joiners get it, the recorder loses none at 100 Hz
+    "events": (1000, True),    # /world/trial: a late recorder still gets the session's events
+    "clock": (10, False),
+}
 
 
 @dataclass(frozen=True)
@@ -63,6 +71,8 @@ def msg_dir():
 @functools.lru_cache(maxsize=1)
 def typestore():
     """A Jazzy typestore with every gaze_intent_msgs type registered from its .msg file."""
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}
     for path in sorted(glob.glob(os.path.join(msg_dir(), "*.msg"))):
@@ -78,7 +88,7 @@ def rosbags_qos(kind):
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     zero = QosTime(0, 0)
-    depth = {"stream": 1000, "latched": 100, "events": 1000, "clock": 10}[kind]
-    durability = QosDurability.TRANSIENT_LOCAL if kind in ("latched", "events") else QosDurability.VOLATILE
+    depth, latched = QOS_KINDS[kind]
+    durability = QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE
     return Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE, durability,
                zero, zero, QosLiveliness.AUTOMATIC, zero, False)

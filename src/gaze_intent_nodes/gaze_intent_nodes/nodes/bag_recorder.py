@@ -19,7 +19,7 @@ from gaze_intent_nodes.bag.writer import STORAGES, BagWriter, timestamped_path
 from gaze_intent_nodes.nodes.common import run_node
 from gaze_intent_nodes.nodes.params import Param, declare_validated, one_of, positive
 
-QOS = {"stream": Q.STREAM, "latched": Q.LATCHED, "events": Q.EVENTS, "clock": Q.CLOCK}
+QOS = Q.BY_KIND
 
 
 def offered_qos(node, topic):
