@@ -34,6 +34,8 @@ import time
 
 import numpy as np
 
+from machine import cpu_model  # bench/machine.py (the script's directory is on sys.path)
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "gaze_intent_nodes"))
 
@@ -165,14 +167,7 @@ def fit_case(name, X, lengths, k, n_iter, repeats, seed=0):
 
 
 def machine():
-    cpu = "unknown"
-    try:
-        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = cpu_model()
     import scipy
     return {"platform": platform.platform(), "python": platform.python_version(), "cpu_model": cpu,
             "cpu_count": os.cpu_count(), "numpy": np.__version__, "scipy": scipy.__version__,

@@ -40,19 +40,14 @@ BENCH = ROOT / "bench"
 sys.path.insert(0, str(ROOT / "src" / "gaze_intent_nodes"))
 sys.path.insert(0, str(BENCH))
 
+from machine import cpu_model  # noqa: E402  (bench/ is on sys.path from here)
+
 STEPS = ("cost_growth", "hmm", "aoi", "world", "dataset", "recorder", "e2e")
 
 
 def machine():
     import numpy as np
-    cpu = "unknown"
-    try:
-        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    cpu = cpu_model()
     blas = {}
     try:
         cfg = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
