@@ -165,3 +165,62 @@ def test_a_silent_estimate_publisher_misses_the_deadline_and_falls_back_to_off(r
     tw, m = late[0]
     print("deadline fallback %.0f ms after the last estimate" % (1e3 * (tw - t_stop)))
     assert tw - t_stop < 0.100 + 0.05 and m.alpha == 0.0 and m.mode_name == "off" and "deadline" in m.reason
+
+
+def _yaml_params():
+    import os
+    import yaml
+
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config", "arbitration.yaml")
+    with open(path) as f:
+        return yaml.safe_load(f)["/**"]["ros__parameters"]
+
+
+def test_every_core_parameter_is_declared_with_the_yaml_value(ros):
+    """Each ArbitrationParams field is a node parameter (with a description), and config/arbitration.yaml
+    sets each of them (no field left to a code default, no YAML key the node does not know)."""
+    from dataclasses import fields
+    from rclpy.parameter import Parameter
+    from gaze_intent_nodes.arbitration.core import ArbitrationParams
+    from gaze_intent_nodes.nodes.arbitration import ArbitrationNode
+
+    names = {f.name for f in fields(ArbitrationParams)}
+    yml = _yaml_params()
+    assert set(yml) - {"use_sim_time", "mode"} == names
+    # the YAML's values, as the params file gives them to the node, reach the core
+    overrides = [Parameter(k, value=v) for k, v in yml.items() if k != "use_sim_time"]
+    node = ros.add(ArbitrationNode(context=ros.context, parameter_overrides=overrides))
+    for name in names:
+        assert node.has_parameter(name), name
+        desc = node.describe_parameter(name)
+        assert desc.description and desc.read_only, name
+        got = getattr(node.core.params, name)
+        want = tuple(yml[name]) if isinstance(got, tuple) else yml[name]
+        assert got == pytest.approx(want), name
+    assert node.core.params == ArbitrationParams.from_dict({k: v for k, v in yml.items()
+                                                            if k not in ("use_sim_time", "mode")})
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(mode="autopilot"), "'mode'"),
+    (dict(alpha_max=1.0), "'alpha_max'"),
+    (dict(confidence_threshold=-0.1), "'confidence_threshold'"),
+    (dict(pick_far_m=-0.1), "'pick_far_m'"),
+    (dict(place_near_m=-0.01), "'place_near_m'"),
+    (dict(stable_s=-1.0), "'stable_s'"),
+    (dict(max_speed=0.0), "'max_speed'"),
+    (dict(disagree_cos=1.5), "'disagree_cos'"),
+    (dict(workspace_min=[0.0, 0.0]), "'workspace_min'"),
+    (dict(pick_near_m=0.2, pick_far_m=0.1), "pick_near_m < pick_far_m"),
+    (dict(place_near_m=0.4), "place_near_m < place_far_m"),
+    (dict(confidence_threshold=0.9, confidence_full=0.8), "confidence_threshold < confidence_full"),
+    (dict(workspace_min=[0.0, 0.0, 1.0]), "workspace_min"),
+    (dict(pick_near_m=1), "pick_near_m"),          # an integer for a float parameter
+])
+def test_bad_parameters_are_refused_at_start_naming_the_parameter(ros, bad, match):
+    from rclpy.parameter import Parameter
+    from gaze_intent_nodes.nodes.arbitration import ArbitrationNode
+    from gaze_intent_nodes.nodes.params import ParameterError
+
+    with pytest.raises(ParameterError, match=match):
+        ArbitrationNode(context=ros.context, parameter_overrides=[Parameter(k, value=v) for k, v in bad.items()])

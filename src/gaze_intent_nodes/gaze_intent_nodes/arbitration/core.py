@@ -107,33 +107,94 @@ class ArbitrationParams:
     place_max_offset_m: float = 0.06    # ... while carrying (horizontal: the judged disk errors are a few cm)
 
     def __post_init__(self):
-        problems = []
-        if not 0.0 <= self.alpha_max < 1.0:
-            problems.append("alpha_max must be in [0, 1), got %r" % self.alpha_max)
-        if not 0.0 <= self.confidence_threshold < self.confidence_full <= 1.0:
-            problems.append("need 0 <= confidence_threshold < confidence_full <= 1, got %r, %r"
+        problems = [e for e in (check_field(f.name, getattr(self, f.name)) for f in fields(self)) if e]
+        if not self.confidence_threshold < self.confidence_full:
+            problems.append("need confidence_threshold < confidence_full, got %r, %r"
                             % (self.confidence_threshold, self.confidence_full))
         for a, b in (("near_m", "far_m"), ("pick_near_m", "pick_far_m"), ("place_near_m", "place_far_m")):
-            if not 0.0 <= getattr(self, a) < getattr(self, b):
-                problems.append("need 0 <= %s < %s, got %r, %r" % (a, b, getattr(self, a), getattr(self, b)))
-        if not self.stable_s >= 0:
-            problems.append("stable_s must be >= 0, got %r" % self.stable_s)
-        for name in ("alpha_rise_per_s", "alpha_fall_per_s", "max_speed", "estimate_timeout_s", "velocity_tau_s"):
-            if not getattr(self, name) > 0:
-                problems.append("%s must be > 0, got %r" % (name, getattr(self, name)))
+            if not getattr(self, a) < getattr(self, b):
+                problems.append("need %s < %s, got %r, %r" % (a, b, getattr(self, a), getattr(self, b)))
         lo, hi = np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
-        if lo.shape != (3,) or hi.shape != (3,) or not np.all(lo < hi):
+        if lo.shape == (3,) and hi.shape == (3,) and not np.all(lo < hi):
             problems.append("workspace_min %r must be below workspace_max %r on every axis"
                             % (self.workspace_min, self.workspace_max))
         if problems:
             raise ValueError("arbitration parameters: " + "; ".join(problems))
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d, where="arbitration parameters"):
+        """From a parameter mapping (config/arbitration.yaml's ros__parameters without mode/use_sim_time);
+        an unknown name is refused (a misspelt parameter would otherwise be silently left at its default)."""
         names = {f.name for f in fields(cls)}
-        kw = {k: (tuple(float(x) for x in v) if k.startswith("workspace") else float(v))
-              for k, v in d.items() if k in names}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError("%s: unknown parameter(s) %s (known: %s)" % (where, ", ".join(unknown),
+                                                                         ", ".join(sorted(names))))
+        kw = {}
+        for k, v in d.items():
+            try:
+                kw[k] = tuple(float(x) for x in v) if k.startswith("workspace") else float(v)
+            except (TypeError, ValueError):
+                raise ValueError("%s: parameter '%s' must be %s, got %r"
+                                 % (where, k, "3 numbers" if k.startswith("workspace") else "a number", v))
         return cls(**kw)
+
+
+# Range of every ArbitrationParams field: the core checks them, and the node declares each with its
+# description and refuses a bad value at start-up naming the parameter (nodes/arbitration.py).
+PARAM_RULES = {
+    "confidence_threshold": ("unit", "renormalised goal probability below which alpha = 0"),
+    "confidence_full": ("unit", "goal probability at which alpha reaches alpha_max (> confidence_threshold)"),
+    "alpha_max": ("alpha", "maximal assistance weight in [0, 1) (the user keeps 1 - alpha_max)"),
+    "near_m": ("non_negative", "other goals: full assistance within this distance of the goal [m]"),
+    "far_m": ("positive", "other goals: no assistance beyond this distance of the goal [m] (> near_m)"),
+    "pick_near_m": ("non_negative", "pick: full assistance with the hand this close (horizontally) to the "
+                    "cylinder axis [m]"),
+    "pick_far_m": ("positive", "pick: no assistance beyond this horizontal distance to the axis [m] (> pick_near_m)"),
+    "place_near_m": ("non_negative", "place: full assistance this close (horizontally) to the place pose [m]"),
+    "place_far_m": ("positive", "place: no assistance beyond this horizontal distance [m] (> place_near_m)"),
+    "stable_s": ("non_negative", "the same goal must lead the estimate this long before alpha rises [s]"),
+    "alpha_rise_per_s": ("positive", "alpha rate limit, rising [1/s]"),
+    "alpha_fall_per_s": ("positive", "alpha rate limit, falling [1/s]"),
+    "disagree_speed": ("non_negative", "hand speed above which its direction is judged [m/s]"),
+    "disagree_cos": ("cosine", "cosine (hand velocity, goal direction) below which the user disagrees"),
+    "disagree_min_dist_m": ("non_negative", "closer to the goal than this, direction is not judged [m]"),
+    "disagree_hold_s": ("non_negative", "a goal the user moved away from is refused this long [s]"),
+    "velocity_tau_s": ("positive", "low-pass time constant of the hand velocity [s]"),
+    "estimate_timeout_s": ("positive", "an estimate older than this (by stamp) is stale [s]"),
+    "max_speed": ("positive", "speed limit of the commanded position [m/s]"),
+    "workspace_min": ("box", "workspace bound of the command, lower corner [m] (config/scenes/*.yaml workspace)"),
+    "workspace_max": ("box", "workspace bound of the command, upper corner [m] (config/scenes/*.yaml workspace)"),
+    "grasp_depth_m": ("non_negative", "grasp point below the cylinder top [m]"),
+    "approach_back_m": ("non_negative", "pre-grasp offset toward the viewer [m]"),
+    "approach_up_m": ("non_negative", "pre-grasp offset up [m]"),
+    "place_release_height_m": ("non_negative", "place pose: held cylinder's bottom above the disk [m]"),
+    "obstacle_clearance_m": ("non_negative", "assisted TCP stays this far above other cylinders' tops [m]"),
+    "latch_release_m": ("non_negative", "after a grasp press/release the offset is held until the hand moved "
+                        "this far [m]"),
+    "latch_decay_speed": ("positive", "then it decays at this speed [m/s]"),
+    "pick_max_offset_m": ("non_negative", "cap of the assist offset before the grasp [m]"),
+    "place_max_offset_m": ("non_negative", "cap of the assist offset while carrying [m]"),
+}
+
+
+def check_field(name, value):
+    """Error text for a bad value of ArbitrationParams field `name` (None if fine)."""
+    kind = PARAM_RULES[name][0]
+    if kind == "box":
+        try:
+            v = [float(x) for x in value]
+        except (TypeError, ValueError):
+            return "%s must be 3 numbers, got %r" % (name, value)
+        if len(v) != 3 or not all(math.isfinite(x) for x in v):
+            return "%s must be 3 finite numbers, got %r" % (name, value)
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        return "%s must be a finite number, got %r" % (name, value)
+    ok, want = {"unit": (0.0 <= value <= 1.0, "in [0, 1]"), "alpha": (0.0 <= value < 1.0, "in [0, 1)"),
+                "cosine": (-1.0 <= value <= 1.0, "in [-1, 1]"), "positive": (value > 0, "> 0"),
+                "non_negative": (value >= 0, ">= 0")}[kind]
+    return None if ok else "%s must be %s, got %r" % (name, want, value)
 
 
 @dataclass

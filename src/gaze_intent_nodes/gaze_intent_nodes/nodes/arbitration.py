@@ -13,19 +13,28 @@ deadline, automatic liveliness, 100 ms lease). A missed deadline or a lost
 publisher marks the estimate stale: the next command is teleoperation (mode
 off, α = 0) and the state says why, until a new estimate arrives. Everything
 else is STREAM / LATCHED as in gaze_intent_nodes.qos.
+
+Parameters (config/arbitration.yaml, all read-only): `mode` and every field of
+core.ArbitrationParams, declared with the description and range of
+core.PARAM_RULES (`param_specs`). A bad value (out of its range, the wrong
+type, or a broken relation such as pick_near_m >= pick_far_m) is refused at
+start-up with a ParameterError naming the parameter.
 """
+from dataclasses import fields
+
 import numpy as np
 from geometry_msgs.msg import Pose, PoseStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneObject, SceneState
-from gaze_intent_nodes.arbitration.core import (MODES, ArbitrationParams, Arbitrator, Cylinder, Disk,
-                                                EstimateInfo, SceneInfo)
+from gaze_intent_nodes.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
+                                                Disk, EstimateInfo, SceneInfo, check_field)
 from gaze_intent_nodes.nodes.common import run_node
 from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS
-from gaze_intent_nodes.nodes.params import Param, declare_validated, one_of
+from gaze_intent_nodes.nodes.params import Param, ParameterError, declare_validated, one_of
 from gaze_intent_nodes.qos import LATCHED, STREAM
 
 MODE_IDS = {"off": ArbitrationState.MODE_OFF, "blend": ArbitrationState.MODE_BLEND,
@@ -91,54 +100,37 @@ def scene_from_msg(msg):
                      cylinders=cyl, disks=disks)
 
 
-def _float_param(name, default, description):
-    return Param(name, float(default), description, lambda v: None if isinstance(v, float) else "must be a float",
-                 read_only=True)
+def param_specs():
+    """Every parameter of the node: `mode` and one per ArbitrationParams field (its default, the
+    description and range check of core.PARAM_RULES; an error names the parameter)."""
+    d = ArbitrationParams()
+    specs = [Param("mode", "off", "arbitration mode: " + " | ".join(MODES), one_of(*MODES), read_only=True)]
+    for f in fields(ArbitrationParams):
+        default = getattr(d, f.name)
+        default = [float(x) for x in default] if isinstance(default, tuple) else float(default)
+        specs.append(Param(f.name, default, PARAM_RULES[f.name][1],
+                           lambda v, name=f.name: _range_error(name, v), read_only=True))
+    return specs
 
 
-PARAM_DOCS = {
-    "confidence_threshold": "renormalised goal probability below which alpha = 0",
-    "confidence_full": "goal probability at which alpha reaches alpha_max",
-    "alpha_max": "maximal assistance weight, < 1 (the user keeps 1 - alpha_max)",
-    "near_m": "full assistance within this distance of the goal [m]",
-    "far_m": "no assistance beyond this distance of the goal [m]",
-    "alpha_rise_per_s": "alpha rate limit, rising [1/s]",
-    "alpha_fall_per_s": "alpha rate limit, falling [1/s]",
-    "disagree_speed": "hand speed above which its direction is judged [m/s]",
-    "disagree_cos": "cosine (hand velocity, goal direction) below which the user disagrees",
-    "disagree_min_dist_m": "closer to the goal than this, direction is not judged [m]",
-    "disagree_hold_s": "a goal the user moved away from is refused this long [s]",
-    "velocity_tau_s": "low-pass time constant of the hand velocity [s]",
-    "estimate_timeout_s": "an estimate older than this (by stamp) is stale [s]",
-    "max_speed": "speed limit of the commanded position [m/s]",
-    "grasp_depth_m": "grasp point below the cylinder top [m]",
-    "approach_back_m": "pre-grasp offset toward the viewer [m]",
-    "approach_up_m": "pre-grasp offset up [m]",
-    "place_release_height_m": "place pose: held cylinder's bottom above the disk [m]",
-    "obstacle_clearance_m": "assisted TCP stays this far above other cylinders' tops [m]",
-    "latch_release_m": "after a grasp press/release the offset is held until the hand moved this far [m]",
-    "latch_decay_speed": "then it decays at this speed [m/s]",
-    "pick_max_offset_m": "cap of the assist offset before the grasp [m]",
-    "place_max_offset_m": "cap of the assist offset while carrying [m]",
-}
+def _range_error(name, value):
+    err = check_field(name, list(value) if not isinstance(value, (int, float, str, bool)) else value)
+    # check_field's text starts with the name; declare_validated names the parameter itself
+    return None if err is None else err[len(name) + 1:]
 
 
 class ArbitrationNode(Node):
     def __init__(self, **kwargs):
         super().__init__("arbitration", **kwargs)
-        d = ArbitrationParams()
-        specs = [Param("mode", "off", "arbitration mode: " + " | ".join(MODES), one_of(*MODES), read_only=True)]
-        specs += [_float_param(k, getattr(d, k), v) for k, v in PARAM_DOCS.items()]
-        specs += [Param(k, [float(x) for x in getattr(d, k)], "workspace bound of the command [m] "
-                        "(config/scenes/*.yaml workspace)",
-                        lambda v: None if len(v) == 3 else "must have 3 values", read_only=True)
-                  for k in ("workspace_min", "workspace_max")]
-        p = declare_validated(self, specs)
-        mode = p.pop("mode")
         try:
+            p = declare_validated(self, param_specs())
+        except InvalidParameterTypeException as exc:
+            # e.g. an integer in the YAML for a float parameter: rclpy's message names the parameter
+            raise ParameterError("node arbitration: %s" % exc)
+        mode = p.pop("mode")
+        try:      # the relations between parameters (near < far, threshold < full, workspace min < max)
             params = ArbitrationParams.from_dict(p)
         except ValueError as exc:
-            from gaze_intent_nodes.nodes.params import ParameterError
             raise ParameterError("node arbitration: %s" % exc)
         self.core = Arbitrator(mode, params)
         self.pub_cmd = self.create_publisher(GripperCommand, "/arbitration/command", STREAM)
