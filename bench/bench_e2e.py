@@ -141,6 +141,7 @@ def cmd_listen(a):
     from rclpy.executors import SingleThreadedExecutor
 
     from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
+    from gaze_intent_nodes.nodes.common import serve_queued
     from gaze_intent_nodes.qos import STREAM
 
     rclpy.init()
@@ -152,7 +153,7 @@ def cmd_listen(a):
     k = [0, time.monotonic()]
     unpack = struct.Struct("<iI").unpack_from
 
-    def cb(raw):
+    def record(raw):
         now = time.time_ns()
         i = k[0]
         if i < cap:
@@ -162,7 +163,10 @@ def cmd_listen(a):
             k[0] = i + 1
         k[1] = time.monotonic()
 
-    node.create_subscription(mtype, topic, cb, STREAM, raw=True)
+    def cb(raw):            # a wake-up takes what is queued (arrival = when this process takes it)
+        serve_queued(raw, sub, record, limit=1000)
+
+    sub = node.create_subscription(mtype, topic, cb, STREAM, raw=True)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     t0 = time.monotonic()

@@ -99,7 +99,8 @@ def _node_class():
 
     from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
     from gaze_intent_nodes.intent.models import load_model
-    from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS
+    from gaze_intent_nodes.nodes.common import serve_queued, take_pending
+    from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS, MAX_BATCH, auto_poll_period
     from gaze_intent_nodes.nodes.params import Param, declare_validated, one_of, positive
     from gaze_intent_nodes.qos import LATCHED, STREAM
 
@@ -116,12 +117,14 @@ def _node_class():
                 Param("window_s", 0.9, "window in seconds", positive, read_only=True),
                 Param("rate_hz", 100.0, "eye-tracker AoI rate in Hz", positive, read_only=True),
                 Param("kappa", 0.0, "log-likelihood threshold", read_only=True),
+                Param("poll_period_s", -1.0, "as the product node's", read_only=True),
             ])
             self.model = load_model(p["model_file"], expect_kind=p["model_kind"])
             self.core = ReferenceEstimator(self.model, p["window_s"], p["kappa"], p["rate_hz"])
+            self.poll_s = auto_poll_period(p["poll_period_s"], p["rate_hz"])
             self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
-            self.create_subscription(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
-            self.create_subscription(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
+            self._aoi_sub = self.create_subscription(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
+            self._joy_sub = self.create_subscription(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
             self.create_subscription(SceneState, "/world/scene", lambda _msg: None, LATCHED)
             self.get_logger().info("reference (hmmlearn score per window): model %s, W = %d"
                                    % (p["model_file"], self.core.window))
@@ -131,6 +134,15 @@ def _node_class():
                 self.core.on_joy(secs(msg.header.stamp), bool(msg.buttons[0]))
 
         def on_aoi(self, msg):
+            # the same transport handling as the product node: a wake-up serves what is queued
+            serve_queued(msg, self._aoi_sub, self._score, before=self._take_joys, limit=MAX_BATCH,
+                         poll_s=self.poll_s, ok=self.context.ok)
+
+        def _take_joys(self, _aoi):
+            while (joy := take_pending(self._joy_sub)) is not None:
+                self.on_joy(joy)
+
+        def _score(self, msg):
             try:
                 names, ll, probs, winner, conf, n = self.core.step(
                     secs(msg.header.stamp), msg.names, msg.kinds, msg.indices, msg.likelihoods, msg.valid)

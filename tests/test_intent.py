@@ -452,3 +452,49 @@ def test_node_agrees_with_offline_scorer(ros, trained, tmp_path, kind):
     assert [g.winner for g in got] == list(pred)
     assert list(got[0].intent_names) == sc.intents
     assert sum(g.confident for g in got) > 0.5 * len(got)
+
+
+def test_node_serves_a_burst_in_order_when_polling(ros, trained):
+    """At 1 kHz the node polls its queue in the callback (poll_period_s auto): a burst of AoI
+    samples, published without spinning, gives one estimate per sample, in order, equal to the
+    offline scorer's; a bad polling period is refused at start-up."""
+    from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
+    from sensor_msgs.msg import Joy
+
+    from gaze_intent_nodes.intent.dataset import streams_from_messages
+    from gaze_intent_nodes.intent.models import load_model
+    from gaze_intent_nodes.intent.scoring import StreamScores
+    from gaze_intent_nodes.nodes.params import ParameterError
+    from gaze_intent_nodes.qos import STREAM
+
+    with pytest.raises(ParameterError, match="poll_period_s"):
+        _node(ros, model_kind="semantic", model_file=str(trained / "semantic.npz"), poll_period_s=0.5)
+    spec = S.SessionSpec(trials=1, participant="op3", seed=12, blink_prob=0.02)
+    msgs = S.to_messages(S.session(spec))
+    aoi, joy = msgs["aoi"][:400], msgs["joy"]
+    node = ros.add(_node(ros, model_kind="semantic", model_file=str(trained / "semantic.npz"), rate_hz=1000.0))
+    assert node.poll_s == pytest.approx(0.8e-3)
+    helper = ros.node("burst")
+    got = []
+    helper.create_subscription(IntentEstimate, "/intent/estimate", got.append, STREAM)
+    pub_aoi = helper.create_publisher(AoiLikelihoods, "/gaze/aoi", STREAM)
+    pub_joy = helper.create_publisher(Joy, "/teleop/controller/joy", STREAM)
+    assert ros.spin_until(lambda: pub_aoi.get_subscription_count() and pub_joy.get_subscription_count()
+                          and node.pub.get_subscription_count(), 10.0)
+    for m in joy:
+        pub_joy.publish(m)
+    assert ros.spin_until(lambda: node.core.n_joy == len(joy), 5.0)
+    for m in aoi:
+        pub_aoi.publish(m)
+    assert ros.spin_until(lambda: len(got) == len(aoi), 20.0), len(got)
+    key = lambda s: (s.sec, s.nanosec)   # noqa: E731
+    assert [key(g.header.stamp) for g in got] == [key(m.header.stamp) for m in aoi]
+    model = load_model(str(trained / "semantic.npz"))
+    stream = streams_from_messages(aoi, joy)[0]
+    sc = StreamScores(model, stream, np.arange(len(stream)), 0.9, 1000.0)
+    pred, LL, n = sc.predictions(0.9, 0.0)
+    live = np.array([g.log_likelihoods for g in got])
+    both = np.isfinite(LL)
+    assert np.array_equal(both, np.isfinite(live)) and both.any()
+    assert np.allclose(live[both], LL[both], rtol=1e-9, atol=1e-9)
+    assert [g.winner for g in got] == list(pred)

@@ -21,14 +21,22 @@ NONE = -1
 def decide(log_likelihoods, n_samples, kappa):
     """(winner index or NONE, probabilities, confidence) for one window."""
     ll = np.asarray(log_likelihoods, dtype=float)
-    probs = np.zeros(len(ll))
+    if n_samples <= 0:
+        return NONE, np.zeros(len(ll)), 0.0
     finite = np.isfinite(ll)
-    if n_samples <= 0 or not finite.any():
-        return NONE, probs, 0.0
-    z = ll[finite] / float(n_samples)
-    z = np.exp(z - z.max())
-    probs[finite] = z / z.sum()
-    best = int(np.argmax(np.where(finite, ll, -np.inf)))
+    if finite.all():            # the usual case, without the masks (the same numbers)
+        z = ll / float(n_samples)
+        z = np.exp(z - z.max())
+        probs = z / z.sum()
+        best = int(np.argmax(ll))
+    elif not finite.any():
+        return NONE, np.zeros(len(ll)), 0.0
+    else:
+        probs = np.zeros(len(ll))
+        z = ll[finite] / float(n_samples)
+        z = np.exp(z - z.max())
+        probs[finite] = z / z.sum()
+        best = int(np.argmax(np.where(finite, ll, -np.inf)))
     if ll[best] > kappa:
         return best, probs, float(probs[best])
     return NONE, probs, 0.0

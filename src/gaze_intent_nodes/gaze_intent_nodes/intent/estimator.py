@@ -112,12 +112,9 @@ class IntentEstimator:
             self._layout_key = key
         layout = self.layout
         if valid and len(likelihoods) == layout.width:
-            feats = self.model.builder.build(np.asarray(likelihoods, dtype=float)[None, :],
-                                             [self.grasp_at(t - GRASP_LAG_S)], layout)
-            if self.model.kind == "naive":   # one vector, shared by every intent's HMM
-                x = feats[self.intents[0]][0]
-            else:                            # one arrangement per candidate
-                x = np.stack([feats[name][0] for name in self.intents])
+            X = self.model.builder.stacked(np.asarray(likelihoods, dtype=float)[None, :],
+                                           [self.grasp_at(t - GRASP_LAG_S)], layout)
+            x = X[0]      # naive: one vector shared by every intent's HMM; semantic: one row per candidate
             self._ll = self._scorer.update(x)
         n = self.window_samples
         ll = self._ll.copy()

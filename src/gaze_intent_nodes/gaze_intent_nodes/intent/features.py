@@ -172,18 +172,33 @@ def naive_features(likelihoods, grasp, layout, grasp_state=True):
 
 def semantic_features(likelihoods, grasp, layout, grasp_state=True):
     """{intent name: (T, 5)} eq. 2 for pick_i, eq. 3 for place_i ((T, 4) without grasp)."""
+    X = semantic_stacked(likelihoods, grasp, layout, grasp_state)
+    return {name: X[:, c] for c, name in enumerate(layout.intent_names())}
+
+
+def semantic_stacked(likelihoods, grasp, layout, grasp_state=True):
+    """(T, n + m, 5): the arrangements of `semantic_features`, in layout.intent_names() order.
+
+    Pick candidates first (eq. 2), then place candidates (eq. 3); the same
+    element-wise arithmetic whatever T, so one sample (the live estimator)
+    and a whole recording (training, evaluation) give the same numbers.
+    """
     L, g = _as_inputs(likelihoods, grasp, layout)
-    A = L[:, list(layout.pick)]
-    B = L[:, list(layout.place)]
-    R = L[:, layout.effector]
-    sa, sb = A.sum(axis=1), B.sum(axis=1)
-    extra = [g] if grasp_state else []
-    out = {}
-    for i in range(layout.n_pick):
-        out[pick_name(i)] = np.column_stack([A[:, i], sa - A[:, i], sb, R] + extra)
-    for j in range(layout.n_place):
-        out[place_name(j)] = np.column_stack([B[:, j], sb - B[:, j], sa, R] + extra)
-    return out
+    n, m = layout.n_pick, layout.n_place
+    A = L[:, layout.pick]
+    B = L[:, layout.place]
+    sa, sb = A.sum(axis=1)[:, None], B.sum(axis=1)[:, None]
+    X = np.empty((L.shape[0], n + m, 5 if grasp_state else 4))
+    X[:, :n, 0] = A
+    np.subtract(sa, A, out=X[:, :n, 1])
+    X[:, :n, 2] = sb
+    X[:, n:, 0] = B
+    np.subtract(sb, B, out=X[:, n:, 1])
+    X[:, n:, 2] = sa
+    X[:, :, 3] = L[:, layout.effector, None]
+    if grasp_state:
+        X[:, :, 4] = g[:, None]
+    return X
 
 
 def model_of_intent(kind, intent):
@@ -218,10 +233,19 @@ class FeatureBuilder:
 
         Naive: every intent gets the same array (one vector per sample, §4.1).
         """
+        X = self.stacked(likelihoods, grasp, layout)
         if self.kind == "naive":
-            X = naive_features(likelihoods, grasp, layout, self.grasp_state)
             return {name: X for name in layout.intent_names()}
-        return semantic_features(likelihoods, grasp, layout, self.grasp_state)
+        return {name: X[:, c] for c, name in enumerate(layout.intent_names())}
+
+    def stacked(self, likelihoods, grasp, layout):
+        """The observations as one array: naive (T, dim), shared by every intent's HMM;
+        semantic (T, n + m, dim), one arrangement per intent in layout.intent_names() order.
+        The layout of `hmm.SlidingWindowScorer.update` / `hmm.score_windows` input.
+        """
+        if self.kind == "naive":
+            return naive_features(likelihoods, grasp, layout, self.grasp_state)
+        return semantic_stacked(likelihoods, grasp, layout, self.grasp_state)
 
     def for_intent(self, likelihoods, grasp, layout, intent):
         """(T, dim) observations of one intent (training: the labelled intention's arrangement)."""

@@ -45,11 +45,8 @@ class StreamScores:
         idx = np.flatnonzero(self.valid)[self.v0:self.v1]
         self.n_valid = len(idx)
         if self.n_valid:
-            feats = model.builder.build(stream.likelihoods[idx], stream.grasp[idx], layout)
-            if model.kind == "naive":   # one vector per sample for every intent
-                self.X = feats[self.intents[0]]
-            else:                       # (n, channels, features): each candidate's arrangement
-                self.X = np.stack([feats[name] for name in self.intents], axis=1)
+            # naive (n, features) for every intent; semantic (n, channels, features)
+            self.X = model.builder.stacked(stream.likelihoods[idx], stream.grasp[idx], layout)
         self.hmms = [model.hmm_for(name) for name in self.intents]
         self._tables = {}
 

@@ -1,5 +1,6 @@
 """Helpers shared by every node: time stamps and the standard main()."""
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -15,6 +16,55 @@ def sec_to_stamp(t, stamp_cls=None):
         from builtin_interfaces.msg import Time as stamp_cls
     ns = int(round(t * 1e9))
     return stamp_cls(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def take_pending(sub):
+    """The next message already queued on subscription `sub`, or None; never blocks.
+
+    rclpy's executor wakes up, builds a wait set and dispatches once per
+    message (about 0.3 ms of CPU per message here): at device rates (1 kHz) that
+    alone fills a core. A callback that calls this until None handles a burst in
+    one wake-up; the messages come in the order DDS delivers them, as with the
+    executor. Uses the subscription handle's take, as the executor does.
+    """
+    with sub.handle:
+        got = sub.handle.take_message(sub.msg_type, sub.raw)
+    return None if got is None else got[0]
+
+
+def serve_queued(msg, sub, handle, before=None, limit=200, poll_s=0.0, idle_polls=3, budget_s=0.05, ok=None):
+    """handle(msg), then every message already queued on `sub`; returns to the executor after
+    `limit` messages or `budget_s` seconds, so other entities (parameter services) get their turn.
+
+    For a subscription callback at device rates: one executor wake-up serves a
+    burst. `before(msg)` runs before each message (e.g. to take the Joy states
+    queued on another subscription first). What is left stays queued and the
+    executor calls back.
+
+    With `poll_s` > 0 the callback also waits for the next messages of a fast
+    stream: it sleeps `poll_s` and takes again, up to `idle_polls` times in a
+    row without a message, instead of paying the executor's wake-up (about
+    0.3 ms of CPU) per message; a sample then waits at most about `poll_s`.
+    Worth it only when messages come faster than the wake-up cost (1 kHz);
+    `ok()` false (shutdown) ends the wait at once.
+    """
+    served = 0
+    t_end = time.monotonic() + budget_s
+    while msg is not None:
+        if before is not None:
+            before(msg)
+        handle(msg)
+        served += 1
+        if served >= limit or time.monotonic() > t_end:
+            break
+        msg = take_pending(sub)
+        for _ in range(idle_polls if (msg is None and poll_s > 0) else 0):
+            if ok is not None and not ok():
+                break
+            time.sleep(poll_s)
+            if (msg := take_pending(sub)) is not None:
+                break
+    return served
 
 
 def run_node(node_factory, args=None):

@@ -24,6 +24,9 @@ is told within 50 ms when the stream stops, and at once when the publisher
 goes away, and can fall back to teleoperation. Subscribers that request
 nothing (the recorder) stay compatible.
 """
+import array
+
+import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import LivelinessPolicy, QoSProfile
@@ -34,12 +37,14 @@ from gaze_intent_nodes.intent.dataset import stamp_seconds
 from gaze_intent_nodes.intent.estimator import IntentEstimator
 from gaze_intent_nodes.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET, MODEL_KINDS
 from gaze_intent_nodes.intent.models import load_model
-from gaze_intent_nodes.nodes.common import run_node
+from gaze_intent_nodes.nodes.common import run_node, serve_queued, take_pending
 from gaze_intent_nodes.nodes.params import Param, declare_validated, non_negative, one_of, positive
 from gaze_intent_nodes.qos import LATCHED, STREAM
 
 
 ESTIMATE_DEADLINE_S = 0.05
+MAX_BATCH = 1000          # AoI samples per wake-up at most
+JOY_POLL_S = 0.005        # AoI stream time between takes of the queued Joy states
 ESTIMATE_LEASE_S = 0.1
 ESTIMATE_QOS = QoSProfile(history=STREAM.history, depth=STREAM.depth, reliability=STREAM.reliability,
                           durability=STREAM.durability, deadline=Duration(seconds=ESTIMATE_DEADLINE_S),
@@ -47,16 +52,40 @@ ESTIMATE_QOS = QoSProfile(history=STREAM.history, depth=STREAM.depth, reliabilit
                           liveliness_lease_duration=Duration(seconds=ESTIMATE_LEASE_S))
 
 
-def estimate_to_msg(est, header):
-    """Estimate (intent.estimator) -> IntentEstimate with the AoI sample's header."""
-    return IntentEstimate(
-        header=header,
-        intent_names=list(est.intent_names),
-        log_likelihoods=[float(v) for v in est.log_likelihoods],
-        probabilities=[float(v) for v in est.probabilities],
-        winner=int(est.winner), winner_name=est.winner_name, confident=est.winner != IntentEstimate.NONE,
-        confidence=float(est.confidence), kappa=float(est.kappa), window_s=float(est.window_s),
-        window_samples=int(est.window_samples), model_kind=est.model_kind, model_id=est.model_id)
+def auto_poll_period(poll_period_s, rate_hz):
+    """The callback's polling period (nodes.common.serve_queued): as given if >= 0, else
+    0.8 of the sample period at 300 Hz and above (the executor's ~0.3 ms wake-up per
+    message would fill a core at 1 kHz) and 0 (one wake-up per sample) below."""
+    if poll_period_s >= 0:
+        return float(poll_period_s)
+    return 0.8 / rate_hz if rate_hz >= 300.0 else 0.0
+
+
+def estimate_to_msg(est, header, out=None):
+    """Estimate (intent.estimator) -> IntentEstimate with the AoI sample's header.
+
+    Every field is built here with its exact type (float64 arrays as
+    array.array('d')), so the generated class's per-element checks are skipped
+    (check_fields=False: they cost more than the HMM update at 1 kHz). `out`,
+    if given, is filled instead of a new message (the node publishes one
+    message object again and again: publish serialises it at once).
+    """
+    if out is None:
+        out = IntentEstimate(check_fields=False)
+    out.header = header
+    out.intent_names = list(est.intent_names)
+    out.log_likelihoods = array.array("d", np.asarray(est.log_likelihoods, dtype=float).tobytes())
+    out.probabilities = array.array("d", np.asarray(est.probabilities, dtype=float).tobytes())
+    out.winner = int(est.winner)
+    out.winner_name = str(est.winner_name)
+    out.confident = est.winner != IntentEstimate.NONE
+    out.confidence = float(est.confidence)
+    out.kappa = float(est.kappa)
+    out.window_s = float(est.window_s)
+    out.window_samples = int(est.window_samples)
+    out.model_kind = str(est.model_kind)
+    out.model_id = str(est.model_id)
+    return out
 
 
 class EstimatorCore:
@@ -91,14 +120,15 @@ class EstimatorCore:
         self.core.on_joy(stamp_seconds(msg.header.stamp), bool(msg.buttons[0]))
         return True
 
-    def on_aoi(self, msg):
+    def on_aoi(self, msg, out=None):
+        """The estimate for `msg` (filled into `out` if given), or None."""
         try:
             est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
                                  msg.likelihoods, msg.valid)
         except ValueError as exc:
             self.last_error = "/gaze/aoi: %s; no estimate" % exc
             return None
-        return estimate_to_msg(est, msg.header)
+        return estimate_to_msg(est, msg.header, out)
 
 
 class IntentEstimatorNode(Node):
@@ -113,15 +143,22 @@ class IntentEstimatorNode(Node):
             Param("rate_hz", 100.0, "eye-tracker AoI rate in Hz (config/eye_tracker.yaml rate_hz)",
                   positive, read_only=True),
             Param("kappa", 0.0, "log-likelihood threshold κ (§4.1)", read_only=True),
+            Param("poll_period_s", -1.0, "wait for the next AoI sample in the callback, polling at this period, "
+                  "instead of one executor wake-up per sample (0: never; < 0: auto, 0.8 of the sample period "
+                  "from rate_hz 300 Hz up)", lambda v: None if v <= 0.01 else "must be at most 0.01 s (0: off, < 0: auto)",
+                  read_only=True),
         ])
         _ = non_negative  # κ may be negative: log-likelihoods of densities have no sign
         model = load_model(p["model_file"], expect_kind=p["model_kind"])   # raises ValueError on a bad file
         self.core = EstimatorCore(model, window_s=p["window_s"], kappa=p["kappa"], rate_hz=p["rate_hz"])
+        self.poll_s = auto_poll_period(p["poll_period_s"], p["rate_hz"])
         self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
-        self.create_subscription(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
-        self.create_subscription(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
+        self._aoi_sub = self.create_subscription(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
+        self._joy_sub = self.create_subscription(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
         self.create_subscription(SceneState, "/world/scene", self.on_scene, LATCHED)
         self._scene_shape = None
+        self._out = IntentEstimate(check_fields=False)
+        self._joy_polled = -1e9
         self.get_logger().info("model %s (%s, %d HMMs), window %.2f s = last %d valid samples at %g Hz, kappa %g"
                                % (model.model_id, model.name, len(model.hmms), p["window_s"],
                                   self.core.core.window, p["rate_hz"], p["kappa"]))
@@ -140,11 +177,32 @@ class IntentEstimatorNode(Node):
                                         "serves 3 and 3 only (use model_kind semantic)" % (msg.scene_name, *shape))
 
     def on_aoi(self, msg):
-        out = self.core.on_aoi(msg)
+        """Score `msg`, then every AoI sample already queued behind it (one wake-up per burst).
+
+        Joy messages already queued are taken first each time, so a sample's
+        grasp state (read GRASP_LAG_S before its stamp) is there whichever
+        subscription the executor served first.
+        """
+        serve_queued(msg, self._aoi_sub, self._score, before=self._take_joys, limit=MAX_BATCH,
+                     poll_s=self.poll_s, ok=self.context.ok)
+
+    def _take_joys(self, aoi):
+        # A Joy state matters GRASP_LAG_S (50 ms) after its stamp and arrives some 30 ms before
+        # that: looking whenever the AoI stream has advanced JOY_POLL_S (stream time, so bursts
+        # are handled too) is enough, and spares a take per AoI sample at 1 kHz.
+        t = stamp_seconds(aoi.header.stamp)
+        if abs(t - self._joy_polled) < JOY_POLL_S:
+            return
+        self._joy_polled = t
+        while (joy := take_pending(self._joy_sub)) is not None:
+            self.on_joy(joy)
+
+    def _score(self, msg):
+        out = self.core.on_aoi(msg, self._out)
         if out is None:
             self.get_logger().warn(self.core.last_error, throttle_duration_sec=2.0)
-            return
-        self.pub.publish(out)
+        else:
+            self.pub.publish(out)
 
 
 def main(args=None):
