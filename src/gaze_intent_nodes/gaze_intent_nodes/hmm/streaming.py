@@ -127,8 +127,10 @@ class SlidingWindowScorer:
         self._lp_chan = np.empty((n_ch, 1, 2 * k))
         self._phi_shared, self._fill_shared = table.feature_writer(1)
         self._phi_chan, self._fill_chan = table.feature_writer(n_ch)
+        self._phi_chan3 = self._phi_chan[:, None, :]
         self._shape_shared, self._shape_chan = (self.n_features,), (n_ch, self.n_features)
         self._lp_shared = np.empty(2 * n_ch * k)
+        self._lp_views = (self._lp_shared.reshape(n_ch, 2, k), self._lp_chan.reshape(n_ch, 2, k))
         self._mx = np.empty((n_ch, 2))
         self._e = np.empty((n_ch, 2, k))
         # views made once (each costs as much as a small numpy call)
@@ -155,22 +157,22 @@ class SlidingWindowScorer:
         self._shift[:] = 0.0
         self.n_seen = 0
 
-    def _log_densities(self, x):
-        """(channels, 2, k): log p(x | state), and the same plus log startprob_."""
-        if x.shape == self._shape_shared:
-            self._fill_shared(x)
-            return np.matmul(self._phi_shared[0], self._w_shared, out=self._lp_shared).reshape(self._e.shape)
-        if x.shape == self._shape_chan:
-            self._fill_chan(x)
-            return np.matmul(self._phi_chan[:, None, :], self._w_chan, out=self._lp_chan).reshape(self._e.shape)
-        raise ValueError(f"sample must have shape {self._shape_shared} or {self._shape_chan}, got {x.shape}")
-
     def update(self, x):
         """Add sample ``x``; log-likelihood of the last min(n_seen, window) samples per channel."""
         # Buffers are preallocated and calls write in place: at W = 90 the
-        # cost is the number of numpy calls, not their arithmetic.
+        # cost is the number of numpy calls, not their arithmetic (so
+        # _log_densities is inlined here).
         x = np.asarray(x, dtype=float)
-        lp = self._log_densities(x)
+        if x.shape == self._shape_shared:
+            self._fill_shared(x)
+            np.matmul(self._phi_shared[0], self._w_shared, out=self._lp_shared)
+            lp = self._lp_views[0]
+        elif x.shape == self._shape_chan:
+            self._fill_chan(x)
+            np.matmul(self._phi_chan3, self._w_chan, out=self._lp_chan)
+            lp = self._lp_views[1]
+        else:
+            raise ValueError(f"sample must have shape {self._shape_shared} or {self._shape_chan}, got {x.shape}")
         m, mf, e = self._m, self._mf, self._e
         np.maximum.reduce(lp, axis=2, out=self._mx)         # m (the shift) and mf (new window)
         np.subtract(lp, self._mx_col, out=e)
