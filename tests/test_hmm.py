@@ -320,6 +320,30 @@ def test_state_only_at_the_last_sample_keeps_its_row():
     assert m.transmat_[0].sum() == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("cov_type", COV_TYPES)
+def test_chunked_long_sequences_match_hmmlearn(cov_type, monkeypatch):
+    """Sequences longer than _CHUNK_ABOVE run chunk-parallel: the same score, posteriors and
+    fit as hmmlearn, also with structural zeros in transmat_ (a left-to-right chain)."""
+    monkeypatch.setattr(ghmm, "_CHUNK_ABOVE", 40)
+    rng = np.random.default_rng(21)
+    X, lengths = data(rng, cov_type, lengths=(700, 260, 1, 33, 41))
+    sp, tm, means, cv = random_params(rng, cov_type, 3, 3)
+    tm = np.triu(tm) + 0.05 * np.eye(3)
+    tm /= tm.sum(axis=1, keepdims=True)
+    ours, theirs = pair((np.array([0.7, 0.3, 0.0]), tm, means, cv), cov_type)
+    assert ours.score(X, lengths) == pytest.approx(theirs.score(X, lengths), rel=1e-11)
+    lp_o, post_o = ours.score_samples(X, lengths)
+    lp_t, post_t = theirs.score_samples(X, lengths)
+    assert lp_o == pytest.approx(lp_t, rel=1e-11)
+    np.testing.assert_allclose(post_o, post_t, atol=1e-9)
+    ours, theirs = pair(random_params(rng, cov_type, 3, 3), cov_type, n_iter=6, tol=-np.inf)
+    ours.fit(X, lengths)
+    theirs.fit(X, lengths)
+    np.testing.assert_allclose(ours.monitor_.history, theirs.monitor_.history, rtol=1e-10)
+    np.testing.assert_allclose(ours.transmat_, theirs.transmat_, atol=1e-8)
+    np.testing.assert_allclose(ours.means_, theirs.means_, atol=1e-7)
+
+
 def test_long_sequence_and_extreme_emissions_do_not_underflow():
     rng = np.random.default_rng(12)
     ours, theirs = pair(random_params(rng, "diag", 5, 3), "diag")

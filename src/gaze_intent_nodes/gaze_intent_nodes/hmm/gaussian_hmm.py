@@ -32,8 +32,10 @@ states' log-densities are. The only truncation is of states whose forward
 same step. The same forward serves fit, score, score_samples, predict_proba
 and :meth:`GaussianHMM.score_windows`. Viterbi is exact max-plus in the log
 domain. Cost is a few numpy calls per time step of the longest sequence, so
-many short sequences are cheap, and one very long sequence is slower than
-hmmlearn's C loop (see bench/bench_hmm.py).
+many short sequences are cheap; sequences longer than 1500 samples are cut
+into chunks that run at once, exactly (``_chunked_lattices``), so a single
+20 000-sample sequence costs some 400 steps instead of 20 000 (still slower
+than hmmlearn's C loop there; see bench/bench_hmm.py).
 
 Deliberate differences to hmmlearn 0.3.3:
 
@@ -163,7 +165,8 @@ def _logsumexp0(a):
         return m + np.log(np.exp(a - m).sum(axis=0))
 
 
-def _forward(log_startprob, transmat, frames, batch, packed=True, prefixes=None):
+def _forward(log_startprob, transmat, frames, batch, packed=True, prefixes=None, log_start=None,
+             return_offset=False):
     """log P(x) of each sequence (input order), and the forward lattice if ``packed``.
 
     ``frames`` are the emission log-densities, packed (n_states, n_rows) if
@@ -184,7 +187,7 @@ def _forward(log_startprob, transmat, frames, batch, packed=True, prefixes=None)
     out = np.empty_like(frames) if packed else np.empty((k, n_seq))
     offset = np.zeros(frames.shape[1] if packed else n_seq)
     first = frames[:, :n_seq] if packed else frames[st].T
-    np.add(first, log_startprob[:, None], out=out[:, :n_seq])
+    np.add(first, log_startprob[:, None] if log_start is None else log_start, out=out[:, :n_seq])
     tmp = np.empty((k, n_seq))
     with np.errstate(divide="ignore", under="ignore"):
         if prefixes is not None:
@@ -214,25 +217,184 @@ def _forward(log_startprob, transmat, frames, batch, packed=True, prefixes=None)
         else:
             log_prob = _logsumexp0(out) + offset
     log_prob = batch.unsort(log_prob)
+    if return_offset:
+        return log_prob, out, offset
     return (log_prob, out) if packed else log_prob
 
 
-def _backward(transmat, frames, batch):
-    """log beta minus a per-sample constant, packed like ``frames``."""
+def _backward(transmat, frames, batch, log_end=None, return_offset=False):
+    """log beta minus a per-sample constant, packed like ``frames``.
+
+    ``log_end`` (n_states, n_sequences, sorted order) replaces log beta = 0 at
+    each sequence's last sample; with ``return_offset`` the constants are
+    returned too (log beta = lattice + offset).
+    """
     n_active, ptr = batch.n_active, batch.ptr
     out = np.zeros_like(frames)
+    if log_end is not None:
+        out[:, batch.last] = log_end
+    offset = np.zeros(frames.shape[1]) if return_offset else None
     tmp = np.empty((frames.shape[0], len(batch.starts)))
     with np.errstate(divide="ignore", under="ignore"):
         for t in range(len(n_active) - 2, -1, -1):
             n, i, j = n_active[t + 1], ptr[t], ptr[t + 1]
             v = tmp[:, :n]
             np.add(out[:, j:j + n], frames[:, j:j + n], out=v)
-            v -= np.maximum.reduce(v, axis=0)
+            m = np.maximum.reduce(v, axis=0)
+            v -= m
+            if offset is not None:
+                np.add(offset[j:j + n], m, out=offset[i:i + n])
             np.exp(v, out=v)
             cur = out[:, i:i + n]
             np.matmul(transmat, v, out=cur)
             np.log(cur, out=cur)
+    return (out, offset) if return_offset else out
+
+
+# Long sequences. The loops above cost a few numpy calls per step of the
+# longest sequence, so one sequence of 20 000 samples takes 20 000 steps
+# (hmmlearn's C loop is faster there). Above _CHUNK_ABOVE samples the
+# sequences are cut into chunks of about sqrt(length) samples and every chunk
+# runs at once, exactly: the forward lattice of a chunk is linear in the
+# forward vector just before it, so each chunk runs once from every state
+# (a row per state i: start A[i, :] * b), the true vectors at the chunk ends
+# follow chunk by chunk (a K x K log-sum-exp per chunk), and every sample's
+# log alpha is the log-sum-exp over i of (alpha at the previous chunk's end)(i)
+# + the chunk's lattice from i. Backward the same way from every end state.
+# First (last) chunks of a sequence need one row only. The steps drop from
+# the longest length to about 3 sqrt(length), at K times the width.
+_CHUNK_ABOVE = 1500
+
+
+def _logsumexp(a, axis):
+    m = np.max(a, axis=axis, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    with np.errstate(under="ignore", divide="ignore"):
+        return np.squeeze(m, axis=axis) + np.log(np.exp(a - m).sum(axis=axis))
+
+
+def _chunk_rows(single, k):
+    """Rows of a chunk batch: a row for each chunk where ``single``, else k rows (states 0..k-1).
+
+    Returns (chunk of each row, state of each row or -1, row of each single chunk (-1 elsewhere),
+    (n_chunks, k) row of each (chunk, state) for the others (-1 elsewhere)).
+    """
+    one, many = np.flatnonzero(single), np.flatnonzero(~single)
+    chunk = np.concatenate([one, np.repeat(many, k)])
+    state = np.concatenate([np.full(len(one), -1), np.tile(np.arange(k), len(many))])
+    row_single = np.full(len(single), -1)
+    row_single[one] = np.arange(len(one))
+    row_state = np.full((len(single), k), -1)
+    row_state[many] = len(one) + np.arange(len(many) * k).reshape(-1, k)
+    return chunk, state, row_single, row_state
+
+
+def _chunk_lattice(lat, off, batch, lengths, width):
+    """(n_states, n_rows, width) true log values of a chunk batch, -inf past each row's length."""
+    inv = np.empty_like(batch.order)
+    inv[batch.order] = np.arange(len(inv))
+    tau = np.arange(width)
+    cols = batch.ptr[np.minimum(tau, len(batch.ptr) - 2)][None, :] + inv[:, None]
+    ok = tau[None, :] < lengths[:, None]
+    cols = np.where(ok, cols, 0)
+    full = lat + off
+    out = full[:, cols]
+    out[:, ~ok] = -np.inf
     return out
+
+
+def _chunked_lattices(log_startprob, transmat, rows, starts, lengths, backward=True):
+    """(log P per sequence, log alpha, log beta or None), in row order (n_states, n_rows).
+
+    ``rows`` are the emission log-densities (n_states, n_rows) in row order;
+    sequences are (starts, lengths) into it. See the comment above.
+    """
+    k = len(log_startprob)
+    width = max(16, int(np.ceil(np.sqrt(lengths.max()))))
+    nc = -(-lengths // width)
+    seq = np.repeat(np.arange(len(starts)), nc)
+    c = np.arange(nc.sum()) - np.repeat(np.cumsum(nc) - nc, nc)
+    a = starts[seq] + c * width
+    ln = np.minimum(width, lengths[seq] - c * width)
+    first, last = c == 0, c == nc[seq] - 1
+    with np.errstate(divide="ignore"):
+        log_a = np.log(transmat)
+    tau = np.arange(width)
+    t_idx = np.where(tau[None, :] < ln[:, None], a[:, None] + tau[None, :], 0)    # (chunks, width)
+    valid = tau[None, :] < ln[:, None]
+    alpha = np.empty_like(rows)
+
+    # forward: a row per chunk (first chunks) or per chunk and previous state
+    f_chunk, f_state, f_single, rows_other = _chunk_rows(first, k)
+    fb = _Batch(a[f_chunk], ln[f_chunk])
+    start = np.where(f_state[:, None] < 0, log_startprob[None, :], log_a[np.maximum(f_state, 0)])   # (rows, k)
+    _, lat, off = _forward(np.zeros(k), transmat, rows[:, fb.perm], fb, log_start=start[fb.order].T,
+                           return_offset=True)
+    G = _chunk_lattice(lat, off, fb, ln[f_chunk], width)                # (k, rows, width)
+    n_ch = len(a)
+    f_first = f_single[first]
+    end = np.empty((n_ch, k))                   # true log alpha at each chunk's last sample
+    end[first] = G[:, f_first, ln[first] - 1].T
+    for cc in range(1, int(nc.max())):
+        chs = np.flatnonzero(c == cc)
+        loc = G[:, rows_other[chs], (ln[chs] - 1)[:, None]]             # (k state, chunks, k prev)
+        end[chs] = _logsumexp(loc + end[chs - 1][None, :, :], axis=2).T
+    # every sample
+    alpha[:, t_idx[first][valid[first]]] = G[:, f_first][:, valid[first]]
+    oth = np.flatnonzero(~first)
+    if len(oth):
+        loc = G[:, rows_other[oth]]                                      # (k, chunks, k prev, width)
+        full = _logsumexp(loc + end[oth - 1][None, :, :, None], axis=2)   # (k, chunks, width)
+        alpha[:, t_idx[oth][valid[oth]]] = full[:, valid[oth]]
+    log_prob = _logsumexp(end[last], axis=1)
+    if not backward:
+        return log_prob, alpha, None
+
+    # backward: a row per chunk (last chunks) or per chunk and end state
+    beta = np.empty_like(rows)
+    b_chunk, b_state, b_single, b_rows_other = _chunk_rows(last, k)
+    bb = _Batch(a[b_chunk], ln[b_chunk])
+    log_end = np.where(b_state[:, None] < 0, 0.0, np.where(np.arange(k)[None, :] == b_state[:, None], 0.0, -np.inf))
+    lat, off = _backward(transmat, rows[:, bb.perm], bb, log_end=log_end[bb.order].T, return_offset=True)
+    H = _chunk_lattice(lat, off, bb, ln[b_chunk], width)               # (k, rows, width)
+    b_last = b_single[last]
+    # one step before each chunk: log beta at a - 1 of every row, from its first sample
+    first_frame = rows[:, a[b_chunk]]                                    # (k, rows)
+    pre = _logsumexp(log_a[:, :, None] + (first_frame + H[:, :, 0])[None, :, :], axis=1)   # (k, rows)
+    e_beta = np.empty((n_ch, k))                # true log beta at each chunk's last sample
+    e_beta[last] = 0.0
+    for cc in range(int(nc.max()) - 2, -1, -1):
+        chs = np.flatnonzero((c == cc) & ~last)
+        nxt = chs + 1
+        nl = last[nxt]
+        if nl.any():
+            e_beta[chs[nl]] = pre[:, b_single[nxt[nl]]].T
+        if (~nl).any():
+            m = nxt[~nl]
+            loc = pre[:, b_rows_other[m]]                                # (k, chunks, k end)
+            e_beta[chs[~nl]] = _logsumexp(loc + e_beta[m][None, :, :], axis=2).T
+    beta[:, t_idx[last][valid[last]]] = H[:, b_last][:, valid[last]]
+    oth = np.flatnonzero(~last)
+    if len(oth):
+        loc = H[:, b_rows_other[oth]]                                    # (k, chunks, k end, width)
+        full = _logsumexp(loc + e_beta[oth][None, :, :, None], axis=2)
+        beta[:, t_idx[oth][valid[oth]]] = full[:, valid[oth]]
+    return log_prob, alpha, beta
+
+
+def _lattices(log_startprob, transmat, frames, batch, backward=True):
+    """(log P per sequence in input order, packed log alpha, packed log beta or None).
+
+    Each lattice is exact up to a per-sample constant, which cancels in the
+    posteriors and the expected transitions.
+    """
+    if batch.lengths[0] <= _CHUNK_ABOVE:
+        log_prob, alpha = _forward(log_startprob, transmat, frames, batch)
+        return log_prob, alpha, (_backward(transmat, frames, batch) if backward else None)
+    rows = np.ascontiguousarray(batch.unpack(frames).T)
+    log_prob, alpha, beta = _chunked_lattices(log_startprob, transmat, rows, batch.starts, batch.lengths, backward)
+    return (batch.unsort(log_prob), alpha[:, batch.perm],
+            beta[:, batch.perm] if beta is not None else None)
 
 
 def _posteriors(log_alpha, log_beta):
@@ -582,13 +744,13 @@ class GaussianHMM:
     def score(self, X, lengths=None):
         """Log-likelihood of X (summed over its sequences)."""
         c, _, batch, frames = self._packed(X, lengths)
-        return float(_forward(c.log_startprob, c.transmat, frames, batch)[0].sum())
+        return float(_lattices(c.log_startprob, c.transmat, frames, batch, backward=False)[0].sum())
 
     def score_samples(self, X, lengths=None):
         """(log-likelihood of X, posteriors (n_samples, n_components))."""
         c, _, batch, frames = self._packed(X, lengths)
-        log_prob, log_alpha = _forward(c.log_startprob, c.transmat, frames, batch)
-        post = _posteriors(log_alpha, _backward(c.transmat, frames, batch))
+        log_prob, log_alpha, log_beta = _lattices(c.log_startprob, c.transmat, frames, batch)
+        post = _posteriors(log_alpha, log_beta)
         return float(log_prob.sum()), batch.unpack(post)
 
     def predict_proba(self, X, lengths=None):
@@ -728,8 +890,7 @@ class GaussianHMM:
     def _estep(self, Xp, batch):
         c = self._compiled()
         frames = np.ascontiguousarray(c.table.log_prob(Xp).T)
-        log_prob, log_alpha = _forward(c.log_startprob, c.transmat, frames, batch)
-        log_beta = _backward(c.transmat, frames, batch)
+        log_prob, log_alpha, log_beta = _lattices(c.log_startprob, c.transmat, frames, batch)
         stats = {}
         if "t" in self.params:
             stats["trans"] = _xi_sum(log_alpha, log_beta, frames, c.transmat, batch)
