@@ -34,7 +34,7 @@ and :meth:`GaussianHMM.score_windows`. Viterbi is exact max-plus in the log
 domain. Cost is a few numpy calls per time step of the longest sequence, so
 many short sequences are cheap; sequences longer than 1500 samples are cut
 into chunks that run at once, exactly (``_chunked_lattices``), so a single
-20 000-sample sequence costs some 400 steps instead of 20 000 (still slower
+20 000-sample sequence costs some 850 steps instead of 40 000 (still slower
 than hmmlearn's C loop there; see bench/bench_hmm.py).
 
 Deliberate differences to hmmlearn 0.3.3:
@@ -254,15 +254,15 @@ def _backward(transmat, frames, batch, log_end=None, return_offset=False):
 # Long sequences. The loops above cost a few numpy calls per step of the
 # longest sequence, so one sequence of 20 000 samples takes 20 000 steps
 # (hmmlearn's C loop is faster there). Above _CHUNK_ABOVE samples the
-# sequences are cut into chunks of about sqrt(length) samples and every chunk
-# runs at once, exactly: the forward lattice of a chunk is linear in the
-# forward vector just before it, so each chunk runs once from every state
-# (a row per state i: start A[i, :] * b), the true vectors at the chunk ends
-# follow chunk by chunk (a K x K log-sum-exp per chunk), and every sample's
-# log alpha is the log-sum-exp over i of (alpha at the previous chunk's end)(i)
-# + the chunk's lattice from i. Backward the same way from every end state.
-# First (last) chunks of a sequence need one row only. The steps drop from
-# the longest length to about 3 sqrt(length), at K times the width.
+# sequences are cut into chunks of about sqrt(length) samples that run at
+# once, exactly. Forward: the forward vector at a chunk's end is linear in the
+# one just before the chunk, so (1) every chunk runs once from every state
+# (a row per state i, starting with A[i, :] * b; first chunks one row from
+# startprob_), which gives each chunk's K x K transfer in the log domain;
+# (2) the true vectors at the chunk ends follow chunk by chunk (a K x K
+# log-sum-exp each); (3) every chunk runs again, one row, from its true start
+# vector. Backward the same way from every end state. Steps: about
+# 4 sqrt(length) + 2 (number of chunks) instead of 2 x length.
 _CHUNK_ABOVE = 1500
 
 
@@ -274,10 +274,10 @@ def _logsumexp(a, axis):
 
 
 def _chunk_rows(single, k):
-    """Rows of a chunk batch: a row for each chunk where ``single``, else k rows (states 0..k-1).
+    """Rows of a chunk batch: one for each chunk where ``single``, else k (states 0..k-1).
 
     Returns (chunk of each row, state of each row or -1, row of each single chunk (-1 elsewhere),
-    (n_chunks, k) row of each (chunk, state) for the others (-1 elsewhere)).
+    (n_chunks, k) row of each (chunk, state) of the others (-1 elsewhere)).
     """
     one, many = np.flatnonzero(single), np.flatnonzero(~single)
     chunk = np.concatenate([one, np.repeat(many, k)])
@@ -289,25 +289,20 @@ def _chunk_rows(single, k):
     return chunk, state, row_single, row_state
 
 
-def _chunk_lattice(lat, off, batch, lengths, width):
-    """(n_states, n_rows, width) true log values of a chunk batch, -inf past each row's length."""
+def _at(values, offset, batch, cols):
+    """True log values (n_states, n_sequences, input order) at packed columns ``cols`` (sorted order)."""
     inv = np.empty_like(batch.order)
     inv[batch.order] = np.arange(len(inv))
-    tau = np.arange(width)
-    cols = batch.ptr[np.minimum(tau, len(batch.ptr) - 2)][None, :] + inv[:, None]
-    ok = tau[None, :] < lengths[:, None]
-    cols = np.where(ok, cols, 0)
-    full = lat + off
-    out = full[:, cols]
-    out[:, ~ok] = -np.inf
-    return out
+    c = cols[inv]
+    return values[:, c] + offset[c]
 
 
 def _chunked_lattices(log_startprob, transmat, rows, starts, lengths, backward=True):
     """(log P per sequence, log alpha, log beta or None), in row order (n_states, n_rows).
 
     ``rows`` are the emission log-densities (n_states, n_rows) in row order;
-    sequences are (starts, lengths) into it. See the comment above.
+    the sequences, (starts, lengths) into it, must cover every row once. See
+    the comment above.
     """
     k = len(log_startprob)
     width = max(16, int(np.ceil(np.sqrt(lengths.max()))))
@@ -319,66 +314,55 @@ def _chunked_lattices(log_startprob, transmat, rows, starts, lengths, backward=T
     first, last = c == 0, c == nc[seq] - 1
     with np.errstate(divide="ignore"):
         log_a = np.log(transmat)
-    tau = np.arange(width)
-    t_idx = np.where(tau[None, :] < ln[:, None], a[:, None] + tau[None, :], 0)    # (chunks, width)
-    valid = tau[None, :] < ln[:, None]
-    alpha = np.empty_like(rows)
+    zeros = np.zeros(k)
+    n_ch = len(a)
 
-    # forward: a row per chunk (first chunks) or per chunk and previous state
-    f_chunk, f_state, f_single, rows_other = _chunk_rows(first, k)
+    # forward (1): every chunk from every previous state (first chunks: from startprob_)
+    f_chunk, f_state, f_single, f_rows = _chunk_rows(first, k)
     fb = _Batch(a[f_chunk], ln[f_chunk])
     start = np.where(f_state[:, None] < 0, log_startprob[None, :], log_a[np.maximum(f_state, 0)])   # (rows, k)
-    _, lat, off = _forward(np.zeros(k), transmat, rows[:, fb.perm], fb, log_start=start[fb.order].T,
-                           return_offset=True)
-    G = _chunk_lattice(lat, off, fb, ln[f_chunk], width)                # (k, rows, width)
-    n_ch = len(a)
-    f_first = f_single[first]
-    end = np.empty((n_ch, k))                   # true log alpha at each chunk's last sample
-    end[first] = G[:, f_first, ln[first] - 1].T
+    _, lat, off = _forward(zeros, transmat, rows[:, fb.perm], fb, log_start=start[fb.order].T, return_offset=True)
+    at_end = _at(lat, off, fb, fb.last)                                 # (k, rows)
+    # (2) the true forward vector at every chunk's last sample
+    end = np.empty((n_ch, k))
+    end[first] = at_end[:, f_single[first]].T
     for cc in range(1, int(nc.max())):
         chs = np.flatnonzero(c == cc)
-        loc = G[:, rows_other[chs], (ln[chs] - 1)[:, None]]             # (k state, chunks, k prev)
+        loc = at_end[:, f_rows[chs]]                                    # (k state, chunks, k previous)
         end[chs] = _logsumexp(loc + end[chs - 1][None, :, :], axis=2).T
-    # every sample
-    alpha[:, t_idx[first][valid[first]]] = G[:, f_first][:, valid[first]]
-    oth = np.flatnonzero(~first)
-    if len(oth):
-        loc = G[:, rows_other[oth]]                                      # (k, chunks, k prev, width)
-        full = _logsumexp(loc + end[oth - 1][None, :, :, None], axis=2)   # (k, chunks, width)
-        alpha[:, t_idx[oth][valid[oth]]] = full[:, valid[oth]]
     log_prob = _logsumexp(end[last], axis=1)
+    # (3) every chunk once more, from its true start
+    start = np.tile(log_startprob, (n_ch, 1))
+    oth = np.flatnonzero(~first)
+    start[oth] = _logsumexp(end[oth - 1][:, :, None] + log_a[None, :, :], axis=1)
+    fb = _Batch(a, ln)
+    _, lat, off = _forward(zeros, transmat, rows[:, fb.perm], fb, log_start=start[fb.order].T, return_offset=True)
+    alpha = np.ascontiguousarray(fb.unpack(lat + off).T)
     if not backward:
         return log_prob, alpha, None
 
-    # backward: a row per chunk (last chunks) or per chunk and end state
-    beta = np.empty_like(rows)
-    b_chunk, b_state, b_single, b_rows_other = _chunk_rows(last, k)
+    # backward (1): every chunk to every end state (last chunks: to beta = 1)
+    b_chunk, b_state, b_single, b_rows = _chunk_rows(last, k)
     bb = _Batch(a[b_chunk], ln[b_chunk])
     log_end = np.where(b_state[:, None] < 0, 0.0, np.where(np.arange(k)[None, :] == b_state[:, None], 0.0, -np.inf))
     lat, off = _backward(transmat, rows[:, bb.perm], bb, log_end=log_end[bb.order].T, return_offset=True)
-    H = _chunk_lattice(lat, off, bb, ln[b_chunk], width)               # (k, rows, width)
-    b_last = b_single[last]
-    # one step before each chunk: log beta at a - 1 of every row, from its first sample
-    first_frame = rows[:, a[b_chunk]]                                    # (k, rows)
-    pre = _logsumexp(log_a[:, :, None] + (first_frame + H[:, :, 0])[None, :, :], axis=1)   # (k, rows)
-    e_beta = np.empty((n_ch, k))                # true log beta at each chunk's last sample
-    e_beta[last] = 0.0
+    at_first = _at(lat, off, bb, np.arange(len(bb.starts)))             # (k, rows): beta at each row's first sample
+    # one step back: beta at the sample before each chunk
+    pre = _logsumexp(log_a[:, :, None] + (rows[:, a[b_chunk]] + at_first)[None, :, :], axis=1)   # (k, rows)
+    # (2) the true backward vector at every chunk's last sample
+    e_beta = np.zeros((n_ch, k))
     for cc in range(int(nc.max()) - 2, -1, -1):
         chs = np.flatnonzero((c == cc) & ~last)
         nxt = chs + 1
         nl = last[nxt]
-        if nl.any():
-            e_beta[chs[nl]] = pre[:, b_single[nxt[nl]]].T
-        if (~nl).any():
-            m = nxt[~nl]
-            loc = pre[:, b_rows_other[m]]                                # (k, chunks, k end)
-            e_beta[chs[~nl]] = _logsumexp(loc + e_beta[m][None, :, :], axis=2).T
-    beta[:, t_idx[last][valid[last]]] = H[:, b_last][:, valid[last]]
-    oth = np.flatnonzero(~last)
-    if len(oth):
-        loc = H[:, b_rows_other[oth]]                                    # (k, chunks, k end, width)
-        full = _logsumexp(loc + e_beta[oth][None, :, :, None], axis=2)
-        beta[:, t_idx[oth][valid[oth]]] = full[:, valid[oth]]
+        e_beta[chs[nl]] = pre[:, b_single[nxt[nl]]].T
+        m = nxt[~nl]
+        if len(m):
+            e_beta[chs[~nl]] = _logsumexp(pre[:, b_rows[m]] + e_beta[m][None, :, :], axis=2).T
+    # (3) every chunk once more, to its true end
+    bb = _Batch(a, ln)
+    lat, off = _backward(transmat, rows[:, bb.perm], bb, log_end=e_beta[bb.order].T, return_offset=True)
+    beta = np.ascontiguousarray(bb.unpack(lat + off).T)
     return log_prob, alpha, beta
 
 
