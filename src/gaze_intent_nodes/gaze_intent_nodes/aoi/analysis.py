@@ -185,12 +185,17 @@ def _slab(rays, normals, offsets):
     rays (N,3) unit, from the eye (origin); normals (N,P,3) / offsets (N,P) per ray, or
     (P,3) / (P,) shared. Zero-padded planes (n = 0) never bind. inf where the ray misses.
     """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _slab_ne(rays, normals, offsets)
+
+
+def _slab_ne(rays, normals, offsets):
+    """_slab without its np.errstate (the caller holds one)."""
     if normals.ndim == 2:
         den = rays @ normals.T
     else:
         den = np.einsum("nk,npk->np", rays, normals)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = offsets / den
+    t = offsets / den
     enter = np.where(den < 0, t, -np.inf).max(1)
     leave = np.where(den > 0, t, np.inf).min(1)
     hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
@@ -199,14 +204,20 @@ def _slab(rays, normals, offsets):
 
 def _moeller_trumbore(rays, v0, v1, v2):
     """Nearest hit distance of rays (N,3) from the origin with triangles (T,3) each; inf: miss."""
-    e1, e2 = v1 - v0, v2 - v0
-    pv = _cross(rays[:, None, :], e2[None])                  # (N, T, 3)
     with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / np.einsum("ntk,tk->nt", pv, e1)
-        u = np.einsum("ntk,tk->nt", pv, -v0) * inv
-        q = _cross(-v0, e1)                                   # (T, 3), the same for every ray
-        w = (rays @ q.T) * inv
-        t = np.einsum("tk,tk->t", e2, q)[None] * inv
+        return _mt(rays, v0, v1, v2)
+
+
+def _mt(rays, v0, v1, v2):
+    """_moeller_trumbore without its np.errstate (the caller holds one)."""
+    e1, e2 = v1 - v0, v2 - v0
+    m0 = -v0
+    pv = _cross(rays[:, None, :], e2[None])                  # (N, T, 3)
+    inv = 1.0 / np.einsum("ntk,tk->nt", pv, e1)
+    u = np.einsum("ntk,tk->nt", pv, m0) * inv
+    q = _cross(m0, e1)                                        # (T, 3), the same for every ray
+    w = (rays @ q.T) * inv
+    t = np.einsum("tk,tk->t", e2, q)[None] * inv
     ok = (u >= 0) & (w >= 0) & (u + w <= 1) & (t > 0) & np.isfinite(t)
     return np.where(ok, t, np.inf).min(1) if t.shape[1] else np.full(len(rays), np.inf)
 
@@ -221,6 +232,12 @@ def _clipped(v, tris):
     return out
 
 
+def _clip01(x):
+    """np.clip(x, 0.0, 1.0): the ufunc np.clip calls, without its wrappers."""
+    return _uclip(x, 0.0, 1.0)
+
+
+_uclip = getattr(np, "_core", np.core).umath.clip if hasattr(getattr(np, "_core", np.core), "umath") else np.clip
 _GEOM_CACHE = 64                 # geometries kept per analyzer (a gripper mesh changes with its opening)
 _MESHES = {}                     # (shape, dimensions, sides) -> Mesh of the parametric shapes
 
@@ -257,31 +274,89 @@ class _Geom:
 
 
 class _State:
-    """One object at one viewer-frame pose (rot, trans): AoiAnalyzer._visible_pixels for it alone."""
-    __slots__ = ("serial", "g", "v", "facing", "nv", "off", "n", "rows", "cols", "flat", "rays", "depth", "hit",
-                 "in_view", "box", "static_key", "vis_static")
+    """One object at one viewer-frame pose (rot, trans): AoiAnalyzer._visible_pixels for it alone.
 
-    def __init__(self, serial, g, rot, trans, raster, dirs, row_sr, buf):
-        self.serial, self.g = serial, g
-        self.static_key, self.vis_static = None, None
+    `prev`: the same object's state at its previous pose (same _Geom). When the move
+    leaves the rasterisation's inputs unchanged (the same fixed-point vertex
+    projections, culling and near-plane flags; e.g. a cylinder resting on the
+    table that the physics nudges by 1e-9 m), its pixels, rays and pixel solid
+    angles are taken over and, for the same rotation, also the ray/plane
+    denominators; everything that depends on the exact pose (depths, hits,
+    occlusion, in-view fraction) is recomputed with the same arithmetic.
+    """
+    __slots__ = ("serial", "g", "rot", "v", "facing", "nv", "off", "n", "rows", "cols", "flat", "rays", "depth",
+                 "hit", "in_view", "box", "static_key", "vis_static", "pfix", "front", "simple", "all_in", "den",
+                 "neg", "pos", "sr", "zero", "own", "srv", "area", "outer")
+
+    def __init__(self, serial, g, rot, trans, raster, dirs, row_sr, buf, prev=None):
+        self.serial, self.g, self.rot = serial, g, rot
+        self.static_key = self.vis_static = self.srv = self.outer = None
         self.v = v = np.einsum("ij,nj->ni", rot, g.vloc) + trans
         eye_local = -np.einsum("ji,j->i", rot, trans)
-        self.facing = facing = g.tn @ eye_local > g.td
-        self.nv = nv = np.einsum("ij,pj->pi", rot, g.pn)
+        self.facing = g.tn @ eye_local > g.td
+        if prev is not None and (prev.g is not g or prev.rot.tobytes() != rot.tobytes()):
+            prev_rot = None
+        else:
+            prev_rot = prev
+        self.nv = nv = prev_rot.nv if prev_rot is not None else np.einsum("ij,pj->pi", rot, g.pn)
         self.off = g.po + np.einsum("pi,i->p", nv, trans)
         self.n, self.in_view = 0, 1.0
+        self.pfix = None
         if raster:
-            self._raster(dirs, row_sr, buf)
+            self._raster(dirs, row_sr, buf, prev if prev is not None and prev.g is g else None, prev_rot)
 
-    def _raster(self, dirs, row_sr, buf):
+    def _raster(self, dirs, row_sr, buf, prev, prev_rot):
         g, v, facing = self.g, self.v, self.facing
         tris = g.tris
-        front = v[:, 0] >= NEAR_M
-        pfix = _project_fixed(v)
+        self.front = front = v[:, 0] >= NEAR_M
+        self.pfix = pfix = _project_fixed(v)
         tri_front = front[tris[:, 0]] & front[tris[:, 1]] & front[tris[:, 2]]
+        strad = facing & ~tri_front
+        self.simple = simple = not strad.any()
+        if (simple and prev is not None and prev.pfix is not None and prev.simple
+                and np.array_equal(pfix, prev.pfix) and np.array_equal(facing, prev.facing)
+                and np.array_equal(front, prev.front)):
+            # the same pixels as before (the rasterisation is a function of these inputs)
+            for name in ("rows", "cols", "flat", "rays", "n", "box", "sr", "zero", "all_in"):
+                setattr(self, name, getattr(prev, name))
+        else:
+            prev_rot = None
+            self._fill(tris, facing, front, pfix, tri_front, strad, dirs, row_sr, buf)
+        rays, n = self.rays, self.n
+        if g.convex:
+            # per-ray planes as in _visible_pixels (the same arithmetic, bit for bit: _slab)
+            if prev_rot is not None:
+                den, neg, pos = prev_rot.den, prev_rot.neg, prev_rot.pos
+            else:
+                den = np.einsum("nk,npk->np", rays, np.broadcast_to(self.nv, (n, len(self.off), 3)))
+                neg, pos = den < 0, den > 0
+            self.den, self.neg, self.pos = den, neg, pos
+            t = self.off / den
+            enter = np.where(neg, t, -np.inf).max(1)
+            leave = np.where(pos, t, np.inf).min(1)
+            hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
+            self.depth = np.where(hit, np.maximum(enter, 0.0), np.inf)
+            self.hit = hit
+        else:
+            t = tris[facing]
+            self.depth = _mt(rays, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+            self.hit = np.isfinite(self.depth)
+        # sum over the object's pixels in pixel order, as np.bincount over all objects does per object
+        self.own = float(np.bincount(self.zero, self.sr * self.hit, 1)[0]) if n else 0.0
+        if not self.all_in:
+            t = tris[facing]
+            if len(t) == 0:
+                self.in_view = 0.0
+            else:
+                total = _solid_angle(v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]).sum()
+                own_sr = row_sr[self.rows] @ self.hit
+                self.in_view = min(1.0, own_sr / total) if total > 0 else 0.0
+
+    def _fill(self, tris, facing, front, pfix, tri_front, strad, dirs, row_sr, buf):
+        g, v = self.g, self.v
         draw = facing & tri_front
         in_grid = front & (pfix[:, 0] >= _LO) & (pfix[:, 0] <= _HI_X) & (pfix[:, 1] >= _LO) & (pfix[:, 1] <= _HI_Y)
-        all_in = bool(np.all(~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]])))
+        self.all_in = bool(np.all(~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]])))
         if g.convex:                           # silhouette = hull of the facing vertices
             vdraw = np.zeros(len(v), bool)
             vdraw[tris[draw].ravel()] = True
@@ -289,8 +364,7 @@ class _State:
         else:
             polys = pfix[tris[draw]]
             pts = polys.reshape(-1, 2)
-        strad = facing & ~tri_front
-        extra = _clipped(v, tris[strad]) if strad.any() else []
+        extra = _clipped(v, tris[strad]) if not self.simple else []
         if extra:
             pts = np.vstack([pts] + extra)
         rows = None
@@ -309,32 +383,22 @@ class _State:
                 buf[r0:r1, c0:c1] = 0
                 rows += r0
                 cols += c0
+                # a box around the pixels (the window filled): only used to skip the depth test
+                # among AoI objects whose pixels cannot overlap, so any superset will do
+                self.box = (r0, r1 - 1, c0, c1 - 1)
         if rows is None:
             rows = cols = np.zeros(0, np.intp)
+            self.box = None
         self.rows, self.cols = rows, cols
         self.n = len(rows)
+        if not self.n:
+            self.box = None
         self.flat = flat = rows * WIDTH + cols
-        self.rays = rays = dirs[flat]
-        if g.convex:
-            # per-ray planes as in _visible_pixels (the same arithmetic, bit for bit)
-            p = len(self.off)
-            self.depth = _slab(rays, np.broadcast_to(self.nv, (self.n, p, 3)), np.broadcast_to(self.off, (self.n, p)))
-        else:
-            t = tris[facing]
-            self.depth = _moeller_trumbore(rays, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
-        self.hit = np.isfinite(self.depth)
-        if self.n:
-            self.box = (int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
-        if not all_in:
-            t = tris[facing]
-            if len(t) == 0:
-                self.in_view = 0.0
-            else:
-                total = _solid_angle(v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]).sum()
-                own_sr = row_sr[rows] @ self.hit
-                self.in_view = min(1.0, own_sr / total) if total > 0 else 0.0
+        self.rays = dirs[flat]
+        self.sr = row_sr[rows]
+        self.zero = np.zeros(self.n, np.intp)
 
-    def occlude_static(self, statics, static_key):
+    def occlude_static(self, statics, static_key, prev=None):
         """vis_static: the pixels whose ray hits this object before any static body (the table)."""
         vis = self.hit.copy()
         if statics:
@@ -342,8 +406,8 @@ class _State:
             for st in statics:
                 if not cleared:
                     break
-                outer = st.off < 0             # planes with the eye on their outer side
-                side = self.v @ st.nv[outer].T >= st.off[outer] - 1e-9
+                nvo, offo = st.outer_planes()  # planes with the eye on their outer side
+                side = self.v @ nvo >= offo
                 cleared = bool(side.all(0).any())
             if not cleared:
                 idx = np.flatnonzero(self.hit)
@@ -351,35 +415,59 @@ class _State:
                     rays, depth = self.rays[idx], self.depth[idx]
                     for st in statics:
                         if st.g.convex:
-                            vis[idx] &= depth < _slab(rays, st.nv, st.off)
+                            vis[idx] &= depth < _slab_ne(rays, st.nv, st.off)
                     for st in statics:
                         if not st.g.convex:
                             t = st.g.tris[st.facing]
-                            vis[idx] &= depth < _moeller_trumbore(rays, st.v[t[:, 0]], st.v[t[:, 1]], st.v[t[:, 2]])
+                            vis[idx] &= depth < _mt(rays, st.v[t[:, 0]], st.v[t[:, 1]], st.v[t[:, 2]])
+        if prev is not None and prev.srv is not None and prev.sr is self.sr and np.array_equal(prev.vis_static, vis):
+            self.static_key, self.vis_static, self.srv, self.area = static_key, prev.vis_static, prev.srv, prev.area
+            return
         self.static_key, self.vis_static = static_key, vis
+        self.srv = srv = self.sr * vis
+        self.area = float(np.bincount(self.zero, srv, 1)[0]) if self.n else 0.0
+
+    def outer_planes(self):
+        """(normals.T, offsets - 1e-9) of the face planes with the eye on their outer side (per pose)."""
+        if self.outer is None:
+            outer = self.off < 0
+            self.outer = (self.nv[outer].T, self.off[outer] - 1e-9)
+        return self.outer
 
 
 _SERIAL = itertools.count()
 
 
-def _concat(parts):
-    """Pixels of [(object, _State)]: rows, cols, oid, hit, vis_static, flat, depth, boxes, any boxes overlap."""
-    if not parts:
-        e = np.zeros(0, np.intp)
-        return e, e, e, np.zeros(0, bool), np.zeros(0, bool), e, np.zeros(0), np.zeros((0, 4), int), False
-    boxes = np.array([st.box for _, st in parts]).reshape(-1, 4)
-    if len(parts) == 1:
-        k, st = parts[0]
-        return (st.rows, st.cols, np.full(st.n, k), st.hit, st.vis_static, st.flat, st.depth, boxes, False)
-    b = boxes
-    over = ((b[:, None, 0] <= b[None, :, 1]) & (b[None, :, 0] <= b[:, None, 1])
-            & (b[:, None, 2] <= b[None, :, 3]) & (b[None, :, 2] <= b[:, None, 3]))
-    sts = [st for _, st in parts]
-    return (np.concatenate([st.rows for st in sts]), np.concatenate([st.cols for st in sts]),
-            np.repeat([k for k, _ in parts], [st.n for st in sts]),
-            np.concatenate([st.hit for st in sts]), np.concatenate([st.vis_static for st in sts]),
-            np.concatenate([st.flat for st in sts]), np.concatenate([st.depth for st in sts]),
-            boxes, bool(over.sum() > len(parts)))
+def _depth_test(ps, writes, boxes):
+    """AoI objects among themselves where their pixels coincide: a depth buffer written
+    by the visible ones (an invisible place target is tested but hides nothing), on
+    the window of the boxes. [(srv, area) or (None, None) where nothing was hidden]."""
+    out = [(None, None)] * len(ps)
+    hit = np.concatenate([st.hit for st in ps])
+    r0 = min(b[0] for b in boxes)
+    c0 = min(b[2] for b in boxes)
+    wb = max(b[3] for b in boxes) - c0 + 1
+    lf = (np.concatenate([st.rows for st in ps]) - r0) * wb + (np.concatenate([st.cols for st in ps]) - c0)
+    cnt = np.bincount(lf[hit], minlength=(max(b[1] for b in boxes) - r0 + 1) * wb)
+    idx = np.flatnonzero(hit & (cnt[lf] >= 2))
+    if not len(idx):
+        return out
+    depth = np.concatenate([st.depth for st in ps])
+    vis = np.concatenate([st.vis_static for st in ps])
+    ns = [st.n for st in ps]
+    wr = np.repeat(writes, ns)
+    zbuf = np.full(len(cnt), np.inf)
+    w = idx[vis[idx] & wr[idx]]
+    np.minimum.at(zbuf, lf[w], depth[w])
+    vis[idx] &= depth[idx] <= zbuf[lf[idx]]
+    start = 0
+    for i, st in enumerate(ps):
+        v = vis[start:start + st.n]
+        start += st.n
+        if not np.array_equal(v, st.vis_static):
+            s = st.sr * v
+            out[i] = (s, float(np.bincount(st.zero, s, 1)[0]))
+    return out
 
 
 class _Layout:
@@ -392,15 +480,15 @@ class _Layout:
         n = len(objs)
         self.gkeys = scene.geometry_key
         # role: 1 rasterised (AoI objects, and place targets even when not drawn), 2 static scenery, 0 neither
-        self.role = [1 if o.kind in AOI_KINDS and (o.visible or o.kind == KIND_PLACE_TARGET)
-                     else 2 if o.kind == KIND_STATIC and o.visible else 0 for o in objs]
+        self.role = _roles(objs)
         self.raster = [k for k in range(n) if self.role[k] == 1]
         self.static = [k for k in range(n) if self.role[k] == 2]
         self.writes = np.array([o.visible for o in objs], bool)
         self.states = [None] * n
         self.rot = np.full((n, 3, 3), np.nan)  # NaN: no state yet, rebuilt on the first sample
         self.trans = np.full((n, 3), np.nan)
-        self.base, self.base_key = None, None
+        self.cat = None
+        self.ztest = {}                        # depth test among AoI objects, per group of states
         if old is not None:
             prev = {o.name: i for i, o in enumerate(old.objects)}
             for k, o in enumerate(objs):
@@ -410,6 +498,31 @@ class _Layout:
                     self.states[k] = old.states[i]
                     self.rot[k], self.trans[k] = old.rot[i], old.trans[i]
         self.objects = objs
+
+    def retarget(self, scene):
+        """Take a new geometry of the same objects in place (same names, order and roles):
+        only the objects whose geometry changed lose their state. False if not possible."""
+        objs, old = scene.objects, self.objects
+        new, keys = scene.geometry_key, self.gkeys
+        if len(objs) != len(old):
+            return False
+        changed = [k for k, (a, b) in enumerate(zip(new, keys)) if a is not b and a != b]
+        for k in changed:                      # the others kept name, kind and visibility (in the key)
+            if objs[k].name != old[k].name or _roles((objs[k],)) != [self.role[k]]:
+                return False
+        for k in changed:
+            self.states[k] = None
+            self.rot[k] = np.nan               # rows of the last sample's arrays: no state views them now
+            self.trans[k] = np.nan
+            self.writes[k] = objs[k].visible
+        self.gkeys, self.objects = new, objs
+        self.ztest = {}
+        return True
+
+
+def _roles(objs):
+    return [1 if o.kind in AOI_KINDS and (o.visible or o.kind == KIND_PLACE_TARGET)
+            else 2 if o.kind == KIND_STATIC and o.visible else 0 for o in objs]
 
 
 class AoiAnalyzer:
@@ -487,22 +600,26 @@ class AoiAnalyzer:
     # ---- per sample ------------------------------------------------------------
     def analyze(self, gaze_dir, scene: SceneDesc) -> AoiResult:
         """AoI likelihoods of one gaze direction (viewer frame, any length > 0)."""
-        x, y, z = (float(c) for c in np.asarray(gaze_dir, float).reshape(3))
+        if type(gaze_dir) is tuple and len(gaze_dir) == 3 and all(type(c) is float for c in gaze_dir):
+            x, y, z = gaze_dir
+        else:
+            x, y, z = (float(c) for c in np.asarray(gaze_dir, float).reshape(3))
         n = math.sqrt(x * x + y * y + z * z)
         if not math.isfinite(n) or n < 1e-9:
             raise AoiInputError("gaze direction %s is not a finite non-zero vector" % [x, y, z])
         az, el = math.atan2(y, x), math.atan2(z, math.hypot(x, y))
         n_obj = len(scene.objects)
         if self.cache:
-            px = self._visible_pixels_cached(scene)
-            names = (scene.aoi_names, scene.aoi_object_names, scene.aoi_kinds, scene.aoi_indices)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lik_o, frac_o = self._likelihoods_cached(scene, az, el)
             k = scene.aoi_order
-        else:
-            if scene.geometry_key != self._key:
-                self._prepare(scene)
-            px = self._visible_pixels(scene) if self._raster else None
-            names = (self.names, self.object_names, self.kinds, self.indices)
-            k = self.aoi_objects
+            return AoiResult(scene.aoi_names, scene.aoi_object_names, scene.aoi_kinds, scene.aoi_indices,
+                             _clip01(lik_o[k]), _clip01(frac_o[k]), az, el)
+        if scene.geometry_key != self._key:
+            self._prepare(scene)
+        px = self._visible_pixels(scene) if self._raster else None
+        names = (self.names, self.object_names, self.kinds, self.indices)
+        k = self.aoi_objects
         lik_o = np.zeros(n_obj)
         frac_o = np.zeros(n_obj)
         if px is not None:
@@ -518,12 +635,15 @@ class AoiAnalyzer:
         return AoiResult(*names, np.clip(lik_o[k], 0.0, 1.0), np.clip(frac_o[k], 0.0, 1.0), az, el)
 
     # ---- per sample, cached per object ---------------------------------------------
-    # The same computation as _prepare + _visible_pixels, split by object: what depends
-    # only on one object's geometry (_Geom) and on its pose relative to the viewer
-    # (_State: vertices, culling, raster, ray depths, in-view fraction, occlusion by the
-    # static scenery) is kept until that object's geometry or pose changes. A sample
-    # then redoes only the objects that moved (the gripper, a held cylinder), the depth
-    # test among overlapping AoI objects and the integration of the new gaze.
+    # The same computation as _prepare + _visible_pixels + the integration in analyze,
+    # split by object: what depends only on one object's geometry (_Geom) and on its
+    # pose relative to the viewer (_State: vertices, culling, raster, ray depths,
+    # in-view fraction, occlusion by the static scenery, its sums over its own pixels)
+    # is kept until that object's geometry or pose changes. A sample then redoes only
+    # the objects that moved (the gripper, a held cylinder), the depth test among AoI
+    # objects whose pixels may overlap and the integration of the new gaze. Sums are
+    # taken per object in pixel order, as np.bincount does per bin, so the results are
+    # the uncached path's bit for bit (tests/test_aoi_cache.py).
     def _geom(self, key, obj):
         g = self._geoms.get(key)
         if g is None:
@@ -533,69 +653,99 @@ class AoiAnalyzer:
             self._geoms[key] = g
         return g
 
-    def _visible_pixels_cached(self, scene):
+    def _likelihoods_cached(self, scene, az, el):
+        """(likelihood, visible fraction) per scene object (not yet in AoI order)."""
         objs = scene.objects
+        n_obj = len(objs)
+        lik_o, frac_o = np.zeros(n_obj), np.zeros(n_obj)
         if not objs:
-            return None
+            return lik_o, frac_o
         lay = self._layout
         if lay is None or (lay.gkeys is not scene.geometry_key and lay.gkeys != scene.geometry_key):
-            lay = self._layout = _Layout(scene, lay)
+            if lay is None or not lay.retarget(scene):
+                lay = self._layout = _Layout(scene, lay)
         # the viewer-frame pose of every object, computed exactly as in _visible_pixels
         rv = scene.viewer_rotation
         rot = rv.T @ scene.rotations
         trans = (scene.positions - scene.viewer_position) @ rv
-        moved = np.flatnonzero((rot != lay.rot).any((1, 2)) | (trans != lay.trans).any(1))
+        moved = np.flatnonzero((rot != lay.rot).reshape(n_obj, 9).any(1) | (trans != lay.trans).any(1))
+        prevs = {}
         if len(moved):
             try:
-                for k in moved:
+                for k in moved.tolist():
                     if lay.role[k]:
+                        prevs[k] = prev = lay.states[k]
                         lay.states[k] = _State(next(_SERIAL), self._geom(lay.gkeys[k], objs[k]), rot[k], trans[k],
-                                               lay.role[k] == 1, self._dirs, self._grid.row_sr, self._mask)
+                                               lay.role[k] == 1, self._dirs, self._grid.row_sr, self._mask, prev)
             except Exception:
                 self._layout = None            # states and poses would disagree
                 raise
             lay.rot, lay.trans = rot, trans
         statics = [lay.states[k] for k in lay.static]
         static_key = tuple(st.serial for st in statics)
-        in_view = np.ones(len(objs))
-        base, fresh = [], []
-        moved = set(moved.tolist())
+        parts = []
         for k in lay.raster:
             st = lay.states[k]
-            in_view[k] = st.in_view
             if st.n:
                 if st.static_key != static_key:
-                    st.occlude_static(statics, static_key)
-                (fresh if k in moved else base).append((k, st))
-        if not base and not fresh:
-            return None
-        # the unmoved objects' pixels are concatenated once (bincount and np.minimum.at do
-        # not depend on the order of the objects, so the result is the same bit for bit)
-        bkey = (tuple(st.serial for _, st in base), static_key)
-        if lay.base_key != bkey:
-            lay.base = _concat(base)
-            lay.base_key = bkey
-        parts = [lay.base] + [_concat([p]) for p in fresh] if fresh else [lay.base]
-        if len(parts) == 1:
-            rows, cols, oid, hit, vis, flat, depth, box, overlap = parts[0]
-            vis = vis.copy()
-        else:
-            rows, cols, oid, hit, vis, flat, depth = (np.concatenate([p[i] for p in parts]) for i in range(7))
-            boxes = np.vstack([p[7] for p in parts])
-            nf = len(fresh)
-            b, f = boxes, boxes[-nf:]
-            over = ((f[:, None, 0] <= b[None, :, 1]) & (b[None, :, 0] <= f[:, None, 1])
-                    & (f[:, None, 2] <= b[None, :, 3]) & (b[None, :, 2] <= f[:, None, 3]))
-            overlap = parts[0][8] or over.sum() > nf
-        if overlap:                            # AoI objects among themselves, where they overlap
-            idx = np.flatnonzero(hit & (np.bincount(flat[hit], minlength=HEIGHT * WIDTH)[flat] >= 2))
-            if len(idx):
-                zbuf = self._zbuf
-                zbuf.fill(np.inf)
-                w = idx[vis[idx] & lay.writes[oid[idx]]]
-                np.minimum.at(zbuf, flat[w], depth[w])
-                vis[idx] &= depth[idx] <= zbuf[flat[idx]]
-        return rows, cols, oid, vis, hit, in_view
+                    st.occlude_static(statics, static_key, prevs.get(k))
+                parts.append((k, st))
+        if not parts:
+            return lik_o, frac_o
+        srv = [st.srv for _, st in parts]
+        area = [st.area for _, st in parts]
+        if len(parts) > 1:
+            self._depth_tests(lay, parts, srv, area)
+        # integration of the gaze density over each object's visible pixels
+        gaz, gel = gaussian_profiles(np.degrees(az), np.degrees(el), self.sigma_deg)
+        cat = lay.cat
+        if (cat is None or len(cat[0]) != len(parts)
+                or not all(a is st.rows and b is s for (a, b), (_, st), s in zip(cat[0], parts, srv))):
+            cat = lay.cat = ([(st.rows, s) for (_, st), s in zip(parts, srv)],
+                             np.concatenate([st.rows for _, st in parts]), np.concatenate([st.cols for _, st in parts]),
+                             np.concatenate(srv), np.repeat([k for k, _ in parts], [st.n for _, st in parts]))
+        _, rows, cols, srv_all, oid = cat
+        num = np.bincount(oid, srv_all * gel[rows] * gaz[cols], n_obj)
+        for (k, st), a in zip(parts, area):
+            if a > 0:
+                lik_o[k] = num[k] / a
+                frac_o[k] = a / st.own * st.in_view
+        return lik_o, frac_o
+
+    @staticmethod
+    def _depth_tests(lay, parts, srv, area):
+        """The depth test among AoI objects, group by group of objects whose pixel boxes
+        overlap (pixels of different groups cannot coincide); a group whose states are
+        unchanged keeps its result. Updates srv / area of the objects that lose pixels."""
+        boxes = [st.box for _, st in parts]
+        n = len(parts)
+        group = list(range(n))
+        for i in range(n):
+            bi = boxes[i]
+            for j in range(i + 1, n):
+                bj = boxes[j]
+                if bi[0] <= bj[1] and bj[0] <= bi[1] and bi[2] <= bj[3] and bj[2] <= bi[3]:
+                    gi, gj = group[i], group[j]
+                    if gi != gj:
+                        group = [gi if g == gj else g for g in group]
+        members = {}
+        for i, g in enumerate(group):
+            members.setdefault(g, []).append(i)
+        old, new = lay.ztest, {}
+        for sel in members.values():
+            if len(sel) < 2:
+                continue
+            key = tuple(parts[i][1] for i in sel)
+            res = old.get(key)
+            if res is None:
+                res = _depth_test([parts[i][1] for i in sel], [bool(lay.writes[parts[i][0]]) for i in sel],
+                                  [boxes[i] for i in sel])
+            new[key] = res
+            for i, (s, a) in zip(sel, res):
+                if s is not None:
+                    srv[i], area[i] = s, a
+        lay.ztest = new
+
 
     def _visible_pixels(self, scene):
         """Heatmap pixels of the AoI objects: (rows, cols, object, visible, hit, in_view) or None."""

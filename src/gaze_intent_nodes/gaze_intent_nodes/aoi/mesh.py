@@ -71,6 +71,18 @@ def prism_mesh(rx, ry, height, sides=DEFAULT_SIDES):
     return Mesh(v, tris, normals, offsets)
 
 
+def _cross(a, b):
+    """np.cross of (K, 3) arrays: the same arithmetic without its axis handling."""
+    out = np.empty(a.shape)
+    np.multiply(a[:, 1], b[:, 2], out=out[:, 0])
+    out[:, 0] -= a[:, 2] * b[:, 1]
+    np.multiply(a[:, 2], b[:, 0], out=out[:, 1])
+    out[:, 1] -= a[:, 0] * b[:, 2]
+    np.multiply(a[:, 0], b[:, 1], out=out[:, 2])
+    out[:, 2] -= a[:, 1] * b[:, 0]
+    return out
+
+
 def given_mesh(vertices, triangles, where="mesh"):
     """Validate a SHAPE_MESH: finite (N,3) vertices, (K,3) indices in range, no zero-area triangle."""
     v = np.asarray(vertices, float)
@@ -89,7 +101,7 @@ def given_mesh(vertices, triangles, where="mesh"):
         raise AoiInputError("%s: mesh_triangles index %d outside the %d vertices"
                             % (where, int(t.max() if t.max() >= len(v) else t.min()), len(v)))
     t = t.astype(np.int64)
-    area = 0.5 * np.linalg.norm(np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
+    area = 0.5 * np.linalg.norm(_cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
     bad = np.flatnonzero(area < MIN_TRIANGLE_AREA_M2)
     if len(bad):
         raise AoiInputError("%s: %d degenerate (zero-area) triangles, first is #%d %s"

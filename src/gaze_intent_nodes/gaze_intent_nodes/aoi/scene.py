@@ -109,8 +109,11 @@ class SceneDesc:
         visibility and mesh arrays), reuse its checks and geometry key."""
         self.viewer_position = np.asarray(viewer_position, float).reshape(3)
         self.viewer_quat = np.asarray(viewer_quat, float).reshape(4)
-        if not (np.all(np.isfinite(self.viewer_position)) and np.all(np.isfinite(self.viewer_quat))
-                and np.linalg.norm(self.viewer_quat) > 1e-9):
+        if (previous is not None and self.viewer_position.tobytes() == previous.viewer_position.tobytes()
+                and self.viewer_quat.tobytes() == previous.viewer_quat.tobytes()):
+            self.viewer_position, self.viewer_quat = previous.viewer_position, previous.viewer_quat  # checked
+        elif not (np.all(np.isfinite(self.viewer_position)) and np.all(np.isfinite(self.viewer_quat))
+                  and np.linalg.norm(self.viewer_quat) > 1e-9):
             raise AoiInputError("viewer pose %s %s is not finite" % (self.viewer_position.tolist(),
                                                                    self.viewer_quat.tolist()))
         self.objects = tuple(objects)
@@ -120,9 +123,13 @@ class SceneDesc:
             p = prev.get(o.name)
             if p is not None and p[0] is o:
                 gkey = p[1]
+            elif p is not None and _same_geometry(o, p[0]):
+                if not _pose_surely_valid(o):  # else _check_object would pass: only the pose is new
+                    _check_object(o)
+                gkey = p[1]
             else:
                 _check_object(o)
-                gkey = p[1] if p is not None and _same_geometry(o, p[0]) else o.geometry_key()
+                gkey = o.geometry_key()
             gkeys.append(gkey)
             if o.name in names:
                 raise AoiInputError("scene object name '%s' is used twice" % o.name)
@@ -139,9 +146,17 @@ class SceneDesc:
         # the same tuple object when nothing but poses changed (a cheap test for the analysis)
         self.geometry_key = previous.geometry_key if previous is not None and gkeys == previous.geometry_key else gkeys
         self._by_name = {o.name: (o, g) for o, g in zip(self.objects, gkeys)}
-        self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds, self.aoi_indices = \
-            aoi_layout(self.objects)
-        self._effectors = [i for i, o in enumerate(self.objects) if o.kind == KIND_EFFECTOR]
+        # the AoI layout depends only on the objects' names, kinds and indices (in the keys)
+        self._sig = tuple(g[:3] for g in gkeys)
+        if previous is not None and (self.geometry_key is previous.geometry_key or self._sig == previous._sig):
+            self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds, self.aoi_indices = (
+                previous.aoi_order, previous.aoi_names, previous.aoi_object_names, previous.aoi_kinds,
+                previous.aoi_indices)
+            self._effectors = previous._effectors
+        else:
+            self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds, self.aoi_indices = \
+                aoi_layout(self.objects)
+            self._effectors = [i for i, o in enumerate(self.objects) if o.kind == KIND_EFFECTOR]
         # rotations once per scene: the per-sample path only composes them with the viewer's
         if previous is not None and np.array_equal(self.viewer_quat, previous.viewer_quat):
             self.viewer_rotation = previous.viewer_rotation
@@ -194,6 +209,20 @@ def _quat_to_matrix(x, y, z, w):
     return ((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
             (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
             (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+
+
+def _pose_surely_valid(o):
+    """True if _check_object surely accepts o's pose (finite, quaternion norm well above 1e-9);
+    False means: let _check_object decide (and name the problem)."""
+    pos, q = o.position, o.quat
+    if type(pos) is not tuple or type(q) is not tuple or len(pos) != 3 or len(q) != 4:
+        return False
+    try:
+        x, y, z = (float(c) for c in pos)
+        qx, qy, qz, qw = (float(c) for c in q)
+    except (TypeError, ValueError):
+        return False
+    return math.isfinite(x + y + z) and math.isfinite(qx + qy + qz + qw) and qx * qx + qy * qy + qz * qz + qw * qw > 1e-16
 
 
 def _same_geometry(o, p):

@@ -13,12 +13,33 @@ rest readable again.
 """
 import datetime
 import os
+import struct
 
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from .schema import TOPIC_BY_NAME, rosbags_qos, typestore
 
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+
+
+_MSG_RECORD = struct.Struct("<BQHIQQ")     # MCAP Message record: opcode, length, channel, sequence, times
+
+
+def _can_inline(writer):
+    """Whether BagWriter._write_mcap may stand in for writer.write (rosbags' uncompressed MCAP
+    writer with the attributes it uses); otherwise rosbags writes every message itself."""
+    try:
+        from rosbags.rosbag2.storage_mcap import McapWriter, PendingChunk
+        from rosbags.rosbag2.writer import CompressionMode
+    except ImportError:
+        return False
+    st = writer.storage
+    return (type(st) is McapWriter and writer.compression_mode == CompressionMode.NONE
+            and isinstance(getattr(st, "chunk", None), PendingChunk)
+            and all(hasattr(st, a) for a in ("message_start_time", "message_end_time", "channel_stats",
+                                             "close_chunk"))
+            and isinstance(getattr(writer, "counts", None), dict)
+            and all(isinstance(getattr(writer, a, None), int) for a in ("min_timestamp", "max_timestamp")))
 
 
 class BagExistsError(FileExistsError):
@@ -37,7 +58,8 @@ def timestamped_path(directory, prefix="session"):
 
 
 class BagWriter:
-    def __init__(self, path, storage="mcap"):
+    def __init__(self, path, storage="mcap", inline=True):
+        """`inline=False`: every message through rosbags' Writer.write (see _write_mcap)."""
         if storage not in STORAGES:
             raise ValueError("bag storage %r unknown (mcap or sqlite3)" % storage)
         if os.path.exists(path):
@@ -51,6 +73,7 @@ class BagWriter:
         self._conns = {}
         self.counts = {}
         self._store = typestore()
+        self._inline = bool(inline) and _can_inline(self._writer)
 
     def add_topic(self, topic, msgtype=None, qos=None):
         """Register a topic (type and QoS default to the bag schema's)."""
@@ -74,8 +97,40 @@ class BagWriter:
 
     def write(self, topic, t_ns, raw):
         conn = self._conns.get(topic) or self.add_topic(topic)
-        self._writer.write(conn, int(t_ns), raw)
+        if self._inline:
+            self._write_mcap(conn, int(t_ns), raw)
+        else:
+            self._writer.write(conn, int(t_ns), raw)
         self.counts[topic] += 1
+
+    def _write_mcap(self, conn, ts, data):
+        """rosbags' Writer.write + McapWriter.write for an uncompressed MCAP bag, inlined: the
+        same records and bookkeeping (tests/test_datagen_fast.py compares the files), without
+        Writer.write's search of its connection list and the per-field BytesIO writes."""
+        w = self._writer
+        st = w.storage
+        cid = conn.id
+        if ts < st.message_start_time:
+            st.message_start_time = ts
+        if ts > st.message_end_time:
+            st.message_end_time = ts
+        st.channel_stats[cid] += 1
+        chunk = st.chunk
+        if ts < chunk.message_start_time:
+            chunk.message_start_time = ts
+        if ts > chunk.message_end_time:
+            chunk.message_end_time = ts
+        bio = chunk.bio
+        chunk.msgs[cid].append((ts, bio.tell()))
+        bio.write(_MSG_RECORD.pack(0x05, 22 + len(data), cid, 0, ts, ts))
+        bio.write(data)
+        if bio.tell() > 2**20:
+            st.close_chunk()
+        w.counts[cid] += 1
+        if ts < w.min_timestamp:
+            w.min_timestamp = ts
+        if ts > w.max_timestamp:
+            w.max_timestamp = ts
 
     def flush(self):
         """Put everything received so far on disk (see module docstring)."""

@@ -5,7 +5,7 @@
 A and B are bag directories (`<dir>/metadata.yaml`) or dataset directories
 holding bags (`<dir>/<bag>/metadata.yaml`, as `make dataset` writes them). For
 each pair of bags it checks that the topics, their types and offered QoS, the
-message counts and the custom metadata agree, then walks both bags in log-time
+message counts and metadata.yaml (but for file names) agree, then walks both bags in log-time
 order and requires the same topic and timestamp for every message and the same
 content: byte-identical CDR passes at once, otherwise both are deserialised with
 the project's typestore (bag.schema) and compared field by field, floats within
@@ -45,11 +45,15 @@ def _qos_tuple(q):
             q.liveliness_lease_duration, q.avoid_ros_namespace_conventions)
 
 
-def _custom_data(bag):
+def _metadata(bag):
+    """metadata.yaml without the file names (a bag may be renamed)."""
     import yaml
 
     with open(os.path.join(bag, "metadata.yaml"), encoding="utf-8") as f:
-        return (yaml.safe_load(f).get("rosbag2_bagfile_information") or {}).get("custom_data")
+        info = dict(yaml.safe_load(f).get("rosbag2_bagfile_information") or {})
+    info.pop("relative_file_paths", None)
+    info["files"] = [{k: v for k, v in x.items() if k != "path"} for x in info.get("files") or []]
+    return info
 
 
 def compare_values(a, b, tol, path="msg"):
@@ -125,9 +129,10 @@ def compare_bags(a_dir, b_dir, tol=1e-9, max_report=20, out=print):
                                                            y.ext.serialization_format))
             if x.msgdef != y.msgdef or x.digest != y.digest:
                 diffs.append("%s: message definition differs" % t)
-        cda, cdb = _custom_data(a_dir), _custom_data(b_dir)
-        if cda != cdb:
-            diffs.append("custom_data %s vs %s" % (cda, cdb))
+        ma, mb = _metadata(a_dir), _metadata(b_dir)
+        for key in sorted(set(ma) | set(mb)):
+            if ma.get(key) != mb.get(key):
+                diffs.append("metadata.yaml %s: %s vs %s" % (key, ma.get(key), mb.get(key)))
         if diffs:
             return diffs, stats
         ia, ib = ra.messages(), rb.messages()

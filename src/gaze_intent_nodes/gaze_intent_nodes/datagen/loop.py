@@ -23,6 +23,8 @@ from rclpy.serialization import serialize_message
 
 from gaze_intent_nodes.timing import Periodic
 
+from .cdr import Serializer
+
 # realpath: under colcon --symlink-install the module is reached through ros2_ws/build
 REPO = os.environ.get("GAZE_INTENT_ROOT") or os.path.normpath(
     os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "..", ".."))
@@ -43,7 +45,11 @@ class SessionLoop:
     """One operator in one scene for a schedule of trials, written to one bag."""
 
     def __init__(self, scene, profile_path, trials, seed, rest_s, writer=None, estimator=None,
-                 arbitration_mode="off", config_dir=None, participant=""):
+                 arbitration_mode="off", config_dir=None, participant="", reference=False):
+        """`reference`: the straightforward paths instead of the fast ones (scene_to_msg instead
+        of SceneMsgBuilder, rclpy's serialize_message instead of datagen.cdr, the uncached AoI
+        analysis, field comparison of every scene object): the same messages, slower; for
+        tests of the fast paths (tests/test_datagen_fast.py)."""
         from teleop_sim_node.world.protocol import ProtocolConfig, Schedule, TrialProtocol
         from teleop_sim_node.world.scene import load_scene
         from teleop_sim_node.world.sim import GripperWorld
@@ -63,7 +69,13 @@ class SessionLoop:
         self.vr = SimControllerSource(latency_s=float(vp["latency_s"]))
         self.vr_noise = TrackingNoise(np.random.default_rng(seed + 2), float(vp["position_noise_m"]),
                                       float(vp["orientation_noise_rad"]))
-        self.eye = eyenode.EyeTrackerCore.from_params(node_params("eye_tracker", config_dir), seed=seed + 3)
+        # the loop never modifies a message it hands over: unchanged scene objects need no comparison
+        self.eye = eyenode.EyeTrackerCore.from_params(node_params("eye_tracker", config_dir), seed=seed + 3,
+                                                      reuse_unchanged=not reference)
+        if reference:
+            from gaze_intent_nodes.aoi.analysis import AoiAnalyzer
+            self.eye.analyzer = AoiAnalyzer(self.eye.analyzer.sigma_deg, self.eye.analyzer.sides, cache=False)
+        self.reference = bool(reference)
         ap = {k: v for k, v in node_params("arbitration", config_dir).items() if k not in ("mode", "use_sim_time")}
         self.arbitrator = Arbitrator(arbitration_mode, ArbitrationParams.from_dict(ap))
         self.estimator = estimator    # nodes.intent_estimator.EstimatorCore (messages in, IntentEstimate out)
@@ -73,6 +85,8 @@ class SessionLoop:
         self.clocks = {"world": Periodic(float(wp["publish_rate"]), 0.0), "operator": Periodic(float(op["rate_hz"]), 0.0),
                        "vr": Periodic(float(vp["rate_hz"]), 0.0), "eye": Periodic(self.eye.rate_hz, 0.0)}
         self.events = []
+        # CDR in Python (datagen.cdr): the same messages as rclpy's serialize_message, faster
+        self._serialize = serialize_message if reference else Serializer().serialize
         self._scene_msg = None
         self._gripper_msg = None
         self._objects = None
@@ -80,7 +94,7 @@ class SessionLoop:
 
     def _out(self, topic, t, msg):
         if self.writer is not None:
-            self.writer.write(topic, int(round(t * 1e9)), serialize_message(msg))
+            self.writer.write(topic, int(round(t * 1e9)), self._serialize(msg))
 
     def run(self, max_sim_s=1e6):
         from teleop_sim_node.world import messages as wm
@@ -91,6 +105,7 @@ class SessionLoop:
             pose_arrays, scene_from_msg, stamp_s, state_to_msg
 
         world, protocol = self.world, self.protocol
+        scene_msg = wm.scene_to_msg if self.reference else wm.SceneMsgBuilder()  # reuses unchanged parts
         t = 0.0
         while not protocol.finished and t < max_sim_s:
             # world node: step, protocol, publish (every time step at the publish rate)
@@ -101,7 +116,7 @@ class SessionLoop:
             if events:
                 st = world.state()
             for _ in self.clocks["world"].due(t):
-                self._scene_msg = wm.scene_to_msg(st, protocol.display, protocol.trial_id, t)
+                self._scene_msg = scene_msg(st, protocol.display, protocol.trial_id, t)
                 self._objects = objects_from_scene(self._scene_msg)
                 self._gripper_msg = wm.gripper_pose_to_msg(st)
                 self._out("/clock", t, wm.clock_to_msg(t))

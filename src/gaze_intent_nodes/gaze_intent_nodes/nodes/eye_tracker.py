@@ -42,18 +42,29 @@ def _pose(p):
     return (p.position.x, p.position.y, p.position.z), (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
 
 
-def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None) -> SceneDesc:
+def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_unchanged=False) -> SceneDesc:
     """SceneState -> SceneDesc (raises AoiInputError naming the bad object).
 
     `previous`: the SceneDesc of the last message. An object whose fields are all
     unchanged is that message's ObjectDesc again; one that only moved keeps its mesh
     arrays; SceneDesc then skips their checks and geometry keys (at 100 Hz usually
-    only the gripper and a held cylinder change)."""
+    only the gripper and a held cylinder change). A mesh whose triangles did not
+    change keeps its triangle array.
+
+    `reuse_unchanged`: the caller promises that the SceneObjects of the previous
+    message were not modified since; one that is the very same object as in that
+    message then gives its ObjectDesc again without comparing fields (the fast
+    generator's messages share their unchanged sub-messages, world.messages.
+    SceneMsgBuilder). Off for received messages."""
     prev = {o.name: o for o in previous.objects} if previous is not None else {}
+    src = getattr(previous, "source_objects", None) if reuse_unchanged and previous is not None else None
     objs = []
     for o in msg.objects:
-        pos, quat = _pose(o.pose)
         p = prev.get(o.name)
+        if src is not None and p is not None and src.get(o.name) is o:
+            objs.append(p)
+            continue
+        pos, quat = _pose(o.pose)
         if p is not None and _same_fields(o, p):
             if pos == p.position and quat == p.quat:
                 objs.append(p)
@@ -62,10 +73,17 @@ def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None) -> Scene
                 objs.append(ObjectDesc(p.name, p.kind, p.index, p.shape, p.dimensions, pos, quat, p.visible,
                                        p.mesh_vertices, p.mesh_triangles))
                 continue
+        tris = np.asarray(o.mesh_triangles)
+        if (p is not None and p.mesh_triangles is not None and p.mesh_triangles.shape == tris.shape
+                and p.mesh_triangles.dtype == tris.dtype and np.array_equal(p.mesh_triangles, tris)):
+            tris = p.mesh_triangles
         objs.append(ObjectDesc(o.name, int(o.kind), int(o.index), int(o.shape), tuple(o.dimensions), pos, quat,
-                               bool(o.visible), np.asarray(o.mesh_vertices, float), np.asarray(o.mesh_triangles)))
+                               bool(o.visible), np.asarray(o.mesh_vertices, float), tris))
     vp, vq = _pose(msg.viewer_pose)
-    return SceneDesc(vp, vq, objs, previous=previous)
+    desc = SceneDesc(vp, vq, objs, previous=previous)
+    if reuse_unchanged:
+        desc.source_objects = {o.name: o for o in msg.objects}
+    return desc
 
 
 def _same_fields(o, p):
@@ -163,7 +181,8 @@ class EyeTrackerCore:
     the node).
     """
 
-    def __init__(self, p, seed=None, warn=None):
+    def __init__(self, p, seed=None, warn=None, reuse_unchanged=False):
+        self.reuse_unchanged = bool(reuse_unchanged)   # see objects_from_scene_msg
         cfg = device.EyeTrackerConfig(**{k: float(p[k]) for k in CFG_KEYS})
         self.rate_hz = cfg.rate_hz
         self.sigma = float(p.get("sigma_deg", DEFAULT_SIGMA_DEG))
@@ -173,15 +192,15 @@ class EyeTrackerCore:
         self.warn = warn or (lambda key, text: None)
 
     @classmethod
-    def from_params(cls, params, seed=None, warn=None):
+    def from_params(cls, params, seed=None, warn=None, reuse_unchanged=False):
         """From a parameter dict (e.g. config/eye_tracker.yaml); missing keys take the declared defaults."""
         p = {spec.name: spec.default for spec in PARAMS}
         p.update(params)
-        return cls(p, seed, warn)
+        return cls(p, seed, warn, reuse_unchanged)
 
     def set_scene(self, m: SceneState):
         try:
-            self.scene, self.scene_error = objects_from_scene_msg(m, self.scene), None
+            self.scene, self.scene_error = objects_from_scene_msg(m, self.scene, self.reuse_unchanged), None
         except AoiInputError as exc:
             self.scene, self.scene_error = None, "/world/scene unusable: %s" % exc
 

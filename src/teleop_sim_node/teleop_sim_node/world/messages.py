@@ -9,10 +9,21 @@ both call these, so the two paths publish exactly the same messages
   SHAPE_DISK, `visible` only for the disk shown), the table (KIND_STATIC, SHAPE_BOX)
   and the gripper (KIND_EFFECTOR, SHAPE_MESH: 4 boxes, 48 triangles, in the TCP frame
   at the current finger opening; its pose is the TCP pose).
+- `SceneMsgBuilder()(state, display, trial_id, t)`: the same message as scene_to_msg,
+  built faster for a stream of states (the fast generator): sub-messages whose
+  inputs are bit for bit those of the previous call (the table, the place targets,
+  resting cylinders, constant poses) are the previous message's objects again, the
+  others are made without the generated constructors' redundant default
+  sub-messages. Messages it returns share those objects, so they must not be
+  modified (nothing in the graph modifies a received message).
+  tests/test_datagen_fast.py holds it equal to scene_to_msg.
 - `gripper_pose_to_msg(state)` -> geometry_msgs/PoseStamped of the TCP.
 - `trial_event_to_msg(event)` -> gaze_intent_msgs/TrialEvent.
 - `clock_to_msg(t)`, `image_to_msg(rgb, t)`, `command_from_msg(msg)`.
 """
+import array
+import sys
+
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
@@ -20,7 +31,7 @@ from std_msgs.msg import ColorRGBA, Header
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
 
-from .sim import gripper_mesh
+from .sim import MAX_HALF_OPENING, gripper_mesh
 
 WORLD_FRAME = "world"
 
@@ -83,8 +94,166 @@ def scene_to_msg(state, display, trial_id, t=None):
                       rest_pose=pose_msg(sc.rest_position, sc.rest_orientation), objects=objects)
 
 
+# ---- fast construction ----------------------------------------------------------
+# The generated constructors build a default sub-message for every sub-message field
+# even when one is given, and import inside __init__; these set the fields the way
+# the generated setters store them (with field checks off, the default).
+
+def _fast_ok(*classes):
+    for cls in classes:
+        mod = sys.modules[cls.__module__]
+        if getattr(mod, "ros_python_check_fields", "") == "1":
+            return False             # ROS_PYTHON_CHECK_FIELDS=1: keep the checking constructors
+        if not all("_" + f in cls.__slots__ for f in cls.get_fields_and_field_types()):
+            return False
+    return True
+
+
+_FAST = _fast_ok(Time, Header, Point, Quaternion, Pose, PoseStamped, ColorRGBA, SceneObject, SceneState)
+
+
+def _new(cls):
+    m = object.__new__(cls)
+    m._check_fields = False
+    return m
+
+
+def fast_stamp(t):
+    """stamp(t)."""
+    if not _FAST:
+        return stamp(t)
+    ns = int(round(t * 1e9))
+    m = _new(Time)
+    m._sec, m._nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    return m
+
+
+def fast_header(t, frame=WORLD_FRAME):
+    """header(t, frame)."""
+    if not _FAST:
+        return header(t, frame)
+    m = _new(Header)
+    m._stamp, m._frame_id = fast_stamp(t), frame
+    return m
+
+
+def fast_pose(position, orientation):
+    """pose_msg(position, orientation)."""
+    if not _FAST:
+        return pose_msg(position, orientation)
+    x, y, z = (float(v) for v in position)
+    qx, qy, qz, qw = (float(v) for v in orientation)
+    pt, q, m = _new(Point), _new(Quaternion), _new(Pose)
+    pt._x, pt._y, pt._z = x, y, z
+    q._x, q._y, q._z, q._w = qx, qy, qz, qw
+    m._position, m._orientation = pt, q
+    return m
+
+
+def _fast_color(rgba):
+    if not _FAST:
+        return _color(rgba)
+    r, g, b, a = (float(v) for v in rgba)
+    m = _new(ColorRGBA)
+    m._r, m._g, m._b, m._a = r, g, b, a
+    return m
+
+
+def _fast_object(name, kind, index, pose, shape, dimensions, color, visible, verts=None, tris=None):
+    if not _FAST:
+        return SceneObject(name=name, kind=kind, index=index, pose=pose, shape=shape, dimensions=dimensions,
+                           color=color, visible=visible, mesh_vertices=verts if verts is not None else [],
+                           mesh_triangles=tris if tris is not None else [])
+    m = _new(SceneObject)
+    m._name, m._kind, m._index, m._pose, m._shape = name, kind, index, pose, shape
+    m._dimensions = np.array(dimensions, dtype=np.float64)
+    m._color, m._visible = color, visible
+    m._mesh_vertices = array.array("d", verts if verts is not None else [])
+    m._mesh_triangles = array.array("I", tris if tris is not None else [])
+    return m
+
+
+class SceneMsgBuilder:
+    """scene_to_msg for a stream of world states, reusing what did not change (module docstring)."""
+
+    def __init__(self):
+        self._scene = None
+        self._objs = {}                # slot -> (inputs, SceneObject)
+        self._mesh = (None, None)      # (clamped half opening, array('d') of the vertices)
+
+    def _reuse(self, slot, key, make):
+        old = self._objs.get(slot)
+        if old is not None and old[0] == key:
+            return old[1]
+        m = make()
+        self._objs[slot] = (key, m)
+        return m
+
+    def _set_scene(self, sc):
+        self._scene, self._objs = sc, {}
+        self._viewer = fast_pose(sc.viewer_position, sc.viewer_orientation)
+        self._rest = fast_pose(sc.rest_position, sc.rest_orientation)
+        self._centers = [sc.place_center(j) for j in range(sc.n_place)]
+        sx, sy, sz = sc.table_size
+        self._table = _fast_object("table", SceneObject.KIND_STATIC, 0, fast_pose((0.0, 0.0, -sz / 2.0), _UPRIGHT),
+                                   SceneObject.SHAPE_BOX, [float(sx), float(sy), float(sz)],
+                                   _fast_color((0.75, 0.68, 0.55, 1.0)), True)
+        self._grip_color = _fast_color((0.45, 0.45, 0.5, 1.0))
+        _, tris = gripper_mesh(0.0)
+        self._tris = array.array("I", [int(k) for k in tris.ravel()])
+
+    def _gripper_vertices(self, opening):
+        h = min(max(opening / 2.0, 0.0), MAX_HALF_OPENING)   # what gripper_boxes makes of it
+        if self._mesh[0] != h:
+            verts, _ = gripper_mesh(opening)
+            self._mesh = (h, array.array("d", verts.ravel().tolist()))
+        return self._mesh[1]
+
+    def __call__(self, state, display, trial_id, t=None):
+        sc = state.scene
+        if sc is not self._scene:
+            self._set_scene(sc)
+        objects = []
+        r, h = sc.cylinder_radius, sc.cylinder_height
+        for i, (pos, orn) in enumerate(zip(state.cylinder_positions, state.cylinder_orientations)):
+            c = state.colors[i]
+            objects.append(self._reuse(
+                ("c", i), (pos.tobytes(), orn.tobytes(), np.asarray(c, float).tobytes(), r, h),
+                lambda: _fast_object("cylinder_%d" % i, SceneObject.KIND_PICKABLE, i, fast_pose(pos, orn),
+                                     SceneObject.SHAPE_CYLINDER, [r, r, h], _fast_color(c), True)))
+        for j in range(sc.n_place):
+            shown = j == state.place_visible
+            rgba = state.disk_color if shown else (1.0, 1.0, 1.0, 0.0)
+            objects.append(self._reuse(
+                ("p", j), (shown, np.asarray(rgba, float).tobytes()),
+                lambda: _fast_object("place_%d" % j, SceneObject.KIND_PLACE_TARGET, j,
+                                     fast_pose(self._centers[j], _UPRIGHT), SceneObject.SHAPE_DISK,
+                                     [sc.disk_radius, sc.disk_radius, sc.disk_thickness], _fast_color(rgba), shown)))
+        objects.append(self._table)
+        tp, tq, op = state.tcp_position, state.tcp_orientation, state.finger_opening
+        objects.append(self._reuse(
+            "g", (tp.tobytes(), tq.tobytes(), float(op)),
+            lambda: _fast_object("gripper", SceneObject.KIND_EFFECTOR, 0, fast_pose(tp, tq), SceneObject.SHAPE_MESH,
+                                 [0.0, 0.0, 0.0], self._grip_color, True, self._gripper_vertices(op), self._tris)))
+        if not _FAST:
+            return SceneState(header=header(state.time if t is None else t), trial_id=int(trial_id),
+                              scene_name=sc.name, configuration=sc.configuration, display=int(display),
+                              viewer_pose=self._viewer, viewer_hfov=float(sc.viewer_hfov), rest_pose=self._rest,
+                              objects=objects)
+        m = _new(SceneState)
+        m._header = fast_header(state.time if t is None else t)
+        m._trial_id, m._scene_name, m._configuration = int(trial_id), sc.name, sc.configuration
+        m._display, m._viewer_pose, m._viewer_hfov = int(display), self._viewer, float(sc.viewer_hfov)
+        m._rest_pose, m._objects = self._rest, objects
+        return m
+
+
 def gripper_pose_to_msg(state):
-    return PoseStamped(header=header(state.time), pose=pose_msg(state.tcp_position, state.tcp_orientation))
+    if not _FAST:
+        return PoseStamped(header=header(state.time), pose=pose_msg(state.tcp_position, state.tcp_orientation))
+    m = _new(PoseStamped)
+    m._header, m._pose = fast_header(state.time), fast_pose(state.tcp_position, state.tcp_orientation)
+    return m
 
 
 def trial_event_to_msg(ev):
