@@ -50,7 +50,7 @@ import cv2
 import numpy as np
 from scipy.special import erf
 
-from .mesh import DEFAULT_SIDES, object_mesh
+from .mesh import DEFAULT_SIDES, MIN_TRIANGLE_AREA_M2, object_mesh
 from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, SHAPE_MESH, AoiInputError, SceneDesc
 
 WIDTH, HEIGHT = 180, 90          # px at RES_DEG: the paper's 180 x 90 hemispherical heatmap
@@ -160,7 +160,9 @@ def _cross(a, b):
     """np.cross of (..., 3) arrays, the same arithmetic without its axis handling (10x less overhead)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    sa, sb = a.shape, b.shape
+    out = np.empty(sa if sa == sb else tuple(y if x == 1 else x for x, y in zip(sa, sb)) if len(sa) == len(sb)
+                   else np.broadcast_shapes(sa, sb))  # (the operands broadcast: checked by the ufuncs)
     np.multiply(a1, b2, out=out[..., 0])
     out[..., 0] -= a2 * b1
     np.multiply(a2, b0, out=out[..., 1])
@@ -173,9 +175,9 @@ def _cross(a, b):
 def _solid_angle(a, b, c):
     """Solid angle (sr) of triangles (k,3) each seen from the origin (Van Oosterom & Strackee)."""
     la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
-    num = np.abs(np.einsum("ij,ij->i", a, _cross(b, c)))
-    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb
-           + np.einsum("ij,ij->i", b, c) * la)
+    num = np.abs(_einsum("ij,ij->i", a, _cross(b, c)))
+    den = (la * lb * lc + _einsum("ij,ij->i", a, b) * lc + _einsum("ij,ij->i", a, c) * lb
+           + _einsum("ij,ij->i", b, c) * la)
     return 2.0 * np.arctan2(num, den)
 
 
@@ -194,10 +196,10 @@ def _slab_ne(rays, normals, offsets):
     if normals.ndim == 2:
         den = rays @ normals.T
     else:
-        den = np.einsum("nk,npk->np", rays, normals)
+        den = _einsum("nk,npk->np", rays, normals)
     t = offsets / den
-    enter = np.where(den < 0, t, -np.inf).max(1)
-    leave = np.where(den > 0, t, np.inf).min(1)
+    enter = _max(np.where(den < 0, t, -np.inf), axis=1)
+    leave = _min(np.where(den > 0, t, np.inf), axis=1)
     hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
     return np.where(hit, np.maximum(enter, 0.0), np.inf)
 
@@ -213,13 +215,13 @@ def _mt(rays, v0, v1, v2):
     e1, e2 = v1 - v0, v2 - v0
     m0 = -v0
     pv = _cross(rays[:, None, :], e2[None])                  # (N, T, 3)
-    inv = 1.0 / np.einsum("ntk,tk->nt", pv, e1)
-    u = np.einsum("ntk,tk->nt", pv, m0) * inv
+    inv = 1.0 / _einsum("ntk,tk->nt", pv, e1)
+    u = _einsum("ntk,tk->nt", pv, m0) * inv
     q = _cross(m0, e1)                                        # (T, 3), the same for every ray
     w = (rays @ q.T) * inv
-    t = np.einsum("tk,tk->t", e2, q)[None] * inv
+    t = _einsum("tk,tk->t", e2, q)[None] * inv
     ok = (u >= 0) & (w >= 0) & (u + w <= 1) & (t > 0) & np.isfinite(t)
-    return np.where(ok, t, np.inf).min(1) if t.shape[1] else np.full(len(rays), np.inf)
+    return _min(np.where(ok, t, np.inf), axis=1) if t.shape[1] else np.full(len(rays), np.inf)
 
 
 def _clipped(v, tris):
@@ -230,6 +232,16 @@ def _clipped(v, tris):
         if len(p) >= 3:
             out.append(_project_fixed(p))
     return out
+
+
+try:                                   # what np.einsum calls (optimize=False), without its Python wrappers
+    from numpy._core._multiarray_umath import c_einsum as _einsum
+except ImportError:                    # numpy < 2
+    _einsum = np.einsum
+_min = np.minimum.reduce               # ndarray.min / .max / .any / .all call these reductions
+_max = np.maximum.reduce
+_any = np.logical_or.reduce
+_all = np.logical_and.reduce
 
 
 def _clip01(x):
@@ -268,7 +280,7 @@ class _Geom:
         self.vloc, self.tris = mesh.vertices, mesh.triangles
         ta = self.vloc[self.tris[:, 0]]
         self.tn = _cross(self.vloc[self.tris[:, 1]] - ta, self.vloc[self.tris[:, 2]] - ta)
-        self.td = np.einsum("ij,ij->i", self.tn, ta)
+        self.td = _einsum("ij,ij->i", self.tn, ta)
         self.pn = mesh.plane_normals if mesh.convex else np.zeros((1, 3))
         self.po = mesh.plane_offsets if mesh.convex else np.zeros(1)
 
@@ -291,15 +303,15 @@ class _State:
     def __init__(self, serial, g, rot, trans, raster, dirs, row_sr, buf, prev=None):
         self.serial, self.g, self.rot = serial, g, rot
         self.static_key = self.vis_static = self.srv = self.outer = None
-        self.v = v = np.einsum("ij,nj->ni", rot, g.vloc) + trans
-        eye_local = -np.einsum("ji,j->i", rot, trans)
+        self.v = v = _einsum("ij,nj->ni", rot, g.vloc) + trans
+        eye_local = -_einsum("ji,j->i", rot, trans)
         self.facing = g.tn @ eye_local > g.td
         if prev is not None and (prev.g is not g or prev.rot.tobytes() != rot.tobytes()):
             prev_rot = None
         else:
             prev_rot = prev
-        self.nv = nv = prev_rot.nv if prev_rot is not None else np.einsum("ij,pj->pi", rot, g.pn)
-        self.off = g.po + np.einsum("pi,i->p", nv, trans)
+        self.nv = nv = prev_rot.nv if prev_rot is not None else _einsum("ij,pj->pi", rot, g.pn)
+        self.off = g.po + _einsum("pi,i->p", nv, trans)
         self.n, self.in_view = 0, 1.0
         self.pfix = None
         if raster:
@@ -312,10 +324,10 @@ class _State:
         self.pfix = pfix = _project_fixed(v)
         tri_front = front[tris[:, 0]] & front[tris[:, 1]] & front[tris[:, 2]]
         strad = facing & ~tri_front
-        self.simple = simple = not strad.any()
+        self.simple = simple = not _any(strad)
         if (simple and prev is not None and prev.pfix is not None and prev.simple
-                and np.array_equal(pfix, prev.pfix) and np.array_equal(facing, prev.facing)
-                and np.array_equal(front, prev.front)):
+                and pfix.shape == prev.pfix.shape and pfix.tobytes() == prev.pfix.tobytes()
+                and facing.tobytes() == prev.facing.tobytes() and front.tobytes() == prev.front.tobytes()):
             # the same pixels as before (the rasterisation is a function of these inputs)
             for name in ("rows", "cols", "flat", "rays", "n", "box", "sr", "zero", "all_in"):
                 setattr(self, name, getattr(prev, name))
@@ -328,12 +340,12 @@ class _State:
             if prev_rot is not None:
                 den, neg, pos = prev_rot.den, prev_rot.neg, prev_rot.pos
             else:
-                den = np.einsum("nk,npk->np", rays, np.broadcast_to(self.nv, (n, len(self.off), 3)))
+                den = _einsum("nk,npk->np", rays, np.broadcast_to(self.nv, (n, len(self.off), 3)))
                 neg, pos = den < 0, den > 0
             self.den, self.neg, self.pos = den, neg, pos
             t = self.off / den
-            enter = np.where(neg, t, -np.inf).max(1)
-            leave = np.where(pos, t, np.inf).min(1)
+            enter = _max(np.where(neg, t, -np.inf), axis=1)
+            leave = _min(np.where(pos, t, np.inf), axis=1)
             hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
             self.depth = np.where(hit, np.maximum(enter, 0.0), np.inf)
             self.hit = hit
@@ -356,7 +368,7 @@ class _State:
         g, v = self.g, self.v
         draw = facing & tri_front
         in_grid = front & (pfix[:, 0] >= _LO) & (pfix[:, 0] <= _HI_X) & (pfix[:, 1] >= _LO) & (pfix[:, 1] <= _HI_Y)
-        self.all_in = bool(np.all(~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]])))
+        self.all_in = bool(_all(~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]])))
         if g.convex:                           # silhouette = hull of the facing vertices
             vdraw = np.zeros(len(v), bool)
             vdraw[tris[draw].ravel()] = True
@@ -369,7 +381,9 @@ class _State:
             pts = np.vstack([pts] + extra)
         rows = None
         if len(pts) >= 3:
-            hull = cv2.convexHull(pts)
+            # the hull is the silhouette of a convex body; of a mesh only its bounding box is needed,
+            # which is the points' own
+            hull = cv2.convexHull(pts) if g.convex else pts
             x, y, bw, bh = cv2.boundingRect(hull)
             c0, r0 = max(x >> _SHIFT, 0), max(y >> _SHIFT, 0)
             c1, r1 = min(((x + bw) >> _SHIFT) + 2, WIDTH), min(((y + bh) >> _SHIFT) + 2, HEIGHT)
@@ -408,7 +422,7 @@ class _State:
                     break
                 nvo, offo = st.outer_planes()  # planes with the eye on their outer side
                 side = self.v @ nvo >= offo
-                cleared = bool(side.all(0).any())
+                cleared = bool(_any(_all(side, axis=0)))
             if not cleared:
                 idx = np.flatnonzero(self.hit)
                 if len(idx):
@@ -420,7 +434,8 @@ class _State:
                         if not st.g.convex:
                             t = st.g.tris[st.facing]
                             vis[idx] &= depth < _mt(rays, st.v[t[:, 0]], st.v[t[:, 1]], st.v[t[:, 2]])
-        if prev is not None and prev.srv is not None and prev.sr is self.sr and np.array_equal(prev.vis_static, vis):
+        if (prev is not None and prev.srv is not None and prev.sr is self.sr
+                and prev.vis_static.tobytes() == vis.tobytes()):
             self.static_key, self.vis_static, self.srv, self.area = static_key, prev.vis_static, prev.srv, prev.area
             return
         self.static_key, self.vis_static = static_key, vis
@@ -454,19 +469,20 @@ def _depth_test(ps, writes, boxes):
         return out
     depth = np.concatenate([st.depth for st in ps])
     vis = np.concatenate([st.vis_static for st in ps])
-    ns = [st.n for st in ps]
-    wr = np.repeat(writes, ns)
+    # the depth buffer is written by the visible pixels of visible objects
+    visw = np.concatenate([st.vis_static if wr else np.zeros(st.n, bool) for st, wr in zip(ps, writes)])
     zbuf = np.full(len(cnt), np.inf)
-    w = idx[vis[idx] & wr[idx]]
+    w = idx[visw[idx]]
     np.minimum.at(zbuf, lf[w], depth[w])
-    vis[idx] &= depth[idx] <= zbuf[lf[idx]]
-    start = 0
-    for i, st in enumerate(ps):
-        v = vis[start:start + st.n]
-        start += st.n
-        if not np.array_equal(v, st.vis_static):
-            s = st.sr * v
-            out[i] = (s, float(np.bincount(st.zero, s, 1)[0]))
+    hidden = idx[vis[idx] & (depth[idx] > zbuf[lf[idx]])]   # vis[idx] &= depth[idx] <= zbuf[lf[idx]]
+    if not len(hidden):
+        return out
+    vis[hidden] = False
+    starts = np.cumsum([0] + [st.n for st in ps])
+    for i in sorted(set((np.searchsorted(starts, hidden, side="right") - 1).tolist())):
+        st = ps[i]
+        s = st.sr * vis[starts[i]:starts[i + 1]]
+        out[i] = (s, float(np.bincount(st.zero, s, 1)[0]))
     return out
 
 
@@ -549,6 +565,7 @@ class AoiAnalyzer:
         self._key = None
         self._geoms = {}                 # geometry key -> _Geom (pose-independent, bounded)
         self._layout = None              # _Layout of the last scene geometry
+        self._tris_checked = None        # (triangle array, vertex count, int64 copy) that given_mesh accepted
         self._grid = _grid()
         self._dirs = self._grid.dirs.reshape(-1, 3)
         self._mask = np.zeros((HEIGHT, WIDTH), np.uint8)
@@ -578,7 +595,7 @@ class AoiAnalyzer:
         # object-frame face normals and offsets of every triangle (for back-face culling)
         ta = self._vloc[self._tris[:, 0]]
         self._tn = _cross(self._vloc[self._tris[:, 1]] - ta, self._vloc[self._tris[:, 2]] - ta)
-        self._td = np.einsum("ij,ij->i", self._tn, ta)
+        self._td = _einsum("ij,ij->i", self._tn, ta)
         # face planes of the convex bodies, zero-padded to a common count (never bind)
         pmax = max([len(m.plane_offsets) for m in meshes if m.convex] + [1])
         self._pn = np.zeros((len(meshes), pmax, 3))
@@ -647,10 +664,36 @@ class AoiAnalyzer:
     def _geom(self, key, obj):
         g = self._geoms.get(key)
         if g is None:
-            g = _Geom(_cached_mesh(obj, self.sides))
+            g = (self._mesh_geom(obj) if obj.shape == SHAPE_MESH else None) or _Geom(_cached_mesh(obj, self.sides))
             if len(self._geoms) >= _GEOM_CACHE:
                 del self._geoms[next(iter(self._geoms))]
             self._geoms[key] = g
+        return g
+
+    def _mesh_geom(self, obj):
+        """_Geom(given_mesh(...)) of a SHAPE_MESH whose triangles were checked before (the same
+        array: a gripper whose fingers moved), sharing the degenerate-triangle test's cross
+        products with the face normals; None: take the long way (which names any problem)."""
+        v, t = obj.mesh_vertices, obj.mesh_triangles
+        tc = self._tris_checked
+        if (tc is None or tc[0] is not t or not isinstance(v, np.ndarray) or v.dtype != np.float64
+                or v.size != 3 * tc[1] or v.ndim not in (1, 2) or v.ndim == 2 and v.shape[1] != 3):
+            g = _Geom(_cached_mesh(obj, self.sides))          # raises AoiInputError on a bad mesh
+            if isinstance(t, np.ndarray):
+                self._tris_checked = (t, len(g.vloc), g.tris)
+            return g
+        v = v.reshape(-1, 3)
+        if not np.isfinite(v).all():
+            return None
+        t64 = tc[2]
+        ta = v[t64[:, 0]]
+        tn = _cross(v[t64[:, 1]] - ta, v[t64[:, 2]] - ta)
+        if (0.5 * np.linalg.norm(tn, axis=1) < MIN_TRIANGLE_AREA_M2).any():
+            return None
+        g = object.__new__(_Geom)
+        g.convex, g.vloc, g.tris, g.tn = False, v, t64, tn
+        g.td = _einsum("ij,ij->i", tn, ta)
+        g.pn, g.po = np.zeros((1, 3)), np.zeros(1)
         return g
 
     def _likelihoods_cached(self, scene, az, el):
@@ -668,7 +711,7 @@ class AoiAnalyzer:
         rv = scene.viewer_rotation
         rot = rv.T @ scene.rotations
         trans = (scene.positions - scene.viewer_position) @ rv
-        moved = np.flatnonzero((rot != lay.rot).reshape(n_obj, 9).any(1) | (trans != lay.trans).any(1))
+        moved = np.flatnonzero(_any((rot != lay.rot).reshape(n_obj, 9), axis=1) | _any(trans != lay.trans, axis=1))
         prevs = {}
         if len(moved):
             try:
@@ -754,9 +797,9 @@ class AoiAnalyzer:
         rv = scene.viewer_rotation
         rot = rv.T @ scene.rotations
         trans = (scene.positions - scene.viewer_position) @ rv
-        v = np.einsum("nij,nj->ni", rot[self._vobj], self._vloc) + trans[self._vobj]
+        v = _einsum("nij,nj->ni", rot[self._vobj], self._vloc) + trans[self._vobj]
         # back-face culling in each object's own frame: the eye sees the outer side of a face
-        eye_local = -np.einsum("nji,nj->ni", rot, trans)
+        eye_local = -_einsum("nji,nj->ni", rot, trans)
         facing = (self._tn @ eye_local.T)[self._tidx, self._tobj] > self._td
         front = v[:, 0] >= NEAR_M
         pfix = _project_fixed(v)               # behind-eye vertices are meaningless here, clipped below
@@ -817,8 +860,8 @@ class AoiAnalyzer:
         # is filled), which would grow a 4 px wide cylinder by a quarter. The exact ray
         # test decides instead: the raster only proposes pixels, a pixel is the object's
         # if the ray through its centre hits it; its depth is the entry distance.
-        nv = np.einsum("oij,opj->opi", rot, self._pn)
-        off = self._po + np.einsum("opi,oi->op", nv, trans)
+        nv = _einsum("oij,opj->opi", rot, self._pn)
+        off = self._po + _einsum("opi,oi->op", nv, trans)
         depth = _slab(rays, nv[oid], off[oid])
         for k in self._raster_mesh:
             sel = oid == k

@@ -77,6 +77,9 @@ def aoi_layout(objects):
 
 
 def _check_object(o):
+    if (o.kind in KIND_NAMES and o.shape in SHAPE_NAMES and _pose_surely_valid(o)
+            and (o.shape == SHAPE_MESH or _dimensions_surely_valid(o.dimensions))):
+        return                     # what the checks below accept, in Python floats
     where = "scene object '%s'" % o.name
     if o.kind not in KIND_NAMES:
         raise AoiInputError("%s: unknown kind %r (known: %s)" % (where, o.kind, KIND_NAMES))
@@ -165,8 +168,14 @@ class SceneDesc:
         if previous is not None and previous.quats.shape == self.quats.shape:
             changed = (self.quats != previous.quats).any(1)   # row by row: the same values
             self.rotations = previous.rotations.copy()
-            if changed.any():
+            idx = np.flatnonzero(changed).tolist()
+            if len(idx) > 4:
                 self.rotations[changed] = quats_to_matrices(self.quats[changed])
+            else:                                              # the same arithmetic in Python floats
+                for i in idx:
+                    x, y, z, w = self.quats[i].tolist()
+                    n = math.sqrt(x * x + y * y + z * z + w * w)   # np.linalg.norm of four, bit for bit
+                    self.rotations[i] = _quat_to_matrix(x / n, y / n, z / n, w / n)
         else:
             self.rotations = quats_to_matrices(self.quats)
 
@@ -223,6 +232,16 @@ def _pose_surely_valid(o):
     except (TypeError, ValueError):
         return False
     return math.isfinite(x + y + z) and math.isfinite(qx + qy + qz + qw) and qx * qx + qy * qy + qz * qz + qw * qw > 1e-16
+
+
+def _dimensions_surely_valid(d):
+    try:
+        if len(d) != 3:
+            return False
+        a, b, c = (float(x) for x in d)
+    except (TypeError, ValueError):
+        return False
+    return math.isfinite(a + b + c) and a > 0 and b > 0 and c > 0
 
 
 def _same_geometry(o, p):
