@@ -143,12 +143,10 @@ class _Gen:
                 lines.append("    buf += _PADS[-(len(buf) - 4) & 3] + _U32.pack(len(s%d) + 1) + s%d + b'\\0'" % (k, k))
                 k += 1
             elif it[0] == "strseq":
-                lines.append("    v%d = %s" % (k, it[1]))
-                lines.append("    buf += _PADS[-(len(buf) - 4) & 3] + _U32.pack(len(v%d))" % k)
-                lines.append("    for s in v%d:" % k)
-                lines.append("        s = s.encode()")
-                lines.append("        buf += _PADS[-(len(buf) - 4) & 3] + _U32.pack(len(s) + 1) + s + b'\\0'")
-                k += 1
+                # a sequence of strings starts 4-aligned and keeps 4-alignment inside: its bytes do
+                # not depend on where it starts (AoI names: the same every sample)
+                lines.append("    buf += _PADS[-(len(buf) - 4) & 3] + _strseq(%s)" % it[1])
+                self.env["_strseq"] = _strseq
             elif it[0] == "seq":
                 _, e, code, size = it
                 lines.append("    _seq_block(buf, %s, %r, %d)" % (e, code, size))
@@ -215,6 +213,27 @@ def _seq_block(buf, v, code, size):
 
 def _seq_pack(buf, v, code, n):
     buf += struct.pack("<%d%s" % (n, code), *v)
+
+
+_STRSEQ = {}
+
+
+def _strseq(v):
+    key = tuple(v)
+    b = _STRSEQ.get(key)
+    if b is None:
+        parts = [_U32.pack(len(key))]
+        off = 4
+        for s in key:
+            e = s.encode()
+            pad = -off & 3
+            parts.append(_PADS[pad] + _U32.pack(len(e) + 1) + e + b"\0")
+            off += pad + 4 + len(e) + 1
+        b = b"".join(parts)
+        if len(_STRSEQ) > 256:
+            _STRSEQ.clear()
+        _STRSEQ[key] = b
+    return b
 
 
 def _tolist(v):

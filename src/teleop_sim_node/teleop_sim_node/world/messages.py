@@ -31,7 +31,7 @@ from std_msgs.msg import ColorRGBA, Header
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
 
-from .sim import MAX_HALF_OPENING, gripper_mesh
+from .sim import _BOX_CORNERS, MAX_HALF_OPENING, gripper_boxes, gripper_mesh
 
 WORLD_FRAME = "world"
 
@@ -173,6 +173,21 @@ def _fast_object(name, kind, index, pose, shape, dimensions, color, visible, ver
     return m
 
 
+_FIXED_BOXES = None
+
+
+def _gripper_vertices(opening):
+    """gripper_mesh(opening)[0], (N, 3) float64: the fixed boxes once, the fingers' vertices with
+    gripper_mesh's arithmetic."""
+    global _FIXED_BOXES
+    boxes = gripper_boxes(opening)
+    if _FIXED_BOXES is None or _FIXED_BOXES[0] != boxes[:2]:
+        fixed = np.vstack([_BOX_CORNERS * np.asarray(size) + np.asarray(centre) for _, centre, size in boxes[:2]])
+        _FIXED_BOXES = (boxes[:2], fixed)
+    return np.vstack([_FIXED_BOXES[1]] + [_BOX_CORNERS * np.asarray(size) + np.asarray(centre)
+                                          for _, centre, size in boxes[2:]])
+
+
 class SceneMsgBuilder:
     """scene_to_msg for a stream of world states, reusing what did not change (module docstring)."""
 
@@ -205,8 +220,7 @@ class SceneMsgBuilder:
     def _gripper_vertices(self, opening):
         h = min(max(opening / 2.0, 0.0), MAX_HALF_OPENING)   # what gripper_boxes makes of it
         if self._mesh[0] != h:
-            verts, _ = gripper_mesh(opening)
-            self._mesh = (h, array.array("d", verts.ravel().tolist()))
+            self._mesh = (h, array.array("d", _gripper_vertices(opening).tobytes()))
         return self._mesh[1]
 
     def __call__(self, state, display, trial_id, t=None):
