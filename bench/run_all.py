@@ -6,7 +6,8 @@ Runs, in this order (the contention-sensitive end-to-end run last):
   hmm          bench_hmm.py          sliding scorer and fit vs hmmlearn (paper shapes)
   aoi          bench_aoi.py          AoI analysis per sample, cached vs uncached
   world        bench_world.py        simulation real-time factor (core loop and node)
-  dataset      datagen.generate      config/datasets/smoke.yaml into a temp dir: sim s per wall s
+  dataset      datagen.generate      config/datasets/smoke.yaml into a temp dir: sim s per wall s and per CPU s;
+               bench_dataset.py      fast vs straightforward generator paths (CPU ratio, same messages)
   recorder     bench_recorder.py     messages/s a bag_recorder process writes without loss
   e2e          bench_e2e.py          estimator over DDS at 100 Hz and 1 kHz vs the hmmlearn reference node
 
@@ -118,18 +119,29 @@ def step(name, a, env, res_dir, models, tmp):
             spec = pathlib.Path(tmp) / "quick.yaml"
             spec.write_text("name: quick\noperators: [op1]\nscenes:\n  lined_up: 1\nseed: 7\nrest_s: 1.0\n")
         out = pathlib.Path(tmp) / "dataset"
+        import resource
+        load = os.getloadavg()
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         p, wall = run([py, "-m", "gaze_intent_nodes.datagen.generate", "--spec", str(spec), "--out", str(out),
                        "--jobs", "1"], env, 3600)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         index = read_json(out / "index.json")
         if index is None:
             return p, wall, None
         sim = sum(s["sim_s"] for s in index["sessions"])
+        cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+        # the fast paths against the straightforward ones, in one process (bench_dataset.py)
+        cmp_out = pathlib.Path(tmp) / "dataset_paths.json"
+        pc, _ = run([py, str(BENCH / "bench_dataset.py"), "--out", str(cmp_out)], env, 1800)
+        paths = read_json(cmp_out) if pc.returncode == 0 else None
         return p, wall, {"spec": str(spec.relative_to(ROOT)) if spec.is_relative_to(ROOT) else "quick (1 trial)",
                          "jobs": 1, "sessions": len(index["sessions"]),
                          "trials": sum(s["trials"] for s in index["sessions"]), "sim_s": sim,
                          "generator_wall_s": index["wall_s"], "process_wall_s": wall,
-                         "sim_s_per_wall_s": sim / index["wall_s"],
-                         "bag_mb": sum(f.stat().st_size for f in out.rglob("*") if f.is_file()) / 1e6}
+                         "sim_s_per_wall_s": sim / index["wall_s"], "cpu_s": cpu, "sim_s_per_cpu_s": sim / cpu,
+                         "load_average_before": list(load),
+                         "bag_mb": sum(f.stat().st_size for f in out.rglob("*") if f.is_file()) / 1e6,
+                         "fast_vs_reference": paths}
     if name == "recorder":
         out = res_dir / "recorder.json"
         p, wall = run([py, str(BENCH / "bench_recorder.py"), "--out", str(out)] + q, env, 1800)
@@ -247,9 +259,20 @@ def markdown(doc):
     ds = (s.get("dataset") or {}).get("result")
     if ds:
         L += ["## Dataset generation (datagen.generate, --jobs 1)", "",
-              "| spec | sessions | trials | sim s | wall s | sim s per wall s | bag MB |", "|---|---:|---:|---:|---:|---:|---:|",
-              "| %s | %d | %d | %.0f | %.1f | %.1f | %.1f |" % (ds["spec"], ds["sessions"], ds["trials"], ds["sim_s"],
-                                                           ds["generator_wall_s"], ds["sim_s_per_wall_s"], ds["bag_mb"]), ""]
+              "| spec | sessions | trials | sim s | wall s | sim s per wall s | CPU s | sim s per CPU s | load (1 min) "
+              "| bag MB |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+              "| %s | %d | %d | %.0f | %.1f | %.1f | %s | %s | %s | %.1f |" % (
+                  ds["spec"], ds["sessions"], ds["trials"], ds["sim_s"], ds["generator_wall_s"],
+                  ds["sim_s_per_wall_s"], f(ds.get("cpu_s")), f(ds.get("sim_s_per_cpu_s"), 2),
+                  f((ds.get("load_average_before") or [None])[0], 2), ds["bag_mb"]), ""]
+        fr = ds.get("fast_vs_reference")
+        if fr:
+            fa, re_ = fr["runs"]
+            L += ["Fast paths vs the straightforward ones (`SessionLoop(reference=True)`: scene_to_msg, rclpy "
+                  "serialisation, uncached AoI analysis; the same messages), one op1 lined-up session of %d trial(s), "
+                  "%.0f s sim: %.3f vs %.3f CPU s per sim s, **%.2fx** (bench_dataset.py)."
+                  % (fr["trials"], fa["sim_s"], fa["cpu_s_per_sim_s"], re_["cpu_s_per_sim_s"],
+                     fr["reference_over_fast_cpu"]), ""]
     rc = (s.get("recorder") or {}).get("result")
     if rc:
         L += ["## Recorder throughput (bag_recorder process, MCAP, /gaze/aoi + Joy at 100 Hz)", "",
