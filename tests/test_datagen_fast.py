@@ -68,7 +68,8 @@ def test_compare_reports_a_changed_message(tmp_path):
 
 
 def test_scene_builder_equals_scene_to_msg():
-    from teleop_sim_node.world.messages import SceneMsgBuilder, scene_to_msg
+    from geometry_msgs.msg import PoseStamped
+    from teleop_sim_node.world.messages import SceneMsgBuilder, gripper_pose_to_msg, header, pose_msg, scene_to_msg
     from teleop_sim_node.world.scene import load_scene
     from teleop_sim_node.world.sim import GripperWorld
 
@@ -88,6 +89,9 @@ def test_scene_builder_equals_scene_to_msg():
                 a, b = build(st, k % 4, k // 10, t), scene_to_msg(st, k % 4, k // 10, t)
                 assert a == b
                 assert isinstance(a.objects[-1].mesh_triangles, array.array) and a.objects[-1].mesh_triangles.typecode == "I"
+            # gripper_pose_to_msg builds without the generated constructors too
+            assert gripper_pose_to_msg(st) == PoseStamped(header=header(st.time),
+                                                          pose=pose_msg(st.tcp_position, st.tcp_orientation))
     finally:
         world.close()
 
