@@ -88,7 +88,8 @@ def test_scene_builder_equals_scene_to_msg():
             for t in (None, world.time + 0.5):
                 a, b = build(st, k % 4, k // 10, t), scene_to_msg(st, k % 4, k // 10, t)
                 assert a == b
-                assert isinstance(a.objects[-1].mesh_triangles, array.array) and a.objects[-1].mesh_triangles.typecode == "I"
+                tris = a.objects[-1].mesh_triangles
+                assert isinstance(tris, array.array) and tris.typecode == "I"
             # gripper_pose_to_msg builds without the generated constructors too
             assert gripper_pose_to_msg(st) == PoseStamped(header=header(st.time),
                                                           pose=pose_msg(st.tcp_position, st.tcp_orientation))

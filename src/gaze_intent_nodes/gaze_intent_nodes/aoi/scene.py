@@ -231,7 +231,8 @@ def _pose_surely_valid(o):
         qx, qy, qz, qw = (float(c) for c in q)
     except (TypeError, ValueError):
         return False
-    return math.isfinite(x + y + z) and math.isfinite(qx + qy + qz + qw) and qx * qx + qy * qy + qz * qz + qw * qw > 1e-16
+    return (math.isfinite(x + y + z) and math.isfinite(qx + qy + qz + qw)
+            and qx * qx + qy * qy + qz * qz + qw * qw > 1e-16)
 
 
 def _dimensions_surely_valid(d):

@@ -4,12 +4,14 @@
 
 A and B are bag directories (`<dir>/metadata.yaml`) or dataset directories
 holding bags (`<dir>/<bag>/metadata.yaml`, as `make dataset` writes them). For
-each pair of bags it checks that the topics, their types and offered QoS, the
-message counts and metadata.yaml (but for file names) agree, then walks both bags in log-time
-order and requires the same topic and timestamp for every message and the same
-content: byte-identical CDR passes at once, otherwise both are deserialised with
-the project's typestore (bag.schema) and compared field by field, floats within
-`tol` (absolute, or relative for large values), everything else exactly.
+each pair of bags it checks that the topics, their types, definitions and offered
+QoS, the message counts and metadata.yaml (but for file names) agree, then walks
+both bags in log-time order and requires the same topic and timestamp for every
+message and the same content: byte-identical CDR passes at once, otherwise both
+are deserialised with the project's typestore (bag.schema) and compared field by
+field, floats within `tol` (absolute, or relative for large values; --tol 0:
+exactly), everything else exactly. (rclpy leaves CDR alignment padding
+uninitialised, so two runs of the same generator differ in bytes, not in content.)
 
 Used to prove that a speed-up of the generator left its output unchanged
 (tests/test_datagen_fast.py runs it on a small generation). Exit 0: equal.
