@@ -142,6 +142,7 @@ def cmd_listen(a):
 
     from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
     from gaze_intent_nodes.nodes.common import serve_queued
+    from gaze_intent_nodes.nodes.intent_estimator import auto_poll_period
     from gaze_intent_nodes.qos import STREAM
 
     rclpy.init()
@@ -163,8 +164,13 @@ def cmd_listen(a):
             k[0] = i + 1
         k[1] = time.monotonic()
 
-    def cb(raw):            # a wake-up takes what is queued (arrival = when this process takes it)
-        serve_queued(raw, sub, record, limit=1000)
+    # a wake-up takes what is queued (arrival = when this process takes it); at 1 kHz it polls like
+    # the estimator (intent_estimator.auto_poll_period), so the listener's own executor overhead does
+    # not compete with the estimator for the two cores
+    poll_s = auto_poll_period(-1.0, a.rate)
+
+    def cb(raw):
+        serve_queued(raw, sub, record, limit=1000, poll_s=poll_s, ok=node.context.ok)
 
     sub = node.create_subscription(mtype, topic, cb, STREAM, raw=True)
     ex = SingleThreadedExecutor()
@@ -232,7 +238,7 @@ def run_case(impl, kind, rate, model_file, duration, warmup, drain, tmp, env, se
     log = open(files["est.log"], "w")
     est = subprocess.Popen(est_cmd, env=est_env, stdout=log, stderr=subprocess.STDOUT)
     me = [sys.executable, __file__]
-    lis = subprocess.Popen(me + ["listen", "--expect", str(n_total), "--ready", files["ready"], "--done", files["done"],
+    lis = subprocess.Popen(me + ["listen", "--expect", str(n_total), "--rate", str(rate), "--ready", files["ready"], "--done", files["done"],
                                  "--drain", str(drain), "--timeout", str(warmup + duration + drain + 120),
                                  "--out", files["sub.npz"]], env=env)
     pub = subprocess.Popen(me + ["publish", "--rate", str(rate), "--duration", str(duration), "--warmup", str(warmup),
@@ -332,6 +338,7 @@ def main(argv=None):
         p.add_argument("--" + k, required=True)
     p = sub.add_parser("listen")
     p.add_argument("--expect", type=int, required=True)
+    p.add_argument("--rate", type=float, default=100.0, help="the stream's rate (polling from 300 Hz up)")
     p.add_argument("--drain", type=float, default=5.0)
     p.add_argument("--timeout", type=float, default=600.0)
     p.add_argument("--transport-only", action="store_true", help="listen to /gaze/aoi itself (no estimator)")
