@@ -19,8 +19,14 @@
     stable_s: 0.3                # the same goal must lead the estimate this long before alpha rises
     alpha_rise_per_s: 2.0
     alpha_fall_per_s: 10.0       # 0.6 -> 0 in 60 ms on disagreement / no winner
-    disagree_speed: 0.06         # [m/s] hand speed above which its direction is judged
-    disagree_cos: -0.1           # hand moving away from the goal (> ~95 deg) = disagreement
+    # disagreement (a refused goal stays refused for disagree_hold_s):
+    pick_retreat_m: 0.05         # pick: the hand 5 cm farther (horizontally) from the cylinder axis than its closest
+                                 #   approach (backing off, heading elsewhere); the operator's corrections of the
+                                 #   final alignment go any way and are not disagreement
+                                 # place: the hand over another disk (within place_near_m of it, nearer than to
+                                 #   the goal); its corrections over the disk are not judged
+    disagree_speed: 0.06         # other goals (and pick with pick_retreat_m: 0): hand speed [m/s] above which its
+    disagree_cos: -0.1           #   direction is judged; moving away from the goal (> ~95 deg) = disagreement
     disagree_min_dist_m: 0.03
     disagree_hold_s: 1.0         # that goal is refused this long
     velocity_tau_s: 0.06
@@ -32,8 +38,9 @@
     obstacle_clearance_m: 0.03
     pick_max_offset_m: 0.012     # before the grasp the gripper stays within 1.2 cm of the hand's command: an
                                  # operator who sees it farther during the final approach takes it for blocked
-    place_max_offset_m: 0.06     # while carrying (horizontal only; the operator's judged disk errors are a few
-                                 # cm, and a small offset cannot jerk the load when alpha falls)
+    place_alpha_max: 0.85        # while carrying, toward the disk: the operator's judged disk position errs by
+    place_max_offset_m: 0.15     #   5-20 cm in depth, so the place help is strong (horizontal only, capped 15 cm)
+    place_offset_speed_m_s: 0.4  #   and the offset moves at most 0.4 m/s (alpha falling cannot jerk the load)
     # goal poses
     grasp_depth_m: 0.06
     approach_back_m: 0.08

@@ -1,4 +1,6 @@
 """Arbitration core: α in off / blend / expected, disagreement, stale estimates, safety clamps."""
+import math
+
 import numpy as np
 import pytest
 
@@ -93,19 +95,34 @@ def test_blend_ramps_alpha_at_the_rise_rate_and_not_far_from_the_goal():
     assert da.max() <= ArbitrationParams().alpha_rise_per_s / 90.0 + 1e-9
 
 
-def test_alpha_falls_to_zero_on_disagreement():
-    arb = make("blend")
+@pytest.mark.parametrize("retreat", [0.05, 0.0])
+def test_alpha_falls_to_zero_on_disagreement(retreat):
+    """pick_retreat_m > 0: the hand retreating that far from its closest approach to the axis; 0: the velocity rule."""
+    arb = make("blend", pick_retreat_m=retreat)
     g = grasp_point(1)
     start = g + np.array([-0.02, 0.0, 0.0])
     res = run(arb, 0.0, 1.0, lambda t: start, goal="pick_1", p=0.95)
     assert res[-1].alpha > 0.3
     # the hand now moves away from the goal at 0.3 m/s (toward the operator)
     away = lambda t: start + np.array([-0.3, 0.0, 0.1]) * (t - 1.0)
-    res = run(arb, 1.0, 1.3, away, goal="pick_1", p=0.95)
+    res = run(arb, 1.0, 1.5, away, goal="pick_1", p=0.95)
     t_zero = next(r.t for r in res if r.alpha == 0.0)
-    assert t_zero - 1.0 < 0.15                      # quickly
+    assert t_zero - 1.0 < (retreat / 0.3 if retreat else 0.0) + 0.15        # quickly
     assert all(r.alpha == 0.0 for r in res if r.t > t_zero)
     assert "moves away" in res[-1].reason
+
+
+def test_small_corrections_of_the_final_alignment_are_not_disagreement():
+    g = grasp_point(1)
+    start = g + np.array([-0.02, 0.01, 0.0])
+    wiggle = lambda t: start + np.array([-0.04, 0.0, 0.0]) * math.sin(math.pi * min(1.0, (t - 1.0) / 0.4))
+    arb = make("blend")                            # pick_retreat_m = 0.05
+    run(arb, 0.0, 1.0, lambda t: start, goal="pick_1", p=0.95)
+    res = run(arb, 1.0, 1.6, wiggle, goal="pick_1", p=0.95)
+    assert all(r.alpha > 0.3 for r in res)
+    arb = make("blend", pick_retreat_m=0.0)        # the velocity rule withdraws as the hand backs off
+    run(arb, 0.0, 1.0, lambda t: start, goal="pick_1", p=0.95)
+    assert any("moves away" in r.reason for r in run(arb, 1.0, 1.6, wiggle, goal="pick_1", p=0.95))
 
 
 def test_alpha_falls_when_the_estimate_turns_to_none_and_on_a_stale_estimate():
@@ -257,3 +274,69 @@ def test_no_assistance_without_a_task_on_the_screen_and_bad_input():
         arb.step(2.0, [np.nan, 0, 0], Q)
     with pytest.raises(ValueError, match="unknown"):
         Arbitrator("autonomous")
+
+
+def _carrying(p, held=2):
+    """An arbitrator in blend mode holding cylinder `held` (its centre 4 cm below the TCP)."""
+    arb = Arbitrator("blend", p)
+    arb.set_scene(lined_up_scene())
+    arb.set_grasp(True)
+    arb.set_gripper(0.0, arb.scene.cylinders[held].position + np.array([0.0, 0.0, 0.04]), Q)
+    return arb
+
+
+def _place_tcp(disk_xy):
+    """The TCP that puts the held cylinder (centre 4 cm below the TCP) over the disk, as core._place_pose does."""
+    return np.array([disk_xy[0], disk_xy[1], 0.0])
+
+
+def test_place_alpha_max_and_offset_cap_over_the_disk():
+    p = ArbitrationParams(place_alpha_max=0.85, place_max_offset_m=0.15, place_near_m=0.10, place_far_m=0.30)
+    arb = _carrying(p)
+    disk = np.array([0.0, -0.25])
+    user = np.array([0.08, -0.25, 0.12])               # 8 cm short of the disk in depth, load above the table
+    res = run(arb, 0.0, 1.5, lambda t: user, goal="place_1", p=0.95)
+    last = res[-1]
+    assert last.alpha == pytest.approx(0.85) and last.assisted_goal == "place_1"
+    assert max(r.alpha for r in res) <= 0.85 + 1e-12
+    # horizontal blend toward the place pose, the height stays the user's
+    assert last.position[2] == pytest.approx(user[2])
+    assert np.linalg.norm(last.position[:2] - disk) == pytest.approx(0.15 * 0.08, abs=2e-3)
+    # the cap binds for a larger error
+    arb = _carrying(p)
+    user2 = np.array([0.29, -0.25, 0.12])              # 29 cm off: proximity small, still capped
+    last = run(arb, 0.0, 1.5, lambda t: user2, goal="place_1", p=0.95)[-1]
+    assert np.linalg.norm((last.position - user2)[:2]) <= 0.15 + 1e-9
+
+
+def test_place_offset_changes_at_a_bounded_speed_when_alpha_falls():
+    p = ArbitrationParams(place_alpha_max=0.85, place_max_offset_m=0.15, place_offset_speed_m_s=0.4)
+    arb = _carrying(p)
+    user = np.array([0.12, -0.25, 0.12])
+    res = run(arb, 0.0, 1.5, lambda t: user, goal="place_1", p=0.95)
+    off0 = np.linalg.norm(res[-1].position - user)
+    assert off0 > 0.08
+    # the estimate turns to no winner: alpha falls within 0.1 s, the load's offset decays at <= 0.4 m/s
+    res = run(arb, 1.5, 2.0, lambda t: user, goal="")
+    assert all(r.alpha == 0.0 for r in res if r.t > 1.6)
+    offs = [np.linalg.norm(r.position - user) for r in res]
+    steps = np.abs(np.diff([off0] + offs))
+    assert steps.max() <= 0.4 / 90.0 + 1e-9
+    assert offs[-1] == pytest.approx(0.0, abs=1e-9)         # gone after off0 / 0.4 s
+
+
+def test_place_disagreement_is_the_hand_over_another_disk_not_a_small_correction():
+    p = ArbitrationParams(place_alpha_max=0.85, place_max_offset_m=0.15)
+    arb = _carrying(p)
+    user = np.array([0.08, -0.25, 0.12])
+    assert run(arb, 0.0, 1.5, lambda t: user, goal="place_1", p=0.95)[-1].alpha > 0.8
+    # corrections of 4 cm away from the disk at 0.13 m/s, back and forth (the velocity rule would withdraw): kept
+    corr = lambda t: user + np.array([0.04, 0.0, 0.0]) * math.sin(math.pi * min(1.0, (t - 1.5) / 0.6))
+    res = run(arb, 1.5, 2.5, corr, goal="place_1", p=0.95)
+    assert all(r.alpha > 0.5 for r in res) and res[-1].assisted_goal == "place_1"
+    # the hand heads for disk 0 (x = 0.3): withdrawn once it is over it (within place_near_m, nearer than disk 1)
+    away = lambda t: user + np.array([0.5 * (t - 2.5), 0.0, 0.0])
+    res = run(arb, 2.5, 3.2, away, goal="place_1", p=0.95)
+    t_refused = next(r.t for r in res if "moves away" in r.reason)
+    assert away(t_refused)[0] == pytest.approx(0.3 - p.place_near_m, abs=0.01)
+    assert res[-1].alpha == 0.0

@@ -39,6 +39,7 @@ def blend_bag(tmp_path_factory):
 
 
 def test_summary_prints_success_times_and_mean_alpha(blend_bag):
+    from gaze_intent_nodes.arbitration.core import ArbitrationParams
     from gaze_intent_nodes.tools.run_main import alpha_stats, read_alpha, summarize
     from gaze_intent_nodes.tools.session_summary import read_session, trials
 
@@ -51,7 +52,8 @@ def test_summary_prints_success_times_and_mean_alpha(blend_bag):
                            "assisted"]
     line = [ln for ln in text.splitlines() if ln.startswith("1 ")][0].split()
     t, a = read_alpha(blend_bag)
-    assert len(t) > 100 and 0.0 <= a.min() and a.max() <= 0.6 + 1e-9
+    p = ArbitrationParams()
+    assert len(t) > 100 and 0.0 <= a.min() and a.max() <= max(p.alpha_max, p.place_alpha_max) + 1e-9
     tr = trials(read_session(blend_bag)[0])[0]
     mean, share = alpha_stats(t, a, tr["t_start"], tr["t_end"])
     assert line[4] == ("yes" if tr["success"] else "no")

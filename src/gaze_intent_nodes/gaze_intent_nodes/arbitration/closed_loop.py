@@ -2,7 +2,7 @@
 
     python -m gaze_intent_nodes.arbitration.closed_loop --models models --report NAME \\
         [--operators op3 op4] [--configurations lined_up triangle] [--trials 12] \\
-        [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle] [--jobs 2]
+        [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle] [--jobs 2] [--paired]
 
 The same synthetic operators, scenes, trial schedules and seeds run through the
 in-process loop (datagen.loop.SessionLoop: world, operator, devices, the intent
@@ -11,6 +11,16 @@ files) once per arbitration mode. Only the mode differs between the runs of one
 (operator, configuration), so the operator's draws start identical and every
 difference comes from what the assistance did (the operator sees the gripper and
 corrects its hand by what it sees, so its later draws diverge).
+
+`--paired`: instead of one session of N trials per (operator, configuration),
+N sessions of one trial each (targets cycling through every pick/place pair,
+session seed derived from the seed and k). A session's trial then starts from
+the same state and draws in every mode, so the modes can be compared trial by
+trial: the report adds the paired difference of the time to place (mean and
+standard error over the trials successful in both modes). In the default design
+the trials after the first of a session diverge between modes (the operator's
+later draws depend on what the assistance did), and the difference of two
+means over a few dozen trials carries a standard error of ~5 % of the time.
 
 `--estimator oracle` replaces the GHMMs by the trial's ground truth (probability
 0.9 on the true intent): an upper bound of what this assistance can do with a
@@ -29,6 +39,11 @@ Per (mode, configuration), over the operators' trials:
   and how each episode ended (withdrawn on the user's disagreement, withdrawn
   because the estimate changed or vanished, switched to the true goal), and the
   success rate of the trials that had one.
+- operator_phases_s: where the time goes, from the synthetic operator's own
+  log of what it thought it was doing (operator/task.py: onset, reach, align,
+  approach, press, lift, miss, check, transport, place, release), mean seconds
+  per trial; bumps_per_trial: bumps it saw and reacted to (stop, back off,
+  approach again). Diagnostics only: the arbitration never sees them.
 Writes reports/<name>/closed_loop.json, closed_loop.md and trials.json (per trial).
 """
 import argparse
@@ -47,6 +62,15 @@ ASSISTED = 0.05
 METRICS = ("success_rate", "failed_grasps_per_trial", "repeated_attempts_per_trial", "time_to_grasp_s",
            "time_to_place_s", "place_phase_s", "path_length_m", "wrong_goal_assist_rate",
            "wrong_goal_episodes_per_trial", "mean_alpha_assisted", "assisted_time_share")
+PHASES = ("onset", "reach", "align", "approach", "press", "lift", "miss", "check", "transport", "place", "release")
+
+
+def operator_phases(task):
+    """Seconds the operator spent in each phase of one task (operator/task.py Task.log), up to 'after'."""
+    out = {}
+    for (t0, ph), (t1, _) in zip(task.log, task.log[1:]):
+        out[ph] = round(out.get(ph, 0.0) + (t1 - t0), 3)
+    return out
 
 
 class OracleEstimator:
@@ -98,16 +122,28 @@ def _loop_class():
     return RecordingLoop
 
 
+def paired_trials(scene, k, seed):
+    """The one trial of paired session k: the k-th (pick, place) pair of the scene, cycling, its own seed."""
+    from teleop_sim_node.world.protocol import TrialSpec
+    from teleop_sim_node.world.scene import load_scene
+
+    sc = load_scene(scene)
+    pairs = [(a, b) for a in range(sc.n_pick) for b in range(sc.n_place)]
+    pick, place = pairs[k % len(pairs)]
+    return [TrialSpec(scene=scene, pick=pick, place=place, seed=int(seed) * 7 + 1)]
+
+
 def run_session(job):
-    """(operator, scene, mode, n_trials, seed, models, kind, estimator) -> per-trial records."""
+    """(operator, scene, mode, n_trials, seed, models, kind, estimator[, paired k]) -> per-trial records."""
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.datagen.generate import profile_path
     from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
     from gaze_intent_nodes.datagen.loop import node_params
 
-    operator, scene, mode, n, seed, models, kind, which = job
+    operator, scene, mode, n, seed, models, kind, which = job[:8]
+    paired_k = job[8] if len(job) > 8 else None
     t0 = time.monotonic()
-    trials = Schedule.cycled(n, [scene], seed).trials
+    trials = Schedule.cycled(n, [scene], seed).trials if paired_k is None else paired_trials(scene, paired_k, seed)
     est = None
     if which == "model" and mode != "off":
         ip = node_params("intent_estimator")
@@ -119,9 +155,15 @@ def run_session(job):
         loop.estimator = OracleEstimator(loop.protocol)
     events = loop.run()
     recs = score_trials(events, np.array(loop.gripper_track), loop.arb_track)
+    tasks = {task.trial_id: task for task in loop.operator.tasks}
     for r in recs:
         r.update(operator=operator, configuration=scene, mode=mode)
-    return {"job": [operator, scene, mode], "trials": recs, "wall_s": round(time.monotonic() - t0, 1)}
+        if paired_k is not None:
+            r.update(session=paired_k, session_seed=seed)
+        task = tasks.get(r["trial_id"])
+        r.update(operator_phases_s=operator_phases(task) if task else {}, bumps=task.bumps if task else 0)
+    return {"job": [operator, scene, mode] + ([paired_k] if paired_k is not None else []), "trials": recs,
+            "wall_s": round(time.monotonic() - t0, 1)}
 
 
 def score_trials(events, track, arb):
@@ -224,8 +266,27 @@ def summarise(recs):
         "success_rate_after_wrong_goal": _mean([float(r["success"]) for r in with_ep]),
         "mean_alpha_assisted": round(sum(r["alpha_sum"] for r in recs) / assisted, 4) if assisted else 0.0,
         "assisted_time_share": round(assisted / max(1, sum(r["samples"] for r in recs)), 4),
+        "bumps_per_trial": _mean([r.get("bumps", 0) for r in recs]),
+        "operator_phases_s": {ph: round(sum(r.get("operator_phases_s", {}).get(ph, 0.0) for r in recs) / n, 3)
+                              for ph in PHASES} if n else {},
         "failures": sorted({r["failure"] for r in recs if not r["success"]}),
     }
+
+
+def paired_delta(recs, mode, base="off"):
+    """Paired difference of the time to place, mode - base, over the paired sessions successful in both:
+    {"n", "mean_s", "se_s", "rel"} (rel: mean / base mean over the same sessions), or None."""
+    by = {}
+    for r in recs:
+        if "session" in r and r["time_to_place_s"] is not None:
+            by.setdefault((r["operator"], r["configuration"], r["session"]), {})[r["mode"]] = r["time_to_place_s"]
+    pairs = [(v[mode], v[base]) for v in by.values() if mode in v and base in v]
+    if len(pairs) < 2:
+        return None
+    d = np.array([a - b for a, b in pairs])
+    ref = float(np.mean([b for _, b in pairs]))
+    return {"n": len(d), "mean_s": round(float(d.mean()), 4), "se_s": round(float(d.std(ddof=1) / np.sqrt(len(d))), 4),
+            "rel": round(float(d.mean()) / ref, 4)}
 
 
 def tables(result, header):
@@ -260,15 +321,36 @@ def tables(result, header):
             lines.append("%s vs off: failed grasps x %s, time to place %s, success %+.2f; wrong-goal recovery: %s"
                          % (mode, fg, tp, (s["success_rate"] or 0) - (base["success_rate"] or 0),
                             json.dumps(s["wrong_goal_recovery"])))
+            pd = s.get("time_to_place_paired_vs_off")
+            if pd:
+                lines.append("")
+                lines.append("%s vs off, paired trial by trial (%d trials successful in both): time to place "
+                             "%+.2f s +- %.2f s (standard error), %+.1f %% +- %.1f %%"
+                             % (mode, pd["n"], pd["mean_s"], pd["se_s"], 100 * pd["rel"],
+                                100 * pd["rel"] * pd["se_s"] / pd["mean_s"] if pd["mean_s"] else 0.0))
         lines.append("")
+        rows = [(mode, by_conf[conf]) for mode, by_conf in result.items() if by_conf.get(conf, {}).get(
+            "operator_phases_s")]
+        if rows:
+            lines += ["Where the time goes (the operator's own phases, mean s per trial; bumps it reacted to):", "",
+                      "| mode | " + " | ".join(PHASES) + " | bumps/trial |", "|---|" + "---|" * (len(PHASES) + 1)]
+            for mode, st in rows:
+                lines.append("| %s | %s | %.2f |" % (mode, " | ".join("%.2f" % st["operator_phases_s"][ph]
+                                                                    for ph in PHASES), st["bumps_per_trial"] or 0))
+            lines.append("")
     return "\n".join(lines)
 
 
-def evaluate(models, report, operators, configurations, modes, trials, seed, kind, which, jobs, out_root):
+def evaluate(models, report, operators, configurations, modes, trials, seed, kind, which, jobs, out_root,
+             paired=False):
     from gaze_intent_nodes.datagen.generate import session_seed
 
-    todo = [(op, conf, mode, trials, session_seed(seed, op, conf), models, kind, which)
-            for op in operators for conf in configurations for mode in modes]
+    if paired:
+        todo = [(op, conf, mode, 1, session_seed(seed, op, conf) + 7919 * k, models, kind, which, k)
+                for op in operators for conf in configurations for k in range(trials) for mode in modes]
+    else:
+        todo = [(op, conf, mode, trials, session_seed(seed, op, conf), models, kind, which)
+                for op in operators for conf in configurations for mode in modes]
     if which == "model":
         path = os.path.join(models, kind + ".npz")
         if not os.path.isfile(path):
@@ -280,8 +362,9 @@ def evaluate(models, report, operators, configurations, modes, trials, seed, kin
         for res in pool.imap_unordered(run_session, todo):
             results.append(res)
             ok = sum(r["success"] for r in res["trials"])
-            print("[%6.1f s] %-4s %-9s %-8s %2d trials, %2d ok, %.0f s wall" % (
-                time.monotonic() - t0, *res["job"], len(res["trials"]), ok, res["wall_s"]), flush=True)
+            print("[%6.1f s] %-4s %-9s %-8s %s%2d trials, %2d ok, %.0f s wall" % (
+                time.monotonic() - t0, *res["job"][:3], "session %d: " % res["job"][3] if paired else "",
+                len(res["trials"]), ok, res["wall_s"]), flush=True)
     recs = [r for res in results for r in res["trials"]]
     out = {}
     for mode in modes:
@@ -290,20 +373,26 @@ def evaluate(models, report, operators, configurations, modes, trials, seed, kin
             sel = [r for r in recs if r["mode"] == mode and (conf == "all" or r["configuration"] == conf)]
             if sel:
                 out[mode][conf] = summarise(sel)
+                if paired and mode != "off" and "off" in modes:
+                    out[mode][conf]["time_to_place_paired_vs_off"] = paired_delta(
+                        [r for r in recs if conf == "all" or r["configuration"] == conf], mode)
     d = os.path.join(out_root, report)
     os.makedirs(d, exist_ok=True)
-    meta = {"operators": operators, "configurations": configurations, "trials_per_session": trials,
+    meta = {"operators": operators, "configurations": configurations,
+            "design": "paired: one trial per session" if paired else "sessions of trials",
+            "trials_per_session": 1 if paired else trials, "sessions": trials if paired else 1,
             "seed": seed, "model_kind": kind, "models": models, "estimator": which,
             "wall_s": round(time.monotonic() - t0, 1)}
     with open(os.path.join(d, "closed_loop.json"), "w") as f:
         json.dump(dict(out, _meta=meta), f, indent=2)
     with open(os.path.join(d, "trials.json"), "w") as f:
-        json.dump(sorted(recs, key=lambda r: (r["mode"], r["operator"], r["configuration"], r["trial_id"])), f,
-                  indent=1)
-    header = ("# Closed-loop evaluation: %s\n\nOperators %s, %d trials per operator and configuration, seed %d, "
+        json.dump(sorted(recs, key=lambda r: (r["mode"], r["operator"], r["configuration"], r.get("session", 0),
+                                              r["trial_id"])), f, indent=1)
+    header = ("# Closed-loop evaluation: %s\n\nOperators %s, %d trials per operator and configuration%s, seed %d, "
               "estimator %s (%s), same schedules and seeds in every mode. Times are means over the trials "
               "that reached the event (time to place: successful trials, from the cue)."
-              % (report, ", ".join(operators), trials, seed, which, kind if which == "model" else "ground truth"))
+              % (report, ", ".join(operators), trials, " (paired design: one session per trial)" if paired else "",
+                 seed, which, kind if which == "model" else "ground truth"))
     with open(os.path.join(d, "closed_loop.md"), "w") as f:
         f.write(tables(out, header))
     return out, d
@@ -322,6 +411,8 @@ def main(argv=None):
     ap.add_argument("--estimator", default="model", choices=["model", "oracle"])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=os.path.join(REPO, "reports"))
+    ap.add_argument("--paired", action="store_true",
+                    help="one session per trial (the modes compared trial by trial; see the module docstring)")
     a = ap.parse_args(argv)
     from gaze_intent_nodes.arbitration.core import MODES
     bad = [m for m in a.modes if m not in MODES]
@@ -330,7 +421,7 @@ def main(argv=None):
         return 2
     try:
         out, d = evaluate(a.models, a.report, a.operators, a.configurations, a.modes, a.trials, a.seed,
-                          a.model_kind, a.estimator, a.jobs, a.out)
+                          a.model_kind, a.estimator, a.jobs, a.out, paired=a.paired)
     except FileNotFoundError as exc:
         print("closed_loop: %s" % exc, file=sys.stderr)
         return 2

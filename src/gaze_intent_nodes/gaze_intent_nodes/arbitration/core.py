@@ -8,7 +8,8 @@
 Policy (Dragan & Srinivasa 2013, "A policy-blending formalism for shared
 control"): command = (1 - α)·user + α·assist in position, slerp in orientation,
 α = arbitration(confidence) · proximity(distance to the goal), bounded by
-`alpha_max` < 1 so the user always keeps some control.
+`alpha_max` (`place_alpha_max` toward a place goal) < 1 so the user always
+keeps some control.
 
 - Goals are the intents the grasp button allows: with the trigger released only
   pick_i (a pre-grasp pose behind/above cylinder i sliding into the grasp pose on
@@ -32,17 +33,28 @@ control"): command = (1 - α)·user + α·assist in position, slerp in orientati
   goal has led the estimate for `stable_s`, at most `alpha_rise_per_s`, and
   falls at `alpha_fall_per_s`.
 - α falls to 0 (quickly, `alpha_fall_per_s`) when the estimate has no winner,
-  when the scene shows no task, and when the user's hand moves away from the
-  assisted goal (velocity faster than `disagree_speed` at more than 90° + to the
-  goal direction: `disagree_cos`); a goal the user disagreed with is refused for
-  `disagree_hold_s` unless the estimate changes its mind.
+  when the scene shows no task, and when the user disagrees; a goal the user
+  disagreed with is refused for `disagree_hold_s` unless the estimate changes
+  its mind. Disagreement is judged per phase, because near the goal an
+  operator's own corrections go any way (its depth judgement from a 2-D screen
+  errs by several cm, so a correction often points away from the true goal):
+  pick: the hand `pick_retreat_m` farther (horizontally) from the cylinder
+  axis than its closest approach (backing off, heading elsewhere); place: the
+  hand over another disk (within `place_near_m` of its place pose and nearer
+  to it than to the goal); other goals, and pick with `pick_retreat_m` 0: the
+  hand moving away (velocity faster than `disagree_speed` at more than 90° + to
+  the goal direction: `disagree_cos`).
 - The assist offset α·(assist - user) is capped: `pick_max_offset_m` before the
   grasp (an operator who sees the gripper far from where its hand put it during
   the careful final approach takes it for blocked and backs off: the synthetic
-  operator does so beyond 3 cm, operator/model.py `_bumped`; 1.2 cm leaves room for the
-  drive lag), `place_max_offset_m`
-  while carrying (small, so α falling cannot jerk the load), shrunk further
-  where it would carry the held cylinder into another one.
+  operator does so beyond 3 cm, operator/model.py `_bumped`; 1.2 cm leaves room
+  for the drive lag: measured hand-gripper discrepancy in the slow phases p99
+  1.5 cm with it, 1.1 cm unassisted), `place_max_offset_m` while carrying (the
+  operator's judged disk position errs by 5-20 cm in depth, so the place help
+  is strong: α up to `place_alpha_max`), shrunk where it would carry the held
+  cylinder into another one. While carrying the offset changes at most at
+  `place_offset_speed_m_s` (α falling or a change of goal cannot jerk the load;
+  α itself, reported in the state, still falls at `alpha_fall_per_s`).
 - Grasp transitions: at a trigger press or release the current offset
   (command - user) is latched so the gripper does not jump while the fingers
   close or open; it decays at `latch_decay_speed` once the hand has moved
@@ -56,9 +68,9 @@ control"): command = (1 - α)·user + α·assist in position, slerp in orientati
   state says so.
 
 Numbers (config/arbitration.yaml) are chosen against the synthetic operators'
-primary-movement errors (a few cm, operator/hand.py) and the scenes' 21-30 cm
-cylinder spacing; the closed-loop evaluation (arbitration.closed_loop) measures
-what they buy.
+primary-movement errors (a few cm, operator/hand.py), their judged disk
+positions and the scenes' 21-30 cm cylinder and 30 cm disk spacing; the
+closed-loop evaluation (arbitration.closed_loop) measures what they buy.
 """
 import math
 from dataclasses import dataclass, field, fields
@@ -104,7 +116,11 @@ class ArbitrationParams:
     latch_release_m: float = 0.04
     latch_decay_speed: float = 0.08     # m/s
     pick_max_offset_m: float = 0.012    # before the grasp the gripper stays this close to where the hand puts it
-    place_max_offset_m: float = 0.06    # ... while carrying (horizontal: the judged disk errors are a few cm)
+    place_max_offset_m: float = 0.15    # ... while carrying (horizontal: the judged disk position errs by 5-20 cm)
+    place_alpha_max: float = 0.85       # alpha_max of place goals (< 1: the user keeps 15 % over the disk)
+    place_offset_speed_m_s: float = 0.4  # while carrying, the assist offset changes at most this fast
+    pick_retreat_m: float = 0.05        # > 0: pick disagreement = the hand this much farther from the axis than its
+                                        # closest approach (instead of the velocity rule); 0: velocity rule
 
     def __post_init__(self):
         problems = [e for e in (check_field(f.name, getattr(self, f.name)) for f in fields(self)) if e]
@@ -175,6 +191,11 @@ PARAM_RULES = {
     "latch_decay_speed": ("positive", "then it decays at this speed [m/s]"),
     "pick_max_offset_m": ("non_negative", "cap of the assist offset before the grasp [m]"),
     "place_max_offset_m": ("non_negative", "cap of the assist offset while carrying [m]"),
+    "place_alpha_max": ("alpha", "maximal assistance weight toward a place goal in [0, 1)"),
+    "place_offset_speed_m_s": ("positive", "while carrying, the assist offset changes at most this fast [m/s] "
+                               "(alpha falling or rising cannot jerk the load)"),
+    "pick_retreat_m": ("non_negative", "pick: the user disagrees once the hand is this much farther "
+                       "(horizontally) from the cylinder axis than its closest approach [m]; 0: velocity rule"),
 }
 
 
@@ -257,13 +278,13 @@ class ArbitrationResult:
     reason: str = ""
 
 
-def arbitration_alpha(confidence, params):
+def arbitration_alpha(confidence, params, alpha_max=None):
     """α(c) of the policy blend: 0 below the threshold, linear up to alpha_max at confidence_full."""
     c = float(confidence)
     if not math.isfinite(c) or c <= params.confidence_threshold:
         return 0.0
     s = min(1.0, (c - params.confidence_threshold) / (params.confidence_full - params.confidence_threshold))
-    return params.alpha_max * s
+    return (params.alpha_max if alpha_max is None else alpha_max) * s
 
 
 def proximity(distance, params, near=None, far=None):
@@ -321,6 +342,8 @@ class Arbitrator:
         self._prev_grasp = False
         self._lead = None             # goal name leading the allowed goals, and since when
         self._lead_since = 0.0
+        self._closest = math.inf      # closest horizontal hand distance to the leading pick goal's axis
+        self._carry_off = np.zeros(3)  # assist offset applied while carrying (rate-limited)
 
     # ---- inputs -------------------------------------------------------------------------
     def set_grasp(self, pressed):
@@ -462,6 +485,7 @@ class Arbitrator:
             self._latch_from = u.copy()
             self._prev_grasp = self._grasp
             self.alpha, self.goal = 0.0, None
+            self._carry_off = np.zeros(3)
         if self._latch_from is not None and np.linalg.norm(u - self._latch_from) > p.latch_release_m:
             n = float(np.linalg.norm(self._latch))
             step = p.latch_decay_speed * dt
@@ -498,6 +522,7 @@ class Arbitrator:
                     goal, conf = (top[0], top[1]), float(w.max())
                 if goal[0] != self._lead:
                     self._lead, self._lead_since = goal[0], t
+                    self._closest = math.inf
                 lead_kept = True
                 kind = goal[0].partition("_")[0]
                 if kind == "pick":
@@ -517,7 +542,7 @@ class Arbitrator:
                     prox = proximity(hd, p)
                 target = (target_pos, target_q)
                 d = float(np.linalg.norm(target_pos - u))
-                a_conf = arbitration_alpha(conf, p)
+                a_conf = arbitration_alpha(conf, p, p.place_alpha_max if kind == "place" else None)
                 alpha_to = a_conf * prox
                 reason = "%s p=%.2f d=%.2f m: alpha(conf)=%.2f x proximity %.2f" % (
                     goal[0], conf, hd, a_conf, prox)
@@ -527,7 +552,22 @@ class Arbitrator:
                                                                               p.stable_s)
                 # disagreement: the hand moves away from the goal
                 speed = float(np.linalg.norm(self._vel))
-                if speed > p.disagree_speed and d > p.disagree_min_dist_m:
+                if kind == "pick" and p.pick_retreat_m > 0:
+                    # the final alignment: the operator's corrections go any way; a clear retreat from the
+                    # closest approach to the axis (backing off, heading elsewhere) is disagreement
+                    self._closest = min(self._closest, hd)
+                    if hd > self._closest + p.pick_retreat_m:
+                        self._refused[goal[0]] = t + p.disagree_hold_s
+                elif kind == "place":
+                    # carrying: the operator's own corrections over the disk go any way (its depth judgement
+                    # errs by several cm), so the hand's direction says little; the hand over another disk
+                    # (within place_near_m of its place pose, nearer than to this one) is disagreement, and
+                    # beyond place_far_m there is no assistance anyway
+                    other = min((float(np.linalg.norm((g[3] - u)[:2])) for g in goals if g[0] != goal[0]),
+                                default=math.inf)
+                    if other < min(hd, p.place_near_m):
+                        self._refused[goal[0]] = t + p.disagree_hold_s
+                elif speed > p.disagree_speed and d > p.disagree_min_dist_m:
                     cos = float(np.dot(self._vel, target_pos - u)) / (speed * d)
                     if cos < p.disagree_cos:
                         self._refused[goal[0]] = t + p.disagree_hold_s
@@ -556,6 +596,7 @@ class Arbitrator:
         res = ArbitrationResult(t=t, position=base, orientation=user.orientation, grasp=user.grasp,
                                 mode="off" if stale else self.mode, user=user, estimate_stale=bool(stale),
                                 reason=reason)
+        off = np.zeros(3)
         if a > 0 and self.goal is not None:
             tp, tq = self._goal_target
             if self.goal[0].startswith("place_"):
@@ -568,10 +609,16 @@ class Arbitrator:
             n = float(np.linalg.norm(off))
             if n > cap:
                 off *= cap / n
-            if self._grasp and self.goal[0].startswith("place_"):
-                off = self._load_clear_offset(base, off)
-            res.position = base + off
             res.orientation = slerp(user.orientation, tq, a)
+        if self._grasp:
+            # carrying: the offset moves toward its value at a bounded speed (also back to 0 when alpha falls)
+            step = off - self._carry_off
+            n, lim = float(np.linalg.norm(step)), p.place_offset_speed_m_s * dt
+            off = self._carry_off + (step * (lim / n) if n > lim else step)
+            if np.any(off != 0.0):
+                off = self._load_clear_offset(base, off)
+            self._carry_off = off
+        res.position = base + off
         res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt, a > 0)
         self._last = (t, u.copy(), res.position.copy())
         return res

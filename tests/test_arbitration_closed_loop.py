@@ -1,0 +1,79 @@
+"""Closed-loop evaluation bookkeeping (arbitration.closed_loop): per-trial scoring from trial events, the gripper
+track and the arbitration states; where the operator's time goes; the summary and report tables."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from gaze_intent_nodes.arbitration import closed_loop as cl
+
+
+def ev(t, event, **kw):
+    d = dict(trial_id=1, pick_target=1, place_target=2, grasp_attempts=0, success=False, failure_detail="")
+    d.update(kw)
+    return SimpleNamespace(t=t, event=event, **d)
+
+
+def one_trial():
+    events = [ev(0.0, cl.EV_START), ev(2.0, cl.EV_ATTEMPT), ev(4.0, cl.EV_GRASP, grasp_attempts=2),
+              ev(7.0, cl.EV_RELEASE), ev(7.5, cl.EV_END, success=True, grasp_attempts=2)]
+    t = np.arange(0.0, 7.6, 0.01)
+    track = np.column_stack([t, 0.1 * t, np.zeros_like(t), np.zeros_like(t)])      # 0.1 m/s along x
+    arb = []
+    for tk in np.arange(0.0, 7.5, 1 / 90):
+        if 1.0 <= tk < 1.5:
+            arb.append((tk, 0.5, "pick_0", "pick_0 p=0.9"))                             # wrong goal
+        elif 1.5 <= tk < 1.6:
+            arb.append((tk, 0.0, "", "user moves away from pick_0: assistance withdrawn"))
+        elif 5.0 <= tk < 6.0:
+            arb.append((tk, 0.4, "place_2", "place_2 p=0.9"))                           # right goal
+        else:
+            arb.append((tk, 0.0, "", "no assistance"))
+    return events, track, arb
+
+
+def test_score_trials_counts_attempts_times_path_and_wrong_goal_episodes():
+    events, track, arb = one_trial()
+    (r,) = cl.score_trials(events, track, arb)
+    assert r["success"] and r["failed_grasps"] == 1 and r["repeated_attempts"] == 1
+    assert r["time_to_grasp_s"] == pytest.approx(4.0) and r["time_to_place_s"] == pytest.approx(7.0)
+    assert r["place_phase_s"] == pytest.approx(3.0)
+    assert r["path_length_m"] == pytest.approx(0.7, abs=0.002)          # cue -> release at 0.1 m/s
+    assert r["assisted_samples"] == pytest.approx(90 * 1.5, abs=2)
+    assert r["wrong_samples"] == pytest.approx(45, abs=1)
+    (episode,) = r["wrong_episodes"]
+    assert episode["goal"] == "pick_0" and episode["truth"] == "pick_1"
+    assert episode["ended"] == "withdrawn: user disagreed" and episode["duration_s"] == pytest.approx(0.5, abs=0.02)
+
+
+def test_operator_phases_and_summary_tables():
+    task = SimpleNamespace(log=[(0.0, "onset"), (1.0, "reach"), (2.5, "align"), (3.0, "approach"), (4.0, "press"),
+                                (4.4, "lift"), (4.6, "check"), (5.5, "transport"), (7.5, "place"), (8.0, "release"),
+                                (8.2, "after")])
+    ph = cl.operator_phases(task)
+    assert ph["reach"] == pytest.approx(1.5) and ph["transport"] == pytest.approx(2.0) and "after" not in ph
+    events, track, arb = one_trial()
+    recs = cl.score_trials(events, track, arb)
+    for r in recs:
+        r.update(operator="op3", configuration="triangle", mode="blend", operator_phases_s=ph, bumps=1)
+    s = cl.summarise(recs)
+    assert s["trials"] == 1 and s["success_rate"] == 1.0 and s["bumps_per_trial"] == 1.0
+    assert s["operator_phases_s"]["place"] == pytest.approx(0.5) and s["operator_phases_s"]["miss"] == 0.0
+    assert s["wrong_goal_assist_rate"] == pytest.approx(1 / 3, abs=0.02)
+    off = dict(s, failed_grasps_per_trial=2.0, time_to_place_s=10.0, success_rate=0.5)
+    md = cl.tables({"off": {"triangle": off}, "blend": {"triangle": s}}, "# header")
+    assert "### triangle" in md and "Where the time goes" in md
+    assert "blend vs off: failed grasps x 0.50, time to place -30.0 %, success +0.50" in md
+
+
+def test_paired_delta_over_sessions_successful_in_both_modes():
+    recs = []
+    for k, (off_t, blend_t) in enumerate([(10.0, 9.0), (12.0, 11.0), (11.0, None), (9.0, 9.5)]):
+        recs.append(dict(operator="op3", configuration="triangle", session=k, mode="off", time_to_place_s=off_t))
+        recs.append(dict(operator="op3", configuration="triangle", session=k, mode="blend", time_to_place_s=blend_t))
+    d = cl.paired_delta(recs, "blend")
+    diffs = np.array([-1.0, -1.0, 0.5])                     # session 2 failed in blend: left out
+    assert d["n"] == 3 and d["mean_s"] == pytest.approx(diffs.mean(), abs=1e-4)
+    assert d["se_s"] == pytest.approx(diffs.std(ddof=1) / np.sqrt(3), abs=1e-4)
+    assert d["rel"] == pytest.approx(diffs.mean() / np.mean([10.0, 12.0, 9.0]), abs=1e-4)
+    assert cl.paired_delta([r for r in recs if r["session"] == 0], "blend") is None     # one pair: no error bar
