@@ -18,7 +18,7 @@ help:
 	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS)"
 	@echo "make train      train the GHMMs: BAGS=$(BAGS) MODELS=$(MODELS)"
 	@echo "make eval       evaluate: BAGS=$(BAGS) MODELS=$(MODELS) REPORT=$(REPORT)"
-	@echo "make closed-loop  assistance on/off on unseen operators: MODELS=$(MODELS) REPORT=$(REPORT)"
+	@echo "make closed-loop  assistance on/off on unseen operators: MODELS=$(MODELS) REPORT=$(REPORT) [TRIALS=12 MODES=\"off blend expected\" SEED=4242 PAIRED=1]"
 	@echo "make bench      every benchmark in bench/"
 
 setup:
@@ -43,7 +43,9 @@ eval: setup
 	@$(ENV) python -m gaze_intent_nodes.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT)
 
 closed-loop: setup
-	@$(ENV) nice python -m gaze_intent_nodes.arbitration.closed_loop --models $(MODELS) --report $(REPORT)_closed_loop --trials 12 --jobs $(JOBS)
+	@$(ENV) nice python -m gaze_intent_nodes.arbitration.closed_loop --models $(MODELS) --report $(REPORT)_closed_loop \
+	  --trials $(or $(TRIALS),12) --modes $(or $(MODES),off blend expected) --seed $(or $(SEED),4242) --jobs $(JOBS) \
+	  $(if $(PAIRED),--paired)
 
 bench: setup
 	@$(ENV) python bench/run_all.py

@@ -340,3 +340,16 @@ def test_place_disagreement_is_the_hand_over_another_disk_not_a_small_correction
     t_refused = next(r.t for r in res if "moves away" in r.reason)
     assert away(t_refused)[0] == pytest.approx(0.3 - p.place_near_m, abs=0.01)
     assert res[-1].alpha == 0.0
+
+
+def test_the_cylinder_just_put_down_is_no_pick_goal_until_the_task_ends():
+    arb = _carrying(ArbitrationParams(), held=1)
+    tcp = arb.scene.cylinders[1].position + np.array([0.0, 0.0, 0.04])
+    run(arb, 0.0, 0.5, lambda t: tcp, goal="place_1", p=0.95)
+    assert arb._held_index == 1
+    arb.set_grasp(False)                               # released: the hand retracts from the cylinder
+    res = run(arb, 0.5, 1.5, lambda t: tcp, goal="pick_1", p=0.99)
+    assert all(r.alpha == 0.0 and r.assisted_goal != "pick_1" for r in res) and "pick_1" not in res[-1].reason
+    arb.set_scene(lined_up_scene(task_shown=False))    # the task is over
+    arb.set_scene(lined_up_scene())                    # a new one: cylinder 1 may be the target again
+    assert run(arb, 1.5, 2.5, lambda t: grasp_point(1) + 0.01, goal="pick_1", p=0.99)[-1].alpha > 0.3

@@ -15,7 +15,9 @@ keeps some control.
   pick_i (a pre-grasp pose behind/above cylinder i sliding into the grasp pose on
   its axis as the user comes close), with the trigger pressed only place_j (the
   TCP pose that puts the held cylinder's bottom `place_release_height_m` above
-  disk j). The estimate's probabilities are renormalised over those goals.
+  disk j). The estimate's probabilities are renormalised over those goals. The
+  cylinder just put down (a release while holding it) is no pick goal until
+  the screen shows no task (the hand is leaving it).
 - Modes: `off` (user's command passed through unchanged, α = 0), `blend` (toward
   the most probable allowed goal), `expected` (toward the probability-weighted
   mean of the allowed goals' poses, after Javdani et al. 2015's expectation over
@@ -331,6 +333,7 @@ class Arbitrator:
         self.gripper = None           # (t, position, orientation) seen from the world
         self._held_offset = None      # held cylinder centre - TCP, measured at the grasp
         self._held_index = -1
+        self._placed = -1             # cylinder just put down: not a pick goal until the task display ends
         self.alpha = 0.0
         self.goal = None              # (name, index into estimate) of the current assistance
         self._goal_target = None      # (position, quaternion) of that goal
@@ -351,6 +354,8 @@ class Arbitrator:
 
     def set_scene(self, scene):
         self.scene = scene
+        if scene is not None and not scene.task_shown:
+            self._placed = -1             # the task is over: the objects are reset for the next one
 
     def set_gripper(self, t, position, orientation):
         self.gripper = (float(t), np.asarray(position, float), np.asarray(orientation, float))
@@ -416,6 +421,8 @@ class Arbitrator:
             return None
         sc = self.scene
         if kind == "pick" and not self._grasp:
+            if i == self._placed:
+                return None                      # just put down: the hand is leaving it
             cyl = next((c for c in sc.cylinders if c.index == i), None)
             if cyl is None or abs(_cyl_axis(cyl.orientation)[2]) < math.cos(0.5):
                 return None                      # toppled: nothing to align with
@@ -486,6 +493,8 @@ class Arbitrator:
             self._prev_grasp = self._grasp
             self.alpha, self.goal = 0.0, None
             self._carry_off = np.zeros(3)
+            if not self._grasp and self._held_index >= 0:
+                self._placed = self._held_index
         if self._latch_from is not None and np.linalg.norm(u - self._latch_from) > p.latch_release_m:
             n = float(np.linalg.norm(self._latch))
             step = p.latch_decay_speed * dt
