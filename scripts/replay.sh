@@ -23,7 +23,19 @@ trap 'for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null; done; exit 130' INT 
   > "$logs/bag_player.log" 2>&1
 rc=$?
 sleep 1
+# SIGINT, as Ctrl-C; a node still running after 10 s gets SIGTERM, after 5 s more SIGKILL (named on stderr)
+names=(bag_recorder intent_estimator arbitration)
 for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null; done
+for i in "${!pids[@]}"; do
+  p=${pids[$i]}
+  for _ in $(seq 100); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
+  if kill -0 "$p" 2>/dev/null; then
+    echo "replay.sh: ${names[$i]} did not stop on SIGINT within 10 s; SIGTERM" >&2
+    kill -TERM "$p" 2>/dev/null
+    for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
+    kill -0 "$p" 2>/dev/null && { echo "replay.sh: ${names[$i]} still running; SIGKILL" >&2; kill -KILL "$p" 2>/dev/null; }
+  fi
+done
 wait
 [ $rc -eq 0 ] || { echo "replay.sh: player failed (see $logs/bag_player.log)" >&2; exit 1; }
 echo "$out"
