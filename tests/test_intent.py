@@ -356,6 +356,23 @@ def _node(ros, **params):
                                parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
 
 
+def _feeder(ros, node, name):
+    """A helper node wired to the estimator: (estimates received, AoI publisher, Joy publisher)."""
+    from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
+    from sensor_msgs.msg import Joy
+
+    from gaze_intent_nodes.qos import STREAM
+
+    helper = ros.node(name)
+    got = []
+    helper.create_subscription(IntentEstimate, "/intent/estimate", got.append, STREAM)
+    pub_aoi = helper.create_publisher(AoiLikelihoods, "/gaze/aoi", STREAM)
+    pub_joy = helper.create_publisher(Joy, "/teleop/controller/joy", STREAM)
+    assert ros.spin_until(lambda: pub_aoi.get_subscription_count() and pub_joy.get_subscription_count()
+                          and node.pub.get_subscription_count(), 10.0)
+    return got, pub_aoi, pub_joy
+
+
 def test_node_refuses_bad_model_file_and_feature_mismatch(ros, trained, tmp_path):
     bad = tmp_path / "garbage.npz"
     bad.write_bytes(b"not a zip")
@@ -417,14 +434,7 @@ def test_node_agrees_with_offline_scorer(ros, trained, tmp_path, kind):
     msgs = S.to_messages(S.session(spec))
     aoi, joy = msgs["aoi"][:700], msgs["joy"]
     node = ros.add(_node(ros, model_kind=kind, model_file=str(trained / (kind + ".npz")), window_s=0.9))
-    helper = ros.node("feeder")
-    got = []
-    helper.create_subscription(IntentEstimate, "/intent/estimate", got.append, STREAM)
-    pub_aoi = helper.create_publisher(AoiLikelihoods, "/gaze/aoi", STREAM)
-    pub_joy = helper.create_publisher(Joy, "/teleop/controller/joy", STREAM)
-    assert ros.spin_until(lambda: pub_aoi.get_subscription_count() and pub_joy.get_subscription_count()
-                          and node.count_publishers("/intent/estimate") and len(helper.get_subscriptions_info_by_topic(
-                              "/intent/estimate")) and node.pub.get_subscription_count(), 10.0)
+    got, pub_aoi, pub_joy = _feeder(ros, node, "feeder")
     ji = 0
     key = lambda s: s.sec + s.nanosec * 1e-9   # noqa: E731
     for k, m in enumerate(aoi):
@@ -474,13 +484,7 @@ def test_node_serves_a_burst_in_order_when_polling(ros, trained):
     aoi, joy = msgs["aoi"][:400], msgs["joy"]
     node = ros.add(_node(ros, model_kind="semantic", model_file=str(trained / "semantic.npz"), rate_hz=1000.0))
     assert node.poll_s == pytest.approx(0.8e-3)
-    helper = ros.node("burst")
-    got = []
-    helper.create_subscription(IntentEstimate, "/intent/estimate", got.append, STREAM)
-    pub_aoi = helper.create_publisher(AoiLikelihoods, "/gaze/aoi", STREAM)
-    pub_joy = helper.create_publisher(Joy, "/teleop/controller/joy", STREAM)
-    assert ros.spin_until(lambda: pub_aoi.get_subscription_count() and pub_joy.get_subscription_count()
-                          and node.pub.get_subscription_count(), 10.0)
+    got, pub_aoi, pub_joy = _feeder(ros, node, "burst")
     for m in joy:
         pub_joy.publish(m)
     assert ros.spin_until(lambda: node.core.n_joy == len(joy), 5.0)
