@@ -422,13 +422,9 @@ def test_run_node_exits_2_on_bad_model(trained, tmp_path):
 @pytest.mark.parametrize("kind", ["semantic", "naive"])
 def test_node_agrees_with_offline_scorer(ros, trained, tmp_path, kind):
     """The same AoI/joy messages through the node in-process and through the offline scorer."""
-    from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
-    from sensor_msgs.msg import Joy
-
     from gaze_intent_nodes.intent.dataset import streams_from_messages
     from gaze_intent_nodes.intent.models import load_model
     from gaze_intent_nodes.intent.scoring import StreamScores
-    from gaze_intent_nodes.qos import STREAM
 
     spec = S.SessionSpec(trials=2, participant="op3", seed=11, blink_prob=0.02)
     msgs = S.to_messages(S.session(spec))
@@ -468,14 +464,10 @@ def test_node_serves_a_burst_in_order_when_polling(ros, trained):
     """At 1 kHz the node polls its queue in the callback (poll_period_s auto): a burst of AoI
     samples, published without spinning, gives one estimate per sample, in order, equal to the
     offline scorer's; a bad polling period is refused at start-up."""
-    from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
-    from sensor_msgs.msg import Joy
-
     from gaze_intent_nodes.intent.dataset import streams_from_messages
     from gaze_intent_nodes.intent.models import load_model
     from gaze_intent_nodes.intent.scoring import StreamScores
     from gaze_intent_nodes.nodes.params import ParameterError
-    from gaze_intent_nodes.qos import STREAM
 
     with pytest.raises(ParameterError, match="poll_period_s"):
         _node(ros, model_kind="semantic", model_file=str(trained / "semantic.npz"), poll_period_s=0.5)
