@@ -20,14 +20,15 @@
     alpha_rise_per_s: 2.0
     alpha_fall_per_s: 10.0       # 0.6 -> 0 in 60 ms on disagreement / no winner
     # disagreement (a refused goal stays refused for disagree_hold_s):
-    pick_retreat_m: 0.05         # pick: the hand 5 cm farther (horizontally) from the cylinder axis than its closest
-                                 #   approach (backing off, heading elsewhere); the operator's corrections of the
-                                 #   final alignment go any way and are not disagreement
-                                 # place: the hand over another disk (within place_near_m of it, nearer than to
-                                 #   the goal); its corrections over the disk are not judged
-    disagree_speed: 0.06         # other goals (and pick with pick_retreat_m: 0): hand speed [m/s] above which its
-    disagree_cos: -0.1           #   direction is judged; moving away from the goal (> ~95 deg) = disagreement
+    # place: the hand over another disk (within place_near_m of it, nearer than to the goal); the operator's own
+    #   corrections over the disk (its depth judgement errs by several cm) are not judged
+    # pick and other goals: the hand moving away from the goal
+    disagree_speed: 0.06         # [m/s] hand speed above which its direction is judged
+    disagree_cos: -0.1           # hand moving away from the goal (> ~95 deg) = disagreement
     disagree_min_dist_m: 0.03
+    pick_retreat_m: 0.0          # > 0: pick disagreement = the hand this much farther (horizontally) from the axis than
+                                 #   its closest approach instead (tried 0.05: no faster, more pick timeouts, a wrong
+                                 #   pick goal kept longer; reports/closed_loop_v4)
     disagree_hold_s: 1.0         # that goal is refused this long
     velocity_tau_s: 0.06
     estimate_timeout_s: 0.1      # by stamp; the QoS deadline (50 ms) / liveliness catch a dead stream live

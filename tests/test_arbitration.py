@@ -116,7 +116,7 @@ def test_small_corrections_of_the_final_alignment_are_not_disagreement():
     g = grasp_point(1)
     start = g + np.array([-0.02, 0.01, 0.0])
     wiggle = lambda t: start + np.array([-0.04, 0.0, 0.0]) * math.sin(math.pi * min(1.0, (t - 1.0) / 0.4))
-    arb = make("blend")                            # pick_retreat_m = 0.05
+    arb = make("blend", pick_retreat_m=0.05)
     run(arb, 0.0, 1.0, lambda t: start, goal="pick_1", p=0.95)
     res = run(arb, 1.0, 1.6, wiggle, goal="pick_1", p=0.95)
     assert all(r.alpha > 0.3 for r in res)

@@ -41,11 +41,15 @@ keeps some control.
   operator's own corrections go any way (its depth judgement from a 2-D screen
   errs by several cm, so a correction often points away from the true goal):
   pick: the hand `pick_retreat_m` farther (horizontally) from the cylinder
-  axis than its closest approach (backing off, heading elsewhere); place: the
-  hand over another disk (within `place_near_m` of its place pose and nearer
-  to it than to the goal); other goals, and pick with `pick_retreat_m` 0: the
-  hand moving away (velocity faster than `disagree_speed` at more than 90° + to
-  the goal direction: `disagree_cos`).
+  axis than its closest approach (backing off, heading elsewhere) if
+  `pick_retreat_m` > 0, else (the default) the hand moving away: velocity
+  faster than `disagree_speed` at more than 90° + to the goal direction
+  (`disagree_cos`), as for goals other than pick_/place_; place: the hand over
+  another disk (within `place_near_m` of its place pose and nearer to it than
+  to the goal). The retreat rule keeps pick assistance on through the
+  operator's corrections, but also keeps a wrong pick goal (triangle: the
+  front cylinder while the hand goes for the rear one) longer: in the closed
+  loop it measured no faster and had more pick timeouts, so it is off.
 - The assist offset α·(assist - user) is capped: `pick_max_offset_m` before the
   grasp (an operator who sees the gripper far from where its hand put it during
   the careful final approach takes it for blocked and backs off: the synthetic
@@ -121,7 +125,7 @@ class ArbitrationParams:
     place_max_offset_m: float = 0.15    # ... while carrying (horizontal: the judged disk position errs by 5-20 cm)
     place_alpha_max: float = 0.85       # alpha_max of place goals (< 1: the user keeps 15 % over the disk)
     place_offset_speed_m_s: float = 0.4  # while carrying, the assist offset changes at most this fast
-    pick_retreat_m: float = 0.05        # > 0: pick disagreement = the hand this much farther from the axis than its
+    pick_retreat_m: float = 0.0         # > 0: pick disagreement = the hand this much farther from the axis than its
                                         # closest approach (instead of the velocity rule); 0: velocity rule
 
     def __post_init__(self):
