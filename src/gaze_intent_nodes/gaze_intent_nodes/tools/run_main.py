@@ -20,7 +20,7 @@ from rosbags.rosbag2 import Reader
 from gaze_intent_nodes.arbitration.core import MODES
 from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, typestore
 from gaze_intent_nodes.datagen.loop import REPO
-from gaze_intent_nodes.tools.session_summary import read_session, recognition, trials
+from gaze_intent_nodes.tools.session_summary import read_session, recognition_line, trials
 
 ASSISTED = 0.05     # alpha at or above which a command counts as assisted (as in arbitration.closed_loop)
 
@@ -65,14 +65,7 @@ def summarize(bag, out=sys.stdout):
             tr["id"], tr["scene"], tr["pick"], tr["place"], "yes" if tr["success"] else "no", tr["attempts"],
             tg, tp, ma, sh, tr["failure"]))
         if estimates:
-            rec = recognition(tr, estimates)
-            parts = []
-            for ph in ("pick", "place"):
-                if ph in rec:
-                    first, sh = rec[ph]
-                    parts.append("%s: first right after %s, %.0f %% of samples right" % (
-                        ph, "%.2f s" % first if first is not None else "never", 100 * sh))
-            w("      intent  " + "; ".join(parts) + "\n")
+            w(recognition_line(tr, estimates))
     w("grasp_s: cue -> grasp; place_s: grasp -> end of trial; alpha: mean arbitration alpha over the trial's "
       "commands (cue -> end); assisted: share of them with alpha >= %.2f\n" % ASSISTED)
     if duration > 0:

@@ -53,6 +53,18 @@ def trials(events):
     return out
 
 
+def recognition_line(tr, estimates):
+    """The summary's per-trial line of when each phase's intention was first recognised."""
+    rec = recognition(tr, estimates)
+    parts = []
+    for ph in ("pick", "place"):
+        if ph in rec:
+            first, share = rec[ph]
+            parts.append("%s: first right after %s, %.0f %% of samples right" % (
+                ph, "%.2f s" % first if first is not None else "never", 100 * share))
+    return "      intent  " + "; ".join(parts) + "\n"
+
+
 def recognition(tr, estimates):
     """(first correct time after phase start, share of correct samples) for pick and place phases."""
     res = {}
@@ -81,14 +93,7 @@ def summarize(bag, rates=False, out=sys.stdout):
                                                            "yes" if tr["success"] else "no", tr["attempts"],
                                                            tg, tp, tr["failure"]))
         if estimates:
-            rec = recognition(tr, estimates)
-            parts = []
-            for ph in ("pick", "place"):
-                if ph in rec:
-                    first, share = rec[ph]
-                    parts.append("%s: first right after %s, %.0f %% of samples right" % (
-                        ph, "%.2f s" % first if first is not None else "never", 100 * share))
-            w("      intent  " + "; ".join(parts) + "\n")
+            w(recognition_line(tr, estimates))
     if rates and duration > 0:
         w("topic rates over %.1f s:\n" % duration)
         for topic in sorted(counts):
