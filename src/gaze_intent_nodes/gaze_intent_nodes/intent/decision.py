@@ -24,18 +24,17 @@ def decide(log_likelihoods, n_samples, kappa):
     if n_samples <= 0:
         return NONE, np.zeros(len(ll)), 0.0
     finite = np.isfinite(ll)
-    if finite.all():            # the usual case, without the masks (the same numbers)
-        z = ll / float(n_samples)
-        z = np.exp(z - z.max())
-        probs = z / z.sum()
-        best = int(np.argmax(ll))
-    elif not finite.any():
+    all_finite = finite.all()   # the usual case: no masks (the same numbers)
+    if not all_finite and not finite.any():
         return NONE, np.zeros(len(ll)), 0.0
+    z = (ll if all_finite else ll[finite]) / float(n_samples)
+    z = np.exp(z - z.max())
+    z /= z.sum()
+    if all_finite:
+        probs, best = z, int(np.argmax(ll))
     else:
         probs = np.zeros(len(ll))
-        z = ll[finite] / float(n_samples)
-        z = np.exp(z - z.max())
-        probs[finite] = z / z.sum()
+        probs[finite] = z
         best = int(np.argmax(np.where(finite, ll, -np.inf)))
     if ll[best] > kappa:
         return best, probs, float(probs[best])
