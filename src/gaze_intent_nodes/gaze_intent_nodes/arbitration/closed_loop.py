@@ -2,7 +2,8 @@
 
     python -m gaze_intent_nodes.arbitration.closed_loop --models models --report NAME \\
         [--operators op3 op4] [--configurations lined_up triangle] [--trials 12] \\
-        [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle] [--jobs 2] [--paired]
+        [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle] [--jobs 2] [--paired] \\
+        [--set NAME=VALUE ...] [--baseline reports/<name>]
 
 The same synthetic operators, scenes, trial schedules and seeds run through the
 in-process loop (datagen.loop.SessionLoop: world, operator, devices, the intent
@@ -21,6 +22,15 @@ standard error over the trials successful in both modes). In the default design
 the trials after the first of a session diverge between modes (the operator's
 later draws depend on what the assistance did), and the difference of two
 means over a few dozen trials carries a standard error of ~5 % of the time.
+
+`--set NAME=VALUE` overrides arbitration parameters (config/arbitration.yaml,
+validated by core.ArbitrationParams) for the assisted modes: variants of the
+policy measured without editing the parameter file (the report's meta names
+them). `--baseline DIR` takes the `off` trials from an earlier run's
+DIR/trials.json instead of running them again (the same design, seed, trials,
+operators and configurations are required; `off` never reads the arbitration
+parameters or the estimator, so its trials are the same): several variants
+compared against one unassisted run, at half the cost.
 
 `--estimator oracle` replaces the GHMMs by the trial's ground truth (probability
 0.9 on the true intent): an upper bound of what this assistance can do with a
@@ -122,6 +132,45 @@ def _loop_class():
     return RecordingLoop
 
 
+def arbitration_params(overrides=None):
+    """ArbitrationParams of config/arbitration.yaml with `overrides` ({name: value}) applied (validated)."""
+    from gaze_intent_nodes.arbitration.core import ArbitrationParams
+    from gaze_intent_nodes.datagen.loop import node_params
+
+    d = {k: v for k, v in node_params("arbitration").items() if k not in ("mode", "use_sim_time")}
+    d.update(overrides or {})
+    return ArbitrationParams.from_dict(d, where="arbitration parameters (--set)")
+
+
+def parse_overrides(items):
+    """['name=value', ...] -> {name: value} (value a number, or comma-separated numbers for workspace_*)."""
+    out = {}
+    for it in items or []:
+        name, eq, val = it.partition("=")
+        if not eq or not name:
+            raise ValueError("--set %r: expected NAME=VALUE" % it)
+        out[name.strip()] = [x for x in val.split(",")] if "," in val else val
+    arbitration_params(out)       # refuse a bad name or value before anything runs
+    return out
+
+
+def load_baseline(path, meta_want, configurations):
+    """The `off` trial records of an earlier run (DIR/trials.json), checked against this run's design."""
+    with open(os.path.join(path, "closed_loop.json")) as f:
+        meta = json.load(f)["_meta"]
+    for k in ("design", "trials_per_session", "sessions", "seed", "operators"):
+        if meta.get(k) != meta_want.get(k):
+            raise ValueError("baseline %s: %s is %r, this run has %r" % (path, k, meta.get(k), meta_want.get(k)))
+    missing = sorted(set(configurations) - set(meta["configurations"]))
+    if missing:
+        raise ValueError("baseline %s: no configuration(s) %s" % (path, ", ".join(missing)))
+    with open(os.path.join(path, "trials.json")) as f:
+        recs = [r for r in json.load(f) if r["mode"] == "off" and r["configuration"] in configurations]
+    if not recs:
+        raise ValueError("baseline %s: no off trials" % path)
+    return recs
+
+
 def paired_trials(scene, k, seed):
     """The one trial of paired session k: the k-th (pick, place) pair of the scene, cycling, its own seed."""
     from teleop_sim_node.world.protocol import TrialSpec
@@ -139,9 +188,11 @@ def run_session(job):
     from gaze_intent_nodes.datagen.generate import profile_path
     from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
     from gaze_intent_nodes.datagen.loop import node_params
+    from gaze_intent_nodes.arbitration.core import Arbitrator
 
     operator, scene, mode, n, seed, models, kind, which = job[:8]
-    paired_k = job[8] if len(job) > 8 else None
+    paired_k = job[8] if len(job) > 8 else None   # None: a session of n trials
+    overrides = job[9] if len(job) > 9 else {}
     t0 = time.monotonic()
     trials = Schedule.cycled(n, [scene], seed).trials if paired_k is None else paired_trials(scene, paired_k, seed)
     est = None
@@ -153,6 +204,8 @@ def run_session(job):
                          participant=operator)
     if which == "oracle" and mode != "off":
         loop.estimator = OracleEstimator(loop.protocol)
+    if overrides and mode != "off":
+        loop.arbitrator = Arbitrator(mode, arbitration_params(overrides))
     events = loop.run()
     recs = score_trials(events, np.array(loop.gripper_track), loop.arb_track)
     tasks = {task.trial_id: task for task in loop.operator.tasks}
@@ -342,15 +395,21 @@ def tables(result, header):
 
 
 def evaluate(models, report, operators, configurations, modes, trials, seed, kind, which, jobs, out_root,
-             paired=False):
+             paired=False, overrides=None, baseline=None):
     from gaze_intent_nodes.datagen.generate import session_seed
 
+    overrides = dict(overrides or {})
+    design = {"design": "paired: one trial per session" if paired else "sessions of trials",
+              "trials_per_session": 1 if paired else trials, "sessions": trials if paired else 1,
+              "seed": seed, "operators": operators}
+    base_recs = load_baseline(baseline, design, configurations) if baseline else []
+    run_modes = [m for m in modes if not (baseline and m == "off")]
     if paired:
-        todo = [(op, conf, mode, 1, session_seed(seed, op, conf) + 7919 * k, models, kind, which, k)
-                for op in operators for conf in configurations for k in range(trials) for mode in modes]
+        todo = [(op, conf, mode, 1, session_seed(seed, op, conf) + 7919 * k, models, kind, which, k, overrides)
+                for op in operators for conf in configurations for k in range(trials) for mode in run_modes]
     else:
-        todo = [(op, conf, mode, trials, session_seed(seed, op, conf), models, kind, which)
-                for op in operators for conf in configurations for mode in modes]
+        todo = [(op, conf, mode, trials, session_seed(seed, op, conf), models, kind, which, None, overrides)
+                for op in operators for conf in configurations for mode in run_modes]
     if which == "model":
         path = os.path.join(models, kind + ".npz")
         if not os.path.isfile(path):
@@ -365,7 +424,7 @@ def evaluate(models, report, operators, configurations, modes, trials, seed, kin
             print("[%6.1f s] %-4s %-9s %-8s %s%2d trials, %2d ok, %.0f s wall" % (
                 time.monotonic() - t0, *res["job"][:3], "session %d: " % res["job"][3] if paired else "",
                 len(res["trials"]), ok, res["wall_s"]), flush=True)
-    recs = [r for res in results for r in res["trials"]]
+    recs = [r for res in results for r in res["trials"]] + base_recs
     out = {}
     for mode in modes:
         out[mode] = {}
@@ -378,11 +437,8 @@ def evaluate(models, report, operators, configurations, modes, trials, seed, kin
                         [r for r in recs if conf == "all" or r["configuration"] == conf], mode)
     d = os.path.join(out_root, report)
     os.makedirs(d, exist_ok=True)
-    meta = {"operators": operators, "configurations": configurations,
-            "design": "paired: one trial per session" if paired else "sessions of trials",
-            "trials_per_session": 1 if paired else trials, "sessions": trials if paired else 1,
-            "seed": seed, "model_kind": kind, "models": models, "estimator": which,
-            "wall_s": round(time.monotonic() - t0, 1)}
+    meta = dict(design, configurations=configurations, model_kind=kind, models=models, estimator=which,
+                arbitration_overrides=overrides, off_from=baseline, wall_s=round(time.monotonic() - t0, 1))
     with open(os.path.join(d, "closed_loop.json"), "w") as f:
         json.dump(dict(out, _meta=meta), f, indent=2)
     with open(os.path.join(d, "trials.json"), "w") as f:
@@ -413,6 +469,10 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join(REPO, "reports"))
     ap.add_argument("--paired", action="store_true",
                     help="one session per trial (the modes compared trial by trial; see the module docstring)")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="override an arbitration parameter for the assisted modes (repeatable)")
+    ap.add_argument("--baseline", metavar="DIR",
+                    help="take the off trials from DIR/trials.json (an earlier run of the same design)")
     a = ap.parse_args(argv)
     from gaze_intent_nodes.arbitration.core import MODES
     bad = [m for m in a.modes if m not in MODES]
@@ -420,9 +480,11 @@ def main(argv=None):
         print("closed_loop: unknown mode(s) %s (one of %s)" % (", ".join(bad), ", ".join(MODES)), file=sys.stderr)
         return 2
     try:
+        overrides = parse_overrides(a.set)
         out, d = evaluate(a.models, a.report, a.operators, a.configurations, a.modes, a.trials, a.seed,
-                          a.model_kind, a.estimator, a.jobs, a.out, paired=a.paired)
-    except FileNotFoundError as exc:
+                          a.model_kind, a.estimator, a.jobs, a.out, paired=a.paired, overrides=overrides,
+                          baseline=a.baseline)
+    except (FileNotFoundError, ValueError) as exc:
         print("closed_loop: %s" % exc, file=sys.stderr)
         return 2
     with open(os.path.join(d, "closed_loop.md")) as f:
