@@ -29,6 +29,8 @@
     pick_retreat_m: 0.0          # > 0: pick disagreement = the hand this much farther (horizontally) from the axis than
                                  #   its closest approach instead (tried 0.05: no faster, more pick timeouts, a wrong
                                  #   pick goal kept longer; reports/closed_loop_v4)
+    pick_free_m: 0.0             # > 0: pick disagreement = the hand heading away from the axis horizontally, not
+                                 #   judged within this of the axis (the final alignment's corrections go any way)
     disagree_hold_s: 1.0         # that goal is refused this long
     velocity_tau_s: 0.06
     estimate_timeout_s: 0.1      # by stamp; the QoS deadline (50 ms) / liveliness catch a dead stream live
@@ -37,6 +39,8 @@
     workspace_min: [-0.60, -0.70, 0.005]   # = workspace of config/scenes/*.yaml
     workspace_max: [0.60, 0.70, 0.60]
     obstacle_clearance_m: 0.03
+    pick_hand_sd_m: 0.0          # > 0: pick goal probabilities x exp(-d^2 / 2 sd^2) of the slow hand's horizontal
+    pick_hand_speed_m_s: 0.25    #   distance d to each axis (capped at pick_far_m), while slower than this
     pick_max_offset_m: 0.012     # before the grasp the gripper stays within 1.2 cm of the hand's command: an
                                  # operator who sees it farther during the final approach takes it for blocked
     place_alpha_max: 0.85        # while carrying, toward the disk: the operator's judged disk position errs by

@@ -127,6 +127,9 @@ class ArbitrationParams:
     place_offset_speed_m_s: float = 0.4  # while carrying, the assist offset changes at most this fast
     pick_retreat_m: float = 0.0         # > 0: pick disagreement = the hand this much farther from the axis than its
                                         # closest approach (instead of the velocity rule); 0: velocity rule
+    pick_hand_sd_m: float = 0.0         # > 0: pick goal probabilities x the slow hand's position likelihood
+    pick_hand_speed_m_s: float = 0.25   # ... used only while the hand is slower than this (not passing by)
+    pick_free_m: float = 0.0            # > 0: pick disagreement judged horizontally, not within this of the axis
 
     def __post_init__(self):
         problems = [e for e in (check_field(f.name, getattr(self, f.name)) for f in fields(self)) if e]
@@ -202,6 +205,13 @@ PARAM_RULES = {
                                "(alpha falling or rising cannot jerk the load)"),
     "pick_retreat_m": ("non_negative", "pick: the user disagrees once the hand is this much farther "
                        "(horizontally) from the cylinder axis than its closest approach [m]; 0: velocity rule"),
+    "pick_hand_sd_m": ("non_negative", "pick: > 0 multiplies the goal probabilities by the likelihood of the slow "
+                       "hand's horizontal distance to each cylinder axis, exp(-d^2 / 2 sd^2), d capped at "
+                       "pick_far_m [m]; 0: gaze estimate only"),
+    "pick_hand_speed_m_s": ("positive", "pick: the hand's position informs the goal only while it is slower than "
+                            "this (the primary movement has ended; not passing by another cylinder) [m/s]"),
+    "pick_free_m": ("non_negative", "pick: > 0 judges disagreement by the hand's horizontal direction and not "
+                    "within this horizontal distance of the axis (the final alignment) [m]; 0: 3-D direction"),
 }
 
 
@@ -437,7 +447,7 @@ class Arbitrator:
             return None if disk is None else self._place_pose(disk)
         return None
 
-    def _allowed(self, est, user_pos):
+    def _allowed(self, est, user_pos, uniform=False):
         """[(name, index in estimate, p renormalised, position, quat)] of the goals the grasp state allows."""
         out = []
         for k, name in enumerate(est.intent_names):
@@ -449,7 +459,33 @@ class Arbitrator:
             return []
         for g in out:
             g[2] /= total
-        return out
+        return self._hand_fused(out, user_pos, uniform)
+
+    def _hand_fused(self, goals, user_pos, uniform=False):
+        """Pick goals: P(g | gaze, hand) ~ P(g | gaze) L(hand | g) once the hand is slow (pick_hand_sd_m > 0).
+
+        L = exp(-d^2 / 2 sd^2) of the hand's horizontal distance d to cylinder g's grasp point, with d
+        capped at pick_far_m: beyond the reach of the pick help the hand says nothing and the gaze
+        decides; over a cylinder (the scenes' cylinders are 21-30 cm apart) it all but names it.
+        Only while the hand is slower than pick_hand_speed_m_s: a hand passing by on its primary
+        movement is not aligning with the cylinder below it (Dragan & Srinivasa 2013 predict the goal
+        from the motion; seed 001: gaze + hand beats gaze alone). `uniform`: no usable gaze estimate.
+        """
+        p = self.params
+        if p.pick_hand_sd_m <= 0 or self._grasp or not goals or \
+                float(np.linalg.norm(self._vel)) >= p.pick_hand_speed_m_s:
+            return goals
+        logs = []
+        for g in goals:
+            if not g[0].startswith("pick_"):
+                return goals
+            d = min(float(np.linalg.norm((self._grasp_point(int(g[0][5:])) - user_pos)[:2])), p.pick_far_m)
+            logs.append((0.0 if uniform else math.log(g[2])) - 0.5 * (d / p.pick_hand_sd_m) ** 2)
+        w = np.exp(np.array(logs) - max(logs))
+        w /= w.sum()
+        for g, wi in zip(goals, w):
+            g[2] = float(wi)
+        return goals
 
     # ---- held object -----------------------------------------------------------------------
     def _track_held(self):
@@ -517,12 +553,22 @@ class Arbitrator:
             reason = "no /world/scene yet: no goals"
         elif not self.scene.task_shown:
             reason = "no task on the screen"
-        elif self.estimate.winner < 0:
+        elif self.estimate.winner < 0 and not (p.pick_hand_sd_m > 0 and not self._grasp):
             reason = "estimate: no winner above kappa"
         else:
-            goals = self._allowed(self.estimate, u)
+            no_winner = self.estimate.winner < 0
+            if no_winner:
+                # the gaze names no goal: a slow hand over a cylinder still does (uniform gaze prior)
+                goals = []
+                if float(np.linalg.norm(self._vel)) < p.pick_hand_speed_m_s:
+                    goals = self._allowed(EstimateInfo(self.estimate.t, self.estimate.intent_names,
+                                                       np.ones(len(self.estimate.intent_names)), -1), u,
+                                          uniform=True)
+            else:
+                goals = self._allowed(self.estimate, u)
             if not goals:
-                reason = "no goal allowed by the grasp state (%s)" % ("pressed" if self._grasp else "released")
+                reason = ("estimate: no winner above kappa" if no_winner else
+                          "no goal allowed by the grasp state (%s)" % ("pressed" if self._grasp else "released"))
             else:
                 if self.mode == "blend":
                     g = max(goals, key=lambda g: g[2])
@@ -565,7 +611,17 @@ class Arbitrator:
                                                                               p.stable_s)
                 # disagreement: the hand moves away from the goal
                 speed = float(np.linalg.norm(self._vel))
-                if kind == "pick" and p.pick_retreat_m > 0:
+                if kind == "pick" and p.pick_free_m > 0:
+                    # the final alignment over the cylinder: the operator's corrections (and the descent along
+                    # the approach) go any way, so within pick_free_m of the axis nothing is judged; farther out
+                    # the hand heading away from the axis (horizontally) is disagreement
+                    vh = self._vel[:2]
+                    sh = float(np.linalg.norm(vh))
+                    if hd > p.pick_free_m and sh > p.disagree_speed:
+                        cos = float(np.dot(vh, (gp - u)[:2])) / (sh * hd)
+                        if cos < p.disagree_cos:
+                            self._refused[goal[0]] = t + p.disagree_hold_s
+                elif kind == "pick" and p.pick_retreat_m > 0:
                     # the final alignment: the operator's corrections go any way; a clear retreat from the
                     # closest approach to the axis (backing off, heading elsewhere) is disagreement
                     self._closest = min(self._closest, hd)
