@@ -353,3 +353,63 @@ def test_the_cylinder_just_put_down_is_no_pick_goal_until_the_task_ends():
     arb.set_scene(lined_up_scene(task_shown=False))    # the task is over
     arb.set_scene(lined_up_scene())                    # a new one: cylinder 1 may be the target again
     assert run(arb, 1.5, 2.5, lambda t: grasp_point(1) + 0.01, goal="pick_1", p=0.99)[-1].alpha > 0.3
+
+
+# ---- v5: the slow hand's position informs pick goals; the final alignment is not judged ------------------------
+
+def test_hand_fusion_names_the_cylinder_the_slow_hand_is_over():
+    """The gaze says pick_1 (0.6), the hand rests 3 cm from cylinder 0's axis: the fused goal is pick_0."""
+    over0 = grasp_point(0) + np.array([-0.03, 0.0, 0.06])
+    arb = make("blend", pick_hand_sd_m=0.04)
+    res = run(arb, 0.0, 1.5, lambda t: over0, goal="pick_1", p=0.6)
+    assert res[-1].assisted_goal == "pick_0" and 0 < res[-1].alpha <= arb.params.alpha_max
+    # without the fusion the gaze's pick_1 leads and is too far away to be helped
+    plain = make("blend")
+    res = run(plain, 0.0, 1.5, lambda t: over0, goal="pick_1", p=0.6)
+    assert res[-1].alpha == 0.0
+
+
+def test_hand_fusion_ignores_a_hand_passing_by_and_a_far_hand():
+    p = ArbitrationParams(pick_hand_sd_m=0.04)
+    # passing over cylinder 0 at 1 m/s (a primary movement): the gaze's pick_1 stays the goal, not helped from afar
+    arb = make("blend", pick_hand_sd_m=0.04)
+    res = run(arb, 0.0, 0.3, lambda t: grasp_point(0) + np.array([-0.15 + 1.0 * t, 0.0, 0.06]), goal="pick_1")
+    assert all(r.assisted_goal != "pick_0" for r in res)
+    # far from every cylinder (beyond pick_far_m) the hand says nothing: the probabilities are the gaze's
+    arb = make("blend", pick_hand_sd_m=0.04)
+    arb._vel = np.zeros(3)
+    goals = arb._allowed(estimate(0.0, "pick_1", 0.6), np.array([-0.4, 0.0, 0.3]))
+    by = {g[0]: g[2] for g in goals}
+    assert by["pick_1"] == pytest.approx(0.6 / (0.6 + 2 * 0.08), abs=1e-9)
+    assert p.pick_hand_speed_m_s > 0
+
+
+def test_hand_fusion_helps_without_a_gaze_winner_and_alpha_stays_bounded():
+    over0 = grasp_point(0) + np.array([-0.02, 0.01, 0.03])
+    arb = make("blend", pick_hand_sd_m=0.04)
+    res = run(arb, 0.0, 1.5, lambda t: over0, goal=None)        # the estimator abstains (winner -1)
+    assert res[-1].assisted_goal == "pick_0" and 0 < res[-1].alpha <= arb.params.alpha_max
+    assert np.linalg.norm(res[-1].position - over0) <= arb.params.pick_max_offset_m + 1e-9
+    off = make("off", pick_hand_sd_m=0.04)
+    assert all(r.alpha == 0.0 for r in run(off, 0.0, 1.0, lambda t: over0, goal=None))
+
+
+def test_pick_free_zone_keeps_help_through_corrections_and_retreat_still_disagrees():
+    gp = grasp_point(1)
+    # corrections over the axis (2 cm either way, up to 0.19 m/s): within the free zone they are not disagreement
+    wiggle = lambda t: gp + np.array([0.02 * math.sin(2 * math.pi * 1.5 * t), 0.0, 0.04])
+    free = run(make("blend", pick_free_m=0.05), 0.0, 2.0, wiggle)
+    assert min(r.alpha for r in free[90:]) > 0
+    # heading away horizontally beyond the free zone: withdrawn (alpha -> 0 quickly)
+    arb = make("blend", pick_free_m=0.05)
+    run(arb, 0.0, 1.0, lambda t: gp + np.array([-0.02, 0.0, 0.04]))
+    assert arb.alpha > 0
+    res = run(arb, 1.0, 1.4, lambda t: gp + np.array([-0.02 - 0.3 * (t - 1.0), 0.0, 0.04]))
+    assert res[-1].alpha == 0.0 and "moves away" in res[-1].reason
+
+
+def test_new_pick_parameters_are_checked():
+    for kw, msg in ((dict(pick_hand_sd_m=-0.01), "pick_hand_sd_m"), (dict(pick_hand_speed_m_s=0.0), "pick_hand_speed"),
+                    (dict(pick_free_m=float("nan")), "pick_free_m")):
+        with pytest.raises(ValueError, match=msg):
+            ArbitrationParams(**kw)
