@@ -41,6 +41,8 @@
     obstacle_clearance_m: 0.03
     pick_hand_sd_m: 0.0          # > 0: pick goal probabilities x exp(-d^2 / 2 sd^2) of the slow hand's horizontal
     pick_hand_speed_m_s: 0.25    #   distance d to each axis (capped at pick_far_m), while slower than this
+    pick_centre_height_m: 0.0    # > 0: pick help = onto the axis horizontally at the user's height (along the line
+                                 #   of sight only below the cylinder top + this); 0: the sliding pre-grasp pose
     pick_max_offset_m: 0.012     # before the grasp the gripper stays within 1.2 cm of the hand's command: an
                                  # operator who sees it farther during the final approach takes it for blocked
     place_alpha_max: 0.85        # while carrying, toward the disk: the operator's judged disk position errs by

@@ -413,3 +413,21 @@ def test_new_pick_parameters_are_checked():
                     (dict(pick_free_m=float("nan")), "pick_free_m")):
         with pytest.raises(ValueError, match=msg):
             ArbitrationParams(**kw)
+
+
+def test_pick_centre_target_across_the_line_of_sight_above_the_top_and_onto_the_axis_below():
+    gp = grasp_point(0)
+    top = 0.20
+    arb = make("blend", pick_centre_height_m=0.02, pick_max_offset_m=0.03)
+    # above the top (lining up the pre-grasp 8 cm behind it, 2 cm to the side): only the sideways error is helped
+    above = gp + np.array([-0.08, 0.02, 0.10])
+    res = run(arb, 0.0, 1.5, lambda t: above, goal="pick_0")
+    off = res[-1].position - above
+    assert res[-1].alpha > 0 and off[1] < -0.005 and abs(off[0]) < 0.004 and abs(off[2]) < 1e-9
+    # below the top (fingers beside the cylinder, 2 cm short in depth): centred horizontally, the height is the user's
+    low = gp + np.array([-0.02, 0.0, 0.0])
+    assert low[2] < top
+    res = run(arb, 1.5, 3.0, lambda t: low, goal="pick_0")
+    off = res[-1].position - low
+    assert off[0] > 0.005 and abs(off[2]) < 1e-9
+    assert np.linalg.norm(off) <= arb.params.pick_max_offset_m + 1e-9

@@ -130,6 +130,8 @@ class ArbitrationParams:
     pick_hand_sd_m: float = 0.0         # > 0: pick goal probabilities x the slow hand's position likelihood
     pick_hand_speed_m_s: float = 0.25   # ... used only while the hand is slower than this (not passing by)
     pick_free_m: float = 0.0            # > 0: pick disagreement judged horizontally, not within this of the axis
+    pick_centre_height_m: float = 0.0   # > 0: pick help centres on the axis horizontally at the user's height (depth
+                                        # only with the TCP below the top + this); 0: the sliding pre-grasp pose
 
     def __post_init__(self):
         problems = [e for e in (check_field(f.name, getattr(self, f.name)) for f in fields(self)) if e]
@@ -210,6 +212,10 @@ PARAM_RULES = {
                        "pick_far_m [m]; 0: gaze estimate only"),
     "pick_hand_speed_m_s": ("positive", "pick: the hand's position informs the goal only while it is slower than "
                             "this (the primary movement has ended; not passing by another cylinder) [m/s]"),
+    "pick_centre_height_m": ("non_negative", "pick: > 0 the help centres the gripper on the cylinder axis "
+                             "horizontally at the user's own height, across the line of sight always and along it "
+                             "only with the TCP below the cylinder top + this [m]; 0: the pre-grasp pose sliding "
+                             "into the grasp pose"),
     "pick_free_m": ("non_negative", "pick: > 0 judges disagreement by the hand's horizontal direction and not "
                     "within this horizontal distance of the axis (the final alignment) [m]; 0: 3-D direction"),
 }
@@ -402,6 +408,22 @@ class Arbitrator:
         s = min(1.0, max(0.0, (d - 0.5 * span) / span))
         return grasp + s * (pre - grasp), _axis_quat(axis), grasp
 
+    def _centre_target(self, i, gp, user_pos):
+        """The pick help's target with pick_centre_height_m > 0: the user's position moved onto the cylinder
+        axis horizontally, at the user's own height (the descent stays the user's). Across the line of
+        sight always (a finger landing on the top is a bump); along it (toward the viewer) only once the
+        TCP is below the cylinder top + pick_centre_height_m: above, the operator is lining up its
+        pre-grasp behind the cylinder, and a pull onto the axis would be an error it corrects back."""
+        cyl = next(c for c in self.scene.cylinders if c.index == i)
+        depth = cyl.position - self.scene.viewer_position
+        depth[2] = 0.0
+        depth /= max(np.linalg.norm(depth), 1e-9)
+        err = np.array([gp[0] - user_pos[0], gp[1] - user_pos[1], 0.0])
+        top = cyl.position[2] + cyl.half_height
+        if user_pos[2] > top + self.params.pick_centre_height_m:
+            err -= depth * float(np.dot(err, depth))
+        return user_pos + err
+
     def _grasp_point(self, i):
         cyl = next((c for c in self.scene.cylinders if c.index == i), None)
         axis = _cyl_axis(cyl.orientation)
@@ -590,6 +612,8 @@ class Arbitrator:
                     gp = self._grasp_point(int(goal[0][5:]))
                     hd = float(np.linalg.norm((gp - u)[:2]))
                     prox = proximity(hd, p, p.pick_near_m, p.pick_far_m)
+                    if p.pick_centre_height_m > 0 and self.mode == "blend":
+                        target_pos = self._centre_target(int(goal[0][5:]), gp, u)
                 elif kind == "place":
                     # horizontal help over the disk; the height (lifting over the others, putting down)
                     # stays the user's
