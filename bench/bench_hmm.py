@@ -19,10 +19,19 @@ processes share the machine. Every case first checks that both libraries
 give the same numbers. Prints a markdown table and writes
 bench/results/hmm.json.
 
+Where the streaming time goes: at W = 90 every top-level statement of
+``SlidingWindowScorer.update`` is timed on its own (the method's source with
+a clock read after each statement), next to the 100x budget (hmmlearn's
+per-sample cost of the same run / 100). The sum is a few numpy calls of
+0.4-2.6 us each: the cost of a numpy call, not of the arithmetic, is the
+floor at this size.
+
     python bench/bench_hmm.py [--quick]
 """
 
 import argparse
+import ast
+import inspect
 import json
 import logging
 import os
@@ -30,7 +39,9 @@ import pathlib
 import platform
 import statistics
 import sys
+import textwrap
 import time
+import types
 
 import numpy as np
 
@@ -100,6 +111,76 @@ def interleaved(fns, repeats):
             runs[name][0].append(w)
             runs[name][1].append(c)
     return {name: (statistics.median(w), statistics.median(c)) for name, (w, c) in runs.items()}
+
+
+# -- where the scorer's time goes ------------------------------------------------------
+
+def statement_costs(obj, method, feed, n=3000):
+    """Median ns of each top-level statement of ``obj.method``, over n calls.
+
+    The method's source is instrumented with a clock read after each
+    top-level statement (a compound statement counts as one) and bound to
+    ``obj``; ``feed(fn, n_calls)`` calls it. The clock's own cost, measured
+    the same way, is subtracted. Returns ([(first line, ns)], clock ns).
+    """
+    func = getattr(type(obj), method)
+    tree = ast.parse(textwrap.dedent(inspect.getsource(func)))
+    fdef = tree.body[0]
+    labels, body = [], []
+
+    def mark(i):
+        return ast.parse(f"_marks.append(({i}, _clock()))").body[0]
+
+    body.append(mark(-1))
+    for stmt in fdef.body:
+        if isinstance(stmt, ast.Expr) and isinstance(stmt.value, ast.Constant):
+            continue                                            # the docstring
+        label = ast.unparse(stmt).split("\n")[0]
+        if isinstance(stmt, ast.Return):                        # time the value, then return it
+            body += [ast.parse(f"_value = {ast.unparse(stmt.value)}").body[0], mark(len(labels)),
+                     ast.parse("return _value").body[0]]
+        else:
+            body += [stmt, mark(len(labels))]
+        labels.append(label)
+    fdef.body, fdef.decorator_list = body, []
+    marks = []
+    scope = dict(func.__globals__, _marks=marks, _clock=time.perf_counter_ns)
+    exec(compile(ast.fix_missing_locations(tree), "<instrumented>", "exec"), scope)
+    fn = types.MethodType(scope[fdef.name], obj)
+    feed(fn, 200)                                               # warm-up
+    per = [[] for _ in labels]
+    for _ in range(n):
+        marks.clear()
+        feed(fn, 1)
+        for (_, prev), (i, t) in zip(marks, marks[1:]):
+            per[i].append(t - prev)
+    clock = []
+    for _ in range(n):
+        a = time.perf_counter_ns()
+        marks.append((0, a))
+        clock.append(time.perf_counter_ns() - a)
+    marks.clear()
+    oh = statistics.median(clock)
+    return [(lab, max(statistics.median(p) - oh, 0.0)) for lab, p in zip(labels, per) if p], oh
+
+
+def update_breakdown(name, channels, stream, window, hmmlearn_us):
+    """SlidingWindowScorer.update statement by statement, against the 100x budget."""
+    scorer = SlidingWindowScorer(channels, window)
+    for x in stream[:window]:
+        scorer.update(x)
+    pos = [window]
+
+    def feed(fn, n_calls):
+        for _ in range(n_calls):
+            pos[0] = pos[0] + 1 if pos[0] + 1 < len(stream) else window
+            fn(stream[pos[0]])
+
+    rows, clock = statement_costs(scorer, "update", feed)
+    total = sum(ns for _, ns in rows) / 1e3
+    return {"case": name, "window": window, "clock_ns": clock, "total_us": total,
+            "hmmlearn_us_per_sample": hmmlearn_us, "budget_100x_us": hmmlearn_us / 100.0,
+            "statements": [{"statement": lab, "us": ns / 1e3} for lab, ns in rows]}
 
 
 # -- cases ----------------------------------------------------------------------------
@@ -211,6 +292,12 @@ def main(argv=None):
             "semantic: 2 HMMs x 4 states x 5-D diag, 3+3 arrangements", [semantic[0]] * 3 + [semantic[1]] * 3,
             sem_stream, window, n_ours, n_theirs, repeats))
 
+    # where the per-sample time goes at W = 90, against hmmlearn's cost in the same run
+    results["breakdown"] = [
+        update_breakdown(r["case"], channels, stream, 90, r["hmmlearn_us_per_sample"]["cpu"])
+        for r, channels, stream in zip(results["streaming"][:2], (naive, [semantic[0]] * 3 + [semantic[1]] * 3),
+                                       (naive_stream, sem_stream))]
+
     n_iter = 10 if q else 20
     fit_repeats = 3 if q else 5
     results["fit"].append(fit_case("naive: 5 states x 8-D, 25 sequences", *naive_train, 5, n_iter, fit_repeats))
@@ -230,6 +317,14 @@ def main(argv=None):
         o, h, s = r["ours_us_per_sample"], r["hmmlearn_us_per_sample"], r["speedup"]
         print(f"| {r['case']} | {r['window']} | {r['channels']} | {o['cpu']:.1f} / {o['wall']:.1f} "
               f"| {h['cpu']:.0f} / {h['wall']:.0f} | {s['cpu']:.0f}x / {s['wall']:.0f}x |")
+    for b in results["breakdown"]:
+        print(f"\nSlidingWindowScorer.update, {b['case']}, W = {b['window']}: statements "
+              f"(median us, clock read {b['clock_ns']:.0f} ns subtracted)")
+        print("| us | statement |\n|---:|---|")
+        for st in b["statements"]:
+            print(f"| {st['us']:.2f} | `{st['statement'][:90]}` |")
+        print(f"| **{b['total_us']:.1f}** | sum; 100x budget = hmmlearn {b['hmmlearn_us_per_sample']:.0f} us / 100 "
+              f"= {b['budget_100x_us']:.1f} us |")
     print("\n| fit, same data and init | samples | EM iterations | ours ms (cpu / wall) "
           "| hmmlearn ms (cpu / wall) | hmmlearn / ours (cpu / wall) |")
     print("|---|---|---|---|---|---|")

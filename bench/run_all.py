@@ -236,6 +236,17 @@ def markdown(doc):
             L.append("| %s | %d | %d | %.0f | %.0f | %.2f / %.2f |" % (
                 r["case"], r["n_samples"], r["n_iter"], r["ours_ms"]["cpu"], r["hmmlearn_ms"]["cpu"],
                 r["hmmlearn_over_ours"]["cpu"], r["hmmlearn_over_ours"]["wall"]))
+        bd = hm.get("breakdown") or []
+        if bd:
+            L += ["", "SlidingWindowScorer.update at W = 90, statement by statement (median us, bench_hmm.py): "
+                  "the sum against the 100x budget (hmmlearn's CPU per sample in this run / 100)", "",
+                  "| statement | " + " | ".join(b["case"].split(":")[0] + " us" for b in bd) + " |",
+                  "|---|" + "---:|" * len(bd)]
+            for i, st in enumerate(bd[0]["statements"]):
+                L.append("| `%s` | %s |" % (st["statement"][:80], " | ".join(
+                    "%.2f" % b["statements"][i]["us"] for b in bd)))
+            L.append("| **sum** | %s |" % " | ".join("**%.1f**" % b["total_us"] for b in bd))
+            L.append("| 100x budget | %s |" % " | ".join("%.1f" % b["budget_100x_us"] for b in bd))
         L.append("")
     ao = (s.get("aoi") or {}).get("result")
     if ao:
