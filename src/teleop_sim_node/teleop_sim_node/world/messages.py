@@ -31,7 +31,7 @@ from std_msgs.msg import ColorRGBA, Header
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
 
-from .sim import _BOX_CORNERS, MAX_HALF_OPENING, gripper_boxes, gripper_mesh
+from .sim import _BOX_CORNERS, finger_half_opening, gripper_boxes, gripper_mesh
 
 WORLD_FRAME = "world"
 
@@ -218,7 +218,7 @@ class SceneMsgBuilder:
         self._tris = array.array("I", [int(k) for k in tris.ravel()])
 
     def _gripper_vertices(self, opening):
-        h = min(max(opening / 2.0, 0.0), MAX_HALF_OPENING)   # what gripper_boxes makes of it
+        h = finger_half_opening(opening)                     # what gripper_boxes makes of it
         if self._mesh[0] != h:
             self._mesh = (h, array.array("d", _gripper_vertices(opening).tobytes()))
         return self._mesh[1]

@@ -52,9 +52,26 @@ MAX_HALF_OPENING = 0.07
 WRIST_TO_TCP = 0.16
 
 
-def gripper_boxes(opening):
-    """The gripper as boxes (name, centre, size) in the TCP frame for a finger opening [m]."""
+# The finger offset in the gripper's geometry (the /world/scene mesh and so the AoI analysis)
+# is on a 0.1 mm grid. The finger joints jitter by 1e-7..1e-5 m from step to step under
+# the position controller (their solver's residual), which changed the mesh in ~78 % of
+# the 100 Hz scene messages and forced the AoI analysis to re-rasterise the gripper each
+# time; 0.05 mm at most is < 0.01 deg seen from the viewer, far below the analysis'
+# 1/16 px (0.0625 deg) raster precision and its 2 deg gaze sigma (docs/GRIPPER_GEOMETRY.md).
+FINGER_GRID_M = 1e-4
+
+
+def finger_half_opening(opening):
+    """The finger offset of the gripper's geometry for a finger opening [m]: half of it,
+    clamped to the joint range, rounded to FINGER_GRID_M."""
     h = min(max(opening / 2.0, 0.0), MAX_HALF_OPENING)
+    return round(h * (1.0 / FINGER_GRID_M)) / (1.0 / FINGER_GRID_M)
+
+
+def gripper_boxes(opening):
+    """The gripper as boxes (name, centre, size) in the TCP frame for a finger opening [m]
+    (its fingers at finger_half_opening)."""
+    h = finger_half_opening(opening)
     t = FINGER_SIZE[1] / 2.0
     return [PALM, WRIST,
             ("finger_left", (0.0, h + t, FINGER_Z), FINGER_SIZE),
