@@ -1,6 +1,6 @@
 """Compare two generated datasets (or two bags) message by message.
 
-    python -m gaze_intent_nodes.datagen.compare A B [--tol 1e-9] [--max-report 20]
+    python -m gaze_intent_nodes.datagen.compare A B [--tol 1e-9] [--max-report 20] [--skip TOPIC ...] [--aoi]
 
 A and B are bag directories (`<dir>/metadata.yaml`) or dataset directories
 holding bags (`<dir>/<bag>/metadata.yaml`, as `make dataset` writes them). For
@@ -15,6 +15,13 @@ uninitialised, so two runs of the same generator differ in bytes, not in content
 
 Used to prove that a speed-up of the generator left its output unchanged
 (tests/test_datagen_fast.py runs it on a small generation). Exit 0: equal.
+
+`--skip TOPIC`: that topic's messages still need the same count, order and
+timestamps, but not the same content (to show that a change touched only the
+topics it should). `--aoi`: also the size of the differences of /gaze/aoi, per
+bag and over all: max and mean absolute difference of the likelihoods and
+visible fractions over all AoI values of the valid samples, and how many samples
+differ at all (docs/GRIPPER_GEOMETRY.md).
 """
 import argparse
 import math
@@ -101,15 +108,16 @@ def compare_values(a, b, tol, path="msg"):
         raise Difference("%s: %r != %r" % (path, a, b))
 
 
-def compare_bags(a_dir, b_dir, tol=1e-9, max_report=20, out=print):
-    """Differences (a list of texts, empty if equal) between two bags; also returns counts."""
+def compare_bags(a_dir, b_dir, tol=1e-9, max_report=20, out=print, skip=()):
+    """Differences (a list of texts, empty if equal) between two bags; also returns counts.
+    Topics in `skip`: count, order and timestamps only."""
     from rosbags.rosbag2 import Reader
 
     from ..bag.schema import typestore
 
     store = typestore()
     diffs = []
-    stats = {"messages": 0, "identical": 0, "within_tol": 0}
+    stats = {"messages": 0, "identical": 0, "within_tol": 0, "skipped": 0}
     with Reader(a_dir) as ra, Reader(b_dir) as rb:
         ca = {c.topic: c for c in ra.connections}
         cb = {c.topic: c for c in rb.connections}
@@ -153,6 +161,9 @@ def compare_bags(a_dir, b_dir, tol=1e-9, max_report=20, out=print):
             if da == db:
                 stats["identical"] += 1
                 continue
+            if xa.topic in skip:
+                stats["skipped"] += 1
+                continue
             try:
                 compare_values(store.deserialize_cdr(bytes(da), xa.msgtype),
                                store.deserialize_cdr(bytes(db), xb.msgtype), tol, xa.topic)
@@ -165,23 +176,79 @@ def compare_bags(a_dir, b_dir, tol=1e-9, max_report=20, out=print):
     return diffs, stats
 
 
-def compare_datasets(a, b, tol=1e-9, max_report=20, out=print):
+def aoi_differences(a_dir, b_dir, topic="/gaze/aoi"):
+    """How far the AoI samples of two bags with the same samples are apart: {n (valid samples
+    in both), differing (samples with any difference), lik_max, lik_sum, frac_max, frac_sum,
+    values (AoI values compared), validity (samples valid in only one bag)}."""
+    from rosbags.rosbag2 import Reader
+
+    from ..bag.schema import typestore
+
+    store = typestore()
+    st = {"n": 0, "differing": 0, "lik_max": 0.0, "lik_sum": 0.0, "frac_max": 0.0, "frac_sum": 0.0, "values": 0,
+          "validity": 0}
+    with Reader(a_dir) as ra, Reader(b_dir) as rb:
+        ia = ra.messages([c for c in ra.connections if c.topic == topic])
+        ib = rb.messages([c for c in rb.connections if c.topic == topic])
+        for (ca, ta, da), (cb, tb, db) in zip(ia, ib):
+            if ta != tb:
+                raise Difference("%s: %s @ %d vs %s @ %d" % (topic, a_dir, ta, b_dir, tb))
+            ma, mb = store.deserialize_cdr(bytes(da), ca.msgtype), store.deserialize_cdr(bytes(db), cb.msgtype)
+            if ma.valid != mb.valid:
+                st["validity"] += 1
+                continue
+            if not ma.valid:
+                continue
+            dl = np.abs(np.asarray(ma.likelihoods, float) - np.asarray(mb.likelihoods, float))
+            df = np.abs(np.asarray(ma.visible_fraction, float) - np.asarray(mb.visible_fraction, float))
+            st["n"] += 1
+            st["values"] += len(dl)
+            if len(dl):
+                st["differing"] += bool(dl.any() or df.any())
+                st["lik_max"] = max(st["lik_max"], float(dl.max()))
+                st["frac_max"] = max(st["frac_max"], float(df.max()))
+                st["lik_sum"] += float(dl.sum())
+                st["frac_sum"] += float(df.sum())
+    return st
+
+
+def _aoi_line(name, st):
+    v = max(st["values"], 1)
+    return ("%s: /gaze/aoi %d valid samples, %d differ; likelihood |diff| max %.3g mean %.3g; visible fraction "
+            "|diff| max %.3g mean %.3g; valid in one only: %d" % (
+                name, st["n"], st["differing"], st["lik_max"], st["lik_sum"] / v, st["frac_max"], st["frac_sum"] / v,
+                st["validity"]))
+
+
+def compare_datasets(a, b, tol=1e-9, max_report=20, out=print, skip=(), aoi=False):
     """0 if every bag of a equals its namesake in b (and no bag is missing), else 1."""
     da, db = bag_dirs(a), bag_dirs(b)
     bad = 0
     if sorted(da) != sorted(db):
         out("bags differ: %s vs %s" % (sorted(da), sorted(db)))
         bad = 1
+    total = None
     for name in sorted(set(da) & set(db)):
-        diffs, st = compare_bags(da[name], db[name], tol, max_report)
+        diffs, st = compare_bags(da[name], db[name], tol, max_report, skip=skip)
         if diffs:
             bad = 1
             out("%s: DIFFERENT" % name)
             for d in diffs[:max_report]:
                 out("  " + d)
         else:
-            out("%s: equal, %d messages (%d byte-identical, %d within %.0e)" % (
-                name, st["messages"], st["identical"], st["within_tol"], tol))
+            out("%s: equal, %d messages (%d byte-identical, %d within %.0e%s)" % (
+                name, st["messages"], st["identical"], st["within_tol"], tol,
+                ", %d of %s not compared" % (st["skipped"], "/".join(skip)) if skip else ""))
+        if aoi:
+            a_st = aoi_differences(da[name], db[name])
+            out("  " + _aoi_line(name, a_st))
+            if total is None:
+                total = a_st
+            else:
+                for k, v in a_st.items():
+                    total[k] = max(total[k], v) if k.endswith("_max") else total[k] + v
+    if total is not None:
+        out(_aoi_line("all bags", total))
     return bad
 
 
@@ -191,8 +258,11 @@ def main(argv=None):
     ap.add_argument("b")
     ap.add_argument("--tol", type=float, default=1e-9, help="float tolerance (absolute, relative above 1)")
     ap.add_argument("--max-report", type=int, default=20)
+    ap.add_argument("--skip", action="append", default=[], metavar="TOPIC",
+                    help="compare only count, order and timestamps of this topic's messages (repeatable)")
+    ap.add_argument("--aoi", action="store_true", help="also report the size of the /gaze/aoi differences")
     a = ap.parse_args(argv)
-    return compare_datasets(a.a, a.b, a.tol, a.max_report)
+    return compare_datasets(a.a, a.b, a.tol, a.max_report, skip=tuple(a.skip), aoi=a.aoi)
 
 
 if __name__ == "__main__":
