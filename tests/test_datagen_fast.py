@@ -234,3 +234,28 @@ def test_cached_aoi_equals_uncached_on_the_world_gripper_with_nudged_cylinders()
         reused += sum(1 for k, r in before.items() if lay.states[k] is not None and lay.states[k].rows is r
                       and sc.objects[k].name.startswith("cylinder"))
     assert reused > 100                              # the raster-reuse path was taken
+
+
+def test_eye_tracker_fast_messages_equal_the_generated_constructors(monkeypatch):
+    from rclpy.serialization import serialize_message
+    from gaze_intent_nodes.aoi import device
+    from gaze_intent_nodes.nodes import eye_tracker as et
+
+    assert et._FAST
+    scene = lined_up_scene()
+    res = AoiAnalyzer().analyze(direction_to(scene, scene.objects[1].position), scene)
+    samples = [device.GazeSampleData(12.345678901, (0.9, 0.1, -0.2), 0.11, -0.22, 0.97, device.STATUS_VALID),
+               device.GazeSampleData(0.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, device.STATUS_BLINK)]
+    cases = [(3.21, scene, res, et.AoiLikelihoods.STATUS_VALID), (3.22, scene, None, et.AoiLikelihoods.STATUS_BLINK),
+             (3.23, None, None, et.AoiLikelihoods.STATUS_NO_SCENE), (3.24, scene, None, et.AoiLikelihoods.STATUS_VALID)]
+
+    def build():
+        return ([et.gaze_sample_to_msg(s) for s in samples]
+                + [et.aoi_to_msg(t, sc, r, status=st, sigma_deg=2.0) for t, sc, r, st in cases])
+
+    fast = build()
+    monkeypatch.setattr(et, "_FAST", False)
+    ref = build()
+    for a, b in zip(fast, ref):
+        assert a == b and serialize_message(a) == serialize_message(b)
+        assert type(a.likelihoods) is type(b.likelihoods) if hasattr(a, "likelihoods") else True

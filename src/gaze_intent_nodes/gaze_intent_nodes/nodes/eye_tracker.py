@@ -14,12 +14,16 @@ so the fast generator builds the same messages without a Node.
 Gaze sources (`source`): "sim" reads the operator model through aoi.device's
 tracker model; a Pupil Capture source only needs a class with `step(t)` in SOURCES.
 """
+import array
 import math
+import sys
 import time
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, Vector3
 from rclpy.node import Node
+from std_msgs.msg import Header
 
 from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, OperatorEye, SceneState
 
@@ -101,7 +105,45 @@ def _same_fields(o, p):
     return True
 
 
+# Fast construction (as world.messages does for the scene): the generated constructors
+# build a default sub-message for every sub-message field and import inside __init__;
+# with field checks off (the default) a setter stores its value as given (arrays: as
+# array.array of the field's type code), which is what the fast paths below store.
+def _fast_ok(*classes):
+    for cls in classes:
+        if getattr(sys.modules[cls.__module__], "ros_python_check_fields", "") == "1":
+            return False             # ROS_PYTHON_CHECK_FIELDS=1: keep the checking constructors
+        if not all("_" + f in cls.__slots__ for f in cls.get_fields_and_field_types()):
+            return False
+    return True
+
+
+_FAST = _fast_ok(Time, Header, Vector3, GazeSample, AoiLikelihoods)
+
+
+def _new(cls):
+    m = object.__new__(cls)
+    m._check_fields = False
+    return m
+
+
+def _header(t, frame_id):
+    ns = int(round(t * 1e9))         # sec_to_stamp
+    st, h = _new(Time), _new(Header)
+    st._sec, st._nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    h._stamp, h._frame_id = st, frame_id
+    return h
+
+
 def gaze_sample_to_msg(s: device.GazeSampleData, frame_id="viewer") -> GazeSample:
+    if _FAST:
+        m, d = _new(GazeSample), _new(Vector3)
+        m._header = _header(s.t, frame_id)
+        d._x, d._y, d._z = s.direction
+        m._direction = d
+        m._azimuth, m._elevation, m._confidence = s.azimuth, s.elevation, s.confidence
+        m._valid, m._status = s.valid, s.status
+        return m
     m = GazeSample()
     m.header.stamp = sec_to_stamp(s.t)
     m.header.frame_id = frame_id
@@ -114,6 +156,26 @@ def gaze_sample_to_msg(s: device.GazeSampleData, frame_id="viewer") -> GazeSampl
 def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID, sigma_deg=DEFAULT_SIGMA_DEG,
                frame_id="viewer") -> AoiLikelihoods:
     """AoiLikelihoods of one sample; without a result: invalid, zeros, the scene's AoI names if known."""
+    if _FAST:
+        m = _new(AoiLikelihoods)
+        m._header = _header(t, frame_id)
+        m._sigma_deg = float(sigma_deg)
+        if scene is not None:
+            m._names, m._object_names = list(scene.aoi_names), list(scene.aoi_object_names)
+            m._kinds, m._indices = array.array("B", scene.aoi_kinds), array.array("I", scene.aoi_indices)
+            n = len(scene.aoi_names)
+        else:
+            m._names, m._object_names, m._kinds, m._indices = [], [], array.array("B"), array.array("I")
+            n = 0
+        ok = result is not None and status == AoiLikelihoods.STATUS_VALID
+        if ok:                       # [float(x) for x in ...] of float64 arrays: the same doubles
+            m._likelihoods = array.array("d", np.asarray(result.likelihoods, np.float64).tobytes())
+            m._visible_fraction = array.array("d", np.asarray(result.visible_fraction, np.float64).tobytes())
+        else:
+            m._likelihoods, m._visible_fraction = array.array("d", [0.0] * n), array.array("d", [0.0] * n)
+        m._valid = ok
+        m._status = status if (ok or status != AoiLikelihoods.STATUS_VALID) else AoiLikelihoods.STATUS_INVALID_INPUT
+        return m
     m = AoiLikelihoods()
     m.header.stamp = sec_to_stamp(t)
     m.header.frame_id = frame_id
