@@ -69,7 +69,8 @@ def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_un
             objs.append(p)
             continue
         pos, quat = _pose(o.pose)
-        if p is not None and _same_fields(o, p):
+        q = src.get(o.name) if src is not None and p is not None else None
+        if p is not None and (_same_fields_as_sent(o, q, p) if q is not None else _same_fields(o, p)):
             if pos == p.position and quat == p.quat:
                 objs.append(p)
                 continue
@@ -88,6 +89,19 @@ def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_un
     if reuse_unchanged:
         desc.source_objects = {o.name: o for o in msg.objects}
     return desc
+
+
+def _same_fields_as_sent(o, q, p):
+    """_same_fields(o, p), given q, the same object's SceneObject in the previous message
+    (which gave the ObjectDesc p, so p equals q in all but the pose): mesh arrays that are
+    q's very arrays need no comparison (the generator's messages share an unchanged gripper
+    mesh, world.messages.SceneMsgBuilder; only with reuse_unchanged)."""
+    mv, mt, qv, qt = o.mesh_vertices, o.mesh_triangles, q.mesh_vertices, q.mesh_triangles
+    if not ((mv is qv or not len(mv) and not len(qv)) and (mt is qt or not len(mt) and not len(qt))):
+        return _same_fields(o, p)
+    return (o.kind == p.kind and o.index == p.index and o.shape == p.shape and bool(o.visible) == p.visible
+            and tuple(o.dimensions) == tuple(p.dimensions) and p.mesh_vertices is not None
+            and p.mesh_triangles is not None)
 
 
 def _same_fields(o, p):
