@@ -77,13 +77,13 @@ def _pose(stamp, pos):
     return PoseStamped(header=_header(stamp), pose=pose_msg(pos, [0, 0, 0, 1]))
 
 
-def _drive(ros, pubs, got, t0, n, user, goal="pick_1", estimates=True, dt=0.01):
+def _drive(ros, pubs, got, t0, n, user, goal="pick_1", estimates=True, dt=0.01, p=0.95):
     """Publish n (estimate, pose) pairs at 100 Hz wall rate; return the states received for them."""
     start = len(got["state"])
     for k in range(n):
         t = t0 + k * dt
         if estimates:
-            pubs["estimate"].publish(_estimate_msg(t, goal))
+            pubs["estimate"].publish(_estimate_msg(t, goal, p))
         pubs["pose"].publish(_pose(t, user))
         ros.spin_for(dt)
     ros.spin_until(lambda: len(got["state"]) >= start + n, 3.0)
@@ -106,6 +106,21 @@ def test_node_blends_scripted_estimates_into_the_users_command(ros):
     assert np.linalg.norm(c - g) < np.linalg.norm(user - g)
     # the user's command and the command are both in the state
     assert last.user_pose.position.x == pytest.approx(user[0])
+
+
+def test_node_hand_fusion_and_centring_help_the_cylinder_the_hand_rests_over(ros):
+    """v5 parameters in the node: the estimate says pick_1 (0.7), the hand rests 3 cm in front of cylinder 0's axis
+    (below its top): the node helps pick_0, onto the axis horizontally, the height the user's."""
+    extra = [("pick_hand_sd_m", 0.04), ("pick_free_m", 0.12), ("pick_centre_height_m", 0.02),
+             ("pick_max_offset_m", 0.016), ("alpha_max", 0.8)]
+    node, _, pubs, got = _setup(ros, "blend", extra)
+    user = np.array([0.27, 0.25, 0.14])
+    states = _drive(ros, pubs, got, 100.0, 100, user, goal="pick_1", p=0.7)
+    last = states[-1]
+    assert last.assisted_goal == "pick_0" and 0 < last.alpha <= 0.8
+    cmd = got["cmd"][-1].pose.position
+    off = np.array([cmd.x, cmd.y, cmd.z]) - user
+    assert off[0] > 0.005 and abs(off[2]) < 1e-9 and np.linalg.norm(off) <= 0.016 + 1e-9
 
 
 def test_node_off_mode_passes_through(ros):
@@ -216,6 +231,10 @@ def test_every_core_parameter_is_declared_with_the_yaml_value(ros):
     (dict(confidence_threshold=0.9, confidence_full=0.8), "confidence_threshold < confidence_full"),
     (dict(workspace_min=[0.0, 0.0, 1.0]), "workspace_min"),
     (dict(pick_near_m=1), "pick_near_m"),          # an integer for a float parameter
+    (dict(pick_hand_sd_m=-0.04), "'pick_hand_sd_m'"),
+    (dict(pick_hand_speed_m_s=0.0), "'pick_hand_speed_m_s'"),
+    (dict(pick_free_m=-0.1), "'pick_free_m'"),
+    (dict(pick_centre_height_m=-0.02), "'pick_centre_height_m'"),
 ])
 def test_bad_parameters_are_refused_at_start_naming_the_parameter(ros, bad, match):
     from rclpy.parameter import Parameter
