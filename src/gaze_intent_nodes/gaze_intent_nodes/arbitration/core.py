@@ -50,6 +50,23 @@ keeps some control.
   operator's corrections, but also keeps a wrong pick goal (triangle: the
   front cylinder while the hand goes for the rear one) longer: in the closed
   loop it measured no faster and had more pick timeouts, so it is off.
+- v5, for the pick's final alignment (reports/closed_loop_v5): the slow hand's
+  position informs the pick goal (`pick_hand_sd_m` > 0: P(g | gaze, hand) ~
+  P(g | gaze) exp(-d_g^2 / 2 sd^2), d_g the hand's horizontal distance to
+  cylinder g's axis capped at `pick_far_m`, only while the hand is slower than
+  `pick_hand_speed_m_s`, also when the estimator names no winner), because at
+  the final alignment the gaze estimate is often unsure or names the
+  neighbour (triangle: pick_1 while the hand aligns with pick_0), and that is
+  where the operator's misjudged alignment makes it bump the cylinder or miss
+  it; the pick disagreement is the hand heading away from the axis
+  horizontally outside `pick_free_m` (v4's 3-D rule, judged while the
+  operator corrected at the pre-grasp point, withdrew the help for a second,
+  through the descent); with `pick_centre_height_m` > 0 the pick target is
+  the hand moved onto the axis horizontally at its own height, across the
+  line of sight always (a finger landing on the top is a bump) and along it
+  only once the TCP is below the cylinder top + this (above, the operator is
+  lining up its pre-grasp point behind the cylinder, and a pull onto the axis
+  would be an error it corrects back). Each is off at 0 (v4's behaviour).
 - The assist offset α·(assist - user) is capped: `pick_max_offset_m` before the
   grasp (an operator who sees the gripper far from where its hand put it during
   the careful final approach takes it for blocked and backs off: the synthetic
