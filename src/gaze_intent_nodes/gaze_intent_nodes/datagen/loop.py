@@ -91,6 +91,34 @@ class SessionLoop:
         self._gripper_msg = None
         self._objects = None
         self._last_vr_t = None
+        self._seen = {}               # id(SceneObject) -> (it, its objects_from_scene entries), last message
+        self._arb_scene = None        # (the SceneObjects and fields scene_from_msg read, its SceneInfo)
+
+    def _operator_objects(self, msg, objects_from_scene):
+        """objects_from_scene(msg), converting only the SceneObjects that are not the very objects
+        of the last message (SceneMsgBuilder reuses unchanged ones and the loop never modifies a
+        message): the converter maps each object on its own, so the tuple is the same."""
+        last, now, out = self._seen, {}, []
+        for o in msg.objects:
+            e = last.get(id(o))
+            if e is None or e[0] is not o:
+                e = (o, objects_from_scene(_Objects((o,))))
+            now[id(o)] = e
+            out.extend(e[1])
+        self._seen = now
+        return tuple(out)
+
+    def _arbitration_scene(self, msg, scene_from_msg):
+        """scene_from_msg(msg), or the last one's SceneInfo again when everything it reads is the
+        very same (the cylinder and place objects, the viewer pose) and the display is equal."""
+        key = [msg.viewer_pose, msg.display] + [o for o in msg.objects if o.kind in (0, 1)]
+        last = self._arb_scene
+        if last is not None and len(last[0]) == len(key) and key[1] == last[0][1] and all(
+                a is b for i, (a, b) in enumerate(zip(key, last[0])) if i != 1):
+            return last[1]
+        info = scene_from_msg(msg)
+        self._arb_scene = (key, info)
+        return info
 
     def _out(self, topic, t, msg):
         if self.writer is not None:
@@ -117,14 +145,16 @@ class SessionLoop:
                 st = world.state()
             for _ in self.clocks["world"].due(t):
                 self._scene_msg = scene_msg(st, protocol.display, protocol.trial_id, t)
-                self._objects = objects_from_scene(self._scene_msg)
+                self._objects = (objects_from_scene(self._scene_msg) if self.reference
+                                 else self._operator_objects(self._scene_msg, objects_from_scene))
                 self._gripper_msg = wm.gripper_pose_to_msg(st)
                 self._out("/clock", t, wm.clock_to_msg(t))
                 self._out("/world/scene", t, self._scene_msg)
                 self._out("/world/gripper/pose", t, self._gripper_msg)
                 self.eye.set_scene(self._scene_msg)
                 self.eye.set_gripper(self._gripper_msg)
-                self.arbitrator.set_scene(scene_from_msg(self._scene_msg))
+                self.arbitrator.set_scene(scene_from_msg(self._scene_msg) if self.reference
+                                          else self._arbitration_scene(self._scene_msg, scene_from_msg))
                 self.arbitrator.set_gripper(stamp_s(self._gripper_msg.header.stamp),
                                             *pose_arrays(self._gripper_msg.pose))
             for ev in events:
@@ -171,3 +201,11 @@ class SessionLoop:
                             self._out("/intent/estimate", tk, est)
                             self.arbitrator.set_estimate(estimate_from_msg(est))
         return self.events
+
+
+class _Objects:
+    """A stand-in SceneState holding some objects (what objects_from_scene reads)."""
+    __slots__ = ("objects",)
+
+    def __init__(self, objects):
+        self.objects = objects
