@@ -6,7 +6,8 @@
 - SceneMsgBuilder vs scene_to_msg, datagen.cdr vs serialize_message, BagWriter's
   inlined MCAP write vs rosbags' (byte-identical files), the cached AoI analysis vs
   the uncached one on the world's gripper mesh with resting cylinders nudged by the
-  physics (the raster reuse of analysis._State).
+  physics (the raster reuse of analysis._State), the eye tracker's GazeSample and
+  AoiLikelihoods built without the generated constructors vs with them.
 """
 import array
 import os
