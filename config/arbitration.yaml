@@ -46,6 +46,7 @@
     pick_hand_speed_m_s: 0.25    #   distance d to each axis (capped at pick_far_m), while slower than this (the
                                  #   gaze estimate is often unsure or says the neighbour at the final alignment;
                                  #   0: gaze only, v4)
+    pick_nearest_m: 0.0          # > 0: pick help only toward the cylinder the hand is nearest to by this margin
     pick_centre_height_m: 0.02   # > 0: pick help = onto the axis horizontally at the user's height (along the line
                                  #   of sight only below the cylinder top + this); 0: the sliding pre-grasp pose (v4)
     pick_max_offset_m: 0.016     # before the grasp the gripper stays within 1.6 cm of the hand's command: an

@@ -431,3 +431,21 @@ def test_pick_centre_target_across_the_line_of_sight_above_the_top_and_onto_the_
     off = res[-1].position - low
     assert off[0] > 0.005 and abs(off[2]) < 1e-9
     assert np.linalg.norm(off) <= arb.params.pick_max_offset_m + 1e-9
+
+
+def test_pick_nearest_gate_refuses_help_toward_a_cylinder_the_hand_is_not_nearest_to():
+    # the hand halfway between cylinders 0 and 1, the estimate says pick_1: with the gate, pick_1 is only helped
+    # when the hand is nearer to it than to any other cylinder by the margin
+    between = np.array([0.15, 0.25, 0.25])               # 15 cm from both axes 0 and 1
+    for gate, helped in ((0.0, None), (0.02, False)):
+        arb = make("blend", pick_nearest_m=gate, pick_far_m=0.2, pick_near_m=0.05)
+        res = run(arb, 0.0, 1.5, lambda t: between, goal="pick_1")
+        if helped is None:
+            assert res[-1].alpha > 0
+        else:
+            assert res[-1].alpha == 0.0
+    arb = make("blend", pick_nearest_m=0.02)
+    near1 = grasp_point(1) + np.array([-0.03, 0.0, 0.05])
+    assert run(arb, 0.0, 1.5, lambda t: near1, goal="pick_1")[-1].alpha > 0
+    with pytest.raises(ValueError, match="pick_nearest_m"):
+        ArbitrationParams(pick_nearest_m=-0.01)

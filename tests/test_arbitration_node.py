@@ -235,6 +235,7 @@ def test_every_core_parameter_is_declared_with_the_yaml_value(ros):
     (dict(pick_hand_speed_m_s=0.0), "'pick_hand_speed_m_s'"),
     (dict(pick_free_m=-0.1), "'pick_free_m'"),
     (dict(pick_centre_height_m=-0.02), "'pick_centre_height_m'"),
+    (dict(pick_nearest_m=-0.02), "'pick_nearest_m'"),
 ])
 def test_bad_parameters_are_refused_at_start_naming_the_parameter(ros, bad, match):
     from rclpy.parameter import Parameter

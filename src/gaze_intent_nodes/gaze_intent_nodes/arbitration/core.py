@@ -147,6 +147,8 @@ class ArbitrationParams:
     pick_hand_sd_m: float = 0.0         # > 0: pick goal probabilities x the slow hand's position likelihood
     pick_hand_speed_m_s: float = 0.25   # ... used only while the hand is slower than this (not passing by)
     pick_free_m: float = 0.0            # > 0: pick disagreement judged horizontally, not within this of the axis
+    pick_nearest_m: float = 0.0         # > 0: pick help only toward the cylinder whose axis is the hand's nearest, by
+                                        # at least this (horizontally); 0: any goal the estimate names
     pick_centre_height_m: float = 0.0   # > 0: pick help centres on the axis horizontally at the user's height (depth
                                         # only with the TCP below the top + this); 0: the sliding pre-grasp pose
 
@@ -229,6 +231,8 @@ PARAM_RULES = {
                        "pick_far_m [m]; 0: gaze estimate only"),
     "pick_hand_speed_m_s": ("positive", "pick: the hand's position informs the goal only while it is slower than "
                             "this (the primary movement has ended; not passing by another cylinder) [m/s]"),
+    "pick_nearest_m": ("non_negative", "pick: > 0 helps only toward the cylinder whose axis is the hand's nearest "
+                       "(horizontally) by at least this margin [m]; 0: whichever the estimate names"),
     "pick_centre_height_m": ("non_negative", "pick: > 0 the help centres the gripper on the cylinder axis "
                              "horizontally at the user's own height, across the line of sight always and along it "
                              "only with the TCP below the cylinder top + this [m]; 0: the pre-grasp pose sliding "
@@ -629,6 +633,13 @@ class Arbitrator:
                     gp = self._grasp_point(int(goal[0][5:]))
                     hd = float(np.linalg.norm((gp - u)[:2]))
                     prox = proximity(hd, p, p.pick_near_m, p.pick_far_m)
+                    if p.pick_nearest_m > 0:
+                        # a hand on its way past a cylinder (triangle: the front ones on the way to the rear one)
+                        # is not aligning with it: help only the cylinder the hand is clearly nearest to
+                        others = [float(np.linalg.norm((self._grasp_point(c.index) - u)[:2]))
+                                  for c in self.scene.cylinders if c.index != int(goal[0][5:])]
+                        if others and min(others) < hd + p.pick_nearest_m:
+                            prox = 0.0
                     if p.pick_centre_height_m > 0 and self.mode == "blend":
                         target_pos = self._centre_target(int(goal[0][5:]), gp, u)
                 elif kind == "place":
