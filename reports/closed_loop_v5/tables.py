@@ -1,6 +1,7 @@
 """The v5 report's tables from closed_loop runs (paired designs): python tables.py RUN_DIR... (each with
 closed_loop.json + trials.json, off and one assisted mode; a run whose trials.json holds only the assisted
-trials takes the off trials from its sibling off/ directory). Per configuration: success, failed grasps per
+trials takes the off trials from its sibling off/ directory). `python tables.py --by-pick RUN_DIR`: the same per operator and
+pick position. Per configuration: success, failed grasps per
 trial, times, and the paired differences against off (mean +- standard error over the sessions; time to place
 over the sessions successful in both modes, failed grasps over all sessions)."""
 import json
@@ -47,6 +48,30 @@ def rows(run):
     return out
 
 
+def by_pick(run):
+    """Paired time to place and success per (configuration, operator, pick position): where it helps or hurts."""
+    recs = json.load(open(os.path.join(run, "trials.json")))
+    if not any(r["mode"] == "off" for r in recs):
+        recs += json.load(open(os.path.join(run, "..", "off", "trials.json")))
+    mode = [r["mode"] for r in recs if r["mode"] != "off"][0]
+    print("| configuration | operator | pick | sessions | success off -> %s | failed grasps off -> %s | "
+          "paired time to place s |" % (mode, mode))
+    print("|---|---|---|---|---|---|---|")
+    for conf in ("lined_up", "triangle"):
+        for op in sorted({r["operator"] for r in recs}):
+            for pick in (0, 1, 2):
+                sel = [r for r in recs if r["configuration"] == conf and r["operator"] == op and r["pick"] == pick]
+                offs = [r for r in sel if r["mode"] == "off"]
+                ass = [r for r in sel if r["mode"] == mode]
+                if not offs or not ass:
+                    continue
+                tp = paired(sel, mode, "time_to_place_s", True)
+                print("| %s | %s | %d | %d | %d -> %d | %d -> %d | %s |" % (
+                    conf, op, pick, len(offs), sum(r["success"] for r in offs), sum(r["success"] for r in ass),
+                    sum(r["failed_grasps"] for r in offs), sum(r["failed_grasps"] for r in ass),
+                    "%+.2f +- %.2f (n=%d)" % (tp[1], tp[2], tp[0]) if tp else "-"))
+
+
 def main(runs):
     print("| configuration | run | n | success off -> assisted | failed grasps / trial off -> assisted (ratio) | "
           "paired failed grasps | time to place off -> assisted s | paired time to place | grasp -> place s | "
@@ -65,4 +90,7 @@ def main(runs):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    if sys.argv[1] == "--by-pick":
+        by_pick(sys.argv[2])
+    else:
+        main(sys.argv[1:])
