@@ -10,7 +10,11 @@ import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 pytestmark = [pytest.mark.process, pytest.mark.slow]
-TRIALS, SEED, OPERATOR = 6, 11, "op3"   # op3: an operator the default models were not trained on
+# op3: an operator the default models were not trained on. 12 trials, not 6: the
+# live run is another random realisation of the same schedule (DDS timing), and
+# with 6 trials one run here gave naive 0.770 live vs 0.915 generated (0.146,
+# at the bound below) while 12 trials gave 0.875 vs 0.870 (semantic 0.920 vs 0.909).
+TRIALS, SEED, OPERATOR = 12, 11, "op3"
 
 
 def test_model_trained_on_generated_bags_scores_alike_on_a_live_bag(tmp_path):
