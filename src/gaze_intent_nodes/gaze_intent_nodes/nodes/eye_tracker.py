@@ -16,7 +16,6 @@ tracker model; a Pupil Capture source only needs a class with `step(t)` in SOURC
 """
 import array
 import math
-import sys
 import time
 
 import numpy as np
@@ -32,7 +31,7 @@ from ..aoi import device
 from ..aoi.analysis import DEFAULT_SIGMA_DEG, AoiAnalyzer
 from ..aoi.scene import AoiInputError, ObjectDesc, SceneDesc
 from ..timing import Periodic
-from .common import run_node, sec_to_stamp
+from .common import fast_header, fields_settable, new_msg, run_node, sec_to_stamp
 from .params import Param, declare_validated, in_range, non_negative, one_of, positive
 
 # GazeSample and AoiLikelihoods number INVALID_INPUT differently (4 vs 5)
@@ -119,40 +118,14 @@ def _same_fields(o, p):
     return True
 
 
-# Fast construction (as world.messages does for the scene): the generated constructors
-# build a default sub-message for every sub-message field and import inside __init__;
-# with field checks off (the default) a setter stores its value as given (arrays: as
-# array.array of the field's type code), which is what the fast paths below store.
-def _fast_ok(*classes):
-    for cls in classes:
-        if getattr(sys.modules[cls.__module__], "ros_python_check_fields", "") == "1":
-            return False             # ROS_PYTHON_CHECK_FIELDS=1: keep the checking constructors
-        if not all("_" + f in cls.__slots__ for f in cls.get_fields_and_field_types()):
-            return False
-    return True
-
-
-_FAST = _fast_ok(Time, Header, Vector3, GazeSample, AoiLikelihoods)
-
-
-def _new(cls):
-    m = object.__new__(cls)
-    m._check_fields = False
-    return m
-
-
-def _header(t, frame_id):
-    ns = int(round(t * 1e9))         # sec_to_stamp
-    st, h = _new(Time), _new(Header)
-    st._sec, st._nanosec = ns // 1_000_000_000, ns % 1_000_000_000
-    h._stamp, h._frame_id = st, frame_id
-    return h
+# Fast construction (nodes.common.new_msg, as world.messages does for the scene)
+_FAST = fields_settable(Time, Header, Vector3, GazeSample, AoiLikelihoods)
 
 
 def gaze_sample_to_msg(s: device.GazeSampleData, frame_id="viewer") -> GazeSample:
     if _FAST:
-        m, d = _new(GazeSample), _new(Vector3)
-        m._header = _header(s.t, frame_id)
+        m, d = new_msg(GazeSample), new_msg(Vector3)
+        m._header = fast_header(s.t, frame_id)
         d._x, d._y, d._z = s.direction
         m._direction = d
         m._azimuth, m._elevation, m._confidence = s.azimuth, s.elevation, s.confidence
@@ -171,8 +144,8 @@ def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID, sigma_
                frame_id="viewer") -> AoiLikelihoods:
     """AoiLikelihoods of one sample; without a result: invalid, zeros, the scene's AoI names if known."""
     if _FAST:
-        m = _new(AoiLikelihoods)
-        m._header = _header(t, frame_id)
+        m = new_msg(AoiLikelihoods)
+        m._header = fast_header(t, frame_id)
         m._sigma_deg = float(sigma_deg)
         if scene is not None:
             m._names, m._object_names = list(scene.aoi_names), list(scene.aoi_object_names)

@@ -22,7 +22,6 @@ both call these, so the two paths publish exactly the same messages
 - `clock_to_msg(t)`, `image_to_msg(rgb, t)`, `command_from_msg(msg)`.
 """
 import array
-import sys
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -30,6 +29,8 @@ from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from std_msgs.msg import ColorRGBA, Header
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
+from gaze_intent_nodes.nodes.common import fast_header as _fast_header
+from gaze_intent_nodes.nodes.common import fields_settable, new_msg
 
 from .sim import _BOX_CORNERS, finger_half_opening, gripper_boxes, gripper_mesh
 
@@ -95,46 +96,16 @@ def scene_to_msg(state, display, trial_id, t=None):
 
 
 # ---- fast construction ----------------------------------------------------------
-# The generated constructors build a default sub-message for every sub-message field
-# even when one is given, and import inside __init__; these set the fields the way
-# the generated setters store them (with field checks off, the default).
+# nodes.common.new_msg: the fields set the way the generated setters store them (with
+# field checks off, the default), without the generated constructors' defaults and imports.
 
-def _fast_ok(*classes):
-    for cls in classes:
-        mod = sys.modules[cls.__module__]
-        if getattr(mod, "ros_python_check_fields", "") == "1":
-            return False             # ROS_PYTHON_CHECK_FIELDS=1: keep the checking constructors
-        if not all("_" + f in cls.__slots__ for f in cls.get_fields_and_field_types()):
-            return False
-    return True
-
-
-_FAST = _fast_ok(Time, Header, Point, Quaternion, Pose, PoseStamped, ColorRGBA, SceneObject, SceneState)
-
-
-def _new(cls):
-    m = object.__new__(cls)
-    m._check_fields = False
-    return m
-
-
-def fast_stamp(t):
-    """stamp(t)."""
-    if not _FAST:
-        return stamp(t)
-    ns = int(round(t * 1e9))
-    m = _new(Time)
-    m._sec, m._nanosec = ns // 1_000_000_000, ns % 1_000_000_000
-    return m
+_FAST = fields_settable(Time, Header, Point, Quaternion, Pose, PoseStamped, ColorRGBA, SceneObject, SceneState)
+_new = new_msg
 
 
 def fast_header(t, frame=WORLD_FRAME):
     """header(t, frame)."""
-    if not _FAST:
-        return header(t, frame)
-    m = _new(Header)
-    m._stamp, m._frame_id = fast_stamp(t), frame
-    return m
+    return _fast_header(t, frame) if _FAST else header(t, frame)
 
 
 def fast_pose(position, orientation):
