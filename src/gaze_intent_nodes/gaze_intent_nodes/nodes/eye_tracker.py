@@ -69,7 +69,7 @@ def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_un
             continue
         pos, quat = _pose(o.pose)
         q = src.get(o.name) if src is not None and p is not None else None
-        if p is not None and (_same_fields_as_sent(o, q, p) if q is not None else _same_fields(o, p)):
+        if p is not None and _same_fields(o, p, q):
             if pos == p.position and quat == p.quat:
                 objs.append(p)
                 continue
@@ -90,26 +90,22 @@ def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_un
     return desc
 
 
-def _same_fields_as_sent(o, q, p):
-    """_same_fields(o, p), given q, the same object's SceneObject in the previous message
-    (which gave the ObjectDesc p, so p equals q in all but the pose): mesh arrays that are
-    q's very arrays need no comparison (the generator's messages share an unchanged gripper
-    mesh, world.messages.SceneMsgBuilder; only with reuse_unchanged)."""
-    mv, mt, qv, qt = o.mesh_vertices, o.mesh_triangles, q.mesh_vertices, q.mesh_triangles
-    if not ((mv is qv or not len(mv) and not len(qv)) and (mt is qt or not len(mt) and not len(qt))):
-        return _same_fields(o, p)
-    return (o.kind == p.kind and o.index == p.index and o.shape == p.shape and bool(o.visible) == p.visible
-            and tuple(o.dimensions) == tuple(p.dimensions) and p.mesh_vertices is not None
-            and p.mesh_triangles is not None)
+def _same_fields(o, p, q=None):
+    """Whether the message's object o equals the ObjectDesc p in all but its pose.
 
-
-def _same_fields(o, p):
-    """Whether the message's object o equals the ObjectDesc p in all but its pose."""
+    q: the same object's SceneObject in the previous message, which gave p (so p equals
+    q in all but the pose); mesh arrays that are q's very arrays then need no comparison
+    (the generator's messages share an unchanged gripper mesh, world.messages.
+    SceneMsgBuilder; only with reuse_unchanged)."""
     if not (o.kind == p.kind and o.index == p.index and o.shape == p.shape and bool(o.visible) == p.visible
             and tuple(o.dimensions) == tuple(p.dimensions)):
         return False
     if p.mesh_vertices is None or p.mesh_triangles is None:
         return False
+    if q is not None:
+        mv, mt, qv, qt = o.mesh_vertices, o.mesh_triangles, q.mesh_vertices, q.mesh_triangles
+        if (mv is qv or not len(mv) and not len(qv)) and (mt is qt or not len(mt) and not len(qt)):
+            return True
     if len(o.mesh_vertices) != p.mesh_vertices.size or len(o.mesh_triangles) != p.mesh_triangles.size:
         return False
     if len(o.mesh_vertices) and not (np.array_equal(np.asarray(o.mesh_vertices, float), p.mesh_vertices)
