@@ -183,16 +183,15 @@ def paired_trials(scene, k, seed):
 
 
 def run_session(job):
-    """(operator, scene, mode, n_trials, seed, models, kind, estimator[, paired k]) -> per-trial records."""
+    """(operator, scene, mode, n_trials, seed, models, kind, estimator, paired k or None (a session of
+    n_trials), arbitration overrides) -> per-trial records."""
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.datagen.generate import profile_path
     from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
     from gaze_intent_nodes.datagen.loop import node_params
     from gaze_intent_nodes.arbitration.core import Arbitrator
 
-    operator, scene, mode, n, seed, models, kind, which = job[:8]
-    paired_k = job[8] if len(job) > 8 else None   # None: a session of n trials
-    overrides = job[9] if len(job) > 9 else {}
+    operator, scene, mode, n, seed, models, kind, which, paired_k, overrides = job
     t0 = time.monotonic()
     trials = Schedule.cycled(n, [scene], seed).trials if paired_k is None else paired_trials(scene, paired_k, seed)
     est = None
