@@ -14,6 +14,10 @@ gripper_world:
     schedule_trials: 0            # 0: wait for /world/start_trial; N: run N random trials unattended
     schedule_scenes: [lined_up, triangle]
     seed: 1
+    start_when_matched: ""        # 'TOPIC:COUNT,...': hold sim time at 0 until the world's endpoints have
+                                  # that many DDS matches (scripts/graph.sh sets it); "" = start at once
+    start_settle_s: 0.5           # [s wall] after those matches, before the first tick
+    start_timeout_s: 60.0         # [s wall] exit 1 naming what is missing
     camera_rate: 0.0              # [Hz] operator-view images on /world/camera/image_raw; 0 = off
     camera_width: 320
     camera_height: 180

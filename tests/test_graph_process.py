@@ -47,7 +47,10 @@ def test_graph_one_trial_bag_has_every_topic_at_rate(live_bag):
         expected = rate * (t1 - t0)
         gaps = [b - a for a, b in zip(s, s[1:])]
         if abs(len(s) - expected) > 0.01 * expected:
-            problems.append("%s: %d msgs, expected %.0f (%.1f Hz)" % (topic, len(s), expected, len(s) / (t1 - t0)))
+            # where the messages are missing: a late start or an early end shows in the first / last stamp
+            problems.append("%s: %d msgs, expected %.0f (%.1f Hz; stamps %.2f..%.2f s of the clock's %.2f..%.2f)"
+                            % (topic, len(s), expected, len(s) / (t1 - t0), stamps[topic][0] - t0 + 1.0,
+                               stamps[topic][-1] - t0 + 1.0, 0.0, t1 - t0 + 2.0))
         if gaps and max(gaps) > 3.0 / rate:
             problems.append("%s: gap of %.3f s" % (topic, max(gaps)))
     assert not problems, "; ".join(problems)

@@ -151,3 +151,38 @@ def test_bad_requests_fail_and_change_nothing(ros, world_node):
     res = probe.call(probe.reset_cli, probe.ResetWorld.Request(scene="triangle"))
     assert res.success, res.message
     assert ros.spin_until(lambda: probe.scene.scene_name == "triangle", 5.0)
+
+
+def test_start_when_matched_holds_the_clock_until_the_endpoints_match(ros):
+    """With start_when_matched the world publishes nothing (sim time stays 0) until its endpoints have
+    their DDS matches, then starts at sim time 0, so a node that matched late misses no sample."""
+    from rosgraph_msgs.msg import Clock
+    from teleop_sim_node.nodes.gripper_world import GripperWorldNode
+    from gaze_intent_nodes import qos
+
+    world = ros.add(GripperWorldNode(context=ros.context, parameter_overrides=[
+        Parameter("real_time_factor", Parameter.Type.DOUBLE, 20.0),
+        Parameter("start_when_matched", Parameter.Type.STRING, "/clock:1, /arbitration/command:1"),
+        Parameter("start_settle_s", Parameter.Type.DOUBLE, 0.1),
+    ]))
+    clocks = []
+    listener = ros.node("clock_listener")
+    listener.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock), qos.CLOCK)
+    ros.spin_for(1.0)   # /clock is matched, /arbitration/command has no publisher yet
+    assert clocks == [] and world.world.state().time == 0.0
+    probe = Probe(ros)  # publishes /arbitration/command
+    assert ros.spin_until(lambda: len(clocks) >= 5, 10.0)
+    first = clocks[0].sec + 1e-9 * clocks[0].nanosec
+    assert first == pytest.approx(world.period)   # the first tick is the first step from 0
+    assert probe.cmd_pub.get_subscription_count() == 1
+
+
+@pytest.mark.parametrize("spec, named", [("/clock", "'/clock'"), ("/clock:x", "'/clock:x'"),
+                                         ("/nope:1", "'/nope:1'")])
+def test_start_when_matched_refuses_a_bad_spec(ros, spec, named):
+    from gaze_intent_nodes.nodes.params import ParameterError
+    from teleop_sim_node.nodes.gripper_world import GripperWorldNode
+
+    with pytest.raises(ParameterError, match="start_when_matched.*%s" % named):
+        GripperWorldNode(context=ros.context, parameter_overrides=[
+            Parameter("start_when_matched", Parameter.Type.STRING, spec)])

@@ -33,6 +33,32 @@ from ..world.scene import load_scene
 from ..world.sim import GripperWorld
 
 
+def _match_spec(v):
+    """'' or 'TOPIC:COUNT,TOPIC:COUNT' -> None (valid) or an error text; parse_match_spec parses it."""
+    try:
+        parse_match_spec(v)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+def parse_match_spec(v):
+    if not isinstance(v, str):
+        raise ValueError("must be a string 'TOPIC:COUNT,...', got %r" % (v,))
+    out = {}
+    for item in filter(None, (x.strip() for x in v.split(","))):
+        topic, _, count = item.rpartition(":")
+        if topic not in MATCHABLE or not count.isdigit():
+            raise ValueError("has %r; each item must be TOPIC:COUNT with TOPIC one of %s"
+                             % (item, ", ".join(sorted(MATCHABLE))))
+        out[topic] = int(count)
+    return out
+
+
+# the world's own endpoints whose DDS matches start_when_matched can wait for
+MATCHABLE = ("/clock", "/world/scene", "/world/gripper/pose", "/world/trial", "/arbitration/command")
+
+
 def _string_list(v):
     return None if isinstance(v, list) and all(isinstance(s, str) and s for s in v) else "must be a list of scene names"
 
@@ -53,6 +79,13 @@ PARAMS = [
     Param("exit_grace_s", 1.0, "sim seconds to keep publishing after the last trial before exiting",
           non_negative, read_only=True),
     Param("seed", 1, "seed of every random draw of the world and the schedule", non_negative, read_only=True),
+    Param("start_when_matched", "", "hold sim time at 0 (publish nothing) until each listed endpoint of the world "
+          "has at least COUNT DDS matches, 'TOPIC:COUNT,...' (publishers: their subscriptions; "
+          "/arbitration/command: its publishers); '' = start at once", _match_spec, read_only=True),
+    Param("start_settle_s", 0.5, "wall seconds to wait after those matches before the first tick (the other side's "
+          "matching of the world's endpoints lags its own)", in_range(0.0, 30.0), read_only=True),
+    Param("start_timeout_s", 60.0, "give up (exit 1, naming what is missing) if the matches are not there after this "
+          "many wall seconds", positive, read_only=True),
     Param("camera_rate", 0.0, "operator-view image rate [Hz, sim time]; 0 = off", in_range(0.0, 30.0), read_only=True),
     Param("camera_width", 320, "rendered image width [px]", in_range(16, 1920), read_only=True),
     Param("camera_height", 180, "rendered image height [px]", in_range(16, 1080), read_only=True),
@@ -82,7 +115,15 @@ class GripperWorldNode(Node):
         self.pub_pose = self.create_publisher(PoseStamped, "/world/gripper/pose", qos.STREAM)
         self.pub_trial = self.create_publisher(TrialEvent, "/world/trial", qos.EVENTS)
         self.pub_image = self.create_publisher(Image, "/world/camera/image_raw", qos.STREAM) if self.camera_every else None
-        self.create_subscription(GripperCommand, "/arbitration/command", self._on_command, qos.STREAM)
+        sub_command = self.create_subscription(GripperCommand, "/arbitration/command", self._on_command, qos.STREAM)
+        counters = {"/clock": self.pub_clock.get_subscription_count,
+                    "/world/scene": self.pub_scene.get_subscription_count,
+                    "/world/gripper/pose": self.pub_pose.get_subscription_count,
+                    "/world/trial": self.pub_trial.get_subscription_count,
+                    "/arbitration/command": sub_command.get_publisher_count}
+        self._wait = [(t, n, counters[t]) for t, n in parse_match_spec(v["start_when_matched"]).items()] or None
+        self._settle_s, self._start_timeout_s = float(v["start_settle_s"]), float(v["start_timeout_s"])
+        self._created = self._matched = None
         self.create_service(StartTrial, "/world/start_trial", self._on_start_trial)
         self.create_service(ResetWorld, "/world/reset", self._on_reset)
         # A steady clock: immune to /clock (which we publish) and to wall-clock jumps.
@@ -99,7 +140,27 @@ class GripperWorldNode(Node):
                 self.timer = self.create_timer(self.period / prm.value, self._tick, clock=self.steady)
         return SetParametersResult(successful=True)
 
+    def _ready(self):
+        """True once start_when_matched holds and start_settle_s has passed (always True without it)."""
+        now = self.steady.now().nanoseconds * 1e-9
+        self._created = now if self._created is None else self._created
+        missing = ["%s %d/%d" % (t, have(), n) for t, n, have in self._wait if have() < n]
+        if missing:
+            if now - self._created > self._start_timeout_s:
+                self.get_logger().error("start_when_matched: after %.0f s still missing: %s"
+                                        % (self._start_timeout_s, ", ".join(missing)))
+                raise SystemExit(1)
+            return False
+        self._matched = now if self._matched is None else self._matched
+        if now - self._matched < self._settle_s:
+            return False
+        self.get_logger().info("every endpoint matched after %.2f s: starting" % (self._matched - self._created))
+        self._wait = None
+        return True
+
     def _tick(self):
+        if self._wait is not None and not self._ready():
+            return
         self.world.step(self.period)
         st = self.world.state()
         events = self.protocol.update(st)
