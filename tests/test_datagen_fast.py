@@ -260,3 +260,49 @@ def test_eye_tracker_fast_messages_equal_the_generated_constructors(monkeypatch)
     for a, b in zip(fast, ref):
         assert a == b and serialize_message(a) == serialize_message(b)
         assert type(a.likelihoods) is type(b.likelihoods) if hasattr(a, "likelihoods") else True
+
+
+def test_pose_converters_fast_messages_equal_the_generated_constructors(monkeypatch):
+    """The converters of the world, operator, controller and arbitration that set message slots
+    directly (nodes.common.pose_msg / header_msg / new_msg) give the messages the generated
+    constructors give: equal, and the same CDR bytes."""
+    from types import SimpleNamespace
+    from rclpy.serialization import serialize_message
+    from gaze_intent_nodes.nodes import arbitration as an, common
+    from teleop_sim_node.nodes import synthetic_operator as so, vr_teleop as vt
+    from teleop_sim_node.operator.devices import ControllerSample
+    from teleop_sim_node.world import messages as wm
+    from gaze_intent_nodes.datagen.cdr import Serializer
+
+    rng = np.random.default_rng(5)
+    pos, quat = rng.normal(size=3), rng.normal(size=4)
+    user = SimpleNamespace(position=rng.normal(size=3), orientation=tuple(rng.normal(size=4)))
+    result = SimpleNamespace(position=pos, orientation=quat, grasp=True, mode="blend", alpha=np.float64(0.3),
+                             assisted_goal="pick_1", assisted_goal_index=np.int64(1), assist_position=[0.1, 0.2, 0.3],
+                             assist_orientation=np.array([0.0, 0.0, 0.0, 1.0]), user=user,
+                             estimate_stale=np.bool_(False), clamped=0, reason="assisting")
+    eye = SimpleNamespace(direction=rng.normal(size=3), point_of_regard=list(rng.normal(size=3)), movement=2,
+                          eyes_open=True, fixated="cylinder_1")
+    hand = SimpleNamespace(position=pos, quat=quat, trigger=np.float32(0.25), trigger_pressed=np.bool_(True))
+    cs = ControllerSample(7.123456789, pos, quat, 0.75, True)
+
+    def build():
+        header = common.header_msg(3.000000001, "world")
+        return [common.pose_msg(pos, quat), header, wm.clock_to_msg(12.3456789012),
+                an.command_to_msg(result, header), an.state_to_msg(result, header),
+                so.eye_to_msg(eye, 1.25), so.hand_to_msg(hand, 1.26),
+                vt.controller_pose_msg(cs), vt.controller_joy_msg(cs)]
+
+    assert common._pose_fast() and an._FAST and so._FAST and vt._FAST and wm._CLOCK_FAST
+    fast = build()
+    for mod in (an, so, vt):
+        monkeypatch.setattr(mod, "_FAST", False)
+    monkeypatch.setattr(wm, "_CLOCK_FAST", False)
+    monkeypatch.setattr(common, "_POSE_FAST", False)
+    ref = build()
+    cdr = Serializer()   # zero padding: rclpy's serialize_message leaves alignment bytes as they were in memory
+    for a, b in zip(fast, ref):
+        assert type(a) is type(b)
+        assert a == b, type(a).__name__
+        assert cdr.serialize(a) == cdr.serialize(b), type(a).__name__
+        assert len(serialize_message(a)) == len(serialize_message(b)), type(a).__name__

@@ -23,7 +23,7 @@ start-up with a ParameterError naming the parameter.
 from dataclasses import fields
 
 import numpy as np
-from geometry_msgs.msg import Pose, PoseStamped
+from geometry_msgs.msg import PoseStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
@@ -32,20 +32,13 @@ from sensor_msgs.msg import Joy
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneObject, SceneState
 from gaze_intent_nodes.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
                                                 Disk, EstimateInfo, SceneInfo, check_field)
-from gaze_intent_nodes.nodes.common import run_node
+from gaze_intent_nodes.nodes.common import fields_settable, new_msg, pose_msg, run_node
 from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS
 from gaze_intent_nodes.nodes.params import Param, ParameterError, declare_validated, one_of
 from gaze_intent_nodes.qos import LATCHED, STREAM
 
 MODE_IDS = {"off": ArbitrationState.MODE_OFF, "blend": ArbitrationState.MODE_BLEND,
             "expected": ArbitrationState.MODE_EXPECTED}
-
-
-def pose_msg(position, orientation):
-    p = Pose()
-    p.position.x, p.position.y, p.position.z = (float(v) for v in position)
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (float(v) for v in orientation)
-    return p
 
 
 def pose_arrays(pose):
@@ -57,18 +50,36 @@ def stamp_s(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+_FAST = fields_settable(GripperCommand, ArbitrationState)
+
+
 def command_to_msg(result, header):
-    return GripperCommand(header=header, pose=pose_msg(result.position, result.orientation), grasp=result.grasp)
+    """GripperCommand of a core.ArbitrationResult; `header` is taken as it is (the controller sample's)."""
+    if not _FAST:
+        return GripperCommand(header=header, pose=pose_msg(result.position, result.orientation), grasp=result.grasp)
+    m = new_msg(GripperCommand)
+    m._header, m._pose, m._grasp = header, pose_msg(result.position, result.orientation), result.grasp
+    return m
 
 
 def state_to_msg(result, header):
-    return ArbitrationState(
-        header=header, mode=MODE_IDS[result.mode], mode_name=result.mode, alpha=float(result.alpha),
-        assisted_goal=result.assisted_goal, assisted_goal_index=int(result.assisted_goal_index),
-        assist_pose=pose_msg(result.assist_position, result.assist_orientation),
-        user_pose=pose_msg(result.user.position, result.user.orientation),
-        command_pose=pose_msg(result.position, result.orientation),
-        estimate_stale=bool(result.estimate_stale), clamped=bool(result.clamped), reason=result.reason)
+    """ArbitrationState of a core.ArbitrationResult (what was blended, how and why)."""
+    if not _FAST:
+        return ArbitrationState(
+            header=header, mode=MODE_IDS[result.mode], mode_name=result.mode, alpha=float(result.alpha),
+            assisted_goal=result.assisted_goal, assisted_goal_index=int(result.assisted_goal_index),
+            assist_pose=pose_msg(result.assist_position, result.assist_orientation),
+            user_pose=pose_msg(result.user.position, result.user.orientation),
+            command_pose=pose_msg(result.position, result.orientation),
+            estimate_stale=bool(result.estimate_stale), clamped=bool(result.clamped), reason=result.reason)
+    m = new_msg(ArbitrationState)
+    m._header, m._mode, m._mode_name, m._alpha = header, MODE_IDS[result.mode], result.mode, float(result.alpha)
+    m._assisted_goal, m._assisted_goal_index = result.assisted_goal, int(result.assisted_goal_index)
+    m._assist_pose = pose_msg(result.assist_position, result.assist_orientation)
+    m._user_pose = pose_msg(result.user.position, result.user.orientation)
+    m._command_pose = pose_msg(result.position, result.orientation)
+    m._estimate_stale, m._clamped, m._reason = bool(result.estimate_stale), bool(result.clamped), result.reason
+    return m
 
 
 def joy_pressed(msg):

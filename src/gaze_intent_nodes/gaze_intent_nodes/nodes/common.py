@@ -4,6 +4,7 @@ import time
 
 import rclpy
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, Quaternion
 from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import Header
 
@@ -56,6 +57,37 @@ def fast_header(t, frame_id):
     (only where fields_settable(Time, Header))."""
     m = new_msg(Header)
     m._stamp, m._frame_id = fast_stamp(t), frame_id
+    return m
+
+
+_POSE_FAST = None
+
+
+def _pose_fast():
+    global _POSE_FAST
+    if _POSE_FAST is None:
+        _POSE_FAST = fields_settable(Time, Header, Point, Quaternion, Pose)
+    return _POSE_FAST
+
+
+def header_msg(t, frame_id):
+    """std_msgs/Header stamped t (seconds, sec_to_stamp) with frame_id."""
+    if _pose_fast():
+        return fast_header(t, frame_id)
+    return Header(stamp=sec_to_stamp(t), frame_id=frame_id)
+
+
+def pose_msg(position, orientation):
+    """geometry_msgs/Pose of a position (x, y, z) and a quaternion (x, y, z, w), as Python floats."""
+    x, y, z = position
+    qx, qy, qz, qw = orientation
+    if not _pose_fast():
+        return Pose(position=Point(x=float(x), y=float(y), z=float(z)),
+                    orientation=Quaternion(x=float(qx), y=float(qy), z=float(qz), w=float(qw)))
+    pt, q, m = new_msg(Point), new_msg(Quaternion), new_msg(Pose)
+    pt._x, pt._y, pt._z = float(x), float(y), float(z)
+    q._x, q._y, q._z, q._w = float(qx), float(qy), float(qz), float(qw)
+    m._position, m._orientation = pt, q
     return m
 
 

@@ -13,11 +13,12 @@ and messages without a Node (docs/CONVENTIONS.md).
 import numpy as np
 
 from gaze_intent_msgs.msg import OperatorEye, OperatorHand, SceneState
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
+from geometry_msgs.msg import Point, PoseStamped, Vector3
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from gaze_intent_nodes.nodes.common import run_node, sec_to_stamp, stamp_to_sec
+from gaze_intent_nodes.nodes.common import (fields_settable, header_msg, new_msg, pose_msg, run_node,
+                                            sec_to_stamp, stamp_to_sec)
 from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
 from gaze_intent_nodes.timing import Periodic
@@ -76,21 +77,34 @@ def percept_from_msgs(scene, gripper_pose=None, objects=None):
                    gripper_position=gp, gripper_quat=gq)
 
 
+_FAST = fields_settable(Vector3, Point, OperatorEye, OperatorHand)
+
+
 def eye_to_msg(eye, t, frame_id=VIEWER_FRAME):
     d = eye.direction
     p = eye.point_of_regard
-    return OperatorEye(header=Header(stamp=sec_to_stamp(t), frame_id=frame_id),
-                       direction=Vector3(x=float(d[0]), y=float(d[1]), z=float(d[2])),
-                       point_of_regard=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                       movement=int(eye.movement), eyes_open=bool(eye.eyes_open), fixated=eye.fixated)
+    if not _FAST:
+        return OperatorEye(header=Header(stamp=sec_to_stamp(t), frame_id=frame_id),
+                           direction=Vector3(x=float(d[0]), y=float(d[1]), z=float(d[2])),
+                           point_of_regard=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                           movement=int(eye.movement), eyes_open=bool(eye.eyes_open), fixated=eye.fixated)
+    m, dv, pp = new_msg(OperatorEye), new_msg(Vector3), new_msg(Point)
+    dv._x, dv._y, dv._z = float(d[0]), float(d[1]), float(d[2])
+    pp._x, pp._y, pp._z = float(p[0]), float(p[1]), float(p[2])
+    m._header, m._direction, m._point_of_regard = header_msg(t, frame_id), dv, pp
+    m._movement, m._eyes_open, m._fixated = int(eye.movement), bool(eye.eyes_open), eye.fixated
+    return m
 
 
 def hand_to_msg(hand, t):
-    p, q = hand.position, hand.quat
-    return OperatorHand(header=Header(stamp=sec_to_stamp(t), frame_id=WORLD_FRAME),
-                        pose=Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                                  orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))),
-                        trigger=float(hand.trigger), trigger_pressed=bool(hand.trigger_pressed))
+    if not _FAST:
+        return OperatorHand(header=Header(stamp=sec_to_stamp(t), frame_id=WORLD_FRAME),
+                            pose=pose_msg(hand.position, hand.quat),
+                            trigger=float(hand.trigger), trigger_pressed=bool(hand.trigger_pressed))
+    m = new_msg(OperatorHand)
+    m._header, m._pose = header_msg(t, WORLD_FRAME), pose_msg(hand.position, hand.quat)
+    m._trigger, m._trigger_pressed = float(hand.trigger), bool(hand.trigger_pressed)
+    return m
 
 
 def _check_profile(path):

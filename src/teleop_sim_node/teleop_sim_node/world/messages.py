@@ -26,11 +26,13 @@ import array
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import ColorRGBA, Header
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
 from gaze_intent_nodes.nodes.common import fast_header as _fast_header
-from gaze_intent_nodes.nodes.common import fields_settable, new_msg
+from gaze_intent_nodes.nodes.common import fast_stamp, fields_settable, new_msg
+from gaze_intent_nodes.nodes.common import pose_msg as fast_pose   # pose_msg below, without the constructors
 
 from .sim import _BOX_CORNERS, finger_half_opening, gripper_boxes, gripper_mesh
 
@@ -100,25 +102,13 @@ def scene_to_msg(state, display, trial_id, t=None):
 # field checks off, the default), without the generated constructors' defaults and imports.
 
 _FAST = fields_settable(Time, Header, Point, Quaternion, Pose, PoseStamped, ColorRGBA, SceneObject, SceneState)
+_CLOCK_FAST = fields_settable(Clock)
 _new = new_msg
 
 
 def fast_header(t, frame=WORLD_FRAME):
     """header(t, frame)."""
     return _fast_header(t, frame) if _FAST else header(t, frame)
-
-
-def fast_pose(position, orientation):
-    """pose_msg(position, orientation)."""
-    if not _FAST:
-        return pose_msg(position, orientation)
-    x, y, z = (float(v) for v in position)
-    qx, qy, qz, qw = (float(v) for v in orientation)
-    pt, q, m = _new(Point), _new(Quaternion), _new(Pose)
-    pt._x, pt._y, pt._z = x, y, z
-    q._x, q._y, q._z, q._w = qx, qy, qz, qw
-    m._position, m._orientation = pt, q
-    return m
 
 
 def _fast_color(rgba):
@@ -251,8 +241,11 @@ def trial_event_to_msg(ev):
 
 
 def clock_to_msg(t):
-    from rosgraph_msgs.msg import Clock
-    return Clock(clock=stamp(t))
+    if not _FAST or not _CLOCK_FAST:
+        return Clock(clock=stamp(t))
+    m = _new(Clock)
+    m._clock = fast_stamp(t)
+    return m
 
 
 def image_to_msg(rgb, t, frame="viewer"):
