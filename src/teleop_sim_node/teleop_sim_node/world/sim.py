@@ -162,7 +162,7 @@ class GripperWorld:
         self.substeps = int(substeps)
         self.params = gripper or GripperParams()
         self.rng = np.random.default_rng(seed)
-        self._bc = bullet_client.BulletClient(connection_mode=p.DIRECT)
+        self._bc = _Client(bullet_client.BulletClient(connection_mode=p.DIRECT))
         self._steps = 0
         self._debt = 0.0
         self.load_scene(scene)
@@ -426,6 +426,21 @@ class GripperWorld:
         proj = self._bc.computeProjectionMatrixFOV(math.degrees(vfov), width / height, 0.05, 5.0)
         img = self._bc.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER)[2]
         return np.asarray(img, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+
+
+class _Client:
+    """A BulletClient whose functions are bound once: BulletClient.__getattr__ makes a new
+    functools.partial (after an inspect.isbuiltin) on every access, a few us on each of the
+    ~15 PyBullet calls per step. The same calls, the same physics."""
+
+    def __init__(self, bc):
+        self._inner = bc
+
+    def __getattr__(self, name):
+        a = getattr(self._inner, name)
+        if name != "disconnect":
+            self.__dict__[name] = a
+        return a
 
 
 def _pad_contact(points):
