@@ -18,7 +18,11 @@ What the paper does, and how it is done here:
   convex meshes (boxes, prisms) the depth of a pixel is the ray's entry distance
   into the object (max over the facing face planes), and pixels whose ray misses
   the object are dropped (this also removes the rasterised chords of curved
-  projected edges); non-convex meshes are depth-tested per facing triangle.
+  projected edges). A mesh made of closed convex bodies (its connected
+  components; the gripper's four boxes) is the union of those: each part's
+  silhouette is rasterised as one hull and a pixel's depth is the smallest entry
+  distance over the parts its ray hits (mesh.convex_parts). Other non-convex
+  meshes are depth-tested per facing triangle.
   Objects with visible = false (a place position without its disk) get an AoI
   value for a place target but do not occlude; the table (KIND_STATIC) occludes
   and has no AoI.
@@ -50,7 +54,7 @@ import cv2
 import numpy as np
 from scipy.special import erf
 
-from .mesh import DEFAULT_SIDES, MIN_TRIANGLE_AREA_M2, object_mesh
+from .mesh import DEFAULT_SIDES, MIN_TRIANGLE_AREA_M2, convex_parts, mesh_topology, object_mesh
 from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, SHAPE_MESH, AoiInputError, SceneDesc
 
 WIDTH, HEIGHT = 180, 90          # px at RES_DEG: the paper's 180 x 90 hemispherical heatmap
@@ -234,6 +238,61 @@ def _clipped(v, tris):
     return out
 
 
+def _parts_hulls(parts, active, tris, v, pfix, facing, front, tri_front, simple):
+    """The silhouette of each part of a union of convex parts (mesh.ConvexParts) at one pose,
+    as for a convex object: [hull (cv2 fixed point)] of the parts that show anything. The hull
+    of a part wholly in front of the eye is that of all its vertices' projections (its back
+    vertices project into its silhouette: the same hull, or a hair larger where the straight
+    raster edges cut the curved projected ones, which only proposes more pixels to the exact
+    ray test); of any other part, that of its facing triangles' projected vertices and
+    near-clipped polygons. `active`: _parts_active."""
+    hulls = []
+    whole = np.logical_and.reduceat(front[parts.vert_order], parts.vert_start)
+    vdraw = None
+    for k in range(parts.n_parts):
+        if active is not None and not active[k]:
+            continue                       # the eye is inside it: nothing of it faces the eye
+        if whole[k]:
+            sl = parts.part_slices[k]
+            pts = pfix[sl[0]:sl[1]] if sl is not None else pfix[parts.part_vertices[k]]
+        else:
+            if vdraw is None:
+                vdraw = np.zeros(len(v), bool)
+                vdraw[tris[facing & tri_front].ravel()] = True
+            vi = parts.part_vertices[k]
+            pts = pfix[vi[vdraw[vi]]]
+            if not simple:
+                tq = parts.tri_order[parts.tri_start[k]:parts.tri_end[k]]
+                extra = _clipped(v, tris[tq[facing[tq] & ~tri_front[tq]]])
+                if extra:
+                    pts = np.vstack([pts] + extra)
+        if len(pts) >= 3:
+            hulls.append(cv2.convexHull(pts))
+    return hulls
+
+
+def _parts_active(parts, facing):
+    """Parts with a facing triangle (None: all). A closed convex part has none only when the eye
+    is inside it (or on it); its triangles then hide nothing, as in the per-triangle test."""
+    act = np.logical_or.reduceat(facing[parts.tri_order], parts.tri_start)
+    return None if _all(act) else act
+
+
+def _parts_depth(den, neg, pos, off, parts, active):
+    """Union of convex parts: per ray the smallest entry distance over the parts it hits (inf:
+    none), each part's as in _slab. den (Q*P, N) plane normals (viewer frame) . rays, neg /
+    pos its signs, off (Q*P,) plane offsets, active: _parts_active. (Planes along the first
+    axis: the reductions run over it with the rays contiguous, 5x faster than along the last.)"""
+    q, p, n = parts.n_parts, parts.n_planes, den.shape[1]
+    t = off[:, None] / den
+    enter = _max(np.where(neg, t, -np.inf).reshape(q, p, n), axis=1)
+    leave = _min(np.where(pos, t, np.inf).reshape(q, p, n), axis=1)
+    hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
+    if active is not None:
+        hit &= active[:, None]
+    return _min(np.where(hit, np.maximum(enter, 0.0), np.inf), axis=0)
+
+
 try:                                   # what np.einsum calls (optimize=False), without its Python wrappers
     from numpy._core._multiarray_umath import c_einsum as _einsum
 except ImportError:                    # numpy < 2
@@ -272,8 +331,10 @@ def _cached_mesh(obj, sides):
 
 
 class _Geom:
-    """Pose-independent data of one object: its mesh, object-frame triangle normals/offsets, face planes."""
-    __slots__ = ("convex", "vloc", "tris", "tn", "td", "pn", "po")
+    """Pose-independent data of one object: its mesh, object-frame triangle normals/offsets, face
+    planes (of a convex mesh, or of the parts of a union of convex parts: `parts`, see
+    mesh.convex_parts; `topo`: the mesh_topology it was found with)."""
+    __slots__ = ("convex", "vloc", "tris", "tn", "td", "pn", "po", "parts", "topo")
 
     def __init__(self, mesh):
         self.convex = mesh.convex
@@ -281,8 +342,25 @@ class _Geom:
         ta = self.vloc[self.tris[:, 0]]
         self.tn = _cross(self.vloc[self.tris[:, 1]] - ta, self.vloc[self.tris[:, 2]] - ta)
         self.td = _einsum("ij,ij->i", self.tn, ta)
-        self.pn = mesh.plane_normals if mesh.convex else np.zeros((1, 3))
-        self.po = mesh.plane_offsets if mesh.convex else np.zeros(1)
+        self.topo = self.parts = None
+        if not mesh.convex:
+            self.topo = mesh_topology(self.tris, len(self.vloc))
+            self.parts = convex_parts(self.vloc, self.tris, self.topo) if self.topo is not None else None
+        self._planes(mesh.plane_normals, mesh.plane_offsets)
+
+    def _planes(self, normals=None, offsets=None):
+        if self.convex:
+            self.pn, self.po = normals, offsets
+        elif self.parts is not None:
+            self.pn, self.po = self.parts.normals, self.parts.offsets
+        else:
+            self.pn, self.po = np.zeros((1, 3)), np.zeros(1)
+
+
+def _mesh_parts(mesh):
+    """mesh.convex_parts of a (non-convex) Mesh, or None."""
+    topo = mesh_topology(mesh.triangles, len(mesh.vertices))
+    return convex_parts(mesh.vertices, mesh.triangles, topo) if topo is not None else None
 
 
 class _State:
@@ -298,11 +376,11 @@ class _State:
     """
     __slots__ = ("serial", "g", "rot", "v", "facing", "nv", "off", "n", "rows", "cols", "flat", "rays", "depth",
                  "hit", "in_view", "box", "static_key", "vis_static", "pfix", "front", "simple", "all_in", "den",
-                 "neg", "pos", "sr", "zero", "own", "srv", "area", "outer")
+                 "neg", "pos", "sr", "zero", "own", "srv", "area", "outer", "active")
 
     def __init__(self, serial, g, rot, trans, raster, dirs, row_sr, buf, prev=None):
         self.serial, self.g, self.rot = serial, g, rot
-        self.static_key = self.vis_static = self.srv = self.outer = None
+        self.static_key = self.vis_static = self.srv = self.outer = self.active = None
         self.v = v = _einsum("ij,nj->ni", rot, g.vloc) + trans
         eye_local = -_einsum("ji,j->i", rot, trans)
         self.facing = g.tn @ eye_local > g.td
@@ -329,7 +407,7 @@ class _State:
                 and pfix.shape == prev.pfix.shape and pfix.tobytes() == prev.pfix.tobytes()
                 and facing.tobytes() == prev.facing.tobytes() and front.tobytes() == prev.front.tobytes()):
             # the same pixels as before (the rasterisation is a function of these inputs)
-            for name in ("rows", "cols", "flat", "rays", "n", "box", "sr", "zero", "all_in"):
+            for name in ("rows", "cols", "flat", "rays", "n", "box", "sr", "zero", "all_in", "active"):
                 setattr(self, name, getattr(prev, name))
         else:
             prev_rot = None
@@ -349,6 +427,16 @@ class _State:
             hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
             self.depth = np.where(hit, np.maximum(enter, 0.0), np.inf)
             self.hit = hit
+        elif g.parts is not None:
+            # per-ray planes of each part, as in _visible_pixels (bit for bit: _parts_depth)
+            if prev_rot is not None:
+                den, neg, pos = prev_rot.den, prev_rot.neg, prev_rot.pos
+            else:
+                den = self.nv @ rays.T
+                neg, pos = den < 0, den > 0
+            self.den, self.neg, self.pos = den, neg, pos
+            self.depth = _parts_depth(den, neg, pos, self.off, g.parts, self.active)
+            self.hit = self.depth < np.inf
         else:
             t = tris[facing]
             self.depth = _mt(rays, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
@@ -369,14 +457,19 @@ class _State:
         draw = facing & tri_front
         in_grid = front & (pfix[:, 0] >= _LO) & (pfix[:, 0] <= _HI_X) & (pfix[:, 1] >= _LO) & (pfix[:, 1] <= _HI_Y)
         self.all_in = bool(_all(~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]])))
+        parts = g.parts
         if g.convex:                           # silhouette = hull of the facing vertices
             vdraw = np.zeros(len(v), bool)
             vdraw[tris[draw].ravel()] = True
             pts = pfix[vdraw]
+        elif parts is not None:                # the union of the parts' silhouettes
+            self.active = _parts_active(parts, facing)
+            hulls = _parts_hulls(parts, self.active, tris, v, pfix, facing, front, tri_front, self.simple)
+            pts = np.vstack(hulls) if hulls else np.zeros((0, 1, 2), np.int32)
         else:
             polys = pfix[tris[draw]]
             pts = polys.reshape(-1, 2)
-        extra = _clipped(v, tris[strad]) if not self.simple else []
+        extra = _clipped(v, tris[strad]) if not self.simple and parts is None else []
         if extra:
             pts = np.vstack([pts] + extra)
         rows = None
@@ -390,6 +483,9 @@ class _State:
             if c0 < c1 and r0 < r1:
                 if g.convex:
                     cv2.fillConvexPoly(buf, hull, 1, cv2.LINE_8, _SHIFT)
+                elif parts is not None:
+                    for h in hulls:
+                        cv2.fillConvexPoly(buf, h, 1, cv2.LINE_8, _SHIFT)
                 else:
                     for p in list(polys) + extra:
                         cv2.fillConvexPoly(buf, p, 1, cv2.LINE_8, _SHIFT)
@@ -607,7 +703,10 @@ class AoiAnalyzer:
         # rasterised: AoI objects on the screen, and place targets even when not drawn
         self._raster = [k for k, o in enumerate(objs) if o.kind in AOI_KINDS
                         and (o.visible or o.kind == KIND_PLACE_TARGET)]
-        self._raster_mesh = [k for k in self._raster if not meshes[k].convex]
+        # meshes that are a union of convex parts (as _Geom finds them), the others per triangle
+        self._parts = [None if m.convex else _mesh_parts(m) for m in meshes]
+        self._raster_parts = [k for k in self._raster if self._parts[k] is not None]
+        self._raster_mesh = [k for k in self._raster if not meshes[k].convex and self._parts[k] is None]
         self._static = [k for k, o in enumerate(objs) if o.kind == KIND_STATIC and o.visible]
         self._static_convex = [k for k in self._static if meshes[k].convex]
         self._static_mesh = [k for k in self._static if not meshes[k].convex]
@@ -680,7 +779,7 @@ class AoiAnalyzer:
                 or v.size != 3 * tc[1] or v.ndim not in (1, 2) or v.ndim == 2 and v.shape[1] != 3):
             g = _Geom(_cached_mesh(obj, self.sides))          # raises AoiInputError on a bad mesh
             if isinstance(t, np.ndarray):
-                self._tris_checked = (t, len(g.vloc), g.tris)
+                self._tris_checked = (t, len(g.vloc), g.tris, g.topo)
             return g
         v = v.reshape(-1, 3)
         if not np.isfinite(v).all():
@@ -693,7 +792,9 @@ class AoiAnalyzer:
         g = object.__new__(_Geom)
         g.convex, g.vloc, g.tris, g.tn = False, v, t64, tn
         g.td = _einsum("ij,ij->i", tn, ta)
-        g.pn, g.po = np.zeros((1, 3)), np.zeros(1)
+        g.topo = topo = tc[3]
+        g.parts = convex_parts(v, t64, topo) if topo is not None else None
+        g._planes()
         return g
 
     def _likelihoods_cached(self, scene, az, el):
@@ -816,18 +917,25 @@ class AoiAnalyzer:
         for k in self._raster:
             s, e = self._tslice[k]
             convex = self._meshes[k].convex
+            parts = self._parts[k]
             if convex:                         # silhouette = hull of the facing vertices
                 vs, ve = self._vslice[k]
                 pts = pfix[vs:ve][vdraw[vs:ve]]
+            elif parts is not None:            # the union of the parts' silhouettes
+                vs, ve = self._vslice[k]
+                hulls = _parts_hulls(parts, _parts_active(parts, facing[s:e]), self._meshes[k].triangles, v[vs:ve],
+                                     pfix[vs:ve], facing[s:e], front[vs:ve], tri_front[s:e], not straddle[k])
+                pts = np.vstack(hulls) if hulls else np.zeros((0, 1, 2), np.int32)
             else:
                 polys = pfix[tris[s:e][draw[s:e]]]
                 pts = polys.reshape(-1, 2)
-            extra = self._clipped(v, tris[s:e][facing[s:e] & ~tri_front[s:e]]) if straddle[k] else []
+            extra = (self._clipped(v, tris[s:e][facing[s:e] & ~tri_front[s:e]])
+                     if straddle[k] and parts is None else [])
             if extra:
                 pts = np.vstack([pts] + extra)
             if len(pts) < 3:
                 continue                       # nothing of it faces the viewer in front of the eye
-            hull = cv2.convexHull(pts)
+            hull = cv2.convexHull(pts) if parts is None else pts
             x, y, bw, bh = cv2.boundingRect(hull)
             c0, r0 = max(x >> _SHIFT, 0), max(y >> _SHIFT, 0)
             c1, r1 = min(((x + bw) >> _SHIFT) + 2, WIDTH), min(((y + bh) >> _SHIFT) + 2, HEIGHT)
@@ -837,6 +945,9 @@ class AoiAnalyzer:
                 # the facing faces of a convex body tile its silhouette, a convex polygon:
                 # one hull instead of one polygon per triangle (same pixels, 10x cheaper)
                 cv2.fillConvexPoly(buf, hull, 1, cv2.LINE_8, _SHIFT)
+            elif parts is not None:
+                for h in hulls:
+                    cv2.fillConvexPoly(buf, h, 1, cv2.LINE_8, _SHIFT)
             else:                              # possibly overlapping faces: one by one
                 for p in list(polys) + extra:
                     cv2.fillConvexPoly(buf, p, 1, cv2.LINE_8, _SHIFT)
@@ -868,6 +979,15 @@ class AoiAnalyzer:
             s, e = self._tslice[k]
             t = tris[s:e][facing[s:e]]
             depth[sel] = _moeller_trumbore(rays[sel], v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+        for k in self._raster_parts:
+            sel = oid == k
+            s, e = self._tslice[k]
+            parts = self._parts[k]
+            nvk = _einsum("ij,pj->pi", rot[k], parts.normals)
+            offk = parts.offsets + _einsum("pi,i->p", nvk, trans[k])
+            den = nvk @ rays[sel].T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                depth[sel] = _parts_depth(den, den < 0, den > 0, offk, parts, _parts_active(parts, facing[s:e]))
         hit = np.isfinite(depth)
         vis = hit.copy()
         # static scenery (the table) hides what lies behind it. An object is cleared of a

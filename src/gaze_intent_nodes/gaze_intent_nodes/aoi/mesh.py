@@ -10,12 +10,16 @@ least 12 triangles").
 
 Boxes and prisms are convex; they also carry their face planes so that the
 analysis can ray-cast an exact depth per heatmap pixel (occlusion). Given meshes
-may be non-convex and are depth-tested triangle by triangle.
+may be non-convex and are depth-tested triangle by triangle, unless they are a
+union of closed convex bodies (convex_parts: the gripper's four boxes), which
+the analysis treats part by part as it does convex objects.
 """
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from .scene import AoiInputError, SHAPE_BOX, SHAPE_CYLINDER, SHAPE_DISK, SHAPE_MESH
 
@@ -119,3 +123,123 @@ def object_mesh(obj, sides=DEFAULT_SIDES):
     if obj.shape == SHAPE_MESH:
         return given_mesh(obj.mesh_vertices, obj.mesh_triangles, "scene object '%s'" % obj.name)
     raise AoiInputError("scene object '%s': unknown shape %r" % (obj.name, obj.shape))
+
+
+CONVEX_TOL_M = 1e-9              # how far a vertex may lie in front of a face plane of its own convex part
+
+
+@dataclass
+class ConvexParts:
+    """A mesh that is a union of closed convex bodies, one per connected component."""
+    normals: np.ndarray              # (Q*P, 3) object-frame outward unit normals: part q's planes in rows
+    offsets: np.ndarray              # (Q*P,)   q*P .. q*P+P-1, zero-padded (n = 0: never binds)
+    n_parts: int                     # Q
+    n_planes: int                    # P
+    tri_order: np.ndarray            # triangle indices grouped by part
+    tri_start: np.ndarray            # (Q,) where each part's triangles start in tri_order
+    tri_end: np.ndarray              # (Q,) and end
+    part_vertices: tuple             # (Q,) vertex indices of each part
+    part_slices: tuple               # (Q,) (start, end) if those are a range, else None
+    vert_order: np.ndarray           # the parts' vertices, grouped by part
+    vert_start: np.ndarray           # (Q,) where each part's vertices start in vert_order
+
+
+@dataclass
+class MeshTopology:
+    """What convex_parts needs of a mesh's triangle indices alone (computed once per index array)."""
+    tri_part: np.ndarray             # (K,) part of each triangle
+    n_parts: int
+    tri_order: np.ndarray            # as ConvexParts
+    tri_start: np.ndarray
+    tri_end: np.ndarray
+    part_vertices: tuple
+    part_slices: tuple
+    vert_order: np.ndarray
+    vert_start: np.ndarray
+    pair_tri: np.ndarray             # (triangle, vertex of its part) pairs, grouped by triangle
+    pair_vert: np.ndarray
+    adj_lo: np.ndarray               # triangles sharing an edge (lower index, higher index)
+    adj_hi: np.ndarray
+
+
+def mesh_topology(triangles, n_vertices):
+    """MeshTopology of a mesh whose connected components (triangles sharing vertex indices)
+    are closed, consistently oriented surfaces: every directed edge occurs once and its
+    reverse once. None for any other mesh (open, non-manifold, inconsistently oriented)."""
+    t = np.asarray(triangles, np.int64)
+    n, k = int(n_vertices), len(t)
+    a = t.T.ravel()                              # edges a -> b of every triangle (edge e of triangle e % k)
+    b = t[:, [1, 2, 0]].T.ravel()
+    key = a * n + b
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    if k == 0 or (sk[1:] == sk[:-1]).any():
+        return None
+    rev = b * n + a
+    pos = np.searchsorted(sk, rev)
+    if (pos >= len(sk)).any() or not np.array_equal(sk[np.minimum(pos, len(sk) - 1)], rev):
+        return None
+    other = order[pos] % k                       # the triangle on the other side of each edge
+    mine = np.arange(3 * k) % k
+    lo = mine < other
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n, n))
+    _, vlab = connected_components(graph, directed=False)
+    _, tlab = np.unique(vlab[t[:, 0]], return_inverse=True)
+    tlab = tlab.reshape(-1)
+    q = int(tlab.max()) + 1
+    vpart = np.full(n, -1)
+    vpart[t.ravel()] = np.repeat(tlab, 3)
+    verts = tuple(np.flatnonzero(vpart == p) for p in range(q))
+    pair_tri = np.repeat(np.arange(k), [len(verts[p]) for p in tlab])
+    pair_vert = np.concatenate([verts[p] for p in tlab])
+    tcount = np.bincount(tlab, minlength=q)
+    slices = tuple((int(x[0]), int(x[-1]) + 1) if x[-1] - x[0] + 1 == len(x) else None for x in verts)
+    vcount = [len(x) for x in verts]
+    return MeshTopology(tlab, q, np.argsort(tlab, kind="stable"), np.cumsum(tcount) - tcount, np.cumsum(tcount),
+                        verts, slices, np.concatenate(verts), np.cumsum(vcount) - vcount,
+                        pair_tri, pair_vert, mine[lo], other[lo])
+
+
+def convex_parts(vertices, triangles, topology=None):
+    """ConvexParts of a mesh whose every connected component is a closed convex body with
+    outward (CCW) triangles: every vertex of a part lies on or behind every face plane of
+    it (CONVEX_TOL_M), each plane has some vertex of its part behind it (no flat sheet),
+    and the part's volume is positive. None for any other mesh. Coplanar neighbouring
+    triangles of a part share one plane. `topology`: mesh_topology(triangles, len(vertices)),
+    if known (it depends on the indices alone)."""
+    v = np.asarray(vertices, float)
+    t = np.asarray(triangles, np.int64)
+    topo = mesh_topology(t, len(v)) if topology is None else topology
+    if topo is None:
+        return None
+    tlab, q = topo.tri_part, topo.n_parts
+    ta, tb, tc = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    nrm = _cross(tb - ta, tc - ta)
+    ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
+    if not (ln > 0).all():
+        return None
+    un = nrm / ln[:, None]
+    uo = np.einsum("ij,ij->i", un, ta)
+    # signed distance of every vertex of a part to every face plane of the part
+    s = np.einsum("ij,ij->i", un[topo.pair_tri], v[topo.pair_vert]) - uo[topo.pair_tri]
+    if s.max() > CONVEX_TOL_M or not (np.minimum.reduceat(s, np.searchsorted(topo.pair_tri, np.arange(len(t))))
+                                      < -CONVEX_TOL_M).all():
+        return None
+    vol = np.bincount(tlab, np.einsum("ij,ij->i", ta, _cross(tb, tc)), q) / 6.0
+    if not (vol > 0).all():
+        return None
+    # one plane per coplanar neighbour triangles (a box's 12 triangles: 6 planes)
+    lo, hi = topo.adj_lo, topo.adj_hi
+    same = (np.abs(un[lo] - un[hi]).max(axis=1) <= 1e-9) & (np.abs(uo[lo] - uo[hi]) <= 1e-9)
+    keep = np.ones(len(t), bool)
+    keep[hi[same]] = False
+    kept = topo.tri_order[keep[topo.tri_order]]  # grouped by part
+    counts = np.bincount(tlab[kept], minlength=q)
+    p = int(counts.max())
+    slot = tlab[kept] * p + np.arange(len(kept)) - np.repeat(np.cumsum(counts) - counts, counts)
+    normals, offsets = np.zeros((q * p, 3)), np.zeros(q * p)
+    normals[slot] = un[kept]
+    offsets[slot] = uo[kept]
+    normals.flags.writeable = offsets.flags.writeable = False
+    return ConvexParts(normals, offsets, q, p, topo.tri_order, topo.tri_start, topo.tri_end, topo.part_vertices,
+                       topo.part_slices, topo.vert_order, topo.vert_start)
