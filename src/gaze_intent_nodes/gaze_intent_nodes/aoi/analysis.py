@@ -271,6 +271,16 @@ def _parts_hulls(parts, active, tris, v, pfix, facing, front, tri_front, simple)
     return hulls
 
 
+def _convex_depth(den, neg, pos, off):
+    """(depth, hit) of rays in one convex body, the arithmetic of _slab with the planes along the
+    first axis: den (P, N) plane normals . rays, neg / pos its signs, off (P,) plane offsets."""
+    t = off[:, None] / den
+    enter = _max(np.where(neg, t, -np.inf), axis=0)
+    leave = _min(np.where(pos, t, np.inf), axis=0)
+    hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
+    return np.where(hit, np.maximum(enter, 0.0), np.inf), hit
+
+
 def _parts_active(parts, facing):
     """Parts with a facing triangle (None: all). A closed convex part has none only when the eye
     is inside it (or on it); its triangles then hide nothing, as in the per-triangle test."""
@@ -414,19 +424,14 @@ class _State:
             self._fill(tris, facing, front, pfix, tri_front, strad, dirs, row_sr, buf)
         rays, n = self.rays, self.n
         if g.convex:
-            # per-ray planes as in _visible_pixels (the same arithmetic, bit for bit: _slab)
+            # as in _visible_pixels (the same arithmetic, bit for bit: _convex_depth)
             if prev_rot is not None:
                 den, neg, pos = prev_rot.den, prev_rot.neg, prev_rot.pos
             else:
-                den = _einsum("nk,npk->np", rays, np.broadcast_to(self.nv, (n, len(self.off), 3)))
+                den = self.nv @ rays.T
                 neg, pos = den < 0, den > 0
             self.den, self.neg, self.pos = den, neg, pos
-            t = self.off / den
-            enter = _max(np.where(neg, t, -np.inf), axis=1)
-            leave = _min(np.where(pos, t, np.inf), axis=1)
-            hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
-            self.depth = np.where(hit, np.maximum(enter, 0.0), np.inf)
-            self.hit = hit
+            self.depth, self.hit = _convex_depth(den, neg, pos, self.off)
         elif g.parts is not None:
             # per-ray planes of each part, as in _visible_pixels (bit for bit: _parts_depth)
             if prev_rot is not None:
@@ -455,8 +460,12 @@ class _State:
     def _fill(self, tris, facing, front, pfix, tri_front, strad, dirs, row_sr, buf):
         g, v = self.g, self.v
         draw = facing & tri_front
-        in_grid = front & (pfix[:, 0] >= _LO) & (pfix[:, 0] <= _HI_X) & (pfix[:, 1] >= _LO) & (pfix[:, 1] <= _HI_Y)
-        self.all_in = bool(_all(~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]])))
+        x, y, bw, bh = cv2.boundingRect(pfix)
+        if x >= _LO and y >= _LO and x + bw - 1 <= _HI_X and y + bh - 1 <= _HI_Y and _all(front):
+            self.all_in = True                 # every vertex on the heatmap (implies the test below)
+        else:
+            in_grid = front & (pfix[:, 0] >= _LO) & (pfix[:, 0] <= _HI_X) & (pfix[:, 1] >= _LO) & (pfix[:, 1] <= _HI_Y)
+            self.all_in = bool(_all(~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]])))
         parts = g.parts
         if g.convex:                           # silhouette = hull of the facing vertices
             vdraw = np.zeros(len(v), bool)
@@ -973,7 +982,14 @@ class AoiAnalyzer:
         # if the ray through its centre hits it; its depth is the entry distance.
         nv = _einsum("oij,opj->opi", rot, self._pn)
         off = self._po + _einsum("opi,oi->op", nv, trans)
-        depth = _slab(rays, nv[oid], off[oid])
+        depth = np.full(len(rays), np.inf)
+        ends = np.cumsum(lens)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for k, e, ln in zip(ks, ends.tolist(), lens):
+                if self._meshes[k].convex:     # each convex object's own planes (not the padding)
+                    p = len(self._meshes[k].plane_offsets)
+                    den = nv[k, :p] @ rays[e - ln:e].T
+                    depth[e - ln:e] = _convex_depth(den, den < 0, den > 0, off[k, :p])[0]
         for k in self._raster_mesh:
             sel = oid == k
             s, e = self._tslice[k]
