@@ -558,37 +558,24 @@ class _State:
 _SERIAL = itertools.count()
 
 
-def _depth_test(ps, writes, boxes):
-    """AoI objects among themselves where their pixels coincide: a depth buffer written
-    by the visible ones (an invisible place target is tested but hides nothing), on
-    the window of the boxes. [(srv, area) or (None, None) where nothing was hidden]."""
-    out = [(None, None)] * len(ps)
-    hit = np.concatenate([st.hit for st in ps])
-    r0 = min(b[0] for b in boxes)
-    c0 = min(b[2] for b in boxes)
-    wb = max(b[3] for b in boxes) - c0 + 1
-    lf = (np.concatenate([st.rows for st in ps]) - r0) * wb + (np.concatenate([st.cols for st in ps]) - c0)
-    cnt = np.bincount(lf[hit], minlength=(max(b[1] for b in boxes) - r0 + 1) * wb)
-    idx = np.flatnonzero(hit & (cnt[lf] >= 2))
-    if not len(idx):
-        return out
-    depth = np.concatenate([st.depth for st in ps])
-    vis = np.concatenate([st.vis_static for st in ps])
-    # the depth buffer is written by the visible pixels of visible objects
-    visw = np.concatenate([st.vis_static if wr else np.zeros(st.n, bool) for st, wr in zip(ps, writes)])
-    zbuf = np.full(len(cnt), np.inf)
-    w = idx[visw[idx]]
-    np.minimum.at(zbuf, lf[w], depth[w])
-    hidden = idx[vis[idx] & (depth[idx] > zbuf[lf[idx]])]   # vis[idx] &= depth[idx] <= zbuf[lf[idx]]
-    if not len(hidden):
-        return out
-    vis[hidden] = False
-    starts = np.cumsum([0] + [st.n for st in ps])
-    for i in sorted(set((np.searchsorted(starts, hidden, side="right") - 1).tolist())):
-        st = ps[i]
-        s = st.sr * vis[starts[i]:starts[i + 1]]
-        out[i] = (s, float(np.bincount(st.zero, s, 1)[0]))
-    return out
+def _pair_depth_test(a, b, wa, wb):
+    """The depth test between two AoI objects' states where their pixels coincide: (pixels of a
+    hidden by b, of b hidden by a) as index arrays into each one's pixels, or None. A pixel is
+    hidden when it is visible (vis_static) and a visible pixel of an object that writes the
+    depth buffer (wa / wb: visible = true; an invisible place target hides nothing) lies
+    nearer: over all pairs, what a depth buffer of the nearest visible writer per pixel does
+    (vis &= depth <= zbuf), as _visible_pixels does it."""
+    fa, fb = a.flat, b.flat                     # each ascending (row-major raster)
+    pos = np.searchsorted(fa, fb)
+    jb = np.flatnonzero(fa.take(pos, mode="clip") == fb)
+    if not len(jb):
+        return None, None
+    ia = pos[jb]
+    da, db = a.depth[ia], b.depth[jb]
+    both = a.vis_static[ia] & b.vis_static[jb]
+    ha = ia[both & (db < da)] if wb else ia[:0]
+    hb = jb[both & (da < db)] if wa else jb[:0]
+    return (ha if len(ha) else None), (hb if len(hb) else None)
 
 
 class _Layout:
@@ -609,7 +596,7 @@ class _Layout:
         self.rot = np.full((n, 3, 3), np.nan)  # NaN: no state yet, rebuilt on the first sample
         self.trans = np.full((n, 3), np.nan)
         self.cat = None
-        self.ztest = {}                        # depth test among AoI objects, per group of states
+        self.ztest = {}                        # depth test among AoI objects, per pair of states
         if old is not None:
             prev = {o.name: i for i, o in enumerate(old.objects)}
             for k, o in enumerate(objs):
@@ -867,38 +854,51 @@ class AoiAnalyzer:
 
     @staticmethod
     def _depth_tests(lay, parts, srv, area):
-        """The depth test among AoI objects, group by group of objects whose pixel boxes
-        overlap (pixels of different groups cannot coincide); a group whose states are
-        unchanged keeps its result. Updates srv / area of the objects that lose pixels."""
-        boxes = [st.box for _, st in parts]
+        """The depth test among AoI objects, pair by pair of objects whose pixel boxes overlap
+        (_pair_depth_test); a pair of unchanged states keeps its result, and an object whose
+        hidden pixels come from the same results keeps its sums. Updates srv / area of the
+        objects that lose pixels."""
         n = len(parts)
-        group = list(range(n))
-        for i in range(n):
-            bi = boxes[i]
-            for j in range(i + 1, n):
-                bj = boxes[j]
-                if bi[0] <= bj[1] and bj[0] <= bi[1] and bi[2] <= bj[3] and bj[2] <= bi[3]:
-                    gi, gj = group[i], group[j]
-                    if gi != gj:
-                        group = [gi if g == gj else g for g in group]
-        members = {}
-        for i, g in enumerate(group):
-            members.setdefault(g, []).append(i)
+        writes = lay.writes
         old, new = lay.ztest, {}
-        for sel in members.values():
-            if len(sel) < 2:
+        hidden = [None] * n
+        for i in range(n):
+            ki, a = parts[i]
+            bi = a.box
+            for j in range(i + 1, n):
+                kj, b = parts[j]
+                bj = b.box
+                if not (bi[0] <= bj[1] and bj[0] <= bi[1] and bi[2] <= bj[3] and bj[2] <= bi[3]):
+                    continue                   # no pixel in common
+                wa, wb = writes[ki], writes[kj]
+                if not (wa or wb):
+                    continue
+                key = (a, b)
+                res = old.get(key)
+                if res is None:
+                    res = _pair_depth_test(a, b, wa, wb)
+                new[key] = res
+                ha, hb = res
+                if ha is not None:
+                    hidden[i] = [ha] if hidden[i] is None else hidden[i] + [ha]
+                if hb is not None:
+                    hidden[j] = [hb] if hidden[j] is None else hidden[j] + [hb]
+        for i in range(n):
+            hs = hidden[i]
+            if hs is None:
                 continue
-            key = tuple(parts[i][1] for i in sel)
+            st = parts[i][1]
+            key = (st,) + tuple(map(id, hs))   # the same result arrays (kept alive in new)
             res = old.get(key)
             if res is None:
-                res = _depth_test([parts[i][1] for i in sel], [bool(lay.writes[parts[i][0]]) for i in sel],
-                                  [boxes[i] for i in sel])
+                vis = st.vis_static.copy()
+                for h in hs:
+                    vis[h] = False
+                s = st.sr * vis
+                res = (s, float(np.bincount(st.zero, s, 1)[0]))
             new[key] = res
-            for i, (s, a) in zip(sel, res):
-                if s is not None:
-                    srv[i], area[i] = s, a
+            srv[i], area[i] = res
         lay.ztest = new
-
 
     def _visible_pixels(self, scene):
         """Heatmap pixels of the AoI objects: (rows, cols, object, visible, hit, in_view) or None."""
