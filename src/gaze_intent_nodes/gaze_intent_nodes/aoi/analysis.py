@@ -410,9 +410,13 @@ class _State:
         tris = g.tris
         self.front = front = v[:, 0] >= NEAR_M
         self.pfix = pfix = _project_fixed(v)
-        tri_front = front[tris[:, 0]] & front[tris[:, 1]] & front[tris[:, 2]]
-        strad = facing & ~tri_front
-        self.simple = simple = not _any(strad)
+        if _all(front):                        # (nearly always) every triangle in front of the eye
+            tri_front, strad, simple = _true(len(tris)), None, True
+        else:
+            tri_front = front[tris[:, 0]] & front[tris[:, 1]] & front[tris[:, 2]]
+            strad = facing & ~tri_front
+            simple = not _any(strad)
+        self.simple = simple
         if (simple and prev is not None and prev.pfix is not None and prev.simple
                 and pfix.shape == prev.pfix.shape and pfix.tobytes() == prev.pfix.tobytes()
                 and facing.tobytes() == prev.facing.tobytes() and front.tobytes() == prev.front.tobytes()):
@@ -529,7 +533,7 @@ class _State:
                 side = self.v @ nvo >= offo
                 cleared = bool(_any(_all(side, axis=0)))
             if not cleared:
-                idx = np.flatnonzero(self.hit)
+                idx = self.hit.nonzero()[0]
                 if len(idx):
                     rays, depth = self.rays[idx], self.depth[idx]
                     for st in statics:
@@ -556,6 +560,16 @@ class _State:
 
 
 _SERIAL = itertools.count()
+_TRUES = {}
+
+
+def _true(n):
+    """A read-only all-True bool array of length n (shared)."""
+    a = _TRUES.get(n)
+    if a is None:
+        a = _TRUES[n] = np.ones(n, bool)
+        a.flags.writeable = False
+    return a
 
 
 def _pair_depth_test(a, b, wa, wb):
@@ -567,7 +581,7 @@ def _pair_depth_test(a, b, wa, wb):
     (vis &= depth <= zbuf), as _visible_pixels does it."""
     fa, fb = a.flat, b.flat                     # each ascending (row-major raster)
     pos = np.searchsorted(fa, fb)
-    jb = np.flatnonzero(fa.take(pos, mode="clip") == fb)
+    jb = (fa.take(pos, mode="clip") == fb).nonzero()[0]
     if not len(jb):
         return None, None
     ia = pos[jb]
@@ -808,7 +822,7 @@ class AoiAnalyzer:
         rv = scene.viewer_rotation
         rot = rv.T @ scene.rotations
         trans = (scene.positions - scene.viewer_position) @ rv
-        moved = np.flatnonzero(_any((rot != lay.rot).reshape(n_obj, 9), axis=1) | _any(trans != lay.trans, axis=1))
+        moved = (_any((rot != lay.rot).reshape(n_obj, 9), axis=1) | _any(trans != lay.trans, axis=1)).nonzero()[0]
         prevs = {}
         if len(moved):
             try:
