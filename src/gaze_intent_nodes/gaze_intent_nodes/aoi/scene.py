@@ -121,7 +121,7 @@ class SceneDesc:
                                                                    self.viewer_quat.tolist()))
         self.objects = tuple(objects)
         prev = previous._by_name if previous is not None else {}
-        names, aois, gkeys = set(), set(), []
+        gkeys = []
         for o in self.objects:
             p = prev.get(o.name)
             if p is not None and p[0] is o:
@@ -134,23 +134,17 @@ class SceneDesc:
                 _check_object(o)
                 gkey = o.geometry_key()
             gkeys.append(gkey)
-            if o.name in names:
-                raise AoiInputError("scene object name '%s' is used twice" % o.name)
-            names.add(o.name)
-            if o.kind in AOI_KINDS:
-                key = (o.kind, int(o.index))
-                if key in aois:
-                    raise AoiInputError("scene object '%s': a second %s with index %d (AoI %s)"
-                                        % (o.name, KIND_NAMES[o.kind], o.index, aoi_name(*key)))
-                aois.add(key)
+        gkeys = tuple(gkeys)
+        same = previous is not None and gkeys == previous.geometry_key
+        if not same:                       # names, kinds and indices are in the keys: checked before if same
+            _check_names(self.objects)
         self.positions = np.array([o.position for o in self.objects], float).reshape(-1, 3)
         self.quats = np.array([o.quat for o in self.objects], float).reshape(-1, 4)
-        gkeys = tuple(gkeys)
         # the same tuple object when nothing but poses changed (a cheap test for the analysis)
-        self.geometry_key = previous.geometry_key if previous is not None and gkeys == previous.geometry_key else gkeys
+        self.geometry_key = previous.geometry_key if same else gkeys
         self._by_name = {o.name: (o, g) for o, g in zip(self.objects, gkeys)}
         # the AoI layout depends only on the objects' names, kinds and indices (in the keys)
-        self._sig = tuple(g[:3] for g in gkeys)
+        self._sig = previous._sig if same else tuple(g[:3] for g in gkeys)
         if previous is not None and (self.geometry_key is previous.geometry_key or self._sig == previous._sig):
             self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds, self.aoi_indices = (
                 previous.aoi_order, previous.aoi_names, previous.aoi_object_names, previous.aoi_kinds,
@@ -161,7 +155,8 @@ class SceneDesc:
                 aoi_layout(self.objects)
             self._effectors = [i for i, o in enumerate(self.objects) if o.kind == KIND_EFFECTOR]
         # rotations once per scene: the per-sample path only composes them with the viewer's
-        if previous is not None and np.array_equal(self.viewer_quat, previous.viewer_quat):
+        if previous is not None and (self.viewer_quat is previous.viewer_quat
+                                     or np.array_equal(self.viewer_quat, previous.viewer_quat)):
             self.viewer_rotation = previous.viewer_rotation
         else:
             self.viewer_rotation = quats_to_matrices(self.viewer_quat[None])[0]
@@ -202,6 +197,21 @@ class SceneDesc:
             new.quats[i] = quat
             new.rotations[i] = rot
         return new
+
+
+def _check_names(objects):
+    """No name used twice, no AoI (kind, index) claimed twice; AoiInputError naming the object."""
+    names, aois = set(), set()
+    for o in objects:
+        if o.name in names:
+            raise AoiInputError("scene object name '%s' is used twice" % o.name)
+        names.add(o.name)
+        if o.kind in AOI_KINDS:
+            key = (o.kind, int(o.index))
+            if key in aois:
+                raise AoiInputError("scene object '%s': a second %s with index %d (AoI %s)"
+                                    % (o.name, KIND_NAMES[o.kind], o.index, aoi_name(*key)))
+            aois.add(key)
 
 
 def _floats(v, n):

@@ -129,8 +129,13 @@ def _fast_object(name, kind, index, pose, shape, dimensions, color, visible, ver
     m._name, m._kind, m._index, m._pose, m._shape = name, kind, index, pose, shape
     m._dimensions = np.array(dimensions, dtype=np.float64)
     m._color, m._visible = color, visible
-    m._mesh_vertices = array.array("d", verts if verts is not None else [])
-    m._mesh_triangles = array.array("I", tris if tris is not None else [])
+    # the builder's own arrays (never modified, like every message the generator hands over) are
+    # shared, not copied as the setter would: an unchanged gripper mesh is then the very same array
+    # in consecutive messages, which the eye tracker needs not compare (objects_from_scene_msg)
+    m._mesh_vertices = verts if type(verts) is array.array and verts.typecode == "d" else array.array(
+        "d", verts if verts is not None else [])
+    m._mesh_triangles = tris if type(tris) is array.array and tris.typecode == "I" else array.array(
+        "I", tris if tris is not None else [])
     return m
 
 
