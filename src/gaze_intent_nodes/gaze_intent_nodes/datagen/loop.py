@@ -93,6 +93,7 @@ class SessionLoop:
         self._last_vr_t = None
         self._seen = {}               # id(SceneObject) -> (it, its objects_from_scene entries), last message
         self._arb_scene = None        # (the SceneObjects and fields scene_from_msg read, its SceneInfo)
+        self._arb_objects = {}        # id(SceneObject) -> (it, scene_object_info(it)), last message
 
     def _operator_objects(self, msg, objects_from_scene):
         """objects_from_scene(msg), converting only the SceneObjects that are not the very objects
@@ -108,15 +109,27 @@ class SessionLoop:
         self._seen = now
         return tuple(out)
 
-    def _arbitration_scene(self, msg, scene_from_msg):
+    def _arbitration_scene(self, msg, scene_from_msg, scene_object_info):
         """scene_from_msg(msg), or the last one's SceneInfo again when everything it reads is the
-        very same (the cylinder and place objects, the viewer pose) and the display is equal."""
+        very same (the cylinder and place objects, the viewer pose) and the display is equal;
+        otherwise with the conversions of the objects that are the very objects of the last
+        message kept (the converter maps each object on its own)."""
         key = [msg.viewer_pose, msg.display] + [o for o in msg.objects if o.kind in (0, 1)]
         last = self._arb_scene
         if last is not None and len(last[0]) == len(key) and key[1] == last[0][1] and all(
                 a is b for i, (a, b) in enumerate(zip(key, last[0])) if i != 1):
             return last[1]
-        info = scene_from_msg(msg)
+        last_objs, now = self._arb_objects, {}
+
+        def object_info(o):              # the conversion of an object the last message had is kept
+            e = last_objs.get(id(o))
+            if e is None or e[0] is not o:
+                e = (o, scene_object_info(o))
+            now[id(o)] = e
+            return e[1]
+
+        info = scene_from_msg(msg, object_info)
+        self._arb_objects = now
         self._arb_scene = (key, info)
         return info
 
@@ -130,7 +143,7 @@ class SessionLoop:
             percept_from_msgs
         from teleop_sim_node.nodes.vr_teleop import controller_joy_msg, controller_pose_msg, hand_sample_from_msg
         from gaze_intent_nodes.nodes.arbitration import command_to_msg, estimate_from_msg, joy_pressed, \
-            pose_arrays, scene_from_msg, stamp_s, state_to_msg
+            pose_arrays, scene_from_msg, scene_object_info, stamp_s, state_to_msg
 
         world, protocol = self.world, self.protocol
         scene_msg = wm.scene_to_msg if self.reference else wm.SceneMsgBuilder()  # reuses unchanged parts
@@ -154,7 +167,7 @@ class SessionLoop:
                 self.eye.set_scene(self._scene_msg)
                 self.eye.set_gripper(self._gripper_msg)
                 self.arbitrator.set_scene(scene_from_msg(self._scene_msg) if self.reference
-                                          else self._arbitration_scene(self._scene_msg, scene_from_msg))
+                                          else self._arbitration_scene(self._scene_msg, scene_from_msg, scene_object_info))
                 self.arbitrator.set_gripper(stamp_s(self._gripper_msg.header.stamp),
                                             *pose_arrays(self._gripper_msg.pose))
             for ev in events:

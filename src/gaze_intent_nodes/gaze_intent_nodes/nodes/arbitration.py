@@ -97,15 +97,28 @@ def estimate_from_msg(msg):
                         probabilities=np.asarray(msg.probabilities, float), winner=int(msg.winner))
 
 
-def scene_from_msg(msg):
-    """SceneState -> core.SceneInfo (cylinders, place disks, the viewer, whether a task is shown)."""
+def scene_object_info(o):
+    """A SceneObject as the arbitration sees it: core.Cylinder, core.Disk, or None (other kinds)."""
+    if o.kind == SceneObject.KIND_PICKABLE:
+        pos, q = pose_arrays(o.pose)
+        return Cylinder(int(o.index), pos, q, float(o.dimensions[0]), 0.5 * float(o.dimensions[2]))
+    if o.kind == SceneObject.KIND_PLACE_TARGET:
+        pos, _ = pose_arrays(o.pose)
+        return Disk(int(o.index), pos, 0.5 * float(o.dimensions[2]))
+    return None
+
+
+def scene_from_msg(msg, object_info=scene_object_info):
+    """SceneState -> core.SceneInfo (cylinders, place disks, the viewer, whether a task is shown).
+    `object_info`: scene_object_info or one that returns the same (the generator's, which
+    converts only the objects that changed)."""
     cyl, disks = [], []
     for o in msg.objects:
-        pos, q = pose_arrays(o.pose)
-        if o.kind == SceneObject.KIND_PICKABLE:
-            cyl.append(Cylinder(int(o.index), pos, q, float(o.dimensions[0]), 0.5 * float(o.dimensions[2])))
-        elif o.kind == SceneObject.KIND_PLACE_TARGET:
-            disks.append(Disk(int(o.index), pos, 0.5 * float(o.dimensions[2])))
+        info = object_info(o)
+        if type(info) is Cylinder:
+            cyl.append(info)
+        elif type(info) is Disk:
+            disks.append(info)
     viewer, _ = pose_arrays(msg.viewer_pose)
     return SceneInfo(task_shown=msg.display == SceneState.DISPLAY_CUE, viewer_position=viewer,
                      cylinders=cyl, disks=disks)
