@@ -247,7 +247,8 @@ def _parts_hulls(parts, active, tris, v, pfix, facing, front, tri_front, simple)
     ray test); of any other part, that of its facing triangles' projected vertices and
     near-clipped polygons. `active`: _parts_active."""
     hulls = []
-    whole = np.logical_and.reduceat(front[parts.vert_order], parts.vert_start)
+    whole = (_true(parts.n_parts) if _all(front)
+             else np.logical_and.reduceat(front[parts.vert_order], parts.vert_start))
     vdraw = None
     for k in range(parts.n_parts):
         if active is not None and not active[k]:
@@ -386,11 +387,11 @@ class _State:
     """
     __slots__ = ("serial", "g", "rot", "v", "facing", "nv", "off", "n", "rows", "cols", "flat", "rays", "depth",
                  "hit", "in_view", "box", "static_key", "vis_static", "pfix", "front", "simple", "all_in", "den",
-                 "neg", "pos", "sr", "zero", "own", "srv", "area", "outer", "active")
+                 "neg", "pos", "sr", "zero", "own", "srv", "area", "outer", "active", "tslab")
 
     def __init__(self, serial, g, rot, trans, raster, dirs, row_sr, buf, prev=None):
         self.serial, self.g, self.rot = serial, g, rot
-        self.static_key = self.vis_static = self.srv = self.outer = self.active = None
+        self.static_key = self.vis_static = self.srv = self.outer = self.active = self.tslab = None
         self.v = v = _einsum("ij,nj->ni", rot, g.vloc) + trans
         eye_local = -_einsum("ji,j->i", rot, trans)
         self.facing = g.tn @ eye_local > g.td
@@ -478,7 +479,7 @@ class _State:
         elif parts is not None:                # the union of the parts' silhouettes
             self.active = _parts_active(parts, facing)
             hulls = _parts_hulls(parts, self.active, tris, v, pfix, facing, front, tri_front, self.simple)
-            pts = np.vstack(hulls) if hulls else np.zeros((0, 1, 2), np.int32)
+            pts = np.concatenate(hulls) if hulls else np.zeros((0, 1, 2), np.int32)   # (k, 1, 2) each
         else:
             polys = pfix[tris[draw]]
             pts = polys.reshape(-1, 2)
@@ -519,7 +520,7 @@ class _State:
         self.flat = flat = rows * WIDTH + cols
         self.rays = dirs[flat]
         self.sr = row_sr[rows]
-        self.zero = np.zeros(self.n, np.intp)
+        self.zero = _zeros(self.n)
 
     def occlude_static(self, statics, static_key, prev=None):
         """vis_static: the pixels whose ray hits this object before any static body (the table)."""
@@ -535,10 +536,18 @@ class _State:
             if not cleared:
                 idx = self.hit.nonzero()[0]
                 if len(idx):
-                    rays, depth = self.rays[idx], self.depth[idx]
-                    for st in statics:
-                        if st.g.convex:
-                            vis[idx] &= depth < _slab_ne(rays, st.nv, st.off)
+                    # a convex static body's entry distances along all this state's rays, per ray as
+                    # _slab does them (the same rays and bodies as the previous state's: the same values)
+                    tslab = prev.tslab if prev is not None and prev.tslab is not None else None
+                    if tslab is None or tslab[0] != static_key or tslab[1] is not self.rays:
+                        tslab = (static_key, self.rays, [_slab_ne(self.rays, st.nv, st.off) if st.g.convex
+                                                         else None for st in statics])
+                    self.tslab = tslab
+                    depth = self.depth
+                    for sl in tslab[2]:
+                        if sl is not None:
+                            vis &= depth < sl  # (inf, a missed ray, is never nearer)
+                    rays, depth = self.rays[idx], depth[idx]
                     for st in statics:
                         if not st.g.convex:
                             t = st.g.tris[st.facing]
@@ -572,6 +581,20 @@ def _true(n):
     return a
 
 
+_ZEROS = {}
+
+
+def _zeros(n):
+    """A read-only np.zeros(n, np.intp) (shared): the one bin of np.bincount over n pixels."""
+    a = _ZEROS.get(n)
+    if a is None:
+        if len(_ZEROS) >= 4096:
+            _ZEROS.clear()
+        a = _ZEROS[n] = np.zeros(n, np.intp)
+        a.flags.writeable = False
+    return a
+
+
 def _pair_depth_test(a, b, wa, wb):
     """The depth test between two AoI objects' states where their pixels coincide: (pixels of a
     hidden by b, of b hidden by a) as index arrays into each one's pixels, or None. A pixel is
@@ -580,7 +603,7 @@ def _pair_depth_test(a, b, wa, wb):
     nearer: over all pairs, what a depth buffer of the nearest visible writer per pixel does
     (vis &= depth <= zbuf), as _visible_pixels does it."""
     fa, fb = a.flat, b.flat                     # each ascending (row-major raster)
-    pos = np.searchsorted(fa, fb)
+    pos = fa.searchsorted(fb)
     jb = (fa.take(pos, mode="clip") == fb).nonzero()[0]
     if not len(jb):
         return None, None
@@ -590,6 +613,58 @@ def _pair_depth_test(a, b, wa, wb):
     ha = ia[both & (db < da)] if wb else ia[:0]
     hb = jb[both & (da < db)] if wa else jb[:0]
     return (ha if len(ha) else None), (hb if len(hb) else None)
+
+
+class _Cat:
+    """The rasterised objects' pixels (rows, cols, srv, object) end to end, for one np.bincount over
+    them all. The objects may lie in any order (a bin's sum runs over its own pixels in their
+    order, whatever lies between), so those whose pixels or weights change go last and only the
+    tail from the first changed object on is rewritten (in place, in buffers with spare room)."""
+    __slots__ = ("keys", "rows_of", "srv_of", "pos", "order", "start", "total", "rows", "cols", "srv", "oid")
+
+    def __init__(self, parts, srv):
+        n = sum(st.n for _, st in parts)
+        cap = max(2 * n, 1024)
+        self.rows, self.cols = np.empty(cap, np.intp), np.empty(cap, np.intp)
+        self.srv, self.oid = np.empty(cap), np.empty(cap, np.intp)
+        self.keys = [k for k, _ in parts]
+        self.rows_of, self.srv_of = [None] * len(parts), [None] * len(parts)
+        self.pos, self.order, self.start, self.total = [0] * len(parts), [], [], 0
+        self._write(0, range(len(parts)), parts, srv)
+
+    def _write(self, p, items, parts, srv):
+        """The objects parts[i] for i in items, from position p of the order on."""
+        o = self.start[p] if p < len(self.start) else self.total
+        del self.order[p:], self.start[p:]
+        for i in items:
+            k, st = parts[i]
+            s = srv[i]
+            e = o + st.n
+            self.rows[o:e] = st.rows
+            self.cols[o:e] = st.cols
+            self.srv[o:e] = s
+            self.oid[o:e] = k
+            self.rows_of[i], self.srv_of[i] = st.rows, s
+            self.pos[i] = len(self.order)
+            self.order.append(i)
+            self.start.append(o)
+            o = e
+        self.total = o
+
+    def update(self, parts, srv):
+        """Take this sample's objects (False: not the same objects, or no room: build anew)."""
+        if len(parts) != len(self.keys) or any(k != q for (k, _), q in zip(parts, self.keys)):
+            return False
+        ro, so = self.rows_of, self.srv_of
+        chg = [i for i, ((_, st), s, r, t) in enumerate(zip(parts, srv, ro, so)) if st.rows is not r or s is not t]
+        if not chg:
+            return True
+        p = min([self.pos[i] for i in chg])
+        tail = [i for i in self.order[p:] if i not in chg] + chg
+        if self.start[p] + sum([parts[i][1].n for i in tail]) > len(self.rows):
+            return False
+        self._write(p, tail, parts, srv)
+        return True
 
 
 class _Layout:
@@ -853,13 +928,10 @@ class AoiAnalyzer:
         # integration of the gaze density over each object's visible pixels
         gaz, gel = gaussian_profiles(np.degrees(az), np.degrees(el), self.sigma_deg)
         cat = lay.cat
-        if (cat is None or len(cat[0]) != len(parts)
-                or not all(a is st.rows and b is s for (a, b), (_, st), s in zip(cat[0], parts, srv))):
-            cat = lay.cat = ([(st.rows, s) for (_, st), s in zip(parts, srv)],
-                             np.concatenate([st.rows for _, st in parts]), np.concatenate([st.cols for _, st in parts]),
-                             np.concatenate(srv), np.repeat([k for k, _ in parts], [st.n for _, st in parts]))
-        _, rows, cols, srv_all, oid = cat
-        num = np.bincount(oid, srv_all * gel[rows] * gaz[cols], n_obj)
+        if cat is None or not cat.update(parts, srv):
+            cat = lay.cat = _Cat(parts, srv)
+        t = cat.total
+        num = np.bincount(cat.oid[:t], cat.srv[:t] * gel[cat.rows[:t]] * gaz[cat.cols[:t]], n_obj)
         for (k, st), a in zip(parts, area):
             if a > 0:
                 lik_o[k] = num[k] / a
