@@ -153,11 +153,15 @@ _K = _SCALE * 180.0 / np.pi / RES_DEG
 def _project_fixed(v):
     """Viewer-frame points (k,3) -> heatmap pixel coordinates (col, row) in cv2 fixed point."""
     out = np.empty((len(v), 2))
-    out[:, 0] = np.arctan2(v[:, 1], v[:, 0])
-    out[:, 1] = np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1]))
+    x = v[:, 0]
+    np.arctan2(v[:, 1], x, out=out[:, 0])
+    np.arctan2(v[:, 2], np.hypot(x, v[:, 1]), out=out[:, 1])
     out *= -_K
-    out += ((90.0 - 0.5 * RES_DEG) / RES_DEG * _SCALE, (45.0 - 0.5 * RES_DEG) / RES_DEG * _SCALE)
-    return np.rint(out).astype(np.int32)
+    out += _OFS
+    return np.rint(out, out=out).astype(np.int32)
+
+
+_OFS = np.array(((90.0 - 0.5 * RES_DEG) / RES_DEG * _SCALE, (45.0 - 0.5 * RES_DEG) / RES_DEG * _SCALE))
 
 
 def _cross(a, b):
@@ -276,8 +280,10 @@ def _convex_depth(den, neg, pos, off):
     """(depth, hit) of rays in one convex body, the arithmetic of _slab with the planes along the
     first axis: den (P, N) plane normals . rays, neg / pos its signs, off (P,) plane offsets."""
     t = off[:, None] / den
-    enter = _max(np.where(neg, t, -np.inf), axis=0)
-    leave = _min(np.where(pos, t, np.inf), axis=0)
+    # (the reductions over the selected planes only: the maxima / minima of np.where(neg, t, -inf) /
+    # np.where(pos, t, inf), but for the sign of a zero, which no comparison sees)
+    enter = _max(t, axis=0, where=neg, initial=-np.inf)
+    leave = _min(t, axis=0, where=pos, initial=np.inf)
     hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
     return np.where(hit, np.maximum(enter, 0.0), np.inf), hit
 
@@ -295,13 +301,14 @@ def _parts_depth(den, neg, pos, off, parts, active):
     pos its signs, off (Q*P,) plane offsets, active: _parts_active. (Planes along the first
     axis: the reductions run over it with the rays contiguous, 5x faster than along the last.)"""
     q, p, n = parts.n_parts, parts.n_planes, den.shape[1]
-    t = off[:, None] / den
-    enter = _max(np.where(neg, t, -np.inf).reshape(q, p, n), axis=1)
-    leave = _min(np.where(pos, t, np.inf).reshape(q, p, n), axis=1)
+    t = (off[:, None] / den).reshape(q, p, n)
+    # (masked reductions, as in _convex_depth)
+    enter = _max(t, axis=1, where=neg.reshape(q, p, n), initial=-np.inf)
+    leave = _min(t, axis=1, where=pos.reshape(q, p, n), initial=np.inf)
     hit = (enter <= leave * (1 + 1e-9)) & (leave > 0)
     if active is not None:
         hit &= active[:, None]
-    return _min(np.where(hit, np.maximum(enter, 0.0), np.inf), axis=0)
+    return _min(np.maximum(enter, 0.0), axis=0, where=hit, initial=np.inf)
 
 
 try:                                   # what np.einsum calls (optimize=False), without its Python wrappers
@@ -526,7 +533,11 @@ class _State:
         """vis_static: the pixels whose ray hits this object before any static body (the table)."""
         vis = self.hit.copy()
         if statics:
-            cleared = all(st.g.convex for st in statics)
+            cleared = True
+            for st in statics:
+                if not st.g.convex:
+                    cleared = False
+                    break
             for st in statics:
                 if not cleared:
                     break
@@ -684,7 +695,7 @@ class _Layout:
         self.states = [None] * n
         self.rot = np.full((n, 3, 3), np.nan)  # NaN: no state yet, rebuilt on the first sample
         self.trans = np.full((n, 3), np.nan)
-        self.cat = None
+        self.cat = self.statics = self.static_key = None
         self.ztest = {}                        # depth test among AoI objects, per pair of states
         if old is not None:
             prev = {o.name: i for i, o in enumerate(old.objects)}
@@ -910,8 +921,10 @@ class AoiAnalyzer:
                 self._layout = None            # states and poses would disagree
                 raise
             lay.rot, lay.trans = rot, trans
-        statics = [lay.states[k] for k in lay.static]
-        static_key = tuple(st.serial for st in statics)
+        if lay.statics is None or any(lay.role[k] == 2 for k in prevs):
+            lay.statics = [lay.states[k] for k in lay.static]
+            lay.static_key = tuple(st.serial for st in lay.statics)
+        statics, static_key = lay.statics, lay.static_key
         parts = []
         for k in lay.raster:
             st = lay.states[k]
@@ -926,12 +939,12 @@ class AoiAnalyzer:
         if len(parts) > 1:
             self._depth_tests(lay, parts, srv, area)
         # integration of the gaze density over each object's visible pixels
-        gaz, gel = gaussian_profiles(np.degrees(az), np.degrees(el), self.sigma_deg)
+        gaz, gel = gaussian_profiles(math.degrees(az), math.degrees(el), self.sigma_deg)  # (= np.degrees)
         cat = lay.cat
         if cat is None or not cat.update(parts, srv):
             cat = lay.cat = _Cat(parts, srv)
         t = cat.total
-        num = np.bincount(cat.oid[:t], cat.srv[:t] * gel[cat.rows[:t]] * gaz[cat.cols[:t]], n_obj)
+        num = np.bincount(cat.oid[:t], cat.srv[:t] * gel[cat.rows[:t]] * gaz[cat.cols[:t]], n_obj).tolist()
         for (k, st), a in zip(parts, area):
             if a > 0:
                 lik_o[k] = num[k] / a
@@ -948,14 +961,15 @@ class AoiAnalyzer:
         writes = lay.writes
         old, new = lay.ztest, {}
         hidden = [None] * n
+        boxes = [st.box for _, st in parts]
         for i in range(n):
-            ki, a = parts[i]
-            bi = a.box
+            r0, r1, c0, c1 = boxes[i]
             for j in range(i + 1, n):
-                kj, b = parts[j]
-                bj = b.box
-                if not (bi[0] <= bj[1] and bj[0] <= bi[1] and bi[2] <= bj[3] and bj[2] <= bi[3]):
+                bj = boxes[j]
+                if not (r0 <= bj[1] and bj[0] <= r1 and c0 <= bj[3] and bj[2] <= c1):
                     continue                   # no pixel in common
+                ki, a = parts[i]
+                kj, b = parts[j]
                 wa, wb = writes[ki], writes[kj]
                 if not (wa or wb):
                     continue
