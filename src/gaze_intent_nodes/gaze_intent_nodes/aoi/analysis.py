@@ -352,7 +352,7 @@ class _Geom:
     """Pose-independent data of one object: its mesh, object-frame triangle normals/offsets, face
     planes (of a convex mesh, or of the parts of a union of convex parts: `parts`, see
     mesh.convex_parts; `topo`: the mesh_topology it was found with)."""
-    __slots__ = ("convex", "vloc", "tris", "tn", "td", "pn", "po", "parts", "topo")
+    __slots__ = ("convex", "vloc", "tris", "tn", "td", "pn", "po", "parts", "topo", "cover")
 
     def __init__(self, mesh):
         self.convex = mesh.convex
@@ -367,6 +367,9 @@ class _Geom:
         self._planes(mesh.plane_normals, mesh.plane_offsets)
 
     def _planes(self, normals=None, offsets=None):
+        # every vertex in some part: the parts' silhouettes, all drawn whole, span the vertices' bounding box
+        self.cover = (self.parts is not None and len(self.vloc) > 0
+                      and len(np.unique(np.concatenate(self.parts.part_vertices))) == len(self.vloc))
         if self.convex:
             self.pn, self.po = normals, offsets
         elif self.parts is not None:
@@ -394,7 +397,7 @@ class _State:
     """
     __slots__ = ("serial", "g", "rot", "v", "facing", "nv", "off", "n", "rows", "cols", "flat", "rays", "depth",
                  "hit", "in_view", "box", "static_key", "vis_static", "pfix", "front", "simple", "all_in", "den",
-                 "neg", "pos", "sr", "zero", "own", "srv", "area", "outer", "active", "tslab")
+                 "neg", "pos", "sr", "zero", "own", "srv", "area", "outer", "active", "tslab", "srh")
 
     def __init__(self, serial, g, rot, trans, raster, dirs, row_sr, buf, prev=None):
         self.serial, self.g, self.rot = serial, g, rot
@@ -459,7 +462,8 @@ class _State:
             self.depth = _mt(rays, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
             self.hit = np.isfinite(self.depth)
         # sum over the object's pixels in pixel order, as np.bincount over all objects does per object
-        self.own = float(np.bincount(self.zero, self.sr * self.hit, 1)[0]) if n else 0.0
+        self.srh = srh = self.sr * self.hit
+        self.own = float(np.bincount(self.zero, srh, 1)[0]) if n else 0.0
         if not self.all_in:
             t = tris[facing]
             if len(t) == 0:
@@ -486,7 +490,12 @@ class _State:
         elif parts is not None:                # the union of the parts' silhouettes
             self.active = _parts_active(parts, facing)
             hulls = _parts_hulls(parts, self.active, tris, v, pfix, facing, front, tri_front, self.simple)
-            pts = np.concatenate(hulls) if hulls else np.zeros((0, 1, 2), np.int32)   # (k, 1, 2) each
+            if self.active is None and strad is None and g.cover and sum([len(h) for h in hulls]) >= 3:
+                # every part drawn whole: the hulls' bounding box is that of all the vertices (the
+                # extreme points are hull vertices), taken above
+                pts = None
+            else:
+                pts = np.concatenate(hulls) if hulls else np.zeros((0, 1, 2), np.int32)   # (k, 1, 2) each
         else:
             polys = pfix[tris[draw]]
             pts = polys.reshape(-1, 2)
@@ -494,11 +503,12 @@ class _State:
         if extra:
             pts = np.vstack([pts] + extra)
         rows = None
-        if len(pts) >= 3:
+        if pts is None or len(pts) >= 3:
             # the hull is the silhouette of a convex body; of a mesh only its bounding box is needed,
             # which is the points' own
-            hull = cv2.convexHull(pts) if g.convex else pts
-            x, y, bw, bh = cv2.boundingRect(hull)
+            if pts is not None:
+                hull = cv2.convexHull(pts) if g.convex else pts
+                x, y, bw, bh = cv2.boundingRect(hull)
             c0, r0 = max(x >> _SHIFT, 0), max(y >> _SHIFT, 0)
             c1, r1 = min(((x + bw) >> _SHIFT) + 2, WIDTH), min(((y + bh) >> _SHIFT) + 2, HEIGHT)
             if c0 < c1 and r0 < r1:
@@ -510,7 +520,7 @@ class _State:
                 else:
                     for p in list(polys) + extra:
                         cv2.fillConvexPoly(buf, p, 1, cv2.LINE_8, _SHIFT)
-                rows, cols = np.nonzero(buf[r0:r1, c0:c1])
+                rows, cols = buf[r0:r1, c0:c1].nonzero()
                 buf[r0:r1, c0:c1] = 0
                 rows += r0
                 cols += c0
@@ -531,7 +541,7 @@ class _State:
 
     def occlude_static(self, statics, static_key, prev=None):
         """vis_static: the pixels whose ray hits this object before any static body (the table)."""
-        vis = self.hit.copy()
+        vis = self.hit                         # (copied before any pixel is cleared)
         if statics:
             cleared = True
             for st in statics:
@@ -547,6 +557,7 @@ class _State:
             if not cleared:
                 idx = self.hit.nonzero()[0]
                 if len(idx):
+                    vis = vis.copy()
                     # a convex static body's entry distances along all this state's rays, per ray as
                     # _slab does them (the same rays and bodies as the previous state's: the same values)
                     tslab = prev.tslab if prev is not None and prev.tslab is not None else None
@@ -568,6 +579,9 @@ class _State:
             self.static_key, self.vis_static, self.srv, self.area = static_key, prev.vis_static, prev.srv, prev.area
             return
         self.static_key, self.vis_static = static_key, vis
+        if vis is self.hit:                    # the sums over the hit pixels, as _raster took them
+            self.srv, self.area = self.srh, self.own
+            return
         self.srv = srv = self.sr * vis
         self.area = float(np.bincount(self.zero, srv, 1)[0]) if self.n else 0.0
 
