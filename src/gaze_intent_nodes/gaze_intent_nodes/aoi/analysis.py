@@ -438,25 +438,20 @@ class _State:
             prev_rot = None
             self._fill(tris, facing, front, pfix, tri_front, strad, dirs, row_sr, buf)
         rays, n = self.rays, self.n
-        if g.convex:
-            # as in _visible_pixels (the same arithmetic, bit for bit: _convex_depth)
+        if g.convex or g.parts is not None:
+            # per-ray face planes (of each part), as in _visible_pixels (the same arithmetic, bit for
+            # bit: _convex_depth / _parts_depth)
             if prev_rot is not None:
                 den, neg, pos = prev_rot.den, prev_rot.neg, prev_rot.pos
             else:
                 den = self.nv @ rays.T
                 neg, pos = den < 0, den > 0
             self.den, self.neg, self.pos = den, neg, pos
-            self.depth, self.hit = _convex_depth(den, neg, pos, self.off)
-        elif g.parts is not None:
-            # per-ray planes of each part, as in _visible_pixels (bit for bit: _parts_depth)
-            if prev_rot is not None:
-                den, neg, pos = prev_rot.den, prev_rot.neg, prev_rot.pos
+            if g.convex:
+                self.depth, self.hit = _convex_depth(den, neg, pos, self.off)
             else:
-                den = self.nv @ rays.T
-                neg, pos = den < 0, den > 0
-            self.den, self.neg, self.pos = den, neg, pos
-            self.depth = _parts_depth(den, neg, pos, self.off, g.parts, self.active)
-            self.hit = self.depth < np.inf
+                self.depth = _parts_depth(den, neg, pos, self.off, g.parts, self.active)
+                self.hit = self.depth < np.inf
         else:
             t = tris[facing]
             self.depth = _mt(rays, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
