@@ -1,0 +1,117 @@
+"""Where the fast generator's time goes: CPU per block of one generated session.
+
+Generates one session (an operator in a scene, N trials, seed 5) into a temporary
+bag with SessionLoop, every component's entry points wrapped in a perf_counter
+timer (~0.3 us per call, small against the blocks), and prints each block's time,
+its share of the session and, with --aoi, the AoI analysis' internals per call.
+Nested blocks are counted in their parents as well (e.g. scene_from_msg within
+SessionLoop._arbitration_scene, _State._raster within _State.__init__).
+
+    python bench/datagen_blocks.py [--scene lined_up] [--trials 6] [--operator op1] [--aoi]
+
+The machine's noise (other jobs, the host) moves whole runs by 5-10 %: compare two
+versions with interleaved runs and take the best of three. This is a profiling aid;
+`make bench` (bench/run_all.py) has the benchmarks with their references.
+"""
+import argparse
+import collections
+import os
+import shutil
+import sys
+import tempfile
+import time
+from time import perf_counter
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src", "gaze_intent_nodes"))
+
+ACC = collections.defaultdict(float)
+CALLS = collections.Counter()
+
+
+def timed(name, f):
+    def g(*a, **k):
+        t = perf_counter()
+        try:
+            return f(*a, **k)
+        finally:
+            ACC[name] += perf_counter() - t
+            CALLS[name] += 1
+    return g
+
+
+def wrap_module_functions():
+    """The message converters the loop imports from the nodes' modules (looked up at run())."""
+    import teleop_sim_node.world.messages as wm
+    import teleop_sim_node.nodes.synthetic_operator as so
+    import teleop_sim_node.nodes.vr_teleop as vt
+    import gaze_intent_nodes.nodes.arbitration as an
+    for mod, names in ((wm, ["clock_to_msg", "gripper_pose_to_msg", "trial_event_to_msg", "command_from_msg"]),
+                       (so, ["eye_to_msg", "hand_to_msg", "objects_from_scene", "percept_from_msgs"]),
+                       (vt, ["controller_joy_msg", "controller_pose_msg", "hand_sample_from_msg"]),
+                       (an, ["command_to_msg", "state_to_msg", "scene_from_msg", "pose_arrays"])):
+        for n in names:
+            setattr(mod, n, timed(n, getattr(mod, n)))
+    wm.SceneMsgBuilder.__call__ = timed("SceneMsgBuilder", wm.SceneMsgBuilder.__call__)
+
+
+def wrap_aoi():
+    import gaze_intent_nodes.aoi.analysis as A
+    import gaze_intent_nodes.aoi.scene as S
+    import gaze_intent_nodes.nodes.eye_tracker as E
+    for cls, names in ((A._State, ["__init__", "_raster", "_fill", "occlude_static"]),
+                       (A.AoiAnalyzer, ["_likelihoods_cached", "analyze"]),
+                       (E.EyeTrackerCore, ["analyze"]), (E.SimEyeSource, ["step"]),
+                       (S.SceneDesc, ["__init__", "with_effector_pose"])):
+        for n in names:
+            setattr(cls, n, timed("%s.%s" % (cls.__name__, n), getattr(cls, n)))
+    A.AoiAnalyzer._depth_tests = staticmethod(timed("AoiAnalyzer._depth_tests", A.AoiAnalyzer._depth_tests))
+    for mod, names in ((A, ["gaussian_profiles"]), (E, ["gaze_sample_to_msg", "aoi_to_msg", "objects_from_scene_msg"])):
+        for n in names:
+            setattr(mod, n, timed(n, getattr(mod, n)))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scene", default="lined_up")
+    ap.add_argument("--trials", type=int, default=6)
+    ap.add_argument("--operator", default="op1")
+    ap.add_argument("--aoi", action="store_true", help="also the AoI analysis' internals")
+    a = ap.parse_args(argv)
+    from teleop_sim_node.world.protocol import Schedule
+    from gaze_intent_nodes.bag.writer import BagWriter
+    from gaze_intent_nodes.datagen.generate import profile_path
+    from gaze_intent_nodes.datagen.loop import SessionLoop
+
+    wrap_module_functions()
+    if a.aoi:
+        wrap_aoi()
+    tmp = tempfile.mkdtemp(prefix="datagen_blocks_")
+    try:
+        with BagWriter(os.path.join(tmp, "bag")) as w:
+            loop = SessionLoop(a.scene, profile_path(a.operator), Schedule.cycled(a.trials, [a.scene], 5).trials, 5,
+                               1.0, writer=w)
+            for obj, names in ((loop.world, ["step", "state", "set_command"]), (loop.protocol, ["update"]),
+                               (loop.operator, ["update"]),
+                               (loop.eye, ["tick", "set_scene", "set_gripper", "set_eye"]),
+                               (loop.arbitrator, ["step", "set_scene", "set_gripper"]), (loop.vr, ["push", "sample"]),
+                               (loop, ["_operator_objects", "_arbitration_scene"])):
+                for n in names:
+                    setattr(obj, n, timed("%s.%s" % (type(obj).__name__, n), getattr(obj, n)))
+            loop.vr_noise = timed("TrackingNoise", loop.vr_noise)
+            loop._serialize = timed("serialize (datagen.cdr)", loop._serialize)
+            w.write = timed("BagWriter.write", w.write)
+            c0, w0 = time.process_time(), perf_counter()
+            loop.run()
+            cpu, wall = time.process_time() - c0, perf_counter() - w0
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print("%s, %s, %d trials: %.1f s of sim time, %.2f s CPU (%.3f s CPU per sim s), %.2f s wall"
+          % (a.operator, a.scene, a.trials, loop.world.time, cpu, cpu / loop.world.time, wall))
+    print("%-36s %8s %7s %8s %9s" % ("block", "s", "%", "calls", "us/call"))
+    for k, v in sorted(ACC.items(), key=lambda kv: -kv[1]):
+        print("%-36s %8.2f %6.1f%% %8d %9.1f" % (k, v, 100 * v / wall, CALLS[k], 1e6 * v / CALLS[k]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
