@@ -17,7 +17,10 @@ gripper_world:
     start_when_matched: ""        # 'TOPIC:COUNT,...': hold sim time at 0 until the world's endpoints have
                                   # that many DDS matches (scripts/graph.sh sets it); "" = start at once
     start_settle_s: 0.5           # [s wall] after those matches, before the first tick
-    start_timeout_s: 60.0         # [s wall] exit 1 naming what is missing
+    start_timeout_s: 60.0         # [s wall] exit 1 naming what is missing (matches or start_gate topics)
+    start_gate: ""                # 'TOPIC,...' of /arbitration/command, /gaze/aoi: a pre-roll (clock, scene,
+                                  # gripper; no trial) until they have been arriving start_gate_s; graph.sh sets it
+    start_gate_s: 0.5             # [s sim]
     camera_rate: 0.0              # [Hz] operator-view images on /world/camera/image_raw; 0 = off
     camera_width: 320
     camera_height: 180

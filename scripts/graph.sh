@@ -61,8 +61,10 @@ run arbitration "$top/scripts/arbitration.sh" -p "mode:='$mode'"
 if [ "$estimator" = 1 ]; then run intent_estimator "$top/scripts/intent_estimator.sh"; fi
 # the world starts /clock last, once every node subscribes to what it needs: no node misses
 # the first samples (subscriber counts: the recorder takes every topic). The world itself then
-# waits for its endpoints' DDS matches (start_when_matched): under load a new participant's
-# discovery can lag by seconds, and a node that matched /clock late would start late.
+# waits for its endpoints' DDS matches (start_when_matched), then runs a pre-roll (clock, scene and
+# gripper, no trial) until the controller chain's commands and the eye tracker's samples have been
+# arriving for 0.5 s (start_gate): under load a pair of participants can discover each other
+# seconds late, and a node that heard /clock or /operator/hand late would miss the first trial.
 est=0; [ "$estimator" = 1 ] && est=1
 python -m gaze_intent_nodes.tools.wait_for_graph --timeout 90 \
   /world/scene:$((4 + est)) /world/gripper/pose:4 /operator/eye:2 /operator/hand:2 /intent/estimate:$((1 + est)) \
@@ -71,7 +73,7 @@ python -m gaze_intent_nodes.tools.wait_for_graph --timeout 90 \
 "$top/scripts/gripper_world.sh" -p "schedule_trials:=$trials" -p "schedule_scenes:=$scene_list" \
   -p "real_time_factor:=$rtf" -p "rest_duration:=$rest" -p "seed:=$seed" -p exit_when_done:=true \
   -p "start_when_matched:=/clock:$((5 + est)),/world/scene:$((4 + est)),/world/gripper/pose:4,/arbitration/command:1" \
-  -p start_settle_s:=1.0 \
+  -p "start_gate:=/arbitration/command,/gaze/aoi" \
   > "$logs/gripper_world.log" 2>&1
 world_rc=$?
 sleep 0.5  # let the recorder take the last messages off the wire

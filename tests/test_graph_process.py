@@ -38,9 +38,15 @@ def test_graph_one_trial_bag_has_every_topic_at_rate(live_bag):
                 st = m.clock if c.topic == "/clock" else m.header.stamp
                 stamps[c.topic].append(st.sec + 1e-9 * st.nanosec)
             elif c.topic == "/world/trial":
-                events.append(typestore().deserialize_cdr(raw, c.msgtype).event)
-    assert 2 in events and 6 in events, "no TRIAL_START / TRIAL_END in %s" % events
-    t0, t1 = stamps["/clock"][0] + 1.0, stamps["/clock"][-1] - 1.0  # start-up and shutdown excluded
+                ev = typestore().deserialize_cdr(raw, c.msgtype)
+                events.append((ev.event, ev.header.stamp.sec + 1e-9 * ev.header.stamp.nanosec))
+    kinds = [e for e, _ in events]
+    assert kinds[:1] == [0] and 2 in kinds and 6 in kinds, "no REST ... TRIAL_START ... TRIAL_END in %s" % kinds
+    # the session: from the first REST (after the world's pre-roll, in which the graph connects) to the
+    # clock's end less the shutdown
+    c0 = stamps["/clock"][0]
+    t0, t1 = events[0][1], stamps["/clock"][-1] - 1.0
+    assert t1 - t0 > 8.0, (t0, t1)
     problems = []
     for topic, rate in RATES.items():
         s = [x for x in stamps[topic] if t0 <= x <= t1]
@@ -48,9 +54,9 @@ def test_graph_one_trial_bag_has_every_topic_at_rate(live_bag):
         gaps = [b - a for a, b in zip(s, s[1:])]
         if abs(len(s) - expected) > 0.01 * expected:
             # where the messages are missing: a late start or an early end shows in the first / last stamp
-            problems.append("%s: %d msgs, expected %.0f (%.1f Hz; stamps %.2f..%.2f s of the clock's %.2f..%.2f)"
-                            % (topic, len(s), expected, len(s) / (t1 - t0), stamps[topic][0] - t0 + 1.0,
-                               stamps[topic][-1] - t0 + 1.0, 0.0, t1 - t0 + 2.0))
+            problems.append("%s: %d msgs, expected %.0f (%.1f Hz; stamps %.2f..%.2f s, the session %.2f..%.2f s "
+                            "of the clock)" % (topic, len(s), expected, len(s) / (t1 - t0), stamps[topic][0] - c0,
+                                               stamps[topic][-1] - c0, t0 - c0, t1 - c0))
         if gaps and max(gaps) > 3.0 / rate:
             problems.append("%s: gap of %.3f s" % (topic, max(gaps)))
     assert not problems, "; ".join(problems)

@@ -186,3 +186,47 @@ def test_start_when_matched_refuses_a_bad_spec(ros, spec, named):
     with pytest.raises(ParameterError, match="start_when_matched.*%s" % named):
         GripperWorldNode(context=ros.context, parameter_overrides=[
             Parameter("start_when_matched", Parameter.Type.STRING, spec)])
+
+
+def test_start_gate_runs_a_pre_roll_until_commands_arrive(ros):
+    """With start_gate the clock runs but the protocol (and its schedule) waits until
+    /arbitration/command has been arriving for start_gate_s; then the first REST comes."""
+    from rosgraph_msgs.msg import Clock
+    from teleop_sim_node.nodes.gripper_world import GripperWorldNode
+    from gaze_intent_nodes import qos
+
+    world = ros.add(GripperWorldNode(context=ros.context, parameter_overrides=[
+        Parameter("real_time_factor", Parameter.Type.DOUBLE, 20.0),
+        Parameter("schedule_trials", Parameter.Type.INTEGER, 1),
+        Parameter("rest_duration", Parameter.Type.DOUBLE, 0.5),
+        Parameter("start_gate", Parameter.Type.STRING, "/arbitration/command"),
+        Parameter("start_gate_s", Parameter.Type.DOUBLE, 0.3),
+    ]))
+    probe = Probe(ros)
+    clocks = []
+    probe.node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec + 1e-9 * m.clock.nanosec),
+                                   qos.CLOCK)
+    assert ros.spin_until(lambda: len(clocks) > 50, 10.0)      # the clock runs: a pre-roll
+    assert probe.events == [] and world.protocol.trial_id == 0
+    rest = probe.scene.rest_pose.position
+    sent = []
+
+    def command():
+        probe.send([rest.x, rest.y, rest.z], [0, 0, 0, 1], False)
+        sent.append(world.world.time)
+
+    probe.node.create_timer(0.005, command)
+    assert ros.spin_until(lambda: probe.events, 10.0)
+    first = probe.events[0]
+    t = first.header.stamp.sec + 1e-9 * first.header.stamp.nanosec
+    assert first.event == first.EVENT_REST
+    assert t >= sent[0] + 0.3 - 0.02          # not before the commands had been arriving for start_gate_s
+
+
+def test_start_gate_refuses_an_unknown_topic(ros):
+    from gaze_intent_nodes.nodes.params import ParameterError
+    from teleop_sim_node.nodes.gripper_world import GripperWorldNode
+
+    with pytest.raises(ParameterError, match="start_gate.*'/operator/hand'"):
+        GripperWorldNode(context=ros.context, parameter_overrides=[
+            Parameter("start_gate", Parameter.Type.STRING, "/arbitration/command,/operator/hand")])

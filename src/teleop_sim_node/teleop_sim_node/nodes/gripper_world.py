@@ -59,6 +59,29 @@ def parse_match_spec(v):
 MATCHABLE = ("/clock", "/world/scene", "/world/gripper/pose", "/world/trial", "/arbitration/command")
 
 
+# topics the pre-roll can wait for: what the live graph sends back to the world (the controller chain:
+# operator -> vr_teleop -> arbitration) and the eye tracker's output
+GATE_TOPICS = ("/arbitration/command", "/gaze/aoi")
+
+
+def parse_gate_spec(v):
+    if not isinstance(v, str):
+        raise ValueError("must be a string 'TOPIC,...', got %r" % (v,))
+    topics = [x.strip() for x in v.split(",") if x.strip()]
+    bad = [t for t in topics if t not in GATE_TOPICS]
+    if bad:
+        raise ValueError("has %s; each item must be one of %s" % (", ".join(map(repr, bad)), ", ".join(GATE_TOPICS)))
+    return topics
+
+
+def _gate_spec(v):
+    try:
+        parse_gate_spec(v)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
 def _string_list(v):
     return None if isinstance(v, list) and all(isinstance(s, str) and s for s in v) else "must be a list of scene names"
 
@@ -84,8 +107,13 @@ PARAMS = [
           "/arbitration/command: its publishers); '' = start at once", _match_spec, read_only=True),
     Param("start_settle_s", 0.5, "wall seconds to wait after those matches before the first tick (the other side's "
           "matching of the world's endpoints lags its own)", in_range(0.0, 30.0), read_only=True),
-    Param("start_timeout_s", 60.0, "give up (exit 1, naming what is missing) if the matches are not there after this "
-          "many wall seconds", positive, read_only=True),
+    Param("start_timeout_s", 60.0, "give up (exit 1, naming what is missing) if the matches are not there, or the "
+          "start_gate topics not arriving, after this many wall seconds", positive, read_only=True),
+    Param("start_gate", "", "topics whose messages must have been arriving for start_gate_s of sim time before the "
+          "protocol starts (a pre-roll: the clock, scene and gripper run, no trial), comma-separated, of "
+          + ", ".join(GATE_TOPICS) + "; '' = no pre-roll", _gate_spec, read_only=True),
+    Param("start_gate_s", 0.5, "sim seconds each start_gate topic must have been arriving", in_range(0.0, 60.0),
+          read_only=True),
     Param("camera_rate", 0.0, "operator-view image rate [Hz, sim time]; 0 = off", in_range(0.0, 30.0), read_only=True),
     Param("camera_width", 320, "rendered image width [px]", in_range(16, 1920), read_only=True),
     Param("camera_height", 180, "rendered image height [px]", in_range(16, 1080), read_only=True),
@@ -123,12 +151,19 @@ class GripperWorldNode(Node):
                     "/arbitration/command": sub_command.get_publisher_count}
         self._wait = [(t, n, counters[t]) for t, n in parse_match_spec(v["start_when_matched"]).items()] or None
         self._settle_s, self._start_timeout_s = float(v["start_settle_s"]), float(v["start_timeout_s"])
-        self._created = self._matched = None
+        self._matched = None
+        # pre-roll: sim time of the first message on each gate topic (None: not yet)
+        self._gate = {t: None for t in parse_gate_spec(v["start_gate"])} or None
+        self._gate_s = float(v["start_gate_s"])
+        if self._gate is not None and "/gaze/aoi" in self._gate:
+            from gaze_intent_msgs.msg import AoiLikelihoods
+            self.create_subscription(AoiLikelihoods, "/gaze/aoi", lambda _m: self._gate_seen("/gaze/aoi"), qos.STREAM)
         self.create_service(StartTrial, "/world/start_trial", self._on_start_trial)
         self.create_service(ResetWorld, "/world/reset", self._on_reset)
         # A steady clock: immune to /clock (which we publish) and to wall-clock jumps.
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(self.period / v["real_time_factor"], self._tick, clock=self.steady)
+        self._created = self.steady.now().nanoseconds * 1e-9    # start_timeout_s counts from here
         self.add_on_set_parameters_callback(self._on_rtf)
 
     def _on_rtf(self, params):
@@ -143,7 +178,6 @@ class GripperWorldNode(Node):
     def _ready(self):
         """True once start_when_matched holds and start_settle_s has passed (always True without it)."""
         now = self.steady.now().nanoseconds * 1e-9
-        self._created = now if self._created is None else self._created
         missing = ["%s %d/%d" % (t, have(), n) for t, n, have in self._wait if have() < n]
         if missing:
             if now - self._created > self._start_timeout_s:
@@ -158,12 +192,33 @@ class GripperWorldNode(Node):
         self._wait = None
         return True
 
+    def _gate_seen(self, topic):
+        if self._gate is not None and self._gate.get(topic, 0.0) is None:
+            self._gate[topic] = self.world.time
+
+    def _gate_open(self, t):
+        """True once every start_gate topic has been arriving for start_gate_s (always True without one)."""
+        if any(t0 is None or t - t0 < self._gate_s for t0 in self._gate.values()):
+            waited = self.steady.now().nanoseconds * 1e-9 - self._created
+            if waited > self._start_timeout_s:
+                self.get_logger().error("start_gate: after %.0f s nothing arrived on %s" % (
+                    self._start_timeout_s, ", ".join(k for k, t0 in self._gate.items() if t0 is None) or "-"))
+                raise SystemExit(1)
+            return False
+        self.get_logger().info("pre-roll done at %.2f s of sim time: %s arriving; starting the protocol"
+                               % (t, ", ".join(self._gate)))
+        self._gate = None
+        return True
+
     def _tick(self):
         if self._wait is not None and not self._ready():
             return
         self.world.step(self.period)
         st = self.world.state()
-        events = self.protocol.update(st)
+        if self._gate is not None and not self._gate_open(st.time):
+            events = []                  # pre-roll: the protocol (and the schedule) has not started
+        else:
+            events = self.protocol.update(st)
         if events:  # the protocol may have changed the display (disk, colours, reset): read it again
             st = self.world.state()
         self.pub_clock.publish(m.clock_to_msg(st.time))
@@ -181,6 +236,7 @@ class GripperWorldNode(Node):
             self.pub_image.publish(m.image_to_msg(self.world.render(*self.camera_size), st.time))
 
     def _on_command(self, msg):
+        self._gate_seen("/arbitration/command")
         check = self.world.set_command(*m.command_from_msg(msg))
         if check.problems:
             verb = "clamped" if check.accepted else "rejected"
