@@ -33,13 +33,15 @@ from ..world.scene import load_scene
 from ..world.sim import GripperWorld
 
 
-def _match_spec(v):
-    """'' or 'TOPIC:COUNT,TOPIC:COUNT' -> None (valid) or an error text; parse_match_spec parses it."""
-    try:
-        parse_match_spec(v)
-    except ValueError as exc:
-        return str(exc)
-    return None
+def _refused_by(parse):
+    """A Param check from a parser: None if parse(v) accepts v, else the text of its ValueError."""
+    def check(v):
+        try:
+            parse(v)
+        except ValueError as exc:
+            return str(exc)
+        return None
+    return check
 
 
 def parse_match_spec(v):
@@ -74,14 +76,6 @@ def parse_gate_spec(v):
     return topics
 
 
-def _gate_spec(v):
-    try:
-        parse_gate_spec(v)
-    except ValueError as exc:
-        return str(exc)
-    return None
-
-
 def _string_list(v):
     return None if isinstance(v, list) and all(isinstance(s, str) and s for s in v) else "must be a list of scene names"
 
@@ -104,14 +98,14 @@ PARAMS = [
     Param("seed", 1, "seed of every random draw of the world and the schedule", non_negative, read_only=True),
     Param("start_when_matched", "", "hold sim time at 0 (publish nothing) until each listed endpoint of the world "
           "has at least COUNT DDS matches, 'TOPIC:COUNT,...' (publishers: their subscriptions; "
-          "/arbitration/command: its publishers); '' = start at once", _match_spec, read_only=True),
+          "/arbitration/command: its publishers); '' = start at once", _refused_by(parse_match_spec), read_only=True),
     Param("start_settle_s", 0.5, "wall seconds to wait after those matches before the first tick (the other side's "
           "matching of the world's endpoints lags its own)", in_range(0.0, 30.0), read_only=True),
     Param("start_timeout_s", 60.0, "give up (exit 1, naming what is missing) if the matches are not there, or the "
           "start_gate topics not arriving, after this many wall seconds", positive, read_only=True),
     Param("start_gate", "", "topics whose messages must have been arriving for start_gate_s of sim time before the "
           "protocol starts (a pre-roll: the clock, scene and gripper run, no trial), comma-separated, of "
-          + ", ".join(GATE_TOPICS) + "; '' = no pre-roll", _gate_spec, read_only=True),
+          + ", ".join(GATE_TOPICS) + "; '' = no pre-roll", _refused_by(parse_gate_spec), read_only=True),
     Param("start_gate_s", 0.5, "sim seconds each start_gate topic must have been arriving", in_range(0.0, 60.0),
           read_only=True),
     Param("camera_rate", 0.0, "operator-view image rate [Hz, sim time]; 0 = off", in_range(0.0, 30.0), read_only=True),
