@@ -293,7 +293,7 @@ def test_pose_converters_fast_messages_equal_the_generated_constructors(monkeypa
                 so.eye_to_msg(eye, 1.25), so.hand_to_msg(hand, 1.26),
                 vt.controller_pose_msg(cs), vt.controller_joy_msg(cs)]
 
-    assert common._pose_fast() and an._FAST and so._FAST and vt._FAST and wm._CLOCK_FAST
+    assert common._POSE_FAST and an._FAST and so._FAST and vt._FAST and wm._CLOCK_FAST
     fast = build()
     for mod in (an, so, vt):
         monkeypatch.setattr(mod, "_FAST", False)

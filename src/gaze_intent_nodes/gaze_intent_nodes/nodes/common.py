@@ -60,19 +60,12 @@ def fast_header(t, frame_id):
     return m
 
 
-_POSE_FAST = None
-
-
-def _pose_fast():
-    global _POSE_FAST
-    if _POSE_FAST is None:
-        _POSE_FAST = fields_settable(Time, Header, Point, Quaternion, Pose)
-    return _POSE_FAST
+_POSE_FAST = fields_settable(Time, Header, Point, Quaternion, Pose)
 
 
 def header_msg(t, frame_id):
     """std_msgs/Header stamped t (seconds, sec_to_stamp) with frame_id."""
-    if _pose_fast():
+    if _POSE_FAST:
         return fast_header(t, frame_id)
     return Header(stamp=sec_to_stamp(t), frame_id=frame_id)
 
@@ -81,7 +74,7 @@ def pose_msg(position, orientation):
     """geometry_msgs/Pose of a position (x, y, z) and a quaternion (x, y, z, w), as Python floats."""
     x, y, z = position
     qx, qy, qz, qw = orientation
-    if not _pose_fast():
+    if not _POSE_FAST:
         return Pose(position=Point(x=float(x), y=float(y), z=float(z)),
                     orientation=Quaternion(x=float(qx), y=float(qy), z=float(qz), w=float(qw)))
     pt, q, m = new_msg(Point), new_msg(Quaternion), new_msg(Pose)

@@ -15,10 +15,8 @@ import numpy as np
 from gaze_intent_msgs.msg import OperatorEye, OperatorHand, SceneState
 from geometry_msgs.msg import Point, PoseStamped, Vector3
 from rclpy.node import Node
-from std_msgs.msg import Header
 
-from gaze_intent_nodes.nodes.common import (fields_settable, header_msg, new_msg, pose_msg, run_node,
-                                            sec_to_stamp, stamp_to_sec)
+from gaze_intent_nodes.nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
 from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
 from gaze_intent_nodes.timing import Periodic
@@ -84,7 +82,7 @@ def eye_to_msg(eye, t, frame_id=VIEWER_FRAME):
     d = eye.direction
     p = eye.point_of_regard
     if not _FAST:
-        return OperatorEye(header=Header(stamp=sec_to_stamp(t), frame_id=frame_id),
+        return OperatorEye(header=header_msg(t, frame_id),
                            direction=Vector3(x=float(d[0]), y=float(d[1]), z=float(d[2])),
                            point_of_regard=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
                            movement=int(eye.movement), eyes_open=bool(eye.eyes_open), fixated=eye.fixated)
@@ -98,7 +96,7 @@ def eye_to_msg(eye, t, frame_id=VIEWER_FRAME):
 
 def hand_to_msg(hand, t):
     if not _FAST:
-        return OperatorHand(header=Header(stamp=sec_to_stamp(t), frame_id=WORLD_FRAME),
+        return OperatorHand(header=header_msg(t, WORLD_FRAME),
                             pose=pose_msg(hand.position, hand.quat),
                             trigger=float(hand.trigger), trigger_pressed=bool(hand.trigger_pressed))
     m = new_msg(OperatorHand)

@@ -21,10 +21,8 @@ from gaze_intent_msgs.msg import OperatorHand
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
-from std_msgs.msg import Header
 
-from gaze_intent_nodes.nodes.common import (fields_settable, header_msg, new_msg, pose_msg, run_node,
-                                            sec_to_stamp, stamp_to_sec)
+from gaze_intent_nodes.nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
 from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative, one_of
 from gaze_intent_nodes.qos import STREAM
 from gaze_intent_nodes.timing import Periodic
@@ -39,7 +37,7 @@ _FAST = fields_settable(PoseStamped, Joy)
 
 def controller_pose_msg(s: ControllerSample, frame_id=WORLD_FRAME):
     if not _FAST:
-        return PoseStamped(header=Header(stamp=sec_to_stamp(s.t), frame_id=frame_id), pose=pose_msg(s.position, s.quat))
+        return PoseStamped(header=header_msg(s.t, frame_id), pose=pose_msg(s.position, s.quat))
     m = new_msg(PoseStamped)
     m._header, m._pose = header_msg(s.t, frame_id), pose_msg(s.position, s.quat)
     return m
@@ -47,7 +45,7 @@ def controller_pose_msg(s: ControllerSample, frame_id=WORLD_FRAME):
 
 def controller_joy_msg(s: ControllerSample, frame_id="controller"):
     if not _FAST:
-        return Joy(header=Header(stamp=sec_to_stamp(s.t), frame_id=frame_id),
+        return Joy(header=header_msg(s.t, frame_id),
                    axes=[float(s.trigger)], buttons=[1 if s.pressed else 0])
     m = new_msg(Joy)                     # the arrays as Joy's setters store a list
     m._header, m._axes, m._buttons = (header_msg(s.t, frame_id), array.array("f", [float(s.trigger)]),

@@ -30,8 +30,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import ColorRGBA, Header
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
-from gaze_intent_nodes.nodes.common import fast_header as _fast_header
-from gaze_intent_nodes.nodes.common import fast_stamp, fields_settable, new_msg
+from gaze_intent_nodes.nodes.common import fast_stamp, fields_settable, header_msg, new_msg, sec_to_stamp
 from gaze_intent_nodes.nodes.common import pose_msg as fast_pose   # pose_msg below, without the constructors
 
 from .sim import _BOX_CORNERS, finger_half_opening, gripper_boxes, gripper_mesh
@@ -40,8 +39,7 @@ WORLD_FRAME = "world"
 
 
 def stamp(t):
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return sec_to_stamp(t)
 
 
 def header(t, frame=WORLD_FRAME):
@@ -107,8 +105,8 @@ _new = new_msg
 
 
 def fast_header(t, frame=WORLD_FRAME):
-    """header(t, frame)."""
-    return _fast_header(t, frame) if _FAST else header(t, frame)
+    """header(t, frame), without the constructors where they can be skipped (nodes.common.header_msg)."""
+    return header_msg(t, frame)
 
 
 def _fast_color(rgba):
