@@ -589,30 +589,29 @@ class _State:
 
 
 _SERIAL = itertools.count()
-_TRUES = {}
+_SHARED = {}                          # (n, dtype, value) -> read-only array, bounded
+
+
+def _shared(n, dtype, value):
+    """A read-only np.full(n, value, dtype), the same object for every caller (never written)."""
+    key = (n, dtype, value)
+    a = _SHARED.get(key)
+    if a is None:
+        if len(_SHARED) >= 4096:
+            _SHARED.clear()
+        a = _SHARED[key] = np.full(n, value, dtype)
+        a.flags.writeable = False
+    return a
 
 
 def _true(n):
     """A read-only all-True bool array of length n (shared)."""
-    a = _TRUES.get(n)
-    if a is None:
-        a = _TRUES[n] = np.ones(n, bool)
-        a.flags.writeable = False
-    return a
-
-
-_ZEROS = {}
+    return _shared(n, bool, True)
 
 
 def _zeros(n):
     """A read-only np.zeros(n, np.intp) (shared): the one bin of np.bincount over n pixels."""
-    a = _ZEROS.get(n)
-    if a is None:
-        if len(_ZEROS) >= 4096:
-            _ZEROS.clear()
-        a = _ZEROS[n] = np.zeros(n, np.intp)
-        a.flags.writeable = False
-    return a
+    return _shared(n, np.intp, 0)
 
 
 def _pair_depth_test(a, b, wa, wb):
