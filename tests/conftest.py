@@ -81,3 +81,14 @@ def ros():
 @pytest.fixture
 def repo_root():
     return REPO_ROOT
+
+
+def pytest_collection_modifyitems(config, items):
+    """A module's EXPECTED_FAILURES ({'Class::test[id]': reason}) become strict xfails."""
+    for item in items:
+        listed = getattr(item.module, "EXPECTED_FAILURES", None)
+        if not listed:
+            continue
+        reason = listed.get("%s::%s" % (item.cls.__name__ if item.cls else "", item.name))
+        if reason:
+            item.add_marker(pytest.mark.xfail(reason=reason, strict=True))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from gaze_intent_nodes.hmm import GaussianHMM, NotFittedError
+from gaze_intent_nodes.hmm import GaussianHMM, NotFittedError, SlidingWindowScorer
 from gaze_intent_nodes.hmm import gaussian_hmm as ghmm
 
 import hmmlearn.hmm as hmmlearn_hmm  # test-only oracle (requirements-test.txt): missing is an error
@@ -138,10 +138,60 @@ def test_covars_forms(cov_type):
     np.testing.assert_allclose(m2._covars_, m._covars_)
 
 
-def test_parameters_are_read_only_and_checked_when_set():
+@pytest.mark.parametrize("cov_type", COV_TYPES)
+def test_in_place_edits_are_seen_as_assignments_are(cov_type):
+    """hmmlearn users edit parameter arrays in place; the compiled form must follow."""
+    rng = np.random.default_rng(16)
+    params = random_params(rng, cov_type, 3, 2)
+    X = rng.normal(0.0, 2.0, (40, 2))
+    edited = with_params(GaussianHMM(3, cov_type), params)
+    edited.score(X)                                    # compiled once before the edits
+    edited.means_[1, 0] += 1.5
+    edited.transmat_[0] = [0.2, 0.3, 0.5]
+    cv_edit = slice(None) if cov_type == "tied" else 0    # tied: one matrix for all states
+    edited._covars_[cv_edit] *= 2.0
+    fresh = with_params(GaussianHMM(3, cov_type), params)
+    means = params[2].copy()
+    means[1, 0] += 1.5
+    tm = params[1].copy()
+    tm[0] = [0.2, 0.3, 0.5]
+    cv = params[3].copy()
+    cv[cv_edit] *= 2.0
+    fresh.means_, fresh.transmat_, fresh._covars_ = means, tm, cv
+    assert edited.score(X) == fresh.score(X)
+    assert edited.score(X) != with_params(GaussianHMM(3, cov_type), params).score(X)
+    np.testing.assert_array_equal(edited.predict_proba(X), fresh.predict_proba(X))
+
+
+def test_an_in_place_edit_that_breaks_a_parameter_is_refused_at_the_next_use():
+    rng = np.random.default_rng(17)
+    m = with_params(GaussianHMM(3, "diag"), random_params(rng, "diag", 3, 2))
+    X = rng.normal(size=(10, 2))
+    m.score(X)
+    m.transmat_[1] = 0.0
+    with pytest.raises(ValueError, match=r"transmat_ row 1 sums to 0\.0"):
+        m.score(X)
+    m.transmat_[1] = [0.0, 1.0, 0.0]
+    m._covars_[2, 1] = -1.0
+    with pytest.raises(ValueError, match=r"covars_\[2, 1\] = -1\.0 is not positive"):
+        m.score(X)
+
+
+def test_a_scorer_keeps_the_parameters_it_was_built_with():
+    rng = np.random.default_rng(18)
+    m = with_params(GaussianHMM(3, "diag"), random_params(rng, "diag", 3, 2))
+    X = rng.normal(size=(30, 2))
+    scorer = SlidingWindowScorer([m], 10)
+    before = [scorer.update(x)[0] for x in X[:15]]
+    m.means_[0] += 3.0
+    m.transmat_[0] = [1.0, 0.0, 0.0]
+    after = [scorer.update(x)[0] for x in X[15:]]
+    ref = SlidingWindowScorer([with_params(GaussianHMM(3, "diag"), random_params(np.random.default_rng(18), "diag", 3, 2))], 10)
+    np.testing.assert_array_equal(before + after, [ref.update(x)[0] for x in X])
+
+
+def test_parameters_are_checked_when_set():
     m = with_params(GaussianHMM(3, "diag"), random_params(np.random.default_rng(6), "diag", 3, 2))
-    with pytest.raises(ValueError, match="read-only"):
-        m.transmat_[0, 0] = 1.0
     with pytest.raises(ValueError, match=r"transmat_ row 1 sums to 0\.0"):
         m.transmat_ = [[0.5, 0.5, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]
     with pytest.raises(ValueError, match=r"startprob_ sums to 0\.9"):
@@ -401,3 +451,112 @@ def test_emission_log_densities_match_the_direct_formula(cov_type):
         z = np.linalg.solve(chol, (X - mu).T)
         want = -0.5 * (3 * np.log(2 * np.pi) + 2 * np.log(np.diag(chol)).sum() + (z * z).sum(axis=0))
         np.testing.assert_allclose(got[:, k], want, rtol=1e-10)
+
+
+# -- behaviours hmmlearn users rely on (also run as hmmlearn's own suite: test_hmmlearn_suite.py)
+
+def test_init_params_overwriting_a_set_parameter_is_logged(caplog):
+    X = np.random.default_rng(20).normal(size=(60, 2))
+    m = GaussianHMM(2, "diag", n_iter=2, random_state=0)
+    m.startprob_ = [0.5, 0.5]
+    with caplog.at_level(logging.WARNING):
+        m.fit(X)
+    assert any("startprob" in r.getMessage() and "will be overwritten" in r.getMessage()
+               for r in caplog.records)
+    caplog.clear()
+    m2 = GaussianHMM(2, "diag", n_iter=2, random_state=0, init_params="tmc")
+    m2.startprob_ = [0.5, 0.5]
+    with caplog.at_level(logging.WARNING):
+        m2.fit(X)
+    assert not any("overwritten" in r.getMessage() for r in caplog.records)
+    np.testing.assert_array_equal(m2.startprob_ > 0, [True, True])
+
+
+@pytest.mark.parametrize("n_samples, k, degenerate", [
+    (5, 3, True),      # 15 values for 3 states x 3 features, 'stmc': 2 + 6 + 9 + 9 free parameters
+    (2, 3, True),      # more states than samples
+    (200, 3, False),
+])
+def test_too_little_data_is_logged_as_degenerate(caplog, n_samples, k, degenerate):
+    X = np.random.default_rng(21).normal(size=(n_samples, 3))
+    with caplog.at_level(logging.WARNING):
+        GaussianHMM(k, "diag", n_iter=1, random_state=0).fit(X)
+    assert any("degenerate" in r.getMessage() for r in caplog.records) == degenerate
+
+
+def test_random_state_none_draws_from_numpy_global_state():
+    X = np.random.default_rng(22).normal(size=(80, 2))
+
+    def fitted():
+        return GaussianHMM(3, "diag", n_iter=3).fit(X)
+
+    np.random.seed(123)
+    a = fitted()
+    np.random.seed(123)
+    b = fitted()
+    np.random.seed(124)
+    c = fitted()
+    np.testing.assert_array_equal(a.transmat_, b.transmat_)
+    assert not np.array_equal(a.transmat_, c.transmat_)
+    np.random.seed(5)
+    s1 = a.sample(20)[0]
+    np.random.seed(5)
+    np.testing.assert_array_equal(s1, a.sample(20)[0])
+
+
+@pytest.mark.parametrize("cov_type", COV_TYPES)
+def test_fit_and_inference_complete_when_underflow_raises(cov_type):
+    rng = np.random.default_rng(23)
+    X = np.concatenate([rng.normal(0, 1, (150, 3)), rng.normal(8, 0.5, (150, 3)), rng.normal(-30, 0.1, (80, 3))])
+    X[:, 2] = 0.0                  # a constant column, as the grasp feature within a phase
+    m = GaussianHMM(4, cov_type, n_iter=10, random_state=1)
+    with np.errstate(under="raise"):
+        m.fit(X, [190, 190])
+        m.score(X)
+        m.decode(X)
+        m.decode(X, algorithm="map")
+        m.score_windows(X, 30)
+        m.score_prefixes(X, 20, starts=[0, 50])
+        m.sample(10)
+    assert np.isfinite(m.score(X))
+
+
+def _joint_log_prob(m, X, path):
+    """log P(X, path) by its definition."""
+    lp = np.log(m.startprob_[path[0]]) + np.log(m.transmat_[path[:-1], path[1:]]).sum()
+    from scipy.stats import multivariate_normal
+    return lp + sum(multivariate_normal(m.means_[s], m.covars_[s]).logpdf(x) for s, x in zip(path, X))
+
+
+def test_map_decode_returns_the_joint_log_probability_of_its_path():
+    """decode(algorithm='map') returns log P(X, path), as Viterbi does for its path; hmmlearn
+    returns sum_t max_i P(z_t = i | X), which is not a log-probability (it grows with the length
+    and is positive)."""
+    rng = np.random.default_rng(24)
+    params = random_params(rng, "full", 3, 2)
+    ours, theirs = pair(params, "full")
+    X = ours.sample(40, random_state=np.random.default_rng(25))[0]
+    lp, path = ours.decode(X, algorithm="map")
+    t_lp, t_path = theirs.decode(X, algorithm="map")
+    np.testing.assert_array_equal(path, t_path)
+    np.testing.assert_allclose(lp, _joint_log_prob(ours, X, path), rtol=1e-10)
+    np.testing.assert_allclose(t_lp, ours.predict_proba(X).max(axis=1).sum(), rtol=1e-10)   # hmmlearn's definition
+    v_lp, v_path = ours.decode(X, algorithm="viterbi")
+    assert lp <= v_lp + 1e-9
+    np.testing.assert_allclose(v_lp, _joint_log_prob(ours, X, v_path), rtol=1e-10)
+
+
+def test_n_features_can_be_set_and_spherical_covars_in_hmmlearn_shapes():
+    m = GaussianHMM(2, "spherical")
+    m.n_features = 1
+    assert m.n_features == 1
+    for shape in [(2,), (2, 1), (2, 1, 1), (2, 1, 1, 1)]:
+        m.covars_ = np.array([4.0, 3.0]).reshape(shape)
+        np.testing.assert_array_equal(m._covars_, [4.0, 3.0])
+    m.means_ = [[3.0], [5.0]]
+    m.startprob_, m.transmat_ = [0.6, 0.4], [[0.4, 0.6], [0.9, 0.1]]
+    assert m.sample(50)[0].shape == (50, 1)
+    with pytest.raises(ValueError, match="n_features = 3, but the parameters are for 1 features"):
+        m.n_features = 3
+    with pytest.raises(ValueError, match="n_features must be a positive integer"):
+        m.n_features = 0

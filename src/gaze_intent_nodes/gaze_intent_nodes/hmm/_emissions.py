@@ -114,6 +114,8 @@ def check_covars(covars, covariance_type, n_components, n_features=None, name="c
         c = np.array(covars, dtype=float)
     except (TypeError, ValueError) as e:
         raise ValueError(f"{name} is not a float array ({e})") from None
+    if covariance_type == "spherical" and c.ndim >= 2 and c.shape[0] == n_components and c.size == n_components:
+        c = c.reshape(n_components)   # one variance per state, as (n, 1) or (n, 1, 1, 1): hmmlearn takes these
     nf = n_features if n_features is not None else (c.shape[-1] if c.ndim >= 2 else None)
     if nf is not None and covariance_type != "full" and c.shape == (n_components, nf, nf):
         c = _from_full(c, covariance_type, name)

@@ -19,9 +19,12 @@ grasp button):
   not depend on these parameters, so EM stays monotone.
 * Parameters are validated when set (construction, assignment, fit, load) and
   compiled once (log probabilities, emission weights); ``score`` does not
-  re-validate (hmmlearn re-checks on every call, its #314). The arrays are
-  read-only: assign a new array to change one, so the compiled form cannot go
-  stale.
+  re-validate (hmmlearn re-checks on every call, its #314). The arrays may be
+  edited in place, as hmmlearn users do (``model.means_[0, 0] = 1``): the
+  compiled form keeps the bytes it was built from, and a call that finds them
+  changed validates and compiles again (a byte comparison of the four small
+  arrays, about 2 us). A :class:`SlidingWindowScorer` copies the parameters
+  when it is built.
 
 Numerics. Forward and backward run in the log domain, shifted by the running
 maximum at each step, ``log(exp(a - max a) @ A) + max a``, vectorised over
@@ -50,12 +53,15 @@ Deliberate differences to hmmlearn 0.3.3:
   ``means_`` by k-means++ (robust when there are fewer distinct samples than
   states). hmmlearn draws Dirichlet(1/n) rows, which start EM with
   near-zero transitions it cannot recover from.
-* ``decode(algorithm='map')`` returns the sum of the logs of the per-sample
-  maximum posteriors (hmmlearn returns the sum of the posteriors).
+* ``decode(algorithm='map')`` returns log P(X, path) of the path of
+  per-sample most probable states, the quantity Viterbi returns for its own
+  path, so the two are comparable (Viterbi's is never lower). hmmlearn
+  returns the sum of the maximum posteriors, which is not a log-probability.
 * ``implementation`` is accepted for compatibility; both values run the
   recursion above.
 """
 
+import functools
 import logging
 import numbers
 import sys
@@ -409,7 +415,8 @@ def _xi_sum(log_alpha, log_beta, frames, transmat, batch):
         w = np.exp(lw - np.maximum.reduce(lw, axis=0))
         norm = (matmul_serial(transmat.T, u) * w).sum(axis=0)
         w *= np.where(norm > 0, 1.0 / np.where(norm > 0, norm, 1.0), 0.0)
-    return transmat * matmul_serial(u, w.T)
+        # products of probabilities in [0, 1]: an underflow to 0 is a negligible count
+        return transmat * matmul_serial(u, w.T)
 
 
 def _viterbi(log_startprob, log_transmat, frames, batch):
@@ -446,8 +453,13 @@ def _viterbi(log_startprob, log_transmat, frames, batch):
 # Input checks and helpers.
 
 def _rng(random_state):
+    """The generator for random_state: None is numpy's global RandomState (as in hmmlearn and
+    scikit-learn, so a script that calls np.random.seed is reproducible), an int seeds a new
+    Generator."""
     if isinstance(random_state, (np.random.Generator, np.random.RandomState)):
         return random_state
+    if random_state is None:
+        return np.random   # the module's functions draw from the global RandomState
     return np.random.default_rng(random_state)
 
 
@@ -553,6 +565,24 @@ class _Compiled(NamedTuple):
     log_transmat: np.ndarray
     table: GaussianTable
     n_features: int
+    source: tuple      # the parameters' bytes it was built from (in-place edits are seen)
+
+
+_PARAM_NAMES = ("startprob_", "transmat_", "means_", "_covars_")
+
+
+def _underflow_ok(method):
+    """Run ``method`` with floating-point underflow ignored, whatever np.errstate the caller set.
+
+    Underflow here is always benign: a probability or posterior in [0, 1] that
+    rounds to 0 (the log-domain recursions never need it). Callers that raise
+    on underflow, as some test suites do, can still fit and score.
+    """
+    @functools.wraps(method)
+    def wrapped(*args, **kwargs):
+        with np.errstate(under="ignore"):
+            return method(*args, **kwargs)
+    return wrapped
 
 
 def _parameter(name, doc):
@@ -611,6 +641,8 @@ class GaussianHMM:
         self._check_hyperparameters()
         self.monitor_ = ConvergenceMonitor(tol, n_iter, verbose)
         self._params = {}
+        self._trusted = {}      # name -> the bytes of the value as it was checked
+        self._n_features = None
         self._compiled_cache = None
 
     def __repr__(self):
@@ -637,7 +669,19 @@ class GaussianHMM:
             nf = n_features_of(self._params["_covars_"], self.covariance_type)
             if nf is not None:
                 return nf
+        if self._n_features is not None:
+            return self._n_features
         raise AttributeError("n_features is not known: set means_ or fit the model")
+
+    @n_features.setter
+    def n_features(self, value):
+        if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 1:
+            raise ValueError(f"n_features must be a positive integer, got {value!r}")
+        known = self.n_features if ("means_" in self._params or "_covars_" in self._params) else None
+        if known is not None and known != value and not (
+                "means_" not in self._params and self.covariance_type == "spherical"):
+            raise ValueError(f"n_features = {value}, but the parameters are for {known} features")
+        self._n_features = int(value)
 
     def _check_hyperparameters(self):
         def positive_int(name, value, minimum):
@@ -687,21 +731,28 @@ class GaussianHMM:
         return check_covars(value, self.covariance_type, k, None, name="covars_")
 
     def _set(self, name, value):
+        """Store a checked (or internally computed) value; an in-place edit of it later is
+        checked when the model is next compiled."""
         value = np.array(value, dtype=float)
-        value.flags.writeable = False
         self._params[name] = value
+        self._trusted[name] = value.tobytes()
         self._compiled_cache = None
 
     def _compiled(self):
         """Validated, precomputed parameters; rebuilt only after a parameter changes."""
         c = self._compiled_cache
-        if c is not None:
+        params = self._params
+        if c is not None and all(params[n].tobytes() == b for n, b in zip(_PARAM_NAMES, c.source)):
             return c
-        missing = [n for n in ("startprob_", "transmat_", "means_", "_covars_") if n not in self._params]
+        missing = [n for n in _PARAM_NAMES if n not in params]
         if missing:
             raise NotFittedError(f"{type(self).__name__} is not fitted: "
                                  f"{', '.join(n.lstrip('_') for n in missing)} not set")
-        p = self._params
+        source = tuple(params[n].tobytes() for n in _PARAM_NAMES)
+        # The compiled form gets arrays of its own, which later edits cannot reach; a value
+        # edited in place since it was checked is checked again, as an assignment would be.
+        p = {n: (params[n].copy() if b == self._trusted[n] else self._check_parameter(n, params[n]))
+             for n, b in zip(_PARAM_NAMES, source)}
         k, nf = self.n_components, p["means_"].shape[1]
         for name in ("startprob_", "transmat_", "means_") + (("_covars_",) if self.covariance_type != "tied" else ()):
             if p[name].shape[0] != k:
@@ -711,7 +762,7 @@ class GaussianHMM:
             raise ValueError(f"covars_ are for {cnf} features but means_ has {nf}")
         with np.errstate(divide="ignore"):
             c = _Compiled(np.log(p["startprob_"]), p["transmat_"], np.log(p["transmat_"]),
-                          GaussianTable([(p["means_"], p["_covars_"], self.covariance_type)]), nf)
+                          GaussianTable([(p["means_"], p["_covars_"], self.covariance_type)]), nf, source)
         self._compiled_cache = c
         return c
 
@@ -725,11 +776,13 @@ class GaussianHMM:
         Xp = X[batch.perm]
         return c, Xp, batch, np.ascontiguousarray(c.table.log_prob(Xp).T)
 
+    @_underflow_ok
     def score(self, X, lengths=None):
         """Log-likelihood of X (summed over its sequences)."""
         c, _, batch, frames = self._packed(X, lengths)
         return float(_lattices(c.log_startprob, c.transmat, frames, batch, backward=False)[0].sum())
 
+    @_underflow_ok
     def score_samples(self, X, lengths=None):
         """(log-likelihood of X, posteriors (n_samples, n_components))."""
         c, _, batch, frames = self._packed(X, lengths)
@@ -740,22 +793,33 @@ class GaussianHMM:
     def predict_proba(self, X, lengths=None):
         return self.score_samples(X, lengths)[1]
 
+    @_underflow_ok
     def decode(self, X, lengths=None, algorithm=None):
         """(log-probability, state sequence) by Viterbi or by per-sample MAP."""
         algorithm = algorithm or self.algorithm
         if algorithm not in DECODER_ALGORITHMS:
             raise ValueError(f"algorithm must be one of {DECODER_ALGORITHMS}, got {algorithm!r}")
         if algorithm == "map":
-            post = self.predict_proba(X, lengths)
-            with np.errstate(divide="ignore"):
-                return float(np.log(post.max(axis=1)).sum()), post.argmax(axis=1)
+            path = self.predict_proba(X, lengths).argmax(axis=1)
+            return self._path_log_prob(X, lengths, path), path
         c, _, batch, frames = self._packed(X, lengths)
         log_prob, path = _viterbi(c.log_startprob, c.log_transmat, frames, batch)
         return float(log_prob.sum()), batch.unpack(path[None])[:, 0]
 
+    def _path_log_prob(self, X, lengths, path):
+        """log P(X, path), summed over the sequences; -inf where the path takes an impossible
+        step (per-sample MAP states need not form a possible path)."""
+        c = self._compiled()
+        X, starts, _ = _check_X(X, lengths, c.n_features)
+        steps = c.log_transmat[path[:-1], path[1:]]
+        steps[starts[1:] - 1] = 0.0           # no transition into a sequence's first sample
+        emissions = c.table.log_prob(X)[np.arange(len(X)), path]
+        return float(c.log_startprob[path[starts]].sum() + steps.sum() + emissions.sum())
+
     def predict(self, X, lengths=None):
         return self.decode(X, lengths)[1]
 
+    @_underflow_ok
     def score_windows(self, X, window, lengths=None):
         """Log-likelihood of the window of ``window`` samples ending at each sample.
 
@@ -773,6 +837,7 @@ class GaussianHMM:
         return _forward(c.log_startprob, c.transmat, c.table.log_prob(X),
                         _Batch(t - win_len + 1, win_len, packed=False), packed=False)
 
+    @_underflow_ok
     def score_prefixes(self, X, max_len, starts=None, lengths=None):
         """Log-likelihood of ``X[s:s + L]`` for every start s and L = 1..max_len.
 
@@ -796,6 +861,7 @@ class GaussianHMM:
                  prefixes=table[:, :batch.lengths[0]])
         return batch.unsort(table)
 
+    @_underflow_ok
     def sample(self, n_samples=1, random_state=None, currstate=None):
         """(X, states) drawn from the model; ``currstate`` fixes the first state."""
         c = self._compiled()
@@ -815,11 +881,15 @@ class GaussianHMM:
         z = rng.standard_normal((n_samples, c.n_features))
         return self.means_[states] + np.einsum("tij,tj->ti", chol[states], z), states
 
-    def _n_free_parameters(self):
-        k, f = self.n_components, self.n_features
+    def _n_fit_scalars(self, n_features=None):
+        """Free scalars per parameter code ('s', 't', 'm', 'c')."""
+        k, f = self.n_components, self.n_features if n_features is None else n_features
         cov = {"spherical": k, "diag": k * f, "full": k * f * (f + 1) // 2,
                "tied": f * (f + 1) // 2}[self.covariance_type]
-        return (k - 1) + k * (k - 1) + k * f + cov
+        return {"s": k - 1, "t": k * (k - 1), "m": k * f, "c": cov}
+
+    def _n_free_parameters(self):
+        return sum(self._n_fit_scalars().values())
 
     def aic(self, X, lengths=None):
         return -2 * self.score(X, lengths) + 2 * self._n_free_parameters()
@@ -829,11 +899,12 @@ class GaussianHMM:
 
     # -- training -----------------------------------------------------------
 
+    @_underflow_ok
     def fit(self, X, lengths=None):
         """Baum-Welch (MAP with hmmlearn's priors) from the parameters in init_params."""
         self._check_hyperparameters()
         X, starts, lens = _check_X(X, lengths, None)
-        self._init(X)
+        self._init(X, lens)
         c = self._compiled()
         if X.shape[1] != c.n_features:
             raise ValueError(f"X has {X.shape[1]} features, the model has {c.n_features}")
@@ -849,12 +920,26 @@ class GaussianHMM:
                 break
         return self
 
-    def _init(self, X):
+    def _init(self, X, lengths=None):
+        """Initial parameters for fitting X: those in init_params and those not set.
+
+        ``lengths`` is taken for hmmlearn's signature; the initialisation does not use it.
+        """
+        X = _check_X(X, None, None)[0]
         rng = _rng(self.random_state)
         k = self.n_components
+        n_scalars = sum(v for code, v in self._n_fit_scalars(X.shape[1]).items() if code in self.params)
+        if X.size < n_scalars or len(X) < k:
+            _log.warning("%d samples of %d features (%d values) for %d states with %d free parameters: "
+                         "fitting will find a degenerate solution", len(X), X.shape[1], X.size, k, n_scalars)
 
         def needs(code, name):
-            return code in self.init_params or name not in self._params
+            if code in self.init_params:
+                if name in self._params:
+                    _log.warning("%s is set but will be overwritten during initialization, because "
+                                 "init_params contains %r (remove it to keep the value)", name.strip("_"), code)
+                return True
+            return name not in self._params
 
         if needs("s", "startprob_"):
             self._set("startprob_", np.full(k, 1.0 / k))
