@@ -9,7 +9,7 @@ MODELS ?= models
 REPORT ?= paper
 JOBS ?= 2
 
-.PHONY: help setup test test-fast run dataset train eval bench closed-loop clean
+.PHONY: help setup test test-fast run dataset train eval bench closed-loop gaze-following clean
 help:
 	@echo "make setup      build .venv and the colcon workspace (idempotent)"
 	@echo "make run        the main job: the live ROS 2 graph for a short session"
@@ -20,6 +20,7 @@ help:
 	@echo "make eval       evaluate: BAGS=$(BAGS) MODELS=$(MODELS) REPORT=$(REPORT)"
 	@echo "make closed-loop  assistance on/off on unseen operators: MODELS=$(MODELS) REPORT=$(REPORT) [TRIALS=12 MODES=\"off blend expected\" SEED=4242 PAIRED=1]"
 	@echo "make bench      every benchmark in bench/"
+	@echo "make gaze-following  seed 004's actor-critic gaze-following experiment: reports/gaze_following/"
 
 setup:
 	@tools/setup.sh
@@ -49,6 +50,9 @@ closed-loop: setup
 
 bench: setup
 	@$(ENV) python bench/run_all.py
+
+gaze-following: setup
+	@$(ENV) python -m gaze_intent_nodes.gaze_following.experiment --report reports/gaze_following
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log .stamps
