@@ -188,3 +188,59 @@ def test_bank_is_checked_when_built():
         ModelBank({"a/b": fitted(0)})
     with pytest.raises(ValueError, match="not JSON-serialisable"):
         ModelBank({"a": fitted(0)}, metadata={"x": np.zeros(2)})
+
+
+def damaged_member(path, member, offset=None):
+    """A copy of the archive at `path` with one byte of `member`'s compressed data flipped."""
+    data = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as zf:
+        info = zf.getinfo(member)
+    # the local header: 30 bytes, then the name and its own extra field (lengths at 26 and 28)
+    h = info.header_offset
+    start = h + 30 + int.from_bytes(data[h + 26:h + 28], "little") + int.from_bytes(data[h + 28:h + 30], "little")
+    data[start + (info.compress_size // 2 if offset is None else offset)] ^= 0xFF
+    bad = path.with_name("damaged.npz")
+    bad.write_bytes(bytes(data))
+    return bad
+
+
+@pytest.mark.parametrize("member", ["metadata.json", "pick_0/transmat_.npy", "pick_1/covars_.npy"])
+def test_damaged_member_names_file_and_member(bank_file, member):
+    # the probe of issue 14: a damaged deflated member raised an uncaught zlib.error (or BadZipFile)
+    bad = damaged_member(bank_file, member)
+    with pytest.raises(ModelFileError) as err:
+        ModelBank.load(bad)
+    key = member[:-4] if member.endswith(".npy") else member
+    assert str(err.value).startswith(f"model file {bad}: {key} is damaged (")
+    assert "\n" not in str(err.value)
+
+
+def test_random_bytes_and_truncations(bank_file, tmp_path):
+    rnd = tmp_path / "random.npz"
+    rnd.write_bytes(np.random.default_rng(0).bytes(3000))
+    with pytest.raises(ModelFileError, match=f"model file {rnd}: not a readable .npz archive"):
+        ModelBank.load(rnd)
+    data = bank_file.read_bytes()
+    for n in (0, 10, len(data) // 2, len(data) - 1):
+        cut = tmp_path / ("cut%d.npz" % n)
+        cut.write_bytes(data[:n])
+        with pytest.raises(ModelFileError, match=f"model file {cut}: not a readable .npz archive"):
+            ModelBank.load(cut)
+
+
+def test_any_flipped_byte_loads_or_names_the_file(bank_file, tmp_path):
+    """Every damage a byte flip can do (headers, directory, deflate data, .npy headers, JSON)
+    is a ModelFileError naming the file on one line, or harmless (time stamps, spare fields)."""
+    data = bank_file.read_bytes()
+    bad = tmp_path / "flipped.npz"
+    refused = 0
+    for pos in range(0, len(data), 3):
+        b = bytearray(data)
+        b[pos] ^= 0xFF
+        bad.write_bytes(bytes(b))
+        try:
+            ModelBank.load(bad)
+        except ModelFileError as e:
+            assert str(e).startswith(f"model file {bad}: ") and "\n" not in str(e), str(e)
+            refused += 1
+    assert refused > len(data) // 6

@@ -30,7 +30,9 @@ import json
 import math
 import os
 import pathlib
+import struct
 import zipfile
+import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -150,13 +152,21 @@ class ModelBank:
             raise ModelFileError(path, problem) from None
 
         try:
-            npz = np.load(path, allow_pickle=False)
+            with open(path, "rb") as f:
+                magic = f.read(6)
         except FileNotFoundError:
             fail("no such file")
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
-            fail(f"not a readable .npz archive ({e})")
-        if not isinstance(npz, np.lib.npyio.NpzFile):
+        except OSError as e:
+            fail(f"cannot be read ({e.strerror or e})")
+        if magic == b"\x93NUMPY":
             fail("holds a single array, not a .npz archive of models")
+        if not magic.startswith(b"PK\x03\x04") or not zipfile.is_zipfile(path):
+            # np.load would take such bytes for a pickle and say so: name what is wrong instead
+            fail("not a readable .npz archive (no zip signature or directory: truncated, or not a model file)")
+        try:
+            npz = np.load(path, allow_pickle=False)
+        except _CORRUPT as e:
+            fail(f"not a readable .npz archive ({e})")
         with npz:
             meta = _read_metadata(npz, fail)
             expected = {"metadata.json"} | {f"{n}/{f}" for n in meta["models"] for f in _FIELDS}
@@ -171,11 +181,32 @@ class ModelBank:
             fail(str(e))
 
 
+# What reading a damaged archive or member raises: a bad CRC or zip structure (BadZipFile),
+# damaged deflate data (zlib.error), a member cut short (EOFError), a bad .npy header
+# (ValueError), a damaged compression-method field (NotImplementedError), ...
+_CORRUPT = (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error, NotImplementedError,
+            RuntimeError, struct.error, KeyError)
+
+
+def _member(npz, key, fail):
+    """Member `key` (without .npy) of the open archive; a damaged one fails naming it."""
+    try:
+        return npz[key]
+    except ValueError as e:
+        if "allow_pickle" in str(e) or "pickled" in str(e):
+            fail(f"{key} cannot be read without pickle ({e})")
+        fail(f"{key} is damaged ({e})")
+    except _CORRUPT as e:
+        kind = "zlib.error" if isinstance(e, zlib.error) else type(e).__name__
+        fail(f"{key} is damaged ({kind}: {e})")
+
+
 def _read_metadata(npz, fail):
     if "metadata.json" not in npz.files:
         fail("metadata.json is missing")
+    raw = _member(npz, "metadata.json", fail)
     try:
-        meta = json.loads(npz["metadata.json"].decode("utf-8"))
+        meta = json.loads(raw.decode("utf-8"))
     except (ValueError, AttributeError) as e:
         fail(f"metadata.json is not valid JSON ({e})")
     if not isinstance(meta, dict):
@@ -212,10 +243,7 @@ def _read_model(npz, name, spec, fail):
         key = f"{name}/{f}"
         if key not in npz.files:
             fail(f"{key} is missing")
-        try:
-            arr = npz[key]
-        except ValueError as e:
-            fail(f"{key} cannot be read without pickle ({e})")
+        arr = _member(npz, key, fail)
         if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "fiu":
             kind = arr.dtype if isinstance(arr, np.ndarray) else "not an array"
             fail(f"{key} has dtype {kind}, expected floating point")
