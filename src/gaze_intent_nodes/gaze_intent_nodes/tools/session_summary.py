@@ -4,37 +4,125 @@ intention was first recognised and the share of the phase's samples with a
 correct estimate.
 
     python -m gaze_intent_nodes.tools.session_summary BAG [--rates]
+
+A bag that a recorder left behind without closing it (SIGKILL, power loss: no
+metadata.yaml, or an MCAP file without its end) is summarised from the complete
+MCAP chunks it holds, with one line on stderr saying what is wrong and how to
+rebuild it (`python -m gaze_intent_nodes.bag.recover BAG`); the exit code is then
+1. A bag with nothing readable is one line and exit code 2.
 """
 import argparse
+import glob
+import os
+import struct
 import sys
 from collections import Counter
 
-from rosbags.rosbag2 import Reader
+from rosbags.rosbag2 import Reader, ReaderError
 
 from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, typestore
 
 E_START, E_GRASP, E_END = 2, 3, 6
 FAILURES = {0: "", 1: "toppled", 2: "dropped", 3: "fell off table", 4: "no grasp (timeout)",
             5: "place timeout", 6: "misplaced", 7: "wrong object", 8: "aborted", 9: "too many attempts"}
+READ_TOPICS = ("/world/trial", "/intent/estimate")
+# what reading a damaged bag raises (rosbags' reader and bag.recover's scan): bad magic or
+# structure, records cut short, lengths that overflow
+_DAMAGE = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, OverflowError, struct.error)
+
+
+class BagError(ValueError):
+    """A bag that cannot be summarised; the message names the bag and what is wrong."""
 
 
 def read_session(bag):
+    """(events, estimates, counts, duration_s) of a complete bag; BagError otherwise."""
+    events, estimates, counts, duration, problem = load_session(bag)
+    if problem:
+        raise BagError(problem)
+    return events, estimates, counts, duration
+
+
+def load_session(bag):
+    """read_session's tuple and a problem: None for a complete bag; for a bag its recorder
+    did not close, the messages of its complete MCAP chunks and the line saying so."""
+    if not os.path.isdir(bag):
+        raise BagError("bag %s: %s" % (bag, "not a directory (a bag is a folder)" if os.path.exists(bag)
+                                       else "no such bag"))
+    if os.path.isfile(os.path.join(bag, "metadata.yaml")):
+        try:
+            return _read_complete(bag) + (None,)
+        except _DAMAGE as exc:
+            why = "its files cannot be read (%s)" % (str(exc).splitlines()[0].rstrip(".") or type(exc).__name__)
+    else:
+        why = "no metadata.yaml (its recorder did not stop cleanly)"
+    events, estimates, counts, duration, n_bad, why = _read_chunks(bag, why)
+    problem = ("bag %s: %s; summarised from the %d messages of its complete MCAP chunks%s; "
+               "python -m gaze_intent_nodes.bag.recover %s rebuilds a complete bag"
+               % (bag, why, sum(counts.values()), " (%d undecodable, skipped)" % n_bad if n_bad else "", bag))
+    return events, estimates, counts, duration, problem
+
+
+def _read_complete(bag):
     store = typestore()
     events, estimates, counts = [], [], Counter()
-    t_first = t_last = None
     with Reader(bag) as r:
-        conns = [c for c in r.connections if c.topic in ("/world/trial", "/intent/estimate")]
+        conns = [c for c in r.connections if c.topic in READ_TOPICS]
         for c in r.connections:
             counts[c.topic] = c.msgcount
         t_first, t_last = r.start_time, r.end_time
         for c, t, raw in r.messages(connections=conns):
-            m = store.deserialize_cdr(raw, c.msgtype)
-            stamp = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-            if c.topic == "/world/trial":
-                events.append((stamp, m))
-            else:
-                estimates.append((stamp, m.winner_name))
+            _collect(c.topic, store.deserialize_cdr(raw, c.msgtype), events, estimates)
     return events, estimates, counts, (t_last - t_first) * 1e-9 if t_first is not None else 0.0
+
+
+def _collect(topic, m, events, estimates):
+    stamp = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+    if topic == "/world/trial":
+        events.append((stamp, m))
+    else:
+        estimates.append((stamp, m.winner_name))
+
+
+def _read_chunks(bag, why):
+    """What the complete records of the bag's MCAP files hold (bag.recover's scan)."""
+    from gaze_intent_nodes.bag.recover import scan
+
+    files = sorted(glob.glob(os.path.join(bag, "*.mcap")))
+    if not files:
+        raise BagError("bag %s: %s, and no .mcap file to read (%s)" % (
+            bag, why, "a killed sqlite3 recording keeps nothing" if glob.glob(os.path.join(bag, "*.db3"))
+            else "not a bag"))
+    store = typestore()
+    events, estimates, counts = [], [], Counter()
+    channels, times, n_bad, damage = {}, [], 0, []
+    for path in files:
+        try:
+            for item in scan(path):
+                if item[0] == "channel":
+                    channels[item[1]] = (item[2], item[3])
+                    continue
+                topic, msgtype = channels.get(item[1], (None, None))
+                if topic is None:
+                    n_bad += 1
+                    continue
+                counts[topic] += 1
+                times.append(item[2])
+                if topic in READ_TOPICS:
+                    try:
+                        _collect(topic, store.deserialize_cdr(item[3], msgtype), events, estimates)
+                    except Exception:          # noqa: BLE001 - any damage in one message: skip it, count it
+                        n_bad += 1
+        except _DAMAGE as exc:                 # what came before the damage is kept
+            damage.append("%s: %s" % (os.path.basename(path), str(exc).splitlines()[0] or type(exc).__name__))
+    if not counts:
+        raise BagError("bag %s: %s, and its MCAP file holds no complete chunk%s" % (
+            bag, why, " (%s)" % "; ".join(damage) if damage else " (nothing was flushed)"))
+    if damage:
+        why += " (read up to the damage in %s)" % "; ".join(damage)
+    events.sort(key=lambda e: e[0])
+    estimates.sort(key=lambda e: e[0])
+    return events, estimates, counts, (max(times) - min(times)) * 1e-9, n_bad, why
 
 
 def trials(events):
@@ -79,11 +167,17 @@ def recognition(tr, estimates):
     return res
 
 
-def summarize(bag, rates=False, out=sys.stdout):
-    events, estimates, counts, duration = read_session(bag)
+def summarize(bag, rates=False, out=None, err=None):
+    """Print the summary to out (default stdout); return its rows (BagError if nothing is
+    readable). For an incomplete bag the summary is of what is readable, and err (default
+    stderr) gets the line saying what is wrong."""
+    out, err = out or sys.stdout, err or sys.stderr
+    events, estimates, counts, duration, problem = load_session(bag)
+    if problem:
+        err.write("warning: %s\n" % problem)
     rows = trials(events)
     w = out.write
-    w("session %s: %d trials, %.1f s\n" % (bag, len(rows), duration))
+    w("session %s: %d trials, %.1f s%s\n" % (bag, len(rows), duration, " (incomplete bag)" if problem else ""))
     w("%-5s %-9s %-5s %-6s %-8s %-8s %-9s %-9s %s\n" % ("trial", "scene", "pick", "place", "success", "attempts",
                                                         "grasp_s", "place_s", "failure"))
     for tr in rows:
@@ -107,8 +201,24 @@ def main(argv=None):
     ap.add_argument("bag")
     ap.add_argument("--rates", action="store_true")
     a = ap.parse_args(argv)
-    summarize(a.bag, a.rates)
-    return 0
+    err = _Seen(sys.stderr)
+    try:
+        summarize(a.bag, a.rates, err=err)
+    except BagError as exc:
+        print("error: %s" % exc, file=sys.stderr)
+        return 2
+    return 1 if err.used else 0
+
+
+class _Seen:
+    """A stream that notes whether anything was written to it."""
+
+    def __init__(self, stream):
+        self.stream, self.used = stream, False
+
+    def write(self, text):
+        self.used = True
+        self.stream.write(text)
 
 
 if __name__ == "__main__":
