@@ -20,8 +20,7 @@ import sys
 import time
 import zlib
 
-import yaml
-
+from ..yaml_file import YamlFileError, read_yaml
 from .loop import REPO
 
 
@@ -29,23 +28,46 @@ class SpecError(ValueError):
     pass
 
 
+SPEC_KEYS = ("name", "operators", "scenes", "seed", "rest_s")   # rest_s is optional (1 s)
+
+
 def load_spec(path):
+    """The dataset spec at `path`, checked; SpecError naming the file and the key otherwise."""
+    from teleop_sim_node.world.scene import resolve_scene_path
+
+    def fail(problem):
+        raise SpecError("dataset spec %s: %s" % (path, problem))
+
     try:
-        with open(path, encoding="utf-8") as f:
-            spec = yaml.safe_load(f)
-    except OSError as exc:
-        raise SpecError("dataset spec %s: %s" % (path, exc.strerror))
-    for key in ("name", "operators", "scenes", "seed"):
+        spec = read_yaml(path)
+    except YamlFileError as exc:
+        raise SpecError("dataset spec %s: %s" % (path, exc.problem)) from None
+    unknown = sorted(set(map(str, spec)) - set(SPEC_KEYS))
+    if unknown:
+        fail("unknown key '%s' (keys: %s)" % (unknown[0], ", ".join(SPEC_KEYS)))
+    for key in SPEC_KEYS[:4]:
         if key not in spec:
-            raise SpecError("dataset spec %s: missing key '%s'" % (path, key))
+            fail("missing key '%s'" % key)
+    if not isinstance(spec["name"], str) or not spec["name"]:
+        fail("'name' must be a non-empty string, got %r" % (spec["name"],))
+    ops = spec["operators"]
+    if not isinstance(ops, list) or not ops or not all(isinstance(op, str) and op for op in ops):
+        fail("'operators' must be a list of profile names (config/operators/<name>.yaml), got %r" % (ops,))
     if not isinstance(spec["scenes"], dict) or not spec["scenes"]:
-        raise SpecError("dataset spec %s: 'scenes' must map scene names to trials per operator" % path)
-    for op in spec["operators"]:
+        fail("'scenes' must map scene names to trials per operator")
+    for op in ops:
         if not os.path.isfile(profile_path(op)):
-            raise SpecError("dataset spec %s: operators: no profile %s" % (path, profile_path(op)))
+            fail("operators: no profile %s" % profile_path(op))
     for scene, n in spec["scenes"].items():
-        if not isinstance(n, int) or n < 1:
-            raise SpecError("dataset spec %s: scenes.%s must be a positive number of trials" % (path, scene))
+        if not isinstance(scene, str) or not os.path.isfile(resolve_scene_path(scene)):
+            fail("scenes: no scene file %s" % (resolve_scene_path(scene) if isinstance(scene, str) else scene))
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            fail("scenes.%s must be a positive number of trials, got %r" % (scene, n))
+    if isinstance(spec["seed"], bool) or not isinstance(spec["seed"], int) or spec["seed"] < 0:
+        fail("'seed' must be an integer >= 0, got %r" % (spec["seed"],))
+    rest = spec.get("rest_s", 1.0)
+    if isinstance(rest, bool) or not isinstance(rest, (int, float)) or not 0 <= rest < 1e6:
+        fail("'rest_s' must be a number of seconds >= 0, got %r" % (rest,))
     return spec
 
 

@@ -17,11 +17,11 @@ holds the two paths together.
 import os
 
 import numpy as np
-import yaml
 
 from rclpy.serialization import serialize_message
 
 from gaze_intent_nodes.timing import Periodic
+from gaze_intent_nodes.yaml_file import read_yaml
 
 from .cdr import Serializer
 
@@ -33,11 +33,11 @@ REPO = os.environ.get("GAZE_INTENT_ROOT") or os.path.normpath(
 def node_params(name, config_dir=None):
     """ros__parameters of config/<name>.yaml (the node's own parameter file)."""
     path = os.path.join(config_dir or os.path.join(REPO, "config"), name + ".yaml")
-    with open(path, encoding="utf-8") as f:
-        data = yaml.safe_load(f)
+    data = read_yaml(path)      # YamlFileError (a ValueError) naming the file
     for key in (name, "/**"):
-        if key in data:
-            return data[key]["ros__parameters"]
+        section = data.get(key)
+        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
+            return section["ros__parameters"]
     raise ValueError("%s: no '%s' or '/**' section with ros__parameters" % (path, name))
 
 

@@ -28,14 +28,16 @@ Writes MODELS/{naive,semantic,naive_no_gs,semantic_no_gs}.npz, one
 """
 import argparse
 import collections
+import difflib
+import math
 import os
 import sys
 import time
 
 import numpy as np
-import yaml
 
 from ..hmm import GaussianHMM
+from ..yaml_file import YamlFileError, read_yaml
 from .dataset import in_train_split, load_trials
 from .models import MODEL_NAMES, IntentModel, git_commit, model_spec, save_model
 
@@ -45,12 +47,73 @@ DEFAULTS = dict(training_operators=["op1", "op2"], train_configuration="lined_up
                 seed=2021, window_s=0.9, rate_hz=None, kappa=0.0)
 
 
+def _fmt(x):
+    return "%d" % x if float(x).is_integer() else "%g" % x
+
+
+def _number(lo=None, hi=None, lo_open=False, allow_none=False, integer=False):
+    """A check: a finite number (an integer) within the bounds given (lo exclusive if lo_open)."""
+    what = "an integer" if integer else "a finite number"
+    if lo is not None:
+        what += " %s %s" % (">" if lo_open else ">=", _fmt(lo))
+    if hi is not None:
+        what += " and <= %s" % _fmt(hi)
+    what += " or null" if allow_none else ""
+
+    def check(v):
+        if v is None and allow_none:
+            return None
+        ok = (not isinstance(v, bool) and isinstance(v, int if integer else (int, float)) and math.isfinite(v)
+              and (lo is None or v > lo or (v == lo and not lo_open)) and (hi is None or v <= hi))
+        return None if ok else "must be %s, got %r" % (what, v)
+    return check
+
+
+def _names(v):
+    ok = isinstance(v, list) and v and all(isinstance(s, str) and s for s in v)
+    return None if ok else "must be a non-empty list of names, got %r" % (v,)
+
+
+def _n_states(v):
+    ok = isinstance(v, dict) and set(v) == {"naive", "semantic"} and all(
+        isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 100 for n in v.values())
+    return None if ok else "must be {naive: N, semantic: N} with 1 <= N <= 100, got %r" % (v,)
+
+
+CONFIG_CHECKS = dict(
+    training_operators=_names,
+    train_configuration=lambda v: None if isinstance(v, str) and v else "must be a scene name, got %r" % (v,),
+    train_fraction=_number(0.0, 1.0, lo_open=True), n_states=_n_states,
+    restarts=_number(1, 1000, integer=True), n_iter=_number(1, 100000, integer=True),
+    tol=_number(0.0), min_covar=_number(0.0, lo_open=True), seed=_number(0, 2**32 - 1, integer=True),
+    window_s=_number(0.0, 60.0, lo_open=True), rate_hz=_number(0.0, 2000.0, lo_open=True, allow_none=True),
+    kappa=_number())
+
+
 def load_config(path=None):
+    """DEFAULTS updated by the training config at `path` (default: config/training.yaml, used if it
+    exists); ValueError naming the file and the key for a bad one."""
     cfg = dict(DEFAULTS)
-    path = path or DEFAULT_CONFIG
-    if path and os.path.exists(path):
-        with open(path, encoding="utf-8") as f:
-            cfg.update(yaml.safe_load(f) or {})
+    if path is None:
+        path = DEFAULT_CONFIG
+        if not os.path.exists(path):
+            return cfg
+    try:
+        data = read_yaml(path, mapping=False)
+    except YamlFileError as exc:
+        raise ValueError("training config %s: %s" % (path, exc.problem)) from None
+    data = {} if data is None else data
+    if not isinstance(data, dict):
+        raise ValueError("training config %s: expected a mapping of keys, got a %s" % (path, type(data).__name__))
+    for key, value in data.items():
+        if key not in CONFIG_CHECKS:
+            close = difflib.get_close_matches(str(key), list(CONFIG_CHECKS), n=1)
+            raise ValueError("training config %s: unknown key '%s'%s" % (
+                path, key, " (did you mean '%s'?)" % close[0] if close else ""))
+        err = CONFIG_CHECKS[key](value)
+        if err:
+            raise ValueError("training config %s: %s %s" % (path, key, err))
+    cfg.update(data)
     return cfg
 
 
@@ -140,7 +203,11 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--only", default=None, help="comma-separated subset of %s" % ",".join(MODEL_NAMES))
     a = ap.parse_args(argv)
-    cfg = load_config(a.config)
+    try:
+        cfg = load_config(a.config)
+    except ValueError as exc:
+        print("error: %s" % exc, file=sys.stderr)
+        return 2
     if a.operators:
         cfg["training_operators"] = [s for s in a.operators.split(",") if s]
     if a.restarts is not None:

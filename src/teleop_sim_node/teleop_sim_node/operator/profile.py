@@ -35,7 +35,7 @@ import os
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-import yaml
+from gaze_intent_nodes.yaml_file import YamlFileError, read_yaml
 
 STYLES = ("target_oriented", "gripper_follower")
 
@@ -223,11 +223,10 @@ def load_profile(path):
     """Load and validate one profile YAML file."""
     if not os.path.isfile(path):
         raise FileNotFoundError("operator profile %s: no such file" % path)
-    with open(path) as fh:
-        try:
-            data = yaml.safe_load(fh)
-        except yaml.YAMLError as exc:
-            raise ProfileError("%s: not valid YAML: %s" % (path, exc)) from None
+    try:
+        data = read_yaml(path, mapping=False)    # profile_from_dict says what a profile must be
+    except YamlFileError as exc:
+        raise ProfileError("%s: %s" % (path, exc.problem)) from None
     return profile_from_dict(data, where=path)
 
 

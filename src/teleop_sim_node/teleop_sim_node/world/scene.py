@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 from typing import List, Tuple
 
 import numpy as np
-import yaml
 
 from gaze_intent_nodes.geometry import look_at_matrix, matrix_to_quat
+from gaze_intent_nodes.yaml_file import YamlFileError, read_yaml
 
 
 class SceneError(ValueError):
@@ -180,14 +180,9 @@ def load_scene(name_or_path, directory=None):
     """Load and validate a scene file; raise SceneError naming the file and key."""
     path = resolve_scene_path(name_or_path, directory)
     try:
-        with open(path) as f:
-            data = yaml.safe_load(f)
-    except FileNotFoundError:
-        raise SceneError(path, "", "no such file") from None
-    except (OSError, yaml.YAMLError) as exc:
-        raise SceneError(path, "", "cannot be read as YAML (%s)" % str(exc).splitlines()[0]) from None
-    if not isinstance(data, dict):
-        raise SceneError(path, "", "expected a mapping at the top level, got %r" % type(data).__name__)
+        data = read_yaml(path)
+    except YamlFileError as exc:
+        raise SceneError(path, "", exc.problem) from None
     r = _Reader(path, data)
     stem = os.path.splitext(os.path.basename(path))[0]
 
