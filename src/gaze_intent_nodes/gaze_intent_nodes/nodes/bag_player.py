@@ -20,7 +20,7 @@ from gaze_intent_nodes import qos as Q
 from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME
 from gaze_intent_nodes.nodes.bag_recorder import QOS, msg_class
 from gaze_intent_nodes.nodes.common import run_node
-from gaze_intent_nodes.nodes.params import Param, declare_validated, positive
+from gaze_intent_nodes.nodes.params import Param, declare_validated, non_negative, positive
 
 
 def parse_remap(items):
@@ -43,9 +43,9 @@ class BagPlayerNode(Node):
             Param("remap", [""], "topic remaps 'from:=to'"),
             Param("publish_clock", False, "publish /clock from the bag's timestamps"),
             Param("loop", False, "start again at the end"),
-            Param("start_delay_s", 0.5, "wall seconds to wait before playing"),
+            Param("start_delay_s", 0.5, "wall seconds to wait before playing", non_negative),
             Param("wait_for_subscribers_s", 0.0, "before playing, wait up to this long (wall seconds) until "
-                  "every played topic has a subscriber (0 = do not wait)"),
+                  "every played topic has a subscriber (0 = do not wait)", non_negative),
             Param("exit_when_done", True, "shut down after the last message (unless loop)"),
         ])
         self.p = p

@@ -198,7 +198,8 @@ SOURCES = {"sim": SimEyeSource}
 _CFG = device.EyeTrackerConfig()
 PARAMS = [
     Param("source", "sim", "gaze source: " + ", ".join(SOURCES), one_of(*SOURCES), read_only=True),
-    Param("rate_hz", _CFG.rate_hz, "tracker sampling rate (Pupil Core in the paper: 100 Hz)", positive, True),
+    Param("rate_hz", _CFG.rate_hz, "tracker sampling rate (Pupil Core in the paper: 100 Hz)", in_range(1.0, 2000.0),
+          True),
     Param("sigma_deg", DEFAULT_SIGMA_DEG, "gaze density sigma of the AoI analysis (paper §3.3: 2 deg)", positive, True),
     Param("accuracy_deg", _CFG.accuracy_deg, "calibration offset (Pupil Core: 0.6 deg)", non_negative, True),
     Param("drift_deg", _CFG.drift_deg, "RMS of the slow drift on top of the offset", non_negative, True),
@@ -207,7 +208,7 @@ PARAMS = [
     Param("min_confidence", _CFG.min_confidence, "below: STATUS_LOW_CONFIDENCE", in_range(0.0, 1.0), True),
     Param("dropout_rate_hz", _CFG.dropout_rate_hz, "tracking losses per second", non_negative, True),
     Param("dropout_mean_s", _CFG.dropout_mean_s, "mean duration of a tracking loss", positive, True),
-    Param("latency_s", _CFG.latency_s, "delivery delay after capture", non_negative, True),
+    Param("latency_s", _CFG.latency_s, "delivery delay after capture", in_range(0.0, 1.0), True),
     Param("eye_timeout_s", _CFG.eye_timeout_s, "older eye input counts as lost", positive, True),
     Param("seed", 0, "random seed of the device model", non_negative, True),
     Param("cylinder_sides", 16, "prism sides of cylinder and disk meshes", in_range(3, 256), True),

@@ -25,6 +25,7 @@ goes away, and can fall back to teleoperation. Subscribers that request
 nothing (the recorder) stay compatible.
 """
 import array
+import math
 
 import numpy as np
 from rclpy.duration import Duration
@@ -38,7 +39,7 @@ from gaze_intent_nodes.intent.estimator import IntentEstimator
 from gaze_intent_nodes.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET, MODEL_KINDS
 from gaze_intent_nodes.intent.models import load_model
 from gaze_intent_nodes.nodes.common import run_node, serve_queued, take_pending
-from gaze_intent_nodes.nodes.params import Param, declare_validated, non_negative, one_of, positive
+from gaze_intent_nodes.nodes.params import Param, declare_validated, finite, in_range, one_of
 from gaze_intent_nodes.qos import LATCHED, STREAM
 
 
@@ -139,16 +140,18 @@ class IntentEstimatorNode(Node):
             Param("model_file", "models/semantic.npz", "model file written by intent.train",
                   lambda v: None if v else "must name a model file", read_only=True),
             Param("window_s", 0.9, "window Δt in seconds (§4.2): W = round(window_s × rate_hz) valid samples",
-                  positive, read_only=True),
+                  in_range(0.01, 60.0), read_only=True),
             Param("rate_hz", 100.0, "eye-tracker AoI rate in Hz (config/eye_tracker.yaml rate_hz)",
-                  positive, read_only=True),
-            Param("kappa", 0.0, "log-likelihood threshold κ (§4.1)", read_only=True),
+                  in_range(1.0, 2000.0), read_only=True),
+            # κ may be negative: log-likelihoods of densities have no sign
+            Param("kappa", 0.0, "log-likelihood threshold κ (§4.1)", finite, read_only=True),
             Param("poll_period_s", -1.0, "wait for the next AoI sample in the callback, polling at this period, "
                   "instead of one executor wake-up per sample (0: never; < 0: auto, 0.8 of the sample period "
-                  "from rate_hz 300 Hz up)", lambda v: None if v <= 0.01 else "must be at most 0.01 s (0: off, < 0: auto)",
+                  "from rate_hz 300 Hz up)",
+                  lambda v: None if math.isfinite(v) and v <= 0.01 else
+                  "must be finite and at most 0.01 s (0: off, < 0: auto), got %r" % (v,),
                   read_only=True),
         ])
-        _ = non_negative  # κ may be negative: log-likelihoods of densities have no sign
         model = load_model(p["model_file"], expect_kind=p["model_kind"])   # raises ValueError on a bad file
         self.core = EstimatorCore(model, window_s=p["window_s"], kappa=p["kappa"], rate_hz=p["rate_hz"])
         self.poll_s = auto_poll_period(p["poll_period_s"], p["rate_hz"])

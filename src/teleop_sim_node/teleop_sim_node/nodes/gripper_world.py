@@ -158,16 +158,16 @@ class GripperWorldNode(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.create_timer(self.period / v["real_time_factor"], self._tick, clock=self.steady)
         self._created = self.steady.now().nanoseconds * 1e-9    # start_timeout_s counts from here
-        self.add_on_set_parameters_callback(self._on_rtf)
+        # after the set: declare_validated's check has accepted the value (an on-set callback
+        # added here would run before that check, rclpy calling the newest first)
+        self.add_post_set_parameters_callback(self._on_rtf)
 
     def _on_rtf(self, params):
-        from rcl_interfaces.msg import SetParametersResult
         for prm in params:
-            if prm.name == "real_time_factor" and isinstance(prm.value, (int, float)) and prm.value > 0:
+            if prm.name == "real_time_factor":
                 self.timer.cancel()
                 self.destroy_timer(self.timer)
                 self.timer = self.create_timer(self.period / prm.value, self._tick, clock=self.steady)
-        return SetParametersResult(successful=True)
 
     def _ready(self):
         """True once start_when_matched holds and start_settle_s has passed (always True without it)."""
