@@ -1,5 +1,5 @@
 # eye_tracker: the eye-tracker device node + AoI analysis (paper §3.3; PAPER_SPEC.md "Devices").
-# Floats are written as floats: a parameter declared as double refuses an integer.
+# An integer is taken for a double (-p rate_hz:=100); a key no parameter declares is refused.
 eye_tracker:
   ros__parameters:
     use_sim_time: true
