@@ -3,7 +3,7 @@
 /**:
   ros__parameters:
     use_sim_time: false    # the player owns time: it publishes /clock from the bag
-    bag: "unset"
+    bag: ""                # required: -p bag:=bags/NAME
     rate: 1.0
     publish_clock: true
     loop: false

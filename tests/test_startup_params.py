@@ -241,6 +241,7 @@ SCRIPT_CASES = [
      "parameter 'flush_interval_s' must be finite"),
     ("bag_player.sh", lambda d: ["-p", "rate:=nan", "-p", "bag:=%s" % d], "parameter 'rate' must be finite"),
     ("bag_player.sh", lambda d: ["-p", "loop:=1", "-p", "bag:=%s" % d], "parameter 'loop' must be true or false, got 1"),
+    ("bag_player.sh", lambda d: [], "parameter 'bag' must name a bag (-p bag:=bags/NAME)"),
 ]
 
 

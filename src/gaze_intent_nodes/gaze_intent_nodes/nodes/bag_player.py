@@ -37,7 +37,7 @@ class BagPlayerNode(Node):
     def __init__(self):
         super().__init__("bag_player")
         p = declare_validated(self, [
-            Param("bag", "", "bag to play", lambda v: None if v else "must name a bag"),
+            Param("bag", "", "bag to play", lambda v: None if v else "must name a bag (-p bag:=bags/NAME)"),
             Param("rate", 1.0, "playback rate factor (2.0 = twice as fast)", positive),
             Param("topics", [""], "topics to play ([''] = all in the bag)"),
             Param("remap", [""], "topic remaps 'from:=to'"),
