@@ -242,6 +242,10 @@ SCRIPT_CASES = [
     ("bag_player.sh", lambda d: ["-p", "rate:=nan", "-p", "bag:=%s" % d], "parameter 'rate' must be finite"),
     ("bag_player.sh", lambda d: ["-p", "loop:=1", "-p", "bag:=%s" % d], "parameter 'loop' must be true or false, got 1"),
     ("bag_player.sh", lambda d: [], "parameter 'bag' must name a bag (-p bag:=bags/NAME)"),
+    # rclpy's own parameter, declared before the node's: the file's true was kept over -p's 1
+    ("intent_estimator.sh", lambda d: ["-p", "use_sim_time:=1"], "parameter 'use_sim_time' must be true or false, got 1"),
+    # beyond int64: rcl reads a double; declaring the integer raised SystemError in the parameter event
+    ("eye_tracker.sh", lambda d: ["-p", "seed:=99999999999999999999"], "parameter 'seed' must be an integer, got 1e+20"),
 ]
 
 

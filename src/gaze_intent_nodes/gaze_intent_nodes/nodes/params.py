@@ -88,6 +88,7 @@ def one_of(*choices):
 # -- types ------------------------------------------------------------------------------------
 
 _KIND_TEXT = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+_INT64 = (-2**63, 2**63 - 1)
 
 
 def _kind(value):
@@ -117,7 +118,7 @@ def _coerce_scalar(t, v):
     """v as type t (an integer is taken for a float), or None if it does not fit."""
     if t is float and _is_number(v):
         return float(v)
-    if t is int and isinstance(v, int) and not isinstance(v, bool):
+    if t is int and isinstance(v, int) and not isinstance(v, bool) and _INT64[0] <= v <= _INT64[1]:
         return v
     if t is bool and isinstance(v, bool):
         return v
@@ -141,6 +142,8 @@ def coerce(default, value, name="name"):
         hint = ""
         if t is str and value is not None:
             hint = "; quote it on the command line: -p '%s:=\"%s\"'" % (name, value)
+        if t is int and isinstance(value, int) and not isinstance(value, bool):
+            hint = " (out of the 64-bit range)"
         return None, "must be %s, got %s%s" % (_KIND_TEXT[t], _describe(value), hint)
     return out, None
 
@@ -166,7 +169,9 @@ def _rcl_scalar(node):
     if text in _FALSE:
         return False
     if _INT.fullmatch(text):
-        return int(text.strip(), 8 if re.fullmatch(r"\s*[+-]?0[0-7]+", text) else 0)
+        v = int(text.strip(), 8 if re.fullmatch(r"\s*[+-]?0[0-7]+", text) else 0)
+        if _INT64[0] <= v <= _INT64[1]:       # else strtol overflows and rcl reads a double
+            return v
     bare = text.lstrip("+-")
     if bare in _SPECIAL_FLOAT:
         return float(("-" if text.startswith("-") else "") + bare[1:])
@@ -309,6 +314,12 @@ def declare_validated(node, specs, argv=None):
         values[spec.name] = node.declare_parameter(spec.name, value, desc, ignore_override=True).value
         by_name[spec.name] = spec
 
+    for k in BUILTIN_PARAMETERS:
+        # rclpy declared these before us, from rcl's merge: refuse what it took in silence
+        if k in given and node.has_parameter(k):
+            _, err = coerce(node.get_parameter(k).value, given[k], k)
+            if err:
+                fail(k, err)
     unknown = sorted(k for k in given if not node.has_parameter(k) and not _builtin(k))
     if unknown:
         close = difflib.get_close_matches(unknown[0], list(by_name), n=3)
