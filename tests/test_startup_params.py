@@ -258,3 +258,39 @@ def test_script_refuses_bad_input_in_one_line(tmp_path, script, args, message):
     lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("pybullet build time")]
     assert code == 2 and "Traceback" not in err, err
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], err
+
+
+# -- the command line as rcl reads it (nodes/params.command_line_values) ---------------------------
+
+class _Named:
+    def __init__(self, name, fqn):
+        self._name, self._fqn = name, fqn
+
+    def get_name(self):
+        return self._name
+
+    def get_fully_qualified_name(self):
+        return self._fqn
+
+
+def test_command_line_last_value_wins_with_rcls_typing(tmp_path):
+    from gaze_intent_nodes.nodes.params import command_line_values
+
+    f = tmp_path / "p.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    kappa: 0.0\n    seed: 1\n    nested:\n      x: 1e-3\n"
+                 "other:\n  ros__parameters:\n    kappa: 9.0\n"
+                 "/ns/*:\n  ros__parameters:\n    rate_hz: 5.0\n")
+    node = _Named("est", "/ns/est")
+    argv = ["prog", "--ros-args", "--params-file", str(f), "-p", "kappa:=abc", "-p", "other:seed:=7",
+            "-p", "est:mode:='off'", "--param", "hex:=0x10", "-p", "octal:=010", "-p", "inf:=.inf", "-p", "nan:=nan",
+            "-p", "flag:=yes", "-p", "quoted:=\"1\"", "-p", "list:=[1, 2]", "-p", "names:=['a', b]", "--",
+            "-p", "after:=1"]
+    got = command_line_values(node, argv)
+    assert got["kappa"] == "abc" and got["seed"] == 1 and got["nested.x"] == 1e-3 and got["rate_hz"] == 5.0
+    assert got["mode"] == "off" and got["hex"] == 16 and got["octal"] == 8 and got["inf"] == float("inf")
+    assert math.isnan(got["nan"]) and got["flag"] is True and got["quoted"] == "1"
+    assert got["list"] == [1, 2] and got["names"] == ["a", "b"]
+    assert "after" not in got                                  # after '--': not a ROS argument
+    # a params file after -p wins in turn
+    got = command_line_values(node, ["prog", "--ros-args", "-p", "kappa:=abc", "--params-file", str(f)])
+    assert got["kappa"] == 0.0
