@@ -219,6 +219,12 @@ def random_file(tmp_path, name):
     return str(path)
 
 
+def params_file(tmp_path, line):
+    path = tmp_path / "params.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    %s\n" % line)
+    return str(path)
+
+
 # (script, -p arguments (a function of tmp_path), what the one stderr line must say)
 SCRIPT_CASES = [
     # a string for a double: rcl kept the params file's 0.0 and the node ran with it
@@ -242,6 +248,9 @@ SCRIPT_CASES = [
     ("bag_player.sh", lambda d: ["-p", "rate:=nan", "-p", "bag:=%s" % d], "parameter 'rate' must be finite"),
     ("bag_player.sh", lambda d: ["-p", "loop:=1", "-p", "bag:=%s" % d], "parameter 'loop' must be true or false, got 1"),
     ("bag_player.sh", lambda d: [], "parameter 'bag' must name a bag (-p bag:=bags/NAME)"),
+    # a misspelt key in a params file of the user's: refused naming the file
+    ("intent_estimator.sh", lambda d: ["--params-file", params_file(d, "kapa: 1.0")],
+     "parameter 'kapa' is not a parameter of this node (did you mean 'kappa'?) (in "),
     # rclpy's own parameter, declared before the node's: the file's true was kept over -p's 1
     ("intent_estimator.sh", lambda d: ["-p", "use_sim_time:=1"], "parameter 'use_sim_time' must be true or false, got 1"),
     # beyond int64: rcl reads a double; declaring the integer raised SystemError in the parameter event

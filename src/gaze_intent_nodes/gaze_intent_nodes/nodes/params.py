@@ -238,9 +238,10 @@ def _file_values(path, node_name, fqn):
     return out
 
 
-def command_line_values(node, argv=None):
+def command_line_values(node, argv=None, origins=None):
     """{name: value} for `node` from the `--ros-args` of argv (default sys.argv, what rclpy.init
-    reads when given no args), the last `-p` or `--params-file` giving a name winning."""
+    reads when given no args), the last `-p` or `--params-file` giving a name winning; `origins`
+    (a dict) gets the params file each name came from ("-p" for the command line)."""
     import yaml
     argv = sys.argv if argv is None else argv
     name, fqn = node.get_name(), node.get_fully_qualified_name()
@@ -261,10 +262,15 @@ def command_line_values(node, argv=None):
                     try:
                         out[pname] = _rcl_value(yaml.compose(text)) if text.strip() else ""
                     except yaml.YAMLError:
-                        pass   # rcl refuses it at init
+                        continue   # rcl refuses it at init
+                    if origins is not None:
+                        origins[pname] = "-p"
         elif in_ros and a == "--params-file" and i + 1 < len(argv):
             i += 1
-            out.update(_file_values(argv[i], name, fqn))
+            values = _file_values(argv[i], name, fqn)
+            out.update(values)
+            if origins is not None:
+                origins.update(dict.fromkeys(values, argv[i]))
         i += 1
     return out
 
@@ -275,13 +281,13 @@ def _same_type(a, b):
     return type(a) is type(b)
 
 
-def overrides(node, argv=None):
+def overrides(node, argv=None, origins=None):
     """{name: value} of every override given to `node`: rclpy's (parameter_overrides and the
     --ros-args), corrected by command_line_values where rcl's merge kept an earlier value of
-    another type."""
+    another type; `origins` as for command_line_values."""
     # rclpy keeps the overrides in Node._parameter_overrides (no public accessor; stable Humble-Jazzy)
     given = {k: p.value for k, p in node._parameter_overrides.items()}
-    for k, v in command_line_values(node, argv).items():
+    for k, v in command_line_values(node, argv, origins).items():
         if k not in given or not _same_type(given[k], v):
             given[k] = v
     return given
@@ -298,10 +304,13 @@ def declare_validated(node, specs, argv=None):
     `argv`: the command line rclpy was initialised with (default sys.argv)."""
     by_name = {}
     values = {}
-    given = overrides(node, argv)
+    origins = {}
+    given = overrides(node, argv, origins)
 
     def fail(name, err):
-        raise ParameterError("node %s: parameter '%s' %s" % (node.get_name(), name, err))
+        where = origins.get(name, "-p")
+        raise ParameterError("node %s: parameter '%s' %s%s" % (node.get_name(), name, err,
+                                                               "" if where == "-p" else " (in %s)" % where))
 
     for spec in specs:
         value = given.get(spec.name, spec.default)
