@@ -303,3 +303,14 @@ def test_command_line_last_value_wins_with_rcls_typing(tmp_path):
     # a params file after -p wins in turn
     got = command_line_values(node, ["prog", "--ros-args", "-p", "kappa:=abc", "--params-file", str(f)])
     assert got["kappa"] == 0.0
+
+
+@pytest.mark.process
+@pytest.mark.slow
+def test_graph_takes_an_integer_rest(tmp_path):
+    """The probe of issue 14: `scripts/graph.sh --rest 2` raised InvalidParameterTypeException in the world."""
+    bag = tmp_path / "rest2"
+    r = subprocess.run([os.path.join(REPO, "scripts", "graph.sh"), "--trials", "1", "--rest", "2", "--scenes", "lined_up",
+                        "--bag", str(bag)], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "Traceback" not in open(str(bag) + ".logs/gripper_world.log").read()
