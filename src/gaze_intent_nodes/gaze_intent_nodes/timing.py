@@ -28,3 +28,21 @@ class Periodic:
         if len(out) > self.max_catch_up:
             out = out[-1:]
         return out
+
+    def take(self, t):
+        """The next sample time <= t not handed out yet, or None: due() one at a time, for a caller that
+        spreads a backlog over several callbacks. More than max_catch_up due: skips to the last of them."""
+        if self.t0 is None:
+            self.t0 = t
+        if self.t0 + self.k * self.period > t + 1e-9:
+            return None
+        if self.t0 + (self.k + self.max_catch_up) * self.period <= t + 1e-9:
+            last = max(self.k, int((t + 1e-9 - self.t0) / self.period))
+            while self.t0 + (last + 1) * self.period <= t + 1e-9:
+                last += 1
+            while last > self.k and self.t0 + last * self.period > t + 1e-9:
+                last -= 1
+            self.k = last
+        out = self.t0 + self.k * self.period
+        self.k += 1
+        return out

@@ -2,11 +2,17 @@
 
 The node only converts: the physics is teleop_sim_node.world.sim, the protocol
 teleop_sim_node.world.protocol, the messages teleop_sim_node.world.messages.
-Every tick of a wall (steady) timer advances the world by 1/publish_rate of sim
-time, so real_time_factor = 1 runs at wall-clock speed and larger runs faster;
-sim time goes out on /clock. The world cannot itself use sim time (it would wait
-for the /clock it is meant to publish), hence use_sim_time: false in
-config/gripper_world.yaml and a refusal at start-up otherwise.
+Sim time follows a wall (steady) clock scaled by real_time_factor (1 = wall-clock
+speed, larger = faster): every timer callback takes the world through the
+1/publish_rate steps whose time has come (gaze_intent_nodes.timing.Periodic on
+that scaled clock), publishing each step's messages, so a callback that comes
+late (a busy core) catches up. One step per callback let sim time fall behind
+under load: an rcl timer skips the periods it missed. A callback spends at most
+one timer period on a backlog (at least one step), so the executor still serves
+/arbitration/command between steps, and a world asked for more than it can do
+runs flat out, one step per callback. Sim time goes out on /clock. The world cannot itself use sim time (it would wait for the /clock
+it is meant to publish), hence use_sim_time: false in config/gripper_world.yaml
+and a refusal at start-up otherwise.
 
 Topics: /clock (CLOCK), /world/scene (LATCHED), /world/gripper/pose (STREAM),
 /world/trial (EVENTS), /world/camera/image_raw (STREAM, only if camera_rate > 0);
@@ -23,6 +29,7 @@ from sensor_msgs.msg import Image
 from gaze_intent_msgs.msg import GripperCommand, SceneState, TrialEvent
 from gaze_intent_msgs.srv import ResetWorld, StartTrial
 from gaze_intent_nodes import qos
+from gaze_intent_nodes.timing import Periodic
 from gaze_intent_nodes.nodes.common import run_node
 from gaze_intent_nodes.nodes.params import (Param, ParameterError, declare_validated, in_range,
                                             non_negative, positive)
@@ -156,22 +163,39 @@ class GripperWorldNode(Node):
         self.create_service(ResetWorld, "/world/reset", self._on_reset)
         # A steady clock: immune to /clock (which we publish) and to wall-clock jumps.
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self.create_timer(self.period / v["real_time_factor"], self._tick, clock=self.steady)
-        self._created = self.steady.now().nanoseconds * 1e-9    # start_timeout_s counts from here
+        self._created = self._wall()    # start_timeout_s counts from here
+        # the scaled wall clock the steps follow: rtf * wall seconds, piecewise over real_time_factor changes
+        self._rtf, self._scaled_at, self._wall_at = float(v["real_time_factor"]), 0.0, None
+        self.steps = Periodic(v["publish_rate"])   # anchored at the first tick after the start condition
+        self._first_tick_wall = None
+        self.timer = self.create_timer(self.period / self._rtf, self._tick, clock=self.steady)
         self.add_on_set_parameters_callback(self._on_rtf)
+
+    def _wall(self):
+        return self.steady.now().nanoseconds * 1e-9
+
+    def _scaled(self, now):
+        """Sim seconds that should have passed by wall time `now` (0 at the first tick)."""
+        if self._wall_at is None:
+            self._wall_at = now
+        return self._scaled_at + self._rtf * (now - self._wall_at)
 
     def _on_rtf(self, params):
         from rcl_interfaces.msg import SetParametersResult
         for prm in params:
             if prm.name == "real_time_factor" and isinstance(prm.value, (int, float)) and prm.value > 0:
+                if self._wall_at is not None:
+                    now = self._wall()
+                    self._scaled_at, self._wall_at = self._scaled(now), now
+                self._rtf = float(prm.value)
                 self.timer.cancel()
                 self.destroy_timer(self.timer)
-                self.timer = self.create_timer(self.period / prm.value, self._tick, clock=self.steady)
+                self.timer = self.create_timer(self.period / self._rtf, self._tick, clock=self.steady)
         return SetParametersResult(successful=True)
 
     def _ready(self):
         """True once start_when_matched holds and start_settle_s has passed (always True without it)."""
-        now = self.steady.now().nanoseconds * 1e-9
+        now = self._wall()
         missing = ["%s %d/%d" % (t, have(), n) for t, n, have in self._wait if have() < n]
         if missing:
             if now - self._created > self._start_timeout_s:
@@ -193,7 +217,7 @@ class GripperWorldNode(Node):
     def _gate_open(self, t):
         """True once every start_gate topic has been arriving for start_gate_s (always True without one)."""
         if any(t0 is None or t - t0 < self._gate_s for t0 in self._gate.values()):
-            waited = self.steady.now().nanoseconds * 1e-9 - self._created
+            waited = self._wall() - self._created
             if waited > self._start_timeout_s:
                 self.get_logger().error("start_gate: after %.0f s nothing arrived on %s" % (
                     self._start_timeout_s, ", ".join(k for k, t0 in self._gate.items() if t0 is None) or "-"))
@@ -207,6 +231,18 @@ class GripperWorldNode(Node):
     def _tick(self):
         if self._wait is not None and not self._ready():
             return
+        now = self._wall()
+        if self._first_tick_wall is None:
+            self._first_tick_wall = now
+        budget_end = now + self.period / self._rtf
+        while self.steps.take(self._scaled(now)) is not None:
+            self._step()
+            now = self._wall()
+            if now >= budget_end:
+                break
+
+    def _step(self):
+        """One publish period: physics, protocol, and that step's messages."""
         self.world.step(self.period)
         st = self.world.state()
         if self._gate is not None and not self._gate_open(st.time):
@@ -224,7 +260,9 @@ class GripperWorldNode(Node):
         if self.exit_when_done and self.protocol.finished:
             self._done_at = st.time if self._done_at is None else self._done_at
             if st.time - self._done_at >= self.exit_grace_s:
-                self.get_logger().info("schedule finished (%d trials): shutting down" % self.protocol.trial_id)
+                wall = self._wall() - self._first_tick_wall
+                self.get_logger().info("schedule finished (%d trials): shutting down; sim %.2f s in %.2f s wall "
+                                       "(sim/wall %.4f)" % (self.protocol.trial_id, st.time, wall, st.time / wall))
                 raise SystemExit(0)
         if self.camera_every and self.ticks % self.camera_every == 0:
             self.pub_image.publish(m.image_to_msg(self.world.render(*self.camera_size), st.time))

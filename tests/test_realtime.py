@@ -1,0 +1,120 @@
+"""Keeping up with real time: device sample clocks (timing.Periodic) and the world's stepping.
+
+The world node follows a scaled wall clock: a timer callback that comes late takes
+every step whose time has come. Its wall clock is replaced by a hand-driven one
+here (the node's `_wall`), so lateness is exact and nothing depends on the
+machine's speed; the process test at the end runs the real graph beside CPU hogs.
+"""
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from gaze_intent_nodes.timing import Periodic
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.mark.parametrize("rate,gaps", [(100.0, [0.0, 0.01, 0.013, 0.25, 0.0, 0.001, 0.5]),
+                                       (90.0, [0.0, 0.05, 0.0111, 1e-4, 2.0, 0.03]),
+                                       (100.0, [0.0, 5.0, 0.02])])
+def test_take_hands_out_what_due_hands_out(rate, gaps):
+    """take() one at a time gives the sample times due() gives in one list, including the skip after a stall."""
+    a, b, t = Periodic(rate, 0.0), Periodic(rate, 0.0), 0.0
+    for g in gaps:
+        t += g
+        want = a.due(t)
+        got = []
+        while (x := b.take(t)) is not None:
+            got.append(x)
+        assert got == want, (t, got, want)
+
+
+def _world(ros, rtf=1.0):
+    from rclpy.parameter import Parameter
+    from teleop_sim_node.nodes.gripper_world import GripperWorldNode
+    node = GripperWorldNode(context=ros.context, parameter_overrides=[
+        Parameter("real_time_factor", Parameter.Type.DOUBLE, rtf),
+        Parameter("rest_duration", Parameter.Type.DOUBLE, 0.5)])
+    ros.add(node)
+    node.timer.cancel()          # the test calls the tick itself, on its own wall clock
+    wall = [1000.0]
+    node._wall = lambda: wall[0]
+    return node, wall
+
+
+def test_a_late_tick_catches_up_instead_of_losing_steps(ros):
+    node, wall = _world(ros)
+    node._tick()
+    assert node.world.time == pytest.approx(0.01)
+    wall[0] += 0.25                      # the callback comes 250 ms late (a busy core)
+    node._tick()
+    assert node.world.time == pytest.approx(0.26), "sim time lost the late callback's steps"
+    assert node.ticks == 26
+    for _ in range(100):                 # on time again: one step per period, no drift
+        wall[0] += 0.01
+        node._tick()
+    assert node.world.time == pytest.approx(1.26)
+
+
+def test_a_backlog_is_spread_over_callbacks_when_steps_are_slow(ros):
+    """A callback spends at most one timer period on a backlog (the executor serves commands between)."""
+    node, wall = _world(ros)
+    node._tick()
+    wall[0] += 0.1
+    costly = node._step
+
+    def step_taking_4ms():
+        costly()
+        wall[0] += 0.004
+    node._step = step_taking_4ms
+    node._tick()
+    assert node.ticks == 1 + 3          # 3 steps of 4 ms fill the 10 ms period
+    for _ in range(60):
+        node._tick()
+    # each step costs 4 ms of the 10 ms it simulates: the backlog is gone, sim time is at wall time
+    assert node.world.time == pytest.approx(wall[0] - 1000.0 + 0.01, abs=0.0101)
+
+
+def test_a_real_time_factor_change_keeps_sim_time_continuous(ros):
+    from rclpy.parameter import Parameter
+    node, wall = _world(ros)
+    node._tick()
+    wall[0] += 0.5
+    node._tick()
+    assert node.world.time == pytest.approx(0.51)
+    node.set_parameters([Parameter("real_time_factor", Parameter.Type.DOUBLE, 2.0)])
+    node.timer.cancel()
+    wall[0] += 0.25
+    node._tick()
+    assert node.world.time == pytest.approx(1.01)
+
+
+@pytest.mark.process
+@pytest.mark.slow
+def test_graph_keeps_up_with_real_time_beside_two_cpu_hogs(tmp_path):
+    """A graph.sh session beside two busy processes (as many as the cores) runs at sim/wall close to 1.
+
+    The bound (>= 0.95) is the one a loaded CI machine cannot flake: the world catches up after any
+    late callback, so only a stall over 1 s (Periodic.max_catch_up) or a world that gets less CPU
+    than it needs for a whole session could lower it. bench/bench_graph_cpu.py measures the figure
+    (0.99 and above, README)."""
+    bag = str(tmp_path / "graph")
+    hogs = [subprocess.Popen(["bash", "-c", "while :; do :; done"]) for _ in range(2)]
+    try:
+        out = subprocess.run([os.path.join(REPO, "scripts", "graph.sh"), "--trials", "1", "--rest", "2.0",
+                              "--scenes", "lined_up", "--bag", bag], capture_output=True, text=True, timeout=300)
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    assert out.returncode == 0, out.stdout + out.stderr
+    log = open(bag + ".logs/gripper_world.log").read()
+    m = re.search(r"sim ([0-9.]+) s in ([0-9.]+) s wall", log)
+    assert m, log[-2000:]
+    sim, wall = float(m.group(1)), float(m.group(2))
+    assert sim > 8.0, log[-2000:]
+    print("sim %.2f s in %.2f s wall: %.4f" % (sim, wall, sim / wall), file=sys.stderr)
+    assert sim / wall >= 0.95, "sim %.2f s in %.2f s wall (%.3f)" % (sim, wall, sim / wall)
