@@ -10,7 +10,13 @@ late (a busy core) catches up. One step per callback let sim time fall behind
 under load: an rcl timer skips the periods it missed. A callback spends at most
 one timer period on a backlog (at least one step), so the executor still serves
 /arbitration/command between steps, and a world asked for more than it can do
-runs flat out, one step per callback. Sim time goes out on /clock. The world cannot itself use sim time (it would wait for the /clock
+runs flat out, one step per callback. Sim time goes out on /clock.
+
+Each step's messages are built and serialised the fast generator's way
+(world.messages.SceneMsgBuilder, datagen.cdr.Serializer: the same bytes as
+scene_to_msg + rclpy serialisation, tests/test_datagen_fast.py) and published
+serialised: the scene with the gripper mesh at 100 Hz was most of the world's
+CPU (bench/bench_graph_cpu.py). The world cannot itself use sim time (it would wait for the /clock
 it is meant to publish), hence use_sim_time: false in config/gripper_world.yaml
 and a refusal at start-up otherwise.
 
@@ -29,6 +35,7 @@ from sensor_msgs.msg import Image
 from gaze_intent_msgs.msg import GripperCommand, SceneState, TrialEvent
 from gaze_intent_msgs.srv import ResetWorld, StartTrial
 from gaze_intent_nodes import qos
+from gaze_intent_nodes.datagen.cdr import Serializer
 from gaze_intent_nodes.timing import Periodic
 from gaze_intent_nodes.nodes.common import run_node
 from gaze_intent_nodes.nodes.params import (Param, ParameterError, declare_validated, in_range,
@@ -138,6 +145,7 @@ class GripperWorldNode(Node):
         self.camera_every = round(v["publish_rate"] / v["camera_rate"]) if v["camera_rate"] > 0 else 0
         self.camera_size = (v["camera_width"], v["camera_height"])
         self.ticks = 0
+        self._scene_msg, self._cdr = m.SceneMsgBuilder(), Serializer()
 
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", qos.CLOCK)
         self.pub_scene = self.create_publisher(SceneState, "/world/scene", qos.LATCHED)
@@ -251,9 +259,10 @@ class GripperWorldNode(Node):
             events = self.protocol.update(st)
         if events:  # the protocol may have changed the display (disk, colours, reset): read it again
             st = self.world.state()
-        self.pub_clock.publish(m.clock_to_msg(st.time))
-        self.pub_scene.publish(m.scene_to_msg(st, self.protocol.display, self.protocol.trial_id))
-        self.pub_pose.publish(m.gripper_pose_to_msg(st))
+        cdr = self._cdr.serialize
+        self.pub_clock.publish(cdr(m.clock_to_msg(st.time)))
+        self.pub_scene.publish(cdr(self._scene_msg(st, self.protocol.display, self.protocol.trial_id)))
+        self.pub_pose.publish(cdr(m.gripper_pose_to_msg(st)))
         for ev in events:
             self.pub_trial.publish(m.trial_event_to_msg(ev))
         self.ticks += 1
