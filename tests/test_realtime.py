@@ -118,3 +118,23 @@ def test_graph_keeps_up_with_real_time_beside_two_cpu_hogs(tmp_path):
     assert sim > 8.0, log[-2000:]
     print("sim %.2f s in %.2f s wall: %.4f" % (sim, wall, sim / wall), file=sys.stderr)
     assert sim / wall >= 0.95, "sim %.2f s in %.2f s wall (%.3f)" % (sim, wall, sim / wall)
+
+
+def test_the_world_drops_its_gate_subscription_once_the_pre_roll_is_done(ros):
+    """/gaze/aoi (100 Hz) only opens the start gate: afterwards the world does not wake up for it."""
+    from rclpy.parameter import Parameter
+    from gaze_intent_msgs.msg import AoiLikelihoods
+    from gaze_intent_nodes import qos
+    from teleop_sim_node.nodes.gripper_world import GripperWorldNode
+    world = ros.add(GripperWorldNode(context=ros.context, parameter_overrides=[
+        Parameter("real_time_factor", Parameter.Type.DOUBLE, 5.0),
+        Parameter("start_gate", Parameter.Type.STRING, "/gaze/aoi"),
+        Parameter("start_gate_s", Parameter.Type.DOUBLE, 0.2)]))
+    probe = ros.node("aoi_source")
+    pub = probe.create_publisher(AoiLikelihoods, "/gaze/aoi", qos.STREAM)
+    probe.create_timer(0.01, lambda: pub.publish(AoiLikelihoods()))
+    assert any(s.topic_name == "/gaze/aoi" for s in world.subscriptions)
+    assert ros.spin_until(lambda: world._gate is None, timeout_s=60.0), "the pre-roll never ended"
+    assert not any(s.topic_name == "/gaze/aoi" for s in world.subscriptions)
+    t = world.world.time
+    assert ros.spin_until(lambda: world.world.time > t + 0.2, timeout_s=60.0)   # and it runs on

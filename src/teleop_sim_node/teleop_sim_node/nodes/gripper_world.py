@@ -234,6 +234,9 @@ class GripperWorldNode(Node):
         self.get_logger().info("pre-roll done at %.2f s of sim time: %s arriving; starting the protocol"
                                % (t, ", ".join(self._gate)))
         self._gate = None
+        # the /gaze/aoi subscription only served the gate: 100 messages/s the world need not wake up for
+        for sub in [s for s in self.subscriptions if s.topic_name == "/gaze/aoi"]:
+            self.destroy_subscription(sub)
         return True
 
     def _tick(self):
