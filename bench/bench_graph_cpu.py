@@ -5,9 +5,10 @@ observer: a process subscribed to /clock that records each sim time against its
 own wall clock), optionally beside K CPU hogs (busy shell loops, `while :; do :; done`),
 and samples every process of the graph with psutil every 0.25 s. Per node: CPU
 seconds and CPU share (% of one core) over the session, from the world's first
-/clock to its exit. The sim/wall factor comes three ways: the world's own count
-(its exit log line: sim seconds over wall seconds since its first tick), the
-observer's, and the bag's (/clock sim span over its receive-time span).
+/clock to its exit. The sim/wall factor comes two ways: the world's own count
+(its exit log line: sim seconds over wall seconds since its first tick) and the
+observer's (/clock sim span over its own wall clock). The bag cannot tell: the
+recorder stamps messages with the node clock, which is sim time.
 
 --checkout DIR (repeatable) runs the same session from other checkouts of the
 repository (e.g. a `git worktree` of the commit before a change, built with
@@ -76,25 +77,6 @@ def node_name(proc):
 def cpu_of(proc):
     t = proc.cpu_times()
     return t.user + t.system
-
-
-def bag_factor(bag):
-    """/clock sim span over its receive-time span in the bag (the recorder's clock)."""
-    from rosbags.rosbag2 import Reader
-    from gaze_intent_nodes.bag.schema import typestore
-    first = last = None
-    with Reader(bag) as r:
-        conns = [c for c in r.connections if c.topic == "/clock"]
-        for c, t, raw in r.messages(connections=conns):
-            m = typestore().deserialize_cdr(raw, c.msgtype).clock
-            s = m.sec + 1e-9 * m.nanosec
-            if s <= 0:
-                continue
-            first = first or (s, t)
-            last = (s, t)
-    if not first or last == first:
-        return None
-    return (last[0] - first[0]) / ((last[1] - first[1]) * 1e-9)
 
 
 def session(repo, trials, rest, hogs, tmp, label, domain):
@@ -183,11 +165,6 @@ def session(repo, trials, rest, hogs, tmp, label, domain):
         res["observer"] = json.loads(pathlib.Path(obs_out).read_text())
     except (OSError, ValueError):
         res["observer"] = None
-    try:
-        res["bag_sim_over_wall"] = bag_factor(bag)
-    except Exception as exc:  # noqa: BLE001  (a broken bag is a result too)
-        res["bag_sim_over_wall"] = None
-        res["bag_error"] = str(exc)[:200]
     shutil.rmtree(bag, ignore_errors=True)
     shutil.rmtree(bag + ".logs", ignore_errors=True)
     return res
@@ -206,7 +183,6 @@ def summary(runs):
             return [min(v), max(v)] if v else None
         nodes = sorted({k for r in ok for k in r["cpu_percent"]})
         out[label] = {"runs": len(rs), "ok": len(ok), "world_sim_over_wall": rng("world_sim_over_wall"),
-                      "bag_sim_over_wall": rng("bag_sim_over_wall"),
                       "observer_sim_over_wall": ([min(r["observer"]["sim_over_wall"] for r in ok if r["observer"]),
                                                   max(r["observer"]["sim_over_wall"] for r in ok if r["observer"])]
                                                  if any(r["observer"] for r in ok) else None),
@@ -217,14 +193,14 @@ def summary(runs):
 
 
 def markdown(doc):
-    L = ["| checkout | hogs | runs | world sim/wall | bag sim/wall | observer sim/wall | graph CPU % of one core |",
-         "|---|---:|---:|---:|---:|---:|---:|"]
+    L = ["| checkout | hogs | runs | world sim/wall | observer sim/wall | graph CPU % of one core |",
+         "|---|---:|---:|---:|---:|---:|"]
 
     def r2(v, fmt="%.3f"):
         return "-" if not v else (fmt % v[0] if abs(v[0] - v[1]) < 1e-9 else (fmt + " - " + fmt) % tuple(v))
     for label, s in doc["summary"].items():
-        L.append("| %s | %d | %d/%d | %s | %s | %s | %s |" % (
-            label, doc["hogs"], s["ok"], s["runs"], r2(s["world_sim_over_wall"]), r2(s["bag_sim_over_wall"]),
+        L.append("| %s | %d | %d/%d | %s | %s | %s |" % (
+            label, doc["hogs"], s["ok"], s["runs"], r2(s["world_sim_over_wall"]),
             r2(s["observer_sim_over_wall"]), r2(s["graph_cpu_percent"], "%.0f")))
     nodes = sorted({n for s in doc["summary"].values() for n in s["cpu_percent"]})
     L += ["", "| node | " + " | ".join("%s CPU %%" % k for k in doc["summary"]) + " |",
@@ -263,9 +239,9 @@ def main(argv=None):
             for c, label in order:
                 r = session(c, a.trials, a.rest, a.hogs, tmp, label, a.domain)
                 runs.append(r)
-                print("%s: world %s bag %s observer %s graph CPU %s%%" % (
-                    label, r.get("world_sim_over_wall"), r.get("bag_sim_over_wall"),
-                    (r.get("observer") or {}).get("sim_over_wall"), r.get("graph_cpu_percent")), flush=True)
+                print("%s: world %s observer %s graph CPU %s%% load %.1f" % (
+                    label, r.get("world_sim_over_wall"), (r.get("observer") or {}).get("sim_over_wall"),
+                    r.get("graph_cpu_percent"), r["load_average"][0]), flush=True)
     doc = {"trials": a.trials, "rest_s": a.rest, "hogs": a.hogs, "repeats": a.repeats, "cpu_count": os.cpu_count(),
            "runs": runs, "summary": summary(runs)}
     pathlib.Path(a.out).parent.mkdir(parents=True, exist_ok=True)

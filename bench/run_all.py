@@ -9,6 +9,7 @@ Runs, in this order (the contention-sensitive end-to-end run last):
   dataset      datagen.generate      config/datasets/smoke.yaml into a temp dir: sim s per wall s and per CPU s;
                bench_dataset.py      fast vs straightforward generator paths (CPU ratio, same messages)
   recorder     bench_recorder.py     messages/s a bag_recorder process writes without loss
+  graph        bench_graph_cpu.py    scripts/graph.sh beside two CPU hogs: CPU per node (psutil), sim/wall factor
   e2e          bench_e2e.py          estimator over DDS at 100 Hz and 1 kHz vs the hmmlearn reference node
 
 and writes <results>/latest.json (every step's JSON, wall time, load average
@@ -43,7 +44,7 @@ sys.path.insert(0, str(BENCH))
 
 from machine import cpu_model  # noqa: E402  (bench/ is on sys.path from here)
 
-STEPS = ("cost_growth", "hmm", "aoi", "world", "dataset", "recorder", "e2e")
+STEPS = ("cost_growth", "hmm", "aoi", "world", "dataset", "recorder", "graph", "e2e")
 
 
 def machine():
@@ -145,6 +146,12 @@ def step(name, a, env, res_dir, models, tmp):
     if name == "recorder":
         out = res_dir / "recorder.json"
         p, wall = run([py, str(BENCH / "bench_recorder.py"), "--out", str(out)] + q, env, 1800)
+        return p, wall, read_json(out)
+    if name == "graph":
+        out = res_dir / "graph_cpu.json"
+        p, wall = run([py, str(BENCH / "bench_graph_cpu.py"), "--hogs", "2", "--repeats", "1" if a.quick else "3",
+                       "--trials", "1" if a.quick else "2", "--domain", env["ROS_DOMAIN_ID"], "--out", str(out)],
+                      env, 3600)
         return p, wall, read_json(out)
     if name == "e2e":
         out = res_dir / "e2e.json"
@@ -298,6 +305,14 @@ def markdown(doc):
                                                                  r["joy_written"], r["joy_sent"]))
         L += ["", "Highest rate written without loss: %.0f msgs/s (the publisher's limit may come first)."
               % rc["max_lossless_msgs_per_s"], ""]
+    gr = (s.get("graph") or {}).get("result")
+    if gr:
+        import bench_graph_cpu
+        L += ["## The live graph beside %d CPU hogs (bench_graph_cpu.py, scripts/graph.sh, %d trial(s) per session)"
+              % (gr["hogs"], gr["trials"]), "",
+              "sim/wall: sim seconds the world ran per wall second (its own count, and an outside /clock "
+              "observer's); CPU: % of one core over the session, ranges over the sessions.", "",
+              bench_graph_cpu.markdown(gr)]
     L += ["## Steps", "", "| step | wall s | exit | load before | load after |", "|---|---:|---:|---:|---:|"]
     for name, r in s.items():
         L.append("| %s | %.0f | %d | %.2f | %.2f |" % (name, r["wall_s"], r["returncode"], r["load_before"][0],
