@@ -92,6 +92,42 @@ def test_a_real_time_factor_change_keeps_sim_time_continuous(ros):
     assert node.world.time == pytest.approx(1.01)
 
 
+def _command(ros_world, stamp_s):
+    from gaze_intent_msgs.msg import GripperCommand
+    from gaze_intent_nodes.nodes.common import sec_to_stamp
+    cmd = GripperCommand()
+    cmd.header.stamp = sec_to_stamp(stamp_s)
+    cmd.header.frame_id = "world"
+    p = ros_world.world.state().tcp_position
+    cmd.pose.position.x, cmd.pose.position.y, cmd.pose.position.z = (float(v) for v in p)
+    cmd.pose.orientation.w = 1.0
+    ros_world._on_command(cmd)
+
+
+def test_the_world_waits_for_a_controller_chain_that_lags_and_not_for_one_that_stopped(ros):
+    node, wall = _world(ros)
+    node._tick()
+    _command(node, 0.01)
+    for _ in range(100):                 # 1 s of wall time; the only command is stamped 0.01
+        wall[0] += 0.01
+        node._tick()
+        if wall[0] - node._cmd[1] < 0.9:
+            assert node.world.time <= 0.51 + 0.011, "the world ran ahead of its controllers"
+    held = node.world.time
+    _command(node, held - 0.1)           # the chain caught up: the world runs again, on wall time from here
+    wall[0] += 0.1
+    node._tick()
+    assert node.world.time == pytest.approx(held + 0.1)
+    for _ in range(105):                 # then no command for over 1 s: a stopped controller does not stop the world
+        wall[0] += 0.01
+        node._tick()
+    t = node.world.time
+    for _ in range(50):
+        wall[0] += 0.01
+        node._tick()
+    assert node.world.time == pytest.approx(t + 0.5)
+
+
 @pytest.mark.process
 @pytest.mark.slow
 def test_graph_keeps_up_with_real_time_beside_two_cpu_hogs(tmp_path):

@@ -12,6 +12,15 @@ one timer period on a backlog (at least one step), so the executor still serves
 /arbitration/command between steps, and a world asked for more than it can do
 runs flat out, one step per callback. Sim time goes out on /clock.
 
+Catching up must not run the world ahead of its controllers: on a starved
+machine the operator -> vr_teleop -> arbitration chain falls behind in sim
+time, and a world that kept wall pace regardless closed the loop over seconds
+of latency (the hand diverged to metres outside the workspace). So sim time
+holds while the newest /arbitration/command is more than max_command_lag_s
+older than the world (while commands keep arriving; a controller that stopped
+does not stop the world): the world then runs at the pace of the slowest link
+of its loop, and keeps wall pace whenever the graph can.
+
 Each step's messages are built and serialised the fast generator's way
 (world.messages.SceneMsgBuilder, datagen.cdr.Serializer: the same bytes as
 scene_to_msg + rclpy serialisation, tests/test_datagen_fast.py) and published
@@ -122,6 +131,9 @@ PARAMS = [
           + ", ".join(GATE_TOPICS) + "; '' = no pre-roll", _refused_by(parse_gate_spec), read_only=True),
     Param("start_gate_s", 0.5, "sim seconds each start_gate topic must have been arriving", in_range(0.0, 60.0),
           read_only=True),
+    Param("max_command_lag_s", 0.5, "hold sim time while the newest /arbitration/command (its stamp) is more than "
+          "this many sim seconds behind the world, as long as commands keep arriving (one in the last wall second; "
+          "unstamped ones do not count); 0 = never hold", in_range(0.0, 60.0), read_only=True),
     Param("camera_rate", 0.0, "operator-view image rate [Hz, sim time]; 0 = off", in_range(0.0, 30.0), read_only=True),
     Param("camera_width", 320, "rendered image width [px]", in_range(16, 1920), read_only=True),
     Param("camera_height", 180, "rendered image height [px]", in_range(16, 1080), read_only=True),
@@ -176,6 +188,10 @@ class GripperWorldNode(Node):
         self._rtf, self._scaled_at, self._wall_at = float(v["real_time_factor"]), 0.0, None
         self.steps = Periodic(v["publish_rate"])   # anchored at the first tick after the start condition
         self._first_tick_wall = None
+        # command lag guard: (sim stamp, wall arrival) of the newest command; holds counted for the exit line
+        self._max_lag = float(v["max_command_lag_s"])
+        self._cmd = None
+        self._held_ticks, self._held_steps = 0, 0
         self.timer = self.create_timer(self.period / self._rtf, self._tick, clock=self.steady)
         self.add_on_set_parameters_callback(self._on_rtf)
 
@@ -245,12 +261,24 @@ class GripperWorldNode(Node):
         now = self._wall()
         if self._first_tick_wall is None:
             self._first_tick_wall = now
+        if self._behind_commands(now):
+            self._held_ticks += 1
+            while self.steps.take(self._scaled(now)) is not None:   # dropped: sim time yields to the loop
+                self._held_steps += 1
+            return
         budget_end = now + self.period / self._rtf
         while self.steps.take(self._scaled(now)) is not None:
             self._step()
             now = self._wall()
             if now >= budget_end:
                 break
+
+    def _behind_commands(self, now):
+        """True while the controllers' newest command lags the world by more than max_command_lag_s."""
+        if not self._max_lag or self._cmd is None:
+            return False
+        stamp, arrived = self._cmd
+        return now - arrived < 1.0 and self.world.time - stamp > self._max_lag
 
     def _step(self):
         """One publish period: physics, protocol, and that step's messages."""
@@ -274,13 +302,18 @@ class GripperWorldNode(Node):
             if st.time - self._done_at >= self.exit_grace_s:
                 wall = self._wall() - self._first_tick_wall
                 self.get_logger().info("schedule finished (%d trials): shutting down; sim %.2f s in %.2f s wall "
-                                       "(sim/wall %.4f)" % (self.protocol.trial_id, st.time, wall, st.time / wall))
+                                       "(sim/wall %.4f); held %d times for /arbitration/command, %.2f s of sim "
+                                       "time dropped" % (self.protocol.trial_id, st.time, wall, st.time / wall,
+                                                         self._held_ticks, self._held_steps * self.period))
                 raise SystemExit(0)
         if self.camera_every and self.ticks % self.camera_every == 0:
             self.pub_image.publish(m.image_to_msg(self.world.render(*self.camera_size), st.time))
 
     def _on_command(self, msg):
         self._gate_seen("/arbitration/command")
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if stamp > 0.0:                  # an unstamped command (a hand-made one) tells no lag
+            self._cmd = (stamp, self._wall())
         check = self.world.set_command(*m.command_from_msg(msg))
         if check.problems:
             verb = "clamped" if check.accepted else "rejected"
