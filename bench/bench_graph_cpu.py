@@ -165,6 +165,12 @@ def session(repo, trials, rest, hogs, tmp, label, domain):
         res["observer"] = json.loads(pathlib.Path(obs_out).read_text())
     except (OSError, ValueError):
         res["observer"] = None
+    # CPU per sim second (% of one core the node would need at sim/wall 1): load-independent, unlike the share
+    factor = res.get("world_sim_over_wall") or (res["observer"] or {}).get("sim_over_wall")
+    if factor and "cpu_percent" in res:
+        res["sim_over_wall"] = factor
+        res["cpu_percent_at_real_time"] = {k: v / factor for k, v in res["cpu_percent"].items()}
+        res["graph_cpu_percent_at_real_time"] = res["graph_cpu_percent"] / factor
     shutil.rmtree(bag, ignore_errors=True)
     shutil.rmtree(bag + ".logs", ignore_errors=True)
     return res
@@ -187,26 +193,35 @@ def summary(runs):
                                                   max(r["observer"]["sim_over_wall"] for r in ok if r["observer"])]
                                                  if any(r["observer"] for r in ok) else None),
                       "graph_cpu_percent": rng("graph_cpu_percent"),
+                      "graph_cpu_percent_at_real_time": rng("graph_cpu_percent_at_real_time"),
+                      "load_average_1min": [min(r["load_average"][0] for r in rs), max(r["load_average"][0] for r in rs)],
                       "cpu_percent": {n: [min(r["cpu_percent"].get(n, 0) for r in ok),
-                                          max(r["cpu_percent"].get(n, 0) for r in ok)] for n in nodes}}
+                                          max(r["cpu_percent"].get(n, 0) for r in ok)] for n in nodes},
+                      "cpu_percent_at_real_time": {n: [min(r.get("cpu_percent_at_real_time", {}).get(n, 0) for r in ok),
+                                                       max(r.get("cpu_percent_at_real_time", {}).get(n, 0) for r in ok)]
+                                                   for n in nodes}}
     return out
 
 
 def markdown(doc):
-    L = ["| checkout | hogs | runs | world sim/wall | observer sim/wall | graph CPU % of one core |",
-         "|---|---:|---:|---:|---:|---:|"]
+    L = ["| checkout | hogs | runs | world sim/wall | observer sim/wall | graph CPU % of one core | "
+         "graph CPU % at sim/wall 1 | load (1 min) |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
 
     def r2(v, fmt="%.3f"):
         return "-" if not v else (fmt % v[0] if abs(v[0] - v[1]) < 1e-9 else (fmt + " - " + fmt) % tuple(v))
     for label, s in doc["summary"].items():
-        L.append("| %s | %d | %d/%d | %s | %s | %s |" % (
+        L.append("| %s | %d | %d/%d | %s | %s | %s | %s | %s |" % (
             label, doc["hogs"], s["ok"], s["runs"], r2(s["world_sim_over_wall"]),
-            r2(s["observer_sim_over_wall"]), r2(s["graph_cpu_percent"], "%.0f")))
+            r2(s["observer_sim_over_wall"]), r2(s["graph_cpu_percent"], "%.0f"),
+            r2(s.get("graph_cpu_percent_at_real_time"), "%.0f"), r2(s.get("load_average_1min"), "%.1f")))
     nodes = sorted({n for s in doc["summary"].values() for n in s["cpu_percent"]})
-    L += ["", "| node | " + " | ".join("%s CPU %%" % k for k in doc["summary"]) + " |",
+    L += ["", "CPU per node, % of one core: over the session / scaled to sim/wall 1 (CPU s per sim s)", "",
+          "| node | " + " | ".join("%s" % k for k in doc["summary"]) + " |",
           "|---|" + "---:|" * len(doc["summary"])]
     for n in nodes:
-        L.append("| %s | %s |" % (n, " | ".join(r2(s["cpu_percent"].get(n), "%.1f") for s in doc["summary"].values())))
+        L.append("| %s | %s |" % (n, " | ".join("%s / %s" % (r2(s["cpu_percent"].get(n), "%.1f"),
+                                                             r2((s.get("cpu_percent_at_real_time") or {}).get(n), "%.1f"))
+                                               for s in doc["summary"].values())))
     return "\n".join(L) + "\n"
 
 
