@@ -145,6 +145,9 @@ def session(repo, trials, rest, hogs, tmp, label, domain):
     if mt:
         res["world_sim_s"], res["world_wall_s"] = float(mt.group(1)), float(mt.group(2))
         res["world_sim_over_wall"] = res["world_sim_s"] / res["world_wall_s"]
+    mh = re.search(r"held (\d+) times for /arbitration/command, ([0-9.]+) s of sim time dropped", text)
+    if mh:   # sim time the world gave up waiting for its controller chain (max_command_lag_s)
+        res["world_held_ticks"], res["world_held_sim_s"] = int(mh.group(1)), float(mh.group(2))
     win = [s for s in samples if s[1]]
     if len(win) > 2:
         a, b = win[0], win[-1]
@@ -254,9 +257,10 @@ def main(argv=None):
             for c, label in order:
                 r = session(c, a.trials, a.rest, a.hogs, tmp, label, a.domain)
                 runs.append(r)
-                print("%s: world %s observer %s graph CPU %s%% load %.1f" % (
-                    label, r.get("world_sim_over_wall"), (r.get("observer") or {}).get("sim_over_wall"),
-                    r.get("graph_cpu_percent"), r["load_average"][0]), flush=True)
+                print("%s: world %s (held for commands: %s s) observer %s graph CPU %s%% load %.1f" % (
+                    label, r.get("world_sim_over_wall"), r.get("world_held_sim_s"),
+                    (r.get("observer") or {}).get("sim_over_wall"), r.get("graph_cpu_percent"),
+                    r["load_average"][0]), flush=True)
     doc = {"trials": a.trials, "rest_s": a.rest, "hogs": a.hogs, "repeats": a.repeats, "cpu_count": os.cpu_count(),
            "runs": runs, "summary": summary(runs)}
     pathlib.Path(a.out).parent.mkdir(parents=True, exist_ok=True)
