@@ -47,17 +47,21 @@ def _world(ros, rtf=1.0):
 
 
 def test_a_late_tick_catches_up_instead_of_losing_steps(ros):
+    from teleop_sim_node.nodes.gripper_world import MAX_STEPS_PER_CALLBACK
     node, wall = _world(ros)
     node._tick()
     assert node.world.time == pytest.approx(0.01)
     wall[0] += 0.25                      # the callback comes 250 ms late (a busy core)
     node._tick()
-    assert node.world.time == pytest.approx(0.26), "sim time lost the late callback's steps"
-    assert node.ticks == 26
+    assert node.ticks == 1 + MAX_STEPS_PER_CALLBACK      # a burst at most this long (/clock's queue depth)
+    for _ in range(10):                  # the next callbacks, on time, take the rest of the backlog
+        wall[0] += 0.01
+        node._tick()
+    assert node.world.time == pytest.approx(0.36), "sim time lost the late callback's steps"
     for _ in range(100):                 # on time again: one step per period, no drift
         wall[0] += 0.01
         node._tick()
-    assert node.world.time == pytest.approx(1.26)
+    assert node.world.time == pytest.approx(1.36)
 
 
 def test_a_backlog_is_spread_over_callbacks_when_steps_are_slow(ros):
@@ -79,17 +83,21 @@ def test_a_backlog_is_spread_over_callbacks_when_steps_are_slow(ros):
     assert node.world.time == pytest.approx(wall[0] - 1000.0 + 0.01, abs=0.0101)
 
 
+def _run(node, wall, seconds, dt=0.01):
+    for _ in range(round(seconds / dt)):
+        wall[0] += dt
+        node._tick()
+
+
 def test_a_real_time_factor_change_keeps_sim_time_continuous(ros):
     from rclpy.parameter import Parameter
     node, wall = _world(ros)
     node._tick()
-    wall[0] += 0.5
-    node._tick()
+    _run(node, wall, 0.5)
     assert node.world.time == pytest.approx(0.51)
     node.set_parameters([Parameter("real_time_factor", Parameter.Type.DOUBLE, 2.0)])
     node.timer.cancel()
-    wall[0] += 0.25
-    node._tick()
+    _run(node, wall, 0.25, dt=0.005)
     assert node.world.time == pytest.approx(1.01)
 
 
@@ -116,8 +124,7 @@ def test_the_world_waits_for_a_controller_chain_that_lags_and_not_for_one_that_s
             assert node.world.time <= 0.51 + 0.011, "the world ran ahead of its controllers"
     held = node.world.time
     _command(node, held - 0.1)           # the chain caught up: the world runs again, on wall time from here
-    wall[0] += 0.1
-    node._tick()
+    _run(node, wall, 0.1)
     assert node.world.time == pytest.approx(held + 0.1)
     for _ in range(105):                 # then no command for over 1 s: a stopped controller does not stop the world
         wall[0] += 0.01

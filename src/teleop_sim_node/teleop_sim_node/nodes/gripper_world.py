@@ -8,9 +8,11 @@ speed, larger = faster): every timer callback takes the world through the
 that scaled clock), publishing each step's messages, so a callback that comes
 late (a busy core) catches up. One step per callback let sim time fall behind
 under load: an rcl timer skips the periods it missed. A callback spends at most
-one timer period on a backlog (at least one step), so the executor still serves
-/arbitration/command between steps, and a world asked for more than it can do
-runs flat out, one step per callback. Sim time goes out on /clock.
+one timer period on a backlog (at least one step) and takes at most
+MAX_STEPS_PER_CALLBACK steps, so the executor still serves /arbitration/command
+between steps, a burst stays well inside the depth of /clock's keep-last queue
+(10), and a world asked for more than it can do runs flat out, one step per
+callback. Sim time goes out on /clock.
 
 Catching up must not run the world ahead of its controllers: on a starved
 machine the operator -> vr_teleop -> arbitration chain falls behind in sim
@@ -79,6 +81,9 @@ def parse_match_spec(v):
         out[topic] = int(count)
     return out
 
+
+# a late callback catches up at most this many steps at once (5x real time at rtf 1): half /clock's depth
+MAX_STEPS_PER_CALLBACK = 5
 
 # the world's own endpoints whose DDS matches start_when_matched can wait for
 MATCHABLE = ("/clock", "/world/scene", "/world/gripper/pose", "/world/trial", "/arbitration/command")
@@ -267,7 +272,9 @@ class GripperWorldNode(Node):
                 self._held_steps += 1
             return
         budget_end = now + self.period / self._rtf
-        while self.steps.take(self._scaled(now)) is not None:
+        for _ in range(MAX_STEPS_PER_CALLBACK):
+            if self.steps.take(self._scaled(now)) is None:
+                break
             self._step()
             now = self._wall()
             if now >= budget_end:
