@@ -2,11 +2,34 @@
 
 The node only converts: the physics is teleop_sim_node.world.sim, the protocol
 teleop_sim_node.world.protocol, the messages teleop_sim_node.world.messages.
-Every tick of a wall (steady) timer advances the world by 1/publish_rate of sim
-time, so real_time_factor = 1 runs at wall-clock speed and larger runs faster;
-sim time goes out on /clock. The world cannot itself use sim time (it would wait
-for the /clock it is meant to publish), hence use_sim_time: false in
-config/gripper_world.yaml and a refusal at start-up otherwise.
+Sim time follows a wall (steady) clock scaled by real_time_factor (1 = wall-clock
+speed, larger = faster): every timer callback takes the world through the
+1/publish_rate steps whose time has come (gaze_intent_nodes.timing.Periodic on
+that scaled clock), publishing each step's messages, so a callback that comes
+late (a busy core) catches up. One step per callback let sim time fall behind
+under load: an rcl timer skips the periods it missed. A callback spends at most
+one timer period on a backlog (at least one step) and takes at most
+MAX_STEPS_PER_CALLBACK steps, so the executor still serves /arbitration/command
+between steps, a burst stays well inside the depth of /clock's keep-last queue
+(10), and a world asked for more than it can do runs flat out, one step per
+callback. Sim time goes out on /clock.
+
+Catching up must not run the world ahead of its controllers: on a starved
+machine the operator -> vr_teleop -> arbitration chain falls behind in sim
+time, and a world that kept wall pace regardless closed the loop over seconds
+of latency (the hand diverged to metres outside the workspace). So sim time
+holds while the newest /arbitration/command is more than max_command_lag_s
+older than the world (while commands keep arriving; a controller that stopped
+does not stop the world): the world then runs at the pace of the slowest link
+of its loop, and keeps wall pace whenever the graph can.
+
+Each step's messages are built and serialised the fast generator's way
+(world.messages.SceneMsgBuilder, datagen.cdr.Serializer: the same bytes as
+scene_to_msg + rclpy serialisation, tests/test_datagen_fast.py) and published
+serialised: the scene with the gripper mesh at 100 Hz was most of the world's
+CPU (bench/bench_graph_cpu.py). The world cannot itself use sim time (it would wait for the /clock
+it is meant to publish), hence use_sim_time: false in config/gripper_world.yaml
+and a refusal at start-up otherwise.
 
 Topics: /clock (CLOCK), /world/scene (LATCHED), /world/gripper/pose (STREAM),
 /world/trial (EVENTS), /world/camera/image_raw (STREAM, only if camera_rate > 0);
@@ -23,6 +46,8 @@ from sensor_msgs.msg import Image
 from gaze_intent_msgs.msg import GripperCommand, SceneState, TrialEvent
 from gaze_intent_msgs.srv import ResetWorld, StartTrial
 from gaze_intent_nodes import qos
+from gaze_intent_nodes.datagen.cdr import Serializer
+from gaze_intent_nodes.timing import Periodic
 from gaze_intent_nodes.nodes.common import run_node
 from gaze_intent_nodes.nodes.params import (Param, ParameterError, declare_validated, in_range,
                                             non_negative, positive)
@@ -56,6 +81,9 @@ def parse_match_spec(v):
         out[topic] = int(count)
     return out
 
+
+# a late callback catches up at most this many steps at once (5x real time at rtf 1): half /clock's depth
+MAX_STEPS_PER_CALLBACK = 5
 
 # the world's own endpoints whose DDS matches start_when_matched can wait for
 MATCHABLE = ("/clock", "/world/scene", "/world/gripper/pose", "/world/trial", "/arbitration/command")
@@ -108,6 +136,9 @@ PARAMS = [
           + ", ".join(GATE_TOPICS) + "; '' = no pre-roll", _refused_by(parse_gate_spec), read_only=True),
     Param("start_gate_s", 0.5, "sim seconds each start_gate topic must have been arriving", in_range(0.0, 60.0),
           read_only=True),
+    Param("max_command_lag_s", 0.5, "hold sim time while the newest /arbitration/command (its stamp) is more than "
+          "this many sim seconds behind the world, as long as commands keep arriving (one in the last wall second; "
+          "unstamped ones do not count); 0 = never hold", in_range(0.0, 60.0), read_only=True),
     Param("camera_rate", 0.0, "operator-view image rate [Hz, sim time]; 0 = off", in_range(0.0, 30.0), read_only=True),
     Param("camera_width", 320, "rendered image width [px]", in_range(16, 1920), read_only=True),
     Param("camera_height", 180, "rendered image height [px]", in_range(16, 1080), read_only=True),
@@ -131,6 +162,7 @@ class GripperWorldNode(Node):
         self.camera_every = round(v["publish_rate"] / v["camera_rate"]) if v["camera_rate"] > 0 else 0
         self.camera_size = (v["camera_width"], v["camera_height"])
         self.ticks = 0
+        self._scene_msg, self._cdr = m.SceneMsgBuilder(), Serializer()
 
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", qos.CLOCK)
         self.pub_scene = self.create_publisher(SceneState, "/world/scene", qos.LATCHED)
@@ -156,22 +188,43 @@ class GripperWorldNode(Node):
         self.create_service(ResetWorld, "/world/reset", self._on_reset)
         # A steady clock: immune to /clock (which we publish) and to wall-clock jumps.
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self.create_timer(self.period / v["real_time_factor"], self._tick, clock=self.steady)
-        self._created = self.steady.now().nanoseconds * 1e-9    # start_timeout_s counts from here
+        self._created = self._wall()    # start_timeout_s counts from here
+        # the scaled wall clock the steps follow: rtf * wall seconds, piecewise over real_time_factor changes
+        self._rtf, self._scaled_at, self._wall_at = float(v["real_time_factor"]), 0.0, None
+        self.steps = Periodic(v["publish_rate"])   # anchored at the first tick after the start condition
+        self._first_tick_wall = None
+        # command lag guard: (sim stamp, wall arrival) of the newest command; holds counted for the exit line
+        self._max_lag = float(v["max_command_lag_s"])
+        self._cmd = None
+        self._held_ticks, self._held_steps = 0, 0
+        self.timer = self.create_timer(self.period / self._rtf, self._tick, clock=self.steady)
         # after the set: declare_validated's check has accepted the value (an on-set callback
         # added here would run before that check, rclpy calling the newest first)
         self.add_post_set_parameters_callback(self._on_rtf)
 
+    def _wall(self):
+        return self.steady.now().nanoseconds * 1e-9
+
+    def _scaled(self, now):
+        """Sim seconds that should have passed by wall time `now` (0 at the first tick)."""
+        if self._wall_at is None:
+            self._wall_at = now
+        return self._scaled_at + self._rtf * (now - self._wall_at)
+
     def _on_rtf(self, params):
         for prm in params:
             if prm.name == "real_time_factor":
+                if self._wall_at is not None:
+                    now = self._wall()
+                    self._scaled_at, self._wall_at = self._scaled(now), now
+                self._rtf = float(prm.value)
                 self.timer.cancel()
                 self.destroy_timer(self.timer)
-                self.timer = self.create_timer(self.period / prm.value, self._tick, clock=self.steady)
+                self.timer = self.create_timer(self.period / self._rtf, self._tick, clock=self.steady)
 
     def _ready(self):
         """True once start_when_matched holds and start_settle_s has passed (always True without it)."""
-        now = self.steady.now().nanoseconds * 1e-9
+        now = self._wall()
         missing = ["%s %d/%d" % (t, have(), n) for t, n, have in self._wait if have() < n]
         if missing:
             if now - self._created > self._start_timeout_s:
@@ -193,7 +246,7 @@ class GripperWorldNode(Node):
     def _gate_open(self, t):
         """True once every start_gate topic has been arriving for start_gate_s (always True without one)."""
         if any(t0 is None or t - t0 < self._gate_s for t0 in self._gate.values()):
-            waited = self.steady.now().nanoseconds * 1e-9 - self._created
+            waited = self._wall() - self._created
             if waited > self._start_timeout_s:
                 self.get_logger().error("start_gate: after %.0f s nothing arrived on %s" % (
                     self._start_timeout_s, ", ".join(k for k, t0 in self._gate.items() if t0 is None) or "-"))
@@ -202,11 +255,40 @@ class GripperWorldNode(Node):
         self.get_logger().info("pre-roll done at %.2f s of sim time: %s arriving; starting the protocol"
                                % (t, ", ".join(self._gate)))
         self._gate = None
+        # the /gaze/aoi subscription only served the gate: 100 messages/s the world need not wake up for
+        for sub in [s for s in self.subscriptions if s.topic_name == "/gaze/aoi"]:
+            self.destroy_subscription(sub)
         return True
 
     def _tick(self):
         if self._wait is not None and not self._ready():
             return
+        now = self._wall()
+        if self._first_tick_wall is None:
+            self._first_tick_wall = now
+        if self._behind_commands(now):
+            self._held_ticks += 1
+            while self.steps.take(self._scaled(now)) is not None:   # dropped: sim time yields to the loop
+                self._held_steps += 1
+            return
+        budget_end = now + self.period / self._rtf
+        for _ in range(MAX_STEPS_PER_CALLBACK):
+            if self.steps.take(self._scaled(now)) is None:
+                break
+            self._step()
+            now = self._wall()
+            if now >= budget_end:
+                break
+
+    def _behind_commands(self, now):
+        """True while the controllers' newest command lags the world by more than max_command_lag_s."""
+        if not self._max_lag or self._cmd is None:
+            return False
+        stamp, arrived = self._cmd
+        return now - arrived < 1.0 and self.world.time - stamp > self._max_lag
+
+    def _step(self):
+        """One publish period: physics, protocol, and that step's messages."""
         self.world.step(self.period)
         st = self.world.state()
         if self._gate is not None and not self._gate_open(st.time):
@@ -215,22 +297,30 @@ class GripperWorldNode(Node):
             events = self.protocol.update(st)
         if events:  # the protocol may have changed the display (disk, colours, reset): read it again
             st = self.world.state()
-        self.pub_clock.publish(m.clock_to_msg(st.time))
-        self.pub_scene.publish(m.scene_to_msg(st, self.protocol.display, self.protocol.trial_id))
-        self.pub_pose.publish(m.gripper_pose_to_msg(st))
+        cdr = self._cdr.serialize
+        self.pub_clock.publish(cdr(m.clock_to_msg(st.time)))
+        self.pub_scene.publish(cdr(self._scene_msg(st, self.protocol.display, self.protocol.trial_id)))
+        self.pub_pose.publish(cdr(m.gripper_pose_to_msg(st)))
         for ev in events:
             self.pub_trial.publish(m.trial_event_to_msg(ev))
         self.ticks += 1
         if self.exit_when_done and self.protocol.finished:
             self._done_at = st.time if self._done_at is None else self._done_at
             if st.time - self._done_at >= self.exit_grace_s:
-                self.get_logger().info("schedule finished (%d trials): shutting down" % self.protocol.trial_id)
+                wall = self._wall() - self._first_tick_wall
+                self.get_logger().info("schedule finished (%d trials): shutting down; sim %.2f s in %.2f s wall "
+                                       "(sim/wall %.4f); held %d times for /arbitration/command, %.2f s of sim "
+                                       "time dropped" % (self.protocol.trial_id, st.time, wall, st.time / wall,
+                                                         self._held_ticks, self._held_steps * self.period))
                 raise SystemExit(0)
         if self.camera_every and self.ticks % self.camera_every == 0:
             self.pub_image.publish(m.image_to_msg(self.world.render(*self.camera_size), st.time))
 
     def _on_command(self, msg):
         self._gate_seen("/arbitration/command")
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if stamp > 0.0:                  # an unstamped command (a hand-made one) tells no lag
+            self._cmd = (stamp, self._wall())
         check = self.world.set_command(*m.command_from_msg(msg))
         if check.problems:
             verb = "clamped" if check.accepted else "rejected"
