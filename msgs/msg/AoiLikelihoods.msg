@@ -15,7 +15,9 @@ string[] names                    # AoI names, e.g. "a0", "a1", "a2", "b0", "b1"
 string[] object_names             # SceneObject.name each AoI belongs to
 uint8[] kinds                     # SceneObject.KIND_* of each AoI
 uint32[] indices                  # index within its kind
-float64[] likelihoods             # >= 0, one per AoI; all zero when not valid
+float64[] likelihoods             # one per AoI, in [0, 1]: the mean of exp(-theta^2 / 2 sigma^2) over the AoI's
+                                  # visible area, theta the angle from the gaze (1: all of it at the gaze point;
+                                  # 0: nothing visible; gaze_intent_nodes/aoi/analysis.py); all zero when not valid
 float64[] visible_fraction        # fraction of each object's facing area that is visible (not occluded, in view) in [0, 1]
 bool valid                        # false: blink, low confidence, lost or no scene; consumers must not treat it as zeros
 uint8 status                      # STATUS_*

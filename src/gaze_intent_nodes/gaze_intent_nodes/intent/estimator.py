@@ -23,6 +23,26 @@ with stamp at or before t - features.GRASP_LAG_S (the same rule as
 AoI streams; Joy messages with later stamps are kept for the next samples. Intent names come from the AoI message layout (pick_0..pick_{n-1},
 place_0..place_{m-1}); a change of layout (a new scene) restarts the window,
 as a new stream does offline.
+
+Input checks (what the message documents is what is scored; nothing else
+enters the window): a sample whose likelihoods are not one per AoI
+(INPUT_BAD_SHAPE), a valid sample with a likelihood outside [0,
+LIKELIHOOD_MAX] or not finite (INPUT_OUT_OF_RANGE), names/kinds/indices that
+form no layout the model can score (INPUT_BAD_LAYOUT), and, when the caller
+gives its clock (`now`), a stamp more than STAMP_AHEAD_S ahead of it
+(INPUT_BAD_STAMP) are refused: the window and the grasp history stay as
+they were, and `step` returns an estimate that says so (`input_status`) and
+carries no scores (every log-likelihood -inf, probabilities 0, no winner,
+window_samples 0), never the last estimate again under the new stamp. Only
+stamps ahead of the clock are refused: they are what can lie (a Joy state
+from the future would be the grasp state of every sample until then, an
+estimate from the future never looks old to the arbitration); a late stamp
+only makes an old estimate, which the arbitration treats as stale, and a
+node on the wall clock may legitimately score recorded stamps. Without a
+clock (the in-process loop, offline) nothing is refused by stamp, and the
+Joy history is trimmed against the stream's own time (the last sample's
+query), so a Joy or AoI stamp far off costs at most the grasp state of a
+few samples and the estimator recovers by itself.
 """
 import bisect
 from dataclasses import dataclass
@@ -32,6 +52,54 @@ import numpy as np
 from ..hmm import SlidingWindowScorer
 from .decision import NONE, decide
 from .features import GRASP_LAG_S, AoiLayout, window_length
+
+# IntentEstimate.input_status (msgs/msg/IntentEstimate.msg documents each value)
+INPUT_OK = 0
+INPUT_BAD_SHAPE = 1
+INPUT_OUT_OF_RANGE = 2
+INPUT_BAD_LAYOUT = 3
+INPUT_BAD_STAMP = 4
+INPUT_STATUS_NAMES = {INPUT_OK: "ok", INPUT_BAD_SHAPE: "bad_shape", INPUT_OUT_OF_RANGE: "out_of_range",
+                      INPUT_BAD_LAYOUT: "bad_layout", INPUT_BAD_STAMP: "bad_stamp"}
+# AoI likelihoods are the mean over an object's visible area of exp(-theta^2 / 2 sigma^2)
+# (aoi/analysis.py, msgs/msg/AoiLikelihoods.msg): in [0, 1]
+LIKELIHOOD_MAX = 1.0
+# A stamp this far ahead of the node's clock is refused. The sim clock (/clock at 100 Hz) reaches a
+# subscriber after the messages stamped with it, by a few ms and by some 100 ms on a loaded machine;
+# a Joy state is stamped some 30 ms before it matters (GRASP_LAG_S after its stamp).
+STAMP_AHEAD_S = 1.0
+MAX_JOY_STATES = 10000     # the grasp history's bound whatever the stamps (100 s of the 90 Hz controller)
+
+
+class InputError(ValueError):
+    """A refused input: `status` is one of INPUT_*, the text says what was wrong."""
+
+    def __init__(self, status, text):
+        super().__init__(text)
+        self.status = status
+
+
+def check_stamp(t, now, what):
+    """InputError (INPUT_BAD_STAMP) if stamp t is more than STAMP_AHEAD_S ahead of the clock `now`
+    (None: no clock to compare with, nothing refused)."""
+    if now is not None and t > now + STAMP_AHEAD_S:
+        raise InputError(INPUT_BAD_STAMP, "%s stamp %.3f s is %.3f s ahead of the node's clock (%.3f s; at most "
+                         "%.1f s allowed)" % (what, t, t - now, now, STAMP_AHEAD_S))
+
+
+def check_likelihoods(likelihoods, width, valid):
+    """The likelihoods as a float array, or InputError: one per AoI always; finite and in
+    [0, LIKELIHOOD_MAX] when the sample is valid (an invalid sample's values are never read)."""
+    L = np.asarray(likelihoods, dtype=float)
+    if L.shape != (width,):
+        raise InputError(INPUT_BAD_SHAPE, "%d likelihoods for %d AoIs" % (L.size, width))
+    if valid:
+        bad = ~((L >= 0.0) & (L <= LIKELIHOOD_MAX))      # NaN fails both
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise InputError(INPUT_OUT_OF_RANGE, "likelihood %d is %r, outside [0, %g] (%d of %d out of range)"
+                             % (k, float(L[k]), LIKELIHOOD_MAX, int(bad.sum()), width))
+    return L
 
 
 @dataclass
@@ -47,6 +115,8 @@ class Estimate:
     window_s: float
     model_kind: str
     model_id: str
+    input_status: int = INPUT_OK    # INPUT_*: not OK = the sample was refused and nothing is scored
+    error: str = ""                 # why it was refused (for the node's log)
 
     @property
     def winner_name(self):
@@ -70,20 +140,32 @@ class IntentEstimator:
         self.intents = []
         self._scorer = None
         self._ll = None         # the current window's log-likelihoods
+        self._t_query = None    # the stream's time: the last grasp_at time (trims the history)
 
     # -- inputs ------------------------------------------------------------
-    def on_joy(self, t, pressed):
-        """Controller trigger state with its stamp (kept sorted by stamp)."""
+    def on_joy(self, t, pressed, now=None):
+        """Controller trigger state with its stamp (kept sorted by stamp); InputError (nothing kept)
+        for a stamp ahead of the clock `now` (see check_stamp)."""
+        check_stamp(t, now, "Joy")
         self.n_joy += 1
         k = bisect.bisect_right(self._joy_t, t)
         self._joy_t.insert(k, t)
         self._joy_p.insert(k, 1.0 if pressed else 0.0)
-        # forget states older than the history, but keep the latest one before it
-        cut = bisect.bisect_left(self._joy_t, self._joy_t[-1] - self.joy_history_s) - 1
-        if cut > 0:
-            del self._joy_t[:cut], self._joy_p[:cut]
+        self._trim()
+
+    def _trim(self):
+        # Forget states older than the history before the stream's time (not before the newest stamp:
+        # one stamp from the future would then cut every real state), but keep the latest one before it.
+        if self._t_query is not None:
+            cut = bisect.bisect_left(self._joy_t, self._t_query - self.joy_history_s) - 1
+            if cut > 0:
+                del self._joy_t[:cut], self._joy_p[:cut]
+        if len(self._joy_t) > MAX_JOY_STATES:
+            del self._joy_t[:-MAX_JOY_STATES], self._joy_p[:-MAX_JOY_STATES]
 
     def grasp_at(self, t):
+        self._t_query = t
+        self._trim()
         k = bisect.bisect_right(self._joy_t, t) - 1
         return self._joy_p[k] if k >= 0 else 0.0
 
@@ -100,24 +182,44 @@ class IntentEstimator:
     def window_samples(self):
         return min(self._scorer.n_seen, self.window) if self._scorer is not None else 0
 
-    def step(self, t, names, kinds, indices, likelihoods, valid):
-        """One AoI sample (the message's fields) -> Estimate.
+    def step(self, t, names, kinds, indices, likelihoods, valid, now=None):
+        """One AoI sample (the message's fields; `now`: the node's clock, None for none) -> Estimate.
 
-        ValueError (the state unchanged) for a layout the model cannot score
-        or a valid sample with non-finite likelihoods.
+        A refused sample (module docstring: Input checks) leaves the state as
+        it was and gives an estimate with its input_status and no scores.
         """
-        key = (tuple(names), tuple(kinds), tuple(indices))
-        if key != self._layout_key:
-            self.set_layout(AoiLayout.from_fields(names, kinds, indices))
-            self._layout_key = key
-        layout = self.layout
-        if valid and len(likelihoods) == layout.width:
-            X = self.model.builder.stacked(np.asarray(likelihoods, dtype=float)[None, :],
-                                           [self.grasp_at(t - GRASP_LAG_S)], layout)
+        try:
+            check_stamp(t, now, "AoI")
+            key = (tuple(names), tuple(kinds), tuple(indices))
+            if key != self._layout_key:
+                try:
+                    layout = AoiLayout.from_fields(names, kinds, indices)
+                    self.set_layout(layout)
+                except ValueError as exc:
+                    raise InputError(INPUT_BAD_LAYOUT, str(exc))
+                self._layout_key = key
+            L = check_likelihoods(likelihoods, self.layout.width, valid)
+        except InputError as exc:
+            return self.refused(t, exc.status, str(exc))
+        if valid:
+            X = self.model.builder.stacked(L[None, :], [self.grasp_at(t - GRASP_LAG_S)], self.layout)
             x = X[0]      # naive: one vector shared by every intent's HMM; semantic: one row per candidate
-            self._ll = self._scorer.update(x)
+            ll = self._scorer.update(x)
+            if np.isnan(ll).any():
+                # no sample the checks pass can do this; if one did, the window's state is lost: start
+                # it again rather than let NaN out for the next W samples
+                self._scorer.reset()
+                self._ll = np.full(len(self.intents), -np.inf)
+                return self.refused(t, INPUT_OUT_OF_RANGE, "the window's scores became NaN; window restarted")
+            self._ll = ll
         n = self.window_samples
         ll = self._ll.copy()
         winner, probs, conf = decide(ll, n, self.kappa)
         return Estimate(t, list(self.intents), ll, probs, winner, conf, n, self.kappa, self.window_s,
                         self.model.kind, self.model.model_id)
+
+    def refused(self, t, status, error):
+        """The estimate of a refused sample: its status, no scores (the current intents, -inf, 0, none)."""
+        k = len(self.intents)
+        return Estimate(t, list(self.intents), np.full(k, -np.inf), np.zeros(k), NONE, 0.0, 0, self.kappa,
+                        self.window_s, self.model.kind, self.model.model_id, input_status=status, error=error)

@@ -13,6 +13,13 @@ def stamp_to_sec(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def clock_s(node):
+    """The node's clock in seconds (sim time under use_sim_time), or None while a sim clock has not
+    started (it reads 0 until the first /clock): a reference for checking stamps and rate limits."""
+    ns = node.get_clock().now().nanoseconds
+    return ns * 1e-9 if ns > 0 else None
+
+
 def sec_to_stamp(t, stamp_cls=None):
     """builtin_interfaces/Time for a time in seconds."""
     if stamp_cls is None:

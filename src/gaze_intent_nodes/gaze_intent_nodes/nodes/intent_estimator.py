@@ -23,8 +23,18 @@ rate (100 Hz), so a subscriber that requests the same deadline (arbitration)
 is told within 50 ms when the stream stops, and at once when the publisher
 goes away, and can fall back to teleoperation. Subscribers that request
 nothing (the recorder) stay compatible.
+
+Bad input (intent.estimator, Input checks): a refused AoI sample (likelihoods
+not one per AoI, out of [0, 1] or not finite, a layout the model cannot score,
+a stamp more than STAMP_AHEAD_S ahead of the node's clock) still gets an
+estimate, with input_status saying what was wrong and no scores, so a consumer
+learns at once that the input is bad instead of missing the deadline 50 ms
+later, and the recording shows it; a Joy message with no buttons[0] or a stamp
+ahead of the clock is dropped. Each is logged (throttled, one line naming what
+was wrong) and counted in `input_faults` (topic/reason -> count).
 """
 import array
+from collections import Counter
 
 import numpy as np
 from rclpy.duration import Duration
@@ -34,10 +44,10 @@ from sensor_msgs.msg import Joy
 
 from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
 from gaze_intent_nodes.intent.dataset import stamp_seconds
-from gaze_intent_nodes.intent.estimator import IntentEstimator
+from gaze_intent_nodes.intent.estimator import INPUT_OK, INPUT_STATUS_NAMES, InputError, IntentEstimator
 from gaze_intent_nodes.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET, MODEL_KINDS
 from gaze_intent_nodes.intent.models import load_model
-from gaze_intent_nodes.nodes.common import run_node, serve_queued, take_pending
+from gaze_intent_nodes.nodes.common import clock_s, run_node, serve_queued, take_pending
 from gaze_intent_nodes.nodes.params import Param, declare_validated, non_negative, one_of, positive
 from gaze_intent_nodes.qos import LATCHED, STREAM
 
@@ -85,20 +95,24 @@ def estimate_to_msg(est, header, out=None):
     out.window_samples = int(est.window_samples)
     out.model_kind = str(est.model_kind)
     out.model_id = str(est.model_id)
+    out.input_status = int(est.input_status)
     return out
 
 
 class EstimatorCore:
     """The estimator at message level: `on_joy(Joy)`, `on_aoi(AoiLikelihoods) -> IntentEstimate | None`.
 
-    Used by the node and by the in-process loop. A malformed message is ignored
-    (`on_joy` returns False; `on_aoi` returns None and keeps the reason in
-    `last_error`), as the node logs it.
+    Used by the node and by the in-process loop. `now` is the node's clock in
+    seconds (None: no clock, no stamp check). A malformed Joy message is dropped
+    (`on_joy` returns False); a refused AoI sample gives an estimate whose
+    input_status says why (see intent.estimator). Either way the reason is in
+    `last_error` and `last_fault` (topic: reason) for the node to log and count.
     """
 
     def __init__(self, model, window_s=0.9, kappa=0.0, rate_hz=100.0):
         self.core = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=rate_hz)
         self.last_error = ""
+        self.last_fault = ""
 
     @classmethod
     def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=0.0, rate_hz=100.0):
@@ -113,21 +127,27 @@ class EstimatorCore:
     def n_joy(self):
         return self.core.n_joy
 
-    def on_joy(self, msg):
+    def on_joy(self, msg, now=None):
         if len(msg.buttons) < 1:
             self.last_error = "/teleop/controller/joy: no buttons[0] (trigger); ignored"
+            self.last_fault = "/teleop/controller/joy: no_trigger"
             return False
-        self.core.on_joy(stamp_seconds(msg.header.stamp), bool(msg.buttons[0]))
+        try:
+            self.core.on_joy(stamp_seconds(msg.header.stamp), bool(msg.buttons[0]), now)
+        except InputError as exc:
+            self.last_error = "/teleop/controller/joy: %s; ignored" % exc
+            self.last_fault = "/teleop/controller/joy: " + INPUT_STATUS_NAMES[exc.status]
+            return False
         return True
 
-    def on_aoi(self, msg, out=None):
-        """The estimate for `msg` (filled into `out` if given), or None."""
-        try:
-            est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
-                                 msg.likelihoods, msg.valid)
-        except ValueError as exc:
-            self.last_error = "/gaze/aoi: %s; no estimate" % exc
-            return None
+    def on_aoi(self, msg, out=None, now=None):
+        """The estimate for `msg` (filled into `out` if given); input_status != INPUT_OK: refused."""
+        est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
+                             msg.likelihoods, msg.valid, now)
+        if est.input_status != INPUT_OK:
+            self.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
+                est.error, est.input_status)
+            self.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
         return estimate_to_msg(est, msg.header, out)
 
 
@@ -159,13 +179,18 @@ class IntentEstimatorNode(Node):
         self._scene_shape = None
         self._out = IntentEstimate(check_fields=False)
         self._joy_polled = -1e9
+        self.input_faults = Counter()     # "topic: reason" -> refused messages (for /diagnostics)
         self.get_logger().info("model %s (%s, %d HMMs), window %.2f s = last %d valid samples at %g Hz, kappa %g"
                                % (model.model_id, model.name, len(model.hmms), p["window_s"],
                                   self.core.core.window, p["rate_hz"], p["kappa"]))
 
+    def _fault(self):
+        self.input_faults[self.core.last_fault] += 1
+        self.get_logger().warn(self.core.last_error, throttle_duration_sec=2.0)
+
     def on_joy(self, msg):
-        if not self.core.on_joy(msg):
-            self.get_logger().warn(self.core.last_error, throttle_duration_sec=2.0)
+        if not self.core.on_joy(msg, clock_s(self)):
+            self._fault()
 
     def on_scene(self, msg):
         # the scene tells early whether the model can serve it (the AoI layout decides per sample)
@@ -198,11 +223,10 @@ class IntentEstimatorNode(Node):
             self.on_joy(joy)
 
     def _score(self, msg):
-        out = self.core.on_aoi(msg, self._out)
-        if out is None:
-            self.get_logger().warn(self.core.last_error, throttle_duration_sec=2.0)
-        else:
-            self.pub.publish(out)
+        out = self.core.on_aoi(msg, self._out, clock_s(self))
+        if out.input_status != INPUT_OK:
+            self._fault()
+        self.pub.publish(out)
 
 
 def main(args=None):
