@@ -88,7 +88,17 @@ keeps some control.
   user's own height. A stale estimate (`mark_stale`, from the node's QoS
   deadline / liveliness events, or an estimate older than
   `estimate_timeout_s` by stamp) means mode off for that command, α = 0, and the
-  state says so.
+  state says so. So does an estimate the arbitration cannot use
+  (`check_estimate`: probabilities not one per intent, not finite or negative)
+  or one whose input the estimator refused (`input_error`): every estimate the
+  message can carry gives a command, assisted or off with the reason in the
+  state. Probabilities need not sum to 1 (they are renormalised over the
+  allowed goals, scaled by their maximum first so that no sum overflows).
+- The speed limit is on the node's clock (`step(..., now=)`, sim time in the
+  graph), not on the pose stamps: a pose stamped no later than the last one
+  (or far later) moves the command at most `max_speed` x the clock's elapsed
+  time. Without a clock (the in-process loop) the stamps' elapsed time is
+  used, and a stamp not newer than the last holds the command.
 
 Numbers (config/arbitration.yaml) are chosen against the synthetic operators'
 primary-movement errors (a few cm, operator/hand.py), their judged disk
@@ -293,6 +303,20 @@ class EstimateInfo:
     intent_names: list
     probabilities: np.ndarray
     winner: int                 # -1: none
+    input_error: str = ""       # not "": the estimator refused its input (IntentEstimate.input_status)
+
+
+def check_estimate(est):
+    """Error text for an estimate the arbitration cannot use (None if fine): probabilities must be
+    one per intent, finite and >= 0 (any scale: they are renormalised over the allowed goals)."""
+    p = np.asarray(est.probabilities, dtype=float)
+    if p.ndim != 1 or len(p) != len(est.intent_names):
+        return "%d probabilities for %d intents" % (p.size, len(est.intent_names))
+    bad = ~(np.isfinite(p) & (p >= 0.0))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        return "probability %d (%s) is %r: must be finite and >= 0" % (k, est.intent_names[k], float(p[k]))
+    return None
 
 
 @dataclass
@@ -371,6 +395,7 @@ class Arbitrator:
         self.scene = None
         self.estimate = None
         self._stale_event = ""        # reason text while the node's QoS events say stale
+        self.estimate_error = ""      # why the last estimate is unusable ("" if usable)
         self.gripper = None           # (t, position, orientation) seen from the world
         self._held_offset = None      # held cylinder centre - TCP, measured at the grasp
         self._held_index = -1
@@ -380,6 +405,7 @@ class Arbitrator:
         self._goal_target = None      # (position, quaternion) of that goal
         self._refused = {}            # goal name -> time until which it is refused (disagreement)
         self._last = None             # previous (t, user position, command position)
+        self._last_now = None         # the node's clock at the previous command (speed limit)
         self._vel = np.zeros(3)
         self._latch = np.zeros(3)     # latched offset command - user
         self._latch_from = None       # user position at the latch
@@ -402,8 +428,16 @@ class Arbitrator:
         self.gripper = (float(t), np.asarray(position, float), np.asarray(orientation, float))
 
     def set_estimate(self, estimate):
+        """A new estimate: fresh again (the QoS events' stale mark is cleared). One that is unusable
+        (check_estimate) or says its input was refused replaces the last one and makes the following
+        commands off, the state saying why, until a usable estimate comes. Returns that error or None."""
+        error = check_estimate(estimate)
+        if error is None and estimate.input_error:
+            error = "the estimator refused its input (%s)" % estimate.input_error
         self.estimate = estimate
+        self.estimate_error = error or ""
         self._stale_event = ""
+        return error
 
     def mark_stale(self, reason):
         """The estimate stream is gone (QoS deadline missed / liveliness lost): off until a new estimate."""
@@ -497,9 +531,15 @@ class Arbitrator:
             pose = self._goal_pose(name, user_pos)
             if pose is not None and est.probabilities[k] > 0:
                 out.append([name, k, float(est.probabilities[k]), pose[0], pose[1]])
-        total = sum(g[2] for g in out)
-        if total <= 0:
+        if not out:
             return []
+        # finite, >= 0 (check_estimate), of any scale: divided by the largest first, the sum cannot
+        # overflow (3 x 1e308 would be inf) and is at least 1
+        top = max(g[2] for g in out)
+        for g in out:
+            g[2] /= top
+        out = [g for g in out if g[2] > 0]       # a tiny probability can underflow to 0 on the way
+        total = sum(g[2] for g in out)
         for g in out:
             g[2] /= total
         return self._hand_fused(out, user_pos, uniform)
@@ -548,8 +588,9 @@ class Arbitrator:
             self._held_offset = best.position - tcp
 
     # ---- the step --------------------------------------------------------------------------
-    def step(self, user_t, position, orientation):
-        """One command for the user's pose at `user_t` (the latest trigger state applies)."""
+    def step(self, user_t, position, orientation, now=None):
+        """One command for the user's pose at `user_t` (the latest trigger state applies); `now` is the
+        node's clock in seconds (the speed limit's time base; None: the stamps)."""
         pos = np.asarray(position, float).reshape(3)
         quat = np.asarray(orientation, float).reshape(4)
         if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
@@ -558,13 +599,15 @@ class Arbitrator:
         if self.mode == "off":
             return ArbitrationResult(t=user_t, position=pos, orientation=quat, grasp=user.grasp, mode="off",
                                      user=user, reason="mode off: teleoperation, command passed through")
-        return self._assisted(user)
+        return self._assisted(user, now)
 
-    def _assisted(self, user):
+    def _assisted(self, user, now=None):
         p, t, u = self.params, user.t, user.position
         dt = 0.0
+        dt_limit = None               # the speed limit's elapsed time (None: the first command, no limit)
         if self._last is not None:
             dt = max(0.0, t - self._last[0])
+            dt_limit = now - self._last_now if now is not None and self._last_now is not None else dt
             if dt > 0:
                 k = min(1.0, dt / p.velocity_tau_s)
                 self._vel = (1 - k) * self._vel + k * (u - self._last[1]) / dt
@@ -590,7 +633,7 @@ class Arbitrator:
         lead_kept = False
         fall_now = False
         if stale:
-            reason = "estimate stale (%s): fallback to off" % stale
+            reason = "estimate %s (%s): fallback to off" % ("unusable" if self.estimate_error else "stale", stale)
             fall_now = True
         elif self.scene is None:
             reason = "no /world/scene yet: no goals"
@@ -740,8 +783,9 @@ class Arbitrator:
                 off = self._load_clear_offset(base, off)
             self._carry_off = off
         res.position = base + off
-        res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt, a > 0)
+        res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt_limit, a > 0)
         self._last = (t, u.copy(), res.position.copy())
+        self._last_now = now
         return res
 
     def _load_clear(self, tcp):
@@ -774,6 +818,8 @@ class Arbitrator:
             return self._stale_event
         if self.estimate is None:
             return "no estimate received"
+        if self.estimate_error:
+            return self.estimate_error
         age = t - self.estimate.t
         if age > self.params.estimate_timeout_s:
             return "last estimate %.3f s old" % age
@@ -799,10 +845,12 @@ class Arbitrator:
         box = np.clip(out, lo, hi)
         clamped |= bool(np.any(box != out))
         out = box
-        if dt > 0:
+        if dt is not None:
+            # elapsed time <= 0 (a pose not newer than the last, a clock that did not move): hold
             step = out - prev
             n = float(np.linalg.norm(step))
-            if n > p.max_speed * dt:
-                out = prev + step * (p.max_speed * dt / n)
+            lim = p.max_speed * max(dt, 0.0)
+            if n > lim:
+                out = prev + step * (lim / n) if lim > 0 else np.array(prev, float)
                 clamped = True
         return out, clamped

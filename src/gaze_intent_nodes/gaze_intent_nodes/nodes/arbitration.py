@@ -14,12 +14,22 @@ publisher marks the estimate stale: the next command is teleoperation (mode
 off, α = 0) and the state says why, until a new estimate arrives. Everything
 else is STREAM / LATCHED as in gaze_intent_nodes.qos.
 
+Bad input: every estimate gives a command. One the core cannot use
+(core.check_estimate: probabilities not one per intent, not finite or
+negative) or one whose input the estimator refused (input_status) makes the
+commands mode off until a usable estimate comes, the state's reason saying
+why; it is logged (throttled) and counted in `input_faults` (topic: reason ->
+count), as is a controller pose that is not finite (no command for it). The
+speed limit runs on the node's clock (sim time in the graph), whatever the
+pose stamps say.
+
 Parameters (config/arbitration.yaml, all read-only): `mode` and every field of
 core.ArbitrationParams, declared with the description and range of
 core.PARAM_RULES (`param_specs`). A bad value (out of its range, the wrong
 type, or a broken relation such as pick_near_m >= pick_far_m) is refused at
 start-up with a ParameterError naming the parameter.
 """
+from collections import Counter
 from dataclasses import fields
 
 import numpy as np
@@ -32,7 +42,8 @@ from sensor_msgs.msg import Joy
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneObject, SceneState
 from gaze_intent_nodes.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
                                                 Disk, EstimateInfo, SceneInfo, check_field)
-from gaze_intent_nodes.nodes.common import fields_settable, new_msg, pose_msg, run_node
+from gaze_intent_nodes.nodes.common import clock_s, fields_settable, new_msg, pose_msg, run_node
+from gaze_intent_nodes.intent.estimator import INPUT_STATUS_NAMES
 from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS
 from gaze_intent_nodes.nodes.params import Param, ParameterError, declare_validated, one_of
 from gaze_intent_nodes.qos import LATCHED, STREAM
@@ -90,11 +101,12 @@ def joy_pressed(msg):
 
 
 def estimate_from_msg(msg):
-    """IntentEstimate -> core.EstimateInfo; ValueError if the arrays disagree."""
-    if len(msg.probabilities) != len(msg.intent_names):
-        raise ValueError("%d probabilities for %d intents" % (len(msg.probabilities), len(msg.intent_names)))
+    """IntentEstimate -> core.EstimateInfo, as it is (the core judges it: core.check_estimate)."""
+    status = int(msg.input_status)
     return EstimateInfo(t=stamp_s(msg.header.stamp), intent_names=list(msg.intent_names),
-                        probabilities=np.asarray(msg.probabilities, float), winner=int(msg.winner))
+                        probabilities=np.asarray(msg.probabilities, float), winner=int(msg.winner),
+                        input_error="" if status == IntentEstimate.INPUT_OK else
+                        "input_status %d, %s" % (status, INPUT_STATUS_NAMES.get(status, "unknown")))
 
 
 def scene_object_info(o):
@@ -168,6 +180,7 @@ class ArbitrationNode(Node):
                                                      ESTIMATE_QOS, event_callbacks=events)
         self.n_estimates = 0
         self.stale_events = 0
+        self.input_faults = Counter()     # "topic: reason" -> refused messages (for /diagnostics)
         self.get_logger().info("mode %s" % mode)
 
     def on_joy(self, msg):
@@ -185,12 +198,12 @@ class ArbitrationNode(Node):
         self.core.set_gripper(stamp_s(msg.header.stamp), *pose_arrays(msg.pose))
 
     def on_estimate(self, msg):
-        try:
-            self.core.set_estimate(estimate_from_msg(msg))
-        except ValueError as exc:
-            self.get_logger().warn("/intent/estimate: %s; ignored" % exc, throttle_duration_sec=2.0)
-            return
         self.n_estimates += 1
+        error = self.core.set_estimate(estimate_from_msg(msg))
+        if error:
+            self.input_faults["/intent/estimate: " + ("input_status" if msg.input_status else "unusable")] += 1
+            self.get_logger().warn("/intent/estimate: %s; assistance off until a usable estimate" % error,
+                                   throttle_duration_sec=2.0)
 
     def on_deadline(self, info):
         self.stale_events += 1
@@ -204,8 +217,9 @@ class ArbitrationNode(Node):
     def on_pose(self, msg):
         try:
             position, orientation = pose_arrays(msg.pose)
-            result = self.core.step(stamp_s(msg.header.stamp), position, orientation)
+            result = self.core.step(stamp_s(msg.header.stamp), position, orientation, clock_s(self))
         except ValueError as exc:
+            self.input_faults["/teleop/controller/pose: not_finite"] += 1
             self.get_logger().warn("/teleop/controller/pose: %s; ignored" % exc, throttle_duration_sec=2.0)
             return
         self.pub_cmd.publish(command_to_msg(result, msg.header))
