@@ -533,16 +533,17 @@ class Arbitrator:
                 out.append([name, k, float(est.probabilities[k]), pose[0], pose[1]])
         if not out:
             return []
-        # finite, >= 0 (check_estimate), of any scale: divided by the largest first, the sum cannot
-        # overflow (3 x 1e308 would be inf) and is at least 1
-        top = max(g[2] for g in out)
-        for g in out:
-            g[2] /= top
-        out = [g for g in out if g[2] > 0]       # a tiny probability can underflow to 0 on the way
+        # finite and > 0 (check_estimate), of any scale; a sum that overflows (3 x 1e308) is taken
+        # after dividing by the largest (then it is at least 1 and at most the number of goals)
         total = sum(g[2] for g in out)
+        if not math.isfinite(total):
+            top = max(g[2] for g in out)
+            for g in out:
+                g[2] /= top
+            total = sum(g[2] for g in out)
         for g in out:
             g[2] /= total
-        return self._hand_fused(out, user_pos, uniform)
+        return self._hand_fused([g for g in out if g[2] > 0], user_pos, uniform)   # > 0: tiny ones underflow
 
     def _hand_fused(self, goals, user_pos, uniform=False):
         """Pick goals: P(g | gaze, hand) ~ P(g | gaze) L(hand | g) once the hand is slow (pick_hand_sd_m > 0).
