@@ -273,3 +273,29 @@ def test_bad_parameters_are_refused_at_start_naming_the_parameter(ros, bad, matc
 
     with pytest.raises(ParameterError, match=match):
         ArbitrationNode(context=ros.context, parameter_overrides=[Parameter(k, value=v) for k, v in bad.items()])
+
+
+def test_a_deadline_event_handled_behind_fresher_estimates_does_not_make_them_stale(ros):
+    """A node catching up on a backlog (a late-joined estimator, a loaded machine): the estimate stream paused
+    long enough for the DDS deadline to pass, then estimates and poses queued before the executor ran again.
+    The executor serves one message per subscription per wake-up and the QoS events after the subscriptions,
+    so the deadline event came between fresh estimates and made the next poses stale although newer estimates
+    were queued. Every command after the pause must see them: none stale."""
+    import time
+
+    node, _, pubs, got = _setup(ros, "blend", [("estimate_timeout_s", 100.0)])
+    user = np.array([-0.01, 0.265, 0.14])
+    t0 = 100.0
+    while _drive(ros, pubs, got, t0, 30, user)[-1].estimate_stale:     # a stream the node keeps up with
+        t0 += 0.3
+        assert t0 < 110.0, "the estimate stream never became fresh"
+    # the pause: no estimate for 0.5 s (ten deadlines) and the executor not spinning, as in a stall
+    time.sleep(0.5)
+    start = len(got["state"])
+    for k in range(5):                      # then a few, queued before the node runs again (few: handled
+        t = t0 + 0.6 + 0.01 * k                # well within a deadline, after which staleness would be right)
+        pubs["estimate"].publish(_estimate_msg(t, "pick_1"))
+        pubs["pose"].publish(_pose(t, user))
+    assert ros.spin_until(lambda: len(got["state"]) >= start + 5, 10.0)
+    stale = [m.reason for _, m in got["state"][start:start + 5] if m.estimate_stale]
+    assert not stale, "%d of 5 commands after the pause stale: %s" % (len(stale), stale[:3])

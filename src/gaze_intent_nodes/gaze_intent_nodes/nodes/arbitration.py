@@ -14,6 +14,17 @@ publisher marks the estimate stale: the next command is teleoperation (mode
 off, α = 0) and the state says why, until a new estimate arrives. Everything
 else is STREAM / LATCHED as in gaze_intent_nodes.qos.
 
+A QoS event reports a gap that may be over by the time the executor hands it
+over: the executor serves the QoS events after the subscriptions, one message
+per subscription per wake-up, so a node catching up on a backlog (a
+late-joined estimator, a loaded machine) got the deadline or liveliness event
+after the estimates that ended the gap and called them stale until the next
+one. So each controller pose and each event first takes the estimates
+already queued (nodes.common.take_pending), and an event marks the stream
+stale only if no estimate has been handled for its period (the 50 ms
+deadline, the 100 ms lease) on the monotonic clock, the clock the DDS timers
+run on. A dead estimator is still noticed by the next deadline event.
+
 Bad input: every estimate gives a command. One the core cannot use
 (core.check_estimate: probabilities not one per intent, not finite or
 negative) or one whose input the estimator refused (input_status) makes the
@@ -29,6 +40,8 @@ core.PARAM_RULES (`param_specs`). A bad value (out of its range, the wrong
 type, or a broken relation such as pick_near_m >= pick_far_m) is refused at
 start-up with a ParameterError naming the parameter.
 """
+import math
+import time
 from collections import Counter
 from dataclasses import fields
 
@@ -42,9 +55,9 @@ from sensor_msgs.msg import Joy
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneObject, SceneState
 from gaze_intent_nodes.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
                                                 Disk, EstimateInfo, SceneInfo, check_field)
-from gaze_intent_nodes.nodes.common import clock_s, fields_settable, new_msg, pose_msg, run_node
+from gaze_intent_nodes.nodes.common import clock_s, fields_settable, new_msg, pose_msg, run_node, take_pending
 from gaze_intent_nodes.intent.estimator import INPUT_STATUS_NAMES
-from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS
+from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS
 from gaze_intent_nodes.nodes.params import Param, ParameterError, declare_validated, one_of
 from gaze_intent_nodes.qos import LATCHED, STREAM
 
@@ -181,6 +194,7 @@ class ArbitrationNode(Node):
         self.n_estimates = 0
         self.stale_events = 0
         self.input_faults = Counter()     # "topic: reason" -> refused messages (for /diagnostics)
+        self._estimate_mono = -math.inf   # monotonic time the last estimate was handled
         self.get_logger().info("mode %s" % mode)
 
     def on_joy(self, msg):
@@ -199,22 +213,36 @@ class ArbitrationNode(Node):
 
     def on_estimate(self, msg):
         self.n_estimates += 1
+        self._estimate_mono = time.monotonic()
         error = self.core.set_estimate(estimate_from_msg(msg))
         if error:
             self.input_faults["/intent/estimate: " + ("input_status" if msg.input_status else "unusable")] += 1
             self.get_logger().warn("/intent/estimate: %s; assistance off until a usable estimate" % error,
                                    throttle_duration_sec=2.0)
 
+    def _take_estimates(self):
+        """Handle every estimate already queued (see the module docstring)."""
+        while (msg := take_pending(self.sub_estimate)) is not None:
+            self.on_estimate(msg)
+
+    def _quiet_for(self, period_s):
+        """Whether no estimate has been handled for period_s (queued ones first): a QoS event is current."""
+        self._take_estimates()
+        return time.monotonic() - self._estimate_mono >= period_s
+
     def on_deadline(self, info):
+        if not self._quiet_for(ESTIMATE_DEADLINE_S):
+            return                        # estimates ended the gap the event reports
         self.stale_events += 1
         self.core.mark_stale("/intent/estimate deadline %.0f ms missed" % (1e3 * ESTIMATE_QOS.deadline.nanoseconds * 1e-9))
 
     def on_liveliness(self, info):
-        if info.alive_count == 0:
+        if info.alive_count == 0 and self._quiet_for(ESTIMATE_LEASE_S):
             self.stale_events += 1
             self.core.mark_stale("/intent/estimate publisher not alive (liveliness)")
 
     def on_pose(self, msg):
+        self._take_estimates()
         try:
             position, orientation = pose_arrays(msg.pose)
             result = self.core.step(stamp_s(msg.header.stamp), position, orientation, clock_s(self))
