@@ -68,7 +68,7 @@ LIKELIHOOD_MAX = 1.0
 # subscriber after the messages stamped with it, by a few ms and by some 100 ms on a loaded machine;
 # a Joy state is stamped some 30 ms before it matters (GRASP_LAG_S after its stamp).
 STAMP_AHEAD_S = 1.0
-MAX_JOY_STATES = 10000     # the grasp history's bound whatever the stamps (100 s of the 90 Hz controller)
+MAX_JOY_STATES = 10000     # the grasp history's bound whatever the stamps (110 s of the 90 Hz controller)
 
 
 class InputError(ValueError):
