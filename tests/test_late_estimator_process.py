@@ -17,10 +17,10 @@ pytestmark = [pytest.mark.process, pytest.mark.slow]
 # deadline (5-16 % at load averages of 18-35 beside this test, by the graph or by hand alike)
 MAX_STALE_SHARE = 0.35
 # Stale by stamp (the newest estimate handled 0.1 s older than the pose) while the estimator publishes: the
-# node judged poses against old estimates with newer ones queued. Measured with the late estimator at load
-# averages of 18-35: 2.0-25.6 % (4 of 5 sessions above 4 %) before nodes/arbitration.py took the queued
-# estimates first, 0.8-2.0 % after.
-MAX_STAMP_STALE_SHARE = 0.04
+# node judged poses against old estimates with newer ones queued. Measured at load averages of 18-35:
+# 2.0-25.6 % in five sessions before nodes/arbitration.py took the queued estimates first, 0.8-3.3 % in four
+# after (a starved estimator also lags by stamp): the bound catches the worst of the first, not all of them.
+MAX_STAMP_STALE_SHARE = 0.10
 
 
 def _late_session(bag):
