@@ -12,7 +12,7 @@ uint8 INPUT_BAD_SHAPE=1           # likelihoods are not one per AoI (names)
 uint8 INPUT_OUT_OF_RANGE=2        # a valid sample's likelihood is not finite or outside [0, 1] (AoiLikelihoods.msg)
 uint8 INPUT_BAD_LAYOUT=3          # names/kinds/indices form no AoI layout the model can score (duplicate or missing
                                   # indices, no effector, naive model with other than 3 pickables and 3 place targets)
-uint8 INPUT_BAD_STAMP=4           # stamped more than 1 s ahead of the estimator's clock (sim time in the graph)
+uint8 INPUT_BAD_STAMP=4           # stamped more than 3 s ahead of the estimator's clock (sim time in the graph)
 
 string[] intent_names             # e.g. "pick_0".."pick_2", "place_0".."place_2"
 float64[] log_likelihoods         # window log-likelihood per intent (same order); -inf when not scored

@@ -64,10 +64,11 @@ INPUT_STATUS_NAMES = {INPUT_OK: "ok", INPUT_BAD_SHAPE: "bad_shape", INPUT_OUT_OF
 # AoI likelihoods are the mean over an object's visible area of exp(-theta^2 / 2 sigma^2)
 # (aoi/analysis.py, msgs/msg/AoiLikelihoods.msg): in [0, 1]
 LIKELIHOOD_MAX = 1.0
-# A stamp this far ahead of the node's clock is refused. The sim clock (/clock at 100 Hz) reaches a
-# subscriber after the messages stamped with it, by a few ms and by some 100 ms on a loaded machine;
-# a Joy state is stamped some 30 ms before it matters (GRASP_LAG_S after its stamp).
-STAMP_AHEAD_S = 1.0
+# A stamp this far ahead of the node's clock is refused. The node's clock can lag the stamps: sim time
+# (/clock at 100 Hz) moves only when the node handles a /clock message, and after a stall of the node
+# that comes after the queued samples it serves first. A stamp within this window harms nothing (the
+# grasp history keeps joy_history_s = 5 s before the stream's time), so it is wide.
+STAMP_AHEAD_S = 3.0
 MAX_JOY_STATES = 10000     # the grasp history's bound whatever the stamps (110 s of the 90 Hz controller)
 
 
