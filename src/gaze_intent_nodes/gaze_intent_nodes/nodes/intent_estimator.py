@@ -100,7 +100,7 @@ def estimate_to_msg(est, header, out=None):
 
 
 class EstimatorCore:
-    """The estimator at message level: `on_joy(Joy)`, `on_aoi(AoiLikelihoods) -> IntentEstimate | None`.
+    """The estimator at message level: `on_joy(Joy, now)`, `on_aoi(AoiLikelihoods, out, now) -> IntentEstimate`.
 
     Used by the node and by the in-process loop. `now` is the node's clock in
     seconds (None: no clock, no stamp check). A malformed Joy message is dropped
