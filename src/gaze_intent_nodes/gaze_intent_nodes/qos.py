@@ -10,8 +10,10 @@
   gets the last second and keeps the newest.
 - EVENTS: trial events (/world/trial): reliable, transient-local, a long history
   so a recorder started late still gets the whole session's events.
-- CLOCK: /clock, as rclpy's TimeSource subscribes it (best effort is compatible
-  with our reliable publisher).
+- CLOCK: /clock: reliable, 10 s of history at 100 Hz, so that the recorder keeps
+  every sample through a stall (rclpy's TimeSource subscribes it best effort, depth
+  1, which is compatible and needs only the newest).
+- STATUS: /diagnostics (nodes.diagnostics), 1 Hz per node: reliable, 100 s of history.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -33,4 +35,5 @@ STREAM = _profile("stream")
 LATCHED = _profile("latched")
 EVENTS = _profile("events")
 CLOCK = _profile("clock")
-BY_KIND = {"stream": STREAM, "latched": LATCHED, "events": EVENTS, "clock": CLOCK}
+STATUS = _profile("status")
+BY_KIND = {"stream": STREAM, "latched": LATCHED, "events": EVENTS, "clock": CLOCK, "status": STATUS}

@@ -20,7 +20,11 @@ QOS_KINDS = {
     "stream": (1000, False),   # 1 s at 1 kHz: recorded and scored streams lose nothing on loopback
     "latched": (100, True),    # /world/scene: late joiners get it, the recorder loses none at 100 Hz
     "events": (1000, True),    # /world/trial: a late recorder still gets the session's events
-    "clock": (10, False),
+    # /clock: 10 s at 100 Hz on both sides. A reliable keep-last writer drops its oldest
+    # unacknowledged sample once its history is full, and the reader's queue does the same:
+    # with depth 10 a recorder that stalled for 0.1 s on a loaded machine lost clock samples.
+    "clock": (1000, False),
+    "status": (100, False),    # /diagnostics: each node's status at 1 Hz; 100 s of it
 }
 
 
@@ -28,7 +32,7 @@ QOS_KINDS = {
 class TopicSpec:
     topic: str
     msgtype: str          # rosbags / ROS 2 name, e.g. "gaze_intent_msgs/msg/SceneState"
-    qos: str              # "stream" | "latched" | "events" | "clock" (gaze_intent_nodes.qos)
+    qos: str              # a key of QOS_KINDS (gaze_intent_nodes.qos)
     rate_hz: float        # nominal rate in the default configuration, 0 = event-driven
     description: str
 
@@ -47,6 +51,9 @@ TOPICS = (
     TopicSpec("/intent/estimate", "gaze_intent_msgs/msg/IntentEstimate", "stream", 100.0, "intent estimates"),
     TopicSpec("/arbitration/command", "gaze_intent_msgs/msg/GripperCommand", "stream", 90.0, "command to the world"),
     TopicSpec("/arbitration/state", "gaze_intent_msgs/msg/ArbitrationState", "stream", 90.0, "arbitration state"),
+    # live graph only (nodes.diagnostics): the fast generator has no DDS to lose messages on
+    TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "status", 0.0,
+              "per node at 1 Hz (wall): messages received and lost per topic, refused inputs"),
 )
 TOPIC_BY_NAME = {t.topic: t for t in TOPICS}
 

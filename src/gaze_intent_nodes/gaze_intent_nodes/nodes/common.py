@@ -8,6 +8,8 @@ from geometry_msgs.msg import Point, Pose, Quaternion
 from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import Header
 
+from .diagnostics import seen_by
+
 
 def stamp_to_sec(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
@@ -91,11 +93,18 @@ def take_pending(sub):
     message (about 0.3 ms of CPU per message here): at device rates (1 kHz) that
     alone fills a core. A callback that calls this until None handles a burst in
     one wake-up; the messages come in the order DDS delivers them, as with the
-    executor. Uses the subscription handle's take, as the executor does.
+    executor. Uses the subscription handle's take, as the executor does, and
+    reports the message info to the node's diagnostics (nodes.diagnostics), which
+    count losses by the publisher's sequence numbers.
     """
     with sub.handle:
         got = sub.handle.take_message(sub.msg_type, sub.raw)
-    return None if got is None else got[0]
+    if got is None:
+        return None
+    seen = seen_by(sub)
+    if seen is not None:
+        seen(got[1])
+    return got[0]
 
 
 def serve_queued(msg, sub, handle, before=None, limit=200, poll_s=0.0, idle_polls=3, budget_s=0.05, ok=None):
@@ -133,20 +142,53 @@ def serve_queued(msg, sub, handle, before=None, limit=200, poll_s=0.0, idle_poll
     return served
 
 
-def run_node(node_factory, args=None):
+_stop_signal = []      # the SIGINT/SIGTERM run_node received, if any
+
+
+def shutdown_requested():
+    """True once run_node got SIGINT or SIGTERM: a callback that runs long (bag_player's
+    playback) returns early; the executor stops after the callback that runs."""
+    return bool(_stop_signal)
+
+
+def _on_stop_signal(signum, _frame):
+    _stop_signal.append(signum)
+
+
+def run_node(node_factory, args=None, poll_s=0.1):
     """The Jazzy main(): init, build the node, spin, clean shutdown on Ctrl-C/SIGTERM.
+
+    SIGINT and SIGTERM only ask the spin loop to stop (rclpy's own handler is off):
+    the loop ends after the callback that runs, then the node is destroyed (the
+    recorder closes its bag, the world publishes its abort events) while the
+    context is still valid, and only then is rclpy shut down. rclpy's handler
+    shuts the context down at once instead, so a timer that fires in between
+    publishes into a dead context (RCLError tracebacks) and destroy_node cannot
+    publish. The executor waits at most `poll_s` at a time, so a signal is seen
+    within that (Python runs signal handlers only between bytecodes, not inside
+    the wait).
 
     A node that refuses its parameters or input files at start-up raises; that is
     reported as one clear line on stderr and exit code 2, not a traceback.
     """
+    import signal
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
     from .params import ParameterError
 
-    rclpy.init(args=args)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _on_stop_signal)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
         node = node_factory()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not _stop_signal and rclpy.ok():
+            executor.spin_once(timeout_sec=poll_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParameterError, OSError, ValueError) as exc:  # bad parameters or input files
