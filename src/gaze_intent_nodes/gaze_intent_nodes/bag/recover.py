@@ -6,6 +6,9 @@ A killed recorder leaves an MCAP file without summary/footer and no
 metadata.yaml, which rosbags refuses. This scans the file record by record,
 keeps every complete chunk (what the recorder flushed), and writes a new,
 complete bag next to it (default `<bag>_recovered`), never touching the original.
+The new bag keeps what the recorder knew (bag.writer): each topic's offered QoS
+from its Channel record and the custom_data from the last Metadata record that
+BagWriter.set_metadata wrote.
 """
 import argparse
 import glob
@@ -14,7 +17,7 @@ import struct
 import sys
 
 
-from .writer import BagWriter
+from .writer import CUSTOM_DATA_RECORD, OP_METADATA, BagWriter
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x03, 0x04, 0x05, 0x06
@@ -36,8 +39,20 @@ def _records(buf):
         off += 9 + length
 
 
+def _string_map(buf, off):
+    (n,) = struct.unpack_from("<I", buf, off)
+    off += 4
+    end, out = off + n, {}
+    while off < end:
+        k, off = _string(buf, off)
+        v, off = _string(buf, off)
+        out[k] = v
+    return out, off
+
+
 def scan(mcap_path):
-    """Yield ('channel', id, topic, msgtype) and ('message', channel_id, log_time, data) from complete records."""
+    """Yield ('channel', id, topic, msgtype, offered_qos), ('message', channel_id, log_time, data) and
+    ('metadata', name, {key: value}) from complete records."""
     with open(mcap_path, "rb") as f:
         data = f.read()
     if not data.startswith(MAGIC):
@@ -50,9 +65,16 @@ def scan(mcap_path):
             name, _ = _string(rec, 2)
             schemas[sid] = name
         elif op == OP_CHANNEL:
+            from rosbags.rosbag2.storage_mcap import get_qos
+
             cid, sid = struct.unpack_from("<HH", rec, 0)
-            topic, _ = _string(rec, 4)
-            return ("channel", cid, topic, schemas.get(sid))
+            topic, off = _string(rec, 4)
+            _encoding, off = _string(rec, off)
+            (n,) = struct.unpack_from("<I", rec, off)
+            return ("channel", cid, topic, schemas.get(sid), get_qos(bytes(rec[off + 4:off + 4 + n])) or None)
+        elif op == OP_METADATA:
+            name, off = _string(rec, 0)
+            return ("metadata", name, _string_map(rec, off)[0])
         elif op == OP_MESSAGE:
             cid, _seq, log_time, _pub = struct.unpack_from("<HIQQ", rec, 0)
             return ("message", cid, log_time, bytes(rec[22:]))
@@ -90,9 +112,13 @@ def recover(bag, out=None):
         for path in files:
             for item in scan(path):
                 if item[0] == "channel":
-                    _, cid, topic, msgtype = item
+                    _, cid, topic, msgtype, qos = item
                     channels[cid] = topic
-                    w.add_topic(topic, msgtype)
+                    w.add_topic(topic, msgtype, qos)
+                elif item[0] == "metadata":
+                    if item[1] == CUSTOM_DATA_RECORD:
+                        for k, v in item[2].items():
+                            w.set_metadata(k, v)
                 else:
                     _, cid, t, raw = item
                     w.write(channels[cid], t, raw)

@@ -9,7 +9,10 @@ writer keeps the open chunk (up to 1 MiB) in memory and writes metadata.yaml onl
 on close; its sqlite3 writer commits only on close. `flush()` therefore closes
 the pending MCAP chunk and flushes/fsyncs the file (or commits sqlite3), so a
 SIGKILL loses at most what arrived since the last flush; `bag.recover` makes the
-rest readable again.
+rest readable again. For that, what metadata.yaml would hold is in the MCAP file
+as it becomes known: each connection's offered QoS in its Channel record (rosbags
+writes it there), and the custom_data in a Metadata record named CUSTOM_DATA_RECORD
+written by `set_metadata` (readers skip it; the last one holds every key).
 """
 import datetime
 import os
@@ -23,6 +26,20 @@ STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 
 
 _MSG_RECORD = struct.Struct("<BQHIQQ")     # MCAP Message record: opcode, length, channel, sequence, times
+OP_METADATA = 0x0C
+CUSTOM_DATA_RECORD = "gaze_intent_nodes/custom_data"
+
+
+def _mcap_string(s):
+    b = s.encode("utf-8")
+    return struct.pack("<I", len(b)) + b
+
+
+def metadata_record(name, values):
+    """An MCAP Metadata record (opcode, length, name, map<string, string>)."""
+    body = b"".join(_mcap_string(k) + _mcap_string(v) for k, v in values.items())
+    rec = _mcap_string(name) + struct.pack("<I", len(body)) + body
+    return struct.pack("<BQ", OP_METADATA, len(rec)) + rec
 
 
 def _can_inline(writer):
@@ -92,8 +109,11 @@ class BagWriter:
         return conn
 
     def set_metadata(self, key, value):
-        """A key/value in the bag's metadata.yaml custom_data (e.g. participant, scene)."""
+        """A key/value in the bag's metadata.yaml custom_data (e.g. participant, scene); in an MCAP
+        bag also at once in the file (a Metadata record between chunks), for bag.recover."""
         self._writer.set_custom_data(key, str(value))
+        if self.storage == "mcap":
+            self._writer.storage.bio.write(metadata_record(CUSTOM_DATA_RECORD, self._writer.custom_data))
 
     def write(self, topic, t_ns, raw):
         conn = self._conns.get(topic) or self.add_topic(topic)
@@ -132,18 +152,23 @@ class BagWriter:
         if ts > w.max_timestamp:
             w.max_timestamp = ts
 
-    def flush(self):
-        """Put everything received so far on disk (see module docstring)."""
+    def flush(self, sync=True):
+        """Put everything received so far on disk (see module docstring). With sync=False
+        only into the operating system's file (no fsync); returns the file descriptor to
+        os.fsync (MCAP; else None), so that a caller can sync without holding up writes."""
         st = self._writer.storage
         if st is None:
-            return
-        if self.storage == "mcap":
-            if st.chunk.bio.tell():
-                st.close_chunk()
-            st.bio.flush()
-            os.fsync(st.bio.fileno())
-        else:
+            return None
+        if self.storage != "mcap":
             st.conn.commit()
+            return None
+        if st.chunk.bio.tell():
+            st.close_chunk()
+        st.bio.flush()
+        fd = st.bio.fileno()
+        if sync:
+            os.fsync(fd)
+        return fd
 
     def close(self):
         if self._writer.storage is not None:

@@ -33,6 +33,7 @@ from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimat
 from gaze_intent_nodes.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
                                                 Disk, EstimateInfo, SceneInfo, check_field)
 from gaze_intent_nodes.nodes.common import fields_settable, new_msg, pose_msg, run_node
+from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS
 from gaze_intent_nodes.nodes.params import Param, ParameterError, declare_validated, one_of
 from gaze_intent_nodes.qos import LATCHED, STREAM
@@ -157,14 +158,15 @@ class ArbitrationNode(Node):
         except ValueError as exc:
             raise ParameterError("node arbitration: %s" % exc)
         self.core = Arbitrator(mode, params)
+        self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub_cmd = self.create_publisher(GripperCommand, "/arbitration/command", STREAM)
         self.pub_state = self.create_publisher(ArbitrationState, "/arbitration/state", STREAM)
-        self.create_subscription(PoseStamped, "/teleop/controller/pose", self.on_pose, STREAM)
-        self.create_subscription(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
-        self.create_subscription(SceneState, "/world/scene", self.on_scene, LATCHED)
-        self.create_subscription(PoseStamped, "/world/gripper/pose", self.on_gripper, STREAM)
+        self.diag.subscribe(PoseStamped, "/teleop/controller/pose", self.on_pose, STREAM)
+        self.diag.subscribe(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
+        self.diag.subscribe(SceneState, "/world/scene", self.on_scene, LATCHED)
+        self.diag.subscribe(PoseStamped, "/world/gripper/pose", self.on_gripper, STREAM)
         events = SubscriptionEventCallbacks(deadline=self.on_deadline, liveliness=self.on_liveliness)
-        self.sub_estimate = self.create_subscription(IntentEstimate, "/intent/estimate", self.on_estimate,
+        self.sub_estimate = self.diag.subscribe(IntentEstimate, "/intent/estimate", self.on_estimate,
                                                      ESTIMATE_QOS, event_callbacks=events)
         self.n_estimates = 0
         self.stale_events = 0

@@ -20,6 +20,7 @@ from gaze_intent_nodes import qos as Q
 from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME
 from gaze_intent_nodes.nodes.bag_recorder import QOS, msg_class
 from gaze_intent_nodes.nodes.common import run_node
+from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, positive
 
 
@@ -57,6 +58,7 @@ class BagPlayerNode(Node):
                       if (not wanted or c.topic in wanted) and not (p["publish_clock"] and c.topic == "/clock")]
         if not self.conns:
             raise ValueError("bag %s has none of the topics %s" % (p["bag"], sorted(wanted)))
+        self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pubs = {}
         for c in self.conns:
             spec = TOPIC_BY_NAME.get(c.topic)

@@ -7,19 +7,39 @@ path; "" = a new timestamped bag under `bag_dir`), `storage`, `flush_interval_s`
 gaze_intent_nodes.bag.recover`). Each topic's connection is created at its first message with the QoS its
 publishers offer (as discovered, like ros2 bag record). Timestamps are the node clock at reception (sim
 time under use_sim_time), as ros2 bag record does. SIGINT/SIGTERM close the bag.
+
+Losing nothing on a loaded machine: each subscription's queue holds RECORD_DEPTH
+messages (deeper than the publishers' histories: a reader may queue more than a
+writer keeps), so the recorder may fall seconds behind without a loss; a callback
+takes everything already queued on its topic in one executor wake-up (the wake-up,
+not the write, is what costs: ~0.3 ms per message); and the flush's disk sync runs
+on a thread of its own, so a slow disk never holds up the executor. Every loss
+that still happens is counted per topic on /diagnostics (nodes.diagnostics).
 """
 import importlib
 import os
+import threading
 
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from gaze_intent_nodes import qos as Q
 from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, TOPICS
 from gaze_intent_nodes.bag.writer import STORAGES, BagWriter, timestamped_path
-from gaze_intent_nodes.nodes.common import run_node
+from gaze_intent_nodes.nodes.common import run_node, take_pending
+from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, one_of, positive
 
 QOS = Q.BY_KIND
+RECORD_DEPTH = 2000      # messages queued per topic: 20 s at 100 Hz, 2 s at 1 kHz
+DRAIN_LIMIT = 500        # messages one callback takes before the executor serves the other topics
+
+
+def record_qos(kind):
+    """The recorder's subscription profile for a QoS kind: the publishers' profile, a deeper queue."""
+    q = QOS[kind]
+    return QoSProfile(history=q.history, depth=max(q.depth, RECORD_DEPTH), reliability=q.reliability,
+                      durability=q.durability)
 
 
 def offered_qos(node, topic):
@@ -60,26 +80,50 @@ class BagRecorderNode(Node):
         ])
         path = p["output"] or timestamped_path(p["bag_dir"])
         self.writer = BagWriter(path, p["storage"])  # refuses an existing path
+        # the executor thread writes (into memory), the flusher thread flushes: one lock between them
+        self._lock = threading.Lock()
         if p["participant"]:
             self.writer.set_metadata("participant", p["participant"])
         self.get_logger().info("recording %d topics to %s" % (len(p["topics"]), os.path.abspath(path)))
-        self._subs = []
+        self.diag = NodeDiagnostics(self)
+        self._subs = {}
         for topic in p["topics"]:
             spec = TOPIC_BY_NAME[topic]
-            self._subs.append(self.create_subscription(
-                msg_class(spec.msgtype), topic, self._make_cb(topic, spec.msgtype), QOS[spec.qos], raw=True))
-        self.create_timer(p["flush_interval_s"], self.writer.flush)
+            self._subs[topic] = self.diag.subscribe(msg_class(spec.msgtype), topic, self._make_cb(topic, spec.msgtype),
+                                                    record_qos(spec.qos), raw=True)
+        self._stop = threading.Event()
+        self._flusher = threading.Thread(target=self._flush_loop, args=(p["flush_interval_s"],),
+                                         name="bag_flush", daemon=True)
+        self._flusher.start()
 
     def _make_cb(self, topic, msgtype):
         def cb(raw):
-            if topic not in self.writer.counts:
-                # the connection is made at the first message, with the QoS its publishers offer
-                self.writer.add_topic(topic, msgtype, offered_qos(self, topic))
-            self.writer.write(topic, self.get_clock().now().nanoseconds, raw)
+            w, clock = self.writer, self.get_clock()
+            with self._lock:
+                if topic not in w.counts:
+                    # the connection is made at the first message, with the QoS its publishers offer
+                    w.add_topic(topic, msgtype, offered_qos(self, topic))
+                w.write(topic, clock.now().nanoseconds, raw)
+                sub = self._subs[topic]
+                for _ in range(DRAIN_LIMIT):
+                    raw = take_pending(sub)
+                    if raw is None:
+                        break
+                    w.write(topic, clock.now().nanoseconds, raw)
         return cb
 
+    def _flush_loop(self, period_s):
+        while not self._stop.wait(period_s):
+            with self._lock:
+                fd = self.writer.flush(sync=False)
+            if fd is not None:
+                os.fsync(fd)         # the file stays open: destroy_node closes it after joining this thread
+
     def destroy_node(self):
-        self.writer.close()
+        self._stop.set()
+        self._flusher.join()
+        with self._lock:
+            self.writer.close()
         counts = ", ".join("%s %d" % kv for kv in sorted(self.writer.counts.items()) if kv[1])
         self.get_logger().info("bag closed: %s (%s)" % (self.writer.path, counts or "no messages"))
         return super().destroy_node()

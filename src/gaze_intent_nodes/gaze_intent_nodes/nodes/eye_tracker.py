@@ -32,6 +32,7 @@ from ..aoi.analysis import DEFAULT_SIGMA_DEG, AoiAnalyzer
 from ..aoi.scene import AoiInputError, ObjectDesc, SceneDesc
 from ..timing import Periodic
 from .common import fast_header, fields_settable, new_msg, run_node, sec_to_stamp
+from .diagnostics import NodeDiagnostics
 from .params import Param, declare_validated, in_range, non_negative, one_of, positive
 
 # GazeSample and AoiLikelihoods number INVALID_INPUT differently (4 vs 5)
@@ -291,11 +292,12 @@ class EyeTracker(Node):
         self.warn_period = float(p["warn_period_s"])
         self._warned = {}
         self.core = EyeTrackerCore(p, warn=self._warn)
+        self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub_sample = self.create_publisher(GazeSample, "/gaze/sample", qos.STREAM)
         self.pub_aoi = self.create_publisher(AoiLikelihoods, "/gaze/aoi", qos.STREAM)
-        self.create_subscription(OperatorEye, "/operator/eye", self.core.set_eye, qos.STREAM)
-        self.create_subscription(SceneState, "/world/scene", self.core.set_scene, qos.LATCHED)
-        self.create_subscription(PoseStamped, "/world/gripper/pose", self.core.set_gripper, qos.STREAM)
+        self.diag.subscribe(OperatorEye, "/operator/eye", self.core.set_eye, qos.STREAM)
+        self.diag.subscribe(SceneState, "/world/scene", self.core.set_scene, qos.LATCHED)
+        self.diag.subscribe(PoseStamped, "/world/gripper/pose", self.core.set_gripper, qos.STREAM)
         self.samples = Periodic(self.core.rate_hz)
         self.create_timer(1.0 / self.core.rate_hz, self._tick)
 

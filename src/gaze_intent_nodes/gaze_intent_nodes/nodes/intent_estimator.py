@@ -38,6 +38,7 @@ from gaze_intent_nodes.intent.estimator import IntentEstimator
 from gaze_intent_nodes.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET, MODEL_KINDS
 from gaze_intent_nodes.intent.models import load_model
 from gaze_intent_nodes.nodes.common import run_node, serve_queued, take_pending
+from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, non_negative, one_of, positive
 from gaze_intent_nodes.qos import LATCHED, STREAM
 
@@ -152,10 +153,11 @@ class IntentEstimatorNode(Node):
         model = load_model(p["model_file"], expect_kind=p["model_kind"])   # raises ValueError on a bad file
         self.core = EstimatorCore(model, window_s=p["window_s"], kappa=p["kappa"], rate_hz=p["rate_hz"])
         self.poll_s = auto_poll_period(p["poll_period_s"], p["rate_hz"])
+        self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
-        self._aoi_sub = self.create_subscription(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
-        self._joy_sub = self.create_subscription(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
-        self.create_subscription(SceneState, "/world/scene", self.on_scene, LATCHED)
+        self._aoi_sub = self.diag.subscribe(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
+        self._joy_sub = self.diag.subscribe(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
+        self.diag.subscribe(SceneState, "/world/scene", self.on_scene, LATCHED)
         self._scene_shape = None
         self._out = IntentEstimate(check_fields=False)
         self._joy_polled = -1e9

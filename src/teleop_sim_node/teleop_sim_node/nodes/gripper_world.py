@@ -24,6 +24,7 @@ from gaze_intent_msgs.msg import GripperCommand, SceneState, TrialEvent
 from gaze_intent_msgs.srv import ResetWorld, StartTrial
 from gaze_intent_nodes import qos
 from gaze_intent_nodes.nodes.common import run_node
+from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import (Param, ParameterError, declare_validated, in_range,
                                             non_negative, positive)
 
@@ -132,12 +133,13 @@ class GripperWorldNode(Node):
         self.camera_size = (v["camera_width"], v["camera_height"])
         self.ticks = 0
 
+        self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", qos.CLOCK)
         self.pub_scene = self.create_publisher(SceneState, "/world/scene", qos.LATCHED)
         self.pub_pose = self.create_publisher(PoseStamped, "/world/gripper/pose", qos.STREAM)
         self.pub_trial = self.create_publisher(TrialEvent, "/world/trial", qos.EVENTS)
         self.pub_image = self.create_publisher(Image, "/world/camera/image_raw", qos.STREAM) if self.camera_every else None
-        sub_command = self.create_subscription(GripperCommand, "/arbitration/command", self._on_command, qos.STREAM)
+        sub_command = self.diag.subscribe(GripperCommand, "/arbitration/command", self._on_command, qos.STREAM)
         counters = {"/clock": self.pub_clock.get_subscription_count,
                     "/world/scene": self.pub_scene.get_subscription_count,
                     "/world/gripper/pose": self.pub_pose.get_subscription_count,
@@ -151,7 +153,7 @@ class GripperWorldNode(Node):
         self._gate_s = float(v["start_gate_s"])
         if self._gate is not None and "/gaze/aoi" in self._gate:
             from gaze_intent_msgs.msg import AoiLikelihoods
-            self.create_subscription(AoiLikelihoods, "/gaze/aoi", lambda _m: self._gate_seen("/gaze/aoi"), qos.STREAM)
+            self.diag.subscribe(AoiLikelihoods, "/gaze/aoi", lambda _m: self._gate_seen("/gaze/aoi"), qos.STREAM)
         self.create_service(StartTrial, "/world/start_trial", self._on_start_trial)
         self.create_service(ResetWorld, "/world/reset", self._on_reset)
         # A steady clock: immune to /clock (which we publish) and to wall-clock jumps.

@@ -17,6 +17,7 @@ from geometry_msgs.msg import Point, PoseStamped, Vector3
 from rclpy.node import Node
 
 from gaze_intent_nodes.nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
+from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
 from gaze_intent_nodes.timing import Periodic
@@ -128,10 +129,11 @@ class SyntheticOperator(Node):
         self.scene = None
         self.objects = None
         self.gripper = None
+        self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub_eye = self.create_publisher(OperatorEye, "/operator/eye", STREAM)
         self.pub_hand = self.create_publisher(OperatorHand, "/operator/hand", STREAM)
-        self.create_subscription(SceneState, "/world/scene", self._on_scene, LATCHED)
-        self.create_subscription(PoseStamped, "/world/gripper/pose", self._on_gripper, STREAM)
+        self.diag.subscribe(SceneState, "/world/scene", self._on_scene, LATCHED)
+        self.diag.subscribe(PoseStamped, "/world/gripper/pose", self._on_gripper, STREAM)
         self.ticks = Periodic(p["rate_hz"])
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         self.get_logger().info("operator %s (%s), seed %d, %.0f Hz"

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from gaze_intent_nodes.nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
+from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative, one_of
 from gaze_intent_nodes.qos import STREAM
 from gaze_intent_nodes.timing import Periodic
@@ -76,8 +77,9 @@ class VrTeleop(Node):
         self.source = SOURCES[p["source"]](latency_s=p["latency_s"])
         self.noise = TrackingNoise(np.random.default_rng(int(p["seed"])), p["position_noise_m"],
                                    p["orientation_noise_rad"])
+        self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         if isinstance(self.source, SimControllerSource):
-            self.create_subscription(OperatorHand, "/operator/hand", self._on_hand, STREAM)
+            self.diag.subscribe(OperatorHand, "/operator/hand", self._on_hand, STREAM)
         self.pub_pose = self.create_publisher(PoseStamped, "/teleop/controller/pose", STREAM)
         self.pub_joy = self.create_publisher(Joy, "/teleop/controller/joy", STREAM)
         self.samples = Periodic(p["rate_hz"])
