@@ -7,8 +7,11 @@
 # Starts bag_recorder, eye_tracker, synthetic_operator, vr_teleop, arbitration
 # (and intent_estimator with --estimator), then gripper_world, which owns /clock
 # and runs N trials (alternating over the scenes) and exits; then every other
-# node gets SIGINT and the recorder closes the bag. Ctrl-C stops all of them the
-# same way. Logs go to <bag>.logs/. Prints the bag path on the last line.
+# node gets SIGINT and the recorder closes the bag. Ctrl-C (SIGINT or SIGTERM to
+# this script, or to its process group) stops all of them the same way at once.
+# Logs go to <bag>.logs/. Prints the bag path on the last line, and exits 0, only
+# if every node ran to the end and stopped cleanly and the bag is closed; else it
+# names what failed on stderr and exits 1 (130 after Ctrl-C).
 set -uo pipefail
 top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 # shellcheck disable=SC1091
@@ -38,20 +41,9 @@ logs="$bag.logs"
 mkdir -p "$logs"
 participant=$(basename "$profile" .yaml)
 scene_list="[$(echo "$scenes" | sed 's/,/, /g')]"
-pids=()
-run() { # name script args...
-  local name=$1; shift
-  "$@" > "$logs/$name.log" 2>&1 &
-  pids+=($!)
-}
-stop_all() {
-  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null; done
-  for pid in "${pids[@]}"; do
-    for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$pid" 2>/dev/null
-  done
-}
-trap 'echo "graph.sh: stopping"; stop_all; exit 130' INT TERM
+me=graph.sh
+# shellcheck source=scripts/nodes_lib.sh
+source "$top/scripts/nodes_lib.sh"
 
 run bag_recorder "$top/scripts/bag_recorder.sh" -p "output:=$bag" -p "participant:=$participant"
 run eye_tracker "$top/scripts/eye_tracker.sh" -p "seed:=$((seed + 3))"
@@ -69,18 +61,31 @@ est=0; [ "$estimator" = 1 ] && est=1
 python -m gaze_intent_nodes.tools.wait_for_graph --timeout 90 \
   /world/scene:$((4 + est)) /world/gripper/pose:4 /operator/eye:2 /operator/hand:2 /intent/estimate:$((1 + est)) \
   /teleop/controller/pose:2 /teleop/controller/joy:$((2 + est)) /arbitration/command:1 \
-  /gaze/aoi:$((1 + est)) /clock:$((5 + est)) || { echo "graph.sh: nodes did not come up (see $logs/)" >&2; stop_all; exit 1; }
-"$top/scripts/gripper_world.sh" -p "schedule_trials:=$trials" -p "schedule_scenes:=$scene_list" \
+  /gaze/aoi:$((1 + est)) /clock:$((5 + est)) > "$logs/wait_for_graph.log" 2>&1 &
+wait_pid=$!
+trap 'kill -TERM $wait_pid 2>/dev/null; on_signal' INT TERM
+wait $wait_pid || { echo "graph.sh: nodes did not come up (see $logs/)" >&2; check_alive; stop_all; exit 1; }
+trap on_signal INT TERM
+check_alive
+if [ $failed -ne 0 ]; then stop_all; exit 1; fi
+run gripper_world "$top/scripts/gripper_world.sh" -p "schedule_trials:=$trials" -p "schedule_scenes:=$scene_list" \
   -p "real_time_factor:=$rtf" -p "rest_duration:=$rest" -p "seed:=$seed" -p exit_when_done:=true \
   -p "start_when_matched:=/clock:$((5 + est)),/world/scene:$((4 + est)),/world/gripper/pose:4,/arbitration/command:1" \
-  -p "start_gate:=/arbitration/command,/gaze/aoi" \
-  > "$logs/gripper_world.log" 2>&1
+  -p "start_gate:=/arbitration/command,/gaze/aoi"
+world_pid=$!
+wait $world_pid
 world_rc=$?
+pids[${#pids[@]}-1]=""     # the world has ended; the others must still be running
+check_alive
 sleep 0.5  # let the recorder take the last messages off the wire
 stop_all
-for name in bag_recorder eye_tracker synthetic_operator vr_teleop arbitration intent_estimator; do
-  [ -f "$logs/$name.log" ] && grep -E "Traceback|error:" "$logs/$name.log" >/dev/null && \
+check_bag
+for name in "${names[@]}"; do
+  grep -E "Traceback|error:" "$logs/$name.log" >/dev/null 2>&1 && \
     echo "graph.sh: $name reported errors, see $logs/$name.log" >&2
 done
-if [ $world_rc -ne 0 ]; then echo "graph.sh: gripper_world exited with $world_rc (see $logs/gripper_world.log)" >&2; exit 1; fi
+if [ $world_rc -ne 0 ]; then
+  echo "graph.sh: gripper_world exited with $(status_text $world_rc) (see $logs/gripper_world.log)" >&2; failed=1
+fi
+[ $failed -eq 0 ] || exit 1
 echo "$bag"

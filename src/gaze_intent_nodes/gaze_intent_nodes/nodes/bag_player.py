@@ -19,7 +19,7 @@ from rosgraph_msgs.msg import Clock
 from gaze_intent_nodes import qos as Q
 from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME
 from gaze_intent_nodes.nodes.bag_recorder import QOS, msg_class
-from gaze_intent_nodes.nodes.common import run_node
+from gaze_intent_nodes.nodes.common import run_node, shutdown_requested
 from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, positive
 
@@ -83,7 +83,7 @@ class BagPlayerNode(Node):
             if missing:
                 self.get_logger().warning("playing although nobody subscribes to %s" % ", ".join(missing))
         self._started = True
-        while True:
+        while not shutdown_requested():
             self._play()
             if not self.p["loop"]:
                 break
@@ -96,6 +96,8 @@ class BagPlayerNode(Node):
         t0_bag = None
         t0_wall = time.monotonic()
         for conn, t_ns, raw in self.reader.messages(connections=self.conns):
+            if shutdown_requested():      # Ctrl-C: playback runs inside one callback
+                return
             if t0_bag is None:
                 t0_bag = t_ns
             due = t0_wall + (t_ns - t0_bag) * 1e-9 / self.p["rate"]

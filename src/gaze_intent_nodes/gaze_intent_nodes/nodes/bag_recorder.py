@@ -27,7 +27,7 @@ from gaze_intent_nodes import qos as Q
 from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, TOPICS
 from gaze_intent_nodes.bag.writer import STORAGES, BagWriter, timestamped_path
 from gaze_intent_nodes.nodes.common import run_node, take_pending
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.nodes.diagnostics import DIAGNOSTICS_TOPIC, NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, one_of, positive
 
 QOS = Q.BY_KIND
@@ -90,7 +90,7 @@ class BagRecorderNode(Node):
         for topic in p["topics"]:
             spec = TOPIC_BY_NAME[topic]
             self._subs[topic] = self.diag.subscribe(msg_class(spec.msgtype), topic, self._make_cb(topic, spec.msgtype),
-                                                    record_qos(spec.qos), raw=True)
+                                                    record_qos(spec.qos), raw=True, gaps=topic != DIAGNOSTICS_TOPIC)
         self._stop = threading.Event()
         self._flusher = threading.Thread(target=self._flush_loop, args=(p["flush_interval_s"],),
                                          name="bag_flush", daemon=True)
@@ -98,19 +98,27 @@ class BagRecorderNode(Node):
 
     def _make_cb(self, topic, msgtype):
         def cb(raw):
-            w, clock = self.writer, self.get_clock()
             with self._lock:
-                if topic not in w.counts:
-                    # the connection is made at the first message, with the QoS its publishers offer
-                    w.add_topic(topic, msgtype, offered_qos(self, topic))
-                w.write(topic, clock.now().nanoseconds, raw)
-                sub = self._subs[topic]
-                for _ in range(DRAIN_LIMIT):
-                    raw = take_pending(sub)
-                    if raw is None:
-                        break
-                    w.write(topic, clock.now().nanoseconds, raw)
+                self._write(topic, msgtype, raw)
+                self._drain(topic, msgtype, DRAIN_LIMIT)
         return cb
+
+    def _write(self, topic, msgtype, raw):
+        w = self.writer
+        if topic not in w.counts:
+            # the connection is made at the first message, with the QoS its publishers offer
+            w.add_topic(topic, msgtype, offered_qos(self, topic))
+        w.write(topic, self.get_clock().now().nanoseconds, raw)
+
+    def _drain(self, topic, msgtype, limit=None):
+        """Write what is already queued on `topic` (at most `limit` messages)."""
+        sub, n = self._subs[topic], 0
+        while limit is None or n < limit:
+            raw = take_pending(sub)
+            if raw is None:
+                return
+            self._write(topic, msgtype, raw)
+            n += 1
 
     def _flush_loop(self, period_s):
         while not self._stop.wait(period_s):
@@ -120,6 +128,11 @@ class BagRecorderNode(Node):
                 os.fsync(fd)         # the file stays open: destroy_node closes it after joining this thread
 
     def destroy_node(self):
+        # what arrived before the stop is in the bag: a recorder behind on a loaded machine still
+        # has it queued (the executor stops after one callback)
+        with self._lock:
+            for topic in self._subs:
+                self._drain(topic, TOPIC_BY_NAME[topic].msgtype)
         self._stop.set()
         self._flusher.join()
         with self._lock:

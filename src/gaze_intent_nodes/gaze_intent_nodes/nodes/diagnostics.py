@@ -21,8 +21,10 @@ part of them. So the loss counted is the gap in the publisher's sequence numbers
 the DDS event's count is published beside it. The first sample seen is the
 baseline (a late joiner missed nothing that came before it), so a loss before the
 first sample taken is not counted. Every topic of the contract has one publisher;
-a sequence number that goes back (a publisher restarted, or a second one) starts
-the count again from there rather than counting it as a loss.
+a sequence number that goes back (a publisher restarted) starts the count again
+from there rather than counting it as a loss. A topic with several publishers
+(/diagnostics itself) is subscribed with gaps=False: the sequence numbers are per
+publisher and the message info does not say which one sent a message.
 
 Messages taken outside the executor (nodes.common.take_pending, for bursts) are
 counted too: take_pending reports them through `seen_by()`.
@@ -47,17 +49,17 @@ def seen_by(sub):
 
 class _TopicStats:
     __slots__ = ("topic", "received", "lost", "lost_dds", "last_seq", "logged_lost", "logged_at",
-                 "period_received", "diag")
+                 "period_received", "diag", "gaps")
 
-    def __init__(self, topic, diag):
-        self.topic, self.diag = topic, diag
+    def __init__(self, topic, diag, gaps=True):
+        self.topic, self.diag, self.gaps = topic, diag, gaps
         self.received = self.lost = self.lost_dds = self.period_received = 0
         self.last_seq = None
         self.logged_lost, self.logged_at = 0, -1e9
 
     def seen(self, info):
         self.received += 1
-        seq = info.get("publication_sequence_number") if info else None
+        seq = info.get("publication_sequence_number") if (info and self.gaps) else None
         if seq is None:
             return
         last = self.last_seq
@@ -81,18 +83,19 @@ class NodeDiagnostics:
         self._period_start = time.monotonic()
         self.timer = node.create_timer(period_s, self.publish, clock=self._steady)
 
-    def stats(self, topic):
+    def stats(self, topic, gaps=True):
         st = self._topics.get(topic)
         if st is None:
-            st = self._topics[topic] = _TopicStats(topic, self)
+            st = self._topics[topic] = _TopicStats(topic, self, gaps)
         return st
 
-    def subscribe(self, msg_type, topic, callback, qos, event_callbacks=None, **kwargs):
+    def subscribe(self, msg_type, topic, callback, qos, event_callbacks=None, gaps=True, **kwargs):
         """node.create_subscription(...), counting what is received and lost on `topic`.
 
         `callback(msg)` as usual; `event_callbacks` (e.g. a deadline handler) are kept,
-        message_lost and incompatible_qos are added to them."""
-        st = self.stats(topic)
+        message_lost and incompatible_qos are added to them. gaps=False: a topic with
+        several publishers, whose losses only the DDS event counts (see above)."""
+        st = self.stats(topic, gaps)
         events = event_callbacks or SubscriptionEventCallbacks()
         events.message_lost = self._chain(events.message_lost, lambda info: self._on_message_lost(st, info))
         events.incompatible_qos = self._chain(events.incompatible_qos,

@@ -1,0 +1,155 @@
+"""Ctrl-C and crashes, as separate processes over Fast DDS: SIGINT stops every node kind at once
+with exit status 0 and no traceback, and a recorder's bag closed; SIGINT to graph.sh stops the
+whole graph at once with a complete bag; a SIGKILLed recorder makes graph.sh fail."""
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+pytestmark = pytest.mark.process
+
+# node script -> extra arguments to run it alone (the world is the clock of the others)
+NODES = {
+    "gripper_world.sh": [],
+    "bag_recorder.sh": [],
+    "eye_tracker.sh": [],
+    "synthetic_operator.sh": [],
+    "vr_teleop.sh": [],
+    "arbitration.sh": [],
+    "intent_estimator.sh": [],
+}
+GONE_WITHIN_S = 10.0    # generous on a loaded machine; the target is 2 s (measured: see the report line)
+
+
+def start(script, *args, **kw):
+    return subprocess.Popen([os.path.join(REPO, "scripts", script), *args], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True, **kw)
+
+
+def wait_gone(proc, timeout_s):
+    """Seconds until `proc` has exited and no process of its group (its children) is left, or None."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        if proc.poll() is not None:     # reaped: a zombie would still count as a member of the group
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                return time.monotonic() - t0
+        time.sleep(0.02)
+    return None
+
+
+def read_bag(bag):
+    """Every message of the bag through the rosbags reader (it refuses an unclosed bag): {topic: count}."""
+    from rosbags.rosbag2 import Reader
+
+    counts = {}
+    with Reader(bag) as r:
+        for c, _t, _raw in r.messages():
+            counts[c.topic] = counts.get(c.topic, 0) + 1
+    return counts
+
+
+def test_sigint_stops_every_node_kind_cleanly(ros, tmp_path):
+    """Each node kind running (the world publishing /clock, so every timer fires), SIGINT to it: it
+    is gone at once with status 0 and no traceback, and the recorder's bag is complete."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from gaze_intent_nodes.qos import STATUS
+
+    bag = str(tmp_path / "rec")
+    procs = {}
+    try:
+        for script, args in NODES.items():
+            extra = ["-p", "output:=" + bag] if script == "bag_recorder.sh" else []
+            procs[script] = start(script, "--ros-args", *args, *extra)
+        # up and running: every node publishes its /diagnostics status once a second
+        seen = set()
+        ros.node("shutdown_probe").create_subscription(
+            DiagnosticArray, "/diagnostics", lambda a: seen.update(s.name for s in a.status), STATUS)
+        names = {"/" + s[:-3] for s in NODES}
+        assert ros.spin_until(lambda: names <= seen, 90.0), "not up: %s" % sorted(names - seen)
+        ros.spin_for(2.0)              # every timer has fired a few hundred times
+    finally:
+        for p in procs.values():
+            os.kill(p.pid, signal.SIGINT)
+        t_sig = time.monotonic()
+        gone = {}
+        for s, p in procs.items():      # seconds from the SIGINT until each is gone
+            g = wait_gone(p, max(0.0, t_sig + GONE_WITHIN_S - time.monotonic()))
+            gone[s] = None if g is None else time.monotonic() - t_sig
+        outs = {}
+        for s, p in procs.items():
+            if gone[s] is None:
+                os.killpg(p.pid, signal.SIGKILL)
+            outs[s] = p.communicate(timeout=20)[0]
+    print("stopped after SIGINT within: " + ", ".join("%s %.2f s" % (s[:-3], g) for s, g in gone.items() if g))
+    for s, p in procs.items():
+        assert gone[s] is not None, "%s still running %.0f s after SIGINT" % (s, GONE_WITHIN_S)
+        assert "Traceback" not in outs[s] and "RCLError" not in outs[s], s + ":\n" + outs[s][-3000:]
+        assert p.returncode == 0, "%s: exit status %s\n%s" % (s, p.returncode, outs[s][-3000:])
+    counts = read_bag(bag)
+    assert counts.get("/clock", 0) > 100 and counts.get("/diagnostics", 0) > 0, counts
+
+
+@pytest.mark.slow
+def test_sigint_to_graph_sh_stops_the_whole_graph(tmp_path):
+    """SIGINT to graph.sh's own PID mid-session: every process gone at once, exit 130, a complete bag,
+    no traceback in any log."""
+    bag = str(tmp_path / "interrupted")
+    proc = start("graph.sh", "--trials", "3", "--rest", "1.0", "--scenes", "lined_up", "--bag", bag)
+    world_log = bag + ".logs/gripper_world.log"
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and proc.poll() is None:
+            if os.path.exists(world_log) and "starting the protocol" in open(world_log).read():
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()[0]
+        time.sleep(2.0)                # in the first trial
+        os.kill(proc.pid, signal.SIGINT)
+        gone = wait_gone(proc, GONE_WITHIN_S)
+    finally:
+        if wait_gone(proc, 0.1) is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        out = proc.communicate(timeout=20)[0]
+    print("graph.sh and every node gone %.2f s after SIGINT" % (gone or -1))
+    assert gone is not None, "the graph still runs %.0f s after SIGINT:\n%s" % (GONE_WITHIN_S, out)
+    assert proc.returncode == 130, out
+    logs = bag + ".logs"
+    for name in sorted(os.listdir(logs)):
+        text = open(os.path.join(logs, name)).read()
+        assert "Traceback" not in text and "RCLError" not in text, name + ":\n" + text[-3000:]
+    counts = read_bag(bag)
+    assert counts.get("/clock", 0) > 200 and counts.get("/world/trial", 0) > 0, counts
+
+
+@pytest.mark.slow
+def test_sigkilled_recorder_fails_graph_sh(tmp_path):
+    """The recorder SIGKILLed mid-session: graph.sh names it, exits 1 and prints no bag path."""
+    bag = str(tmp_path / "killed")
+    proc = start("graph.sh", "--trials", "1", "--rest", "1.0", "--scenes", "lined_up", "--bag", bag)
+    world_log = bag + ".logs/gripper_world.log"
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and proc.poll() is None:
+            if os.path.exists(world_log) and "starting the protocol" in open(world_log).read():
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()[0]
+        recorder = [int(pid) for pid in subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
+                                                       text=True).stdout.split()
+                    if "bag_recorder" in open("/proc/%s/cmdline" % pid).read()]
+        assert len(recorder) == 1, recorder
+        os.kill(recorder[0], signal.SIGKILL)
+        out = proc.communicate(timeout=300)[0]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    assert proc.returncode == 1, out
+    assert "bag_recorder died before the end of the session (killed by signal KILL" in out, out
+    assert "was not closed" in out and "bag.recover" in out, out
+    assert out.strip().splitlines()[-1] != bag, out
