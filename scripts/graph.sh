@@ -7,7 +7,7 @@
 # Starts bag_recorder, eye_tracker, synthetic_operator, vr_teleop, arbitration
 # (and intent_estimator with --estimator), then gripper_world, which owns /clock
 # and runs N trials (alternating over the scenes) and exits; then every other
-# node gets SIGINT and the recorder closes the bag. Ctrl-C (SIGINT or SIGTERM to
+# node gets SIGTERM and the recorder closes the bag. Ctrl-C (SIGINT or SIGTERM to
 # this script, or to its process group) stops all of them the same way at once.
 # Logs go to <bag>.logs/. Prints the bag path on the last line, and exits 0, only
 # if every node ran to the end and stopped cleanly and the bag is closed; else it

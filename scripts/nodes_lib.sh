@@ -1,5 +1,5 @@
 # scripts/nodes_lib.sh: sourced by graph.sh and replay.sh: run nodes as background processes, notice
-# one that dies, stop them all on SIGINT with their exit status checked, check the bag is closed.
+# one that dies, stop them all (SIGTERM) with their exit status checked, check the bag is closed.
 # The sourcing script sets me (its name for messages), logs (the log directory) and bag.
 pids=() names=() failed=0
 run() { # name script args...: a node in the background (every process is, so that a signal to
@@ -23,15 +23,18 @@ check_alive() { # a node that is no longer running before the end of the session
     fi
   done
 }
-stop_all() { # SIGINT to every node still running; each must stop with status 0 within 10 s (else SIGKILL)
+stop_all() { # SIGTERM to every node still running; each must stop with status 0 within 10 s (else SIGKILL).
+  # Nodes stop on SIGTERM as on SIGINT (nodes.common.run_node). SIGINT would be missed by a node
+  # still starting: a background process of a script starts with SIGINT ignored, until run_node
+  # installs its handler.
   local i pid rc
-  for pid in "${pids[@]}"; do [ -n "$pid" ] && kill -INT "$pid" 2>/dev/null; done
+  for pid in "${pids[@]}"; do [ -n "$pid" ] && kill -TERM "$pid" 2>/dev/null; done
   for i in "${!pids[@]}"; do
     pid=${pids[$i]}
     [ -n "$pid" ] || continue
     for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
     if kill -0 "$pid" 2>/dev/null; then
-      echo "$me: ${names[$i]} did not stop within 10 s of SIGINT; SIGKILL" >&2
+      echo "$me: ${names[$i]} did not stop within 10 s of SIGTERM; SIGKILL" >&2
       kill -KILL "$pid" 2>/dev/null
     fi
     wait "$pid"; rc=$?
