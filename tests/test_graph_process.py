@@ -78,8 +78,15 @@ def incomplete(bag, rates):
         if gaps and max(gaps) > 3.0 / rate:
             problems.append("%s: gap of %.3f s at %.2f s of the clock"
                             % (topic, max(gaps), s[gaps.index(max(gaps))] - c0))
+    # the losses the nodes counted: none in the recording (the recorder's), none of a stream anywhere;
+    # a node may miss a /world/scene state under load (it needs only the newest: LATCHED, depth 100)
+    from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME
     for node, values in sorted(diagnostics.items()):
-        problems += ["%s: %s %s" % (node, k, v) for k, v in values.items() if " lost" in k and v != "0"]
+        for k, v in values.items():
+            topic = k.split(" ")[0]
+            kind = TOPIC_BY_NAME[topic].qos if topic in TOPIC_BY_NAME else "stream"
+            if " lost" in k and v != "0" and (node == "/bag_recorder" or kind == "stream"):
+                problems.append("%s: %s %s" % (node, k, v))
     return problems, diagnostics
 
 

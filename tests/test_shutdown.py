@@ -21,7 +21,7 @@ NODES = {
     "arbitration.sh": [],
     "intent_estimator.sh": [],
 }
-GONE_WITHIN_S = 10.0    # generous on a loaded machine; the target is 2 s (measured: see the report line)
+GONE_WITHIN_S = 15.0    # generous for a loaded machine (6 s measured beside CPU hogs); the target is 2 s
 
 
 def start(script, *args, **kw):

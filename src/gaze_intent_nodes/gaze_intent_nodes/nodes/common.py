@@ -198,4 +198,9 @@ def run_node(node_factory, args=None, poll_s=0.1):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        # done: a further signal must not kill the exiting interpreter (Python's finalization puts
+        # a Python-level handler back to the default action, so a SIGTERM then would end a clean
+        # stop "killed by signal"; an ignored signal stays ignored)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
     return code
