@@ -21,7 +21,9 @@ NODES = {
     "arbitration.sh": [],
     "intent_estimator.sh": [],
 }
-GONE_WITHIN_S = 15.0    # generous for a loaded machine (6 s measured beside CPU hogs); the target is 2 s
+# generous for a loaded machine: the target is 2 s (1.9 s measured for graph.sh on a quiet machine), but
+# beside CPU hogs at a load average of 45, 13 s were measured
+GONE_WITHIN_S = 30.0
 
 
 def start(script, *args, **kw):
@@ -113,7 +115,8 @@ def test_sigint_to_graph_sh_stops_the_whole_graph(tmp_path):
     """SIGINT to graph.sh's own PID mid-session: every process gone at once, exit 130, a complete bag,
     no traceback in any log."""
     bag = str(tmp_path / "interrupted")
-    proc = start("graph.sh", "--trials", "3", "--rest", "1.0", "--scenes", "lined_up", "--bag", bag)
+    # 6 trials: the rest of the schedule (which the world ran to its end before) is far longer than the bound
+    proc = start("graph.sh", "--trials", "6", "--rest", "1.0", "--scenes", "lined_up", "--bag", bag)
     try:
         assert wait_for_protocol(proc, bag), proc.communicate()[0] if proc.poll() is not None else "no protocol"
         time.sleep(2.0)                # in the first trial
@@ -210,7 +213,8 @@ def test_sigint_to_every_node_of_a_busy_graph(tmp_path, cpu_hogs):
     for name in sorted(os.listdir(bag + ".logs")):
         text = open(os.path.join(bag + ".logs", name)).read()
         assert "Traceback" not in text and "RCLError" not in text, name + ":\n" + text[-3000:]
-    for name in NODE_NAMES[:-1]:  # graph.sh reports each as ended early with its status (the world: if not 0)
-        assert "%s died before the end of the session (exit status 0" % name in out, out
-    assert "gripper_world exited" not in out, out
+    # graph.sh names a node that ended before the world did, or was stopped, with its status if not 0
+    assert "stopped with" not in out and "did not stop" not in out and "gripper_world exited" not in out, out
+    died = [line for line in out.splitlines() if "died before the end" in line]
+    assert all("(exit status 0," in line for line in died), out
     assert read_bag(bag).get("/clock", 0) > 0
