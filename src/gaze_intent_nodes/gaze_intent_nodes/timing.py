@@ -11,11 +11,14 @@ its stepped clock, so both paths produce the same sample times.
 class Periodic:
     """Sample times k / rate_hz (k = 0, 1, ...) from `t0`, handed out once each."""
 
-    def __init__(self, rate_hz, t0=None, max_catch_up=100):
+    def __init__(self, rate_hz, t0=None, max_catch_up=1000):
         self.period = 1.0 / float(rate_hz)
         self.t0 = t0
         self.k = 0
-        self.max_catch_up = max_catch_up  # after a long stall (paused clock) skip ahead instead of bursting
+        # after a longer stall skip ahead instead of bursting. 10 s at 100 Hz: a live node starved
+        # for over a second on a loaded machine (1.1 s measured beside CPU hogs at a load average
+        # of 30) must still produce every sample; 1000 is also a stream's queue (qos.STREAM)
+        self.max_catch_up = max_catch_up
 
     def due(self, t):
         """Sample times <= t not handed out yet."""
