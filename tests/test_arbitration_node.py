@@ -86,7 +86,9 @@ def _drive(ros, pubs, got, t0, n, user, goal="pick_1", estimates=True, dt=0.01, 
             pubs["estimate"].publish(_estimate_msg(t, goal, p))
         pubs["pose"].publish(_pose(t, user))
         ros.spin_for(dt)
-    ros.spin_until(lambda: len(got["state"]) >= start + n, 3.0)
+    # every state, however far behind a loaded machine holds the node (states[-1] is then the last one)
+    assert ros.spin_until(lambda: len(got["state"]) >= start + n, 60.0), "%d of %d states" % (
+        len(got["state"]) - start, n)
     return [m for _, m in got["state"][start:]]
 
 
