@@ -163,7 +163,7 @@ def test_node_commands_for_every_pose_whatever_the_estimate(ros, probs):
     usable = all(math.isfinite(x) and x >= 0 for x in probs) and len(probs) == 6
     if not usable:
         assert all(s.mode_name == "off" and s.estimate_stale and "unusable" in s.reason for s in states[1:])
-        assert sum(node.input_faults.values()) >= 82
+        assert sum(node.diag.counts.values()) >= 82
 
 
 def test_node_limits_the_speed_on_its_clock_whatever_the_stamps(ros):

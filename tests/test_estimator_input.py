@@ -248,8 +248,8 @@ def test_node_refuses_a_joy_stamped_ahead_of_its_sim_clock_and_counts_it(ros, no
     node, pubs, got = node_env
     pubs["joy"].publish(_joy_msg(1100.0, True))       # the probe: 1000 s in the future
     pubs["joy"].publish(_joy_msg(100.0, False))
-    assert ros.spin_until(lambda: node.input_faults["/teleop/controller/joy: bad_stamp"] == 1
-                          and node.core.n_joy == 1, 10.0), (dict(node.input_faults), node.core.n_joy)
+    assert ros.spin_until(lambda: node.diag.counts.get("/teleop/controller/joy: bad_stamp") == 1
+                          and node.core.n_joy == 1, 10.0), (node.diag.counts, node.core.n_joy)
 
 
 def test_node_sends_a_refused_sample_as_an_estimate_that_says_so(ros, node_env):
@@ -273,4 +273,4 @@ def test_node_sends_a_refused_sample_as_an_estimate_that_says_so(ros, node_env):
         assert m.winner == IntentEstimate.NONE and not m.confident and m.window_samples == 0
         assert all(x == -math.inf for x in m.log_likelihoods) and all(p == 0.0 for p in m.probabilities)
     assert got[19].window_samples == 20 and got[23].window_samples == 21      # the window went on
-    assert node.input_faults == {"/gaze/aoi: bad_shape": 1, "/gaze/aoi: out_of_range": 1, "/gaze/aoi: bad_stamp": 1}
+    assert node.diag.counts == {"/gaze/aoi: bad_shape": 1, "/gaze/aoi: out_of_range": 1, "/gaze/aoi: bad_stamp": 1}

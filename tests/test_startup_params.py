@@ -314,3 +314,16 @@ def test_graph_takes_an_integer_rest(tmp_path):
                         "--bag", str(bag)], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "Traceback" not in open(str(bag) + ".logs/gripper_world.log").read()
+
+
+@pytest.mark.process
+@pytest.mark.parametrize("content", [b"a: [1, 2\n", bytes(range(256)) * 2], ids=["bad-yaml", "random-bytes"])
+def test_a_params_file_rcl_cannot_parse_is_one_line(tmp_path, content):
+    """rcl refuses it inside rclpy.init (an RCLError traceback before): one 'error:' line naming the file.
+    rcl also logs its own '[ERROR] ... [rcl]' line from C, which is not ours to silence."""
+    bad = tmp_path / "params.yaml"
+    bad.write_bytes(content)
+    code, err = run_script("eye_tracker.sh", "--params-file", str(bad))
+    ours = [ln for ln in err.splitlines() if ln.startswith("error: ")]
+    assert code == 2 and "Traceback" not in err, err
+    assert len(ours) == 1 and str(bad) in ours[0] and "params file" in ours[0], err

@@ -29,8 +29,9 @@ Bad input: every estimate gives a command. One the core cannot use
 (core.check_estimate: probabilities not one per intent, not finite or
 negative) or one whose input the estimator refused (input_status) makes the
 commands mode off until a usable estimate comes, the state's reason saying
-why; it is logged (throttled) and counted in `input_faults` (topic: reason ->
-count), as is a controller pose that is not finite (no command for it). The
+why; it is logged (throttled) and counted on /diagnostics
+(NodeDiagnostics.count, "topic: reason"), as is a controller pose that is
+not finite (no command for it). The
 speed limit runs on the node's clock (sim time in the graph), whatever the
 pose stamps say.
 
@@ -42,7 +43,6 @@ start-up with a ParameterError naming the parameter.
 """
 import math
 import time
-from collections import Counter
 from dataclasses import fields
 
 import numpy as np
@@ -195,7 +195,6 @@ class ArbitrationNode(Node):
                                                      ESTIMATE_QOS, event_callbacks=events)
         self.n_estimates = 0
         self.stale_events = 0
-        self.input_faults = Counter()     # "topic: reason" -> refused messages (for /diagnostics)
         self._estimate_mono = -math.inf   # monotonic time the last estimate was handled
         self.get_logger().info("mode %s" % mode)
 
@@ -218,7 +217,7 @@ class ArbitrationNode(Node):
         self._estimate_mono = time.monotonic()
         error = self.core.set_estimate(estimate_from_msg(msg))
         if error:
-            self.input_faults["/intent/estimate: " + ("input_status" if msg.input_status else "unusable")] += 1
+            self.diag.count("/intent/estimate: " + ("input_status" if msg.input_status else "unusable"))
             self.get_logger().warn("/intent/estimate: %s; assistance off until a usable estimate" % error,
                                    throttle_duration_sec=2.0)
 
@@ -249,7 +248,7 @@ class ArbitrationNode(Node):
             position, orientation = pose_arrays(msg.pose)
             result = self.core.step(stamp_s(msg.header.stamp), position, orientation, clock_s(self))
         except ValueError as exc:
-            self.input_faults["/teleop/controller/pose: not_finite"] += 1
+            self.diag.count("/teleop/controller/pose: not_finite")
             self.get_logger().warn("/teleop/controller/pose: %s; ignored" % exc, throttle_duration_sec=2.0)
             return
         self.pub_cmd.publish(command_to_msg(result, msg.header))

@@ -1,4 +1,5 @@
 """Helpers shared by every node: time stamps, fast message construction and the standard main()."""
+import re
 import sys
 import time
 
@@ -185,9 +186,16 @@ def run_node(node_factory, args=None, poll_s=0.1):
 
     from .params import ParameterError
 
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _on_stop_signal)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as exc:   # rcl refuses its arguments, e.g. a --params-file that is not YAML
+        message = re.sub(r"\s*,? at \S+:\d+", "", str(exc)).replace("\n", " ").strip()
+        print("error: %s" % message, file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:

@@ -114,6 +114,11 @@ class NodeDiagnostics:
         """Add n to the counter `key` (published with the losses), e.g. refused inputs."""
         self._counts[key] = self._counts.get(key, 0) + n
 
+    @property
+    def counts(self):
+        """The counters given to count(), by key."""
+        return dict(self._counts)
+
     def lost(self, topic):
         st = self._topics.get(topic)
         return 0 if st is None else st.lost + st.lost_dds

@@ -31,11 +31,10 @@ estimate, with input_status saying what was wrong and no scores, so a consumer
 learns at once that the input is bad instead of missing the deadline 50 ms
 later, and the recording shows it; a Joy message with no buttons[0] or a stamp
 ahead of the clock is dropped. Each is logged (throttled, one line naming what
-was wrong) and counted in `input_faults` (topic/reason -> count).
+was wrong) and counted on /diagnostics (NodeDiagnostics.count, topic/reason -> count).
 """
 import array
 import math
-from collections import Counter
 
 import numpy as np
 from rclpy.duration import Duration
@@ -184,13 +183,12 @@ class IntentEstimatorNode(Node):
         self._scene_shape = None
         self._out = IntentEstimate(check_fields=False)
         self._joy_polled = -1e9
-        self.input_faults = Counter()     # "topic: reason" -> refused messages (for /diagnostics)
         self.get_logger().info("model %s (%s, %d HMMs), window %.2f s = last %d valid samples at %g Hz, kappa %g"
                                % (model.model_id, model.name, len(model.hmms), p["window_s"],
                                   self.core.core.window, p["rate_hz"], p["kappa"]))
 
     def _fault(self):
-        self.input_faults[self.core.last_fault] += 1
+        self.diag.count(self.core.last_fault)
         self.get_logger().warn(self.core.last_error, throttle_duration_sec=2.0)
 
     def on_joy(self, msg):
