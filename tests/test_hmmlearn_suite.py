@@ -45,6 +45,19 @@ def _load_suite():
     return namespace
 
 
+SEED = 2021   # hmmlearn's conftest seeds numpy's global state once per session at random
+
+
+@pytest.fixture(autouse=True)
+def _seeded_global_state():
+    """Each test starts from the same global numpy state (random_state=None draws from it), so
+    a test's initialisation does not depend on which tests ran before it."""
+    saved = np.random.get_state()
+    np.random.seed(SEED)
+    yield
+    np.random.set_state(saved)
+
+
 _SUITE = _load_suite()
 for _name, _obj in _SUITE.items():
     if _name.startswith("Test") and isinstance(_obj, type):
