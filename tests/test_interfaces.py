@@ -96,3 +96,36 @@ def test_two_processes_exchange_every_message():
                          capture_output=True, text=True, timeout=90)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "%d/%d message types passed" % (len(TYPES), len(TYPES)) in out.stdout
+
+
+def test_recorded_messages_with_empty_8_byte_sequences_are_read(tmp_path):
+    """Fast CDR pads after the length of an empty float64[]; rosbags alone refuses such a message.
+    The eye tracker publishes one before it has a scene, the estimator one for a sample it refuses
+    before any layout: a bag holding them is still read by the project's reader."""
+    from rclpy.serialization import serialize_message
+    from rosbags.serde import SerdeError
+
+    from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
+    from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, deserialize, typestore
+    from gaze_intent_nodes.bag.writer import BagWriter
+    from gaze_intent_nodes.intent.dataset import _read_messages
+
+    aoi = AoiLikelihoods(status=AoiLikelihoods.STATUS_NO_SCENE)
+    aoi.header.stamp.sec = 3
+    est = IntentEstimate(input_status=IntentEstimate.INPUT_BAD_LAYOUT, winner=IntentEstimate.NONE)
+    raws = {"/gaze/aoi": bytes(serialize_message(aoi)), "/intent/estimate": bytes(serialize_message(est))}
+    for topic, raw in raws.items():
+        msgtype = TOPIC_BY_NAME[topic].msgtype
+        with pytest.raises(SerdeError):        # the case this reader exists for
+            typestore().deserialize_cdr(raw, msgtype)
+        assert deserialize(raw, msgtype) is not None
+    bag = str(tmp_path / "bag")
+    with BagWriter(bag) as w:
+        for topic, raw in raws.items():
+            w.add_topic(topic)
+            w.write(topic, 1, raw)
+    got = _read_messages(bag, tuple(raws))
+    assert got["/gaze/aoi"][0].status == AoiLikelihoods.STATUS_NO_SCENE
+    assert got["/gaze/aoi"][0].header.stamp.sec == 3 and len(got["/gaze/aoi"][0].likelihoods) == 0
+    assert got["/intent/estimate"][0].input_status == IntentEstimate.INPUT_BAD_LAYOUT
+    assert got["/intent/estimate"][0].winner == IntentEstimate.NONE

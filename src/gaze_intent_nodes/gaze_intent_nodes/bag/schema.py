@@ -90,6 +90,31 @@ def typestore():
     return store
 
 
+def deserialize(raw, msgtype):
+    """One recorded message, decoded with the project typestore (rosbags).
+
+    Fast CDR (the live graph's rmw) pads after the length of an empty sequence of
+    8-byte elements, where rosbags expects no padding and refuses the message ("CDR
+    message size mismatch"): an AoiLikelihoods without likelihoods (no scene yet) or
+    an IntentEstimate without intents. Such a message is decoded by rclpy's own
+    deserializer instead, which reads what the rmw wrote (same field names; arrays
+    as array.array rather than numpy).
+    """
+    from rosbags.serde import SerdeError
+
+    try:
+        return typestore().deserialize_cdr(raw, msgtype)
+    except SerdeError as exc:
+        if "size mismatch" not in str(exc):
+            raise
+    import importlib
+
+    from rclpy.serialization import deserialize_message
+
+    pkg, _, name = msgtype.split("/")
+    return deserialize_message(bytes(raw), getattr(importlib.import_module(pkg + ".msg"), name))
+
+
 def rosbags_qos(kind):
     """The offered QoS written into a bag for a QoS kind of gaze_intent_nodes.qos."""
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime

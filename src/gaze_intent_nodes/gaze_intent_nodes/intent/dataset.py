@@ -141,14 +141,13 @@ def find_bags(directory):
 def _read_messages(path, topics):
     from rosbags.rosbag2 import Reader
 
-    from ..bag.schema import typestore
+    from ..bag.schema import deserialize
 
-    store = typestore()
     out = {t: [] for t in topics}
     with Reader(path) as reader:
         conns = [c for c in reader.connections if c.topic in out]
         for conn, _t_ns, raw in reader.messages(connections=conns):
-            out[conn.topic].append(store.deserialize_cdr(raw, conn.msgtype))
+            out[conn.topic].append(deserialize(raw, conn.msgtype))
     return out
 
 

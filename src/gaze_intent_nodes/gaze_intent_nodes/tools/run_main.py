@@ -18,7 +18,7 @@ import numpy as np
 from rosbags.rosbag2 import Reader
 
 from gaze_intent_nodes.arbitration.core import MODES
-from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, typestore
+from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, deserialize
 from gaze_intent_nodes.datagen.loop import REPO
 from gaze_intent_nodes.tools.session_summary import read_session, recognition_line, trials
 
@@ -27,12 +27,11 @@ ASSISTED = 0.05     # alpha at or above which a command counts as assisted (as i
 
 def read_alpha(bag):
     """(stamps, alphas) of /arbitration/state in `bag` (empty arrays if it has none)."""
-    store = typestore()
     t, a = [], []
     with Reader(bag) as r:
         conns = [c for c in r.connections if c.topic == "/arbitration/state"]
         for c, _, raw in r.messages(connections=conns):
-            m = store.deserialize_cdr(raw, c.msgtype)
+            m = deserialize(raw, c.msgtype)
             t.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
             a.append(m.alpha)
     return np.asarray(t, float), np.asarray(a, float)

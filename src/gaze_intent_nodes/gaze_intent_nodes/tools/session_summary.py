@@ -20,7 +20,7 @@ from collections import Counter
 
 from rosbags.rosbag2 import Reader, ReaderError
 
-from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, typestore
+from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, deserialize
 
 E_START, E_GRASP, E_END = 2, 3, 6
 FAILURES = {0: "", 1: "toppled", 2: "dropped", 3: "fell off table", 4: "no grasp (timeout)",
@@ -64,7 +64,6 @@ def load_session(bag):
 
 
 def _read_complete(bag):
-    store = typestore()
     events, estimates, counts = [], [], Counter()
     with Reader(bag) as r:
         conns = [c for c in r.connections if c.topic in READ_TOPICS]
@@ -72,7 +71,7 @@ def _read_complete(bag):
             counts[c.topic] = c.msgcount
         t_first, t_last = r.start_time, r.end_time
         for c, t, raw in r.messages(connections=conns):
-            _collect(c.topic, store.deserialize_cdr(raw, c.msgtype), events, estimates)
+            _collect(c.topic, deserialize(raw, c.msgtype), events, estimates)
     return events, estimates, counts, (t_last - t_first) * 1e-9 if t_first is not None else 0.0
 
 
@@ -93,7 +92,6 @@ def _read_chunks(bag, why):
         raise BagError("bag %s: %s, and no .mcap file to read (%s)" % (
             bag, why, "a killed sqlite3 recording keeps nothing" if glob.glob(os.path.join(bag, "*.db3"))
             else "not a bag"))
-    store = typestore()
     events, estimates, counts = [], [], Counter()
     channels, times, n_bad, damage = {}, [], 0, []
     for path in files:
@@ -110,7 +108,7 @@ def _read_chunks(bag, why):
                 times.append(item[2])
                 if topic in READ_TOPICS:
                     try:
-                        _collect(topic, store.deserialize_cdr(item[3], msgtype), events, estimates)
+                        _collect(topic, deserialize(item[3], msgtype), events, estimates)
                     except Exception:          # noqa: BLE001 - any damage in one message: skip it, count it
                         n_bad += 1
         except _DAMAGE as exc:                 # what came before the damage is kept
