@@ -23,6 +23,7 @@ setup(
             "bag_recorder = gaze_intent_nodes.nodes.bag_recorder:main",
             "bag_player = gaze_intent_nodes.nodes.bag_player:main",
             "intent_estimator = gaze_intent_nodes.nodes.intent_estimator:main",
+            "live_view = gaze_intent_nodes.nodes.live_view:main",
         ],
     },
 )
