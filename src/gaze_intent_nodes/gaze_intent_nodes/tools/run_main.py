@@ -4,8 +4,8 @@ default model (models/semantic.npz, config/intent_estimator.yaml) and
 arbitration in `blend` mode, for a short session — two trials of each
 configuration — recorded to a new bag, then a per-trial summary (outcome, times,
 the mean arbitration α from /arbitration/state, when the right intention was
-first recognised and the share of samples with a correct estimate, topic rates)
-and where the bag is.
+first recognised and the share of samples with a correct estimate, topic rates),
+where the bag is, and the operator video beside it (BAG.mp4, tools.render_video).
 
     python -m gaze_intent_nodes.tools.run_main [--trials 4] [--rest 2.0] [--mode blend] [graph.sh options...]
 """
@@ -20,6 +20,7 @@ from rosbags.rosbag2 import Reader
 from gaze_intent_nodes.arbitration.core import MODES
 from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, typestore
 from gaze_intent_nodes.datagen.loop import REPO
+from gaze_intent_nodes.tools import render_video
 from gaze_intent_nodes.tools.session_summary import read_session, recognition_line, trials
 
 ASSISTED = 0.05     # alpha at or above which a command counts as assisted (as in arbitration.closed_loop)
@@ -96,6 +97,7 @@ def main(argv=None):
     bag = proc.stdout.strip().splitlines()[-1]
     rows = summarize(bag)
     print("bag: %s (node logs in %s.logs/)" % (bag, bag))
+    render_video.main([bag])     # the operator video beside the bag: BAG.mp4
     return 0 if rows else 1
 
 
