@@ -12,7 +12,9 @@ logged as a throttled warning. Message construction is in module-level functions
 so the fast generator builds the same messages without a Node.
 
 Gaze sources (`source`): "sim" reads the operator model through aoi.device's
-tracker model; a Pupil Capture source only needs a class with `step(t)` in SOURCES.
+tracker model; "pupil_core" a Pupil Core through Pupil Capture's network API
+(aoi.pupil; parameters pupil_*; run with use_sim_time false: its samples are
+stamped in system time). A source is a class with `step(t)` in SOURCES.
 """
 import array
 import math
@@ -29,6 +31,7 @@ from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, OperatorEye, SceneS
 from .. import qos
 from ..aoi import device
 from ..aoi.analysis import DEFAULT_SIGMA_DEG, AoiAnalyzer
+from ..aoi.pupil import PupilGazeSource
 from ..aoi.scene import AoiInputError, ObjectDesc, SceneDesc
 from ..timing import Periodic
 from .common import fast_header, fields_settable, new_msg, run_node, sec_to_stamp
@@ -183,7 +186,7 @@ def eye_input_from_msg(m: OperatorEye) -> device.EyeInput:
 class SimEyeSource:
     """Gaze from the operator model (/operator/eye) through the simulated tracker."""
 
-    def __init__(self, cfg, seed):
+    def __init__(self, cfg, seed, p=None):
         self.model = device.EyeTrackerModel(cfg, seed)
         self.eye = None
 
@@ -194,7 +197,20 @@ class SimEyeSource:
         return self.model.step(t, self.eye)
 
 
-SOURCES = {"sim": SimEyeSource}
+class PupilCoreSource(PupilGazeSource):
+    """Gaze from Pupil Capture (aoi.pupil); refuses at start-up when Capture does not answer."""
+
+    def __init__(self, cfg, seed, p):
+        corners = np.asarray(p["pupil_screen_corners"], float)
+        if corners.shape != (8,):
+            raise ValueError("parameter 'pupil_screen_corners' must be 8 numbers (4 corners x, y), got %d"
+                             % corners.size)
+        super().__init__(host=p["pupil_host"], port=p["pupil_port"], topic=p["pupil_topic"],
+                         screen_corners=corners.reshape(4, 2), min_confidence=cfg.min_confidence,
+                         aspect=p["pupil_screen_aspect"], clock=time.time)
+
+
+SOURCES = {"sim": SimEyeSource, "pupil_core": PupilCoreSource}
 _CFG = device.EyeTrackerConfig()
 PARAMS = [
     Param("source", "sim", "gaze source: " + ", ".join(SOURCES), one_of(*SOURCES), read_only=True),
@@ -212,6 +228,14 @@ PARAMS = [
     Param("seed", 0, "random seed of the device model", non_negative, True),
     Param("cylinder_sides", 16, "prism sides of cylinder and disk meshes", in_range(3, 256), True),
     Param("warn_period_s", 2.0, "throttle period of input warnings (wall time)", positive, True),
+    Param("pupil_host", "127.0.0.1", "pupil_core: host of Pupil Capture", None, True),
+    Param("pupil_port", 50020, "pupil_core: Pupil Remote port", in_range(1, 65535), True),
+    Param("pupil_topic", "gaze.3d.", "pupil_core: 'gaze.3d.' (world camera) or 'surfaces.<name>' (the screen)",
+          lambda v: None if v.startswith(("gaze.", "surfaces.")) else "must start with gaze. or surfaces.", True),
+    Param("pupil_screen_corners", [0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0],
+          "pupil_core, gaze.* topics: the screen's bottom-left, bottom-right, top-right, top-left corners in "
+          "world-camera norm_pos (x, y each)", None, True),
+    Param("pupil_screen_aspect", 16.0 / 9.0, "pupil_core: screen width / height", positive, True),
 ]
 CFG_KEYS = ("rate_hz", "accuracy_deg", "drift_deg", "drift_tau_s", "precision_deg", "min_confidence",
             "dropout_rate_hz", "dropout_mean_s", "latency_s", "eye_timeout_s")
@@ -232,7 +256,7 @@ class EyeTrackerCore:
         self.rate_hz = cfg.rate_hz
         self.sigma = float(p.get("sigma_deg", DEFAULT_SIGMA_DEG))
         self.analyzer = AoiAnalyzer(self.sigma, int(p.get("cylinder_sides", 16)))
-        self.source = SOURCES[p.get("source", "sim")](cfg, int(p.get("seed", 0) if seed is None else seed))
+        self.source = SOURCES[p.get("source", "sim")](cfg, int(p.get("seed", 0) if seed is None else seed), p)
         self.scene, self.scene_error, self.gripper = None, None, None
         self.warn = warn or (lambda key, text: None)
 
@@ -246,6 +270,8 @@ class EyeTrackerCore:
     def set_scene(self, m: SceneState):
         try:
             self.scene, self.scene_error = objects_from_scene_msg(m, self.scene, self.reuse_unchanged), None
+            if hasattr(self.source, "set_view"):        # a device source maps screen points with the viewer camera
+                self.source.set_view(m.viewer_hfov)
         except AoiInputError as exc:
             self.scene, self.scene_error = None, "/world/scene unusable: %s" % exc
 
