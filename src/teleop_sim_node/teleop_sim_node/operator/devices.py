@@ -12,9 +12,19 @@ the pose mapped onto the gripper, and its index-finger trigger is the grasp
 `ControllerSource` is the interface a controller implements: `sample(t)` returns
 the latest `ControllerSample` (or None). `SimControllerSource` plays back the
 operator model's hand with latency (a time-ordered buffer, linear interpolation)
-and `TrackingNoise` adds jitter. An OpenVR source would implement the same
-interface (poll the runtime for the controller's pose and trigger axis) and be
-chosen by the node's `source` parameter; nothing else changes.
+and `TrackingNoise` adds jitter. `OpenVRControllerSource` polls a running
+OpenVR runtime (SteamVR) for the controller's pose and trigger axis
+(`openvr_to_world`, `trigger_from_state`); the node's `source` parameter picks
+one; nothing else changes.
+
+OpenVR's standing tracking space is right-handed with +y up, -z forward (where
+the user faced at room setup) and +x right, in metres; a pose is a 3x4 row-major
+[R | t]. Our world (docs/CONVENTIONS.md) has +x forward (away from the
+operator), +y left, +z up, so a tracking-space vector v maps to C v with
+C = [[0, 0, -1], [-1, 0, 0], [0, 1, 0]], a position to origin + C t, and an
+orientation to C R C^T: the controller held level, pointing forward (its own -z
+forward, +y up), is the upright gripper (identity), and turning it about the
+vertical turns the gripper the same way.
 """
 import bisect
 from dataclasses import dataclass
@@ -103,4 +113,85 @@ class TrackingNoise:
         return ControllerSample(s.t, p, q, float(np.clip(s.trigger, 0.0, 1.0)), bool(s.pressed))
 
 
-SOURCES = {"sim": SimControllerSource}
+C_OPENVR_TO_WORLD = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+OPENVR_TRIGGER_AXIS = 1          # rAxis[1].x: the trigger (k_EButton_SteamVR_Trigger = 33 = axis 1)
+OPENVR_TRIGGER_BUTTON = 33       # its bit in ulButtonPressed
+
+
+def openvr_to_world(m34, origin=(0.0, 0.0, 0.0)):
+    """(position, quat x y z w) in the world frame of an OpenVR 3x4 device-to-tracking matrix;
+    `origin` is where the tracking-space origin lies in the world."""
+    from gaze_intent_nodes.geometry import matrix_to_quat
+
+    m = np.asarray(m34, float).reshape(3, 4)
+    if not np.all(np.isfinite(m)):
+        raise ValueError("OpenVR pose matrix has non-finite entries")
+    R = C_OPENVR_TO_WORLD @ m[:, :3] @ C_OPENVR_TO_WORLD.T
+    return np.asarray(origin, float) + C_OPENVR_TO_WORLD @ m[:, 3], quat_normalize(matrix_to_quat(R))
+
+
+def trigger_from_state(axes, buttons_pressed):
+    """(travel in [0, 1], pressed) from OpenVR's controller state: rAxis[].x values and ulButtonPressed."""
+    travel = float(np.clip(axes[OPENVR_TRIGGER_AXIS], 0.0, 1.0))
+    pressed = bool((int(buttons_pressed) >> OPENVR_TRIGGER_BUTTON) & 1) or travel >= TRIGGER_CLICK
+    return travel, pressed
+
+
+def _quiet(fn):
+    """fn() with file descriptor 2 sent to /dev/null: libopenvr_api prints its own lines
+    ("Unable to read VR Path Registry ...") before we can say what is wrong in one."""
+    import os
+    import sys
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            return fn()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+class OpenVRControllerSource(ControllerSource):
+    """The right-hand controller of a running OpenVR runtime, polled at the node's rate.
+
+    Refuses at start-up (OSError, one line) when the openvr module or a runtime
+    is missing. The tracking latency is the device's own: `latency_s` is not added."""
+
+    name = "openvr"
+
+    def __init__(self, latency_s=0.0, origin=(-0.6, 0.0, -0.7)):
+        try:
+            import openvr
+        except ImportError as exc:
+            raise OSError("source openvr: the openvr package is not installed (%s)" % exc) from None
+        if not _quiet(openvr.isRuntimeInstalled):
+            raise OSError("source openvr: no OpenVR runtime installed (install and start SteamVR)")
+        try:
+            self.vr = openvr.init(openvr.VRApplication_Other)
+        except openvr.OpenVRError as exc:
+            raise OSError("source openvr: the OpenVR runtime did not start (%s; is SteamVR running?)"
+                          % type(exc).__name__) from None
+        self.openvr = openvr
+        self.origin = np.asarray(origin, float)
+
+    def sample(self, t):
+        ov = self.openvr
+        idx = self.vr.getTrackedDeviceIndexForControllerRole(ov.TrackedControllerRole_RightHand)
+        if idx == ov.k_unTrackedDeviceIndexInvalid:
+            return None
+        ok, state, pose = self.vr.getControllerStateWithPose(ov.TrackingUniverseStanding, idx)
+        if not ok or not pose.bPoseIsValid:
+            return None
+        m = [[pose.mDeviceToAbsoluteTracking[i][j] for j in range(4)] for i in range(3)]
+        position, quat = openvr_to_world(m, self.origin)
+        travel, pressed = trigger_from_state([a.x for a in state.rAxis], state.ulButtonPressed)
+        return ControllerSample(t, position, quat, travel, pressed)
+
+    def close(self):
+        self.openvr.shutdown()
+
+
+SOURCES = {"sim": SimControllerSource, "openvr": OpenVRControllerSource}
