@@ -205,3 +205,15 @@ def test_a_port_in_use_is_refused_at_start_up(ros):
     first = ros.add(LiveViewNode(context=ros.context, parameter_overrides=[Parameter("port", value=0)]))
     with pytest.raises(OSError, match="cannot serve Foxglove on 127.0.0.1:%d" % first.port):
         LiveViewNode(context=ros.context, parameter_overrides=[Parameter("port", value=first.port)])
+
+
+def test_3d_updates_are_rate_limited_on_message_time_even_out_of_order():
+    import foxglove
+
+    from gaze_intent_nodes.nodes.live_view import LiveView
+
+    view = LiveView(foxglove.Context(), max_rate_hz=30.0)
+    due = [view._due("scene", t) for t in (0, 10_000_000, 5_000_000, 40_000_000, 35_000_000, 80_000_000)]
+    assert due == [True, False, False, True, False, True]
+    assert view._due("scene", 3_000_000_000)
+    assert view._due("scene", 1_000_000_000)                # 2 s back: a replay started again

@@ -1,1 +1,2 @@
-"""Live view of the graph in Foxglove: ROS-free conversions (convert) from our message fields to Foxglove schema objects."""
+"""Live view and operator video: ROS-free conversions from our message fields to Foxglove
+schema objects (convert) and to a picture of the operator's screen (video)."""

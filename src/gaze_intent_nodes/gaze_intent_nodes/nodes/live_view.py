@@ -31,6 +31,7 @@ from gaze_intent_nodes.qos import LATCHED, STREAM
 from rclpy.node import Node
 
 JSON_OBJECT = {"type": "object"}
+JUMP_BACK_NS = 1_000_000_000
 
 
 class LiveView:
@@ -50,8 +51,10 @@ class LiveView:
         self._sent = {}               # channel -> message time (ns) last sent
 
     def _due(self, key, t_ns):
+        # scene and gripper stamps interleave, a little out of order: an older stamp is not due,
+        # unless time went back by more than a second (a replay started again)
         last = self._sent.get(key)
-        if last is not None and 0 <= t_ns - last < self.min_dt_ns:
+        if last is not None and -JUMP_BACK_NS < t_ns - last < self.min_dt_ns:
             return False
         self._sent[key] = t_ns
         return True
