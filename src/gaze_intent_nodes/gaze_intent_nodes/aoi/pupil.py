@@ -205,7 +205,7 @@ class PupilGazeSource:
         return [GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, STATUS_LOST)]
 
     def close(self):
+        """Close the sockets and the ZeroMQ context (an open socket would block the process's exit)."""
         self.remote.close()
-        if self.sub is not None:
-            self.sub.close(0)
-        self.ctx.term()
+        self.sub = None
+        self.ctx.destroy(linger=0)

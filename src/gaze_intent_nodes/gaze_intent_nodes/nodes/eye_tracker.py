@@ -331,6 +331,12 @@ class EyeTracker(Node):
             self._warned[key] = now
             self.get_logger().warning(text)
 
+    def destroy_node(self):
+        close = getattr(self.core.source, "close", None)     # a device source holds sockets
+        if close is not None:
+            close()
+        return super().destroy_node()
+
     def _tick(self):
         # every sample time that has passed, even if this callback came late (timing.Periodic)
         for t in self.samples.due(self.get_clock().now().nanoseconds * 1e-9):
