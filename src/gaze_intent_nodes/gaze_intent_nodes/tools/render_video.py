@@ -17,7 +17,7 @@ import time
 import cv2
 from rosbags.rosbag2 import Reader
 
-from gaze_intent_nodes.bag.schema import typestore
+from gaze_intent_nodes.bag.schema import deserialize
 from gaze_intent_nodes.live.video import render_frame
 
 TOPICS = ("/world/scene", "/world/gripper/pose", "/gaze/sample", "/intent/estimate", "/arbitration/state")
@@ -25,7 +25,6 @@ TOPICS = ("/world/scene", "/world/gripper/pose", "/gaze/sample", "/intent/estima
 
 def frames(bag, fps=15.0, width=640, height=360):
     """Yield (bag time s, BGR frame) every 1/fps of bag time."""
-    store = typestore()
     latest = {}                      # topic -> (msgtype, raw) of the newest message
     cache = {}                       # topic -> (raw, deserialised)
     step = int(round(1e9 / fps))
@@ -41,7 +40,7 @@ def frames(bag, fps=15.0, width=640, height=360):
             if got is None:
                 return None
             if topic not in cache or cache[topic][0] is not got[1]:
-                cache[topic] = (got[1], store.deserialize_cdr(got[1], got[0]))
+                cache[topic] = (got[1], deserialize(got[1], got[0]))
             return cache[topic][1]
 
         for c, t, raw in r.messages(connections=conns):
