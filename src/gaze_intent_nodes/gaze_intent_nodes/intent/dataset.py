@@ -11,11 +11,23 @@ middleware (`rosbags` + the project typestore). From it:
 - the grasp state at each AoI sample: the latest `/teleop/controller/joy`
   `buttons[0]` with header stamp at or before the AoI stamp (0 before the
   first Joy message: the trigger starts released);
-- trials from `/world/trial`: TRIAL_START ... GRASP ... TRIAL_END, with the
-  pick phase [start, grasp) labelled pick_<pick_target> and the place phase
-  [grasp, end] labelled place_<place_target>, plus success, grasp attempts,
-  failure reason, configuration, scene name and the participant from the bag's
-  metadata.yaml custom_data.
+- trials from `/world/trial`: TRIAL_START ... GRASP ... RELEASE ... TRIAL_END,
+  cut at the events the paper names (§3.2): the pick phase
+  [start, grasp + GRASP_LAG_S) labelled pick_<pick_target>, the place phase
+  [grasp + GRASP_LAG_S, release] labelled place_<place_target> ("releasing the
+  trigger"; TRIAL_END comes a settle time later, with the trigger released, and
+  those samples belong to no action). The pick cut is shifted by the grasp
+  feature's lag (`features.GRASP_LAG_S`), and moved back to where the grasp
+  feature turns pressed when the world's GRASP stamp is later than the Joy that
+  pressed (`PRESS_SEARCH_S`), so that the pick phase sees the trigger released
+  and the place phase pressed. A trial that grasped but has no release
+  (the cylinder dropped or toppled in transport, a place timeout: the trigger
+  was still pressed when it ended) gets a place phase up to TRIAL_END: the
+  operator was transporting until then. Such trials are failures, so they are
+  never `clean` and enter no training, calibration or test set. A trial never
+  grasped is one (failed) pick phase up to TRIAL_END. Plus success, grasp
+  attempts, failure reason, configuration, scene name and the participant from
+  the bag's metadata.yaml custom_data.
 
 `Trial.clean` is the paper's training filter (§4.1): successful, grasped at the
 first attempt, no topple/drop/fall.
@@ -33,6 +45,7 @@ from .features import GRASP_LAG_S, AoiLayout
 
 EVENT_TRIAL_START = 2   # TrialEvent.EVENT_*
 EVENT_GRASP = 3
+EVENT_RELEASE = 5
 EVENT_TRIAL_END = 6
 FAILURE_NONE = 0
 
@@ -92,7 +105,8 @@ class Trial:
     t_start: float
     t_grasp: float             # nan if no successful grasp
     t_end: float               # nan if the trial never ended in the bag
-    stream: AoiStream = field(repr=False)
+    t_release: float = float("nan")   # the trigger release after the grasp; nan if none
+    stream: AoiStream = field(default=None, repr=False)
     phases: list = field(default_factory=list)
 
     @property
@@ -199,24 +213,29 @@ def streams_from_messages(aoi_msgs, joy_msgs, bag="", participant=""):
 
 
 def trials_from_events(events, streams, bag="", participant=""):
-    """TrialEvent messages + streams -> [Trial] (only trials that started in the bag)."""
+    """TrialEvent messages + streams -> [Trial] (only trials that started in the bag); phases as in
+    the module docstring."""
     events = sorted(events, key=lambda e: (stamp_seconds(e.header.stamp), e.event))
     open_trials = {}
     trials = []
     for e in events:
         t = stamp_seconds(e.header.stamp)
         if e.event == EVENT_TRIAL_START:
-            open_trials[e.trial_id] = dict(ev=e, t_start=t, t_grasp=np.nan, grasp_attempts=0)
+            open_trials[e.trial_id] = dict(ev=e, t_start=t, t_grasp=np.nan, t_release=np.nan, grasp_attempts=0)
         elif e.trial_id in open_trials and e.event == EVENT_GRASP:
             tr = open_trials[e.trial_id]
             if np.isnan(tr["t_grasp"]):
                 tr["t_grasp"] = t
             tr["grasp_attempts"] = max(tr["grasp_attempts"], int(e.grasp_attempts))
+        elif e.trial_id in open_trials and e.event == EVENT_RELEASE:
+            tr = open_trials[e.trial_id]
+            if not np.isnan(tr["t_grasp"]) and np.isnan(tr["t_release"]) and t >= tr["t_grasp"]:
+                tr["t_release"] = t
         elif e.trial_id in open_trials and e.event == EVENT_TRIAL_END:
             tr = open_trials.pop(e.trial_id)
             tr.update(t_end=t, end=e)
             trials.append(tr)
-    for tr in open_trials.values():   # started but not ended in this bag: pick phase only if it grasped
+    for tr in open_trials.values():   # started but not ended in this bag
         tr.update(t_end=np.nan, end=None)
         trials.append(tr)
     out = []
@@ -233,22 +252,41 @@ def trials_from_events(events, streams, bag="", participant=""):
             grasp_attempts=int(end.grasp_attempts) if end is not None else tr["grasp_attempts"],
             failure_reason=int(end.failure_reason) if end is not None else 255,
             failure_detail=str(end.failure_detail) if end is not None else "trial did not end in the bag",
-            t_start=tr["t_start"], t_grasp=tr["t_grasp"], t_end=tr["t_end"], stream=stream)
-        i = lambda t, side="left": int(np.searchsorted(stream.t, t, side=side))  # noqa: E731
-        if not np.isnan(tr["t_grasp"]):
-            # the cut as the grasp feature sees it (features.GRASP_LAG_S)
-            t_cut = min(tr["t_grasp"] + GRASP_LAG_S, tr["t_end"]) if not np.isnan(tr["t_end"]) else \
-                tr["t_grasp"] + GRASP_LAG_S
-            trial.phases.append(Phase("pick_%d" % trial.pick_target, "pick", tr["t_start"], t_cut,
-                                      i(tr["t_start"]), i(t_cut)))
-            if not np.isnan(tr["t_end"]):
-                trial.phases.append(Phase("place_%d" % trial.place_target, "place", t_cut, tr["t_end"],
-                                          i(t_cut), i(tr["t_end"], "right")))
-        elif not np.isnan(tr["t_end"]):
-            # never grasped: the whole trial was a (failed) pick attempt
-            trial.phases.append(Phase("pick_%d" % trial.pick_target, "pick", tr["t_start"], tr["t_end"],
-                                      i(tr["t_start"]), i(tr["t_end"], "right")))
+            t_start=tr["t_start"], t_grasp=tr["t_grasp"], t_end=tr["t_end"], t_release=tr["t_release"],
+            stream=stream)
+        trial.phases = phases_of(trial, stream)
         out.append(trial)
+    return out
+
+
+# The world stamps GRASP when it sees the trigger held, some 40 ms after the Joy that
+# pressed it was captured (the controller reports 20 ms after capture, plus a world tick);
+# the grasp feature follows the Joy stamps. So the pick phase ends where the grasp feature
+# turns pressed, if that is before grasp + GRASP_LAG_S and not more than this before the
+# grasp event (a press run further back is an earlier, missed attempt).
+PRESS_SEARCH_S = 0.1
+
+
+def phases_of(trial, stream):
+    """The labelled phases of a trial on `stream` (module docstring): [Phase]."""
+    t = stream.t
+    i = lambda x, side="left": int(np.searchsorted(t, x, side=side))  # noqa: E731
+    t0, tg, tr, te = trial.t_start, trial.t_grasp, trial.t_release, trial.t_end
+    pick = "pick_%d" % trial.pick_target
+    if np.isnan(tg):
+        # never grasped: the whole trial was a (failed) pick attempt
+        return [] if np.isnan(te) else [Phase(pick, "pick", t0, te, i(t0), i(te, "right"))]
+    # the cut as the grasp feature sees it (features.GRASP_LAG_S), never past the trial's last event
+    last = tr if not np.isnan(tr) else te
+    t_cut = tg + GRASP_LAG_S if np.isnan(last) else min(tg + GRASP_LAG_S, last)
+    k, lo = i(t_cut), max(i(t0), i(tg - PRESS_SEARCH_S + GRASP_LAG_S))
+    while k > lo and stream.grasp[k - 1] >= 0.5:
+        k -= 1
+    if k < i(t_cut):
+        t_cut = float(t[k])
+    out = [Phase(pick, "pick", t0, t_cut, i(t0), k)]
+    if not np.isnan(last):
+        out.append(Phase("place_%d" % trial.place_target, "place", t_cut, last, k, i(last, "right")))
     return out
 
 
