@@ -294,7 +294,9 @@ def _bags(root, label_noise=0.0, share=0.9, trials=10):
     return str(root)
 
 
-CFG = dict(training_operators=["op1", "op2"], train_configuration="lined_up", train_fraction=0.7,
+CFG = dict(training_operators=["op1", "op2"], train_configuration="lined_up",
+           split=dict(train_trials=6, test_trials={"lined_up": {"op1": 2, "op2": 2, "op3": 10},
+                                                   "triangle": {"op3": 5}}),
            n_states={"naive": 5, "semantic": 4}, restarts=1, n_iter=30, tol=0.1, min_covar=1e-3, seed=1,
            window_s=0.9, kappa=0.0)
 
@@ -341,7 +343,7 @@ def trained(tmp_path_factory):
     root = tmp_path_factory.mktemp("node")
     spec = S.SessionSpec(trials=14, participant="op1", seed=5, blink_prob=0.01)
     S.write_bag(root / "bags" / "b", spec)
-    train = training_trials(load_trials(str(root / "bags")), dict(CFG, train_fraction=1.0))
+    train = training_trials(load_trials(str(root / "bags")), dict(CFG, split=dict(train_trials=14)))
     for name in ("semantic", "naive"):
         save_model(str(root / (name + ".npz")), train_model(name, train, CFG, log=lambda *a: None))
     return root

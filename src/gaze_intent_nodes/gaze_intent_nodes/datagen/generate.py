@@ -3,8 +3,9 @@
     python -m gaze_intent_nodes.datagen.generate --spec config/datasets/paper.yaml --out bags/dataset [--jobs 2]
 
 A spec names operator profiles (config/operators/<name>.yaml), scenes
-(config/scenes/<name>.yaml) with a number of trials per operator, a seed and the
-rest time between trials. Each (operator, scene) pair is one session = one bag
+(config/scenes/<name>.yaml) with a number of trials per operator (one number for
+every operator, or a mapping operator -> number that names each operator), a
+seed and the rest time between trials. Each (operator, scene) pair is one session = one bag
 `<out>/<operator>_<scene>/`, written by the in-process loop (datagen.loop) with the
 same topics, types, stamps and parameter files as a live recording. Targets are
 balanced over the n x m pick/place pairs (Schedule.cycled, as the world node's
@@ -44,9 +45,21 @@ def load_spec(path):
         if not os.path.isfile(profile_path(op)):
             raise SpecError("dataset spec %s: operators: no profile %s" % (path, profile_path(op)))
     for scene, n in spec["scenes"].items():
-        if not isinstance(n, int) or n < 1:
-            raise SpecError("dataset spec %s: scenes.%s must be a positive number of trials" % (path, scene))
+        per_op = n if isinstance(n, dict) else {op: n for op in spec["operators"]}
+        if set(per_op) != set(spec["operators"]):
+            raise SpecError("dataset spec %s: scenes.%s must give trials for exactly the operators %s, got %s"
+                            % (path, scene, ", ".join(spec["operators"]), ", ".join(map(str, per_op))))
+        for op, k in per_op.items():
+            if not isinstance(k, int) or isinstance(k, bool) or k < 1:
+                where = "scenes.%s" % scene + (".%s" % op if isinstance(n, dict) else "")
+                raise SpecError("dataset spec %s: %s must be a positive number of trials" % (path, where))
     return spec
+
+
+def trials_per_session(spec, operator, scene):
+    """Trials of one (operator, scene) session of a loaded spec."""
+    n = spec["scenes"][scene]
+    return n[operator] if isinstance(n, dict) else n
 
 
 def profile_path(name):
@@ -85,7 +98,8 @@ def generate(spec_path, out, jobs=2, progress=True):
     rest_s = float(spec.get("rest_s", 1.0))
     todo = []
     for op in spec["operators"]:
-        for scene, n in spec["scenes"].items():
+        for scene in spec["scenes"]:
+            n = trials_per_session(spec, op, scene)
             path = os.path.join(out, "%s_%s" % (os.path.basename(op).replace(".yaml", ""), scene))
             if os.path.exists(path):
                 raise FileExistsError("%s exists already; a bag is never overwritten (choose another --out)" % path)

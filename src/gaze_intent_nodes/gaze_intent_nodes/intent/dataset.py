@@ -34,7 +34,6 @@ first attempt, no topple/drop/fall.
 
 The estimator must never see /world/trial; only this offline module reads it.
 """
-import hashlib
 import os
 from dataclasses import dataclass, field
 
@@ -316,8 +315,75 @@ def load_trials(directory):
     return trials
 
 
-def in_train_split(trial, train_fraction, salt="gaze-intent-split"):
-    """Deterministic per-trial split of a training operator's trials (hash of the trial key),
-    independent of the order bags are read in."""
-    h = hashlib.sha256(("%s:%s" % (salt, trial.key)).encode()).digest()
-    return int.from_bytes(h[:8], "big") / 2.0 ** 64 < train_fraction
+@dataclass
+class Split:
+    """The paper's data sets (§4.1), from `split_trials`."""
+    train: list                     # [Trial]
+    test: dict                      # {configuration: [Trial]}
+    calibration: dict               # {configuration: [Trial]}: the training operators' other clean trials
+    shortfall: list                 # ["<configuration> <operator>: <role> n of m", ...] where counts were not met
+
+
+def _trial_order(t):
+    return (os.path.basename(os.path.normpath(t.bag)), t.t_start, t.trial_id)
+
+
+def split_trials(trials, training_operators, train_configuration, train_trials, test_trials):
+    """The count-based split of the paper's protocol (§4.1), deterministic and without a hash.
+
+    Only clean trials (`Trial.clean`) take part. Per (operator, configuration) they are
+    taken in recording order (bag, start time): each training operator's first
+    `train_trials` of `train_configuration` train; then `test_trials[configuration][operator]`
+    of the remaining are test trials; every clean trial of a training operator left after
+    that is in the calibration set of its configuration (κ, `kappa`), never in training or
+    test. An operator a configuration's `test_trials` does not name gives no test trials
+    there; a configuration `test_trials` does not name is tested on every clean trial not
+    used for training, and has no calibration set. Where fewer clean trials exist than
+    asked for, the set is smaller and `shortfall` says so.
+    """
+    ops = set(training_operators)
+    groups = {}
+    for t in sorted((t for t in trials if t.clean), key=_trial_order):
+        groups.setdefault((t.configuration, t.participant), []).append(t)
+    train, test, cal, short = [], {}, {}, []
+    for (config, op), ts in sorted(groups.items()):
+        k = 0
+        if op in ops and config == train_configuration:
+            k = min(int(train_trials), len(ts))
+            train += ts[:k]
+            if k < int(train_trials):
+                short.append("%s %s: train %d of %d" % (config, op, k, int(train_trials)))
+        if config in test_trials:
+            want = int((test_trials[config] or {}).get(op, 0))
+            got = ts[k:k + want]
+            if len(got) < want:
+                short.append("%s %s: test %d of %d" % (config, op, len(got), want))
+            if got:
+                test.setdefault(config, []).extend(got)
+            if op in ops and ts[k + want:]:
+                cal.setdefault(config, []).extend(ts[k + want:])
+        elif ts[k:]:
+            test.setdefault(config, []).extend(ts[k:])
+    return Split(train, test, cal, short)
+
+
+def split_counts(split):
+    """{"train": {intention: sequences}, "test": {configuration: {...}}, "calibration": {...}} plus totals."""
+    def per_intention(ts):
+        c = {}
+        for t in ts:
+            for p in t.phases:
+                c[p.label] = c.get(p.label, 0) + 1
+        return dict(sorted(c.items()), total=sum(c.values()), trials=len(ts),
+                    by_operator=dict(sorted(_count_ops(ts).items())))
+    return {"train": per_intention(split.train),
+            "test": {c: per_intention(ts) for c, ts in sorted(split.test.items())},
+            "calibration": {c: per_intention(ts) for c, ts in sorted(split.calibration.items())},
+            "shortfall": list(split.shortfall)}
+
+
+def _count_ops(ts):
+    c = {}
+    for t in ts:
+        c[t.participant] = c.get(t.participant, 0) + 1
+    return c
