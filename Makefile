@@ -37,10 +37,10 @@ dataset: setup
 	@$(ENV) python -m gaze_intent_nodes.datagen.generate --spec $(SPEC) --out $(BAGS) --jobs $(JOBS)
 
 train: setup
-	@$(ENV) python -m gaze_intent_nodes.intent.train --bags $(BAGS) --models $(MODELS)
+	@$(ENV) python -m gaze_intent_nodes.intent.train --bags $(BAGS) --models $(MODELS) --jobs $(JOBS)
 
 eval: setup
-	@$(ENV) python -m gaze_intent_nodes.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT)
+	@$(ENV) python -m gaze_intent_nodes.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT) --jobs $(JOBS)
 
 closed-loop: setup
 	@$(ENV) nice python -m gaze_intent_nodes.arbitration.closed_loop --models $(MODELS) --report $(REPORT)_closed_loop \

@@ -10,7 +10,9 @@
     # have arrived the window is all of them. Offline evaluation (intent.evaluate) uses the same rule.
     window_s: 0.9                     # Δt, seconds (§4.2: best lined-up 0.9, triangle 1.3)
     rate_hz: 100.0                    # eye-tracker AoI rate: must equal rate_hz in config/eye_tracker.yaml
-    kappa: 0.0                        # log-likelihood threshold κ (§4.1)
+    # kappa: log-likelihood threshold κ (§4.1). Unset: the model file's calibrated κ (metadata kappa:
+    # chosen by intent.train so that the predictability on calibration data is the paper's).
+    # Set it (e.g. kappa: 0.0, the paper's value on its own feature scale) to override.
     # Transport at device rates: < 0 = auto (0 below 300 Hz: one executor wake-up per sample; from 300 Hz,
     # poll the queue in the callback at 0.8 of the sample period, since a wake-up costs ~0.3 ms of CPU).
     poll_period_s: -1.0

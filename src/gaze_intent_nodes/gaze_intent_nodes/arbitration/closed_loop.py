@@ -198,7 +198,7 @@ def run_session(job):
     if which == "model" and mode != "off":
         ip = node_params("intent_estimator")
         est = EstimatorCore.from_file(os.path.join(models, kind + ".npz"), kind, window_s=float(ip["window_s"]),
-                                      kappa=float(ip["kappa"]))
+                                      kappa=ip.get("kappa"))   # unset: the model's calibrated κ
     loop = _loop_class()(scene, profile_path(operator), trials, seed, 1.0, estimator=est, arbitration_mode=mode,
                          participant=operator)
     if which == "oracle" and mode != "off":

@@ -3,12 +3,25 @@
     python -m gaze_intent_nodes.intent.evaluate --bags BAGS --models MODELS --report NAME \
         [--reports-dir reports] [--config config/training.yaml] [--window-s 0.9] [--kappa 0] [--rate-hz 100]
 
-Test sequences (§4.1): lined-up = the clean trials of the training operators
-that were not used for training (the list is in the model metadata) plus every
-clean lined-up trial of the other (unseen) operators; triangle (and any other
-configuration) = the clean trials of all operators. Each trial gives a pick and
-a place sequence; every sample of a sequence is scored with the window ending
-at it (windows reach back before the phase start, as online).
+Test sequences (§4.1): the count-based split of config/training.yaml
+(`dataset.split_trials`): lined-up = 8 unseen clean trials of each training
+operator plus 24 of op3 and of op4 (128 sequences), triangle = 20 + 20 + 19 + 19
+clean trials (156 sequences); a trial a model was trained on (its metadata
+lists them) is never tested. Each trial gives a pick and a place sequence;
+every sample of a sequence is scored with the window ending at it (windows
+reach back before the phase start, as online).
+
+Operating point: the top-level numbers of each model and configuration are at
+κ = `kappa` (the paper's κ = 0, the second table); `kappa_calibrated` holds the
+like-for-like numbers: κ chosen on the calibration set (the training operators'
+other clean trials of that configuration, never a test trial) so that the
+predictability there is the paper's (Table 2), and the test accuracy and
+predictability at that κ (`kappa` module). `kappa_curve` is the test set's
+accuracy-predictability curve over κ; `counts` the sequences per intention of
+training, test and calibration. The Fig. 12 sweep (`window_sweep`) gives each
+Δt at κ0, at the main window's calibrated κ (`at_kappa_calibrated`) and at κ
+recalibrated for that Δt (`at_paper_predictability`); `optimum` gives where
+each peaks and the tables at our optimal Δt.
 
 Windows: the GHMM window of a Δt is the live estimator's (`features`
 docstring): the last W = round(Δt x rate_hz) valid AoI samples, invalid ones
@@ -39,13 +52,13 @@ import numpy as np
 import yaml
 
 from . import paper
-from .dataset import load_trials
+from .dataset import load_trials, split_counts
 from .features import window_length
 from .fixation import fixation_predictions
-from .metrics import Tally, normalized_confusion
+from .kappa import curve, kappa_for_predictability, score_set
+from .metrics import Tally
 from .models import MODEL_NAMES, load_model
-from .scoring import StreamScores
-from .train import load_config
+from .train import load_config, split_of
 
 CONFIGS = ("lined_up", "triangle")
 DEFAULT_RATE_HZ = 100.0     # Pupil Core, config/eye_tracker.yaml
@@ -74,62 +87,28 @@ def measured_rate_hz(trials):
 
 
 def test_trials(trials, models, cfg):
-    """{configuration: [trial]} per the protocol in the module docstring."""
+    """{configuration: [trial]}: the split's test sets (`train.split_of`), without any trial a model
+    was trained on (its metadata lists them)."""
+    return split_sets(trials, models, cfg)[0]
+
+
+def split_sets(trials, models, cfg, log=None):
+    """(test, calibration, split) per the protocol: `train.split_of`; a trial a model was trained on
+    is never tested or used for κ, and a model trained on another split is reported."""
+    split = split_of(trials, cfg)
     trained = set()
-    for m in models.values():
-        trained |= set(m.metadata.get("training", {}).get("trials", []))
-    out = {}
-    for t in trials:
-        if not t.clean or t.key in trained:
-            continue
-        out.setdefault(t.configuration, []).append(t)
-    return out
+    for name, m in models.items():
+        keys = set(m.metadata.get("training", {}).get("trials", []))
+        trained |= keys
+        if log and keys and keys != {t.key for t in split.train}:
+            log("warning: %s was trained on %d trials that are not this split's %d training trials "
+                "(retrain, or evaluate with its training config)" % (name, len(keys), len(split.train)))
+    keep = lambda d: {c: [t for t in ts if t.key not in trained] for c, ts in d.items()}  # noqa: E731
+    return keep(split.test), keep(split.calibration), split
 
 
 def operator_group(trial, training_ops):
     return "seen" if trial.participant in training_ops else "unseen"
-
-
-def _names(idx, intents):
-    return [intents[i] if i >= 0 else None for i in idx]
-
-
-def trial_indices(trial):
-    return np.concatenate([np.arange(p.i0, p.i1) for p in trial.phases])
-
-
-def evaluate_model(model, trials, windows, kappa, training_ops, rate_hz, keep_traces=0):
-    """-> ({window: {"all": Tally, "seen": Tally, "unseen": Tally}}, traces) for one model on one configuration."""
-    out = {w: {g: None for g in ("all", "seen", "unseen")} for w in windows}
-    traces = []
-    labels = None
-    for tr in trials:
-        try:
-            model.check_layout(tr.stream.layout)
-        except ValueError:
-            return None, []
-        ks = trial_indices(tr)
-        sc = StreamScores(model, tr.stream, ks, max(windows), rate_hz)
-        labels = labels or sc.intents
-        group = operator_group(tr, training_ops)
-        for w in windows:
-            pred, LL, n = sc.predictions(w, kappa)
-            names = _names(pred, sc.intents)
-            for g in ("all", group):
-                if out[w][g] is None:
-                    out[w][g] = Tally(sc.intents)
-            off = 0
-            for ph in tr.phases:
-                seg = names[off:off + ph.n_samples]
-                off += ph.n_samples
-                for g in ("all", group):
-                    out[w][g].add(ph.label, seg)
-            if w == windows[0] and len(traces) < keep_traces:
-                traces.append(dict(trial=tr.key, t=(tr.stream.t[ks] - tr.t_start).tolist(), intents=sc.intents,
-                                   ll=LL.tolist(), winner=pred.tolist(), t_grasp=tr.t_grasp - tr.t_start,
-                                   labels=[p.label for p in tr.phases], kappa=kappa, window_s=w,
-                                   window_samples=sc.window(w)))
-    return out, traces
 
 
 def evaluate_fixation(trials, window_s, training_ops):
@@ -151,6 +130,76 @@ def evaluate_fixation(trials, window_s, training_ops):
             for g in ("all", group):
                 out[g].add(ph.label, seg)
     return out
+
+
+def sequence_counts(trials):
+    """{intention: sequences} of a trial list, plus the total."""
+    c = {}
+    for t in trials:
+        for p in t.phases:
+            c[p.label] = c.get(p.label, 0) + 1
+    return dict(sorted(c.items()), total=sum(c.values()))
+
+
+def evaluate_model_config(name, configuration, model, test, cal, w_main, windows, kappa0, training_ops, rate_hz, keep_traces=0,
+                          train_counts=None):
+    """One model on one configuration: the metrics.json block (κ = kappa0 at the top level, as the
+    paper's κ = 0 table; `kappa_calibrated`, `kappa_curve`, `counts`), its window sweep and traces.
+    None if the model cannot score the configuration's scene."""
+    st = score_set(model, test, windows, rate_hz, training_ops, keep_traces)
+    if st is None:
+        return None
+    target = paper.predictability(name, configuration)
+    sc = score_set(model, cal, windows, rate_hz, training_ops) if (cal and target is not None) else None
+    kcal = {w: kappa_for_predictability(sc.top[w], target) for w in windows} if sc is not None else {}
+    block = dict(_block(st.tallies(w_main, kappa0)), window_s=w_main, kappa=kappa0)
+    block["counts"] = {"train": train_counts or {}, "test": sequence_counts(test),
+                       "calibration": sequence_counts(cal or [])}
+    correct = st.best[w_main] == st.truth
+    k_main = kcal.get(w_main)
+    block["kappa_curve"] = curve(st.top[w_main], correct, extra=[kappa0] + ([k_main] if k_main is not None else []))
+    if k_main is not None:
+        b = _block(st.tallies(w_main, k_main))
+        ca, cp = sc.rates(w_main, k_main)
+        block["kappa_calibrated"] = dict(
+            kappa=k_main, window_s=w_main, paper_predictability=target,
+            accuracy_at_paper_predictability=b["accuracy"], predictability_at_kappa=b["predictability"],
+            calibration={"accuracy": ca, "predictability": cp, "trials": len(cal), "samples": len(sc),
+                         "operators": sorted({t.participant for t in cal})},
+            **{k: b[k] for k in ("samples", "delivered", "correct", "sequences", "per_intention", "labels",
+                                 "confusion", "no_prediction", "per_sequence", "by_operator")})
+    else:
+        block["kappa_calibrated"] = None
+    sweep = {}
+    if len(windows) > 1:
+        for w in windows:
+            a0, p0 = st.rates(w, kappa0)
+            e = {"accuracy": a0, "predictability": p0}
+            if k_main is not None:
+                a1, p1 = st.rates(w, k_main)
+                a2, p2 = st.rates(w, kcal[w])
+                e["at_kappa_calibrated"] = {"kappa": k_main, "accuracy": a1, "predictability": p1}
+                e["at_paper_predictability"] = {"kappa": kcal[w], "accuracy": a2, "predictability": p2}
+            sweep["%.1f" % w] = e
+    for tr in st.traces:
+        k = k_main if k_main is not None else kappa0
+        ll = np.asarray(tr["ll"], dtype=float)
+        best = np.argmax(np.where(np.isfinite(ll), ll, -np.inf), axis=1) if ll.size else np.zeros(0, int)
+        top = ll[np.arange(len(ll)), best] if ll.size else np.zeros(0)
+        tr.update(kappa=k, winner=np.where(top > k, best, -1).tolist())
+    return dict(block=block, sweep=sweep, traces=st.traces, scored=st, kcal=kcal)
+
+
+def _optimum(sweep, key):
+    """(window_s, entry) of the highest accuracy in a sweep under `key` (None: the κ0 numbers)."""
+    best = None
+    for w, e in sweep.items():
+        v = e if key is None else e.get(key)
+        if not v or v.get("accuracy") is None:
+            continue
+        if best is None or v["accuracy"] > best[1]["accuracy"]:
+            best = (float(w), v)
+    return best
 
 
 def _block(tallies):
@@ -176,8 +225,51 @@ def _clean(x):
     return x
 
 
+_JOB_STATE = None   # what the evaluation jobs read (inherited by forked workers)
+
+
+def _worker_init():
+    try:
+        os.setsid()
+    except OSError:
+        pass
+
+
+def _evaluate_job(job):
+    """One (model, configuration): its block, sweep, optimum and traces (picklable)."""
+    name, c, w_main = job
+    st = _JOB_STATE
+    model = st["models"][name]
+    swept = name in ("naive", "semantic")
+    windows = sorted({w_main} | ({float(w) for w in st["sweep"]} if swept else set()))
+    r = evaluate_model_config(name, c, model, st["tests"][c], st["cals"].get(c, []), w_main, windows, st["kappa"],
+                              st["training_ops"], st["rate_hz"], keep_traces=2 if swept else 0,
+                              train_counts=st["train_counts"])
+    if r is None:
+        return None
+    opt = {}
+    if r["sweep"]:
+        for key, label in ((None, "kappa_0"), ("at_paper_predictability", "at_paper_predictability"),
+                           ("at_kappa_calibrated", "at_kappa_calibrated")):
+            o = _optimum(r["sweep"], key)
+            if o:
+                opt[label] = dict(o[1], window_s=o[0])
+        # the tables at our own optimum Δt (at the paper's predictability, else κ0)
+        o = opt.get("at_paper_predictability") or opt.get("kappa_0")
+        if o:
+            w_opt = o["window_s"]
+            k_opt = r["kcal"].get(w_opt, st["kappa"])
+            b = _block(r["scored"].tallies(w_opt, k_opt))
+            b0 = _block(r["scored"].tallies(w_opt, st["kappa"]))
+            opt["tables"] = {"window_s": w_opt, "kappa": k_opt,
+                             "at_paper_predictability": {k: b[k] for k in ("accuracy", "predictability",
+                                                                          "per_intention", "by_operator")},
+                             "kappa_0": {k: b0[k] for k in ("accuracy", "predictability", "by_operator")}}
+    return dict(block=r["block"], sweep=r["sweep"], optimum=opt, traces=r["traces"])
+
+
 def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=paper.WINDOW_SWEEP_S, log=print,
-        rate_hz=None):
+        rate_hz=None, jobs=1):
     t0 = time.time()
     if rate_hz is None:
         rate_hz = cfg.get("rate_hz")
@@ -199,12 +291,17 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
     training_ops = set(next(iter(models.values())).metadata.get("training", {}).get("operators",
                                                                                    cfg["training_operators"]))
     kappa = float(cfg["kappa"] if kappa is None else kappa)
-    tests = test_trials(trials, models, cfg)
+    tests, cals, split = split_sets(trials, models, cfg, log)
+    for sh in split.shortfall:
+        log("warning: fewer clean trials than the split asks for: %s" % sh)
     configs = [c for c in CONFIGS if c in tests] + sorted(c for c in tests if c not in CONFIGS)
-    metrics = {"window_sweep": {}, "dataset": {
+    train_counts = sequence_counts(split.train)
+    metrics = {"window_sweep": {}, "optimum": {}, "dataset": {
         "bags": bags, "trials": len(trials), "clean_trials": sum(t.clean for t in trials),
         "training_operators": sorted(training_ops),
         "operators": sorted({t.participant for t in trials}),
+        "counts": split_counts(split),
+        "paper_counts": {"train_sequences": paper.TRAIN_SEQUENCES, "test_sequences": paper.TEST_SEQUENCES},
         "test_sequences": {c: {"trials": len(tests[c]),
                                "sequences": sum(len(t.phases) for t in tests[c]),
                                "seen_operator_trials": sum(t.participant in training_ops for t in tests[c])}
@@ -213,29 +310,48 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
                                for n, m in models.items()},
         "kappa": kappa, "windows_s": {}, "window_samples": {},
         "rate_hz": rate_hz, "measured_rate_hz": measured,
-        "window_rule": "the last round(window_s * rate_hz) valid AoI samples; invalid samples skipped"}}
+        "window_rule": "the last round(window_s * rate_hz) valid AoI samples; invalid samples skipped",
+        "kappa_rule": "kappa_calibrated: κ per model and configuration such that the predictability on the "
+                      "calibration set (the training operators' clean trials in neither training nor test) "
+                      "is the paper's (Table 2); the test set is scored at that κ"}}
     traces = {}
+    jobs_list = []
     for c in configs:
         w_main = float(window_s if window_s is not None else paper.DEFAULT_WINDOW_S.get(c, 0.9))
         metrics["dataset"]["windows_s"][c] = w_main
         metrics["dataset"]["window_samples"][c] = window_length(w_main, rate_hz)
-        for name, model in models.items():
-            windows = [w_main] + ([w for w in sweep if abs(w - w_main) > 1e-9] if name in ("naive", "semantic") else [])
-            res, tr = evaluate_model(model, tests[c], windows, kappa, training_ops, rate_hz,
-                                     keep_traces=2 if name in ("naive", "semantic") else 0)
-            if res is None:
-                log("  %s cannot score %s (scene layout); skipped" % (name, c))
-                continue
-            metrics.setdefault(name, {})[c] = dict(_block(res[w_main]), window_s=w_main)
-            traces[(name, c)] = tr
-            if len(windows) > 1:
-                sw = metrics["window_sweep"].setdefault(name, {}).setdefault(c, {})
-                for w in sorted(windows):
-                    s = res[w]["all"].summary()
-                    sw["%.1f" % w] = {"accuracy": s["accuracy"], "predictability": s["predictability"]}
-            m = metrics[name][c]
-            log("  %-15s %-9s Δt %.1f (%d samples)  accuracy %.3f  predictability %.3f  (%d sequences)"
-                % (name, c, w_main, window_length(w_main, rate_hz), m["accuracy"], m["predictability"], m["sequences"]))
+        for name in models:
+            jobs_list.append((name, c, w_main))
+    global _JOB_STATE
+    _JOB_STATE = dict(models=models, tests=tests, cals=cals, sweep=sweep, kappa=kappa, training_ops=training_ops,
+                      rate_hz=rate_hz, train_counts=train_counts)
+    if int(jobs) > 1 and len(jobs_list) > 1:
+        import multiprocessing as mp
+
+        # fork: the workers share the loaded trials; each in its own session so that it gets its own
+        # share of a loaded machine's CPU (scheduler autogroups) instead of splitting this one's
+        with mp.get_context("fork").Pool(int(jobs), initializer=_worker_init) as pool:
+            results = pool.map(_evaluate_job, jobs_list, chunksize=1)
+    else:
+        results = [_evaluate_job(j) for j in jobs_list]
+    _JOB_STATE = None
+    for (name, c, w_main), r in zip(jobs_list, results):
+        if r is None:
+            log("  %s cannot score %s (scene layout); skipped" % (name, c))
+            continue
+        metrics.setdefault(name, {})[c] = r["block"]
+        traces[(name, c)] = r["traces"]
+        if r["sweep"]:
+            metrics["window_sweep"].setdefault(name, {})[c] = r["sweep"]
+            metrics["optimum"].setdefault(name, {})[c] = r["optimum"]
+        m = metrics[name][c]
+        kc = m.get("kappa_calibrated") or {}
+        log("  %-15s %-9s Δt %.1f (%d samples)  κ0: accuracy %.3f predictability %.3f | κ %.1f: accuracy %s "
+            "predictability %s (%d sequences)"
+            % (name, c, w_main, window_length(w_main, rate_hz), m["accuracy"], m["predictability"],
+               kc.get("kappa", float("nan")), "%.3f" % kc["accuracy_at_paper_predictability"] if kc else "-",
+               "%.3f" % kc["predictability_at_kappa"] if kc else "-", m["sequences"]))
+    for c in configs:
         for w in paper.FIXATION_WINDOWS_S:
             name = "fixation_%.1f" % w
             metrics.setdefault(name, {})[c] = dict(_block(evaluate_fixation(tests[c], w, training_ops)), window_s=w)
@@ -260,12 +376,13 @@ def main(argv=None):
     ap.add_argument("--config", default=None)
     ap.add_argument("--window-s", type=float, default=None, help="one Δt for every configuration")
     ap.add_argument("--kappa", type=float, default=None)
+    ap.add_argument("--jobs", type=int, default=1, help="evaluate models x configurations in this many processes")
     ap.add_argument("--rate-hz", type=float, default=None,
                     help="eye-tracker AoI rate (default: config rate_hz, else config/eye_tracker.yaml)")
     a = ap.parse_args(argv)
     try:
         run(a.bags, a.models, os.path.join(a.reports_dir, a.report), load_config(a.config), a.window_s, a.kappa,
-            rate_hz=a.rate_hz)
+            rate_hz=a.rate_hz, jobs=a.jobs)
     except (FileNotFoundError, ValueError) as exc:
         print("error: %s" % exc, file=sys.stderr)
         return 2

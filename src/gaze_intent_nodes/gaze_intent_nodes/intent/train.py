@@ -4,11 +4,16 @@
         [--config config/training.yaml] [--operators op1,op2] [--restarts 5] [--seed 2021]
 
 Protocol (defaults in config/training.yaml):
-- training data: clean trials (successful, one grasp attempt, no topple/drop)
-  of the training operators in the lined-up configuration, and of those the
-  deterministic `train_fraction` split (`dataset.in_train_split`); the others
-  are test data for `intent.evaluate`, which reads the list of training trials
-  from the model metadata;
+- training data: the count-based split of the paper (`dataset.split_trials`,
+  config `split`): the first `train_trials` clean trials (successful, one grasp
+  attempt, no topple/drop) of each training operator in the lined-up
+  configuration (2 x 40 trials = 160 sequences, as the paper); the test and
+  calibration sets of `intent.evaluate` come from the same split, and the list
+  of training trials goes into the model metadata;
+- κ: after training, each model's κ per configuration is chosen on the
+  calibration set (`kappa.calibrate`) so that its predictability is the
+  paper's; the values go into the model metadata (`kappa` = the training
+  configuration's, which the live estimator uses unless given one);
 - naive: one 5-state GHMM per intention on the 8-D vectors of that intention's
   phases (6 models); semantic: one 4-state GHMM for pick on the eq. 2
   arrangement of the *target* object of every pick phase, one for place on eq. 3
@@ -36,13 +41,16 @@ import numpy as np
 import yaml
 
 from ..hmm import GaussianHMM
-from .dataset import in_train_split, load_trials
+from .dataset import split_trials, load_trials
 from .models import MODEL_NAMES, IntentModel, git_commit, model_spec, save_model
 
 DEFAULT_CONFIG = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), "config", "training.yaml")
-DEFAULTS = dict(training_operators=["op1", "op2"], train_configuration="lined_up", train_fraction=0.7,
+DEFAULT_SPLIT = {"train_trials": 40,
+                 "test_trials": {"lined_up": {"op1": 8, "op2": 8, "op3": 24, "op4": 24},
+                                 "triangle": {"op1": 20, "op2": 20, "op3": 19, "op4": 19}}}
+DEFAULTS = dict(training_operators=["op1", "op2"], train_configuration="lined_up", split=DEFAULT_SPLIT,
                 n_states={"naive": 5, "semantic": 4}, restarts=5, n_iter=100, tol=0.01, min_covar=1e-3,
-                seed=2021, window_s=0.9, rate_hz=None, kappa=0.0)
+                seed=2021, window_s=0.9, rate_hz=None, kappa=0.0, kappa_calibration="paper")
 
 
 def load_config(path=None):
@@ -54,10 +62,15 @@ def load_config(path=None):
     return cfg
 
 
+def split_of(trials, cfg):
+    """The protocol's train / test / calibration sets (`dataset.split_trials`) for a config."""
+    sp = cfg.get("split") or DEFAULT_SPLIT
+    return split_trials(trials, cfg["training_operators"], cfg["train_configuration"], sp["train_trials"],
+                        sp.get("test_trials") or {})
+
+
 def training_trials(trials, cfg):
-    ops = set(cfg["training_operators"])
-    return [t for t in trials if t.clean and t.participant in ops and t.configuration == cfg["train_configuration"]
-            and in_train_split(t, cfg["train_fraction"])]
+    return split_of(trials, cfg).train
 
 
 def phase_sequences(model_kind, grasp_state, trials):
@@ -119,7 +132,7 @@ def train_model(name, trials, cfg, log=print):
         "training": {
             "operators": sorted(set(cfg["training_operators"])),
             "configuration": cfg["train_configuration"],
-            "train_fraction": float(cfg["train_fraction"]),
+            "split": cfg.get("split") or DEFAULT_SPLIT,
             "restarts": int(cfg["restarts"]), "seed": int(cfg["seed"]),
             "trials": sorted(t.key for t in trials),
             "per_hmm": summary,
@@ -130,6 +143,55 @@ def train_model(name, trials, cfg, log=print):
     return IntentModel(kind, gs, hmms, meta, model_id=name, window_s=float(cfg["window_s"]))
 
 
+def kappa_target(name, configuration):
+    """The paper's predictability (Table 2) for a model and configuration, or None."""
+    from . import paper
+
+    return paper.predictability(name, configuration)
+
+
+def calibrate_model(model, calibration, cfg, rate_hz, log=print):
+    """Choose κ per configuration on the calibration sets ({configuration: [Trial]}, never test
+    trials): the predictability there is the paper's at the configuration's Δt (`kappa.calibrate`).
+    Writes metadata kappa_calibrated {configuration: {...}} and kappa = the training
+    configuration's κ (what the live estimator uses unless given one). Returns the dict."""
+    from . import paper
+    from .kappa import calibrate
+
+    out = {}
+    for c, trials in sorted(calibration.items()):
+        target = kappa_target(model.name, c)
+        if target is None or not trials:
+            continue
+        r = calibrate(model, trials, paper.DEFAULT_WINDOW_S.get(c, float(cfg["window_s"])), target, rate_hz)
+        if r is None:
+            continue
+        out[c] = r
+        log("  %-16s κ %-9s %10.2f at Δt %.1f s: calibration predictability %.3f (paper %.3f), accuracy %.3f, "
+            "%d trials" % (model.name, c, r["kappa"], r["window_s"], r["calibration_predictability"], target,
+                           r["calibration_accuracy"], r["calibration_trials"]))
+    model.metadata["kappa_calibrated"] = out
+    tc = cfg["train_configuration"]
+    if tc in out:
+        model.metadata["kappa"] = out[tc]["kappa"]
+        model.metadata["kappa_source"] = ("calibrated on the %s calibration set at Δt %.1f s to the paper's "
+                                          "predictability %.3f" % (tc, out[tc]["window_s"], out[tc]["target_predictability"]))
+    return out
+
+
+_JOB_STATE = None
+
+
+def _train_job(name):
+    st = _JOB_STATE
+    model = train_model(name, st["train"], st["cfg"])
+    if st["cfg"].get("kappa_calibration") == "paper":
+        calibrate_model(model, st["calibration"], st["cfg"], st["rate_hz"])
+    path = os.path.join(st["models"], name + ".npz")
+    save_model(path, model)
+    print("wrote %s" % path, flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--bags", required=True, help="folder of bags (searched recursively)")
@@ -138,6 +200,7 @@ def main(argv=None):
     ap.add_argument("--operators", default=None, help="comma-separated training operators (default from config)")
     ap.add_argument("--restarts", type=int, default=None)
     ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--jobs", type=int, default=1, help="train the models in this many processes")
     ap.add_argument("--only", default=None, help="comma-separated subset of %s" % ",".join(MODEL_NAMES))
     a = ap.parse_args(argv)
     cfg = load_config(a.config)
@@ -149,20 +212,34 @@ def main(argv=None):
         cfg["seed"] = a.seed
     t0 = time.time()
     trials = load_trials(a.bags)
-    train = training_trials(trials, cfg)
-    print("bags %s: %d trials, %d clean; training on %d (operators %s, %s, fraction %.2f)"
+    split = split_of(trials, cfg)
+    train = split.train
+    print("bags %s: %d trials, %d clean; training on %d (operators %s, %s, %d each)"
           % (a.bags, len(trials), sum(t.clean for t in trials), len(train), ",".join(cfg["training_operators"]),
-             cfg["train_configuration"], cfg["train_fraction"]))
+             cfg["train_configuration"], (cfg.get("split") or DEFAULT_SPLIT)["train_trials"]))
+    for s in split.shortfall:
+        print("warning: fewer clean trials than the split asks for: %s" % s, file=sys.stderr)
     if not train:
         print("error: no training trials (operators in the bags: %s)"
               % ", ".join(sorted({t.participant for t in trials})), file=sys.stderr)
         return 2
+    from .evaluate import eye_tracker_rate_hz
+
+    rate_hz = float(cfg["rate_hz"]) if cfg.get("rate_hz") is not None else eye_tracker_rate_hz()
     names = a.only.split(",") if a.only else MODEL_NAMES
-    for name in names:
-        model = train_model(name, train, cfg)
-        path = os.path.join(a.models, name + ".npz")
-        save_model(path, model)
-        print("wrote %s" % path)
+    global _JOB_STATE
+    _JOB_STATE = dict(train=train, calibration=split.calibration, cfg=cfg, rate_hz=rate_hz, models=a.models)
+    if a.jobs > 1 and len(names) > 1:
+        import multiprocessing as mp
+
+        from .evaluate import _worker_init
+
+        # fork: the workers share the loaded trials (see evaluate.run)
+        with mp.get_context("fork").Pool(a.jobs, initializer=_worker_init) as pool:
+            pool.map(_train_job, names, chunksize=1)
+    else:
+        for name in names:
+            _train_job(name)
     print("trained in %.1f s" % (time.time() - t0))
     return 0
 

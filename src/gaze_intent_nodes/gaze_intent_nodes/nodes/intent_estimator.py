@@ -96,12 +96,14 @@ class EstimatorCore:
     `last_error`), as the node logs it.
     """
 
-    def __init__(self, model, window_s=0.9, kappa=0.0, rate_hz=100.0):
+    def __init__(self, model, window_s=0.9, kappa=None, rate_hz=100.0):
+        if kappa is None or kappa != kappa:   # not given (None / NaN): the κ the model was calibrated with
+            kappa = float(model.metadata.get("kappa", 0.0))
         self.core = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=rate_hz)
         self.last_error = ""
 
     @classmethod
-    def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=0.0, rate_hz=100.0):
+    def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=None, rate_hz=100.0):
         return cls(load_model(model_file, expect_kind=model_kind), window_s=window_s, kappa=kappa,
                    rate_hz=rate_hz)
 
@@ -142,7 +144,8 @@ class IntentEstimatorNode(Node):
                   positive, read_only=True),
             Param("rate_hz", 100.0, "eye-tracker AoI rate in Hz (config/eye_tracker.yaml rate_hz)",
                   positive, read_only=True),
-            Param("kappa", 0.0, "log-likelihood threshold κ (§4.1)", read_only=True),
+            Param("kappa", float("nan"), "log-likelihood threshold κ (§4.1); NaN (default): the model file's "
+                  "calibrated κ (metadata kappa, intent.train)", read_only=True),
             Param("poll_period_s", -1.0, "wait for the next AoI sample in the callback, polling at this period, "
                   "instead of one executor wake-up per sample (0: never; < 0: auto, 0.8 of the sample period "
                   "from rate_hz 300 Hz up)", lambda v: None if v <= 0.01 else "must be at most 0.01 s (0: off, < 0: auto)",
@@ -151,6 +154,7 @@ class IntentEstimatorNode(Node):
         _ = non_negative  # κ may be negative: log-likelihoods of densities have no sign
         model = load_model(p["model_file"], expect_kind=p["model_kind"])   # raises ValueError on a bad file
         self.core = EstimatorCore(model, window_s=p["window_s"], kappa=p["kappa"], rate_hz=p["rate_hz"])
+        p["kappa"] = self.core.core.kappa
         self.poll_s = auto_poll_period(p["poll_period_s"], p["rate_hz"])
         self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
         self._aoi_sub = self.create_subscription(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
