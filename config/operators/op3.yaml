@@ -1,26 +1,28 @@
-# Operator 3: target-oriented (seed 001 §4.2.1), less skilled, noisier.
+# Operator 3: a style between the two (seed 001 §4.2.1): target-oriented scanpath, but a heavy
+# monitor of the gripper in reach and transport; long, steady fixations, a short planning glance
+# and grasp check, few distractor glances; slow, careful hand with a compressed depth judgement.
+# Its own parameters, not op1's with noise: only the behaviour is calibrated (docs/CALIBRATION.md).
 # Schema and sources: src/teleop_sim_node/teleop_sim_node/operator/profile.py.
 # Tuned with: python -m teleop_sim_node.operator.calibration (see its docstring).
 name: op3
 style: target_oriented
-description: 'target-oriented, less skilled: noisier depth judgement, slower and more
-  cautious'
+description: 'between the styles: target-oriented scanpath with heavy gripper monitoring; long fixations, slow and careful, judges depth short'
 gaze:
-  fixation_mean_s: 0.36
-  fixation_shape: 5.0
+  fixation_mean_s: 0.4   # long dwells (op1 0.32)
+  fixation_shape: 7.0   # steadier durations
   fixation_min_s: 0.08
-  glance_fixation_mean_s: 0.22
-  planning_glance_mean_s: 0.45
-  cue_latency_mean_s: 0.24
-  cue_latency_sd_s: 0.05
-  reach_monitor_prob: 0.85
-  reach_shift_prob: 0.7
+  glance_fixation_mean_s: 0.26
+  planning_glance_mean_s: 0.3   # short planning glance
+  cue_latency_mean_s: 0.27
+  cue_latency_sd_s: 0.07
+  reach_monitor_prob: 0.95   # nearly every shift goes to the gripper
+  reach_shift_prob: 0.8   # shifts away from the target often
   follower_target_prob: 0.3
-  distractor_glance_prob: 1.8
+  distractor_glance_prob: 1.0   # few distractor glances
   distractor_distance_m: 0.15
   final_approach_dist_m: 0.12
-  grasp_check_extra_s: 0.6
-  place_monitor_prob: 0.55
+  grasp_check_extra_s: 0.3   # short grasp check
+  place_monitor_prob: 0.75   # watches the load in transport
   place_distractor_prob: 0.03
   rest_scan_radius_m: 0.3
   saccade_slope_s_per_deg: 0.0022
@@ -30,30 +32,30 @@ gaze:
   corrective_threshold_deg: 1.0
   corrective_latency_s: 0.13
   fixation_jitter_frac: 0.35
-  drift_deg_per_sqrt_s: 0.15
+  drift_deg_per_sqrt_s: 0.12
   pursuit_gain: 0.9
   pursuit_speed_deg_s: 3.0
-  blink_rate_per_min: 15.0
+  blink_rate_per_min: 10.0
   blink_task_factor: 0.6
   blink_duration_mean_s: 0.15
   blink_duration_sd_s: 0.03
 hand:
-  onset_after_gaze_s: 0.3
-  onset_sd_s: 0.08
-  fitts_a_s: 0.45
+  onset_after_gaze_s: 0.35   # waits longer before moving
+  onset_sd_s: 0.1
+  fitts_a_s: 0.45   # slow movements
   fitts_b_s: 0.26
   fitts_width_m: 0.05
   duration_sd_frac: 0.12
-  endpoint_sd_frac: 0.04
+  endpoint_sd_frac: 0.035
   path_curvature_frac: 0.05
   approach_back_m: 0.08
   approach_up_m: 0.1
   grasp_depth_m: 0.06
-  correction_threshold_m: 0.015
+  correction_threshold_m: 0.012
   correction_gain: 0.85
   correction_duration_s: 0.3
-  correction_dwell_s: 0.15
-  max_corrections: 3
+  correction_dwell_s: 0.2   # looks longer between corrections
+  max_corrections: 4
   trigger_press_s: 0.1
   grasp_settle_s: 0.25
   lift_height_m: 0.08
@@ -61,7 +63,7 @@ hand:
   lift_detect_m: 0.02
   max_grasp_attempts: 3
   regrasp_back_m: 0.06
-  final_approach_speed_m_s: 0.15
+  final_approach_speed_m_s: 0.12   # careful final approach
   bump_detect_m: 0.012
   bump_reaction_s: 0.25
   max_bumps: 2
@@ -70,14 +72,14 @@ hand:
   place_tolerance_m: 0.03
   retract_height_m: 0.1
   rest_tolerance_m: 0.02
-  tremor_amplitude_m: 0.0005
+  tremor_amplitude_m: 0.0004
   drift_amplitude_m: 0.002
   orientation_sd_rad: 0.03
   orientation_sway_rad: 0.01
 perception:
-  localisation_sd_deg: 0.8
-  depth_gain: 3.2
-  depth_bias_frac: -0.04
-  relative_sd_deg: 0.3
+  localisation_sd_deg: 0.7
+  depth_gain: 2.9   # between op1 2.6 and the noisiest 3.2
+  depth_bias_frac: -0.06   # targets seem nearer (depth compression)
+  relative_sd_deg: 0.25
   eccentricity_gain: 0.3
   occlusion_gain: 1.6
