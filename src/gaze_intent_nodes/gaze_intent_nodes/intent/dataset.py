@@ -307,12 +307,25 @@ def read_bag(path):
     return BagData(path, participant, streams, trials)
 
 
-def load_trials(directory):
-    """Every trial of every bag under `directory`."""
-    trials = []
-    for path in find_bags(directory):
-        trials.extend(read_bag(path).trials)
-    return trials
+def load_trials(directory, jobs=1):
+    """Every trial of every bag under `directory` (bags read in `jobs` processes)."""
+    paths = find_bags(directory)
+    if int(jobs) > 1 and len(paths) > 1:
+        import multiprocessing as mp
+
+        # each worker in its own session: on a loaded machine it gets its own CPU share
+        with mp.get_context("fork").Pool(min(int(jobs), len(paths)), initializer=_own_session) as pool:
+            bags = pool.map(read_bag, paths, chunksize=1)
+    else:
+        bags = [read_bag(p) for p in paths]
+    return [t for b in bags for t in b.trials]
+
+
+def _own_session():
+    try:
+        os.setsid()
+    except OSError:
+        pass
 
 
 @dataclass

@@ -228,11 +228,7 @@ def _clean(x):
 _JOB_STATE = None   # what the evaluation jobs read (inherited by forked workers)
 
 
-def _worker_init():
-    try:
-        os.setsid()
-    except OSError:
-        pass
+from .dataset import _own_session as _worker_init  # noqa: E402
 
 
 def _evaluate_job(job):
@@ -274,7 +270,7 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
     if rate_hz is None:
         rate_hz = cfg.get("rate_hz")
     rate_hz = float(eye_tracker_rate_hz() if rate_hz is None else rate_hz)
-    trials = load_trials(bags)
+    trials = load_trials(bags, jobs)
     measured = measured_rate_hz(trials)
     if math.isfinite(measured) and abs(measured - rate_hz) > 0.1 * rate_hz:
         log("warning: the bags' AoI rate is %.1f Hz, the windows assume rate_hz %.1f Hz (use --rate-hz)"

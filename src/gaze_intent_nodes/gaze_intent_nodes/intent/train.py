@@ -211,7 +211,7 @@ def main(argv=None):
     if a.seed is not None:
         cfg["seed"] = a.seed
     t0 = time.time()
-    trials = load_trials(a.bags)
+    trials = load_trials(a.bags, a.jobs)
     split = split_of(trials, cfg)
     train = split.train
     print("bags %s: %d trials, %d clean; training on %d (operators %s, %s, %d each)"
@@ -232,10 +232,10 @@ def main(argv=None):
     if a.jobs > 1 and len(names) > 1:
         import multiprocessing as mp
 
-        from .evaluate import _worker_init
+        from .dataset import _own_session
 
         # fork: the workers share the loaded trials (see evaluate.run)
-        with mp.get_context("fork").Pool(a.jobs, initializer=_worker_init) as pool:
+        with mp.get_context("fork").Pool(a.jobs, initializer=_own_session) as pool:
             pool.map(_train_job, names, chunksize=1)
     else:
         for name in names:
