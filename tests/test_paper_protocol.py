@@ -145,6 +145,46 @@ def test_split_counts_and_roles_on_a_made_up_pattern():
     assert any("train" in s for s in sp3.shortfall) and any("op3: test" in s for s in sp3.shortfall)
 
 
+def test_split_gives_the_papers_counts_on_the_committed_spec():
+    """The committed spec's clean pattern (tests/data/paper_clean_pattern.json: per bag of
+    `make dataset`, each trial's id, clean flag and targets; written by the report step of
+    issue 15 from the generated dataset) split with config/training.yaml gives the paper's
+    160 / 128 / 156 sequences."""
+    import json
+    import os
+
+    import yaml
+
+    from gaze_intent_nodes.intent import paper
+    from gaze_intent_nodes.intent.dataset import split_counts
+    from gaze_intent_nodes.intent.train import load_config, split_of
+
+    root = os.path.join(os.path.dirname(__file__), "..")
+    with open(os.path.join(root, "tests", "data", "paper_clean_pattern.json")) as f:
+        pattern = json.load(f)
+    with open(os.path.join(root, "config", "datasets", "paper.yaml")) as f:
+        spec = yaml.safe_load(f)
+    # the pattern is the committed spec's: one bag per (operator, scene), as many trials as it asks for
+    want = {"%s_%s" % (op, sc): (n[op] if isinstance(n, dict) else n)
+            for sc, n in spec["scenes"].items() for op in spec["operators"]}
+    assert {b: len(r) for b, r in pattern["bags"].items()} == want
+    cfg = load_config(os.path.join(root, "config", "training.yaml"))
+    counts = split_counts(split_of(_fake_trials(pattern["bags"]), cfg))
+    assert not counts["shortfall"]
+    assert counts["train"]["total"] == paper.TRAIN_SEQUENCES == 160
+    assert counts["test"]["lined_up"]["total"] == paper.TEST_SEQUENCES["lined_up"] == 128
+    assert counts["test"]["triangle"]["total"] == paper.TEST_SEQUENCES["triangle"] == 156
+    assert counts["train"]["by_operator"] == {"op1": 40, "op2": 40}
+    assert counts["test"]["lined_up"]["by_operator"] == {"op1": 8, "op2": 8, "op3": 24, "op4": 24}
+    # every intention has data (paper: 19-31 per naive model, 17-28 / 19-33 per test intention). The
+    # split does not balance intentions (nor did the paper's): pick_0, the rear cylinder, fails most
+    # often, so it has the fewest clean trials (lined-up test: 10 sequences on the committed spec)
+    for k in ("pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"):
+        assert counts["train"][k] >= 19 and counts["test"]["lined_up"][k] >= 10 and counts["test"]["triangle"][k] >= 14
+    for c in ("lined_up", "triangle"):
+        assert counts["calibration"][c]["trials"] >= 10 and set(counts["calibration"][c]["by_operator"]) == {"op1", "op2"}
+
+
 # -- κ: chosen on the calibration set only -----------------------------------------------
 
 def test_kappa_is_chosen_on_calibration_trials_only(tmp_path):
