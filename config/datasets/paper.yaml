@@ -6,8 +6,11 @@
 # 24 lined-up + 19 triangle test trials each (test: 128 lined-up and 156 triangle
 # sequences, as the paper). The training operators' other clean trials are the
 # calibration set of κ. Trials per session below = those needs divided by each
-# operator's clean rate in configuration (measured on this dataset, see the report's
-# `counts`), plus a margin of about 2 binomial standard deviations.
+# operator's clean rate, plus a margin of about 2 binomial standard deviations.
+# Measured on this spec (388 trials, 300 clean; tests/data/paper_clean_pattern.json):
+# clean lined-up op1 58/75, op2 69/85, op3 31/48, op4 35/50; triangle 30/34, 30/36,
+# 23/30, 24/30: the split's counts are met, with 10 + 21 lined-up and 10 + 10 triangle
+# calibration trials left for op1 + op2.
 name: paper
 operators: [op1, op2, op3, op4]      # config/operators/<name>.yaml
 scenes:                              # config/scenes/<name>.yaml: trials per operator
