@@ -195,8 +195,8 @@ def _optimum(sweep, key):
     best = None
     for w, e in sweep.items():
         v = e if key is None else e.get(key)
-        if not v or v.get("accuracy") is None:
-            continue
+        if not v or v.get("accuracy") is None or not math.isfinite(v["accuracy"]):
+            continue   # nothing delivered at this Δt: no accuracy to compare
         if best is None or v["accuracy"] > best[1]["accuracy"]:
             best = (float(w), v)
     return best
