@@ -29,7 +29,7 @@ def blend_bag(tmp_path_factory):
 
     ip = node_params("intent_estimator")
     est = EstimatorCore.from_file(os.path.join(REPO, "models", "semantic.npz"), "semantic",
-                                  window_s=float(ip["window_s"]), kappa=float(ip["kappa"]))
+                                  window_s=float(ip["window_s"]), kappa=ip.get("kappa"))
     bag = str(tmp_path_factory.mktemp("run_main") / "blend")
     with BagWriter(bag) as w:
         loop = SessionLoop("lined_up", profile_path("op1"), Schedule.cycled(1, ["lined_up"], 3).trials, 3, 1.0,

@@ -190,13 +190,18 @@ def evaluate_model_config(name, configuration, model, test, cal, w_main, windows
     return dict(block=block, sweep=sweep, traces=st.traces, scored=st, kcal=kcal)
 
 
+OPTIMUM_MIN_PREDICTABILITY = 0.1   # a Δt that predicts (almost) nothing has no accuracy worth a peak
+
+
 def _optimum(sweep, key):
-    """(window_s, entry) of the highest accuracy in a sweep under `key` (None: the κ0 numbers)."""
+    """(window_s, entry) of the highest accuracy in a sweep under `key` (None: the κ0 numbers), among
+    the windows with a predictability of at least OPTIMUM_MIN_PREDICTABILITY."""
     best = None
     for w, e in sweep.items():
         v = e if key is None else e.get(key)
-        if not v or v.get("accuracy") is None or not math.isfinite(v["accuracy"]):
-            continue   # nothing delivered at this Δt: no accuracy to compare
+        if not v or v.get("accuracy") is None or not math.isfinite(v["accuracy"]) \
+                or v["predictability"] < OPTIMUM_MIN_PREDICTABILITY:
+            continue
         if best is None or v["accuracy"] > best[1]["accuracy"]:
             best = (float(w), v)
     return best

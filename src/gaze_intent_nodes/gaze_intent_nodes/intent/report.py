@@ -262,7 +262,7 @@ def write_report(report_dir, metrics, traces):
           "Paper optimum (naive, κ = 0): lined-up 0.9 s (78 % / 77 %), triangle 1.3 s (75 % / 78 %). Ours: the "
           "Δt of highest test accuracy at κ = 0, at the main window's calibrated κ held for every Δt, and at κ "
           "recalibrated for each Δt to the paper's predictability (a fair comparison of windows: the same "
-          "predictability everywhere).", "",
+          "predictability everywhere). Windows with a predictability below 10 % are not counted as peaks.", "",
           "| model | configuration | peak, κ = 0 | peak, calibrated κ held | peak at the paper's predictability |",
           "|---|---|---|---|---|"]
     for name in ("naive", "semantic"):
