@@ -250,7 +250,6 @@ def test_kappa_for_predictability_and_curve():
 
 
 def test_estimator_uses_the_models_kappa_unless_given():
-    from gaze_intent_nodes.intent import synthetic as S  # noqa: F401  (the package's test data helpers)
     from gaze_intent_nodes.intent.models import IntentModel
     from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
 
