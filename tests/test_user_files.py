@@ -91,7 +91,9 @@ def test_dataset_spec_keys(tmp_path, text, message):
 @pytest.mark.parametrize("text, message", [
     ("restart: 3\n", "unknown key 'restart' \\(did you mean 'restarts'\\?\\)"),
     ("seed: 1.5\n", "seed must be an integer"),
-    ("train_fraction: 0\n", "train_fraction must be a finite number > 0"),
+    ("split: {train_trials: -1}\n", "split train_trials must be an integer >= 0"),
+    ("split: {train_trials: 40, test_trials: {lined_up: {op1: 1.5}}}\n", "split test_trials.lined_up.op1 must be an integer"),
+    ("kappa_calibration: median\n", "kappa_calibration must be 'paper' or null"),
     ("kappa: .nan\n", "kappa must be a finite number"),
     ("n_states: {naive: 5}\n", "n_states must be"),
     ("training_operators: op1\n", "training_operators must be a non-empty list"),

@@ -3,8 +3,9 @@
     python -m gaze_intent_nodes.datagen.generate --spec config/datasets/paper.yaml --out bags/dataset [--jobs 2]
 
 A spec names operator profiles (config/operators/<name>.yaml), scenes
-(config/scenes/<name>.yaml) with a number of trials per operator, a seed and the
-rest time between trials. Each (operator, scene) pair is one session = one bag
+(config/scenes/<name>.yaml) with a number of trials per operator (one number for
+every operator, or a mapping operator -> number that names each operator), a
+seed and the rest time between trials. Each (operator, scene) pair is one session = one bag
 `<out>/<operator>_<scene>/`, written by the in-process loop (datagen.loop) with the
 same topics, types, stamps and parameter files as a live recording. Targets are
 balanced over the n x m pick/place pairs (Schedule.cycled, as the world node's
@@ -61,14 +62,26 @@ def load_spec(path):
     for scene, n in spec["scenes"].items():
         if not isinstance(scene, str) or not os.path.isfile(resolve_scene_path(scene)):
             fail("scenes: no scene file %s" % (resolve_scene_path(scene) if isinstance(scene, str) else scene))
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            fail("scenes.%s must be a positive number of trials, got %r" % (scene, n))
+        per_op = n if isinstance(n, dict) else {op: n for op in ops}
+        if set(per_op) != set(ops):
+            fail("scenes.%s must give trials for exactly the operators %s, got %s"
+                 % (scene, ", ".join(ops), ", ".join(map(str, per_op))))
+        for op, k in per_op.items():
+            if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+                where = "scenes.%s" % scene + (".%s" % op if isinstance(n, dict) else "")
+                fail("%s must be a positive number of trials, got %r" % (where, k))
     if isinstance(spec["seed"], bool) or not isinstance(spec["seed"], int) or spec["seed"] < 0:
         fail("'seed' must be an integer >= 0, got %r" % (spec["seed"],))
     rest = spec.get("rest_s", 1.0)
     if isinstance(rest, bool) or not isinstance(rest, (int, float)) or not 0 <= rest < 1e6:
         fail("'rest_s' must be a number of seconds >= 0, got %r" % (rest,))
     return spec
+
+
+def trials_per_session(spec, operator, scene):
+    """Trials of one (operator, scene) session of a loaded spec."""
+    n = spec["scenes"][scene]
+    return n[operator] if isinstance(n, dict) else n
 
 
 def profile_path(name):
@@ -107,7 +120,8 @@ def generate(spec_path, out, jobs=2, progress=True):
     rest_s = float(spec.get("rest_s", 1.0))
     todo = []
     for op in spec["operators"]:
-        for scene, n in spec["scenes"].items():
+        for scene in spec["scenes"]:
+            n = trials_per_session(spec, op, scene)
             path = os.path.join(out, "%s_%s" % (os.path.basename(op).replace(".yaml", ""), scene))
             if os.path.exists(path):
                 raise FileExistsError("%s exists already; a bag is never overwritten (choose another --out)" % path)

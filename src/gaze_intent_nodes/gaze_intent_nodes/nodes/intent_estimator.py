@@ -110,13 +110,15 @@ class EstimatorCore:
     `last_error` and `last_fault` (topic: reason) for the node to log and count.
     """
 
-    def __init__(self, model, window_s=0.9, kappa=0.0, rate_hz=100.0):
+    def __init__(self, model, window_s=0.9, kappa=None, rate_hz=100.0):
+        if kappa is None or kappa != kappa:   # not given (None / NaN): the κ the model was calibrated with
+            kappa = float(model.metadata.get("kappa", 0.0))
         self.core = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=rate_hz)
         self.last_error = ""
         self.last_fault = ""
 
     @classmethod
-    def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=0.0, rate_hz=100.0):
+    def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=None, rate_hz=100.0):
         return cls(load_model(model_file, expect_kind=model_kind), window_s=window_s, kappa=kappa,
                    rate_hz=rate_hz)
 
@@ -163,8 +165,10 @@ class IntentEstimatorNode(Node):
                   in_range(0.01, 60.0), read_only=True),
             Param("rate_hz", 100.0, "eye-tracker AoI rate in Hz (config/eye_tracker.yaml rate_hz)",
                   in_range(1.0, 2000.0), read_only=True),
-            # κ may be negative: log-likelihoods of densities have no sign
-            Param("kappa", 0.0, "log-likelihood threshold κ (§4.1)", finite, read_only=True),
+            # κ may be negative (log-likelihoods of densities have no sign); not given (the NaN
+            # default): the κ the model file was calibrated with
+            Param("kappa", float("nan"), "log-likelihood threshold κ (§4.1); not given: the model file's "
+                  "calibrated κ (metadata kappa, intent.train)", finite, read_only=True),
             Param("poll_period_s", -1.0, "wait for the next AoI sample in the callback, polling at this period, "
                   "instead of one executor wake-up per sample (0: never; < 0: auto, 0.8 of the sample period "
                   "from rate_hz 300 Hz up)",
@@ -174,6 +178,7 @@ class IntentEstimatorNode(Node):
         ])
         model = load_model(p["model_file"], expect_kind=p["model_kind"])   # raises ValueError on a bad file
         self.core = EstimatorCore(model, window_s=p["window_s"], kappa=p["kappa"], rate_hz=p["rate_hz"])
+        p["kappa"] = self.core.core.kappa
         self.poll_s = auto_poll_period(p["poll_period_s"], p["rate_hz"])
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)

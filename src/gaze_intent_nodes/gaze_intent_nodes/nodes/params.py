@@ -315,7 +315,9 @@ def declare_validated(node, specs, argv=None):
     for spec in specs:
         value = given.get(spec.name, spec.default)
         value, err = coerce(spec.default, value, spec.name)
-        if err is None and spec.check is not None:
+        # the checks are for values given; a default may stand for "not given" (kappa: NaN = the
+        # model file's own), which a user cannot then pass by hand
+        if err is None and spec.check is not None and spec.name in given:
             err = spec.check(value)
         if err:
             fail(spec.name, err)
