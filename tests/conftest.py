@@ -92,3 +92,18 @@ def pytest_collection_modifyitems(config, items):
         reason = listed.get("%s::%s" % (item.cls.__name__ if item.cls else "", item.name))
         if reason:
             item.add_marker(pytest.mark.xfail(reason=reason, strict=True))
+
+
+@pytest.fixture
+def cpu_hogs():
+    """As many busy processes as the machine has cores, for the duration of the test: the load a
+    CI run beside other work sees (callbacks come late, a signal often lands inside one)."""
+    import subprocess
+
+    hogs = [subprocess.Popen(["bash", "-c", "while :; do :; done"]) for _ in range(os.cpu_count() or 2)]
+    try:
+        yield hogs
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()

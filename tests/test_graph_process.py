@@ -95,16 +95,6 @@ def test_graph_one_trial_bag_has_every_topic_at_rate(live_bag):
     assert not problems, "; ".join(problems)
 
 
-@pytest.fixture
-def cpu_hogs():
-    """As many busy processes as the machine has cores, for the duration of the test."""
-    hogs = [subprocess.Popen(["bash", "-c", "while :; do :; done"]) for _ in range(os.cpu_count() or 2)]
-    try:
-        yield hogs
-    finally:
-        for h in hogs:
-            h.kill()
-            h.wait()
 
 
 def test_graph_next_to_cpu_hogs_loses_no_sample(tmp_path, cpu_hogs):

@@ -55,17 +55,6 @@ def read_bag(bag):
     return counts
 
 
-@pytest.fixture
-def cpu_hogs():
-    """As many busy processes as the machine has cores: callbacks take longer, so a signal often
-    arrives inside one (where rclpy's own handler made timers publish into a shut-down context)."""
-    hogs = [subprocess.Popen(["bash", "-c", "while :; do :; done"]) for _ in range(os.cpu_count() or 2)]
-    try:
-        yield hogs
-    finally:
-        for h in hogs:
-            h.kill()
-            h.wait()
 
 
 def test_sigint_stops_every_node_kind_cleanly(ros, tmp_path, cpu_hogs):

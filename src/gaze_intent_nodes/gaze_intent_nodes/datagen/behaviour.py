@@ -11,7 +11,6 @@ and pooled. A gaze sample goes to the AoI with the highest likelihood (§3.4),
 to none when it is invalid or below calibration.looked_at's floor.
 """
 import argparse
-import json
 import sys
 
 import numpy as np
@@ -67,7 +66,7 @@ def markdown(recs):
 
 
 def main(argv=None):
-    from teleop_sim_node.operator.calibration import report
+    from teleop_sim_node.operator.calibration import print_reports
 
     from ..intent.dataset import load_trials
 
@@ -81,14 +80,7 @@ def main(argv=None):
     if a.markdown:
         print(markdown(recs))
         return 0
-    scenes_n = {c: 3 for c in sorted({r.configuration for r in recs})}
-    print(report(recs, scenes_n))
-    for op in sorted({r.operator for r in recs}):
-        print("\n[%s]" % op)
-        print(report([r for r in recs if r.operator == op], scenes_n))
-    if a.json:
-        with open(a.json, "w") as fh:
-            json.dump([{k: v for k, v in r.__dict__.items() if not k.startswith("gaze")} for r in recs], fh, indent=1)
+    print_reports(recs, {c: 3 for c in sorted({r.configuration for r in recs})}, a.json)
     return 0
 
 

@@ -301,14 +301,19 @@ def main(argv=None):
             records += recs
             print("%s %s: %d trials" % (prof.name, sc, len(recs)), file=sys.stderr)
     scenes_n = {load_scene(s).configuration: load_scene(s).n_pick for s in a.scenes}
+    print_reports(records, scenes_n, a.json)
+    return 0
+
+
+def print_reports(records, scenes_n, json_path=""):
+    """The report pooled, then per operator; the records without their gaze to `json_path` if given."""
     print(report(records, scenes_n))
     for op in sorted({r.operator for r in records}):
         print("\n[%s]" % op)
         print(report([r for r in records if r.operator == op], scenes_n))
-    if a.json:
-        with open(a.json, "w") as fh:
+    if json_path:
+        with open(json_path, "w") as fh:
             json.dump([{k: v for k, v in asdict(r).items() if not k.startswith("gaze")} for r in records], fh, indent=1)
-    return 0
 
 
 if __name__ == "__main__":
