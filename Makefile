@@ -32,19 +32,19 @@ test-fast: setup
 	@$(ENV) python -m pytest -q -m "not slow"
 
 run: setup
-	@$(ENV) python -m gaze_intent_nodes.tools.run_main
+	@$(ENV) python -m gaze_intent_experiments.run_main
 
 dataset: setup
-	@$(ENV) python -m gaze_intent_nodes.datagen.generate --spec $(SPEC) --out $(BAGS) --jobs $(JOBS)
+	@$(ENV) python -m gaze_intent_experiments.datagen.generate --spec $(SPEC) --out $(BAGS) --jobs $(JOBS)
 
 train: setup
-	@$(ENV) python -m gaze_intent_nodes.intent.train --bags $(BAGS) --models $(MODELS) --jobs $(JOBS)
+	@$(ENV) python -m gaze_intent_experiments.intent.train --bags $(BAGS) --models $(MODELS) --jobs $(JOBS)
 
 eval: setup
-	@$(ENV) python -m gaze_intent_nodes.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT) --jobs $(JOBS)
+	@$(ENV) python -m gaze_intent_experiments.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT) --jobs $(JOBS)
 
 closed-loop: setup
-	@$(ENV) nice python -m gaze_intent_nodes.arbitration.closed_loop --models $(MODELS) --report $(REPORT)_closed_loop \
+	@$(ENV) nice python -m gaze_intent_experiments.closed_loop --models $(MODELS) --report $(REPORT)_closed_loop \
 	  --trials $(or $(TRIALS),12) --modes $(or $(MODES),off blend expected) --seed $(or $(SEED),4242) --jobs $(JOBS) \
 	  $(if $(PAIRED),--paired)
 
@@ -52,7 +52,7 @@ bench: setup
 	@$(ENV) python bench/run_all.py
 
 gaze-following: setup
-	@$(ENV) python -m gaze_intent_nodes.gaze_following.experiment --report reports/gaze_following
+	@$(ENV) python -m gaze_intent_experiments.gaze_following.experiment --report reports/gaze_following
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log .stamps

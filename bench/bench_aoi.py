@@ -20,9 +20,10 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src", "gaze_intent_nodes"))
-from gaze_intent_nodes.aoi.analysis import AoiAnalyzer  # noqa: E402
-from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene  # noqa: E402
+sys.path[:0] = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src", p)
+                 for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
+from gaze_intent_core.aoi.analysis import AoiAnalyzer  # noqa: E402
+from gaze_intent_core.aoi.examples import direction_to, lined_up_scene  # noqa: E402
 
 OUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "aoi.json")
 

@@ -30,11 +30,11 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "gaze_intent_nodes"))
+sys.path[:0] = [str(ROOT / "src" / p) for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 sys.path.insert(0, str(ROOT / "bench"))
 
-from gaze_intent_nodes.intent.estimator import IntentEstimator  # noqa: E402
-from gaze_intent_nodes.intent.models import load_model  # noqa: E402
+from gaze_intent_core.intent.estimator import IntentEstimator  # noqa: E402
+from gaze_intent_core.intent.models import load_model  # noqa: E402
 from reference_estimator import ReferenceEstimator  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results"

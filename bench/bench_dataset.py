@@ -17,13 +17,14 @@ import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src", "gaze_intent_nodes"))
+sys.path[:0] = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src", p)
+                 for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 
 
 def session(path, reference, trials, max_sim_s=1e6):
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path, session_seed
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_experiments.datagen.generate import profile_path, session_seed
+    from gaze_intent_experiments.datagen.loop import SessionLoop
     from teleop_sim_node.world.protocol import Schedule
 
     seed = session_seed(7, "op1", "lined_up")

@@ -42,7 +42,7 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "gaze_intent_nodes"))
+sys.path[:0] = [str(ROOT / "src" / p) for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 
 LATE_S = 0.05          # ESTIMATE_DEADLINE_S of nodes/intent_estimator.py
 GOAL_P99_MS = {100: 5.0, 1000: 10.0}
@@ -141,7 +141,7 @@ def cmd_listen(a):
     from rclpy.executors import SingleThreadedExecutor
 
     from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
-    from gaze_intent_nodes.nodes.common import serve_queued
+    from gaze_intent_nodes.common import serve_queued
     from gaze_intent_nodes.nodes.intent_estimator import auto_poll_period
     from gaze_intent_nodes.qos import STREAM
 

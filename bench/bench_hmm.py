@@ -1,4 +1,4 @@
-"""Benchmark: gaze_intent_nodes.hmm against hmmlearn on the paper's shapes.
+"""Benchmark: gaze_intent_core.hmm against hmmlearn on the paper's shapes.
 
 Fuchs & Belardinelli (2021): the naive model is 6 HMMs x 5 states on 8
 features (7 AoI likelihoods + grasp button, diag covariances, section 4.1);
@@ -48,12 +48,12 @@ import numpy as np
 from machine import cpu_model  # bench/machine.py (the script's directory is on sys.path)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "gaze_intent_nodes"))
+sys.path[:0] = [str(ROOT / "src" / p) for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 
 import hmmlearn  # noqa: E402
 from hmmlearn import hmm as hl  # noqa: E402
 
-from gaze_intent_nodes.hmm import GaussianHMM, SlidingWindowScorer  # noqa: E402
+from gaze_intent_core.hmm import GaussianHMM, SlidingWindowScorer  # noqa: E402
 
 logging.getLogger("hmmlearn").setLevel(logging.ERROR)
 

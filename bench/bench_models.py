@@ -19,10 +19,10 @@ import sys
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "gaze_intent_nodes"))
+sys.path[:0] = [str(ROOT / "src" / p) for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 
-from gaze_intent_nodes.hmm import GaussianHMM  # noqa: E402
-from gaze_intent_nodes.intent.models import IntentModel, load_model, save_model  # noqa: E402
+from gaze_intent_core.hmm import GaussianHMM  # noqa: E402
+from gaze_intent_core.intent.models import IntentModel, load_model, save_model  # noqa: E402
 
 SHAPES = {"naive": (["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"], 5, 8),
           "semantic": (["pick", "place"], 4, 5)}

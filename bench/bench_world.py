@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 TOP = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path[:0] = [os.path.join(TOP, "src", "teleop_sim_node"), os.path.join(TOP, "src", "gaze_intent_nodes")]
+sys.path[:0] = [os.path.join(TOP, "src", p) for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 
 from teleop_sim_node.world.messages import scene_to_msg  # noqa: E402
 from teleop_sim_node.world.protocol import EVENT_TRIAL_END, Phase, ProtocolConfig, Schedule, TrialProtocol  # noqa: E402

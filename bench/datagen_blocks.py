@@ -22,7 +22,8 @@ import tempfile
 import time
 from time import perf_counter
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src", "gaze_intent_nodes"))
+sys.path[:0] = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src", p)
+                 for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 
 ACC = collections.defaultdict(float)
 CALLS = collections.Counter()
@@ -55,9 +56,9 @@ def wrap_module_functions():
 
 
 def wrap_aoi():
-    import gaze_intent_nodes.aoi.analysis as A
-    import gaze_intent_nodes.aoi.scene as S
-    import gaze_intent_nodes.nodes.eye_tracker as E
+    import gaze_intent_core.aoi.analysis as A
+    import gaze_intent_core.aoi.scene as S
+    import gaze_intent_nodes.eye_tracking as E
     for cls, names in ((A._State, ["__init__", "_raster", "_fill", "occlude_static"]),
                        (A.AoiAnalyzer, ["_likelihoods_cached", "analyze"]),
                        (E.EyeTrackerCore, ["analyze"]), (E.SimEyeSource, ["step"]),
@@ -79,8 +80,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_experiments.datagen.generate import profile_path
+    from gaze_intent_experiments.datagen.loop import SessionLoop
 
     wrap_module_functions()
     if a.aoi:

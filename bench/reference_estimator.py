@@ -30,18 +30,18 @@ import sys
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "gaze_intent_nodes"))
+sys.path[:0] = [str(ROOT / "src" / p) for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 
 from hmmlearn import hmm as hl  # noqa: E402
 
-from gaze_intent_nodes.intent.decision import NONE, decide  # noqa: E402
-from gaze_intent_nodes.intent.features import MODEL_KINDS, AoiLayout, model_of_intent, window_length  # noqa: E402
+from gaze_intent_core.intent.decision import NONE, decide  # noqa: E402
+from gaze_intent_core.intent.features import MODEL_KINDS, AoiLayout, model_of_intent, window_length  # noqa: E402
 
 logging.getLogger("hmmlearn").setLevel(logging.ERROR)
 
 
 def to_hmmlearn(m):
-    """hmmlearn GaussianHMM with the parameters of a gaze_intent_nodes.hmm.GaussianHMM."""
+    """hmmlearn GaussianHMM with the parameters of a gaze_intent_core.hmm.GaussianHMM."""
     h = hl.GaussianHMM(m.n_components, m.covariance_type, init_params="", params="")
     h.startprob_, h.transmat_, h.means_ = m.startprob_, m.transmat_, m.means_
     h.covars_ = m._covars_
@@ -98,10 +98,11 @@ def _node_class():
     from sensor_msgs.msg import Joy
 
     from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
-    from gaze_intent_nodes.intent.models import load_model
-    from gaze_intent_nodes.nodes.common import serve_queued, take_pending
-    from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS, MAX_BATCH, auto_poll_period
-    from gaze_intent_nodes.nodes.params import Param, declare_validated, one_of, positive
+    from gaze_intent_core.intent.models import load_model
+    from gaze_intent_nodes.common import serve_queued, take_pending
+    from gaze_intent_nodes.nodes.intent_estimator import MAX_BATCH, auto_poll_period
+    from gaze_intent_nodes.qos import ESTIMATE_QOS
+    from gaze_intent_nodes.params import Param, declare_validated, one_of, positive
     from gaze_intent_nodes.qos import LATCHED, STREAM
 
     def secs(stamp):
@@ -160,7 +161,7 @@ def _node_class():
 
 
 def main(args=None):
-    from gaze_intent_nodes.nodes.common import run_node
+    from gaze_intent_nodes.common import run_node
     return run_node(_node_class(), args)
 
 

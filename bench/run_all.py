@@ -39,7 +39,7 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
-sys.path.insert(0, str(ROOT / "src" / "gaze_intent_nodes"))
+sys.path[:0] = [str(ROOT / "src" / p) for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 sys.path.insert(0, str(BENCH))
 
 from machine import cpu_model  # noqa: E402  (bench/ is on sys.path from here)
@@ -79,7 +79,7 @@ def read_json(path):
 
 def quick_aoi():
     import bench_aoi
-    from gaze_intent_nodes.aoi.examples import lined_up_scene
+    from gaze_intent_core.aoi.examples import lined_up_scene
     scenes = {"7": lined_up_scene(), "20": lined_up_scene(n=10, m=9, spacing=0.1)}
     out = {"results": {}, "uncached": {}}
     for k, sc in scenes.items():
@@ -123,7 +123,7 @@ def step(name, a, env, res_dir, models, tmp):
         import resource
         load = os.getloadavg()
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        p, wall = run([py, "-m", "gaze_intent_nodes.datagen.generate", "--spec", str(spec), "--out", str(out),
+        p, wall = run([py, "-m", "gaze_intent_experiments.datagen.generate", "--spec", str(spec), "--out", str(out),
                        "--jobs", "1"], env, 3600)
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         index = read_json(out / "index.json")
@@ -346,7 +346,7 @@ def main(argv=None):
     env = dict(os.environ)
     env.setdefault("ROS_DOMAIN_ID", str(random.randint(150, 200)))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src" / "gaze_intent_nodes"), env.get("PYTHONPATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src" / p) for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")] + [env.get("PYTHONPATH", "")])
     from bench_models import models_for_bench
     doc = {"quick": a.quick, "started": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "machine": machine(),
            "ros_domain_id": int(env["ROS_DOMAIN_ID"]), "load_average_start": os.getloadavg(), "steps": {}}

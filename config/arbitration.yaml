@@ -1,5 +1,5 @@
 # Node `arbitration` (gaze_intent_nodes): blends assistance into the user's command
-# (policy blending, Dragan & Srinivasa 2013; see gaze_intent_nodes/arbitration/core.py).
+# (policy blending, Dragan & Srinivasa 2013; see gaze_intent_core/arbitration/core.py).
 # Read by the node and by the in-process loop (datagen.loop, arbitration.closed_loop).
 /**:
   ros__parameters:

@@ -1,5 +1,5 @@
 # Node `intent_estimator` (gaze_intent_nodes): GHMM intention estimates from /gaze/aoi (paper §4).
-# Models come from `make train BAGS=... MODELS=models` (python -m gaze_intent_nodes.intent.train).
+# Models come from `make train BAGS=... MODELS=models` (python -m gaze_intent_experiments.intent.train).
 /**:
   ros__parameters:
     use_sim_time: true

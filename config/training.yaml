@@ -1,5 +1,5 @@
 # Training protocol of the intent GHMMs (Fuchs & Belardinelli 2021, §4.1, §4.3).
-# Read by `python -m gaze_intent_nodes.intent.train` and `...intent.evaluate`;
+# Read by `python -m gaze_intent_experiments.intent.train` and `...intent.evaluate`;
 # every key can be overridden on their command lines.
 training_operators: [op1, op2]   # config/operators/<name>.yaml; the others are the unseen operators
 train_configuration: lined_up    # the paper trains on lined-up data only

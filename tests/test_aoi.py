@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.aoi.analysis import (DEFAULT_SIGMA_DEG, HEIGHT, WIDTH, AoiAnalyzer, _grid,
+from gaze_intent_core.aoi.analysis import (DEFAULT_SIGMA_DEG, HEIGHT, WIDTH, AoiAnalyzer, _grid,
                                             compute_aoi, heatmap)
-from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene
-from gaze_intent_nodes.aoi.scene import (KIND_EFFECTOR, KIND_PICKABLE, KIND_PLACE_TARGET, KIND_STATIC,
+from gaze_intent_core.aoi.examples import direction_to, lined_up_scene
+from gaze_intent_core.aoi.scene import (KIND_EFFECTOR, KIND_PICKABLE, KIND_PLACE_TARGET, KIND_STATIC,
                                          SHAPE_BOX, SHAPE_CYLINDER, SHAPE_DISK, SHAPE_MESH, AoiInputError,
                                          ObjectDesc, SceneDesc)
 

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.aoi.analysis import AoiAnalyzer
-from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene
-from gaze_intent_nodes.aoi.scene import KIND_EFFECTOR, SHAPE_MESH, ObjectDesc, SceneDesc
+from gaze_intent_core.aoi.analysis import AoiAnalyzer
+from gaze_intent_core.aoi.examples import direction_to, lined_up_scene
+from gaze_intent_core.aoi.scene import KIND_EFFECTOR, SHAPE_MESH, ObjectDesc, SceneDesc
 
 
 def _same(a, b):
@@ -53,8 +53,8 @@ def test_cache_follows_geometry_and_visibility_changes():
 
 
 # ---- meshes that are a union of closed convex bodies (the gripper's four boxes) ---------------
-from gaze_intent_nodes.aoi import analysis as _analysis                       # noqa: E402
-from gaze_intent_nodes.aoi.mesh import box_mesh, convex_parts, mesh_topology  # noqa: E402
+from gaze_intent_core.aoi import analysis as _analysis                       # noqa: E402
+from gaze_intent_core.aoi.mesh import box_mesh, convex_parts, mesh_topology  # noqa: E402
 
 # a gripper-like union of boxes (centre, size), palm/wrist and palm/fingers touching or overlapping
 _BOXES = [((0.0, 0.0, 0.11), (0.05, 0.18, 0.03)), ((0.0, 0.0, 0.1425), (0.04, 0.04, 0.035)),
@@ -173,7 +173,7 @@ def test_union_of_parts_equals_the_per_triangle_test():
             np.testing.assert_allclose(ra.visible_fraction, rb.visible_fraction, rtol=0, atol=1e-9)
     assert n_px > 3000 and n_diff <= 1e-3 * n_px
     # the eye inside one of the boxes (which then hides nothing, as no triangle of it faces the eye)
-    from gaze_intent_nodes.geometry import quat_to_matrix
+    from gaze_intent_core.geometry import quat_to_matrix
     seen = 0
     for i in range(40):
         c, size = _BOXES[i % 2]

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.arbitration.core import (ArbitrationParams, Arbitrator, Cylinder, Disk, EstimateInfo,
+from gaze_intent_core.arbitration.core import (ArbitrationParams, Arbitrator, Cylinder, Disk, EstimateInfo,
                                                 SceneInfo, arbitration_alpha)
 
 Q = np.array([0.0, 0.0, 0.0, 1.0])

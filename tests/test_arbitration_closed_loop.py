@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.arbitration import closed_loop as cl
+from gaze_intent_experiments import closed_loop as cl
 
 
 def ev(t, event, **kw):

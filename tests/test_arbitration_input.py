@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from gaze_intent_nodes.arbitration.core import ArbitrationParams, Arbitrator, EstimateInfo
+from gaze_intent_core.arbitration.core import ArbitrationParams, Arbitrator, EstimateInfo
 from test_arbitration import NAMES, Q, grasp_point, lined_up_scene
 
 USER = grasp_point(1) + np.array([0.0, 0.015, 0.0])

@@ -49,7 +49,7 @@ def _setup(ros, mode, extra=()):
     from geometry_msgs.msg import PoseStamped
     from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneState
     from gaze_intent_nodes.nodes.arbitration import ArbitrationNode
-    from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS
+    from gaze_intent_nodes.qos import ESTIMATE_QOS
     from gaze_intent_nodes.qos import LATCHED, STREAM
 
     params = [Parameter("mode", value=mode)] + [Parameter(k, value=v) for k, v in extra]
@@ -158,7 +158,7 @@ def _first_stale_state(ros, pubs, got, t0, since, user):
 
 def test_killing_the_estimate_publisher_falls_back_to_off(ros):
     from gaze_intent_msgs.msg import IntentEstimate
-    from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_QOS
+    from gaze_intent_nodes.qos import ESTIMATE_QOS
 
     # stamp-based timeout made long: only the QoS deadline / liveliness events can trigger the fallback
     node, est_node, pubs, got = _setup(ros, "blend", [("estimate_timeout_s", 100.0)])
@@ -221,7 +221,7 @@ def test_every_core_parameter_is_declared_with_the_yaml_value(ros):
     sets each of them (no field left to a code default, no YAML key the node does not know)."""
     from dataclasses import fields
     from rclpy.parameter import Parameter
-    from gaze_intent_nodes.arbitration.core import ArbitrationParams
+    from gaze_intent_core.arbitration.core import ArbitrationParams
     from gaze_intent_nodes.nodes.arbitration import ArbitrationNode
 
     names = {f.name for f in fields(ArbitrationParams)}
@@ -265,7 +265,7 @@ def test_every_core_parameter_is_declared_with_the_yaml_value(ros):
 def test_bad_parameters_are_refused_at_start_naming_the_parameter(ros, bad, match):
     from rclpy.parameter import Parameter
     from gaze_intent_nodes.nodes.arbitration import ArbitrationNode
-    from gaze_intent_nodes.nodes.params import ParameterError
+    from gaze_intent_nodes.params import ParameterError
 
     with pytest.raises(ParameterError, match=match):
         ArbitrationNode(context=ros.context, parameter_overrides=[Parameter(k, value=v) for k, v in bad.items()])

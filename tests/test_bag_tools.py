@@ -16,7 +16,7 @@ pytestmark = pytest.mark.process
 
 def aoi_msg(k, stamp_ns):
     from gaze_intent_msgs.msg import AoiLikelihoods
-    from gaze_intent_nodes.nodes.common import sec_to_stamp
+    from gaze_intent_nodes.common import sec_to_stamp
 
     m = AoiLikelihoods()
     m.header.stamp = sec_to_stamp(stamp_ns * 1e-9)

@@ -17,15 +17,15 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from gaze_intent_nodes.aoi.analysis import AoiAnalyzer  # noqa: E402
-from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene  # noqa: E402
-from gaze_intent_nodes.aoi.scene import KIND_EFFECTOR, SHAPE_MESH, ObjectDesc, SceneDesc  # noqa: E402
+from gaze_intent_core.aoi.analysis import AoiAnalyzer  # noqa: E402
+from gaze_intent_core.aoi.examples import direction_to, lined_up_scene  # noqa: E402
+from gaze_intent_core.aoi.scene import KIND_EFFECTOR, SHAPE_MESH, ObjectDesc, SceneDesc  # noqa: E402
 
 
 def _session(path, reference, max_sim_s):
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path, session_seed
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_experiments.datagen.generate import profile_path, session_seed
+    from gaze_intent_experiments.datagen.loop import SessionLoop
     from teleop_sim_node.world.protocol import Schedule
 
     seed = session_seed(7, "op1", "lined_up")
@@ -38,7 +38,7 @@ def _session(path, reference, max_sim_s):
 
 
 def test_fast_session_equals_reference_message_by_message(tmp_path):
-    from gaze_intent_nodes.datagen.compare import compare_datasets
+    from gaze_intent_experiments.datagen.compare import compare_datasets
 
     # 9 s of sim time: rest, fixation, the reach, the grasp (the fingers close, the cylinder moves)
     fast = _session(tmp_path / "fast" / "s", False, 9.0)
@@ -50,7 +50,7 @@ def test_fast_session_equals_reference_message_by_message(tmp_path):
 
 def test_compare_reports_a_changed_message(tmp_path):
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.compare import compare_datasets
+    from gaze_intent_experiments.datagen.compare import compare_datasets
     from rclpy.serialization import serialize_message
     from teleop_sim_node.world.messages import clock_to_msg
 
@@ -147,7 +147,7 @@ def _messages():
 def test_cdr_serializer_matches_rclpy():
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from gaze_intent_nodes.datagen.cdr import Serializer
+    from gaze_intent_nodes.messages.cdr import Serializer
 
     ser = Serializer()
     for m in _messages():
@@ -162,7 +162,7 @@ def test_cdr_serializer_matches_rclpy():
 def test_cdr_serializer_keeps_bytes_of_reused_objects_only():
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from gaze_intent_nodes.datagen.cdr import Serializer
+    from gaze_intent_nodes.messages.cdr import Serializer
 
     ser = Serializer()
     sc = _messages()[-1]
@@ -239,8 +239,8 @@ def test_cached_aoi_equals_uncached_on_the_world_gripper_with_nudged_cylinders()
 
 def test_eye_tracker_fast_messages_equal_the_generated_constructors(monkeypatch):
     from rclpy.serialization import serialize_message
-    from gaze_intent_nodes.aoi import device
-    from gaze_intent_nodes.nodes import eye_tracker as et
+    from gaze_intent_core.device import tracker as device
+    from gaze_intent_nodes.messages import gaze as et
 
     assert et._FAST
     scene = lined_up_scene()
@@ -268,11 +268,12 @@ def test_pose_converters_fast_messages_equal_the_generated_constructors(monkeypa
     constructors give: equal, and the same CDR bytes."""
     from types import SimpleNamespace
     from rclpy.serialization import serialize_message
-    from gaze_intent_nodes.nodes import arbitration as an, common
+    from gaze_intent_nodes import common
+    from gaze_intent_nodes.nodes import arbitration as an
     from teleop_sim_node.nodes import synthetic_operator as so, vr_teleop as vt
     from teleop_sim_node.operator.devices import ControllerSample
     from teleop_sim_node.world import messages as wm
-    from gaze_intent_nodes.datagen.cdr import Serializer
+    from gaze_intent_nodes.messages.cdr import Serializer
 
     rng = np.random.default_rng(5)
     pos, quat = rng.normal(size=3), rng.normal(size=4)

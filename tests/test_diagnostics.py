@@ -14,7 +14,7 @@ pytestmark = pytest.mark.process
 
 def aoi(k):
     from gaze_intent_msgs.msg import AoiLikelihoods
-    from gaze_intent_nodes.nodes.common import sec_to_stamp
+    from gaze_intent_nodes.common import sec_to_stamp
 
     m = AoiLikelihoods()
     m.header.stamp = sec_to_stamp(1.0 + 0.01 * k)
@@ -32,7 +32,7 @@ def test_burst_overrunning_a_small_queue_is_counted_exactly(ros):
     from diagnostic_msgs.msg import DiagnosticArray
     from gaze_intent_msgs.msg import AoiLikelihoods
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
+    from gaze_intent_nodes.diagnostics import NodeDiagnostics
     from gaze_intent_nodes.qos import STATUS, STREAM
 
     sink = ros.node("burst_sink")
@@ -71,8 +71,8 @@ def test_burst_overrunning_a_small_queue_is_counted_exactly(ros):
 
 def test_counters_and_take_pending_are_counted(ros):
     from gaze_intent_msgs.msg import AoiLikelihoods
-    from gaze_intent_nodes.nodes.common import take_pending
-    from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
+    from gaze_intent_nodes.common import take_pending
+    from gaze_intent_nodes.diagnostics import NodeDiagnostics
     from gaze_intent_nodes.qos import STREAM
 
     sink = ros.node("take_sink")

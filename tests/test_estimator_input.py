@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from gaze_intent_nodes import hmm
-from gaze_intent_nodes.intent import estimator as E
-from gaze_intent_nodes.intent import features as F
-from gaze_intent_nodes.intent.features import GRASP_LAG_S
+from gaze_intent_core import hmm
+from gaze_intent_core.intent import estimator as E
+from gaze_intent_core.intent import features as F
+from gaze_intent_core.intent.features import GRASP_LAG_S
 
 NAMES = ["a0", "a1", "a2", "b0", "b1", "b2", "R"]
 KINDS = [0, 0, 0, 1, 1, 1, 2]
@@ -19,7 +19,7 @@ INDICES = [0, 1, 2, 0, 1, 2, 0]
 
 
 def _model():
-    from gaze_intent_nodes.intent.models import IntentModel
+    from gaze_intent_core.intent.models import IntentModel
 
     rng = np.random.default_rng(7)
     dim = len(F.feature_names("semantic"))
@@ -179,7 +179,7 @@ def test_no_input_the_message_can_carry_gives_nan_or_breaks_the_estimator(sample
 def test_a_model_that_cannot_score_a_sample_restarts_the_window_instead_of_sending_nan():
     """In-range input a model's densities cannot represent (every state's log-density -inf, here a model whose
     means are absurd) turned the window NaN for W samples; the scorer is restarted and the estimate refused."""
-    from gaze_intent_nodes.intent.models import IntentModel
+    from gaze_intent_core.intent.models import IntentModel
 
     hmms = {}
     for name, h in MODEL.hmms.items():
@@ -221,7 +221,7 @@ def node_env(ros, tmp_path):
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Joy
     from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
-    from gaze_intent_nodes.intent.models import save_model
+    from gaze_intent_core.intent.models import save_model
     from gaze_intent_nodes.nodes.intent_estimator import IntentEstimatorNode
     from gaze_intent_nodes.qos import CLOCK, STREAM
 

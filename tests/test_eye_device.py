@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.aoi import device
-from gaze_intent_nodes.aoi.device import EyeInput, EyeTrackerConfig, EyeTrackerModel
+from gaze_intent_core.device import tracker as device
+from gaze_intent_core.device.tracker import EyeInput, EyeTrackerConfig, EyeTrackerModel
 
 FWD = (1.0, 0.0, 0.0)
 

@@ -12,9 +12,10 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, OperatorEye, SceneObject, SceneState  # noqa: E402
 from gaze_intent_nodes import qos  # noqa: E402
-from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene  # noqa: E402
-from gaze_intent_nodes.nodes.eye_tracker import EyeTracker, objects_from_scene_msg  # noqa: E402
-from gaze_intent_nodes.nodes.params import ParameterError  # noqa: E402
+from gaze_intent_core.aoi.examples import direction_to, lined_up_scene  # noqa: E402
+from gaze_intent_nodes.messages.scene import objects_from_scene_msg  # noqa: E402
+from gaze_intent_nodes.nodes.eye_tracker import EyeTracker  # noqa: E402
+from gaze_intent_nodes.params import ParameterError  # noqa: E402
 
 
 def _set_pose(p, pos, quat):

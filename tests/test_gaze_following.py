@@ -1,13 +1,13 @@
-"""Seed 004's actor-critic gaze following (gaze_intent_nodes.gaze_following)."""
+"""Seed 004's actor-critic gaze following (gaze_intent_core.gaze_following)."""
 import dataclasses
 
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.gaze_following.experiment import (ExperimentConfig, chance_level, first_turn_policy,
+from gaze_intent_experiments.gaze_following.experiment import (ExperimentConfig, chance_level, first_turn_policy,
                                                          run_condition, first_turn_performance)
-from gaze_intent_nodes.gaze_following.learner import ActorCritic, softmax_policy
-from gaze_intent_nodes.gaze_following.world import (HEAD_POSES_DEG, BinWorld, GazeFollowingEnv, WorldConfig,
+from gaze_intent_core.gaze_following.learner import ActorCritic, softmax_policy
+from gaze_intent_core.gaze_following.world import (HEAD_POSES_DEG, BinWorld, GazeFollowingEnv, WorldConfig,
                                                     habituation_step)
 
 
@@ -83,7 +83,7 @@ def test_the_robot_sees_only_the_front_most_object_and_memory_decays():
     sc.original[[near, far]] = [0.8, 1.5]
     sc.perceived = sc.original.copy()
     sc.present = sc.original > 0
-    from gaze_intent_nodes.gaze_following.world import _visibility
+    from gaze_intent_core.gaze_following.world import _visibility
     sc.visible = _visibility(w, sc.present)
     sc.foveation = np.where(sc.present, 1.0, 0.0)[None, :].repeat(w.n_dirs, 0)
     r = env.step(far)                           # looking at the far one: hidden behind the near one
@@ -111,7 +111,7 @@ def test_first_turn_distribution_matches_a_simulated_test():
     M[w.caregiver_bin, w.n_bins:] += 1.0        # the robot likes to stay a while
     h, beta = 3, 2.0
     exact = first_turn_policy(M, w, h, beta)
-    from gaze_intent_nodes.gaze_following.experiment import trial_state
+    from gaze_intent_experiments.gaze_following.experiment import trial_state
     cfg = w.config
     counts = np.zeros(w.n_bins)
     for _ in range(4000):

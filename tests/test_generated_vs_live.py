@@ -20,9 +20,9 @@ TRIALS, SEED, OPERATOR = 12, 11, "op3"
 def test_model_trained_on_generated_bags_scores_alike_on_a_live_bag(tmp_path):
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop
-    from gaze_intent_nodes.intent.evaluate import load_config, run
+    from gaze_intent_experiments.datagen.generate import profile_path
+    from gaze_intent_experiments.datagen.loop import SessionLoop
+    from gaze_intent_experiments.intent.evaluate import load_config, run
 
     live_dir, gen_dir = tmp_path / "live", tmp_path / "generated"
     live_dir.mkdir()

@@ -114,8 +114,8 @@ def test_generated_bag_has_the_live_schema(live_bag, tmp_path):
     from rosbags.rosbag2 import Reader
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_experiments.datagen.generate import profile_path
+    from gaze_intent_experiments.datagen.loop import SessionLoop
 
     gen = str(tmp_path / "generated")
     with BagWriter(gen) as w:

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from gaze_intent_nodes.hmm import GaussianHMM, NotFittedError, SlidingWindowScorer
-from gaze_intent_nodes.hmm import gaussian_hmm as ghmm
+from gaze_intent_core.hmm import GaussianHMM, NotFittedError, SlidingWindowScorer
+from gaze_intent_core.hmm import gaussian_hmm as ghmm
 
 import hmmlearn.hmm as hmmlearn_hmm  # test-only oracle (requirements-test.txt): missing is an error
 logging.getLogger("hmmlearn").setLevel(logging.ERROR)

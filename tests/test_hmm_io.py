@@ -7,7 +7,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.hmm import GaussianHMM, ModelBank, ModelFileError, SlidingWindowScorer
+from gaze_intent_core.hmm import GaussianHMM, ModelBank, ModelFileError, SlidingWindowScorer
 
 
 def fitted(seed, cov_type="diag", k=3, d=2):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from gaze_intent_nodes.hmm import GaussianHMM, SlidingWindowScorer, score_windows
-from gaze_intent_nodes.hmm import streaming
+from gaze_intent_core.hmm import GaussianHMM, SlidingWindowScorer, score_windows
+from gaze_intent_core.hmm import streaming
 
 COV_TYPES = ["spherical", "diag", "full", "tied"]
 RTOL = 1e-9   # the bound; observed differences are about 1e-13
@@ -272,7 +272,7 @@ def test_trained_gaze_models_do_not_lose_small_states():
     import json
     import os
 
-    from gaze_intent_nodes.hmm import ModelBank, SlidingWindowScorer
+    from gaze_intent_core.hmm import ModelBank, SlidingWindowScorer
 
     here = os.path.join(os.path.dirname(__file__), "data")
     bank = ModelBank.load(os.path.join(here, "hmm_streaming_underflow.npz"))

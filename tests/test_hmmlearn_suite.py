@@ -2,7 +2,7 @@
 
 The module is hmmlearn 0.3.3's ``tests/test_gaussian_hmm.py`` from the
 installed test-only hmmlearn (never imported by ``src/``), read as text with
-one change: ``from .. import hmm`` becomes ``from gaze_intent_nodes import hmm``
+one change: ``from .. import hmm`` becomes ``from gaze_intent_core import hmm``
 (its helpers still come from ``hmmlearn.tests``). So every assertion is
 hmmlearn's, on our class. The tests that cannot pass, each for a reason that
 is not a gap a user would hit, are listed in EXPECTED_FAILURES and run as
@@ -31,7 +31,7 @@ EXPECTED_FAILURES = {
 
 def _load_suite():
     text = _SOURCE.read_text()
-    changed, n = re.subn(r"^from \.\. import hmm$", "from gaze_intent_nodes import hmm", text,
+    changed, n = re.subn(r"^from \.\. import hmm$", "from gaze_intent_core import hmm", text,
                          flags=re.MULTILINE)
     assert n == 1, "hmmlearn's test module no longer imports its hmm module the expected way"
     changed = changed.replace("from . import ", "from hmmlearn.tests import ", 1)

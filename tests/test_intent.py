@@ -5,13 +5,14 @@ import json
 import numpy as np
 import pytest
 
-from gaze_intent_nodes import hmm
-from gaze_intent_nodes.intent import features as F, synthetic as S
-from gaze_intent_nodes.intent.dataset import grasp_at, load_trials, read_bag
-from gaze_intent_nodes.intent.features import GRASP_LAG_S
-from gaze_intent_nodes.intent.decision import NONE, decide
-from gaze_intent_nodes.intent.fixation import fixation_predictions
-from gaze_intent_nodes.intent.metrics import Tally, accuracy_predictability
+from gaze_intent_core import hmm
+from gaze_intent_core.intent import features as F
+from gaze_intent_experiments.intent import synthetic as S
+from gaze_intent_experiments.intent.dataset import grasp_at, load_trials, read_bag
+from gaze_intent_core.intent.features import GRASP_LAG_S
+from gaze_intent_core.intent.decision import NONE, decide
+from gaze_intent_core.intent.fixation import fixation_predictions
+from gaze_intent_core.intent.metrics import Tally, accuracy_predictability
 
 
 def layout_of(n, m, order=None):
@@ -82,7 +83,7 @@ def test_window_bounds_last_w_valid_samples():
 # -- scoring: the window rule through hmm.score_windows and the live estimator ----------
 
 def _toy_model(kind):
-    from gaze_intent_nodes.intent.models import IntentModel
+    from gaze_intent_core.intent.models import IntentModel
 
     rng = np.random.default_rng(7)
     names = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"] if kind == "naive" else ["pick", "place"]
@@ -95,7 +96,7 @@ def _toy_model(kind):
 
 
 def _toy_stream(n=400, seed=3):
-    from gaze_intent_nodes.intent.dataset import AoiStream
+    from gaze_intent_experiments.intent.dataset import AoiStream
 
     rng = np.random.default_rng(seed)
     lay, _ = layout_of(3, 3)
@@ -113,7 +114,7 @@ def _toy_stream(n=400, seed=3):
 @pytest.mark.parametrize("kind", ["semantic", "naive"])
 def test_stream_scores_are_the_score_of_the_last_w_valid_samples(kind):
     """Offline scores (hmm.score_windows) == GaussianHMM.score of the rule's window, for several Δt."""
-    from gaze_intent_nodes.intent.scoring import StreamScores
+    from gaze_intent_core.intent.scoring import StreamScores
 
     model, st = _toy_model(kind), _toy_stream()
     ks = np.arange(len(st))
@@ -143,8 +144,8 @@ def test_stream_scores_are_the_score_of_the_last_w_valid_samples(kind):
 
 def _run_core(model, st, window_s, kappa):
     """Every sample of a stream through IntentEstimator (live) and StreamScores (offline)."""
-    from gaze_intent_nodes.intent.estimator import IntentEstimator
-    from gaze_intent_nodes.intent.scoring import StreamScores
+    from gaze_intent_core.intent.estimator import IntentEstimator
+    from gaze_intent_core.intent.scoring import StreamScores
 
     est = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=100.0)
     # the stream's grasp state as joy states at its changes (the estimator reads the trigger
@@ -190,8 +191,8 @@ def test_live_estimator_core_equals_offline_sample_for_sample(kind):
 def test_live_estimator_core_equals_offline_with_trained_models(trained, kind):
     """The same with trained GHMMs on a synthetic session: their densities span hundreds of
     orders of magnitude between states (the node/offline agreement test's data, without ROS)."""
-    from gaze_intent_nodes.intent.dataset import streams_from_messages
-    from gaze_intent_nodes.intent.models import load_model
+    from gaze_intent_experiments.intent.dataset import streams_from_messages
+    from gaze_intent_core.intent.models import load_model
 
     msgs = S.to_messages(S.session(S.SessionSpec(trials=2, participant="op3", seed=11, blink_prob=0.02)))
     st = streams_from_messages(msgs["aoi"][:700], msgs["joy"])[0]
@@ -205,7 +206,7 @@ def test_samples_without_a_layout_are_not_a_stream():
     """Before the eye tracker has a scene it publishes invalid samples with no AoI names
     (STATUS_NO_SCENE): extraction leaves them out instead of failing on the empty layout."""
     from gaze_intent_msgs.msg import AoiLikelihoods
-    from gaze_intent_nodes.intent.dataset import streams_from_messages
+    from gaze_intent_experiments.intent.dataset import streams_from_messages
 
     msgs = S.to_messages(S.session(S.SessionSpec(trials=1, participant="op3", seed=2)))
     first = msgs["aoi"][0]
@@ -302,9 +303,9 @@ CFG = dict(training_operators=["op1", "op2"], train_configuration="lined_up",
 
 
 def _train_eval(tmp_path, label_noise):
-    from gaze_intent_nodes.intent.evaluate import run
-    from gaze_intent_nodes.intent.models import save_model
-    from gaze_intent_nodes.intent.train import train_model, training_trials
+    from gaze_intent_experiments.intent.evaluate import run
+    from gaze_intent_core.intent.models import save_model
+    from gaze_intent_experiments.intent.train import train_model, training_trials
 
     bags = _bags(tmp_path / "bags", label_noise)
     train = training_trials(load_trials(bags), CFG)
@@ -337,8 +338,8 @@ def test_training_on_shuffled_labels_is_near_chance(tmp_path):
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    from gaze_intent_nodes.intent.models import save_model
-    from gaze_intent_nodes.intent.train import train_model, training_trials
+    from gaze_intent_core.intent.models import save_model
+    from gaze_intent_experiments.intent.train import train_model, training_trials
 
     root = tmp_path_factory.mktemp("node")
     spec = S.SessionSpec(trials=14, participant="op1", seed=5, blink_prob=0.01)
@@ -383,7 +384,7 @@ def test_node_refuses_bad_model_file_and_feature_mismatch(ros, trained, tmp_path
     with pytest.raises(ValueError, match="naive model"):
         _node(ros, model_kind="semantic", model_file=str(trained / "naive.npz"))
     # a semantic bank whose HMMs were trained on 4 features but whose metadata claims the 5-D arrangement
-    from gaze_intent_nodes.intent.models import load_model
+    from gaze_intent_core.intent.models import load_model
 
     m = load_model(str(trained / "semantic.npz"))
     cut = {}
@@ -424,9 +425,9 @@ def test_run_node_exits_2_on_bad_model(trained, tmp_path):
 @pytest.mark.parametrize("kind", ["semantic", "naive"])
 def test_node_agrees_with_offline_scorer(ros, trained, tmp_path, kind):
     """The same AoI/joy messages through the node in-process and through the offline scorer."""
-    from gaze_intent_nodes.intent.dataset import streams_from_messages
-    from gaze_intent_nodes.intent.models import load_model
-    from gaze_intent_nodes.intent.scoring import StreamScores
+    from gaze_intent_experiments.intent.dataset import streams_from_messages
+    from gaze_intent_core.intent.models import load_model
+    from gaze_intent_core.intent.scoring import StreamScores
 
     spec = S.SessionSpec(trials=2, participant="op3", seed=11, blink_prob=0.02)
     msgs = S.to_messages(S.session(spec))
@@ -466,10 +467,10 @@ def test_node_serves_a_burst_in_order_when_polling(ros, trained):
     """At 1 kHz the node polls its queue in the callback (poll_period_s auto): a burst of AoI
     samples, published without spinning, gives one estimate per sample, in order, equal to the
     offline scorer's; a bad polling period is refused at start-up."""
-    from gaze_intent_nodes.intent.dataset import streams_from_messages
-    from gaze_intent_nodes.intent.models import load_model
-    from gaze_intent_nodes.intent.scoring import StreamScores
-    from gaze_intent_nodes.nodes.params import ParameterError
+    from gaze_intent_experiments.intent.dataset import streams_from_messages
+    from gaze_intent_core.intent.models import load_model
+    from gaze_intent_core.intent.scoring import StreamScores
+    from gaze_intent_nodes.params import ParameterError
 
     with pytest.raises(ParameterError, match="poll_period_s"):
         _node(ros, model_kind="semantic", model_file=str(trained / "semantic.npz"), poll_period_s=0.5)

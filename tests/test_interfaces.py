@@ -108,7 +108,7 @@ def test_recorded_messages_with_empty_8_byte_sequences_are_read(tmp_path):
     from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
     from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, deserialize, typestore
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.intent.dataset import _read_messages
+    from gaze_intent_experiments.intent.dataset import _read_messages
 
     aoi = AoiLikelihoods(status=AoiLikelihoods.STATUS_NO_SCENE)
     aoi.header.stamp.sec = 3

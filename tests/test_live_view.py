@@ -16,7 +16,7 @@ from websockets.sync.client import connect  # noqa: E402
 from gaze_intent_msgs.msg import (AoiLikelihoods, ArbitrationState, GazeSample, IntentEstimate,  # noqa: E402
                                   SceneObject, SceneState)
 from gaze_intent_nodes import qos  # noqa: E402
-from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene  # noqa: E402
+from gaze_intent_core.aoi.examples import direction_to, lined_up_scene  # noqa: E402
 from gaze_intent_nodes.live import convert  # noqa: E402
 from gaze_intent_nodes.nodes.live_view import LiveViewNode  # noqa: E402
 

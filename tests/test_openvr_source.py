@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.geometry import quat_to_matrix
+from gaze_intent_core.geometry import quat_to_matrix
 from teleop_sim_node.operator.devices import SOURCES, OpenVRControllerSource, openvr_to_world, trigger_from_state
 
 ORIGIN = (-0.6, 0.0, -0.7)

@@ -18,7 +18,7 @@ from teleop_sim_node.operator.percept import (DISPLAY_CUE, DISPLAY_DONE, DISPLAY
                                               KIND_EFFECTOR, KIND_PICKABLE, KIND_PLACE_TARGET, Percept, SeenObject)
 from teleop_sim_node.operator.profile import ProfileError, load_profile, profile_from_dict, profile_to_dict
 
-from gaze_intent_nodes.geometry import look_at_matrix, matrix_to_quat
+from gaze_intent_core.geometry import look_at_matrix, matrix_to_quat
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OPS = os.path.join(ROOT, "config", "operators")

@@ -13,7 +13,7 @@ def _scene_msg(display=2):
     from geometry_msgs.msg import Point, Pose, Quaternion
     from std_msgs.msg import ColorRGBA
 
-    from gaze_intent_nodes.geometry import look_at_matrix, matrix_to_quat
+    from gaze_intent_core.geometry import look_at_matrix, matrix_to_quat
 
     def pose(p, q=(0, 0, 0, 1)):
         return Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
@@ -89,7 +89,7 @@ def test_synthetic_operator_refuses_a_bad_profile(ros, tmp_path):
     from teleop_sim_node.nodes.synthetic_operator import SyntheticOperator
     from teleop_sim_node.operator.profile import ProfileError
 
-    from gaze_intent_nodes.nodes.params import ParameterError
+    from gaze_intent_nodes.params import ParameterError
 
     bad = tmp_path / "bad.yaml"
     bad.write_text(open(OP1).read().replace("fixation_mean_s: 0.32", "fixation_mean_s: -1"))

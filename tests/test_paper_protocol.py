@@ -5,9 +5,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.intent.dataset import (EVENT_GRASP, EVENT_RELEASE, EVENT_TRIAL_END, EVENT_TRIAL_START,
+from gaze_intent_experiments.intent.dataset import (EVENT_GRASP, EVENT_RELEASE, EVENT_TRIAL_END, EVENT_TRIAL_START,
                                               AoiStream, read_bag, trials_from_events)
-from gaze_intent_nodes.intent.features import GRASP_LAG_S, AoiLayout
+from gaze_intent_core.intent.features import GRASP_LAG_S, AoiLayout
 
 
 # -- the phase cut (§3.2): pick ends at the grasp (+ the grasp feature's lag), place at the release --
@@ -59,8 +59,8 @@ def test_phase_cut_without_a_release_runs_to_the_trial_end():
 def generated_bag(tmp_path_factory):
     """Two lined-up trials of op1 from the in-process generator (the `make dataset` path)."""
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path, session_seed
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_experiments.datagen.generate import profile_path, session_seed
+    from gaze_intent_experiments.datagen.loop import SessionLoop
     from teleop_sim_node.world.protocol import Schedule
 
     path = tmp_path_factory.mktemp("gen") / "op1_lined_up"
@@ -95,7 +95,7 @@ def test_phase_cut_on_a_generated_bag(generated_bag):
 
 def _fake_trials(pattern):
     """Trial records (metadata only) from {bag: [[trial_id, clean, pick, place], ...]}."""
-    from gaze_intent_nodes.intent.dataset import Phase, Trial
+    from gaze_intent_experiments.intent.dataset import Phase, Trial
 
     out = []
     for bag, rows in sorted(pattern.items()):
@@ -112,7 +112,7 @@ def _fake_trials(pattern):
 
 
 def test_split_counts_and_roles_on_a_made_up_pattern():
-    from gaze_intent_nodes.intent.dataset import split_trials
+    from gaze_intent_experiments.intent.dataset import split_trials
 
     rng = np.random.default_rng(0)
     pattern = {"%s_%s" % (op, c): [[k + 1, bool(rng.random() < 0.8), k % 3, (k // 3) % 3] for k in range(n)]
@@ -155,9 +155,9 @@ def test_split_gives_the_papers_counts_on_the_committed_spec():
 
     import yaml
 
-    from gaze_intent_nodes.intent import paper
-    from gaze_intent_nodes.intent.dataset import split_counts
-    from gaze_intent_nodes.intent.train import load_config, split_of
+    from gaze_intent_experiments.intent import paper
+    from gaze_intent_experiments.intent.dataset import split_counts
+    from gaze_intent_experiments.intent.train import load_config, split_of
 
     root = os.path.join(os.path.dirname(__file__), "..")
     with open(os.path.join(root, "tests", "data", "paper_clean_pattern.json")) as f:
@@ -188,10 +188,10 @@ def test_split_gives_the_papers_counts_on_the_committed_spec():
 # -- κ: chosen on the calibration set only -----------------------------------------------
 
 def test_kappa_is_chosen_on_calibration_trials_only(tmp_path):
-    from gaze_intent_nodes.intent import synthetic as S
-    from gaze_intent_nodes.intent.dataset import load_trials
-    from gaze_intent_nodes.intent.evaluate import evaluate_model_config, sequence_counts, split_sets
-    from gaze_intent_nodes.intent.train import calibrate_model, split_of, train_model
+    from gaze_intent_experiments.intent import synthetic as S
+    from gaze_intent_experiments.intent.dataset import load_trials
+    from gaze_intent_experiments.intent.evaluate import evaluate_model_config, sequence_counts, split_sets
+    from gaze_intent_experiments.intent.train import calibrate_model, split_of, train_model
 
     for k, op in enumerate(("op1", "op2", "op3")):
         S.write_bag(tmp_path / ("%s_lu" % op), S.SessionSpec(trials=8 if op != "op3" else 3, participant=op, seed=k))
@@ -238,7 +238,7 @@ def test_kappa_is_chosen_on_calibration_trials_only(tmp_path):
 
 
 def test_kappa_for_predictability_and_curve():
-    from gaze_intent_nodes.intent.kappa import curve, kappa_for_predictability, rates
+    from gaze_intent_core.intent.kappa import curve, kappa_for_predictability, rates
 
     top = np.array([5.0, 4.0, 3.0, 2.0, 1.0, -np.inf, 0.5, 6.0, 7.0, 8.0])
     correct = np.array([1, 1, 0, 1, 0, 0, 1, 1, 1, 0], bool)
@@ -250,8 +250,8 @@ def test_kappa_for_predictability_and_curve():
 
 
 def test_estimator_uses_the_models_kappa_unless_given():
-    from gaze_intent_nodes.intent.models import IntentModel
-    from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
+    from gaze_intent_core.intent.models import IntentModel
+    from gaze_intent_nodes.estimation import EstimatorCore
 
     class _H:   # never scored here
         pass

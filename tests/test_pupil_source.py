@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import zmq
 
-from gaze_intent_nodes.aoi import device
-from gaze_intent_nodes.aoi.pupil import PupilError, PupilGazeSource, apply_transform, screen_transform
+from gaze_intent_core.device import tracker as device
+from gaze_intent_core.device.pupil import PupilError, PupilGazeSource, apply_transform, screen_transform
 
 OFFSET = 1000.0          # the fake Capture's clock = ours + OFFSET
 

@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from gaze_intent_nodes.timing import Periodic
+from gaze_intent_core.timing import Periodic
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -103,7 +103,7 @@ def test_a_real_time_factor_change_keeps_sim_time_continuous(ros):
 
 def _command(ros_world, stamp_s):
     from gaze_intent_msgs.msg import GripperCommand
-    from gaze_intent_nodes.nodes.common import sec_to_stamp
+    from gaze_intent_nodes.common import sec_to_stamp
     cmd = GripperCommand()
     cmd.header.stamp = sec_to_stamp(stamp_s)
     cmd.header.frame_id = "world"

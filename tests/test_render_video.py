@@ -11,7 +11,7 @@ from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 
 from gaze_intent_msgs.msg import ArbitrationState, GazeSample, IntentEstimate, SceneObject, SceneState  # noqa: E402
-from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene  # noqa: E402
+from gaze_intent_core.aoi.examples import direction_to, lined_up_scene  # noqa: E402
 from gaze_intent_nodes.bag.writer import BagWriter  # noqa: E402
 from gaze_intent_nodes.live.video import Camera, render_frame  # noqa: E402
 from gaze_intent_nodes.tools import render_video  # noqa: E402

@@ -10,7 +10,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def test_alpha_stats_over_a_trial_window():
-    from gaze_intent_nodes.tools.run_main import alpha_stats
+    from gaze_intent_experiments.run_main import alpha_stats
 
     t = np.arange(0.0, 10.0, 0.1)
     a = np.where((t >= 2.0) & (t < 4.0), 0.5, 0.0)
@@ -23,9 +23,9 @@ def test_alpha_stats_over_a_trial_window():
 def blend_bag(tmp_path_factory):
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop, node_params
-    from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
+    from gaze_intent_experiments.datagen.generate import profile_path
+    from gaze_intent_experiments.datagen.loop import SessionLoop, node_params
+    from gaze_intent_nodes.estimation import EstimatorCore
 
     ip = node_params("intent_estimator")
     est = EstimatorCore.from_file(os.path.join(REPO, "models", "semantic.npz"), "semantic",
@@ -39,8 +39,8 @@ def blend_bag(tmp_path_factory):
 
 
 def test_summary_prints_success_times_and_mean_alpha(blend_bag):
-    from gaze_intent_nodes.arbitration.core import ArbitrationParams
-    from gaze_intent_nodes.tools.run_main import alpha_stats, read_alpha, summarize
+    from gaze_intent_core.arbitration.core import ArbitrationParams
+    from gaze_intent_experiments.run_main import alpha_stats, read_alpha, summarize
     from gaze_intent_nodes.tools.session_summary import read_session, trials
 
     out = io.StringIO()

@@ -104,7 +104,7 @@ BAD = [
 @pytest.mark.parametrize("node, overrides, message", BAD,
                          ids=["%s-%s" % (n, "-".join("%s=%r" % kv for kv in o.items())) for n, o, _ in BAD])
 def test_bad_parameter_is_refused_naming_it(ros, node, overrides, message):
-    from gaze_intent_nodes.nodes.params import ParameterError
+    from gaze_intent_nodes.params import ParameterError
     with pytest.raises((ParameterError, ValueError, OSError)) as err:
         make(ros, node, **overrides)
     text = str(err.value)
@@ -176,7 +176,7 @@ def test_config_file_declares_only_what_the_node_declares(ros, node, monkeypatch
     cls, _ = _factory(node)
     n = ros.add(cls(context=ros.context,
                     cli_args=["--ros-args", "--params-file", os.path.join(REPO, "config", node + ".yaml")]))
-    from gaze_intent_nodes.datagen.loop import node_params
+    from gaze_intent_experiments.datagen.loop import node_params
     for key, value in node_params(node).items():
         got = n.get_parameter(key).value
         if isinstance(value, float) and math.isnan(value):
@@ -283,7 +283,7 @@ class _Named:
 
 
 def test_command_line_last_value_wins_with_rcls_typing(tmp_path):
-    from gaze_intent_nodes.nodes.params import command_line_values
+    from gaze_intent_nodes.params import command_line_values
 
     f = tmp_path / "p.yaml"
     f.write_text("/**:\n  ros__parameters:\n    kappa: 0.0\n    seed: 1\n    nested:\n      x: 1e-3\n"

@@ -1,5 +1,5 @@
-"""gaze_intent_nodes.timing.Periodic: a device node starved for a while still takes every sample."""
-from gaze_intent_nodes.timing import Periodic
+"""gaze_intent_core.timing.Periodic: a device node starved for a while still takes every sample."""
+from gaze_intent_core.timing import Periodic
 
 
 def test_a_stall_of_over_a_second_is_caught_up_sample_by_sample():

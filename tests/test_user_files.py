@@ -18,17 +18,17 @@ def _profile(path):
 
 
 def _spec(path):
-    from gaze_intent_nodes.datagen.generate import load_spec
+    from gaze_intent_experiments.datagen.generate import load_spec
     return load_spec(str(path))
 
 
 def _training(path):
-    from gaze_intent_nodes.intent.train import load_config
+    from gaze_intent_experiments.intent.train import load_config
     return load_config(str(path))
 
 
 def _node_params(path):
-    from gaze_intent_nodes.datagen.loop import node_params
+    from gaze_intent_experiments.datagen.loop import node_params
     return node_params(path.stem, str(path.parent))
 
 
@@ -81,7 +81,7 @@ def test_missing_file_and_directory(tmp_path, loader):
     ("operators: [op1]\nscenes: {lined_up: 2}\nseed: 1\n", "missing key 'name'"),
 ])
 def test_dataset_spec_keys(tmp_path, text, message):
-    from gaze_intent_nodes.datagen.generate import SpecError, load_spec
+    from gaze_intent_experiments.datagen.generate import SpecError, load_spec
     path = tmp_path / "spec.yaml"
     path.write_text(text)
     with pytest.raises(SpecError, match="dataset spec %s: .*%s" % (path, message)):
@@ -99,7 +99,7 @@ def test_dataset_spec_keys(tmp_path, text, message):
     ("training_operators: op1\n", "training_operators must be a non-empty list"),
 ])
 def test_training_config_keys(tmp_path, text, message):
-    from gaze_intent_nodes.intent.train import load_config
+    from gaze_intent_experiments.intent.train import load_config
     path = tmp_path / "training.yaml"
     path.write_text(text)
     with pytest.raises(ValueError, match="training config %s: %s" % (path, message)):
@@ -107,9 +107,9 @@ def test_training_config_keys(tmp_path, text, message):
 
 
 def test_shipped_files_load():
-    from gaze_intent_nodes.datagen.generate import load_spec
-    from gaze_intent_nodes.datagen.loop import node_params
-    from gaze_intent_nodes.intent.train import DEFAULTS, load_config
+    from gaze_intent_experiments.datagen.generate import load_spec
+    from gaze_intent_experiments.datagen.loop import node_params
+    from gaze_intent_experiments.intent.train import DEFAULTS, load_config
     from teleop_sim_node.operator.profile import load_profile
     from teleop_sim_node.world.scene import load_scene
 
@@ -127,8 +127,8 @@ def test_shipped_files_load():
 
 
 def test_train_and_generate_clis_say_one_line(tmp_path, capsys):
-    from gaze_intent_nodes.datagen.generate import main as generate
-    from gaze_intent_nodes.intent.train import main as train
+    from gaze_intent_experiments.datagen.generate import main as generate
+    from gaze_intent_experiments.intent.train import main as train
 
     bad = tmp_path / "bad.yaml"
     bad.write_bytes(bytes(range(256)))

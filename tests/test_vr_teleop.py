@@ -14,7 +14,7 @@ def test_vr_teleop_node_rate_noise_and_trigger(ros):
     from sensor_msgs.msg import Joy
     from teleop_sim_node.nodes.vr_teleop import VrTeleop
 
-    from gaze_intent_nodes.nodes.common import sec_to_stamp
+    from gaze_intent_nodes.common import sec_to_stamp
     from gaze_intent_nodes.qos import STREAM
 
     ros.add(VrTeleop(context=ros.context, parameter_overrides=[rclpy.parameter.Parameter("latency_s", value=0.0)]))

@@ -13,7 +13,7 @@ from teleop_sim_node.world.protocol import (
 from teleop_sim_node.world.scene import ProtocolLimits, SceneError, load_scene
 from teleop_sim_node.world.scripted import ScriptedPickPlace
 from teleop_sim_node.world.sim import GripperWorld, gripper_mesh
-from gaze_intent_nodes.geometry import inverse_transform_points
+from gaze_intent_core.geometry import inverse_transform_points
 
 SCENE_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config", "scenes")
 DT = 0.01

@@ -180,7 +180,7 @@ def test_start_when_matched_holds_the_clock_until_the_endpoints_match(ros):
 @pytest.mark.parametrize("spec, named", [("/clock", "'/clock'"), ("/clock:x", "'/clock:x'"),
                                          ("/nope:1", "'/nope:1'")])
 def test_start_when_matched_refuses_a_bad_spec(ros, spec, named):
-    from gaze_intent_nodes.nodes.params import ParameterError
+    from gaze_intent_nodes.params import ParameterError
     from teleop_sim_node.nodes.gripper_world import GripperWorldNode
 
     with pytest.raises(ParameterError, match="start_when_matched.*%s" % named):
@@ -224,7 +224,7 @@ def test_start_gate_runs_a_pre_roll_until_commands_arrive(ros):
 
 
 def test_start_gate_refuses_an_unknown_topic(ros):
-    from gaze_intent_nodes.nodes.params import ParameterError
+    from gaze_intent_nodes.params import ParameterError
     from teleop_sim_node.nodes.gripper_world import GripperWorldNode
 
     with pytest.raises(ParameterError, match="start_gate.*'/operator/hand'"):

@@ -55,7 +55,7 @@ build_hash=$( { find msgs src -type f \( -name '*.msg' -o -name '*.srv' -o -name
                  -o -name 'package.xml' -o -name 'setup.py' -o -name 'setup.cfg' \) -print0 \
                | sort -z | xargs -0 sha256sum; find src -path '*/resource/*' | sort; } | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$stamps/build" 2>/dev/null)" != "$build_hash" ] || [ ! -f ros2_ws/install/setup.bash ]; then
-  echo "setup: colcon build (msgs + 2 python packages)"
+  echo "setup: colcon build (msgs + 4 python packages)"
   (
     cd ros2_ws
     mkdir -p log

@@ -1,6 +1,6 @@
 # Operator 1: target-oriented (seed 001 §4.2.1), skilled, low noise.
 # Schema and sources: src/teleop_sim_node/teleop_sim_node/operator/profile.py.
-# Tuned with: python -m teleop_sim_node.operator.calibration (see its docstring).
+# Tuned with: python -m gaze_intent_experiments.calibration (see its docstring).
 name: op1
 style: target_oriented
 description: target-oriented, skilled and steady; keeps the gaze on the goal, monitors

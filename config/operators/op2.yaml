@@ -1,6 +1,6 @@
 # Operator 2: gripper follower (seed 001 §4.2.1), skilled.
 # Schema and sources: src/teleop_sim_node/teleop_sim_node/operator/profile.py.
-# Tuned with: python -m teleop_sim_node.operator.calibration (see its docstring).
+# Tuned with: python -m gaze_intent_experiments.calibration (see its docstring).
 name: op2
 style: gripper_follower
 description: gripper follower, skilled; glances at the target, then follows the gripper

@@ -3,7 +3,7 @@
 # and grasp check, few distractor glances; slow, careful hand with a compressed depth judgement.
 # Its own parameters, not op1's with noise: only the behaviour is calibrated (docs/CALIBRATION.md).
 # Schema and sources: src/teleop_sim_node/teleop_sim_node/operator/profile.py.
-# Tuned with: python -m teleop_sim_node.operator.calibration (see its docstring).
+# Tuned with: python -m gaze_intent_experiments.calibration (see its docstring).
 name: op3
 style: target_oriented
 description: 'between the styles: target-oriented scanpath with heavy gripper monitoring; long fixations, slow and careful, judges depth short'

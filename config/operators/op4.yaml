@@ -3,7 +3,7 @@
 # check, overshoots in depth, blinks often. Its own parameters, not op2's with noise: only the
 # behaviour is calibrated (docs/CALIBRATION.md).
 # Schema and sources: src/teleop_sim_node/teleop_sim_node/operator/profile.py.
-# Tuned with: python -m teleop_sim_node.operator.calibration (see its docstring).
+# Tuned with: python -m gaze_intent_experiments.calibration (see its docstring).
 name: op4
 style: gripper_follower
 description: 'between the styles: follows the gripper but returns to the target often; short fixations, slow start, fast and less precise, overshoots in depth'

@@ -3,23 +3,25 @@
 <package format="3">
   <name>gaze_intent_nodes</name>
   <version>0.1.0</version>
-  <description>Gaze-based intention estimation and shared autonomy: AoI analysis, eye-tracker device node, numpy Gaussian HMMs, intent estimator, arbitration, bag recorder/player, training and evaluation tools.</description>
+  <description>The ROS 2 layer: QoS and the topic table, node helpers, message converters, bag schema/writer/recovery, live view, the thin nodes (eye tracker, intent estimator, arbitration, bag recorder/player, live view) and graph tools.</description>
   <maintainer email="maintainers@gaze-intent.example.org">Gaze Intent Maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>gaze_intent_msgs</exec_depend>
-
+  <exec_depend>gaze_intent_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <!-- pip-only dependencies (requirements.txt): pybullet, rosbags; no rosdep keys exist for them -->
+  <!-- pip-only dependencies (requirements.txt): rosbags, foxglove-sdk; no rosdep keys exist for them -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -3,21 +3,21 @@
 <package format="3">
   <name>teleop_sim_node</name>
   <version>0.1.0</version>
-  <description>Teleoperation simulation: PyBullet gripper world and trial protocol, synthetic operator model, VR-controller device node.</description>
+  <description>Teleoperation simulation: PyBullet gripper world and trial protocol, synthetic operator model, VR-controller device, and their nodes.</description>
   <maintainer email="maintainers@gaze-intent.example.org">Gaze Intent Maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>gaze_intent_msgs</exec_depend>
-
+  <exec_depend>gaze_intent_core</exec_depend>
   <exec_depend>gaze_intent_nodes</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <!-- pip-only dependencies (requirements.txt): pybullet, rosbags; no rosdep keys exist for them -->
+  <!-- pip-only dependencies (requirements.txt): pybullet, openvr (optional); no rosdep keys exist for them -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -8,6 +8,7 @@ bags without a ROS middleware.
 """
 import functools
 import glob
+import importlib
 import os
 from dataclasses import dataclass
 
@@ -107,12 +108,15 @@ def deserialize(raw, msgtype):
     except SerdeError as exc:
         if "size mismatch" not in str(exc):
             raise
-    import importlib
-
     from rclpy.serialization import deserialize_message
 
+    return deserialize_message(bytes(raw), msg_class(msgtype))
+
+
+def msg_class(msgtype):
+    """The generated message class of a type name such as "gaze_intent_msgs/msg/GazeSample"."""
     pkg, _, name = msgtype.split("/")
-    return deserialize_message(bytes(raw), getattr(importlib.import_module(pkg + ".msg"), name))
+    return getattr(importlib.import_module(pkg + ".msg"), name)
 
 
 def rosbags_qos(kind):

@@ -23,9 +23,9 @@ from foxglove.messages import (ArrowPrimitive, Color, CubePrimitive, CylinderPri
                                LinePrimitiveLineType, Point3, Pose, Quaternion, SceneEntity, SceneUpdate,
                                SpherePrimitive, TextPrimitive, Timestamp, TriangleListPrimitive, Vector3)
 
-from gaze_intent_nodes.aoi.mesh import object_mesh
-from gaze_intent_nodes.aoi.scene import ObjectDesc
-from gaze_intent_nodes.geometry import quat_to_matrix
+from gaze_intent_core.aoi.mesh import object_mesh
+from gaze_intent_core.aoi.scene import ObjectDesc
+from gaze_intent_core.geometry import quat_to_matrix
 
 FRAME = "world"
 KIND_EFFECTOR = 2                       # SceneObject.KIND_EFFECTOR

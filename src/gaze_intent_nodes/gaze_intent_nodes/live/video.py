@@ -13,8 +13,8 @@ import math
 import cv2
 import numpy as np
 
-from gaze_intent_nodes.aoi.mesh import object_mesh
-from gaze_intent_nodes.geometry import quat_to_matrix
+from gaze_intent_core.aoi.mesh import object_mesh
+from gaze_intent_core.geometry import quat_to_matrix
 from gaze_intent_nodes.live.convert import _object_desc, gaze_valid, object_pose
 
 BACKGROUND = (235, 235, 235)       # BGR

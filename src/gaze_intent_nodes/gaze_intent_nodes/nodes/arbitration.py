@@ -5,7 +5,7 @@ buttons[0] = trigger), /intent/estimate (IntentEstimate), /world/scene
 (SceneState, latched) and /world/gripper/pose (PoseStamped); publishes
 /arbitration/command (GripperCommand) for every controller pose, and
 /arbitration/state (ArbitrationState). The policy is in
-gaze_intent_nodes.arbitration.core; this node converts messages (module-level
+gaze_intent_core.arbitration.core; this node converts messages (module-level
 converters, also used by the in-process loop datagen.loop).
 
 QoS: /intent/estimate is subscribed with the estimator's ESTIMATE_QOS (50 ms
@@ -53,14 +53,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneObject, SceneState
-from gaze_intent_nodes.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
+from gaze_intent_core.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
                                                 Disk, EstimateInfo, SceneInfo, check_field)
-from gaze_intent_nodes.nodes.common import clock_s, fields_settable, new_msg, pose_msg, run_node, take_pending
-from gaze_intent_nodes.intent.estimator import INPUT_STATUS_NAMES
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS
-from gaze_intent_nodes.nodes.params import Param, ParameterError, declare_validated, one_of
-from gaze_intent_nodes.qos import LATCHED, STREAM
+from gaze_intent_nodes.common import clock_s, fields_settable, new_msg, pose_msg, run_node, take_pending
+from gaze_intent_core.intent.estimator import INPUT_STATUS_NAMES
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.params import Param, ParameterError, declare_validated, one_of
+from gaze_intent_nodes.qos import ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS, LATCHED, STREAM
 
 MODE_IDS = {"off": ArbitrationState.MODE_OFF, "blend": ArbitrationState.MODE_BLEND,
             "expected": ArbitrationState.MODE_EXPECTED}

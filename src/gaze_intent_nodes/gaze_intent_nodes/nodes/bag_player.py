@@ -17,11 +17,10 @@ from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
 from gaze_intent_nodes import qos as Q
-from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME
-from gaze_intent_nodes.nodes.bag_recorder import QOS, msg_class
-from gaze_intent_nodes.nodes.common import run_node, shutdown_requested
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.nodes.params import Param, declare_validated, non_negative, positive
+from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, msg_class
+from gaze_intent_nodes.common import run_node, shutdown_requested
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.params import Param, declare_validated, non_negative, positive
 
 
 def parse_remap(items):
@@ -63,7 +62,7 @@ class BagPlayerNode(Node):
         for c in self.conns:
             spec = TOPIC_BY_NAME.get(c.topic)
             self.pubs[c.topic] = self.create_publisher(
-                msg_class(c.msgtype), self.remap.get(c.topic, c.topic), QOS[spec.qos] if spec else Q.STREAM)
+                msg_class(c.msgtype), self.remap.get(c.topic, c.topic), Q.BY_KIND[spec.qos] if spec else Q.STREAM)
         self.clock_pub = self.create_publisher(Clock, "/clock", Q.CLOCK) if p["publish_clock"] else None
         self.played = 0
         self.done = False

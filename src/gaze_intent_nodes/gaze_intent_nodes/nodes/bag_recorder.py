@@ -16,7 +16,6 @@ not the write, is what costs: ~0.3 ms per message); and the flush's disk sync ru
 on a thread of its own, so a slow disk never holds up the executor. Every loss
 that still happens is counted per topic on /diagnostics (nodes.diagnostics).
 """
-import importlib
 import os
 import threading
 
@@ -24,11 +23,11 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from gaze_intent_nodes import qos as Q
-from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, TOPICS
+from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, TOPICS, msg_class
 from gaze_intent_nodes.bag.writer import STORAGES, BagWriter, timestamped_path
-from gaze_intent_nodes.nodes.common import run_node, take_pending
-from gaze_intent_nodes.nodes.diagnostics import DIAGNOSTICS_TOPIC, NodeDiagnostics
-from gaze_intent_nodes.nodes.params import Param, declare_validated, one_of, positive
+from gaze_intent_nodes.common import run_node, take_pending
+from gaze_intent_nodes.diagnostics import DIAGNOSTICS_TOPIC, NodeDiagnostics
+from gaze_intent_nodes.params import Param, declare_validated, one_of, positive
 
 QOS = Q.BY_KIND
 RECORD_DEPTH = 2000      # messages queued per topic: 20 s at 100 Hz, 2 s at 1 kHz
@@ -58,11 +57,6 @@ def offered_qos(node, topic):
                        QosLiveliness(int(q.liveliness)), t(q.liveliness_lease_duration),
                        bool(q.avoid_ros_namespace_conventions)))
     return out or None
-
-
-def msg_class(msgtype):
-    pkg, _, name = msgtype.split("/")
-    return getattr(importlib.import_module(pkg + ".msg"), name)
 
 
 class BagRecorderNode(Node):

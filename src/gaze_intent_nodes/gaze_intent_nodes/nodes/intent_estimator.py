@@ -9,11 +9,11 @@ Parameters (config/intent_estimator.yaml): model_kind (naive | semantic),
 model_file, window_s, rate_hz, kappa. The window is the last
 W = round(window_s x rate_hz) valid AoI samples (invalid ones are skipped and
 not counted; fewer before W have arrived), rate_hz the eye-tracker rate
-(config/eye_tracker.yaml, 100 Hz); see gaze_intent_nodes.intent.features.
+(config/eye_tracker.yaml, 100 Hz); see gaze_intent_core.intent.features.
 A missing or bad model file, a model of the other
 kind, or a scene the model cannot score (naive with n, m != 3) is refused with
 a clear error (run_node: exit code 2). The core is
-gaze_intent_nodes.intent.estimator; `EstimatorCore` is its message-level adapter
+gaze_intent_core.intent.estimator; `EstimatorCore` is its message-level adapter
 (Joy / AoiLikelihoods in, IntentEstimate out) shared by this node and the fast
 in-process loop (datagen.loop), so both run one code path.
 
@@ -33,34 +33,23 @@ later, and the recording shows it; a Joy message with no buttons[0] or a stamp
 ahead of the clock is dropped. Each is logged (throttled, one line naming what
 was wrong) and counted on /diagnostics (NodeDiagnostics.count, topic/reason -> count).
 """
-import array
 import math
 
-import numpy as np
-from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import LivelinessPolicy, QoSProfile
 from sensor_msgs.msg import Joy
 
 from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
-from gaze_intent_nodes.intent.dataset import stamp_seconds
-from gaze_intent_nodes.intent.estimator import INPUT_OK, INPUT_STATUS_NAMES, InputError, IntentEstimator
-from gaze_intent_nodes.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET, MODEL_KINDS
-from gaze_intent_nodes.intent.models import load_model
-from gaze_intent_nodes.nodes.common import clock_s, run_node, serve_queued, take_pending
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.nodes.params import Param, declare_validated, finite, in_range, one_of
-from gaze_intent_nodes.qos import LATCHED, STREAM
+from gaze_intent_core.intent.estimator import INPUT_OK
+from gaze_intent_core.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET, MODEL_KINDS
+from gaze_intent_core.intent.models import load_model
+from gaze_intent_nodes.common import clock_s, run_node, serve_queued, stamp_to_sec, take_pending
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.estimation import EstimatorCore
+from gaze_intent_nodes.params import Param, declare_validated, finite, in_range, one_of
+from gaze_intent_nodes.qos import ESTIMATE_QOS, LATCHED, STREAM
 
-
-ESTIMATE_DEADLINE_S = 0.05
 MAX_BATCH = 1000          # AoI samples per wake-up at most
 JOY_POLL_S = 0.005        # AoI stream time between takes of the queued Joy states
-ESTIMATE_LEASE_S = 0.1
-ESTIMATE_QOS = QoSProfile(history=STREAM.history, depth=STREAM.depth, reliability=STREAM.reliability,
-                          durability=STREAM.durability, deadline=Duration(seconds=ESTIMATE_DEADLINE_S),
-                          liveliness=LivelinessPolicy.AUTOMATIC,
-                          liveliness_lease_duration=Duration(seconds=ESTIMATE_LEASE_S))
 
 
 def auto_poll_period(poll_period_s, rate_hz):
@@ -70,88 +59,6 @@ def auto_poll_period(poll_period_s, rate_hz):
     if poll_period_s >= 0:
         return float(poll_period_s)
     return 0.8 / rate_hz if rate_hz >= 300.0 else 0.0
-
-
-def estimate_to_msg(est, header, out=None):
-    """Estimate (intent.estimator) -> IntentEstimate with the AoI sample's header.
-
-    Every field is built here with its exact type (float64 arrays as
-    array.array('d')), so the generated class's per-element checks are skipped
-    (check_fields=False: they cost more than the HMM update at 1 kHz). `out`,
-    if given, is filled instead of a new message (the node publishes one
-    message object again and again: publish serialises it at once).
-    """
-    if out is None:
-        out = IntentEstimate(check_fields=False)
-    out.header = header
-    out.intent_names = list(est.intent_names)
-    out.log_likelihoods = array.array("d", np.asarray(est.log_likelihoods, dtype=float).tobytes())
-    out.probabilities = array.array("d", np.asarray(est.probabilities, dtype=float).tobytes())
-    out.winner = int(est.winner)
-    out.winner_name = str(est.winner_name)
-    out.confident = est.winner != IntentEstimate.NONE
-    out.confidence = float(est.confidence)
-    out.kappa = float(est.kappa)
-    out.window_s = float(est.window_s)
-    out.window_samples = int(est.window_samples)
-    out.model_kind = str(est.model_kind)
-    out.model_id = str(est.model_id)
-    out.input_status = int(est.input_status)
-    return out
-
-
-class EstimatorCore:
-    """The estimator at message level: `on_joy(Joy, now)`, `on_aoi(AoiLikelihoods, out, now) -> IntentEstimate`.
-
-    Used by the node and by the in-process loop. `now` is the node's clock in
-    seconds (None: no clock, no stamp check). A malformed Joy message is dropped
-    (`on_joy` returns False); a refused AoI sample gives an estimate whose
-    input_status says why (see intent.estimator). Either way the reason is in
-    `last_error` and `last_fault` (topic: reason) for the node to log and count.
-    """
-
-    def __init__(self, model, window_s=0.9, kappa=None, rate_hz=100.0):
-        if kappa is None or kappa != kappa:   # not given (None / NaN): the κ the model was calibrated with
-            kappa = float(model.metadata.get("kappa", 0.0))
-        self.core = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=rate_hz)
-        self.last_error = ""
-        self.last_fault = ""
-
-    @classmethod
-    def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=None, rate_hz=100.0):
-        return cls(load_model(model_file, expect_kind=model_kind), window_s=window_s, kappa=kappa,
-                   rate_hz=rate_hz)
-
-    @property
-    def model(self):
-        return self.core.model
-
-    @property
-    def n_joy(self):
-        return self.core.n_joy
-
-    def on_joy(self, msg, now=None):
-        if len(msg.buttons) < 1:
-            self.last_error = "/teleop/controller/joy: no buttons[0] (trigger); ignored"
-            self.last_fault = "/teleop/controller/joy: no_trigger"
-            return False
-        try:
-            self.core.on_joy(stamp_seconds(msg.header.stamp), bool(msg.buttons[0]), now)
-        except InputError as exc:
-            self.last_error = "/teleop/controller/joy: %s; ignored" % exc
-            self.last_fault = "/teleop/controller/joy: " + INPUT_STATUS_NAMES[exc.status]
-            return False
-        return True
-
-    def on_aoi(self, msg, out=None, now=None):
-        """The estimate for `msg` (filled into `out` if given); input_status != INPUT_OK: refused."""
-        est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
-                             msg.likelihoods, msg.valid, now)
-        if est.input_status != INPUT_OK:
-            self.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
-                est.error, est.input_status)
-            self.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
-        return estimate_to_msg(est, msg.header, out)
 
 
 class IntentEstimatorNode(Node):
@@ -223,7 +130,7 @@ class IntentEstimatorNode(Node):
         # A Joy state matters GRASP_LAG_S (50 ms) after its stamp and arrives some 30 ms before
         # that: looking whenever the AoI stream has advanced JOY_POLL_S (stream time, so bursts
         # are handled too) is enough, and spares a take per AoI sample at 1 kHz.
-        t = stamp_seconds(aoi.header.stamp)
+        t = stamp_to_sec(aoi.header.stamp)
         if abs(t - self._joy_polled) < JOY_POLL_S:
             return
         self._joy_polled = t

@@ -25,8 +25,8 @@ from geometry_msgs.msg import PoseStamped
 
 from gaze_intent_msgs.msg import AoiLikelihoods, ArbitrationState, GazeSample, IntentEstimate, SceneState
 from gaze_intent_nodes.live import convert
-from gaze_intent_nodes.nodes.common import run_node
-from gaze_intent_nodes.nodes.params import Param, declare_validated, positive
+from gaze_intent_nodes.common import run_node
+from gaze_intent_nodes.params import Param, declare_validated, positive
 from gaze_intent_nodes.qos import LATCHED, STREAM
 from rclpy.node import Node
 

@@ -4,7 +4,7 @@ The node only converts: the physics is teleop_sim_node.world.sim, the protocol
 teleop_sim_node.world.protocol, the messages teleop_sim_node.world.messages.
 Sim time follows a wall (steady) clock scaled by real_time_factor (1 = wall-clock
 speed, larger = faster): every timer callback takes the world through the
-1/publish_rate steps whose time has come (gaze_intent_nodes.timing.Periodic on
+1/publish_rate steps whose time has come (gaze_intent_core.timing.Periodic on
 that scaled clock), publishing each step's messages, so a callback that comes
 late (a busy core) catches up. One step per callback let sim time fall behind
 under load: an rcl timer skips the periods it missed. A callback spends at most
@@ -46,11 +46,11 @@ from sensor_msgs.msg import Image
 from gaze_intent_msgs.msg import GripperCommand, SceneState, TrialEvent
 from gaze_intent_msgs.srv import ResetWorld, StartTrial
 from gaze_intent_nodes import qos
-from gaze_intent_nodes.datagen.cdr import Serializer
-from gaze_intent_nodes.timing import Periodic
-from gaze_intent_nodes.nodes.common import run_node
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.nodes.params import (Param, ParameterError, declare_validated, in_range,
+from gaze_intent_nodes.messages.cdr import Serializer
+from gaze_intent_core.timing import Periodic
+from gaze_intent_nodes.common import run_node
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.params import (Param, ParameterError, declare_validated, in_range,
                                             non_negative, positive)
 
 from ..world import messages as m

@@ -16,11 +16,11 @@ from gaze_intent_msgs.msg import OperatorEye, OperatorHand, SceneState
 from geometry_msgs.msg import Point, PoseStamped, Vector3
 from rclpy.node import Node
 
-from gaze_intent_nodes.nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative
+from gaze_intent_nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
-from gaze_intent_nodes.timing import Periodic
+from gaze_intent_core.timing import Periodic
 
 from ..operator.model import OperatorModel
 from ..operator.percept import Percept, SeenObject
@@ -149,7 +149,7 @@ class SyntheticOperator(Node):
         if self.scene is None:
             return
         percept = percept_from_msgs(self.scene, self.gripper, self.objects)
-        # every tick time that has passed, even if this callback came late (gaze_intent_nodes.timing)
+        # every tick time that has passed, even if this callback came late (gaze_intent_core.timing)
         for t in self.ticks.due(self.get_clock().now().nanoseconds * 1e-9):
             eye, hand = self.model.update(t, percept)
             if eye is None:

@@ -22,11 +22,11 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from gaze_intent_nodes.nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative, one_of
+from gaze_intent_nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative, one_of
 from gaze_intent_nodes.qos import STREAM
-from gaze_intent_nodes.timing import Periodic
+from gaze_intent_core.timing import Periodic
 
 from ..operator.devices import SOURCES, ControllerSample, SimControllerSource, TrackingNoise
 
@@ -90,7 +90,7 @@ class VrTeleop(Node):
         self.source.push(hand_sample_from_msg(msg))
 
     def _tick(self):
-        # every sample time that has passed, even if this callback came late (gaze_intent_nodes.timing)
+        # every sample time that has passed, even if this callback came late (gaze_intent_core.timing)
         for t in self.samples.due(self.get_clock().now().nanoseconds * 1e-9):
             s = self.source.sample(t)
             if s is None or (self._last_t is not None and s.t <= self._last_t):

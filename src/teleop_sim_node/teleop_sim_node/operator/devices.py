@@ -32,7 +32,7 @@ from typing import Optional
 
 import numpy as np
 
-from gaze_intent_nodes.geometry import quat_multiply, quat_normalize, slerp
+from gaze_intent_core.geometry import quat_multiply, quat_normalize, slerp
 
 from .motion import rotvec_to_quat
 
@@ -121,7 +121,7 @@ OPENVR_TRIGGER_BUTTON = 33       # its bit in ulButtonPressed
 def openvr_to_world(m34, origin=(0.0, 0.0, 0.0)):
     """(position, quat x y z w) in the world frame of an OpenVR 3x4 device-to-tracking matrix;
     `origin` is where the tracking-space origin lies in the world."""
-    from gaze_intent_nodes.geometry import matrix_to_quat
+    from gaze_intent_core.geometry import matrix_to_quat
 
     m = np.asarray(m34, float).reshape(3, 4)
     if not np.all(np.isfinite(m)):

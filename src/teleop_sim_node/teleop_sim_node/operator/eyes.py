@@ -30,7 +30,7 @@ import numpy as np
 
 from .motion import min_jerk
 from .percept import KIND_EFFECTOR, KIND_PICKABLE
-from gaze_intent_nodes.geometry import quat_to_matrix
+from gaze_intent_core.geometry import quat_to_matrix
 
 from .viewgeom import angle_deg, direction_to, perturb_direction, rotate_towards, to_viewer
 

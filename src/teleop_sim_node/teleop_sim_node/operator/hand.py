@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from gaze_intent_nodes.geometry import quat_multiply, slerp
+from gaze_intent_core.geometry import quat_multiply, slerp
 
 from .motion import Oscillator, Segment, fitts_duration, rotvec_to_quat
 from .viewgeom import eccentricity_deg, occluders, perceived_offset, view_axes

@@ -26,7 +26,7 @@ Where the defaults come from (each field's ``doc`` says more):
   becomes a depth error growing with r^2 -- worse for the rear position, as the
   paper argues for pick_0 (§3.4).
 The numeric defaults of the shipped profiles are tuned by
-``python -m teleop_sim_node.operator.calibration`` against §3.4 (pick success,
+``python -m gaze_intent_experiments.calibration`` against §3.4 (pick success,
 picking time, gaze-time shares); see that module.
 """
 import dataclasses
@@ -35,7 +35,7 @@ import os
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from gaze_intent_nodes.yaml_file import YamlFileError, read_yaml
+from gaze_intent_core.yaml_file import YamlFileError, read_yaml
 
 STYLES = ("target_oriented", "gripper_follower")
 

@@ -14,7 +14,7 @@ plane is badly estimated").
 """
 import numpy as np
 
-from gaze_intent_nodes.geometry import quat_to_matrix
+from gaze_intent_core.geometry import quat_to_matrix
 
 
 def to_viewer(point, viewer_position, viewer_quat):

@@ -30,8 +30,8 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import ColorRGBA, Header
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
-from gaze_intent_nodes.nodes.common import fast_stamp, fields_settable, header_msg, new_msg, sec_to_stamp
-from gaze_intent_nodes.nodes.common import pose_msg as fast_pose   # pose_msg below, without the constructors
+from gaze_intent_nodes.common import fast_stamp, fields_settable, header_msg, new_msg, sec_to_stamp
+from gaze_intent_nodes.common import pose_msg as fast_pose   # pose_msg below, without the constructors
 
 from .sim import _BOX_CORNERS, finger_half_opening, gripper_boxes, gripper_mesh
 

@@ -25,8 +25,8 @@ from typing import List, Tuple
 
 import numpy as np
 
-from gaze_intent_nodes.geometry import look_at_matrix, matrix_to_quat
-from gaze_intent_nodes.yaml_file import YamlFileError, read_yaml
+from gaze_intent_core.geometry import look_at_matrix, matrix_to_quat
+from gaze_intent_core.yaml_file import YamlFileError, read_yaml
 
 
 class SceneError(ValueError):

@@ -37,7 +37,7 @@ import numpy as np
 import pybullet as p
 from pybullet_utils import bullet_client
 
-from gaze_intent_nodes.geometry import quat_angle, quat_to_matrix, slerp
+from gaze_intent_core.geometry import quat_angle, quat_to_matrix, slerp
 
 ASSET_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "assets")
 GRIPPER_URDF = os.path.join(ASSET_DIR, "gripper.urdf")

@@ -1,0 +1,10 @@
+"""AoI analysis (paper §3.3) and the eye-tracker device model, ROS-free.
+
+- scene.py: ObjectDesc / SceneDesc, the scene as the analysis sees it
+- mesh.py: triangle meshes of boxes, cylinders, disks and given meshes
+- analysis.py: AoiAnalyzer.analyze(gaze_dir, scene) -> AoiResult (the feature vector of eq. 1)
+- device.py: EyeTrackerModel, what a Pupil-Core-like tracker adds (rate, error, dropouts, latency)
+"""
+from .analysis import AoiAnalyzer, AoiResult, compute_aoi  # noqa: F401
+from gaze_intent_core.device.tracker import EyeInput, EyeTrackerConfig, EyeTrackerModel, GazeSampleData  # noqa: F401
+from .scene import AoiInputError, ObjectDesc, SceneDesc  # noqa: F401

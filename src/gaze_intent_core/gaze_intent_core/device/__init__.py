@@ -1,0 +1,1 @@
+"""Gaze devices without ROS: the eye-tracker model (tracker) and the Pupil Core source (pupil)."""

@@ -1,0 +1,495 @@
+"""`make closed-loop`: what assistance buys, measured in closed loop.
+
+    python -m gaze_intent_experiments.closed_loop --models models --report NAME \\
+        [--operators op3 op4] [--configurations lined_up triangle] [--trials 12] \\
+        [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle] [--jobs 2] [--paired] \\
+        [--set NAME=VALUE ...] [--baseline reports/<name>]
+
+The same synthetic operators, scenes, trial schedules and seeds run through the
+in-process loop (datagen.loop.SessionLoop: world, operator, devices, the intent
+estimator's EstimatorCore and the arbitration core, with the nodes' parameter
+files) once per arbitration mode. Only the mode differs between the runs of one
+(operator, configuration), so the operator's draws start identical and every
+difference comes from what the assistance did (the operator sees the gripper and
+corrects its hand by what it sees, so its later draws diverge).
+
+`--paired`: instead of one session of N trials per (operator, configuration),
+N sessions of one trial each (targets cycling through every pick/place pair,
+session seed derived from the seed and k). A session's trial then starts from
+the same state and draws in every mode, so the modes can be compared trial by
+trial: the report adds the paired difference of the time to place (mean and
+standard error over the trials successful in both modes). In the default design
+the trials after the first of a session diverge between modes (the operator's
+later draws depend on what the assistance did), and the difference of two
+means over a few dozen trials carries a standard error of ~5 % of the time.
+
+`--set NAME=VALUE` overrides arbitration parameters (config/arbitration.yaml,
+validated by core.ArbitrationParams) for the assisted modes: variants of the
+policy measured without editing the parameter file (the report's meta names
+them). `--baseline DIR` takes the `off` trials from an earlier run's
+DIR/trials.json instead of running them again (the same design, seed, trials,
+operators and configurations are required; `off` never reads the arbitration
+parameters or the estimator, so its trials are the same): several variants
+compared against one unassisted run, at half the cost.
+
+`--estimator oracle` replaces the GHMMs by the trial's ground truth (probability
+0.9 on the true intent): an upper bound of what this assistance can do with a
+perfect recogniser, to tell recognition errors from assistance errors. The
+arbitration never sees ground truth with `--estimator model` (the default).
+
+Per (mode, configuration), over the operators' trials:
+- success_rate: trials ending in a successful place.
+- failed_grasps_per_trial: presses that held nothing (EVENT_GRASP_ATTEMPT).
+- repeated_attempts_per_trial: presses beyond the first before the grasp.
+- time_to_grasp_s: cue -> grasp (trials with a grasp); time_to_place_s: cue ->
+  release (successful trials); place_phase_s: grasp -> release.
+- path_length_m: gripper TCP path, cue -> release or trial end.
+- wrong_goal_assist_rate: share of the assisted time (alpha >= 0.05) during
+  which the assisted goal was not the true intention; wrong_goal_episodes_per_trial,
+  and how each episode ended (withdrawn on the user's disagreement, withdrawn
+  because the estimate changed or vanished, switched to the true goal), and the
+  success rate of the trials that had one.
+- operator_phases_s: where the time goes, from the synthetic operator's own
+  log of what it thought it was doing (operator/task.py: onset, reach, align,
+  approach, press, lift, miss, check, transport, place, release), mean seconds
+  per trial; bumps_per_trial: bumps it saw and reacted to (stop, back off,
+  approach again). Diagnostics only: the arbitration never sees them.
+Writes reports/<name>/closed_loop.json, closed_loop.md and trials.json (per trial).
+"""
+import argparse
+import json
+import multiprocessing as mp
+import os
+import sys
+import time
+
+import numpy as np
+
+from gaze_intent_experiments.datagen.loop import REPO
+
+EV_START, EV_GRASP, EV_ATTEMPT, EV_RELEASE, EV_END = 2, 3, 4, 5, 6
+ASSISTED = 0.05
+METRICS = ("success_rate", "failed_grasps_per_trial", "repeated_attempts_per_trial", "time_to_grasp_s",
+           "time_to_place_s", "place_phase_s", "path_length_m", "wrong_goal_assist_rate",
+           "wrong_goal_episodes_per_trial", "mean_alpha_assisted", "assisted_time_share")
+PHASES = ("onset", "reach", "align", "approach", "press", "lift", "miss", "check", "transport", "place", "release")
+
+
+def operator_phases(task):
+    """Seconds the operator spent in each phase of one task (operator/task.py Task.log), up to 'after'."""
+    out = {}
+    for (t0, ph), (t1, _) in zip(task.log, task.log[1:]):
+        out[ph] = round(out.get(ph, 0.0) + (t1 - t0), 3)
+    return out
+
+
+class OracleEstimator:
+    """Ground truth as an estimate (upper bound); reads the protocol, which the real estimator never does."""
+
+    def __init__(self, protocol, p_true=0.9):
+        self.protocol, self.p_true = protocol, p_true
+
+    def on_joy(self, msg):
+        return True
+
+    def on_aoi(self, msg):
+        from gaze_intent_msgs.msg import IntentEstimate
+        sc = self.protocol.world.scene
+        names = ["pick_%d" % i for i in range(sc.n_pick)] + ["place_%d" % j for j in range(sc.n_place)]
+        truth = self.protocol.intention
+        probs = np.full(len(names), (1 - self.p_true) / (len(names) - 1))
+        win = names.index(truth) if truth in names else -1
+        if win < 0:
+            probs[:] = 1.0 / len(names)
+        else:
+            probs[win] = self.p_true
+        return IntentEstimate(header=msg.header, intent_names=names, log_likelihoods=[0.0] * len(names),
+                              probabilities=probs.tolist(), winner=win, winner_name=truth if win >= 0 else "",
+                              confident=win >= 0, confidence=float(probs[win]) if win >= 0 else 0.0,
+                              model_kind="oracle", model_id="oracle")
+
+
+def _loop_class():
+    from gaze_intent_experiments.datagen.loop import SessionLoop
+
+    class RecordingLoop(SessionLoop):
+        """The session loop, keeping what the evaluation scores instead of writing a bag."""
+
+        def __init__(self, *a, **kw):
+            super().__init__(*a, **kw)
+            self.gripper_track = []     # (t, x, y, z)
+            self.arb_track = []         # (t, alpha, goal, reason)
+
+        def _out(self, topic, t, msg):
+            if topic == "/world/gripper/pose":
+                p = msg.pose.position
+                self.gripper_track.append((t, p.x, p.y, p.z))
+            elif topic == "/arbitration/state":
+                self.arb_track.append((t, msg.alpha, msg.assisted_goal, msg.reason))
+            if self.writer is not None:
+                super()._out(topic, t, msg)
+
+    return RecordingLoop
+
+
+def arbitration_params(overrides=None):
+    """ArbitrationParams of config/arbitration.yaml with `overrides` ({name: value}) applied (validated)."""
+    from gaze_intent_core.arbitration.core import ArbitrationParams
+    from gaze_intent_experiments.datagen.loop import node_params
+
+    d = {k: v for k, v in node_params("arbitration").items() if k not in ("mode", "use_sim_time")}
+    d.update(overrides or {})
+    return ArbitrationParams.from_dict(d, where="arbitration parameters (--set)")
+
+
+def parse_overrides(items):
+    """['name=value', ...] -> {name: value} (value a number, or comma-separated numbers for workspace_*)."""
+    out = {}
+    for it in items or []:
+        name, eq, val = it.partition("=")
+        if not eq or not name:
+            raise ValueError("--set %r: expected NAME=VALUE" % it)
+        out[name.strip()] = [x for x in val.split(",")] if "," in val else val
+    arbitration_params(out)       # refuse a bad name or value before anything runs
+    return out
+
+
+def load_baseline(path, meta_want, configurations):
+    """The `off` trial records of an earlier run (DIR/trials.json), checked against this run's design."""
+    with open(os.path.join(path, "closed_loop.json")) as f:
+        meta = json.load(f)["_meta"]
+    for k in ("design", "trials_per_session", "sessions", "seed", "operators"):
+        if meta.get(k) != meta_want.get(k):
+            raise ValueError("baseline %s: %s is %r, this run has %r" % (path, k, meta.get(k), meta_want.get(k)))
+    missing = sorted(set(configurations) - set(meta["configurations"]))
+    if missing:
+        raise ValueError("baseline %s: no configuration(s) %s" % (path, ", ".join(missing)))
+    with open(os.path.join(path, "trials.json")) as f:
+        recs = [r for r in json.load(f) if r["mode"] == "off" and r["configuration"] in configurations]
+    if not recs:
+        raise ValueError("baseline %s: no off trials" % path)
+    return recs
+
+
+def paired_trials(scene, k, seed):
+    """The one trial of paired session k: the k-th (pick, place) pair of the scene, cycling, its own seed."""
+    from teleop_sim_node.world.protocol import TrialSpec
+    from teleop_sim_node.world.scene import load_scene
+
+    sc = load_scene(scene)
+    pairs = [(a, b) for a in range(sc.n_pick) for b in range(sc.n_place)]
+    pick, place = pairs[k % len(pairs)]
+    return [TrialSpec(scene=scene, pick=pick, place=place, seed=int(seed) * 7 + 1)]
+
+
+def run_session(job):
+    """(operator, scene, mode, n_trials, seed, models, kind, estimator, paired k or None (a session of
+    n_trials), arbitration overrides) -> per-trial records."""
+    from teleop_sim_node.world.protocol import Schedule
+    from gaze_intent_experiments.datagen.generate import profile_path
+    from gaze_intent_nodes.estimation import EstimatorCore
+    from gaze_intent_experiments.datagen.loop import node_params
+    from gaze_intent_core.arbitration.core import Arbitrator
+
+    operator, scene, mode, n, seed, models, kind, which, paired_k, overrides = job
+    t0 = time.monotonic()
+    trials = Schedule.cycled(n, [scene], seed).trials if paired_k is None else paired_trials(scene, paired_k, seed)
+    est = None
+    if which == "model" and mode != "off":
+        ip = node_params("intent_estimator")
+        est = EstimatorCore.from_file(os.path.join(models, kind + ".npz"), kind, window_s=float(ip["window_s"]),
+                                      kappa=ip.get("kappa"))   # unset: the model's calibrated κ
+    loop = _loop_class()(scene, profile_path(operator), trials, seed, 1.0, estimator=est, arbitration_mode=mode,
+                         participant=operator)
+    if which == "oracle" and mode != "off":
+        loop.estimator = OracleEstimator(loop.protocol)
+    if overrides and mode != "off":
+        loop.arbitrator = Arbitrator(mode, arbitration_params(overrides))
+    events = loop.run()
+    recs = score_trials(events, np.array(loop.gripper_track), loop.arb_track)
+    tasks = {task.trial_id: task for task in loop.operator.tasks}
+    for r in recs:
+        r.update(operator=operator, configuration=scene, mode=mode)
+        if paired_k is not None:
+            r.update(session=paired_k, session_seed=seed)
+        task = tasks.get(r["trial_id"])
+        r.update(operator_phases_s=operator_phases(task) if task else {}, bumps=task.bumps if task else 0)
+    return {"job": [operator, scene, mode] + ([paired_k] if paired_k is not None else []), "trials": recs,
+            "wall_s": round(time.monotonic() - t0, 1)}
+
+
+def score_trials(events, track, arb):
+    """Per-trial records from the trial events, the gripper track (t, x, y, z) and the arbitration states."""
+    arb_t = np.array([a[0] for a in arb]) if arb else np.zeros(0)
+    recs, cur = [], None
+    for ev in events:
+        if ev.event == EV_START:
+            cur = {"trial_id": int(ev.trial_id), "t_start": ev.t, "pick": int(ev.pick_target),
+                   "place": int(ev.place_target), "failed_grasps": 0, "t_grasp": None, "t_release": None,
+                   "grasp_attempts": 0}
+        elif cur is None:
+            continue
+        elif ev.event == EV_ATTEMPT:
+            cur["failed_grasps"] += 1
+        elif ev.event == EV_GRASP and cur["t_grasp"] is None:
+            cur["t_grasp"] = ev.t
+            cur["grasp_attempts"] = int(ev.grasp_attempts)
+        elif ev.event == EV_RELEASE and cur["t_release"] is None:
+            cur["t_release"] = ev.t
+        elif ev.event == EV_END:
+            cur.update(success=bool(ev.success), failure=ev.failure_detail, t_end=ev.t)
+            recs.append(_finish(cur, track, arb, arb_t))
+            cur = None
+    return recs
+
+
+def _finish(c, track, arb, arb_t):
+    t0, t1 = c["t_start"], c["t_release"] if c["t_release"] is not None else c["t_end"]
+    m = (track[:, 0] >= t0) & (track[:, 0] <= t1) if len(track) else np.zeros(0, bool)
+    seg = track[m, 1:4] if len(track) else np.zeros((0, 3))
+    path = float(np.sum(np.linalg.norm(np.diff(seg, axis=0), axis=1))) if len(seg) > 1 else 0.0
+    tg = c["t_grasp"]
+    # assistance: time-weighted by controller samples (90 Hz)
+    k0, k1 = np.searchsorted(arb_t, t0), np.searchsorted(arb_t, c["t_end"], side="right")
+    n_samples, n_assist, n_wrong, alpha_sum = 0, 0, 0, 0.0
+    episodes, ep = [], None
+    for t, alpha, goal, reason in arb[k0:k1]:
+        n_samples += 1
+        truth = "pick_%d" % c["pick"] if (tg is None or t < tg) else "place_%d" % c["place"]
+        assisted = alpha >= ASSISTED
+        wrong = assisted and goal != truth
+        if assisted:
+            n_assist += 1
+            alpha_sum += alpha
+        if wrong:
+            n_wrong += 1
+            if ep is None:
+                ep = {"t0": t, "goal": goal, "truth": truth, "max_alpha": alpha}
+            ep["max_alpha"] = max(ep["max_alpha"], alpha)
+        elif ep is not None:
+            ep["duration_s"] = round(t - ep["t0"], 3)
+            if assisted and goal == truth:
+                ep["ended"] = "switched to the true goal"
+            elif reason.startswith("user moves away"):
+                ep["ended"] = "withdrawn: user disagreed"
+            else:
+                ep["ended"] = "withdrawn: estimate changed or vanished"
+            episodes.append(ep)
+            ep = None
+    if ep is not None:
+        ep.update(duration_s=round(c["t_end"] - ep["t0"], 3), ended="trial ended")
+        episodes.append(ep)
+    return {"trial_id": c["trial_id"], "pick": c["pick"], "place": c["place"], "success": c["success"],
+            "failure": c["failure"], "failed_grasps": c["failed_grasps"],
+            "repeated_attempts": max(0, c["grasp_attempts"] - 1) if tg is not None else c["failed_grasps"],
+            "time_to_grasp_s": None if tg is None else round(tg - t0, 3),
+            "time_to_place_s": round(c["t_release"] - t0, 3) if c["success"] and c["t_release"] else None,
+            "place_phase_s": round(c["t_release"] - tg, 3) if c["success"] and c["t_release"] and tg else None,
+            "path_length_m": round(path, 4), "samples": n_samples, "assisted_samples": n_assist,
+            "wrong_samples": n_wrong, "alpha_sum": round(alpha_sum, 3), "wrong_episodes": episodes}
+
+
+def _mean(v):
+    v = [x for x in v if x is not None]
+    return round(float(np.mean(v)), 4) if v else None
+
+
+def summarise(recs):
+    n = len(recs)
+    assisted = sum(r["assisted_samples"] for r in recs)
+    eps = [e for r in recs for e in r["wrong_episodes"]]
+    with_ep = [r for r in recs if r["wrong_episodes"]]
+    ended = {}
+    for e in eps:
+        ended[e["ended"]] = ended.get(e["ended"], 0) + 1
+    return {
+        "trials": n,
+        "success_rate": _mean([float(r["success"]) for r in recs]),
+        "failed_grasps_per_trial": _mean([r["failed_grasps"] for r in recs]),
+        "repeated_attempts_per_trial": _mean([r["repeated_attempts"] for r in recs]),
+        "time_to_grasp_s": _mean([r["time_to_grasp_s"] for r in recs]),
+        "time_to_place_s": _mean([r["time_to_place_s"] for r in recs]),
+        "place_phase_s": _mean([r["place_phase_s"] for r in recs]),
+        "path_length_m": _mean([r["path_length_m"] for r in recs]),
+        "wrong_goal_assist_rate": round(sum(r["wrong_samples"] for r in recs) / assisted, 4) if assisted else 0.0,
+        "wrong_goal_episodes_per_trial": round(len(eps) / n, 4) if n else None,
+        "wrong_goal_recovery": ended,
+        "wrong_goal_mean_duration_s": _mean([e["duration_s"] for e in eps]),
+        "success_rate_after_wrong_goal": _mean([float(r["success"]) for r in with_ep]),
+        "mean_alpha_assisted": round(sum(r["alpha_sum"] for r in recs) / assisted, 4) if assisted else 0.0,
+        "assisted_time_share": round(assisted / max(1, sum(r["samples"] for r in recs)), 4),
+        "bumps_per_trial": _mean([r.get("bumps", 0) for r in recs]),
+        "operator_phases_s": {ph: round(sum(r.get("operator_phases_s", {}).get(ph, 0.0) for r in recs) / n, 3)
+                              for ph in PHASES} if n else {},
+        "failures": sorted({r["failure"] for r in recs if not r["success"]}),
+    }
+
+
+def paired_delta(recs, mode, base="off"):
+    """Paired difference of the time to place, mode - base, over the paired sessions successful in both:
+    {"n", "mean_s", "se_s", "rel"} (rel: mean / base mean over the same sessions), or None."""
+    by = {}
+    for r in recs:
+        if "session" in r and r["time_to_place_s"] is not None:
+            by.setdefault((r["operator"], r["configuration"], r["session"]), {})[r["mode"]] = r["time_to_place_s"]
+    pairs = [(v[mode], v[base]) for v in by.values() if mode in v and base in v]
+    if len(pairs) < 2:
+        return None
+    d = np.array([a - b for a, b in pairs])
+    ref = float(np.mean([b for _, b in pairs]))
+    return {"n": len(d), "mean_s": round(float(d.mean()), 4), "se_s": round(float(d.std(ddof=1) / np.sqrt(len(d))), 4),
+            "rel": round(float(d.mean()) / ref, 4)}
+
+
+def tables(result, header):
+    lines = [header, ""]
+    cols = [("success_rate", "success", "%.2f"), ("failed_grasps_per_trial", "failed grasps/trial", "%.2f"),
+            ("repeated_attempts_per_trial", "repeated/trial", "%.2f"), ("time_to_grasp_s", "t grasp [s]", "%.2f"),
+            ("time_to_place_s", "t place [s]", "%.2f"), ("place_phase_s", "grasp->place [s]", "%.2f"),
+            ("path_length_m", "path [m]", "%.3f"), ("wrong_goal_assist_rate", "wrong-goal share", "%.3f"),
+            ("wrong_goal_episodes_per_trial", "wrong episodes/trial", "%.2f"),
+            ("success_rate_after_wrong_goal", "success after wrong", "%.2f"),
+            ("assisted_time_share", "assisted time", "%.2f"), ("mean_alpha_assisted", "mean alpha", "%.2f")]
+    configs = sorted({c for m in result.values() for c in m})
+    for conf in configs:
+        lines += ["### %s" % conf, "", "| mode | trials | " + " | ".join(c[1] for c in cols) + " |",
+                  "|---|---|" + "---|" * len(cols)]
+        for mode, by_conf in result.items():
+            s = by_conf.get(conf)
+            if s is None:
+                continue
+            vals = ["-" if s.get(k) is None else f % s[k] for k, _, f in cols]
+            lines.append("| %s | %d | %s |" % (mode, s["trials"], " | ".join(vals)))
+        base = result.get("off", {}).get(conf)
+        for mode in result:
+            s = result[mode].get(conf)
+            if mode == "off" or s is None or base is None:
+                continue
+            fg = "n/a" if not base["failed_grasps_per_trial"] else "%.2f" % (
+                s["failed_grasps_per_trial"] / base["failed_grasps_per_trial"])
+            tp = "n/a" if not (base["time_to_place_s"] and s["time_to_place_s"]) else "%+.1f %%" % (
+                100 * (s["time_to_place_s"] / base["time_to_place_s"] - 1))
+            lines.append("")
+            lines.append("%s vs off: failed grasps x %s, time to place %s, success %+.2f; wrong-goal recovery: %s"
+                         % (mode, fg, tp, (s["success_rate"] or 0) - (base["success_rate"] or 0),
+                            json.dumps(s["wrong_goal_recovery"])))
+            pd = s.get("time_to_place_paired_vs_off")
+            if pd:
+                lines.append("")
+                lines.append("%s vs off, paired trial by trial (%d trials successful in both): time to place "
+                             "%+.2f s +- %.2f s (standard error), %+.1f %% +- %.1f %%"
+                             % (mode, pd["n"], pd["mean_s"], pd["se_s"], 100 * pd["rel"],
+                                100 * pd["rel"] * pd["se_s"] / pd["mean_s"] if pd["mean_s"] else 0.0))
+        lines.append("")
+        rows = [(mode, by_conf[conf]) for mode, by_conf in result.items() if by_conf.get(conf, {}).get(
+            "operator_phases_s")]
+        if rows:
+            lines += ["Where the time goes (the operator's own phases, mean s per trial; bumps it reacted to):", "",
+                      "| mode | " + " | ".join(PHASES) + " | bumps/trial |", "|---|" + "---|" * (len(PHASES) + 1)]
+            for mode, st in rows:
+                lines.append("| %s | %s | %.2f |" % (mode, " | ".join("%.2f" % st["operator_phases_s"][ph]
+                                                                    for ph in PHASES), st["bumps_per_trial"] or 0))
+            lines.append("")
+    return "\n".join(lines)
+
+
+def evaluate(models, report, operators, configurations, modes, trials, seed, kind, which, jobs, out_root,
+             paired=False, overrides=None, baseline=None):
+    from gaze_intent_experiments.datagen.generate import session_seed
+
+    overrides = dict(overrides or {})
+    design = {"design": "paired: one trial per session" if paired else "sessions of trials",
+              "trials_per_session": 1 if paired else trials, "sessions": trials if paired else 1,
+              "seed": seed, "operators": operators}
+    base_recs = load_baseline(baseline, design, configurations) if baseline else []
+    run_modes = [m for m in modes if not (baseline and m == "off")]
+    if paired:
+        todo = [(op, conf, mode, 1, session_seed(seed, op, conf) + 7919 * k, models, kind, which, k, overrides)
+                for op in operators for conf in configurations for k in range(trials) for mode in run_modes]
+    else:
+        todo = [(op, conf, mode, trials, session_seed(seed, op, conf), models, kind, which, None, overrides)
+                for op in operators for conf in configurations for mode in run_modes]
+    if which == "model":
+        path = os.path.join(models, kind + ".npz")
+        if not os.path.isfile(path):
+            raise FileNotFoundError("model file %s missing (make train BAGS=... MODELS=%s)" % (path, models))
+    t0 = time.monotonic()
+    results = []
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(max(1, int(jobs))) as pool:
+        for res in pool.imap_unordered(run_session, todo):
+            results.append(res)
+            ok = sum(r["success"] for r in res["trials"])
+            print("[%6.1f s] %-4s %-9s %-8s %s%2d trials, %2d ok, %.0f s wall" % (
+                time.monotonic() - t0, *res["job"][:3], "session %d: " % res["job"][3] if paired else "",
+                len(res["trials"]), ok, res["wall_s"]), flush=True)
+    recs = [r for res in results for r in res["trials"]] + base_recs
+    out = {}
+    for mode in modes:
+        out[mode] = {}
+        for conf in configurations + ["all"]:
+            sel = [r for r in recs if r["mode"] == mode and (conf == "all" or r["configuration"] == conf)]
+            if sel:
+                out[mode][conf] = summarise(sel)
+                if paired and mode != "off" and "off" in modes:
+                    out[mode][conf]["time_to_place_paired_vs_off"] = paired_delta(
+                        [r for r in recs if conf == "all" or r["configuration"] == conf], mode)
+    d = os.path.join(out_root, report)
+    os.makedirs(d, exist_ok=True)
+    meta = dict(design, configurations=configurations, model_kind=kind, models=models, estimator=which,
+                arbitration_overrides=overrides, off_from=baseline, wall_s=round(time.monotonic() - t0, 1))
+    with open(os.path.join(d, "closed_loop.json"), "w") as f:
+        json.dump(dict(out, _meta=meta), f, indent=2)
+    with open(os.path.join(d, "trials.json"), "w") as f:
+        json.dump(sorted(recs, key=lambda r: (r["mode"], r["operator"], r["configuration"], r.get("session", 0),
+                                              r["trial_id"])), f, indent=1)
+    header = ("# Closed-loop evaluation: %s\n\nOperators %s, %d trials per operator and configuration%s, seed %d, "
+              "estimator %s (%s), same schedules and seeds in every mode. Times are means over the trials "
+              "that reached the event (time to place: successful trials, from the cue)."
+              % (report, ", ".join(operators), trials, " (paired design: one session per trial)" if paired else "",
+                 seed, which, kind if which == "model" else "ground truth"))
+    with open(os.path.join(d, "closed_loop.md"), "w") as f:
+        f.write(tables(out, header))
+    return out, d
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description="Closed-loop evaluation of the arbitration modes.")
+    ap.add_argument("--models", default=os.path.join(REPO, "models"))
+    ap.add_argument("--report", required=True, help="reports/<report>/closed_loop.{json,md}")
+    ap.add_argument("--operators", nargs="+", default=["op3", "op4"])
+    ap.add_argument("--configurations", nargs="+", default=["lined_up", "triangle"])
+    ap.add_argument("--modes", nargs="+", default=["off", "blend", "expected"])
+    ap.add_argument("--trials", type=int, default=12, help="trials per operator and configuration")
+    ap.add_argument("--seed", type=int, default=4242)
+    ap.add_argument("--model-kind", default="semantic", choices=["naive", "semantic"])
+    ap.add_argument("--estimator", default="model", choices=["model", "oracle"])
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=os.path.join(REPO, "reports"))
+    ap.add_argument("--paired", action="store_true",
+                    help="one session per trial (the modes compared trial by trial; see the module docstring)")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="override an arbitration parameter for the assisted modes (repeatable)")
+    ap.add_argument("--baseline", metavar="DIR",
+                    help="take the off trials from DIR/trials.json (an earlier run of the same design)")
+    a = ap.parse_args(argv)
+    from gaze_intent_core.arbitration.core import MODES
+    bad = [m for m in a.modes if m not in MODES]
+    if bad:
+        print("closed_loop: unknown mode(s) %s (one of %s)" % (", ".join(bad), ", ".join(MODES)), file=sys.stderr)
+        return 2
+    try:
+        overrides = parse_overrides(a.set)
+        out, d = evaluate(a.models, a.report, a.operators, a.configurations, a.modes, a.trials, a.seed,
+                          a.model_kind, a.estimator, a.jobs, a.out, paired=a.paired, overrides=overrides,
+                          baseline=a.baseline)
+    except (FileNotFoundError, ValueError) as exc:
+        print("closed_loop: %s" % exc, file=sys.stderr)
+        return 2
+    with open(os.path.join(d, "closed_loop.md")) as f:
+        print(f.read())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

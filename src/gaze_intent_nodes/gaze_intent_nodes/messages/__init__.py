@@ -1,0 +1,1 @@
+"""Message converters of the ROS layer, one module per message family."""
