@@ -109,3 +109,26 @@ def test_each_package_xml_declares_exactly_the_project_packages_it_imports():
         declared = {d for d in declared if d in ORDER or d.endswith("_msgs")}
         assert used == declared, "%s/package.xml: declares %s, imports %s" % (
             package, sorted(declared), sorted(used))
+
+
+@pytest.mark.process
+def test_docs_architecture_md_is_what_the_code_generates_now():
+    """docs/ARCHITECTURE.md's package and topic graphs equal the generator's output (the nodes are
+    built in a subprocess: rclpy contexts and DDS participants stay out of this test process)."""
+    import subprocess
+
+    r = subprocess.run([sys.executable, "-m", "gaze_intent_experiments.architecture", "--check"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_render_replaces_only_the_generated_sections():
+    from gaze_intent_experiments.architecture import BEGIN, END, render
+
+    text = "intro\n%s\nold\nlines\n%s\nmiddle\n%s\n%s\nend\n" % (
+        BEGIN % "packages", END % "packages", BEGIN % "topics", END % "topics")
+    out = render(text, {"packages": "P", "topics": "T1\nT2"})
+    assert out == "intro\n%s\nP\n%s\nmiddle\n%s\nT1\nT2\n%s\nend\n" % (
+        BEGIN % "packages", END % "packages", BEGIN % "topics", END % "topics")
+    with pytest.raises(ValueError, match="no section 'topics'"):
+        render("intro\n", {"topics": "T"})
