@@ -99,14 +99,11 @@ def _node_class():
 
     from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
     from gaze_intent_core.intent.models import load_model
+    from gaze_intent_core.timing import stamp_to_sec
     from gaze_intent_nodes.common import serve_queued, take_pending
     from gaze_intent_nodes.nodes.intent_estimator import MAX_BATCH, auto_poll_period
-    from gaze_intent_nodes.qos import ESTIMATE_QOS
     from gaze_intent_nodes.params import Param, declare_validated, one_of, positive
-    from gaze_intent_nodes.qos import LATCHED, STREAM
-
-    def secs(stamp):
-        return stamp.sec + stamp.nanosec * 1e-9
+    from gaze_intent_nodes.qos import ESTIMATE_QOS, LATCHED, STREAM
 
     class ReferenceEstimatorNode(Node):
         def __init__(self):
@@ -132,7 +129,7 @@ def _node_class():
 
         def on_joy(self, msg):
             if len(msg.buttons) >= 1:
-                self.core.on_joy(secs(msg.header.stamp), bool(msg.buttons[0]))
+                self.core.on_joy(stamp_to_sec(msg.header.stamp), bool(msg.buttons[0]))
 
         def on_aoi(self, msg):
             # the same transport handling as the product node: a wake-up serves what is queued
@@ -146,7 +143,7 @@ def _node_class():
         def _score(self, msg):
             try:
                 names, ll, probs, winner, conf, n = self.core.step(
-                    secs(msg.header.stamp), msg.names, msg.kinds, msg.indices, msg.likelihoods, msg.valid)
+                    stamp_to_sec(msg.header.stamp), msg.names, msg.kinds, msg.indices, msg.likelihoods, msg.valid)
             except ValueError as exc:
                 self.get_logger().warn("/gaze/aoi: %s" % exc, throttle_duration_sec=2.0)
                 return

@@ -6,6 +6,7 @@ module never imports another node module (shared code lives beside the nodes, no
 and each package.xml declares exactly the project packages it imports.
 """
 import ast
+import re
 import sys
 import pathlib
 import xml.etree.ElementTree as ET
@@ -132,3 +133,41 @@ def test_render_replaces_only_the_generated_sections():
         BEGIN % "packages", END % "packages", BEGIN % "topics", END % "topics")
     with pytest.raises(ValueError, match="no section 'topics'"):
         render("intro\n", {"topics": "T"})
+
+
+# modules another change is rewriting now; the lead empties this after merging them
+TOPIC_LITERALS_ALLOWED = {"gaze_intent_experiments/gaze_intent_experiments/datagen/loop.py",
+                          "gaze_intent_experiments/gaze_intent_experiments/closed_loop.py"}
+
+
+def topic_literals(path, names):
+    """(line, name) of each string constant in the module that is exactly a topic name; docstrings
+    are text and are not counted."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    docstrings = {id(n.body[0].value) for n in ast.walk(tree)
+                  if isinstance(n, (ast.Module, ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef))
+                  and n.body and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+    return [(n.lineno, n.value) for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, str) and n.value in names
+            and id(n) not in docstrings]
+
+
+def test_topic_names_come_from_the_one_table():
+    from gaze_intent_nodes.bag import schema
+
+    names = {t.topic for t in schema.TOPICS} | {schema.WORLD_CAMERA_IMAGE}
+    found = ["%s:%d %r" % (path.relative_to(SRC), line, name)
+             for _, path, _ in all_modules() if path.name != "schema.py"
+             and str(path.relative_to(SRC)) not in TOPIC_LITERALS_ALLOWED
+             for line, name in topic_literals(path, names)]
+    assert not found, "name these topics by their bag.schema constants:\n" + "\n".join(found)
+    # the endpoints the nodes create (docs/ARCHITECTURE.md, held current by the test above)
+    doc = (SRC.parent / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    used = set(re.findall(r"^\| \w+ \| (?:publishes|subscribes) \| `([^`]+)`", doc, re.M))
+    assert used and used <= names, "topics of the nodes outside bag.schema.TOPICS: %s" % sorted(used - names)
+
+
+def test_the_literal_check_finds_a_topic_string(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text('"""Publishes "/gaze/aoi"."""\nX = "/gaze/aoi"\nY = "/gaze/aoi: refused"\n')
+    assert topic_literals(path, {"/gaze/aoi"}) == [(2, "/gaze/aoi")]

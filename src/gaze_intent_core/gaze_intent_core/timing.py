@@ -8,6 +8,13 @@ its stepped clock, so both paths produce the same sample times.
 """
 
 
+def stamp_to_sec(stamp) -> float:
+    """A builtin_interfaces/Time (or anything with `sec` and `nanosec`) in seconds: the one
+    conversion of the nodes, the fast generator and the dataset reader, so that all three read
+    the same float from a stamp."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 class Periodic:
     """Sample times k / rate_hz (k = 0, 1, ...) from `t0`, handed out once each."""
 

@@ -52,7 +52,7 @@ PAPER_SHARES = {
     "pick": {"pick_target": "largest (~40)", "pick_distractors": "some (~10-15)", "place_target": "brief (~10)",
              "place_distractors": "~0", "robot": "large, with the target (~30)"},
     # "for about the initial 30 %" of the place phase the picked object is looked at: that alone is
-    # ~25-30 % of the phase, so the earlier reading of ~20 was too low.
+    # ~25-30 % of the phase.
     "place": {"pick_target": "first ~30 % of the phase (~25-30)", "pick_distractors": "little (<5)",
               "place_target": "largest (~50)", "place_distractors": "~0", "robot": "discrete (~25)"},
 }

@@ -18,7 +18,8 @@ import numpy as np
 from rosbags.rosbag2 import Reader
 
 from gaze_intent_core.arbitration.core import MODES
-from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, deserialize
+from gaze_intent_core.timing import stamp_to_sec
+from gaze_intent_nodes.bag.schema import ARBITRATION_STATE, TOPIC_BY_NAME, deserialize
 from gaze_intent_experiments.datagen.loop import REPO
 from gaze_intent_nodes.tools import render_video
 from gaze_intent_nodes.tools.session_summary import read_session, recognition_line, trials
@@ -30,10 +31,10 @@ def read_alpha(bag):
     """(stamps, alphas) of /arbitration/state in `bag` (empty arrays if it has none)."""
     t, a = [], []
     with Reader(bag) as r:
-        conns = [c for c in r.connections if c.topic == "/arbitration/state"]
+        conns = [c for c in r.connections if c.topic == ARBITRATION_STATE]
         for c, _, raw in r.messages(connections=conns):
             m = deserialize(raw, c.msgtype)
-            t.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+            t.append(stamp_to_sec(m.header.stamp))
             a.append(m.alpha)
     return np.asarray(t, float), np.asarray(a, float)
 

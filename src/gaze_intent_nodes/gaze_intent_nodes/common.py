@@ -12,10 +12,6 @@ from std_msgs.msg import Header
 from .diagnostics import seen_by
 
 
-def stamp_to_sec(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 def clock_s(node):
     """The node's clock in seconds (sim time under use_sim_time), or None while a sim clock has not
     started (it reads 0 until the first /clock): a reference for checking stamps and rate limits."""
@@ -102,7 +98,7 @@ def take_pending(sub):
     alone fills a core. A callback that calls this until None handles a burst in
     one wake-up; the messages come in the order DDS delivers them, as with the
     executor. Uses the subscription handle's take, as the executor does, and
-    reports the message info to the node's diagnostics (nodes.diagnostics), which
+    reports the message info to the node's diagnostics (gaze_intent_nodes.diagnostics), which
     count losses by the publisher's sequence numbers.
     """
     with sub.handle:

@@ -26,7 +26,7 @@ from there rather than counting it as a loss. A topic with several publishers
 (/diagnostics itself) is subscribed with gaps=False: the sequence numbers are per
 publisher and the message info does not say which one sent a message.
 
-Messages taken outside the executor (nodes.common.take_pending, for bursts) are
+Messages taken outside the executor (gaze_intent_nodes.common.take_pending, for bursts) are
 counted too: take_pending reports them through `seen_by()`.
 """
 import time
@@ -35,7 +35,7 @@ import weakref
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 
-DIAGNOSTICS_TOPIC = "/diagnostics"
+from gaze_intent_nodes.bag.schema import DIAGNOSTICS
 LOG_EVERY_S = 2.0          # at most one loss line per topic this often
 
 # subscription -> its _TopicStats.seen(info), for messages taken outside the executor
@@ -78,7 +78,7 @@ class NodeDiagnostics:
         self.node = node
         self._topics = {}
         self._counts = {}
-        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, STATUS)
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, STATUS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._period_start = time.monotonic()
         self.timer = node.create_timer(period_s, self.publish, clock=self._steady)

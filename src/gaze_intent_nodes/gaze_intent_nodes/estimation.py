@@ -1,7 +1,8 @@
 """The intent estimator at message level, shared by the node and the fast in-process loop."""
-from gaze_intent_core.intent.estimator import INPUT_OK, INPUT_STATUS_NAMES, InputError, IntentEstimator
+from gaze_intent_core.intent.estimator import (INPUT_OK, INPUT_STATUS_NAMES, InputError,
+                                               IntentEstimator)
 from gaze_intent_core.intent.models import load_model
-from gaze_intent_nodes.common import stamp_to_sec
+from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.messages.intent import estimate_to_msg
 
 

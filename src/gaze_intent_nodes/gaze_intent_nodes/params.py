@@ -1,4 +1,4 @@
-"""Parameter declaration with descriptors and validation (STYLE.md, demo_nodes_py).
+"""Parameter declaration with descriptors and validation (as ros2/demos' demo_nodes_py declares them).
 
 `declare_validated(node, specs)` declares each parameter with a description and
 refuses a bad value at start-up with one line naming the node and the parameter;

@@ -1,4 +1,4 @@
-"""QoS profiles of the topic contract, one per kind of stream (ARCHITECTURE.md).
+"""QoS profiles of the topic contract, one per kind of stream (users: docs/ARCHITECTURE.md).
 
 - STREAM: sampled data that is recorded and scored (/gaze/*, /teleop/controller/*,
   /world/gripper/pose, /intent/estimate, /arbitration/*). Reliable with a queue of
@@ -13,7 +13,7 @@
 - CLOCK: /clock: reliable, 10 s of history at 100 Hz, so that the recorder keeps
   every sample through a stall (rclpy's TimeSource subscribes it best effort, depth
   1, which is compatible and needs only the newest).
-- STATUS: /diagnostics (nodes.diagnostics), 1 Hz per node: reliable, 100 s of history.
+- STATUS: /diagnostics (gaze_intent_nodes.diagnostics), 1 Hz per node: reliable, 100 s of history.
 """
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy

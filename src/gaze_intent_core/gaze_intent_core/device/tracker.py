@@ -1,7 +1,7 @@
 """What an eye tracker adds to where the eyes point (ROS-free, explicit time, seeded).
 
-The paper's device is a Pupil Core, binocular, 100 Hz, 0.6 deg accuracy (§3.1;
-shared/design/PAPER_SPEC.md "Devices"). Seed 001 quotes Pupil's 0.6 deg accuracy
+The paper's device is a Pupil Core, binocular, 100 Hz, 0.6 deg accuracy (§3.1).
+Seed 001 quotes Pupil's 0.6 deg accuracy
 with 0.08 deg precision (Kassner et al. 2014). The model, per sample at the
 tracker rate:
 

@@ -30,6 +30,8 @@ import sys
 
 import numpy as np
 
+from gaze_intent_nodes.bag.schema import GAZE_AOI
+
 
 class Difference(Exception):
     pass
@@ -176,7 +178,7 @@ def compare_bags(a_dir, b_dir, tol=1e-9, max_report=20, out=print, skip=()):
     return diffs, stats
 
 
-def aoi_differences(a_dir, b_dir, topic="/gaze/aoi"):
+def aoi_differences(a_dir, b_dir, topic=GAZE_AOI):
     """How far the AoI samples of two bags with the same samples are apart: {n (valid samples
     in both), differing (samples with any difference), lik_max, lik_sum, frac_max, frac_sum,
     values (AoI values compared), validity (samples valid in only one bag)}."""

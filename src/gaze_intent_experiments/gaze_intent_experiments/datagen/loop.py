@@ -20,7 +20,7 @@ import numpy as np
 
 from rclpy.serialization import serialize_message
 
-from gaze_intent_core.timing import Periodic
+from gaze_intent_core.timing import Periodic, stamp_to_sec
 from gaze_intent_core.yaml_file import read_yaml
 
 from gaze_intent_nodes.messages.cdr import Serializer
@@ -143,7 +143,7 @@ class SessionLoop:
             percept_from_msgs
         from teleop_sim_node.nodes.vr_teleop import controller_joy_msg, controller_pose_msg, hand_sample_from_msg
         from gaze_intent_nodes.nodes.arbitration import command_to_msg, estimate_from_msg, joy_pressed, \
-            pose_arrays, scene_from_msg, scene_object_info, stamp_s, state_to_msg
+            pose_arrays, scene_from_msg, scene_object_info, state_to_msg
 
         world, protocol = self.world, self.protocol
         scene_msg = wm.scene_to_msg if self.reference else wm.SceneMsgBuilder()  # reuses unchanged parts
@@ -168,7 +168,7 @@ class SessionLoop:
                 self.eye.set_gripper(self._gripper_msg)
                 self.arbitrator.set_scene(scene_from_msg(self._scene_msg) if self.reference
                                           else self._arbitration_scene(self._scene_msg, scene_from_msg, scene_object_info))
-                self.arbitrator.set_gripper(stamp_s(self._gripper_msg.header.stamp),
+                self.arbitrator.set_gripper(stamp_to_sec(self._gripper_msg.header.stamp),
                                             *pose_arrays(self._gripper_msg.pose))
             for ev in events:
                 self.events.append(ev)

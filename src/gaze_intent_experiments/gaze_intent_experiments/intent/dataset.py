@@ -41,21 +41,14 @@ import numpy as np
 import yaml
 
 from gaze_intent_core.intent.features import GRASP_LAG_S, AoiLayout
+from gaze_intent_core.timing import stamp_to_sec
+from gaze_intent_nodes.bag.schema import CONTROLLER_JOY, GAZE_AOI, WORLD_TRIAL
 
 EVENT_TRIAL_START = 2   # TrialEvent.EVENT_*
 EVENT_GRASP = 3
 EVENT_RELEASE = 5
 EVENT_TRIAL_END = 6
 FAILURE_NONE = 0
-
-AOI_TOPIC = "/gaze/aoi"
-JOY_TOPIC = "/teleop/controller/joy"
-TRIAL_TOPIC = "/world/trial"
-
-
-def stamp_seconds(stamp):
-    """builtin_interfaces/Time -> float seconds (the one conversion offline and live)."""
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 @dataclass
@@ -177,9 +170,9 @@ def grasp_at(aoi_t, joy_t, joy_pressed):
 
 def streams_from_messages(aoi_msgs, joy_msgs, bag="", participant=""):
     """AoiLikelihoods + Joy messages -> list of AoiStream (a new stream where the layout changes)."""
-    joy_t = [stamp_seconds(m.header.stamp) for m in joy_msgs if len(m.buttons) >= 1]
+    joy_t = [stamp_to_sec(m.header.stamp) for m in joy_msgs if len(m.buttons) >= 1]
     joy_p = [float(bool(m.buttons[0])) for m in joy_msgs if len(m.buttons) >= 1]
-    items = sorted(((stamp_seconds(m.header.stamp), n, m) for n, m in enumerate(aoi_msgs)),
+    items = sorted(((stamp_to_sec(m.header.stamp), n, m) for n, m in enumerate(aoi_msgs)),
                    key=lambda x: (x[0], x[1]))
     streams, cur, cur_key = [], [], None
     for t, _, m in items:
@@ -213,11 +206,11 @@ def streams_from_messages(aoi_msgs, joy_msgs, bag="", participant=""):
 def trials_from_events(events, streams, bag="", participant=""):
     """TrialEvent messages + streams -> [Trial] (only trials that started in the bag); phases as in
     the module docstring."""
-    events = sorted(events, key=lambda e: (stamp_seconds(e.header.stamp), e.event))
+    events = sorted(events, key=lambda e: (stamp_to_sec(e.header.stamp), e.event))
     open_trials = {}
     trials = []
     for e in events:
-        t = stamp_seconds(e.header.stamp)
+        t = stamp_to_sec(e.header.stamp)
         if e.event == EVENT_TRIAL_START:
             open_trials[e.trial_id] = dict(ev=e, t_start=t, t_grasp=np.nan, t_release=np.nan, grasp_attempts=0)
         elif e.trial_id in open_trials and e.event == EVENT_GRASP:
@@ -300,9 +293,9 @@ def read_bag(path):
     """One bag folder -> BagData (streams with grasp aligned, trials with phases)."""
     meta = bag_metadata(path)
     participant = str(meta.get("participant", ""))
-    msgs = _read_messages(path, (AOI_TOPIC, JOY_TOPIC, TRIAL_TOPIC))
-    streams = streams_from_messages(msgs[AOI_TOPIC], msgs[JOY_TOPIC], path, participant)
-    trials = trials_from_events(msgs[TRIAL_TOPIC], streams, path, participant)
+    msgs = _read_messages(path, (GAZE_AOI, CONTROLLER_JOY, WORLD_TRIAL))
+    streams = streams_from_messages(msgs[GAZE_AOI], msgs[CONTROLLER_JOY], path, participant)
+    trials = trials_from_events(msgs[WORLD_TRIAL], streams, path, participant)
     return BagData(path, participant, streams, trials)
 
 

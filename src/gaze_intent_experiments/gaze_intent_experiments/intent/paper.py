@@ -1,5 +1,4 @@
-"""The paper's reported numbers, one place (Fuchs & Belardinelli 2021,
-shared/seeds/002_01a8736358d47920.txt; summary in shared/design/PAPER_SPEC.md).
+"""The paper's reported numbers, one place (Fuchs & Belardinelli 2021).
 
 Fractions in [0, 1]. Keys follow metrics.json: model name, then configuration
 ("lined_up", "triangle"). A number the paper does not report is absent (the

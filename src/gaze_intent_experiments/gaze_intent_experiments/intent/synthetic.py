@@ -177,14 +177,15 @@ def write_bag(path, spec, data=None):
     """Write one synthetic session to a bag folder (participant in metadata). Returns the messages."""
     from rclpy.serialization import serialize_message
 
+    from gaze_intent_nodes.bag.schema import CONTROLLER_JOY, GAZE_AOI, WORLD_TRIAL
     from gaze_intent_nodes.bag.writer import BagWriter
 
     msgs = to_messages(data if data is not None else session(spec))
     with BagWriter(str(path)) as w:
         w.set_metadata("participant", spec.participant)
-        items = [(m.header.stamp, "/gaze/aoi", m) for m in msgs["aoi"]] + \
-                [(m.header.stamp, "/teleop/controller/joy", m) for m in msgs["joy"]] + \
-                [(m.header.stamp, "/world/trial", m) for m in msgs["events"]]
+        items = [(m.header.stamp, GAZE_AOI, m) for m in msgs["aoi"]] + \
+                [(m.header.stamp, CONTROLLER_JOY, m) for m in msgs["joy"]] + \
+                [(m.header.stamp, WORLD_TRIAL, m) for m in msgs["events"]]
         items.sort(key=lambda x: (x[0].sec, x[0].nanosec))
         for st, topic, m in items:
             # receive time a little after the stamp, as a recorder would see it

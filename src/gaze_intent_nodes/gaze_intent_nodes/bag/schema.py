@@ -29,6 +29,26 @@ QOS_KINDS = {
 }
 
 
+# Topic names: code names a topic by these constants (a misspelt one fails at import, where a
+# misspelt string would be a new, silent topic); TOPICS below gives each its type and QoS kind.
+CLOCK = "/clock"
+WORLD_SCENE = "/world/scene"
+WORLD_GRIPPER_POSE = "/world/gripper/pose"
+WORLD_TRIAL = "/world/trial"
+OPERATOR_EYE = "/operator/eye"
+OPERATOR_HAND = "/operator/hand"
+CONTROLLER_POSE = "/teleop/controller/pose"
+CONTROLLER_JOY = "/teleop/controller/joy"
+GAZE_SAMPLE = "/gaze/sample"
+GAZE_AOI = "/gaze/aoi"
+INTENT_ESTIMATE = "/intent/estimate"
+ARBITRATION_COMMAND = "/arbitration/command"
+ARBITRATION_STATE = "/arbitration/state"
+DIAGNOSTICS = "/diagnostics"
+# not recorded, so not in TOPICS: the world's optional operator-view camera (camera_rate > 0)
+WORLD_CAMERA_IMAGE = "/world/camera/image_raw"
+
+
 @dataclass(frozen=True)
 class TopicSpec:
     topic: str
@@ -39,21 +59,21 @@ class TopicSpec:
 
 
 TOPICS = (
-    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "clock", 100.0, "sim time from the world"),
-    TopicSpec("/world/scene", "gaze_intent_msgs/msg/SceneState", "latched", 100.0, "scene as the operator sees it"),
-    TopicSpec("/world/gripper/pose", "geometry_msgs/msg/PoseStamped", "stream", 100.0, "gripper TCP pose"),
-    TopicSpec("/world/trial", "gaze_intent_msgs/msg/TrialEvent", "events", 0.0, "trial protocol events, ground truth"),
-    TopicSpec("/operator/eye", "gaze_intent_msgs/msg/OperatorEye", "stream", 100.0, "operator model: eyes"),
-    TopicSpec("/operator/hand", "gaze_intent_msgs/msg/OperatorHand", "stream", 100.0, "operator model: hand"),
-    TopicSpec("/teleop/controller/pose", "geometry_msgs/msg/PoseStamped", "stream", 90.0, "VR controller pose"),
-    TopicSpec("/teleop/controller/joy", "sensor_msgs/msg/Joy", "stream", 90.0, "VR controller trigger"),
-    TopicSpec("/gaze/sample", "gaze_intent_msgs/msg/GazeSample", "stream", 100.0, "eye-tracker samples"),
-    TopicSpec("/gaze/aoi", "gaze_intent_msgs/msg/AoiLikelihoods", "stream", 100.0, "AoI likelihoods"),
-    TopicSpec("/intent/estimate", "gaze_intent_msgs/msg/IntentEstimate", "stream", 100.0, "intent estimates"),
-    TopicSpec("/arbitration/command", "gaze_intent_msgs/msg/GripperCommand", "stream", 90.0, "command to the world"),
-    TopicSpec("/arbitration/state", "gaze_intent_msgs/msg/ArbitrationState", "stream", 90.0, "arbitration state"),
-    # live graph only (nodes.diagnostics): the fast generator has no DDS to lose messages on
-    TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "status", 0.0,
+    TopicSpec(CLOCK, "rosgraph_msgs/msg/Clock", "clock", 100.0, "sim time from the world"),
+    TopicSpec(WORLD_SCENE, "gaze_intent_msgs/msg/SceneState", "latched", 100.0, "scene as the operator sees it"),
+    TopicSpec(WORLD_GRIPPER_POSE, "geometry_msgs/msg/PoseStamped", "stream", 100.0, "gripper TCP pose"),
+    TopicSpec(WORLD_TRIAL, "gaze_intent_msgs/msg/TrialEvent", "events", 0.0, "trial protocol events, ground truth"),
+    TopicSpec(OPERATOR_EYE, "gaze_intent_msgs/msg/OperatorEye", "stream", 100.0, "operator model: eyes"),
+    TopicSpec(OPERATOR_HAND, "gaze_intent_msgs/msg/OperatorHand", "stream", 100.0, "operator model: hand"),
+    TopicSpec(CONTROLLER_POSE, "geometry_msgs/msg/PoseStamped", "stream", 90.0, "VR controller pose"),
+    TopicSpec(CONTROLLER_JOY, "sensor_msgs/msg/Joy", "stream", 90.0, "VR controller trigger"),
+    TopicSpec(GAZE_SAMPLE, "gaze_intent_msgs/msg/GazeSample", "stream", 100.0, "eye-tracker samples"),
+    TopicSpec(GAZE_AOI, "gaze_intent_msgs/msg/AoiLikelihoods", "stream", 100.0, "AoI likelihoods"),
+    TopicSpec(INTENT_ESTIMATE, "gaze_intent_msgs/msg/IntentEstimate", "stream", 100.0, "intent estimates"),
+    TopicSpec(ARBITRATION_COMMAND, "gaze_intent_msgs/msg/GripperCommand", "stream", 90.0, "command to the world"),
+    TopicSpec(ARBITRATION_STATE, "gaze_intent_msgs/msg/ArbitrationState", "stream", 90.0, "arbitration state"),
+    # live graph only (gaze_intent_nodes.diagnostics): the fast generator has no DDS to lose messages on
+    TopicSpec(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "status", 0.0,
               "per node at 1 Hz (wall): messages received and lost per topic, refused inputs"),
 )
 TOPIC_BY_NAME = {t.topic: t for t in TOPICS}
@@ -121,7 +141,8 @@ def msg_class(msgtype):
 
 def rosbags_qos(kind):
     """The offered QoS written into a bag for a QoS kind of gaze_intent_nodes.qos."""
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                    QosTime)
 
     zero = QosTime(0, 0)
     depth, latched = QOS_KINDS[kind]

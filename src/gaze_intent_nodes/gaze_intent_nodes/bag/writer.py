@@ -4,7 +4,7 @@
 option) and takes already-serialized CDR messages, so the recorder never decodes
 what it receives. It never overwrites: a path that exists is refused.
 
-Crash safety (measured, see shared/design/ROS2_WHEELS.md): the rosbags MCAP
+Crash safety (tests/test_bag_tools.py kills a recorder and reads the bag): the rosbags MCAP
 writer keeps the open chunk (up to 1 MiB) in memory and writes metadata.yaml only
 on close; its sqlite3 writer commits only on close. `flush()` therefore closes
 the pending MCAP chunk and flushes/fsyncs the file (or commits sqlite3), so a

@@ -11,6 +11,7 @@ from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, OperatorEye
 
 from gaze_intent_core.aoi.analysis import DEFAULT_SIGMA_DEG
 from gaze_intent_core.device import tracker as device
+from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.common import fast_header, fields_settable, new_msg, sec_to_stamp
 
 # GazeSample and AoiLikelihoods number INVALID_INPUT differently (4 vs 5)
@@ -21,7 +22,7 @@ AOI_STATUS = {device.STATUS_VALID: AoiLikelihoods.STATUS_VALID, device.STATUS_BL
 
 
 
-# Fast construction (nodes.common.new_msg, as world.messages does for the scene)
+# Fast construction (gaze_intent_nodes.common.new_msg, as world.messages does for the scene)
 _FAST = fields_settable(Time, Header, Vector3, GazeSample, AoiLikelihoods)
 
 
@@ -83,5 +84,5 @@ def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID, sigma_
 
 
 def eye_input_from_msg(m: OperatorEye) -> device.EyeInput:
-    t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+    t = stamp_to_sec(m.header.stamp)
     return device.EyeInput(t, (m.direction.x, m.direction.y, m.direction.z), m.eyes_open)

@@ -55,11 +55,17 @@ from sensor_msgs.msg import Joy
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneObject, SceneState
 from gaze_intent_core.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
                                                 Disk, EstimateInfo, SceneInfo, check_field)
-from gaze_intent_nodes.common import clock_s, fields_settable, new_msg, pose_msg, run_node, take_pending
+from gaze_intent_core.timing import stamp_to_sec
+from gaze_intent_nodes.common import (clock_s, fields_settable, new_msg, pose_msg, run_node,
+                                      take_pending)
 from gaze_intent_core.intent.estimator import INPUT_STATUS_NAMES
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.params import Param, ParameterError, declare_validated, one_of
-from gaze_intent_nodes.qos import ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS, LATCHED, STREAM
+from gaze_intent_nodes.qos import (ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS, LATCHED,
+                                   STREAM)
+from gaze_intent_nodes.bag.schema import (ARBITRATION_COMMAND, ARBITRATION_STATE, CONTROLLER_JOY,
+                                          CONTROLLER_POSE, INTENT_ESTIMATE, WORLD_GRIPPER_POSE,
+                                          WORLD_SCENE)
 
 MODE_IDS = {"off": ArbitrationState.MODE_OFF, "blend": ArbitrationState.MODE_BLEND,
             "expected": ArbitrationState.MODE_EXPECTED}
@@ -68,10 +74,6 @@ MODE_IDS = {"off": ArbitrationState.MODE_OFF, "blend": ArbitrationState.MODE_BLE
 def pose_arrays(pose):
     return (np.array([pose.position.x, pose.position.y, pose.position.z]),
             np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w]))
-
-
-def stamp_s(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 _FAST = fields_settable(GripperCommand, ArbitrationState)
@@ -116,7 +118,7 @@ def joy_pressed(msg):
 def estimate_from_msg(msg):
     """IntentEstimate -> core.EstimateInfo, as it is (the core judges it: core.check_estimate)."""
     status = int(msg.input_status)
-    return EstimateInfo(t=stamp_s(msg.header.stamp), intent_names=list(msg.intent_names),
+    return EstimateInfo(t=stamp_to_sec(msg.header.stamp), intent_names=list(msg.intent_names),
                         probabilities=np.asarray(msg.probabilities, float), winner=int(msg.winner),
                         input_error="" if status == IntentEstimate.INPUT_OK else
                         "input_status %d, %s" % (status, INPUT_STATUS_NAMES.get(status, "unknown")))
@@ -183,14 +185,14 @@ class ArbitrationNode(Node):
             raise ParameterError("node arbitration: %s" % exc)
         self.core = Arbitrator(mode, params)
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
-        self.pub_cmd = self.create_publisher(GripperCommand, "/arbitration/command", STREAM)
-        self.pub_state = self.create_publisher(ArbitrationState, "/arbitration/state", STREAM)
-        self.diag.subscribe(PoseStamped, "/teleop/controller/pose", self.on_pose, STREAM)
-        self.diag.subscribe(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
-        self.diag.subscribe(SceneState, "/world/scene", self.on_scene, LATCHED)
-        self.diag.subscribe(PoseStamped, "/world/gripper/pose", self.on_gripper, STREAM)
+        self.pub_cmd = self.create_publisher(GripperCommand, ARBITRATION_COMMAND, STREAM)
+        self.pub_state = self.create_publisher(ArbitrationState, ARBITRATION_STATE, STREAM)
+        self.diag.subscribe(PoseStamped, CONTROLLER_POSE, self.on_pose, STREAM)
+        self.diag.subscribe(Joy, CONTROLLER_JOY, self.on_joy, STREAM)
+        self.diag.subscribe(SceneState, WORLD_SCENE, self.on_scene, LATCHED)
+        self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self.on_gripper, STREAM)
         events = SubscriptionEventCallbacks(deadline=self.on_deadline, liveliness=self.on_liveliness)
-        self.sub_estimate = self.diag.subscribe(IntentEstimate, "/intent/estimate", self.on_estimate,
+        self.sub_estimate = self.diag.subscribe(IntentEstimate, INTENT_ESTIMATE, self.on_estimate,
                                                      ESTIMATE_QOS, event_callbacks=events)
         self.n_estimates = 0
         self.stale_events = 0
@@ -209,7 +211,7 @@ class ArbitrationNode(Node):
         self.core.set_scene(scene_from_msg(msg))
 
     def on_gripper(self, msg):
-        self.core.set_gripper(stamp_s(msg.header.stamp), *pose_arrays(msg.pose))
+        self.core.set_gripper(stamp_to_sec(msg.header.stamp), *pose_arrays(msg.pose))
 
     def on_estimate(self, msg):
         self.n_estimates += 1
@@ -245,7 +247,7 @@ class ArbitrationNode(Node):
         self._take_estimates()
         try:
             position, orientation = pose_arrays(msg.pose)
-            result = self.core.step(stamp_s(msg.header.stamp), position, orientation, clock_s(self))
+            result = self.core.step(stamp_to_sec(msg.header.stamp), position, orientation, clock_s(self))
         except ValueError as exc:
             self.diag.count("/teleop/controller/pose: not_finite")
             self.get_logger().warn("/teleop/controller/pose: %s; ignored" % exc, throttle_duration_sec=2.0)

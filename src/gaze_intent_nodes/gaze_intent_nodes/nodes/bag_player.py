@@ -17,7 +17,7 @@ from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
 from gaze_intent_nodes import qos as Q
-from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, msg_class
+from gaze_intent_nodes.bag.schema import CLOCK, TOPIC_BY_NAME, msg_class
 from gaze_intent_nodes.common import run_node, shutdown_requested
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.params import Param, declare_validated, non_negative, positive
@@ -54,7 +54,7 @@ class BagPlayerNode(Node):
         self.reader = Reader(p["bag"])
         self.reader.open()
         self.conns = [c for c in self.reader.connections
-                      if (not wanted or c.topic in wanted) and not (p["publish_clock"] and c.topic == "/clock")]
+                      if (not wanted or c.topic in wanted) and not (p["publish_clock"] and c.topic == CLOCK)]
         if not self.conns:
             raise ValueError("bag %s has none of the topics %s" % (p["bag"], sorted(wanted)))
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
@@ -63,7 +63,7 @@ class BagPlayerNode(Node):
             spec = TOPIC_BY_NAME.get(c.topic)
             self.pubs[c.topic] = self.create_publisher(
                 msg_class(c.msgtype), self.remap.get(c.topic, c.topic), Q.BY_KIND[spec.qos] if spec else Q.STREAM)
-        self.clock_pub = self.create_publisher(Clock, "/clock", Q.CLOCK) if p["publish_clock"] else None
+        self.clock_pub = self.create_publisher(Clock, CLOCK, Q.CLOCK) if p["publish_clock"] else None
         self.played = 0
         self.done = False
         self.create_timer(p["start_delay_s"], self._play_once_started)

@@ -23,10 +23,10 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from gaze_intent_nodes import qos as Q
-from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, TOPICS, msg_class
+from gaze_intent_nodes.bag.schema import DIAGNOSTICS, TOPIC_BY_NAME, TOPICS, msg_class
 from gaze_intent_nodes.bag.writer import STORAGES, BagWriter, timestamped_path
 from gaze_intent_nodes.common import run_node, take_pending
-from gaze_intent_nodes.diagnostics import DIAGNOSTICS_TOPIC, NodeDiagnostics
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.params import Param, declare_validated, one_of, positive
 
 QOS = Q.BY_KIND
@@ -43,7 +43,8 @@ def record_qos(kind):
 
 def offered_qos(node, topic):
     """The QoS the topic's publishers offer (as discovered), in rosbags' form; None if none known."""
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                    QosTime)
 
     def t(d):
         ns = d.nanoseconds
@@ -84,7 +85,7 @@ class BagRecorderNode(Node):
         for topic in p["topics"]:
             spec = TOPIC_BY_NAME[topic]
             self._subs[topic] = self.diag.subscribe(msg_class(spec.msgtype), topic, self._make_cb(topic, spec.msgtype),
-                                                    record_qos(spec.qos), raw=True, gaps=topic != DIAGNOSTICS_TOPIC)
+                                                    record_qos(spec.qos), raw=True, gaps=topic != DIAGNOSTICS)
         self._stop = threading.Event()
         self._flusher = threading.Thread(target=self._flush_loop, args=(p["flush_interval_s"],),
                                          name="bag_flush", daemon=True)

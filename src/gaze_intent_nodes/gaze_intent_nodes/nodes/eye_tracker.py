@@ -30,6 +30,8 @@ from gaze_intent_nodes.common import run_node
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.eye_tracking import PARAMS, EyeTrackerCore
 from gaze_intent_nodes.params import declare_validated
+from gaze_intent_nodes.bag.schema import (GAZE_AOI, GAZE_SAMPLE, OPERATOR_EYE, WORLD_GRIPPER_POSE,
+                                          WORLD_SCENE)
 
 
 class EyeTracker(Node):
@@ -40,11 +42,11 @@ class EyeTracker(Node):
         self._warned = {}
         self.core = EyeTrackerCore(p, warn=self._warn)
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
-        self.pub_sample = self.create_publisher(GazeSample, "/gaze/sample", qos.STREAM)
-        self.pub_aoi = self.create_publisher(AoiLikelihoods, "/gaze/aoi", qos.STREAM)
-        self.diag.subscribe(OperatorEye, "/operator/eye", self.core.set_eye, qos.STREAM)
-        self.diag.subscribe(SceneState, "/world/scene", self.core.set_scene, qos.LATCHED)
-        self.diag.subscribe(PoseStamped, "/world/gripper/pose", self.core.set_gripper, qos.STREAM)
+        self.pub_sample = self.create_publisher(GazeSample, GAZE_SAMPLE, qos.STREAM)
+        self.pub_aoi = self.create_publisher(AoiLikelihoods, GAZE_AOI, qos.STREAM)
+        self.diag.subscribe(OperatorEye, OPERATOR_EYE, self.core.set_eye, qos.STREAM)
+        self.diag.subscribe(SceneState, WORLD_SCENE, self.core.set_scene, qos.LATCHED)
+        self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self.core.set_gripper, qos.STREAM)
         self.samples = Periodic(self.core.rate_hz)
         self.create_timer(1.0 / self.core.rate_hz, self._tick)
 

@@ -42,11 +42,13 @@ from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
 from gaze_intent_core.intent.estimator import INPUT_OK
 from gaze_intent_core.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET, MODEL_KINDS
 from gaze_intent_core.intent.models import load_model
-from gaze_intent_nodes.common import clock_s, run_node, serve_queued, stamp_to_sec, take_pending
+from gaze_intent_core.timing import stamp_to_sec
+from gaze_intent_nodes.common import clock_s, run_node, serve_queued, take_pending
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.estimation import EstimatorCore
 from gaze_intent_nodes.params import Param, declare_validated, finite, in_range, one_of
 from gaze_intent_nodes.qos import ESTIMATE_QOS, LATCHED, STREAM
+from gaze_intent_nodes.bag.schema import CONTROLLER_JOY, GAZE_AOI, INTENT_ESTIMATE, WORLD_SCENE
 
 MAX_BATCH = 1000          # AoI samples per wake-up at most
 JOY_POLL_S = 0.005        # AoI stream time between takes of the queued Joy states
@@ -88,10 +90,10 @@ class IntentEstimatorNode(Node):
         p["kappa"] = self.core.core.kappa
         self.poll_s = auto_poll_period(p["poll_period_s"], p["rate_hz"])
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
-        self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
-        self._aoi_sub = self.diag.subscribe(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
-        self._joy_sub = self.diag.subscribe(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
-        self.diag.subscribe(SceneState, "/world/scene", self.on_scene, LATCHED)
+        self.pub = self.create_publisher(IntentEstimate, INTENT_ESTIMATE, ESTIMATE_QOS)
+        self._aoi_sub = self.diag.subscribe(AoiLikelihoods, GAZE_AOI, self.on_aoi, STREAM)
+        self._joy_sub = self.diag.subscribe(Joy, CONTROLLER_JOY, self.on_joy, STREAM)
+        self.diag.subscribe(SceneState, WORLD_SCENE, self.on_scene, LATCHED)
         self._scene_shape = None
         self._out = IntentEstimate(check_fields=False)
         self._joy_polled = -1e9

@@ -23,11 +23,14 @@ import foxglove
 from foxglove.channels import SceneUpdateChannel
 from geometry_msgs.msg import PoseStamped
 
-from gaze_intent_msgs.msg import AoiLikelihoods, ArbitrationState, GazeSample, IntentEstimate, SceneState
+from gaze_intent_msgs.msg import (AoiLikelihoods, ArbitrationState, GazeSample, IntentEstimate,
+                                  SceneState)
 from gaze_intent_nodes.live import convert
 from gaze_intent_nodes.common import run_node
 from gaze_intent_nodes.params import Param, declare_validated, positive
 from gaze_intent_nodes.qos import LATCHED, STREAM
+from gaze_intent_nodes.bag.schema import (ARBITRATION_STATE, GAZE_AOI, GAZE_SAMPLE,
+                                          INTENT_ESTIMATE, WORLD_GRIPPER_POSE, WORLD_SCENE)
 from rclpy.node import Node
 
 JSON_OBJECT = {"type": "object"}
@@ -115,12 +118,12 @@ class LiveViewNode(Node):
             raise OSError("node live_view: cannot serve Foxglove on %s:%d: %s" % (p["host"], p["port"], exc)) from exc
         self.port = self.server.port
         v = self.view
-        self.create_subscription(SceneState, "/world/scene", v.on_scene, LATCHED)
-        self.create_subscription(PoseStamped, "/world/gripper/pose", v.on_gripper, STREAM)
-        self.create_subscription(GazeSample, "/gaze/sample", v.on_gaze, STREAM)
-        self.create_subscription(AoiLikelihoods, "/gaze/aoi", v.on_aoi, STREAM)
-        self.create_subscription(IntentEstimate, "/intent/estimate", v.on_estimate, STREAM)
-        self.create_subscription(ArbitrationState, "/arbitration/state", v.on_arbitration, STREAM)
+        self.create_subscription(SceneState, WORLD_SCENE, v.on_scene, LATCHED)
+        self.create_subscription(PoseStamped, WORLD_GRIPPER_POSE, v.on_gripper, STREAM)
+        self.create_subscription(GazeSample, GAZE_SAMPLE, v.on_gaze, STREAM)
+        self.create_subscription(AoiLikelihoods, GAZE_AOI, v.on_aoi, STREAM)
+        self.create_subscription(IntentEstimate, INTENT_ESTIMATE, v.on_estimate, STREAM)
+        self.create_subscription(ArbitrationState, ARBITRATION_STATE, v.on_arbitration, STREAM)
         self.get_logger().info("Foxglove WebSocket server on ws://%s:%d (open config/foxglove/layout.json)"
                                % (p["host"], self.port))
 

@@ -17,10 +17,11 @@ import time
 import cv2
 from rosbags.rosbag2 import Reader
 
-from gaze_intent_nodes.bag.schema import deserialize
+from gaze_intent_nodes.bag.schema import (ARBITRATION_STATE, GAZE_SAMPLE, INTENT_ESTIMATE,
+                                          WORLD_GRIPPER_POSE, WORLD_SCENE, deserialize)
 from gaze_intent_nodes.live.video import render_frame
 
-TOPICS = ("/world/scene", "/world/gripper/pose", "/gaze/sample", "/intent/estimate", "/arbitration/state")
+TOPICS = (WORLD_SCENE, WORLD_GRIPPER_POSE, GAZE_SAMPLE, INTENT_ESTIMATE, ARBITRATION_STATE)
 
 
 def frames(bag, fps=15.0, width=640, height=360):
@@ -30,7 +31,7 @@ def frames(bag, fps=15.0, width=640, height=360):
     step = int(round(1e9 / fps))
     with Reader(bag) as r:
         conns = [c for c in r.connections if c.topic in TOPICS]
-        if not any(c.topic == "/world/scene" for c in conns):
+        if not any(c.topic == WORLD_SCENE for c in conns):
             raise ValueError("%s: no /world/scene in the bag; nothing to draw" % bag)
         t0 = r.start_time
         t_next = t0
@@ -45,11 +46,11 @@ def frames(bag, fps=15.0, width=640, height=360):
 
         for c, t, raw in r.messages(connections=conns):
             while t >= t_next:
-                if "/world/scene" in latest:
-                    grip = msg("/world/gripper/pose")
+                if WORLD_SCENE in latest:
+                    grip = msg(WORLD_GRIPPER_POSE)
                     yield (t_next - t0) * 1e-9, render_frame(
-                        msg("/world/scene"), grip.pose if grip is not None else None, msg("/gaze/sample"),
-                        msg("/intent/estimate"), msg("/arbitration/state"), width, height, (t_next - t0) * 1e-9)
+                        msg(WORLD_SCENE), grip.pose if grip is not None else None, msg(GAZE_SAMPLE),
+                        msg(INTENT_ESTIMATE), msg(ARBITRATION_STATE), width, height, (t_next - t0) * 1e-9)
                 t_next += step
             latest[c.topic] = (c.msgtype, raw)
 

@@ -20,12 +20,13 @@ from collections import Counter
 
 from rosbags.rosbag2 import Reader, ReaderError
 
-from gaze_intent_nodes.bag.schema import TOPIC_BY_NAME, deserialize
+from gaze_intent_core.timing import stamp_to_sec
+from gaze_intent_nodes.bag.schema import INTENT_ESTIMATE, TOPIC_BY_NAME, WORLD_TRIAL, deserialize
 
 E_START, E_GRASP, E_END = 2, 3, 6
 FAILURES = {0: "", 1: "toppled", 2: "dropped", 3: "fell off table", 4: "no grasp (timeout)",
             5: "place timeout", 6: "misplaced", 7: "wrong object", 8: "aborted", 9: "too many attempts"}
-READ_TOPICS = ("/world/trial", "/intent/estimate")
+READ_TOPICS = (WORLD_TRIAL, INTENT_ESTIMATE)
 # what reading a damaged bag raises (rosbags' reader and bag.recover's scan): bad magic or
 # structure, records cut short, lengths that overflow
 _DAMAGE = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, OverflowError, struct.error)
@@ -76,8 +77,8 @@ def _read_complete(bag):
 
 
 def _collect(topic, m, events, estimates):
-    stamp = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-    if topic == "/world/trial":
+    stamp = stamp_to_sec(m.header.stamp)
+    if topic == WORLD_TRIAL:
         events.append((stamp, m))
     else:
         estimates.append((stamp, m.winner_name))

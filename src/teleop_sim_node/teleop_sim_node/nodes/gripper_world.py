@@ -45,13 +45,15 @@ from sensor_msgs.msg import Image
 
 from gaze_intent_msgs.msg import GripperCommand, SceneState, TrialEvent
 from gaze_intent_msgs.srv import ResetWorld, StartTrial
+from gaze_intent_core.timing import Periodic, stamp_to_sec
 from gaze_intent_nodes import qos
+from gaze_intent_nodes.bag.schema import (ARBITRATION_COMMAND, CLOCK, GAZE_AOI, WORLD_CAMERA_IMAGE,
+                                          WORLD_GRIPPER_POSE, WORLD_SCENE, WORLD_TRIAL)
 from gaze_intent_nodes.messages.cdr import Serializer
-from gaze_intent_core.timing import Periodic
 from gaze_intent_nodes.common import run_node
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.params import (Param, ParameterError, declare_validated, in_range,
-                                            non_negative, positive)
+                                        non_negative, positive)
 
 from ..world import messages as m
 from ..world.protocol import ProtocolBusy, ProtocolConfig, Schedule, TrialProtocol, TrialSpec
@@ -87,12 +89,12 @@ def parse_match_spec(v):
 MAX_STEPS_PER_CALLBACK = 5
 
 # the world's own endpoints whose DDS matches start_when_matched can wait for
-MATCHABLE = ("/clock", "/world/scene", "/world/gripper/pose", "/world/trial", "/arbitration/command")
+MATCHABLE = (CLOCK, WORLD_SCENE, WORLD_GRIPPER_POSE, WORLD_TRIAL, ARBITRATION_COMMAND)
 
 
 # topics the pre-roll can wait for: what the live graph sends back to the world (the controller chain:
 # operator -> vr_teleop -> arbitration) and the eye tracker's output
-GATE_TOPICS = ("/arbitration/command", "/gaze/aoi")
+GATE_TOPICS = (ARBITRATION_COMMAND, GAZE_AOI)
 
 
 def parse_gate_spec(v):
@@ -166,26 +168,26 @@ class GripperWorldNode(Node):
         self._scene_msg, self._cdr = m.SceneMsgBuilder(), Serializer()
 
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", qos.CLOCK)
-        self.pub_scene = self.create_publisher(SceneState, "/world/scene", qos.LATCHED)
-        self.pub_pose = self.create_publisher(PoseStamped, "/world/gripper/pose", qos.STREAM)
-        self.pub_trial = self.create_publisher(TrialEvent, "/world/trial", qos.EVENTS)
-        self.pub_image = self.create_publisher(Image, "/world/camera/image_raw", qos.STREAM) if self.camera_every else None
-        sub_command = self.diag.subscribe(GripperCommand, "/arbitration/command", self._on_command, qos.STREAM)
-        counters = {"/clock": self.pub_clock.get_subscription_count,
-                    "/world/scene": self.pub_scene.get_subscription_count,
-                    "/world/gripper/pose": self.pub_pose.get_subscription_count,
-                    "/world/trial": self.pub_trial.get_subscription_count,
-                    "/arbitration/command": sub_command.get_publisher_count}
+        self.pub_clock = self.create_publisher(ClockMsg, CLOCK, qos.CLOCK)
+        self.pub_scene = self.create_publisher(SceneState, WORLD_SCENE, qos.LATCHED)
+        self.pub_pose = self.create_publisher(PoseStamped, WORLD_GRIPPER_POSE, qos.STREAM)
+        self.pub_trial = self.create_publisher(TrialEvent, WORLD_TRIAL, qos.EVENTS)
+        self.pub_image = self.create_publisher(Image, WORLD_CAMERA_IMAGE, qos.STREAM) if self.camera_every else None
+        sub_command = self.diag.subscribe(GripperCommand, ARBITRATION_COMMAND, self._on_command, qos.STREAM)
+        counters = {CLOCK: self.pub_clock.get_subscription_count,
+                    WORLD_SCENE: self.pub_scene.get_subscription_count,
+                    WORLD_GRIPPER_POSE: self.pub_pose.get_subscription_count,
+                    WORLD_TRIAL: self.pub_trial.get_subscription_count,
+                    ARBITRATION_COMMAND: sub_command.get_publisher_count}
         self._wait = [(t, n, counters[t]) for t, n in parse_match_spec(v["start_when_matched"]).items()] or None
         self._settle_s, self._start_timeout_s = float(v["start_settle_s"]), float(v["start_timeout_s"])
         self._matched = None
         # pre-roll: sim time of the first message on each gate topic (None: not yet)
         self._gate = {t: None for t in parse_gate_spec(v["start_gate"])} or None
         self._gate_s = float(v["start_gate_s"])
-        if self._gate is not None and "/gaze/aoi" in self._gate:
+        if self._gate is not None and GAZE_AOI in self._gate:
             from gaze_intent_msgs.msg import AoiLikelihoods
-            self.diag.subscribe(AoiLikelihoods, "/gaze/aoi", lambda _m: self._gate_seen("/gaze/aoi"), qos.STREAM)
+            self.diag.subscribe(AoiLikelihoods, GAZE_AOI, lambda _m: self._gate_seen(GAZE_AOI), qos.STREAM)
         self.create_service(StartTrial, "/world/start_trial", self._on_start_trial)
         self.create_service(ResetWorld, "/world/reset", self._on_reset)
         # A steady clock: immune to /clock (which we publish) and to wall-clock jumps.
@@ -258,7 +260,7 @@ class GripperWorldNode(Node):
                                % (t, ", ".join(self._gate)))
         self._gate = None
         # the /gaze/aoi subscription only served the gate: 100 messages/s the world need not wake up for
-        for sub in [s for s in self.subscriptions if s.topic_name == "/gaze/aoi"]:
+        for sub in [s for s in self.subscriptions if s.topic_name == GAZE_AOI]:
             self.destroy_subscription(sub)
         return True
 
@@ -319,8 +321,8 @@ class GripperWorldNode(Node):
             self.pub_image.publish(m.image_to_msg(self.world.render(*self.camera_size), st.time))
 
     def _on_command(self, msg):
-        self._gate_seen("/arbitration/command")
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self._gate_seen(ARBITRATION_COMMAND)
+        stamp = stamp_to_sec(msg.header.stamp)
         if stamp > 0.0:                  # an unstamped command (a hand-made one) tells no lag
             self._cmd = (stamp, self._wall())
         check = self.world.set_command(*m.command_from_msg(msg))

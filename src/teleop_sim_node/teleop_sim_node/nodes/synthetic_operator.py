@@ -1,4 +1,4 @@
-"""synthetic_operator: the human model as a node (ARCHITECTURE.md, "People and devices").
+"""synthetic_operator: the human model as a node.
 
 Subscribes what a person sees: /world/scene (SceneState, LATCHED) and
 /world/gripper/pose (PoseStamped, STREAM). Never /world/trial (ground truth).
@@ -16,11 +16,14 @@ from gaze_intent_msgs.msg import OperatorEye, OperatorHand, SceneState
 from geometry_msgs.msg import Point, PoseStamped, Vector3
 from rclpy.node import Node
 
-from gaze_intent_nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
+from gaze_intent_core.timing import stamp_to_sec
+from gaze_intent_nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
 from gaze_intent_core.timing import Periodic
+from gaze_intent_nodes.bag.schema import (OPERATOR_EYE, OPERATOR_HAND, WORLD_GRIPPER_POSE,
+                                          WORLD_SCENE)
 
 from ..operator.model import OperatorModel
 from ..operator.percept import Percept, SeenObject
@@ -130,10 +133,10 @@ class SyntheticOperator(Node):
         self.objects = None
         self.gripper = None
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
-        self.pub_eye = self.create_publisher(OperatorEye, "/operator/eye", STREAM)
-        self.pub_hand = self.create_publisher(OperatorHand, "/operator/hand", STREAM)
-        self.diag.subscribe(SceneState, "/world/scene", self._on_scene, LATCHED)
-        self.diag.subscribe(PoseStamped, "/world/gripper/pose", self._on_gripper, STREAM)
+        self.pub_eye = self.create_publisher(OperatorEye, OPERATOR_EYE, STREAM)
+        self.pub_hand = self.create_publisher(OperatorHand, OPERATOR_HAND, STREAM)
+        self.diag.subscribe(SceneState, WORLD_SCENE, self._on_scene, LATCHED)
+        self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self._on_gripper, STREAM)
         self.ticks = Periodic(p["rate_hz"])
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         self.get_logger().info("operator %s (%s), seed %d, %.0f Hz"

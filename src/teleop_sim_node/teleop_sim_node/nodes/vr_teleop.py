@@ -1,4 +1,4 @@
-"""vr_teleop: the VR controller device node (ARCHITECTURE.md, "People and devices").
+"""vr_teleop: the VR controller device node.
 
 Publishes /teleop/controller/pose (PoseStamped, frame "world": the controller
 pose mapped onto the gripper TCP) and /teleop/controller/joy (sensor_msgs/Joy:
@@ -22,11 +22,13 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from gaze_intent_nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
+from gaze_intent_core.timing import stamp_to_sec
+from gaze_intent_nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative, one_of
 from gaze_intent_nodes.qos import STREAM
 from gaze_intent_core.timing import Periodic
+from gaze_intent_nodes.bag.schema import CONTROLLER_JOY, CONTROLLER_POSE, OPERATOR_HAND
 
 from ..operator.devices import SOURCES, ControllerSample, SimControllerSource, TrackingNoise
 
@@ -79,9 +81,9 @@ class VrTeleop(Node):
                                    p["orientation_noise_rad"])
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         if isinstance(self.source, SimControllerSource):
-            self.diag.subscribe(OperatorHand, "/operator/hand", self._on_hand, STREAM)
-        self.pub_pose = self.create_publisher(PoseStamped, "/teleop/controller/pose", STREAM)
-        self.pub_joy = self.create_publisher(Joy, "/teleop/controller/joy", STREAM)
+            self.diag.subscribe(OperatorHand, OPERATOR_HAND, self._on_hand, STREAM)
+        self.pub_pose = self.create_publisher(PoseStamped, CONTROLLER_POSE, STREAM)
+        self.pub_joy = self.create_publisher(Joy, CONTROLLER_JOY, STREAM)
         self.samples = Periodic(p["rate_hz"])
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         self._last_t = None

@@ -7,7 +7,7 @@ command and the protocol timeouts. A scene with n cylinders and m place
 positions is a new file.
 
 Where the numbers of the shipped scenes come from (Fuchs & Belardinelli 2021,
-§3.2; shared/design/PAPER_SPEC.md):
+§3.2):
 - cylinders 0.20 m high, radius 0.05 m; lined-up 0.30 m apart; triangle with
   1-2 about 0.21 m apart and both 0.226 m from 0;
 - success radius 0.10 m around the disk;

@@ -1,6 +1,6 @@
 """The PyBullet gripper world: table, cylinders, place disks, a floating gripper (ROS-free).
 
-One `GripperWorld` owns one headless `BulletClient(DIRECT)` (STYLE.md, panda-gym),
+One `GripperWorld` owns one headless `BulletClient(DIRECT)` (as panda-gym does),
 so several worlds live in one process. Time advances only in fixed physics steps:
 each `stepSimulation` call is `time_step` seconds split into `substeps` solver
 sub-steps (PyBullet's `numSubSteps`); `world.time` is the step count times
