@@ -2,10 +2,9 @@
 
 One session (op1, lined-up, --trials trials, the smoke spec's seed) is generated
 twice in this process into temporary bags: with SessionLoop's fast paths (the
-default: SceneMsgBuilder, datagen.cdr, the cached AoI analysis, BagWriter's
-inlined MCAP write) and with `reference=True` (scene_to_msg, rclpy's
-serialize_message, the uncached AoI analysis, rosbags' own write), which writes
-the same messages (tests/test_datagen_fast.py). Reported: process CPU seconds
+default: SceneMsgBuilder, datagen.cdr, BagWriter's inlined MCAP write) and
+with `reference=True` (scene_to_msg, rclpy's serialize_message, rosbags' own
+write), which writes the same messages (tests/test_datagen_fast.py). Reported: process CPU seconds
 per simulated second of each, their ratio, the load average.
 
     python bench/bench_dataset.py [--trials 1] [--out bench/results/dataset.json]

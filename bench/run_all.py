@@ -4,7 +4,7 @@ Runs, in this order (the contention-sensitive end-to-end run last):
 
   cost_growth  bench_cost_growth.py  estimator cost per sample vs window length and objects, vs hmmlearn
   hmm          bench_hmm.py          sliding scorer and fit vs hmmlearn (paper shapes)
-  aoi          bench_aoi.py          AoI analysis per sample, cached vs uncached
+  aoi          bench_aoi.py          AoI analysis per sample
   world        bench_world.py        simulation real-time factor (core loop and node)
   dataset      datagen.generate      config/datasets/smoke.yaml into a temp dir: sim s per wall s and per CPU s;
                bench_dataset.py      fast vs straightforward generator paths (CPU ratio, same messages)
@@ -15,7 +15,7 @@ Runs, in this order (the contention-sensitive end-to-end run last):
 and writes <results>/latest.json (every step's JSON, wall time, load average
 before and after, the machine) and <results>/latest.md (the tables). Each
 figure is a ratio against a reference measured in the same run (hmmlearn,
-the uncached path, real time, the offered rate) or a latency distribution.
+real time, the offered rate), a latency distribution, or (the AoI analysis) a time per sample.
 
     python bench/run_all.py            # full: about 10-15 min on 2 cores; results in bench/results/
     python bench/run_all.py --quick    # smoke run, about 2 min; results in bench/results/quick/
@@ -81,9 +81,8 @@ def quick_aoi():
     import bench_aoi
     from gaze_intent_nodes.aoi.examples import lined_up_scene
     scenes = {"7": lined_up_scene(), "20": lined_up_scene(n=10, m=9, spacing=0.1)}
-    out = {"results": {}, "uncached": {}}
+    out = {"results": {}}
     for k, sc in scenes.items():
-        out["uncached"][k] = bench_aoi.bench(sc, n=200, repeats=2, cache=False)
         out["results"][k] = bench_aoi.bench(sc, n=200, repeats=2)
     print(json.dumps(out))
 
@@ -258,11 +257,9 @@ def markdown(doc):
     ao = (s.get("aoi") or {}).get("result")
     if ao:
         L += ["## AoI analysis per gaze sample (bench_aoi.py)", "",
-              "| AoIs | cached us (median) | uncached us (median) | uncached / cached |", "|---:|---:|---:|---:|"]
-        for k, r in ao["results"].items():
-            u = ao["uncached"][k]
-            L.append("| %d | %.0f | %.0f | %.2fx |" % (r["n_aoi"], r["us_per_sample_median"], u["us_per_sample_median"],
-                                                     u["us_per_sample_median"] / r["us_per_sample_median"]))
+              "| AoIs | us per sample (median) |", "|---:|---:|"]
+        for r in ao["results"].values():
+            L.append("| %d | %.0f |" % (r["n_aoi"], r["us_per_sample_median"]))
         L.append("")
     wo = (s.get("world") or {}).get("result")
     if wo:
@@ -287,7 +284,7 @@ def markdown(doc):
         if fr:
             fa, re_ = fr["runs"]
             L += ["Fast paths vs the straightforward ones (`SessionLoop(reference=True)`: scene_to_msg, rclpy "
-                  "serialisation, uncached AoI analysis; the same messages), one op1 lined-up session of %d trial(s), "
+                  "serialisation; the same messages), one op1 lined-up session of %d trial(s), "
                   "%.0f s sim: %.3f vs %.3f CPU s per sim s, **%.2fx** (bench_dataset.py)."
                   % (fr["trials"], fa["sim_s"], fa["cpu_s_per_sim_s"], re_["cpu_s_per_sim_s"],
                      fr["reference_over_fast_cpu"]), ""]

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.aoi.analysis import (DEFAULT_SIGMA_DEG, HEIGHT, WIDTH, AoiAnalyzer, _grid,
-                                            compute_aoi, heatmap)
+from gaze_intent_nodes.aoi.analysis import DEFAULT_SIGMA_DEG, HEIGHT, WIDTH, AoiAnalyzer, compute_aoi, heatmap
+from gaze_intent_nodes.aoi.grid import view_grid
 from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene
 from gaze_intent_nodes.aoi.scene import (KIND_EFFECTOR, KIND_PICKABLE, KIND_PLACE_TARGET, KIND_STATIC,
                                          SHAPE_BOX, SHAPE_CYLINDER, SHAPE_DISK, SHAPE_MESH, AoiInputError,
@@ -49,7 +49,7 @@ def quadrature_mean(dist, half, gaze, n=600):
 
 def test_gaussian_heatmap_integrates_to_2_pi_sigma_squared():
     h = heatmap(0.3, -0.2)
-    total = float(h.sum(1) @ _grid().row_sr)
+    total = float(h.sum(1) @ view_grid().row_solid_angle)
     assert h.shape == (HEIGHT, WIDTH)
     assert total == pytest.approx(2 * math.pi * SIG ** 2, rel=2e-3)
     assert h.max() <= 1.0

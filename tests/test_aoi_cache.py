@@ -1,7 +1,9 @@
-"""The per-object cache of AoiAnalyzer gives the uncached path's results bit for bit."""
+"""AoiAnalyzer, which keeps each object's view until it moves, gives the results of the slow
+reference that recomputes everything (aoi_reference.py) bit for bit."""
 import numpy as np
 import pytest
 
+from aoi_reference import ReferenceAoiAnalyzer
 from gaze_intent_nodes.aoi.analysis import AoiAnalyzer
 from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene
 from gaze_intent_nodes.aoi.scene import KIND_EFFECTOR, SHAPE_MESH, ObjectDesc, SceneDesc
@@ -16,7 +18,7 @@ def _same(a, b):
 def test_cached_equals_uncached_with_moving_gripper(kw):
     sc = lined_up_scene(**kw)
     rng = np.random.default_rng(3)
-    new, ref = AoiAnalyzer(), AoiAnalyzer(cache=False)
+    new, ref = AoiAnalyzer(), ReferenceAoiAnalyzer()
     targets = [o.position for o in sc.objects if o.kind != 3]
     for i in range(300):
         g = direction_to(sc, np.asarray(targets[i % len(targets)]) + rng.normal(0, 0.05, 3))
@@ -32,7 +34,7 @@ def test_cached_equals_uncached_with_moving_gripper(kw):
 
 def test_cache_follows_geometry_and_visibility_changes():
     rng = np.random.default_rng(5)
-    new, ref = AoiAnalyzer(), AoiAnalyzer(cache=False)
+    new, ref = AoiAnalyzer(), ReferenceAoiAnalyzer()
     base = lined_up_scene()
     h = 0.03
     for i in range(60):
@@ -53,7 +55,7 @@ def test_cache_follows_geometry_and_visibility_changes():
 
 
 # ---- meshes that are a union of closed convex bodies (the gripper's four boxes) ---------------
-from gaze_intent_nodes.aoi import analysis as _analysis                       # noqa: E402
+from gaze_intent_nodes.aoi import object_geometry                            # noqa: E402
 from gaze_intent_nodes.aoi.mesh import box_mesh, convex_parts, mesh_topology  # noqa: E402
 
 # a gripper-like union of boxes (centre, size), palm/wrist and palm/fingers touching or overlapping
@@ -127,26 +129,26 @@ def test_convex_parts_rejects_a_closed_nonconvex_component():
     assert convex_parts(vb, tb) is not None
     # and such a mesh keeps the per-triangle path (its results still the cached == uncached ones)
     sc = _gripper_scene(v, t)
-    new, ref = AoiAnalyzer(), AoiAnalyzer(cache=False)
+    new, ref = AoiAnalyzer(), ReferenceAoiAnalyzer()
     g = direction_to(sc, np.array([0.05, 0.05, 0.3]))
     _same(new.analyze(g, sc), ref.analyze(g, sc))
-    assert new._geoms[new._layout.gkeys[3]].parts is None and ref._raster_mesh == [3] and not ref._raster_parts
+    assert new._layout.views[3].geom.parts is None and ref._raster_mesh == [3] and not ref._raster_parts
 
 
 def _gripper_pixels(scene, gaze, parts):
     """(AoiResult, {(row, col): depth} of the gripper's hit pixels) with the union-of-parts path
     or (parts=False) the per-triangle Moeller-Trumbore path."""
-    orig = _analysis.convex_parts
+    orig = object_geometry.convex_parts
     if not parts:
-        _analysis.convex_parts = lambda *a, **k: None
+        object_geometry.convex_parts = lambda *a, **k: None
     try:
         an = AoiAnalyzer()
         res = an.analyze(gaze, scene)
     finally:
-        _analysis.convex_parts = orig
-    assert (an._geoms[an._layout.gkeys[3]].parts is not None) == parts
-    st = an._layout.states[3]
-    return res, {(int(r), int(c)): d for r, c, d, h in zip(st.rows, st.cols, st.depth, st.hit) if h}
+        object_geometry.convex_parts = orig
+    assert (an._layout.views[3].geom.parts is not None) == parts
+    st = an._layout.views[3]
+    return res, {(int(r), int(c)): d for r, c, d, h in zip(st.raster.rows, st.raster.cols, st.depth, st.hit) if h}
 
 
 def test_union_of_parts_equals_the_per_triangle_test():
@@ -194,7 +196,7 @@ def test_union_of_parts_equals_the_per_triangle_test():
 
 def test_cached_equals_uncached_for_a_union_of_parts():
     rng = np.random.default_rng(7)
-    new, ref = AoiAnalyzer(), AoiAnalyzer(cache=False)
+    new, ref = AoiAnalyzer(), ReferenceAoiAnalyzer()
     t = None
     for i in range(120):
         w = 0.02 + 0.01 * (i // 10 % 4)                  # the fingers move now and then
@@ -211,4 +213,47 @@ def test_cached_equals_uncached_for_a_union_of_parts():
         s = sc.with_effector_pose(pos, rng.normal(size=4) if i % 3 else (0, 0, 0, 1))
         g = direction_to(s, np.asarray(pos) + rng.normal(0, 0.05, 3))
         _same(new.analyze(g, s), ref.analyze(g, s))
-    assert ref._raster_parts == [3] and new._geoms[new._layout.gkeys[3]].parts is not None
+    assert ref._raster_parts == [3] and new._layout.views[3].geom.parts is not None
+
+
+def _world_gripper(opening):
+    from teleop_sim_node.world.sim import gripper_mesh
+
+    v, t = gripper_mesh(opening)
+    return np.asarray(v, float), np.asarray(t, np.uint32)
+
+
+def test_analyzer_equals_reference_on_the_world_gripper_with_nudged_cylinders():
+    base = lined_up_scene()
+    rng = np.random.default_rng(11)
+    new, ref = AoiAnalyzer(), ReferenceAoiAnalyzer()
+    cyl = {o.name: o for o in base.objects}
+    pos = {n: np.array(o.position) for n, o in cyl.items() if n.startswith("cylinder")}
+    reused = 0
+    verts, tris = _world_gripper(0.14)
+    prev = None
+    for i in range(240):
+        if i % 6 == 0:                               # the fingers move (a new mesh)
+            verts, tris = _world_gripper(0.14 - 0.01 * rng.random())
+        for n in pos:                                # the physics nudges resting cylinders
+            if rng.random() < 0.6:
+                pos[n] = pos[n] + rng.normal(0, 1e-9, 3)
+        objs = [ObjectDesc(o.name, o.kind, o.index, o.shape, o.dimensions,
+                           tuple(float(c) for c in pos[o.name]) if o.name in pos else o.position, o.quat, o.visible)
+                for o in base.objects if o.kind != KIND_EFFECTOR]
+        g = (0.05 * np.sin(0.05 * i), 0.3 + 0.1 * np.cos(0.03 * i), 0.25 + 0.1 * np.sin(0.02 * i))
+        if i % 40 > 30:
+            g = (-0.05, 0.3, 0.28)                   # the gripper rests in front of the cylinders
+        objs.append(ObjectDesc("gripper", KIND_EFFECTOR, 0, SHAPE_MESH, (0.0, 0.0, 0.0), g, (0.0, 0.0, 0.0, 1.0), True,
+                               verts, tris))
+        sc = SceneDesc(base.viewer_position, base.viewer_quat, objs, previous=prev)
+        prev = sc
+        gaze = direction_to(sc, np.asarray(objs[i % len(objs)].position) + rng.normal(0, 0.03, 3))
+        lay = new._layout
+        before = {k: lay.views[k].raster.rows for k in lay.raster} if lay is not None else {}
+        a, b = new.analyze(gaze, sc), ref.analyze(gaze, sc)
+        assert np.array_equal(a.likelihoods, b.likelihoods) and np.array_equal(a.visible_fraction, b.visible_fraction)
+        lay = new._layout
+        reused += sum(1 for k, r in before.items() if lay.views[k] is not None and lay.views[k].raster.rows is r
+                      and sc.objects[k].name.startswith("cylinder"))
+    assert reused > 100                              # the raster-reuse path was taken

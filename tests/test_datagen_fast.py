@@ -1,13 +1,11 @@
 """The fast generator's optimised paths give what the straightforward ones give.
 
 - a short generated session, fast paths vs `SessionLoop(reference=True)` (scene_to_msg,
-  rclpy serialisation, the uncached AoI analysis, rosbags' own write): the same bag,
-  message by message (datagen.compare, exact);
+  rclpy serialisation, rosbags' own write): the same bag, message by message
+  (datagen.compare, exact);
 - SceneMsgBuilder vs scene_to_msg, datagen.cdr vs serialize_message, BagWriter's
-  inlined MCAP write vs rosbags' (byte-identical files), the cached AoI analysis vs
-  the uncached one on the world's gripper mesh with resting cylinders nudged by the
-  physics (the raster reuse of analysis._State), the eye tracker's GazeSample and
-  AoiLikelihoods built without the generated constructors vs with them.
+  inlined MCAP write vs rosbags' (byte-identical files), the eye tracker's GazeSample
+  and AoiLikelihoods built without the generated constructors vs with them.
 """
 import array
 import os
@@ -19,7 +17,6 @@ pytest.importorskip("rclpy")
 
 from gaze_intent_nodes.aoi.analysis import AoiAnalyzer  # noqa: E402
 from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene  # noqa: E402
-from gaze_intent_nodes.aoi.scene import KIND_EFFECTOR, SHAPE_MESH, ObjectDesc, SceneDesc  # noqa: E402
 
 
 def _session(path, reference, max_sim_s):
@@ -192,49 +189,6 @@ def test_bag_inline_mcap_write_is_byte_identical(tmp_path):
         a = open(os.path.join(tmp_path, "True", "bag", name), "rb").read()
         b = open(os.path.join(tmp_path, "False", "bag", name), "rb").read()
         assert a == b and (len(a) > 2 ** 21 or name == "metadata.yaml"), name
-
-
-def _world_gripper(opening):
-    from teleop_sim_node.world.sim import gripper_mesh
-
-    v, t = gripper_mesh(opening)
-    return np.asarray(v, float), np.asarray(t, np.uint32)
-
-
-def test_cached_aoi_equals_uncached_on_the_world_gripper_with_nudged_cylinders():
-    base = lined_up_scene()
-    rng = np.random.default_rng(11)
-    new, ref = AoiAnalyzer(), AoiAnalyzer(cache=False)
-    cyl = {o.name: o for o in base.objects}
-    pos = {n: np.array(o.position) for n, o in cyl.items() if n.startswith("cylinder")}
-    reused = 0
-    verts, tris = _world_gripper(0.14)
-    prev = None
-    for i in range(240):
-        if i % 6 == 0:                               # the fingers move (a new mesh)
-            verts, tris = _world_gripper(0.14 - 0.01 * rng.random())
-        for n in pos:                                # the physics nudges resting cylinders
-            if rng.random() < 0.6:
-                pos[n] = pos[n] + rng.normal(0, 1e-9, 3)
-        objs = [ObjectDesc(o.name, o.kind, o.index, o.shape, o.dimensions,
-                           tuple(float(c) for c in pos[o.name]) if o.name in pos else o.position, o.quat, o.visible)
-                for o in base.objects if o.kind != KIND_EFFECTOR]
-        g = (0.05 * np.sin(0.05 * i), 0.3 + 0.1 * np.cos(0.03 * i), 0.25 + 0.1 * np.sin(0.02 * i))
-        if i % 40 > 30:
-            g = (-0.05, 0.3, 0.28)                   # the gripper rests in front of the cylinders
-        objs.append(ObjectDesc("gripper", KIND_EFFECTOR, 0, SHAPE_MESH, (0.0, 0.0, 0.0), g, (0.0, 0.0, 0.0, 1.0), True,
-                               verts, tris))
-        sc = SceneDesc(base.viewer_position, base.viewer_quat, objs, previous=prev)
-        prev = sc
-        gaze = direction_to(sc, np.asarray(objs[i % len(objs)].position) + rng.normal(0, 0.03, 3))
-        lay = new._layout
-        before = {k: lay.states[k].rows for k in lay.raster} if lay is not None else {}
-        a, b = new.analyze(gaze, sc), ref.analyze(gaze, sc)
-        assert np.array_equal(a.likelihoods, b.likelihoods) and np.array_equal(a.visible_fraction, b.visible_fraction)
-        lay = new._layout
-        reused += sum(1 for k, r in before.items() if lay.states[k] is not None and lay.states[k].rows is r
-                      and sc.objects[k].name.startswith("cylinder"))
-    assert reused > 100                              # the raster-reuse path was taken
 
 
 def test_eye_tracker_fast_messages_equal_the_generated_constructors(monkeypatch):

@@ -21,6 +21,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from .rays import cross
 from .scene import AoiInputError, SHAPE_BOX, SHAPE_CYLINDER, SHAPE_DISK, SHAPE_MESH
 
 DEFAULT_SIDES = 16
@@ -75,18 +76,6 @@ def prism_mesh(rx, ry, height, sides=DEFAULT_SIDES):
     return Mesh(v, tris, normals, offsets)
 
 
-def _cross(a, b):
-    """np.cross of (K, 3) arrays: the same arithmetic without its axis handling."""
-    out = np.empty(a.shape)
-    np.multiply(a[:, 1], b[:, 2], out=out[:, 0])
-    out[:, 0] -= a[:, 2] * b[:, 1]
-    np.multiply(a[:, 2], b[:, 0], out=out[:, 1])
-    out[:, 1] -= a[:, 0] * b[:, 2]
-    np.multiply(a[:, 0], b[:, 1], out=out[:, 2])
-    out[:, 2] -= a[:, 1] * b[:, 0]
-    return out
-
-
 def given_mesh(vertices, triangles, where="mesh"):
     """Validate a SHAPE_MESH: finite (N,3) vertices, (K,3) indices in range, no zero-area triangle."""
     v = np.asarray(vertices, float)
@@ -105,7 +94,7 @@ def given_mesh(vertices, triangles, where="mesh"):
         raise AoiInputError("%s: mesh_triangles index %d outside the %d vertices"
                             % (where, int(t.max() if t.max() >= len(v) else t.min()), len(v)))
     t = t.astype(np.int64)
-    area = 0.5 * np.linalg.norm(_cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
+    area = 0.5 * np.linalg.norm(cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]]), axis=1)
     bad = np.flatnonzero(area < MIN_TRIANGLE_AREA_M2)
     if len(bad):
         raise AoiInputError("%s: %d degenerate (zero-area) triangles, first is #%d %s"
@@ -214,7 +203,7 @@ def convex_parts(vertices, triangles, topology=None):
         return None
     tlab, q = topo.tri_part, topo.n_parts
     ta, tb, tc = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
-    nrm = _cross(tb - ta, tc - ta)
+    nrm = cross(tb - ta, tc - ta)
     ln = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
     if not (ln > 0).all():
         return None
@@ -225,7 +214,7 @@ def convex_parts(vertices, triangles, topology=None):
     if s.max() > CONVEX_TOL_M or not (np.minimum.reduceat(s, np.searchsorted(topo.pair_tri, np.arange(len(t))))
                                       < -CONVEX_TOL_M).all():
         return None
-    vol = np.bincount(tlab, np.einsum("ij,ij->i", ta, _cross(tb, tc)), q) / 6.0
+    vol = np.bincount(tlab, np.einsum("ij,ij->i", ta, cross(tb, tc)), q) / 6.0
     if not (vol > 0).all():
         return None
     # one plane per coplanar neighbour triangles (a box's 12 triangles: 6 planes)

@@ -47,9 +47,9 @@ class SessionLoop:
     def __init__(self, scene, profile_path, trials, seed, rest_s, writer=None, estimator=None,
                  arbitration_mode="off", config_dir=None, participant="", reference=False):
         """`reference`: the straightforward paths instead of the fast ones (scene_to_msg instead
-        of SceneMsgBuilder, rclpy's serialize_message instead of datagen.cdr, the uncached AoI
-        analysis, field comparison of every scene object): the same messages, slower; for
-        tests of the fast paths (tests/test_datagen_fast.py)."""
+        of SceneMsgBuilder, rclpy's serialize_message instead of datagen.cdr, field comparison
+        of every scene object): the same messages, slower; for tests of the fast paths
+        (tests/test_datagen_fast.py)."""
         from teleop_sim_node.world.protocol import ProtocolConfig, Schedule, TrialProtocol
         from teleop_sim_node.world.scene import load_scene
         from teleop_sim_node.world.sim import GripperWorld
@@ -72,9 +72,6 @@ class SessionLoop:
         # the loop never modifies a message it hands over: unchanged scene objects need no comparison
         self.eye = eyenode.EyeTrackerCore.from_params(node_params("eye_tracker", config_dir), seed=seed + 3,
                                                       reuse_unchanged=not reference)
-        if reference:
-            from gaze_intent_nodes.aoi.analysis import AoiAnalyzer
-            self.eye.analyzer = AoiAnalyzer(self.eye.analyzer.sigma_deg, self.eye.analyzer.sides, cache=False)
         self.reference = bool(reference)
         ap = {k: v for k, v in node_params("arbitration", config_dir).items() if k not in ("mode", "use_sim_time")}
         self.arbitrator = Arbitrator(arbitration_mode, ArbitrationParams.from_dict(ap))

@@ -1,0 +1,65 @@
+"""bench_aoi.py of two checkouts side by side: the same scenes, alternating processes.
+
+Each round runs each checkout's bench_aoi.bench() in a fresh process on its own
+sources (bench_aoi puts its checkout's src first on sys.path), the order swapped
+every round so that both see the same machine load. Reported per scene: the
+median over rounds of each process's median microseconds per sample, and the
+ratio of this checkout to the other.
+
+    python bench/bench_aoi_trees.py OTHER_CHECKOUT [--rounds 6] [--out FILE]
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_CHILD = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import bench_aoi
+from gaze_intent_nodes.aoi.examples import lined_up_scene
+import gaze_intent_nodes
+assert gaze_intent_nodes.__file__.startswith(sys.argv[2]), gaze_intent_nodes.__file__
+scenes = {"7": lined_up_scene(), "20": lined_up_scene(n=10, m=9, spacing=0.1)}
+print(json.dumps({k: bench_aoi.bench(sc, n=int(sys.argv[3]), repeats=5) for k, sc in scenes.items()}))
+"""
+
+
+def run(tree, samples):
+    """{scene: bench_aoi.bench result} of one process on checkout `tree`."""
+    tree = os.path.abspath(tree)
+    out = subprocess.run([sys.executable, "-c", _CHILD, os.path.join(tree, "bench"), tree, str(samples)],
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("other", help="the other checkout (e.g. a worktree of the reference commit)")
+    ap.add_argument("--rounds", type=int, default=6)
+    ap.add_argument("--samples", type=int, default=2000)
+    ap.add_argument("--out", help="JSON file to write")
+    a = ap.parse_args(argv)
+    trees = {"this": HERE, "other": os.path.abspath(a.other)}
+    runs = {"this": [], "other": []}
+    for i in range(a.rounds):
+        for name in (("this", "other") if i % 2 == 0 else ("other", "this")):
+            runs[name].append(run(trees[name], a.samples))
+    summary = {}
+    for k in runs["this"][0]:
+        med = {n: statistics.median(r[k]["us_per_sample_median"] for r in runs[n]) for n in runs}
+        summary[k] = {"this_us": med["this"], "other_us": med["other"], "this_over_other": med["this"] / med["other"]}
+        print("%s AoIs: this %.1f us, other %.1f us per sample (medians of %d rounds): %.3f"
+              % (k, med["this"], med["other"], a.rounds, med["this"] / med["other"]))
+    res = {"trees": trees, "rounds": a.rounds, "samples": a.samples, "load_avg_1min": os.getloadavg()[0],
+           "summary": summary, "runs": runs}
+    if a.out:
+        with open(a.out, "w") as f:
+            json.dump(res, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()
