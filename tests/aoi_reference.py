@@ -9,13 +9,14 @@ all objects' pixels, whose per-bin order is each object's pixel order, as in the
 analyzer.
 """
 import math
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
 
 from gaze_intent_nodes.aoi.analysis import AoiResult
-from gaze_intent_nodes.aoi.grid import (GRID_HI_COL, GRID_HI_ROW, GRID_LO, HEIGHT, SUBPIXEL_BITS, WIDTH,
-                                        project_fixed, view_grid)
+from gaze_intent_nodes.aoi.grid import (GRID_HI_COL, GRID_HI_ROW, GRID_LO, HEIGHT, SUBPIXEL_BITS,
+                                        WIDTH, project_fixed, view_grid)
 from gaze_intent_nodes.aoi.integration import DEFAULT_SIGMA_DEG, gaussian_profiles
 from gaze_intent_nodes.aoi.mesh import DEFAULT_SIDES, convex_parts, mesh_topology, object_mesh
 from gaze_intent_nodes.aoi.raster import NEAR_M, Culling, clipped_polygons, parts_hulls
@@ -68,7 +69,8 @@ class ReferenceAoiAnalyzer:
                         and (o.visible or o.kind == KIND_PLACE_TARGET)]
         self._parts = [None if m.convex else _mesh_parts(m) for m in meshes]
         self._raster_parts = [k for k in self._raster if self._parts[k] is not None]
-        self._raster_mesh = [k for k in self._raster if not meshes[k].convex and self._parts[k] is None]
+        self._raster_mesh = [k for k in self._raster
+                             if not meshes[k].convex and self._parts[k] is None]
         self._static = [k for k, o in enumerate(objs) if o.kind == KIND_STATIC and o.visible]
         self._static_convex = [k for k in self._static if meshes[k].convex]
         self._static_mesh = [k for k in self._static if not meshes[k].convex]
@@ -98,11 +100,12 @@ class ReferenceAoiAnalyzer:
             lik_o[ok] = num[ok] / area[ok]
             frac_o[ok] = area[ok] / own[ok] * in_view[ok]
         k = np.array(scene.aoi_order, int)
-        return AoiResult(scene.aoi_names, scene.aoi_object_names, scene.aoi_kinds, scene.aoi_indices,
-                         np.clip(lik_o[k], 0.0, 1.0), np.clip(frac_o[k], 0.0, 1.0), az, el)
+        return AoiResult(scene.aoi_names, scene.aoi_object_names, scene.aoi_kinds,
+                         scene.aoi_indices, np.clip(lik_o[k], 0.0, 1.0),
+                         np.clip(frac_o[k], 0.0, 1.0), az, el)
 
-    def _visible_pixels(self, scene):
-        """(rows, cols, object, visible, hit, in_view) of the AoI objects' pixels, or None."""
+    def _pose(self, scene):
+        """Every vertex into the viewer frame in one batch, culled and projected."""
         tris, starts = self._tris, self._tstart
         rv = scene.viewer_rotation
         rot = rv.T @ scene.rotations
@@ -116,44 +119,56 @@ class ReferenceAoiAnalyzer:
         draw = facing & tri_front
         vdraw = np.zeros(len(v), bool)
         vdraw[tris[draw].ravel()] = True
-        straddle = np.logical_or.reduceat(facing & ~tri_front, starts)
-        in_grid = (front & (pfix[:, 0] >= GRID_LO) & (pfix[:, 0] <= GRID_HI_COL) & (pfix[:, 1] >= GRID_LO)
-                   & (pfix[:, 1] <= GRID_HI_ROW))
-        all_in = np.logical_and.reduceat(
-            ~facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]]), starts)
+        in_grid = (front & (pfix[:, 0] >= GRID_LO) & (pfix[:, 0] <= GRID_HI_COL)
+                   & (pfix[:, 1] >= GRID_LO) & (pfix[:, 1] <= GRID_HI_ROW))
+        tri_in = in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]]
+        return SimpleNamespace(
+            rot=rot, trans=trans, v=v, facing=facing, front=front, pfix=pfix, tri_front=tri_front,
+            draw=draw, vdraw=vdraw, straddle=np.logical_or.reduceat(facing & ~tri_front, starts),
+            all_in=np.logical_and.reduceat(~facing | tri_in, starts))
+
+    def _polygons(self, k, p):
+        """(polygons to fill, the rect to fill them in) of object k, or None."""
+        tris, v, pfix, facing, tri_front = self._tris, p.v, p.pfix, p.facing, p.tri_front
+        s, e = self._tslice[k]
+        vs, ve = self._vslice[k]
+        convex, parts = self._meshes[k].convex, self._parts[k]
+        if convex:
+            pts = pfix[vs:ve][p.vdraw[vs:ve]]
+        elif parts is not None:
+            cull = Culling(v[vs:ve], self._meshes[k].triangles, facing[s:e], p.front[vs:ve],
+                           pfix[vs:ve], tri_front[s:e], None, not p.straddle[k])
+            hulls = parts_hulls(parts, parts_active(parts, facing[s:e]), cull)
+            pts = np.vstack(hulls) if hulls else np.zeros((0, 1, 2), np.int32)
+        else:
+            polys = pfix[tris[s:e][p.draw[s:e]]]
+            pts = polys.reshape(-1, 2)
+        extra = (clipped_polygons(v, tris[s:e][facing[s:e] & ~tri_front[s:e]])
+                 if p.straddle[k] and parts is None else [])
+        if extra:
+            pts = np.vstack([pts] + extra)
+        if len(pts) < 3:
+            return None
+        hull = cv2.convexHull(pts) if parts is None else pts
+        fills = [hull] if convex else hulls if parts is not None else list(polys) + extra
+        return fills, cv2.boundingRect(hull)
+
+    def _raster_pixels(self, p):
+        """(rows, cols, object, pixels per object, objects) of all AoI objects' pixels, or None."""
         buf = self._mask
         rs, cs, ks, r0s, c0s, lens = [], [], [], [], [], []
         for k in self._raster:
-            s, e = self._tslice[k]
-            vs, ve = self._vslice[k]
-            convex = self._meshes[k].convex
-            parts = self._parts[k]
-            if convex:
-                pts = pfix[vs:ve][vdraw[vs:ve]]
-            elif parts is not None:
-                cull = Culling(v[vs:ve], self._meshes[k].triangles, facing[s:e], front[vs:ve], pfix[vs:ve],
-                               tri_front[s:e], None, not straddle[k])
-                hulls = parts_hulls(parts, parts_active(parts, facing[s:e]), cull)
-                pts = np.vstack(hulls) if hulls else np.zeros((0, 1, 2), np.int32)
-            else:
-                polys = pfix[tris[s:e][draw[s:e]]]
-                pts = polys.reshape(-1, 2)
-            extra = (clipped_polygons(v, tris[s:e][facing[s:e] & ~tri_front[s:e]])
-                     if straddle[k] and parts is None else [])
-            if extra:
-                pts = np.vstack([pts] + extra)
-            if len(pts) < 3:
+            polygons = self._polygons(k, p)
+            if polygons is None:
                 continue
-            hull = cv2.convexHull(pts) if parts is None else pts
-            x, y, bw, bh = cv2.boundingRect(hull)
+            fills, (x, y, bw, bh) = polygons
             c0, r0 = max(x >> SUBPIXEL_BITS, 0), max(y >> SUBPIXEL_BITS, 0)
             c1 = min(((x + bw) >> SUBPIXEL_BITS) + 2, WIDTH)
             r1 = min(((y + bh) >> SUBPIXEL_BITS) + 2, HEIGHT)
             if c0 >= c1 or r0 >= r1:
                 continue
-            fills = [hull] if convex else hulls if parts is not None else list(polys) + extra
-            for p in fills:
-                cv2.fillConvexPoly(buf, p, 1, cv2.LINE_8, SUBPIXEL_BITS)
+            for poly in fills:
+                cv2.fillConvexPoly(buf, poly, 1, cv2.LINE_8, SUBPIXEL_BITS)
             r, c = np.nonzero(buf[r0:r1, c0:c1])
             buf[r0:r1, c0:c1] = 0
             rs.append(r)
@@ -167,17 +182,17 @@ class ReferenceAoiAnalyzer:
         oid = np.repeat(ks, lens)
         rows = np.concatenate(rs) + np.repeat(r0s, lens)
         cols = np.concatenate(cs) + np.repeat(c0s, lens)
-        flat = rows * WIDTH + cols
-        rays = self._grid.pixel_dirs[flat]
-        nv = np.einsum("oij,opj->opi", rot, self._pn)
-        off = self._po + np.einsum("opi,oi->op", nv, trans)
+        return rows, cols, oid, lens, ks
+
+    def _depths(self, p, rays, oid, lens, ks, nv, off):
+        """Each pixel's entry distance into its own object (inf: the ray misses it)."""
+        tris, v, facing = self._tris, p.v, p.facing
         depth = np.full(len(rays), np.inf)
-        ends = np.cumsum(lens)
-        for k, e, ln in zip(ks, ends.tolist(), lens):
+        for k, e, ln in zip(ks, np.cumsum(lens).tolist(), lens):
             if self._meshes[k].convex:
-                p = len(self._meshes[k].plane_offsets)
-                den = nv[k, :p] @ rays[e - ln:e].T
-                depth[e - ln:e] = convex_entry(den, den < 0, den > 0, off[k, :p])[0]
+                n_planes = len(self._meshes[k].plane_offsets)
+                den = nv[k, :n_planes] @ rays[e - ln:e].T
+                depth[e - ln:e] = convex_entry(den, den < 0, den > 0, off[k, :n_planes])[0]
         for k in self._raster_mesh:
             sel = oid == k
             s, e = self._tslice[k]
@@ -187,28 +202,52 @@ class ReferenceAoiAnalyzer:
             sel = oid == k
             s, e = self._tslice[k]
             parts = self._parts[k]
-            nvk = np.einsum("ij,pj->pi", rot[k], parts.normals)
-            offk = parts.offsets + np.einsum("pi,i->p", nvk, trans[k])
+            nvk = np.einsum("ij,pj->pi", p.rot[k], parts.normals)
+            offk = parts.offsets + np.einsum("pi,i->p", nvk, p.trans[k])
             den = nvk @ rays[sel].T
-            depth[sel] = parts_entry(den, den < 0, den > 0, offk, parts, parts_active(parts, facing[s:e]))
-        hit = np.isfinite(depth)
+            depth[sel] = parts_entry(den, den < 0, den > 0, offk, parts,
+                                     parts_active(parts, facing[s:e]))
+        return depth
+
+    def _static_visible(self, p, rays, oid, depth, hit, nv, off):
+        """Hit pixels not hidden by the static scenery."""
+        tris, v, facing = self._tris, p.v, p.facing
         vis = hit.copy()
-        if self._static:
-            cleared = np.zeros(len(scene.objects), bool)
-            if not self._static_mesh:
-                cleared[:] = True
-                for k in self._static_convex:
-                    outer = off[k] < 0
-                    side = v @ nv[k][outer].T >= off[k][outer] - 1e-9
-                    cleared &= np.logical_and.reduceat(side, self._vstart, axis=0).any(1)
-            idx = np.flatnonzero(hit & ~cleared[oid])
-            if len(idx):
-                for k in self._static_convex:
-                    vis[idx] &= depth[idx] < slab_entry(rays[idx], nv[k], off[k])
-                for k in self._static_mesh:
-                    s, e = self._tslice[k]
-                    t = tris[s:e][facing[s:e]]
-                    vis[idx] &= depth[idx] < triangle_entry(rays[idx], v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])
+        if not self._static:
+            return vis
+        cleared = np.zeros(len(self._meshes), bool)
+        if not self._static_mesh:
+            cleared[:] = True
+            for k in self._static_convex:
+                outer = off[k] < 0
+                side = v @ nv[k][outer].T >= off[k][outer] - 1e-9
+                cleared &= np.logical_and.reduceat(side, self._vstart, axis=0).any(1)
+        idx = np.flatnonzero(hit & ~cleared[oid])
+        if len(idx):
+            for k in self._static_convex:
+                vis[idx] &= depth[idx] < slab_entry(rays[idx], nv[k], off[k])
+            for k in self._static_mesh:
+                s, e = self._tslice[k]
+                t = tris[s:e][facing[s:e]]
+                vis[idx] &= depth[idx] < triangle_entry(rays[idx], v[t[:, 0]], v[t[:, 1]],
+                                                        v[t[:, 2]])
+        return vis
+
+    def _visible_pixels(self, scene):
+        """(rows, cols, object, visible, hit, in_view) of the AoI objects' pixels, or None."""
+        p = self._pose(scene)
+        raster = self._raster_pixels(p)
+        if raster is None:
+            return None
+        rows, cols, oid, lens, ks = raster
+        flat = rows * WIDTH + cols
+        rays = self._grid.pixel_dirs[flat]
+        nv = np.einsum("oij,opj->opi", p.rot, self._pn)
+        off = self._po + np.einsum("opi,oi->op", nv, p.trans)
+        depth = self._depths(p, rays, oid, lens, ks, nv, off)
+        hit = np.isfinite(depth)
+        vis = self._static_visible(p, rays, oid, depth, hit, nv, off)
+        # AoI objects among themselves: a depth buffer of the visible writers
         idx = np.flatnonzero(hit & (np.bincount(flat[hit], minlength=HEIGHT * WIDTH)[flat] >= 2))
         if len(idx):
             zbuf = self._zbuf
@@ -217,12 +256,13 @@ class ReferenceAoiAnalyzer:
             np.minimum.at(zbuf, flat[w], depth[w])
             vis[idx] &= depth[idx] <= zbuf[flat[idx]]
         in_view = np.ones(len(scene.objects))
-        for k in np.flatnonzero(~all_in):
+        for k in np.flatnonzero(~p.all_in):
             s, e = self._tslice[k]
-            tr = tris[s:e][facing[s:e]]
+            tr = self._tris[s:e][p.facing[s:e]]
             if len(tr) == 0:
                 in_view[k] = 0.0
                 continue
+            v = p.v
             total = solid_angle(v[tr[:, 0]], v[tr[:, 1]], v[tr[:, 2]]).sum()
             own_sr = self._grid.row_solid_angle[rows[oid == k]] @ hit[oid == k]
             in_view[k] = min(1.0, own_sr / total) if total > 0 else 0.0

@@ -108,12 +108,12 @@ class SceneLayout:
         if len(objs) != len(old):
             return False
         changed = [k for k, (a, b) in enumerate(zip(new, keys)) if a is not b and a != b]
-        for k in changed:                      # the others kept name, kind and visibility (in the key)
+        for k in changed:        # the others kept name, kind and visibility (in the key)
             if objs[k].name != old[k].name or object_roles((objs[k],)) != [self.role[k]]:
                 return False
         for k in changed:
             self.views[k] = None
-            self.rot[k] = np.nan               # rows of the last sample's arrays: no view holds them now
+            self.rot[k] = np.nan  # rows of the last sample's arrays: no view holds them now
             self.trans[k] = np.nan
             self.writes[k] = objs[k].visible
         self.gkeys, self.objects = new, objs
@@ -157,7 +157,8 @@ class AoiAnalyzer:
 
     def analyze(self, gaze_dir, scene: SceneDesc) -> AoiResult:
         """AoI likelihoods of one gaze direction (viewer frame, any length > 0)."""
-        if type(gaze_dir) is tuple and len(gaze_dir) == 3 and all(type(c) is float for c in gaze_dir):
+        if (type(gaze_dir) is tuple and len(gaze_dir) == 3
+                and all(type(c) is float for c in gaze_dir)):
             x, y, z = gaze_dir
         else:
             x, y, z = (float(c) for c in np.asarray(gaze_dir, float).reshape(3))
@@ -168,12 +169,14 @@ class AoiAnalyzer:
         with np.errstate(divide="ignore", invalid="ignore"):
             lik_o, frac_o = self._likelihoods(scene, az, el)
         k = scene.aoi_order
-        return AoiResult(scene.aoi_names, scene.aoi_object_names, scene.aoi_kinds, scene.aoi_indices,
-                         np.clip(lik_o[k], 0.0, 1.0), np.clip(frac_o[k], 0.0, 1.0), az, el)
+        return AoiResult(scene.aoi_names, scene.aoi_object_names, scene.aoi_kinds,
+                         scene.aoi_indices, np.clip(lik_o[k], 0.0, 1.0),
+                         np.clip(frac_o[k], 0.0, 1.0), az, el)
 
     def _layout_of(self, scene) -> SceneLayout:
         lay = self._layout
-        if lay is None or (lay.gkeys is not scene.geometry_key and lay.gkeys != scene.geometry_key):
+        key = scene.geometry_key
+        if lay is None or (lay.gkeys is not key and lay.gkeys != key):
             if lay is None or not lay.retarget(scene):
                 lay = self._layout = SceneLayout(scene, lay)
         return lay
@@ -212,7 +215,8 @@ class AoiAnalyzer:
         visible_sr = [view.visible_sr for _, view in drawn]
         area = [view.visible_area for _, view in drawn]
         if len(drawn) > 1:
-            lay.pair_tests = occlude_each_other(drawn, lay.writes, lay.pair_tests, visible_sr, area)
+            lay.pair_tests = occlude_each_other(drawn, lay.writes, lay.pair_tests, visible_sr,
+                                                area)
         gaz, gel = gaussian_profiles(math.degrees(az), math.degrees(el), self.sigma_deg)
         concat = lay.concat
         if concat is None or not concat.update(drawn, visible_sr):
@@ -227,5 +231,5 @@ class AoiAnalyzer:
 
 def compute_aoi(gaze_dir, scene: SceneDesc, sigma_deg: float = DEFAULT_SIGMA_DEG,
                 sides: int = DEFAULT_SIDES) -> AoiResult:
-    """One-shot convenience (builds the geometry every call): AoI likelihoods of a gaze direction."""
+    """AoI likelihoods of a gaze direction, building the geometry anew (one-shot convenience)."""
     return AoiAnalyzer(sigma_deg, sides).analyze(gaze_dir, scene)

@@ -35,7 +35,7 @@ class ViewGrid:
         ce = np.cos(el)[:, None]
         self.dirs = np.stack([ce * np.cos(az)[None, :], ce * np.sin(az)[None, :],
                               np.broadcast_to(np.sin(el)[:, None], (HEIGHT, WIDTH))], -1)
-        self.pixel_dirs = self.dirs.reshape(-1, 3)   # unit ray through each pixel centre, row-major
+        self.pixel_dirs = self.dirs.reshape(-1, 3)  # unit ray through each pixel centre, row-major
         # exact solid angle of a pixel of each row: d_az * (sin el_top - sin el_bottom), steradians
         self.row_solid_angle = np.radians(RES_DEG) * -np.diff(np.sin(np.radians(self.el_edges)))
 

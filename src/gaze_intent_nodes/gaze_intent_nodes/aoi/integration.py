@@ -18,7 +18,8 @@ from .grid import RES_DEG, view_grid
 DEFAULT_SIGMA_DEG = 2.0          # paper §3.3
 
 
-def gaussian_profiles(az_deg: float, el_deg: float, sigma_deg: float) -> Tuple[np.ndarray, np.ndarray]:
+def gaussian_profiles(az_deg: float, el_deg: float,
+                      sigma_deg: float) -> Tuple[np.ndarray, np.ndarray]:
     """Pixel-averaged peak-normalised Gaussian along columns and rows (outer product = heatmap)."""
     g = view_grid()
     s_az = sigma_deg / max(math.cos(math.radians(el_deg)), 0.05)
@@ -49,7 +50,7 @@ class PixelConcat:
                  "weights", "obj")
 
     def __init__(self, drawn, visible_sr):
-        """drawn: [(object index, object_view.ObjectView)]; visible_sr: each one's pixel weights."""
+        """drawn: [(object index, object_view.ObjectView)]; visible_sr: their pixel weights."""
         n = sum(view.n for _, view in drawn)
         cap = max(2 * n, 1024)
         self.rows, self.cols = np.empty(cap, np.intp), np.empty(cap, np.intp)
@@ -97,5 +98,5 @@ class PixelConcat:
     def integrate(self, gaz: np.ndarray, gel: np.ndarray, n_obj: int) -> list:
         """Per object index: the sum of visible solid angle x gaze density over its pixels."""
         t = self.total
-        return np.bincount(self.obj[:t], self.weights[:t] * gel[self.rows[:t]] * gaz[self.cols[:t]],
-                           n_obj).tolist()
+        weights = self.weights[:t] * gel[self.rows[:t]] * gaz[self.cols[:t]]
+        return np.bincount(self.obj[:t], weights, n_obj).tolist()

@@ -31,7 +31,7 @@ MIN_TRIANGLE_AREA_M2 = 1e-12
 @dataclass
 class Mesh:
     vertices: np.ndarray             # (N, 3) object frame
-    triangles: np.ndarray            # (K, 3) int, CCW seen from outside (outward normal by right hand)
+    triangles: np.ndarray            # (K, 3) int, CCW seen from outside (outward normal)
     plane_normals: Optional[np.ndarray] = None  # (P, 3) outward unit normals; None: not convex
     plane_offsets: Optional[np.ndarray] = None  # (P,) n . x on the plane
 
@@ -42,13 +42,15 @@ class Mesh:
 
 def box_mesh(size):
     hx, hy, hz = 0.5 * np.asarray(size, float)
-    v = np.array([[sx * hx, sy * hy, sz * hz] for sz in (-1, 1) for sy in (-1, 1) for sx in (-1, 1)])
+    v = np.array([[sx * hx, sy * hy, sz * hz]
+                  for sz in (-1, 1) for sy in (-1, 1) for sx in (-1, 1)])
     # vertex i = x bit 0, y bit 1, z bit 2
     quads = [(0, 2, 3, 1), (4, 5, 7, 6),   # -z, +z
              (0, 1, 5, 4), (2, 6, 7, 3),   # -y, +y
              (0, 4, 6, 2), (1, 3, 7, 5)]   # -x, +x
     tris = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))])
-    normals = np.array([[0, 0, -1], [0, 0, 1], [0, -1, 0], [0, 1, 0], [-1, 0, 0], [1, 0, 0]], float)
+    normals = np.array([[0, 0, -1], [0, 0, 1], [0, -1, 0], [0, 1, 0], [-1, 0, 0], [1, 0, 0]],
+                       float)
     offsets = np.array([hz, hz, hy, hy, hx, hx])
     return Mesh(v, tris, normals, offsets)
 
@@ -60,10 +62,12 @@ def prism_mesh(rx, ry, height, sides=DEFAULT_SIDES):
     a = 2 * np.pi * np.arange(sides) / sides
     ring = np.column_stack([rx * np.cos(a), ry * np.sin(a)])
     h = 0.5 * height
-    v = np.vstack([np.column_stack([ring, np.full(sides, -h)]), np.column_stack([ring, np.full(sides, h)])])
+    v = np.vstack([np.column_stack([ring, np.full(sides, -h)]),
+                   np.column_stack([ring, np.full(sides, h)])])
     i = np.arange(sides)
     j = (i + 1) % sides
-    side = np.vstack([np.column_stack([i, j, j + sides]), np.column_stack([i, j + sides, i + sides])])
+    side = np.vstack([np.column_stack([i, j, j + sides]),
+                      np.column_stack([i, j + sides, i + sides])])
     fan = np.arange(1, sides - 1)
     top = np.column_stack([np.full(sides - 2, sides), fan + sides, fan + 1 + sides])
     bottom = np.column_stack([np.zeros(sides - 2, int), fan + 1, fan])
@@ -77,7 +81,7 @@ def prism_mesh(rx, ry, height, sides=DEFAULT_SIDES):
 
 
 def given_mesh(vertices, triangles, where="mesh"):
-    """Validate a SHAPE_MESH: finite (N,3) vertices, (K,3) indices in range, no zero-area triangle."""
+    """Validate a SHAPE_MESH: finite (N,3) vertices, (K,3) indices in range, no zero area."""
     v = np.asarray(vertices, float)
     t = np.asarray(triangles)
     if v.ndim == 1 and v.size % 3 == 0:
@@ -85,11 +89,13 @@ def given_mesh(vertices, triangles, where="mesh"):
     if t.ndim == 1 and t.size % 3 == 0:
         t = t.reshape(-1, 3)
     if v.ndim != 2 or v.shape[1] != 3 or len(v) < 3:
-        raise AoiInputError("%s: mesh_vertices must be at least 3 x y z triples, got shape %s" % (where, v.shape))
+        raise AoiInputError("%s: mesh_vertices must be at least 3 x y z triples, got shape %s"
+                            % (where, v.shape))
     if not np.all(np.isfinite(v)):
         raise AoiInputError("%s: mesh_vertices contain non-finite values" % where)
     if t.ndim != 2 or t.shape[1] != 3 or len(t) < 1:
-        raise AoiInputError("%s: mesh_triangles must be at least one index triple, got shape %s" % (where, t.shape))
+        raise AoiInputError("%s: mesh_triangles must be at least one index triple, got shape %s"
+                            % (where, t.shape))
     if t.min() < 0 or t.max() >= len(v):
         raise AoiInputError("%s: mesh_triangles index %d outside the %d vertices"
                             % (where, int(t.max() if t.max() >= len(v) else t.min()), len(v)))
@@ -114,13 +120,13 @@ def object_mesh(obj, sides=DEFAULT_SIDES):
     raise AoiInputError("scene object '%s': unknown shape %r" % (obj.name, obj.shape))
 
 
-CONVEX_TOL_M = 1e-9              # how far a vertex may lie in front of a face plane of its own convex part
+CONVEX_TOL_M = 1e-9  # how far a vertex may lie in front of a face plane of its own convex part
 
 
 @dataclass
 class ConvexParts:
     """A mesh that is a union of closed convex bodies, one per connected component."""
-    normals: np.ndarray              # (Q*P, 3) object-frame outward unit normals: part q's planes in rows
+    normals: np.ndarray              # (Q*P, 3) object-frame outward unit normals: part q's in rows
     offsets: np.ndarray              # (Q*P,)   q*P .. q*P+P-1, zero-padded (n = 0: never binds)
     n_parts: int                     # Q
     n_planes: int                    # P
@@ -135,7 +141,7 @@ class ConvexParts:
 
 @dataclass
 class MeshTopology:
-    """What convex_parts needs of a mesh's triangle indices alone (computed once per index array)."""
+    """What convex_parts needs of a mesh's triangle indices alone (found once per index array)."""
     tri_part: np.ndarray             # (K,) part of each triangle
     n_parts: int
     tri_order: np.ndarray            # as ConvexParts
@@ -157,7 +163,7 @@ def mesh_topology(triangles, n_vertices):
     reverse once. None for any other mesh (open, non-manifold, inconsistently oriented)."""
     t = np.asarray(triangles, np.int64)
     n, k = int(n_vertices), len(t)
-    a = t.T.ravel()                              # edges a -> b of every triangle (edge e of triangle e % k)
+    a = t.T.ravel()              # edges a -> b of every triangle (edge e of triangle e % k)
     b = t[:, [1, 2, 0]].T.ravel()
     key = a * n + b
     order = np.argsort(key, kind="stable")
@@ -182,11 +188,12 @@ def mesh_topology(triangles, n_vertices):
     pair_tri = np.repeat(np.arange(k), [len(verts[p]) for p in tlab])
     pair_vert = np.concatenate([verts[p] for p in tlab])
     tcount = np.bincount(tlab, minlength=q)
-    slices = tuple((int(x[0]), int(x[-1]) + 1) if x[-1] - x[0] + 1 == len(x) else None for x in verts)
+    slices = tuple((int(x[0]), int(x[-1]) + 1) if x[-1] - x[0] + 1 == len(x) else None
+                   for x in verts)
     vcount = [len(x) for x in verts]
-    return MeshTopology(tlab, q, np.argsort(tlab, kind="stable"), np.cumsum(tcount) - tcount, np.cumsum(tcount),
-                        verts, slices, np.concatenate(verts), np.cumsum(vcount) - vcount,
-                        pair_tri, pair_vert, mine[lo], other[lo])
+    return MeshTopology(tlab, q, np.argsort(tlab, kind="stable"), np.cumsum(tcount) - tcount,
+                        np.cumsum(tcount), verts, slices, np.concatenate(verts),
+                        np.cumsum(vcount) - vcount, pair_tri, pair_vert, mine[lo], other[lo])
 
 
 def convex_parts(vertices, triangles, topology=None):
@@ -211,8 +218,8 @@ def convex_parts(vertices, triangles, topology=None):
     uo = np.einsum("ij,ij->i", un, ta)
     # signed distance of every vertex of a part to every face plane of the part
     s = np.einsum("ij,ij->i", un[topo.pair_tri], v[topo.pair_vert]) - uo[topo.pair_tri]
-    if s.max() > CONVEX_TOL_M or not (np.minimum.reduceat(s, np.searchsorted(topo.pair_tri, np.arange(len(t))))
-                                      < -CONVEX_TOL_M).all():
+    nearest = np.minimum.reduceat(s, np.searchsorted(topo.pair_tri, np.arange(len(t))))
+    if s.max() > CONVEX_TOL_M or not (nearest < -CONVEX_TOL_M).all():
         return None
     vol = np.bincount(tlab, np.einsum("ij,ij->i", ta, cross(tb, tc)), q) / 6.0
     if not (vol > 0).all():
@@ -230,5 +237,5 @@ def convex_parts(vertices, triangles, topology=None):
     normals[slot] = un[kept]
     offsets[slot] = uo[kept]
     normals.flags.writeable = offsets.flags.writeable = False
-    return ConvexParts(normals, offsets, q, p, topo.tri_order, topo.tri_start, topo.tri_end, topo.part_vertices,
-                       topo.part_slices, topo.vert_order, topo.vert_start)
+    return ConvexParts(normals, offsets, q, p, topo.tri_order, topo.tri_start, topo.tri_end,
+                       topo.part_vertices, topo.part_slices, topo.vert_order, topo.vert_start)

@@ -12,8 +12,8 @@ from .mesh import MIN_TRIANGLE_AREA_M2, Mesh, convex_parts, mesh_topology, objec
 from .rays import cross
 from .scene import SHAPE_MESH
 
-GEOMETRY_CACHE_SIZE = 64         # geometries kept per analyzer (a gripper mesh changes with its opening)
-_PARAMETRIC = {}                 # (shape, dimensions, sides) -> Mesh of the parametric shapes, bounded
+GEOMETRY_CACHE_SIZE = 64  # geometries kept per analyzer (a gripper mesh changes with its opening)
+_PARAMETRIC = {}          # (shape, dimensions, sides) -> Mesh of the parametric shapes, bounded
 
 
 def shared_mesh(obj, sides: int) -> Mesh:
@@ -47,10 +47,13 @@ class ObjectGeometry:
         self.convex = mesh.convex
         self.vertices, self.tris = v, t = mesh.vertices, mesh.triangles
         ta = v[t[:, 0]]
-        self.tri_normals = cross(v[t[:, 1]] - ta, v[t[:, 2]] - ta) if tri_normals is None else tri_normals
+        known = tri_normals is not None
+        if not known:
+            tri_normals = cross(v[t[:, 1]] - ta, v[t[:, 2]] - ta)
+        self.tri_normals = tri_normals
         self.tri_offsets = np.einsum("ij,ij->i", self.tri_normals, ta)
         self.topo, self.parts = topo, parts
-        if not mesh.convex and tri_normals is None:
+        if not mesh.convex and not known:
             self.topo = mesh_topology(t, len(v))
             self.parts = convex_parts(v, t, self.topo) if self.topo is not None else None
         # every vertex in some part: the parts' silhouettes, all drawn whole, span the vertices'
@@ -75,7 +78,7 @@ class GeometryCache:
     def __init__(self, sides: int):
         self.sides = sides
         self._geoms = {}             # geometry key -> ObjectGeometry
-        self._tris_checked = None    # (triangle array, vertex count, int64 copy, topology) accepted
+        self._tris_checked = None  # (triangle array, vertex count, int64 copy, topology) accepted
 
     def get(self, key, obj) -> ObjectGeometry:
         """The ObjectGeometry of scene object `obj` whose geometry key is `key`."""

@@ -86,14 +86,16 @@ class ObjectView:
         geom, rays = self.geom, raster.rays
         if geom.convex or geom.parts is not None:
             if prev_rot is not None:     # the same rays and plane normals
-                den, entering, leaving = prev_rot.plane_dot_ray, prev_rot.entering, prev_rot.leaving
+                den = prev_rot.plane_dot_ray
+                entering, leaving = prev_rot.entering, prev_rot.leaving
             else:
                 den = self.plane_normals @ rays.T
                 entering, leaving = den < 0, den > 0
             self.plane_dot_ray, self.entering, self.leaving = den, entering, leaving
             if geom.convex:
                 return convex_entry(den, entering, leaving, self.plane_offsets)
-            depth = parts_entry(den, entering, leaving, self.plane_offsets, geom.parts, raster.active)
+            depth = parts_entry(den, entering, leaving, self.plane_offsets, geom.parts,
+                                raster.active)
             return depth, depth < np.inf
         v, t = self.v, geom.tris[self.facing]
         depth = triangle_entry(rays, v[t[:, 0]], v[t[:, 1]], v[t[:, 2]])

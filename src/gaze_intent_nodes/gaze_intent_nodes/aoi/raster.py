@@ -19,7 +19,8 @@ from typing import List, Optional
 import cv2
 import numpy as np
 
-from .grid import GRID_HI_COL, GRID_HI_ROW, GRID_LO, HEIGHT, SUBPIXEL_BITS, WIDTH, GridContext, project_fixed
+from .grid import (GRID_HI_COL, GRID_HI_ROW, GRID_LO, HEIGHT, SUBPIXEL_BITS, WIDTH, GridContext,
+                   project_fixed)
 from .rays import parts_active
 
 NEAR_M = 1e-4                    # triangles are clipped to x >= NEAR_M (in front of the eye)
@@ -154,7 +155,8 @@ class Raster:
     """The pixels one object's silhouette proposes at one pose (row-major order), with what the
     ray tests and the integration need of them."""
 
-    __slots__ = ("rows", "cols", "flat", "rays", "n", "box", "pixel_sr", "bins", "all_in", "active")
+    __slots__ = ("rows", "cols", "flat", "rays", "n", "box", "pixel_sr", "bins", "all_in",
+                 "active")
 
     def __init__(self, pixels, all_in, active, ctx: GridContext):
         if pixels is None:
@@ -219,7 +221,9 @@ def _silhouette(geom, cull, active, bound):
     else:
         polys = projected[tris[facing & cull.tri_front]]
         pts = polys.reshape(-1, 2)
-    extra = clipped_polygons(cull.v, tris[cull.straddling]) if not cull.simple and parts is None else []
+    extra = []
+    if not cull.simple and parts is None:
+        extra = clipped_polygons(cull.v, tris[cull.straddling])
     if extra:
         pts = np.vstack([pts] + extra)
     if len(pts) < 3:
