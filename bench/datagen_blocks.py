@@ -5,7 +5,7 @@ bag with SessionLoop, every component's entry points wrapped in a perf_counter
 timer (~0.3 us per call, small against the blocks), and prints each block's time,
 its share of the session and, with --aoi, the AoI analysis' internals per call.
 Nested blocks are counted in their parents as well (e.g. scene_from_msg within
-SessionLoop._arbitration_scene, _State._raster within _State.__init__).
+SessionLoop._arbitration_scene, ObjectView._rasterise within ObjectView.__init__).
 
     python bench/datagen_blocks.py [--scene lined_up] [--trials 6] [--operator op1] [--aoi]
 
@@ -56,16 +56,20 @@ def wrap_module_functions():
 
 def wrap_aoi():
     import gaze_intent_nodes.aoi.analysis as A
+    import gaze_intent_nodes.aoi.object_view as V
     import gaze_intent_nodes.aoi.scene as S
     import gaze_intent_nodes.nodes.eye_tracker as E
-    for cls, names in ((A._State, ["__init__", "_raster", "_fill", "occlude_static"]),
-                       (A.AoiAnalyzer, ["_likelihoods_cached", "analyze"]),
+    for cls, names in ((V.ObjectView, ["__init__", "_rasterise", "occlude_static"]),
+                       (A.AoiAnalyzer, ["_likelihoods", "analyze"]),
                        (E.EyeTrackerCore, ["analyze"]), (E.SimEyeSource, ["step"]),
                        (S.SceneDesc, ["__init__", "with_effector_pose"])):
         for n in names:
             setattr(cls, n, timed("%s.%s" % (cls.__name__, n), getattr(cls, n)))
-    A.AoiAnalyzer._depth_tests = staticmethod(timed("AoiAnalyzer._depth_tests", A.AoiAnalyzer._depth_tests))
-    for mod, names in ((A, ["gaussian_profiles"]), (E, ["gaze_sample_to_msg", "aoi_to_msg", "objects_from_scene_msg"])):
+    # the module-level functions the analysis calls by their names in its own modules
+    V.rasterise = timed("rasterise", V.rasterise)
+    A.occlude_each_other = timed("occlude_each_other", A.occlude_each_other)
+    A.gaussian_profiles = timed("gaussian_profiles", A.gaussian_profiles)
+    for mod, names in ((E, ["gaze_sample_to_msg", "aoi_to_msg", "objects_from_scene_msg"]),):
         for n in names:
             setattr(mod, n, timed(n, getattr(mod, n)))
 

@@ -38,7 +38,7 @@ whose pixels may overlap, and the integration of the new gaze (bench/bench_aoi.p
 """
 import math
 from dataclasses import dataclass
-from typing import Tuple
+from typing import Callable, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -120,7 +120,8 @@ class SceneLayout:
         self.pair_tests = {}
         return True
 
-    def move(self, rot, trans, make_view):
+    def move(self, rot: np.ndarray, trans: np.ndarray,
+             make_view: Callable[[int, Optional[ObjectView]], ObjectView]) -> dict:
         """Replace the views of the objects whose viewer-frame pose changed: make_view(k, prev).
         Returns {object index: its previous view} of those replaced."""
         n_obj = len(rot)
@@ -155,7 +156,7 @@ class AoiAnalyzer:
         self._layout = None              # SceneLayout of the last scene geometry
         self._ctx = GridContext.create()
 
-    def analyze(self, gaze_dir, scene: SceneDesc) -> AoiResult:
+    def analyze(self, gaze_dir: Sequence[float], scene: SceneDesc) -> AoiResult:
         """AoI likelihoods of one gaze direction (viewer frame, any length > 0)."""
         if (type(gaze_dir) is tuple and len(gaze_dir) == 3
                 and all(type(c) is float for c in gaze_dir)):
@@ -229,7 +230,7 @@ class AoiAnalyzer:
         return lik_o, frac_o
 
 
-def compute_aoi(gaze_dir, scene: SceneDesc, sigma_deg: float = DEFAULT_SIGMA_DEG,
+def compute_aoi(gaze_dir: Sequence[float], scene: SceneDesc, sigma_deg: float = DEFAULT_SIGMA_DEG,
                 sides: int = DEFAULT_SIDES) -> AoiResult:
     """AoI likelihoods of a gaze direction, building the geometry anew (one-shot convenience)."""
     return AoiAnalyzer(sigma_deg, sides).analyze(gaze_dir, scene)

@@ -13,6 +13,7 @@ objects takes each bin's: every sum has one order, so results do not depend on
 which views were reused.
 """
 import itertools
+from typing import List, Optional, Tuple
 
 import numpy as np
 
@@ -43,7 +44,7 @@ class ObjectView:
                  "outer", "static_entry")
 
     def __init__(self, geom: ObjectGeometry, rot: np.ndarray, trans: np.ndarray, ctx: GridContext,
-                 rasterised: bool, prev: "ObjectView" = None):
+                 rasterised: bool, prev: Optional["ObjectView"] = None):
         self.serial, self.geom, self.rot = next(_SERIAL), geom, rot
         self.static_key = self.vis_static = self.visible_sr = self.outer = None
         self.static_entry = self.cull = self.raster = None
@@ -110,7 +111,8 @@ class ObjectView:
         own_sr = raster.pixel_sr @ self.hit
         return min(1.0, own_sr / total) if total > 0 else 0.0
 
-    def occlude_static(self, statics, static_key, prev=None):
+    def occlude_static(self, statics: List["ObjectView"], static_key: tuple,
+                       prev: Optional["ObjectView"] = None) -> None:
         """Set vis_static (the pixels whose ray hits this object before any static body) and the
         visible sums (visible_sr, visible_area) for the static views `statics` (their identity:
         static_key). `prev`: this object's previous view, whose results are taken over when
@@ -128,7 +130,7 @@ class ObjectView:
         self.visible_sr = s = self.raster.pixel_sr * vis
         self.visible_area = float(np.bincount(self.raster.bins, s, 1)[0]) if self.raster.n else 0.0
 
-    def outer_planes(self):
+    def outer_planes(self) -> Tuple[np.ndarray, np.ndarray]:
         """(normals.T, offsets - 1e-9) of the face planes with the eye on their outer side."""
         if self.outer is None:
             outer = self.plane_offsets < 0

@@ -11,9 +11,14 @@
 
 The views are object_view.ObjectView; their depth and hit arrays are per pixel of their raster.
 """
+from typing import TYPE_CHECKING, List, Optional, Tuple
+
 import numpy as np
 
 from .rays import slab_entry, triangle_entry
+
+if TYPE_CHECKING:                 # object_view imports this module
+    from .object_view import ObjectView
 
 
 def _cleared_of_statics(view, statics):
@@ -29,7 +34,8 @@ def _cleared_of_statics(view, statics):
     return True
 
 
-def visible_past_statics(view, statics, static_key, prev):
+def visible_past_statics(view: "ObjectView", statics: List["ObjectView"], static_key: tuple,
+                         prev: Optional["ObjectView"]) -> Tuple[np.ndarray, Optional[tuple]]:
     """(visible, static_entry): view's hit pixels whose ray hits it before any static body, and
     the convex static bodies' entry distances along all its rays (None if not needed), keyed
     by (static_key, rays): taken over from `prev`, view's previous pose, for the same rays.
@@ -58,7 +64,8 @@ def visible_past_statics(view, statics, static_key, prev):
     return vis, entry
 
 
-def pair_depth_test(a, b, a_writes, b_writes):
+def pair_depth_test(a: "ObjectView", b: "ObjectView", a_writes: bool,
+                    b_writes: bool) -> Tuple[Optional[np.ndarray], Optional[np.ndarray]]:
     """(pixels of a hidden by b, of b hidden by a) as index arrays into each one's pixels, or None.
 
     A pixel is hidden when it is visible (vis_static) and a visible pixel of an object
@@ -81,7 +88,8 @@ def _boxes_overlap(a, b):
     return a[0] <= b[1] and b[0] <= a[1] and a[2] <= b[3] and b[2] <= a[3]
 
 
-def occlude_each_other(drawn, writes, previous, visible_sr, visible_area):
+def occlude_each_other(drawn: List[Tuple[int, "ObjectView"]], writes: np.ndarray, previous: dict,
+                       visible_sr: list, visible_area: list) -> dict:
     """The depth test among AoI objects `drawn` [(object index, view)], pair by pair of objects
     whose pixel boxes overlap. Replaces visible_sr[i] / visible_area[i] of the objects that lose
     pixels; returns the results to pass as `previous` next sample.

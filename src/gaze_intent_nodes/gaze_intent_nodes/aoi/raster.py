@@ -21,6 +21,8 @@ import numpy as np
 
 from .grid import (GRID_HI_COL, GRID_HI_ROW, GRID_LO, HEIGHT, SUBPIXEL_BITS, WIDTH, GridContext,
                    project_fixed)
+from .mesh import ConvexParts
+from .object_geometry import ObjectGeometry
 from .rays import parts_active
 
 NEAR_M = 1e-4                    # triangles are clipped to x >= NEAR_M (in front of the eye)
@@ -92,7 +94,7 @@ class Culling:
     simple: bool                     # no facing triangle straddles the eye plane
 
     @classmethod
-    def of(cls, v, tris, facing):
+    def of(cls, v: np.ndarray, tris: np.ndarray, facing: np.ndarray) -> "Culling":
         """The culling of vertices v with triangles tris, facing flags given."""
         front = v[:, 0] >= NEAR_M
         projected = project_fixed(v)
@@ -112,7 +114,8 @@ class Culling:
                 and self.front.tobytes() == other.front.tobytes())
 
 
-def parts_hulls(parts, active, cull: Culling) -> List[np.ndarray]:
+def parts_hulls(parts: ConvexParts, active: Optional[np.ndarray],
+                cull: Culling) -> List[np.ndarray]:
     """The silhouette of each part of a union of convex parts (mesh.ConvexParts) at one pose, as
     for a convex object: [hull (cv2 fixed point)] of the parts that show anything.
 
@@ -177,7 +180,7 @@ class Raster:
         self.active = active          # rays.parts_active of a union of convex parts
 
 
-def rasterise(geom, cull: Culling, ctx: GridContext) -> Raster:
+def rasterise(geom: ObjectGeometry, cull: Culling, ctx: GridContext) -> Raster:
     """The Raster of an object (object_geometry.ObjectGeometry) at the pose `cull` describes."""
     bound = cv2.boundingRect(cull.projected)
     all_in = _all_in_grid(cull, bound)

@@ -11,7 +11,12 @@ then treat correctly.
 The reductions are the ufuncs' own (np.minimum.reduce, ...), which ndarray.min and
 friends call through a Python layer; they run per sample on small arrays.
 """
+from typing import TYPE_CHECKING, Optional, Tuple
+
 import numpy as np
+
+if TYPE_CHECKING:                 # mesh.py imports cross from here
+    from .mesh import ConvexParts
 
 _HIT_TOL = 1 + 1e-9              # a ray grazing an edge (entry == exit up to rounding) still hits
 
@@ -52,7 +57,8 @@ def slab_entry(rays: np.ndarray, normals: np.ndarray, offsets: np.ndarray) -> np
     return np.where(hit, np.maximum(enter, 0.0), np.inf)
 
 
-def convex_entry(plane_dot_ray, entering, leaving, offsets):
+def convex_entry(plane_dot_ray: np.ndarray, entering: np.ndarray, leaving: np.ndarray,
+                 offsets: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """(depth, hit) of rays in one convex body, slab_entry's arithmetic with the planes along the
     first axis: plane_dot_ray (P, N) normals . rays, entering / leaving its signs (< 0 / > 0),
     offsets (P,).
@@ -68,7 +74,7 @@ def convex_entry(plane_dot_ray, entering, leaving, offsets):
     return np.where(hit, np.maximum(enter, 0.0), np.inf), hit
 
 
-def parts_active(parts, facing):
+def parts_active(parts: "ConvexParts", facing: np.ndarray) -> Optional[np.ndarray]:
     """Parts of a mesh.ConvexParts with a facing triangle (None: all). A closed convex part has
     none only when the eye is inside it (or on it); its triangles then hide nothing, as in the
     per-triangle test."""
@@ -76,7 +82,9 @@ def parts_active(parts, facing):
     return None if np.logical_and.reduce(act) else act
 
 
-def parts_entry(plane_dot_ray, entering, leaving, offsets, parts, active):
+def parts_entry(plane_dot_ray: np.ndarray, entering: np.ndarray, leaving: np.ndarray,
+                offsets: np.ndarray, parts: "ConvexParts",
+                active: Optional[np.ndarray]) -> np.ndarray:
     """Union of convex parts (mesh.ConvexParts): per ray the smallest entry distance over the
     parts it hits (inf: none), each part's as in convex_entry. plane_dot_ray (Q*P, N), entering /
     leaving its signs, offsets (Q*P,), active: parts_active.
