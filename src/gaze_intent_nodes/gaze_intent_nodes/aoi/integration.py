@@ -46,7 +46,7 @@ class PixelConcat:
     with spare room.
     """
 
-    __slots__ = ("keys", "rows_of", "weights_of", "pos", "order", "start", "total", "rows", "cols",
+    __slots__ = ("keys", "raster_of", "weights_of", "pos", "order", "start", "total", "rows", "cols",
                  "weights", "obj")
 
     def __init__(self, drawn, visible_sr):
@@ -56,7 +56,7 @@ class PixelConcat:
         self.rows, self.cols = np.empty(cap, np.intp), np.empty(cap, np.intp)
         self.weights, self.obj = np.empty(cap), np.empty(cap, np.intp)
         self.keys = [k for k, _ in drawn]
-        self.rows_of, self.weights_of = [None] * len(drawn), [None] * len(drawn)
+        self.raster_of, self.weights_of = [None] * len(drawn), [None] * len(drawn)
         self.pos, self.order, self.start, self.total = [0] * len(drawn), [], [], 0
         self._write(0, range(len(drawn)), drawn, visible_sr)
 
@@ -66,13 +66,13 @@ class PixelConcat:
         del self.order[p:], self.start[p:]
         for i in items:
             k, view = drawn[i]
-            rows, w = view.raster.rows, visible_sr[i]
-            e = o + len(rows)
-            self.rows[o:e] = rows
-            self.cols[o:e] = view.raster.cols
+            raster, w = view.raster, visible_sr[i]
+            e = o + raster.n
+            self.rows[o:e] = raster.rows
+            self.cols[o:e] = raster.cols
             self.weights[o:e] = w
             self.obj[o:e] = k
-            self.rows_of[i], self.weights_of[i] = rows, w
+            self.raster_of[i], self.weights_of[i] = raster, w
             self.pos[i] = len(self.order)
             self.order.append(i)
             self.start.append(o)
@@ -83,9 +83,9 @@ class PixelConcat:
         """Take this sample's objects (False: not the same objects, or no room: build anew)."""
         if len(drawn) != len(self.keys) or any(k != q for (k, _), q in zip(drawn, self.keys)):
             return False
-        changed = [i for i, ((_, view), w, r, u) in enumerate(zip(drawn, visible_sr, self.rows_of,
+        changed = [i for i, ((_, view), w, r, u) in enumerate(zip(drawn, visible_sr, self.raster_of,
                                                                  self.weights_of))
-                   if view.raster.rows is not r or w is not u]
+                   if view.raster is not r or w is not u]
         if not changed:
             return True
         p = min([self.pos[i] for i in changed])

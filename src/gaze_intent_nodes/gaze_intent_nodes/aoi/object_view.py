@@ -39,7 +39,7 @@ class ObjectView:
     """
 
     __slots__ = ("serial", "geom", "rot", "v", "facing", "plane_normals", "plane_offsets", "cull",
-                 "raster", "plane_dot_ray", "entering", "leaving", "depth", "hit", "hit_sr",
+                 "raster", "n", "plane_dot_ray", "entering", "leaving", "depth", "hit", "hit_sr",
                  "hit_area", "in_view", "static_key", "vis_static", "visible_sr", "visible_area",
                  "outer", "static_entry")
 
@@ -58,13 +58,9 @@ class ObjectView:
                                    else np.einsum("ij,pj->pi", rot, geom.plane_normals))
         self.plane_offsets = geom.plane_offsets + np.einsum("pi,i->p", nv, trans)
         self.in_view = 1.0
+        self.n = 0                       # pixels of the raster (none for static scenery)
         if rasterised:
             self._rasterise(ctx, same_geom, same_rot)
-
-    @property
-    def n(self) -> int:
-        """Number of pixels of the raster (0 for static scenery)."""
-        return self.raster.n if self.raster is not None else 0
 
     def _rasterise(self, ctx, prev, prev_rot):
         """Raster, ray depths, hits and in-view fraction. prev / prev_rot: the previous view of
@@ -76,6 +72,7 @@ class ObjectView:
         else:
             self.raster = raster = rasterise(geom, cull, ctx)
             prev_rot = None
+        self.n = raster.n
         self.depth, self.hit = self._ray_depths(raster, prev_rot)
         self.hit_sr = hit_sr = raster.pixel_sr * self.hit
         self.hit_area = float(np.bincount(raster.bins, hit_sr, 1)[0]) if raster.n else 0.0

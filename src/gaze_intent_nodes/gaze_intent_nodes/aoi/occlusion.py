@@ -84,10 +84,6 @@ def pair_depth_test(a: "ObjectView", b: "ObjectView", a_writes: bool,
     return (ha if len(ha) else None), (hb if len(hb) else None)
 
 
-def _boxes_overlap(a, b):
-    return a[0] <= b[1] and b[0] <= a[1] and a[2] <= b[3] and b[2] <= a[3]
-
-
 def occlude_each_other(drawn: List[Tuple[int, "ObjectView"]], writes: np.ndarray, previous: dict,
                        visible_sr: list, visible_area: list) -> dict:
     """The depth test among AoI objects `drawn` [(object index, view)], pair by pair of objects
@@ -102,8 +98,10 @@ def occlude_each_other(drawn: List[Tuple[int, "ObjectView"]], writes: np.ndarray
     hidden = [None] * n
     boxes = [view.raster.box for _, view in drawn]
     for i in range(n):
-        for j in range(i + 1, n):
-            if not _boxes_overlap(boxes[i], boxes[j]):
+        r0, r1, c0, c1 = boxes[i]
+        for j in range(i + 1, n):        # (inline: this runs for every pair, every sample)
+            bj = boxes[j]
+            if not (r0 <= bj[1] and bj[0] <= r1 and c0 <= bj[3] and bj[2] <= c1):
                 continue                 # no pixel in common
             ki, a = drawn[i]
             kj, b = drawn[j]
