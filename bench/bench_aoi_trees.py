@@ -21,9 +21,9 @@ _CHILD = """
 import json, sys, time
 sys.path.insert(0, sys.argv[1])
 import bench_aoi
-from gaze_intent_nodes.aoi.examples import lined_up_scene
-import gaze_intent_nodes
-assert gaze_intent_nodes.__file__.startswith(sys.argv[2]), gaze_intent_nodes.__file__
+from bench_aoi import lined_up_scene
+analysis = sys.modules[bench_aoi.AoiAnalyzer.__module__].__file__
+assert analysis.startswith(sys.argv[2]), analysis
 scenes = {"7": lined_up_scene(), "20": lined_up_scene(n=10, m=9, spacing=0.1)}
 out = {}
 for k, sc in scenes.items():

@@ -14,15 +14,15 @@ from types import SimpleNamespace
 import cv2
 import numpy as np
 
-from gaze_intent_nodes.aoi.analysis import AoiResult
-from gaze_intent_nodes.aoi.grid import (GRID_HI_COL, GRID_HI_ROW, GRID_LO, HEIGHT, SUBPIXEL_BITS,
+from gaze_intent_core.aoi.analysis import AoiResult
+from gaze_intent_core.aoi.grid import (GRID_HI_COL, GRID_HI_ROW, GRID_LO, HEIGHT, SUBPIXEL_BITS,
                                         WIDTH, project_fixed, view_grid)
-from gaze_intent_nodes.aoi.integration import DEFAULT_SIGMA_DEG, gaussian_profiles
-from gaze_intent_nodes.aoi.mesh import DEFAULT_SIDES, convex_parts, mesh_topology, object_mesh
-from gaze_intent_nodes.aoi.raster import NEAR_M, Culling, clipped_polygons, parts_hulls
-from gaze_intent_nodes.aoi.rays import (convex_entry, cross, parts_active, parts_entry, slab_entry,
+from gaze_intent_core.aoi.integration import DEFAULT_SIGMA_DEG, gaussian_profiles
+from gaze_intent_core.aoi.mesh import DEFAULT_SIDES, convex_parts, mesh_topology, object_mesh
+from gaze_intent_core.aoi.raster import NEAR_M, Culling, clipped_polygons, parts_hulls
+from gaze_intent_core.aoi.rays import (convex_entry, cross, parts_active, parts_entry, slab_entry,
                                         solid_angle, triangle_entry)
-from gaze_intent_nodes.aoi.scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, AoiInputError
+from gaze_intent_core.aoi.scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, AoiInputError
 
 
 def _mesh_parts(mesh):
