@@ -244,3 +244,10 @@ def test_duplicate_names_and_aois_and_bad_gaze_raise():
             compute_aoi(g, scene(a))
     with pytest.raises(AoiInputError, match="gripper pose"):
         lined_up_scene().with_effector_pose((0, 0, float("inf")), I)
+
+
+def test_clip01_is_np_clip_byte_for_byte():
+    from gaze_intent_core.aoi.analysis import _clip01
+    x = np.array([-0.0, 0.0, -1e-300, 1e-300, 0.5, 1.0, np.nextafter(1.0, 2.0), np.nan, -np.nan,
+                  np.inf, -np.inf, -2.0, 5e-324, -5e-324])
+    assert _clip01(x).tobytes() == np.clip(x, 0.0, 1.0).tobytes()

@@ -53,6 +53,12 @@ from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, AoiInputError, Sce
 ROLE_NONE, ROLE_RASTER, ROLE_STATIC = 0, 1, 2
 
 
+def _clip01(x: np.ndarray) -> np.ndarray:
+    """np.clip(x, 0.0, 1.0) from two ufunc calls, byte for byte (NaN and signed zeros included):
+    on a handful of AoIs np.clip's Python layer costs more than the arithmetic."""
+    return np.minimum(1.0, np.maximum(0.0, x))
+
+
 @dataclass
 class AoiResult:
     names: Tuple[str, ...]           # "a0".., "b0".., "R"
@@ -171,8 +177,7 @@ class AoiAnalyzer:
             lik_o, frac_o = self._likelihoods(scene, az, el)
         k = scene.aoi_order
         return AoiResult(scene.aoi_names, scene.aoi_object_names, scene.aoi_kinds,
-                         scene.aoi_indices, np.clip(lik_o[k], 0.0, 1.0),
-                         np.clip(frac_o[k], 0.0, 1.0), az, el)
+                         scene.aoi_indices, _clip01(lik_o[k]), _clip01(frac_o[k]), az, el)
 
     def _layout_of(self, scene) -> SceneLayout:
         lay = self._layout
