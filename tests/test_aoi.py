@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from gaze_intent_core.aoi.analysis import (DEFAULT_SIGMA_DEG, HEIGHT, WIDTH, AoiAnalyzer, _grid,
-                                            compute_aoi, heatmap)
+from gaze_intent_core.aoi.analysis import DEFAULT_SIGMA_DEG, HEIGHT, WIDTH, AoiAnalyzer, compute_aoi, heatmap
+from gaze_intent_core.aoi.grid import view_grid
 from gaze_intent_core.aoi.examples import direction_to, lined_up_scene
 from gaze_intent_core.aoi.scene import (KIND_EFFECTOR, KIND_PICKABLE, KIND_PLACE_TARGET, KIND_STATIC,
                                          SHAPE_BOX, SHAPE_CYLINDER, SHAPE_DISK, SHAPE_MESH, AoiInputError,
@@ -49,7 +49,7 @@ def quadrature_mean(dist, half, gaze, n=600):
 
 def test_gaussian_heatmap_integrates_to_2_pi_sigma_squared():
     h = heatmap(0.3, -0.2)
-    total = float(h.sum(1) @ _grid().row_sr)
+    total = float(h.sum(1) @ view_grid().row_solid_angle)
     assert h.shape == (HEIGHT, WIDTH)
     assert total == pytest.approx(2 * math.pi * SIG ** 2, rel=2e-3)
     assert h.max() <= 1.0
@@ -244,3 +244,10 @@ def test_duplicate_names_and_aois_and_bad_gaze_raise():
             compute_aoi(g, scene(a))
     with pytest.raises(AoiInputError, match="gripper pose"):
         lined_up_scene().with_effector_pose((0, 0, float("inf")), I)
+
+
+def test_clip01_is_np_clip_byte_for_byte():
+    from gaze_intent_core.aoi.analysis import _clip01
+    x = np.array([-0.0, 0.0, -1e-300, 1e-300, 0.5, 1.0, np.nextafter(1.0, 2.0), np.nan, -np.nan,
+                  np.inf, -np.inf, -2.0, 5e-324, -5e-324])
+    assert _clip01(x).tobytes() == np.clip(x, 0.0, 1.0).tobytes()
