@@ -7,8 +7,9 @@ The package graph is read from each package's package.xml (the project packages 
 tests/test_architecture.py holds those equal to the imports). The topic graph is read from the
 nodes themselves: every node of the four packages' console scripts is built once with its
 config/<node>.yaml, in a context of its own, and its publishers, subscriptions and services are
-listed with their types and QoS (bag_player is left out: it publishes what its bag holds) (named after the profiles of gaze_intent_nodes.qos), so that the
-document cannot drift from the code. Building a node does not spin it: nothing is published.
+listed with their types and QoS (named after the profiles of gaze_intent_nodes.qos), so that the
+document cannot drift from the code; bag_player is left out: it publishes what its bag holds.
+Building a node does not spin it: nothing is published.
 """
 import argparse
 import ast
@@ -22,19 +23,21 @@ import xml.etree.ElementTree as ET
 REPO = os.path.abspath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", ".."))
 DOC = os.path.join(REPO, "docs", "ARCHITECTURE.md")
 PACKAGES = ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")
-BEGIN, END = "<!-- generated: %s (python -m gaze_intent_experiments.architecture) -->", "<!-- end: %s -->"
+BEGIN = "<!-- generated: %s (python -m gaze_intent_experiments.architecture) -->"
+END = "<!-- end: %s -->"
 # rclpy's own endpoints on every node: not part of the project's topic contract
 INFRA_TOPICS = ("/rosout", "/parameter_events")
 # nodes whose endpoints are those of the bag they play, not of the code
 REPLAYS = ("bag_player",)
-INFRA_SERVICE = re.compile(r"/(describe|get|list|set)_parameters(_atomically)?$|/get_parameter_types$|"
-                           r"/get_type_description$")
+INFRA_SERVICE = re.compile(r"/(describe|get|list|set)_parameters(_atomically)?$"
+                           r"|/get_parameter_types$|/get_type_description$")
 
 
 def package_deps(package):
     """The project packages (and message packages) `package` declares in its package.xml."""
     root = ET.parse(os.path.join(REPO, "src", package, "package.xml")).getroot()
-    return [e.text for e in root.iter("exec_depend") if e.text in PACKAGES or e.text == "gaze_intent_msgs"]
+    return [e.text for e in root.iter("exec_depend")
+            if e.text in PACKAGES or e.text == "gaze_intent_msgs"]
 
 
 def package_graph():
@@ -52,8 +55,8 @@ def console_scripts(package):
     tree = ast.parse(open(os.path.join(REPO, "src", package, "setup.py"), encoding="utf-8").read())
     out = []
     for node in ast.walk(tree):
-        if isinstance(node, ast.Constant) and isinstance(node.value, str) and re.match(r"^\w+ = [\w.]+:main$",
-                                                                                       node.value):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                and re.match(r"^\w+ = [\w.]+:main$", node.value):
             exe, target = node.value.split(" = ")
             out.append((exe, target.split(":")[0]))
     return out
@@ -76,7 +79,8 @@ def qos_name(profile, topic):
         if (profile.durability, profile.reliability, profile.deadline) == (
                 known.durability, known.reliability, known.deadline):
             return "%s, depth %d" % (name, profile.depth)
-    return "depth %d, %s, %s" % (profile.depth, profile.reliability.name.lower(), profile.durability.name.lower())
+    return "depth %d, %s, %s" % (profile.depth, profile.reliability.name.lower(),
+                                 profile.durability.name.lower())
 
 
 def type_name(cls):
@@ -98,10 +102,8 @@ def node_endpoints(exe, module, workdir):
     try:
         node = factory()
         try:
-            pubs = [(p.topic_name, type_name(p.msg_type), qos_name(p.qos_profile, p.topic_name)) for p in node.publishers
-                    if p.topic_name not in INFRA_TOPICS]
-            subs = [(s.topic_name, type_name(s.msg_type), qos_name(s.qos_profile, s.topic_name)) for s in node.subscriptions
-                    if s.topic_name not in INFRA_TOPICS]
+            pubs = [_endpoint(p) for p in node.publishers if p.topic_name not in INFRA_TOPICS]
+            subs = [_endpoint(s) for s in node.subscriptions if s.topic_name not in INFRA_TOPICS]
             srvs = [(s.srv_name, type_name(s.srv_type), "") for s in node.services
                     if not INFRA_SERVICE.search(s.srv_name)]
         finally:
@@ -111,14 +113,21 @@ def node_endpoints(exe, module, workdir):
     return sorted(pubs), sorted(subs), sorted(srvs)
 
 
+def _endpoint(e):
+    """(topic, type, QoS name) of a publisher or subscription."""
+    return e.topic_name, type_name(e.msg_type), qos_name(e.qos_profile, e.topic_name)
+
+
 def _node_class(mod):
     """The rclpy Node subclass a node module defines (its main() runs exactly that one)."""
     from rclpy.node import Node
 
     classes = [v for v in vars(mod).values()
-               if isinstance(v, type) and issubclass(v, Node) and v is not Node and v.__module__ == mod.__name__]
+               if isinstance(v, type) and issubclass(v, Node) and v is not Node
+               and v.__module__ == mod.__name__]
     if len(classes) != 1:
-        raise RuntimeError("%s defines %d Node classes, expected one" % (mod.__name__, len(classes)))
+        raise RuntimeError("%s defines %d Node classes, expected one"
+                           % (mod.__name__, len(classes)))
     return classes[0]
 
 
@@ -175,7 +184,8 @@ def main(argv=None):
     new = render(old, sections())
     if a.check:
         if new != old:
-            print("%s is stale: run python -m gaze_intent_experiments.architecture" % DOC, file=sys.stderr)
+            print("%s is stale: run python -m gaze_intent_experiments.architecture" % DOC,
+                  file=sys.stderr)
             return 1
         return 0
     if new != old:

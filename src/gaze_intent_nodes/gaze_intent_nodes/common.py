@@ -13,8 +13,9 @@ from .diagnostics import seen_by
 
 
 def clock_s(node):
-    """The node's clock in seconds (sim time under use_sim_time), or None while a sim clock has not
-    started (it reads 0 until the first /clock): a reference for checking stamps and rate limits."""
+    """The node's clock in seconds (sim time under use_sim_time), or None while a sim clock has
+    not started (it reads 0 until the first /clock): a reference for checking stamps and rate
+    limits."""
     ns = node.get_clock().now().nanoseconds
     return ns * 1e-9 if ns > 0 else None
 
@@ -77,7 +78,7 @@ def header_msg(t, frame_id):
 
 
 def pose_msg(position, orientation):
-    """geometry_msgs/Pose of a position (x, y, z) and a quaternion (x, y, z, w), as Python floats."""
+    """geometry_msgs/Pose of a position (x, y, z) and a quaternion (x, y, z, w), as floats."""
     x, y, z = position
     qx, qy, qz, qw = orientation
     if not _POSE_FAST:
@@ -111,7 +112,8 @@ def take_pending(sub):
     return got[0]
 
 
-def serve_queued(msg, sub, handle, before=None, limit=200, poll_s=0.0, idle_polls=3, budget_s=0.05, ok=None):
+def serve_queued(msg, sub, handle, before=None, limit=200, poll_s=0.0, idle_polls=3, budget_s=0.05,
+                 ok=None):
     """handle(msg), then every message already queued on `sub`; returns to the executor after
     `limit` messages or `budget_s` seconds, so other entities (parameter services) get their turn.
 
@@ -188,7 +190,8 @@ def run_node(node_factory, args=None, poll_s=0.1):
         signal.signal(sig, _on_stop_signal)
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except _rclpy.RCLError as exc:   # rcl refuses its arguments, e.g. a --params-file that is not YAML
+    # rcl refuses its arguments, e.g. a --params-file that is not YAML
+    except _rclpy.RCLError as exc:
         message = re.sub(r"\s*,? at \S+:\d+", "", str(exc)).replace("\n", " ").strip()
         print("error: %s" % message, file=sys.stderr)
         return 2

@@ -16,7 +16,8 @@
 - STATUS: /diagnostics (gaze_intent_nodes.diagnostics), 1 Hz per node: reliable, 100 s of history.
 """
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
 
 from .bag.schema import QOS_KINDS
 
@@ -37,14 +38,17 @@ LATCHED = _profile("latched")
 EVENTS = _profile("events")
 CLOCK = _profile("clock")
 STATUS = _profile("status")
-BY_KIND = {"stream": STREAM, "latched": LATCHED, "events": EVENTS, "clock": CLOCK, "status": STATUS}
+BY_KIND = {"stream": STREAM, "latched": LATCHED, "events": EVENTS, "clock": CLOCK,
+           "status": STATUS}
 
-# /intent/estimate: STREAM plus a 50 ms deadline and automatic liveliness with a 100 ms lease, so that
-# a subscriber requesting the same (arbitration) learns within 50 ms that the stream stopped and at
-# once that the estimator went away (nodes/intent_estimator.py); the recorder requests neither.
+# /intent/estimate: STREAM plus a 50 ms deadline and automatic liveliness with a 100 ms lease, so
+# that a subscriber requesting the same (arbitration) learns within 50 ms that the stream stopped
+# and at once that the estimator went away (nodes/intent_estimator.py); the recorder requests
+# neither.
 ESTIMATE_DEADLINE_S = 0.05
 ESTIMATE_LEASE_S = 0.1
-ESTIMATE_QOS = QoSProfile(history=STREAM.history, depth=STREAM.depth, reliability=STREAM.reliability,
-                          durability=STREAM.durability, deadline=Duration(seconds=ESTIMATE_DEADLINE_S),
+ESTIMATE_QOS = QoSProfile(history=STREAM.history, depth=STREAM.depth,
+                          reliability=STREAM.reliability, durability=STREAM.durability,
+                          deadline=Duration(seconds=ESTIMATE_DEADLINE_S),
                           liveliness=LivelinessPolicy.AUTOMATIC,
                           liveliness_lease_duration=Duration(seconds=ESTIMATE_LEASE_S))

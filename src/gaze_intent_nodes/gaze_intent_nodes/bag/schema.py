@@ -19,7 +19,8 @@ MSG_PACKAGE = "gaze_intent_msgs"
 # rosbags_qos() the offered QoS written into bags, so the two cannot disagree.
 QOS_KINDS = {
     "stream": (1000, False),   # 1 s at 1 kHz: recorded and scored streams lose nothing on loopback
-    "latched": (100, True),    # /world/scene: late joiners get it, the recorder loses none at 100 Hz
+    # /world/scene: late joiners get it, the recorder loses none at 100 Hz
+    "latched": (100, True),
     "events": (1000, True),    # /world/trial: a late recorder still gets the session's events
     # /clock: 10 s at 100 Hz on both sides. A reliable keep-last writer drops its oldest
     # unacknowledged sample once its history is full, and the reader's queue does the same:
@@ -59,20 +60,32 @@ class TopicSpec:
 
 
 TOPICS = (
+    # name, type, QoS kind, nominal rate [Hz] (0 = event-driven), description
     TopicSpec(CLOCK, "rosgraph_msgs/msg/Clock", "clock", 100.0, "sim time from the world"),
-    TopicSpec(WORLD_SCENE, "gaze_intent_msgs/msg/SceneState", "latched", 100.0, "scene as the operator sees it"),
-    TopicSpec(WORLD_GRIPPER_POSE, "geometry_msgs/msg/PoseStamped", "stream", 100.0, "gripper TCP pose"),
-    TopicSpec(WORLD_TRIAL, "gaze_intent_msgs/msg/TrialEvent", "events", 0.0, "trial protocol events, ground truth"),
-    TopicSpec(OPERATOR_EYE, "gaze_intent_msgs/msg/OperatorEye", "stream", 100.0, "operator model: eyes"),
-    TopicSpec(OPERATOR_HAND, "gaze_intent_msgs/msg/OperatorHand", "stream", 100.0, "operator model: hand"),
-    TopicSpec(CONTROLLER_POSE, "geometry_msgs/msg/PoseStamped", "stream", 90.0, "VR controller pose"),
+    TopicSpec(WORLD_SCENE, "gaze_intent_msgs/msg/SceneState", "latched", 100.0,
+              "scene as the operator sees it"),
+    TopicSpec(WORLD_GRIPPER_POSE, "geometry_msgs/msg/PoseStamped", "stream", 100.0,
+              "gripper TCP pose"),
+    TopicSpec(WORLD_TRIAL, "gaze_intent_msgs/msg/TrialEvent", "events", 0.0,
+              "trial protocol events, ground truth"),
+    TopicSpec(OPERATOR_EYE, "gaze_intent_msgs/msg/OperatorEye", "stream", 100.0,
+              "operator model: eyes"),
+    TopicSpec(OPERATOR_HAND, "gaze_intent_msgs/msg/OperatorHand", "stream", 100.0,
+              "operator model: hand"),
+    TopicSpec(CONTROLLER_POSE, "geometry_msgs/msg/PoseStamped", "stream", 90.0,
+              "VR controller pose"),
     TopicSpec(CONTROLLER_JOY, "sensor_msgs/msg/Joy", "stream", 90.0, "VR controller trigger"),
-    TopicSpec(GAZE_SAMPLE, "gaze_intent_msgs/msg/GazeSample", "stream", 100.0, "eye-tracker samples"),
+    TopicSpec(GAZE_SAMPLE, "gaze_intent_msgs/msg/GazeSample", "stream", 100.0,
+              "eye-tracker samples"),
     TopicSpec(GAZE_AOI, "gaze_intent_msgs/msg/AoiLikelihoods", "stream", 100.0, "AoI likelihoods"),
-    TopicSpec(INTENT_ESTIMATE, "gaze_intent_msgs/msg/IntentEstimate", "stream", 100.0, "intent estimates"),
-    TopicSpec(ARBITRATION_COMMAND, "gaze_intent_msgs/msg/GripperCommand", "stream", 90.0, "command to the world"),
-    TopicSpec(ARBITRATION_STATE, "gaze_intent_msgs/msg/ArbitrationState", "stream", 90.0, "arbitration state"),
-    # live graph only (gaze_intent_nodes.diagnostics): the fast generator has no DDS to lose messages on
+    TopicSpec(INTENT_ESTIMATE, "gaze_intent_msgs/msg/IntentEstimate", "stream", 100.0,
+              "intent estimates"),
+    TopicSpec(ARBITRATION_COMMAND, "gaze_intent_msgs/msg/GripperCommand", "stream", 90.0,
+              "command to the world"),
+    TopicSpec(ARBITRATION_STATE, "gaze_intent_msgs/msg/ArbitrationState", "stream", 90.0,
+              "arbitration state"),
+    # live graph only (gaze_intent_nodes.diagnostics): the fast generator has no DDS to lose
+    # messages on
     TopicSpec(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "status", 0.0,
               "per node at 1 Hz (wall): messages received and lost per topic, refused inputs"),
 )
@@ -80,7 +93,8 @@ TOPIC_BY_NAME = {t.topic: t for t in TOPICS}
 
 
 def msg_dir():
-    """Directory of this project's .msg files: the installed share (ament index), else the source tree."""
+    """Directory of this project's .msg files: the installed share (ament index), else the source
+    tree."""
     try:
         from ament_index_python.packages import get_package_share_directory
 
@@ -92,7 +106,8 @@ def msg_dir():
     d = os.path.join(os.path.dirname(__file__), "..", "..", "..", "..", "msgs", "msg")
     d = os.path.normpath(d)
     if not os.path.isdir(d):
-        raise FileNotFoundError("cannot find the %s .msg files (build the workspace: make setup)" % MSG_PACKAGE)
+        raise FileNotFoundError("cannot find the %s .msg files (build the workspace: make setup)"
+                                % MSG_PACKAGE)
     return d
 
 

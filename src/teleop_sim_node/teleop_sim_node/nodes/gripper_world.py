@@ -53,7 +53,7 @@ from gaze_intent_nodes.messages.cdr import Serializer
 from gaze_intent_nodes.common import run_node
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.params import (Param, ParameterError, declare_validated, in_range,
-                                        non_negative, positive)
+                                      non_negative, positive)
 
 from ..world import messages as m
 from ..world.protocol import ProtocolBusy, ProtocolConfig, Schedule, TrialProtocol, TrialSpec

@@ -28,7 +28,7 @@ Definitions (where the paper is silent the choice is stated):
   the trigger is still pressed but nothing has been held for `drop_grace_s`.
 """
 import enum
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import List, Optional, Sequence
 
 import numpy as np

@@ -21,7 +21,7 @@ Every error is a `SceneError` (a ValueError) naming the file and the key.
 import math
 import os
 from dataclasses import dataclass, field
-from typing import List, Tuple
+from typing import Tuple
 
 import numpy as np
 

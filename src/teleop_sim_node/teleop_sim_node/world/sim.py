@@ -31,7 +31,6 @@ light plastic cylinder (0.25 kg) and a small parallel gripper (40 N per finger,
 import math
 import os
 from dataclasses import dataclass, field
-from typing import List, Optional
 
 import numpy as np
 import pybullet as p
