@@ -1,9 +1,10 @@
 """Small rigid-body helpers in numpy (ROS-free). Quaternions are (x, y, z, w) as in
 geometry_msgs and REP-103; rotation matrices act on column vectors."""
 import numpy as np
+from numpy.typing import ArrayLike
 
 
-def quat_normalize(q):
+def quat_normalize(q: ArrayLike) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     n = np.linalg.norm(q)
     if not np.isfinite(n) or n < 1e-12:
@@ -11,7 +12,7 @@ def quat_normalize(q):
     return q / n
 
 
-def quat_to_matrix(q):
+def quat_to_matrix(q: ArrayLike) -> np.ndarray:
     x, y, z, w = quat_normalize(q)
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -20,7 +21,7 @@ def quat_to_matrix(q):
     ])
 
 
-def matrix_to_quat(R):
+def matrix_to_quat(R: ArrayLike) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     tr = np.trace(R)
     if tr > 0:
@@ -37,7 +38,7 @@ def matrix_to_quat(R):
     return quat_normalize(q)
 
 
-def quat_multiply(a, b):
+def quat_multiply(a: ArrayLike, b: ArrayLike) -> np.ndarray:
     ax, ay, az, aw = a
     bx, by, bz, bw = b
     return np.array([
@@ -48,12 +49,12 @@ def quat_multiply(a, b):
     ])
 
 
-def quat_conjugate(q):
+def quat_conjugate(q: ArrayLike) -> np.ndarray:
     x, y, z, w = q
     return np.array([-x, -y, -z, w])
 
 
-def slerp(q0, q1, t):
+def slerp(q0: ArrayLike, q1: ArrayLike, t: float) -> np.ndarray:
     """Spherical interpolation from q0 (t=0) to q1 (t=1), shortest arc."""
     q0 = quat_normalize(q0)
     q1 = quat_normalize(q1)
@@ -66,14 +67,16 @@ def slerp(q0, q1, t):
     return (np.sin((1 - t) * th) * q0 + np.sin(t * th) * q1) / np.sin(th)
 
 
-def quat_angle(q0, q1):
+def quat_angle(q0: ArrayLike, q1: ArrayLike) -> float:
     """Rotation angle (rad) between two orientations."""
     d = abs(float(np.dot(quat_normalize(q0), quat_normalize(q1))))
     return 2.0 * np.arccos(min(1.0, d))
 
 
-def look_at_matrix(eye, target, up=(0.0, 0.0, 1.0)):
-    """Rotation whose +x axis points from eye to target and whose +z is as close to `up` as possible."""
+def look_at_matrix(eye: ArrayLike, target: ArrayLike,
+                   up: ArrayLike = (0.0, 0.0, 1.0)) -> np.ndarray:
+    """Rotation whose +x axis points from eye to target and whose +z is as close to `up` as
+    possible."""
     eye = np.asarray(eye, float)
     fwd = np.asarray(target, float) - eye
     fwd /= np.linalg.norm(fwd)
@@ -83,11 +86,12 @@ def look_at_matrix(eye, target, up=(0.0, 0.0, 1.0)):
     return np.column_stack([fwd, left, upv])
 
 
-def transform_points(points, position, quat):
+def transform_points(points: ArrayLike, position: ArrayLike, quat: ArrayLike) -> np.ndarray:
     """World points of body-frame `points` (N,3) for a body at position/quat."""
     return np.asarray(points, float) @ quat_to_matrix(quat).T + np.asarray(position, float)
 
 
-def inverse_transform_points(points, position, quat):
+def inverse_transform_points(points: ArrayLike, position: ArrayLike,
+                             quat: ArrayLike) -> np.ndarray:
     """Body-frame coordinates of world `points` (N,3)."""
     return (np.asarray(points, float) - np.asarray(position, float)) @ quat_to_matrix(quat)

@@ -6,6 +6,7 @@ most once per /clock tick), the samples whose times have passed are all taken,
 each stamped with its own sample time. The fast generator uses the same class on
 its stepped clock, so both paths produce the same sample times.
 """
+from typing import List, Optional
 
 
 def stamp_to_sec(stamp) -> float:
@@ -18,7 +19,7 @@ def stamp_to_sec(stamp) -> float:
 class Periodic:
     """Sample times k / rate_hz (k = 0, 1, ...) from `t0`, handed out once each."""
 
-    def __init__(self, rate_hz, t0=None, max_catch_up=1000):
+    def __init__(self, rate_hz: float, t0: Optional[float] = None, max_catch_up: int = 1000):
         self.period = 1.0 / float(rate_hz)
         self.t0 = t0
         self.k = 0
@@ -27,7 +28,7 @@ class Periodic:
         # of 30) must still produce every sample; 1000 is also a stream's queue (qos.STREAM)
         self.max_catch_up = max_catch_up
 
-    def due(self, t):
+    def due(self, t: float) -> List[float]:
         """Sample times <= t not handed out yet."""
         if self.t0 is None:
             self.t0 = t
@@ -39,9 +40,10 @@ class Periodic:
             out = out[-1:]
         return out
 
-    def take(self, t):
-        """The next sample time <= t not handed out yet, or None: due() one at a time, for a caller that
-        spreads a backlog over several callbacks. More than max_catch_up due: skips to the last of them."""
+    def take(self, t: float) -> Optional[float]:
+        """The next sample time <= t not handed out yet, or None: due() one at a time, for a caller
+        that spreads a backlog over several callbacks. More than max_catch_up due: skips to the
+        last of them."""
         if self.t0 is None:
             self.t0 = t
         if self.t0 + self.k * self.period > t + 1e-9:

@@ -5,16 +5,18 @@ Each loader keeps its own error class and wording for the keys; `read_yaml` rais
 `YamlFileError(path, problem)` for the file as a whole (missing, not text, not YAML,
 not a mapping), and the loader re-raises it as its own error naming the file.
 """
+from typing import Any
+
 import yaml
 
 
 class YamlFileError(ValueError):
-    def __init__(self, path, problem):
+    def __init__(self, path, problem: str):
         self.path, self.problem = str(path), problem
         super().__init__("%s: %s" % (path, problem))
 
 
-def read_yaml(path, mapping=True):
+def read_yaml(path, mapping: bool = True) -> Any:
     """The document of the YAML file at `path` (a dict if `mapping`); YamlFileError otherwise."""
     try:
         with open(path, "rb") as f:
@@ -31,7 +33,8 @@ def read_yaml(path, mapping=True):
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        where = " at line %d, column %d" % (mark.line + 1, mark.column + 1) if mark is not None else ""
+        where = (" at line %d, column %d" % (mark.line + 1, mark.column + 1)
+                 if mark is not None else "")
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise YamlFileError(path, "not valid YAML%s: %s" % (where, problem)) from None
     except RecursionError:
