@@ -23,14 +23,14 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 def session(path, reference, trials, max_sim_s=1e6):
     from gaze_intent_nodes.bag.writer import BagWriter
     from gaze_intent_nodes.datagen.generate import profile_path, session_seed
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_nodes.datagen.loop import SessionLoop, SessionSpec
     from teleop_sim_node.world.protocol import Schedule
 
     seed = session_seed(7, "op1", "lined_up")
     c0, w0 = time.process_time(), time.monotonic()
     with BagWriter(path, inline=not reference) as w:
-        loop = SessionLoop("lined_up", profile_path("op1"), Schedule.cycled(trials, ["lined_up"], seed).trials, seed,
-                           1.0, writer=w, participant="op1", reference=reference)
+        loop = SessionLoop(SessionSpec("lined_up", profile_path("op1"), Schedule.cycled(trials, ["lined_up"], seed).trials,
+                                       seed, 1.0, participant="op1"), writer=w, reference=reference)
         loop.run(max_sim_s=max_sim_s)
         n = sum(w.counts.values())
     cpu, wall = time.process_time() - c0, time.monotonic() - w0

@@ -80,7 +80,7 @@ def main(argv=None):
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
     from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_nodes.datagen.loop import SessionLoop, SessionSpec
 
     wrap_module_functions()
     if a.aoi:
@@ -88,8 +88,8 @@ def main(argv=None):
     tmp = tempfile.mkdtemp(prefix="datagen_blocks_")
     try:
         with BagWriter(os.path.join(tmp, "bag")) as w:
-            loop = SessionLoop(a.scene, profile_path(a.operator), Schedule.cycled(a.trials, [a.scene], 5).trials, 5,
-                               1.0, writer=w)
+            loop = SessionLoop(SessionSpec(a.scene, profile_path(a.operator),
+                                           Schedule.cycled(a.trials, [a.scene], 5).trials, 5, 1.0), writer=w)
             for obj, names in ((loop.world, ["step", "state", "set_command"]), (loop.protocol, ["update"]),
                                (loop.operator, ["update"]),
                                (loop.eye, ["tick", "set_scene", "set_gripper", "set_eye"]),

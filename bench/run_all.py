@@ -348,16 +348,18 @@ def main(argv=None):
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src" / "gaze_intent_nodes"), env.get("PYTHONPATH", "")])
     from bench_models import models_for_bench
+    from gaze_intent_nodes.progress import Progress
     doc = {"quick": a.quick, "started": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "machine": machine(),
            "ros_domain_id": int(env["ROS_DOMAIN_ID"]), "load_average_start": os.getloadavg(), "steps": {}}
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="bench_all_") as tmp:
         paths, doc["models"] = models_for_bench(a.models, os.path.join(tmp, "models"))
         models = os.path.dirname(paths["semantic"])
+        bar = Progress(sum(name in only for name in STEPS), "bench", unit="step")
         for name in STEPS:
             if name not in only:
                 continue
-            print("[%5.0f s] %s ..." % (time.monotonic() - t0, name), flush=True)
+            bar.write("[%5.0f s] %s ..." % (time.monotonic() - t0, name))
             load0 = os.getloadavg()
             try:
                 p, wall, data = step(name, a, env, res_dir, models, tmp)
@@ -368,9 +370,11 @@ def main(argv=None):
                                   "load_after": os.getloadavg(), "result": data}
             if rc != 0 or data is None:
                 doc["steps"][name]["stderr_tail"] = (err or "")[-3000:]
-                print("  %s failed (exit %s):\n%s" % (name, rc, (err or out or "")[-1500:]), flush=True)
+                bar.write("  %s failed (exit %s):\n%s" % (name, rc, (err or out or "")[-1500:]))
             else:
-                print("  %s done in %.0f s" % (name, wall), flush=True)
+                bar.write("  %s done in %.0f s" % (name, wall))
+            bar.update(1, name)
+        bar.close()
     doc["wall_s"] = time.monotonic() - t0
     doc["load_average_end"] = os.getloadavg()
     (res_dir / "latest.json").write_text(json.dumps(doc, indent=2) + "\n")

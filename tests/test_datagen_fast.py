@@ -25,14 +25,14 @@ from gaze_intent_nodes.aoi.scene import KIND_EFFECTOR, SHAPE_MESH, ObjectDesc, S
 def _session(path, reference, max_sim_s):
     from gaze_intent_nodes.bag.writer import BagWriter
     from gaze_intent_nodes.datagen.generate import profile_path, session_seed
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_nodes.datagen.loop import SessionLoop, SessionSpec
     from teleop_sim_node.world.protocol import Schedule
 
     seed = session_seed(7, "op1", "lined_up")
     with BagWriter(str(path), inline=not reference) as w:
         w.set_metadata("participant", "op1")
-        loop = SessionLoop("lined_up", profile_path("op1"), Schedule.cycled(1, ["lined_up"], seed).trials, seed,
-                           1.0, writer=w, participant="op1", reference=reference)
+        loop = SessionLoop(SessionSpec("lined_up", profile_path("op1"), Schedule.cycled(1, ["lined_up"], seed).trials,
+                                       seed, 1.0, participant="op1"), writer=w, reference=reference)
         loop.run(max_sim_s=max_sim_s)
         return dict(w.counts)
 

@@ -21,7 +21,7 @@ def test_model_trained_on_generated_bags_scores_alike_on_a_live_bag(tmp_path):
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
     from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_nodes.datagen.loop import SessionLoop, SessionSpec
     from gaze_intent_nodes.intent.evaluate import load_config, run
 
     live_dir, gen_dir = tmp_path / "live", tmp_path / "generated"
@@ -33,8 +33,8 @@ def test_model_trained_on_generated_bags_scores_alike_on_a_live_bag(tmp_path):
     # the world node's schedule for the same seed (Schedule.cycled), run by the in-process loop
     with BagWriter(str(gen_dir / "session")) as w:
         w.set_metadata("participant", OPERATOR)
-        SessionLoop("lined_up", profile_path(OPERATOR), Schedule.cycled(TRIALS, ["lined_up"], SEED).trials,
-                    SEED, 1.0, writer=w).run()
+        SessionLoop(SessionSpec("lined_up", profile_path(OPERATOR), Schedule.cycled(TRIALS, ["lined_up"], SEED).trials,
+                                SEED, 1.0), writer=w).run()
 
     scores = {}
     for name, d in (("live", live_dir), ("generated", gen_dir)):

@@ -115,11 +115,11 @@ def test_generated_bag_has_the_live_schema(live_bag, tmp_path):
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
     from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_nodes.datagen.loop import SessionLoop, SessionSpec
 
     gen = str(tmp_path / "generated")
     with BagWriter(gen) as w:
-        SessionLoop("lined_up", profile_path("op1"), Schedule.cycled(1, ["lined_up"], 5).trials, 5, 1.0,
+        SessionLoop(SessionSpec("lined_up", profile_path("op1"), Schedule.cycled(1, ["lined_up"], 5).trials, 5, 1.0),
                     writer=w).run()
 
     def schema(bag):

@@ -60,15 +60,15 @@ def generated_bag(tmp_path_factory):
     """Two lined-up trials of op1 from the in-process generator (the `make dataset` path)."""
     from gaze_intent_nodes.bag.writer import BagWriter
     from gaze_intent_nodes.datagen.generate import profile_path, session_seed
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_nodes.datagen.loop import SessionLoop, SessionSpec
     from teleop_sim_node.world.protocol import Schedule
 
     path = tmp_path_factory.mktemp("gen") / "op1_lined_up"
     seed = session_seed(15, "op1", "lined_up")
     with BagWriter(str(path)) as w:
         w.set_metadata("participant", "op1")
-        SessionLoop("lined_up", profile_path("op1"), Schedule.cycled(2, ["lined_up"], seed).trials, seed, 1.0,
-                    writer=w, participant="op1").run()
+        SessionLoop(SessionSpec("lined_up", profile_path("op1"), Schedule.cycled(2, ["lined_up"], seed).trials, seed,
+                                1.0, participant="op1"), writer=w).run()
     return read_bag(str(path))
 
 

@@ -24,7 +24,7 @@ def blend_bag(tmp_path_factory):
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
     from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop, node_params
+    from gaze_intent_nodes.datagen.loop import SessionLoop, SessionSpec, node_params
     from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
 
     ip = node_params("intent_estimator")
@@ -32,8 +32,8 @@ def blend_bag(tmp_path_factory):
                                   window_s=float(ip["window_s"]), kappa=ip.get("kappa"))
     bag = str(tmp_path_factory.mktemp("run_main") / "blend")
     with BagWriter(bag) as w:
-        loop = SessionLoop("lined_up", profile_path("op1"), Schedule.cycled(1, ["lined_up"], 3).trials, 3, 1.0,
-                           writer=w, estimator=est, arbitration_mode="blend")
+        loop = SessionLoop(SessionSpec("lined_up", profile_path("op1"), Schedule.cycled(1, ["lined_up"], 3).trials, 3,
+                                       1.0, arbitration_mode="blend"), writer=w, estimator=est)
         loop.run()
     return bag
 

@@ -66,6 +66,7 @@ import time
 import numpy as np
 
 from gaze_intent_nodes.datagen.loop import REPO
+from gaze_intent_nodes.progress import Progress
 
 EV_START, EV_GRASP, EV_ATTEMPT, EV_RELEASE, EV_END = 2, 3, 4, 5, 6
 ASSISTED = 0.05
@@ -188,7 +189,7 @@ def run_session(job):
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.datagen.generate import profile_path
     from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
-    from gaze_intent_nodes.datagen.loop import node_params
+    from gaze_intent_nodes.datagen.loop import SessionSpec, node_params
     from gaze_intent_nodes.arbitration.core import Arbitrator
 
     operator, scene, mode, n, seed, models, kind, which, paired_k, overrides = job
@@ -199,8 +200,8 @@ def run_session(job):
         ip = node_params("intent_estimator")
         est = EstimatorCore.from_file(os.path.join(models, kind + ".npz"), kind, window_s=float(ip["window_s"]),
                                       kappa=ip.get("kappa"))   # unset: the model's calibrated κ
-    loop = _loop_class()(scene, profile_path(operator), trials, seed, 1.0, estimator=est, arbitration_mode=mode,
-                         participant=operator)
+    loop = _loop_class()(SessionSpec(scene, profile_path(operator), trials, seed, 1.0, participant=operator,
+                                     arbitration_mode=mode), estimator=est)
     if which == "oracle" and mode != "off":
         loop.estimator = OracleEstimator(loop.protocol)
     if overrides and mode != "off":
@@ -416,13 +417,13 @@ def evaluate(models, report, operators, configurations, modes, trials, seed, kin
     t0 = time.monotonic()
     results = []
     ctx = mp.get_context("spawn")
-    with ctx.Pool(max(1, int(jobs))) as pool:
+    with Progress(len(todo), "closed-loop", unit="session") as bar, ctx.Pool(max(1, int(jobs))) as pool:
         for res in pool.imap_unordered(run_session, todo):
             results.append(res)
             ok = sum(r["success"] for r in res["trials"])
-            print("[%6.1f s] %-4s %-9s %-8s %s%2d trials, %2d ok, %.0f s wall" % (
-                time.monotonic() - t0, *res["job"][:3], "session %d: " % res["job"][3] if paired else "",
-                len(res["trials"]), ok, res["wall_s"]), flush=True)
+            bar.update(1, "%s %s %s %s%d trials, %d ok, %.0f s wall" % (
+                *res["job"][:3], "session %d: " % res["job"][3] if paired else "",
+                len(res["trials"]), ok, res["wall_s"]))
     recs = [r for res in results for r in res["trials"]] + base_recs
     out = {}
     for mode in modes:

@@ -1,6 +1,7 @@
 """`make dataset`: generate a dataset of rosbag2 bags from a spec file, fast.
 
-    python -m gaze_intent_nodes.datagen.generate --spec config/datasets/paper.yaml --out bags/dataset [--jobs 2]
+    python -m gaze_intent_nodes.datagen.generate --spec config/datasets/paper.yaml --out bags/dataset \
+        [--jobs 2] [--executor local|ray] [--limit N]
 
 A spec names operator profiles (config/operators/<name>.yaml), scenes
 (config/scenes/<name>.yaml) with a number of trials per operator (one number for
@@ -12,16 +13,21 @@ balanced over the n x m pick/place pairs (Schedule.cycled, as the world node's
 automatic schedule).
 The output directory must not hold those bags already: nothing is overwritten.
 `<out>/index.json` lists the sessions with their trial outcomes.
+The sessions run in local processes, or on Ray (`--executor ray`, or RAY_ADDRESS set):
+datagen.executor; the bags are the same either way.
 """
 import argparse
+import io
 import json
-import multiprocessing as mp
 import os
 import sys
 import time
 import zlib
+from dataclasses import dataclass
 
+from ..progress import Progress
 from ..yaml_file import YamlFileError, read_yaml
+from .executor import EXECUTORS, ExecutorError, pick_executor, run_jobs
 from .loop import REPO
 
 
@@ -92,30 +98,52 @@ def session_seed(base, operator, scene):
     return int(base) * 1_000_003 + zlib.crc32(("%s/%s" % (operator, scene)).encode()) % 1_000_000
 
 
-def run_session(job):
-    """One bag: (operator, scene, n, seed, rest_s, out_dir) -> summary dict."""
-    from teleop_sim_node.world.protocol import Schedule
+@dataclass(frozen=True)
+class BagJob:
+    """One bag of a dataset: `trials` trials of `operator` in `scene`, written to `path`."""
+
+    operator: str
+    scene: str
+    trials: int
+    seed: int
+    rest_s: float
+    path: str
+
+    def session(self):
+        """The SessionSpec of this bag (targets balanced over the pick/place pairs)."""
+        from teleop_sim_node.world.protocol import Schedule
+        from .loop import SessionSpec
+
+        return SessionSpec(self.scene, profile_path(self.operator),
+                           tuple(Schedule.cycled(self.trials, [self.scene], self.seed).trials),
+                           self.seed, self.rest_s, participant=self.operator)
+
+
+def run_session(job: BagJob) -> dict:
+    """Write the bag of `job`; its summary (trial counts, sim and wall time)."""
     from gaze_intent_nodes.bag.writer import BagWriter
     from .loop import SessionLoop
 
-    operator, scene, n, seed, rest_s, path = job
     t0 = time.monotonic()
-    with BagWriter(path) as w:
-        w.set_metadata("participant", operator)
-        w.set_metadata("scene", scene)
-        w.set_metadata("generator", "gaze_intent_nodes.datagen seed=%d" % seed)
-        trials = Schedule.cycled(n, [scene], seed).trials
-        loop = SessionLoop(scene, profile_path(operator), trials, seed, rest_s,
-                           writer=w, participant=operator)
+    with BagWriter(job.path) as w:
+        w.set_metadata("participant", job.operator)
+        w.set_metadata("scene", job.scene)
+        w.set_metadata("generator", "gaze_intent_nodes.datagen seed=%d" % job.seed)
+        loop = SessionLoop(job.session(), writer=w)
         events = loop.run()
         sim_s = loop.world.time
     ends = [e for e in events if e.event == 6]  # TRIAL_END
-    return {"bag": os.path.basename(path), "participant": operator, "scene": scene, "trials": len(ends),
-            "successes": sum(bool(e.success) for e in ends), "sim_s": round(sim_s, 2),
-            "wall_s": round(time.monotonic() - t0, 2)}
+    return {"bag": os.path.basename(job.path), "participant": job.operator, "scene": job.scene,
+            "trials": len(ends), "successes": sum(bool(e.success) for e in ends),
+            "sim_s": round(sim_s, 2), "wall_s": round(time.monotonic() - t0, 2)}
 
 
-def generate(spec_path, out, jobs=2, progress=True):
+def generate(spec_path, out, jobs=2, progress=True, executor="local", limit=None):
+    """Write the bags of the spec at `spec_path` under `out` and its index.json; the index.
+
+    `executor`: datagen.executor's `local` or `ray`. `limit`: only the first `limit` sessions
+    (in the spec's order: operators, then scenes), to time a fraction of a large spec.
+    """
     spec = load_spec(spec_path)
     rest_s = float(spec.get("rest_s", 1.0))
     todo = []
@@ -125,26 +153,24 @@ def generate(spec_path, out, jobs=2, progress=True):
             path = os.path.join(out, "%s_%s" % (os.path.basename(op).replace(".yaml", ""), scene))
             if os.path.exists(path):
                 raise FileExistsError("%s exists already; a bag is never overwritten (choose another --out)" % path)
-            todo.append((op, scene, n, session_seed(spec["seed"], op, scene), rest_s, path))
+            todo.append(BagJob(op, scene, n, session_seed(spec["seed"], op, scene), rest_s, path))
+    if limit is not None:
+        todo = todo[:max(0, int(limit))]
     os.makedirs(out, exist_ok=True)
-    total = sum(j[2] for j in todo)
     t0 = time.monotonic()
-    done, results = 0, []
-    # longest sessions first so the pool's tail is short
-    todo.sort(key=lambda j: -j[2])
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(max(1, int(jobs))) as pool:
-        for res in pool.imap_unordered(run_session, todo):
+    results = []
+    # longest sessions first so the workers' tail is short
+    todo.sort(key=lambda j: -j.trials)
+    bar = Progress(sum(j.trials for j in todo), "dataset %s" % spec["name"], unit="trial",
+                   stream=None if progress else io.StringIO())
+    with bar:
+        for res in run_jobs(run_session, todo, jobs, executor):
             results.append(res)
-            done += res["trials"]
-            if progress:
-                el = time.monotonic() - t0
-                print("[%5.1f s] %-22s %3d trials (%d ok), %.0f s sim in %.1f s | %d/%d trials" % (
-                    el, res["bag"], res["trials"], res["successes"], res["sim_s"], res["wall_s"], done, total),
-                    flush=True)
+            bar.update(res["trials"], "%s %d trials (%d ok), %.0f s sim in %.1f s" % (
+                res["bag"], res["trials"], res["successes"], res["sim_s"], res["wall_s"]))
     wall = time.monotonic() - t0
     index = {"spec": os.path.relpath(os.path.abspath(spec_path), REPO), "name": spec["name"], "wall_s": round(wall, 1),
-             "jobs": jobs, "sessions": sorted(results, key=lambda r: r["bag"])}
+             "jobs": jobs, "executor": executor, "sessions": sorted(results, key=lambda r: r["bag"])}
     with open(os.path.join(out, "index.json"), "w") as f:
         json.dump(index, f, indent=2)
     return index
@@ -154,11 +180,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description="Generate a dataset of rosbag2 bags from a spec file.")
     ap.add_argument("--spec", default=os.path.join(REPO, "config", "datasets", "paper.yaml"))
     ap.add_argument("--out", default=os.path.join(REPO, "bags", "dataset"))
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes (local) or CPUs of a local Ray instance")
+    ap.add_argument("--executor", choices=EXECUTORS, default=None,
+                    help="local multiprocessing, or ray (the default when RAY_ADDRESS is set)")
+    ap.add_argument("--limit", type=int, default=None, help="only the first LIMIT sessions of the spec")
     a = ap.parse_args(argv)
     try:
-        index = generate(a.spec, a.out, a.jobs)
-    except (SpecError, FileExistsError) as exc:
+        index = generate(a.spec, a.out, a.jobs, executor=pick_executor(a.executor), limit=a.limit)
+    except (SpecError, FileExistsError, ExecutorError) as exc:
         print("dataset: %s" % exc, file=sys.stderr)
         return 2
     n = sum(s["trials"] for s in index["sessions"])

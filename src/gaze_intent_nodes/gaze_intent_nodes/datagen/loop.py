@@ -15,6 +15,8 @@ scheduling jitter of separate processes. The test `test_generated_vs_live`
 holds the two paths together.
 """
 import os
+from dataclasses import dataclass
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -41,11 +43,29 @@ def node_params(name, config_dir=None):
     raise ValueError("%s: no '%s' or '/**' section with ros__parameters" % (path, name))
 
 
-class SessionLoop:
-    """One operator in one scene for a schedule of trials, written to one bag."""
+@dataclass(frozen=True)
+class SessionSpec:
+    """What one session runs: one operator in one scene for a schedule of trials.
 
-    def __init__(self, scene, profile_path, trials, seed, rest_s, writer=None, estimator=None,
-                 arbitration_mode="off", config_dir=None, participant="", reference=False):
+    `trials` are world.protocol.TrialSpec (e.g. Schedule.cycled(...).trials); `seed` seeds
+    the world, the protocol, the operator and the devices; `config_dir` holds the nodes'
+    parameter files (config/ of the repository when None).
+    """
+
+    scene: str
+    profile_path: str
+    trials: Sequence
+    seed: int
+    rest_s: float = 1.0
+    participant: str = ""
+    arbitration_mode: str = "off"
+    config_dir: Optional[str] = None
+
+
+class SessionLoop:
+    """One session (a SessionSpec), written to one bag."""
+
+    def __init__(self, spec: SessionSpec, writer=None, estimator=None, reference=False):
         """`reference`: the straightforward paths instead of the fast ones (scene_to_msg instead
         of SceneMsgBuilder, rclpy's serialize_message instead of datagen.cdr, the uncached AoI
         analysis, field comparison of every scene object): the same messages, slower; for
@@ -59,13 +79,16 @@ class SessionLoop:
         from gaze_intent_nodes.arbitration.core import ArbitrationParams, Arbitrator
         from gaze_intent_nodes.nodes import eye_tracker as eyenode
 
+        self.spec = spec
+        config_dir, seed = spec.config_dir, int(spec.seed)
         wp = node_params("gripper_world", config_dir)
         vp = node_params("vr_teleop", config_dir)
         op = node_params("synthetic_operator", config_dir)
-        self.world = GripperWorld(load_scene(scene), time_step=float(wp["time_step"]),
+        self.world = GripperWorld(load_scene(spec.scene), time_step=float(wp["time_step"]),
                                   substeps=int(wp["substeps"]), seed=seed)
-        self.protocol = TrialProtocol(self.world, Schedule(trials), ProtocolConfig(rest_s=rest_s), seed=seed)
-        self.operator = OperatorModel(load_profile(profile_path), np.random.default_rng(seed + 1))
+        self.protocol = TrialProtocol(self.world, Schedule(list(spec.trials)),
+                                      ProtocolConfig(rest_s=spec.rest_s), seed=seed)
+        self.operator = OperatorModel(load_profile(spec.profile_path), np.random.default_rng(seed + 1))
         self.vr = SimControllerSource(latency_s=float(vp["latency_s"]))
         self.vr_noise = TrackingNoise(np.random.default_rng(seed + 2), float(vp["position_noise_m"]),
                                       float(vp["orientation_noise_rad"]))
@@ -77,10 +100,10 @@ class SessionLoop:
             self.eye.analyzer = AoiAnalyzer(self.eye.analyzer.sigma_deg, self.eye.analyzer.sides, cache=False)
         self.reference = bool(reference)
         ap = {k: v for k, v in node_params("arbitration", config_dir).items() if k not in ("mode", "use_sim_time")}
-        self.arbitrator = Arbitrator(arbitration_mode, ArbitrationParams.from_dict(ap))
+        self.arbitrator = Arbitrator(spec.arbitration_mode, ArbitrationParams.from_dict(ap))
         self.estimator = estimator    # nodes.intent_estimator.EstimatorCore (messages in, IntentEstimate out)
         self.writer = writer
-        self.participant = participant
+        self.participant = spec.participant
         self.dt = float(wp["time_step"])
         self.clocks = {"world": Periodic(float(wp["publish_rate"]), 0.0), "operator": Periodic(float(op["rate_hz"]), 0.0),
                        "vr": Periodic(float(vp["rate_hz"]), 0.0), "eye": Periodic(self.eye.rate_hz, 0.0)}

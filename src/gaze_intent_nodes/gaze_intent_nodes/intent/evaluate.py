@@ -57,6 +57,7 @@ from .features import window_length
 from .fixation import fixation_predictions
 from .kappa import curve, kappa_for_predictability, score_set
 from .metrics import Tally
+from ..progress import Progress
 from .models import MODEL_NAMES, load_model
 from .train import load_config, split_of
 
@@ -331,10 +332,18 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
 
         # fork: the workers share the loaded trials; each in its own session so that it gets its own
         # share of a loaded machine's CPU (scheduler autogroups) instead of splitting this one's
-        with mp.get_context("fork").Pool(int(jobs), initializer=_worker_init) as pool:
-            results = pool.map(_evaluate_job, jobs_list, chunksize=1)
+        with Progress(len(jobs_list), "eval", unit="job") as bar, \
+                mp.get_context("fork").Pool(int(jobs), initializer=_worker_init) as pool:
+            results = []
+            for job, r in zip(jobs_list, pool.imap(_evaluate_job, jobs_list, chunksize=1)):
+                results.append(r)
+                bar.update(1, "%s %s" % job[:2])
     else:
-        results = [_evaluate_job(j) for j in jobs_list]
+        results = []
+        with Progress(len(jobs_list), "eval", unit="job") as bar:
+            for job in jobs_list:
+                results.append(_evaluate_job(job))
+                bar.update(1, "%s %s" % job[:2])
     _JOB_STATE = None
     for (name, c, w_main), r in zip(jobs_list, results):
         if r is None:

@@ -42,6 +42,7 @@ import time
 import numpy as np
 
 from ..hmm import GaussianHMM
+from ..progress import Progress
 from ..yaml_file import YamlFileError, read_yaml
 from .dataset import load_trials, split_trials
 from .models import MODEL_NAMES, IntentModel, git_commit, model_spec, save_model
@@ -271,6 +272,7 @@ def _train_job(name):
     path = os.path.join(st["models"], name + ".npz")
     save_model(path, model)
     print("wrote %s" % path, flush=True)
+    return name
 
 
 def main(argv=None):
@@ -320,11 +322,15 @@ def main(argv=None):
         from .dataset import _own_session
 
         # fork: the workers share the loaded trials (see evaluate.run)
-        with mp.get_context("fork").Pool(a.jobs, initializer=_own_session) as pool:
-            pool.map(_train_job, names, chunksize=1)
+        with Progress(len(names), "train", unit="model") as bar, \
+                mp.get_context("fork").Pool(a.jobs, initializer=_own_session) as pool:
+            for name in pool.imap_unordered(_train_job, names, chunksize=1):
+                bar.update(1, name)
     else:
-        for name in names:
-            _train_job(name)
+        with Progress(len(names), "train", unit="model") as bar:
+            for name in names:
+                _train_job(name)
+                bar.update(1, name)
     print("trained in %.1f s" % (time.time() - t0))
     return 0
 

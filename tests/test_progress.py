@@ -1,0 +1,54 @@
+"""The progress helper: plain lines in a log, a tqdm bar in a terminal."""
+import io
+
+from gaze_intent_nodes.progress import Progress
+
+
+class _Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+class _Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_plain_lines_with_eta_when_not_a_terminal():
+    out, clock = io.StringIO(), _Clock()
+    with Progress(4, "dataset smoke", unit="trial", stream=out, clock=clock) as bar:
+        clock.t = 10.0
+        bar.update(1, "op1_lined_up")
+        clock.t = 70.0
+        bar.update(2)
+        clock.t = 90.0
+        bar.update(1)
+    lines = out.getvalue().splitlines()
+    assert lines == ["dataset smoke: 1/4 trial (25 %), 0:10 elapsed, ETA 0:30: op1_lined_up",
+                     "dataset smoke: 3/4 trial (75 %), 1:10 elapsed, ETA 0:23",
+                     "dataset smoke: 4/4 trial (100 %), 1:30 elapsed, ETA -"]
+    assert "\r" not in out.getvalue()
+
+
+def test_min_step_thins_the_lines_but_keeps_the_last():
+    out = io.StringIO()
+    bar = Progress(100, "train", stream=out, min_step=0.25, clock=_Clock())
+    for _ in range(100):
+        bar.update()
+    done = [int(s.split()[1].split("/")[0]) for s in out.getvalue().splitlines()]
+    assert done == [1, 26, 51, 76, 100]
+
+
+def test_a_terminal_gets_a_tqdm_bar():
+    out = _Tty()
+    with Progress(3, "eval", unit="model", stream=out) as bar:
+        for k in range(3):
+            bar.update(1, "m%d" % k)
+        bar.write("a line beside the bar")
+    text = out.getvalue()
+    assert "\r" in text and "3/3" in text and "eval" in text and "m2" in text
+    assert "a line beside the bar" in text
+    assert "ETA" not in text          # tqdm's own format, not the plain lines
