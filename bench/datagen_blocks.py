@@ -40,15 +40,18 @@ def timed(name, f):
 
 
 def wrap_module_functions():
-    """The message converters the loop imports from the nodes' modules (looked up at run())."""
+    """The message converters the loop imports (looked up at run())."""
     import teleop_sim_node.world.messages as wm
     import teleop_sim_node.nodes.synthetic_operator as so
     import teleop_sim_node.nodes.vr_teleop as vt
-    import gaze_intent_nodes.nodes.arbitration as an
+    import gaze_intent_nodes.convert.arbitration as an
+    import gaze_intent_nodes.convert.operator as op
+    import gaze_intent_nodes.convert.std as std
     for mod, names in ((wm, ["clock_to_msg", "gripper_pose_to_msg", "trial_event_to_msg", "command_from_msg"]),
-                       (so, ["eye_to_msg", "hand_to_msg", "objects_from_scene", "percept_from_msgs"]),
-                       (vt, ["controller_joy_msg", "controller_pose_msg", "hand_sample_from_msg"]),
-                       (an, ["command_to_msg", "state_to_msg", "scene_from_msg", "pose_arrays"])):
+                       (so, ["objects_from_scene", "percept_from_msgs"]),
+                       (op, ["eye_to_msg", "hand_to_msg", "controller_joy_msg", "controller_pose_msg"]),
+                       (vt, ["hand_sample_from_msg"]),
+                       (an, ["command_to_msg", "state_to_msg", "scene_from_msg"]), (std, ["pose_arrays"])):
         for n in names:
             setattr(mod, n, timed(n, getattr(mod, n)))
     wm.SceneMsgBuilder.__call__ = timed("SceneMsgBuilder", wm.SceneMsgBuilder.__call__)
@@ -66,6 +69,7 @@ def wrap_aoi():
             setattr(cls, n, timed("%s.%s" % (cls.__name__, n), getattr(cls, n)))
     A.AoiAnalyzer._depth_tests = staticmethod(timed("AoiAnalyzer._depth_tests", A.AoiAnalyzer._depth_tests))
     for mod, names in ((A, ["gaussian_profiles"]), (E, ["gaze_sample_to_msg", "aoi_to_msg", "objects_from_scene_msg"])):
+        # the eye tracker core calls its module's names (imported from convert.gaze)
         for n in names:
             setattr(mod, n, timed(n, getattr(mod, n)))
 

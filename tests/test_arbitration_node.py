@@ -12,7 +12,7 @@ NAMES = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]
 
 def _scene_msg():
     from gaze_intent_msgs.msg import SceneObject, SceneState
-    from gaze_intent_nodes.nodes.arbitration import pose_msg
+    from gaze_intent_nodes.convert.std import pose as pose_msg
 
     objs = []
     for i, x in enumerate((0.3, 0.0, -0.3)):
@@ -72,7 +72,7 @@ def _setup(ros, mode, extra=()):
 
 def _pose(stamp, pos):
     from geometry_msgs.msg import PoseStamped
-    from gaze_intent_nodes.nodes.arbitration import pose_msg
+    from gaze_intent_nodes.convert.std import pose as pose_msg
 
     return PoseStamped(header=_header(stamp), pose=pose_msg(pos, [0, 0, 0, 1]))
 

@@ -3,11 +3,11 @@
 - a short generated session, fast paths vs `SessionLoop(reference=True)` (scene_to_msg,
   rclpy serialisation, the uncached AoI analysis, rosbags' own write): the same bag,
   message by message (datagen.compare, exact);
-- SceneMsgBuilder vs scene_to_msg, datagen.cdr vs serialize_message, BagWriter's
-  inlined MCAP write vs rosbags' (byte-identical files), the cached AoI analysis vs
-  the uncached one on the world's gripper mesh with resting cylinders nudged by the
-  physics (the raster reuse of analysis._State), the eye tracker's GazeSample and
-  AoiLikelihoods built without the generated constructors vs with them.
+- datagen.cdr vs serialize_message, BagWriter's inlined MCAP write vs rosbags'
+  (byte-identical files), the cached AoI analysis vs the uncached one on the world's
+  gripper mesh with resting cylinders nudged by the physics (the raster reuse of
+  analysis._State). The converters against the generated constructors:
+  tests/test_convert.py.
 """
 import array
 import os
@@ -66,36 +66,6 @@ def test_compare_reports_a_changed_message(tmp_path):
     assert compare_datasets(str(tmp_path / "a"), str(tmp_path / "b"), tol=1e-9, out=out.append) == 1
     assert any("pose.position.x" in line for line in out), out
     assert compare_datasets(str(tmp_path / "a"), str(tmp_path / "b"), tol=1e-3, out=out.append) == 0
-
-
-def test_scene_builder_equals_scene_to_msg():
-    from geometry_msgs.msg import PoseStamped
-    from teleop_sim_node.world.messages import SceneMsgBuilder, gripper_pose_to_msg, header, pose_msg, scene_to_msg
-    from teleop_sim_node.world.scene import load_scene
-    from teleop_sim_node.world.sim import GripperWorld
-
-    world = GripperWorld(load_scene("lined_up"), seed=3)
-    build = SceneMsgBuilder()
-    try:
-        for k in range(120):
-            if k == 20:
-                world.show_place_target(1, (0.2, 0.4, 0.9, 1.0))
-            if k == 40:
-                world.set_command(np.array([0.1, 0.25, 0.3]), np.array([0.0, 0.0, 0.0, 1.0]), True)
-            if k == 80:
-                world.load_scene(load_scene("triangle"))
-            world.step()
-            st = world.state()
-            for t in (None, world.time + 0.5):
-                a, b = build(st, k % 4, k // 10, t), scene_to_msg(st, k % 4, k // 10, t)
-                assert a == b
-                tris = a.objects[-1].mesh_triangles
-                assert isinstance(tris, array.array) and tris.typecode == "I"
-            # gripper_pose_to_msg builds without the generated constructors too
-            assert gripper_pose_to_msg(st) == PoseStamped(header=header(st.time),
-                                                          pose=pose_msg(st.tcp_position, st.tcp_orientation))
-    finally:
-        world.close()
 
 
 def _messages():
@@ -235,74 +205,3 @@ def test_cached_aoi_equals_uncached_on_the_world_gripper_with_nudged_cylinders()
         reused += sum(1 for k, r in before.items() if lay.states[k] is not None and lay.states[k].rows is r
                       and sc.objects[k].name.startswith("cylinder"))
     assert reused > 100                              # the raster-reuse path was taken
-
-
-def test_eye_tracker_fast_messages_equal_the_generated_constructors(monkeypatch):
-    from rclpy.serialization import serialize_message
-    from gaze_intent_nodes.aoi import device
-    from gaze_intent_nodes.nodes import eye_tracker as et
-
-    assert et._FAST
-    scene = lined_up_scene()
-    res = AoiAnalyzer().analyze(direction_to(scene, scene.objects[1].position), scene)
-    samples = [device.GazeSampleData(12.345678901, (0.9, 0.1, -0.2), 0.11, -0.22, 0.97, device.STATUS_VALID),
-               device.GazeSampleData(0.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, device.STATUS_BLINK)]
-    cases = [(3.21, scene, res, et.AoiLikelihoods.STATUS_VALID), (3.22, scene, None, et.AoiLikelihoods.STATUS_BLINK),
-             (3.23, None, None, et.AoiLikelihoods.STATUS_NO_SCENE), (3.24, scene, None, et.AoiLikelihoods.STATUS_VALID)]
-
-    def build():
-        return ([et.gaze_sample_to_msg(s) for s in samples]
-                + [et.aoi_to_msg(t, sc, r, status=st, sigma_deg=2.0) for t, sc, r, st in cases])
-
-    fast = build()
-    monkeypatch.setattr(et, "_FAST", False)
-    ref = build()
-    for a, b in zip(fast, ref):
-        assert a == b and serialize_message(a) == serialize_message(b)
-        assert type(a.likelihoods) is type(b.likelihoods) if hasattr(a, "likelihoods") else True
-
-
-def test_pose_converters_fast_messages_equal_the_generated_constructors(monkeypatch):
-    """The converters of the world, operator, controller and arbitration that set message slots
-    directly (nodes.common.pose_msg / header_msg / new_msg) give the messages the generated
-    constructors give: equal, and the same CDR bytes."""
-    from types import SimpleNamespace
-    from rclpy.serialization import serialize_message
-    from gaze_intent_nodes.nodes import arbitration as an, common
-    from teleop_sim_node.nodes import synthetic_operator as so, vr_teleop as vt
-    from teleop_sim_node.operator.devices import ControllerSample
-    from teleop_sim_node.world import messages as wm
-    from gaze_intent_nodes.datagen.cdr import Serializer
-
-    rng = np.random.default_rng(5)
-    pos, quat = rng.normal(size=3), rng.normal(size=4)
-    user = SimpleNamespace(position=rng.normal(size=3), orientation=tuple(rng.normal(size=4)))
-    result = SimpleNamespace(position=pos, orientation=quat, grasp=True, mode="blend", alpha=np.float64(0.3),
-                             assisted_goal="pick_1", assisted_goal_index=np.int64(1), assist_position=[0.1, 0.2, 0.3],
-                             assist_orientation=np.array([0.0, 0.0, 0.0, 1.0]), user=user,
-                             estimate_stale=np.bool_(False), clamped=0, reason="assisting")
-    eye = SimpleNamespace(direction=rng.normal(size=3), point_of_regard=list(rng.normal(size=3)), movement=2,
-                          eyes_open=True, fixated="cylinder_1")
-    hand = SimpleNamespace(position=pos, quat=quat, trigger=np.float32(0.25), trigger_pressed=np.bool_(True))
-    cs = ControllerSample(7.123456789, pos, quat, 0.75, True)
-
-    def build():
-        header = common.header_msg(3.000000001, "world")
-        return [common.pose_msg(pos, quat), header, wm.clock_to_msg(12.3456789012),
-                an.command_to_msg(result, header), an.state_to_msg(result, header),
-                so.eye_to_msg(eye, 1.25), so.hand_to_msg(hand, 1.26),
-                vt.controller_pose_msg(cs), vt.controller_joy_msg(cs)]
-
-    assert common._POSE_FAST and an._FAST and so._FAST and vt._FAST and wm._CLOCK_FAST
-    fast = build()
-    for mod in (an, so, vt):
-        monkeypatch.setattr(mod, "_FAST", False)
-    monkeypatch.setattr(wm, "_CLOCK_FAST", False)
-    monkeypatch.setattr(common, "_POSE_FAST", False)
-    ref = build()
-    cdr = Serializer()   # zero padding: rclpy's serialize_message leaves alignment bytes as they were in memory
-    for a, b in zip(fast, ref):
-        assert type(a) is type(b)
-        assert a == b, type(a).__name__
-        assert cdr.serialize(a) == cdr.serialize(b), type(a).__name__
-        assert len(serialize_message(a)) == len(serialize_message(b)), type(a).__name__

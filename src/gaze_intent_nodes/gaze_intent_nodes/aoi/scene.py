@@ -2,7 +2,7 @@
 
 ROS-free mirror of `gaze_intent_msgs/SceneObject` and `SceneState` (the numeric
 KIND_* / SHAPE_* values are the message's). The eye-tracker node fills it from
-`/world/scene` (`nodes.eye_tracker.objects_from_scene_msg`) and the fast data
+`/world/scene` (`convert.gaze.objects_from_scene_msg`) and the fast data
 generator fills it the same way from the world core, so both run the identical
 analysis. Poses are world frame (REP-103: metres, quaternions x y z w).
 

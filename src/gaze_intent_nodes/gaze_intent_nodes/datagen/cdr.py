@@ -1,4 +1,5 @@
-"""CDR serialisation of rclpy messages in Python, for the fast generator.
+"""CDR serialisation of the bag schema's messages in Python: the world's and the generator's
+one way to serialise.
 
 `Serializer().serialize(msg)` gives the bytes `rclpy.serialization.serialize_message`
 gives (little-endian plain CDR, the rosbag2 `cdr` format: encapsulation header, then
@@ -9,13 +10,13 @@ typestore (bag.schema.typestore, the same .msg files): runs of fixed-size fields
 packed by one precompiled struct per start offset modulo 8, sequences of numbers
 are copied as blocks.
 
-Why: rclpy's serialize_message costs 20-130 us per message in the generator's
-loop; this costs 2-15 us, and a SceneObject that is the same object as in the
-previous scene (world.messages.SceneMsgBuilder reuses unchanged ones, which are
-never modified) keeps its bytes. Anything it cannot encode (an unknown type, a
-value struct refuses) falls back to serialize_message, so the output is the same
-message either way; tests/test_datagen_fast.py checks it against serialize_message
-on every topic of a generated session.
+Why: rclpy's serialize_message costs 20-130 us per message in the generator's loop;
+this costs 2-15 us, and a SceneObject that is the same object as in the previous
+scene (world.messages.SceneMsgBuilder reuses unchanged ones, which are never
+modified) keeps its bytes. A message of a type outside the schema, or a value its
+field's type cannot hold, is refused with a SerializeError naming the type;
+tests/test_datagen_fast.py holds the bytes equal to serialize_message on every
+message type and on every topic of a generated session.
 """
 import array
 import struct
@@ -250,7 +251,7 @@ class Serializer:
         self._caching = set()         # classes whose messages hold cached nested messages
 
     def encoder(self, cls):
-        """The encoder of a message class, or None (then serialize_message is used)."""
+        """The encoder of a message class, or None (not a type of the bag schema)."""
         if cls not in self._by_class:
             enc = None
             try:
@@ -265,25 +266,32 @@ class Serializer:
             self._by_class[cls] = enc
         return self._by_class[cls]
 
-    def serialize(self, msg):
+    def serialize(self, msg) -> bytes:
+        """The CDR bytes of `msg` (module docstring); SerializeError if it cannot be encoded."""
         cls = type(msg)
         enc = self._by_class.get(cls, _UNKNOWN)
         if enc is _UNKNOWN:
             enc = self.encoder(cls)
-        if enc is not None:
-            g = self._gen
-            rotate = cls in self._caching
+        if enc is None:
+            raise SerializeError("cdr: %s.%s is not a message type of the bag schema"
+                                 % (cls.__module__, cls.__name__))
+        g = self._gen
+        rotate = cls in self._caching
+        if rotate:
+            g._last, g._now = g._now, {}
+        buf = bytearray(HEADER)
+        try:
+            enc(buf, msg)
+        except (struct.error, AttributeError, TypeError, ValueError, OverflowError) as exc:
             if rotate:
-                g._last, g._now = g._now, {}
-            buf = bytearray(HEADER)
-            try:
-                enc(buf, msg)
-                return bytes(buf)
-            except (struct.error, AttributeError, TypeError, ValueError, OverflowError):
-                if rotate:
-                    g._now = {}
-        from rclpy.serialization import serialize_message
-        return serialize_message(msg)
+                g._now = {}
+            raise SerializeError("cdr: %s: a field's value does not fit its type (%s)" % (cls.__name__, exc)) \
+                from None
+        return bytes(buf)
+
+
+class SerializeError(ValueError):
+    """A message the serializer cannot encode."""
 
 
 _UNKNOWN = object()

@@ -2,7 +2,7 @@
 to run the same nodes", 2): world, synthetic operator, VR controller, eye tracker
 with AoI analysis, arbitration (and optionally the intent estimator), composed from
 the same cores the nodes run, with the same parameter files, emitting the same
-messages built by the nodes' own module-level converters.
+messages built by the same converters (gaze_intent_nodes.convert, world.messages).
 
 Each component runs at its own rate on the sim clock, exactly as its node's timer
 would under use_sim_time; the world steps at its time step and publishes every
@@ -162,11 +162,13 @@ class SessionLoop:
 
     def run(self, max_sim_s=1e6):
         from teleop_sim_node.world import messages as wm
-        from teleop_sim_node.nodes.synthetic_operator import eye_to_msg, hand_to_msg, objects_from_scene, \
-            percept_from_msgs
-        from teleop_sim_node.nodes.vr_teleop import controller_joy_msg, controller_pose_msg, hand_sample_from_msg
-        from gaze_intent_nodes.nodes.arbitration import command_to_msg, estimate_from_msg, joy_pressed, \
-            pose_arrays, scene_from_msg, scene_object_info, stamp_s, state_to_msg
+        from teleop_sim_node.nodes.synthetic_operator import objects_from_scene, percept_from_msgs
+        from teleop_sim_node.nodes.vr_teleop import hand_sample_from_msg
+        from gaze_intent_nodes.convert.arbitration import command_to_msg, estimate_from_msg, joy_pressed, \
+            scene_from_msg, scene_object_info, state_to_msg
+        from gaze_intent_nodes.convert.operator import controller_joy_msg, controller_pose_msg, eye_to_msg, \
+            hand_to_msg
+        from gaze_intent_nodes.convert.std import pose_arrays, stamp_s
 
         world, protocol = self.world, self.protocol
         scene_msg = wm.scene_to_msg if self.reference else wm.SceneMsgBuilder()  # reuses unchanged parts

@@ -5,8 +5,8 @@ buttons[0] = trigger), /intent/estimate (IntentEstimate), /world/scene
 (SceneState, latched) and /world/gripper/pose (PoseStamped); publishes
 /arbitration/command (GripperCommand) for every controller pose, and
 /arbitration/state (ArbitrationState). The policy is in
-gaze_intent_nodes.arbitration.core; this node converts messages (module-level
-converters, also used by the in-process loop datagen.loop).
+gaze_intent_nodes.arbitration.core; its messages are converted by
+convert.arbitration, as the in-process loop (datagen.loop) converts them.
 
 QoS: /intent/estimate is subscribed with the estimator's ESTIMATE_QOS (50 ms
 deadline, automatic liveliness, 100 ms lease). A missed deadline or a lost
@@ -52,103 +52,16 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneObject, SceneState
-from gaze_intent_nodes.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
-                                                Disk, EstimateInfo, SceneInfo, check_field)
-from gaze_intent_nodes.nodes.common import clock_s, fields_settable, new_msg, pose_msg, run_node, take_pending
-from gaze_intent_nodes.intent.estimator import INPUT_STATUS_NAMES
+from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneState
+from gaze_intent_nodes.arbitration.core import MODES, PARAM_RULES, ArbitrationParams, Arbitrator, check_field
+from gaze_intent_nodes.convert.arbitration import command_to_msg, estimate_from_msg, joy_pressed, scene_from_msg, \
+    state_to_msg
+from gaze_intent_nodes.convert.std import pose_arrays, stamp_s
+from gaze_intent_nodes.nodes.common import clock_s, run_node, take_pending
 from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS
 from gaze_intent_nodes.nodes.params import Param, ParameterError, declare_validated, one_of
 from gaze_intent_nodes.qos import LATCHED, STREAM
-
-MODE_IDS = {"off": ArbitrationState.MODE_OFF, "blend": ArbitrationState.MODE_BLEND,
-            "expected": ArbitrationState.MODE_EXPECTED}
-
-
-def pose_arrays(pose):
-    return (np.array([pose.position.x, pose.position.y, pose.position.z]),
-            np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w]))
-
-
-def stamp_s(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-_FAST = fields_settable(GripperCommand, ArbitrationState)
-
-
-def command_to_msg(result, header):
-    """GripperCommand of a core.ArbitrationResult; `header` is taken as it is (the controller sample's)."""
-    if not _FAST:
-        return GripperCommand(header=header, pose=pose_msg(result.position, result.orientation), grasp=result.grasp)
-    m = new_msg(GripperCommand)
-    m._header, m._pose, m._grasp = header, pose_msg(result.position, result.orientation), result.grasp
-    return m
-
-
-def state_to_msg(result, header):
-    """ArbitrationState of a core.ArbitrationResult (what was blended, how and why)."""
-    if not _FAST:
-        return ArbitrationState(
-            header=header, mode=MODE_IDS[result.mode], mode_name=result.mode, alpha=float(result.alpha),
-            assisted_goal=result.assisted_goal, assisted_goal_index=int(result.assisted_goal_index),
-            assist_pose=pose_msg(result.assist_position, result.assist_orientation),
-            user_pose=pose_msg(result.user.position, result.user.orientation),
-            command_pose=pose_msg(result.position, result.orientation),
-            estimate_stale=bool(result.estimate_stale), clamped=bool(result.clamped), reason=result.reason)
-    m = new_msg(ArbitrationState)
-    m._header, m._mode, m._mode_name, m._alpha = header, MODE_IDS[result.mode], result.mode, float(result.alpha)
-    m._assisted_goal, m._assisted_goal_index = result.assisted_goal, int(result.assisted_goal_index)
-    m._assist_pose = pose_msg(result.assist_position, result.assist_orientation)
-    m._user_pose = pose_msg(result.user.position, result.user.orientation)
-    m._command_pose = pose_msg(result.position, result.orientation)
-    m._estimate_stale, m._clamped, m._reason = bool(result.estimate_stale), bool(result.clamped), result.reason
-    return m
-
-
-def joy_pressed(msg):
-    """The trigger (grasp) state of a controller Joy message; None if malformed."""
-    if len(msg.buttons) < 1:
-        return None
-    return bool(msg.buttons[0])
-
-
-def estimate_from_msg(msg):
-    """IntentEstimate -> core.EstimateInfo, as it is (the core judges it: core.check_estimate)."""
-    status = int(msg.input_status)
-    return EstimateInfo(t=stamp_s(msg.header.stamp), intent_names=list(msg.intent_names),
-                        probabilities=np.asarray(msg.probabilities, float), winner=int(msg.winner),
-                        input_error="" if status == IntentEstimate.INPUT_OK else
-                        "input_status %d, %s" % (status, INPUT_STATUS_NAMES.get(status, "unknown")))
-
-
-def scene_object_info(o):
-    """A SceneObject as the arbitration sees it: core.Cylinder, core.Disk, or None (other kinds)."""
-    if o.kind == SceneObject.KIND_PICKABLE:
-        pos, q = pose_arrays(o.pose)
-        return Cylinder(int(o.index), pos, q, float(o.dimensions[0]), 0.5 * float(o.dimensions[2]))
-    if o.kind == SceneObject.KIND_PLACE_TARGET:
-        pos, _ = pose_arrays(o.pose)
-        return Disk(int(o.index), pos, 0.5 * float(o.dimensions[2]))
-    return None
-
-
-def scene_from_msg(msg, object_info=scene_object_info):
-    """SceneState -> core.SceneInfo (cylinders, place disks, the viewer, whether a task is shown).
-    `object_info`: scene_object_info or one that returns the same (the generator's, which
-    converts only the objects that changed)."""
-    cyl, disks = [], []
-    for o in msg.objects:
-        info = object_info(o)
-        if type(info) is Cylinder:
-            cyl.append(info)
-        elif type(info) is Disk:
-            disks.append(info)
-    viewer, _ = pose_arrays(msg.viewer_pose)
-    return SceneInfo(task_shown=msg.display == SceneState.DISPLAY_CUE, viewer_position=viewer,
-                     cylinders=cyl, disks=disks)
-
 
 def param_specs():
     """Every parameter of the node: `mode` and one per ArbitrationParams field (its default, the

@@ -1,13 +1,11 @@
-"""Helpers shared by every node: time stamps, fast message construction and the standard main()."""
+"""Helpers shared by every node: time stamps, queued messages and the standard main()."""
 import re
 import sys
 import time
 
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, Quaternion
 from rclpy.executors import ExternalShutdownException
-from std_msgs.msg import Header
 
 from .diagnostics import seen_by
 
@@ -29,69 +27,6 @@ def sec_to_stamp(t, stamp_cls=None):
         stamp_cls = Time
     ns = int(round(t * 1e9))
     return stamp_cls(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-# Fast construction of messages, for converters on the generator's hot path: the generated
-# constructors build a default sub-message for every sub-message field even when one is
-# given, and import inside __init__. With field checks off (the default) a generated setter
-# stores its value as given, so setting the slots directly gives the same message.
-
-def fields_settable(*classes):
-    """Whether the slots of these message classes may be set directly: field checks off
-    (not ROS_PYTHON_CHECK_FIELDS=1) and a slot '_<field>' for every field."""
-    for cls in classes:
-        if getattr(sys.modules[cls.__module__], "ros_python_check_fields", "") == "1":
-            return False             # ROS_PYTHON_CHECK_FIELDS=1: keep the checking constructors
-        if not all("_" + f in cls.__slots__ for f in cls.get_fields_and_field_types()):
-            return False
-    return True
-
-
-def new_msg(cls):
-    """An instance of message class cls whose slots the caller sets (see fields_settable)."""
-    m = object.__new__(cls)
-    m._check_fields = False
-    return m
-
-
-def fast_stamp(t):
-    """sec_to_stamp(t), built with new_msg (only where fields_settable(Time))."""
-    ns = int(round(t * 1e9))
-    m = new_msg(Time)
-    m._sec, m._nanosec = ns // 1_000_000_000, ns % 1_000_000_000
-    return m
-
-
-def fast_header(t, frame_id):
-    """std_msgs/Header(stamp=sec_to_stamp(t), frame_id=frame_id), built with new_msg
-    (only where fields_settable(Time, Header))."""
-    m = new_msg(Header)
-    m._stamp, m._frame_id = fast_stamp(t), frame_id
-    return m
-
-
-_POSE_FAST = fields_settable(Time, Header, Point, Quaternion, Pose)
-
-
-def header_msg(t, frame_id):
-    """std_msgs/Header stamped t (seconds, sec_to_stamp) with frame_id."""
-    if _POSE_FAST:
-        return fast_header(t, frame_id)
-    return Header(stamp=sec_to_stamp(t), frame_id=frame_id)
-
-
-def pose_msg(position, orientation):
-    """geometry_msgs/Pose of a position (x, y, z) and a quaternion (x, y, z, w), as Python floats."""
-    x, y, z = position
-    qx, qy, qz, qw = orientation
-    if not _POSE_FAST:
-        return Pose(position=Point(x=float(x), y=float(y), z=float(z)),
-                    orientation=Quaternion(x=float(qx), y=float(qy), z=float(qz), w=float(qw)))
-    pt, q, m = new_msg(Point), new_msg(Quaternion), new_msg(Pose)
-    pt._x, pt._y, pt._z = float(x), float(y), float(z)
-    q._x, q._y, q._z, q._w = float(qx), float(qy), float(qz), float(qw)
-    m._position, m._orientation = pt, q
-    return m
 
 
 def take_pending(sub):

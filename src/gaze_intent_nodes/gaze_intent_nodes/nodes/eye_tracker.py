@@ -8,23 +8,20 @@ both stamped with the sample's capture time and STREAM QoS (recorded and scored:
 reliable, no drops on loopback at 100 Hz). A sample that is not valid (blink, low
 confidence, lost, bad input, no scene yet) is published as valid = false with a
 status and zero likelihoods, never as zeros that look valid; what is wrong is
-logged as a throttled warning. Message construction is in module-level functions
-so the fast generator builds the same messages without a Node.
+logged as a throttled warning. Its messages are built by convert.gaze, as the
+in-process generator builds them.
 
 Gaze sources (`source`): "sim" reads the operator model through aoi.device's
 tracker model; "pupil_core" a Pupil Core through Pupil Capture's network API
 (aoi.pupil; parameters pupil_*; run with use_sim_time false: its samples are
 stamped in system time). A source is a class with `step(t)` in SOURCES.
 """
-import array
 import math
 import time
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, Vector3
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from std_msgs.msg import Header
 
 from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, OperatorEye, SceneState
 
@@ -32,157 +29,13 @@ from .. import qos
 from ..aoi import device
 from ..aoi.analysis import DEFAULT_SIGMA_DEG, AoiAnalyzer
 from ..aoi.pupil import PupilGazeSource
-from ..aoi.scene import AoiInputError, ObjectDesc, SceneDesc
+from ..aoi.scene import AoiInputError
+from ..convert.gaze import AOI_STATUS, aoi_to_msg, eye_input_from_msg, gaze_sample_to_msg, objects_from_scene_msg, \
+    pose_tuples
 from ..timing import Periodic
-from .common import fast_header, fields_settable, new_msg, run_node, sec_to_stamp
+from .common import run_node
 from .diagnostics import NodeDiagnostics
 from .params import Param, declare_validated, in_range, non_negative, one_of, positive
-
-# GazeSample and AoiLikelihoods number INVALID_INPUT differently (4 vs 5)
-AOI_STATUS = {device.STATUS_VALID: AoiLikelihoods.STATUS_VALID, device.STATUS_BLINK: AoiLikelihoods.STATUS_BLINK,
-              device.STATUS_LOW_CONFIDENCE: AoiLikelihoods.STATUS_LOW_CONFIDENCE,
-              device.STATUS_LOST: AoiLikelihoods.STATUS_LOST,
-              device.STATUS_INVALID_INPUT: AoiLikelihoods.STATUS_INVALID_INPUT}
-
-
-def _pose(p):
-    return (p.position.x, p.position.y, p.position.z), (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
-
-
-def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_unchanged=False) -> SceneDesc:
-    """SceneState -> SceneDesc (raises AoiInputError naming the bad object).
-
-    `previous`: the SceneDesc of the last message. An object whose fields are all
-    unchanged is that message's ObjectDesc again; one that only moved keeps its mesh
-    arrays; SceneDesc then skips their checks and geometry keys (at 100 Hz usually
-    only the gripper and a held cylinder change). A mesh whose triangles did not
-    change keeps its triangle array.
-
-    `reuse_unchanged`: the caller promises that the SceneObjects of the previous
-    message were not modified since; one that is the very same object as in that
-    message then gives its ObjectDesc again without comparing fields (the fast
-    generator's messages share their unchanged sub-messages, world.messages.
-    SceneMsgBuilder). Off for received messages."""
-    prev = {o.name: o for o in previous.objects} if previous is not None else {}
-    src = getattr(previous, "source_objects", None) if reuse_unchanged and previous is not None else None
-    objs = []
-    for o in msg.objects:
-        p = prev.get(o.name)
-        if src is not None and p is not None and src.get(o.name) is o:
-            objs.append(p)
-            continue
-        pos, quat = _pose(o.pose)
-        q = src.get(o.name) if src is not None and p is not None else None
-        if p is not None and _same_fields(o, p, q):
-            if pos == p.position and quat == p.quat:
-                objs.append(p)
-                continue
-            else:
-                objs.append(ObjectDesc(p.name, p.kind, p.index, p.shape, p.dimensions, pos, quat, p.visible,
-                                       p.mesh_vertices, p.mesh_triangles))
-                continue
-        tris = np.asarray(o.mesh_triangles)
-        if (p is not None and p.mesh_triangles is not None and p.mesh_triangles.shape == tris.shape
-                and p.mesh_triangles.dtype == tris.dtype and np.array_equal(p.mesh_triangles, tris)):
-            tris = p.mesh_triangles
-        objs.append(ObjectDesc(o.name, int(o.kind), int(o.index), int(o.shape), tuple(o.dimensions), pos, quat,
-                               bool(o.visible), np.asarray(o.mesh_vertices, float), tris))
-    vp, vq = _pose(msg.viewer_pose)
-    desc = SceneDesc(vp, vq, objs, previous=previous)
-    if reuse_unchanged:
-        desc.source_objects = {o.name: o for o in msg.objects}
-    return desc
-
-
-def _same_fields(o, p, q=None):
-    """Whether the message's object o equals the ObjectDesc p in all but its pose.
-
-    q: the same object's SceneObject in the previous message, which gave p (so p equals
-    q in all but the pose); mesh arrays that are q's very arrays then need no comparison
-    (the generator's messages share an unchanged gripper mesh, world.messages.
-    SceneMsgBuilder; only with reuse_unchanged)."""
-    if not (o.kind == p.kind and o.index == p.index and o.shape == p.shape and bool(o.visible) == p.visible
-            and tuple(o.dimensions) == tuple(p.dimensions)):
-        return False
-    if p.mesh_vertices is None or p.mesh_triangles is None:
-        return False
-    if q is not None:
-        mv, mt, qv, qt = o.mesh_vertices, o.mesh_triangles, q.mesh_vertices, q.mesh_triangles
-        if (mv is qv or not len(mv) and not len(qv)) and (mt is qt or not len(mt) and not len(qt)):
-            return True
-    if len(o.mesh_vertices) != p.mesh_vertices.size or len(o.mesh_triangles) != p.mesh_triangles.size:
-        return False
-    if len(o.mesh_vertices) and not (np.array_equal(np.asarray(o.mesh_vertices, float), p.mesh_vertices)
-                                     and np.array_equal(np.asarray(o.mesh_triangles), p.mesh_triangles)):
-        return False
-    return True
-
-
-# Fast construction (nodes.common.new_msg, as world.messages does for the scene)
-_FAST = fields_settable(Time, Header, Vector3, GazeSample, AoiLikelihoods)
-
-
-def gaze_sample_to_msg(s: device.GazeSampleData, frame_id="viewer") -> GazeSample:
-    if _FAST:
-        m, d = new_msg(GazeSample), new_msg(Vector3)
-        m._header = fast_header(s.t, frame_id)
-        d._x, d._y, d._z = s.direction
-        m._direction = d
-        m._azimuth, m._elevation, m._confidence = s.azimuth, s.elevation, s.confidence
-        m._valid, m._status = s.valid, s.status
-        return m
-    m = GazeSample()
-    m.header.stamp = sec_to_stamp(s.t)
-    m.header.frame_id = frame_id
-    m.direction.x, m.direction.y, m.direction.z = s.direction
-    m.azimuth, m.elevation, m.confidence = s.azimuth, s.elevation, s.confidence
-    m.valid, m.status = s.valid, s.status
-    return m
-
-
-def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID, sigma_deg=DEFAULT_SIGMA_DEG,
-               frame_id="viewer") -> AoiLikelihoods:
-    """AoiLikelihoods of one sample; without a result: invalid, zeros, the scene's AoI names if known."""
-    if _FAST:
-        m = new_msg(AoiLikelihoods)
-        m._header = fast_header(t, frame_id)
-        m._sigma_deg = float(sigma_deg)
-        if scene is not None:
-            m._names, m._object_names = list(scene.aoi_names), list(scene.aoi_object_names)
-            m._kinds, m._indices = array.array("B", scene.aoi_kinds), array.array("I", scene.aoi_indices)
-            n = len(scene.aoi_names)
-        else:
-            m._names, m._object_names, m._kinds, m._indices = [], [], array.array("B"), array.array("I")
-            n = 0
-        ok = result is not None and status == AoiLikelihoods.STATUS_VALID
-        if ok:                       # [float(x) for x in ...] of float64 arrays: the same doubles
-            m._likelihoods = array.array("d", np.asarray(result.likelihoods, np.float64).tobytes())
-            m._visible_fraction = array.array("d", np.asarray(result.visible_fraction, np.float64).tobytes())
-        else:
-            m._likelihoods, m._visible_fraction = array.array("d", [0.0] * n), array.array("d", [0.0] * n)
-        m._valid = ok
-        m._status = status if (ok or status != AoiLikelihoods.STATUS_VALID) else AoiLikelihoods.STATUS_INVALID_INPUT
-        return m
-    m = AoiLikelihoods()
-    m.header.stamp = sec_to_stamp(t)
-    m.header.frame_id = frame_id
-    m.sigma_deg = float(sigma_deg)
-    if scene is not None:
-        m.names, m.object_names = list(scene.aoi_names), list(scene.aoi_object_names)
-        m.kinds, m.indices = list(scene.aoi_kinds), list(scene.aoi_indices)
-    n = len(m.names)
-    ok = result is not None and status == AoiLikelihoods.STATUS_VALID
-    m.likelihoods = [float(x) for x in result.likelihoods] if ok else [0.0] * n
-    m.visible_fraction = [float(x) for x in result.visible_fraction] if ok else [0.0] * n
-    m.valid = ok
-    m.status = status if (ok or status != AoiLikelihoods.STATUS_VALID) else AoiLikelihoods.STATUS_INVALID_INPUT
-    return m
-
-
-def eye_input_from_msg(m: OperatorEye) -> device.EyeInput:
-    t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-    return device.EyeInput(t, (m.direction.x, m.direction.y, m.direction.z), m.eyes_open)
-
 
 class SimEyeSource:
     """Gaze from the operator model (/operator/eye) through the simulated tracker."""
@@ -278,7 +131,7 @@ class EyeTrackerCore:
             self.scene, self.scene_error = None, "/world/scene unusable: %s" % exc
 
     def set_gripper(self, m: PoseStamped):
-        self.gripper = _pose(m.pose)
+        self.gripper = pose_tuples(m.pose)
 
     def set_eye(self, m: OperatorEye):
         self.source.push(m)

@@ -24,8 +24,8 @@ does not stop the world): the world then runs at the pace of the slowest link
 of its loop, and keeps wall pace whenever the graph can.
 
 Each step's messages are built and serialised the fast generator's way
-(world.messages.SceneMsgBuilder, datagen.cdr.Serializer: the same bytes as
-scene_to_msg + rclpy serialisation, tests/test_datagen_fast.py) and published
+(world.messages.SceneMsgBuilder, datagen.cdr.Serializer: the same bytes as the
+generated constructors + rclpy serialisation, tests/test_convert.py) and published
 serialised: the scene with the gripper mesh at 100 Hz was most of the world's
 CPU (bench/bench_graph_cpu.py). The world cannot itself use sim time (it would wait for the /clock
 it is meant to publish), hence use_sim_time: false in config/gripper_world.yaml

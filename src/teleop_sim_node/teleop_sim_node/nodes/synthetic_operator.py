@@ -6,17 +6,19 @@ Publishes /operator/eye (OperatorEye) and /operator/hand (OperatorHand) at `rate
 on a timer of the node's clock (sim time under use_sim_time), STREAM QoS: both are
 recorded device inputs and must not drop samples on loopback.
 
-The model is teleop_sim_node.operator.OperatorModel; the message conversions are
-module-level functions so that the fast data generator builds the same percepts
-and messages without a Node (docs/CONVENTIONS.md).
+The model is teleop_sim_node.operator.OperatorModel; the percepts are built by
+module-level functions and the messages by gaze_intent_nodes.convert.operator, so
+that the in-process generator builds the same percepts and messages without a Node
+(docs/CONVENTIONS.md).
 """
 import numpy as np
 
 from gaze_intent_msgs.msg import OperatorEye, OperatorHand, SceneState
-from geometry_msgs.msg import Point, PoseStamped, Vector3
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
-from gaze_intent_nodes.nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
+from gaze_intent_nodes.convert.operator import eye_to_msg, hand_to_msg
+from gaze_intent_nodes.nodes.common import run_node, stamp_to_sec
 from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
@@ -25,10 +27,6 @@ from gaze_intent_nodes.timing import Periodic
 from ..operator.model import OperatorModel
 from ..operator.percept import Percept, SeenObject
 from ..operator.profile import load_profile
-
-VIEWER_FRAME = "viewer"
-WORLD_FRAME = "world"
-
 
 def _vec(p):
     return np.array([p.x, p.y, p.z], float)
@@ -74,36 +72,6 @@ def percept_from_msgs(scene, gripper_pose=None, objects=None):
                    viewer_hfov=float(scene.viewer_hfov), rest_position=_vec(scene.rest_pose.position),
                    rest_quat=_quat(scene.rest_pose.orientation), objects=objects,
                    gripper_position=gp, gripper_quat=gq)
-
-
-_FAST = fields_settable(Vector3, Point, OperatorEye, OperatorHand)
-
-
-def eye_to_msg(eye, t, frame_id=VIEWER_FRAME):
-    d = eye.direction
-    p = eye.point_of_regard
-    if not _FAST:
-        return OperatorEye(header=header_msg(t, frame_id),
-                           direction=Vector3(x=float(d[0]), y=float(d[1]), z=float(d[2])),
-                           point_of_regard=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                           movement=int(eye.movement), eyes_open=bool(eye.eyes_open), fixated=eye.fixated)
-    m, dv, pp = new_msg(OperatorEye), new_msg(Vector3), new_msg(Point)
-    dv._x, dv._y, dv._z = float(d[0]), float(d[1]), float(d[2])
-    pp._x, pp._y, pp._z = float(p[0]), float(p[1]), float(p[2])
-    m._header, m._direction, m._point_of_regard = header_msg(t, frame_id), dv, pp
-    m._movement, m._eyes_open, m._fixated = int(eye.movement), bool(eye.eyes_open), eye.fixated
-    return m
-
-
-def hand_to_msg(hand, t):
-    if not _FAST:
-        return OperatorHand(header=header_msg(t, WORLD_FRAME),
-                            pose=pose_msg(hand.position, hand.quat),
-                            trigger=float(hand.trigger), trigger_pressed=bool(hand.trigger_pressed))
-    m = new_msg(OperatorHand)
-    m._header, m._pose = header_msg(t, WORLD_FRAME), pose_msg(hand.position, hand.quat)
-    m._trigger, m._trigger_pressed = float(hand.trigger), bool(hand.trigger_pressed)
-    return m
 
 
 def _check_profile(path):

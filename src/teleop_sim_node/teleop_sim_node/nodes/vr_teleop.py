@@ -13,8 +13,6 @@ Tracking jitter (`position_noise_m`, `orientation_noise_rad`) is added to
 every published sample. Each message is stamped with the time the pose
 describes (now - latency).
 """
-import array
-
 import numpy as np
 
 from gaze_intent_msgs.msg import OperatorHand
@@ -22,37 +20,14 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from gaze_intent_nodes.nodes.common import fields_settable, header_msg, new_msg, pose_msg, run_node, stamp_to_sec
+from gaze_intent_nodes.convert.operator import controller_joy_msg, controller_pose_msg
+from gaze_intent_nodes.nodes.common import run_node, stamp_to_sec
 from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative, one_of
 from gaze_intent_nodes.qos import STREAM
 from gaze_intent_nodes.timing import Periodic
 
 from ..operator.devices import SOURCES, ControllerSample, SimControllerSource, TrackingNoise
-
-WORLD_FRAME = "world"
-
-
-_FAST = fields_settable(PoseStamped, Joy)
-
-
-def controller_pose_msg(s: ControllerSample, frame_id=WORLD_FRAME):
-    if not _FAST:
-        return PoseStamped(header=header_msg(s.t, frame_id), pose=pose_msg(s.position, s.quat))
-    m = new_msg(PoseStamped)
-    m._header, m._pose = header_msg(s.t, frame_id), pose_msg(s.position, s.quat)
-    return m
-
-
-def controller_joy_msg(s: ControllerSample, frame_id="controller"):
-    if not _FAST:
-        return Joy(header=header_msg(s.t, frame_id),
-                   axes=[float(s.trigger)], buttons=[1 if s.pressed else 0])
-    m = new_msg(Joy)                     # the arrays as Joy's setters store a list
-    m._header, m._axes, m._buttons = (header_msg(s.t, frame_id), array.array("f", [float(s.trigger)]),
-                                      array.array("i", [1 if s.pressed else 0]))
-    return m
-
 
 def hand_sample_from_msg(msg: OperatorHand):
     p, q = msg.pose.position, msg.pose.orientation

@@ -1,22 +1,21 @@
-"""Messages of the gripper world, built from core state without a Node.
+"""Messages of the gripper world, built from its state without a Node.
 
-The live node (nodes/gripper_world.py) and the fast in-process data generator
-both call these, so the two paths publish exactly the same messages
-(docs/CONVENTIONS.md). Imports message types only, never rclpy.
+The live node (nodes/gripper_world.py) and the in-process data generator both call
+these, so the two paths publish exactly the same messages (docs/CONVENTIONS.md).
+Every message is built with gaze_intent_nodes.convert's constructors. Imports message
+types only, never rclpy.
 
-- `scene_to_msg(state, display, trial_id)` -> gaze_intent_msgs/SceneState:
+- `SceneMsgBuilder()(state, display, trial_id, t)` -> gaze_intent_msgs/SceneState:
   cylinders (KIND_PICKABLE, SHAPE_CYLINDER), every place position (KIND_PLACE_TARGET,
   SHAPE_DISK, `visible` only for the disk shown), the table (KIND_STATIC, SHAPE_BOX)
   and the gripper (KIND_EFFECTOR, SHAPE_MESH: 4 boxes, 48 triangles, in the TCP frame
-  at the current finger opening; its pose is the TCP pose).
-- `SceneMsgBuilder()(state, display, trial_id, t)`: the same message as scene_to_msg,
-  built faster for a stream of states (the fast generator): sub-messages whose
-  inputs are bit for bit those of the previous call (the table, the place targets,
-  resting cylinders, constant poses) are the previous message's objects again, the
-  others are made without the generated constructors' redundant default
-  sub-messages. Messages it returns share those objects, so they must not be
-  modified (nothing in the graph modifies a received message).
-  tests/test_datagen_fast.py holds it equal to scene_to_msg.
+  at the current finger opening; its pose is the TCP pose). For a stream of states:
+  sub-messages whose inputs are bit for bit those of the previous call (the table, the
+  place targets, resting cylinders, constant poses) are the previous message's objects
+  again. Messages it returns share those objects, so they must not be modified
+  (nothing in the graph modifies a received message).
+- `scene_to_msg(state, display, trial_id, t)`: the same message from a new builder
+  (one state, nothing shared with other messages).
 - `gripper_pose_to_msg(state)` -> geometry_msgs/PoseStamped of the TCP.
 - `trial_event_to_msg(event)` -> gaze_intent_msgs/TrialEvent.
 - `clock_to_msg(t)`, `image_to_msg(rgb, t)`, `command_from_msg(msg)`.
@@ -24,117 +23,36 @@ both call these, so the two paths publish exactly the same messages
 import array
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
-from rosgraph_msgs.msg import Clock
-from std_msgs.msg import ColorRGBA, Header
+from sensor_msgs.msg import Image
+from std_msgs.msg import ColorRGBA
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
-from gaze_intent_nodes.nodes.common import fast_stamp, fields_settable, header_msg, new_msg, sec_to_stamp
-from gaze_intent_nodes.nodes.common import pose_msg as fast_pose   # pose_msg below, without the constructors
+from gaze_intent_nodes.convert.build import constructor
+from gaze_intent_nodes.convert.std import clock, header, pose, pose_stamped
 
 from .sim import _BOX_CORNERS, finger_half_opening, gripper_boxes, gripper_mesh
 
 WORLD_FRAME = "world"
+_UPRIGHT = (0.0, 0.0, 0.0, 1.0)
 
-
-def stamp(t):
-    return sec_to_stamp(t)
-
-
-def header(t, frame=WORLD_FRAME):
-    return Header(stamp=stamp(t), frame_id=frame)
-
-
-def pose_msg(position, orientation):
-    x, y, z = (float(v) for v in position)
-    qx, qy, qz, qw = (float(v) for v in orientation)
-    return Pose(position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+_color_msg = constructor(ColorRGBA)
+_object_msg = constructor(SceneObject)
+_scene_msg = constructor(SceneState)
+_trial_event = constructor(TrialEvent)
+_image = constructor(Image)
 
 
 def _color(rgba):
     r, g, b, a = (float(v) for v in rgba)
-    return ColorRGBA(r=r, g=g, b=b, a=a)
+    return _color_msg(r=r, g=g, b=b, a=a)
 
 
-_UPRIGHT = (0.0, 0.0, 0.0, 1.0)
-
-
-def scene_to_msg(state, display, trial_id, t=None):
-    """SceneState of a WorldState; stamped with the state's sim time unless t is given."""
-    sc = state.scene
-    objects = []
-    r, h = sc.cylinder_radius, sc.cylinder_height
-    for i, (pos, orn) in enumerate(zip(state.cylinder_positions, state.cylinder_orientations)):
-        objects.append(SceneObject(name="cylinder_%d" % i, kind=SceneObject.KIND_PICKABLE, index=i,
-                                   pose=pose_msg(pos, orn), shape=SceneObject.SHAPE_CYLINDER,
-                                   dimensions=[r, r, h], color=_color(state.colors[i]), visible=True))
-    for j in range(sc.n_place):
-        shown = j == state.place_visible
-        rgba = state.disk_color if shown else (1.0, 1.0, 1.0, 0.0)
-        objects.append(SceneObject(name="place_%d" % j, kind=SceneObject.KIND_PLACE_TARGET, index=j,
-                                   pose=pose_msg(sc.place_center(j), _UPRIGHT), shape=SceneObject.SHAPE_DISK,
-                                   dimensions=[sc.disk_radius, sc.disk_radius, sc.disk_thickness],
-                                   color=_color(rgba), visible=shown))
-    sx, sy, sz = sc.table_size
-    objects.append(SceneObject(name="table", kind=SceneObject.KIND_STATIC, index=0,
-                               pose=pose_msg((0.0, 0.0, -sz / 2.0), _UPRIGHT), shape=SceneObject.SHAPE_BOX,
-                               dimensions=[float(sx), float(sy), float(sz)],
-                               color=_color((0.75, 0.68, 0.55, 1.0)), visible=True))
-    verts, tris = gripper_mesh(state.finger_opening)
-    objects.append(SceneObject(name="gripper", kind=SceneObject.KIND_EFFECTOR, index=0,
-                               pose=pose_msg(state.tcp_position, state.tcp_orientation),
-                               shape=SceneObject.SHAPE_MESH, dimensions=[0.0, 0.0, 0.0],
-                               color=_color((0.45, 0.45, 0.5, 1.0)), visible=True,
-                               mesh_vertices=verts.ravel().tolist(),
-                               mesh_triangles=[int(k) for k in tris.ravel()]))
-    return SceneState(header=header(state.time if t is None else t), trial_id=int(trial_id),
-                      scene_name=sc.name, configuration=sc.configuration, display=int(display),
-                      viewer_pose=pose_msg(sc.viewer_position, sc.viewer_orientation),
-                      viewer_hfov=float(sc.viewer_hfov),
-                      rest_pose=pose_msg(sc.rest_position, sc.rest_orientation), objects=objects)
-
-
-# ---- fast construction ----------------------------------------------------------
-# nodes.common.new_msg: the fields set the way the generated setters store them (with
-# field checks off, the default), without the generated constructors' defaults and imports.
-
-_FAST = fields_settable(Time, Header, Point, Quaternion, Pose, PoseStamped, ColorRGBA, SceneObject, SceneState)
-_CLOCK_FAST = fields_settable(Clock)
-_new = new_msg
-
-
-def fast_header(t, frame=WORLD_FRAME):
-    """header(t, frame), without the constructors where they can be skipped (nodes.common.header_msg)."""
-    return header_msg(t, frame)
-
-
-def _fast_color(rgba):
-    if not _FAST:
-        return _color(rgba)
-    r, g, b, a = (float(v) for v in rgba)
-    m = _new(ColorRGBA)
-    m._r, m._g, m._b, m._a = r, g, b, a
-    return m
-
-
-def _fast_object(name, kind, index, pose, shape, dimensions, color, visible, verts=None, tris=None):
-    if not _FAST:
-        return SceneObject(name=name, kind=kind, index=index, pose=pose, shape=shape, dimensions=dimensions,
-                           color=color, visible=visible, mesh_vertices=verts if verts is not None else [],
-                           mesh_triangles=tris if tris is not None else [])
-    m = _new(SceneObject)
-    m._name, m._kind, m._index, m._pose, m._shape = name, kind, index, pose, shape
-    m._dimensions = np.array(dimensions, dtype=np.float64)
-    m._color, m._visible = color, visible
+def _object(name, kind, index, pose_, shape, dimensions, color, visible, verts=(), tris=()):
     # the builder's own arrays (never modified, like every message the generator hands over) are
-    # shared, not copied as the setter would: an unchanged gripper mesh is then the very same array
-    # in consecutive messages, which the eye tracker needs not compare (objects_from_scene_msg)
-    m._mesh_vertices = verts if type(verts) is array.array and verts.typecode == "d" else array.array(
-        "d", verts if verts is not None else [])
-    m._mesh_triangles = tris if type(tris) is array.array and tris.typecode == "I" else array.array(
-        "I", tris if tris is not None else [])
-    return m
+    # shared, not copied: an unchanged gripper mesh is then the very same array in consecutive
+    # messages, which the eye tracker need not compare (convert.gaze.objects_from_scene_msg)
+    return _object_msg(name=name, kind=kind, index=index, pose=pose_, shape=shape, dimensions=dimensions,
+                       color=color, visible=visible, mesh_vertices=verts, mesh_triangles=tris)
 
 
 _FIXED_BOXES = None
@@ -153,7 +71,7 @@ def _gripper_vertices(opening):
 
 
 class SceneMsgBuilder:
-    """scene_to_msg for a stream of world states, reusing what did not change (module docstring)."""
+    """SceneState messages for a stream of world states, reusing what did not change (module docstring)."""
 
     def __init__(self):
         self._scene = None
@@ -170,14 +88,14 @@ class SceneMsgBuilder:
 
     def _set_scene(self, sc):
         self._scene, self._objs = sc, {}
-        self._viewer = fast_pose(sc.viewer_position, sc.viewer_orientation)
-        self._rest = fast_pose(sc.rest_position, sc.rest_orientation)
+        self._viewer = pose(sc.viewer_position, sc.viewer_orientation)
+        self._rest = pose(sc.rest_position, sc.rest_orientation)
         self._centers = [sc.place_center(j) for j in range(sc.n_place)]
         sx, sy, sz = sc.table_size
-        self._table = _fast_object("table", SceneObject.KIND_STATIC, 0, fast_pose((0.0, 0.0, -sz / 2.0), _UPRIGHT),
-                                   SceneObject.SHAPE_BOX, [float(sx), float(sy), float(sz)],
-                                   _fast_color((0.75, 0.68, 0.55, 1.0)), True)
-        self._grip_color = _fast_color((0.45, 0.45, 0.5, 1.0))
+        self._table = _object("table", SceneObject.KIND_STATIC, 0, pose((0.0, 0.0, -sz / 2.0), _UPRIGHT),
+                              SceneObject.SHAPE_BOX, [float(sx), float(sy), float(sz)],
+                              _color((0.75, 0.68, 0.55, 1.0)), True)
+        self._grip_color = _color((0.45, 0.45, 0.5, 1.0))
         _, tris = gripper_mesh(0.0)
         self._tris = array.array("I", [int(k) for k in tris.ravel()])
 
@@ -197,66 +115,56 @@ class SceneMsgBuilder:
             c = state.colors[i]
             objects.append(self._reuse(
                 ("c", i), (pos.tobytes(), orn.tobytes(), np.asarray(c, float).tobytes(), r, h),
-                lambda: _fast_object("cylinder_%d" % i, SceneObject.KIND_PICKABLE, i, fast_pose(pos, orn),
-                                     SceneObject.SHAPE_CYLINDER, [r, r, h], _fast_color(c), True)))
+                lambda: _object("cylinder_%d" % i, SceneObject.KIND_PICKABLE, i, pose(pos, orn),
+                                SceneObject.SHAPE_CYLINDER, [r, r, h], _color(c), True)))
         for j in range(sc.n_place):
             shown = j == state.place_visible
             rgba = state.disk_color if shown else (1.0, 1.0, 1.0, 0.0)
             objects.append(self._reuse(
                 ("p", j), (shown, np.asarray(rgba, float).tobytes()),
-                lambda: _fast_object("place_%d" % j, SceneObject.KIND_PLACE_TARGET, j,
-                                     fast_pose(self._centers[j], _UPRIGHT), SceneObject.SHAPE_DISK,
-                                     [sc.disk_radius, sc.disk_radius, sc.disk_thickness], _fast_color(rgba), shown)))
+                lambda: _object("place_%d" % j, SceneObject.KIND_PLACE_TARGET, j,
+                                pose(self._centers[j], _UPRIGHT), SceneObject.SHAPE_DISK,
+                                [sc.disk_radius, sc.disk_radius, sc.disk_thickness], _color(rgba), shown)))
         objects.append(self._table)
         tp, tq, op = state.tcp_position, state.tcp_orientation, state.finger_opening
         objects.append(self._reuse(
             "g", (tp.tobytes(), tq.tobytes(), float(op)),
-            lambda: _fast_object("gripper", SceneObject.KIND_EFFECTOR, 0, fast_pose(tp, tq), SceneObject.SHAPE_MESH,
-                                 [0.0, 0.0, 0.0], self._grip_color, True, self._gripper_vertices(op), self._tris)))
-        if not _FAST:
-            return SceneState(header=header(state.time if t is None else t), trial_id=int(trial_id),
-                              scene_name=sc.name, configuration=sc.configuration, display=int(display),
-                              viewer_pose=self._viewer, viewer_hfov=float(sc.viewer_hfov), rest_pose=self._rest,
-                              objects=objects)
-        m = _new(SceneState)
-        m._header = fast_header(state.time if t is None else t)
-        m._trial_id, m._scene_name, m._configuration = int(trial_id), sc.name, sc.configuration
-        m._display, m._viewer_pose, m._viewer_hfov = int(display), self._viewer, float(sc.viewer_hfov)
-        m._rest_pose, m._objects = self._rest, objects
-        return m
+            lambda: _object("gripper", SceneObject.KIND_EFFECTOR, 0, pose(tp, tq), SceneObject.SHAPE_MESH,
+                            [0.0, 0.0, 0.0], self._grip_color, True, self._gripper_vertices(op), self._tris)))
+        return _scene_msg(header=header(state.time if t is None else t, WORLD_FRAME), trial_id=int(trial_id),
+                          scene_name=sc.name, configuration=sc.configuration, display=int(display),
+                          viewer_pose=self._viewer, viewer_hfov=float(sc.viewer_hfov), rest_pose=self._rest,
+                          objects=objects)
+
+
+def scene_to_msg(state, display, trial_id, t=None):
+    """SceneState of a WorldState; stamped with the state's sim time unless t is given."""
+    return SceneMsgBuilder()(state, display, trial_id, t)
 
 
 def gripper_pose_to_msg(state):
-    if not _FAST:
-        return PoseStamped(header=header(state.time), pose=pose_msg(state.tcp_position, state.tcp_orientation))
-    m = _new(PoseStamped)
-    m._header, m._pose = fast_header(state.time), fast_pose(state.tcp_position, state.tcp_orientation)
-    return m
+    """PoseStamped of the TCP at the state's time."""
+    return pose_stamped(state.time, WORLD_FRAME, state.tcp_position, state.tcp_orientation)
 
 
 def trial_event_to_msg(ev):
-    return TrialEvent(header=header(ev.t), trial_id=int(ev.trial_id), event=int(ev.event),
-                      scene_name=ev.scene_name, configuration=ev.configuration,
-                      pick_target=int(ev.pick_target), place_target=int(ev.place_target),
-                      intention=ev.intention, grasp_attempts=int(ev.grasp_attempts), success=bool(ev.success),
-                      failure_reason=int(ev.failure_reason), failure_detail=ev.failure_detail,
-                      seed=int(ev.seed) & 0xFFFFFFFFFFFFFFFF)
+    return _trial_event(header=header(ev.t, WORLD_FRAME), trial_id=int(ev.trial_id), event=int(ev.event),
+                        scene_name=ev.scene_name, configuration=ev.configuration,
+                        pick_target=int(ev.pick_target), place_target=int(ev.place_target),
+                        intention=ev.intention, grasp_attempts=int(ev.grasp_attempts), success=bool(ev.success),
+                        failure_reason=int(ev.failure_reason), failure_detail=ev.failure_detail,
+                        seed=int(ev.seed) & 0xFFFFFFFFFFFFFFFF)
 
 
 def clock_to_msg(t):
-    if not _FAST or not _CLOCK_FAST:
-        return Clock(clock=stamp(t))
-    m = _new(Clock)
-    m._clock = fast_stamp(t)
-    return m
+    return clock(t)
 
 
 def image_to_msg(rgb, t, frame="viewer"):
-    from sensor_msgs.msg import Image
     rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
     h, w = rgb.shape[:2]
-    return Image(header=header(t, frame), height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w,
-                 data=rgb.tobytes())
+    return _image(header=header(t, frame), height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w,
+                  data=rgb.tobytes())
 
 
 def command_from_msg(msg):
