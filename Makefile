@@ -15,7 +15,7 @@ help:
 	@echo "make run        the main job: the live ROS 2 graph for a short session"
 	@echo "make test       setup if needed, then the whole pytest suite (incl. slow)"
 	@echo "make test-fast  the suite without tests marked slow"
-	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS)"
+	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS) [EXECUTOR=local|ray; ray if RAY_ADDRESS is set]"
 	@echo "make train      train the GHMMs: BAGS=$(BAGS) MODELS=$(MODELS)"
 	@echo "make eval       evaluate: BAGS=$(BAGS) MODELS=$(MODELS) REPORT=$(REPORT)"
 	@echo "make closed-loop  assistance on/off on unseen operators: MODELS=$(MODELS) REPORT=$(REPORT) [TRIALS=12 MODES=\"off blend expected\" SEED=4242 PAIRED=1]"
@@ -35,7 +35,8 @@ run: setup
 	@$(ENV) python -m gaze_intent_nodes.tools.run_main
 
 dataset: setup
-	@$(ENV) python -m gaze_intent_nodes.datagen.generate --spec $(SPEC) --out $(BAGS) --jobs $(JOBS)
+	@$(ENV) python -m gaze_intent_nodes.datagen.generate --spec $(SPEC) --out $(BAGS) --jobs $(JOBS) \
+	  $(if $(EXECUTOR),--executor $(EXECUTOR))
 
 train: setup
 	@$(ENV) python -m gaze_intent_nodes.intent.train --bags $(BAGS) --models $(MODELS) --jobs $(JOBS)
