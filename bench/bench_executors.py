@@ -42,7 +42,7 @@ def main(argv=None):
                                                    "dataset_executors.json"))
     a = ap.parse_args(argv)
     import ray
-    from gaze_intent_nodes.datagen.generate import generate
+    from gaze_intent_experiments.datagen.generate import generate
 
     load0 = os.getloadavg()
     runs, first = [], None

@@ -22,7 +22,8 @@ import tempfile
 import time
 from time import perf_counter
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src", "gaze_intent_nodes"))
+sys.path[:0] = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src", p)
+                 for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node", "gaze_intent_experiments")]
 
 ACC = collections.defaultdict(float)
 CALLS = collections.Counter()
@@ -44,9 +45,9 @@ def wrap_module_functions():
     import teleop_sim_node.world.messages as wm
     import teleop_sim_node.nodes.synthetic_operator as so
     import teleop_sim_node.nodes.vr_teleop as vt
-    import gaze_intent_nodes.convert.arbitration as an
-    import gaze_intent_nodes.convert.operator as op
-    import gaze_intent_nodes.convert.std as std
+    import gaze_intent_nodes.messages.arbitration as an
+    import gaze_intent_nodes.messages.operator as op
+    import gaze_intent_nodes.messages.std as std
     for mod, names in ((wm, ["clock_to_msg", "gripper_pose_to_msg", "trial_event_to_msg", "command_from_msg"]),
                        (so, ["objects_from_scene", "percept_from_msgs"]),
                        (op, ["eye_to_msg", "hand_to_msg", "controller_joy_msg", "controller_pose_msg"]),
@@ -58,9 +59,9 @@ def wrap_module_functions():
 
 
 def wrap_aoi():
-    import gaze_intent_nodes.aoi.analysis as A
-    import gaze_intent_nodes.aoi.scene as S
-    import gaze_intent_nodes.nodes.eye_tracker as E
+    import gaze_intent_core.aoi.analysis as A
+    import gaze_intent_core.aoi.scene as S
+    import gaze_intent_nodes.eye_tracking as E
     for cls, names in ((A._State, ["__init__", "_raster", "_fill", "occlude_static"]),
                        (A.AoiAnalyzer, ["_likelihoods_cached", "analyze"]),
                        (E.EyeTrackerCore, ["analyze"]), (E.SimEyeSource, ["step"]),
@@ -69,7 +70,7 @@ def wrap_aoi():
             setattr(cls, n, timed("%s.%s" % (cls.__name__, n), getattr(cls, n)))
     A.AoiAnalyzer._depth_tests = staticmethod(timed("AoiAnalyzer._depth_tests", A.AoiAnalyzer._depth_tests))
     for mod, names in ((A, ["gaussian_profiles"]), (E, ["gaze_sample_to_msg", "aoi_to_msg", "objects_from_scene_msg"])):
-        # the eye tracker core calls its module's names (imported from convert.gaze)
+        # the eye tracker core calls its module's names (imported from messages.gaze)
         for n in names:
             setattr(mod, n, timed(n, getattr(mod, n)))
 
@@ -83,8 +84,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop, SessionSpec
+    from gaze_intent_experiments.datagen.generate import profile_path
+    from gaze_intent_experiments.datagen.loop import SessionLoop, SessionSpec
 
     wrap_module_functions()
     if a.aoi:

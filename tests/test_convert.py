@@ -1,4 +1,4 @@
-"""The message converters (gaze_intent_nodes.convert, world.messages) build what the generated
+"""The message converters (gaze_intent_nodes.messages, world.messages) build what the generated
 constructors build: equal messages, and the same CDR bytes (datagen.cdr, which writes zero
 padding; rclpy's serialize_message leaves the padding as it was in memory, so its bytes are
 compared after a round trip)."""
@@ -76,7 +76,7 @@ def reference_scene(state, display, trial_id, t=None):
 
 
 def _same(a, b):
-    from gaze_intent_nodes.datagen.cdr import Serializer
+    from gaze_intent_nodes.messages.cdr import Serializer
 
     name = type(b).__name__
     assert type(a) is type(b), name
@@ -89,7 +89,7 @@ def _same(a, b):
 # ---- the converters ----------------------------------------------------------------------
 
 def test_constructor_stores_what_the_setters_store():
-    from gaze_intent_nodes.convert.build import constructor
+    from gaze_intent_nodes.messages.build import constructor
 
     make = constructor(SceneObject)
     assert constructor(SceneObject) is make
@@ -110,7 +110,7 @@ def test_constructor_stores_what_the_setters_store():
 
 
 def test_std_converters():
-    from gaze_intent_nodes.convert import std
+    from gaze_intent_nodes.messages import std
 
     p, q = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.6, 0.0, 0.8])
     _same(std.stamp(12.3456789012), _stamp(12.3456789012))
@@ -125,7 +125,7 @@ def test_std_converters():
 
 
 def test_operator_and_arbitration_converters():
-    from gaze_intent_nodes.convert import arbitration as an, operator as op
+    from gaze_intent_nodes.messages import arbitration as an, operator as op
     from teleop_sim_node.operator.devices import ControllerSample
 
     rng = np.random.default_rng(5)
@@ -159,10 +159,10 @@ def test_operator_and_arbitration_converters():
 
 
 def test_gaze_converters():
-    from gaze_intent_nodes.aoi import device
-    from gaze_intent_nodes.aoi.analysis import AoiAnalyzer
-    from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene
-    from gaze_intent_nodes.convert import gaze
+    from gaze_intent_core.device import tracker as device
+    from gaze_intent_core.aoi.analysis import AoiAnalyzer
+    from gaze_intent_core.aoi.examples import direction_to, lined_up_scene
+    from gaze_intent_nodes.messages import gaze
 
     s = device.GazeSampleData(12.345678901, (0.9, 0.1, -0.2), 0.11, -0.22, 0.97, device.STATUS_VALID)
     _same(gaze.gaze_sample_to_msg(s), GazeSample(header=_header(s.t, "viewer"), direction=Vector3(x=0.9, y=0.1, z=-0.2),
@@ -227,7 +227,7 @@ def test_world_converters():
 
 
 def test_cdr_refuses_what_it_cannot_encode():
-    from gaze_intent_nodes.datagen.cdr import SerializeError, Serializer
+    from gaze_intent_nodes.messages.cdr import SerializeError, Serializer
 
     ser = Serializer()
     with pytest.raises(SerializeError, match="not a message type of the bag schema"):

@@ -3,7 +3,7 @@ import os
 
 import pytest
 
-from gaze_intent_nodes.datagen.executor import ExecutorError, pick_executor
+from gaze_intent_experiments.datagen.executor import ExecutorError, pick_executor
 
 
 def test_executor_is_local_unless_ray_is_asked_for(monkeypatch):
@@ -31,8 +31,8 @@ def _files(root):
 @pytest.mark.slow
 def test_ray_writes_the_bags_local_processes_write(tmp_path):
     ray = pytest.importorskip("ray")
-    from gaze_intent_nodes.datagen.compare import compare_datasets
-    from gaze_intent_nodes.datagen.generate import generate
+    from gaze_intent_experiments.datagen.compare import compare_datasets
+    from gaze_intent_experiments.datagen.generate import generate
 
     spec = tmp_path / "tiny.yaml"
     spec.write_text("name: tiny\noperators: [op1, op3]\nscenes:\n  lined_up: 1\nseed: 11\nrest_s: 1.0\n")

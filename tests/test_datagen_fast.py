@@ -17,15 +17,15 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from gaze_intent_nodes.aoi.analysis import AoiAnalyzer  # noqa: E402
-from gaze_intent_nodes.aoi.examples import direction_to, lined_up_scene  # noqa: E402
-from gaze_intent_nodes.aoi.scene import KIND_EFFECTOR, SHAPE_MESH, ObjectDesc, SceneDesc  # noqa: E402
+from gaze_intent_core.aoi.analysis import AoiAnalyzer  # noqa: E402
+from gaze_intent_core.aoi.examples import direction_to, lined_up_scene  # noqa: E402
+from gaze_intent_core.aoi.scene import KIND_EFFECTOR, SHAPE_MESH, ObjectDesc, SceneDesc  # noqa: E402
 
 
 def _session(path, reference, max_sim_s):
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path, session_seed
-    from gaze_intent_nodes.datagen.loop import SessionLoop, SessionSpec
+    from gaze_intent_experiments.datagen.generate import profile_path, session_seed
+    from gaze_intent_experiments.datagen.loop import SessionLoop, SessionSpec
     from teleop_sim_node.world.protocol import Schedule
 
     seed = session_seed(7, "op1", "lined_up")
@@ -38,7 +38,7 @@ def _session(path, reference, max_sim_s):
 
 
 def test_fast_session_equals_reference_message_by_message(tmp_path):
-    from gaze_intent_nodes.datagen.compare import compare_datasets
+    from gaze_intent_experiments.datagen.compare import compare_datasets
 
     # 9 s of sim time: rest, fixation, the reach, the grasp (the fingers close, the cylinder moves)
     fast = _session(tmp_path / "fast" / "s", False, 9.0)
@@ -50,7 +50,7 @@ def test_fast_session_equals_reference_message_by_message(tmp_path):
 
 def test_compare_reports_a_changed_message(tmp_path):
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.compare import compare_datasets
+    from gaze_intent_experiments.datagen.compare import compare_datasets
     from rclpy.serialization import serialize_message
     from teleop_sim_node.world.messages import clock_to_msg
 
@@ -117,7 +117,7 @@ def _messages():
 def test_cdr_serializer_matches_rclpy():
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from gaze_intent_nodes.datagen.cdr import Serializer
+    from gaze_intent_nodes.messages.cdr import Serializer
 
     ser = Serializer()
     for m in _messages():
@@ -132,7 +132,7 @@ def test_cdr_serializer_matches_rclpy():
 def test_cdr_serializer_keeps_bytes_of_reused_objects_only():
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from gaze_intent_nodes.datagen.cdr import Serializer
+    from gaze_intent_nodes.messages.cdr import Serializer
 
     ser = Serializer()
     sc = _messages()[-1]

@@ -1,7 +1,7 @@
 """The progress helper: plain lines in a log, a tqdm bar in a terminal."""
 import io
 
-from gaze_intent_nodes.progress import Progress
+from gaze_intent_experiments.progress import Progress
 
 
 class _Clock:

@@ -5,8 +5,8 @@ buttons[0] = trigger), /intent/estimate (IntentEstimate), /world/scene
 (SceneState, latched) and /world/gripper/pose (PoseStamped); publishes
 /arbitration/command (GripperCommand) for every controller pose, and
 /arbitration/state (ArbitrationState). The policy is in
-gaze_intent_nodes.arbitration.core; its messages are converted by
-convert.arbitration, as the in-process loop (datagen.loop) converts them.
+gaze_intent_core.arbitration.core; its messages are converted by
+messages.arbitration, as the in-process loop (datagen.loop) converts them.
 
 QoS: /intent/estimate is subscribed with the estimator's ESTIMATE_QOS (50 ms
 deadline, automatic liveliness, 100 ms lease). A missed deadline or a lost
@@ -53,15 +53,14 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneState
-from gaze_intent_nodes.arbitration.core import MODES, PARAM_RULES, ArbitrationParams, Arbitrator, check_field
-from gaze_intent_nodes.convert.arbitration import command_to_msg, estimate_from_msg, joy_pressed, scene_from_msg, \
+from gaze_intent_core.arbitration.core import MODES, PARAM_RULES, ArbitrationParams, Arbitrator, check_field
+from gaze_intent_nodes.common import clock_s, run_node, take_pending
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.messages.arbitration import command_to_msg, estimate_from_msg, joy_pressed, scene_from_msg, \
     state_to_msg
-from gaze_intent_nodes.convert.std import pose_arrays, stamp_s
-from gaze_intent_nodes.nodes.common import clock_s, run_node, take_pending
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS
-from gaze_intent_nodes.nodes.params import Param, ParameterError, declare_validated, one_of
-from gaze_intent_nodes.qos import LATCHED, STREAM
+from gaze_intent_nodes.messages.std import pose_arrays, stamp_s
+from gaze_intent_nodes.params import Param, ParameterError, declare_validated, one_of
+from gaze_intent_nodes.qos import ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS, LATCHED, STREAM
 
 def param_specs():
     """Every parameter of the node: `mode` and one per ArbitrationParams field (its default, the

@@ -7,7 +7,7 @@ on a timer of the node's clock (sim time under use_sim_time), STREAM QoS: both a
 recorded device inputs and must not drop samples on loopback.
 
 The model is teleop_sim_node.operator.OperatorModel; the percepts are built by
-module-level functions and the messages by gaze_intent_nodes.convert.operator, so
+module-level functions and the messages by gaze_intent_nodes.messages.operator, so
 that the in-process generator builds the same percepts and messages without a Node
 (docs/CONVENTIONS.md).
 """
@@ -17,12 +17,12 @@ from gaze_intent_msgs.msg import OperatorEye, OperatorHand, SceneState
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
-from gaze_intent_nodes.convert.operator import eye_to_msg, hand_to_msg
-from gaze_intent_nodes.nodes.common import run_node, stamp_to_sec
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.nodes.params import Param, declare_validated, in_range, non_negative
+from gaze_intent_nodes.common import run_node, stamp_to_sec
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.messages.operator import eye_to_msg, hand_to_msg
+from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
-from gaze_intent_nodes.timing import Periodic
+from gaze_intent_core.timing import Periodic
 
 from ..operator.model import OperatorModel
 from ..operator.percept import Percept, SeenObject
@@ -117,7 +117,7 @@ class SyntheticOperator(Node):
         if self.scene is None:
             return
         percept = percept_from_msgs(self.scene, self.gripper, self.objects)
-        # every tick time that has passed, even if this callback came late (gaze_intent_nodes.timing)
+        # every tick time that has passed, even if this callback came late (gaze_intent_core.timing)
         for t in self.ticks.due(self.get_clock().now().nanoseconds * 1e-9):
             eye, hand = self.model.update(t, percept)
             if eye is None:

@@ -2,7 +2,7 @@
 
 The live node (nodes/gripper_world.py) and the in-process data generator both call
 these, so the two paths publish exactly the same messages (docs/CONVENTIONS.md).
-Every message is built with gaze_intent_nodes.convert's constructors. Imports message
+Every message is built with gaze_intent_nodes.messages's constructors. Imports message
 types only, never rclpy.
 
 - `SceneMsgBuilder()(state, display, trial_id, t)` -> gaze_intent_msgs/SceneState:
@@ -27,8 +27,8 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import ColorRGBA
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
-from gaze_intent_nodes.convert.build import constructor
-from gaze_intent_nodes.convert.std import clock, header, pose, pose_stamped
+from gaze_intent_nodes.messages.build import constructor
+from gaze_intent_nodes.messages.std import clock, header, pose, pose_stamped
 
 from .sim import _BOX_CORNERS, finger_half_opening, gripper_boxes, gripper_mesh
 
@@ -50,7 +50,7 @@ def _color(rgba):
 def _object(name, kind, index, pose_, shape, dimensions, color, visible, verts=(), tris=()):
     # the builder's own arrays (never modified, like every message the generator hands over) are
     # shared, not copied: an unchanged gripper mesh is then the very same array in consecutive
-    # messages, which the eye tracker need not compare (convert.gaze.objects_from_scene_msg)
+    # messages, which the eye tracker need not compare (messages.scene.objects_from_scene_msg)
     return _object_msg(name=name, kind=kind, index=index, pose=pose_, shape=shape, dimensions=dimensions,
                        color=color, visible=visible, mesh_vertices=verts, mesh_triangles=tris)
 
