@@ -52,3 +52,25 @@ def test_a_terminal_gets_a_tqdm_bar():
     assert "\r" in text and "3/3" in text and "eval" in text and "m2" in text
     assert "a line beside the bar" in text
     assert "ETA" not in text          # tqdm's own format, not the plain lines
+
+
+def test_a_pty_without_a_window_size_still_shows_the_bar(monkeypatch):
+    import os
+    import pty
+    import select
+
+    master, slave = pty.openpty()                 # a new pty reports 0 x 0, as under `script`
+    try:
+        with os.fdopen(slave, "w", closefd=False) as out:
+            monkeypatch.setattr("sys.stderr", out)   # tqdm sizes only its stderr / stdout
+            with Progress(3, "dataset", unit="trial") as bar:
+                for _ in range(3):
+                    bar.update(1)
+        chunks = []
+        while select.select([master], [], [], 0.5)[0]:   # everything written is readable already
+            chunks.append(os.read(master, 65536))
+        text = b"".join(chunks).decode(errors="replace")
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert "dataset: 100%" in text and "3/3" in text

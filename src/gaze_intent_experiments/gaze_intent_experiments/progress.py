@@ -10,6 +10,7 @@ update is one self-contained line, `desc: done/total unit (pct %), elapsed, ETA:
 because a bar's carriage returns make a log unreadable; `min_step` thins those lines
 for commands with many small steps.
 """
+import os
 import sys
 import time
 from typing import Optional, TextIO
@@ -17,7 +18,16 @@ from typing import Optional, TextIO
 
 def _clock(s: float) -> str:
     s = int(round(s))
-    return "%d:%02d:%02d" % (s // 3600, s // 60 % 60, s % 60) if s >= 3600 else "%d:%02d" % (s // 60, s % 60)
+    if s >= 3600:
+        return "%d:%02d:%02d" % (s // 3600, s // 60 % 60, s % 60)
+    return "%d:%02d" % (s // 60, s % 60)
+
+
+def _columns(stream) -> int:
+    try:
+        return os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, OSError, ValueError):
+        return 0
 
 
 class Progress:
@@ -39,7 +49,11 @@ class Progress:
         self._bar = None
         if tty:
             from tqdm import tqdm
-            self._bar = tqdm(total=self.total, desc=desc, unit=unit, file=self.stream, dynamic_ncols=True)
+            # a pty without a window size reports 0 x 0, where tqdm would hide the bar
+            sized = _columns(self.stream) > 0
+            self._bar = tqdm(total=self.total, desc=desc, unit=unit, file=self.stream,
+                             dynamic_ncols=sized, ncols=None if sized else 80,
+                             nrows=None if sized else 24)
 
     def update(self, n: int = 1, note: str = "") -> None:
         """Count `n` more units done; `note` says what just finished."""
@@ -61,9 +75,12 @@ class Progress:
         """The plain line of the current state."""
         el = self._clock() - self._t0
         pct = 100.0 * self.done / self.total if self.total else 100.0
-        eta = _clock(el * (self.total - self.done) / self.done) if 0 < self.done < self.total else "-"
+        eta = "-"
+        if 0 < self.done < self.total:
+            eta = _clock(el * (self.total - self.done) / self.done)
         return "%s: %d/%d %s (%.0f %%), %s elapsed, ETA %s%s" % (
-            self.desc, self.done, self.total, self.unit, pct, _clock(el), eta, ": " + note if note else "")
+            self.desc, self.done, self.total, self.unit, pct, _clock(el), eta,
+            ": " + note if note else "")
 
     def write(self, text: str) -> None:
         """A line of output that does not break the bar."""

@@ -46,8 +46,8 @@ def _run_ray(fn, jobs, workers):
     try:
         import ray
     except ImportError:
-        raise ExecutorError("executor ray: the ray package is not installed (pip install -r requirements.txt)") \
-            from None
+        raise ExecutorError("executor ray: the ray package is not installed "
+                            "(pip install -r requirements.txt)") from None
     started = False
     if not ray.is_initialized():
         if os.environ.get("RAY_ADDRESS"):

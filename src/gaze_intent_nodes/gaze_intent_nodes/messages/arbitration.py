@@ -2,7 +2,8 @@
 (the controller's Joy trigger, IntentEstimate, the SceneState as the arbitration core sees it)."""
 import numpy as np
 
-from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneObject, SceneState
+from gaze_intent_msgs.msg import (ArbitrationState, GripperCommand, IntentEstimate, SceneObject,
+                                  SceneState)
 
 from gaze_intent_core.arbitration.core import Cylinder, Disk, EstimateInfo, SceneInfo
 from gaze_intent_core.intent.estimator import INPUT_STATUS_NAMES
@@ -18,18 +19,22 @@ _state = constructor(ArbitrationState)
 
 
 def command_to_msg(result, header):
-    """GripperCommand of a core.ArbitrationResult; `header` is taken as it is (the controller sample's)."""
-    return _command(header=header, pose=pose(result.position, result.orientation), grasp=result.grasp)
+    """GripperCommand of a core.ArbitrationResult; `header` is taken as it is (the controller
+    sample's)."""
+    return _command(header=header, pose=pose(result.position, result.orientation),
+                    grasp=result.grasp)
 
 
 def state_to_msg(result, header):
     """ArbitrationState of a core.ArbitrationResult (what was blended, how and why)."""
-    return _state(header=header, mode=MODE_IDS[result.mode], mode_name=result.mode, alpha=float(result.alpha),
-                  assisted_goal=result.assisted_goal, assisted_goal_index=int(result.assisted_goal_index),
+    return _state(header=header, mode=MODE_IDS[result.mode], mode_name=result.mode,
+                  alpha=float(result.alpha), assisted_goal=result.assisted_goal,
+                  assisted_goal_index=int(result.assisted_goal_index),
                   assist_pose=pose(result.assist_position, result.assist_orientation),
                   user_pose=pose(result.user.position, result.user.orientation),
                   command_pose=pose(result.position, result.orientation),
-                  estimate_stale=bool(result.estimate_stale), clamped=bool(result.clamped), reason=result.reason)
+                  estimate_stale=bool(result.estimate_stale), clamped=bool(result.clamped),
+                  reason=result.reason)
 
 
 def joy_pressed(msg):
@@ -42,14 +47,15 @@ def joy_pressed(msg):
 def estimate_from_msg(msg):
     """IntentEstimate -> core.EstimateInfo, as it is (the core judges it: core.check_estimate)."""
     status = int(msg.input_status)
+    error = "" if status == IntentEstimate.INPUT_OK else "input_status %d, %s" % (
+        status, INPUT_STATUS_NAMES.get(status, "unknown"))
     return EstimateInfo(t=stamp_s(msg.header.stamp), intent_names=list(msg.intent_names),
                         probabilities=np.asarray(msg.probabilities, float), winner=int(msg.winner),
-                        input_error="" if status == IntentEstimate.INPUT_OK else
-                        "input_status %d, %s" % (status, INPUT_STATUS_NAMES.get(status, "unknown")))
+                        input_error=error)
 
 
 def scene_object_info(o):
-    """A SceneObject as the arbitration sees it: core.Cylinder, core.Disk, or None (other kinds)."""
+    """A SceneObject as the arbitration sees it: core.Cylinder, core.Disk, or None (others)."""
     if o.kind == SceneObject.KIND_PICKABLE:
         pos, q = pose_arrays(o.pose)
         return Cylinder(int(o.index), pos, q, float(o.dimensions[0]), 0.5 * float(o.dimensions[2]))

@@ -21,8 +21,9 @@ from rosidl_parser.definition import AbstractSequence, Array, BasicType
 # rosidl basic type -> array.array type code (the generated setters' choice)
 _CODES = {"float": "f", "double": "d", "int8": "b", "uint8": "B", "int16": "h", "uint16": "H",
           "int32": "i", "uint32": "I", "int64": "q", "uint64": "Q"}
-_DTYPES = {"float": np.float32, "double": np.float64, "int8": np.int8, "uint8": np.uint8, "int16": np.int16,
-           "uint16": np.uint16, "int32": np.int32, "uint32": np.uint32, "int64": np.int64, "uint64": np.uint64}
+_DTYPES = {"float": np.float32, "double": np.float64, "int8": np.int8, "uint8": np.uint8,
+           "int16": np.int16, "uint16": np.uint16, "int32": np.int32, "uint32": np.uint32,
+           "int64": np.int64, "uint64": np.uint64}
 _BUILT = {}
 
 

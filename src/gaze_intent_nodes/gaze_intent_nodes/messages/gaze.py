@@ -12,7 +12,8 @@ from gaze_intent_nodes.messages.build import constructor
 from gaze_intent_nodes.messages.std import header, stamp_s, vector3
 
 # GazeSample and AoiLikelihoods number INVALID_INPUT differently (4 vs 5)
-AOI_STATUS = {device.STATUS_VALID: AoiLikelihoods.STATUS_VALID, device.STATUS_BLINK: AoiLikelihoods.STATUS_BLINK,
+AOI_STATUS = {device.STATUS_VALID: AoiLikelihoods.STATUS_VALID,
+              device.STATUS_BLINK: AoiLikelihoods.STATUS_BLINK,
               device.STATUS_LOW_CONFIDENCE: AoiLikelihoods.STATUS_LOW_CONFIDENCE,
               device.STATUS_LOST: AoiLikelihoods.STATUS_LOST,
               device.STATUS_INVALID_INPUT: AoiLikelihoods.STATUS_INVALID_INPUT}
@@ -24,13 +25,15 @@ _aoi = constructor(AoiLikelihoods)
 
 def gaze_sample_to_msg(s: device.GazeSampleData, frame_id="viewer") -> GazeSample:
     """GazeSample of one tracker sample."""
-    return _gaze_sample(header=header(s.t, frame_id), direction=vector3(s.direction), azimuth=s.azimuth,
-                        elevation=s.elevation, confidence=s.confidence, valid=s.valid, status=s.status)
+    return _gaze_sample(header=header(s.t, frame_id), direction=vector3(s.direction),
+                        azimuth=s.azimuth, elevation=s.elevation, confidence=s.confidence,
+                        valid=s.valid, status=s.status)
 
 
-def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID, sigma_deg=DEFAULT_SIGMA_DEG,
-               frame_id="viewer") -> AoiLikelihoods:
-    """AoiLikelihoods of one sample; without a result: invalid, zeros, the scene's AoI names if known."""
+def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID,
+               sigma_deg=DEFAULT_SIGMA_DEG, frame_id="viewer") -> AoiLikelihoods:
+    """AoiLikelihoods of one sample; without a result: invalid, zeros, the scene's AoI names
+    if known."""
     if scene is not None:
         names, object_names = list(scene.aoi_names), list(scene.aoi_object_names)
         kinds, indices = array.array("B", scene.aoi_kinds), array.array("I", scene.aoi_indices)
@@ -42,7 +45,8 @@ def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID, sigma_
         vis = array.array("d", np.asarray(result.visible_fraction, np.float64).tobytes())
     else:
         lik, vis = array.array("d", [0.0] * len(names)), array.array("d", [0.0] * len(names))
-    return _aoi(header=header(t, frame_id), names=names, object_names=object_names, kinds=kinds, indices=indices,
+    return _aoi(header=header(t, frame_id), names=names, object_names=object_names, kinds=kinds,
+                indices=indices,
                 likelihoods=lik, visible_fraction=vis, valid=ok, sigma_deg=float(sigma_deg),
                 status=status if (ok or status != AoiLikelihoods.STATUS_VALID)
                 else AoiLikelihoods.STATUS_INVALID_INPUT)

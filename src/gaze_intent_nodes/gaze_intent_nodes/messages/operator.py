@@ -18,7 +18,7 @@ _joy = constructor(Joy)
 
 
 def eye_to_msg(eye, t: float, frame_id: str = VIEWER_FRAME) -> OperatorEye:
-    """OperatorEye of the operator model's eye state (direction, point of regard, movement, ...)."""
+    """OperatorEye of the operator model's eye state (direction, point of regard, ...)."""
     return _eye(header=header(t, frame_id), direction=vector3(eye.direction),
                 point_of_regard=point(eye.point_of_regard), movement=int(eye.movement),
                 eyes_open=bool(eye.eyes_open), fixated=eye.fixated)
@@ -37,4 +37,5 @@ def controller_pose_msg(s, frame_id: str = WORLD_FRAME) -> PoseStamped:
 
 def controller_joy_msg(s, frame_id: str = "controller") -> Joy:
     """Joy of a controller sample: axes [trigger travel], buttons [pressed]."""
-    return _joy(header=header(s.t, frame_id), axes=[float(s.trigger)], buttons=[1 if s.pressed else 0])
+    return _joy(header=header(s.t, frame_id), axes=[float(s.trigger)],
+                buttons=[1 if s.pressed else 0])
