@@ -41,15 +41,18 @@ def timed(name, f):
 
 
 def wrap_module_functions():
-    """The message converters the loop imports from the nodes' modules (looked up at run())."""
+    """The message converters the loop imports (looked up at run())."""
     import teleop_sim_node.world.messages as wm
     import teleop_sim_node.nodes.synthetic_operator as so
     import teleop_sim_node.nodes.vr_teleop as vt
-    import gaze_intent_nodes.nodes.arbitration as an
+    import gaze_intent_nodes.messages.arbitration as an
+    import gaze_intent_nodes.messages.operator as op
+    import gaze_intent_nodes.messages.std as std
     for mod, names in ((wm, ["clock_to_msg", "gripper_pose_to_msg", "trial_event_to_msg", "command_from_msg"]),
-                       (so, ["eye_to_msg", "hand_to_msg", "objects_from_scene", "percept_from_msgs"]),
-                       (vt, ["controller_joy_msg", "controller_pose_msg", "hand_sample_from_msg"]),
-                       (an, ["command_to_msg", "state_to_msg", "scene_from_msg", "pose_arrays"])):
+                       (so, ["objects_from_scene", "percept_from_msgs"]),
+                       (op, ["eye_to_msg", "hand_to_msg", "controller_joy_msg", "controller_pose_msg"]),
+                       (vt, ["hand_sample_from_msg"]),
+                       (an, ["command_to_msg", "state_to_msg", "scene_from_msg"]), (std, ["pose_arrays"])):
         for n in names:
             setattr(mod, n, timed(n, getattr(mod, n)))
     wm.SceneMsgBuilder.__call__ = timed("SceneMsgBuilder", wm.SceneMsgBuilder.__call__)
@@ -71,6 +74,7 @@ def wrap_aoi():
     A.occlude_each_other = timed("occlude_each_other", A.occlude_each_other)
     A.gaussian_profiles = timed("gaussian_profiles", A.gaussian_profiles)
     for mod, names in ((E, ["gaze_sample_to_msg", "aoi_to_msg", "objects_from_scene_msg"]),):
+        # the eye tracker core calls its module's names (imported from messages.gaze)
         for n in names:
             setattr(mod, n, timed(n, getattr(mod, n)))
 
@@ -85,7 +89,7 @@ def main(argv=None):
     from teleop_sim_node.world.protocol import Schedule
     from gaze_intent_nodes.bag.writer import BagWriter
     from gaze_intent_experiments.datagen.generate import profile_path
-    from gaze_intent_experiments.datagen.loop import SessionLoop
+    from gaze_intent_experiments.datagen.loop import SessionLoop, SessionSpec
 
     wrap_module_functions()
     if a.aoi:
@@ -93,8 +97,8 @@ def main(argv=None):
     tmp = tempfile.mkdtemp(prefix="datagen_blocks_")
     try:
         with BagWriter(os.path.join(tmp, "bag")) as w:
-            loop = SessionLoop(a.scene, profile_path(a.operator), Schedule.cycled(a.trials, [a.scene], 5).trials, 5,
-                               1.0, writer=w)
+            loop = SessionLoop(SessionSpec(a.scene, profile_path(a.operator),
+                                           Schedule.cycled(a.trials, [a.scene], 5).trials, 5, 1.0), writer=w)
             for obj, names in ((loop.world, ["step", "state", "set_command"]), (loop.protocol, ["update"]),
                                (loop.operator, ["update"]),
                                (loop.eye, ["tick", "set_scene", "set_gripper", "set_eye"]),

@@ -6,7 +6,8 @@ from gaze_intent_msgs.msg import SceneState
 from gaze_intent_core.aoi.scene import ObjectDesc, SceneDesc
 
 
-def _pose(p):
+def pose_tuples(p):
+    """(position, quaternion xyzw) of a geometry_msgs/Pose, as tuples of floats."""
     return (p.position.x, p.position.y, p.position.z), (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
 
 
@@ -32,7 +33,7 @@ def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_un
         if src is not None and p is not None and src.get(o.name) is o:
             objs.append(p)
             continue
-        pos, quat = _pose(o.pose)
+        pos, quat = pose_tuples(o.pose)
         q = src.get(o.name) if src is not None and p is not None else None
         if p is not None and _same_fields(o, p, q):
             if pos == p.position and quat == p.quat:
@@ -48,7 +49,7 @@ def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_un
             tris = p.mesh_triangles
         objs.append(ObjectDesc(o.name, int(o.kind), int(o.index), int(o.shape), tuple(o.dimensions), pos, quat,
                                bool(o.visible), np.asarray(o.mesh_vertices, float), tris))
-    vp, vq = _pose(msg.viewer_pose)
+    vp, vq = pose_tuples(msg.viewer_pose)
     desc = SceneDesc(vp, vq, objs, previous=previous)
     if reuse_unchanged:
         desc.source_objects = {o.name: o for o in msg.objects}
