@@ -1,0 +1,164 @@
+"""The LSTM heat map's inputs, one row per gaze sample (seed 001 §2.3), ROS-free.
+
+Per step: the gaze point on the table (the gaze ray's intersection with the
+table top z = 0), whether that gaze sample was valid, the controller's
+velocity in the table plane, the trigger (grasp) state and the gripper
+position. `InputState` builds the rows from the messages as they come, and the
+same class serves the offline extraction from bags (`heatmap_data`) and the
+node (`learned.api.LstmEstimator`), so training and live inference see one
+feature definition.
+
+Step and history. The eye tracker delivers 100 Hz and every estimate is made
+at an AoI (= gaze) sample, so the step is one gaze sample (10 ms). The
+thesis' 15 steps at 60 Hz span 0.25 s, which it chose to ride over blinks
+and brief glances; HISTORY = 25 steps keeps that span at 100 Hz rather than
+the step count (15 steps would be 0.15 s, shorter than a blink of the
+generator's operator). Decimating to 60 Hz instead would alias the
+saccades; the LSTM's cost at 25 steps is far below the 1 ms budget.
+
+Feature scaling: positions are divided by the table's half extents (so the
+table is [-1, 1]^2), velocities are in m/s (the operator's hand moves below
+about 1 m/s), the gripper height is in metres; all are of order one, which is
+what the LSTM's gates want without a fitted normaliser.
+"""
+from collections import deque
+
+import numpy as np
+
+from ..geometry import quat_to_matrix
+from ..intent.features import GRASP_LAG_S   # the grasp state of a step at t: the trigger at t - lag
+
+# The table top of every scene file (config/scenes/*.yaml: size [1.0, 1.3]) centred at the world
+# origin; the heat map's grid spans it. A model file records the extent it was trained on.
+TABLE_HALF_X = 0.5
+TABLE_HALF_Y = 0.65
+GRID = 28
+HISTORY = 25
+VELOCITY_SPAN_S = 0.05      # the controller's velocity: position difference over this span (90 Hz pose)
+POSE_KEEP_S = 0.5           # controller positions kept for the velocity
+
+FEATURES = ("gaze_x", "gaze_y", "gaze_valid", "hand_vx", "hand_vy", "grasp",
+            "gripper_x", "gripper_y", "gripper_z")
+GAZE_FEATURES = (0, 1, 2)
+HAND_FEATURES = (3, 4, 5, 6, 7, 8)
+INPUT_SETS = {"hand": HAND_FEATURES, "gaze": GAZE_FEATURES, "both": GAZE_FEATURES + HAND_FEATURES}
+
+
+def gaze_on_table(direction, viewer_position, viewer_quat):
+    """The gaze ray (unit `direction` in the viewer frame) hits the table plane z = 0 at (x, y); None if
+    it points level or up, or the direction is zero / not finite (an invalid sample)."""
+    d = np.asarray(direction, dtype=float)
+    if not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9:
+        return None
+    w = quat_to_matrix(viewer_quat) @ d
+    o = np.asarray(viewer_position, dtype=float)
+    if w[2] > -1e-6:
+        return None
+    s = -o[2] / w[2]
+    return float(o[0] + s * w[0]), float(o[1] + s * w[1])
+
+
+def cell_centres():
+    """(GRID, GRID, 2) world (x, y) of the heat map's cell centres: row 0 is the table's rear (+x, top
+    of the operator's screen), column 0 its left (+y)."""
+    r = (np.arange(GRID) + 0.5) / GRID
+    xs = TABLE_HALF_X - 2 * TABLE_HALF_X * r
+    ys = TABLE_HALF_Y - 2 * TABLE_HALF_Y * r
+    return np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)
+
+
+def cell_size():
+    """(dx, dy) of one cell in metres."""
+    return 2 * TABLE_HALF_X / GRID, 2 * TABLE_HALF_Y / GRID
+
+
+def to_cells(xy):
+    """World (x, y) -> fractional (row, col) grid coordinates (cell centres at k + 0.5)."""
+    xy = np.asarray(xy, dtype=float)
+    dx, dy = cell_size()
+    return np.stack([(TABLE_HALF_X - xy[..., 0]) / dx, (TABLE_HALF_Y - xy[..., 1]) / dy], axis=-1)
+
+
+class InputState:
+    """The latest inputs, and one feature row per step (`row(t)`); `history` keeps the last HISTORY.
+
+    Inputs come with their stamps in any order across streams; each stream's own
+    stamps should increase (an older one than the last is ignored). The grasp
+    state at t is the latest trigger state stamped at or before t - GRASP_LAG_S.
+    """
+
+    def __init__(self, history=HISTORY):
+        self.history = deque(maxlen=int(history))
+        self._gaze = (0.0, 0.0)        # last valid gaze point, scaled; held through invalid samples
+        self._gaze_t = -np.inf
+        self._gaze_valid = 0.0
+        self._poses = deque()          # (t, x, y) of the controller
+        self._joy = deque()            # (t, pressed) not yet older than the query
+        self._grasp = 0.0
+        self._gripper = np.zeros(3)
+        self._gripper_t = -np.inf
+
+    def reset(self):
+        self.__init__(self.history.maxlen)
+
+    def on_gaze(self, t, point):
+        """A gaze sample: its table point (x, y) in metres, or None when invalid / off the table plane."""
+        if t < self._gaze_t:
+            return
+        self._gaze_t = t
+        if point is None:
+            self._gaze_valid = 0.0
+            return
+        self._gaze = (float(np.clip(point[0] / TABLE_HALF_X, -3, 3)), float(np.clip(point[1] / TABLE_HALF_Y, -3, 3)))
+        self._gaze_valid = 1.0
+
+    def on_hand(self, t, position):
+        if self._poses and t <= self._poses[-1][0]:
+            return
+        self._poses.append((float(t), float(position[0]), float(position[1])))
+        while len(self._poses) > 2 and self._poses[1][0] < t - POSE_KEEP_S:
+            self._poses.popleft()
+
+    def on_gripper(self, t, position):
+        if t < self._gripper_t:
+            return
+        self._gripper_t = t
+        self._gripper = np.asarray(position[:3], dtype=float)
+
+    def on_joy(self, t, pressed):
+        if self._joy and t < self._joy[-1][0]:
+            return
+        self._joy.append((float(t), 1.0 if pressed else 0.0))
+
+    def _grasp_at(self, t):
+        while self._joy and self._joy[0][0] <= t:
+            self._grasp = self._joy.popleft()[1]
+        return self._grasp
+
+    def _velocity(self):
+        if len(self._poses) < 2:
+            return 0.0, 0.0
+        t1, x1, y1 = self._poses[-1]
+        k = len(self._poses) - 2
+        while k > 0 and self._poses[k][0] > t1 - VELOCITY_SPAN_S:
+            k -= 1
+        t0, x0, y0 = self._poses[k]
+        dt = t1 - t0
+        return ((x1 - x0) / dt, (y1 - y0) / dt) if dt > 1e-6 else (0.0, 0.0)
+
+    def row(self, t):
+        """The feature row of the step stamped t (FEATURES order), appended to `history`."""
+        vx, vy = self._velocity()
+        g = self._gripper
+        r = np.array([self._gaze[0], self._gaze[1], self._gaze_valid, vx, vy, self._grasp_at(t - GRASP_LAG_S),
+                      g[0] / TABLE_HALF_X, g[1] / TABLE_HALF_Y, g[2]], dtype=np.float32)
+        self.history.append(r)
+        return r
+
+    def window(self):
+        """(HISTORY, n_features) float32: the last rows, the first repeated before HISTORY steps exist."""
+        rows = list(self.history)
+        if not rows:
+            return np.zeros((self.history.maxlen, len(FEATURES)), dtype=np.float32)
+        pad = [rows[0]] * (self.history.maxlen - len(rows))
+        return np.stack(pad + rows)
