@@ -12,11 +12,11 @@ JOBS ?= 2
 .PHONY: help setup test test-fast run dataset train eval bench closed-loop gaze-following clean
 help:
 	@echo "make setup      build .venv and the colcon workspace (idempotent)"
-	@echo "make run        the main job: the live ROS 2 graph for a short session"
+	@echo "make run        the main job: the live ROS 2 graph for a short session [ESTIMATOR=semantic|naive|lstm]"
 	@echo "make test       setup if needed, then the whole pytest suite (incl. slow)"
 	@echo "make test-fast  the suite without tests marked slow"
 	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS)"
-	@echo "make train      train the GHMMs: BAGS=$(BAGS) MODELS=$(MODELS)"
+	@echo "make train      train the GHMMs and the LSTM heat maps: BAGS=$(BAGS) MODELS=$(MODELS)"
 	@echo "make eval       evaluate: BAGS=$(BAGS) MODELS=$(MODELS) REPORT=$(REPORT)"
 	@echo "make closed-loop  assistance on/off on unseen operators: MODELS=$(MODELS) REPORT=$(REPORT) [TRIALS=12 MODES=\"off blend expected\" SEED=4242 PAIRED=1]"
 	@echo "make bench      every benchmark in bench/"
@@ -32,13 +32,14 @@ test-fast: setup
 	@$(ENV) python -m pytest -q -m "not slow"
 
 run: setup
-	@$(ENV) python -m gaze_intent_nodes.tools.run_main
+	@$(ENV) ESTIMATOR=$(ESTIMATOR) python -m gaze_intent_nodes.tools.run_main
 
 dataset: setup
 	@$(ENV) python -m gaze_intent_nodes.datagen.generate --spec $(SPEC) --out $(BAGS) --jobs $(JOBS)
 
 train: setup
 	@$(ENV) python -m gaze_intent_nodes.intent.train --bags $(BAGS) --models $(MODELS) --jobs $(JOBS)
+	@$(ENV) nice python -m gaze_intent_nodes.intent.train_heatmap --bags $(BAGS) --models $(MODELS) --jobs $(JOBS)
 
 eval: setup
 	@$(ENV) python -m gaze_intent_nodes.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT) --jobs $(JOBS)

@@ -1,12 +1,18 @@
-"""Node `intent_estimator`: GHMM intention estimates from gaze (paper §4).
+"""Node `intent_estimator`: intention estimates from gaze (paper §4; seed 001's LSTM heat map).
 
-Subscribes /gaze/aoi (AoiLikelihoods), /teleop/controller/joy (Joy,
-buttons[0] = trigger = grasp state) and /world/scene (SceneState, latched);
-publishes /intent/estimate (IntentEstimate) for every AoI sample, stamped with
-that sample's stamp. It never subscribes /world/trial (ground truth).
+Publishes /intent/estimate (IntentEstimate) for every /gaze/aoi sample
+(AoiLikelihoods), stamped with that sample's stamp. It never subscribes
+/world/trial (ground truth). model_kind picks the estimator from ESTIMATORS
+(the interface: gaze_intent_nodes.learned.api): naive | semantic, the GHMMs
+(inputs /teleop/controller/joy: Joy, buttons[0] = trigger = grasp state, and
+/world/scene, latched), and lstm, the heat map (learned.heatmap_estimator:
+/gaze/sample, /teleop/controller/pose and /joy, /world/gripper/pose,
+/world/scene). Before an AoI sample is scored every input message already
+queued is passed on, so the estimate of a sample sees the inputs stamped
+before it whichever subscription the executor served first.
 
-Parameters (config/intent_estimator.yaml): model_kind (naive | semantic),
-model_file, window_s, rate_hz, kappa. The window is the last
+Parameters (config/intent_estimator.yaml): model_kind (naive | semantic | lstm),
+model_file, window_s, rate_hz, kappa (lstm: the heat-map mass threshold). The window is the last
 W = round(window_s x rate_hz) valid AoI samples (invalid ones are skipped and
 not counted; fewer before W have arrived), rate_hz the eye-tracker rate
 (config/eye_tracker.yaml, 100 Hz); see gaze_intent_nodes.intent.features.
@@ -42,11 +48,14 @@ from rclpy.node import Node
 from rclpy.qos import LivelinessPolicy, QoSProfile
 from sensor_msgs.msg import Joy
 
-from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
+from geometry_msgs.msg import PoseStamped
+
+from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, IntentEstimate, SceneState
 from gaze_intent_nodes.intent.dataset import stamp_seconds
 from gaze_intent_nodes.intent.estimator import INPUT_OK, INPUT_STATUS_NAMES, InputError, IntentEstimator
-from gaze_intent_nodes.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET, MODEL_KINDS
+from gaze_intent_nodes.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET
 from gaze_intent_nodes.intent.models import load_model
+from gaze_intent_nodes.learned.api import INPUT_TOPICS, LATCHED_INPUTS
 from gaze_intent_nodes.nodes.common import clock_s, run_node, serve_queued, take_pending
 from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.nodes.params import Param, declare_validated, finite, in_range, one_of
@@ -110,21 +119,66 @@ class EstimatorCore:
     `last_error` and `last_fault` (topic: reason) for the node to log and count.
     """
 
+    inputs = ("/teleop/controller/joy", "/world/scene")
+    extra_params = []
+
     def __init__(self, model, window_s=0.9, kappa=None, rate_hz=100.0):
         if kappa is None or kappa != kappa:   # not given (None / NaN): the κ the model was calibrated with
             kappa = float(model.metadata.get("kappa", 0.0))
         self.core = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=rate_hz)
         self.last_error = ""
         self.last_fault = ""
+        self._scene_shape = None
 
     @classmethod
     def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=None, rate_hz=100.0):
         return cls(load_model(model_file, expect_kind=model_kind), window_s=window_s, kappa=kappa,
                    rate_hz=rate_hz)
 
+    @classmethod
+    def from_params(cls, p):
+        """The learned.api factory: the node's parameters -> the estimator (ValueError on a bad file)."""
+        return cls.from_file(p["model_file"], p["model_kind"], window_s=p["window_s"], kappa=p["kappa"],
+                             rate_hz=p["rate_hz"])
+
     @property
     def model(self):
         return self.core.model
+
+    @property
+    def kind(self):
+        return self.core.model.kind
+
+    @property
+    def model_id(self):
+        return self.core.model.model_id
+
+    def describe(self):
+        m = self.core.model
+        return "model %s (%s, %d HMMs), window %.2f s = last %d valid samples at %g Hz, kappa %g" % (
+            m.model_id, m.name, len(m.hmms), self.core.window_s, self.core.window, self.core.rate_hz, self.core.kappa)
+
+    def on_input(self, topic, msg, now=None):
+        """learned.api: the Joy states; the scene is only checked (on_scene)."""
+        if topic == "/teleop/controller/joy":
+            return self.on_joy(msg, now)
+        if topic == "/world/scene":
+            return self.on_scene(msg)
+        return True
+
+    def on_scene(self, msg):
+        # the scene tells early whether the model can serve it (the AoI layout decides per sample)
+        # (said once per new shape: the scene comes at 100 Hz)
+        shape = (sum(o.kind == KIND_PICKABLE for o in msg.objects), sum(o.kind == KIND_PLACE_TARGET for o in msg.objects))
+        if shape == self._scene_shape:
+            return True
+        self._scene_shape = shape
+        if self.model.kind == "naive" and shape != (3, 3):
+            self.last_error = ("scene %s has %d pickables and %d place targets: the naive model serves 3 and 3 "
+                               "only (use model_kind semantic)" % (msg.scene_name, *shape))
+            self.last_fault = "/world/scene: naive_layout"
+            return False
+        return True
 
     @property
     def n_joy(self):
@@ -143,32 +197,56 @@ class EstimatorCore:
             return False
         return True
 
-    def on_aoi(self, msg, out=None, now=None):
-        """The estimate for `msg` (filled into `out` if given); input_status != INPUT_OK: refused."""
+    def estimate(self, msg, now=None):
+        """The Estimate for AoI sample `msg`; input_status != INPUT_OK: refused."""
         est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
                              msg.likelihoods, msg.valid, now)
         if est.input_status != INPUT_OK:
             self.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
                 est.error, est.input_status)
             self.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
-        return estimate_to_msg(est, msg.header, out)
+        return est
+
+    def on_aoi(self, msg, out=None, now=None):
+        """The estimate for `msg` as an IntentEstimate (filled into `out` if given)."""
+        return estimate_to_msg(self.estimate(msg, now), msg.header, out)
+
+
+def _lazy(module, name):
+    """The estimator class `name` of `module`, imported when the node asks for it (torch only then)."""
+    def load():
+        import importlib
+
+        return getattr(importlib.import_module(module), name)
+    return load
+
+
+# model_kind -> the learned.api MessageEstimator class (a loader: imported only for the kind chosen)
+ESTIMATORS = {
+    "naive": lambda: EstimatorCore,
+    "semantic": lambda: EstimatorCore,
+    "lstm": _lazy("gaze_intent_nodes.learned.heatmap_estimator", "LstmEstimator"),
+}
+INPUT_TYPES = {"/teleop/controller/joy": Joy, "/gaze/sample": GazeSample, "/teleop/controller/pose": PoseStamped,
+               "/world/gripper/pose": PoseStamped, "/world/scene": SceneState}
+assert set(INPUT_TYPES) == set(INPUT_TOPICS)
 
 
 class IntentEstimatorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("intent_estimator", **kwargs)
         p = declare_validated(self, [
-            Param("model_kind", "semantic", "naive | semantic", one_of(*MODEL_KINDS), read_only=True),
-            Param("model_file", "models/semantic.npz", "model file written by intent.train",
-                  lambda v: None if v else "must name a model file", read_only=True),
+            Param("model_kind", "semantic", " | ".join(ESTIMATORS), one_of(*ESTIMATORS), read_only=True),
+            Param("model_file", "models/semantic.npz", "model file written by intent.train (GHMMs) or "
+                  "intent.train_heatmap (lstm)", lambda v: None if v else "must name a model file", read_only=True),
             Param("window_s", 0.9, "window Δt in seconds (§4.2): W = round(window_s × rate_hz) valid samples",
                   in_range(0.01, 60.0), read_only=True),
             Param("rate_hz", 100.0, "eye-tracker AoI rate in Hz (config/eye_tracker.yaml rate_hz)",
                   in_range(1.0, 2000.0), read_only=True),
             # κ may be negative (log-likelihoods of densities have no sign); not given (the NaN
             # default): the κ the model file was calibrated with
-            Param("kappa", float("nan"), "log-likelihood threshold κ (§4.1); not given: the model file's "
-                  "calibrated κ (metadata kappa, intent.train)", finite, read_only=True),
+            Param("kappa", float("nan"), "log-likelihood threshold κ (§4.1; lstm: heat-map mass threshold); not "
+                  "given: the model file's calibrated κ (metadata kappa, intent.train)", finite, read_only=True),
             Param("poll_period_s", -1.0, "wait for the next AoI sample in the callback, polling at this period, "
                   "instead of one executor wake-up per sample (0: never; < 0: auto, 0.8 of the sample period "
                   "from rate_hz 300 Hz up)",
@@ -176,65 +254,70 @@ class IntentEstimatorNode(Node):
                   "must be finite and at most 0.01 s (0: off, < 0: auto), got %r" % (v,),
                   read_only=True),
         ])
-        model = load_model(p["model_file"], expect_kind=p["model_kind"])   # raises ValueError on a bad file
-        self.core = EstimatorCore(model, window_s=p["window_s"], kappa=p["kappa"], rate_hz=p["rate_hz"])
-        p["kappa"] = self.core.core.kappa
+        cls = ESTIMATORS[p["model_kind"]]()
+        if cls.extra_params:
+            p.update(declare_validated(self, cls.extra_params))
+        self.core = cls.from_params(p)   # raises ValueError on a bad model file (run_node: exit code 2)
+        if hasattr(self.core, "core"):      # the GHMM: the κ it resolved (the model file's if not given)
+            p["kappa"] = self.core.core.kappa
         self.poll_s = auto_poll_period(p["poll_period_s"], p["rate_hz"])
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
         self._aoi_sub = self.diag.subscribe(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
-        self._joy_sub = self.diag.subscribe(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
-        self.diag.subscribe(SceneState, "/world/scene", self.on_scene, LATCHED)
-        self._scene_shape = None
+        # streamed inputs are taken before each AoI sample (_take_inputs); the executor's callback only
+        # serves what arrives while no AoI sample comes
+        self._input_subs = []
+        for topic in self.core.inputs:
+            if topic in LATCHED_INPUTS:
+                self.diag.subscribe(INPUT_TYPES[topic], topic, lambda m, t=topic: self.on_input(t, m), LATCHED)
+            else:
+                sub = self.diag.subscribe(INPUT_TYPES[topic], topic, lambda m, t=topic: self.on_input(t, m), STREAM)
+                self._input_subs.append((topic, sub))
+        self._joy_sub = dict(self._input_subs).get("/teleop/controller/joy")
         self._out = IntentEstimate(check_fields=False)
-        self._joy_polled = -1e9
-        self.get_logger().info("model %s (%s, %d HMMs), window %.2f s = last %d valid samples at %g Hz, kappa %g"
-                               % (model.model_id, model.name, len(model.hmms), p["window_s"],
-                                  self.core.core.window, p["rate_hz"], p["kappa"]))
+        self._polled = -1e9
+        self.get_logger().info(self.core.describe())
 
     def _fault(self):
         self.diag.count(self.core.last_fault)
         self.get_logger().warn(self.core.last_error, throttle_duration_sec=2.0)
 
-    def on_joy(self, msg):
-        if not self.core.on_joy(msg, clock_s(self)):
+    def on_input(self, topic, msg):
+        if not self.core.on_input(topic, msg, clock_s(self)):
             self._fault()
 
-    def on_scene(self, msg):
-        # the scene tells early whether the model can serve it (the AoI layout decides per sample)
-        shape = (sum(o.kind == KIND_PICKABLE for o in msg.objects), sum(o.kind == KIND_PLACE_TARGET for o in msg.objects))
-        if shape != self._scene_shape:
-            self._scene_shape = shape
-            if self.core.model.kind == "naive" and shape != (3, 3):
-                self.get_logger().error("scene %s has %d pickables and %d place targets: the naive model "
-                                        "serves 3 and 3 only (use model_kind semantic)" % (msg.scene_name, *shape))
+    def on_joy(self, msg):
+        self.on_input("/teleop/controller/joy", msg)
 
     def on_aoi(self, msg):
         """Score `msg`, then every AoI sample already queued behind it (one wake-up per burst).
 
-        Joy messages already queued are taken first each time, so a sample's
-        grasp state (read GRASP_LAG_S before its stamp) is there whichever
-        subscription the executor served first.
+        Input messages already queued are taken first each time, so a sample's
+        inputs (the grasp state read GRASP_LAG_S before its stamp, the gaze and
+        pose samples at its stamp) are there whichever subscription the
+        executor served first.
         """
-        serve_queued(msg, self._aoi_sub, self._score, before=self._take_joys, limit=MAX_BATCH,
+        serve_queued(msg, self._aoi_sub, self._score, before=self._take_inputs, limit=MAX_BATCH,
                      poll_s=self.poll_s, ok=self.context.ok)
 
-    def _take_joys(self, aoi):
-        # A Joy state matters GRASP_LAG_S (50 ms) after its stamp and arrives some 30 ms before
-        # that: looking whenever the AoI stream has advanced JOY_POLL_S (stream time, so bursts
-        # are handled too) is enough, and spares a take per AoI sample at 1 kHz.
+    def _take_inputs(self, aoi):
+        # The GHMM reads only Joy, whose state matters GRASP_LAG_S (50 ms) after its stamp and which
+        # arrives some 30 ms before that: looking whenever the AoI stream has advanced JOY_POLL_S (stream
+        # time, so bursts are handled too) is enough, and spares a take per AoI sample at 1 kHz. An
+        # estimator that reads streams at the sample's own stamp (gaze, poses) takes them every sample.
         t = stamp_seconds(aoi.header.stamp)
-        if abs(t - self._joy_polled) < JOY_POLL_S:
+        if self._input_subs == [("/teleop/controller/joy", self._joy_sub)] and abs(t - self._polled) < JOY_POLL_S:
             return
-        self._joy_polled = t
-        while (joy := take_pending(self._joy_sub)) is not None:
-            self.on_joy(joy)
+        self._polled = t
+        for topic, sub in self._input_subs:
+            while (m := take_pending(sub)) is not None:
+                self.on_input(topic, m)
 
     def _score(self, msg):
-        out = self.core.on_aoi(msg, self._out, clock_s(self))
-        if out.input_status != INPUT_OK:
+        est = self.core.estimate(msg, clock_s(self))
+        if est.input_status != INPUT_OK:
             self._fault()
-        self.pub.publish(out)
+        self.pub.publish(estimate_to_msg(est, msg.header, self._out))
 
 
 def main(args=None):

@@ -1,0 +1,58 @@
+"""The message-level estimator interface of `intent_estimator` (model_kind), ROS-free.
+
+An estimator takes messages (rclpy's or rosbags' deserialised ones: only
+fields are read, nothing is imported from ROS) and gives one estimate per
+/gaze/aoi sample (`intent.estimator.Estimate`; the node turns it into the
+IntentEstimate with the sample's header, `nodes.intent_estimator.estimate_to_msg`).
+The node (nodes/intent_estimator.py) looks the model_kind up in its ESTIMATORS registry, declares the common
+parameters plus the estimator's `extra_params`, builds it with
+`from_params(p)` once at start-up (a bad model file raises ValueError naming
+the file and the field: the node exits with code 2), subscribes every topic
+of `inputs`, and before it scores an AoI sample passes on every input message
+already queued, so inputs stamped at or before the sample are in whichever
+order the executor served the subscriptions.
+
+    class MessageEstimator(Protocol):
+        kind: str                       # IntentEstimate.model_kind
+        model_id: str
+        inputs: tuple                   # topics of INPUT_TOPICS it reads besides /gaze/aoi
+        extra_params: list              # nodes.params.Param it needs beyond the common ones
+        last_error: str                 # after a refusal: one line for the node's throttled log
+        last_fault: str                 # after a refusal: "<topic>: <reason>" for /diagnostics
+        @classmethod
+        def from_params(cls, p: dict) -> "MessageEstimator"
+        def on_input(self, topic, msg, now) -> bool     # False: dropped (last_error / last_fault)
+        def estimate(self, msg, now=None) -> Estimate   # the AoI sample's estimate; input_status != 0:
+                                                        # refused, no scores (last_error / last_fault)
+        def describe(self) -> str                       # the start-up log line
+"""
+from typing import Protocol
+
+# The input topics an estimator may read, and their message types (package/msg/Type): the node
+# subscribes these by name; /world/scene with the latched QoS, the others as streams.
+INPUT_TOPICS = {
+    "/teleop/controller/joy": "sensor_msgs/msg/Joy",
+    "/gaze/sample": "gaze_intent_msgs/msg/GazeSample",
+    "/teleop/controller/pose": "geometry_msgs/msg/PoseStamped",
+    "/world/gripper/pose": "geometry_msgs/msg/PoseStamped",
+    "/world/scene": "gaze_intent_msgs/msg/SceneState",
+}
+LATCHED_INPUTS = ("/world/scene",)
+
+
+class MessageEstimator(Protocol):
+    kind: str
+    model_id: str
+    inputs: tuple
+    extra_params: list
+    last_error: str
+    last_fault: str
+
+    @classmethod
+    def from_params(cls, p: dict) -> "MessageEstimator": ...
+
+    def on_input(self, topic: str, msg, now: float | None) -> bool: ...
+
+    def estimate(self, msg, now: float | None = None): ...
+
+    def describe(self) -> str: ...
