@@ -9,11 +9,11 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from gaze_intent_nodes.learned import heatmap as hmap  # noqa: E402
-from gaze_intent_nodes.learned.heatmap_train import WindowSet, score, train  # noqa: E402
-from gaze_intent_nodes.learned.inputs import (FEATURES, GRID, HISTORY, InputState, cell_centres,  # noqa: E402
+from gaze_intent_core.learned import heatmap as hmap  # noqa: E402
+from gaze_intent_core.learned.heatmap_train import WindowSet, score, train  # noqa: E402
+from gaze_intent_core.learned.inputs import (FEATURES, GRID, HISTORY, InputState, cell_centres,  # noqa: E402
                                               gaze_on_table, to_cells)
-from gaze_intent_nodes.geometry import look_at_matrix, matrix_to_quat  # noqa: E402
+from gaze_intent_core.geometry import look_at_matrix, matrix_to_quat  # noqa: E402
 
 torch.set_num_threads(1)
 

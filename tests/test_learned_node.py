@@ -23,7 +23,7 @@ def _stamp(t):
 def _scene():
     from gaze_intent_msgs.msg import SceneObject, SceneState
 
-    from gaze_intent_nodes.geometry import look_at_matrix, matrix_to_quat
+    from gaze_intent_core.geometry import look_at_matrix, matrix_to_quat
 
     q = matrix_to_quat(look_at_matrix(EYE, (0.05, 0.0, 0.0)))
     s = SceneState(scene_name="lined_up", configuration="lined_up", trial_id=1, display=2)
@@ -59,7 +59,7 @@ def _script(n=40, target=1):
     from sensor_msgs.msg import Joy
 
     from gaze_intent_msgs.msg import GazeSample
-    from gaze_intent_nodes.geometry import quat_to_matrix
+    from gaze_intent_core.geometry import quat_to_matrix
 
     scene, q = _scene()
     R = quat_to_matrix(q)
@@ -98,7 +98,7 @@ def _node(ros, **params):
 
 @pytest.fixture
 def model_file(tmp_path):
-    from gaze_intent_nodes.learned.heatmap import HeatmapModel
+    from gaze_intent_core.learned.heatmap import HeatmapModel
 
     p = str(tmp_path / "lstm.npz")
     HeatmapModel("both", hidden=16, channels=4, seed=4, meta={"name": "test"}).save(p)
@@ -133,7 +133,7 @@ def _run(ros, node, scene, script):
 
 
 def test_lstm_node_gives_the_estimators_estimates(ros, model_file):
-    from gaze_intent_nodes.learned.heatmap_estimator import LstmEstimator
+    from gaze_intent_core.learned.heatmap_estimator import LstmEstimator
 
     node = ros.add(_node(ros, model_kind="lstm", model_file=model_file, kappa=0.0))
     scene, script = _script()

@@ -3,7 +3,7 @@
 Publishes /intent/estimate (IntentEstimate) for every /gaze/aoi sample
 (AoiLikelihoods), stamped with that sample's stamp. It never subscribes
 /world/trial (ground truth). model_kind picks the estimator from ESTIMATORS
-(the interface: gaze_intent_nodes.learned.api): naive | semantic, the GHMMs
+(the interface: gaze_intent_core.learned.api): naive | semantic, the GHMMs
 (inputs /teleop/controller/joy: Joy, buttons[0] = trigger = grasp state, and
 /world/scene, latched), and lstm, the heat map (learned.heatmap_estimator:
 /gaze/sample, /teleop/controller/pose and /joy, /world/gripper/pose,
@@ -15,11 +15,11 @@ Parameters (config/intent_estimator.yaml): model_kind (naive | semantic | lstm),
 model_file, window_s, rate_hz, kappa (lstm: the heat-map mass threshold). The window is the last
 W = round(window_s x rate_hz) valid AoI samples (invalid ones are skipped and
 not counted; fewer before W have arrived), rate_hz the eye-tracker rate
-(config/eye_tracker.yaml, 100 Hz); see gaze_intent_nodes.intent.features.
+(config/eye_tracker.yaml, 100 Hz); see gaze_intent_core.intent.features.
 A missing or bad model file, a model of the other
 kind, or a scene the model cannot score (naive with n, m != 3) is refused with
 a clear error (run_node: exit code 2). The core is
-gaze_intent_nodes.intent.estimator; `EstimatorCore` is its message-level adapter
+gaze_intent_core.intent.estimator; `EstimatorCore` (gaze_intent_nodes.estimation) is its message-level adapter
 (Joy / AoiLikelihoods in, IntentEstimate out) shared by this node and the fast
 in-process loop (datagen.loop), so both run one code path.
 
@@ -39,37 +39,25 @@ later, and the recording shows it; a Joy message with no buttons[0] or a stamp
 ahead of the clock is dropped. Each is logged (throttled, one line naming what
 was wrong) and counted on /diagnostics (NodeDiagnostics.count, topic/reason -> count).
 """
-import array
 import math
 
-import numpy as np
-from rclpy.duration import Duration
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.qos import LivelinessPolicy, QoSProfile
 from sensor_msgs.msg import Joy
 
-from geometry_msgs.msg import PoseStamped
-
 from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, IntentEstimate, SceneState
-from gaze_intent_nodes.intent.dataset import stamp_seconds
-from gaze_intent_nodes.intent.estimator import INPUT_OK, INPUT_STATUS_NAMES, InputError, IntentEstimator
-from gaze_intent_nodes.intent.features import KIND_PICKABLE, KIND_PLACE_TARGET
-from gaze_intent_nodes.intent.models import load_model
-from gaze_intent_nodes.learned.api import INPUT_TOPICS, LATCHED_INPUTS
-from gaze_intent_nodes.nodes.common import clock_s, run_node, serve_queued, take_pending
-from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.nodes.params import Param, declare_validated, finite, in_range, one_of
-from gaze_intent_nodes.qos import LATCHED, STREAM
+from gaze_intent_core.intent.estimator import INPUT_OK
+from gaze_intent_core.learned.api import INPUT_TOPICS, LATCHED_INPUTS
+from gaze_intent_nodes.common import clock_s, run_node, serve_queued, stamp_to_sec, take_pending
+from gaze_intent_nodes.diagnostics import NodeDiagnostics
+from gaze_intent_nodes.estimation import EstimatorCore
+from gaze_intent_nodes.messages.intent import estimate_to_msg
+from gaze_intent_nodes.params import Param, declare_validated, finite, in_range, one_of
+from gaze_intent_nodes.qos import ESTIMATE_QOS, LATCHED, STREAM
 
 
-ESTIMATE_DEADLINE_S = 0.05
 MAX_BATCH = 1000          # AoI samples per wake-up at most
 JOY_POLL_S = 0.005        # AoI stream time between takes of the queued Joy states
-ESTIMATE_LEASE_S = 0.1
-ESTIMATE_QOS = QoSProfile(history=STREAM.history, depth=STREAM.depth, reliability=STREAM.reliability,
-                          durability=STREAM.durability, deadline=Duration(seconds=ESTIMATE_DEADLINE_S),
-                          liveliness=LivelinessPolicy.AUTOMATIC,
-                          liveliness_lease_duration=Duration(seconds=ESTIMATE_LEASE_S))
 
 
 def auto_poll_period(poll_period_s, rate_hz):
@@ -79,137 +67,6 @@ def auto_poll_period(poll_period_s, rate_hz):
     if poll_period_s >= 0:
         return float(poll_period_s)
     return 0.8 / rate_hz if rate_hz >= 300.0 else 0.0
-
-
-def estimate_to_msg(est, header, out=None):
-    """Estimate (intent.estimator) -> IntentEstimate with the AoI sample's header.
-
-    Every field is built here with its exact type (float64 arrays as
-    array.array('d')), so the generated class's per-element checks are skipped
-    (check_fields=False: they cost more than the HMM update at 1 kHz). `out`,
-    if given, is filled instead of a new message (the node publishes one
-    message object again and again: publish serialises it at once).
-    """
-    if out is None:
-        out = IntentEstimate(check_fields=False)
-    out.header = header
-    out.intent_names = list(est.intent_names)
-    out.log_likelihoods = array.array("d", np.asarray(est.log_likelihoods, dtype=float).tobytes())
-    out.probabilities = array.array("d", np.asarray(est.probabilities, dtype=float).tobytes())
-    out.winner = int(est.winner)
-    out.winner_name = str(est.winner_name)
-    out.confident = est.winner != IntentEstimate.NONE
-    out.confidence = float(est.confidence)
-    out.kappa = float(est.kappa)
-    out.window_s = float(est.window_s)
-    out.window_samples = int(est.window_samples)
-    out.model_kind = str(est.model_kind)
-    out.model_id = str(est.model_id)
-    out.input_status = int(est.input_status)
-    return out
-
-
-class EstimatorCore:
-    """The estimator at message level: `on_joy(Joy, now)`, `on_aoi(AoiLikelihoods, out, now) -> IntentEstimate`.
-
-    Used by the node and by the in-process loop. `now` is the node's clock in
-    seconds (None: no clock, no stamp check). A malformed Joy message is dropped
-    (`on_joy` returns False); a refused AoI sample gives an estimate whose
-    input_status says why (see intent.estimator). Either way the reason is in
-    `last_error` and `last_fault` (topic: reason) for the node to log and count.
-    """
-
-    inputs = ("/teleop/controller/joy", "/world/scene")
-    extra_params = []
-
-    def __init__(self, model, window_s=0.9, kappa=None, rate_hz=100.0):
-        if kappa is None or kappa != kappa:   # not given (None / NaN): the κ the model was calibrated with
-            kappa = float(model.metadata.get("kappa", 0.0))
-        self.core = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=rate_hz)
-        self.last_error = ""
-        self.last_fault = ""
-        self._scene_shape = None
-
-    @classmethod
-    def from_file(cls, model_file, model_kind=None, window_s=0.9, kappa=None, rate_hz=100.0):
-        return cls(load_model(model_file, expect_kind=model_kind), window_s=window_s, kappa=kappa,
-                   rate_hz=rate_hz)
-
-    @classmethod
-    def from_params(cls, p):
-        """The learned.api factory: the node's parameters -> the estimator (ValueError on a bad file)."""
-        return cls.from_file(p["model_file"], p["model_kind"], window_s=p["window_s"], kappa=p["kappa"],
-                             rate_hz=p["rate_hz"])
-
-    @property
-    def model(self):
-        return self.core.model
-
-    @property
-    def kind(self):
-        return self.core.model.kind
-
-    @property
-    def model_id(self):
-        return self.core.model.model_id
-
-    def describe(self):
-        m = self.core.model
-        return "model %s (%s, %d HMMs), window %.2f s = last %d valid samples at %g Hz, kappa %g" % (
-            m.model_id, m.name, len(m.hmms), self.core.window_s, self.core.window, self.core.rate_hz, self.core.kappa)
-
-    def on_input(self, topic, msg, now=None):
-        """learned.api: the Joy states; the scene is only checked (on_scene)."""
-        if topic == "/teleop/controller/joy":
-            return self.on_joy(msg, now)
-        if topic == "/world/scene":
-            return self.on_scene(msg)
-        return True
-
-    def on_scene(self, msg):
-        # the scene tells early whether the model can serve it (the AoI layout decides per sample)
-        # (said once per new shape: the scene comes at 100 Hz)
-        shape = (sum(o.kind == KIND_PICKABLE for o in msg.objects), sum(o.kind == KIND_PLACE_TARGET for o in msg.objects))
-        if shape == self._scene_shape:
-            return True
-        self._scene_shape = shape
-        if self.model.kind == "naive" and shape != (3, 3):
-            self.last_error = ("scene %s has %d pickables and %d place targets: the naive model serves 3 and 3 "
-                               "only (use model_kind semantic)" % (msg.scene_name, *shape))
-            self.last_fault = "/world/scene: naive_layout"
-            return False
-        return True
-
-    @property
-    def n_joy(self):
-        return self.core.n_joy
-
-    def on_joy(self, msg, now=None):
-        if len(msg.buttons) < 1:
-            self.last_error = "/teleop/controller/joy: no buttons[0] (trigger); ignored"
-            self.last_fault = "/teleop/controller/joy: no_trigger"
-            return False
-        try:
-            self.core.on_joy(stamp_seconds(msg.header.stamp), bool(msg.buttons[0]), now)
-        except InputError as exc:
-            self.last_error = "/teleop/controller/joy: %s; ignored" % exc
-            self.last_fault = "/teleop/controller/joy: " + INPUT_STATUS_NAMES[exc.status]
-            return False
-        return True
-
-    def estimate(self, msg, now=None):
-        """The Estimate for AoI sample `msg`; input_status != INPUT_OK: refused."""
-        est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
-                             msg.likelihoods, msg.valid, now)
-        if est.input_status != INPUT_OK:
-            self.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
-                est.error, est.input_status)
-            self.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
-        return est
-
-    def on_aoi(self, msg, out=None, now=None):
-        """The estimate for `msg` as an IntentEstimate (filled into `out` if given)."""
-        return estimate_to_msg(self.estimate(msg, now), msg.header, out)
 
 
 def _lazy(module, name):
@@ -225,7 +82,7 @@ def _lazy(module, name):
 ESTIMATORS = {
     "naive": lambda: EstimatorCore,
     "semantic": lambda: EstimatorCore,
-    "lstm": _lazy("gaze_intent_nodes.learned.heatmap_estimator", "LstmEstimator"),
+    "lstm": _lazy("gaze_intent_core.learned.heatmap_estimator", "LstmEstimator"),
 }
 INPUT_TYPES = {"/teleop/controller/joy": Joy, "/gaze/sample": GazeSample, "/teleop/controller/pose": PoseStamped,
                "/world/gripper/pose": PoseStamped, "/world/scene": SceneState}
@@ -305,7 +162,7 @@ class IntentEstimatorNode(Node):
         # arrives some 30 ms before that: looking whenever the AoI stream has advanced JOY_POLL_S (stream
         # time, so bursts are handled too) is enough, and spares a take per AoI sample at 1 kHz. An
         # estimator that reads streams at the sample's own stamp (gaze, poses) takes them every sample.
-        t = stamp_seconds(aoi.header.stamp)
+        t = stamp_to_sec(aoi.header.stamp)
         if self._input_subs == [("/teleop/controller/joy", self._joy_sub)] and abs(t - self._polled) < JOY_POLL_S:
             return
         self._polled = t
