@@ -201,3 +201,22 @@ def test_unreadable_and_pickled_files_are_refused(tmp_path):
         hmap.HeatmapModel.load(str(tmp_path / "nometa.npz"))
     with pytest.raises(FileNotFoundError, match="missing.npz"):
         hmap.HeatmapModel.load(str(tmp_path / "missing.npz"))
+
+
+def test_readout_gates_by_grasp_state_and_thresholds():
+    from gaze_intent_core.learned.heatmap_estimator import masks_of, readout
+
+    pick = [[0.3, 0.25, 0.05], [0.0, 0.25, 0.05]]
+    place = [[0.0, -0.25, 0.06]]
+    masks = masks_of(pick, place)
+    at_pick1 = hmap.gaussian_labels([(0.0, 0.25)])[0]
+    at_place = hmap.gaussian_labels([(0.0, -0.25)])[0]
+    half = 0.5 * at_pick1 + 0.5 * at_place
+    mass, winner = readout(at_pick1, False, 2, masks, 0.5)
+    assert winner == 1 and mass[1] > 0.8 and mass[2] == 0.0
+    assert readout(at_pick1, True, 2, masks, 0.5)[1] == -1          # grasping: pick candidates get 0
+    assert readout(at_place, True, 2, masks, 0.5)[1] == 2
+    assert readout(half, False, 2, masks, 0.5)[1] == -1              # under half the mass: no prediction
+    assert readout(half, False, 2, masks, 0.3)[1] == 1
+    masses, winners = readout(np.stack([at_pick1, at_place]), [False, True], 2, masks, 0.5)
+    assert masses.shape == (2, 3) and list(winners) == [1, 2]

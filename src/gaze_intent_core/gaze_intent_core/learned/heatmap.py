@@ -98,16 +98,20 @@ def kl_divergence(target, pred, eps=1e-12):
     return (p * (np.log(p + eps) - np.log(q + eps))).sum(axis=1)
 
 
-def candidate_mass(heatmap, centres_xy, radii, margin_m=None):
-    """Each candidate's heat-map mass: the cells whose centre lies within its radius plus `margin_m`
-    (default half a cell diagonal, so even a small object owns the cell it stands in)."""
+def candidate_masks(centres_xy, radii, margin_m=None):
+    """(K, GRID * GRID) float 0/1: the cells whose centre lies within each candidate's radius plus
+    `margin_m` (default half a cell diagonal, so even a small object owns the cell it stands in)."""
     if margin_m is None:
         margin_m = 0.5 * float(np.hypot(*cell_size()))
     c = np.asarray(centres_xy, dtype=float).reshape(-1, 2)
     r = np.asarray(radii, dtype=float).reshape(-1) + margin_m
     d2 = ((cell_centres()[None] - c[:, None, None, :]) ** 2).sum(-1)
-    inside = d2 <= (r ** 2)[:, None, None]
-    return (inside * np.asarray(heatmap, dtype=float)[None]).sum(axis=(1, 2))
+    return (d2 <= (r ** 2)[:, None, None]).reshape(len(c), -1).astype(float)
+
+
+def candidate_mass(heatmap, centres_xy, radii, margin_m=None):
+    """Each candidate's heat-map mass (`candidate_masks`)."""
+    return candidate_masks(centres_xy, radii, margin_m) @ np.asarray(heatmap, dtype=float).reshape(-1)
 
 
 class HeatmapModel:
@@ -135,6 +139,13 @@ class HeatmapModel:
         out = [log_heatmap(self.net(self.select(windows[i:i + batch]))).exp().numpy()
                for i in range(0, len(windows), batch)]
         return np.concatenate(out) if out else np.zeros((0, GRID, GRID), dtype=np.float32)
+
+    def predict_one(self, window):
+        """One (T, len(FEATURES)) window -> its (GRID * GRID,) heat map, flat (the live path: no batch
+        bookkeeping; the net must be in eval mode, as `load` leaves it)."""
+        x = torch.from_numpy(np.ascontiguousarray(window[:, self.columns], dtype=np.float32))[None]
+        with torch.inference_mode():
+            return torch.softmax(self.net(x).reshape(-1), dim=0).numpy()
 
     def metadata(self):
         meta = dict(self.meta)

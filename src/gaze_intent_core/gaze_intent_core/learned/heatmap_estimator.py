@@ -11,7 +11,7 @@ layout: pick_0..pick_{n-1}, place_0..place_{m-1}); its likelihoods are not
 used.
 
 Readout (`readout`): each candidate's probability is its heat-map mass
-(`heatmap.candidate_mass`); while the grasp state is pressed only the place
+(`heatmap.candidate_masks`); while the grasp state is pressed only the place
 candidates count, else only the pick candidates (the heat map says where, the
 grasp state which action: the place phase's goal is a disk, and the carried
 cylinder moves with the gripper). The winner is the candidate of highest
@@ -32,30 +32,39 @@ from ..intent.decision import NONE
 from ..intent.estimator import (INPUT_BAD_LAYOUT, INPUT_BAD_STAMP, INPUT_OK, INPUT_OUT_OF_RANGE,
                                 INPUT_STATUS_NAMES, Estimate, InputError, check_stamp)
 from ..intent.features import AoiLayout
-from .heatmap import HeatmapModel, candidate_mass
+from .heatmap import HeatmapModel, candidate_masks
 from .inputs import FEATURES, InputState, SceneSnapshot, gaze_on_table
 
 GRASP_COLUMN = FEATURES.index("grasp")
 DEFAULT_THRESHOLD = 0.5     # more than half of the heat map's mass on one candidate
 
 
-def readout(heatmap, grasping, pick, place, threshold):
-    """(masses over pick_0.. then place_0.., winner or NONE) of one heat map.
+def masks_of(pick, place):
+    """(K, GRID * GRID) masks of the candidates pick_0.., place_0.. ([[x, y, radius]] per index)."""
+    c = np.asarray(list(pick) + list(place), dtype=float).reshape(-1, 3)
+    return candidate_masks(c[:, :2], c[:, 2])
 
-    `pick` / `place`: [[x, y, radius]] per index; the action's other candidates get 0.
-    """
-    cands = list(pick) + list(place)
-    if not cands:
-        return np.zeros(0), NONE
-    c = np.asarray(cands, dtype=float)
-    mass = candidate_mass(heatmap, c[:, :2], c[:, 2])
-    n = len(pick)
-    if grasping:
-        mass[:n] = 0.0
-    else:
-        mass[n:] = 0.0
-    k = int(np.argmax(mass))
-    return mass, (k if mass[k] > threshold else NONE)
+
+def readout(heatmaps, grasping, n_pick, masks, threshold):
+    """(masses, winners) of heat maps (B, GRID, GRID) or one (GRID, GRID); `masks` from `masks_of`, the
+    first `n_pick` rows the pick candidates; `grasping` per map: the place candidates count, else the
+    pick candidates (the others get 0); the winner is the top candidate if its mass exceeds
+    `threshold`, else NONE. The live estimator and the offline evaluation both score with this."""
+    one = np.ndim(heatmaps) == 2 or (np.ndim(heatmaps) == 1)
+    h = np.asarray(heatmaps, dtype=float).reshape(1 if one else len(heatmaps), -1)
+    g = np.asarray(grasping, dtype=bool).reshape(-1)
+    mass = h @ np.asarray(masks, dtype=float).T
+    mass[g, :n_pick] = 0.0
+    mass[~g, n_pick:] = 0.0
+    k = mass.argmax(axis=1) if mass.shape[1] else np.zeros(len(mass), dtype=int)
+    top = mass[np.arange(len(mass)), k] if mass.shape[1] else np.zeros(len(mass))
+    winners = np.where(top > threshold, k, NONE)
+    return (mass[0], int(winners[0])) if one else (mass, winners)
+
+
+def _rounded(cands):
+    """Candidates to the millimetre: a mask changes only when one moved."""
+    return tuple((round(x, 3), round(y, 3), round(r, 3)) for x, y, r in cands)
 
 
 def _finite_position(msg):
@@ -83,6 +92,8 @@ class LstmEstimator:
         self.last_fault = ""
         self._layout_key = None
         self._intents = []
+        self._masks = None         # the candidates' masks, made again only when a candidate that
+        self._masks_key = None     # counts moved (the carried cylinder moves with the gripper)
 
     @classmethod
     def from_params(cls, p):
@@ -166,9 +177,14 @@ class LstmEstimator:
                                  "last /world/scene %s" % (self._n_pick, n_place, "none yet" if sc is None else
                                                            "%d and %d" % (len(sc.pick), len(sc.place))))
         row = self.state.row(t)
-        hm = self.model.predict(self.state.window()[None])[0]
-        mass, winner = readout(hm, row[GRASP_COLUMN] >= 0.5, sc.pick[:self._n_pick], sc.place[:n_place],
-                               self.threshold)
+        grasping = bool(row[GRASP_COLUMN] >= 0.5)
+        # while grasping the pick candidates get no mass, so the carried one's motion changes nothing
+        key = (self._n_pick, n_place, grasping or _rounded(sc.pick[:self._n_pick]), _rounded(sc.place[:n_place]))
+        if key != self._masks_key:
+            self._masks = masks_of(sc.pick[:self._n_pick], sc.place[:n_place])
+            self._masks_key = key
+        hm = self.model.predict_one(self.state.window())
+        mass, winner = readout(hm, grasping, self._n_pick, self._masks, self.threshold)
         if not np.all(np.isfinite(mass)):
             self.state.history.clear()
             return self._refused(t, INPUT_OUT_OF_RANGE, "the heat map became non-finite; inputs restarted")

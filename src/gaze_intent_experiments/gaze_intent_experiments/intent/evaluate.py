@@ -365,7 +365,23 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
 
     write_report(report_dir, metrics, traces)
     log("wrote %s/metrics.json and report.md in %.1f s" % (report_dir, time.time() - t0))
+    _heatmap_section(bags, models_dir, report_dir, cfg, metrics, jobs, log)
     return metrics
+
+
+def _heatmap_section(bags, models_dir, report_dir, cfg, metrics, jobs, log):
+    """The LSTM heat maps (evaluate_heatmap), when their model files are in `models_dir`: heatmap.json
+    and a section of report.md beside the GHMMs' numbers."""
+    from .evaluate_heatmap import evaluate as evaluate_heatmaps, report_lines
+
+    hm = evaluate_heatmaps(bags, models_dir, cfg, jobs=jobs, log=log)
+    if hm is None:
+        return
+    with open(os.path.join(report_dir, "heatmap.json"), "w", encoding="utf-8") as f:
+        json.dump(_clean(hm), f, indent=1, sort_keys=True)
+    with open(os.path.join(report_dir, "report.md"), "a", encoding="utf-8") as f:
+        f.write("\n".join(report_lines(report_dir, hm, metrics)) + "\n")
+    log("added the heat-map models to %s/report.md (heatmap.json)" % report_dir)
 
 
 def main(argv=None):
