@@ -127,7 +127,8 @@ def main(argv=None):
             rss.append((t_stream, rss_mb()))
     res["rss_mb"] = {"start": rss0, "after_imports_and_models": rss_loaded, "session": rss,
                      "session_s": t_stream, "session_wall_s": time.monotonic() - wall0,
-                     "max": max(v for _, v in rss), "growth_first_to_last": rss[-1][1] - rss[1][1] if len(rss) > 1 else 0}
+                     "max": max(v for _, v in rss),
+                     "growth_first_to_last": rss[-1][1] - rss[1][1] if len(rss) > 1 else 0}
     print("RSS (MB): %.0f at start, %.0f with rclpy + torch + models, %.0f..%.0f over a %.0f s session (growth %.1f)"
           % (rss0, rss_loaded, min(v for _, v in rss), res["rss_mb"]["max"], t_stream,
              res["rss_mb"]["growth_first_to_last"]), flush=True)

@@ -3,7 +3,8 @@
 /**:
   ros__parameters:
     use_sim_time: true
-    model_kind: "semantic"            # naive (n = m = 3 only) | semantic (any number of objects)
+    model_kind: "semantic"            # naive (n = m = 3 only) | semantic (any number of objects) | lstm (heat map, issue 17;
+                                      # model_file models/heatmap_M3.npz, kappa = its mass threshold, default 0.5)
     model_file: "models/semantic.npz" # must hold a model of model_kind (refused at start-up otherwise)
     # The window: the last W = round(window_s × rate_hz) *valid* AoI samples (W = 90 at 0.9 s, 100 Hz).
     # Invalid samples (blink, low confidence, lost) are skipped and not counted; before W valid samples

@@ -67,7 +67,8 @@ class EstimatorCore:
     def on_scene(self, msg):
         # the scene tells early whether the model can serve it (the AoI layout decides per sample)
         # (said once per new shape: the scene comes at 100 Hz)
-        shape = (sum(o.kind == KIND_PICKABLE for o in msg.objects), sum(o.kind == KIND_PLACE_TARGET for o in msg.objects))
+        shape = (sum(o.kind == KIND_PICKABLE for o in msg.objects),
+                 sum(o.kind == KIND_PLACE_TARGET for o in msg.objects))
         if shape == self._scene_shape:
             return True
         self._scene_shape = shape

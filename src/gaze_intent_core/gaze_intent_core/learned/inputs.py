@@ -26,7 +26,8 @@ from collections import deque
 import numpy as np
 
 from ..geometry import quat_to_matrix
-from ..intent.features import GRASP_LAG_S, KIND_PICKABLE, KIND_PLACE_TARGET   # the grasp state at t: trigger at t - lag
+# GRASP_LAG_S: the grasp state of a step at t is the trigger at t - lag, as the GHMMs'
+from ..intent.features import GRASP_LAG_S, KIND_PICKABLE, KIND_PLACE_TARGET
 
 # The table top of every scene file (config/scenes/*.yaml: size [1.0, 1.3]) centred at the world
 # origin; the heat map's grid spans it. A model file records the extent it was trained on.

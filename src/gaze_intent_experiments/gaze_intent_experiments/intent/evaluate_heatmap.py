@@ -197,11 +197,13 @@ def report_lines(report_dir, hm, ghmm_metrics=None):
     res = hm["models"]
     L = ["", "## LSTM heat map (thesis, seed 001): six models on unseen operators", "",
          "Distance from the heat map's peak to the goal in cells of the 28 x 28 grid and KL(target || prediction), "
-         "mean ± sd over every sample of the test phases of the unseen operators (thesis: under one cell, KL about "
-         "0.4; M3 best). M1 hand, M2 gaze, M3 both on %s; M4-M6 the same on one operator." % "+".join(
-             sorted({o for m in hm["model_files"].values() for o in (m.get("trained_on") or [])})), "",
-         "| model | inputs | trained on | configuration | distance [cells] | KL | pick distance | place distance |",
-         "|---|---|---|---|---|---|---|---|"]
+         "mean ± sd and median over the scored samples (every %d-th) of the test phases of the unseen operators "
+         "(thesis: under one cell, KL about 0.4; M3 best). M1 hand, M2 gaze, M3 both on %s; M4-M6 the same "
+         "on one operator. arc_5x4: models never trained on it." % (
+             hm.get("stride", 1), "+".join(sorted({o for m in hm["model_files"].values()
+                                                   for o in (m.get("trained_on") or [])}))), "",
+         "| model | inputs | trained on | configuration | distance [cells] | median | KL | median | pick distance "
+         "| place distance | last 30 % of the pick |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     configs = sorted({c for r in res.values() for c in r})
     for name in sorted(res):
         mf = hm["model_files"][name]
@@ -209,10 +211,12 @@ def report_lines(report_dir, hm, ghmm_metrics=None):
             u = (res[name].get(c) or {}).get("unseen")
             if not u:
                 continue
-            L.append("| %s | %s | %s | %s | %s ± %s | %s ± %s | %s | %s |" % (
+            late = [v for v in u["pick"]["over_time"]["distance_cells"][-3:] if v is not None]
+            L.append("| %s | %s | %s | %s | %s ± %s | %s | %s ± %s | %s | %s | %s | %s |" % (
                 name, mf["inputs"], "+".join(mf["trained_on"] or []), c, _fmt(u["distance_cells"]["mean"]),
-                _fmt(u["distance_cells"]["std"]), _fmt(u["kl"]["mean"]), _fmt(u["kl"]["std"]),
-                _fmt(u["pick"]["distance_cells"]["mean"]), _fmt(u["place"]["distance_cells"]["mean"])))
+                _fmt(u["distance_cells"]["std"]), _fmt(u["distance_cells"]["median"]), _fmt(u["kl"]["mean"]),
+                _fmt(u["kl"]["std"]), _fmt(u["kl"]["median"]), _fmt(u["pick"]["distance_cells"]["mean"]),
+                _fmt(u["place"]["distance_cells"]["mean"]), _fmt(float(np.mean(late)) if late else None)))
     L += ["", "Over time within the action (unseen operators; the thesis' Fig. 4.5):", ""]
     for c in configs:
         for names, tag in ((["M1", "M2", "M3"], "all"), (["M4", "M5", "M6"], "one")):
@@ -236,7 +240,8 @@ def report_lines(report_dir, hm, ghmm_metrics=None):
             L.append("| %s | %s | %s | %s | %s | %s | %s | %s |" % (
                 name, c, _fmt(r["accuracy"], "%.3f"), _fmt(r["predictability"], "%.3f"),
                 _fmt(un.get("accuracy"), "%.3f"), _fmt(un.get("predictability"), "%.3f"),
-                _fmt(g.get("accuracy_at_paper_predictability"), "%.3f"), _fmt(g.get("predictability_at_kappa"), "%.3f")))
+                _fmt(g.get("accuracy_at_paper_predictability"), "%.3f"),
+                _fmt(g.get("predictability_at_kappa"), "%.3f")))
     return L
 
 
