@@ -122,11 +122,13 @@ class IntentEstimatorNode(Node):
         self.pub = self.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
         self._aoi_sub = self.diag.subscribe(AoiLikelihoods, "/gaze/aoi", self.on_aoi, STREAM)
         # streamed inputs are taken before each AoI sample (_take_inputs); the executor's callback only
-        # serves what arrives while no AoI sample comes
-        self._input_subs = []
+        # serves what arrives while no AoI sample comes. Of a latched input (the scene, 100 Hz) only the
+        # latest matters: the queue is drained there too, so a busy estimator does not overflow it.
+        self._input_subs, self._latched_subs = [], []
         for topic in self.core.inputs:
             if topic in LATCHED_INPUTS:
-                self.diag.subscribe(INPUT_TYPES[topic], topic, lambda m, t=topic: self.on_input(t, m), LATCHED)
+                sub = self.diag.subscribe(INPUT_TYPES[topic], topic, lambda m, t=topic: self.on_input(t, m), LATCHED)
+                self._latched_subs.append((topic, sub))
             else:
                 sub = self.diag.subscribe(INPUT_TYPES[topic], topic, lambda m, t=topic: self.on_input(t, m), STREAM)
                 self._input_subs.append((topic, sub))
@@ -169,6 +171,12 @@ class IntentEstimatorNode(Node):
         for topic, sub in self._input_subs:
             while (m := take_pending(sub)) is not None:
                 self.on_input(topic, m)
+        for topic, sub in self._latched_subs:
+            last = None
+            while (m := take_pending(sub)) is not None:
+                last = m
+            if last is not None:
+                self.on_input(topic, last)
 
     def _score(self, msg):
         est = self.core.estimate(msg, clock_s(self))
