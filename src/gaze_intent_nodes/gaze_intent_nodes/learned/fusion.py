@@ -1,0 +1,212 @@
+"""Bayesian fusion of gaze and hand (seed 003's MAP estimate, applied to gaze + hand).
+
+For the candidates g of a scene (pick_i = cylinder i, place_j = place disk j):
+
+    log P(g | gaze, hand) = log P(g) + w_gaze G_g + w_prog R_g - w_dist D_g - w_act A_g + const
+
+- P(g): the prior (`prior.OperatorPrior`; uniform without one).
+- G_g: the gaze likelihood, the GHMM window log-likelihood of g per valid
+  sample of the window (log p(window | g) / N, `intent.decision`'s scale).
+  w_gaze is then the number of independent samples the window is worth.
+- The hand likelihood, in the manner of Dragan & Srinivasa's goal-directed
+  motion (P(g | xi_{S->Q}) proportional to exp(V_g(S) - V_g(Q)) with V_g the
+  straight-line distance to g, the path cost being common to all goals):
+  R_g = d(S, g) - d(Q, g), the hand's progress toward g in the table plane
+  over the last `horizon_s` (S the hand then, Q now), metres; D_g = d(Q, g),
+  how far the hand is from g now (a hand that stopped near a goal is there
+  for it); A_g = 1 when g's action disagrees with the grasp state (a place
+  goal while the trigger is released, a pick goal while it is pressed).
+  Without a hand position R, D are 0 for every goal.
+
+The weights are fitted by maximum likelihood of the true intention over the
+training operators' samples (`fit_weights`: a conditional logit, convex in
+the weights), so the posterior is a calibrated probability on those
+operators, not only an argmax; `horizon_s` is chosen on the same data. A
+prediction is delivered when the top posterior exceeds `kappa`.
+
+Model files: an .npz holding the weights and a JSON metadata member (format,
+the GHMM file it reads the gaze likelihood from, window, horizon, κ,
+training record), loaded with allow_pickle=False; a bad file is refused with
+"fusion model file <path>: <field>: <problem>".
+"""
+import json
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+FEATURES = ("gaze", "progress", "distance", "action")
+SIGNS = np.array([1.0, 1.0, -1.0, -1.0])     # how each feature enters the log posterior
+FORMAT = "gaze_intent_nodes.fusion"
+FORMAT_VERSION = 1
+KIND_PICKABLE = 0      # SceneObject.KIND_*
+KIND_PLACE_TARGET = 1
+
+
+@dataclass
+class Candidates:
+    """The candidate goals of a trial in intent-name order."""
+    names: list
+    xy: np.ndarray          # (K, 2) world frame, metres
+    color: np.ndarray       # (K, 3) r g b in [0, 1]
+    size: np.ndarray        # (K, 2) radius, height [m]
+    action: np.ndarray      # (K,) 0 pick, 1 place
+
+    def features(self):
+        """(K, 7) object features in prior.OBJECT_FEATURES order."""
+        return np.column_stack([self.color, self.size, self.xy])
+
+
+def candidates_from_scene(scene, intent_names):
+    """SceneState (duck-typed) -> Candidates for `intent_names` (pick_i, place_j); ValueError if the
+    scene lacks one."""
+    objs = {}
+    for o in scene.objects:
+        if int(o.kind) == KIND_PICKABLE:
+            objs["pick_%d" % int(o.index)] = o
+        elif int(o.kind) == KIND_PLACE_TARGET:
+            objs["place_%d" % int(o.index)] = o
+    missing = [n for n in intent_names if n not in objs]
+    if missing:
+        raise ValueError("scene of trial %s has no object for %s" % (getattr(scene, "trial_id", "?"), missing))
+    os_ = [objs[n] for n in intent_names]
+    return Candidates(
+        names=list(intent_names),
+        xy=np.array([[o.pose.position.x, o.pose.position.y] for o in os_], float),
+        color=np.array([[o.color.r, o.color.g, o.color.b] for o in os_], float),
+        size=np.array([[o.dimensions[0], o.dimensions[2]] for o in os_], float),
+        action=np.array([0 if n.startswith("pick_") else 1 for n in intent_names], int))
+
+
+def hand_features(hand_now, hand_then, grasp, cands):
+    """(T, K, 3) progress, distance, action mismatch for hand positions (T, 3) now and `horizon_s`
+    before (NaN: unknown, features 0), grasp state (T,) 0/1."""
+    now = np.asarray(hand_now, float)[:, None, :2]
+    then = np.asarray(hand_then, float)[:, None, :2]
+    g = cands.xy[None, :, :]
+    d_now = np.linalg.norm(now - g, axis=2)
+    d_then = np.linalg.norm(then - g, axis=2)
+    prog = np.where(np.isfinite(d_then) & np.isfinite(d_now), d_then - d_now, 0.0)
+    dist = np.where(np.isfinite(d_now), d_now, 0.0)
+    pressed = np.asarray(grasp, float)[:, None] >= 0.5
+    act = np.where(pressed, cands.action[None, :] == 0, cands.action[None, :] == 1).astype(float)
+    return np.stack([prog, dist, act], axis=2)
+
+
+def gaze_features(ll, n):
+    """(T, K) per-sample window log-likelihoods, shifted so that each row's maximum is 0 (the
+    posterior is shift-invariant per row). A goal not scored (-inf) while others were gets the row's
+    lowest score; a row without a window (n = 0 or nothing scored) is 0 for every goal."""
+    ll = np.asarray(ll, float)
+    n = np.asarray(n, float).reshape(-1)
+    fin = np.isfinite(ll)
+    z = np.where(fin, ll, 0.0) / np.maximum(n, 1.0)[:, None]
+    top = np.where(fin, z, -np.inf).max(axis=1) if ll.size else np.zeros(len(ll))
+    low = np.where(fin, z, np.inf).min(axis=1) if ll.size else np.zeros(len(ll))
+    has = np.isfinite(top) & (n > 0)
+    z = np.where(fin, z, low[:, None]) - np.where(has, top, 0.0)[:, None]
+    z[~has] = 0.0
+    return z
+
+
+def stack_features(gaze, hand):
+    """(T, K, 4) in FEATURES order, signed as they enter the log posterior."""
+    return np.concatenate([np.asarray(gaze, float)[:, :, None], hand], axis=2) * SIGNS
+
+
+def log_posterior(X, weights, log_prior):
+    """(T, K) normalised log posterior from signed features X (T, K, F), weights (F,) and the log
+    prior (K,) or (T, K)."""
+    z = X @ np.asarray(weights, float) + np.asarray(log_prior, float)
+    m = z.max(axis=1, keepdims=True)
+    return z - m - np.log(np.sum(np.exp(z - m), axis=1, keepdims=True))
+
+
+def fit_weights(X, y, log_prior, x0=None, l2=1e-4):
+    """Maximum-likelihood weights (F,) of the conditional logit: X (N, K, F) signed features, y (N,)
+    true goal index, log_prior (N, K). Returns (weights, mean NLL)."""
+    from scipy.optimize import minimize
+
+    X = np.asarray(X, float)
+    y = np.asarray(y, int)
+    lp = np.asarray(log_prior, float)
+    rows = np.arange(len(y))
+
+    def f(w):
+        logp = log_posterior(X, w, lp)
+        p = np.exp(logp)
+        nll = -logp[rows, y].mean() + l2 * w @ w
+        grad = -(X[rows, y] - np.einsum("nk,nkf->nf", p, X)).mean(axis=0) + 2 * l2 * w
+        return nll, grad
+
+    x0 = np.ones(X.shape[2]) if x0 is None else np.asarray(x0, float)
+    res = minimize(f, x0, jac=True, method="L-BFGS-B")
+    return res.x, float(res.fun)
+
+
+@dataclass
+class FusionModel:
+    """Weights and operating point of the fused estimator, and the GHMM it reads the gaze from."""
+    weights: np.ndarray
+    horizon_s: float
+    kappa: float
+    gaze_model: str                       # GHMM file name, relative to the fusion file's folder
+    window_s: float
+    metadata: dict = field(default_factory=dict)
+    model_id: str = "fused"
+
+    def save(self, path):
+        meta = dict(format=FORMAT, format_version=FORMAT_VERSION, features=list(FEATURES),
+                    horizon_s=float(self.horizon_s), kappa=float(self.kappa), gaze_model=self.gaze_model,
+                    window_s=float(self.window_s), metadata=self.metadata)
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        tmp = path + ".tmp.npz"
+        np.savez(tmp, weights=np.asarray(self.weights, float), metadata=np.array(json.dumps(meta)))
+        os.replace(tmp, path)
+
+    def gaze_model_path(self, path):
+        return os.path.join(os.path.dirname(os.path.abspath(path)), self.gaze_model)
+
+    @classmethod
+    def load(cls, path):
+        """Read and check a fusion model file (module docstring); ValueError naming file and field."""
+        def fail(fld, problem):
+            raise ValueError("fusion model file %s: %s: %s" % (path, fld, problem))
+        if not os.path.exists(path):
+            raise FileNotFoundError("fusion model file %s does not exist" % path)
+        try:
+            npz = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            fail("file", "not an npz archive (%s)" % exc)
+        with npz:
+            for key in ("weights", "metadata"):
+                if key not in npz.files:
+                    fail(key, "missing")
+            try:
+                meta = json.loads(str(npz["metadata"]))
+            except ValueError as exc:
+                fail("metadata", "not JSON (%s)" % exc)
+            try:
+                w = np.asarray(npz["weights"], float)
+            except ValueError as exc:
+                fail("weights", str(exc))
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            fail("format", "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta, FORMAT))
+        if meta.get("format_version") != FORMAT_VERSION:
+            fail("format_version", "%r, expected %d" % (meta.get("format_version"), FORMAT_VERSION))
+        if meta.get("features") != list(FEATURES):
+            fail("features", "%r, expected %r" % (meta.get("features"), list(FEATURES)))
+        if w.shape != (len(FEATURES),) or not np.isfinite(w).all():
+            fail("weights", "must be %d finite numbers, got shape %s" % (len(FEATURES), w.shape))
+        for key, lo in (("horizon_s", 0.0), ("window_s", 0.0)):
+            v = meta.get(key)
+            if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= lo:
+                fail(key, "%r is not a number > %g" % (v, lo))
+        k = meta.get("kappa")
+        if not isinstance(k, (int, float)) or not 0.0 <= k < 1.0:
+            fail("kappa", "%r is not a posterior threshold in [0, 1)" % (k,))
+        g = meta.get("gaze_model")
+        if not isinstance(g, str) or not g:
+            fail("gaze_model", "%r is not a file name" % (g,))
+        return cls(w, float(meta["horizon_s"]), float(k), g, float(meta["window_s"]),
+                   dict(meta.get("metadata") or {}), model_id=os.path.basename(path))

@@ -1,0 +1,218 @@
+"""An operator-specific prior over candidate objects, learned by EM (seed 003, §4).
+
+Seed 003 learns, per instructor, a Gaussian mixture over the features of the
+objects the instructor attended to (there: UV colour and size) and uses it as
+the prior of a MAP estimate. Here the features of a candidate are its colour
+(r, g, b), its size (radius, height) and its table position (x, y)
+(`OBJECT_FEATURES`), standardised by fixed scales so that no feature's unit
+dominates the distances. The prior of a set of candidates is
+
+    P(o) = (1 - floor) p(f_o) / sum_o' p(f_o') + floor / K,
+
+p the mixture density of the chosen objects' features. The density, not only
+the seed's hard assignment of an object to its most likely component, so
+that an object far from every component the operator chose gets a low prior;
+the floor keeps every candidate possible (a new kind of object must not be
+ruled out by the prior alone).
+
+`fit_gmm` is plain EM with full covariances, a variance floor `reg` and
+k-means++ starts; it is deterministic for a seed. Prior files are an .npz of
+arrays plus a JSON member, loaded with allow_pickle=False; a bad file is
+refused naming file and field.
+"""
+import json
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+OBJECT_FEATURES = ("r", "g", "b", "radius", "height", "x", "y")
+# colour in [0, 1]; sizes and positions in metres: 5 cm of size or 30 cm of position count
+# about as much as a clearly different colour
+FEATURE_SCALE = np.array([0.25, 0.25, 0.25, 0.02, 0.05, 0.3, 0.3])
+# the variance floor of the prior's mixture, in standardised units: the chosen objects' features
+# are few and discrete (a palette, two sizes), and a floor much below this makes the density ratio
+# between a preferred and another object far larger than the preference (prior_synthetic: 0.2
+# beats 0.05 and 1e-3 at 4-20 candidates, 0.5 is no better)
+PRIOR_REG = 0.2
+PRIOR_FORMAT = "gaze_intent_nodes.prior"
+PRIOR_FORMAT_VERSION = 1
+
+
+@dataclass
+class Gmm:
+    """A Gaussian mixture: weights (C,), means (C, D), covariances (C, D, D)."""
+    weights: np.ndarray
+    means: np.ndarray
+    covs: np.ndarray
+
+    def log_component_density(self, X):
+        """(N, C) log w_c N(x | mu_c, Sigma_c)."""
+        X = np.atleast_2d(np.asarray(X, float))
+        out = np.empty((len(X), len(self.weights)))
+        d = X.shape[1]
+        for c in range(len(self.weights)):
+            L = np.linalg.cholesky(self.covs[c])
+            z = np.linalg.solve(L, (X - self.means[c]).T)
+            logdet = 2.0 * np.sum(np.log(np.diag(L)))
+            out[:, c] = (math.log(self.weights[c]) - 0.5 * (d * math.log(2 * math.pi) + logdet)
+                         - 0.5 * np.sum(z * z, axis=0))
+        return out
+
+    def log_density(self, X):
+        """(N,) log p(x)."""
+        return _logsumexp(self.log_component_density(X), axis=1)
+
+
+def _logsumexp(a, axis):
+    m = np.max(a, axis=axis, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    return np.squeeze(m, axis) + np.log(np.sum(np.exp(a - m), axis=axis))
+
+
+def _kmeanspp(X, k, rng):
+    centres = [X[int(rng.integers(len(X)))]]
+    for _ in range(1, k):
+        d2 = np.min([np.sum((X - c) ** 2, axis=1) for c in centres], axis=0)
+        p = d2 / d2.sum() if d2.sum() > 0 else np.full(len(X), 1.0 / len(X))
+        centres.append(X[int(rng.choice(len(X), p=p))])
+    return np.array(centres)
+
+
+def fit_gmm(X, n_components, seed=0, n_iter=200, tol=1e-6, reg=1e-3):
+    """EM for a full-covariance GMM on X (N, D): (Gmm, final mean log-likelihood).
+
+    `reg` is added to every covariance's diagonal (a variance floor: a component
+    on identical points stays a proper density). Components are capped at N.
+    """
+    X = np.atleast_2d(np.asarray(X, float))
+    if not len(X) or not np.isfinite(X).all():
+        raise ValueError("fit_gmm needs finite data, got %d rows" % len(X))
+    n, d = X.shape
+    k = max(1, min(int(n_components), n))
+    rng = np.random.default_rng(seed)
+    means = _kmeanspp(X, k, rng)
+    covs = np.array([np.cov(X.T, bias=True).reshape(d, d) + reg * np.eye(d)] * k)
+    gmm = Gmm(np.full(k, 1.0 / k), means, covs)
+    prev = -np.inf
+    for _ in range(int(n_iter)):
+        lp = gmm.log_component_density(X)
+        ll = _logsumexp(lp, axis=1)
+        resp = np.exp(lp - ll[:, None])                  # E step
+        nk = resp.sum(axis=0) + 1e-12                    # M step
+        means = resp.T @ X / nk[:, None]
+        covs = np.empty((k, d, d))
+        for c in range(k):
+            D = X - means[c]
+            covs[c] = (resp[:, c, None] * D).T @ D / nk[c] + reg * np.eye(d)
+        gmm = Gmm(nk / nk.sum(), means, covs)
+        cur = float(ll.mean())
+        if cur - prev < tol:
+            break
+        prev = cur
+    return gmm, float(gmm.log_density(X).mean())
+
+
+def standardise(features):
+    """Object features (N, 7) in OBJECT_FEATURES order -> the units the GMM sees."""
+    F = np.atleast_2d(np.asarray(features, float))
+    if F.shape[1] != len(OBJECT_FEATURES):
+        raise ValueError("object features have %d columns, expected %d (%s)"
+                         % (F.shape[1], len(OBJECT_FEATURES), ", ".join(OBJECT_FEATURES)))
+    return F / FEATURE_SCALE
+
+
+class OperatorPrior:
+    """P(candidate) from a GMM over the features of the objects an operator chose."""
+
+    def __init__(self, gmm=None, floor=0.05, operator="", n_trials=0):
+        if not 0.0 < float(floor) <= 1.0:
+            raise ValueError("prior floor %r must be in (0, 1]" % floor)
+        self.gmm = gmm
+        self.floor = float(floor)
+        self.operator = operator
+        self.n_trials = int(n_trials)
+
+    @classmethod
+    def fit(cls, chosen_features, n_components=3, floor=0.05, seed=0, operator="", reg=PRIOR_REG):
+        """From the features (N, 7) of N chosen objects; with no data the prior is uniform."""
+        F = np.atleast_2d(np.asarray(chosen_features, float)) if len(chosen_features) else np.zeros((0, 7))
+        if not len(F):
+            return cls(None, floor, operator, 0)
+        gmm, _ = fit_gmm(standardise(F), n_components, seed=seed, reg=reg)
+        return cls(gmm, floor, operator, len(F))
+
+    def probabilities(self, candidate_features):
+        """(K,) prior over K candidates (uniform without a fitted mixture)."""
+        F = standardise(candidate_features)
+        k = len(F)
+        if self.gmm is None:
+            return np.full(k, 1.0 / k)
+        ld = self.gmm.log_density(F)
+        p = np.exp(ld - ld.max())
+        return (1.0 - self.floor) * p / p.sum() + self.floor / k
+
+    def save(self, path):
+        """An .npz of the mixture's arrays and a JSON metadata member (no pickle)."""
+        meta = dict(format=PRIOR_FORMAT, format_version=PRIOR_FORMAT_VERSION, features=list(OBJECT_FEATURES),
+                    floor=self.floor, operator=self.operator, n_trials=self.n_trials,
+                    fitted=self.gmm is not None)
+        arrays = {"metadata": np.array(json.dumps(meta))}
+        if self.gmm is not None:
+            arrays.update(weights=self.gmm.weights, means=self.gmm.means, covs=self.gmm.covs)
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        tmp = path + ".tmp.npz"
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path):
+        """Read and check a prior file; ValueError "prior file <path>: <field>: <problem>"."""
+        def fail(field, problem):
+            raise ValueError("prior file %s: %s: %s" % (path, field, problem))
+        if not os.path.exists(path):
+            raise FileNotFoundError("prior file %s does not exist" % path)
+        try:
+            npz = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            fail("file", "not an npz archive (%s)" % exc)
+        with npz:
+            if "metadata" not in npz.files:
+                fail("metadata", "missing")
+            try:
+                meta = json.loads(str(npz["metadata"]))
+            except ValueError as exc:
+                fail("metadata", "not JSON (%s)" % exc)
+            if not isinstance(meta, dict) or meta.get("format") != PRIOR_FORMAT:
+                fail("format", "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta,
+                                                   PRIOR_FORMAT))
+            if meta.get("format_version") != PRIOR_FORMAT_VERSION:
+                fail("format_version", "%r, expected %d" % (meta.get("format_version"), PRIOR_FORMAT_VERSION))
+            if meta.get("features") != list(OBJECT_FEATURES):
+                fail("features", "%r, expected %r" % (meta.get("features"), list(OBJECT_FEATURES)))
+            floor = meta.get("floor")
+            if not isinstance(floor, (int, float)) or not 0.0 < floor <= 1.0:
+                fail("floor", "%r is not in (0, 1]" % (floor,))
+            if not meta.get("fitted"):
+                return cls(None, floor, str(meta.get("operator", "")), 0)
+            arr = {}
+            for key in ("weights", "means", "covs"):
+                if key not in npz.files:
+                    fail(key, "missing")
+                arr[key] = np.asarray(npz[key], float)
+                if not np.isfinite(arr[key]).all():
+                    fail(key, "not finite")
+        d, w = len(OBJECT_FEATURES), arr["weights"]
+        c = len(w)
+        if w.ndim != 1 or not c or (w <= 0).any() or abs(w.sum() - 1.0) > 1e-6:
+            fail("weights", "must be C > 0 positive weights summing to 1 (sum %.6g)" % w.sum())
+        if arr["means"].shape != (c, d):
+            fail("means", "shape %s, expected %s" % (arr["means"].shape, (c, d)))
+        if arr["covs"].shape != (c, d, d):
+            fail("covs", "shape %s, expected %s" % (arr["covs"].shape, (c, d, d)))
+        for i, S in enumerate(arr["covs"]):
+            if not np.allclose(S, S.T) or np.linalg.eigvalsh(S).min() <= 0:
+                fail("covs", "component %d is not symmetric positive definite" % i)
+        return cls(Gmm(w, arr["means"], arr["covs"]), floor, str(meta.get("operator", "")),
+                   int(meta.get("n_trials", 0)))
