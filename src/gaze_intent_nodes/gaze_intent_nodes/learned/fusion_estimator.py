@@ -1,0 +1,214 @@
+"""The fused estimator live: messages in, one estimate per AoI sample (model_kind `fused`).
+
+`FusedCore` (no ROS types; duck-typed messages) runs the naive GHMM's live
+core (`intent.estimator.IntentEstimator`: the same window, grasp state and
+input checks) for the gaze likelihood, and adds the hand and the candidates
+by the offline rules of `intent.fusion_data`:
+
+- the hand at an AoI sample stamped t is the latest /teleop/controller/pose
+  with stamp at or before t; the hand `horizon_s` before is the hand of the
+  latest scored AoI sample stamped at or before t - horizon_s (as offline,
+  where it is read from the stream's samples);
+- the candidates are those of the first /world/scene message of each trial
+  id (the cue's scene: a picked cylinder keeps its pick position);
+- the prior is the operator prior file's (`prior.OperatorPrior`), uniform
+  without one.
+
+Before the first pose or scene the hand terms are 0 for every goal (the
+posterior is the gaze's and the prior's alone). A refused AoI sample gives the
+GHMM core's refusal (input_status, no scores), never the last posterior
+again. `FusedEstimator` is the node's `MessageEstimator` (/work/notes/lstm.md
+contract) around it.
+"""
+import bisect
+from collections import deque
+
+import numpy as np
+
+from ..intent.dataset import stamp_seconds
+from ..intent.decision import NONE
+from ..intent.estimator import INPUT_OK, INPUT_STATUS_NAMES, Estimate, InputError, IntentEstimator
+from ..intent.features import GRASP_LAG_S
+from ..intent.models import load_model
+from .fusion import FusionModel, candidates_from_scene, gaze_features, hand_features, log_posterior, stack_features
+from .prior import OperatorPrior
+
+HAND_TOPIC = "/teleop/controller/pose"
+SCENE_TOPIC = "/world/scene"
+JOY_TOPIC = "/teleop/controller/joy"
+HISTORY_MARGIN_S = 1.0      # hand history kept beyond the horizon
+MAX_HAND_STATES = 20000     # the hand history's bound whatever the stamps
+
+
+class FusedCore:
+    """step() one AoI sample at a time; on_joy / on_hand / on_scene buffer the other inputs."""
+
+    kind = "fused"
+
+    def __init__(self, fusion, gaze_model, prior=None, window_s=None, rate_hz=100.0, kappa=None, model_id="fused"):
+        self.fusion = fusion
+        self.kappa = float(fusion.kappa if kappa is None or kappa != kappa else kappa)
+        self.window_s = float(fusion.window_s if window_s is None else window_s)
+        self.gaze = IntentEstimator(gaze_model, window_s=self.window_s, kappa=-np.inf, rate_hz=rate_hz)
+        self.prior = prior if prior is not None else OperatorPrior()
+        self.model_id = model_id
+        self._hand_t, self._hand_p = [], []
+        self._hist = deque()             # (AoI stamp, hand then) of scored samples
+        self._trial_id = None
+        self._scene = None
+        self._cands = None
+        self._cands_key = None
+
+    def on_joy(self, t, pressed, now=None):
+        self.gaze.on_joy(t, pressed, now)
+
+    def on_hand(self, t, xyz):
+        k = bisect.bisect_right(self._hand_t, t)
+        self._hand_t.insert(k, float(t))
+        self._hand_p.insert(k, np.asarray(xyz, float))
+        if len(self._hand_t) > MAX_HAND_STATES:
+            del self._hand_t[:-MAX_HAND_STATES], self._hand_p[:-MAX_HAND_STATES]
+
+    def on_scene(self, msg):
+        tid = int(msg.trial_id)
+        if tid != self._trial_id:
+            self._trial_id, self._scene, self._cands = tid, msg, None
+
+    def _hand_at(self, t):
+        k = bisect.bisect_right(self._hand_t, t) - 1
+        if k > 0:   # older states are never asked for again (stamps of a stream only grow)
+            del self._hand_t[:k - 1], self._hand_p[:k - 1]
+            k = 1
+        return self._hand_p[k] if k >= 0 else np.full(3, np.nan)
+
+    def _then(self, t):
+        h = self.fusion.horizon_s
+        while len(self._hist) > 1 and self._hist[1][0] <= t - h:
+            self._hist.popleft()
+        if self._hist and self._hist[0][0] <= t - h:
+            return self._hist[0][1]
+        return np.full(3, np.nan)
+
+    def candidates(self, intents):
+        if self._scene is None:
+            return None
+        key = (self._trial_id, tuple(intents))
+        if key != self._cands_key:
+            try:
+                self._cands = candidates_from_scene(self._scene, intents)
+            except ValueError:
+                self._cands = None
+            self._cands_key = key
+        return self._cands
+
+    def step(self, t, names, kinds, indices, likelihoods, valid, now=None):
+        """One AoI sample -> Estimate (model_kind fused)."""
+        est = self.gaze.step(t, names, kinds, indices, likelihoods, valid, now)
+        est.model_kind, est.model_id, est.kappa = self.kind, self.model_id, self.kappa
+        if est.input_status != INPUT_OK:
+            return est
+        hand = self._hand_at(t)
+        then = self._then(t)
+        self._hist.append((t, hand))
+        intents = est.intent_names
+        k = len(intents)
+        cands = self.candidates(intents)
+        grasp = self.gaze.grasp_at(t - GRASP_LAG_S)
+        g = gaze_features(est.log_likelihoods[None, :], [est.window_samples])
+        if cands is None:
+            X = stack_features(g, np.zeros((1, k, 3)))
+            lp = np.zeros(k)
+        else:
+            X = stack_features(g, hand_features(hand[None, :], then[None, :], [grasp], cands))
+            lp = np.log(self.prior.probabilities(cands.features()))
+        logp = log_posterior(X, self.fusion.weights, lp)[0]
+        p = np.exp(logp)
+        best = int(np.argmax(p))
+        win = best if p[best] > self.kappa else NONE
+        return Estimate(t, list(intents), logp, p, win, float(p[best]) if win != NONE else 0.0,
+                        est.window_samples, self.kappa, self.window_s, self.kind, self.model_id)
+
+
+def load_fused(model_file, prior_file="", window_s=None, rate_hz=100.0, kappa=None):
+    """FusedCore from a fusion model file (and its GHMM file beside it) and an optional prior file;
+    ValueError / FileNotFoundError naming the file and field."""
+    fusion = FusionModel.load(model_file)
+    gaze = load_model(fusion.gaze_model_path(model_file), expect_kind="naive")
+    prior = OperatorPrior.load(prior_file) if prior_file else None
+    return FusedCore(fusion, gaze, prior, window_s=window_s, rate_hz=rate_hz, kappa=kappa,
+                     model_id=fusion.model_id)
+
+
+class FusedEstimator:
+    """The intent_estimator node's `MessageEstimator` for model_kind `fused` (lstm.md contract)."""
+
+    kind = "fused"
+    inputs = (JOY_TOPIC, HAND_TOPIC, SCENE_TOPIC)
+    extra_params = []     # filled lazily (nodes.params imports nothing of ROS, but keep the core import-light)
+
+    def __init__(self, core):
+        self.core = core
+        self.model_id = core.model_id
+        self.last_error = ""
+        self.last_fault = ""
+
+    @classmethod
+    def params(cls):
+        from ..nodes.params import Param
+        return [Param("prior_file", "", "operator prior file (learned.prior, npz); '' = uniform prior",
+                      lambda v: None, read_only=True)]
+
+    @classmethod
+    def from_params(cls, p):
+        kappa = p.get("kappa")
+        return cls(load_fused(p["model_file"], p.get("prior_file", ""), window_s=p.get("window_s"),
+                              rate_hz=p.get("rate_hz", 100.0), kappa=kappa))
+
+    def _drop(self, topic, reason, text):
+        self.last_error = "%s: %s; ignored" % (topic, text)
+        self.last_fault = "%s: %s" % (topic, reason)
+        return False
+
+    def on_input(self, topic, msg, now=None):
+        """Buffer one Joy / pose / scene message; False (last_error, last_fault set) if dropped."""
+        try:
+            if topic == JOY_TOPIC:
+                if len(msg.buttons) < 1:
+                    return self._drop(topic, "no_trigger", "no buttons[0] (trigger)")
+                self.core.on_joy(stamp_seconds(msg.header.stamp), bool(msg.buttons[0]), now)
+            elif topic == HAND_TOPIC:
+                p = msg.pose.position
+                xyz = np.array([p.x, p.y, p.z], float)
+                if not np.isfinite(xyz).all():
+                    return self._drop(topic, "not_finite", "position %s is not finite" % xyz.tolist())
+                self.core.on_hand(stamp_seconds(msg.header.stamp), xyz)
+            elif topic == SCENE_TOPIC:
+                self.core.on_scene(msg)
+            else:
+                return self._drop(topic, "unknown_topic", "not an input of the fused estimator")
+        except InputError as exc:
+            return self._drop(topic, INPUT_STATUS_NAMES[exc.status], str(exc))
+        return True
+
+    def estimate(self, msg, now=None):
+        """The Estimate of one AoI message (ROS-free)."""
+        est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
+                             msg.likelihoods, msg.valid, now)
+        if est.input_status != INPUT_OK:
+            self.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
+                est.error, est.input_status)
+            self.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
+        return est
+
+    def on_aoi(self, msg, out=None, now=None):
+        """The IntentEstimate of one AoI message (the node's message type)."""
+        from ..nodes.intent_estimator import estimate_to_msg    # the ROS layer, only when a node runs
+        return estimate_to_msg(self.estimate(msg, now), msg.header, out)
+
+    def describe(self):
+        f = self.core.fusion
+        return ("fused model %s: GHMM %s at %.2f s, hand horizon %.2f s, weights %s, kappa %.3f, prior %s"
+                % (self.model_id, f.gaze_model, self.core.window_s, f.horizon_s,
+                   np.round(f.weights, 3).tolist(), self.core.kappa,
+                   "operator %s (%d trials)" % (self.core.prior.operator, self.core.prior.n_trials)
+                   if self.core.prior.gmm is not None else "uniform"))
