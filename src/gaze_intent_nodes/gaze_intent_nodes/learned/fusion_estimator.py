@@ -58,6 +58,7 @@ class FusedCore:
         self._scene = None
         self._cands = None
         self._cands_key = None
+        self._log_prior = None
 
     def on_joy(self, t, pressed, now=None):
         self.gaze.on_joy(t, pressed, now)
@@ -96,6 +97,8 @@ class FusedCore:
         if key != self._cands_key:
             try:
                 self._cands = candidates_from_scene(self._scene, intents)
+                # once per trial: the candidates, and so their prior, stay as they were at the cue
+                self._log_prior = np.log(self.prior.probabilities(self._cands.features()))
             except ValueError:
                 self._cands = None
             self._cands_key = key
@@ -120,7 +123,7 @@ class FusedCore:
             lp = np.zeros(k)
         else:
             X = stack_features(g, hand_features(hand[None, :], then[None, :], [grasp], cands))
-            lp = np.log(self.prior.probabilities(cands.features()))
+            lp = self._log_prior
         logp = log_posterior(X, self.fusion.weights, lp)[0]
         p = np.exp(logp)
         best = int(np.argmax(p))
