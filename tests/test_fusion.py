@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from gaze_intent_nodes.learned import prior_synthetic
-from gaze_intent_nodes.learned.fusion import (Candidates, FusionModel, candidates_from_scene, fit_weights,
-                                              gaze_features, hand_features, log_posterior, stack_features)
+from gaze_intent_nodes.learned.fusion import (AOI_EPS, GAZE_FLOOR, Candidates, FusionModel, aoi_features,
+                                              candidates_from_scene, fit_weights, gaze_features, hand_features,
+                                              log_posterior, stack_features)
 from gaze_intent_nodes.learned.prior import Gmm, OperatorPrior, fit_gmm
 
 
@@ -22,22 +23,33 @@ def test_posterior_is_the_hand_computed_product():
     c = two_goals()
     ll = np.array([[-30.0, -40.0]])          # window log-likelihoods of 10 samples
     now, then = np.array([[0.1, 0.25, 0.3]]), np.array([[-0.1, 0.25, 0.3]])
-    X = stack_features(gaze_features(ll, [10]), hand_features(now, then, [0.0], c))
-    w = np.array([2.0, 5.0, 1.5, 3.0])
+    aoi = np.log(AOI_EPS + np.array([[0.6, 0.1]]))
+    X = stack_features(gaze_features(ll, [10]), aoi, hand_features(now, then, [0.0], c))
+    w = np.array([2.0, 0.5, 5.0, 1.5, 3.0])
     prior = np.array([0.7, 0.3])
     got = np.exp(log_posterior(X, w, np.log(prior)))[0]
     # by hand: gaze -3 / -4 per sample; progress toward pick_0: 0.4 - 0.2 = 0.2 m, toward place_0:
     # |(-0.1, 0.5)| - |(0.1, 0.5)| = 0; distance now 0.2 / |(0.1, 0.5)|; place_0 disagrees with the
     # released trigger
     d_place = math.hypot(0.1, 0.5)
-    f0 = 0.7 * math.exp(2.0 * 0.0 + 5.0 * 0.2 - 1.5 * 0.2)
-    f1 = 0.3 * math.exp(2.0 * -1.0 + 5.0 * 0.0 - 1.5 * d_place - 3.0)
+    f0 = 0.7 * math.exp(2.0 * 0.0 + 0.5 * math.log(0.61) + 5.0 * 0.2 - 1.5 * 0.2)
+    f1 = 0.3 * math.exp(2.0 * -1.0 + 0.5 * math.log(0.11) + 5.0 * 0.0 - 1.5 * d_place - 3.0)
     np.testing.assert_allclose(got, [f0 / (f0 + f1), f1 / (f0 + f1)], rtol=1e-12)
 
 
 def test_gaze_features_without_a_window_are_uniform():
-    z = gaze_features(np.array([[-np.inf, -np.inf], [-5.0, -np.inf], [-2.0, -4.0]]), [0, 5, 2])
-    np.testing.assert_allclose(z, [[0, 0], [0, 0], [0, -1]])
+    z = gaze_features(np.array([[-np.inf, -np.inf], [-5.0, -np.inf], [-2.0, -4.0], [0.0, -1000.0]]),
+                      [0, 5, 2, 10])
+    np.testing.assert_allclose(z, [[0, 0], [0, 0], [0, -1], [0, -GAZE_FLOOR]])
+
+
+def test_aoi_features_average_the_last_valid_samples():
+    L = np.array([[0.2, 0.0, 9], [0.4, 0.2, 9], [0.9, 0.9, 9], [0.6, 0.4, 9], [0.0, 0.0, 9]])
+    valid = np.array([True, True, False, True, True])
+    got = aoi_features(L, valid, [1, 0], 2)       # columns in goal order, 2 valid samples
+    want = np.array([[0.0, 0.2], [0.1, 0.3], [0.1, 0.3], [0.3, 0.5], [0.2, 0.3]])
+    np.testing.assert_allclose(got, np.log(AOI_EPS + want))
+    np.testing.assert_allclose(aoi_features(L, np.zeros(5, bool), [0], 2), np.log(AOI_EPS))
 
 
 def test_hand_features_unknown_hand_counts_nothing():
@@ -64,6 +76,8 @@ def test_candidates_from_scene_in_intent_order():
     c = candidates_from_scene(scene, ["pick_0", "pick_1", "place_0"])
     np.testing.assert_allclose(c.xy, [[0.3, 0.25], [0.0, 0.25], [0.3, -0.25]])
     assert c.action.tolist() == [0, 0, 1]
+    # the place disk's colour is the cue (the target disk only): never a feature
+    np.testing.assert_allclose(c.color, [[0.1, 0.2, 0.3], [0.1, 0.2, 0.3], [0, 0, 0]])
     with pytest.raises(ValueError, match="place_1"):
         candidates_from_scene(scene, ["pick_0", "place_0", "place_1"])
 
@@ -118,22 +132,24 @@ def test_prior_file_round_trip_and_refusal(tmp_path):
 
 
 def test_fusion_file_round_trip_and_refusal(tmp_path):
-    m = FusionModel(np.array([1.0, 2.0, 3.0, 4.0]), 0.7, 0.6, "naive.npz", 0.9, {"fit": "x"})
+    m = FusionModel(np.array([1.0, 2.0, 3.0, 4.0, 5.0]), 0.7, 0.6, "naive.npz", 0.9, 0.3, {"fit": "x"})
     path = str(tmp_path / "fused.npz")
     m.save(path)
     back = FusionModel.load(path)
     np.testing.assert_array_equal(back.weights, m.weights)
-    assert (back.horizon_s, back.kappa, back.gaze_model, back.window_s) == (0.7, 0.6, "naive.npz", 0.9)
+    assert (back.horizon_s, back.kappa, back.gaze_model, back.window_s, back.aoi_window_s) == (
+        0.7, 0.6, "naive.npz", 0.9, 0.3)
     assert back.gaze_model_path(path) == str(tmp_path / "naive.npz")
     meta = json.loads(str(np.load(path)["metadata"]))
-    for fld, value in (("kappa", 1.5), ("horizon_s", -1), ("features", ["gaze"]), ("format", "other")):
+    for fld, value in (("kappa", 1.5), ("horizon_s", -1), ("aoi_window_s", None), ("features", ["gaze"]),
+                       ("format", "other")):
         bad = dict(meta, **{fld: value})
         p = str(tmp_path / ("bad_%s.npz" % fld))
         np.savez(p, weights=m.weights, metadata=np.array(json.dumps(bad)))
         with pytest.raises(ValueError, match=r"fusion model file .*bad_%s.npz: %s:" % (fld, fld)):
             FusionModel.load(p)
     p = str(tmp_path / "bad_weights.npz")
-    np.savez(p, weights=np.array([1.0, np.nan, 0, 0]), metadata=np.array(json.dumps(meta)))
+    np.savez(p, weights=np.array([1.0, np.nan, 0, 0, 0]), metadata=np.array(json.dumps(meta)))
     with pytest.raises(ValueError, match="weights"):
         FusionModel.load(p)
     p = str(tmp_path / "pickled.npz")

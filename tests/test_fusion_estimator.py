@@ -12,8 +12,8 @@ from gaze_intent_nodes.intent.features import GRASP_LAG_S, AoiLayout
 from gaze_intent_nodes.intent.fusion_data import hand_at
 from gaze_intent_nodes.intent.models import load_model
 from gaze_intent_nodes.intent.scoring import score_stream
-from gaze_intent_nodes.learned.fusion import (FusionModel, candidates_from_scene, gaze_features, hand_features,
-                                              log_posterior, stack_features)
+from gaze_intent_nodes.learned.fusion import (FusionModel, aoi_columns, aoi_features, candidates_from_scene,
+                                              gaze_features, hand_features, log_posterior, stack_features)
 from gaze_intent_nodes.learned.fusion_estimator import FusedCore, FusedEstimator, load_fused
 from gaze_intent_nodes.learned.prior import OperatorPrior
 
@@ -51,7 +51,7 @@ def _inputs(n=500, seed=4):
 
 
 def _fusion():
-    return FusionModel(np.array([3.0, 6.0, 2.0, 4.0]), 0.4, 0.5, "naive.npz", 0.9)
+    return FusionModel(np.array([3.0, 0.7, 6.0, 2.0, 4.0]), 0.4, 0.5, "naive.npz", 0.9, 0.3)
 
 
 def _live(core, t, L, valid, tj, pressed, hand, scene_at=0):
@@ -81,7 +81,8 @@ def test_live_posterior_equals_the_offline_one():
     k = np.searchsorted(t, t - fusion.horizon_s, side="right") - 1
     h_then = np.where((k >= 0)[:, None], h_now[np.clip(k, 0, None)], np.nan)
     cands = candidates_from_scene(_scene(7), intents)
-    X = stack_features(gaze_features(ll, n), hand_features(h_now, h_then, stream.grasp, cands))
+    aoi = aoi_features(L, valid, aoi_columns(layout, intents), 30)
+    X = stack_features(gaze_features(ll, n), aoi, hand_features(h_now, h_then, stream.grasp, cands))
     log_want = log_posterior(X, fusion.weights, np.log(prior.probabilities(cands.features())))
     want = np.exp(log_want)
     # log posteriors: the probabilities of a saturated posterior hide differences
@@ -102,7 +103,8 @@ def test_without_scene_or_hand_the_posterior_is_the_gaze_alone():
     layout = AoiLayout.from_fields(NAMES, KINDS, INDICES)
     _, ll, n = score_stream(model, AoiStream(layout, t, L, valid, grasp_at(t - GRASP_LAG_S, tj, pressed)), 0.9,
                             100.0)
-    X = stack_features(gaze_features(ll, n), np.zeros((len(t), 6, 3)))
+    aoi = aoi_features(L, valid, aoi_columns(layout, layout.intent_names()), 30)
+    X = stack_features(gaze_features(ll, n), aoi, np.zeros((len(t), 6, 3)))
     np.testing.assert_allclose([e.probabilities for e in out], np.exp(log_posterior(X, _fusion().weights, 0.0)),
                                atol=1e-9)
 
@@ -128,7 +130,7 @@ def test_load_refuses_a_missing_gaze_model_and_a_bad_prior(tmp_path):
     with pytest.raises(FileNotFoundError, match="naive.npz"):
         load_fused(path)
     fp = str(tmp_path / "fp.npz")
-    FusionModel(np.ones(4), 0.4, 0.5, NAIVE, 0.9).save(fp)      # an absolute GHMM path
+    FusionModel(np.ones(5), 0.4, 0.5, NAIVE, 0.9).save(fp)      # an absolute GHMM path
     core = load_fused(fp)
     assert core.kappa == 0.5 and core.window_s == 0.9
     (tmp_path / "prior.npz").write_bytes(b"junk")

@@ -2,12 +2,20 @@
 
 For the candidates g of a scene (pick_i = cylinder i, place_j = place disk j):
 
-    log P(g | gaze, hand) = log P(g) + w_gaze G_g + w_prog R_g - w_dist D_g - w_act A_g + const
+    log P(g | gaze, hand) = log P(g) + w_gaze G_g + w_aoi V_g + w_prog R_g - w_dist D_g - w_act A_g
+                            + const
 
 - P(g): the prior (`prior.OperatorPrior`; uniform without one).
 - G_g: the gaze likelihood, the GHMM window log-likelihood of g per valid
   sample of the window (log p(window | g) / N, `intent.decision`'s scale).
   w_gaze is then the number of independent samples the window is worth.
+  Per sample it is floored at -GAZE_FLOOR below the best goal: the GHMMs'
+  densities are narrow (variance floor 1e-3), so one sample can put a goal
+  hundreds of nats down, and a linear weight would then have to be tiny to
+  survive the few windows where that goal is the true one.
+- V_g: the AoI likelihood of g itself, log(AOI_EPS + the mean of g's AoI
+  likelihood over the last `aoi_window_s` of valid samples): the gaze on the
+  goal now, which the GHMM's longer window answers only later.
 - The hand likelihood, in the manner of Dragan & Srinivasa's goal-directed
   motion (P(g | xi_{S->Q}) proportional to exp(V_g(S) - V_g(Q)) with V_g the
   straight-line distance to g, the path cost being common to all goals):
@@ -35,8 +43,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-FEATURES = ("gaze", "progress", "distance", "action")
-SIGNS = np.array([1.0, 1.0, -1.0, -1.0])     # how each feature enters the log posterior
+FEATURES = ("gaze", "aoi", "progress", "distance", "action")
+SIGNS = np.array([1.0, 1.0, 1.0, -1.0, -1.0])     # how each feature enters the log posterior
+GAZE_FLOOR = 5.0       # nats per sample below the best goal (module docstring)
+AOI_EPS = 0.01         # AoI likelihoods are in [0, 1]; a goal not looked at is not impossible
 FORMAT = "gaze_intent_nodes.fusion"
 FORMAT_VERSION = 1
 KIND_PICKABLE = 0      # SceneObject.KIND_*
@@ -73,7 +83,10 @@ def candidates_from_scene(scene, intent_names):
     return Candidates(
         names=list(intent_names),
         xy=np.array([[o.pose.position.x, o.pose.position.y] for o in os_], float),
-        color=np.array([[o.color.r, o.color.g, o.color.b] for o in os_], float),
+        # a place disk's colour is the cue (shown on the target disk only, in the pick target's colour):
+        # as a feature it would hand the answer to the prior; place disks count as colourless
+        color=np.array([[o.color.r, o.color.g, o.color.b] if n.startswith("pick_") else [0.0, 0.0, 0.0]
+                        for n, o in zip(intent_names, os_)], float),
         size=np.array([[o.dimensions[0], o.dimensions[2]] for o in os_], float),
         action=np.array([0 if n.startswith("pick_") else 1 for n in intent_names], int))
 
@@ -106,12 +119,34 @@ def gaze_features(ll, n):
     has = np.isfinite(top) & (n > 0)
     z = np.where(fin, z, low[:, None]) - np.where(has, top, 0.0)[:, None]
     z[~has] = 0.0
-    return z
+    return np.maximum(z, -GAZE_FLOOR)
 
 
-def stack_features(gaze, hand):
-    """(T, K, 4) in FEATURES order, signed as they enter the log posterior."""
-    return np.concatenate([np.asarray(gaze, float)[:, :, None], hand], axis=2) * SIGNS
+def aoi_columns(layout, intent_names):
+    """The AoI likelihood column of each goal (pick_i: a_i, place_j: b_j) in the message's order."""
+    return np.array([layout.pick[int(n[5:])] if n.startswith("pick_") else layout.place[int(n[6:])]
+                     for n in intent_names], int)
+
+
+def aoi_features(likelihoods, valid, columns, window):
+    """(T, K) log(AOI_EPS + mean AoI likelihood of each goal over the last `window` valid samples at
+    or before each sample); log(AOI_EPS) for every goal before the first valid sample."""
+    L = np.asarray(likelihoods, float)[:, columns]
+    v = np.asarray(valid, bool)
+    c = np.vstack([np.zeros((1, L.shape[1])), np.cumsum(np.where(v[:, None], L, 0.0), axis=0)])
+    e = np.cumsum(v)                            # valid samples at or before each sample
+    s = np.maximum(e - int(window), 0)
+    # c over all samples: map valid-sample counts to sample positions
+    pos = np.concatenate([[0], np.flatnonzero(v) + 1])
+    total = c[pos[e]] - c[pos[s]]
+    n = (e - s)[:, None]
+    return np.log(AOI_EPS + np.where(n > 0, total / np.maximum(n, 1), 0.0))
+
+
+def stack_features(gaze, aoi, hand):
+    """(T, K, 5) in FEATURES order, signed as they enter the log posterior."""
+    return np.concatenate([np.asarray(gaze, float)[:, :, None], np.asarray(aoi, float)[:, :, None], hand],
+                          axis=2) * SIGNS
 
 
 def log_posterior(X, weights, log_prior):
@@ -152,13 +187,15 @@ class FusionModel:
     kappa: float
     gaze_model: str                       # GHMM file name, relative to the fusion file's folder
     window_s: float
+    aoi_window_s: float = 0.3
     metadata: dict = field(default_factory=dict)
     model_id: str = "fused"
 
     def save(self, path):
         meta = dict(format=FORMAT, format_version=FORMAT_VERSION, features=list(FEATURES),
                     horizon_s=float(self.horizon_s), kappa=float(self.kappa), gaze_model=self.gaze_model,
-                    window_s=float(self.window_s), metadata=self.metadata)
+                    window_s=float(self.window_s), aoi_window_s=float(self.aoi_window_s),
+                    metadata=self.metadata)
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         tmp = path + ".tmp.npz"
         np.savez(tmp, weights=np.asarray(self.weights, float), metadata=np.array(json.dumps(meta)))
@@ -198,7 +235,7 @@ class FusionModel:
             fail("features", "%r, expected %r" % (meta.get("features"), list(FEATURES)))
         if w.shape != (len(FEATURES),) or not np.isfinite(w).all():
             fail("weights", "must be %d finite numbers, got shape %s" % (len(FEATURES), w.shape))
-        for key, lo in (("horizon_s", 0.0), ("window_s", 0.0)):
+        for key, lo in (("horizon_s", 0.0), ("window_s", 0.0), ("aoi_window_s", 0.0)):
             v = meta.get(key)
             if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= lo:
                 fail(key, "%r is not a number > %g" % (v, lo))
@@ -208,5 +245,5 @@ class FusionModel:
         g = meta.get("gaze_model")
         if not isinstance(g, str) or not g:
             fail("gaze_model", "%r is not a file name" % (g,))
-        return cls(w, float(meta["horizon_s"]), float(k), g, float(meta["window_s"]),
+        return cls(w, float(meta["horizon_s"]), float(k), g, float(meta["window_s"]), float(meta["aoi_window_s"]),
                    dict(meta.get("metadata") or {}), model_id=os.path.basename(path))

@@ -5,6 +5,8 @@ core (`intent.estimator.IntentEstimator`: the same window, grasp state and
 input checks) for the gaze likelihood, and adds the hand and the candidates
 by the offline rules of `intent.fusion_data`:
 
+- the AoI term's window is the last `aoi_window_s` x rate_hz valid samples,
+  restarted with the GHMM's window on a new layout;
 - the hand at an AoI sample stamped t is the latest /teleop/controller/pose
   with stamp at or before t; the hand `horizon_s` before is the hand of the
   latest scored AoI sample stamped at or before t - horizon_s (as offline,
@@ -30,7 +32,8 @@ from ..intent.decision import NONE
 from ..intent.estimator import INPUT_OK, INPUT_STATUS_NAMES, Estimate, InputError, IntentEstimator
 from ..intent.features import GRASP_LAG_S
 from ..intent.models import load_model
-from .fusion import FusionModel, candidates_from_scene, gaze_features, hand_features, log_posterior, stack_features
+from .fusion import (AOI_EPS, FusionModel, aoi_columns, candidates_from_scene, gaze_features, hand_features,
+                     log_posterior, stack_features)
 from .prior import OperatorPrior
 
 HAND_TOPIC = "/teleop/controller/pose"
@@ -59,6 +62,9 @@ class FusedCore:
         self._cands = None
         self._cands_key = None
         self._log_prior = None
+        self._aoi = deque(maxlen=max(1, int(round(fusion.aoi_window_s * float(rate_hz)))))
+        self._aoi_key = None
+        self._aoi_cols = None
 
     def on_joy(self, t, pressed, now=None):
         self.gaze.on_joy(t, pressed, now)
@@ -115,14 +121,21 @@ class FusedCore:
         self._hist.append((t, hand))
         intents = est.intent_names
         k = len(intents)
+        key = (tuple(names), tuple(kinds), tuple(indices))
+        if key != self._aoi_key:
+            self._aoi.clear()
+            self._aoi_key, self._aoi_cols = key, aoi_columns(self.gaze.layout, intents)
+        if valid:
+            self._aoi.append(np.asarray(likelihoods, float)[self._aoi_cols])
+        v = np.log(AOI_EPS + (np.mean(self._aoi, axis=0) if self._aoi else np.zeros(k)))[None, :]
         cands = self.candidates(intents)
         grasp = self.gaze.grasp_at(t - GRASP_LAG_S)
         g = gaze_features(est.log_likelihoods[None, :], [est.window_samples])
         if cands is None:
-            X = stack_features(g, np.zeros((1, k, 3)))
+            X = stack_features(g, v, np.zeros((1, k, 3)))
             lp = np.zeros(k)
         else:
-            X = stack_features(g, hand_features(hand[None, :], then[None, :], [grasp], cands))
+            X = stack_features(g, v, hand_features(hand[None, :], then[None, :], [grasp], cands))
             lp = self._log_prior
         logp = log_posterior(X, self.fusion.weights, lp)[0]
         p = np.exp(logp)
@@ -210,8 +223,9 @@ class FusedEstimator:
 
     def describe(self):
         f = self.core.fusion
-        return ("fused model %s: GHMM %s at %.2f s, hand horizon %.2f s, weights %s, kappa %.3f, prior %s"
-                % (self.model_id, f.gaze_model, self.core.window_s, f.horizon_s,
+        return ("fused model %s: GHMM %s at %.2f s, AoI window %.2f s, hand horizon %.2f s, weights %s, "
+                "kappa %.3f, prior %s"
+                % (self.model_id, f.gaze_model, self.core.window_s, f.aoi_window_s, f.horizon_s,
                    np.round(f.weights, 3).tolist(), self.core.kappa,
                    "operator %s (%d trials)" % (self.core.prior.operator, self.core.prior.n_trials)
                    if self.core.prior.gmm is not None else "uniform"))
