@@ -20,13 +20,14 @@ import time
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "gaze_intent_nodes"))
+sys.path[:0] = [str(ROOT / "src" / p) for p in ("gaze_intent_core", "gaze_intent_nodes", "teleop_sim_node",
+                                             "gaze_intent_experiments")]
 
-from gaze_intent_nodes.intent.estimator import IntentEstimator  # noqa: E402
-from gaze_intent_nodes.intent.models import load_model  # noqa: E402
-from gaze_intent_nodes.learned.fusion import FusionModel  # noqa: E402
-from gaze_intent_nodes.learned.fusion_estimator import FusedCore  # noqa: E402
-from gaze_intent_nodes.learned.prior import OperatorPrior  # noqa: E402
+from gaze_intent_core.intent.estimator import IntentEstimator  # noqa: E402
+from gaze_intent_core.intent.models import load_model  # noqa: E402
+from gaze_intent_core.learned.fusion import FusionModel  # noqa: E402
+from gaze_intent_core.learned.fusion_estimator import FusedCore  # noqa: E402
+from gaze_intent_core.learned.prior import OperatorPrior  # noqa: E402
 
 NAMES = ["a0", "a1", "a2", "b0", "b1", "b2", "R"]
 KINDS = [0, 0, 0, 1, 1, 1, 2]

@@ -6,11 +6,11 @@ from types import SimpleNamespace as NS
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.learned import prior_synthetic
-from gaze_intent_nodes.learned.fusion import (AOI_EPS, GAZE_FLOOR, Candidates, FusionModel, aoi_features,
+from gaze_intent_core.learned import prior_synthetic
+from gaze_intent_core.learned.fusion import (AOI_EPS, GAZE_FLOOR, Candidates, FusionModel, aoi_features,
                                               candidates_from_scene, fit_weights, gaze_features, hand_features,
                                               log_posterior, stack_features)
-from gaze_intent_nodes.learned.prior import Gmm, OperatorPrior, fit_gmm
+from gaze_intent_core.learned.prior import Gmm, OperatorPrior, fit_gmm
 
 
 def two_goals():

@@ -6,16 +6,17 @@ from types import SimpleNamespace as NS
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.intent.dataset import AoiStream, grasp_at
-from gaze_intent_nodes.intent.estimator import INPUT_BAD_SHAPE, INPUT_OK
-from gaze_intent_nodes.intent.features import GRASP_LAG_S, AoiLayout
-from gaze_intent_nodes.intent.fusion_data import hand_at
-from gaze_intent_nodes.intent.models import load_model
-from gaze_intent_nodes.intent.scoring import score_stream
-from gaze_intent_nodes.learned.fusion import (FusionModel, aoi_columns, aoi_features, candidates_from_scene,
+from gaze_intent_experiments.intent.dataset import AoiStream, grasp_at
+from gaze_intent_core.intent.estimator import INPUT_BAD_SHAPE, INPUT_OK
+from gaze_intent_core.intent.features import GRASP_LAG_S, AoiLayout
+from gaze_intent_experiments.intent.fusion_data import hand_at
+from gaze_intent_core.intent.models import load_model
+from gaze_intent_core.intent.scoring import score_stream
+from gaze_intent_core.learned.fusion import (FusionModel, aoi_columns, aoi_features, candidates_from_scene,
                                               gaze_features, hand_features, log_posterior, stack_features)
-from gaze_intent_nodes.learned.fusion_estimator import FusedCore, FusedEstimator, load_fused
-from gaze_intent_nodes.learned.prior import OperatorPrior
+from gaze_intent_core.learned.fusion_estimator import FusedCore, load_fused
+from gaze_intent_core.learned.prior import OperatorPrior
+from gaze_intent_nodes.fusion_estimator import FusedEstimator
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NAIVE = os.path.join(ROOT, "models", "naive.npz")

@@ -83,6 +83,7 @@ ESTIMATORS = {
     "naive": lambda: EstimatorCore,
     "semantic": lambda: EstimatorCore,
     "lstm": _lazy("gaze_intent_core.learned.heatmap_estimator", "LstmEstimator"),
+    "fused": _lazy("gaze_intent_nodes.fusion_estimator", "FusedEstimator"),
 }
 INPUT_TYPES = {"/teleop/controller/joy": Joy, "/gaze/sample": GazeSample, "/teleop/controller/pose": PoseStamped,
                "/world/gripper/pose": PoseStamped, "/world/scene": SceneState}

@@ -1,4 +1,4 @@
-"""The fused estimator live: messages in, one estimate per AoI sample (model_kind `fused`).
+"""The fused estimator live: one estimate per AoI sample (model_kind `fused`).
 
 `FusedCore` (no ROS types; duck-typed messages) runs the naive GHMM's live
 core (`intent.estimator.IntentEstimator`: the same window, grasp state and
@@ -19,26 +19,22 @@ by the offline rules of `intent.fusion_data`:
 Before the first pose or scene the hand terms are 0 for every goal (the
 posterior is the gaze's and the prior's alone). A refused AoI sample gives the
 GHMM core's refusal (input_status, no scores), never the last posterior
-again. `FusedEstimator` is the node's `MessageEstimator` (/work/notes/lstm.md
-contract) around it.
+again. `gaze_intent_nodes.fusion_estimator.FusedEstimator` is the node's
+message-level estimator (`learned.api`) around it.
 """
 import bisect
 from collections import deque
 
 import numpy as np
 
-from ..intent.dataset import stamp_seconds
 from ..intent.decision import NONE
-from ..intent.estimator import INPUT_OK, INPUT_STATUS_NAMES, Estimate, InputError, IntentEstimator
+from ..intent.estimator import INPUT_OK, Estimate, IntentEstimator
 from ..intent.features import GRASP_LAG_S
 from ..intent.models import load_model
 from .fusion import (AOI_EPS, FusionModel, aoi_columns, candidates_from_scene, gaze_features, hand_features,
                      log_posterior, stack_features)
 from .prior import OperatorPrior
 
-HAND_TOPIC = "/teleop/controller/pose"
-SCENE_TOPIC = "/world/scene"
-JOY_TOPIC = "/teleop/controller/joy"
 HISTORY_MARGIN_S = 1.0      # hand history kept beyond the horizon
 MAX_HAND_STATES = 20000     # the hand history's bound whatever the stamps
 
@@ -153,79 +149,3 @@ def load_fused(model_file, prior_file="", window_s=None, rate_hz=100.0, kappa=No
     prior = OperatorPrior.load(prior_file) if prior_file else None
     return FusedCore(fusion, gaze, prior, window_s=window_s, rate_hz=rate_hz, kappa=kappa,
                      model_id=fusion.model_id)
-
-
-class FusedEstimator:
-    """The intent_estimator node's `MessageEstimator` for model_kind `fused` (lstm.md contract)."""
-
-    kind = "fused"
-    inputs = (JOY_TOPIC, HAND_TOPIC, SCENE_TOPIC)
-    extra_params = []     # filled lazily (nodes.params imports nothing of ROS, but keep the core import-light)
-
-    def __init__(self, core):
-        self.core = core
-        self.model_id = core.model_id
-        self.last_error = ""
-        self.last_fault = ""
-
-    @classmethod
-    def params(cls):
-        from ..nodes.params import Param
-        return [Param("prior_file", "", "operator prior file (learned.prior, npz); '' = uniform prior",
-                      lambda v: None, read_only=True)]
-
-    @classmethod
-    def from_params(cls, p):
-        kappa = p.get("kappa")
-        return cls(load_fused(p["model_file"], p.get("prior_file", ""), window_s=p.get("window_s"),
-                              rate_hz=p.get("rate_hz", 100.0), kappa=kappa))
-
-    def _drop(self, topic, reason, text):
-        self.last_error = "%s: %s; ignored" % (topic, text)
-        self.last_fault = "%s: %s" % (topic, reason)
-        return False
-
-    def on_input(self, topic, msg, now=None):
-        """Buffer one Joy / pose / scene message; False (last_error, last_fault set) if dropped."""
-        try:
-            if topic == JOY_TOPIC:
-                if len(msg.buttons) < 1:
-                    return self._drop(topic, "no_trigger", "no buttons[0] (trigger)")
-                self.core.on_joy(stamp_seconds(msg.header.stamp), bool(msg.buttons[0]), now)
-            elif topic == HAND_TOPIC:
-                p = msg.pose.position
-                xyz = np.array([p.x, p.y, p.z], float)
-                if not np.isfinite(xyz).all():
-                    return self._drop(topic, "not_finite", "position %s is not finite" % xyz.tolist())
-                self.core.on_hand(stamp_seconds(msg.header.stamp), xyz)
-            elif topic == SCENE_TOPIC:
-                self.core.on_scene(msg)
-            else:
-                return self._drop(topic, "unknown_topic", "not an input of the fused estimator")
-        except InputError as exc:
-            return self._drop(topic, INPUT_STATUS_NAMES[exc.status], str(exc))
-        return True
-
-    def estimate(self, msg, now=None):
-        """The Estimate of one AoI message (ROS-free)."""
-        est = self.core.step(stamp_seconds(msg.header.stamp), msg.names, msg.kinds, msg.indices,
-                             msg.likelihoods, msg.valid, now)
-        if est.input_status != INPUT_OK:
-            self.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
-                est.error, est.input_status)
-            self.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
-        return est
-
-    def on_aoi(self, msg, out=None, now=None):
-        """The IntentEstimate of one AoI message (the node's message type)."""
-        from ..nodes.intent_estimator import estimate_to_msg    # the ROS layer, only when a node runs
-        return estimate_to_msg(self.estimate(msg, now), msg.header, out)
-
-    def describe(self):
-        f = self.core.fusion
-        return ("fused model %s: GHMM %s at %.2f s, AoI window %.2f s, hand horizon %.2f s, weights %s, "
-                "kappa %.3f, prior %s"
-                % (self.model_id, f.gaze_model, self.core.window_s, f.aoi_window_s, f.horizon_s,
-                   np.round(f.weights, 3).tolist(), self.core.kappa,
-                   "operator %s (%d trials)" % (self.core.prior.operator, self.core.prior.n_trials)
-                   if self.core.prior.gmm is not None else "uniform"))
