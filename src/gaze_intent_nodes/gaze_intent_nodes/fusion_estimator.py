@@ -35,6 +35,10 @@ class FusedEstimator:
         self.last_error = ""
         self.last_fault = ""
 
+    @property
+    def scene(self):
+        return self.core.scene
+
     @classmethod
     def from_params(cls, p):
         kappa = p.get("kappa")

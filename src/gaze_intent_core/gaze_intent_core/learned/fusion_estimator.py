@@ -72,6 +72,11 @@ class FusedCore:
         if len(self._hand_t) > MAX_HAND_STATES:
             del self._hand_t[:-MAX_HAND_STATES], self._hand_p[:-MAX_HAND_STATES]
 
+    @property
+    def scene(self):
+        """The scene the current candidates come from (None before the first)."""
+        return self._scene
+
     def on_scene(self, msg):
         tid = int(msg.trial_id)
         if tid != self._trial_id:

@@ -1,0 +1,92 @@
+"""intent_estimator with model_kind fused, in-process (issue 17): scripted scene, AoI, controller pose
+and Joy in, the fused estimator's estimates out; bad model and prior files refused at start-up."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from test_learned_node import _node, _script
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+NAIVE = os.path.join(REPO, "models", "naive.npz")
+
+
+def _run(ros, node, scene, script):
+    """Publish the scene and the script's messages of the fused estimator's inputs and /gaze/aoi through a
+    helper node; the estimates received, in order."""
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import Joy
+
+    from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
+    from gaze_intent_nodes.qos import LATCHED, STREAM
+
+    helper = ros.node("feeder")
+    got = []
+    helper.create_subscription(IntentEstimate, "/intent/estimate", got.append, STREAM)
+    types = {"/teleop/controller/pose": PoseStamped, "/teleop/controller/joy": Joy, "/gaze/aoi": AoiLikelihoods}
+    pubs = {t: helper.create_publisher(c, t, STREAM) for t, c in types.items()}
+    pub_scene = helper.create_publisher(SceneState, "/world/scene", LATCHED)
+    assert ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values())
+                          and pub_scene.get_subscription_count() and node.pub.get_subscription_count(), 10.0)
+    pub_scene.publish(scene)
+    assert ros.spin_until(lambda: node.core.scene is not None, 10.0)
+    for topic, msg in script:
+        if topic not in pubs:
+            continue
+        n_before = len(got)
+        pubs[topic].publish(msg)
+        if topic == "/gaze/aoi":
+            assert ros.spin_until(lambda: len(got) > n_before, 10.0), "no estimate for %s" % msg.header.stamp
+    return got
+
+
+@pytest.fixture
+def fused_file(tmp_path):
+    from gaze_intent_core.learned.fusion import FusionModel
+
+    p = str(tmp_path / "fused.npz")
+    FusionModel(np.array([0.5, 0.5, 8.0, 4.0, 6.0]), 0.2, 0.4, NAIVE, 0.9, 0.3).save(p)
+    return p
+
+
+def test_fused_node_gives_the_estimators_estimates(ros, fused_file):
+    from gaze_intent_nodes.fusion_estimator import FusedEstimator
+
+    node = ros.add(_node(ros, model_kind="fused", model_file=fused_file))
+    scene, script = _script(n=60, target=1)
+    got = _run(ros, node, scene, script)
+    ref = FusedEstimator.from_params(dict(model_file=fused_file, window_s=0.9, rate_hz=100.0))
+    ref.on_input("/world/scene", scene)
+    want = []
+    for topic, msg in script:
+        if topic == "/gaze/aoi":
+            want.append(ref.estimate(msg))
+        elif topic in FusedEstimator.inputs:
+            assert ref.on_input(topic, msg)
+    assert len(got) == len(want) == 60
+    assert all(g.model_kind == "fused" and g.input_status == 0 for g in got)
+    assert list(got[0].intent_names) == ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]
+    assert np.allclose([list(g.probabilities) for g in got], [w.probabilities for w in want], atol=1e-12)
+    assert [g.winner for g in got] == [w.winner for w in want]
+    assert got[0].kappa == 0.4                     # not given: the model file's
+    # the controller approaches cylinder 1 with the trigger released: pick_1 as it gets there
+    assert [g.winner for g in got[-10:]] == [1] * 10
+
+
+def test_fused_node_refuses_bad_model_and_prior_files_at_start_up(ros, fused_file, tmp_path):
+    meta = json.loads(str(np.load(fused_file)["metadata"]))
+    bad = str(tmp_path / "bad.npz")
+    np.savez(bad, weights=np.ones(5), metadata=np.array(json.dumps(dict(meta, horizon_s=0))))
+    with pytest.raises(ValueError, match=r"fusion model file .*bad.npz: horizon_s:"):
+        _node(ros, model_kind="fused", model_file=bad)
+    with pytest.raises(ValueError, match=r"fusion model file .*naive.npz: (weights|metadata)"):
+        _node(ros, model_kind="fused", model_file=NAIVE)
+    # the node refuses every parameter override its first declaration does not name, prior_file
+    # included (nodes/intent_estimator.py declares extra_params after that check), so the prior
+    # file's refusal is checked on the estimator the node builds
+    from gaze_intent_nodes.fusion_estimator import FusedEstimator
+
+    (tmp_path / "prior.npz").write_bytes(b"junk")
+    with pytest.raises(ValueError, match=r"prior file .*prior.npz: file"):
+        FusedEstimator.from_params(dict(model_file=fused_file, prior_file=str(tmp_path / "prior.npz")))
