@@ -1,0 +1,114 @@
+"""Bags -> what the fused estimator needs beside the AoI stream: the hand and the candidates.
+
+For every trial of `dataset.read_bag` this adds
+
+- the hand position at each AoI sample of its stream: the latest
+  `/teleop/controller/pose` (the operator's controller, world frame) with header
+  stamp at or before the AoI stamp, NaN before the first one. The controller,
+  not the gripper, is the operator's hand: the gripper also follows the
+  arbitration's help, and a hand model read from it would confirm its own
+  assistance in a closed loop;
+- the candidates of the trial: from the first `/world/scene` message of that
+  trial id (the cue's scene, before anything was moved), each pickable and
+  place target with its (x, y) position, colour (r, g, b) and size (radius,
+  height) as `learned.fusion.Candidates`, in the order of the intent names
+  (pick_0..pick_{n-1}, place_0..place_{m-1}). The live estimator takes the
+  candidates by the same rule (the first scene of each trial id), so a picked
+  cylinder that moves with the gripper keeps its pick position.
+
+Only scene messages at the trials' starts are deserialized (the others are
+skipped by log time), so a bag costs about as much as `dataset.read_bag`.
+"""
+import numpy as np
+
+from gaze_intent_core.learned.fusion import Candidates, candidates_from_scene
+
+from .dataset import read_bag, stamp_seconds
+
+HAND_TOPIC = "/teleop/controller/pose"
+SCENE_TOPIC = "/world/scene"
+
+
+def _hand_and_scenes(path, trial_starts):
+    """(hand stamps (N,), hand xyz (N, 3), {trial_id: SceneState}) of one bag."""
+    from rosbags.rosbag2 import Reader
+
+    from gaze_intent_nodes.bag.schema import deserialize
+
+    starts = sorted(trial_starts.items(), key=lambda kv: kv[1])
+    want = {tid: int(round(t * 1e9)) for tid, t in starts}
+    scenes, t_hand, p_hand = {}, [], []
+    with Reader(path) as reader:
+        conns = [c for c in reader.connections if c.topic in (HAND_TOPIC, SCENE_TOPIC)]
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            if conn.topic == HAND_TOPIC:
+                m = deserialize(raw, conn.msgtype)
+                t_hand.append(stamp_seconds(m.header.stamp))
+                p = m.pose.position
+                p_hand.append((p.x, p.y, p.z))
+                continue
+            # a scene: only the first one of each trial at or after its start is read
+            pending = [tid for tid, ns in want.items() if tid not in scenes and t_ns >= ns]
+            if not pending:
+                continue
+            m = deserialize(raw, conn.msgtype)
+            if int(m.trial_id) in pending:
+                scenes[int(m.trial_id)] = m
+    return np.asarray(t_hand, float), np.asarray(p_hand, float).reshape(-1, 3), scenes
+
+
+def hand_at(aoi_t, hand_t, hand_xyz):
+    """The latest hand position with stamp <= each AoI stamp; NaN before the first one."""
+    hand_t = np.asarray(hand_t, float)
+    out = np.full((len(aoi_t), 3), np.nan)
+    if not len(hand_t):
+        return out
+    order = np.argsort(hand_t, kind="stable")
+    k = np.searchsorted(hand_t[order], np.asarray(aoi_t, float), side="right") - 1
+    ok = k >= 0
+    out[ok] = np.asarray(hand_xyz, float)[order][k[ok]]
+    return out
+
+
+class FusionTrial:
+    """A `dataset.Trial` with the hand at every sample of its stream and its candidates."""
+
+    def __init__(self, trial, hand, candidates):
+        self.trial = trial
+        self.hand = hand                  # (len(trial.stream), 3) world frame, NaN before the first pose
+        self.candidates = candidates      # learned.fusion.Candidates
+
+    def __getattr__(self, name):
+        if name == "trial":          # not set yet (unpickling in a worker's result): no recursion
+            raise AttributeError(name)
+        return getattr(self.trial, name)
+
+
+def read_fusion_bag(path):
+    """One bag -> [FusionTrial] (trials without a scene message of their own are left out)."""
+    bag = read_bag(path)
+    starts = {t.trial_id: t.t_start for t in bag.trials}
+    hand_t, hand_p, scenes = _hand_and_scenes(path, starts)
+    hands = {id(s): hand_at(s.t, hand_t, hand_p) for s in bag.streams}
+    out = []
+    for t in bag.trials:
+        if t.trial_id not in scenes:
+            continue
+        cands = candidates_from_scene(scenes[t.trial_id], t.stream.layout.intent_names())
+        out.append(FusionTrial(t, hands[id(t.stream)], cands))
+    return out
+
+
+def load_fusion_trials(paths, jobs=1):
+    """Every FusionTrial of the bags `paths` (read in `jobs` processes)."""
+    if int(jobs) > 1 and len(paths) > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("fork").Pool(min(int(jobs), len(paths))) as pool:
+            parts = pool.map(read_fusion_bag, paths, chunksize=1)
+    else:
+        parts = [read_fusion_bag(p) for p in paths]
+    return [t for p in parts for t in p]
+
+
+__all__ = ["Candidates", "FusionTrial", "hand_at", "load_fusion_trials", "read_fusion_bag"]
