@@ -112,7 +112,9 @@ def test_prior_without_data_is_uniform():
 
 def test_prior_file_round_trip_and_refusal(tmp_path):
     rng = np.random.default_rng(2)
-    pr = OperatorPrior.fit(rng.normal(size=(30, 7)) * 0.1 + 0.5, n_components=2, operator="op3")
+    pr = OperatorPrior.fit(rng.normal(size=(30, 7)) * 0.1 + 0.5, n_components=2, operator="op3",
+                           offered_features=rng.normal(size=(90, 7)) * 0.2 + 0.5)
+    assert pr.base is not None
     path = str(tmp_path / "prior_op3.npz")
     pr.save(path)
     back = OperatorPrior.load(path)

@@ -126,22 +126,34 @@ def standardise(features):
 class OperatorPrior:
     """P(candidate) from a GMM over the features of the objects an operator chose."""
 
-    def __init__(self, gmm=None, floor=0.05, operator="", n_trials=0):
+    def __init__(self, gmm=None, floor=0.05, operator="", n_trials=0, base=None):
         if not 0.0 < float(floor) <= 1.0:
             raise ValueError("prior floor %r must be in (0, 1]" % floor)
         self.gmm = gmm
+        self.base = base        # GMM of the objects offered (None: the seed's density alone)
         self.floor = float(floor)
         self.operator = operator
         self.n_trials = int(n_trials)
 
     @classmethod
-    def fit(cls, chosen_features, n_components=3, floor=0.05, seed=0, operator="", reg=PRIOR_REG):
-        """From the features (N, 7) of N chosen objects; with no data the prior is uniform."""
+    def fit(cls, chosen_features, n_components=3, floor=0.05, seed=0, operator="", reg=PRIOR_REG,
+            offered_features=None):
+        """From the features (N, 7) of N chosen objects; with no data the prior is uniform.
+
+        With `offered_features` (every candidate of the same trials) the prior is
+        the density ratio p_chosen(f) / p_offered(f): the operator's preference
+        itself, P(o) proportional to w(f_o) when p_chosen(f) = w(f) p_offered(f) / Z.
+        Without, the seed's density of the chosen objects alone, which also
+        prefers whatever the scenes merely offer often (module docstring).
+        """
         F = np.atleast_2d(np.asarray(chosen_features, float)) if len(chosen_features) else np.zeros((0, 7))
         if not len(F):
             return cls(None, floor, operator, 0)
         gmm, _ = fit_gmm(standardise(F), n_components, seed=seed, reg=reg)
-        return cls(gmm, floor, operator, len(F))
+        base = None
+        if offered_features is not None and len(offered_features):
+            base, _ = fit_gmm(standardise(offered_features), n_components, seed=seed, reg=reg)
+        return cls(gmm, floor, operator, len(F), base)
 
     def probabilities(self, candidate_features):
         """(K,) prior over K candidates (uniform without a fitted mixture)."""
@@ -150,17 +162,20 @@ class OperatorPrior:
         if self.gmm is None:
             return np.full(k, 1.0 / k)
         ld = self.gmm.log_density(F)
+        if self.base is not None:
+            ld = ld - self.base.log_density(F)
         p = np.exp(ld - ld.max())
         return (1.0 - self.floor) * p / p.sum() + self.floor / k
 
     def save(self, path):
-        """An .npz of the mixture's arrays and a JSON metadata member (no pickle)."""
+        """An .npz of the mixtures' arrays and a JSON metadata member (no pickle)."""
         meta = dict(format=PRIOR_FORMAT, format_version=PRIOR_FORMAT_VERSION, features=list(OBJECT_FEATURES),
                     floor=self.floor, operator=self.operator, n_trials=self.n_trials,
-                    fitted=self.gmm is not None)
+                    fitted=self.gmm is not None, base=self.base is not None)
         arrays = {"metadata": np.array(json.dumps(meta))}
-        if self.gmm is not None:
-            arrays.update(weights=self.gmm.weights, means=self.gmm.means, covs=self.gmm.covs)
+        for prefix, g in (("", self.gmm), ("base_", self.base)):
+            if g is not None:
+                arrays.update({prefix + "weights": g.weights, prefix + "means": g.means, prefix + "covs": g.covs})
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         tmp = path + ".tmp.npz"
         np.savez(tmp, **arrays)
@@ -196,23 +211,32 @@ class OperatorPrior:
                 fail("floor", "%r is not in (0, 1]" % (floor,))
             if not meta.get("fitted"):
                 return cls(None, floor, str(meta.get("operator", "")), 0)
-            arr = {}
-            for key in ("weights", "means", "covs"):
-                if key not in npz.files:
-                    fail(key, "missing")
-                arr[key] = np.asarray(npz[key], float)
-                if not np.isfinite(arr[key]).all():
-                    fail(key, "not finite")
-        d, w = len(OBJECT_FEATURES), arr["weights"]
-        c = len(w)
-        if w.ndim != 1 or not c or (w <= 0).any() or abs(w.sum() - 1.0) > 1e-6:
-            fail("weights", "must be C > 0 positive weights summing to 1 (sum %.6g)" % w.sum())
-        if arr["means"].shape != (c, d):
-            fail("means", "shape %s, expected %s" % (arr["means"].shape, (c, d)))
-        if arr["covs"].shape != (c, d, d):
-            fail("covs", "shape %s, expected %s" % (arr["covs"].shape, (c, d, d)))
-        for i, S in enumerate(arr["covs"]):
-            if not np.allclose(S, S.T) or np.linalg.eigvalsh(S).min() <= 0:
-                fail("covs", "component %d is not symmetric positive definite" % i)
-        return cls(Gmm(w, arr["means"], arr["covs"]), floor, str(meta.get("operator", "")),
-                   int(meta.get("n_trials", 0)))
+            gmm = _read_gmm(npz, "", fail)
+            base = _read_gmm(npz, "base_", fail) if meta.get("base") else None
+        return cls(gmm, floor, str(meta.get("operator", "")), int(meta.get("n_trials", 0)), base)
+
+
+def _read_gmm(npz, prefix, fail):
+    """The mixture stored under `prefix` in an open prior file, every array checked."""
+    arr = {}
+    for key in ("weights", "means", "covs"):
+        if prefix + key not in npz.files:
+            fail(prefix + key, "missing")
+        try:
+            arr[key] = np.asarray(npz[prefix + key], float)
+        except ValueError as exc:
+            fail(prefix + key, str(exc))
+        if not np.isfinite(arr[key]).all():
+            fail(prefix + key, "not finite")
+    d, w = len(OBJECT_FEATURES), arr["weights"]
+    c = len(w)
+    if w.ndim != 1 or not c or (w <= 0).any() or abs(w.sum() - 1.0) > 1e-6:
+        fail(prefix + "weights", "must be C > 0 positive weights summing to 1 (sum %.6g)" % w.sum())
+    if arr["means"].shape != (c, d):
+        fail(prefix + "means", "shape %s, expected %s" % (arr["means"].shape, (c, d)))
+    if arr["covs"].shape != (c, d, d):
+        fail(prefix + "covs", "shape %s, expected %s" % (arr["covs"].shape, (c, d, d)))
+    for i, S in enumerate(arr["covs"]):
+        if not np.allclose(S, S.T) or np.linalg.eigvalsh(S).min() <= 0:
+            fail(prefix + "covs", "component %d is not symmetric positive definite" % i)
+    return Gmm(w, arr["means"], arr["covs"])

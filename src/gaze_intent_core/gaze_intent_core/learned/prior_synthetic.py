@@ -44,13 +44,16 @@ def gaze_loglik(pos, target, sigma_m, rng):
     return -0.5 * ((obs - pos) / sigma_m) ** 2
 
 
-def learn(n_train, k_train, rng, n_components=3, seed=0):
-    """OperatorPrior from n_train choices in scenes of k_train objects."""
-    chosen = []
+def learn(n_train, k_train, rng, n_components=3, seed=0, ratio=True):
+    """OperatorPrior from n_train choices in scenes of k_train objects (`ratio`: against the objects
+    offered, `prior.OperatorPrior.fit`)."""
+    chosen, offered = [], []
     for _ in range(n_train):
         F, ci, si, _ = scene(k_train, rng)
         chosen.append(F[choose(ci, si, rng)])
-    return OperatorPrior.fit(np.array(chosen), n_components=n_components, seed=seed)
+        offered.extend(F)
+    return OperatorPrior.fit(np.array(chosen), n_components=n_components, seed=seed,
+                             offered_features=np.array(offered) if ratio else None)
 
 
 def map_accuracy(prior, ks, n_test, sigma_m, rng):
@@ -69,12 +72,12 @@ def map_accuracy(prior, ks, n_test, sigma_m, rng):
     return out
 
 
-def sweep(seed=3, n_train=50, ks=(2, 4, 6, 8, 12, 16, 20), n_test=400, sigma_m=0.06, repeats=3):
+def sweep(seed=3, n_train=50, ks=(2, 4, 6, 8, 12, 16, 20), n_test=400, sigma_m=0.06, repeats=3, ratio=True):
     """The Fig. 4g curve: mean over `repeats` instructors' learned priors, {K: (learned, uniform)}."""
     acc = {int(k): np.zeros(2) for k in ks}
     for r in range(repeats):
         rng = np.random.default_rng(seed + r)
-        prior = learn(n_train, 6, rng, seed=seed + r)
+        prior = learn(n_train, 6, rng, seed=seed + r, ratio=ratio)
         for k, v in map_accuracy(prior, ks, n_test, sigma_m, rng).items():
             acc[k] += np.array(v) / repeats
     return {k: (float(v[0]), float(v[1])) for k, v in acc.items()}

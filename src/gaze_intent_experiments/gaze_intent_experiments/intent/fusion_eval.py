@@ -25,8 +25,8 @@ never happens counts as never (above every time, in the median).
 
 Prior (seed 003): per test trial the prior learned by EM from the same
 operator's clean trials recorded before it (`prior.OperatorPrior`, features
-of the chosen cylinder and place disk), against the uniform prior the weights
-were fitted with; and the synthetic known-preference sweep over the number of
+of the chosen cylinder and place disk against those of every candidate offered),
+against the uniform prior the weights were fitted with; and the synthetic known-preference sweep over the number of
 candidates (`prior_synthetic.sweep`).
 """
 import argparse
@@ -208,19 +208,26 @@ def reliability(probs, truth, bins=RELIABILITY_BINS):
     return {"bins": rows, "ece": float(ece)}
 
 
+PRIOR_MIN_TRIALS = 10           # fewer earlier trials: the uniform prior (a mixture of a few points is noise)
+
+
 def learned_log_priors(blocks_all, floor=0.05):
-    """{trial key: log prior (K,)}: per trial, the prior learned from its operator's clean trials recorded
-    before it (features of the chosen pick cylinder and place disk); uniform for the first."""
+    """{trial key: log prior (K,)}: per trial, the prior learned from the clean trials its operator
+    recorded before it in the same configuration (one bag: the scene's positions), the features of the
+    chosen pick cylinder and place disk against those of every candidate offered; uniform before
+    PRIOR_MIN_TRIALS such trials."""
     out = {}
-    by_op = {}
-    for b in sorted(blocks_all, key=lambda b: (b["participant"], b["start"])):
-        by_op.setdefault(b["participant"], []).append(b)
-    for op, bs in by_op.items():
-        chosen = []
-        for b in sorted(bs, key=lambda b: b["start"]):
-            pr = OperatorPrior.fit(np.array(chosen), floor=floor, operator=op) if chosen else OperatorPrior()
-            out[b["key"]] = np.log(pr.probabilities(b["cands"].features()))
+    groups = {}
+    for b in blocks_all:
+        groups.setdefault((b["participant"], b["configuration"]), []).append(b)
+    for (op, _), bs in groups.items():
+        chosen, offered = [], []
+        for n, b in enumerate(sorted(bs, key=lambda b: b["start"])):
+            pr = (OperatorPrior.fit(np.array(chosen), floor=floor, operator=op, offered_features=np.array(offered))
+                  if n >= PRIOR_MIN_TRIALS else OperatorPrior())
             F = b["cands"].features()
+            out[b["key"]] = np.log(pr.probabilities(F))
+            offered.extend(F)
             for lab in b["labels"]:
                 chosen.append(F[b["intents"].index(lab)])
     return out
