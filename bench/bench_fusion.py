@@ -4,8 +4,9 @@ Both cores get the same 100 Hz AoI stream (7 AoIs, 10 % invalid), 90 Hz Joy
 and, for the fused one, 90 Hz controller poses and one scene, in the same
 process and run, interleaved in rounds so that the machine's load hits both
 alike. Per estimate: the time of `step` (FusedCore: the GHMM step plus the
-hand, prior and posterior), excluding message conversion. Goal: <= 1 ms at
-100 Hz.
+hand, prior and posterior), excluding message conversion, as wall time and
+as the thread's CPU time (on a loaded machine the wall time's tail is other
+processes' turn). Goal: <= 1 ms CPU per estimate at 100 Hz.
 
     python bench/bench_fusion.py [--models models] [--fusion models/fused.npz] [--samples 3000]
         [--rounds 5] [--out bench/results/fusion.json]
@@ -55,6 +56,7 @@ def inputs(n, seed=0):
 def run(core, data, fused):
     t, L, valid, tj, pressed, hand = data
     times = np.empty(len(t))
+    cpu = np.empty(len(t))
     j = 0
     if fused:
         core.on_scene(scene())
@@ -64,10 +66,10 @@ def run(core, data, fused):
             if fused:
                 core.on_hand(tj[j], hand[j])
             j += 1
-        a = time.perf_counter()
+        a, c = time.perf_counter(), time.thread_time()
         core.step(t[k], NAMES, KINDS, INDICES, L[k], bool(valid[k]))
-        times[k] = time.perf_counter() - a
-    return times
+        times[k], cpu[k] = time.perf_counter() - a, time.thread_time() - c
+    return times, cpu
 
 
 def stats(x):
@@ -94,10 +96,15 @@ def main(argv=None):
     for _ in range(a.rounds):
         ghmm.append(run(IntentEstimator(naive, window_s=0.9, kappa=0.0, rate_hz=100.0), data, False))
         fused.append(run(FusedCore(fusion, naive, prior, window_s=0.9), data, True))
-    res = {"ghmm_naive_step": stats(np.concatenate(ghmm)), "fused_step": stats(np.concatenate(fused)),
+    res = {"ghmm_naive_step": stats(np.concatenate([g[0] for g in ghmm])),
+           "fused_step": stats(np.concatenate([f[0] for f in fused])),
+           # CPU time of the calling thread: what the step costs, without the other processes' share
+           "ghmm_naive_step_cpu": stats(np.concatenate([g[1] for g in ghmm])),
+           "fused_step_cpu": stats(np.concatenate([f[1] for f in fused])),
            "fusion_file": a.fusion if os.path.exists(a.fusion) else "built-in weights", "rate_hz": 100.0,
            "load_avg": os.getloadavg(), "goal_us": 1000.0}
     res["fused_over_ghmm_median"] = res["fused_step"]["median_us"] / res["ghmm_naive_step"]["median_us"]
+    res["fused_over_ghmm_cpu_mean"] = res["fused_step_cpu"]["mean_us"] / res["ghmm_naive_step_cpu"]["mean_us"]
     print(json.dumps(res, indent=1))
     if a.out:
         with open(a.out, "w", encoding="utf-8") as f:
