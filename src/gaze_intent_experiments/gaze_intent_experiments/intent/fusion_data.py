@@ -9,15 +9,16 @@ For every trial of `dataset.read_bag` this adds
   arbitration's help, and a hand model read from it would confirm its own
   assistance in a closed loop;
 - the candidates of the trial: from the first `/world/scene` message of that
-  trial id (the cue's scene, before anything was moved), each pickable and
+  trial id (its rest period's scene, before the cue), each pickable and
   place target with its (x, y) position, colour (r, g, b) and size (radius,
   height) as `learned.fusion.Candidates`, in the order of the intent names
   (pick_0..pick_{n-1}, place_0..place_{m-1}). The live estimator takes the
-  candidates by the same rule (the first scene of each trial id), so a picked
+  candidates by the same rule (`learned.fusion_estimator`), so a picked
   cylinder that moves with the gripper keeps its pick position.
 
-Only scene messages at the trials' starts are deserialized (the others are
-skipped by log time), so a bag costs about as much as `dataset.read_bag`.
+Only the scene messages from the previous trial's end until the next trial id
+appears are deserialized (the others are skipped by log time), so a bag
+costs about as much as `dataset.read_bag`.
 """
 import numpy as np
 
@@ -29,14 +30,14 @@ HAND_TOPIC = "/teleop/controller/pose"
 SCENE_TOPIC = "/world/scene"
 
 
-def _hand_and_scenes(path, trial_starts):
-    """(hand stamps (N,), hand xyz (N, 3), {trial_id: SceneState}) of one bag."""
+def _hand_and_scenes(path, search_from):
+    """(hand stamps (N,), hand xyz (N, 3), {trial_id: its first SceneState}) of one bag; the scene of
+    trial id k is looked for from log time search_from[k] (seconds) on."""
     from rosbags.rosbag2 import Reader
 
     from gaze_intent_nodes.bag.schema import deserialize
 
-    starts = sorted(trial_starts.items(), key=lambda kv: kv[1])
-    want = {tid: int(round(t * 1e9)) for tid, t in starts}
+    want = {tid: int(round(t * 1e9)) for tid, t in search_from.items()}
     scenes, t_hand, p_hand = {}, [], []
     with Reader(path) as reader:
         conns = [c for c in reader.connections if c.topic in (HAND_TOPIC, SCENE_TOPIC)]
@@ -47,7 +48,7 @@ def _hand_and_scenes(path, trial_starts):
                 p = m.pose.position
                 p_hand.append((p.x, p.y, p.z))
                 continue
-            # a scene: only the first one of each trial at or after its start is read
+            # a scene: read only while a trial's first scene is still being looked for
             pending = [tid for tid, ns in want.items() if tid not in scenes and t_ns >= ns]
             if not pending:
                 continue
@@ -87,8 +88,12 @@ class FusionTrial:
 def read_fusion_bag(path):
     """One bag -> [FusionTrial] (trials without a scene message of their own are left out)."""
     bag = read_bag(path)
-    starts = {t.trial_id: t.t_start for t in bag.trials}
-    hand_t, hand_p, scenes = _hand_and_scenes(path, starts)
+    # the next trial id appears after the previous trial's end (its settle time); the first from 0
+    search, prev = {}, 0.0
+    for t in sorted(bag.trials, key=lambda t: t.t_start):
+        search[t.trial_id] = min(prev, t.t_start)
+        prev = t.t_end if np.isfinite(t.t_end) else t.t_start
+    hand_t, hand_p, scenes = _hand_and_scenes(path, search)
     hands = {id(s): hand_at(s.t, hand_t, hand_p) for s in bag.streams}
     out = []
     for t in bag.trials:
