@@ -86,6 +86,7 @@ ESTIMATORS = {
     "naive": lambda: EstimatorCore,
     "semantic": lambda: EstimatorCore,
     "lstm": _lazy("gaze_intent_core.learned.heatmap_estimator", "LstmEstimator"),
+    "fused": _lazy("gaze_intent_nodes.fusion_estimator", "FusedEstimator"),
 }
 INPUT_TYPES = {CONTROLLER_JOY: Joy, GAZE_SAMPLE: GazeSample, CONTROLLER_POSE: PoseStamped,
                WORLD_GRIPPER_POSE: PoseStamped, WORLD_SCENE: SceneState}
