@@ -62,6 +62,8 @@ import multiprocessing as mp
 import os
 import sys
 import time
+from dataclasses import dataclass, field
+from typing import List, Optional
 
 import numpy as np
 
@@ -73,6 +75,82 @@ METRICS = ("success_rate", "failed_grasps_per_trial", "repeated_attempts_per_tri
            "time_to_place_s", "place_phase_s", "path_length_m", "wrong_goal_assist_rate",
            "wrong_goal_episodes_per_trial", "mean_alpha_assisted", "assisted_time_share")
 PHASES = ("onset", "reach", "align", "approach", "press", "lift", "miss", "check", "transport", "place", "release")
+
+
+@dataclass(frozen=True)
+class Assistance:
+    """What the assisted modes run with, the same in every session (`off` reads none of it)."""
+
+    models: str                     # directory of the model files (<models>/<model_kind>.npz)
+    model_kind: str = "semantic"    # "naive" | "semantic"
+    estimator: str = "model"        # "model": the GHMM; "oracle": ground truth (OracleEstimator)
+    overrides: dict = field(default_factory=dict)   # {name: value} over config/arbitration.yaml
+
+    def model_path(self) -> str:
+        return os.path.join(self.models, self.model_kind + ".npz")
+
+
+@dataclass(frozen=True)
+class SessionSpec:
+    """One closed-loop session: an operator, a scene and a mode, its trials and seed."""
+
+    operator: str
+    configuration: str
+    mode: str
+    trials: int                      # trials in the session (1 in the paired design)
+    seed: int
+    paired_k: Optional[int] = None   # paired design: the one trial is the scene's k-th pair
+
+    def trial_specs(self) -> list:
+        """The session's trials: a cycled schedule, or the one trial of paired session k."""
+        from teleop_sim_node.world.protocol import Schedule
+
+        if self.paired_k is None:
+            return Schedule.cycled(self.trials, [self.configuration], self.seed).trials
+        return paired_trials(self.configuration, self.paired_k, self.seed)
+
+    def label(self) -> list:
+        """The session's name in the worker's result: operator, configuration, mode[, paired k]."""
+        k = [] if self.paired_k is None else [self.paired_k]
+        return [self.operator, self.configuration, self.mode] + k
+
+
+@dataclass(frozen=True)
+class SessionJob:
+    """A pool worker's job: one session and the assistance it runs with."""
+
+    session: SessionSpec
+    assistance: Assistance
+
+
+@dataclass(frozen=True)
+class Design:
+    """Which sessions an evaluation runs: every mode on the same operators, scenes and seeds."""
+
+    operators: List[str]
+    configurations: List[str]
+    modes: List[str]
+    trials: int                     # trials per operator and configuration
+    seed: int = 4242
+    paired: bool = False            # N sessions of one trial each, not one session of N trials
+
+    def meta(self) -> dict:
+        """The design as the report's meta records it (and a baseline run must match)."""
+        return {"design": "paired: one trial per session" if self.paired else "sessions of trials",
+                "trials_per_session": 1 if self.paired else self.trials,
+                "sessions": self.trials if self.paired else 1, "seed": self.seed,
+                "operators": list(self.operators)}
+
+    def sessions(self, modes) -> List[SessionSpec]:
+        """The sessions of `modes`, the modes innermost (one scene's sessions run side by side)."""
+        from gaze_intent_nodes.datagen.generate import session_seed
+
+        if self.paired:
+            return [SessionSpec(op, conf, mode, 1, session_seed(self.seed, op, conf) + 7919 * k, k)
+                    for op in self.operators for conf in self.configurations
+                    for k in range(self.trials) for mode in modes]
+        return [SessionSpec(op, conf, mode, self.trials, session_seed(self.seed, op, conf))
+                for op in self.operators for conf in self.configurations for mode in modes]
 
 
 def operator_phases(task):
@@ -182,40 +260,42 @@ def paired_trials(scene, k, seed):
     return [TrialSpec(scene=scene, pick=pick, place=place, seed=int(seed) * 7 + 1)]
 
 
-def run_session(job):
-    """(operator, scene, mode, n_trials, seed, models, kind, estimator, paired k or None (a session of
-    n_trials), arbitration overrides) -> per-trial records."""
-    from teleop_sim_node.world.protocol import Schedule
+def run_session(job: SessionJob) -> dict:
+    """One session through the in-process loop -> {"job": label, "trials": records, "wall_s"}."""
     from gaze_intent_nodes.datagen.generate import profile_path
     from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
     from gaze_intent_nodes.datagen.loop import node_params
     from gaze_intent_nodes.arbitration.core import Arbitrator
 
-    operator, scene, mode, n, seed, models, kind, which, paired_k, overrides = job
+    s, a = job.session, job.assistance
     t0 = time.monotonic()
-    trials = Schedule.cycled(n, [scene], seed).trials if paired_k is None else paired_trials(scene, paired_k, seed)
     est = None
-    if which == "model" and mode != "off":
+    if a.estimator == "model" and s.mode != "off":
         ip = node_params("intent_estimator")
-        est = EstimatorCore.from_file(os.path.join(models, kind + ".npz"), kind, window_s=float(ip["window_s"]),
+        est = EstimatorCore.from_file(a.model_path(), a.model_kind, window_s=float(ip["window_s"]),
                                       kappa=ip.get("kappa"))   # unset: the model's calibrated κ
-    loop = _loop_class()(scene, profile_path(operator), trials, seed, 1.0, estimator=est, arbitration_mode=mode,
-                         participant=operator)
-    if which == "oracle" and mode != "off":
+    loop = _loop_class()(s.configuration, profile_path(s.operator), s.trial_specs(), s.seed, 1.0,
+                         estimator=est, arbitration_mode=s.mode, participant=s.operator)
+    if a.estimator == "oracle" and s.mode != "off":
         loop.estimator = OracleEstimator(loop.protocol)
-    if overrides and mode != "off":
-        loop.arbitrator = Arbitrator(mode, arbitration_params(overrides))
+    if a.overrides and s.mode != "off":
+        loop.arbitrator = Arbitrator(s.mode, arbitration_params(a.overrides))
     events = loop.run()
     recs = score_trials(events, np.array(loop.gripper_track), loop.arb_track)
     tasks = {task.trial_id: task for task in loop.operator.tasks}
     for r in recs:
-        r.update(operator=operator, configuration=scene, mode=mode)
-        if paired_k is not None:
-            r.update(session=paired_k, session_seed=seed)
+        r.update(operator=s.operator, configuration=s.configuration, mode=s.mode)
+        if s.paired_k is not None:
+            r.update(session=s.paired_k, session_seed=s.seed)
         task = tasks.get(r["trial_id"])
         r.update(operator_phases_s=operator_phases(task) if task else {}, bumps=task.bumps if task else 0)
-    return {"job": [operator, scene, mode] + ([paired_k] if paired_k is not None else []), "trials": recs,
-            "wall_s": round(time.monotonic() - t0, 1)}
+    return {"job": s.label(), "trials": recs, "wall_s": round(time.monotonic() - t0, 1)}
+
+
+def _run_indexed(item):
+    """(index, job) -> (index, result): imap_unordered's results put back in the jobs' order."""
+    k, job = item
+    return k, run_session(job)
 
 
 def score_trials(events, track, arb):
@@ -393,64 +473,71 @@ def tables(result, header):
     return "\n".join(lines)
 
 
-def evaluate(models, report, operators, configurations, modes, trials, seed, kind, which, jobs, out_root,
-             paired=False, overrides=None, baseline=None):
-    from gaze_intent_nodes.datagen.generate import session_seed
+def evaluate(design: Design, assistance: Assistance, report: str, out_root: str, jobs: int = 2,
+             baseline: Optional[str] = None):
+    """Run the design's sessions (`off` from `baseline`'s trials.json if given).
 
-    overrides = dict(overrides or {})
-    design = {"design": "paired: one trial per session" if paired else "sessions of trials",
-              "trials_per_session": 1 if paired else trials, "sessions": trials if paired else 1,
-              "seed": seed, "operators": operators}
-    base_recs = load_baseline(baseline, design, configurations) if baseline else []
-    run_modes = [m for m in modes if not (baseline and m == "off")]
-    if paired:
-        todo = [(op, conf, mode, 1, session_seed(seed, op, conf) + 7919 * k, models, kind, which, k, overrides)
-                for op in operators for conf in configurations for k in range(trials) for mode in run_modes]
-    else:
-        todo = [(op, conf, mode, trials, session_seed(seed, op, conf), models, kind, which, None, overrides)
-                for op in operators for conf in configurations for mode in run_modes]
-    if which == "model":
-        path = os.path.join(models, kind + ".npz")
-        if not os.path.isfile(path):
-            raise FileNotFoundError("model file %s missing (make train BAGS=... MODELS=%s)" % (path, models))
+    Writes out_root/report/closed_loop.{json,md} and trials.json; returns
+    ({mode: {configuration: summary}}, the report directory).
+    """
+    configurations = list(design.configurations)
+    base_recs = load_baseline(baseline, design.meta(), configurations) if baseline else []
+    run_modes = [m for m in design.modes if not (baseline and m == "off")]
+    todo = [SessionJob(s, assistance) for s in design.sessions(run_modes)]
+    if assistance.estimator == "model" and not os.path.isfile(assistance.model_path()):
+        raise FileNotFoundError("model file %s missing (make train BAGS=... MODELS=%s)"
+                                % (assistance.model_path(), assistance.models))
     t0 = time.monotonic()
-    results = []
+    results = [None] * len(todo)
     ctx = mp.get_context("spawn")
     with ctx.Pool(max(1, int(jobs))) as pool:
-        for res in pool.imap_unordered(run_session, todo):
-            results.append(res)
+        for k, res in pool.imap_unordered(_run_indexed, enumerate(todo)):
+            results[k] = res
             ok = sum(r["success"] for r in res["trials"])
             print("[%6.1f s] %-4s %-9s %-8s %s%2d trials, %2d ok, %.0f s wall" % (
-                time.monotonic() - t0, *res["job"][:3], "session %d: " % res["job"][3] if paired else "",
+                time.monotonic() - t0, *res["job"][:3],
+                "session %d: " % res["job"][3] if design.paired else "",
                 len(res["trials"]), ok, res["wall_s"]), flush=True)
     recs = [r for res in results for r in res["trials"]] + base_recs
-    out = {}
-    for mode in modes:
-        out[mode] = {}
-        for conf in configurations + ["all"]:
-            sel = [r for r in recs if r["mode"] == mode and (conf == "all" or r["configuration"] == conf)]
-            if sel:
-                out[mode][conf] = summarise(sel)
-                if paired and mode != "off" and "off" in modes:
-                    out[mode][conf]["time_to_place_paired_vs_off"] = paired_delta(
-                        [r for r in recs if conf == "all" or r["configuration"] == conf], mode)
+    out = summarise_modes(recs, design.modes, configurations, design.paired)
     d = os.path.join(out_root, report)
     os.makedirs(d, exist_ok=True)
-    meta = dict(design, configurations=configurations, model_kind=kind, models=models, estimator=which,
-                arbitration_overrides=overrides, off_from=baseline, wall_s=round(time.monotonic() - t0, 1))
+    meta = dict(design.meta(), configurations=configurations, model_kind=assistance.model_kind,
+                models=assistance.models, estimator=assistance.estimator,
+                arbitration_overrides=dict(assistance.overrides), off_from=baseline,
+                wall_s=round(time.monotonic() - t0, 1))
     with open(os.path.join(d, "closed_loop.json"), "w") as f:
         json.dump(dict(out, _meta=meta), f, indent=2)
     with open(os.path.join(d, "trials.json"), "w") as f:
         json.dump(sorted(recs, key=lambda r: (r["mode"], r["operator"], r["configuration"], r.get("session", 0),
                                               r["trial_id"])), f, indent=1)
-    header = ("# Closed-loop evaluation: %s\n\nOperators %s, %d trials per operator and configuration%s, seed %d, "
-              "estimator %s (%s), same schedules and seeds in every mode. Times are means over the trials "
-              "that reached the event (time to place: successful trials, from the cue)."
-              % (report, ", ".join(operators), trials, " (paired design: one session per trial)" if paired else "",
-                 seed, which, kind if which == "model" else "ground truth"))
+    header = ("# Closed-loop evaluation: %s\n\nOperators %s, %d trials per operator and "
+              "configuration%s, seed %d, estimator %s (%s), same schedules and seeds in every "
+              "mode. Times are means over the trials that reached the event (time to place: "
+              "successful trials, from the cue)."
+              % (report, ", ".join(design.operators), design.trials,
+                 " (paired design: one session per trial)" if design.paired else "", design.seed,
+                 assistance.estimator,
+                 assistance.model_kind if assistance.estimator == "model" else "ground truth"))
     with open(os.path.join(d, "closed_loop.md"), "w") as f:
         f.write(tables(out, header))
     return out, d
+
+
+def summarise_modes(recs, modes, configurations, paired):
+    """{mode: {configuration or "all": summary}} of the trials (paired: + the paired delta)."""
+    out = {}
+    for mode in modes:
+        out[mode] = {}
+        for conf in list(configurations) + ["all"]:
+            sel = [r for r in recs
+                   if r["mode"] == mode and (conf == "all" or r["configuration"] == conf)]
+            if sel:
+                out[mode][conf] = summarise(sel)
+                if paired and mode != "off" and "off" in modes:
+                    out[mode][conf]["time_to_place_paired_vs_off"] = paired_delta(
+                        [r for r in recs if conf == "all" or r["configuration"] == conf], mode)
+    return out
 
 
 def main(argv=None):
@@ -480,9 +567,9 @@ def main(argv=None):
         return 2
     try:
         overrides = parse_overrides(a.set)
-        out, d = evaluate(a.models, a.report, a.operators, a.configurations, a.modes, a.trials, a.seed,
-                          a.model_kind, a.estimator, a.jobs, a.out, paired=a.paired, overrides=overrides,
-                          baseline=a.baseline)
+        design = Design(a.operators, a.configurations, a.modes, a.trials, a.seed, a.paired)
+        assistance = Assistance(a.models, a.model_kind, a.estimator, overrides)
+        out, d = evaluate(design, assistance, a.report, a.out, jobs=a.jobs, baseline=a.baseline)
     except (FileNotFoundError, ValueError) as exc:
         print("closed_loop: %s" % exc, file=sys.stderr)
         return 2
