@@ -1,6 +1,8 @@
 # Node `arbitration` (gaze_intent_nodes): blends assistance into the user's command
 # (policy blending, Dragan & Srinivasa 2013; see gaze_intent_nodes/arbitration/core.py).
 # Read by the node and by the in-process loop (datagen.loop, arbitration.closed_loop).
+# Every parameter is described once, in gaze_intent_nodes/arbitration/params.py, whose defaults
+# equal the values here (tests/test_arbitration_params.py).
 /**:
   ros__parameters:
     use_sim_time: true
@@ -9,9 +11,9 @@
     # alpha = arbitration(confidence) x proximity(distance), rate-limited
     confidence_threshold: 0.5    # goal probability (renormalised over the goals the grasp state allows)
     confidence_full: 0.85        #   below threshold alpha = 0, linear to alpha_max at confidence_full
-    alpha_max: 0.8               # < 1: the user always keeps 20 % of the command (v4: 0.6; the pick offset stays
-                                 #   capped by pick_max_offset_m, so this only firms up the final alignment)
-    near_m: 0.10                 # full assistance within 10 cm of the goal pose,
+    alpha_max: 0.8               # < 1: the user always keeps 20 % of the command (the pick offset stays
+                                 #   capped by pick_max_offset_m, so this firms up the final alignment)
+    near_m: 0.10                 # goals other than pick_/place_: full assistance within 10 cm,
     far_m: 0.30                  #   none beyond 30 cm (the scenes' cylinders are 21-30 cm apart)
     pick_near_m: 0.05            # pick: full assistance with the hand within 5 cm (horizontally) of the
     pick_far_m: 0.12             #   cylinder axis, none beyond 12 cm: only the final alignment is helped
@@ -19,21 +21,17 @@
     place_far_m: 0.30            #   within 10 cm, none beyond 30 cm (recognition is most reliable there)
     stable_s: 0.3                # the same goal must lead the estimate this long before alpha rises
     alpha_rise_per_s: 2.0
-    alpha_fall_per_s: 10.0       # 0.6 -> 0 in 60 ms on disagreement / no winner
+    alpha_fall_per_s: 10.0       # 0.8 -> 0 in 80 ms on disagreement / no winner
     # disagreement (a refused goal stays refused for disagree_hold_s):
     # place: the hand over another disk (within place_near_m of it, nearer than to the goal); the operator's own
     #   corrections over the disk (its depth judgement errs by several cm) are not judged
-    # pick and other goals: the hand moving away from the goal
+    # pick: the hand heading away from the axis horizontally outside pick_free_m; other goals: the hand
+    #   moving away from the goal
     disagree_speed: 0.06         # [m/s] hand speed above which its direction is judged
     disagree_cos: -0.1           # hand moving away from the goal (> ~95 deg) = disagreement
     disagree_min_dist_m: 0.03
-    pick_retreat_m: 0.0          # > 0: pick disagreement = the hand this much farther (horizontally) from the axis than
-                                 #   its closest approach instead (tried 0.05: no faster, more pick timeouts, a wrong
-                                 #   pick goal kept longer; reports/closed_loop_v4)
-    pick_free_m: 0.12            # > 0: pick disagreement = the hand heading away from the axis horizontally, not
-                                 #   judged within this of the axis (= pick_far_m: never where the pick help acts;
-                                 #   the align corrections and the descent go any way; v4's rule withdrew the help
-                                 #   for 1 s at the pre-grasp point and so during the descent; 0: the v4 rule)
+    pick_free_m: 0.12            # = pick_far_m: never judged where the pick help acts (the align corrections
+                                 #   and the descent go any way); 0: the 3-D velocity rule
     disagree_hold_s: 1.0         # that goal is refused this long
     velocity_tau_s: 0.06
     estimate_timeout_s: 0.1      # by stamp; the QoS deadline (50 ms) / liveliness catch a dead stream live
@@ -45,14 +43,13 @@
     pick_hand_sd_m: 0.04         # > 0: pick goal probabilities x exp(-d^2 / 2 sd^2) of the slow hand's horizontal
     pick_hand_speed_m_s: 0.25    #   distance d to each axis (capped at pick_far_m), while slower than this (the
                                  #   gaze estimate is often unsure or says the neighbour at the final alignment;
-                                 #   0: gaze only, v4)
-    pick_nearest_m: 0.0          # > 0: pick help only toward the cylinder the hand is nearest to by this margin
+                                 #   0: gaze only)
     pick_centre_height_m: 0.02   # > 0: pick help = onto the axis horizontally at the user's height (along the line
-                                 #   of sight only below the cylinder top + this); 0: the sliding pre-grasp pose (v4)
+                                 #   of sight only below the cylinder top + this); 0: the sliding pre-grasp pose
     pick_max_offset_m: 0.016     # before the grasp the gripper stays within 1.6 cm of the hand's command: an
                                  # operator who sees it 3 cm from where its hand put it in the slow phases takes it
                                  # for blocked (operator/model.py _bumped); the drive lags ~1 cm at the end of fast
-                                 # movements, and 2.2 cm made such bumps (v4: 1.2 cm)
+                                 # movements, and 2.2 cm made such bumps
     place_alpha_max: 0.85        # while carrying, toward the disk: the operator's judged disk position errs by
     place_max_offset_m: 0.15     #   5-20 cm in depth, so the place help is strong (horizontal only, capped 15 cm)
     place_offset_speed_m_s: 0.4  #   and the offset moves at most 0.4 m/s (alpha falling cannot jerk the load)

@@ -41,8 +41,13 @@ def run(arb, t0, t1, pos_fn, goal="pick_1", p=0.9, rate=90.0, estimate_until=Non
     return out
 
 
+# the plain rules: velocity disagreement, gaze-only goals, the sliding pre-grasp pose (the tests of
+# the pick's final-alignment options switch each on; the shipped defaults have them on)
+PLAIN = dict(pick_free_m=0.0, pick_hand_sd_m=0.0, pick_centre_height_m=0.0)
+
+
 def make(mode, **kw):
-    arb = Arbitrator(mode, ArbitrationParams(**kw))
+    arb = Arbitrator(mode, ArbitrationParams(**dict(PLAIN, **kw)))
     arb.set_scene(lined_up_scene())
     arb.set_grasp(False)
     return arb
@@ -95,10 +100,9 @@ def test_blend_ramps_alpha_at_the_rise_rate_and_not_far_from_the_goal():
     assert da.max() <= ArbitrationParams().alpha_rise_per_s / 90.0 + 1e-9
 
 
-@pytest.mark.parametrize("retreat", [0.05, 0.0])
-def test_alpha_falls_to_zero_on_disagreement(retreat):
-    """pick_retreat_m > 0: the hand retreating that far from its closest approach to the axis; 0: the velocity rule."""
-    arb = make("blend", pick_retreat_m=retreat)
+def test_alpha_falls_to_zero_on_disagreement():
+    """The velocity rule: the hand moving away from the goal."""
+    arb = make("blend")
     g = grasp_point(1)
     start = g + np.array([-0.02, 0.0, 0.0])
     res = run(arb, 0.0, 1.0, lambda t: start, goal="pick_1", p=0.95)
@@ -107,7 +111,7 @@ def test_alpha_falls_to_zero_on_disagreement(retreat):
     away = lambda t: start + np.array([-0.3, 0.0, 0.1]) * (t - 1.0)
     res = run(arb, 1.0, 1.5, away, goal="pick_1", p=0.95)
     t_zero = next(r.t for r in res if r.alpha == 0.0)
-    assert t_zero - 1.0 < (retreat / 0.3 if retreat else 0.0) + 0.15        # quickly
+    assert t_zero - 1.0 < 0.15        # quickly
     assert all(r.alpha == 0.0 for r in res if r.t > t_zero)
     assert "moves away" in res[-1].reason
 
@@ -116,11 +120,11 @@ def test_small_corrections_of_the_final_alignment_are_not_disagreement():
     g = grasp_point(1)
     start = g + np.array([-0.02, 0.01, 0.0])
     wiggle = lambda t: start + np.array([-0.04, 0.0, 0.0]) * math.sin(math.pi * min(1.0, (t - 1.0) / 0.4))
-    arb = make("blend", pick_retreat_m=0.05)
+    arb = make("blend", pick_free_m=0.12)          # within the free zone nothing is judged
     run(arb, 0.0, 1.0, lambda t: start, goal="pick_1", p=0.95)
     res = run(arb, 1.0, 1.6, wiggle, goal="pick_1", p=0.95)
     assert all(r.alpha > 0.3 for r in res)
-    arb = make("blend", pick_retreat_m=0.0)        # the velocity rule withdraws as the hand backs off
+    arb = make("blend")        # the velocity rule withdraws as the hand backs off
     run(arb, 0.0, 1.0, lambda t: start, goal="pick_1", p=0.95)
     assert any("moves away" in r.reason for r in run(arb, 1.0, 1.6, wiggle, goal="pick_1", p=0.95))
 
@@ -355,7 +359,7 @@ def test_the_cylinder_just_put_down_is_no_pick_goal_until_the_task_ends():
     assert run(arb, 1.5, 2.5, lambda t: grasp_point(1) + 0.01, goal="pick_1", p=0.99)[-1].alpha > 0.3
 
 
-# ---- v5: the slow hand's position informs pick goals; the final alignment is not judged ------------------------
+# ---- the slow hand's position informs pick goals; the final alignment is not judged ------------------------
 
 def test_hand_fusion_names_the_cylinder_the_slow_hand_is_over():
     """The gaze says pick_1 (0.6), the hand rests 3 cm from cylinder 0's axis: the fused goal is pick_0."""
@@ -379,7 +383,7 @@ def test_hand_fusion_ignores_a_hand_passing_by_and_a_far_hand():
     arb = make("blend", pick_hand_sd_m=0.04)
     arb._vel = np.zeros(3)
     goals = arb._allowed(estimate(0.0, "pick_1", 0.6), np.array([-0.4, 0.0, 0.3]))
-    by = {g[0]: g[2] for g in goals}
+    by = {g.name: g.probability for g in goals}
     assert by["pick_1"] == pytest.approx(0.6 / (0.6 + 2 * 0.08), abs=1e-9)
     assert p.pick_hand_speed_m_s > 0
 
@@ -431,21 +435,3 @@ def test_pick_centre_target_across_the_line_of_sight_above_the_top_and_onto_the_
     off = res[-1].position - low
     assert off[0] > 0.005 and abs(off[2]) < 1e-9
     assert np.linalg.norm(off) <= arb.params.pick_max_offset_m + 1e-9
-
-
-def test_pick_nearest_gate_refuses_help_toward_a_cylinder_the_hand_is_not_nearest_to():
-    # the hand halfway between cylinders 0 and 1, the estimate says pick_1: with the gate, pick_1 is only helped
-    # when the hand is nearer to it than to any other cylinder by the margin
-    between = np.array([0.15, 0.25, 0.25])               # 15 cm from both axes 0 and 1
-    for gate, helped in ((0.0, None), (0.02, False)):
-        arb = make("blend", pick_nearest_m=gate, pick_far_m=0.2, pick_near_m=0.05)
-        res = run(arb, 0.0, 1.5, lambda t: between, goal="pick_1")
-        if helped is None:
-            assert res[-1].alpha > 0
-        else:
-            assert res[-1].alpha == 0.0
-    arb = make("blend", pick_nearest_m=0.02)
-    near1 = grasp_point(1) + np.array([-0.03, 0.0, 0.05])
-    assert run(arb, 0.0, 1.5, lambda t: near1, goal="pick_1")[-1].alpha > 0
-    with pytest.raises(ValueError, match="pick_nearest_m"):
-        ArbitrationParams(pick_nearest_m=-0.01)

@@ -9,80 +9,50 @@ Policy (Dragan & Srinivasa 2013, "A policy-blending formalism for shared
 control"): command = (1 - α)·user + α·assist in position, slerp in orientation,
 α = arbitration(confidence) · proximity(distance to the goal), bounded by
 `alpha_max` (`place_alpha_max` toward a place goal) < 1 so the user always
-keeps some control.
+keeps some control. The goals, their poses and the selection per mode (`off`:
+the user's command unchanged; `blend`: the most probable allowed goal;
+`expected`: the probability-weighted goal) are in arbitration.goals; every
+parameter is described in arbitration.params.
 
-- Goals are the intents the grasp button allows: with the trigger released only
-  pick_i (a pre-grasp pose behind/above cylinder i sliding into the grasp pose on
-  its axis as the user comes close), with the trigger pressed only place_j (the
-  TCP pose that puts the held cylinder's bottom `place_release_height_m` above
-  disk j). The estimate's probabilities are renormalised over those goals. The
-  cylinder just put down (a release while holding it) is no pick goal until
-  the screen shows no task (the hand is leaving it).
-- Modes: `off` (user's command passed through unchanged, α = 0), `blend` (toward
-  the most probable allowed goal), `expected` (toward the probability-weighted
-  mean of the allowed goals' poses, after Javdani et al. 2015's expectation over
-  goals; α from the top probability).
 - arbitration(c) is 0 below `confidence_threshold`, ramps linearly to
   `alpha_max` at `confidence_full`; proximity(d) is 1 within near and 0 beyond
   far (assistance helps the end of a movement, where precision costs time, and
   far from the goal a wrong guess would drag the gripper across the table).
   Per phase: pick goals measure the hand's horizontal distance to the cylinder
   axis (`pick_near_m`/`pick_far_m`: only the final alignment over the cylinder
-  is helped, where the right cylinder is unambiguous); place goals the
-  horizontal distance to the place pose (`place_near_m`/`place_far_m`), and the
-  place assistance is horizontal only (the height, lifting over the other
-  cylinders and putting down, stays the user's). α rises only after the same
-  goal has led the estimate for `stable_s`, at most `alpha_rise_per_s`, and
-  falls at `alpha_fall_per_s`.
-- α falls to 0 (quickly, `alpha_fall_per_s`) when the estimate has no winner,
-  when the scene shows no task, and when the user disagrees; a goal the user
-  disagreed with is refused for `disagree_hold_s` unless the estimate changes
-  its mind. Disagreement is judged per phase, because near the goal an
-  operator's own corrections go any way (its depth judgement from a 2-D screen
-  errs by several cm, so a correction often points away from the true goal):
-  pick: the hand `pick_retreat_m` farther (horizontally) from the cylinder
-  axis than its closest approach (backing off, heading elsewhere) if
-  `pick_retreat_m` > 0, else (the default) the hand moving away: velocity
-  faster than `disagree_speed` at more than 90° + to the goal direction
-  (`disagree_cos`), as for goals other than pick_/place_; place: the hand over
-  another disk (within `place_near_m` of its place pose and nearer to it than
-  to the goal). The retreat rule keeps pick assistance on through the
-  operator's corrections, but also keeps a wrong pick goal (triangle: the
-  front cylinder while the hand goes for the rear one) longer: in the closed
-  loop it measured no faster and had more pick timeouts, so it is off.
-- v5, for the pick's final alignment (reports/closed_loop_v5): the slow hand's
-  position informs the pick goal (`pick_hand_sd_m` > 0: P(g | gaze, hand) ~
-  P(g | gaze) exp(-d_g^2 / 2 sd^2), d_g the hand's horizontal distance to
-  cylinder g's axis capped at `pick_far_m`, only while the hand is slower than
-  `pick_hand_speed_m_s`, also when the estimator names no winner), because at
-  the final alignment the gaze estimate is often unsure or names the
-  neighbour (triangle: pick_1 while the hand aligns with pick_0), and that is
-  where the operator's misjudged alignment makes it bump the cylinder or miss
-  it; the pick disagreement is the hand heading away from the axis
-  horizontally outside `pick_free_m` (v4's 3-D rule, judged while the
-  operator corrected at the pre-grasp point, withdrew the help for a second,
-  through the descent); with `pick_centre_height_m` > 0 the pick target is
-  the hand moved onto the axis horizontally at its own height, across the
-  line of sight always (a finger landing on the top is a bump) and along it
-  only once the TCP is below the cylinder top + this (above, the operator is
-  lining up its pre-grasp point behind the cylinder, and a pull onto the axis
-  would be an error it corrects back). Each is off at 0 (v4's behaviour).
+  is helped, where the right cylinder is unambiguous; with
+  `pick_centre_height_m` > 0 the target is the hand moved onto the axis at its
+  own height, GoalGeometry.centre_target); place goals the horizontal distance
+  to the place pose (`place_near_m`/`place_far_m`), and the place assistance
+  is horizontal only (the height, lifting over the other cylinders and putting
+  down, stays the user's). α rises only after the same goal has led the
+  estimate for `stable_s`, at most `alpha_rise_per_s`, and falls at
+  `alpha_fall_per_s` (`rate_limited`); a change of goal passes through α = 0.
+- α falls to 0 when the estimate has no winner, when the scene shows no task,
+  and when the user disagrees; a goal the user disagreed with is refused for
+  `disagree_hold_s`. Disagreement is judged per phase (`PhaseRule`), because
+  near the goal an operator's own corrections go any way (its depth judgement
+  from a 2-D screen errs by several cm, so a correction often points away from
+  the true goal): pick, with `pick_free_m` > 0: the hand heading away from the
+  axis horizontally, not judged within `pick_free_m` of it (the align
+  corrections and the descent); place: the hand over another disk (within
+  `place_near_m` of its place pose and nearer to it than to the goal); else
+  the hand moving away: velocity faster than `disagree_speed` at more than
+  90° + to the goal direction (`disagree_cos`).
 - The assist offset α·(assist - user) is capped: `pick_max_offset_m` before the
   grasp (an operator who sees the gripper far from where its hand put it during
   the careful final approach takes it for blocked and backs off: the synthetic
-  operator does so beyond 3 cm, operator/model.py `_bumped`; 1.2 cm leaves room
-  for the drive lag: measured hand-gripper discrepancy in the slow phases p99
-  1.5 cm with it, 1.1 cm unassisted), `place_max_offset_m` while carrying (the
-  operator's judged disk position errs by 5-20 cm in depth, so the place help
-  is strong: α up to `place_alpha_max`), shrunk where it would carry the held
-  cylinder into another one. While carrying the offset changes at most at
-  `place_offset_speed_m_s` (α falling or a change of goal cannot jerk the load;
-  α itself, reported in the state, still falls at `alpha_fall_per_s`).
+  operator does so beyond 3 cm, operator/model.py `_bumped`),
+  `place_max_offset_m` while carrying (the operator's judged disk position errs
+  by 5-20 cm in depth, so the place help is strong), shrunk where it would carry
+  the held cylinder into another one. While carrying the offset changes at most
+  at `place_offset_speed_m_s` (α falling or a change of goal cannot jerk the
+  load; α itself, reported in the state, still falls at `alpha_fall_per_s`).
 - Grasp transitions: at a trigger press or release the current offset
   (command - user) is latched so the gripper does not jump while the fingers
   close or open; it decays at `latch_decay_speed` once the hand has moved
   `latch_release_m` away. The grasp button always stays the user's.
-- Safety (blend and expected): the commanded position is clamped to the
+- Safety (every assisted mode): the commanded position is clamped to the
   workspace box and its speed to `max_speed`; the assistance never lowers the
   gripper into the footprint of a cylinder that is not the goal below the
   user's own height. A stale estimate (`mark_stale`, from the node's QoS
@@ -99,176 +69,19 @@ keeps some control.
   (or far later) moves the command at most `max_speed` x the clock's elapsed
   time. Without a clock (the in-process loop) the stamps' elapsed time is
   used, and a stamp not newer than the last holds the command.
-
-Numbers (config/arbitration.yaml) are chosen against the synthetic operators'
-primary-movement errors (a few cm, operator/hand.py), their judged disk
-positions and the scenes' 21-30 cm cylinder and 30 cm disk spacing; the
-closed-loop evaluation (arbitration.closed_loop) measures what they buy.
 """
 import math
-from dataclasses import dataclass, field, fields
-from typing import List
+from dataclasses import dataclass, field
+from typing import List, Optional
 
 import numpy as np
 
+from gaze_intent_nodes.arbitration.goals import (IDENTITY, UP, Goal, GoalGeometry, Selection, hand_fused,  # noqa: F401
+                                                 parse_goal, renormalised, select)
+from gaze_intent_nodes.arbitration.params import ArbitrationParams, check_field, param_doc  # noqa: F401
 from gaze_intent_nodes.geometry import slerp
 
 MODES = ("off", "blend", "expected")
-UP = np.array([0.0, 0.0, 1.0])
-IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-@dataclass(frozen=True)
-class ArbitrationParams:
-    confidence_threshold: float = 0.5   # renormalised probability below which α = 0
-    confidence_full: float = 0.85       # ... at which α reaches alpha_max
-    alpha_max: float = 0.6              # < 1: the user always keeps 1 - alpha_max of the command
-    near_m: float = 0.10                # full assistance within this distance of the goal pose
-    far_m: float = 0.30                 # no assistance beyond it (goals other than pick_/place_)
-    pick_near_m: float = 0.05           # pick: full assistance with the hand this close to the cylinder axis
-    pick_far_m: float = 0.12            # ... none beyond it (horizontal distance to the grasp point)
-    place_near_m: float = 0.10          # place: full assistance this close to the place pose (horizontally)
-    place_far_m: float = 0.30           # ... none beyond it
-    stable_s: float = 0.3               # the same goal must lead this long before alpha rises
-    alpha_rise_per_s: float = 2.0
-    alpha_fall_per_s: float = 10.0      # alpha_max -> 0 in 60 ms
-    disagree_speed: float = 0.06        # m/s of hand motion below which the direction is not judged
-    disagree_cos: float = -0.1          # cos(hand velocity, goal direction) below which the user disagrees
-    disagree_min_dist_m: float = 0.03   # closer than this to the goal, direction is not judged
-    disagree_hold_s: float = 1.0
-    velocity_tau_s: float = 0.06        # low-pass of the hand velocity
-    estimate_timeout_s: float = 0.1     # estimate older than this (by stamp) = stale
-    max_speed: float = 1.5              # m/s of the commanded position (the world's drive limit)
-    workspace_min: tuple = (-0.60, -0.70, 0.005)   # config/scenes/*.yaml workspace
-    workspace_max: tuple = (0.60, 0.70, 0.60)
-    grasp_depth_m: float = 0.06         # grasp point below the cylinder top (upper half of the cylinder)
-    approach_back_m: float = 0.08       # pre-grasp: toward the viewer ...
-    approach_up_m: float = 0.10         # ... and up
-    place_release_height_m: float = 0.01
-    obstacle_clearance_m: float = 0.03  # keep the assisted TCP this far above other cylinders' tops
-    latch_release_m: float = 0.04
-    latch_decay_speed: float = 0.08     # m/s
-    pick_max_offset_m: float = 0.012    # before the grasp the gripper stays this close to where the hand puts it
-    place_max_offset_m: float = 0.15    # ... while carrying (horizontal: the judged disk position errs by 5-20 cm)
-    place_alpha_max: float = 0.85       # alpha_max of place goals (< 1: the user keeps 15 % over the disk)
-    place_offset_speed_m_s: float = 0.4  # while carrying, the assist offset changes at most this fast
-    pick_retreat_m: float = 0.0         # > 0: pick disagreement = the hand this much farther from the axis than its
-                                        # closest approach (instead of the velocity rule); 0: velocity rule
-    pick_hand_sd_m: float = 0.0         # > 0: pick goal probabilities x the slow hand's position likelihood
-    pick_hand_speed_m_s: float = 0.25   # ... used only while the hand is slower than this (not passing by)
-    pick_free_m: float = 0.0            # > 0: pick disagreement judged horizontally, not within this of the axis
-    pick_nearest_m: float = 0.0         # > 0: pick help only toward the cylinder whose axis is the hand's nearest, by
-                                        # at least this (horizontally); 0: any goal the estimate names
-    pick_centre_height_m: float = 0.0   # > 0: pick help centres on the axis horizontally at the user's height (depth
-                                        # only with the TCP below the top + this); 0: the sliding pre-grasp pose
-
-    def __post_init__(self):
-        problems = [e for e in (check_field(f.name, getattr(self, f.name)) for f in fields(self)) if e]
-        if not self.confidence_threshold < self.confidence_full:
-            problems.append("need confidence_threshold < confidence_full, got %r, %r"
-                            % (self.confidence_threshold, self.confidence_full))
-        for a, b in (("near_m", "far_m"), ("pick_near_m", "pick_far_m"), ("place_near_m", "place_far_m")):
-            if not getattr(self, a) < getattr(self, b):
-                problems.append("need %s < %s, got %r, %r" % (a, b, getattr(self, a), getattr(self, b)))
-        lo, hi = np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
-        if lo.shape == (3,) and hi.shape == (3,) and not np.all(lo < hi):
-            problems.append("workspace_min %r must be below workspace_max %r on every axis"
-                            % (self.workspace_min, self.workspace_max))
-        if problems:
-            raise ValueError("arbitration parameters: " + "; ".join(problems))
-
-    @classmethod
-    def from_dict(cls, d, where="arbitration parameters"):
-        """From a parameter mapping (config/arbitration.yaml's ros__parameters without mode/use_sim_time);
-        an unknown name is refused (a misspelt parameter would otherwise be silently left at its default)."""
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - names)
-        if unknown:
-            raise ValueError("%s: unknown parameter(s) %s (known: %s)" % (where, ", ".join(unknown),
-                                                                         ", ".join(sorted(names))))
-        kw = {}
-        for k, v in d.items():
-            try:
-                kw[k] = tuple(float(x) for x in v) if k.startswith("workspace") else float(v)
-            except (TypeError, ValueError):
-                raise ValueError("%s: parameter '%s' must be %s, got %r"
-                                 % (where, k, "3 numbers" if k.startswith("workspace") else "a number", v))
-        return cls(**kw)
-
-
-# Range of every ArbitrationParams field: the core checks them, and the node declares each with its
-# description and refuses a bad value at start-up naming the parameter (nodes/arbitration.py).
-PARAM_RULES = {
-    "confidence_threshold": ("unit", "renormalised goal probability below which alpha = 0"),
-    "confidence_full": ("unit", "goal probability at which alpha reaches alpha_max (> confidence_threshold)"),
-    "alpha_max": ("alpha", "maximal assistance weight in [0, 1) (the user keeps 1 - alpha_max)"),
-    "near_m": ("non_negative", "other goals: full assistance within this distance of the goal [m]"),
-    "far_m": ("positive", "other goals: no assistance beyond this distance of the goal [m] (> near_m)"),
-    "pick_near_m": ("non_negative", "pick: full assistance with the hand this close (horizontally) to the "
-                    "cylinder axis [m]"),
-    "pick_far_m": ("positive", "pick: no assistance beyond this horizontal distance to the axis [m] (> pick_near_m)"),
-    "place_near_m": ("non_negative", "place: full assistance this close (horizontally) to the place pose [m]"),
-    "place_far_m": ("positive", "place: no assistance beyond this horizontal distance [m] (> place_near_m)"),
-    "stable_s": ("non_negative", "the same goal must lead the estimate this long before alpha rises [s]"),
-    "alpha_rise_per_s": ("positive", "alpha rate limit, rising [1/s]"),
-    "alpha_fall_per_s": ("positive", "alpha rate limit, falling [1/s]"),
-    "disagree_speed": ("non_negative", "hand speed above which its direction is judged [m/s]"),
-    "disagree_cos": ("cosine", "cosine (hand velocity, goal direction) below which the user disagrees"),
-    "disagree_min_dist_m": ("non_negative", "closer to the goal than this, direction is not judged [m]"),
-    "disagree_hold_s": ("non_negative", "a goal the user moved away from is refused this long [s]"),
-    "velocity_tau_s": ("positive", "low-pass time constant of the hand velocity [s]"),
-    "estimate_timeout_s": ("positive", "an estimate older than this (by stamp) is stale [s]"),
-    "max_speed": ("positive", "speed limit of the commanded position [m/s]"),
-    "workspace_min": ("box", "workspace bound of the command, lower corner [m] (config/scenes/*.yaml workspace)"),
-    "workspace_max": ("box", "workspace bound of the command, upper corner [m] (config/scenes/*.yaml workspace)"),
-    "grasp_depth_m": ("non_negative", "grasp point below the cylinder top [m]"),
-    "approach_back_m": ("non_negative", "pre-grasp offset toward the viewer [m]"),
-    "approach_up_m": ("non_negative", "pre-grasp offset up [m]"),
-    "place_release_height_m": ("non_negative", "place pose: held cylinder's bottom above the disk [m]"),
-    "obstacle_clearance_m": ("non_negative", "assisted TCP stays this far above other cylinders' tops [m]"),
-    "latch_release_m": ("non_negative", "after a grasp press/release the offset is held until the hand moved "
-                        "this far [m]"),
-    "latch_decay_speed": ("positive", "then it decays at this speed [m/s]"),
-    "pick_max_offset_m": ("non_negative", "cap of the assist offset before the grasp [m]"),
-    "place_max_offset_m": ("non_negative", "cap of the assist offset while carrying [m]"),
-    "place_alpha_max": ("alpha", "maximal assistance weight toward a place goal in [0, 1)"),
-    "place_offset_speed_m_s": ("positive", "while carrying, the assist offset changes at most this fast [m/s] "
-                               "(alpha falling or rising cannot jerk the load)"),
-    "pick_retreat_m": ("non_negative", "pick: the user disagrees once the hand is this much farther "
-                       "(horizontally) from the cylinder axis than its closest approach [m]; 0: velocity rule"),
-    "pick_hand_sd_m": ("non_negative", "pick: > 0 multiplies the goal probabilities by the likelihood of the slow "
-                       "hand's horizontal distance to each cylinder axis, exp(-d^2 / 2 sd^2), d capped at "
-                       "pick_far_m [m]; 0: gaze estimate only"),
-    "pick_hand_speed_m_s": ("positive", "pick: the hand's position informs the goal only while it is slower than "
-                            "this (the primary movement has ended; not passing by another cylinder) [m/s]"),
-    "pick_nearest_m": ("non_negative", "pick: > 0 helps only toward the cylinder whose axis is the hand's nearest "
-                       "(horizontally) by at least this margin [m]; 0: whichever the estimate names"),
-    "pick_centre_height_m": ("non_negative", "pick: > 0 the help centres the gripper on the cylinder axis "
-                             "horizontally at the user's own height, across the line of sight always and along it "
-                             "only with the TCP below the cylinder top + this [m]; 0: the pre-grasp pose sliding "
-                             "into the grasp pose"),
-    "pick_free_m": ("non_negative", "pick: > 0 judges disagreement by the hand's horizontal direction and not "
-                    "within this horizontal distance of the axis (the final alignment) [m]; 0: 3-D direction"),
-}
-
-
-def check_field(name, value):
-    """Error text for a bad value of ArbitrationParams field `name` (None if fine)."""
-    kind = PARAM_RULES[name][0]
-    if kind == "box":
-        try:
-            v = [float(x) for x in value]
-        except (TypeError, ValueError):
-            return "%s must be 3 numbers, got %r" % (name, value)
-        if len(v) != 3 or not all(math.isfinite(x) for x in v):
-            return "%s must be 3 finite numbers, got %r" % (name, value)
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        return "%s must be a finite number, got %r" % (name, value)
-    ok, want = {"unit": (0.0 <= value <= 1.0, "in [0, 1]"), "alpha": (0.0 <= value < 1.0, "in [0, 1)"),
-                "cosine": (-1.0 <= value <= 1.0, "in [-1, 1]"), "positive": (value > 0, "> 0"),
-                "non_negative": (value >= 0, ">= 0")}[kind]
-    return None if ok else "%s must be %s, got %r" % (name, want, value)
 
 
 @dataclass
@@ -306,7 +119,7 @@ class EstimateInfo:
     input_error: str = ""       # not "": the estimator refused its input (IntentEstimate.input_status)
 
 
-def check_estimate(est):
+def check_estimate(est: EstimateInfo) -> Optional[str]:
     """Error text for an estimate the arbitration cannot use (None if fine): probabilities must be
     one per intent, finite and >= 0 (any scale: they are renormalised over the allowed goals)."""
     p = np.asarray(est.probabilities, dtype=float)
@@ -345,7 +158,8 @@ class ArbitrationResult:
     reason: str = ""
 
 
-def arbitration_alpha(confidence, params, alpha_max=None):
+def arbitration_alpha(confidence: float, params: ArbitrationParams,
+                      alpha_max: Optional[float] = None) -> float:
     """α(c) of the policy blend: 0 below the threshold, linear up to alpha_max at confidence_full."""
     c = float(confidence)
     if not math.isfinite(c) or c <= params.confidence_threshold:
@@ -354,7 +168,9 @@ def arbitration_alpha(confidence, params, alpha_max=None):
     return (params.alpha_max if alpha_max is None else alpha_max) * s
 
 
-def proximity(distance, params, near=None, far=None):
+def proximity(distance: float, params: ArbitrationParams, near: Optional[float] = None,
+              far: Optional[float] = None) -> float:
+    """1 within `near` of the goal, 0 beyond `far`, linear between (default near_m, far_m)."""
     near = params.near_m if near is None else near
     far = params.far_m if far is None else far
     if distance <= near:
@@ -364,35 +180,71 @@ def proximity(distance, params, near=None, far=None):
     return (far - distance) / (far - near)
 
 
-def _axis_quat(axis):
-    """The rotation taking +z to `axis` (shortest arc): an upright gripper aligned with a cylinder's axis."""
-    a = np.asarray(axis, float)
-    a = a / np.linalg.norm(a)
-    if a[2] < 0:
-        a = -a
-    c = float(a[2])
-    v = np.cross(UP, a)
-    s = float(np.linalg.norm(v))
-    if s < 1e-9:
-        return IDENTITY.copy()
-    ang = math.atan2(s, c)
-    v = v / s * math.sin(ang / 2)
-    return np.array([v[0], v[1], v[2], math.cos(ang / 2)])
+def rate_limited(value: float, target: float, dt: float, rise_per_s: float, fall_per_s: float) -> float:
+    """`value` moved toward `target` by at most rise_per_s·dt up or fall_per_s·dt down."""
+    if target >= value:
+        return min(target, value + rise_per_s * dt)
+    return max(target, value - fall_per_s * dt)
 
 
-def _cyl_axis(q):
-    x, y, z, w = q
-    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+def step_toward(current: np.ndarray, target: np.ndarray, max_step: float) -> np.ndarray:
+    """`current` moved toward `target` by at most `max_step` (Euclidean)."""
+    step = target - current
+    n = float(np.linalg.norm(step))
+    return current + (step * (max_step / n) if n > max_step else step)
+
+
+def capped(offset: np.ndarray, cap: float) -> np.ndarray:
+    """`offset` shortened to length `cap` if longer."""
+    n = float(np.linalg.norm(offset))
+    return offset * (cap / n) if n > cap else offset
+
+
+def moving_away(vel: np.ndarray, to_goal: np.ndarray, params: ArbitrationParams) -> bool:
+    """The hand moves (faster than disagree_speed) away from a goal farther than disagree_min_dist_m."""
+    speed = float(np.linalg.norm(vel))
+    d = float(np.linalg.norm(to_goal))
+    if speed > params.disagree_speed and d > params.disagree_min_dist_m:
+        return float(np.dot(vel, to_goal)) / (speed * d) < params.disagree_cos
+    return False
+
+
+@dataclass
+class PhaseRule:
+    """What the assistance toward one goal is in its phase: the target, how near the hand is, how
+    much proximity allows, and whether the hand's motion disagrees with it."""
+
+    target: np.ndarray            # the position assistance pulls to
+    distance: float               # the phase's distance of the hand to the goal [m]
+    proximity: float
+    disagrees: bool
+
+
+@dataclass
+class Plan:
+    """What one command's assistance aims at before the rate limit: the goal, its target pose and
+    α, and the reason the state reports."""
+
+    goal: Optional[Goal] = None
+    target: Optional[tuple] = None    # (position, orientation)
+    alpha: float = 0.0
+    reason: str = ""
+    lead: bool = False                # a goal led the allowed goals at this command
+    fall_now: bool = False            # α drops to 0 at once (stale estimate)
 
 
 class Arbitrator:
-    def __init__(self, mode="off", params=None):
+    """The policy's state between commands: inputs, α and the assisted goal, the hand's velocity,
+    the latch of a grasp transition, the held cylinder and the refused goals."""
+
+    def __init__(self, mode: str = "off", params: Optional[ArbitrationParams] = None):
         if mode not in MODES:
             raise ValueError("arbitration mode %r unknown (one of %s)" % (mode, ", ".join(MODES)))
         self.mode = mode
         self.params = params or ArbitrationParams()
         self._grasp = False
         self.scene = None
+        self._geometry = None         # GoalGeometry of the scene and parameters
         self.estimate = None
         self._stale_event = ""        # reason text while the node's QoS events say stale
         self.estimate_error = ""      # why the last estimate is unusable ("" if usable)
@@ -401,8 +253,8 @@ class Arbitrator:
         self._held_index = -1
         self._placed = -1             # cylinder just put down: not a pick goal until the task display ends
         self.alpha = 0.0
-        self.goal = None              # (name, index into estimate) of the current assistance
-        self._goal_target = None      # (position, quaternion) of that goal
+        self.goal = None              # Goal of the current assistance
+        self._goal_target = None      # (position, quaternion) it pulls to
         self._refused = {}            # goal name -> time until which it is refused (disagreement)
         self._last = None             # previous (t, user position, command position)
         self._last_now = None         # the node's clock at the previous command (speed limit)
@@ -412,22 +264,21 @@ class Arbitrator:
         self._prev_grasp = False
         self._lead = None             # goal name leading the allowed goals, and since when
         self._lead_since = 0.0
-        self._closest = math.inf      # closest horizontal hand distance to the leading pick goal's axis
         self._carry_off = np.zeros(3)  # assist offset applied while carrying (rate-limited)
 
     # ---- inputs -------------------------------------------------------------------------
-    def set_grasp(self, pressed):
+    def set_grasp(self, pressed: bool):
         self._grasp = bool(pressed)
 
-    def set_scene(self, scene):
+    def set_scene(self, scene: Optional[SceneInfo]):
         self.scene = scene
         if scene is not None and not scene.task_shown:
             self._placed = -1             # the task is over: the objects are reset for the next one
 
-    def set_gripper(self, t, position, orientation):
+    def set_gripper(self, t: float, position, orientation):
         self.gripper = (float(t), np.asarray(position, float), np.asarray(orientation, float))
 
-    def set_estimate(self, estimate):
+    def set_estimate(self, estimate: EstimateInfo) -> Optional[str]:
         """A new estimate: fresh again (the QoS events' stale mark is cleared). One that is unusable
         (check_estimate) or says its input was refused replaces the last one and makes the following
         commands off, the state saying why, until a usable estimate comes. Returns that error or None."""
@@ -439,137 +290,52 @@ class Arbitrator:
         self._stale_event = ""
         return error
 
-    def mark_stale(self, reason):
+    def mark_stale(self, reason: str):
         """The estimate stream is gone (QoS deadline missed / liveliness lost): off until a new estimate."""
         self._stale_event = reason or "estimate stream stale"
 
     # ---- goals ------------------------------------------------------------------------------
-    def _pick_pose(self, cyl, user_pos):
-        p = self.params
-        axis = _cyl_axis(cyl.orientation)
-        axis = axis if axis[2] >= 0 else -axis
-        top = cyl.position + axis * cyl.half_height
-        grasp = top - axis * min(p.grasp_depth_m, cyl.half_height)
-        depth = cyl.position - self.scene.viewer_position
-        depth[2] = 0.0
-        depth /= max(np.linalg.norm(depth), 1e-9)
-        if self._front_blocked(cyl, depth):
-            pre = grasp + UP * (p.approach_up_m + p.grasp_depth_m)
-        else:
-            pre = grasp - depth * p.approach_back_m + UP * p.approach_up_m
-        # slide from the pre-grasp into the grasp as the hand nears the grasp point
-        d = float(np.linalg.norm(user_pos - grasp))
-        span = float(np.linalg.norm(pre - grasp))
-        s = min(1.0, max(0.0, (d - 0.5 * span) / span))
-        return grasp + s * (pre - grasp), _axis_quat(axis), grasp
-
-    def _centre_target(self, i, gp, user_pos):
-        """The pick help's target with pick_centre_height_m > 0: the user's position moved onto the cylinder
-        axis horizontally, at the user's own height (the descent stays the user's). Across the line of
-        sight always (a finger landing on the top is a bump); along it (toward the viewer) only once the
-        TCP is below the cylinder top + pick_centre_height_m: above, the operator is lining up its
-        pre-grasp behind the cylinder, and a pull onto the axis would be an error it corrects back."""
-        cyl = next(c for c in self.scene.cylinders if c.index == i)
-        depth = cyl.position - self.scene.viewer_position
-        depth[2] = 0.0
-        depth /= max(np.linalg.norm(depth), 1e-9)
-        err = np.array([gp[0] - user_pos[0], gp[1] - user_pos[1], 0.0])
-        top = cyl.position[2] + cyl.half_height
-        if user_pos[2] > top + self.params.pick_centre_height_m:
-            err -= depth * float(np.dot(err, depth))
-        return user_pos + err
-
-    def _grasp_point(self, i):
-        cyl = next((c for c in self.scene.cylinders if c.index == i), None)
-        axis = _cyl_axis(cyl.orientation)
-        axis = axis if axis[2] >= 0 else -axis
-        return cyl.position + axis * (cyl.half_height - min(self.params.grasp_depth_m, cyl.half_height))
-
-    def _front_blocked(self, cyl, depth):
-        lateral = np.array([-depth[1], depth[0], 0.0])
-        for o in self.scene.cylinders:
-            if o.index == cyl.index:
-                continue
-            d = o.position - cyl.position
-            along = -float(np.dot(d[:2], depth[:2]))
-            across = abs(float(np.dot(d[:2], lateral[:2])))
-            if 0 < along < self.params.approach_back_m + cyl.radius + o.radius + 0.05 and \
-                    across < cyl.radius + o.radius + 0.05:
-                return True
-        return False
-
-    def _place_pose(self, disk):
-        off = self._held_offset if self._held_offset is not None else np.array([0.0, 0.0, -0.04])
-        cyl_hh = self.scene.cylinders[0].half_height if self.scene.cylinders else 0.1
-        centre = disk.position + UP * (disk.half_thickness + self.params.place_release_height_m + cyl_hh)
-        return centre - off, IDENTITY.copy()
+    @property
+    def geometry(self) -> GoalGeometry:
+        """The goal poses of the current scene and parameters."""
+        g = self._geometry
+        if g is None or g.scene is not self.scene or g.params is not self.params:
+            g = self._geometry = GoalGeometry(self.scene, self.params)
+        return g
 
     def _goal_pose(self, name, user_pos):
-        kind, _, idx = name.partition("_")
-        try:
-            i = int(idx)
-        except ValueError:
-            return None
-        sc = self.scene
-        if kind == "pick" and not self._grasp:
-            if i == self._placed:
-                return None                      # just put down: the hand is leaving it
-            cyl = next((c for c in sc.cylinders if c.index == i), None)
-            if cyl is None or abs(_cyl_axis(cyl.orientation)[2]) < math.cos(0.5):
-                return None                      # toppled: nothing to align with
-            pos, quat, _ = self._pick_pose(cyl, user_pos)
-            return pos, quat
-        if kind == "place" and self._grasp:
-            disk = next((d for d in sc.disks if d.index == i), None)
-            return None if disk is None else self._place_pose(disk)
-        return None
+        return self.geometry.goal_pose(name, user_pos, self._grasp, self._placed, self._held_offset)
 
-    def _allowed(self, est, user_pos, uniform=False):
-        """[(name, index in estimate, p renormalised, position, quat)] of the goals the grasp state allows."""
-        out = []
+    def _allowed(self, est: EstimateInfo, user_pos, uniform: bool = False) -> List[Goal]:
+        """The goals the grasp state allows, their probabilities renormalised (and fused with the
+        slow hand's position before the grasp if pick_hand_sd_m > 0)."""
+        goals = []
         for k, name in enumerate(est.intent_names):
             pose = self._goal_pose(name, user_pos)
             if pose is not None and est.probabilities[k] > 0:
-                out.append([name, k, float(est.probabilities[k]), pose[0], pose[1]])
-        if not out:
+                kind, number = parse_goal(name)
+                goals.append(Goal(name, kind, number, k, float(est.probabilities[k]), pose[0], pose[1]))
+        if not goals:
             return []
-        # finite and > 0 (check_estimate), of any scale; a sum that overflows (3 x 1e308) is taken
-        # after dividing by the largest (then it is at least 1 and at most the number of goals)
-        total = sum(g[2] for g in out)
-        if not math.isfinite(total):
-            top = max(g[2] for g in out)
-            for g in out:
-                g[2] /= top
-            total = sum(g[2] for g in out)
-        for g in out:
-            g[2] /= total
-        return self._hand_fused([g for g in out if g[2] > 0], user_pos, uniform)   # > 0: tiny ones underflow
-
-    def _hand_fused(self, goals, user_pos, uniform=False):
-        """Pick goals: P(g | gaze, hand) ~ P(g | gaze) L(hand | g) once the hand is slow (pick_hand_sd_m > 0).
-
-        L = exp(-d^2 / 2 sd^2) of the hand's horizontal distance d to cylinder g's grasp point, with d
-        capped at pick_far_m: beyond the reach of the pick help the hand says nothing and the gaze
-        decides; over a cylinder (the scenes' cylinders are 21-30 cm apart) it all but names it.
-        Only while the hand is slower than pick_hand_speed_m_s: a hand passing by on its primary
-        movement is not aligning with the cylinder below it (Dragan & Srinivasa 2013 predict the goal
-        from the motion; seed 001: gaze + hand beats gaze alone). `uniform`: no usable gaze estimate.
-        """
+        goals = renormalised(goals)
         p = self.params
-        if p.pick_hand_sd_m <= 0 or self._grasp or not goals or \
-                float(np.linalg.norm(self._vel)) >= p.pick_hand_speed_m_s:
+        if p.pick_hand_sd_m <= 0 or self._grasp or not goals or not self._hand_slow():
             return goals
-        logs = []
-        for g in goals:
-            if not g[0].startswith("pick_"):
-                return goals
-            d = min(float(np.linalg.norm((self._grasp_point(int(g[0][5:])) - user_pos)[:2])), p.pick_far_m)
-            logs.append((0.0 if uniform else math.log(g[2])) - 0.5 * (d / p.pick_hand_sd_m) ** 2)
-        w = np.exp(np.array(logs) - max(logs))
-        w /= w.sum()
-        for g, wi in zip(goals, w):
-            g[2] = float(wi)
-        return goals
+        return hand_fused(goals, self.geometry, user_pos, uniform, p.pick_hand_sd_m, p.pick_far_m)
+
+    def _hand_slow(self):
+        return float(np.linalg.norm(self._vel)) < self.params.pick_hand_speed_m_s
+
+    def _candidates(self, u) -> List[Goal]:
+        """The allowed goals of the estimate; without a gaze winner, before the grasp and with
+        pick_hand_sd_m > 0, those a slow hand names (uniform gaze prior)."""
+        est = self.estimate
+        if est.winner >= 0:
+            return self._allowed(est, u)
+        if not self._hand_slow():
+            return []
+        names = est.intent_names
+        return self._allowed(EstimateInfo(est.t, names, np.ones(len(names)), -1), u, uniform=True)
 
     # ---- held object -----------------------------------------------------------------------
     def _track_held(self):
@@ -589,7 +355,7 @@ class Arbitrator:
             self._held_offset = best.position - tcp
 
     # ---- the step --------------------------------------------------------------------------
-    def step(self, user_t, position, orientation, now=None):
+    def step(self, user_t: float, position, orientation, now: Optional[float] = None) -> ArbitrationResult:
         """One command for the user's pose at `user_t` (the latest trigger state applies); `now` is the
         node's clock in seconds (the speed limit's time base; None: the stamps)."""
         pos = np.asarray(position, float).reshape(3)
@@ -602,18 +368,38 @@ class Arbitrator:
                                      user=user, reason="mode off: teleoperation, command passed through")
         return self._assisted(user, now)
 
-    def _assisted(self, user, now=None):
-        p, t, u = self.params, user.t, user.position
-        dt = 0.0
-        dt_limit = None               # the speed limit's elapsed time (None: the first command, no limit)
+    def _assisted(self, user: UserCommand, now: Optional[float]) -> ArbitrationResult:
+        t, u = user.t, user.position
+        dt, dt_limit, prev_cmd = self._motion(t, u, now)
+        base = self._latched(u, prev_cmd, dt)
+        stale = self._stale_reason(t)
+        plan = self._plan(t, u, stale)
+        self._update_alpha(plan, dt)
+        res = ArbitrationResult(t=t, position=base, orientation=user.orientation, grasp=user.grasp,
+                                mode="off" if stale else self.mode, user=user, estimate_stale=bool(stale),
+                                reason=plan.reason)
+        res.position = base + self._blend(res, base, dt)
+        res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt_limit, self.alpha > 0)
+        self._last = (t, u.copy(), res.position.copy())
+        self._last_now = now
+        return res
+
+    def _motion(self, t, u, now):
+        """(dt since the last command, the speed limit's elapsed time or None, the last command);
+        updates the low-passed hand velocity."""
+        dt, dt_limit = 0.0, None      # the first command: no speed limit
         if self._last is not None:
             dt = max(0.0, t - self._last[0])
             dt_limit = now - self._last_now if now is not None and self._last_now is not None else dt
             if dt > 0:
-                k = min(1.0, dt / p.velocity_tau_s)
+                k = min(1.0, dt / self.params.velocity_tau_s)
                 self._vel = (1 - k) * self._vel + k * (u - self._last[1]) / dt
-        prev_cmd = self._last[2] if self._last is not None else u
-        # grasp transitions: latch the offset so the gripper does not jump as the fingers move
+        return dt, dt_limit, self._last[2] if self._last is not None else u
+
+    def _latched(self, u, prev_cmd, dt):
+        """The user's position plus the offset latched at a grasp transition (so the gripper does not
+        jump as the fingers move), decaying once the hand has moved latch_release_m."""
+        p = self.params
         if self._grasp != self._prev_grasp:
             self._latch = prev_cmd - u
             self._latch_from = u.copy()
@@ -627,167 +413,124 @@ class Arbitrator:
             step = p.latch_decay_speed * dt
             self._latch = np.zeros(3) if n <= step else self._latch * (1 - step / n)
         self._track_held()
-        base = u + self._latch
+        return u + self._latch
 
-        stale = self._stale_reason(t)
-        target, alpha_to, goal, reason = None, 0.0, None, ""
-        lead_kept = False
-        fall_now = False
+    def _plan(self, t, u, stale) -> Plan:
+        """The goal, target and α this command aims at (before the rate limit), and why."""
+        p = self.params
         if stale:
-            reason = "estimate %s (%s): fallback to off" % ("unusable" if self.estimate_error else "stale", stale)
-            fall_now = True
-        elif self.scene is None:
-            reason = "no /world/scene yet: no goals"
-        elif not self.scene.task_shown:
-            reason = "no task on the screen"
-        elif self.estimate.winner < 0 and not (p.pick_hand_sd_m > 0 and not self._grasp):
-            reason = "estimate: no winner above kappa"
-        else:
-            no_winner = self.estimate.winner < 0
-            if no_winner:
-                # the gaze names no goal: a slow hand over a cylinder still does (uniform gaze prior)
-                goals = []
-                if float(np.linalg.norm(self._vel)) < p.pick_hand_speed_m_s:
-                    goals = self._allowed(EstimateInfo(self.estimate.t, self.estimate.intent_names,
-                                                       np.ones(len(self.estimate.intent_names)), -1), u,
-                                          uniform=True)
+            return self._no_lead(Plan(reason="estimate %s (%s): fallback to off"
+                                      % ("unusable" if self.estimate_error else "stale", stale),
+                                      fall_now=True))
+        if self.scene is None:
+            return self._no_lead(Plan(reason="no /world/scene yet: no goals"))
+        if not self.scene.task_shown:
+            return self._no_lead(Plan(reason="no task on the screen"))
+        no_winner = self.estimate.winner < 0
+        if no_winner and not (p.pick_hand_sd_m > 0 and not self._grasp):
+            return self._no_lead(Plan(reason="estimate: no winner above kappa"))
+        goals = self._candidates(u)
+        if not goals:
+            return self._no_lead(Plan(reason="estimate: no winner above kappa" if no_winner else
+                                      "no goal allowed by the grasp state (%s)"
+                                      % ("pressed" if self._grasp else "released")))
+        sel = select(goals, self.mode)
+        goal = sel.goal
+        if goal.name != self._lead:
+            self._lead, self._lead_since = goal.name, t
+        rule = self._phase_rule(sel, goals, u)
+        a_conf = arbitration_alpha(sel.confidence, p, p.place_alpha_max if goal.kind == "place" else None)
+        plan = Plan(goal, (rule.target, sel.orientation), a_conf * rule.proximity, lead=True,
+                    reason="%s p=%.2f d=%.2f m: alpha(conf)=%.2f x proximity %.2f"
+                    % (goal.name, sel.confidence, rule.distance, a_conf, rule.proximity))
+        if plan.alpha > 0 and t - self._lead_since < p.stable_s:
+            plan.alpha = 0.0
+            plan.reason = "%s leads for %.2f s < %.2f s: not yet stable" % (
+                goal.name, t - self._lead_since, p.stable_s)
+        if rule.disagrees:
+            self._refused[goal.name] = t + p.disagree_hold_s
+        if self._refused.get(goal.name, -math.inf) > t:
+            plan.alpha = 0.0
+            plan.reason = "user moves away from %s: assistance withdrawn" % goal.name
+        if plan.alpha == 0.0 and not plan.reason.startswith("user"):
+            plan.reason = "no assistance: " + plan.reason
+        return plan
+
+    def _no_lead(self, plan):
+        self._lead = None
+        return plan
+
+    def _phase_rule(self, sel: Selection, goals: List[Goal], u) -> PhaseRule:
+        """The assistance toward the selected goal in its phase (see the module docstring)."""
+        p, goal = self.params, sel.goal
+        if goal.kind == "pick":
+            # the final alignment only: full with the hand over the cylinder, none from afar (there a
+            # wrong guess would drag the gripper toward another cylinder)
+            gp = self.geometry.grasp_point(goal.number)
+            to_axis = (gp - u)[:2]
+            hd = float(np.linalg.norm(to_axis))
+            target = sel.position
+            if p.pick_centre_height_m > 0 and self.mode == "blend":
+                target = self.geometry.centre_target(goal.number, gp, u)
+            if p.pick_free_m > 0:
+                # the operator's corrections and the descent go any way within pick_free_m of the
+                # axis; farther out the hand heading away from the axis horizontally disagrees
+                vh = self._vel[:2]
+                sh = float(np.linalg.norm(vh))
+                away = hd > p.pick_free_m and sh > p.disagree_speed and \
+                    float(np.dot(vh, to_axis)) / (sh * hd) < p.disagree_cos
             else:
-                goals = self._allowed(self.estimate, u)
-            if not goals:
-                reason = ("estimate: no winner above kappa" if no_winner else
-                          "no goal allowed by the grasp state (%s)" % ("pressed" if self._grasp else "released"))
-            else:
-                if self.mode == "blend":
-                    g = max(goals, key=lambda g: g[2])
-                    goal, conf, target_pos, target_q = (g[0], g[1]), g[2], g[3], g[4]
-                else:   # expected: probability-weighted goal pose
-                    w = np.array([g[2] for g in goals])
-                    target_pos = sum(wi * g[3] for wi, g in zip(w, goals))
-                    target_q = goals[int(np.argmax(w))][4]
-                    top = goals[int(np.argmax(w))]
-                    goal, conf = (top[0], top[1]), float(w.max())
-                if goal[0] != self._lead:
-                    self._lead, self._lead_since = goal[0], t
-                    self._closest = math.inf
-                lead_kept = True
-                kind = goal[0].partition("_")[0]
-                if kind == "pick":
-                    # the final alignment only: full with the hand over the cylinder, none from afar
-                    # (there a wrong guess would drag the gripper toward another cylinder)
-                    gp = self._grasp_point(int(goal[0][5:]))
-                    hd = float(np.linalg.norm((gp - u)[:2]))
-                    prox = proximity(hd, p, p.pick_near_m, p.pick_far_m)
-                    if p.pick_nearest_m > 0:
-                        # a hand on its way past a cylinder (triangle: the front ones on the way to the rear one)
-                        # is not aligning with it: help only the cylinder the hand is clearly nearest to
-                        others = [float(np.linalg.norm((self._grasp_point(c.index) - u)[:2]))
-                                  for c in self.scene.cylinders if c.index != int(goal[0][5:])]
-                        if others and min(others) < hd + p.pick_nearest_m:
-                            prox = 0.0
-                    if p.pick_centre_height_m > 0 and self.mode == "blend":
-                        target_pos = self._centre_target(int(goal[0][5:]), gp, u)
-                elif kind == "place":
-                    # horizontal help over the disk; the height (lifting over the others, putting down)
-                    # stays the user's
-                    target_pos = np.array([target_pos[0], target_pos[1], u[2]])
-                    hd = float(np.linalg.norm((target_pos - u)[:2]))
-                    prox = proximity(hd, p, p.place_near_m, p.place_far_m)
-                else:
-                    hd = float(np.linalg.norm(target_pos - u))
-                    prox = proximity(hd, p)
-                target = (target_pos, target_q)
-                d = float(np.linalg.norm(target_pos - u))
-                a_conf = arbitration_alpha(conf, p, p.place_alpha_max if kind == "place" else None)
-                alpha_to = a_conf * prox
-                reason = "%s p=%.2f d=%.2f m: alpha(conf)=%.2f x proximity %.2f" % (
-                    goal[0], conf, hd, a_conf, prox)
-                if alpha_to > 0 and t - self._lead_since < p.stable_s:
-                    alpha_to = 0.0
-                    reason = "%s leads for %.2f s < %.2f s: not yet stable" % (goal[0], t - self._lead_since,
-                                                                              p.stable_s)
-                # disagreement: the hand moves away from the goal
-                speed = float(np.linalg.norm(self._vel))
-                if kind == "pick" and p.pick_free_m > 0:
-                    # the final alignment over the cylinder: the operator's corrections (and the descent along
-                    # the approach) go any way, so within pick_free_m of the axis nothing is judged; farther out
-                    # the hand heading away from the axis (horizontally) is disagreement
-                    vh = self._vel[:2]
-                    sh = float(np.linalg.norm(vh))
-                    if hd > p.pick_free_m and sh > p.disagree_speed:
-                        cos = float(np.dot(vh, (gp - u)[:2])) / (sh * hd)
-                        if cos < p.disagree_cos:
-                            self._refused[goal[0]] = t + p.disagree_hold_s
-                elif kind == "pick" and p.pick_retreat_m > 0:
-                    # the final alignment: the operator's corrections go any way; a clear retreat from the
-                    # closest approach to the axis (backing off, heading elsewhere) is disagreement
-                    self._closest = min(self._closest, hd)
-                    if hd > self._closest + p.pick_retreat_m:
-                        self._refused[goal[0]] = t + p.disagree_hold_s
-                elif kind == "place":
-                    # carrying: the operator's own corrections over the disk go any way (its depth judgement
-                    # errs by several cm), so the hand's direction says little; the hand over another disk
-                    # (within place_near_m of its place pose, nearer than to this one) is disagreement, and
-                    # beyond place_far_m there is no assistance anyway
-                    other = min((float(np.linalg.norm((g[3] - u)[:2])) for g in goals if g[0] != goal[0]),
-                                default=math.inf)
-                    if other < min(hd, p.place_near_m):
-                        self._refused[goal[0]] = t + p.disagree_hold_s
-                elif speed > p.disagree_speed and d > p.disagree_min_dist_m:
-                    cos = float(np.dot(self._vel, target_pos - u)) / (speed * d)
-                    if cos < p.disagree_cos:
-                        self._refused[goal[0]] = t + p.disagree_hold_s
-                if self._refused.get(goal[0], -math.inf) > t:
-                    alpha_to = 0.0
-                    reason = "user moves away from %s: assistance withdrawn" % goal[0]
-                if alpha_to == 0.0 and not reason.startswith("user"):
-                    reason = "no assistance: " + reason
-        if not lead_kept:
-            self._lead = None
-        # a change of goal passes through alpha = 0 (no jump from one goal to another)
-        if goal is not None and self.goal is not None and goal[0] != self.goal[0] and self.alpha > 0:
+                away = moving_away(self._vel, target - u, p)
+            return PhaseRule(target, hd, proximity(hd, p, p.pick_near_m, p.pick_far_m), away)
+        if goal.kind == "place":
+            # horizontal help over the disk (the height stays the user's); the operator's own
+            # corrections over the disk go any way (its depth judgement errs by several cm), so the
+            # hand over another disk (within place_near_m of it, nearer than to this one) disagrees
+            target = np.array([sel.position[0], sel.position[1], u[2]])
+            hd = float(np.linalg.norm((target - u)[:2]))
+            other = min((float(np.linalg.norm((g.position - u)[:2])) for g in goals if g.name != goal.name),
+                        default=math.inf)
+            return PhaseRule(target, hd, proximity(hd, p, p.place_near_m, p.place_far_m),
+                             other < min(hd, p.place_near_m))
+        d = float(np.linalg.norm(sel.position - u))
+        return PhaseRule(sel.position, d, proximity(d, p), moving_away(self._vel, sel.position - u, p))
+
+    def _update_alpha(self, plan: Plan, dt: float):
+        """α toward the plan's at the rate limits; a change of goal passes through α = 0 (no jump from
+        one goal to another), and the assisted goal changes only there."""
+        p, goal = self.params, plan.goal
+        alpha_to = plan.alpha
+        if goal is not None and self.goal is not None and goal.name != self.goal.name and self.alpha > 0:
             alpha_to = 0.0
-        if fall_now:
+        if plan.fall_now:
             self.alpha = 0.0
-        elif alpha_to >= self.alpha:
-            self.alpha = min(alpha_to, self.alpha + p.alpha_rise_per_s * dt)
         else:
-            self.alpha = max(alpha_to, self.alpha - p.alpha_fall_per_s * dt)
-        if goal is not None and (self.goal is None or self.alpha <= 0 or goal[0] == self.goal[0]):
+            self.alpha = rate_limited(self.alpha, alpha_to, dt, p.alpha_rise_per_s, p.alpha_fall_per_s)
+        if goal is not None and (self.goal is None or self.alpha <= 0 or goal.name == self.goal.name):
             self.goal = goal
-            self._goal_target = target
+            self._goal_target = plan.target
         if self.alpha <= 0.0:
             self.alpha = 0.0
-        a = self.alpha
-        res = ArbitrationResult(t=t, position=base, orientation=user.orientation, grasp=user.grasp,
-                                mode="off" if stale else self.mode, user=user, estimate_stale=bool(stale),
-                                reason=reason)
+
+    def _blend(self, res: ArbitrationResult, base, dt) -> np.ndarray:
+        """The assist offset added to the (latched) user position; fills the state's assist fields."""
+        p, a = self.params, self.alpha
         off = np.zeros(3)
         if a > 0 and self.goal is not None:
             tp, tq = self._goal_target
-            if self.goal[0].startswith("place_"):
+            if self.goal.kind == "place":
                 tp = np.array([tp[0], tp[1], base[2]])      # horizontal only
-            res.alpha = a
-            res.assisted_goal, res.assisted_goal_index = self.goal
+            res.alpha, res.assisted_goal, res.assisted_goal_index = a, self.goal.name, self.goal.index
             res.assist_position, res.assist_orientation = tp, tq
-            off = a * (tp - base)
-            cap = p.place_max_offset_m if self._grasp else p.pick_max_offset_m
-            n = float(np.linalg.norm(off))
-            if n > cap:
-                off *= cap / n
-            res.orientation = slerp(user.orientation, tq, a)
+            off = capped(a * (tp - base), p.place_max_offset_m if self._grasp else p.pick_max_offset_m)
+            res.orientation = slerp(res.user.orientation, tq, a)
         if self._grasp:
-            # carrying: the offset moves toward its value at a bounded speed (also back to 0 when alpha falls)
-            step = off - self._carry_off
-            n, lim = float(np.linalg.norm(step)), p.place_offset_speed_m_s * dt
-            off = self._carry_off + (step * (lim / n) if n > lim else step)
+            # carrying: the offset moves toward its value at a bounded speed (also back to 0 as α falls)
+            off = step_toward(self._carry_off, off, p.place_offset_speed_m_s * dt)
             if np.any(off != 0.0):
                 off = self._load_clear_offset(base, off)
             self._carry_off = off
-        res.position = base + off
-        res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt_limit, a > 0)
-        self._last = (t, u.copy(), res.position.copy())
-        self._last_now = now
-        return res
+        return off
 
     def _load_clear(self, tcp):
         """The held cylinder, hanging at `tcp`, stays clear of the other cylinders (beside or above them)."""
@@ -827,14 +570,14 @@ class Arbitrator:
         return ""
 
     def _safe(self, cmd, base, prev, dt, assisted):
+        """The command clamped: above other cylinders' footprints (assisted), into the workspace box, and
+        to max_speed x dt from the last command (dt None: no limit; dt <= 0: hold)."""
         p = self.params
         out = np.array(cmd, float)
         clamped = False
         if assisted and self.scene is not None:
             # the assistance never pushes the gripper down into another cylinder's footprint
-            goal_cyl = -1
-            if self.goal is not None and self.goal[0].startswith("pick_"):
-                goal_cyl = int(self.goal[0][5:])
+            goal_cyl = self.goal.number if self.goal is not None and self.goal.kind == "pick" else -1
             for c in self.scene.cylinders:
                 if c.index == goal_cyl or c.index == self._held_index:
                     continue
@@ -847,7 +590,6 @@ class Arbitrator:
         clamped |= bool(np.any(box != out))
         out = box
         if dt is not None:
-            # elapsed time <= 0 (a pose not newer than the last, a clock that did not move): hold
             step = out - prev
             n = float(np.linalg.norm(step))
             lim = p.max_speed * max(dt, 0.0)

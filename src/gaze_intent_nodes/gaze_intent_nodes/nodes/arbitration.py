@@ -36,8 +36,8 @@ speed limit runs on the node's clock (sim time in the graph), whatever the
 pose stamps say.
 
 Parameters (config/arbitration.yaml, all read-only): `mode` and every field of
-core.ArbitrationParams, declared with the description and range of
-core.PARAM_RULES (`param_specs`). A bad value (out of its range, the wrong
+arbitration.params.ArbitrationParams, declared from its one description
+(default, range and text in the field's metadata: `param_specs`). A bad value (out of its range, the wrong
 type, or a broken relation such as pick_near_m >= pick_far_m) is refused at
 start-up with a ParameterError naming the parameter.
 """
@@ -53,8 +53,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneObject, SceneState
-from gaze_intent_nodes.arbitration.core import (MODES, PARAM_RULES, ArbitrationParams, Arbitrator, Cylinder,
-                                                Disk, EstimateInfo, SceneInfo, check_field)
+from gaze_intent_nodes.arbitration.core import (MODES, ArbitrationParams, Arbitrator, Cylinder, Disk,
+                                                EstimateInfo, SceneInfo)
+from gaze_intent_nodes.arbitration.params import check_field, param_doc
 from gaze_intent_nodes.nodes.common import clock_s, fields_settable, new_msg, pose_msg, run_node, take_pending
 from gaze_intent_nodes.intent.estimator import INPUT_STATUS_NAMES
 from gaze_intent_nodes.nodes.diagnostics import NodeDiagnostics
@@ -152,13 +153,13 @@ def scene_from_msg(msg, object_info=scene_object_info):
 
 def param_specs():
     """Every parameter of the node: `mode` and one per ArbitrationParams field (its default, the
-    description and range check of core.PARAM_RULES; an error names the parameter)."""
+    description and range check of its field's metadata; an error names the parameter)."""
     d = ArbitrationParams()
     specs = [Param("mode", "off", "arbitration mode: " + " | ".join(MODES), one_of(*MODES), read_only=True)]
     for f in fields(ArbitrationParams):
         default = getattr(d, f.name)
         default = [float(x) for x in default] if isinstance(default, tuple) else float(default)
-        specs.append(Param(f.name, default, PARAM_RULES[f.name][1],
+        specs.append(Param(f.name, default, param_doc(f.name),
                            lambda v, name=f.name: _range_error(name, v), read_only=True))
     return specs
 
