@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.arbitration.core import (ArbitrationParams, Arbitrator, Cylinder, Disk, EstimateInfo,
+from gaze_intent_nodes.arbitration.core import (ArbitrationParams, Arbitrator, Cylinder, Disk, EstimateInfo, Load,
                                                 SceneInfo, arbitration_alpha)
 
 Q = np.array([0.0, 0.0, 0.0, 1.0])
@@ -258,7 +258,8 @@ def test_place_assistance_never_carries_the_load_into_another_cylinder():
     res = run(arb, 0.0, 1.5, lambda t: low, goal="place_1", p=0.95)
     assert arb._held_index == 2
     assert res[-1].alpha > 0 and res[-1].assisted_goal == "place_1"
-    assert all(arb._load_clear(r.position) for r in res)
+    load = Load(arb.scene, arb._held_index, arb._held_offset, arb.params.obstacle_clearance_m)
+    assert all(load.clear_at(r.position) for r in res)
     shift_low = res[-1].position[1] - low[1]
     # high enough above cylinder 1 the same pull is not shrunk
     arb = Arbitrator("blend", p)

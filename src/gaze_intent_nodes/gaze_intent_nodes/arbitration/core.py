@@ -220,6 +220,50 @@ class PhaseRule:
     disagrees: bool
 
 
+def pick_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry, mode: str) -> PhaseRule:
+    """The pick's final alignment: help only with the hand near the cylinder axis (from afar a wrong
+    guess would drag the gripper toward another cylinder); with pick_free_m > 0 the operator's
+    corrections and the descent within pick_free_m of the axis are not judged, and farther out the
+    hand heading away from the axis horizontally disagrees (else the 3-D velocity rule)."""
+    p, goal = geometry.params, sel.goal
+    gp = geometry.grasp_point(goal.number)
+    to_axis = (gp - u)[:2]
+    hd = float(np.linalg.norm(to_axis))
+    target = sel.position
+    if p.pick_centre_height_m > 0 and mode == "blend":
+        target = geometry.centre_target(goal.number, gp, u)
+    if p.pick_free_m > 0:
+        vh = vel[:2]
+        sh = float(np.linalg.norm(vh))
+        away = hd > p.pick_free_m and sh > p.disagree_speed and \
+            float(np.dot(vh, to_axis)) / (sh * hd) < p.disagree_cos
+    else:
+        away = moving_away(vel, target - u, p)
+    return PhaseRule(target, hd, proximity(hd, p, p.pick_near_m, p.pick_far_m), away)
+
+
+def place_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry, mode: str) -> PhaseRule:
+    """Carrying: horizontal help over the disk (the height stays the user's). The operator's own
+    corrections over the disk go any way (its depth judgement errs by several cm), so the hand over
+    another disk (within place_near_m of it, nearer than to this one) disagrees."""
+    p, goal = geometry.params, sel.goal
+    target = np.array([sel.position[0], sel.position[1], u[2]])
+    hd = float(np.linalg.norm((target - u)[:2]))
+    other = min((float(np.linalg.norm((g.position - u)[:2])) for g in goals if g.name != goal.name),
+                default=math.inf)
+    return PhaseRule(target, hd, proximity(hd, p, p.place_near_m, p.place_far_m), other < min(hd, p.place_near_m))
+
+
+def other_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry, mode: str) -> PhaseRule:
+    """Goals of other kinds: 3-D distance, the hand moving away disagrees."""
+    p = geometry.params
+    d = float(np.linalg.norm(sel.position - u))
+    return PhaseRule(sel.position, d, proximity(d, p), moving_away(vel, sel.position - u, p))
+
+
+PHASE_RULES = {"pick": pick_rule, "place": place_rule}
+
+
 @dataclass
 class Plan:
     """What one command's assistance aims at before the rate limit: the goal, its target pose and
@@ -438,7 +482,7 @@ class Arbitrator:
         goal = sel.goal
         if goal.name != self._lead:
             self._lead, self._lead_since = goal.name, t
-        rule = self._phase_rule(sel, goals, u)
+        rule = PHASE_RULES.get(goal.kind, other_rule)(sel, goals, u, self._vel, self.geometry, self.mode)
         a_conf = arbitration_alpha(sel.confidence, p, p.place_alpha_max if goal.kind == "place" else None)
         plan = Plan(goal, (rule.target, sel.orientation), a_conf * rule.proximity, lead=True,
                     reason="%s p=%.2f d=%.2f m: alpha(conf)=%.2f x proximity %.2f"
@@ -459,41 +503,6 @@ class Arbitrator:
     def _no_lead(self, plan):
         self._lead = None
         return plan
-
-    def _phase_rule(self, sel: Selection, goals: List[Goal], u) -> PhaseRule:
-        """The assistance toward the selected goal in its phase (see the module docstring)."""
-        p, goal = self.params, sel.goal
-        if goal.kind == "pick":
-            # the final alignment only: full with the hand over the cylinder, none from afar (there a
-            # wrong guess would drag the gripper toward another cylinder)
-            gp = self.geometry.grasp_point(goal.number)
-            to_axis = (gp - u)[:2]
-            hd = float(np.linalg.norm(to_axis))
-            target = sel.position
-            if p.pick_centre_height_m > 0 and self.mode == "blend":
-                target = self.geometry.centre_target(goal.number, gp, u)
-            if p.pick_free_m > 0:
-                # the operator's corrections and the descent go any way within pick_free_m of the
-                # axis; farther out the hand heading away from the axis horizontally disagrees
-                vh = self._vel[:2]
-                sh = float(np.linalg.norm(vh))
-                away = hd > p.pick_free_m and sh > p.disagree_speed and \
-                    float(np.dot(vh, to_axis)) / (sh * hd) < p.disagree_cos
-            else:
-                away = moving_away(self._vel, target - u, p)
-            return PhaseRule(target, hd, proximity(hd, p, p.pick_near_m, p.pick_far_m), away)
-        if goal.kind == "place":
-            # horizontal help over the disk (the height stays the user's); the operator's own
-            # corrections over the disk go any way (its depth judgement errs by several cm), so the
-            # hand over another disk (within place_near_m of it, nearer than to this one) disagrees
-            target = np.array([sel.position[0], sel.position[1], u[2]])
-            hd = float(np.linalg.norm((target - u)[:2]))
-            other = min((float(np.linalg.norm((g.position - u)[:2])) for g in goals if g.name != goal.name),
-                        default=math.inf)
-            return PhaseRule(target, hd, proximity(hd, p, p.place_near_m, p.place_far_m),
-                             other < min(hd, p.place_near_m))
-        d = float(np.linalg.norm(sel.position - u))
-        return PhaseRule(sel.position, d, proximity(d, p), moving_away(self._vel, sel.position - u, p))
 
     def _update_alpha(self, plan: Plan, dt: float):
         """α toward the plan's at the rate limits; a change of goal passes through α = 0 (no jump from
@@ -532,30 +541,16 @@ class Arbitrator:
             self._carry_off = off
         return off
 
-    def _load_clear(self, tcp):
-        """The held cylinder, hanging at `tcp`, stays clear of the other cylinders (beside or above them)."""
-        held = next((c for c in self.scene.cylinders if c.index == self._held_index), None)
-        if held is None or self._held_offset is None:
-            return True
-        centre = tcp + self._held_offset
-        bottom = centre[2] - held.half_height
-        for c in self.scene.cylinders:
-            if c.index == held.index:
-                continue
-            if np.linalg.norm((centre - c.position)[:2]) < held.radius + c.radius + 0.03 and \
-                    bottom < c.position[2] + c.half_height + self.params.obstacle_clearance_m:
-                return False
-        return True
-
     def _load_clear_offset(self, base, off):
         """While carrying: shrink the (horizontal) assist offset until the load clears the other cylinders."""
         if self.scene is None:
             return off
+        held = Load(self.scene, self._held_index, self._held_offset, self.params.obstacle_clearance_m)
         for _ in range(4):
-            if self._load_clear(base + off):
+            if held.clear_at(base + off):
                 return off
             off = 0.5 * off
-        return off if self._load_clear(base + off) else np.zeros(3)
+        return off if held.clear_at(base + off) else np.zeros(3)
 
     def _stale_reason(self, t):
         if self._stale_event:
@@ -570,30 +565,61 @@ class Arbitrator:
         return ""
 
     def _safe(self, cmd, base, prev, dt, assisted):
-        """The command clamped: above other cylinders' footprints (assisted), into the workspace box, and
-        to max_speed x dt from the last command (dt None: no limit; dt <= 0: hold)."""
-        p = self.params
-        out = np.array(cmd, float)
-        clamped = False
-        if assisted and self.scene is not None:
-            # the assistance never pushes the gripper down into another cylinder's footprint
-            goal_cyl = self.goal.number if self.goal is not None and self.goal.kind == "pick" else -1
-            for c in self.scene.cylinders:
-                if c.index == goal_cyl or c.index == self._held_index:
-                    continue
-                if np.linalg.norm((out - c.position)[:2]) < c.radius + 0.09:
-                    floor = min(base[2], c.position[2] + c.half_height + p.obstacle_clearance_m)
-                    if out[2] < floor:
-                        out[2], clamped = floor, True
-        lo, hi = np.asarray(p.workspace_min), np.asarray(p.workspace_max)
-        box = np.clip(out, lo, hi)
-        clamped |= bool(np.any(box != out))
-        out = box
-        if dt is not None:
-            step = out - prev
-            n = float(np.linalg.norm(step))
-            lim = p.max_speed * max(dt, 0.0)
-            if n > lim:
-                out = prev + step * (lim / n) if lim > 0 else np.array(prev, float)
-                clamped = True
-        return out, clamped
+        goal_cyl = self.goal.number if self.goal is not None and self.goal.kind == "pick" else -1
+        floor = self.scene if assisted else None
+        return safe_command(cmd, base, prev, dt, self.params, floor, (goal_cyl, self._held_index))
+
+
+@dataclass
+class Load:
+    """The held cylinder (centre = TCP + offset) among the others in the scene."""
+
+    scene: SceneInfo
+    index: int
+    offset: Optional[np.ndarray]
+    clearance: float                # obstacle_clearance_m
+
+    def clear_at(self, tcp) -> bool:
+        """The held cylinder, hanging at `tcp`, stays clear of the other cylinders (beside or above them)."""
+        held = next((c for c in self.scene.cylinders if c.index == self.index), None)
+        if held is None or self.offset is None:
+            return True
+        centre = tcp + self.offset
+        bottom = centre[2] - held.half_height
+        for c in self.scene.cylinders:
+            if c.index == held.index:
+                continue
+            if np.linalg.norm((centre - c.position)[:2]) < held.radius + c.radius + 0.03 and \
+                    bottom < c.position[2] + c.half_height + self.clearance:
+                return False
+        return True
+
+
+def safe_command(cmd, base, prev, dt, p: ArbitrationParams, floor_scene: Optional[SceneInfo] = None,
+                 exempt=()) -> tuple:
+    """(command, clamped): above the footprints of floor_scene's cylinders but `exempt` (the
+    assistance never pushes the gripper down into another cylinder's footprint below the user's own
+    height `base`), into the workspace box, and within max_speed x dt of `prev` (dt None: no limit;
+    dt <= 0, a pose not newer than the last or a clock that did not move: hold)."""
+    out = np.array(cmd, float)
+    clamped = False
+    if floor_scene is not None:
+        for c in floor_scene.cylinders:
+            if c.index in exempt:
+                continue
+            if np.linalg.norm((out - c.position)[:2]) < c.radius + 0.09:
+                floor = min(base[2], c.position[2] + c.half_height + p.obstacle_clearance_m)
+                if out[2] < floor:
+                    out[2], clamped = floor, True
+    lo, hi = np.asarray(p.workspace_min), np.asarray(p.workspace_max)
+    box = np.clip(out, lo, hi)
+    clamped |= bool(np.any(box != out))
+    out = box
+    if dt is not None:
+        step = out - prev
+        n = float(np.linalg.norm(step))
+        lim = p.max_speed * max(dt, 0.0)
+        if n > lim:
+            out = prev + step * (lim / n) if lim > 0 else np.array(prev, float)
+            clamped = True
+    return out, clamped
