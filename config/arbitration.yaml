@@ -60,3 +60,9 @@
     place_release_height_m: 0.01
     latch_release_m: 0.04
     latch_decay_speed: 0.08
+    # mode autopilot: the robot takes the final approach when sure and the hand agrees (core.py, autopilot.py)
+    autopilot_confidence: 0.9    # goal probability at which it takes over (lets go below confidence_full)
+    autopilot_agree_cos: 0.5     # the hand heads toward the goal within 60 deg (or is slower than disagree_speed)
+    autopilot_speed_m_s: 0.10    # [m/s] a careful final approach a person can follow
+    autopilot_handback_m: 0.04   # the hand 4 cm farther from the goal than its closest approach: handed back
+    autopilot_place_above_m: 0.05  # place: first to 5 cm above the place pose, then down

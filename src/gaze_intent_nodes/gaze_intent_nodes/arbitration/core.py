@@ -76,12 +76,13 @@ from typing import List, Optional
 
 import numpy as np
 
+from gaze_intent_nodes.arbitration.autopilot import Autopilot, AutopilotStep
 from gaze_intent_nodes.arbitration.goals import (IDENTITY, UP, Goal, GoalGeometry, Selection, hand_fused,  # noqa: F401
                                                  parse_goal, renormalised, select)
 from gaze_intent_nodes.arbitration.params import ArbitrationParams, check_field, param_doc  # noqa: F401
 from gaze_intent_nodes.geometry import slerp
 
-MODES = ("off", "blend", "expected")
+MODES = ("off", "blend", "expected", "autopilot")
 
 
 @dataclass
@@ -230,7 +231,7 @@ def pick_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry,
     to_axis = (gp - u)[:2]
     hd = float(np.linalg.norm(to_axis))
     target = sel.position
-    if p.pick_centre_height_m > 0 and mode == "blend":
+    if p.pick_centre_height_m > 0 and mode in ("blend", "autopilot"):
         target = geometry.centre_target(goal.number, gp, u)
     if p.pick_free_m > 0:
         vh = vel[:2]
@@ -272,6 +273,7 @@ class Plan:
     goal: Optional[Goal] = None
     target: Optional[tuple] = None    # (position, orientation)
     alpha: float = 0.0
+    confidence: float = 0.0           # the goal's renormalised probability
     reason: str = ""
     lead: bool = False                # a goal led the allowed goals at this command
     fall_now: bool = False            # α drops to 0 at once (stale estimate)
@@ -286,6 +288,7 @@ class Arbitrator:
             raise ValueError("arbitration mode %r unknown (one of %s)" % (mode, ", ".join(MODES)))
         self.mode = mode
         self.params = params or ArbitrationParams()
+        self.autopilot = Autopilot(self.params) if mode == "autopilot" else None
         self._grasp = False
         self.scene = None
         self._geometry = None         # GoalGeometry of the scene and parameters
@@ -385,18 +388,10 @@ class Arbitrator:
     def _track_held(self):
         if not self._grasp:
             self._held_offset, self._held_index = None, -1
-            return
-        if self.gripper is None or self.scene is None:
-            return
-        tcp = self.gripper[1]
-        best, bd = None, 0.08
-        for c in self.scene.cylinders:
-            d = float(np.linalg.norm((c.position - tcp)[:2]))
-            if d < bd:
-                best, bd = c, d
-        if best is not None and (self._held_index in (-1, best.index)):
-            self._held_index = best.index
-            self._held_offset = best.position - tcp
+        elif self.gripper is not None and self.scene is not None:
+            best = held_cylinder(self.scene, self.gripper[1], self._held_index)
+            if best is not None:
+                self._held_index, self._held_offset = best.index, best.position - self.gripper[1]
 
     # ---- the step --------------------------------------------------------------------------
     def step(self, user_t: float, position, orientation, now: Optional[float] = None) -> ArbitrationResult:
@@ -416,14 +411,27 @@ class Arbitrator:
         t, u = user.t, user.position
         dt, dt_limit, prev_cmd = self._motion(t, u, now)
         base = self._latched(u, prev_cmd, dt)
-        stale = self._stale_reason(t)
+        stale = self._stale_event or stale_reason(self.estimate, self.estimate_error, t,
+                                                  self.params.estimate_timeout_s)
         plan = self._plan(t, u, stale)
-        self._update_alpha(plan, dt)
-        res = ArbitrationResult(t=t, position=base, orientation=user.orientation, grasp=user.grasp,
-                                mode="off" if stale else self.mode, user=user, estimate_stale=bool(stale),
-                                reason=plan.reason)
-        res.position = base + self._blend(res, base, dt)
-        res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt_limit, self.alpha > 0)
+        ap = self._autopilot_step(plan, user, prev_cmd, dt) if self.autopilot is not None else AutopilotStep()
+        if ap.handed_back:
+            base = self._hand_back(ap, t, u, prev_cmd)
+            plan.alpha, plan.reason = 0.0, ap.reason
+        if ap.engaged:
+            self.alpha, self.goal, self._carry_off = 0.0, None, np.zeros(3)   # blending restarts at 0
+            res = ArbitrationResult(t=t, position=ap.position, orientation=ap.orientation, grasp=user.grasp,
+                                    mode=self.mode, alpha=1.0, assisted_goal=ap.goal.name,
+                                    assisted_goal_index=ap.goal.index, assist_position=ap.target,
+                                    assist_orientation=ap.goal.orientation, user=user, reason=ap.reason)
+        else:
+            self._update_alpha(plan, dt)
+            res = ArbitrationResult(t=t, position=base, orientation=user.orientation, grasp=user.grasp,
+                                    mode="off" if stale else self.mode, user=user, estimate_stale=bool(stale),
+                                    reason=plan.reason)
+            res.position = base + self._blend(res, base, dt)
+        res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt_limit, self.alpha > 0 or ap.engaged,
+                                               ap.goal if ap.engaged else self.goal)
         self._last = (t, u.copy(), res.position.copy())
         self._last_now = now
         return res
@@ -450,6 +458,8 @@ class Arbitrator:
             self._prev_grasp = self._grasp
             self.alpha, self.goal = 0.0, None
             self._carry_off = np.zeros(3)
+            if self.autopilot is not None:
+                self.autopilot.release()      # the press or release was the user's: the take-over ends
             if not self._grasp and self._held_index >= 0:
                 self._placed = self._held_index
         if self._latch_from is not None and np.linalg.norm(u - self._latch_from) > p.latch_release_m:
@@ -484,7 +494,7 @@ class Arbitrator:
             self._lead, self._lead_since = goal.name, t
         rule = PHASE_RULES.get(goal.kind, other_rule)(sel, goals, u, self._vel, self.geometry, self.mode)
         a_conf = arbitration_alpha(sel.confidence, p, p.place_alpha_max if goal.kind == "place" else None)
-        plan = Plan(goal, (rule.target, sel.orientation), a_conf * rule.proximity, lead=True,
+        plan = Plan(goal, (rule.target, sel.orientation), a_conf * rule.proximity, sel.confidence, lead=True,
                     reason="%s p=%.2f d=%.2f m: alpha(conf)=%.2f x proximity %.2f"
                     % (goal.name, sel.confidence, rule.distance, a_conf, rule.proximity))
         if plan.alpha > 0 and t - self._lead_since < p.stable_s:
@@ -503,6 +513,25 @@ class Arbitrator:
     def _no_lead(self, plan):
         self._lead = None
         return plan
+
+    def _autopilot_step(self, plan: Plan, user: UserCommand, prev_cmd, dt: float) -> AutopilotStep:
+        held = None
+        if self._grasp and self.scene is not None:
+            held = Load(self.scene, self._held_index, self._held_offset, self.params.obstacle_clearance_m)
+        refused = self._refused.get(plan.goal.name, -math.inf) if plan.goal is not None else -math.inf
+        named = plan.goal is not None and self.estimate.winner == plan.goal.index
+        return self.autopilot.step(plan, named, user.t, user.position, self._vel, prev_cmd,
+                                   user.orientation, dt, self.geometry, refused, held)
+
+    def _hand_back(self, ap: AutopilotStep, t, u, prev_cmd):
+        """Control back to the user: the gripper follows the hand's motion from where it is (the offset
+        latched as at a grasp transition); a goal the user moved against is refused."""
+        self._latch, self._latch_from = prev_cmd - u, u.copy()
+        self._carry_off = np.zeros(3)
+        self.alpha, self.goal = 0.0, None
+        if ap.user_disagreed:
+            self._refused[ap.goal.name] = t + self.params.disagree_hold_s
+        return u + self._latch
 
     def _update_alpha(self, plan: Plan, dt: float):
         """α toward the plan's at the rate limits; a change of goal passes through α = 0 (no jump from
@@ -536,36 +565,14 @@ class Arbitrator:
         if self._grasp:
             # carrying: the offset moves toward its value at a bounded speed (also back to 0 as α falls)
             off = step_toward(self._carry_off, off, p.place_offset_speed_m_s * dt)
-            if np.any(off != 0.0):
-                off = self._load_clear_offset(base, off)
+            if np.any(off != 0.0) and self.scene is not None:
+                load = Load(self.scene, self._held_index, self._held_offset, p.obstacle_clearance_m)
+                off = load.clear_offset(base, off)
             self._carry_off = off
         return off
 
-    def _load_clear_offset(self, base, off):
-        """While carrying: shrink the (horizontal) assist offset until the load clears the other cylinders."""
-        if self.scene is None:
-            return off
-        held = Load(self.scene, self._held_index, self._held_offset, self.params.obstacle_clearance_m)
-        for _ in range(4):
-            if held.clear_at(base + off):
-                return off
-            off = 0.5 * off
-        return off if held.clear_at(base + off) else np.zeros(3)
-
-    def _stale_reason(self, t):
-        if self._stale_event:
-            return self._stale_event
-        if self.estimate is None:
-            return "no estimate received"
-        if self.estimate_error:
-            return self.estimate_error
-        age = t - self.estimate.t
-        if age > self.params.estimate_timeout_s:
-            return "last estimate %.3f s old" % age
-        return ""
-
-    def _safe(self, cmd, base, prev, dt, assisted):
-        goal_cyl = self.goal.number if self.goal is not None and self.goal.kind == "pick" else -1
+    def _safe(self, cmd, base, prev, dt, assisted, goal):
+        goal_cyl = goal.number if goal is not None and goal.kind == "pick" else -1
         floor = self.scene if assisted else None
         return safe_command(cmd, base, prev, dt, self.params, floor, (goal_cyl, self._held_index))
 
@@ -593,6 +600,36 @@ class Load:
                     bottom < c.position[2] + c.half_height + self.clearance:
                 return False
         return True
+
+    def clear_offset(self, base, off):
+        """While carrying: the (horizontal) assist offset halved until the load at base + offset clears
+        the other cylinders (at most four times, else none)."""
+        for _ in range(4):
+            if self.clear_at(base + off):
+                return off
+            off = 0.5 * off
+        return off if self.clear_at(base + off) else np.zeros(3)
+
+
+def stale_reason(estimate: Optional[EstimateInfo], error: str, t: float, timeout_s: float) -> str:
+    """Why the estimate cannot be used at time t ("" if it can): none yet, unusable, or too old."""
+    if estimate is None:
+        return "no estimate received"
+    if error:
+        return error
+    age = t - estimate.t
+    return "last estimate %.3f s old" % age if age > timeout_s else ""
+
+
+def held_cylinder(scene: SceneInfo, tcp, held_index: int) -> Optional[Cylinder]:
+    """The cylinder held at `tcp`: the nearest within 8 cm horizontally, if it is the one held so far
+    (`held_index`, -1: none yet)."""
+    best, bd = None, 0.08
+    for c in scene.cylinders:
+        d = float(np.linalg.norm((c.position - tcp)[:2]))
+        if d < bd:
+            best, bd = c, d
+    return best if best is not None and held_index in (-1, best.index) else None
 
 
 def safe_command(cmd, base, prev, dt, p: ArbitrationParams, floor_scene: Optional[SceneInfo] = None,

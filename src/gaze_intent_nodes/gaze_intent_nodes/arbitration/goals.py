@@ -113,9 +113,10 @@ class GoalGeometry:
         axis = axis if axis[2] >= 0 else -axis
         return cyl.position + axis * (cyl.half_height - min(self.params.grasp_depth_m, cyl.half_height))
 
-    def pick_pose(self, cyl, user_pos):
-        """(position, orientation, grasp point): the pre-grasp pose sliding into the grasp pose as the
-        hand nears the grasp point."""
+    def pick_waypoints(self, cyl):
+        """(pre-grasp point, grasp point, orientation) of cylinder `cyl`: the pre-grasp point behind
+        (toward the viewer) and above the grasp point, or straight above it when another cylinder
+        stands in front."""
         p = self.params
         axis = cylinder_axis(cyl.orientation)
         axis = axis if axis[2] >= 0 else -axis
@@ -126,10 +127,16 @@ class GoalGeometry:
             pre = grasp + UP * (p.approach_up_m + p.grasp_depth_m)
         else:
             pre = grasp - depth * p.approach_back_m + UP * p.approach_up_m
+        return pre, grasp, axis_quat(axis)
+
+    def pick_pose(self, cyl, user_pos):
+        """(position, orientation, grasp point): the pre-grasp pose sliding into the grasp pose as the
+        hand nears the grasp point."""
+        pre, grasp, quat = self.pick_waypoints(cyl)
         d = float(np.linalg.norm(user_pos - grasp))
         span = float(np.linalg.norm(pre - grasp))
         s = min(1.0, max(0.0, (d - 0.5 * span) / span))
-        return grasp + s * (pre - grasp), axis_quat(axis), grasp
+        return grasp + s * (pre - grasp), quat, grasp
 
     def _front_blocked(self, cyl, depth):
         """Another cylinder stands in front of `cyl` (toward the viewer): approach from above."""

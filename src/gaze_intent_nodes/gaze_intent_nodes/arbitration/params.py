@@ -132,6 +132,24 @@ class ArbitrationParams:
         "horizontally at the user's own height, across the line of sight always and along it only "
         "with the TCP below the cylinder top + this [m]; 0: the pre-grasp pose sliding into the "
         "grasp pose")
+    # mode autopilot (arbitration/autopilot.py)
+    autopilot_confidence: float = param(
+        0.9, "unit", "autopilot: the robot takes over the final approach when the goal's "
+        "renormalised probability is at least this (and the blend would assist it); it lets go "
+        "again below confidence_full or when another goal leads")
+    autopilot_agree_cos: float = param(
+        0.5, "cosine", "autopilot: the operator's motion agrees when the hand is slower than "
+        "disagree_speed or heads toward the goal within this cosine (0.5: 60 deg)")
+    autopilot_speed_m_s: float = param(
+        0.10, "positive", "autopilot: the gripper's speed along the approach [m/s], that of a "
+        "person's careful final approach, so the operator can follow it")
+    autopilot_handback_m: float = param(
+        0.04, "positive", "autopilot: the hand this much farther from the goal than its closest "
+        "approach since the take-over is a deliberate motion against it: control goes back to the "
+        "user at that command (above the operator's ~2 cm alignment corrections) [m]")
+    autopilot_place_above_m: float = param(
+        0.05, "non_negative", "autopilot, place: the approach goes to this far above the place pose "
+        "(at least at the current height), then down [m]")
 
     def __post_init__(self):
         problems = [e for e in (check_field(f.name, getattr(self, f.name)) for f in fields(self)) if e]

@@ -63,8 +63,11 @@ from gaze_intent_nodes.nodes.intent_estimator import ESTIMATE_DEADLINE_S, ESTIMA
 from gaze_intent_nodes.nodes.params import Param, ParameterError, declare_validated, one_of
 from gaze_intent_nodes.qos import LATCHED, STREAM
 
+# autopilot has no MODE_ constant in the message: adding one would change ArbitrationState's definition in
+# every recorded bag (mode_name says "autopilot", the reason whether the robot or the user is in control)
+MODE_AUTOPILOT = 3
 MODE_IDS = {"off": ArbitrationState.MODE_OFF, "blend": ArbitrationState.MODE_BLEND,
-            "expected": ArbitrationState.MODE_EXPECTED}
+            "expected": ArbitrationState.MODE_EXPECTED, "autopilot": MODE_AUTOPILOT}
 
 
 def pose_arrays(pose):
