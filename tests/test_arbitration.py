@@ -193,7 +193,7 @@ def test_expected_mode_blends_toward_the_probability_weighted_goal():
         t += 1 / 90
     # the assist target is the probability-weighted mean of the two goals' poses
     assert r.assisted_goal == "pick_1" and r.alpha > 0
-    g1, g2 = arb._goal_pose("pick_1", user)[0], arb._goal_pose("pick_2", user)[0]
+    g1, g2 = (arb.geometry.goal_pose(g, user, False, -1, None)[0] for g in ("pick_1", "pick_2"))
     assert np.allclose(r.assist_position, 0.6 * g1 + 0.4 * g2)
 
 

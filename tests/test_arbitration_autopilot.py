@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from gaze_intent_nodes.arbitration.core import MODES, ArbitrationParams, Arbitrator, EstimateInfo
+from gaze_intent_nodes.arbitration.core import MODES, ArbitrationParams, Arbitrator
 from test_arbitration import NAMES, Q, estimate, grasp_point, lined_up_scene
 
 DT = 1 / 90.0

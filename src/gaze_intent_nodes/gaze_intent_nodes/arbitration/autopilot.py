@@ -1,4 +1,4 @@
-"""Mode `autopilot` (ROS-free): the robot takes the final approach when it is sure and the user agrees.
+"""Mode `autopilot` (ROS-free): the robot takes the final approach when sure and the user agrees.
 
 Blending leaves the fine work to the operator: the gripper only leans toward the
 goal while the operator still aligns and descends by its own depth judgement.
@@ -55,7 +55,7 @@ class Engagement:
     orientation: np.ndarray           # the goal's gripper orientation
     final: np.ndarray                 # the goal pose's position (grasp pose, place pose)
     closest: float                    # the hand's closest distance to it so far [m]
-    turn: float = 0.0                 # orientation weight, user -> goal, rising at alpha_rise_per_s
+    turn: float = 0.0                 # orientation weight user -> goal (rises at alpha_rise_per_s)
 
 
 @dataclass
@@ -101,16 +101,19 @@ class Autopilot:
             near = np.linalg.norm(cmd - grasp) < np.linalg.norm(pre - grasp)
             return [grasp] if near else [pre, grasp]
         final = np.asarray(goal.position, float)
-        above = np.array([final[0], final[1], max(float(cmd[2]), final[2] + p.autopilot_place_above_m)])
+        z = max(float(cmd[2]), final[2] + p.autopilot_place_above_m)
+        above = np.array([final[0], final[1], z])
         return [above, final]
 
     def step(self, plan, named: bool, t: float, u, vel, prev_cmd, user_q, dt: float,
              geometry: GoalGeometry, refused_until: float, load=None) -> AutopilotStep:
-        """Engage, drive, or hand back at one command. `plan`: the blend's core.Plan of this command
-        (its goal, renormalised probability, α and whether the estimate is stale); `named`: the
-        estimator's winner is the plan's goal; `refused_until`: until when the user's disagreement
-        refuses the plan's goal;
-        `load`: core.Load of a held cylinder (the drive lifts rather than carry it into another)."""
+        """Engage, drive, or hand back at one command.
+
+        `plan`: the blend's core.Plan of this command (its goal, renormalised probability, α and
+        whether the estimate is stale); `named`: the estimator's winner is the plan's goal;
+        `refused_until`: until when the user's disagreement refuses the plan's goal; `load`:
+        core.Load of a held cylinder (the drive lifts rather than carry it into another).
+        """
         e = self.engaged
         if e is not None:
             reason = self._hand_back_reason(e, plan, named, u, refused_until > t)
@@ -120,12 +123,13 @@ class Autopilot:
                                      goal=e.goal, reason=reason)
             return self._drive(e, u, prev_cmd, user_q, dt, load)
         goal = plan.goal
-        if goal is None or not named or plan.fall_now or plan.alpha <= 0.0 or refused_until > t or \
-                plan.confidence < self.params.autopilot_confidence or \
-                not agrees(vel, goal.position - u, self.params):
+        confident = named and plan.confidence >= self.params.autopilot_confidence
+        if goal is None or not confident or plan.fall_now or plan.alpha <= 0.0 or \
+                refused_until > t or not agrees(vel, goal.position - u, self.params):
             return AutopilotStep()
         way = self.waypoints(goal, geometry, prev_cmd)
-        self.engaged = Engagement(goal, way, goal.orientation, way[-1], float(np.linalg.norm(way[-1] - u)))
+        self.engaged = Engagement(goal, way, goal.orientation, way[-1],
+                                  float(np.linalg.norm(way[-1] - u)))
         return self._drive(self.engaged, u, prev_cmd, user_q, dt, load)
 
     def _hand_back_reason(self, e: Engagement, plan, named: bool, u, refused: bool) -> str:
@@ -134,8 +138,8 @@ class Autopilot:
         d = float(np.linalg.norm(e.final - u))
         e.closest = min(e.closest, d)
         if d > e.closest + p.autopilot_handback_m:
-            return ("user moves away from %s: autopilot handed back (the hand %.3f m farther than its "
-                    "closest approach)" % (name, d - e.closest))
+            return ("user moves away from %s: autopilot handed back (the hand %.3f m farther than "
+                    "its closest approach)" % (name, d - e.closest))
         if refused:       # the blend's rule of the phase (place: the hand over another disk)
             return "user moves away from %s: autopilot handed back (%s)" % (name, plan.reason)
         if plan.fall_now or plan.goal is None:
@@ -145,15 +149,16 @@ class Autopilot:
         if not named:
             return "autopilot handed back: the estimator no longer names %s" % name
         if plan.confidence < p.confidence_full:
-            return "autopilot handed back: %s p=%.2f < %.2f" % (name, plan.confidence, p.confidence_full)
+            return "autopilot handed back: %s p=%.2f < %.2f" % (
+                name, plan.confidence, p.confidence_full)
         return ""
 
     def _drive(self, e: Engagement, u, prev_cmd, user_q, dt: float, load) -> AutopilotStep:
-        """The command of a take-over: along the approach at autopilot_speed_m_s from the last command."""
+        """The take-over's command: along the approach at autopilot_speed_m_s from the last one."""
         p = self.params
         step = p.autopilot_speed_m_s * dt
         pos = np.array(prev_cmd, float)
-        while e.waypoints and np.linalg.norm(e.waypoints[0] - pos) <= ARRIVED_M and len(e.waypoints) > 1:
+        while len(e.waypoints) > 1 and np.linalg.norm(e.waypoints[0] - pos) <= ARRIVED_M:
             e.waypoints.pop(0)
         to = e.waypoints[0] - pos
         n = float(np.linalg.norm(to))
@@ -161,9 +166,13 @@ class Autopilot:
         if load is not None and not load.clear_at(nxt):
             nxt = pos + UP * step                 # carrying: lift clear before going on
         e.turn = min(1.0, e.turn + p.alpha_rise_per_s * dt)
-        stage = ("pre-grasp" if len(e.waypoints) > 1 else "grasp pose") if e.goal.kind == "pick" else \
-            ("above the disk" if len(e.waypoints) > 1 else "down")
-        return AutopilotStep(engaged=True, position=nxt, orientation=slerp(user_q, e.orientation, e.turn),
+        first = len(e.waypoints) > 1
+        if e.goal.kind == "pick":
+            stage = "pre-grasp" if first else "grasp pose"
+        else:
+            stage = "above the disk" if first else "down"
+        return AutopilotStep(engaged=True, position=nxt,
+                             orientation=slerp(user_q, e.orientation, e.turn),
                              target=e.waypoints[-1], goal=e.goal,
                              reason="autopilot in control: %s, %s, %.3f m to go"
                              % (e.goal.name, stage, float(np.linalg.norm(e.waypoints[-1] - nxt))))

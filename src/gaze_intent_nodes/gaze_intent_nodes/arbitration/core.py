@@ -77,9 +77,9 @@ from typing import List, Optional
 import numpy as np
 
 from gaze_intent_nodes.arbitration.autopilot import Autopilot, AutopilotStep
-from gaze_intent_nodes.arbitration.goals import (IDENTITY, UP, Goal, GoalGeometry, Selection, hand_fused,  # noqa: F401
-                                                 parse_goal, renormalised, select)
-from gaze_intent_nodes.arbitration.params import ArbitrationParams, check_field, param_doc  # noqa: F401
+from gaze_intent_nodes.arbitration.goals import (Goal, GoalGeometry, Selection, allowed_goals,
+                                                 select)
+from gaze_intent_nodes.arbitration.params import ArbitrationParams
 from gaze_intent_nodes.geometry import slerp
 
 MODES = ("off", "blend", "expected", "autopilot")
@@ -117,7 +117,7 @@ class EstimateInfo:
     intent_names: list
     probabilities: np.ndarray
     winner: int                 # -1: none
-    input_error: str = ""       # not "": the estimator refused its input (IntentEstimate.input_status)
+    input_error: str = ""       # not "": the estimator refused its input (input_status)
 
 
 def check_estimate(est: EstimateInfo) -> Optional[str]:
@@ -129,7 +129,8 @@ def check_estimate(est: EstimateInfo) -> Optional[str]:
     bad = ~(np.isfinite(p) & (p >= 0.0))
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
-        return "probability %d (%s) is %r: must be finite and >= 0" % (k, est.intent_names[k], float(p[k]))
+        return "probability %d (%s) is %r: must be finite and >= 0" % (
+            k, est.intent_names[k], float(p[k]))
     return None
 
 
@@ -161,11 +162,12 @@ class ArbitrationResult:
 
 def arbitration_alpha(confidence: float, params: ArbitrationParams,
                       alpha_max: Optional[float] = None) -> float:
-    """α(c) of the policy blend: 0 below the threshold, linear up to alpha_max at confidence_full."""
+    """α(c) of the policy blend: 0 below the threshold, linear to alpha_max at confidence_full."""
     c = float(confidence)
     if not math.isfinite(c) or c <= params.confidence_threshold:
         return 0.0
-    s = min(1.0, (c - params.confidence_threshold) / (params.confidence_full - params.confidence_threshold))
+    span = params.confidence_full - params.confidence_threshold
+    s = min(1.0, (c - params.confidence_threshold) / span)
     return (params.alpha_max if alpha_max is None else alpha_max) * s
 
 
@@ -181,7 +183,8 @@ def proximity(distance: float, params: ArbitrationParams, near: Optional[float] 
     return (far - distance) / (far - near)
 
 
-def rate_limited(value: float, target: float, dt: float, rise_per_s: float, fall_per_s: float) -> float:
+def rate_limited(value: float, target: float, dt: float, rise_per_s: float,
+                 fall_per_s: float) -> float:
     """`value` moved toward `target` by at most rise_per_s·dt up or fall_per_s·dt down."""
     if target >= value:
         return min(target, value + rise_per_s * dt)
@@ -202,7 +205,7 @@ def capped(offset: np.ndarray, cap: float) -> np.ndarray:
 
 
 def moving_away(vel: np.ndarray, to_goal: np.ndarray, params: ArbitrationParams) -> bool:
-    """The hand moves (faster than disagree_speed) away from a goal farther than disagree_min_dist_m."""
+    """The hand moves (faster than disagree_speed) away from a goal beyond disagree_min_dist_m."""
     speed = float(np.linalg.norm(vel))
     d = float(np.linalg.norm(to_goal))
     if speed > params.disagree_speed and d > params.disagree_min_dist_m:
@@ -221,11 +224,15 @@ class PhaseRule:
     disagrees: bool
 
 
-def pick_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry, mode: str) -> PhaseRule:
-    """The pick's final alignment: help only with the hand near the cylinder axis (from afar a wrong
-    guess would drag the gripper toward another cylinder); with pick_free_m > 0 the operator's
-    corrections and the descent within pick_free_m of the axis are not judged, and farther out the
-    hand heading away from the axis horizontally disagrees (else the 3-D velocity rule)."""
+def pick_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry,
+              mode: str) -> PhaseRule:
+    """The pick's final alignment.
+
+    Help only with the hand near the cylinder axis (from afar a wrong guess would drag the
+    gripper toward another cylinder); with pick_free_m > 0 the operator's corrections and the
+    descent within pick_free_m of the axis are not judged, and farther out the hand heading away
+    from the axis horizontally disagrees (else the 3-D velocity rule).
+    """
     p, goal = geometry.params, sel.goal
     gp = geometry.grasp_point(goal.number)
     to_axis = (gp - u)[:2]
@@ -243,19 +250,22 @@ def pick_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry,
     return PhaseRule(target, hd, proximity(hd, p, p.pick_near_m, p.pick_far_m), away)
 
 
-def place_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry, mode: str) -> PhaseRule:
+def place_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry,
+               mode: str) -> PhaseRule:
     """Carrying: horizontal help over the disk (the height stays the user's). The operator's own
     corrections over the disk go any way (its depth judgement errs by several cm), so the hand over
     another disk (within place_near_m of it, nearer than to this one) disagrees."""
     p, goal = geometry.params, sel.goal
     target = np.array([sel.position[0], sel.position[1], u[2]])
     hd = float(np.linalg.norm((target - u)[:2]))
-    other = min((float(np.linalg.norm((g.position - u)[:2])) for g in goals if g.name != goal.name),
-                default=math.inf)
-    return PhaseRule(target, hd, proximity(hd, p, p.place_near_m, p.place_far_m), other < min(hd, p.place_near_m))
+    other = min((float(np.linalg.norm((g.position - u)[:2])) for g in goals
+                 if g.name != goal.name), default=math.inf)
+    return PhaseRule(target, hd, proximity(hd, p, p.place_near_m, p.place_far_m),
+                     other < min(hd, p.place_near_m))
 
 
-def other_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry, mode: str) -> PhaseRule:
+def other_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry,
+               mode: str) -> PhaseRule:
     """Goals of other kinds: 3-D distance, the hand moving away disagrees."""
     p = geometry.params
     d = float(np.linalg.norm(sel.position - u))
@@ -298,7 +308,7 @@ class Arbitrator:
         self.gripper = None           # (t, position, orientation) seen from the world
         self._held_offset = None      # held cylinder centre - TCP, measured at the grasp
         self._held_index = -1
-        self._placed = -1             # cylinder just put down: not a pick goal until the task display ends
+        self._placed = -1             # cylinder just put down: no pick goal until the task ends
         self.alpha = 0.0
         self.goal = None              # Goal of the current assistance
         self._goal_target = None      # (position, quaternion) it pulls to
@@ -320,15 +330,18 @@ class Arbitrator:
     def set_scene(self, scene: Optional[SceneInfo]):
         self.scene = scene
         if scene is not None and not scene.task_shown:
-            self._placed = -1             # the task is over: the objects are reset for the next one
+            self._placed = -1         # the task is over: the objects are reset for the next one
 
     def set_gripper(self, t: float, position, orientation):
         self.gripper = (float(t), np.asarray(position, float), np.asarray(orientation, float))
 
     def set_estimate(self, estimate: EstimateInfo) -> Optional[str]:
-        """A new estimate: fresh again (the QoS events' stale mark is cleared). One that is unusable
-        (check_estimate) or says its input was refused replaces the last one and makes the following
-        commands off, the state saying why, until a usable estimate comes. Returns that error or None."""
+        """A new estimate: fresh again (the QoS events' stale mark is cleared).
+
+        One that is unusable (check_estimate) or says its input was refused replaces the last one
+        and makes the following commands off, the state saying why, until a usable estimate
+        comes. Returns that error or None.
+        """
         error = check_estimate(estimate)
         if error is None and estimate.input_error:
             error = "the estimator refused its input (%s)" % estimate.input_error
@@ -338,7 +351,7 @@ class Arbitrator:
         return error
 
     def mark_stale(self, reason: str):
-        """The estimate stream is gone (QoS deadline missed / liveliness lost): off until a new estimate."""
+        """The estimate stream is gone (QoS deadline or liveliness): off until a new estimate."""
         self._stale_event = reason or "estimate stream stale"
 
     # ---- goals ------------------------------------------------------------------------------
@@ -350,25 +363,12 @@ class Arbitrator:
             g = self._geometry = GoalGeometry(self.scene, self.params)
         return g
 
-    def _goal_pose(self, name, user_pos):
-        return self.geometry.goal_pose(name, user_pos, self._grasp, self._placed, self._held_offset)
-
     def _allowed(self, est: EstimateInfo, user_pos, uniform: bool = False) -> List[Goal]:
-        """The goals the grasp state allows, their probabilities renormalised (and fused with the
-        slow hand's position before the grasp if pick_hand_sd_m > 0)."""
-        goals = []
-        for k, name in enumerate(est.intent_names):
-            pose = self._goal_pose(name, user_pos)
-            if pose is not None and est.probabilities[k] > 0:
-                kind, number = parse_goal(name)
-                goals.append(Goal(name, kind, number, k, float(est.probabilities[k]), pose[0], pose[1]))
-        if not goals:
-            return []
-        goals = renormalised(goals)
-        p = self.params
-        if p.pick_hand_sd_m <= 0 or self._grasp or not goals or not self._hand_slow():
-            return goals
-        return hand_fused(goals, self.geometry, user_pos, uniform, p.pick_hand_sd_m, p.pick_far_m)
+        """The goals the grasp state allows, renormalised, fused with the slow hand's position
+        before the grasp if pick_hand_sd_m > 0 (goals.allowed_goals)."""
+        fuse = self.params.pick_hand_sd_m > 0 and not self._grasp and self._hand_slow()
+        return allowed_goals(est.intent_names, est.probabilities, self.geometry, user_pos,
+                             (self._grasp, self._placed, self._held_offset), fuse, uniform)
 
     def _hand_slow(self):
         return float(np.linalg.norm(self._vel)) < self.params.pick_hand_speed_m_s
@@ -394,17 +394,19 @@ class Arbitrator:
                 self._held_index, self._held_offset = best.index, best.position - self.gripper[1]
 
     # ---- the step --------------------------------------------------------------------------
-    def step(self, user_t: float, position, orientation, now: Optional[float] = None) -> ArbitrationResult:
-        """One command for the user's pose at `user_t` (the latest trigger state applies); `now` is the
-        node's clock in seconds (the speed limit's time base; None: the stamps)."""
+    def step(self, user_t: float, position, orientation,
+             now: Optional[float] = None) -> ArbitrationResult:
+        """One command for the user's pose at `user_t` (the latest trigger state applies); `now` is
+        the node's clock in seconds (the speed limit's time base; None: the stamps)."""
         pos = np.asarray(position, float).reshape(3)
         quat = np.asarray(orientation, float).reshape(4)
         if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
             raise ValueError("user pose is not finite (position %s, orientation %s)" % (pos, quat))
         user = UserCommand(float(user_t), pos, quat, self._grasp)
         if self.mode == "off":
-            return ArbitrationResult(t=user_t, position=pos, orientation=quat, grasp=user.grasp, mode="off",
-                                     user=user, reason="mode off: teleoperation, command passed through")
+            return ArbitrationResult(t=user_t, position=pos, orientation=quat, grasp=user.grasp,
+                                     mode="off", user=user,
+                                     reason="mode off: teleoperation, command passed through")
         return self._assisted(user, now)
 
     def _assisted(self, user: UserCommand, now: Optional[float]) -> ArbitrationResult:
@@ -414,23 +416,23 @@ class Arbitrator:
         stale = self._stale_event or stale_reason(self.estimate, self.estimate_error, t,
                                                   self.params.estimate_timeout_s)
         plan = self._plan(t, u, stale)
-        ap = self._autopilot_step(plan, user, prev_cmd, dt) if self.autopilot is not None else AutopilotStep()
+        ap = AutopilotStep()
+        if self.autopilot is not None:
+            ap = self._autopilot_step(plan, user, prev_cmd, dt)
         if ap.handed_back:
             base = self._hand_back(ap, t, u, prev_cmd)
             plan.alpha, plan.reason = 0.0, ap.reason
         if ap.engaged:
-            self.alpha, self.goal, self._carry_off = 0.0, None, np.zeros(3)   # blending restarts at 0
-            res = ArbitrationResult(t=t, position=ap.position, orientation=ap.orientation, grasp=user.grasp,
-                                    mode=self.mode, alpha=1.0, assisted_goal=ap.goal.name,
-                                    assisted_goal_index=ap.goal.index, assist_position=ap.target,
-                                    assist_orientation=ap.goal.orientation, user=user, reason=ap.reason)
+            self.alpha, self.goal, self._carry_off = 0.0, None, np.zeros(3)   # blending restarts
+            res = autopilot_result(ap, user, self.mode)
         else:
             self._update_alpha(plan, dt)
-            res = ArbitrationResult(t=t, position=base, orientation=user.orientation, grasp=user.grasp,
-                                    mode="off" if stale else self.mode, user=user, estimate_stale=bool(stale),
-                                    reason=plan.reason)
+            res = ArbitrationResult(t=t, position=base, orientation=user.orientation,
+                                    grasp=user.grasp, mode="off" if stale else self.mode,
+                                    user=user, estimate_stale=bool(stale), reason=plan.reason)
             res.position = base + self._blend(res, base, dt)
-        res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt_limit, self.alpha > 0 or ap.engaged,
+        res.position, res.clamped = self._safe(res.position, base, prev_cmd, dt_limit,
+                                               self.alpha > 0 or ap.engaged,
                                                ap.goal if ap.engaged else self.goal)
         self._last = (t, u.copy(), res.position.copy())
         self._last_now = now
@@ -442,15 +444,16 @@ class Arbitrator:
         dt, dt_limit = 0.0, None      # the first command: no speed limit
         if self._last is not None:
             dt = max(0.0, t - self._last[0])
-            dt_limit = now - self._last_now if now is not None and self._last_now is not None else dt
+            clock = now is not None and self._last_now is not None
+            dt_limit = now - self._last_now if clock else dt
             if dt > 0:
                 k = min(1.0, dt / self.params.velocity_tau_s)
                 self._vel = (1 - k) * self._vel + k * (u - self._last[1]) / dt
         return dt, dt_limit, self._last[2] if self._last is not None else u
 
     def _latched(self, u, prev_cmd, dt):
-        """The user's position plus the offset latched at a grasp transition (so the gripper does not
-        jump as the fingers move), decaying once the hand has moved latch_release_m."""
+        """The user's position plus the offset latched at a grasp transition (so the gripper does
+        not jump as the fingers move), decaying once the hand has moved latch_release_m."""
         p = self.params
         if self._grasp != self._prev_grasp:
             self._latch = prev_cmd - u
@@ -459,10 +462,12 @@ class Arbitrator:
             self.alpha, self.goal = 0.0, None
             self._carry_off = np.zeros(3)
             if self.autopilot is not None:
-                self.autopilot.release()      # the press or release was the user's: the take-over ends
+                self.autopilot.release()      # the press or release was the user's: it ends
             if not self._grasp and self._held_index >= 0:
                 self._placed = self._held_index
-        if self._latch_from is not None and np.linalg.norm(u - self._latch_from) > p.latch_release_m:
+        moved = self._latch_from is not None and \
+            np.linalg.norm(u - self._latch_from) > p.latch_release_m
+        if moved:
             n = float(np.linalg.norm(self._latch))
             step = p.latch_decay_speed * dt
             self._latch = np.zeros(3) if n <= step else self._latch * (1 - step / n)
@@ -472,29 +477,33 @@ class Arbitrator:
     def _plan(self, t, u, stale) -> Plan:
         """The goal, target and α this command aims at (before the rate limit), and why."""
         p = self.params
+        lead, self._lead = self._lead, None      # kept only while a goal leads
         if stale:
-            return self._no_lead(Plan(reason="estimate %s (%s): fallback to off"
-                                      % ("unusable" if self.estimate_error else "stale", stale),
-                                      fall_now=True))
+            return Plan(reason="estimate %s (%s): fallback to off"
+                        % ("unusable" if self.estimate_error else "stale", stale), fall_now=True)
         if self.scene is None:
-            return self._no_lead(Plan(reason="no /world/scene yet: no goals"))
+            return Plan(reason="no /world/scene yet: no goals")
         if not self.scene.task_shown:
-            return self._no_lead(Plan(reason="no task on the screen"))
+            return Plan(reason="no task on the screen")
         no_winner = self.estimate.winner < 0
         if no_winner and not (p.pick_hand_sd_m > 0 and not self._grasp):
-            return self._no_lead(Plan(reason="estimate: no winner above kappa"))
+            return Plan(reason="estimate: no winner above kappa")
         goals = self._candidates(u)
         if not goals:
-            return self._no_lead(Plan(reason="estimate: no winner above kappa" if no_winner else
-                                      "no goal allowed by the grasp state (%s)"
-                                      % ("pressed" if self._grasp else "released")))
+            return Plan(reason="estimate: no winner above kappa" if no_winner else
+                        "no goal allowed by the grasp state (%s)"
+                        % ("pressed" if self._grasp else "released"))
         sel = select(goals, self.mode)
         goal = sel.goal
-        if goal.name != self._lead:
-            self._lead, self._lead_since = goal.name, t
-        rule = PHASE_RULES.get(goal.kind, other_rule)(sel, goals, u, self._vel, self.geometry, self.mode)
-        a_conf = arbitration_alpha(sel.confidence, p, p.place_alpha_max if goal.kind == "place" else None)
-        plan = Plan(goal, (rule.target, sel.orientation), a_conf * rule.proximity, sel.confidence, lead=True,
+        if goal.name != lead:
+            self._lead_since = t
+        self._lead = goal.name
+        rule = PHASE_RULES.get(goal.kind, other_rule)(sel, goals, u, self._vel, self.geometry,
+                                                      self.mode)
+        a_max = p.place_alpha_max if goal.kind == "place" else None
+        a_conf = arbitration_alpha(sel.confidence, p, a_max)
+        plan = Plan(goal, (rule.target, sel.orientation), a_conf * rule.proximity, sel.confidence,
+                    lead=True,
                     reason="%s p=%.2f d=%.2f m: alpha(conf)=%.2f x proximity %.2f"
                     % (goal.name, sel.confidence, rule.distance, a_conf, rule.proximity))
         if plan.alpha > 0 and t - self._lead_since < p.stable_s:
@@ -510,22 +519,18 @@ class Arbitrator:
             plan.reason = "no assistance: " + plan.reason
         return plan
 
-    def _no_lead(self, plan):
-        self._lead = None
-        return plan
-
     def _autopilot_step(self, plan: Plan, user: UserCommand, prev_cmd, dt: float) -> AutopilotStep:
-        held = None
-        if self._grasp and self.scene is not None:
-            held = Load(self.scene, self._held_index, self._held_offset, self.params.obstacle_clearance_m)
-        refused = self._refused.get(plan.goal.name, -math.inf) if plan.goal is not None else -math.inf
+        held = self._load() if self._grasp and self.scene is not None else None
+        refused = -math.inf
+        if plan.goal is not None:
+            refused = self._refused.get(plan.goal.name, -math.inf)
         named = plan.goal is not None and self.estimate.winner == plan.goal.index
         return self.autopilot.step(plan, named, user.t, user.position, self._vel, prev_cmd,
                                    user.orientation, dt, self.geometry, refused, held)
 
     def _hand_back(self, ap: AutopilotStep, t, u, prev_cmd):
-        """Control back to the user: the gripper follows the hand's motion from where it is (the offset
-        latched as at a grasp transition); a goal the user moved against is refused."""
+        """Control back to the user: the gripper follows the hand's motion from where it is (the
+        offset latched as at a grasp transition); a goal the user moved against is refused."""
         self._latch, self._latch_from = prev_cmd - u, u.copy()
         self._carry_off = np.zeros(3)
         self.alpha, self.goal = 0.0, None
@@ -534,42 +539,50 @@ class Arbitrator:
         return u + self._latch
 
     def _update_alpha(self, plan: Plan, dt: float):
-        """α toward the plan's at the rate limits; a change of goal passes through α = 0 (no jump from
-        one goal to another), and the assisted goal changes only there."""
+        """α toward the plan's at the rate limits; a change of goal passes through α = 0 (no jump
+        from one goal to another), and the assisted goal changes only there."""
         p, goal = self.params, plan.goal
         alpha_to = plan.alpha
-        if goal is not None and self.goal is not None and goal.name != self.goal.name and self.alpha > 0:
+        switch = goal is not None and self.goal is not None and goal.name != self.goal.name
+        if switch and self.alpha > 0:
             alpha_to = 0.0
         if plan.fall_now:
             self.alpha = 0.0
         else:
-            self.alpha = rate_limited(self.alpha, alpha_to, dt, p.alpha_rise_per_s, p.alpha_fall_per_s)
-        if goal is not None and (self.goal is None or self.alpha <= 0 or goal.name == self.goal.name):
+            self.alpha = rate_limited(self.alpha, alpha_to, dt, p.alpha_rise_per_s,
+                                      p.alpha_fall_per_s)
+        if goal is not None and (self.goal is None or self.alpha <= 0 or
+                                 goal.name == self.goal.name):
             self.goal = goal
             self._goal_target = plan.target
         if self.alpha <= 0.0:
             self.alpha = 0.0
 
     def _blend(self, res: ArbitrationResult, base, dt) -> np.ndarray:
-        """The assist offset added to the (latched) user position; fills the state's assist fields."""
+        """The assist offset added to the (latched) user position; fills the state's fields."""
         p, a = self.params, self.alpha
         off = np.zeros(3)
         if a > 0 and self.goal is not None:
             tp, tq = self._goal_target
             if self.goal.kind == "place":
                 tp = np.array([tp[0], tp[1], base[2]])      # horizontal only
-            res.alpha, res.assisted_goal, res.assisted_goal_index = a, self.goal.name, self.goal.index
+            res.alpha = a
+            res.assisted_goal, res.assisted_goal_index = self.goal.name, self.goal.index
             res.assist_position, res.assist_orientation = tp, tq
-            off = capped(a * (tp - base), p.place_max_offset_m if self._grasp else p.pick_max_offset_m)
+            cap = p.place_max_offset_m if self._grasp else p.pick_max_offset_m
+            off = capped(a * (tp - base), cap)
             res.orientation = slerp(res.user.orientation, tq, a)
         if self._grasp:
-            # carrying: the offset moves toward its value at a bounded speed (also back to 0 as α falls)
+            # carrying: the offset moves toward its value at a bounded speed (back to 0 as α falls)
             off = step_toward(self._carry_off, off, p.place_offset_speed_m_s * dt)
             if np.any(off != 0.0) and self.scene is not None:
-                load = Load(self.scene, self._held_index, self._held_offset, p.obstacle_clearance_m)
-                off = load.clear_offset(base, off)
+                off = self._load().clear_offset(base, off)
             self._carry_off = off
         return off
+
+    def _load(self):
+        p = self.params
+        return Load(self.scene, self._held_index, self._held_offset, p.obstacle_clearance_m)
 
     def _safe(self, cmd, base, prev, dt, assisted, goal):
         goal_cyl = goal.number if goal is not None and goal.kind == "pick" else -1
@@ -587,7 +600,7 @@ class Load:
     clearance: float                # obstacle_clearance_m
 
     def clear_at(self, tcp) -> bool:
-        """The held cylinder, hanging at `tcp`, stays clear of the other cylinders (beside or above them)."""
+        """The held cylinder hanging at `tcp` is clear of the other cylinders (beside or above)."""
         held = next((c for c in self.scene.cylinders if c.index == self.index), None)
         if held is None or self.offset is None:
             return True
@@ -602,13 +615,21 @@ class Load:
         return True
 
     def clear_offset(self, base, off):
-        """While carrying: the (horizontal) assist offset halved until the load at base + offset clears
-        the other cylinders (at most four times, else none)."""
+        """While carrying: the (horizontal) assist offset halved until the load at base + offset
+        clears the other cylinders (at most four times, else none)."""
         for _ in range(4):
             if self.clear_at(base + off):
                 return off
             off = 0.5 * off
         return off if self.clear_at(base + off) else np.zeros(3)
+
+
+def autopilot_result(ap: AutopilotStep, user: UserCommand, mode: str) -> ArbitrationResult:
+    """The command and state of a command the autopilot drives: α = 1, the goal and its pose."""
+    return ArbitrationResult(t=user.t, position=ap.position, orientation=ap.orientation,
+                             grasp=user.grasp, mode=mode, alpha=1.0, assisted_goal=ap.goal.name,
+                             assisted_goal_index=ap.goal.index, assist_position=ap.target,
+                             assist_orientation=ap.goal.orientation, user=user, reason=ap.reason)
 
 
 def stale_reason(estimate: Optional[EstimateInfo], error: str, t: float, timeout_s: float) -> str:
@@ -622,8 +643,8 @@ def stale_reason(estimate: Optional[EstimateInfo], error: str, t: float, timeout
 
 
 def held_cylinder(scene: SceneInfo, tcp, held_index: int) -> Optional[Cylinder]:
-    """The cylinder held at `tcp`: the nearest within 8 cm horizontally, if it is the one held so far
-    (`held_index`, -1: none yet)."""
+    """The cylinder held at `tcp`: the nearest within 8 cm horizontally, if it is the one held so
+    far (`held_index`, -1: none yet)."""
     best, bd = None, 0.08
     for c in scene.cylinders:
         d = float(np.linalg.norm((c.position - tcp)[:2]))
@@ -632,8 +653,8 @@ def held_cylinder(scene: SceneInfo, tcp, held_index: int) -> Optional[Cylinder]:
     return best if best is not None and held_index in (-1, best.index) else None
 
 
-def safe_command(cmd, base, prev, dt, p: ArbitrationParams, floor_scene: Optional[SceneInfo] = None,
-                 exempt=()) -> tuple:
+def safe_command(cmd, base, prev, dt, p: ArbitrationParams,
+                 floor_scene: Optional[SceneInfo] = None, exempt=()) -> tuple:
     """(command, clamped): above the footprints of floor_scene's cylinders but `exempt` (the
     assistance never pushes the gripper down into another cylinder's footprint below the user's own
     height `base`), into the workspace box, and within max_speed x dt of `prev` (dt None: no limit;

@@ -1,4 +1,4 @@
-"""The arbitration's goals (ROS-free): which ones the grasp state allows, their poses, the selection.
+"""The arbitration's goals (ROS-free): which the grasp state allows, their poses, the selection.
 
 - Goals are the intents the grasp button allows: with the trigger released only
   pick_i (a pre-grasp pose behind/above cylinder i sliding into the grasp pose on
@@ -41,7 +41,7 @@ class Goal:
     name: str                   # the intent's name, e.g. "pick_1"
     kind: str                   # "pick" | "place"
     number: int                 # the cylinder's (pick) or disk's (place) index in the scene
-    index: int                  # position in the estimate's intents (ArbitrationState.assisted_goal_index)
+    index: int                  # in the estimate's intents (ArbitrationState.assisted_goal_index)
     probability: float
     position: np.ndarray        # goal TCP pose, world frame
     orientation: np.ndarray     # x y z w
@@ -69,7 +69,7 @@ def select(goals: List[Goal], mode: str) -> Selection:
 
 
 def axis_quat(axis) -> np.ndarray:
-    """The rotation taking +z to `axis` (shortest arc): an upright gripper aligned with a cylinder's axis."""
+    """The rotation taking +z to `axis` (shortest arc): a gripper along a cylinder's axis."""
     a = np.asarray(axis, float)
     a = a / np.linalg.norm(a)
     if a[2] < 0:
@@ -91,7 +91,7 @@ def cylinder_axis(q) -> np.ndarray:
 
 
 class GoalGeometry:
-    """Goal poses in one scene: pick pre-grasp and grasp poses, place poses, the pick centring target."""
+    """Goal poses in one scene: pick pre-grasp and grasp poses, place poses, centring targets."""
 
     def __init__(self, scene, params):
         self.scene, self.params = scene, params
@@ -111,12 +111,15 @@ class GoalGeometry:
         cyl = self.cylinder(i)
         axis = cylinder_axis(cyl.orientation)
         axis = axis if axis[2] >= 0 else -axis
-        return cyl.position + axis * (cyl.half_height - min(self.params.grasp_depth_m, cyl.half_height))
+        depth = min(self.params.grasp_depth_m, cyl.half_height)
+        return cyl.position + axis * (cyl.half_height - depth)
 
     def pick_waypoints(self, cyl):
-        """(pre-grasp point, grasp point, orientation) of cylinder `cyl`: the pre-grasp point behind
-        (toward the viewer) and above the grasp point, or straight above it when another cylinder
-        stands in front."""
+        """(pre-grasp point, grasp point, orientation) of cylinder `cyl`.
+
+        The pre-grasp point is behind (toward the viewer) and above the grasp point, or straight
+        above it when another cylinder stands in front.
+        """
         p = self.params
         axis = cylinder_axis(cyl.orientation)
         axis = axis if axis[2] >= 0 else -axis
@@ -130,8 +133,8 @@ class GoalGeometry:
         return pre, grasp, axis_quat(axis)
 
     def pick_pose(self, cyl, user_pos):
-        """(position, orientation, grasp point): the pre-grasp pose sliding into the grasp pose as the
-        hand nears the grasp point."""
+        """(position, orientation, grasp point): the pre-grasp pose sliding into the grasp pose as
+        the hand nears the grasp point."""
         pre, grasp, quat = self.pick_waypoints(cyl)
         d = float(np.linalg.norm(user_pos - grasp))
         span = float(np.linalg.norm(pre - grasp))
@@ -153,11 +156,14 @@ class GoalGeometry:
         return False
 
     def centre_target(self, i: int, gp, user_pos) -> np.ndarray:
-        """The pick help's target with pick_centre_height_m > 0: the user's position moved onto the
-        cylinder axis horizontally, at the user's own height (the descent stays the user's). Across
-        the line of sight always (a finger landing on the top is a bump); along it only once the TCP
-        is below the cylinder top + pick_centre_height_m: above, the operator is lining up its
-        pre-grasp point behind the cylinder, and a pull onto the axis would be an error it corrects."""
+        """The pick help's target with pick_centre_height_m > 0.
+
+        The user's position moved onto the cylinder axis horizontally, at the user's own height
+        (the descent stays the user's). Across the line of sight always (a finger landing on the
+        top is a bump); along it only once the TCP is below the cylinder top +
+        pick_centre_height_m: above, the operator is lining up its pre-grasp point behind the
+        cylinder, and a pull onto the axis would be an error it corrects.
+        """
         cyl = self.cylinder(i)
         depth = self._depth(cyl)
         err = np.array([gp[0] - user_pos[0], gp[1] - user_pos[1], 0.0])
@@ -170,7 +176,8 @@ class GoalGeometry:
         """The TCP pose that puts the held cylinder (centre = TCP + held_offset) on `disk`."""
         off = held_offset if held_offset is not None else np.array([0.0, 0.0, -0.04])
         cyl_hh = self.scene.cylinders[0].half_height if self.scene.cylinders else 0.1
-        centre = disk.position + UP * (disk.half_thickness + self.params.place_release_height_m + cyl_hh)
+        up = disk.half_thickness + self.params.place_release_height_m + cyl_hh
+        centre = disk.position + UP * up
         return centre - off, IDENTITY.copy()
 
     def goal_pose(self, name, user_pos, grasp, placed, held_offset):
@@ -232,3 +239,27 @@ def hand_fused(goals: List[Goal], geometry: GoalGeometry, user_pos, uniform: boo
     for g, wi in zip(goals, w):
         g.probability = float(wi)
     return goals
+
+
+def allowed_goals(names, probabilities, geometry: GoalGeometry, user_pos, grasp_state,
+                  fuse: bool, uniform: bool = False) -> List[Goal]:
+    """The goals among the estimate's intents with a probability > 0 that the grasp state allows.
+
+    grasp_state: (grasp pressed, the cylinder just put down, the held cylinder's offset). The
+    probabilities are renormalised; `fuse`: times the slow hand's likelihood (hand_fused;
+    pick_hand_sd_m > 0, before the grasp).
+    """
+    grasp, placed, held_offset = grasp_state
+    goals = []
+    for k, name in enumerate(names):
+        pose = geometry.goal_pose(name, user_pos, grasp, placed, held_offset)
+        if pose is not None and probabilities[k] > 0:
+            kind, number = parse_goal(name)
+            goals.append(Goal(name, kind, number, k, float(probabilities[k]), pose[0], pose[1]))
+    if not goals:
+        return []
+    goals = renormalised(goals)
+    if not fuse or not goals:
+        return goals
+    p = geometry.params
+    return hand_fused(goals, geometry, user_pos, uniform, p.pick_hand_sd_m, p.pick_far_m)

@@ -28,7 +28,7 @@ RANGES = {"unit": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
 
 
 def param(default, kind: str, doc: str):
-    """A parameter field: its default, range kind (RANGES or "box": 3 finite numbers) and description."""
+    """A parameter field: its default, range kind (RANGES, or "box": 3 numbers) and description."""
     return field(default=default, metadata={"kind": kind, "doc": doc})
 
 
@@ -46,23 +46,26 @@ class ArbitrationParams:
         "command (the pick offset stays capped by pick_max_offset_m, so this firms up the final "
         "alignment)")
     near_m: float = param(
-        0.10, "non_negative", "goals other than pick_/place_: full assistance within this distance "
-        "of the goal [m]")
+        0.10, "non_negative", "goals other than pick_/place_: full assistance within this "
+        "distance of the goal [m]")
     far_m: float = param(
         0.30, "positive", "goals other than pick_/place_: no assistance beyond this distance [m] "
         "(> near_m)")
     pick_near_m: float = param(
-        0.05, "non_negative", "pick: full assistance with the hand this close (horizontally) to the "
-        "cylinder axis [m]")
+        0.05, "non_negative", "pick: full assistance with the hand this close (horizontally) to "
+        "the cylinder axis [m]")
     pick_far_m: float = param(
         0.12, "positive", "pick: no assistance beyond this horizontal distance to the axis [m] "
         "(> pick_near_m): only the final alignment is helped, where the cylinder is unambiguous")
     place_near_m: float = param(
-        0.10, "non_negative", "place: full assistance this close (horizontally) to the place pose [m]")
+        0.10, "non_negative", "place: full assistance this close (horizontally) to the place "
+        "pose [m]")
     place_far_m: float = param(
-        0.30, "positive", "place: no assistance beyond this horizontal distance [m] (> place_near_m)")
+        0.30, "positive", "place: no assistance beyond this horizontal distance [m] "
+        "(> place_near_m)")
     stable_s: float = param(
-        0.3, "non_negative", "the same goal must lead the estimate this long before alpha rises [s]")
+        0.3, "non_negative", "the same goal must lead the estimate this long before alpha "
+        "rises [s]")
     alpha_rise_per_s: float = param(2.0, "positive", "alpha rate limit, rising [1/s]")
     alpha_fall_per_s: float = param(
         10.0, "positive", "alpha rate limit, falling [1/s] (alpha_max -> 0 in 80 ms)")
@@ -76,7 +79,8 @@ class ArbitrationParams:
         0.03, "non_negative", "closer to the goal than this, direction is not judged [m]")
     disagree_hold_s: float = param(
         1.0, "non_negative", "a goal the user disagreed with is refused this long [s]")
-    velocity_tau_s: float = param(0.06, "positive", "low-pass time constant of the hand velocity [s]")
+    velocity_tau_s: float = param(
+        0.06, "positive", "low-pass time constant of the hand velocity [s]")
     estimate_timeout_s: float = param(
         0.1, "positive", "an estimate older than this (by stamp) is stale [s]; live, the QoS "
         "deadline (50 ms) and liveliness catch a dead stream first")
@@ -104,28 +108,28 @@ class ArbitrationParams:
     latch_decay_speed: float = param(0.08, "positive", "then it decays at this speed [m/s]")
     # the assist offset alpha * (assist - user)
     pick_max_offset_m: float = param(
-        0.016, "non_negative", "cap of the assist offset before the grasp [m]: an operator who sees "
-        "the gripper 3 cm from where its hand put it in the slow phases takes it for blocked "
+        0.016, "non_negative", "cap of the assist offset before the grasp [m]: an operator who "
+        "sees the gripper 3 cm from where its hand put it in the slow phases takes it for blocked "
         "(operator/model.py _bumped), and the drive lags ~1 cm at the end of fast movements")
     place_max_offset_m: float = param(
-        0.15, "non_negative", "cap of the (horizontal) assist offset while carrying [m]: the judged "
-        "disk position errs by 5-20 cm in depth")
+        0.15, "non_negative", "cap of the (horizontal) assist offset while carrying [m]: the "
+        "judged disk position errs by 5-20 cm in depth")
     place_alpha_max: float = param(
         0.85, "alpha", "maximal assistance weight toward a place goal in [0, 1)")
     place_offset_speed_m_s: float = param(
-        0.4, "positive", "while carrying, the assist offset changes at most this fast [m/s] (alpha "
-        "falling or a change of goal cannot jerk the load)")
+        0.4, "positive", "while carrying, the assist offset changes at most this fast [m/s] "
+        "(alpha falling or a change of goal cannot jerk the load)")
     # the pick's final alignment
     pick_hand_sd_m: float = param(
-        0.04, "non_negative", "pick: > 0 multiplies the goal probabilities by the likelihood of the "
-        "slow hand's horizontal distance d to each cylinder axis, exp(-d^2 / 2 sd^2), d capped at "
-        "pick_far_m [m]; 0: gaze estimate only")
+        0.04, "non_negative", "pick: > 0 multiplies the goal probabilities by the likelihood of "
+        "the slow hand's horizontal distance d to each cylinder axis, exp(-d^2 / 2 sd^2), d "
+        "capped at pick_far_m [m]; 0: gaze estimate only")
     pick_hand_speed_m_s: float = param(
-        0.25, "positive", "pick: the hand's position informs the goal only while it is slower than "
-        "this (the primary movement has ended; not passing by another cylinder) [m/s]")
+        0.25, "positive", "pick: the hand's position informs the goal only while it is slower "
+        "than this (the primary movement has ended; not passing by another cylinder) [m/s]")
     pick_free_m: float = param(
-        0.12, "non_negative", "pick: > 0 judges disagreement by the hand's horizontal direction, and "
-        "not within this horizontal distance of the axis (the final alignment, where the "
+        0.12, "non_negative", "pick: > 0 judges disagreement by the hand's horizontal direction, "
+        "and not within this horizontal distance of the axis (the final alignment, where the "
         "operator's corrections and the descent go any way) [m]; 0: 3-D direction")
     pick_centre_height_m: float = param(
         0.02, "non_negative", "pick: > 0 the help centres the gripper on the cylinder axis "
@@ -148,18 +152,20 @@ class ArbitrationParams:
         "approach since the take-over is a deliberate motion against it: control goes back to the "
         "user at that command (above the operator's ~2 cm alignment corrections) [m]")
     autopilot_place_above_m: float = param(
-        0.05, "non_negative", "autopilot, place: the approach goes to this far above the place pose "
-        "(at least at the current height), then down [m]")
+        0.05, "non_negative", "autopilot, place: the approach goes to this far above the place "
+        "pose (at least at the current height), then down [m]")
 
     def __post_init__(self):
-        problems = [e for e in (check_field(f.name, getattr(self, f.name)) for f in fields(self)) if e]
+        problems = [e for e in (check_field(f.name, getattr(self, f.name)) for f in fields(self))
+                    if e]
         if not self.confidence_threshold < self.confidence_full:
             problems.append("need confidence_threshold < confidence_full, got %r, %r"
                             % (self.confidence_threshold, self.confidence_full))
         for a, b in (("near_m", "far_m"), ("pick_near_m", "pick_far_m"),
                      ("place_near_m", "place_far_m")):
             if not getattr(self, a) < getattr(self, b):
-                problems.append("need %s < %s, got %r, %r" % (a, b, getattr(self, a), getattr(self, b)))
+                problems.append("need %s < %s, got %r, %r"
+                                % (a, b, getattr(self, a), getattr(self, b)))
         lo, hi = np.asarray(self.workspace_min, float), np.asarray(self.workspace_max, float)
         if lo.shape == (3,) and hi.shape == (3,) and not np.all(lo < hi):
             problems.append("workspace_min %r must be below workspace_max %r on every axis"
@@ -170,7 +176,7 @@ class ArbitrationParams:
     @classmethod
     def from_dict(cls, d: dict, where: str = "arbitration parameters") -> "ArbitrationParams":
         """From a parameter mapping (config/arbitration.yaml's ros__parameters without mode and
-        use_sim_time); an unknown name is refused (a misspelt one would silently keep its default)."""
+        use_sim_time); an unknown name is refused (a misspelt one would keep its default)."""
         names = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
