@@ -242,7 +242,7 @@ def test_every_core_parameter_is_declared_with_the_yaml_value(ros):
 
 
 @pytest.mark.parametrize("bad, match", [
-    (dict(mode="autopilot"), "'mode'"),
+    (dict(mode="telepathy"), "'mode'"),
     (dict(alpha_max=1.0), "'alpha_max'"),
     (dict(confidence_threshold=-0.1), "'confidence_threshold'"),
     (dict(pick_far_m=-0.1), "'pick_far_m'"),
@@ -260,7 +260,8 @@ def test_every_core_parameter_is_declared_with_the_yaml_value(ros):
     (dict(pick_hand_speed_m_s=0.0), "'pick_hand_speed_m_s'"),
     (dict(pick_free_m=-0.1), "'pick_free_m'"),
     (dict(pick_centre_height_m=-0.02), "'pick_centre_height_m'"),
-    (dict(pick_free_m=-0.02), "'pick_free_m'"),
+    (dict(autopilot_speed_m_s=0.0), "'autopilot_speed_m_s'"),
+    (dict(autopilot_agree_cos=2.0), "'autopilot_agree_cos'"),
 ])
 def test_bad_parameters_are_refused_at_start_naming_the_parameter(ros, bad, match):
     from rclpy.parameter import Parameter
