@@ -8,6 +8,7 @@
     use_sim_time: true
     mode: "off"                  # off = pure teleoperation | blend = toward the most probable goal
                                  # | expected = toward the probability-weighted goal
+                                 # | autopilot = blend, and the robot takes the final approach when sure
     # alpha = arbitration(confidence) x proximity(distance), rate-limited
     confidence_threshold: 0.5    # goal probability (renormalised over the goals the grasp state allows)
     confidence_full: 0.85        #   below threshold alpha = 0, linear to alpha_max at confidence_full

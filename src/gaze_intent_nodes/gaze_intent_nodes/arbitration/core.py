@@ -12,7 +12,9 @@ control"): command = (1 - α)·user + α·assist in position, slerp in orientati
 keeps some control. The goals, their poses and the selection per mode (`off`:
 the user's command unchanged; `blend`: the most probable allowed goal;
 `expected`: the probability-weighted goal) are in arbitration.goals; every
-parameter is described in arbitration.params.
+parameter is described in arbitration.params. Mode `autopilot` blends as `blend`
+and lets the robot take the final approach itself when it is sure and the user
+agrees (arbitration.autopilot).
 
 - arbitration(c) is 0 below `confidence_threshold`, ramps linearly to
   `alpha_max` at `confidence_full`; proximity(d) is 1 within near and 0 beyond

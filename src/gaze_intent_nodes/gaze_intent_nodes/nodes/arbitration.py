@@ -1,5 +1,9 @@
 """Node `arbitration`: blends assistance into the user's command (shared autonomy).
 
+Modes (parameter `mode`): off, blend, expected and autopilot (blend, and the
+robot takes the final approach when it is sure and the user agrees; the state's
+mode is 3, mode_name "autopilot", its reason says who is in control).
+
 Subscribes /teleop/controller/pose (PoseStamped), /teleop/controller/joy (Joy,
 buttons[0] = trigger), /intent/estimate (IntentEstimate), /world/scene
 (SceneState, latched) and /world/gripper/pose (PoseStamped); publishes
