@@ -110,6 +110,22 @@ def test_node_blends_scripted_estimates_into_the_users_command(ros):
     assert last.user_pose.position.x == pytest.approx(user[0])
 
 
+def test_node_autopilot_state_says_who_is_in_control(ros):
+    """Mode autopilot in the node: a confident estimate and a resting hand -> the robot drives (mode 3,
+    mode_name autopilot, alpha 1, the reason says so); a pull back -> the user again."""
+    from gaze_intent_nodes.nodes.arbitration import MODE_AUTOPILOT
+
+    node, _, pubs, got = _setup(ros, "autopilot")
+    hand = np.array([0.0, 0.25, 0.14]) + np.array([-0.03, 0.01, 0.06])    # over cylinder 1
+    states = _drive(ros, pubs, got, 100.0, 100, hand)
+    last = states[-1]
+    assert last.mode == MODE_AUTOPILOT and last.mode_name == "autopilot" and last.alpha == 1.0
+    assert last.assisted_goal == "pick_1" and last.reason.startswith("autopilot in control")
+    back = _drive(ros, pubs, got, 101.0, 40, hand + np.array([-0.15, 0.0, 0.0]))
+    assert any(m.reason.startswith("user moves away from pick_1: autopilot handed back") for m in back)
+    assert back[-1].alpha < 1.0 and not back[-1].reason.startswith("autopilot in control")
+
+
 def test_node_hand_fusion_and_centring_help_the_cylinder_the_hand_rests_over(ros):
     """The pick hand fusion and centring in the node: the estimate says pick_1 (0.7), the hand rests 3 cm in front of cylinder 0's axis
     (below its top): the node helps pick_0, onto the axis horizontally, the height the user's."""
