@@ -1,7 +1,7 @@
 # Node `arbitration` (gaze_intent_nodes): blends assistance into the user's command
-# (policy blending, Dragan & Srinivasa 2013; see gaze_intent_nodes/arbitration/core.py).
-# Read by the node and by the in-process loop (datagen.loop, arbitration.closed_loop).
-# Every parameter is described once, in gaze_intent_nodes/arbitration/params.py, whose defaults
+# (policy blending, Dragan & Srinivasa 2013; see gaze_intent_core/arbitration/core.py).
+# Read by the node and by the in-process loop (gaze_intent_experiments: datagen.loop, closed_loop).
+# Every parameter is described once, in gaze_intent_core/arbitration/params.py, whose defaults
 # equal the values here (tests/test_arbitration_params.py).
 /**:
   ros__parameters:

@@ -4,8 +4,8 @@ from dataclasses import fields
 
 import pytest
 
-from gaze_intent_nodes.arbitration.params import RANGES, ArbitrationParams, check_field, param_doc, param_kind
-from gaze_intent_nodes.datagen.loop import node_params
+from gaze_intent_core.arbitration.params import RANGES, ArbitrationParams, check_field, param_doc, param_kind
+from gaze_intent_experiments.datagen.loop import node_params
 
 
 def test_defaults_equal_the_shipped_yaml_and_it_names_every_field():

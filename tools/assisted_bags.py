@@ -16,7 +16,7 @@ assisted twin for comparisons. Before/after a change of the arbitration:
     GAZE_INTENT_ROOT=/tmp/old PYTHONPATH=/tmp/old/src/gaze_intent_nodes:/tmp/old/src/teleop_sim_node:$PYTHONPATH \\
         python tools/assisted_bags.py /tmp/bags_old
     python tools/assisted_bags.py /tmp/bags_new
-    python -m gaze_intent_nodes.datagen.compare /tmp/bags_old /tmp/bags_new --tol 0
+    python -m gaze_intent_experiments.datagen.compare /tmp/bags_old /tmp/bags_new --tol 0
 """
 import argparse
 import multiprocessing as mp
@@ -28,12 +28,12 @@ def one(job):
     """One session -> (its bag directory, successful trials)."""
     op, scene, mode, n, seed, path, which, overrides = job
     from teleop_sim_node.world.protocol import Schedule
-    from gaze_intent_nodes.arbitration import closed_loop as cl
-    from gaze_intent_nodes.arbitration.core import Arbitrator
+    from gaze_intent_experiments import closed_loop as cl
+    from gaze_intent_core.arbitration.core import Arbitrator
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import REPO, SessionLoop, node_params
-    from gaze_intent_nodes.nodes.intent_estimator import EstimatorCore
+    from gaze_intent_experiments.datagen.generate import profile_path
+    from gaze_intent_experiments.datagen.loop import REPO, SessionLoop, node_params
+    from gaze_intent_nodes.estimation import EstimatorCore
 
     ip = node_params("intent_estimator")
     est = EstimatorCore.from_file(os.path.join(REPO, "models", "semantic.npz"), "semantic",
@@ -63,8 +63,8 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE")
     a = ap.parse_args(argv)
-    from gaze_intent_nodes.arbitration.closed_loop import parse_overrides
-    from gaze_intent_nodes.datagen.generate import session_seed
+    from gaze_intent_experiments.closed_loop import parse_overrides
+    from gaze_intent_experiments.datagen.generate import session_seed
 
     try:
         overrides = parse_overrides(a.set)
