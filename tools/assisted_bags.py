@@ -5,10 +5,10 @@
         [--set NAME=VALUE ...] [--jobs 2]
 
 Writes OUT/<op>_<scene>_<mode>/ with every topic of the in-process loop
-(datagen.loop.SessionLoop), /intent/estimate, /arbitration/command and
+(gaze_intent_experiments.datagen.loop.SessionLoop), /intent/estimate, /arbitration/command and
 /arbitration/state included, the estimator the committed models/semantic.npz at
 its calibrated kappa (or the trial's ground truth with --estimator oracle) and
-config/arbitration.yaml with the --set overrides (arbitration.closed_loop's
+config/arbitration.yaml with the --set overrides (gaze_intent_experiments.closed_loop's
 validation). The datagen generator writes unassisted sessions only; this is its
 assisted twin for comparisons. Before/after a change of the arbitration:
 

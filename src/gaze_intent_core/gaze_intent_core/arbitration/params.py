@@ -11,7 +11,7 @@ file behaves as the shipped graph does.
 Numbers are chosen against the synthetic operators' primary-movement errors (a
 few cm, operator/hand.py), their judged disk positions and the scenes' 21-30 cm
 cylinder and 30 cm disk spacing; the closed-loop evaluation
-(arbitration.closed_loop) measures what they buy.
+(gaze_intent_experiments.closed_loop) measures what they buy.
 """
 import math
 from dataclasses import dataclass, field, fields
