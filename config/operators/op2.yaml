@@ -80,3 +80,11 @@ perception:
   relative_sd_deg: 0.25
   eccentricity_gain: 0.3
   occlusion_gain: 1.6
+# Response to assistance (operator/response.py; only while assistance is on). Plausible ranges and
+# sources in operator/profile.py ResponseParams; values set inside them, not tuned on the closed loop.
+response:
+  reaction_time_s: 0.13
+  agree_angle_deg: 45.0
+  resist_deviation_m: 0.02
+  trust_gain_per_s: 1.2
+  trust_recovery_s: 2.0

@@ -65,7 +65,9 @@ class SessionLoop:
         self.world = GripperWorld(load_scene(scene), time_step=float(wp["time_step"]),
                                   substeps=int(wp["substeps"]), seed=seed)
         self.protocol = TrialProtocol(self.world, Schedule(trials), ProtocolConfig(rest_s=rest_s), seed=seed)
-        self.operator = OperatorModel(load_profile(profile_path), np.random.default_rng(seed + 1))
+        # the operator knows whether assistance is on (operator/response.py judges what it sees then)
+        self.operator = OperatorModel(load_profile(profile_path), np.random.default_rng(seed + 1),
+                                      assisted=arbitration_mode != "off")
         self.vr = SimControllerSource(latency_s=float(vp["latency_s"]))
         self.vr_noise = TrackingNoise(np.random.default_rng(seed + 2), float(vp["position_noise_m"]),
                                       float(vp["orientation_noise_rad"]))

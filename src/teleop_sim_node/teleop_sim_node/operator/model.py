@@ -1,7 +1,8 @@
 """The synthetic operator: eyes and hand of a participant of Fuchs & Belardinelli
 (2021, §3.2-3.4), driven by explicit time.
 
-    model = OperatorModel(load_profile("config/operators/op1.yaml"), np.random.default_rng(seed))
+    model = OperatorModel(load_profile("config/operators/op1.yaml"), np.random.default_rng(seed),
+                          assisted=False)
     eye, hand = model.update(t, percept)      # any call rate >= 50 Hz
 
 The model only sees a `Percept` (what is on the screen: SceneState + the gripper
@@ -14,6 +15,13 @@ Time: the state advances on an internal fixed tick (`tick_s`, 5 ms) up to the
 trajectories (minimum-jerk hand segments, saccade profiles). Decisions and
 random draws happen on ticks, so the behaviour does not depend on the call
 rate (only on how fresh the percept is).
+
+Assistance: with `assisted` (the operator knows the robot may move the gripper,
+as participants of shared-autonomy studies do) a gripper seen away from where
+the hand put it is judged by the response model (operator/response.py: follow
+and let go, or push back after a reaction time) instead of being taken for
+blocked. Without it the model, its draws and its outputs are the calibrated
+unassisted operator's (a test holds them byte-identical).
 """
 import math
 from dataclasses import dataclass
@@ -24,11 +32,13 @@ from .eyes import CROSS, GRIPPER, MOVEMENT_BLINK, SCENE, Eyes
 from .hand import IDENTITY, UP, Hand
 from .motion import Segment
 from .percept import DISPLAY_CUE, DISPLAY_DONE, DISPLAY_FIXATION
+from .response import Response
 from .task import Task
 
 TICK_S = 0.005
 TRIGGER_CLICK = 0.5       # trigger travel at which the button registers (the grasp command)
 TOPPLE_TILT_RAD = 0.6     # a cylinder leaning this far is seen as toppled
+RESPONSE_PHASES = ("reach", "align", "approach", "transport", "place")   # the hand steers, nothing held or pressed
 
 
 @dataclass(frozen=True)
@@ -49,7 +59,7 @@ class HandCommand:
 
 
 class OperatorModel:
-    def __init__(self, profile, rng, tick_s=TICK_S):
+    def __init__(self, profile, rng, tick_s=TICK_S, assisted=False):
         self.profile = profile
         self.rng = rng
         self.tick_s = float(tick_s)
@@ -65,6 +75,7 @@ class OperatorModel:
         self.last_trial_id = None
         self.display = None
         self.rest_check = math.inf
+        self.response = Response(profile.response, profile.hand.bump_detect_m) if assisted else None
 
     # ------------------------------------------------------------------------------------
     def update(self, t, percept=None):
@@ -149,6 +160,8 @@ class OperatorModel:
         self.hand.onset_delay = max(0.05, self._task_rng.normal(hp.onset_after_gaze_s, hp.onset_sd_s))
         self.hand.next_check = math.inf
         self.eyes.start_cue(t, self.task)
+        if self.response is not None:
+            self.response.new_trial()
 
     def _abort(self, t, outcome):
         task, h = self.task, self.hand
@@ -174,6 +187,8 @@ class OperatorModel:
         ph = task.phase
         if ph in ("reach", "align", "approach", "press", "lift") and cyl.tilt() > TOPPLE_TILT_RAD:
             self._abort(t, "toppled")
+            return
+        if self.response is not None and ph in RESPONSE_PHASES and self._respond(t, cyl):
             return
         if ph in ("reach", "align", "approach") and self._bumped(t, cyl):
             return
@@ -222,7 +237,10 @@ class OperatorModel:
                 self._abort(t, "dropped")
                 return
             if t >= h.next_check:
-                if ph == "transport":
+                if ph == "transport" and task.replan_transport:
+                    task.replan_transport = False
+                    self._plan_transport(t, cyl)
+                elif ph == "transport":
                     task.set_phase(t, "place")
                     h.corrections = 0
                 self._place_check(t, cyl)
@@ -258,7 +276,7 @@ class OperatorModel:
             return
         gp = h.grasp_point(cyl)
         pre, _ = h.pre_grasp(gp, cyl, pc)
-        err_grasp = h.judged_offset(gp, self._seen_tcp(t), pc, cyl)
+        err_grasp = self._let_go(h.judged_offset(gp, self._seen_tcp(t), pc, cyl))
         err = err_grasp + (pre - gp)
         if np.linalg.norm(err) > 2 * hp.correction_threshold_m and h.corrections < hp.max_corrections:
             h.corrections += 1
@@ -293,11 +311,46 @@ class OperatorModel:
         # seen far from there is held up by something (the drive lags fast movements, so not before).
         v = float(np.linalg.norm(h.planned_position(t) - h.planned_position(t - 0.05))) / 0.05
         slow = task.phase in ("align", "approach") and v < 0.2
-        stuck = float(np.linalg.norm(h.planned_position(t) - self._seen_tcp(t))) if slow else 0.0
+        # with assistance on, a gripper away from the hand is the robot's pull (self._respond)
+        held_up = slow and self.response is None
+        stuck = float(np.linalg.norm(h.planned_position(t) - self._seen_tcp(t))) if held_up else 0.0
         if moved > hp.bump_detect_m or stuck > 2.5 * hp.bump_detect_m:
             task.bump_t = t + hp.bump_reaction_s
             return True
         return False
+
+    def _respond(self, t, cyl):
+        """The response model's tick (assistance on): True when the hand pushes back now.
+
+        The push is a corrective sub-movement against the pull; then the operator takes over:
+        the interrupted step is judged and planned again from what it sees (the reach goes on
+        to the alignment check, the transport is planned again, the checks correct as usual).
+        """
+        h, task, hp = self.hand, self.task, self.profile.hand
+        hand = h.planned_position(t)
+        v = float(np.linalg.norm(hand - h.planned_position(t - 0.05))) / 0.05
+        if task.holding:
+            disk = self.percept.by_name(task.disk)
+            target = disk.position - h.load_offset if disk is not None else hand
+        else:
+            target = cyl.position
+        push = self.response.step(t, self.tick_s, hand, self._seen_tcp(t), v, target, task.phase)
+        if push is None:
+            return False
+        task.resists += 1
+        h.next_check = h.correct(t, push) + hp.correction_dwell_s
+        self.response.state.pushing_until = h.next_check
+        if task.phase == "transport":
+            task.replan_transport = True
+        return True
+
+    def _let_go(self, err):
+        """The part of a seen gripper-target error the operator corrects itself: with assistance on,
+        it leaves the share `trust` of the horizontal error to the robot (operator/response.py)."""
+        if self.response is None:
+            return err
+        keep = 1.0 - self.response.let_go_share()
+        return np.array([err[0] * keep, err[1] * keep, err[2]])
 
     def _back_off_and_reach(self, t, cyl):
         h, hp = self.hand, self.profile.hand
@@ -313,7 +366,8 @@ class OperatorModel:
             return
         # visual servoing of the last centimetres: each check after a small correction pools
         # the looks before it (the error is judged better the longer the operator looks)
-        err = h.judged_offset(h.grasp_point(cyl), self._seen_tcp(t), self.percept, cyl, looks=1 + h.corrections)
+        err = self._let_go(h.judged_offset(h.grasp_point(cyl), self._seen_tcp(t), self.percept, cyl,
+                                           looks=1 + h.corrections))
         if np.linalg.norm(err) > hp.correction_threshold_m and h.corrections < hp.max_corrections:
             h.corrections += 1
             h.next_check = h.correct(t, err) + hp.correction_dwell_s
@@ -358,7 +412,7 @@ class OperatorModel:
             h.next_check = h.segments[-1].t1 + hp.correction_dwell_s
             return
         disk = pc.by_name(task.disk)
-        err = h.judged_offset(disk.position, cyl.position, pc)
+        err = self._let_go(h.judged_offset(disk.position, cyl.position, pc))
         err[2] = 0.0
         if np.linalg.norm(err) > hp.place_tolerance_m and h.corrections < hp.max_corrections:
             h.corrections += 1

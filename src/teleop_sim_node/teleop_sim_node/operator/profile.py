@@ -1,7 +1,8 @@
 """Operator profiles: every parameter of the synthetic operator, validated.
 
 A profile is one YAML file in ``config/operators/`` with the sections below
-(``name``, ``style``, ``description``, ``gaze``, ``hand``, ``perception``). Every
+(``name``, ``style``, ``description``, ``gaze``, ``hand``, ``perception``,
+``response``). Every
 field of every section must be present and nothing else may be: a missing or an
 unknown key, a wrong type or an out-of-range value is refused with an error that
 names the file and the key (``config/operators/op1.yaml: gaze.fixation_mean_s
@@ -25,6 +26,13 @@ Where the defaults come from (each field's ``doc`` says more):
   about dx * h / r^2 (h: eye height above the table), so a fixed visual error
   becomes a depth error growing with r^2 -- worse for the rear position, as the
   paper argues for pick_0 (§3.4).
+- Response to assistance (operator/response.py, used only while assistance is
+  on): visual reaction time 50-200 ms (Helander et al. 1987); letting go when
+  the robot moves the right way and intervening when it moves the wrong way
+  (Aronson & Short, HRI 2024, arXiv 2403.12023). No published value exists for
+  the deviation at which people resist, the trust dynamics or the angle that
+  counts as "my way": each field's doc gives the plausible range the closed-loop
+  report's sensitivity table spans (reports/*closed_loop*).
 The numeric defaults of the shipped profiles are tuned by
 ``python -m teleop_sim_node.operator.calibration`` against §3.4 (pick success,
 picking time, gaze-time shares); see that module.
@@ -150,6 +158,17 @@ class PerceptionParams:
 
 
 @dataclass(frozen=True)
+class ResponseParams:
+    """Response to assistance it sees (operator/response.py); no effect without assistance."""
+
+    reaction_time_s: float = _f(0.03, 0.5, "visual reaction time from first seeing a wrong pull to pushing back, s; plausible 0.05-0.2 (Helander et al. 1987)")
+    agree_angle_deg: float = _f(5.0, 90.0, "a pull counts as going where the operator intends when it points, horizontally, within this angle of the direction from the hand to its own target, deg; plausible 30-60 (no published value)")
+    resist_deviation_m: float = _f(0.005, 0.1, "a pull that does not go the operator's way is resisted once the gripper is seen this far from where the hand put it, m; plausible 0.01-0.04 (no published threshold; the unassisted bump rule takes 3 cm for blocked)")
+    trust_gain_per_s: float = _f(0.0, 10.0, "trust (0-1, the share of a seen error left to the robot) rises at this rate per second of seen pull that goes the operator's way, 1/s; plausible 0.5-2 (Aronson & Short 2024: users let go within a second or two)")
+    trust_recovery_s: float = _f(0.0, 30.0, "after a wrong pull trust is 0 and starts rising again only after this long, s; plausible 1-5 (no published value)")
+
+
+@dataclass(frozen=True)
 class OperatorProfile:
     name: str
     style: str
@@ -157,9 +176,10 @@ class OperatorProfile:
     gaze: GazeParams
     hand: HandParams
     perception: PerceptionParams
+    response: ResponseParams
 
 
-_SECTIONS = {"gaze": GazeParams, "hand": HandParams, "perception": PerceptionParams}
+_SECTIONS = {"gaze": GazeParams, "hand": HandParams, "perception": PerceptionParams, "response": ResponseParams}
 _TOP_KEYS = ("name", "style", "description") + tuple(_SECTIONS)
 
 
