@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gaze_intent_nodes.arbitration import closed_loop as cl
+from gaze_intent_experiments import closed_loop as cl
 
 
 def ev(t, event, **kw):
@@ -80,7 +80,7 @@ def test_paired_delta_over_sessions_successful_in_both_modes():
 
 
 def test_design_sessions_share_seeds_across_modes_and_paired_sessions_get_their_own():
-    from gaze_intent_nodes.datagen.generate import session_seed
+    from gaze_intent_experiments.datagen.generate import session_seed
 
     d = cl.Design(["op3", "op4"], ["lined_up", "triangle"], ["off", "blend"], trials=3, seed=7)
     ss = d.sessions(d.modes)

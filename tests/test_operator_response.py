@@ -51,8 +51,8 @@ def toy_digest(prof, seed=3, **model_kw):
 
 def session_digest(operator, scene, mode="off", seed=7):
     """sha256 of every message (topic, stamp, CDR) of a one-trial generated session."""
-    from gaze_intent_nodes.datagen.generate import profile_path, session_seed
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_experiments.datagen.generate import profile_path, session_seed
+    from gaze_intent_experiments.datagen.loop import SessionLoop
     from teleop_sim_node.world.protocol import Schedule
 
     h = hashlib.sha256()

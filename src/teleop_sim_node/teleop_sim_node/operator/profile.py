@@ -34,7 +34,7 @@ Where the defaults come from (each field's ``doc`` says more):
   counts as "my way": each field's doc gives the plausible range the closed-loop
   report's sensitivity table spans (reports/*closed_loop*).
 The numeric defaults of the shipped profiles are tuned by
-``python -m teleop_sim_node.operator.calibration`` against §3.4 (pick success,
+``python -m gaze_intent_experiments.calibration`` against §3.4 (pick success,
 picking time, gaze-time shares); see that module.
 """
 import dataclasses
@@ -43,7 +43,7 @@ import os
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from gaze_intent_nodes.yaml_file import YamlFileError, read_yaml
+from gaze_intent_core.yaml_file import YamlFileError, read_yaml
 
 STYLES = ("target_oriented", "gripper_follower")
 
