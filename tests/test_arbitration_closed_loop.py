@@ -1,5 +1,6 @@
 """Closed-loop evaluation bookkeeping (arbitration.closed_loop): per-trial scoring from trial events, the gripper
 track and the arbitration states; where the operator's time goes; the summary and report tables."""
+import os
 from types import SimpleNamespace
 
 import numpy as np
@@ -109,3 +110,66 @@ def test_assistance_model_path_and_a_missing_model_is_refused_before_anything_ru
     with pytest.raises(FileNotFoundError, match="semantic.npz"):
         cl.evaluate(d, a, "x", str(tmp_path / "reports"))
     assert not (tmp_path / "reports").exists()
+
+
+def _summary(**kw):
+    s = dict(trials=48, success_rate=0.9, failed_grasps_per_trial=0.1, time_to_grasp_s=5.0, time_to_place_s=8.0,
+             wrong_goal_episodes_per_trial=0.2, wrong_goal_mean_duration_s=0.6, resists_per_trial=0.1,
+             wrong_goal_assist_rate=0.05)
+    s.update(kw)
+    return s
+
+
+def test_goal_and_headline_table_against_off():
+    off = _summary(failed_grasps_per_trial=0.4, time_to_place_s=12.0, success_rate=0.85)
+    fast = _summary(time_to_place_paired_vs_off={"n": 40, "mean_s": -4.0, "se_s": 0.4, "rel": -0.33})
+    assert cl.goal_met(fast, off) is True
+    assert cl.goal_met(dict(fast, success_rate=0.8), off) is False                  # success lower
+    assert cl.goal_met(dict(fast, failed_grasps_per_trial=0.25), off) is False      # more than half
+    slow = dict(fast, time_to_place_paired_vs_off={"n": 40, "mean_s": -2.0, "se_s": 0.4, "rel": -0.2})
+    assert cl.goal_met(slow, off) is False and cl.goal_met(_summary(), off) is None
+    rows = cl.headline({"off": {"triangle": off}, "blend": {"triangle": fast}, "expected": {"triangle": slow}})
+    assert len(rows) == 2 + 3
+    assert "| triangle | blend | 48 | 0.90 | 0.10 (x0.25) |" in rows[3] and "-33.0 ± 3.3 % (n 40)" in rows[3]
+    assert rows[3].endswith("| met |") and rows[4].endswith("| not met |") and rows[2].endswith("| - |")
+
+
+def test_response_and_sweep_arguments_are_validated():
+    assert cl.parse_response(["reaction_time_s=0.1", "resist_deviation_m=0.04"]) == {
+        "reaction_time_s": 0.1, "resist_deviation_m": 0.04}
+    with pytest.raises(ValueError, match="response.reaction_time_s must be in"):
+        cl.parse_response(["reaction_time_s=3"])
+    with pytest.raises(ValueError, match="unknown key response.patience"):
+        cl.parse_response(["patience=1"])
+    assert cl.parse_sweep("response.agree_angle_deg=30,60") == ("response", "agree_angle_deg", [30.0, 60.0])
+    assert cl.parse_sweep("confidence_threshold=0.4,0.6") == ("arbitration", "confidence_threshold",
+                                                              ["0.4", "0.6"])
+    for bad in ("confidence_threshold=0.4", "no_such_param=1,2", "response.reaction_time_s=0.1,9"):
+        with pytest.raises(ValueError):
+            cl.parse_sweep(bad)
+
+
+def test_sweep_reuses_the_first_off_run_and_draws_the_tradeoff(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_evaluate(design, assistance, report, out_root, jobs=2, baseline=None):
+        v = float(assistance.overrides["confidence_threshold"])
+        calls.append((report, baseline))
+        d = str(tmp_path / report)
+        off = _summary(failed_grasps_per_trial=0.4)
+        blend = _summary(wrong_goal_episodes_per_trial=1.0 - v,
+                         time_to_place_paired_vs_off={"n": 10, "mean_s": -v, "se_s": 0.1, "rel": -v / 2})
+        return {"off": {"lined_up": off}, "blend": {"lined_up": blend}}, d
+
+    monkeypatch.setattr(cl, "evaluate", fake_evaluate)
+    design = cl.Design(["op1"], ["lined_up"], ["off", "blend"], trials=2, paired=True)
+    rows = cl.sweep(design, cl.Assistance("models"), "tr", str(tmp_path), "arbitration",
+                    "confidence_threshold", ["0.4", "0.8"])
+    assert calls == [(os.path.join("tr", "sweep_confidence_threshold", "0.4"), None),
+                     (os.path.join("tr", "sweep_confidence_threshold", "0.8"),
+                      str(tmp_path / "tr" / "sweep_confidence_threshold" / "0.4"))]
+    assert [r["time_saved"] for r in rows] == [0.2, 0.4] and rows[0]["failed_grasps_ratio"] == 0.25
+    svg = (tmp_path / "tr" / "sweep_confidence_threshold.svg").read_text()
+    assert svg.startswith("<svg") and svg.count("<circle") == 2 and "blend, lined_up" in svg
+    md = (tmp_path / "tr" / "sweep_confidence_threshold.md").read_text()
+    assert "| 0.8 | blend | lined_up | 40.0 ± 5.0 % |" in md

@@ -3,7 +3,8 @@
     python -m gaze_intent_experiments.closed_loop --models models --report NAME \\
         [--operators op3 op4] [--configurations lined_up triangle] [--trials 12] \\
         [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle] [--jobs 2] [--paired] \\
-        [--set NAME=VALUE ...] [--baseline reports/<name>]
+        [--set NAME=VALUE ...] [--response NAME=VALUE ...] [--baseline reports/<name>] \\
+        [--sweep [response.]NAME=V1,V2,...]
 
 The same synthetic operators, scenes, trial schedules and seeds run through the
 in-process loop (datagen.loop.SessionLoop: world, operator, devices, the intent
@@ -32,6 +33,20 @@ operators and configurations are required; `off` never reads the arbitration
 parameters or the estimator, so its trials are the same): several variants
 compared against one unassisted run, at half the cost.
 
+`--response NAME=VALUE` overrides a field of every operator's response model
+(profile section `response`, operator/response.py: how the operator follows,
+lets go of and pushes back against assistance it sees) in the assisted modes;
+`off` never runs the response model (a test holds its sessions byte-identical).
+
+`--sweep NAME=V1,V2,...` runs the assisted modes once per value of an
+arbitration parameter (`response.NAME`: of the response model) against one
+`off` run (the first value's run, reused as the others' baseline), into
+reports/<name>/sweep_<NAME>/<value>/, and writes reports/<name>/sweep_<NAME>.{json,md}:
+per value, mode and configuration the paired time saved, failed grasps, success
+and wrong-goal pulls. Over `confidence_threshold` that is the trade-off curve of
+time saved against wrong-goal pulls (also drawn, sweep_<NAME>.svg); over the
+response fields it is the sensitivity table.
+
 `--estimator oracle` replaces the GHMMs by the trial's ground truth (probability
 0.9 on the true intent): an upper bound of what this assistance can do with a
 perfect recogniser, to tell recognition errors from assistance errors. The
@@ -53,8 +68,12 @@ Per (mode, configuration), over the operators' trials:
   log of what it thought it was doing (operator/task.py: onset, reach, align,
   approach, press, lift, miss, check, transport, place, release), mean seconds
   per trial; bumps_per_trial: bumps it saw and reacted to (stop, back off,
-  approach again). Diagnostics only: the arbitration never sees them.
-Writes reports/<name>/closed_loop.json, closed_loop.md and trials.json (per trial).
+  approach again); resists_per_trial: wrong pulls it pushed back against
+  (operator/response.py). Diagnostics only: the arbitration never sees them.
+- wrong_goal_mean_duration_s: how long a wrong-goal pull lasted until it was
+  withdrawn or switched (its recovery time).
+Writes reports/<name>/closed_loop.json, closed_loop.md (with the headline
+table: paired differences against `off`) and trials.json (per trial).
 """
 import argparse
 import json
@@ -85,6 +104,7 @@ class Assistance:
     model_kind: str = "semantic"    # "naive" | "semantic"
     estimator: str = "model"        # "model": the GHMM; "oracle": ground truth (OracleEstimator)
     overrides: dict = field(default_factory=dict)   # {name: value} over config/arbitration.yaml
+    response: dict = field(default_factory=dict)    # {name: value} over every profile's response section
 
     def model_path(self) -> str:
         return os.path.join(self.models, self.model_kind + ".npz")
@@ -232,6 +252,35 @@ def parse_overrides(items):
     return out
 
 
+def response_params(profile, overrides):
+    """The profile's ResponseParams with `overrides` ({name: value}) applied (validated)."""
+    from teleop_sim_node.operator.profile import with_overrides
+
+    vals = {k: float(v) for k, v in overrides.items()}
+    return with_overrides(profile, response=vals).response
+
+
+def parse_response(items):
+    """['name=value', ...] -> {name: float}, refused (ValueError) unless a valid response field."""
+    from teleop_sim_node.operator.profile import ProfileError, load_profile
+    from gaze_intent_experiments.datagen.generate import profile_path
+
+    out = {}
+    for it in items or []:
+        name, eq, val = it.partition("=")
+        if not eq or not name:
+            raise ValueError("--response %r: expected NAME=VALUE" % it)
+        try:
+            out[name.strip()] = float(val)
+        except ValueError:
+            raise ValueError("--response %s: %r is not a number" % (name, val)) from None
+    try:
+        response_params(load_profile(profile_path("op1")), out)
+    except ProfileError as exc:
+        raise ValueError("--response: %s" % exc) from None
+    return out
+
+
 def load_baseline(path, meta_want, configurations):
     """The `off` trial records of an earlier run (DIR/trials.json), checked against this run's design."""
     with open(os.path.join(path, "closed_loop.json")) as f:
@@ -280,6 +329,8 @@ def run_session(job: SessionJob) -> dict:
         loop.estimator = OracleEstimator(loop.protocol)
     if a.overrides and s.mode != "off":
         loop.arbitrator = Arbitrator(s.mode, arbitration_params(a.overrides))
+    if a.response and s.mode != "off":
+        loop.operator.set_response(response_params(loop.operator.profile, a.response))
     events = loop.run()
     recs = score_trials(events, np.array(loop.gripper_track), loop.arb_track)
     tasks = {task.trial_id: task for task in loop.operator.tasks}
@@ -288,7 +339,8 @@ def run_session(job: SessionJob) -> dict:
         if s.paired_k is not None:
             r.update(session=s.paired_k, session_seed=s.seed)
         task = tasks.get(r["trial_id"])
-        r.update(operator_phases_s=operator_phases(task) if task else {}, bumps=task.bumps if task else 0)
+        r.update(operator_phases_s=operator_phases(task) if task else {}, bumps=task.bumps if task else 0,
+                 resists=task.resists if task else 0)
     return {"job": s.label(), "trials": recs, "wall_s": round(time.monotonic() - t0, 1)}
 
 
@@ -399,6 +451,7 @@ def summarise(recs):
         "mean_alpha_assisted": round(sum(r["alpha_sum"] for r in recs) / assisted, 4) if assisted else 0.0,
         "assisted_time_share": round(assisted / max(1, sum(r["samples"] for r in recs)), 4),
         "bumps_per_trial": _mean([r.get("bumps", 0) for r in recs]),
+        "resists_per_trial": _mean([r.get("resists", 0) for r in recs]),
         "operator_phases_s": {ph: round(sum(r.get("operator_phases_s", {}).get(ph, 0.0) for r in recs) / n, 3)
                               for ph in PHASES} if n else {},
         "failures": sorted({r["failure"] for r in recs if not r["success"]}),
@@ -421,8 +474,52 @@ def paired_delta(recs, mode, base="off"):
             "rel": round(float(d.mean()) / ref, 4)}
 
 
+GOAL = "time to place >= 30 % shorter (paired), failed grasps <= half, success no lower (issue 19)"
+
+
+def goal_met(s, base):
+    """Whether a mode's summary meets GOAL against the off summary (None when it cannot be told)."""
+    pd = s.get("time_to_place_paired_vs_off")
+    if pd is None or base is None or s["success_rate"] is None:
+        return None
+    fg_ok = s["failed_grasps_per_trial"] <= 0.5 * base["failed_grasps_per_trial"] if \
+        base["failed_grasps_per_trial"] else s["failed_grasps_per_trial"] == 0
+    return bool(pd["rel"] <= -0.30 and fg_ok and s["success_rate"] >= base["success_rate"])
+
+
+def _fmt(v, f="%.2f"):
+    return "-" if v is None else f % v
+
+
+def headline(result):
+    """The README's table: per configuration and mode, the issue's measures against off."""
+    lines = ["| configuration | mode | trials | success | failed grasps / trial | time to grasp s | "
+             "time to place s | paired time to place vs off | wrong-goal pulls / trial | "
+             "recovery s | push-backs / trial | goal |", "|---" * 12 + "|"]
+    for conf in sorted({c for m in result.values() for c in m if c != "all"}):
+        base = result.get("off", {}).get(conf)
+        for mode, by_conf in result.items():
+            st = by_conf.get(conf)
+            if st is None:
+                continue
+            fg = _fmt(st["failed_grasps_per_trial"])
+            if mode != "off" and base and base["failed_grasps_per_trial"]:
+                fg += " (x%.2f)" % (st["failed_grasps_per_trial"] / base["failed_grasps_per_trial"])
+            pd = st.get("time_to_place_paired_vs_off")
+            pds = "-" if not pd else "%+.1f ± %.1f %% (n %d)" % (
+                100 * pd["rel"], 100 * abs(pd["rel"]) * pd["se_s"] / abs(pd["mean_s"]) if pd["mean_s"] else 0.0,
+                pd["n"])
+            ok = goal_met(st, base) if mode != "off" else None
+            lines.append("| %s | %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+                conf, mode, st["trials"], _fmt(st["success_rate"]), fg, _fmt(st["time_to_grasp_s"]),
+                _fmt(st["time_to_place_s"]), pds, _fmt(st["wrong_goal_episodes_per_trial"]),
+                _fmt(st["wrong_goal_mean_duration_s"]), _fmt(st.get("resists_per_trial")),
+                "-" if ok is None else ("met" if ok else "not met")))
+    return lines
+
+
 def tables(result, header):
-    lines = [header, ""]
+    lines = [header, "", "Goal: %s." % GOAL, ""] + headline(result) + [""]
     cols = [("success_rate", "success", "%.2f"), ("failed_grasps_per_trial", "failed grasps/trial", "%.2f"),
             ("repeated_attempts_per_trial", "repeated/trial", "%.2f"), ("time_to_grasp_s", "t grasp [s]", "%.2f"),
             ("time_to_place_s", "t place [s]", "%.2f"), ("place_phase_s", "grasp->place [s]", "%.2f"),
@@ -504,7 +601,8 @@ def evaluate(design: Design, assistance: Assistance, report: str, out_root: str,
     os.makedirs(d, exist_ok=True)
     meta = dict(design.meta(), configurations=configurations, model_kind=assistance.model_kind,
                 models=assistance.models, estimator=assistance.estimator,
-                arbitration_overrides=dict(assistance.overrides), off_from=baseline,
+                arbitration_overrides=dict(assistance.overrides),
+                response_overrides=dict(assistance.response), off_from=baseline,
                 wall_s=round(time.monotonic() - t0, 1))
     with open(os.path.join(d, "closed_loop.json"), "w") as f:
         json.dump(dict(out, _meta=meta), f, indent=2)
@@ -522,6 +620,127 @@ def evaluate(design: Design, assistance: Assistance, report: str, out_root: str,
     with open(os.path.join(d, "closed_loop.md"), "w") as f:
         f.write(tables(out, header))
     return out, d
+
+
+def parse_sweep(item):
+    """'NAME=V1,V2,...' or 'response.NAME=...' -> (kind, name, [values]), each value validated."""
+    name, eq, vals = (item or "").partition("=")
+    values = [v for v in vals.split(",") if v.strip()]
+    if not eq or not name or len(values) < 2:
+        raise ValueError("--sweep %r: expected NAME=V1,V2[,...] (two values or more)" % item)
+    if name.startswith("response."):
+        name = name[len("response."):]
+        return "response", name, [parse_response(["%s=%s" % (name, v)])[name] for v in values]
+    for v in values:
+        parse_overrides(["%s=%s" % (name, v)])
+    return "arbitration", name, values
+
+
+def sweep(design: Design, assistance: Assistance, report: str, out_root: str, kind: str, name: str,
+          values: list, jobs: int = 2, baseline: Optional[str] = None):
+    """One evaluation per value of an arbitration (kind "arbitration") or response parameter, all
+    against the same off trials; writes report/sweep_<name>.{json,md,svg}, returns the rows."""
+    from dataclasses import replace
+
+    rows, base = [], baseline
+    for v in values:
+        if kind == "response":
+            a = replace(assistance, response=dict(assistance.response, **{name: v}))
+        else:
+            a = replace(assistance, overrides=dict(assistance.overrides, **{name: v}))
+        out, d = evaluate(design, a, os.path.join(report, "sweep_" + name, str(v)), out_root, jobs=jobs,
+                          baseline=base)
+        if base is None and "off" in design.modes:
+            base = d
+        for mode, by_conf in out.items():
+            off = out.get("off", {})
+            for conf, st in by_conf.items():
+                if mode == "off":
+                    continue
+                pd = st.get("time_to_place_paired_vs_off") or {}
+                b = off.get(conf) or {}
+                rows.append({"value": v, "mode": mode, "configuration": conf,
+                             "time_saved": None if not pd else round(-pd["rel"], 4),
+                             "time_saved_se": None if not pd or not pd["mean_s"] else round(
+                                 abs(pd["rel"] * pd["se_s"] / pd["mean_s"]), 4),
+                             "failed_grasps_ratio": None if not b.get("failed_grasps_per_trial") else round(
+                                 st["failed_grasps_per_trial"] / b["failed_grasps_per_trial"], 3),
+                             "success": st["success_rate"], "success_off": b.get("success_rate"),
+                             "wrong_goal_pulls_per_trial": st["wrong_goal_episodes_per_trial"],
+                             "wrong_goal_recovery_s": st["wrong_goal_mean_duration_s"],
+                             "wrong_goal_assist_rate": st["wrong_goal_assist_rate"],
+                             "resists_per_trial": st.get("resists_per_trial"),
+                             "goal_met": goal_met(st, b or None)})
+    d = os.path.join(out_root, report)
+    os.makedirs(d, exist_ok=True)
+    stem = os.path.join(d, "sweep_" + name)
+    with open(stem + ".json", "w") as f:
+        json.dump({"parameter": name, "kind": kind, "values": values, "design": design.meta(),
+                   "rows": rows}, f, indent=1)
+    lines = ["# Sweep of %s (%s): paired against off" % (name, kind), "", "Goal: %s." % GOAL, "",
+             "| %s | mode | configuration | time saved | failed grasps vs off | success (off) | "
+             "wrong-goal pulls / trial | recovery s | push-backs / trial | goal |" % name, "|---" * 10 + "|"]
+    for r in rows:
+        ts = "-" if r["time_saved"] is None else "%.1f ± %.1f %%" % (100 * r["time_saved"],
+                                                                   100 * (r["time_saved_se"] or 0))
+        lines.append("| %s | %s | %s | %s | %s | %s (%s) | %s | %s | %s | %s |" % (
+            r["value"], r["mode"], r["configuration"], ts, _fmt(r["failed_grasps_ratio"], "x%.2f"),
+            _fmt(r["success"]), _fmt(r["success_off"]), _fmt(r["wrong_goal_pulls_per_trial"]),
+            _fmt(r["wrong_goal_recovery_s"]), _fmt(r["resists_per_trial"]),
+            "-" if r["goal_met"] is None else ("met" if r["goal_met"] else "not met")))
+    with open(stem + ".md", "w") as f:
+        f.write("\n".join(lines) + "\n")
+    with open(stem + ".svg", "w") as f:
+        f.write(tradeoff_svg(rows, name))
+    return rows
+
+
+def tradeoff_svg(rows, name):
+    """Time saved (y) against wrong-goal pulls per trial (x), one line per mode and configuration,
+    each point labelled with the parameter's value (a plain SVG: no plotting library needed)."""
+    W, H, L, B = 560, 380, 60, 50
+    pts = [r for r in rows if r["time_saved"] is not None and r["wrong_goal_pulls_per_trial"] is not None]
+    xmax = max([r["wrong_goal_pulls_per_trial"] for r in pts] + [0.1]) * 1.15
+    ys = [100 * r["time_saved"] for r in pts] + [0.0, 30.0]
+    ylo, yhi = min(ys) - 5, max(ys) + 5
+
+    def xy(x, y):
+        return L + (W - L - 20) * x / xmax, H - B - (H - B - 20) * (y - ylo) / (yhi - ylo)
+
+    out = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" font-family="sans-serif" '
+           'font-size="11">' % (W, H), '<rect width="100%" height="100%" fill="white"/>']
+    x0, y0 = xy(0, ylo)
+    x1, y1 = xy(xmax, yhi)
+    out.append('<rect x="%.1f" y="%.1f" width="%.1f" height="%.1f" fill="none" stroke="black"/>'
+               % (x0, y1, x1 - x0, y0 - y1))
+    gx, gy = xy(0, 30.0)
+    out.append('<line x1="%.1f" y1="%.1f" x2="%.1f" y2="%.1f" stroke="grey" stroke-dasharray="4"/>'
+               % (x0, gy, x1, gy))
+    out.append('<text x="%.1f" y="%.1f" fill="grey">goal: 30 %%</text>' % (x1 - 60, gy - 4))
+    for k in range(5):
+        xv, yv = xmax * k / 4, ylo + (yhi - ylo) * k / 4
+        px, _ = xy(xv, ylo)
+        _, py = xy(0, yv)
+        out.append('<text x="%.1f" y="%.1f" text-anchor="middle">%.2f</text>' % (px, y0 + 15, xv))
+        out.append('<text x="%.1f" y="%.1f" text-anchor="end">%.0f</text>' % (x0 - 5, py + 4, yv))
+    out.append('<text x="%.1f" y="%d" text-anchor="middle">wrong-goal pulls per trial</text>'
+               % ((x0 + x1) / 2, H - 12))
+    out.append('<text x="14" y="%.1f" transform="rotate(-90 14 %.1f)" text-anchor="middle">time to place '
+               'saved, %% (paired)</text>' % ((y0 + y1) / 2, (y0 + y1) / 2))
+    colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
+    lines = sorted({(r["mode"], r["configuration"]) for r in pts if r["configuration"] != "all"})
+    for i, key in enumerate(lines):
+        c = colours[i % len(colours)]
+        ser = [r for r in pts if (r["mode"], r["configuration"]) == key]
+        coords = [xy(r["wrong_goal_pulls_per_trial"], 100 * r["time_saved"]) for r in ser]
+        out.append('<polyline fill="none" stroke="%s" points="%s"/>' % (
+            c, " ".join("%.1f,%.1f" % p for p in coords)))
+        for r, (px, py) in zip(ser, coords):
+            out.append('<circle cx="%.1f" cy="%.1f" r="3" fill="%s"/>' % (px, py, c))
+            out.append('<text x="%.1f" y="%.1f" fill="%s">%s</text>' % (px + 4, py - 4, c, r["value"]))
+        out.append('<text x="%.1f" y="%.1f" fill="%s">%s, %s</text>' % (x0 + 8, y1 + 14 + 13 * i, c, *key))
+    out.append('<text x="%.1f" y="14">%s</text>' % (L, "trade-off over " + name))
+    return "\n".join(out + ["</svg>"]) + "\n"
 
 
 def summarise_modes(recs, modes, configurations, paired):
@@ -557,6 +776,10 @@ def main(argv=None):
                     help="one session per trial (the modes compared trial by trial; see the module docstring)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="override an arbitration parameter for the assisted modes (repeatable)")
+    ap.add_argument("--response", action="append", default=[], metavar="NAME=VALUE",
+                    help="override a field of every operator's response model in the assisted modes (repeatable)")
+    ap.add_argument("--sweep", metavar="[response.]NAME=V1,V2,...",
+                    help="one run per value of an arbitration or response parameter, against one off run")
     ap.add_argument("--baseline", metavar="DIR",
                     help="take the off trials from DIR/trials.json (an earlier run of the same design)")
     a = ap.parse_args(argv)
@@ -568,7 +791,13 @@ def main(argv=None):
     try:
         overrides = parse_overrides(a.set)
         design = Design(a.operators, a.configurations, a.modes, a.trials, a.seed, a.paired)
-        assistance = Assistance(a.models, a.model_kind, a.estimator, overrides)
+        assistance = Assistance(a.models, a.model_kind, a.estimator, overrides, parse_response(a.response))
+        if a.sweep:
+            kind, name, values = parse_sweep(a.sweep)
+            sweep(design, assistance, a.report, a.out, kind, name, values, jobs=a.jobs, baseline=a.baseline)
+            with open(os.path.join(a.out, a.report, "sweep_%s.md" % name)) as f:
+                print(f.read())
+            return 0
         out, d = evaluate(design, assistance, a.report, a.out, jobs=a.jobs, baseline=a.baseline)
     except (FileNotFoundError, ValueError) as exc:
         print("closed_loop: %s" % exc, file=sys.stderr)

@@ -77,6 +77,12 @@ class OperatorModel:
         self.rest_check = math.inf
         self.response = Response(profile.response, profile.hand.bump_detect_m) if assisted else None
 
+    def set_response(self, params):
+        """Another response model (ResponseParams) for an assisted operator, before the session runs."""
+        if self.response is None:
+            raise ValueError("operator %s: a response model needs assistance on (assisted=True)" % self.profile.name)
+        self.response = Response(params, self.profile.hand.bump_detect_m)
+
     # ------------------------------------------------------------------------------------
     def update(self, t, percept=None):
         """Advance to time t with the latest percept; return (EyeCommand, HandCommand) or (None, None)."""
