@@ -33,7 +33,8 @@ from typing import List, Optional
 
 import numpy as np
 
-SLOW_M_S = 0.2          # below this hand speed a gripper-hand discrepancy is not drive lag (model._bumped)
+# below this hand speed a gripper-hand discrepancy is not drive lag (as in model._bumped)
+SLOW_M_S = 0.2
 
 
 @dataclass
@@ -53,13 +54,14 @@ class ResponseState:
     trust: float = 0.0
     trust_blocked_until: float = -math.inf
     pending: Optional[Reaction] = None
-    pushing_until: float = -math.inf          # the push-back under way: the operator judges again after it
+    pushing_until: float = -math.inf          # a push-back under way: judged again after it
     reactions: List[Reaction] = field(default_factory=list)
     agree_s: float = 0.0                      # seconds of seen pulls that went the operator's way
 
 
-def pull_agrees(pull: np.ndarray, hand: np.ndarray, target: np.ndarray, agree_angle_deg: float) -> bool:
-    """Whether a pull (gripper - hand) goes, horizontally, toward `target` from `hand` within the angle."""
+def pull_agrees(pull: np.ndarray, hand: np.ndarray, target: np.ndarray,
+                agree_angle_deg: float) -> bool:
+    """Tell whether a pull (gripper - hand) goes, horizontally, toward `target` from `hand`."""
     p, d = np.asarray(pull, float)[:2], (np.asarray(target, float) - np.asarray(hand, float))[:2]
     np_, nd = float(np.linalg.norm(p)), float(np.linalg.norm(d))
     if np_ < 1e-9:
@@ -70,9 +72,10 @@ def pull_agrees(pull: np.ndarray, hand: np.ndarray, target: np.ndarray, agree_an
 
 
 class Response:
-    """The response model of one operator (a `ResponseParams` and the hand's noticing threshold)."""
+    """The response model of one operator (its ResponseParams, the hand's noticing threshold)."""
 
     def __init__(self, params, notice_m: float):
+        """Start with no trust; `notice_m`: the least gripper-hand distance the operator sees."""
         self.p = params
         self.notice_m = float(notice_m)
         self.state = ResponseState()
@@ -82,7 +85,7 @@ class Response:
         self.state.pending = None
 
     def let_go_share(self) -> float:
-        """The share of a seen error the operator leaves to the robot (its trust)."""
+        """Return the share of a seen error the operator leaves to the robot (its trust)."""
         return self.state.trust
 
     def step(self, t: float, dt: float, hand: np.ndarray, seen: np.ndarray, speed: float,
@@ -114,5 +117,6 @@ class Response:
         if size > p.resist_deviation_m:
             s.trust = 0.0
             s.trust_blocked_until = t + p.reaction_time_s + p.trust_recovery_s
-            s.pending = Reaction(t_seen=t, t_react=t + p.reaction_time_s, deviation_m=round(size, 4), phase=phase)
+            s.pending = Reaction(t_seen=t, t_react=t + p.reaction_time_s,
+                                 deviation_m=round(size, 4), phase=phase)
         return None
