@@ -18,7 +18,7 @@ help:
 	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS)"
 	@echo "make train      train the GHMMs: BAGS=$(BAGS) MODELS=$(MODELS)"
 	@echo "make eval       evaluate: BAGS=$(BAGS) MODELS=$(MODELS) REPORT=$(REPORT)"
-	@echo "make closed-loop  assistance on/off on unseen operators: MODELS=$(MODELS) REPORT=$(REPORT) [TRIALS=12 MODES=\"off blend expected\" SEED=4242 PAIRED=1]"
+	@echo "make closed-loop  assistance on/off on unseen operators: MODELS=$(MODELS) REPORT=$(REPORT) [TRIALS=12 MODES=\"off blend expected autopilot\" SEED=4242 PAIRED=1]"
 	@echo "make bench      every benchmark in bench/"
 	@echo "make gaze-following  seed 004's actor-critic gaze-following experiment: reports/gaze_following/"
 
@@ -45,7 +45,7 @@ eval: setup
 
 closed-loop: setup
 	@$(ENV) nice python -m gaze_intent_experiments.closed_loop --models $(MODELS) --report $(REPORT)_closed_loop \
-	  --trials $(or $(TRIALS),12) --modes $(or $(MODES),off blend expected) --seed $(or $(SEED),4242) --jobs $(JOBS) \
+	  --trials $(or $(TRIALS),12) --modes $(or $(MODES),off blend expected autopilot) --seed $(or $(SEED),4242) --jobs $(JOBS) \
 	  $(if $(PAIRED),--paired)
 
 bench: setup
