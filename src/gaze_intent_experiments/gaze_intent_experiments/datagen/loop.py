@@ -88,7 +88,9 @@ class SessionLoop:
                                   substeps=int(wp["substeps"]), seed=seed)
         self.protocol = TrialProtocol(self.world, Schedule(list(spec.trials)),
                                       ProtocolConfig(rest_s=spec.rest_s), seed=seed)
-        self.operator = OperatorModel(load_profile(spec.profile_path), np.random.default_rng(seed + 1))
+        # the operator knows whether assistance is on (operator/response.py judges what it sees then)
+        self.operator = OperatorModel(load_profile(spec.profile_path), np.random.default_rng(seed + 1),
+                                      assisted=spec.arbitration_mode != "off")
         self.vr = SimControllerSource(latency_s=float(vp["latency_s"]))
         self.vr_noise = TrackingNoise(np.random.default_rng(seed + 2), float(vp["position_noise_m"]),
                                       float(vp["orientation_noise_rad"]))
