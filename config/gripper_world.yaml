@@ -23,6 +23,7 @@ gripper_world:
     start_gate_s: 0.5             # [s sim]
     max_command_lag_s: 0.5        # [s sim] hold sim time while /arbitration/command lags the world by more
                                   # (a starved controller chain: the world slows to its pace); 0 = never
-    camera_rate: 0.0              # [Hz] operator-view images on /world/camera/image_raw; 0 = off
-    camera_width: 320
-    camera_height: 180
+    camera_rate: 0.0              # [Hz sim] the operator's view on /operator/view (+ camera_info); 0 = off
+    camera_width: 160             # [px] also the size datagen --view-rate renders
+    camera_height: 120
+    camera_jpeg_quality: 90

@@ -51,6 +51,11 @@ TOPICS = (
     TopicSpec("/intent/estimate", "gaze_intent_msgs/msg/IntentEstimate", "stream", 100.0, "intent estimates"),
     TopicSpec("/arbitration/command", "gaze_intent_msgs/msg/GripperCommand", "stream", 90.0, "command to the world"),
     TopicSpec("/arbitration/state", "gaze_intent_msgs/msg/ArbitrationState", "stream", 90.0, "arbitration state"),
+    # only when the world renders the operator's view (gripper_world camera_rate > 0, datagen --view-rate)
+    TopicSpec("/operator/view", "sensor_msgs/msg/CompressedImage", "stream", 10.0,
+              "the operator's screen, JPEG, rendered through the viewer camera (world.view)"),
+    TopicSpec("/operator/view/camera_info", "sensor_msgs/msg/CameraInfo", "stream", 10.0,
+              "intrinsics of /operator/view (optical frame of the viewer), one per image"),
     # live graph only (nodes.diagnostics): the fast generator has no DDS to lose messages on
     TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "status", 0.0,
               "per node at 1 Hz (wall): messages received and lost per topic, refused inputs"),

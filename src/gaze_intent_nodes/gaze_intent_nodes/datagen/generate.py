@@ -1,6 +1,7 @@
 """`make dataset`: generate a dataset of rosbag2 bags from a spec file, fast.
 
     python -m gaze_intent_nodes.datagen.generate --spec config/datasets/paper.yaml --out bags/dataset [--jobs 2]
+        [--view-rate HZ]
 
 A spec names operator profiles (config/operators/<name>.yaml), scenes
 (config/scenes/<name>.yaml) with a number of trials per operator (one number for
@@ -11,7 +12,9 @@ same topics, types, stamps and parameter files as a live recording. Targets are
 balanced over the n x m pick/place pairs (Schedule.cycled, as the world node's
 automatic schedule).
 The output directory must not hold those bags already: nothing is overwritten.
-`<out>/index.json` lists the sessions with their trial outcomes.
+`<out>/index.json` lists the sessions with their trial outcomes. `--view-rate HZ` adds the
+operator's view images (/operator/view, world.view) at that rate; without it the bags are
+those of a generator without images, byte for byte.
 """
 import argparse
 import json
@@ -98,7 +101,8 @@ def run_session(job):
     from gaze_intent_nodes.bag.writer import BagWriter
     from .loop import SessionLoop
 
-    operator, scene, n, seed, rest_s, path = job
+    operator, scene, n, seed, rest_s, path = job[:6]
+    view_rate = job[6] if len(job) > 6 else 0.0
     t0 = time.monotonic()
     with BagWriter(path) as w:
         w.set_metadata("participant", operator)
@@ -106,7 +110,7 @@ def run_session(job):
         w.set_metadata("generator", "gaze_intent_nodes.datagen seed=%d" % seed)
         trials = Schedule.cycled(n, [scene], seed).trials
         loop = SessionLoop(scene, profile_path(operator), trials, seed, rest_s,
-                           writer=w, participant=operator)
+                           writer=w, participant=operator, view_rate=view_rate)
         events = loop.run()
         sim_s = loop.world.time
     ends = [e for e in events if e.event == 6]  # TRIAL_END
@@ -115,7 +119,7 @@ def run_session(job):
             "wall_s": round(time.monotonic() - t0, 2)}
 
 
-def generate(spec_path, out, jobs=2, progress=True):
+def generate(spec_path, out, jobs=2, progress=True, view_rate=0.0):
     spec = load_spec(spec_path)
     rest_s = float(spec.get("rest_s", 1.0))
     todo = []
@@ -125,7 +129,7 @@ def generate(spec_path, out, jobs=2, progress=True):
             path = os.path.join(out, "%s_%s" % (os.path.basename(op).replace(".yaml", ""), scene))
             if os.path.exists(path):
                 raise FileExistsError("%s exists already; a bag is never overwritten (choose another --out)" % path)
-            todo.append((op, scene, n, session_seed(spec["seed"], op, scene), rest_s, path))
+            todo.append((op, scene, n, session_seed(spec["seed"], op, scene), rest_s, path, float(view_rate)))
     os.makedirs(out, exist_ok=True)
     total = sum(j[2] for j in todo)
     t0 = time.monotonic()
@@ -155,9 +159,14 @@ def main(argv=None):
     ap.add_argument("--spec", default=os.path.join(REPO, "config", "datasets", "paper.yaml"))
     ap.add_argument("--out", default=os.path.join(REPO, "bags", "dataset"))
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--view-rate", type=float, default=0.0,
+                    help="also record the operator's view at this sim-time rate [Hz, 0-30]; 0 = no images")
     a = ap.parse_args(argv)
+    if not 0.0 <= a.view_rate <= 30.0:
+        print("dataset: --view-rate must be in 0..30 Hz, got %g" % a.view_rate, file=sys.stderr)
+        return 2
     try:
-        index = generate(a.spec, a.out, a.jobs)
+        index = generate(a.spec, a.out, a.jobs, view_rate=a.view_rate)
     except (SpecError, FileExistsError) as exc:
         print("dataset: %s" % exc, file=sys.stderr)
         return 2

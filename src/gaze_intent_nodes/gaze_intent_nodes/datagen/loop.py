@@ -45,11 +45,13 @@ class SessionLoop:
     """One operator in one scene for a schedule of trials, written to one bag."""
 
     def __init__(self, scene, profile_path, trials, seed, rest_s, writer=None, estimator=None,
-                 arbitration_mode="off", config_dir=None, participant="", reference=False):
+                 arbitration_mode="off", config_dir=None, participant="", reference=False, view_rate=0.0):
         """`reference`: the straightforward paths instead of the fast ones (scene_to_msg instead
         of SceneMsgBuilder, rclpy's serialize_message instead of datagen.cdr, the uncached AoI
         analysis, field comparison of every scene object): the same messages, slower; for
-        tests of the fast paths (tests/test_datagen_fast.py)."""
+        tests of the fast paths (tests/test_datagen_fast.py). `view_rate` > 0: also the
+        operator's view (/operator/view + camera_info, world.view) at that sim-time rate and
+        gripper_world.yaml's camera size; 0 writes nothing of it, the bag as without the option."""
         from teleop_sim_node.world.protocol import ProtocolConfig, Schedule, TrialProtocol
         from teleop_sim_node.world.scene import load_scene
         from teleop_sim_node.world.sim import GripperWorld
@@ -84,6 +86,12 @@ class SessionLoop:
         self.dt = float(wp["time_step"])
         self.clocks = {"world": Periodic(float(wp["publish_rate"]), 0.0), "operator": Periodic(float(op["rate_hz"]), 0.0),
                        "vr": Periodic(float(vp["rate_hz"]), 0.0), "eye": Periodic(self.eye.rate_hz, 0.0)}
+        self.view = None
+        if view_rate > 0:
+            from teleop_sim_node.world.view import OperatorView
+            self.view = OperatorView(self.world, int(wp["camera_width"]), int(wp["camera_height"]),
+                                     int(wp.get("camera_jpeg_quality", 90)))
+            self.clocks["view"] = Periodic(float(view_rate), 0.0)
         self.events = []
         # CDR in Python (datagen.cdr): the same messages as rclpy's serialize_message, faster
         self._serialize = serialize_message if reference else Serializer().serialize
@@ -170,6 +178,11 @@ class SessionLoop:
                                           else self._arbitration_scene(self._scene_msg, scene_from_msg, scene_object_info))
                 self.arbitrator.set_gripper(stamp_s(self._gripper_msg.header.stamp),
                                             *pose_arrays(self._gripper_msg.pose))
+            if self.view is not None:
+                for _ in self.clocks["view"].due(t):
+                    _, jpeg = self.view.frame()
+                    self._out("/operator/view", t, wm.view_image_msg(jpeg, t))
+                    self._out("/operator/view/camera_info", t, wm.view_info_msg(self.view.camera, t))
             for ev in events:
                 self.events.append(ev)
                 self._out("/world/trial", t, wm.trial_event_to_msg(ev))

@@ -32,7 +32,8 @@ it is meant to publish), hence use_sim_time: false in config/gripper_world.yaml
 and a refusal at start-up otherwise.
 
 Topics: /clock (CLOCK), /world/scene (LATCHED), /world/gripper/pose (STREAM),
-/world/trial (EVENTS), /world/camera/image_raw (STREAM, only if camera_rate > 0);
+/world/trial (EVENTS), /operator/view (sensor_msgs/CompressedImage, JPEG) and
+/operator/view/camera_info (STREAM, only if camera_rate > 0: world.view, TinyRenderer);
 subscribes /arbitration/command (STREAM). Services /world/start_trial, /world/reset.
 """
 import sys
@@ -41,7 +42,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from geometry_msgs.msg import PoseStamped
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, CompressedImage
 
 from gaze_intent_msgs.msg import GripperCommand, SceneState, TrialEvent
 from gaze_intent_msgs.srv import ResetWorld, StartTrial
@@ -57,6 +58,7 @@ from ..world import messages as m
 from ..world.protocol import ProtocolBusy, ProtocolConfig, Schedule, TrialProtocol, TrialSpec
 from ..world.scene import load_scene
 from ..world.sim import GripperWorld
+from ..world.view import OperatorView
 
 
 def _refused_by(parse):
@@ -140,9 +142,11 @@ PARAMS = [
     Param("max_command_lag_s", 0.5, "hold sim time while the newest /arbitration/command (its stamp) is more than "
           "this many sim seconds behind the world, as long as commands keep arriving (one in the last wall second; "
           "unstamped ones do not count); 0 = never hold", in_range(0.0, 60.0), read_only=True),
-    Param("camera_rate", 0.0, "operator-view image rate [Hz, sim time]; 0 = off", in_range(0.0, 30.0), read_only=True),
-    Param("camera_width", 320, "rendered image width [px]", in_range(16, 1920), read_only=True),
-    Param("camera_height", 180, "rendered image height [px]", in_range(16, 1080), read_only=True),
+    Param("camera_rate", 0.0, "/operator/view image rate [Hz, sim time; a divisor of publish_rate]; 0 = off",
+          in_range(0.0, 30.0), read_only=True),
+    Param("camera_width", 160, "rendered image width [px]", in_range(16, 1920), read_only=True),
+    Param("camera_height", 120, "rendered image height [px]", in_range(16, 1080), read_only=True),
+    Param("camera_jpeg_quality", 90, "JPEG quality of /operator/view", in_range(1, 100), read_only=True),
 ]
 
 
@@ -161,7 +165,8 @@ class GripperWorldNode(Node):
         self.protocol = TrialProtocol(self.world, schedule, ProtocolConfig(rest_s=v["rest_duration"]), seed=v["seed"])
         self.period = 1.0 / v["publish_rate"]
         self.camera_every = round(v["publish_rate"] / v["camera_rate"]) if v["camera_rate"] > 0 else 0
-        self.camera_size = (v["camera_width"], v["camera_height"])
+        self.view = (OperatorView(self.world, v["camera_width"], v["camera_height"], v["camera_jpeg_quality"])
+                     if self.camera_every else None)
         self.ticks = 0
         self._scene_msg, self._cdr = m.SceneMsgBuilder(), Serializer()
 
@@ -170,7 +175,9 @@ class GripperWorldNode(Node):
         self.pub_scene = self.create_publisher(SceneState, "/world/scene", qos.LATCHED)
         self.pub_pose = self.create_publisher(PoseStamped, "/world/gripper/pose", qos.STREAM)
         self.pub_trial = self.create_publisher(TrialEvent, "/world/trial", qos.EVENTS)
-        self.pub_image = self.create_publisher(Image, "/world/camera/image_raw", qos.STREAM) if self.camera_every else None
+        if self.camera_every:
+            self.pub_view = self.create_publisher(CompressedImage, "/operator/view", qos.STREAM)
+            self.pub_view_info = self.create_publisher(CameraInfo, "/operator/view/camera_info", qos.STREAM)
         sub_command = self.diag.subscribe(GripperCommand, "/arbitration/command", self._on_command, qos.STREAM)
         counters = {"/clock": self.pub_clock.get_subscription_count,
                     "/world/scene": self.pub_scene.get_subscription_count,
@@ -316,7 +323,9 @@ class GripperWorldNode(Node):
                                                          self._held_ticks, self._held_steps * self.period))
                 raise SystemExit(0)
         if self.camera_every and self.ticks % self.camera_every == 0:
-            self.pub_image.publish(m.image_to_msg(self.world.render(*self.camera_size), st.time))
+            _, jpeg = self.view.frame()
+            self.pub_view.publish(cdr(m.view_image_msg(jpeg, st.time)))
+            self.pub_view_info.publish(cdr(m.view_info_msg(self.view.camera, st.time)))
 
     def _on_command(self, msg):
         self._gate_seen("/arbitration/command")

@@ -19,7 +19,9 @@ both call these, so the two paths publish exactly the same messages
   tests/test_datagen_fast.py holds it equal to scene_to_msg.
 - `gripper_pose_to_msg(state)` -> geometry_msgs/PoseStamped of the TCP.
 - `trial_event_to_msg(event)` -> gaze_intent_msgs/TrialEvent.
-- `clock_to_msg(t)`, `image_to_msg(rgb, t)`, `command_from_msg(msg)`.
+- `clock_to_msg(t)`, `command_from_msg(msg)`.
+- `view_image_msg(jpeg, t)` -> sensor_msgs/CompressedImage, `view_info_msg(camera, t)` ->
+  sensor_msgs/CameraInfo: the operator's view (world.view).
 """
 import array
 
@@ -251,12 +253,18 @@ def clock_to_msg(t):
     return m
 
 
-def image_to_msg(rgb, t, frame="viewer"):
-    from sensor_msgs.msg import Image
-    rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
-    h, w = rgb.shape[:2]
-    return Image(header=header(t, frame), height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w,
-                 data=rgb.tobytes())
+def view_image_msg(jpeg, t, frame="viewer_optical"):
+    """sensor_msgs/CompressedImage of the operator's view (world.view.OperatorView.frame's JPEG)."""
+    from sensor_msgs.msg import CompressedImage
+    return CompressedImage(header=header(t, frame), format="jpeg", data=array.array("B", jpeg))
+
+
+def view_info_msg(camera, t, frame="viewer_optical"):
+    """sensor_msgs/CameraInfo of a world.view.ViewCamera (no distortion, the ROS pixel-centre convention)."""
+    from sensor_msgs.msg import CameraInfo
+    k, p = camera.intrinsics()
+    return CameraInfo(header=header(t, frame), height=camera.height, width=camera.width, distortion_model="plumb_bob",
+                      d=[0.0] * 5, k=k, r=(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), p=p)
 
 
 def command_from_msg(msg):
