@@ -8,8 +8,10 @@ BAGS ?= bags/dataset
 MODELS ?= models
 REPORT ?= paper
 JOBS ?= 2
+IMAGE_BAGS ?= bags/imitation
+SEEDS ?= 0,1,2,3
 
-.PHONY: help setup test test-fast run dataset train eval bench closed-loop gaze-following clean
+.PHONY: help setup test test-fast run dataset train eval bench closed-loop gaze-following train-imitation eval-imitation clean
 help:
 	@echo "make setup      build .venv and the colcon workspace (idempotent)"
 	@echo "make run        the main job: the live ROS 2 graph for a short session"
@@ -21,6 +23,8 @@ help:
 	@echo "make closed-loop  assistance on/off on unseen operators: MODELS=$(MODELS) REPORT=$(REPORT) [TRIALS=12 MODES=\"off blend expected\" SEED=4242 PAIRED=1]"
 	@echo "make bench      every benchmark in bench/"
 	@echo "make gaze-following  seed 004's actor-critic gaze-following experiment: reports/gaze_following/"
+	@echo "make train-imitation  seed 000: gaze MDN + both policies on image bags (datagen --view-rate): IMAGE_BAGS=$(IMAGE_BAGS)"
+	@echo "make eval-imitation   seed 000: the policies in closed loop, 3 conditions: [TRIALS=9 SEEDS=0,1,2,3]"
 
 setup:
 	@tools/setup.sh
@@ -53,6 +57,16 @@ bench: setup
 
 gaze-following: setup
 	@$(ENV) python -m gaze_intent_nodes.gaze_following.experiment --report reports/gaze_following
+
+train-imitation: setup
+	@$(ENV) nice python -m gaze_intent_nodes.imitation.train_mdn --bags $(IMAGE_BAGS) --models $(MODELS)/imitation \
+	  --report reports/imitation --epochs $(or $(EPOCHS),8) && \
+	$(ENV) nice python -m gaze_intent_nodes.imitation.train_policy --bags $(IMAGE_BAGS) --models $(MODELS)/imitation \
+	  --mdn $(MODELS)/imitation/gaze_mdn.npz --seeds $(SEEDS) --epochs $(or $(EPOCHS),8)
+
+eval-imitation: setup
+	@$(ENV) nice python -m gaze_intent_nodes.imitation.closed_loop --models $(MODELS)/imitation --report reports/imitation \
+	  --trials $(or $(TRIALS),9) --seeds $(SEEDS) --jobs $(JOBS)
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log .stamps

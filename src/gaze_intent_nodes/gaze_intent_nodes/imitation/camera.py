@@ -105,4 +105,4 @@ def decode_jpeg(data) -> np.ndarray:
     img = cv2.imdecode(np.frombuffer(bytes(data), np.uint8), cv2.IMREAD_COLOR)
     if img is None:
         raise ValueError("not a decodable JPEG/PNG image (%d bytes)" % len(data))
-    return img[:, :, ::-1]
+    return np.ascontiguousarray(img[:, :, ::-1])

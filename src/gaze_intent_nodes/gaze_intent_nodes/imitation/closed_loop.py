@@ -1,0 +1,224 @@
+"""Closed-loop evaluation of the learnt policies in PyBullet: the policy alone drives the
+gripper through the world's trial protocol (a driver: it runs the world, unlike the rest of
+this package).
+
+    python -m gaze_intent_nodes.imitation.closed_loop [--models models/imitation] [--seeds 0,1,2,3]
+        [--trials 9] [--conditions train,distractor,removed] [--kinds gaze_policy,image_policy]
+        [--report reports/imitation] [--jobs 2]
+
+Conditions (the seed's): `train` the lined-up training scene; `distractor` the same with a
+fourth cylinder at the table centre in a colour no training trial had (never a target);
+`removed` the lined-up scene without its middle cylinder. Per trial: rest and fixation
+are the world's protocol with the TCP commanded to the rest pose (what the operator does
+before the cue, not the policy's task); from the cue to the outcome the policy drives:
+every 1 / RATE_HZ s the view is rendered and JPEG-coded as recorded, the MDN predicts the
+gaze, the policy gives a TCP velocity and the grasp, and the command integrates that
+velocity at every physics step. Outcome and failure reason from /world/trial's TRIAL_END.
+"""
+import argparse
+import json
+import math
+import multiprocessing as mp
+import os
+import sys
+import time
+
+import numpy as np
+
+from .train_mdn import REPO
+
+RATE_HZ = 10.0
+DISTRACTOR_RGBA = (0.95, 0.55, 0.85, 1.0)        # pink: not in any training palette
+CONDITIONS = {"train": "lined_up", "distractor": "lined_up_distractor", "removed": "lined_up_minus_one"}
+TARGETS = 3                                       # pick targets of the lined-up scene (the distractor is none)
+FAILURES = {0: "none", 1: "toppled", 2: "dropped", 3: "fell off table", 4: "no grasp (timeout)",
+            5: "place timeout", 6: "misplaced", 7: "wrong object", 8: "aborted", 9: "too many attempts"}
+EVENT_REST, EVENT_TRIAL_START, EVENT_TRIAL_END = 0, 2, 6
+
+
+def schedule(condition, n, seed):
+    """n trials of a condition, the targets cycling over the pick/place pairs it has."""
+    from teleop_sim_node.world.protocol import TrialSpec
+    from teleop_sim_node.world.scene import load_scene
+
+    scene = load_scene(CONDITIONS[condition])
+    picks = min(TARGETS, scene.n_pick)
+    pairs = [(a, b) for a in range(picks) for b in range(scene.n_place)]
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(pairs))
+    return [TrialSpec(CONDITIONS[condition], *pairs[order[k % len(pairs)]], seed=int(rng.integers(1, 2**31)))
+            for k in range(n)]
+
+
+class PolicyDriver:
+    """The MDN + a policy: (RGB view, TCP position, grasp) -> (velocity m/s, grasp)."""
+
+    def __init__(self, mdn, policy):
+        self.mdn, self.policy = mdn, policy
+
+    def act(self, rgb, tcp, grasp):
+        import torch
+
+        from .policy import VEL_SCALE, gaze_points, policy_inputs
+        gaze = gaze_points(self.mdn, rgb[None])[0]
+        v, c, p = policy_inputs(self.policy.cfg, rgb, gaze, np.concatenate([tcp, [1.0 if grasp else 0.0]]))
+        with torch.no_grad():
+            vel, g = self.policy(torch.as_tensor(v[None]), torch.as_tensor(c[None]), torch.as_tensor(p[None]))
+        return vel.numpy()[0].astype(float) * VEL_SCALE, bool(float(g[0]) > 0.0), gaze
+
+
+def run_trials(driver, condition, n, seed, max_sim_s=None, log=None):
+    """Run n trials of `condition`; a list of outcome dicts (success, failure_reason, detail, ...)."""
+    from teleop_sim_node.world.protocol import ProtocolConfig, Schedule, TrialProtocol
+    from teleop_sim_node.world.scene import load_scene
+    from teleop_sim_node.world.view import OperatorView, decode_jpeg
+
+    specs = schedule(condition, n, seed)
+    world = _world(load_scene(CONDITIONS[condition]), seed)
+    protocol = TrialProtocol(world, Schedule(specs), ProtocolConfig(rest_s=0.5), seed=seed)
+    view = OperatorView(world, driver.policy.cfg.width, driver.policy.cfg.height)
+    sc = world.scene
+    rest, orn = np.asarray(sc.rest_position, float), np.asarray(sc.rest_orientation, float)
+    cmd, vel, grasp, driving = rest.copy(), np.zeros(3), False, False
+    next_act, out, path, last_tcp = 0.0, [], 0.0, None
+    dt = world.time_step
+    try:
+        while not protocol.finished and (max_sim_s is None or world.time < max_sim_s):
+            if driving:
+                if world.time + 1e-9 >= next_act:
+                    st = world.state()
+                    if last_tcp is not None:
+                        path += float(np.linalg.norm(st.tcp_position - last_tcp))
+                    last_tcp = st.tcp_position
+                    _, jpeg = view.frame()
+                    vel, grasp, _ = driver.act(decode_jpeg(jpeg), st.tcp_position, st.grasp_command)
+                    next_act += 1.0 / RATE_HZ
+                cmd = np.clip(cmd + vel * dt, sc.workspace_min, sc.workspace_max)
+                world.set_command(cmd, orn, grasp)
+            else:
+                world.set_command(rest, orn, False)
+            world.step(dt)
+            for ev in protocol.update(world.state()):
+                if ev.event == EVENT_REST and condition == "distractor":
+                    cols = world.colors.copy()
+                    cols[TARGETS:] = DISTRACTOR_RGBA
+                    world.set_colors(cols)
+                elif ev.event == EVENT_TRIAL_START:
+                    driving, cmd, next_act, path, last_tcp = True, rest.copy(), world.time, 0.0, None
+                elif ev.event == EVENT_TRIAL_END:
+                    driving = False
+                    out.append({"condition": condition, "seed": seed, "trial": int(ev.trial_id),
+                                "pick": int(ev.pick_target), "place": int(ev.place_target),
+                                "success": bool(ev.success), "failure_reason": int(ev.failure_reason),
+                                "failure": FAILURES.get(int(ev.failure_reason), str(ev.failure_reason)),
+                                "detail": ev.failure_detail, "attempts": int(ev.grasp_attempts),
+                                "tcp_path_m": round(path, 3)})
+                    if log:
+                        log(out[-1])
+    finally:
+        world.close()
+    return out
+
+
+def _world(scene, seed):
+    from teleop_sim_node.world.sim import GripperWorld
+
+    from ..datagen.loop import node_params
+    wp = node_params("gripper_world")          # the world node's own physics parameters
+    return GripperWorld(scene, float(wp["time_step"]), int(wp["substeps"]), seed=seed)
+
+
+def _job(args):
+    models, kind, condition, seed, trials, threads = args
+    import torch
+
+    from . import modelfile
+    torch.set_num_threads(threads)
+    mdn, _ = modelfile.load(os.path.join(models, "gaze_mdn.npz"), kind="mdn")
+    pol, _ = modelfile.load(os.path.join(models, "%s_s%d.npz" % (kind, seed)), kind=kind)
+    t0 = time.monotonic()
+    res = run_trials(PolicyDriver(mdn, pol), condition, trials, 1000 + seed)
+    for r in res:
+        r["kind"] = kind
+    return {"kind": kind, "condition": condition, "seed": seed, "trials": res, "wall_s": time.monotonic() - t0}
+
+
+def summarise(results):
+    """{kind: {condition: {"success", "sem", "n", "failures"}}}: success over the training seeds'
+    rates, the standard error across seeds (the seed's protocol)."""
+    out = {}
+    for r in results:
+        out.setdefault(r["kind"], {}).setdefault(r["condition"], []).append(r)
+    table = {}
+    for kind, conds in out.items():
+        for cond, runs in conds.items():
+            rates = [np.mean([t["success"] for t in run["trials"]]) for run in runs if run["trials"]]
+            fails = {}
+            for run in runs:
+                for t in run["trials"]:
+                    if not t["success"]:
+                        fails[t["failure"]] = fails.get(t["failure"], 0) + 1
+            n = sum(len(run["trials"]) for run in runs)
+            sem = float(np.std(rates, ddof=1) / math.sqrt(len(rates))) if len(rates) > 1 else float("nan")
+            table.setdefault(kind, {})[cond] = {"success": float(np.mean(rates)) if rates else float("nan"),
+                                                "sem": sem, "seeds": len(rates), "trials": n, "failures": fails}
+    return table
+
+
+def table_md(table, conditions):
+    lines = ["| policy | " + " | ".join(conditions) + " |", "|---" * (len(conditions) + 1) + "|"]
+    for kind, conds in table.items():
+        cells = []
+        for c in conditions:
+            r = conds.get(c)
+            cells.append("-" if r is None else "%.1f ± %.1f %% (%d seeds, %d trials)" % (
+                100 * r["success"], 100 * r["sem"], r["seeds"], r["trials"]))
+        lines.append("| %s | " % kind + " | ".join(cells) + " |")
+    lines += ["", "Failure reasons (trials):", ""]
+    for kind, conds in table.items():
+        for c in conditions:
+            if c in conds and conds[c]["failures"]:
+                lines.append("- %s, %s: %s" % (kind, c, ", ".join("%s %d" % kv for kv in
+                                                                   sorted(conds[c]["failures"].items()))))
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--models", default=os.path.join(REPO, "models", "imitation"))
+    ap.add_argument("--report", default=os.path.join(REPO, "reports", "imitation"))
+    ap.add_argument("--seeds", default="0,1,2,3")
+    ap.add_argument("--trials", type=int, default=9)
+    ap.add_argument("--conditions", default="train,distractor,removed")
+    ap.add_argument("--kinds", default="gaze_policy,image_policy")
+    ap.add_argument("--jobs", type=int, default=2)
+    a = ap.parse_args(argv)
+    conditions = a.conditions.split(",")
+    bad = [c for c in conditions if c not in CONDITIONS]
+    if bad:
+        print("closed_loop: unknown condition %s (of %s)" % (bad[0], ", ".join(CONDITIONS)), file=sys.stderr)
+        return 2
+    jobs = [(a.models, k, c, int(s), a.trials, 1) for s in a.seeds.split(",") for k in a.kinds.split(",")
+            for c in conditions]
+    t0 = time.monotonic()
+    results = []
+    with mp.get_context("spawn").Pool(max(1, a.jobs)) as pool:
+        for r in pool.imap_unordered(_job, jobs):
+            results.append(r)
+            ok = sum(t["success"] for t in r["trials"])
+            print("[%6.1f s] %-13s %-10s seed %d: %d/%d successful (%.0f s)" % (
+                time.monotonic() - t0, r["kind"], r["condition"], r["seed"], ok, len(r["trials"]), r["wall_s"]),
+                flush=True)
+    table = summarise(results)
+    os.makedirs(a.report, exist_ok=True)
+    with open(os.path.join(a.report, "closed_loop.json"), "w") as f:
+        json.dump({"table": table, "runs": results}, f, indent=1)
+    md = table_md(table, conditions)
+    with open(os.path.join(a.report, "closed_loop.md"), "w") as f:
+        f.write("# Closed loop: the policy alone drives the gripper (seed 000's conditions)\n\n" + md + "\n")
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
