@@ -36,19 +36,19 @@ test-fast: setup
 	@$(ENV) python -m pytest -q -m "not slow"
 
 run: setup
-	@$(ENV) python -m gaze_intent_nodes.tools.run_main
+	@$(ENV) python -m gaze_intent_experiments.run_main
 
 dataset: setup
-	@$(ENV) python -m gaze_intent_nodes.datagen.generate --spec $(SPEC) --out $(BAGS) --jobs $(JOBS)
+	@$(ENV) python -m gaze_intent_experiments.datagen.generate --spec $(SPEC) --out $(BAGS) --jobs $(JOBS)
 
 train: setup
-	@$(ENV) python -m gaze_intent_nodes.intent.train --bags $(BAGS) --models $(MODELS) --jobs $(JOBS)
+	@$(ENV) python -m gaze_intent_experiments.intent.train --bags $(BAGS) --models $(MODELS) --jobs $(JOBS)
 
 eval: setup
-	@$(ENV) python -m gaze_intent_nodes.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT) --jobs $(JOBS)
+	@$(ENV) python -m gaze_intent_experiments.intent.evaluate --bags $(BAGS) --models $(MODELS) --report $(REPORT) --jobs $(JOBS)
 
 closed-loop: setup
-	@$(ENV) nice python -m gaze_intent_nodes.arbitration.closed_loop --models $(MODELS) --report $(REPORT)_closed_loop \
+	@$(ENV) nice python -m gaze_intent_experiments.closed_loop --models $(MODELS) --report $(REPORT)_closed_loop \
 	  --trials $(or $(TRIALS),12) --modes $(or $(MODES),off blend expected) --seed $(or $(SEED),4242) --jobs $(JOBS) \
 	  $(if $(PAIRED),--paired)
 
@@ -56,16 +56,16 @@ bench: setup
 	@$(ENV) python bench/run_all.py
 
 gaze-following: setup
-	@$(ENV) python -m gaze_intent_nodes.gaze_following.experiment --report reports/gaze_following
+	@$(ENV) python -m gaze_intent_experiments.gaze_following.experiment --report reports/gaze_following
 
 train-imitation: setup
-	@$(ENV) nice python -m gaze_intent_nodes.imitation.train_mdn --bags $(IMAGE_BAGS) --models $(MODELS)/imitation \
+	@$(ENV) nice python -m gaze_intent_experiments.imitation.train_mdn --bags $(IMAGE_BAGS) --models $(MODELS)/imitation \
 	  --report reports/imitation --epochs $(or $(EPOCHS),8) && \
-	$(ENV) nice python -m gaze_intent_nodes.imitation.train_policy --bags $(IMAGE_BAGS) --models $(MODELS)/imitation \
+	$(ENV) nice python -m gaze_intent_experiments.imitation.train_policy --bags $(IMAGE_BAGS) --models $(MODELS)/imitation \
 	  --mdn $(MODELS)/imitation/gaze_mdn.npz --seeds $(SEEDS) --epochs $(or $(EPOCHS),8)
 
 eval-imitation: setup
-	@$(ENV) nice python -m gaze_intent_nodes.imitation.closed_loop --models $(MODELS)/imitation --report reports/imitation \
+	@$(ENV) nice python -m gaze_intent_experiments.imitation.closed_loop --models $(MODELS)/imitation --report reports/imitation \
 	  --trials $(or $(TRIALS),9) --seeds $(SEEDS) --jobs $(JOBS)
 
 clean:

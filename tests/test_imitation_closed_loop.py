@@ -8,7 +8,7 @@ torch = pytest.importorskip("torch")
 
 def test_condition_scenes_add_and_remove_one_object_and_targets_stay_the_training_ones():
     from teleop_sim_node.world.scene import load_scene
-    from gaze_intent_nodes.imitation.closed_loop import CONDITIONS, TARGETS, schedule
+    from gaze_intent_experiments.imitation.closed_loop import CONDITIONS, TARGETS, schedule
 
     n = {c: load_scene(s).n_pick for c, s in CONDITIONS.items()}
     assert n == {"train": 3, "distractor": 4, "removed": 2}
@@ -23,9 +23,9 @@ def test_an_untrained_policy_drives_the_gripper_and_the_protocol_judges_the_tria
     """Untrained (seeded) MDN and policy, one trial with the distractor: the gripper moves under
     the policy's commands, the trial ends with an outcome and a failure reason, and the
     distractor is painted in its unseen colour."""
-    from gaze_intent_nodes.imitation.closed_loop import DISTRACTOR_RGBA, PolicyDriver, run_trials
-    from gaze_intent_nodes.imitation.mdn import GazeMDN, NetConfig
-    from gaze_intent_nodes.imitation.policy import GazePolicy, PolicyConfig
+    from gaze_intent_experiments.imitation.closed_loop import DISTRACTOR_RGBA, PolicyDriver, run_trials
+    from gaze_intent_core.imitation.mdn import GazeMDN, NetConfig
+    from gaze_intent_core.imitation.policy import GazePolicy, PolicyConfig
 
     torch.set_num_threads(1)
     torch.manual_seed(0)

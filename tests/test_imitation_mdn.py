@@ -9,9 +9,9 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from gaze_intent_nodes.imitation import metrics as sm  # noqa: E402
-from gaze_intent_nodes.imitation import modelfile  # noqa: E402
-from gaze_intent_nodes.imitation.mdn import (GazeMDN, GazeRegressor, NetConfig, mixture_density_map,  # noqa: E402
+from gaze_intent_core.imitation import metrics as sm  # noqa: E402
+from gaze_intent_core.imitation import modelfile  # noqa: E402
+from gaze_intent_core.imitation.mdn import (GazeMDN, GazeRegressor, NetConfig, mixture_density_map,  # noqa: E402
                                              mixture_log_prob, to_normalised, to_pixels)
 
 
@@ -157,7 +157,7 @@ class _Sample:
 
 def _dot_samples(n, seed):
     """Synthetic images with a bright dot; the gaze on the dot."""
-    from gaze_intent_nodes.imitation.camera import encode_jpeg
+    from gaze_intent_core.imitation.camera import encode_jpeg
 
     rng = np.random.default_rng(seed)
     out = []
@@ -171,7 +171,7 @@ def _dot_samples(n, seed):
 
 @pytest.mark.slow
 def test_same_seed_same_weights_and_training_lowers_the_loss():
-    from gaze_intent_nodes.imitation.train_mdn import train_net
+    from gaze_intent_experiments.imitation.train_mdn import train_net
 
     samples = _dot_samples(32, 3)
     losses = []

@@ -5,7 +5,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from gaze_intent_nodes.imitation.policy import (GazePolicy, ImagePolicy, PolicyConfig, crop_boxes,  # noqa: E402
+from gaze_intent_core.imitation.policy import (GazePolicy, ImagePolicy, PolicyConfig, crop_boxes,  # noqa: E402
                                                 crops, gaze_points, policy_inputs, whole_view)
 
 
@@ -42,7 +42,7 @@ def test_whole_view_and_inputs_of_both_policies():
 
 
 def test_the_policy_loss_never_reaches_the_mdn():
-    from gaze_intent_nodes.imitation.mdn import GazeMDN, NetConfig
+    from gaze_intent_core.imitation.mdn import GazeMDN, NetConfig
 
     torch.manual_seed(0)
     mdn, pol = GazeMDN(NetConfig()), GazePolicy(PolicyConfig())

@@ -84,8 +84,8 @@ def test_camera_info_matches_the_camera():
 def _generate(path, view_rate):
     from teleop_sim_node.world.protocol import Schedule, TrialSpec
     from gaze_intent_nodes.bag.writer import BagWriter
-    from gaze_intent_nodes.datagen.generate import profile_path
-    from gaze_intent_nodes.datagen.loop import SessionLoop
+    from gaze_intent_experiments.datagen.generate import profile_path
+    from gaze_intent_experiments.datagen.loop import SessionLoop
 
     with BagWriter(str(path)) as w:
         loop = SessionLoop("lined_up", profile_path("op1"), Schedule([TrialSpec("lined_up", 1, 0, seed=5)]).trials,

@@ -1,11 +1,11 @@
 """The operator's screen view as an image: PyBullet's TinyRenderer through the scene's viewer
-camera (gaze_intent_nodes.imitation.camera.ViewCamera: the same camera as the AoI analysis,
+camera (gaze_intent_core.imitation.camera.ViewCamera: the same camera as the AoI analysis,
 the operator model and the operator video, so a gaze direction maps into the image).
 
 `OperatorView.frame()` gives the RGB image and its JPEG bytes; the messages are built in
 world.messages (view_image_msg, view_info_msg).
 """
-from gaze_intent_nodes.imitation.camera import ViewCamera, decode_jpeg, encode_jpeg  # noqa: F401 (re-exported)
+from gaze_intent_core.imitation.camera import ViewCamera, decode_jpeg, encode_jpeg  # noqa: F401 (re-exported)
 
 VIEW_FRAME = "viewer_optical"
 

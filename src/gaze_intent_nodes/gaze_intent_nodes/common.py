@@ -1,0 +1,220 @@
+"""Helpers shared by every node: time stamps, fast message construction and the standard main()."""
+import re
+import sys
+import time
+
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, Quaternion
+from rclpy.executors import ExternalShutdownException
+from std_msgs.msg import Header
+
+from .diagnostics import seen_by
+
+
+def clock_s(node):
+    """The node's clock in seconds (sim time under use_sim_time), or None while a sim clock has
+    not started (it reads 0 until the first /clock): a reference for checking stamps and rate
+    limits."""
+    ns = node.get_clock().now().nanoseconds
+    return ns * 1e-9 if ns > 0 else None
+
+
+def sec_to_stamp(t, stamp_cls=None):
+    """builtin_interfaces/Time for a time in seconds."""
+    if stamp_cls is None:
+        stamp_cls = Time
+    ns = int(round(t * 1e9))
+    return stamp_cls(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+# Fast construction of messages, for converters on the generator's hot path: the generated
+# constructors build a default sub-message for every sub-message field even when one is
+# given, and import inside __init__. With field checks off (the default) a generated setter
+# stores its value as given, so setting the slots directly gives the same message.
+
+def fields_settable(*classes):
+    """Whether the slots of these message classes may be set directly: field checks off
+    (not ROS_PYTHON_CHECK_FIELDS=1) and a slot '_<field>' for every field."""
+    for cls in classes:
+        if getattr(sys.modules[cls.__module__], "ros_python_check_fields", "") == "1":
+            return False             # ROS_PYTHON_CHECK_FIELDS=1: keep the checking constructors
+        if not all("_" + f in cls.__slots__ for f in cls.get_fields_and_field_types()):
+            return False
+    return True
+
+
+def new_msg(cls):
+    """An instance of message class cls whose slots the caller sets (see fields_settable)."""
+    m = object.__new__(cls)
+    m._check_fields = False
+    return m
+
+
+def fast_stamp(t):
+    """sec_to_stamp(t), built with new_msg (only where fields_settable(Time))."""
+    ns = int(round(t * 1e9))
+    m = new_msg(Time)
+    m._sec, m._nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    return m
+
+
+def fast_header(t, frame_id):
+    """std_msgs/Header(stamp=sec_to_stamp(t), frame_id=frame_id), built with new_msg
+    (only where fields_settable(Time, Header))."""
+    m = new_msg(Header)
+    m._stamp, m._frame_id = fast_stamp(t), frame_id
+    return m
+
+
+_POSE_FAST = fields_settable(Time, Header, Point, Quaternion, Pose)
+
+
+def header_msg(t, frame_id):
+    """std_msgs/Header stamped t (seconds, sec_to_stamp) with frame_id."""
+    if _POSE_FAST:
+        return fast_header(t, frame_id)
+    return Header(stamp=sec_to_stamp(t), frame_id=frame_id)
+
+
+def pose_msg(position, orientation):
+    """geometry_msgs/Pose of a position (x, y, z) and a quaternion (x, y, z, w), as floats."""
+    x, y, z = position
+    qx, qy, qz, qw = orientation
+    if not _POSE_FAST:
+        return Pose(position=Point(x=float(x), y=float(y), z=float(z)),
+                    orientation=Quaternion(x=float(qx), y=float(qy), z=float(qz), w=float(qw)))
+    pt, q, m = new_msg(Point), new_msg(Quaternion), new_msg(Pose)
+    pt._x, pt._y, pt._z = float(x), float(y), float(z)
+    q._x, q._y, q._z, q._w = float(qx), float(qy), float(qz), float(qw)
+    m._position, m._orientation = pt, q
+    return m
+
+
+def take_pending(sub):
+    """The next message already queued on subscription `sub`, or None; never blocks.
+
+    rclpy's executor wakes up, builds a wait set and dispatches once per
+    message (about 0.3 ms of CPU per message here): at device rates (1 kHz) that
+    alone fills a core. A callback that calls this until None handles a burst in
+    one wake-up; the messages come in the order DDS delivers them, as with the
+    executor. Uses the subscription handle's take, as the executor does, and
+    reports the message info to the node's diagnostics (gaze_intent_nodes.diagnostics), which
+    count losses by the publisher's sequence numbers.
+    """
+    with sub.handle:
+        got = sub.handle.take_message(sub.msg_type, sub.raw)
+    if got is None:
+        return None
+    seen = seen_by(sub)
+    if seen is not None:
+        seen(got[1])
+    return got[0]
+
+
+def serve_queued(msg, sub, handle, before=None, limit=200, poll_s=0.0, idle_polls=3, budget_s=0.05,
+                 ok=None):
+    """handle(msg), then every message already queued on `sub`; returns to the executor after
+    `limit` messages or `budget_s` seconds, so other entities (parameter services) get their turn.
+
+    For a subscription callback at device rates: one executor wake-up serves a
+    burst. `before(msg)` runs before each message (e.g. to take the Joy states
+    queued on another subscription first). What is left stays queued and the
+    executor calls back.
+
+    With `poll_s` > 0 the callback also waits for the next messages of a fast
+    stream: it sleeps `poll_s` and takes again, up to `idle_polls` times in a
+    row without a message, instead of paying the executor's wake-up (about
+    0.3 ms of CPU) per message; a sample then waits at most about `poll_s`.
+    Worth it only when messages come faster than the wake-up cost (1 kHz);
+    `ok()` false (shutdown) ends the wait at once.
+    """
+    served = 0
+    t_end = time.monotonic() + budget_s
+    while msg is not None:
+        if before is not None:
+            before(msg)
+        handle(msg)
+        served += 1
+        if served >= limit or time.monotonic() > t_end:
+            break
+        msg = take_pending(sub)
+        for _ in range(idle_polls if (msg is None and poll_s > 0) else 0):
+            if ok is not None and not ok():
+                break
+            time.sleep(poll_s)
+            if (msg := take_pending(sub)) is not None:
+                break
+    return served
+
+
+_stop_signal = []      # the SIGINT/SIGTERM run_node received, if any
+
+
+def shutdown_requested():
+    """True once run_node got SIGINT or SIGTERM: a callback that runs long (bag_player's
+    playback) returns early; the executor stops after the callback that runs."""
+    return bool(_stop_signal)
+
+
+def _on_stop_signal(signum, _frame):
+    _stop_signal.append(signum)
+
+
+def run_node(node_factory, args=None, poll_s=0.1):
+    """The Jazzy main(): init, build the node, spin, clean shutdown on Ctrl-C/SIGTERM.
+
+    SIGINT and SIGTERM only ask the spin loop to stop (rclpy's own handler is off):
+    the loop ends after the callback that runs, then the node is destroyed (the
+    recorder closes its bag, the world publishes its abort events) while the
+    context is still valid, and only then is rclpy shut down. rclpy's handler
+    shuts the context down at once instead, so a timer that fires in between
+    publishes into a dead context (RCLError tracebacks) and destroy_node cannot
+    publish. The executor waits at most `poll_s` at a time, so a signal is seen
+    within that (Python runs signal handlers only between bytecodes, not inside
+    the wait).
+
+    A node that refuses its parameters or input files at start-up raises; that is
+    reported as one clear line on stderr and exit code 2, not a traceback.
+    """
+    import signal
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from .params import ParameterError
+
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _on_stop_signal)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # rcl refuses its arguments, e.g. a --params-file that is not YAML
+    except _rclpy.RCLError as exc:
+        message = re.sub(r"\s*,? at \S+:\d+", "", str(exc)).replace("\n", " ").strip()
+        print("error: %s" % message, file=sys.stderr)
+        return 2
+    node = None
+    code = 0
+    try:
+        node = node_factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not _stop_signal and rclpy.ok():
+            executor.spin_once(timeout_sec=poll_s)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ParameterError, OSError, ValueError) as exc:  # bad parameters or input files
+        print("error: %s" % exc, file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        # done: a further signal must not kill the exiting interpreter (Python's finalization puts
+        # a Python-level handler back to the default action, so a SIGTERM then would end a clean
+        # stop "killed by signal"; an ignored signal stays ignored)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+    return code
