@@ -202,6 +202,7 @@ def main(argv=None):
             for c in conditions]
     t0 = time.monotonic()
     results = []
+    os.makedirs(a.report, exist_ok=True)
     with mp.get_context("spawn").Pool(max(1, a.jobs)) as pool:
         for r in pool.imap_unordered(_job, jobs):
             results.append(r)
@@ -209,15 +210,19 @@ def main(argv=None):
             print("[%6.1f s] %-13s %-10s seed %d: %d/%d successful (%.0f s)" % (
                 time.monotonic() - t0, r["kind"], r["condition"], r["seed"], ok, len(r["trials"]), r["wall_s"]),
                 flush=True)
-    table = summarise(results)
-    os.makedirs(a.report, exist_ok=True)
-    with open(os.path.join(a.report, "closed_loop.json"), "w") as f:
-        json.dump({"table": table, "runs": results}, f, indent=1)
-    md = table_md(table, conditions)
-    with open(os.path.join(a.report, "closed_loop.md"), "w") as f:
-        f.write("# Closed loop: the policy alone drives the gripper (seed 000's conditions)\n\n" + md + "\n")
+            md = write_report(a.report, results, conditions, len(jobs))   # after every job: a partial run counts
     print(md)
     return 0
+
+
+def write_report(report, results, conditions, n_jobs):
+    table = summarise(results)
+    with open(os.path.join(report, "closed_loop.json"), "w") as f:
+        json.dump({"table": table, "jobs_done": len(results), "jobs": n_jobs, "runs": results}, f, indent=1)
+    md = table_md(table, conditions) + "\n\n%d of %d (policy, condition, seed) runs done.\n" % (len(results), n_jobs)
+    with open(os.path.join(report, "closed_loop.md"), "w") as f:
+        f.write("# Closed loop: the policy alone drives the gripper (seed 000's conditions)\n\n" + md)
+    return md
 
 
 if __name__ == "__main__":
