@@ -34,16 +34,20 @@ class ViewCamera:
 
     @classmethod
     def from_viewer(cls, position, orientation, hfov, width, height):
-        """The camera of a viewer (position, quaternion xyzw, horizontal fov [rad]) at width x height px."""
+        """The camera of a viewer (position, quaternion xyzw, horizontal fov [rad]) at
+        width x height px."""
         if int(width) < 8 or int(height) < 8:
-            raise ValueError("view image size must be at least 8 x 8 px, got %r x %r" % (width, height))
+            raise ValueError("view image size must be at least 8 x 8 px, got %r x %r"
+                             % (width, height))
         f = 0.5 * int(width) / math.tan(0.5 * float(hfov))
-        return cls(int(width), int(height), f, tuple(float(v) for v in position), quat_to_matrix(orientation))
+        return cls(int(width), int(height), f, tuple(float(v) for v in position),
+                   quat_to_matrix(orientation))
 
     @classmethod
     def from_scene(cls, scene, width, height):
         """The camera of a world scene's viewer (teleop_sim_node.world.scene.Scene)."""
-        return cls.from_viewer(scene.viewer_position, scene.viewer_orientation, scene.viewer_hfov, width, height)
+        return cls.from_viewer(scene.viewer_position, scene.viewer_orientation, scene.viewer_hfov,
+                               width, height)
 
     @classmethod
     def from_camera_info(cls, info):
@@ -51,8 +55,8 @@ class ViewCamera:
         viewer frame is the image's; project_point is then meaningless)."""
         width, height, f = int(info.width), int(info.height), float(info.k[0])
         if width < 8 or height < 8 or not f > 0 or abs(float(info.k[4]) - f) > 1e-9 * f:
-            raise ValueError("CameraInfo %dx%d with fx %r fy %r is not a view camera" % (width, height, info.k[0],
-                                                                                      info.k[4]))
+            raise ValueError("CameraInfo %dx%d with fx %r fy %r is not a view camera"
+                             % (width, height, info.k[0], info.k[4]))
         return cls(width, height, f, (0.0, 0.0, 0.0), np.eye(3))
 
     @property
@@ -78,7 +82,8 @@ class ViewCamera:
         return self.project_direction(v)
 
     def direction_of_pixel(self, uv) -> np.ndarray:
-        """Unit viewer-frame directions (..., 3) through pixels (..., 2): the inverse of project_direction."""
+        """Unit viewer-frame directions (..., 3) through pixels (..., 2): the inverse of
+        project_direction."""
         uv = np.asarray(uv, float)
         d = np.stack([np.full(uv.shape[:-1], self.f), 0.5 * self.width - uv[..., 0],
                       0.5 * self.height - uv[..., 1]], axis=-1)
@@ -94,7 +99,8 @@ class ViewCamera:
 
 def encode_jpeg(rgb, quality=90) -> bytes:
     """JPEG bytes of an RGB uint8 image (OpenCV writes BGR)."""
-    ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[:, :, ::-1]), [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[:, :, ::-1]),
+                           [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
     if not ok:
         raise ValueError("OpenCV could not JPEG-encode an image of shape %s" % (rgb.shape,))
     return buf.tobytes()

@@ -84,7 +84,8 @@ class Trunk(nn.Module):
 
 
 class GazeMDN(nn.Module):
-    """Image -> mixture (mu (B, K, 2), log_sigma (B, K, 2), rho (B, K), log_weight (B, K)), normalised coords."""
+    """Image -> mixture (mu (B, K, 2), log_sigma (B, K, 2), rho (B, K), log_weight (B, K)),
+    normalised coordinates."""
 
     kind = "mdn"
 
@@ -99,7 +100,8 @@ class GazeMDN(nn.Module):
         k = self.cfg.components
         o = self.fc2(F.relu(self.fc1(self.trunk(img)))).reshape(-1, k, 6)
         mu = o[..., 0:2]
-        log_sigma = torch.clamp(o[..., 2:4] - 2.0, min=self.cfg.min_log_sigma)   # start at sd ~ 0.14
+        # - 2: an untrained network starts at sd ~ 0.14 of the half-size
+        log_sigma = torch.clamp(o[..., 2:4] - 2.0, min=self.cfg.min_log_sigma)
         rho = 0.95 * torch.tanh(o[..., 4])
         log_w = F.log_softmax(o[..., 5], dim=-1)
         return mu, log_sigma, rho, log_w
@@ -148,7 +150,7 @@ def mixture_density_map(mu, log_sigma, rho, log_w, width, height, grid=None):
     u = (np.arange(gw) + 0.5) * width / gw
     v = (np.arange(gh) + 0.5) * height / gh
     pts = to_normalised(np.stack(np.meshgrid(u, v), axis=-1).reshape(-1, 2), width, height)
-    lp = mixture_log_prob(torch.as_tensor(pts, dtype=torch.float64),
-                          *(torch.as_tensor(np.asarray(a, float))[None].expand(len(pts), *np.shape(a))
-                            for a in (mu, log_sigma, rho, log_w)))
+    per_point = (torch.as_tensor(np.asarray(a, float))[None].expand(len(pts), *np.shape(a))
+                 for a in (mu, log_sigma, rho, log_w))
+    lp = mixture_log_prob(torch.as_tensor(pts, dtype=torch.float64), *per_point)
     return np.exp(lp.numpy()).reshape(gh, gw)

@@ -102,7 +102,8 @@ def _normalised(m):
 
 
 def sim(s, g) -> float:
-    return float(np.minimum(_normalised(_check(s)), _normalised(_check(g, "fixation density"))).sum())
+    s, g = _normalised(_check(s)), _normalised(_check(g, "fixation density"))
+    return float(np.minimum(s, g).sum())
 
 
 def kl(s, g) -> float:
@@ -115,4 +116,5 @@ def all_metrics(s, points, sigma_px) -> dict:
     s = _check(s)
     fix = fixation_map(points, s.shape)
     g = fixation_density(points, s.shape, sigma_px)
-    return {"AUC-Judd": auc_judd(s, fix), "CC": cc(s, g), "NSS": nss(s, fix), "SIM": sim(s, g), "KL": kl(s, g)}
+    return {"AUC-Judd": auc_judd(s, fix), "CC": cc(s, g), "NSS": nss(s, fix), "SIM": sim(s, g),
+            "KL": kl(s, g)}

@@ -40,14 +40,15 @@ def _builders():
 
 def save(path, net, metadata=None):
     """Write `net` (a network of this package: .kind, .cfg) with JSON-serialisable metadata."""
-    meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "kind": net.kind, "config": net.cfg.to_dict(),
-            "metadata": metadata or {}}
+    meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "kind": net.kind,
+            "config": net.cfg.to_dict(), "metadata": metadata or {}}
     tmp = str(path) + ".tmp"
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("metadata.json", json.dumps(meta, indent=1, sort_keys=True))
         for name, t in net.state_dict().items():
             buf = io.BytesIO()
-            np.lib.format.write_array(buf, t.detach().cpu().numpy().astype(np.float32), allow_pickle=False)
+            a = t.detach().cpu().numpy().astype(np.float32)
+            np.lib.format.write_array(buf, a, allow_pickle=False)
             zf.writestr(name + ".npy", buf.getvalue())
     os.replace(tmp, path)
 
@@ -69,9 +70,11 @@ def load(path, kind=None):
         except ValueError as exc:
             fail("metadata.json is not JSON (%s)" % exc)
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            fail("format: expected %r, got %r" % (FORMAT, meta.get("format") if isinstance(meta, dict) else meta))
+            got = meta.get("format") if isinstance(meta, dict) else meta
+            fail("format: expected %r, got %r" % (FORMAT, got))
         if meta.get("format_version") != FORMAT_VERSION:
-            fail("format_version: expected %d, got %r" % (FORMAT_VERSION, meta.get("format_version")))
+            fail("format_version: expected %d, got %r"
+                 % (FORMAT_VERSION, meta.get("format_version")))
         builders = _builders()
         k = meta.get("kind")
         if k not in builders:

@@ -53,7 +53,8 @@ class PolicyConfig:
 
 
 def crop_boxes(points, width, height, crop):
-    """Top-left corners (N, 2) int of crop x crop windows centred on points (N, 2) px, inside the image."""
+    """Top-left corners (N, 2) int of crop x crop windows centred on points (N, 2) px, inside
+    the image."""
     p = np.asarray(points, float).reshape(-1, 2).copy()
     bad = ~np.isfinite(p).all(axis=1)
     p[bad] = (0.5 * width, 0.5 * height)
@@ -101,7 +102,8 @@ class GazePolicy(nn.Module):
         """views uint8 (B, V, h, w, 3), centres (B, V, 2) normalised, proprio (B, PROPRIO) ->
         (velocity (B, 3) in VEL_SCALE units, grasp logit (B,))."""
         b, v = views.shape[:2]
-        x = views.reshape(b * v, *views.shape[2:]).permute(0, 3, 1, 2).to(torch.float32) / 255.0 - 0.5
+        x = views.reshape(b * v, *views.shape[2:]).permute(0, 3, 1, 2)
+        x = x.to(torch.float32) / 255.0 - 0.5
         k = self.softmax(self.convs(x)).reshape(b, -1)
         h = F.relu(self.fc1(torch.cat([k, centres.reshape(b, -1).to(torch.float32),
                                        proprio.to(torch.float32)], dim=1)))
@@ -115,7 +117,8 @@ class ImagePolicy(GazePolicy):
     kind = "image_policy"
 
 
-POLICY_KINDS = {"gaze_policy": (GazePolicy, PolicyConfig), "image_policy": (ImagePolicy, PolicyConfig)}
+POLICY_KINDS = {"gaze_policy": (GazePolicy, PolicyConfig),
+                "image_policy": (ImagePolicy, PolicyConfig)}
 
 
 def policy_inputs(cfg, img, gaze_px, proprio):
@@ -130,6 +133,7 @@ def policy_inputs(cfg, img, gaze_px, proprio):
 
 @torch.no_grad()
 def gaze_points(mdn, imgs):
-    """The MDN components' means (B, K, 2) in pixels, without gradients (the policy never trains the MDN)."""
+    """The MDN components' means (B, K, 2) in pixels, without gradients (the policy never
+    trains the MDN)."""
     mu, _, _, _ = mdn(torch.as_tensor(imgs))
     return to_pixels(mu.numpy().astype(float), mdn.cfg.width, mdn.cfg.height)

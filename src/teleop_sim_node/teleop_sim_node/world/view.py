@@ -5,7 +5,8 @@ the operator model and the operator video, so a gaze direction maps into the ima
 `OperatorView.frame()` gives the RGB image and its JPEG bytes; the messages are built in
 world.messages (view_image_msg, view_info_msg).
 """
-from gaze_intent_core.imitation.camera import ViewCamera, decode_jpeg, encode_jpeg  # noqa: F401 (re-exported)
+# re-exported: the world's users take the codec from here
+from gaze_intent_core.imitation.camera import ViewCamera, decode_jpeg, encode_jpeg  # noqa: F401
 
 VIEW_FRAME = "viewer_optical"
 
