@@ -159,7 +159,7 @@ def topic_literals(path, names):
 def test_topic_names_come_from_the_one_table():
     from gaze_intent_nodes.bag import schema
 
-    names = {t.topic for t in schema.TOPICS} | {schema.WORLD_CAMERA_IMAGE}
+    names = {t.topic for t in schema.TOPICS}
     found = ["%s:%d %r" % (path.relative_to(SRC), line, name)
              for _, path, _ in all_modules() if path.name != "schema.py"
              and str(path.relative_to(SRC)) not in TOPIC_LITERALS_ALLOWED

@@ -14,7 +14,7 @@ from builtin_interfaces.msg import Time  # noqa: E402
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import Image, Joy  # noqa: E402
+from sensor_msgs.msg import CameraInfo, CompressedImage, Joy  # noqa: E402
 from std_msgs.msg import ColorRGBA, Header  # noqa: E402
 
 from gaze_intent_msgs.msg import (AoiLikelihoods, ArbitrationState, GazeSample, GripperCommand,  # noqa: E402
@@ -200,9 +200,14 @@ def test_world_converters():
         pick_target=1, place_target=-1, intention="pick_1", grasp_attempts=2, success=True, failure_reason=0,
         failure_detail="é", seed=2 ** 64 - 5))
     _same(wm.clock_to_msg(12.3456789012), Clock(clock=_stamp(12.3456789012)))
-    rgb = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
-    _same(wm.image_to_msg(rgb, 1.5), Image(header=_header(1.5, "viewer"), height=2, width=3, encoding="rgb8",
-                                           is_bigendian=0, step=9, data=rgb.tobytes()))
+    jpeg = bytes(range(7))
+    _same(wm.view_image_msg(jpeg, 1.5), CompressedImage(header=_header(1.5, "viewer_optical"), format="jpeg",
+                                                        data=array.array("B", jpeg)))
+    k, p = [2.0, 0.0, 1.5, 0.0, 2.5, 1.0, 0.0, 0.0, 1.0], [2.0, 0.0, 1.5, 0.0, 0.0, 2.5, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+    cam = SimpleNamespace(height=2, width=3, intrinsics=lambda: (k, p))
+    _same(wm.view_info_msg(cam, 1.5), CameraInfo(header=_header(1.5, "viewer_optical"), height=2, width=3,
+                                                 distortion_model="plumb_bob", d=[0.0] * 5, k=k,
+                                                 r=(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), p=p))
 
     world = GripperWorld(load_scene("lined_up"), seed=3)
     build = wm.SceneMsgBuilder()

@@ -1,7 +1,7 @@
 """`make dataset`: generate a dataset of rosbag2 bags from a spec file, fast.
 
     python -m gaze_intent_experiments.datagen.generate --spec config/datasets/paper.yaml --out bags/dataset \
-        [--jobs 2] [--executor local|ray] [--limit N]
+        [--jobs 2] [--executor local|ray] [--limit N] [--view-rate HZ]
 
 A spec names operator profiles (config/operators/<name>.yaml), scenes
 (config/scenes/<name>.yaml) with a number of trials per operator (one number for
@@ -14,7 +14,9 @@ automatic schedule).
 The output directory must not hold those bags already: nothing is overwritten.
 `<out>/index.json` lists the sessions with their trial outcomes.
 The sessions run in local processes, or on Ray (`--executor ray`, or RAY_ADDRESS set):
-datagen.executor; the bags are the same either way.
+datagen.executor; the bags are the same either way. `--view-rate HZ` adds the
+operator's view images (/operator/view, world.view) at that rate; without it the bags are
+those of a generator without images, byte for byte.
 """
 import argparse
 import io
@@ -108,6 +110,7 @@ class BagJob:
     seed: int
     rest_s: float
     path: str
+    view_rate: float = 0.0           # the operator's view images (Hz; 0: none)
 
     def session(self):
         """The SessionSpec of this bag (targets balanced over the pick/place pairs)."""
@@ -116,7 +119,8 @@ class BagJob:
 
         return SessionSpec(self.scene, profile_path(self.operator),
                            tuple(Schedule.cycled(self.trials, [self.scene], self.seed).trials),
-                           self.seed, self.rest_s, participant=self.operator)
+                           self.seed, self.rest_s, participant=self.operator,
+                           view_rate=self.view_rate)
 
 
 def run_session(job: BagJob) -> dict:
@@ -138,11 +142,12 @@ def run_session(job: BagJob) -> dict:
             "sim_s": round(sim_s, 2), "wall_s": round(time.monotonic() - t0, 2)}
 
 
-def generate(spec_path, out, jobs=2, progress=True, executor="local", limit=None):
+def generate(spec_path, out, jobs=2, progress=True, executor="local", limit=None, view_rate=0.0):
     """Write the bags of the spec at `spec_path` under `out` and its index.json; the index.
 
     `executor`: datagen.executor's `local` or `ray`. `limit`: only the first `limit` sessions
     (in the spec's order: operators, then scenes), to time a fraction of a large spec.
+    `view_rate`: the operator's view images at this rate (Hz; 0: none).
     """
     spec = load_spec(spec_path)
     rest_s = float(spec.get("rest_s", 1.0))
@@ -153,7 +158,8 @@ def generate(spec_path, out, jobs=2, progress=True, executor="local", limit=None
             path = os.path.join(out, "%s_%s" % (os.path.basename(op).replace(".yaml", ""), scene))
             if os.path.exists(path):
                 raise FileExistsError("%s exists already; a bag is never overwritten (choose another --out)" % path)
-            todo.append(BagJob(op, scene, n, session_seed(spec["seed"], op, scene), rest_s, path))
+            todo.append(BagJob(op, scene, n, session_seed(spec["seed"], op, scene), rest_s, path,
+                               float(view_rate)))
     if limit is not None:
         todo = todo[:max(0, int(limit))]
     os.makedirs(out, exist_ok=True)
@@ -184,9 +190,15 @@ def main(argv=None):
     ap.add_argument("--executor", choices=EXECUTORS, default=None,
                     help="local multiprocessing, or ray (the default when RAY_ADDRESS is set)")
     ap.add_argument("--limit", type=int, default=None, help="only the first LIMIT sessions of the spec")
+    ap.add_argument("--view-rate", type=float, default=0.0,
+                    help="also record the operator's view at this sim-time rate [Hz, 0-30]; 0 = no images")
     a = ap.parse_args(argv)
+    if not 0.0 <= a.view_rate <= 30.0:
+        print("dataset: --view-rate must be in 0..30 Hz, got %g" % a.view_rate, file=sys.stderr)
+        return 2
     try:
-        index = generate(a.spec, a.out, a.jobs, executor=pick_executor(a.executor), limit=a.limit)
+        index = generate(a.spec, a.out, a.jobs, executor=pick_executor(a.executor), limit=a.limit,
+                         view_rate=a.view_rate)
     except (SpecError, FileExistsError, ExecutorError) as exc:
         print("dataset: %s" % exc, file=sys.stderr)
         return 2

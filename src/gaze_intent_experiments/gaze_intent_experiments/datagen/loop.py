@@ -49,7 +49,9 @@ class SessionSpec:
 
     `trials` are world.protocol.TrialSpec (e.g. Schedule.cycled(...).trials); `seed` seeds
     the world, the protocol, the operator and the devices; `config_dir` holds the nodes'
-    parameter files (config/ of the repository when None).
+    parameter files (config/ of the repository when None). `view_rate` > 0: also the
+    operator's view (/operator/view + camera_info, world.view) at that sim-time rate and
+    gripper_world.yaml's camera size; 0 writes nothing of it, the bag as without the option.
     """
 
     scene: str
@@ -60,6 +62,7 @@ class SessionSpec:
     participant: str = ""
     arbitration_mode: str = "off"
     config_dir: Optional[str] = None
+    view_rate: float = 0.0
 
 
 class SessionLoop:
@@ -106,6 +109,12 @@ class SessionLoop:
         self.dt = float(wp["time_step"])
         self.clocks = {"world": Periodic(float(wp["publish_rate"]), 0.0), "operator": Periodic(float(op["rate_hz"]), 0.0),
                        "vr": Periodic(float(vp["rate_hz"]), 0.0), "eye": Periodic(self.eye.rate_hz, 0.0)}
+        self.view = None
+        if spec.view_rate > 0:
+            from teleop_sim_node.world.view import OperatorView
+            self.view = OperatorView(self.world, int(wp["camera_width"]), int(wp["camera_height"]),
+                                     int(wp.get("camera_jpeg_quality", 90)))
+            self.clocks["view"] = Periodic(float(spec.view_rate), 0.0)
         self.events = []
         # CDR in Python (datagen.cdr): the same messages as rclpy's serialize_message, faster
         self._serialize = serialize_message if reference else Serializer().serialize
@@ -194,6 +203,11 @@ class SessionLoop:
                                           else self._arbitration_scene(self._scene_msg, scene_from_msg, scene_object_info))
                 self.arbitrator.set_gripper(stamp_to_sec(self._gripper_msg.header.stamp),
                                             *pose_arrays(self._gripper_msg.pose))
+            if self.view is not None:
+                for _ in self.clocks["view"].due(t):
+                    _, jpeg = self.view.frame()
+                    self._out("/operator/view", t, wm.view_image_msg(jpeg, t))
+                    self._out("/operator/view/camera_info", t, wm.view_info_msg(self.view.camera, t))
             for ev in events:
                 self.events.append(ev)
                 self._out("/world/trial", t, wm.trial_event_to_msg(ev))

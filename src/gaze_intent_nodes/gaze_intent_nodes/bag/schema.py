@@ -46,8 +46,8 @@ INTENT_ESTIMATE = "/intent/estimate"
 ARBITRATION_COMMAND = "/arbitration/command"
 ARBITRATION_STATE = "/arbitration/state"
 DIAGNOSTICS = "/diagnostics"
-# not recorded, so not in TOPICS: the world's optional operator-view camera (camera_rate > 0)
-WORLD_CAMERA_IMAGE = "/world/camera/image_raw"
+OPERATOR_VIEW = "/operator/view"
+OPERATOR_VIEW_INFO = "/operator/view/camera_info"
 
 
 @dataclass(frozen=True)
@@ -84,6 +84,12 @@ TOPICS = (
               "command to the world"),
     TopicSpec(ARBITRATION_STATE, "gaze_intent_msgs/msg/ArbitrationState", "stream", 90.0,
               "arbitration state"),
+    # only when the world renders the operator's view (gripper_world camera_rate > 0,
+    # datagen --view-rate)
+    TopicSpec(OPERATOR_VIEW, "sensor_msgs/msg/CompressedImage", "stream", 10.0,
+              "the operator's screen, JPEG, rendered through the viewer camera (world.view)"),
+    TopicSpec(OPERATOR_VIEW_INFO, "sensor_msgs/msg/CameraInfo", "stream", 10.0,
+              "intrinsics of /operator/view (optical frame of the viewer), one per image"),
     # live graph only (gaze_intent_nodes.diagnostics): the fast generator has no DDS to lose
     # messages on
     TopicSpec(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "status", 0.0,

@@ -18,12 +18,14 @@ types only, never rclpy.
   (one state, nothing shared with other messages).
 - `gripper_pose_to_msg(state)` -> geometry_msgs/PoseStamped of the TCP.
 - `trial_event_to_msg(event)` -> gaze_intent_msgs/TrialEvent.
-- `clock_to_msg(t)`, `image_to_msg(rgb, t)`, `command_from_msg(msg)`.
+- `clock_to_msg(t)`, `command_from_msg(msg)`.
+- `view_image_msg(jpeg, t)` -> sensor_msgs/CompressedImage, `view_info_msg(camera, t)` ->
+  sensor_msgs/CameraInfo: the operator's view (world.view).
 """
 import array
 
 import numpy as np
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, RegionOfInterest
 from std_msgs.msg import ColorRGBA
 
 from gaze_intent_msgs.msg import SceneObject, SceneState, TrialEvent
@@ -39,7 +41,9 @@ _color_msg = constructor(ColorRGBA)
 _object_msg = constructor(SceneObject)
 _scene_msg = constructor(SceneState)
 _trial_event = constructor(TrialEvent)
-_image = constructor(Image)
+_compressed_image = constructor(CompressedImage)
+_camera_info = constructor(CameraInfo)
+_roi = constructor(RegionOfInterest)
 
 
 def _color(rgba):
@@ -160,11 +164,20 @@ def clock_to_msg(t):
     return clock(t)
 
 
-def image_to_msg(rgb, t, frame="viewer"):
-    rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
-    h, w = rgb.shape[:2]
-    return _image(header=header(t, frame), height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w,
-                  data=rgb.tobytes())
+def view_image_msg(jpeg, t, frame="viewer_optical"):
+    """sensor_msgs/CompressedImage of the operator's view (world.view.OperatorView.frame's JPEG)."""
+    return _compressed_image(header=header(t, frame), format="jpeg", data=array.array("B", jpeg))
+
+
+def view_info_msg(camera, t, frame="viewer_optical"):
+    """sensor_msgs/CameraInfo of a world.view.ViewCamera (no distortion, the ROS pixel-centre
+    convention)."""
+    k, p = camera.intrinsics()
+    return _camera_info(header=header(t, frame), height=camera.height, width=camera.width,
+                        distortion_model="plumb_bob", d=[0.0] * 5, k=k,
+                        r=(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), p=p, binning_x=0,
+                        binning_y=0, roi=_roi(x_offset=0, y_offset=0, height=0, width=0,
+                                              do_rectify=False))
 
 
 def command_from_msg(msg):
