@@ -81,3 +81,10 @@ perception:
   relative_sd_deg: 0.25
   eccentricity_gain: 0.3
   occlusion_gain: 1.6
+# the head (no eye tracker needed to see it): an individual habit, not calibrated to the paper
+head:
+  follow_gain: 0.6   # a moderate head mover
+  eye_only_range_deg: 8
+  time_constant_s: 0.25
+  sway_sd_deg: 0.6
+  sway_time_s: 1.5

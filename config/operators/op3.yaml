@@ -83,3 +83,10 @@ perception:
   relative_sd_deg: 0.25
   eccentricity_gain: 0.3
   occlusion_gain: 1.6
+# the head (no eye tracker needed to see it): an individual habit, not calibrated to the paper
+head:
+  follow_gain: 0.7   # turns the head with the eyes
+  eye_only_range_deg: 6
+  time_constant_s: 0.3
+  sway_sd_deg: 0.5
+  sway_time_s: 2

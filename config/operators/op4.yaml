@@ -83,3 +83,10 @@ perception:
   relative_sd_deg: 0.3
   eccentricity_gain: 0.3
   occlusion_gain: 1.6
+# the head (no eye tracker needed to see it): an individual habit, not calibrated to the paper
+head:
+  follow_gain: 0.35   # eyes do most of the work
+  eye_only_range_deg: 12
+  time_constant_s: 0.2
+  sway_sd_deg: 1
+  sway_time_s: 1

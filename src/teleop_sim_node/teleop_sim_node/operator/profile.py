@@ -1,7 +1,7 @@
 """Operator profiles: every parameter of the synthetic operator, validated.
 
 A profile is one YAML file in ``config/operators/`` with the sections below
-(``name``, ``style``, ``description``, ``gaze``, ``hand``, ``perception``). Every
+(``name``, ``style``, ``description``, ``gaze``, ``hand``, ``perception``, ``head``). Every
 field of every section must be present and nothing else may be: a missing or an
 unknown key, a wrong type or an out-of-range value is refused with an error that
 names the file and the key (``config/operators/op1.yaml: gaze.fixation_mean_s
@@ -150,6 +150,25 @@ class PerceptionParams:
 
 
 @dataclass(frozen=True)
+class HeadParams:
+    """The head while the eyes move (operator.head): what a headset that tracks no eyes sees.
+
+    Gaze shifts within the eyes' comfortable range are made by the eyes alone;
+    beyond it the head takes a share of the excess, starts later and moves slower
+    than the eyes (Stahl 1999: eye-only range ~5-20 deg between people, head gain
+    beyond it 0.3-0.9; Freedman & Sparks 1997; in VR headsets the head moves even
+    for small shifts, Sidenmark & Gellersen 2019). The shipped values are picked
+    within those ranges as individual habits; nothing is calibrated to a result.
+    """
+
+    follow_gain: float = _f(0.0, 1.0, "share of a gaze shift's excess over the eye-only range that the head turns (0.3-0.9, Stahl 1999)")
+    eye_only_range_deg: float = _f(0.0, 30.0, "largest eye-in-head offset the eyes hold without a head movement, deg (~5-20, Stahl 1999)")
+    time_constant_s: float = _f(0.02, 1.0, "first-order lag of the head behind its target direction, s (head movements last 0.2-0.6 s)")
+    sway_sd_deg: float = _f(0.0, 5.0, "sd of the head's slow sway and tracking noise around its target, deg")
+    sway_time_s: float = _f(0.05, 10.0, "correlation time of that sway, s")
+
+
+@dataclass(frozen=True)
 class OperatorProfile:
     name: str
     style: str
@@ -157,9 +176,10 @@ class OperatorProfile:
     gaze: GazeParams
     hand: HandParams
     perception: PerceptionParams
+    head: HeadParams
 
 
-_SECTIONS = {"gaze": GazeParams, "hand": HandParams, "perception": PerceptionParams}
+_SECTIONS = {"gaze": GazeParams, "hand": HandParams, "perception": PerceptionParams, "head": HeadParams}
 _TOP_KEYS = ("name", "style", "description") + tuple(_SECTIONS)
 
 
