@@ -24,6 +24,7 @@ setup(
             "bag_player = gaze_intent_nodes.nodes.bag_player:main",
             "intent_estimator = gaze_intent_nodes.nodes.intent_estimator:main",
             "live_view = gaze_intent_nodes.nodes.live_view:main",
+            "gaze_follower = gaze_intent_nodes.nodes.gaze_follower:main",
         ],
     },
 )

@@ -2,7 +2,9 @@
 
 Gaze sources (`source`): "sim" reads the operator model through the device model
 (gaze_intent_core.device.tracker); "pupil_core" a Pupil Core through Pupil Capture's network
-API (gaze_intent_core.device.pupil). A source is a class with `step(t)` in SOURCES. The node
+API (gaze_intent_core.device.pupil); "head" the attention a head gaze follower
+(gaze_intent_core.gaze_following.head_follower) reads from the head pose, for a headset that
+tracks no eyes (nodes/gaze_follower.py). A source is a class with `step(t)` in SOURCES. The node
 (nodes/eye_tracker.py) and the fast generator (datagen.loop) both run EyeTrackerCore.
 """
 import time
@@ -48,7 +50,30 @@ class PupilCoreSource(PupilGazeSource):
                          aspect=p["pupil_screen_aspect"], clock=time.time)
 
 
-SOURCES = {"sim": SimEyeSource, "pupil_core": PupilCoreSource}
+class HeadAttentionSource:
+    """Gaze from the head pose (/operator/head) through a HeadGazeFollower: one sample per tick,
+    the follower's attention for the latest head pose; lost until a head pose has arrived or when
+    the latest is older than `max_age_s`."""
+
+    max_age_s = 0.5
+
+    def __init__(self, cfg, seed, p=None, follower=None):
+        from gaze_intent_core.gaze_following.head_follower import HeadGazeFollower
+
+        self.follower = follower if follower is not None else HeadGazeFollower(seed=int(seed))
+        self.head = None            # (t, azimuth, elevation) of the latest head pose
+
+    def push(self, head):
+        self.head = head
+
+    def step(self, t):
+        if self.head is None or t - self.head[0] > self.max_age_s:
+            return [device.GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, device.STATUS_LOST)]
+        a = self.follower.estimate(self.head[1], self.head[2])
+        return [device.GazeSampleData(t, a.direction, a.azimuth, a.elevation, 1.0, device.STATUS_VALID)]
+
+
+SOURCES = {"sim": SimEyeSource, "pupil_core": PupilCoreSource, "head": HeadAttentionSource}
 _CFG = device.EyeTrackerConfig()
 PARAMS = [
     Param("source", "sim", "gaze source: " + ", ".join(SOURCES), one_of(*SOURCES), read_only=True),

@@ -45,6 +45,8 @@ TOPICS = (
     TopicSpec("/world/trial", "gaze_intent_msgs/msg/TrialEvent", "events", 0.0, "trial protocol events, ground truth"),
     TopicSpec("/operator/eye", "gaze_intent_msgs/msg/OperatorEye", "stream", 100.0, "operator model: eyes"),
     TopicSpec("/operator/hand", "gaze_intent_msgs/msg/OperatorHand", "stream", 100.0, "operator model: hand"),
+    TopicSpec("/operator/head", "geometry_msgs/msg/PoseStamped", "stream", 100.0,
+              "operator model: head orientation (viewer frame), what a headset reports"),
     TopicSpec("/teleop/controller/pose", "geometry_msgs/msg/PoseStamped", "stream", 90.0, "VR controller pose"),
     TopicSpec("/teleop/controller/joy", "sensor_msgs/msg/Joy", "stream", 90.0, "VR controller trigger"),
     TopicSpec("/gaze/sample", "gaze_intent_msgs/msg/GazeSample", "stream", 100.0, "eye-tracker samples"),

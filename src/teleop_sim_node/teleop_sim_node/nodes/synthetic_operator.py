@@ -4,7 +4,10 @@ Subscribes what a person sees: /world/scene (SceneState, LATCHED) and
 /world/gripper/pose (PoseStamped, STREAM). Never /world/trial (ground truth).
 Publishes /operator/eye (OperatorEye) and /operator/hand (OperatorHand) at `rate_hz`
 on a timer of the node's clock (sim time under use_sim_time), STREAM QoS: both are
-recorded device inputs and must not drop samples on loopback.
+recorded device inputs and must not drop samples on loopback. Also /operator/head
+(PoseStamped in the viewer frame, at the same times): the head orientation of
+operator.head, what a headset that tracks no eyes reports (its position is the
+viewer's origin; only the orientation is modelled).
 
 The model is teleop_sim_node.operator.OperatorModel; the message conversions are
 module-level functions so that the fast data generator builds the same percepts
@@ -22,6 +25,7 @@ from gaze_intent_nodes.params import Param, declare_validated, in_range, non_neg
 from gaze_intent_nodes.qos import LATCHED, STREAM
 from gaze_intent_core.timing import Periodic
 
+from ..operator.head import HeadModel, head_seed
 from ..operator.model import OperatorModel
 from ..operator.percept import Percept, SeenObject
 from ..operator.profile import load_profile
@@ -106,6 +110,11 @@ def hand_to_msg(hand, t):
     return m
 
 
+def head_to_msg(head, frame_id=VIEWER_FRAME):
+    """PoseStamped of an operator.head.HeadState: orientation only, at the viewer's origin."""
+    return PoseStamped(header=header_msg(head.t, frame_id), pose=pose_msg((0.0, 0.0, 0.0), head.quat))
+
+
 def _check_profile(path):
     import os
     if not isinstance(path, str) or not path:
@@ -132,6 +141,8 @@ class SyntheticOperator(Node):
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub_eye = self.create_publisher(OperatorEye, "/operator/eye", STREAM)
         self.pub_hand = self.create_publisher(OperatorHand, "/operator/hand", STREAM)
+        self.head = HeadModel(self.profile.head, np.random.default_rng(head_seed(int(p["seed"]))))
+        self.pub_head = self.create_publisher(PoseStamped, "/operator/head", STREAM)
         self.diag.subscribe(SceneState, "/world/scene", self._on_scene, LATCHED)
         self.diag.subscribe(PoseStamped, "/world/gripper/pose", self._on_gripper, STREAM)
         self.ticks = Periodic(p["rate_hz"])
@@ -156,6 +167,8 @@ class SyntheticOperator(Node):
                 continue
             self.pub_eye.publish(eye_to_msg(eye, t))
             self.pub_hand.publish(hand_to_msg(hand, t))
+            head = self.head.step(t, eye.direction, eye.eyes_open and eye.movement == OperatorEye.MOVEMENT_FIXATION)
+            self.pub_head.publish(head_to_msg(head))
 
 
 def main(args=None):
