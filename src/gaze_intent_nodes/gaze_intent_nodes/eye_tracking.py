@@ -19,7 +19,7 @@ from gaze_intent_core.aoi.scene import AoiInputError
 from gaze_intent_core.device import tracker as device
 from gaze_intent_core.device.pupil import PupilGazeSource
 from gaze_intent_nodes.messages.gaze import AOI_STATUS, aoi_to_msg, eye_input_from_msg, gaze_sample_to_msg
-from gaze_intent_nodes.messages.scene import _pose, objects_from_scene_msg
+from gaze_intent_nodes.messages.scene import objects_from_scene_msg, pose_tuples
 from gaze_intent_nodes.params import Param, in_range, non_negative, one_of, positive
 
 
@@ -140,7 +140,7 @@ class EyeTrackerCore:
             self.scene, self.scene_error = None, "/world/scene unusable: %s" % exc
 
     def set_gripper(self, m: PoseStamped):
-        self.gripper = _pose(m.pose)
+        self.gripper = pose_tuples(m.pose)
 
     def set_eye(self, m: OperatorEye):
         self.source.push(m)
