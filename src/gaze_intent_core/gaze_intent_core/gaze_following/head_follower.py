@@ -25,6 +25,7 @@ the probability-weighted mean direction of the bins, and its spread. The error
 it makes on training data (`error_deg`) is the angular sd an AoI analysis of
 its direction should assume.
 """
+
 import math
 from dataclasses import dataclass, field
 from typing import Optional, Sequence, Tuple
@@ -57,8 +58,14 @@ class FollowerConfig:
     bias: float = 0.2
 
     def check(self) -> None:
-        for name in ("gaze_step_deg", "head_step_deg", "head_width_deg", "fovea_deg", "eta",
-                     "decision_period_s"):
+        for name in (
+            "gaze_step_deg",
+            "head_step_deg",
+            "head_width_deg",
+            "fovea_deg",
+            "eta",
+            "decision_period_s",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError("head follower: %s must be a positive number, got %r" % (name, v))
@@ -69,8 +76,10 @@ class FollowerConfig:
         for name in ("gaze_az_deg", "gaze_el_deg", "head_az_deg", "head_el_deg"):
             lo, hi = getattr(self, name)
             if not lo < hi:
-                raise ValueError("head follower: %s must be (low, high) with low < high, got %r"
-                                 % (name, (lo, hi)))
+                raise ValueError(
+                    "head follower: %s must be (low, high) with low < high, got %r"
+                    % (name, (lo, hi))
+                )
 
 
 def _grid(az: Tuple[float, float], el: Tuple[float, float], step: float) -> np.ndarray:
@@ -87,9 +96,9 @@ def _unit(az_el: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Attention:
-    azimuth: float          # rad, viewer frame
+    azimuth: float  # rad, viewer frame
     elevation: float
-    spread_deg: float       # the policy's own angular spread around that direction
+    spread_deg: float  # the policy's own angular spread around that direction
 
     @property
     def direction(self) -> Tuple[float, float, float]:
@@ -108,12 +117,13 @@ class HeadGazeFollower:
         self.head_centres = _grid(c.head_az_deg, c.head_el_deg, c.head_step_deg)
         self.bins = _grid(c.gaze_az_deg, c.gaze_el_deg, c.gaze_step_deg)
         self.bin_units = _unit(self.bins)
-        self.learner = ActorCritic(len(self.head_centres) + 1, len(self.bins), eta=c.eta,
-                                   beta=c.beta_train)
+        self.learner = ActorCritic(
+            len(self.head_centres) + 1, len(self.bins), eta=c.eta, beta=c.beta_train
+        )
         self.rng = np.random.default_rng(self.seed)
         self.decisions = 0
         self.next_decision_t = -math.inf
-        self.sq_error_sum = 0.0     # of estimate() against the true gaze at each decision
+        self.sq_error_sum = 0.0  # of estimate() against the true gaze at each decision
         self.error_n = 0
 
     # -- state ------------------------------------------------------------------------------
@@ -129,8 +139,9 @@ class HeadGazeFollower:
         angle = math.acos(max(-1.0, min(1.0, float(self.bin_units[action] @ g))))
         return math.exp(-0.5 * (angle / math.radians(self.config.fovea_deg)) ** 2)
 
-    def learn(self, t: float, head_az: float, head_el: float,
-              gaze_direction: Optional[Sequence[float]]) -> Optional[float]:
+    def learn(
+        self, t: float, head_az: float, head_el: float, gaze_direction: Optional[Sequence[float]]
+    ) -> Optional[float]:
         """One decision per decision period while the true gaze is known; returns the TD error or
         None (no decision due, or no valid gaze)."""
         if gaze_direction is None or t < self.next_decision_t:
@@ -139,8 +150,9 @@ class HeadGazeFollower:
         u = self.state(head_az, head_el)
         est = self._attention(u)
         g = np.asarray(gaze_direction, float)
-        err = math.degrees(math.acos(max(-1.0, min(1.0, float(np.dot(est.direction, g)
-                                                              / np.linalg.norm(g))))))
+        err = math.degrees(
+            math.acos(max(-1.0, min(1.0, float(np.dot(est.direction, g) / np.linalg.norm(g)))))
+        )
         self.sq_error_sum += err * err
         self.error_n += 1
         action, p = self.learner.act(u, self.rng)
@@ -176,26 +188,39 @@ class HeadGazeFollower:
         import json
         import dataclasses
 
-        meta = {"format": FORMAT, "version": VERSION, "config": dataclasses.asdict(self.config),
-                "decisions": self.decisions, "error_deg": self.error_deg}
+        meta = {
+            "format": FORMAT,
+            "version": VERSION,
+            "config": dataclasses.asdict(self.config),
+            "decisions": self.decisions,
+            "error_deg": self.error_deg,
+        }
         np.savez(path, M=self.learner.M, w=self.learner.w, meta=np.array(json.dumps(meta)))
 
     @classmethod
     def load(cls, path: str) -> "HeadGazeFollower":
-        """A saved follower; a file that is not one is refused naming the file and what is wrong."""
+        """A saved follower; a file that is not one is refused, naming the file and the fault."""
         import json
 
         try:
             with np.load(path, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in ("M", "w", "meta")}
         except (OSError, ValueError, KeyError, EOFError) as exc:
-            raise ValueError("head follower file %s: not a readable follower (%s)" % (path, exc)) from None
+            raise ValueError(
+                "head follower file %s: not a readable follower (%s)" % (path, exc)
+            ) from None
         try:
             meta = json.loads(str(arrays["meta"]))
         except ValueError:
             raise ValueError("head follower file %s: meta is not JSON" % path) from None
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("version") != VERSION:
-            raise ValueError("head follower file %s: format must be %s version %d" % (path, FORMAT, VERSION))
+        if (
+            not isinstance(meta, dict)
+            or meta.get("format") != FORMAT
+            or meta.get("version") != VERSION
+        ):
+            raise ValueError(
+                "head follower file %s: format must be %s version %d" % (path, FORMAT, VERSION)
+            )
         try:
             cfg = dict(meta["config"])
             for k in ("gaze_az_deg", "gaze_el_deg", "head_az_deg", "head_el_deg"):
@@ -206,8 +231,10 @@ class HeadGazeFollower:
         for k in ("M", "w"):
             want = getattr(f.learner, k).shape
             if arrays[k].shape != want or not np.all(np.isfinite(arrays[k])):
-                raise ValueError("head follower file %s: %s must be finite with shape %s, got %s"
-                                 % (path, k, want, arrays[k].shape))
+                raise ValueError(
+                    "head follower file %s: %s must be finite with shape %s, got %s"
+                    % (path, k, want, arrays[k].shape)
+                )
         f.learner.M, f.learner.w = arrays["M"].astype(float), arrays["w"].astype(float)
         f.decisions = int(meta.get("decisions", 0))
         err = meta.get("error_deg")

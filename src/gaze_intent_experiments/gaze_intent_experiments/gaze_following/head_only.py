@@ -22,6 +22,7 @@ The AoI analysis of every sample is the cost (~1 ms of CPU per sample on an idle
 core); `--until-s` bounds each bag's span (sim seconds from its start).
 Writes reports/<report>/head_only.{json,md}; --out must not exist.
 """
+
 import argparse
 import json
 import math
@@ -35,7 +36,12 @@ from gaze_intent_core.gaze_following.head_follower import FollowerConfig, HeadGa
 from gaze_intent_experiments.intent.dataset import bag_metadata, find_bags
 
 EYE, GAZE, AOI = "/operator/eye", "/gaze/sample", "/gaze/aoi"
-SCENE, GRIPPER, JOY, TRIAL = "/world/scene", "/world/gripper/pose", "/teleop/controller/joy", "/world/trial"
+SCENE, GRIPPER, JOY, TRIAL = (
+    "/world/scene",
+    "/world/gripper/pose",
+    "/teleop/controller/joy",
+    "/world/trial",
+)
 KEEP = (JOY, TRIAL)
 SIGMA_DEG = 8.0
 
@@ -92,10 +98,18 @@ def train_follower(bags, profiles_dir, train_fraction, seed=0):
             if c.topic == EYE:
                 h = head.step(t, (m.direction.x, m.direction.y, m.direction.z), _fixating(m))
             elif m.valid and h is not None:
-                follower.learn(offset + t, h.azimuth, h.elevation, (m.direction.x, m.direction.y, m.direction.z))
-        offset += last_t + 1.0          # the decision clock runs on across bags
-        print("follower: %s up to %.0f s, %d decisions, RMS error %.1f deg"
-              % (os.path.basename(bag), until, follower.decisions, follower.error_deg), flush=True)
+                follower.learn(
+                    offset + t,
+                    h.azimuth,
+                    h.elevation,
+                    (m.direction.x, m.direction.y, m.direction.z),
+                )
+        offset += last_t + 1.0  # the decision clock runs on across bags
+        print(
+            "follower: %s up to %.0f s, %d decisions, RMS error %.1f deg"
+            % (os.path.basename(bag), until, follower.decisions, follower.error_deg),
+            flush=True,
+        )
     return follower
 
 
@@ -109,16 +123,22 @@ def derive_bag(bag, out, follower, profiles_dir, seed=0, until_s=None):
     from gaze_intent_nodes.eye_tracking import EyeTrackerCore
 
     op, prof = _profile_of(bag, profiles_dir)
-    core = EyeTrackerCore.from_params({"source": "head", "sigma_deg": SIGMA_DEG}, reuse_unchanged=True)
+    core = EyeTrackerCore.from_params(
+        {"source": "head", "sigma_deg": SIGMA_DEG}, reuse_unchanged=True
+    )
     core.source.follower = follower
     head = _heads(prof, seed)
     err_follow, err_head = [], []
     name = os.path.basename(bag)
-    with BagWriter(os.path.join(out, "head", name)) as w, BagWriter(os.path.join(out, "eye", name)) as e:
+    with BagWriter(os.path.join(out, "head", name)) as w, BagWriter(
+        os.path.join(out, "eye", name)
+    ) as e:
         for writer, what in ((w, "head-only"), (e, "recorded")):
             for k, v in bag_metadata(bag).items():
                 writer.set_metadata(k, str(v))
-            writer.set_metadata("derived", "%s /gaze/aoi (gaze_following.head_only) from %s" % (what, bag))
+            writer.set_metadata(
+                "derived", "%s /gaze/aoi (gaze_following.head_only) from %s" % (what, bag)
+            )
             for topic in (AOI,) + KEEP:
                 writer.add_topic(topic)
         for c, t_ns, raw, m in _messages(bag, (EYE, GAZE, SCENE, GRIPPER, AOI) + KEEP, until_s):
@@ -130,7 +150,9 @@ def derive_bag(bag, out, follower, profiles_dir, seed=0, until_s=None):
             elif c.topic == GRIPPER:
                 core.set_gripper(m)
             elif c.topic == EYE:
-                h = head.step(_stamp(m), (m.direction.x, m.direction.y, m.direction.z), _fixating(m))
+                h = head.step(
+                    _stamp(m), (m.direction.x, m.direction.y, m.direction.z), _fixating(m)
+                )
                 core.source.push((h.t, h.azimuth, h.elevation))
             elif c.topic == GAZE and m.valid and core.source.head is not None:
                 g = np.array([m.direction.x, m.direction.y, m.direction.z])
@@ -141,7 +163,7 @@ def derive_bag(bag, out, follower, profiles_dir, seed=0, until_s=None):
                 err_head.append(math.degrees(math.acos(min(1.0, float(np.dot(hd, g))))))
             elif c.topic == AOI:
                 e.write(AOI, t_ns, raw)
-                # one head-based sample at each eye-tracker sample time, so windows and stamps match
+                # a head-based sample at each eye-tracker sample time: windows and stamps match
                 for _s, aoi_msg in core.tick(_stamp(m)):
                     w.write(AOI, t_ns, serialize_message(aoi_msg))
     return op, err_follow, err_head
@@ -174,7 +196,11 @@ def _summary(errs):
     e = np.asarray(errs, float)
     if e.size == 0:
         return {"n": 0}
-    return {"n": int(e.size), "median_deg": float(np.median(e)), "rms_deg": float(np.sqrt(np.mean(e ** 2)))}
+    return {
+        "n": int(e.size),
+        "median_deg": float(np.median(e)),
+        "rms_deg": float(np.sqrt(np.mean(e**2))),
+    }
 
 
 def score(out, models_dir, window_s):
@@ -195,7 +221,9 @@ def score(out, models_dir, window_s):
             keys = {t.key for t in sets["eye"]} & {t.key for t in sets["head"]}
             scored = {}
             for src, trials in sets.items():
-                scored[src] = score_set(model, [t for t in trials if t.key in keys], [window_s], 100.0)
+                scored[src] = score_set(
+                    model, [t for t in trials if t.key in keys], [window_s], 100.0
+                )
             if scored["eye"] is None or scored["head"] is None:
                 continue
             cfg = "lined_up" if "lined_up" in bag else "triangle"
@@ -203,35 +231,64 @@ def score(out, models_dir, window_s):
             acc_h, pred_h = scored["head"].rates(window_s, kappa)
             top = scored["head"].top[window_s]
             k_match = kappa_for_predictability(top, pred_e)
-            acc_m, pred_m = rates(top, scored["head"].best[window_s] == scored["head"].truth, k_match)
-            rows.setdefault(name, {}).setdefault(cfg, []).append(dict(
-                bag=bag, trials=len(keys), kappa=kappa, eye=(acc_e, pred_e), head=(acc_h, pred_h),
-                head_at_eye_predictability=(acc_m, pred_m)))
+            acc_m, pred_m = rates(
+                top, scored["head"].best[window_s] == scored["head"].truth, k_match
+            )
+            rows.setdefault(name, {}).setdefault(cfg, []).append(
+                dict(
+                    bag=bag,
+                    trials=len(keys),
+                    kappa=kappa,
+                    eye=(acc_e, pred_e),
+                    head=(acc_h, pred_h),
+                    head_at_eye_predictability=(acc_m, pred_m),
+                )
+            )
     return rows
 
 
 def _markdown(result):
-    lines = ["# Head pose instead of an eye tracker (issue 22)", "",
-             "Follower: %(decisions)d decisions on %(train)s, AoI sigma %(sigma_deg)g deg." % dict(
-                 result, train=", ".join(result["train_bags"])), "",
-             "## Angular error against the eye tracker's gaze (deg)", "",
-             "| operator | follower median | follower RMS | raw head median | raw head RMS | samples |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "# Head pose instead of an eye tracker (issue 22)",
+        "",
+        "Follower: %(decisions)d decisions on %(train)s, AoI sigma %(sigma_deg)g deg."
+        % dict(result, train=", ".join(result["train_bags"])),
+        "",
+        "## Angular error against the eye tracker's gaze (deg)",
+        "",
+        "| operator | follower median | follower RMS | raw head median | raw head RMS | samples |",
+        "|---|---|---|---|---|---|",
+    ]
     for op, e in sorted(result["angular_error"].items()):
         f, h = e["follower"], e["raw_head"]
         if f.get("n"):
-            lines.append("| %s | %.1f | %.1f | %.1f | %.1f | %d |" % (
-                op, f["median_deg"], f["rms_deg"], h["median_deg"], h["rms_deg"], f["n"]))
-    lines += ["", "## Intent estimation, accuracy / predictability in % (the same trials)", "",
-              "| model | bag | trials | eye tracker | head only (same κ) | head only at the eye's predictability |",
-              "|---|---|---|---|---|---|"]
+            lines.append(
+                "| %s | %.1f | %.1f | %.1f | %.1f | %d |"
+                % (op, f["median_deg"], f["rms_deg"], h["median_deg"], h["rms_deg"], f["n"])
+            )
+    lines += [
+        "",
+        "## Intent estimation, accuracy / predictability in % (the same trials)",
+        "",
+        "| model | bag | trials | eye tracker | head only (same κ) "
+        "| head only at the eye's predictability |",
+        "|---|---|---|---|---|---|",
+    ]
     pct = lambda x: "%.1f / %.1f" % (100 * x[0], 100 * x[1])  # noqa: E731
     for name, cfgs in sorted(result["intent"].items()):
         for cfg, rows in sorted(cfgs.items()):
             for r in rows:
-                lines.append("| %s | %s | %d | %s | %s | %s |" % (name, r["bag"], r["trials"], pct(r["eye"]),
-                                                               pct(r["head"]),
-                                                               pct(r["head_at_eye_predictability"])))
+                lines.append(
+                    "| %s | %s | %d | %s | %s | %s |"
+                    % (
+                        name,
+                        r["bag"],
+                        r["trials"],
+                        pct(r["eye"]),
+                        pct(r["head"]),
+                        pct(r["head_at_eye_predictability"]),
+                    )
+                )
     return "\n".join(lines) + "\n"
 
 
@@ -246,7 +303,9 @@ def main(argv=None):
     ap.add_argument("--train-operators", nargs="+", default=["op1", "op2"])
     ap.add_argument("--test-operators", nargs="+", default=["op3", "op4"])
     ap.add_argument("--train-fraction", type=float, default=0.5)
-    ap.add_argument("--until-s", type=float, default=None, help="span of each test bag, s from its start")
+    ap.add_argument(
+        "--until-s", type=float, default=None, help="span of each test bag, s from its start"
+    )
     ap.add_argument("--window-s", type=float, default=0.9)
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args(argv)
@@ -255,7 +314,9 @@ def main(argv=None):
         return 2
     t0 = time.monotonic()
     bags = find_bags(a.bags)
-    train = [b for b in bags if _profile_of(b, a.profiles)[0] in a.train_operators and "lined_up" in b]
+    train = [
+        b for b in bags if _profile_of(b, a.profiles)[0] in a.train_operators and "lined_up" in b
+    ]
     test = [b for b in bags if _profile_of(b, a.profiles)[0] in a.test_operators]
     follower = train_follower(train, a.profiles, a.train_fraction)
     os.makedirs(a.out)
@@ -275,12 +336,20 @@ def main(argv=None):
         per_op.setdefault(op, ([], []))
         per_op[op][0].extend(ef)
         per_op[op][1].extend(eh)
-    result = {"follower_file": follower_file, "sigma_deg": SIGMA_DEG, "decisions": follower.decisions,
-              "train_bags": [os.path.basename(b) for b in train], "train_fraction": a.train_fraction,
-              "until_s": a.until_s, "window_s": a.window_s,
-              "angular_error": {op: {"follower": _summary(ef), "raw_head": _summary(eh)}
-                                for op, (ef, eh) in sorted(per_op.items())},
-              "intent": score(a.out, a.models, a.window_s)}
+    result = {
+        "follower_file": follower_file,
+        "sigma_deg": SIGMA_DEG,
+        "decisions": follower.decisions,
+        "train_bags": [os.path.basename(b) for b in train],
+        "train_fraction": a.train_fraction,
+        "until_s": a.until_s,
+        "window_s": a.window_s,
+        "angular_error": {
+            op: {"follower": _summary(ef), "raw_head": _summary(eh)}
+            for op, (ef, eh) in sorted(per_op.items())
+        },
+        "intent": score(a.out, a.models, a.window_s),
+    }
     report_dir = os.path.join(root, "reports", a.report)
     os.makedirs(report_dir, exist_ok=True)
     with open(os.path.join(report_dir, "head_only.json"), "w") as f:

@@ -18,6 +18,7 @@ start-up naming the file when it is not one); `save_file` writes the learned one
 when the node stops, and a file that exists already is refused at start-up, so
 nothing is overwritten.
 """
+
 import math
 import os
 
@@ -36,7 +37,7 @@ from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.eye_tracking import EyeTrackerCore
 from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative, positive
 
-HEAD_MAX_AGE_S = 0.1     # a gaze sample teaches the head pose at most this much older than itself
+HEAD_MAX_AGE_S = 0.1  # a gaze sample teaches the head pose at most this much older than itself
 
 
 def head_az_el(msg):
@@ -63,15 +64,37 @@ def _new_file(path):
 
 
 PARAMS = [
-    Param("follower_file", "", "saved head follower (npz) to start from; empty: untrained",
-          _readable_follower, read_only=True),
-    Param("save_file", "", "where to write the learned follower when the node stops; empty: nowhere",
-          _new_file, read_only=True),
-    Param("learn", True, "learn from /gaze/sample while valid samples arrive", None, read_only=True),
-    Param("rate_hz", 100.0, "publish rate of the attention estimate [Hz]", in_range(1.0, 1000.0),
-          read_only=True),
-    Param("sigma_deg", 8.0, "AoI density sigma of the head-based attention [deg]", positive,
-          read_only=True),
+    Param(
+        "follower_file",
+        "",
+        "saved head follower (npz) to start from; empty: untrained",
+        _readable_follower,
+        read_only=True,
+    ),
+    Param(
+        "save_file",
+        "",
+        "where to write the learned follower when the node stops; empty: nowhere",
+        _new_file,
+        read_only=True,
+    ),
+    Param(
+        "learn", True, "learn from /gaze/sample while valid samples arrive", None, read_only=True
+    ),
+    Param(
+        "rate_hz",
+        100.0,
+        "publish rate of the attention estimate [Hz]",
+        in_range(1.0, 1000.0),
+        read_only=True,
+    ),
+    Param(
+        "sigma_deg",
+        8.0,
+        "AoI density sigma of the head-based attention [deg]",
+        positive,
+        read_only=True,
+    ),
     Param("seed", 0, "seed of the learner's action draws", non_negative, read_only=True),
 ]
 
@@ -82,10 +105,14 @@ class GazeFollower(Node):
         p = declare_validated(self, PARAMS)
         self.save_file = p["save_file"]
         self.learning = bool(p["learn"])
-        follower = (HeadGazeFollower.load(p["follower_file"]) if p["follower_file"]
-                    else HeadGazeFollower(seed=int(p["seed"])))
+        follower = (
+            HeadGazeFollower.load(p["follower_file"])
+            if p["follower_file"]
+            else HeadGazeFollower(seed=int(p["seed"]))
+        )
         self.core = EyeTrackerCore.from_params(
-            {"source": "head", "rate_hz": p["rate_hz"], "sigma_deg": p["sigma_deg"]})
+            {"source": "head", "rate_hz": p["rate_hz"], "sigma_deg": p["sigma_deg"]}
+        )
         self.core.source.follower = follower
         self.follower = follower
         self.head = None
@@ -98,8 +125,10 @@ class GazeFollower(Node):
         self.diag.subscribe(PoseStamped, "/world/gripper/pose", self.core.set_gripper, qos.STREAM)
         self.samples = Periodic(self.core.rate_hz)
         self.create_timer(1.0 / self.core.rate_hz, self._tick)
-        self.get_logger().info("gaze follower: %s, learning %s" % (
-            p["follower_file"] or "untrained", "on" if self.learning else "off"))
+        self.get_logger().info(
+            "gaze follower: %s, learning %s"
+            % (p["follower_file"] or "untrained", "on" if self.learning else "off")
+        )
 
     def _on_head(self, msg):
         t = stamp_to_sec(msg.header.stamp)
@@ -128,10 +157,12 @@ class GazeFollower(Node):
 
     def destroy_node(self):
         if self.save_file:
-            path, self.save_file = self.save_file, ""       # once, however often the node is destroyed
+            path, self.save_file = self.save_file, ""  # once, however often the node is destroyed
             self.follower.save(path)
-            self.get_logger().info("head follower written to %s (%d decisions, RMS error %.1f deg)"
-                                   % (path, self.follower.decisions, self.follower.error_deg))
+            self.get_logger().info(
+                "head follower written to %s (%d decisions, RMS error %.1f deg)"
+                % (path, self.follower.decisions, self.follower.error_deg)
+            )
         return super().destroy_node()
 
 

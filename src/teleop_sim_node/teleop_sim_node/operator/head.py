@@ -15,6 +15,7 @@ The model reads only the eye directions the operator model already produced,
 so it adds a stream without changing the eyes or the hand, and the same head
 can be rebuilt offline from a bag's /operator/eye (`replay_head`).
 """
+
 import math
 from dataclasses import dataclass
 from typing import Iterable, List, Sequence, Tuple
@@ -27,8 +28,8 @@ from .profile import HeadParams
 @dataclass(frozen=True)
 class HeadState:
     t: float
-    azimuth: float      # rad, viewer frame
-    elevation: float    # rad
+    azimuth: float  # rad, viewer frame
+    elevation: float  # rad
 
     @property
     def direction(self) -> Tuple[float, float, float]:
@@ -37,7 +38,7 @@ class HeadState:
 
     @property
     def quat(self) -> Tuple[float, float, float, float]:
-        """(x, y, z, w): the rotation taking the viewer frame's +x to `direction` (yaw, then pitch)."""
+        """(x, y, z, w): the rotation taking the viewer's +x to `direction` (yaw, then pitch)."""
         hy, hp = 0.5 * self.azimuth, -0.5 * self.elevation
         cy, sy, cp, sp = math.cos(hy), math.sin(hy), math.cos(hp), math.sin(hp)
         return (-sy * sp, cy * sp, sy * cp, cy * cp)
@@ -56,7 +57,7 @@ class HeadModel:
         self.rng = rng
         self.range = math.radians(params.eye_only_range_deg)
         self.sway_sd = math.radians(params.sway_sd_deg)
-        self.head = np.zeros(2)         # where the head points without sway (az, el), rad
+        self.head = np.zeros(2)  # where the head points without sway (az, el), rad
         self.target = np.zeros(2)
         self.sway = np.zeros(2)
         self.fixating = False
@@ -69,25 +70,30 @@ class HeadModel:
             offset = np.array(direction_to_az_el(eye_direction)) - self.target
             size = float(np.hypot(*offset))
             if size > self.range:
-                self.target = self.target + offset * (self.p.follow_gain * (size - self.range) / size)
+                self.target = self.target + offset * (
+                    self.p.follow_gain * (size - self.range) / size
+                )
         self.fixating = bool(fixating)
         dt = 0.0 if self.t is None else max(t - self.t, 0.0)
         self.t = t
         if dt > 0:
             self.head += (self.target - self.head) * (1.0 - math.exp(-dt / self.p.time_constant_s))
             a = math.exp(-dt / self.p.sway_time_s)
-            self.sway = self.sway * a + self.sway_sd * math.sqrt(1.0 - a * a) * self.rng.standard_normal(2)
+            self.sway = self.sway * a + self.sway_sd * math.sqrt(
+                1.0 - a * a
+            ) * self.rng.standard_normal(2)
         az, el = self.head + self.sway
         return HeadState(t, float(az), float(el))
 
 
 def head_seed(operator_seed: int) -> int:
-    """The head's own random stream: the operator's seed, kept apart from the eyes' and the hand's."""
+    """The head's own random stream from the operator's seed, apart from the eyes' and hand's."""
     return int(np.random.SeedSequence([int(operator_seed), 0x4EAD]).generate_state(1)[0])
 
 
-def replay_head(params: HeadParams, seed: int,
-                eyes: Iterable[Tuple[float, Sequence[float], bool]]) -> List[HeadState]:
+def replay_head(
+    params: HeadParams, seed: int, eyes: Iterable[Tuple[float, Sequence[float], bool]]
+) -> List[HeadState]:
     """The head of a recorded eye stream [(t, direction, fixating)], as the live node steps it."""
     model = HeadModel(params, np.random.default_rng(head_seed(seed)))
     return [model.step(t, d, o) for t, d, o in eyes]
