@@ -5,7 +5,7 @@ bag with SessionLoop, every component's entry points wrapped in a perf_counter
 timer (~0.3 us per call, small against the blocks), and prints each block's time,
 its share of the session and, with --aoi, the AoI analysis' internals per call.
 Nested blocks are counted in their parents as well (e.g. scene_from_msg within
-SessionLoop._arbitration_scene, _State._raster within _State.__init__).
+SessionLoop._arbitration_scene, ObjectView._rasterise within ObjectView.__init__).
 
     python bench/datagen_blocks.py [--scene lined_up] [--trials 6] [--operator op1] [--aoi]
 
@@ -60,16 +60,20 @@ def wrap_module_functions():
 
 def wrap_aoi():
     import gaze_intent_core.aoi.analysis as A
+    import gaze_intent_core.aoi.object_view as V
     import gaze_intent_core.aoi.scene as S
     import gaze_intent_nodes.eye_tracking as E
-    for cls, names in ((A._State, ["__init__", "_raster", "_fill", "occlude_static"]),
-                       (A.AoiAnalyzer, ["_likelihoods_cached", "analyze"]),
+    for cls, names in ((V.ObjectView, ["__init__", "_rasterise", "occlude_static"]),
+                       (A.AoiAnalyzer, ["_likelihoods", "analyze"]),
                        (E.EyeTrackerCore, ["analyze"]), (E.SimEyeSource, ["step"]),
                        (S.SceneDesc, ["__init__", "with_effector_pose"])):
         for n in names:
             setattr(cls, n, timed("%s.%s" % (cls.__name__, n), getattr(cls, n)))
-    A.AoiAnalyzer._depth_tests = staticmethod(timed("AoiAnalyzer._depth_tests", A.AoiAnalyzer._depth_tests))
-    for mod, names in ((A, ["gaussian_profiles"]), (E, ["gaze_sample_to_msg", "aoi_to_msg", "objects_from_scene_msg"])):
+    # the module-level functions the analysis calls by their names in its own modules
+    V.rasterise = timed("rasterise", V.rasterise)
+    A.occlude_each_other = timed("occlude_each_other", A.occlude_each_other)
+    A.gaussian_profiles = timed("gaussian_profiles", A.gaussian_profiles)
+    for mod, names in ((E, ["gaze_sample_to_msg", "aoi_to_msg", "objects_from_scene_msg"]),):
         # the eye tracker core calls its module's names (imported from messages.gaze)
         for n in names:
             setattr(mod, n, timed(n, getattr(mod, n)))

@@ -99,7 +99,7 @@ def test_node_blends_scripted_estimates_into_the_users_command(ros):
     states = _drive(ros, pubs, got, 100.0, 100, user)
     last = states[-1]
     assert last.mode_name == "blend" and last.assisted_goal == "pick_1" and not last.estimate_stale
-    assert 0.3 < last.alpha <= 0.6
+    assert 0.3 < last.alpha <= node.core.params.alpha_max == 0.8      # the shipped default
     cmd = got["cmd"][-1].pose.position
     c = np.array([cmd.x, cmd.y, cmd.z])
     a = last.alpha
@@ -110,8 +110,24 @@ def test_node_blends_scripted_estimates_into_the_users_command(ros):
     assert last.user_pose.position.x == pytest.approx(user[0])
 
 
+def test_node_autopilot_state_says_who_is_in_control(ros):
+    """Mode autopilot in the node: a confident estimate and a resting hand -> the robot drives (mode 3,
+    mode_name autopilot, alpha 1, the reason says so); a pull back -> the user again."""
+    from gaze_intent_nodes.messages.arbitration import MODE_AUTOPILOT
+
+    node, _, pubs, got = _setup(ros, "autopilot")
+    hand = np.array([0.0, 0.25, 0.14]) + np.array([-0.03, 0.01, 0.06])    # over cylinder 1
+    states = _drive(ros, pubs, got, 100.0, 100, hand)
+    last = states[-1]
+    assert last.mode == MODE_AUTOPILOT and last.mode_name == "autopilot" and last.alpha == 1.0
+    assert last.assisted_goal == "pick_1" and last.reason.startswith("autopilot in control")
+    back = _drive(ros, pubs, got, 101.0, 40, hand + np.array([-0.15, 0.0, 0.0]))
+    assert any(m.reason.startswith("user moves away from pick_1: autopilot handed back") for m in back)
+    assert back[-1].alpha < 1.0 and not back[-1].reason.startswith("autopilot in control")
+
+
 def test_node_hand_fusion_and_centring_help_the_cylinder_the_hand_rests_over(ros):
-    """v5 parameters in the node: the estimate says pick_1 (0.7), the hand rests 3 cm in front of cylinder 0's axis
+    """The pick hand fusion and centring in the node: the estimate says pick_1 (0.7), the hand rests 3 cm in front of cylinder 0's axis
     (below its top): the node helps pick_0, onto the axis horizontally, the height the user's."""
     extra = [("pick_hand_sd_m", 0.04), ("pick_free_m", 0.12), ("pick_centre_height_m", 0.02),
              ("pick_max_offset_m", 0.016), ("alpha_max", 0.8)]
@@ -242,7 +258,7 @@ def test_every_core_parameter_is_declared_with_the_yaml_value(ros):
 
 
 @pytest.mark.parametrize("bad, match", [
-    (dict(mode="autopilot"), "'mode'"),
+    (dict(mode="telepathy"), "'mode'"),
     (dict(alpha_max=1.0), "'alpha_max'"),
     (dict(confidence_threshold=-0.1), "'confidence_threshold'"),
     (dict(pick_far_m=-0.1), "'pick_far_m'"),
@@ -260,7 +276,8 @@ def test_every_core_parameter_is_declared_with_the_yaml_value(ros):
     (dict(pick_hand_speed_m_s=0.0), "'pick_hand_speed_m_s'"),
     (dict(pick_free_m=-0.1), "'pick_free_m'"),
     (dict(pick_centre_height_m=-0.02), "'pick_centre_height_m'"),
-    (dict(pick_nearest_m=-0.02), "'pick_nearest_m'"),
+    (dict(autopilot_speed_m_s=0.0), "'autopilot_speed_m_s'"),
+    (dict(autopilot_agree_cos=2.0), "'autopilot_agree_cos'"),
 ])
 def test_bad_parameters_are_refused_at_start_naming_the_parameter(ros, bad, match):
     from rclpy.parameter import Parameter

@@ -110,6 +110,7 @@ def test_constructor_stores_what_the_setters_store():
 
 
 def test_std_converters():
+    from gaze_intent_core.timing import stamp_to_sec
     from gaze_intent_nodes.messages import std
 
     p, q = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.6, 0.0, 0.8])
@@ -119,7 +120,7 @@ def test_std_converters():
     _same(std.pose_stamped(7.5, "world", p, q), PoseStamped(header=_header(7.5, "world"), pose=_pose(p, q)))
     _same(std.clock(99.999999999), Clock(clock=_stamp(99.999999999)))
     _same(std.vector3(p), Vector3(x=0.1, y=-0.2, z=0.3))
-    assert std.stamp_s(_stamp(12.25)) == 12.25
+    assert stamp_to_sec(std.stamp(12.25)) == 12.25
     pa, qa = std.pose_arrays(_pose(p, q))
     assert np.array_equal(pa, p) and np.array_equal(qa, q)
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from rclpy.serialization import serialize_message
 
-from gaze_intent_core.timing import Periodic
+from gaze_intent_core.timing import Periodic, stamp_to_sec
 from gaze_intent_core.yaml_file import read_yaml
 
 from gaze_intent_nodes.messages.cdr import Serializer
@@ -68,9 +68,8 @@ class SessionLoop:
     def __init__(self, spec: SessionSpec, writer=None, estimator=None, reference=False):
         """`reference`: the straightforward paths instead of the fast ones (every scene built
         anew by scene_to_msg instead of one SceneMsgBuilder reusing unchanged objects, rclpy's
-        serialize_message instead of messages.cdr, the uncached AoI analysis, field comparison
-        of every scene object): the same messages, slower; for tests of the fast paths
-        (tests/test_datagen_fast.py)."""
+        serialize_message instead of messages.cdr, field comparison of every scene object): the
+        same messages, slower; for tests of the fast paths (tests/test_datagen_fast.py)."""
         from teleop_sim_node.world.protocol import ProtocolConfig, Schedule, TrialProtocol
         from teleop_sim_node.world.scene import load_scene
         from teleop_sim_node.world.sim import GripperWorld
@@ -96,9 +95,6 @@ class SessionLoop:
         # the loop never modifies a message it hands over: unchanged scene objects need no comparison
         self.eye = eyenode.EyeTrackerCore.from_params(node_params("eye_tracker", config_dir), seed=seed + 3,
                                                       reuse_unchanged=not reference)
-        if reference:
-            from gaze_intent_core.aoi.analysis import AoiAnalyzer
-            self.eye.analyzer = AoiAnalyzer(self.eye.analyzer.sigma_deg, self.eye.analyzer.sides, cache=False)
         self.reference = bool(reference)
         ap = {k: v for k, v in node_params("arbitration", config_dir).items() if k not in ("mode", "use_sim_time")}
         self.arbitrator = Arbitrator(spec.arbitration_mode, ArbitrationParams.from_dict(ap))
@@ -169,7 +165,7 @@ class SessionLoop:
             scene_from_msg, scene_object_info, state_to_msg
         from gaze_intent_nodes.messages.operator import controller_joy_msg, controller_pose_msg, eye_to_msg, \
             hand_to_msg
-        from gaze_intent_nodes.messages.std import pose_arrays, stamp_s
+        from gaze_intent_nodes.messages.std import pose_arrays
 
         world, protocol = self.world, self.protocol
         scene_msg = wm.scene_to_msg if self.reference else wm.SceneMsgBuilder()  # reuses unchanged parts
@@ -194,7 +190,7 @@ class SessionLoop:
                 self.eye.set_gripper(self._gripper_msg)
                 self.arbitrator.set_scene(scene_from_msg(self._scene_msg) if self.reference
                                           else self._arbitration_scene(self._scene_msg, scene_from_msg, scene_object_info))
-                self.arbitrator.set_gripper(stamp_s(self._gripper_msg.header.stamp),
+                self.arbitrator.set_gripper(stamp_to_sec(self._gripper_msg.header.stamp),
                                             *pose_arrays(self._gripper_msg.pose))
             for ev in events:
                 self.events.append(ev)

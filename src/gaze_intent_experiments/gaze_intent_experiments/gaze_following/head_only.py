@@ -33,21 +33,19 @@ import time
 import numpy as np
 
 from gaze_intent_core.gaze_following.head_follower import FollowerConfig, HeadGazeFollower
+from gaze_intent_core.timing import stamp_to_sec
+from gaze_intent_nodes.bag.schema import (CONTROLLER_JOY, GAZE_AOI, GAZE_SAMPLE, OPERATOR_EYE,
+                                          WORLD_GRIPPER_POSE, WORLD_SCENE, WORLD_TRIAL)
 from gaze_intent_experiments.intent.dataset import bag_metadata, find_bags
 
-EYE, GAZE, AOI = "/operator/eye", "/gaze/sample", "/gaze/aoi"
-SCENE, GRIPPER, JOY, TRIAL = (
-    "/world/scene",
-    "/world/gripper/pose",
-    "/teleop/controller/joy",
-    "/world/trial",
-)
+EYE, GAZE, AOI = OPERATOR_EYE, GAZE_SAMPLE, GAZE_AOI
+SCENE, GRIPPER, JOY, TRIAL = WORLD_SCENE, WORLD_GRIPPER_POSE, CONTROLLER_JOY, WORLD_TRIAL
 KEEP = (JOY, TRIAL)
 SIGMA_DEG = 8.0
 
 
 def _stamp(m):
-    return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+    return stamp_to_sec(m.header.stamp)
 
 
 def _profile_of(bag, profiles_dir):

@@ -7,11 +7,16 @@ from gaze_intent_msgs.msg import (ArbitrationState, GripperCommand, IntentEstima
 
 from gaze_intent_core.arbitration.core import Cylinder, Disk, EstimateInfo, SceneInfo
 from gaze_intent_core.intent.estimator import INPUT_STATUS_NAMES
+from gaze_intent_core.timing import stamp_to_sec
 from .build import constructor
-from .std import pose, pose_arrays, stamp_s
+from .std import pose, pose_arrays
 
+# autopilot has no MODE_ constant in the message: adding one would change ArbitrationState's
+# definition in every recorded bag (mode_name says "autopilot", the reason whether the robot or
+# the user is in control)
+MODE_AUTOPILOT = 3
 MODE_IDS = {"off": ArbitrationState.MODE_OFF, "blend": ArbitrationState.MODE_BLEND,
-            "expected": ArbitrationState.MODE_EXPECTED}
+            "expected": ArbitrationState.MODE_EXPECTED, "autopilot": MODE_AUTOPILOT}
 
 
 _command = constructor(GripperCommand)
@@ -49,7 +54,7 @@ def estimate_from_msg(msg):
     status = int(msg.input_status)
     error = "" if status == IntentEstimate.INPUT_OK else "input_status %d, %s" % (
         status, INPUT_STATUS_NAMES.get(status, "unknown"))
-    return EstimateInfo(t=stamp_s(msg.header.stamp), intent_names=list(msg.intent_names),
+    return EstimateInfo(t=stamp_to_sec(msg.header.stamp), intent_names=list(msg.intent_names),
                         probabilities=np.asarray(msg.probabilities, float), winner=int(msg.winner),
                         input_error=error)
 

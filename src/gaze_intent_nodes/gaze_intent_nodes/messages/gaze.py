@@ -8,8 +8,9 @@ from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, OperatorEye
 
 from gaze_intent_core.aoi.analysis import DEFAULT_SIGMA_DEG
 from gaze_intent_core.device import tracker as device
+from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.messages.build import constructor
-from gaze_intent_nodes.messages.std import header, stamp_s, vector3
+from gaze_intent_nodes.messages.std import header, vector3
 
 # GazeSample and AoiLikelihoods number INVALID_INPUT differently (4 vs 5)
 AOI_STATUS = {device.STATUS_VALID: AoiLikelihoods.STATUS_VALID,
@@ -53,5 +54,5 @@ def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID,
 
 
 def eye_input_from_msg(m: OperatorEye) -> device.EyeInput:
-    t = stamp_s(m.header.stamp)
+    t = stamp_to_sec(m.header.stamp)
     return device.EyeInput(t, (m.direction.x, m.direction.y, m.direction.z), m.eyes_open)

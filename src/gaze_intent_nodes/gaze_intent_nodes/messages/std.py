@@ -23,11 +23,6 @@ def stamp(t: float) -> Time:
     return _time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def stamp_s(msg: Time) -> float:
-    """A builtin_interfaces/Time in seconds."""
-    return msg.sec + msg.nanosec * 1e-9
-
-
 def header(t: float, frame_id: str) -> Header:
     """std_msgs/Header stamped t (seconds) in frame_id."""
     return _header(stamp=stamp(t), frame_id=frame_id)

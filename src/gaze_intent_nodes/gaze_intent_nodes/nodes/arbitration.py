@@ -1,5 +1,9 @@
 """Node `arbitration`: blends assistance into the user's command (shared autonomy).
 
+Modes (parameter `mode`): off, blend, expected and autopilot (blend, and the
+robot takes the final approach when it is sure and the user agrees; the state's
+mode is 3, mode_name "autopilot", its reason says who is in control).
+
 Subscribes /teleop/controller/pose (PoseStamped), /teleop/controller/joy (Joy,
 buttons[0] = trigger), /intent/estimate (IntentEstimate), /world/scene
 (SceneState, latched) and /world/gripper/pose (PoseStamped); publishes
@@ -36,8 +40,8 @@ speed limit runs on the node's clock (sim time in the graph), whatever the
 pose stamps say.
 
 Parameters (config/arbitration.yaml, all read-only): `mode` and every field of
-core.ArbitrationParams, declared with the description and range of
-core.PARAM_RULES (`param_specs`). A bad value (out of its range, the wrong
+arbitration.params.ArbitrationParams, declared from its one description
+(default, range and text in the field's metadata: `param_specs`). A bad value (out of its range, the wrong
 type, or a broken relation such as pick_near_m >= pick_far_m) is refused at
 start-up with a ParameterError naming the parameter.
 """
@@ -45,7 +49,6 @@ import math
 import time
 from dataclasses import fields
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException
@@ -53,24 +56,31 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneState
-from gaze_intent_core.arbitration.core import MODES, PARAM_RULES, ArbitrationParams, Arbitrator, check_field
+from gaze_intent_core.arbitration.core import MODES, ArbitrationParams, Arbitrator
+from gaze_intent_core.arbitration.params import check_field, param_doc
+from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.common import clock_s, run_node, take_pending
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.messages.arbitration import command_to_msg, estimate_from_msg, joy_pressed, scene_from_msg, \
-    state_to_msg
-from gaze_intent_nodes.messages.std import pose_arrays, stamp_s
+from gaze_intent_nodes.messages.arbitration import (command_to_msg, estimate_from_msg, joy_pressed,
+                                                    scene_from_msg, state_to_msg)
+from gaze_intent_nodes.messages.std import pose_arrays
 from gaze_intent_nodes.params import Param, ParameterError, declare_validated, one_of
-from gaze_intent_nodes.qos import ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS, LATCHED, STREAM
+from gaze_intent_nodes.qos import (ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS, LATCHED,
+                                   STREAM)
+from gaze_intent_nodes.bag.schema import (ARBITRATION_COMMAND, ARBITRATION_STATE, CONTROLLER_JOY,
+                                          CONTROLLER_POSE, INTENT_ESTIMATE, WORLD_GRIPPER_POSE,
+                                          WORLD_SCENE)
+
 
 def param_specs():
     """Every parameter of the node: `mode` and one per ArbitrationParams field (its default, the
-    description and range check of core.PARAM_RULES; an error names the parameter)."""
+    description and range check of its field's metadata; an error names the parameter)."""
     d = ArbitrationParams()
     specs = [Param("mode", "off", "arbitration mode: " + " | ".join(MODES), one_of(*MODES), read_only=True)]
     for f in fields(ArbitrationParams):
         default = getattr(d, f.name)
         default = [float(x) for x in default] if isinstance(default, tuple) else float(default)
-        specs.append(Param(f.name, default, PARAM_RULES[f.name][1],
+        specs.append(Param(f.name, default, param_doc(f.name),
                            lambda v, name=f.name: _range_error(name, v), read_only=True))
     return specs
 
@@ -96,14 +106,14 @@ class ArbitrationNode(Node):
             raise ParameterError("node arbitration: %s" % exc)
         self.core = Arbitrator(mode, params)
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
-        self.pub_cmd = self.create_publisher(GripperCommand, "/arbitration/command", STREAM)
-        self.pub_state = self.create_publisher(ArbitrationState, "/arbitration/state", STREAM)
-        self.diag.subscribe(PoseStamped, "/teleop/controller/pose", self.on_pose, STREAM)
-        self.diag.subscribe(Joy, "/teleop/controller/joy", self.on_joy, STREAM)
-        self.diag.subscribe(SceneState, "/world/scene", self.on_scene, LATCHED)
-        self.diag.subscribe(PoseStamped, "/world/gripper/pose", self.on_gripper, STREAM)
+        self.pub_cmd = self.create_publisher(GripperCommand, ARBITRATION_COMMAND, STREAM)
+        self.pub_state = self.create_publisher(ArbitrationState, ARBITRATION_STATE, STREAM)
+        self.diag.subscribe(PoseStamped, CONTROLLER_POSE, self.on_pose, STREAM)
+        self.diag.subscribe(Joy, CONTROLLER_JOY, self.on_joy, STREAM)
+        self.diag.subscribe(SceneState, WORLD_SCENE, self.on_scene, LATCHED)
+        self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self.on_gripper, STREAM)
         events = SubscriptionEventCallbacks(deadline=self.on_deadline, liveliness=self.on_liveliness)
-        self.sub_estimate = self.diag.subscribe(IntentEstimate, "/intent/estimate", self.on_estimate,
+        self.sub_estimate = self.diag.subscribe(IntentEstimate, INTENT_ESTIMATE, self.on_estimate,
                                                      ESTIMATE_QOS, event_callbacks=events)
         self.n_estimates = 0
         self.stale_events = 0
@@ -122,7 +132,7 @@ class ArbitrationNode(Node):
         self.core.set_scene(scene_from_msg(msg))
 
     def on_gripper(self, msg):
-        self.core.set_gripper(stamp_s(msg.header.stamp), *pose_arrays(msg.pose))
+        self.core.set_gripper(stamp_to_sec(msg.header.stamp), *pose_arrays(msg.pose))
 
     def on_estimate(self, msg):
         self.n_estimates += 1
@@ -158,7 +168,7 @@ class ArbitrationNode(Node):
         self._take_estimates()
         try:
             position, orientation = pose_arrays(msg.pose)
-            result = self.core.step(stamp_s(msg.header.stamp), position, orientation, clock_s(self))
+            result = self.core.step(stamp_to_sec(msg.header.stamp), position, orientation, clock_s(self))
         except ValueError as exc:
             self.diag.count("/teleop/controller/pose: not_finite")
             self.get_logger().warn("/teleop/controller/pose: %s; ignored" % exc, throttle_duration_sec=2.0)

@@ -30,9 +30,11 @@ from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, SceneState
 
 from gaze_intent_core.gaze_following.head_follower import HeadGazeFollower
 from gaze_intent_core.geometry import quat_to_matrix
-from gaze_intent_core.timing import Periodic
+from gaze_intent_core.timing import Periodic, stamp_to_sec
 from gaze_intent_nodes import qos
-from gaze_intent_nodes.common import run_node, stamp_to_sec
+from gaze_intent_nodes.bag.schema import (GAZE_FOLLOWER_AOI, GAZE_FOLLOWER_SAMPLE, GAZE_SAMPLE,
+                                          OPERATOR_HEAD, WORLD_GRIPPER_POSE, WORLD_SCENE)
+from gaze_intent_nodes.common import run_node
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.eye_tracking import EyeTrackerCore
 from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative, positive
@@ -117,12 +119,12 @@ class GazeFollower(Node):
         self.follower = follower
         self.head = None
         self.diag = NodeDiagnostics(self)
-        self.pub_sample = self.create_publisher(GazeSample, "/gaze_follower/sample", qos.STREAM)
-        self.pub_aoi = self.create_publisher(AoiLikelihoods, "/gaze_follower/aoi", qos.STREAM)
-        self.diag.subscribe(PoseStamped, "/operator/head", self._on_head, qos.STREAM)
-        self.diag.subscribe(GazeSample, "/gaze/sample", self._on_gaze, qos.STREAM)
-        self.diag.subscribe(SceneState, "/world/scene", self.core.set_scene, qos.LATCHED)
-        self.diag.subscribe(PoseStamped, "/world/gripper/pose", self.core.set_gripper, qos.STREAM)
+        self.pub_sample = self.create_publisher(GazeSample, GAZE_FOLLOWER_SAMPLE, qos.STREAM)
+        self.pub_aoi = self.create_publisher(AoiLikelihoods, GAZE_FOLLOWER_AOI, qos.STREAM)
+        self.diag.subscribe(PoseStamped, OPERATOR_HEAD, self._on_head, qos.STREAM)
+        self.diag.subscribe(GazeSample, GAZE_SAMPLE, self._on_gaze, qos.STREAM)
+        self.diag.subscribe(SceneState, WORLD_SCENE, self.core.set_scene, qos.LATCHED)
+        self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self.core.set_gripper, qos.STREAM)
         self.samples = Periodic(self.core.rate_hz)
         self.create_timer(1.0 / self.core.rate_hz, self._tick)
         self.get_logger().info(

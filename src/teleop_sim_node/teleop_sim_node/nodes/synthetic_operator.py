@@ -1,4 +1,4 @@
-"""synthetic_operator: the human model as a node (ARCHITECTURE.md, "People and devices").
+"""synthetic_operator: the human model as a node.
 
 Subscribes what a person sees: /world/scene (SceneState, LATCHED) and
 /world/gripper/pose (PoseStamped, STREAM). Never /world/trial (ground truth).
@@ -20,12 +20,14 @@ from gaze_intent_msgs.msg import OperatorEye, OperatorHand, SceneState
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
-from gaze_intent_nodes.common import run_node, stamp_to_sec
+from gaze_intent_nodes.common import run_node
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.messages.operator import eye_to_msg, hand_to_msg, head_to_msg
 from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
-from gaze_intent_core.timing import Periodic
+from gaze_intent_core.timing import Periodic, stamp_to_sec
+from gaze_intent_nodes.bag.schema import (OPERATOR_EYE, OPERATOR_HAND, OPERATOR_HEAD,
+                                          WORLD_GRIPPER_POSE, WORLD_SCENE)
 
 from ..operator.head import HeadModel, head_seed
 from ..operator.model import OperatorModel
@@ -102,12 +104,12 @@ class SyntheticOperator(Node):
         self.objects = None
         self.gripper = None
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
-        self.pub_eye = self.create_publisher(OperatorEye, "/operator/eye", STREAM)
-        self.pub_hand = self.create_publisher(OperatorHand, "/operator/hand", STREAM)
+        self.pub_eye = self.create_publisher(OperatorEye, OPERATOR_EYE, STREAM)
+        self.pub_hand = self.create_publisher(OperatorHand, OPERATOR_HAND, STREAM)
         self.head = HeadModel(self.profile.head, np.random.default_rng(head_seed(int(p["seed"]))))
-        self.pub_head = self.create_publisher(PoseStamped, "/operator/head", STREAM)
-        self.diag.subscribe(SceneState, "/world/scene", self._on_scene, LATCHED)
-        self.diag.subscribe(PoseStamped, "/world/gripper/pose", self._on_gripper, STREAM)
+        self.pub_head = self.create_publisher(PoseStamped, OPERATOR_HEAD, STREAM)
+        self.diag.subscribe(SceneState, WORLD_SCENE, self._on_scene, LATCHED)
+        self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self._on_gripper, STREAM)
         self.ticks = Periodic(p["rate_hz"])
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         self.get_logger().info("operator %s (%s), seed %d, %.0f Hz"

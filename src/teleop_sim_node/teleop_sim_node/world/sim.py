@@ -1,6 +1,6 @@
 """The PyBullet gripper world: table, cylinders, place disks, a floating gripper (ROS-free).
 
-One `GripperWorld` owns one headless `BulletClient(DIRECT)` (STYLE.md, panda-gym),
+One `GripperWorld` owns one headless `BulletClient(DIRECT)` (as panda-gym does),
 so several worlds live in one process. Time advances only in fixed physics steps:
 each `stepSimulation` call is `time_step` seconds split into `substeps` solver
 sub-steps (PyBullet's `numSubSteps`); `world.time` is the step count times
@@ -31,7 +31,6 @@ light plastic cylinder (0.25 kg) and a small parallel gripper (40 N per finger,
 import math
 import os
 from dataclasses import dataclass, field
-from typing import List, Optional
 
 import numpy as np
 import pybullet as p
