@@ -60,8 +60,7 @@ class TopicSpec:
     description: str
 
 
-# the head-pose gaze source (nodes/gaze_follower.py); not recorded by default: the graph does not
-# run it
+# the head-pose gaze source (nodes/gaze_follower.py), recorded when it runs (graph.sh does not run it)
 GAZE_FOLLOWER_SAMPLE = "/gaze_follower/sample"
 GAZE_FOLLOWER_AOI = "/gaze_follower/aoi"
 
@@ -87,6 +86,10 @@ TOPICS = (
     TopicSpec(GAZE_SAMPLE, "gaze_intent_msgs/msg/GazeSample", "stream", 100.0,
               "eye-tracker samples"),
     TopicSpec(GAZE_AOI, "gaze_intent_msgs/msg/AoiLikelihoods", "stream", 100.0, "AoI likelihoods"),
+    TopicSpec(GAZE_FOLLOWER_SAMPLE, "gaze_intent_msgs/msg/GazeSample", "stream", 100.0,
+              "head-pose gaze source: attention direction"),
+    TopicSpec(GAZE_FOLLOWER_AOI, "gaze_intent_msgs/msg/AoiLikelihoods", "stream", 100.0,
+              "head-pose gaze source: AoI likelihoods"),
     TopicSpec(INTENT_ESTIMATE, "gaze_intent_msgs/msg/IntentEstimate", "stream", 100.0,
               "intent estimates"),
     TopicSpec(ARBITRATION_COMMAND, "gaze_intent_msgs/msg/GripperCommand", "stream", 90.0,
