@@ -89,3 +89,10 @@ response:
   resist_deviation_m: 0.025
   trust_gain_per_s: 1.0
   trust_recovery_s: 2.0
+# the head (no eye tracker needed to see it): an individual habit, not calibrated to the paper
+head:
+  follow_gain: 0.6   # a moderate head mover
+  eye_only_range_deg: 8
+  time_constant_s: 0.25
+  sway_sd_deg: 0.6
+  sway_time_s: 1.5

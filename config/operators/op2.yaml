@@ -88,3 +88,10 @@ response:
   resist_deviation_m: 0.02
   trust_gain_per_s: 1.2
   trust_recovery_s: 2.0
+# the head (no eye tracker needed to see it): an individual habit, not calibrated to the paper
+head:
+  follow_gain: 0.45   # moves the head little
+  eye_only_range_deg: 10
+  time_constant_s: 0.3
+  sway_sd_deg: 0.8
+  sway_time_s: 1

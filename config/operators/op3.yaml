@@ -91,3 +91,10 @@ response:
   resist_deviation_m: 0.025
   trust_gain_per_s: 0.8
   trust_recovery_s: 3.0
+# the head (no eye tracker needed to see it): an individual habit, not calibrated to the paper
+head:
+  follow_gain: 0.7   # turns the head with the eyes
+  eye_only_range_deg: 6
+  time_constant_s: 0.3
+  sway_sd_deg: 0.5
+  sway_time_s: 2

@@ -91,3 +91,10 @@ response:
   resist_deviation_m: 0.03
   trust_gain_per_s: 1.5
   trust_recovery_s: 1.5
+# the head (no eye tracker needed to see it): an individual habit, not calibrated to the paper
+head:
+  follow_gain: 0.35   # eyes do most of the work
+  eye_only_range_deg: 12
+  time_constant_s: 0.2
+  sway_sd_deg: 1
+  sway_time_s: 1

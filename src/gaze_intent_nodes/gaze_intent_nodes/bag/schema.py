@@ -38,6 +38,7 @@ WORLD_GRIPPER_POSE = "/world/gripper/pose"
 WORLD_TRIAL = "/world/trial"
 OPERATOR_EYE = "/operator/eye"
 OPERATOR_HAND = "/operator/hand"
+OPERATOR_HEAD = "/operator/head"
 CONTROLLER_POSE = "/teleop/controller/pose"
 CONTROLLER_JOY = "/teleop/controller/joy"
 GAZE_SAMPLE = "/gaze/sample"
@@ -59,6 +60,11 @@ class TopicSpec:
     description: str
 
 
+# the head-pose gaze source (nodes/gaze_follower.py), recorded when it runs (graph.sh does not run it)
+GAZE_FOLLOWER_SAMPLE = "/gaze_follower/sample"
+GAZE_FOLLOWER_AOI = "/gaze_follower/aoi"
+
+
 TOPICS = (
     # name, type, QoS kind, nominal rate [Hz] (0 = event-driven), description
     TopicSpec(CLOCK, "rosgraph_msgs/msg/Clock", "clock", 100.0, "sim time from the world"),
@@ -72,12 +78,18 @@ TOPICS = (
               "operator model: eyes"),
     TopicSpec(OPERATOR_HAND, "gaze_intent_msgs/msg/OperatorHand", "stream", 100.0,
               "operator model: hand"),
+    TopicSpec(OPERATOR_HEAD, "geometry_msgs/msg/PoseStamped", "stream", 100.0,
+              "operator model: head orientation (viewer frame), what a headset reports"),
     TopicSpec(CONTROLLER_POSE, "geometry_msgs/msg/PoseStamped", "stream", 90.0,
               "VR controller pose"),
     TopicSpec(CONTROLLER_JOY, "sensor_msgs/msg/Joy", "stream", 90.0, "VR controller trigger"),
     TopicSpec(GAZE_SAMPLE, "gaze_intent_msgs/msg/GazeSample", "stream", 100.0,
               "eye-tracker samples"),
     TopicSpec(GAZE_AOI, "gaze_intent_msgs/msg/AoiLikelihoods", "stream", 100.0, "AoI likelihoods"),
+    TopicSpec(GAZE_FOLLOWER_SAMPLE, "gaze_intent_msgs/msg/GazeSample", "stream", 100.0,
+              "head-pose gaze source: attention direction"),
+    TopicSpec(GAZE_FOLLOWER_AOI, "gaze_intent_msgs/msg/AoiLikelihoods", "stream", 100.0,
+              "head-pose gaze source: AoI likelihoods"),
     TopicSpec(INTENT_ESTIMATE, "gaze_intent_msgs/msg/IntentEstimate", "stream", 100.0,
               "intent estimates"),
     TopicSpec(ARBITRATION_COMMAND, "gaze_intent_msgs/msg/GripperCommand", "stream", 90.0,

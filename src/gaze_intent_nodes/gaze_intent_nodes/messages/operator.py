@@ -1,5 +1,5 @@
 """Operator and controller messages: OperatorEye, OperatorHand (the synthetic operator's
-eye and hand), the VR controller's PoseStamped and Joy (axes[0] trigger travel,
+eye and hand), its head's PoseStamped, the VR controller's PoseStamped and Joy (axes[0] trigger travel,
 buttons[0] trigger pressed, docs/CONVENTIONS.md)."""
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Joy
@@ -28,6 +28,11 @@ def hand_to_msg(hand, t: float) -> OperatorHand:
     """OperatorHand of the operator model's hand state (pose, trigger)."""
     return _hand(header=header(t, WORLD_FRAME), pose=pose(hand.position, hand.quat),
                  trigger=float(hand.trigger), trigger_pressed=bool(hand.trigger_pressed))
+
+
+def head_to_msg(head, frame_id: str = VIEWER_FRAME) -> PoseStamped:
+    """PoseStamped of an operator.head.HeadState: the orientation only, at the viewer's origin."""
+    return pose_stamped(head.t, frame_id, (0.0, 0.0, 0.0), head.quat)
 
 
 def controller_pose_msg(s, frame_id: str = WORLD_FRAME) -> PoseStamped:

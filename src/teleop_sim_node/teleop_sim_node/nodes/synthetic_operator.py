@@ -4,7 +4,10 @@ Subscribes what a person sees: /world/scene (SceneState, LATCHED) and
 /world/gripper/pose (PoseStamped, STREAM). Never /world/trial (ground truth).
 Publishes /operator/eye (OperatorEye) and /operator/hand (OperatorHand) at `rate_hz`
 on a timer of the node's clock (sim time under use_sim_time), STREAM QoS: both are
-recorded device inputs and must not drop samples on loopback.
+recorded device inputs and must not drop samples on loopback. Also /operator/head
+(PoseStamped in the viewer frame, at the same times): the head orientation of
+operator.head, what a headset that tracks no eyes reports (its position is the
+viewer's origin; only the orientation is modelled).
 
 The model is teleop_sim_node.operator.OperatorModel; the percepts are built by
 module-level functions and the messages by gaze_intent_nodes.messages.operator, so
@@ -19,13 +22,14 @@ from rclpy.node import Node
 
 from gaze_intent_nodes.common import run_node
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
-from gaze_intent_nodes.messages.operator import eye_to_msg, hand_to_msg
+from gaze_intent_nodes.messages.operator import eye_to_msg, hand_to_msg, head_to_msg
 from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
 from gaze_intent_core.timing import Periodic, stamp_to_sec
-from gaze_intent_nodes.bag.schema import (OPERATOR_EYE, OPERATOR_HAND, WORLD_GRIPPER_POSE,
-                                          WORLD_SCENE)
+from gaze_intent_nodes.bag.schema import (OPERATOR_EYE, OPERATOR_HAND, OPERATOR_HEAD,
+                                          WORLD_GRIPPER_POSE, WORLD_SCENE)
 
+from ..operator.head import HeadModel, head_seed
 from ..operator.model import OperatorModel
 from ..operator.percept import Percept, SeenObject
 from ..operator.profile import load_profile
@@ -102,6 +106,8 @@ class SyntheticOperator(Node):
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub_eye = self.create_publisher(OperatorEye, OPERATOR_EYE, STREAM)
         self.pub_hand = self.create_publisher(OperatorHand, OPERATOR_HAND, STREAM)
+        self.head = HeadModel(self.profile.head, np.random.default_rng(head_seed(int(p["seed"]))))
+        self.pub_head = self.create_publisher(PoseStamped, OPERATOR_HEAD, STREAM)
         self.diag.subscribe(SceneState, WORLD_SCENE, self._on_scene, LATCHED)
         self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self._on_gripper, STREAM)
         self.ticks = Periodic(p["rate_hz"])
@@ -126,6 +132,8 @@ class SyntheticOperator(Node):
                 continue
             self.pub_eye.publish(eye_to_msg(eye, t))
             self.pub_hand.publish(hand_to_msg(hand, t))
+            head = self.head.step(t, eye.direction, eye.eyes_open and eye.movement == OperatorEye.MOVEMENT_FIXATION)
+            self.pub_head.publish(head_to_msg(head))
 
 
 def main(args=None):
