@@ -9,12 +9,12 @@ MODELS ?= models
 REPORT ?= paper
 JOBS ?= 2
 
-.PHONY: help setup lint test test-fast run dataset train eval bench closed-loop gaze-following clean
+.PHONY: help setup test test-fast run dataset train eval bench closed-loop gaze-following clean
 help:
 	@echo "make setup      build .venv and the colcon workspace (idempotent)"
 	@echo "make run        the main job: the live ROS 2 graph for a short session"
-	@echo "make lint       ament_flake8 over src/ (tools/flake8.ini)"
-	@echo "make test       setup if needed, lint, then the whole pytest suite (incl. slow)"
+	@echo "make test       setup if needed, then the whole pytest suite (incl. slow)"
+	@echo "make lint       ament_flake8 over src/ (tools/flake8.ini); make test runs it first"
 	@echo "make test-fast  the suite without tests marked slow"
 	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS)"
 	@echo "make train      train the GHMMs: BAGS=$(BAGS) MODELS=$(MODELS)"
@@ -26,6 +26,7 @@ help:
 setup:
 	@tools/setup.sh
 
+.PHONY: lint
 lint: setup
 	@$(ENV) set -o pipefail; ament_flake8 --config tools/flake8.ini src | grep -v '^\* \|^Checked files:\|^$$'
 
