@@ -16,6 +16,7 @@ help:
 	@echo "make setup      build .venv and the colcon workspace (idempotent)"
 	@echo "make run        the main job: the live ROS 2 graph for a short session [ESTIMATOR=semantic|naive|lstm]"
 	@echo "make test       setup if needed, then the whole pytest suite (incl. slow)"
+	@echo "make lint       ament_flake8 over src/ (tools/flake8.ini); make test runs it first"
 	@echo "make test-fast  the suite without tests marked slow"
 	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS) [EXECUTOR=local|ray; ray if RAY_ADDRESS is set]"
 	@echo "make train      train the GHMMs and the LSTM heat maps: BAGS=$(BAGS) MODELS=$(MODELS)"
@@ -29,7 +30,11 @@ help:
 setup:
 	@tools/setup.sh
 
-test: setup
+.PHONY: lint
+lint: setup
+	@$(ENV) set -o pipefail; ament_flake8 --config tools/flake8.ini src | grep -v '^\* \|^Checked files:\|^$$'
+
+test: setup lint
 	@$(ENV) python -m pytest -q
 
 test-fast: setup
