@@ -61,6 +61,8 @@ def _clip01(x: np.ndarray) -> np.ndarray:
 
 @dataclass
 class AoiResult:
+    """The AoI feature vector of one gaze sample, in the scene's AoI order."""
+
     names: Tuple[str, ...]           # "a0".., "b0".., "R"
     object_names: Tuple[str, ...]
     kinds: Tuple[int, ...]
@@ -180,6 +182,7 @@ class AoiAnalyzer:
                          scene.aoi_indices, _clip01(lik_o[k]), _clip01(frac_o[k]), az, el)
 
     def _layout_of(self, scene) -> SceneLayout:
+        """The layout of the scene's geometry: the last one, retargeted or built anew."""
         lay = self._layout
         key = scene.geometry_key
         if lay is None or (lay.gkeys is not key and lay.gkeys != key):
