@@ -64,8 +64,9 @@ def main(argv=None):
                                 "this_over_other": med["this"] / med["other"]}
             print("%s AoIs, %s: this %.1f, other %.1f (medians of %d rounds): %.3f"
                   % (k, what, med["this"], med["other"], a.rounds, med["this"] / med["other"]))
-    commits = {n: subprocess.run(["git", "-C", t, "rev-parse", "--short", "HEAD"], capture_output=True,
-                                 text=True).stdout.strip() for n, t in trees.items()}
+    commits = {n: subprocess.run(["git", "-C", t, "rev-parse", "--short", "HEAD"],
+                                 capture_output=True, text=True).stdout.strip()
+               for n, t in trees.items()}
     res = {"trees": trees, "commits": commits, "rounds": a.rounds, "samples": a.samples,
            "load_avg_1min": os.getloadavg()[0], "summary": summary, "runs": runs}
     if a.out:
