@@ -114,34 +114,35 @@ class ReferenceAoiAnalyzer:
         eye_local = -np.einsum("nji,nj->ni", rot, trans)
         facing = (self._tn @ eye_local.T)[self._tidx, self._tobj] > self._td
         front = v[:, 0] >= NEAR_M
-        pfix = project_fixed(v)
+        projected = project_fixed(v)
         tri_front = front[tris[:, 0]] & front[tris[:, 1]] & front[tris[:, 2]]
         draw = facing & tri_front
         vdraw = np.zeros(len(v), bool)
         vdraw[tris[draw].ravel()] = True
-        in_grid = (front & (pfix[:, 0] >= GRID_LO) & (pfix[:, 0] <= GRID_HI_COL)
-                   & (pfix[:, 1] >= GRID_LO) & (pfix[:, 1] <= GRID_HI_ROW))
+        in_grid = (front & (projected[:, 0] >= GRID_LO) & (projected[:, 0] <= GRID_HI_COL)
+                   & (projected[:, 1] >= GRID_LO) & (projected[:, 1] <= GRID_HI_ROW))
         tri_in = in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]]
         return SimpleNamespace(
-            rot=rot, trans=trans, v=v, facing=facing, front=front, pfix=pfix, tri_front=tri_front,
-            draw=draw, vdraw=vdraw, straddle=np.logical_or.reduceat(facing & ~tri_front, starts),
+            rot=rot, trans=trans, v=v, facing=facing, front=front, projected=projected,
+            tri_front=tri_front, draw=draw, vdraw=vdraw,
+            straddle=np.logical_or.reduceat(facing & ~tri_front, starts),
             all_in=np.logical_and.reduceat(~facing | tri_in, starts))
 
     def _polygons(self, k, p):
         """(polygons to fill, the rect to fill them in) of object k, or None."""
-        tris, v, pfix, facing, tri_front = self._tris, p.v, p.pfix, p.facing, p.tri_front
+        tris, v, projected, facing, tri_front = self._tris, p.v, p.projected, p.facing, p.tri_front
         s, e = self._tslice[k]
         vs, ve = self._vslice[k]
         convex, parts = self._meshes[k].convex, self._parts[k]
         if convex:
-            pts = pfix[vs:ve][p.vdraw[vs:ve]]
+            pts = projected[vs:ve][p.vdraw[vs:ve]]
         elif parts is not None:
             cull = Culling(v[vs:ve], self._meshes[k].triangles, facing[s:e], p.front[vs:ve],
-                           pfix[vs:ve], tri_front[s:e], None, not p.straddle[k])
+                           projected[vs:ve], tri_front[s:e], None, not p.straddle[k])
             hulls = parts_hulls(parts, parts_active(parts, facing[s:e]), cull)
             pts = np.vstack(hulls) if hulls else np.zeros((0, 1, 2), np.int32)
         else:
-            polys = pfix[tris[s:e][p.draw[s:e]]]
+            polys = projected[tris[s:e][p.draw[s:e]]]
             pts = polys.reshape(-1, 2)
         extra = (clipped_polygons(v, tris[s:e][facing[s:e] & ~tri_front[s:e]])
                  if p.straddle[k] and parts is None else [])
