@@ -48,7 +48,7 @@ from .mesh import DEFAULT_SIDES
 from .object_geometry import GeometryCache
 from .object_view import ObjectView
 from .occlusion import occlude_each_other
-from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, AoiInputError, SceneDesc
+from .scene import AOI_KINDS, KIND_PLACE_TARGET, KIND_STATIC, AoiInputError, ObjectDesc, SceneDesc
 
 ROLE_NONE, ROLE_RASTER, ROLE_STATIC = 0, 1, 2
 
@@ -73,7 +73,7 @@ class AoiResult:
     elevation: float
 
 
-def object_roles(objs) -> list:
+def object_roles(objs: Sequence[ObjectDesc]) -> list:
     """ROLE_RASTER: AoI objects on the screen, and place targets even when not drawn;
     ROLE_STATIC: visible static scenery (occludes only); ROLE_NONE: neither."""
     return [ROLE_RASTER if o.kind in AOI_KINDS and (o.visible or o.kind == KIND_PLACE_TARGET)
@@ -108,7 +108,7 @@ class SceneLayout:
                     self.rot[k], self.trans[k] = old.rot[i], old.trans[i]
         self.objects = objs
 
-    def retarget(self, scene) -> bool:
+    def retarget(self, scene: SceneDesc) -> bool:
         """Take a new geometry of the same objects in place (same names, order and roles):
         only the objects whose geometry changed lose their view. False if not possible."""
         objs, old = scene.objects, self.objects
@@ -203,7 +203,8 @@ class AoiAnalyzer:
         rot = rv.T @ scene.rotations
         trans = (scene.positions - scene.viewer_position) @ rv
 
-        def make_view(k, prev):
+        def make_view(k: int, prev: Optional[ObjectView]) -> ObjectView:
+            """Object k's view at this sample's pose."""
             geom = self._geoms.get(lay.gkeys[k], objs[k])
             return ObjectView(geom, rot[k], trans[k], self._ctx, lay.role[k] == ROLE_RASTER, prev)
 

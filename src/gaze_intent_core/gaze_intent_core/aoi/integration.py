@@ -46,8 +46,8 @@ class PixelConcat:
     with spare room.
     """
 
-    __slots__ = ("keys", "raster_of", "weights_of", "pos", "order", "start", "total", "rows", "cols",
-                 "weights", "obj")
+    __slots__ = ("keys", "raster_of", "weights_of", "pos", "order", "start", "total", "rows",
+                 "cols", "weights", "obj")
 
     def __init__(self, drawn, visible_sr):
         """drawn: [(object index, object_view.ObjectView)]; visible_sr: their pixel weights."""
@@ -79,12 +79,12 @@ class PixelConcat:
             o = e
         self.total = o
 
-    def update(self, drawn, visible_sr) -> bool:
+    def update(self, drawn: list, visible_sr: list) -> bool:
         """Take this sample's objects (False: not the same objects, or no room: build anew)."""
         if len(drawn) != len(self.keys) or any(k != q for (k, _), q in zip(drawn, self.keys)):
             return False
-        changed = [i for i, ((_, view), w, r, u) in enumerate(zip(drawn, visible_sr, self.raster_of,
-                                                                 self.weights_of))
+        before = zip(drawn, visible_sr, self.raster_of, self.weights_of)
+        changed = [i for i, ((_, view), w, r, u) in enumerate(before)
                    if view.raster is not r or w is not u]
         if not changed:
             return True

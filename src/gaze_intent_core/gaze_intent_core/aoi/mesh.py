@@ -15,14 +15,14 @@ union of closed convex bodies (convex_parts: the gripper's four boxes), which
 the analysis treats part by part as it does convex objects.
 """
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from .rays import cross
-from .scene import AoiInputError, SHAPE_BOX, SHAPE_CYLINDER, SHAPE_DISK, SHAPE_MESH
+from .scene import SHAPE_BOX, SHAPE_CYLINDER, SHAPE_DISK, SHAPE_MESH, AoiInputError, ObjectDesc
 
 DEFAULT_SIDES = 16
 MIN_TRIANGLE_AREA_M2 = 1e-12
@@ -30,17 +30,21 @@ MIN_TRIANGLE_AREA_M2 = 1e-12
 
 @dataclass
 class Mesh:
+    """A triangle mesh in its object's frame; convex bodies also carry their face planes."""
+
     vertices: np.ndarray             # (N, 3) object frame
     triangles: np.ndarray            # (K, 3) int, CCW seen from outside (outward normal)
     plane_normals: Optional[np.ndarray] = None  # (P, 3) outward unit normals; None: not convex
     plane_offsets: Optional[np.ndarray] = None  # (P,) n . x on the plane
 
     @property
-    def convex(self):
+    def convex(self) -> bool:
+        """Whether the face planes are known (boxes and prisms)."""
         return self.plane_normals is not None
 
 
-def box_mesh(size):
+def box_mesh(size: Sequence[float]) -> Mesh:
+    """Box of the given x y z size centred on the origin: 8 vertices, 12 triangles, 6 planes."""
     hx, hy, hz = 0.5 * np.asarray(size, float)
     v = np.array([[sx * hx, sy * hy, sz * hz]
                   for sz in (-1, 1) for sy in (-1, 1) for sx in (-1, 1)])
@@ -55,7 +59,7 @@ def box_mesh(size):
     return Mesh(v, tris, normals, offsets)
 
 
-def prism_mesh(rx, ry, height, sides=DEFAULT_SIDES):
+def prism_mesh(rx: float, ry: float, height: float, sides: int = DEFAULT_SIDES) -> Mesh:
     """Elliptic prism about local z, centred on the origin (cylinder and disk)."""
     if sides < 3:
         raise AoiInputError("a prism needs at least 3 sides, got %d" % sides)
@@ -80,7 +84,7 @@ def prism_mesh(rx, ry, height, sides=DEFAULT_SIDES):
     return Mesh(v, tris, normals, offsets)
 
 
-def given_mesh(vertices, triangles, where="mesh"):
+def given_mesh(vertices, triangles, where: str = "mesh") -> Mesh:
     """Validate a SHAPE_MESH: finite (N,3) vertices, (K,3) indices in range, no zero area."""
     v = np.asarray(vertices, float)
     t = np.asarray(triangles)
@@ -108,7 +112,7 @@ def given_mesh(vertices, triangles, where="mesh"):
     return Mesh(v, t)
 
 
-def object_mesh(obj, sides=DEFAULT_SIDES):
+def object_mesh(obj: ObjectDesc, sides: int = DEFAULT_SIDES) -> Mesh:
     """The object-frame Mesh of an ObjectDesc."""
     d = obj.dimensions
     if obj.shape == SHAPE_BOX:
@@ -157,7 +161,7 @@ class MeshTopology:
     adj_hi: np.ndarray
 
 
-def mesh_topology(triangles, n_vertices):
+def mesh_topology(triangles, n_vertices: int) -> Optional[MeshTopology]:
     """MeshTopology of a mesh whose connected components (triangles sharing vertex indices)
     are closed, consistently oriented surfaces: every directed edge occurs once and its
     reverse once. None for any other mesh (open, non-manifold, inconsistently oriented)."""
@@ -196,7 +200,8 @@ def mesh_topology(triangles, n_vertices):
                         np.cumsum(vcount) - vcount, pair_tri, pair_vert, mine[lo], other[lo])
 
 
-def convex_parts(vertices, triangles, topology=None):
+def convex_parts(vertices, triangles,
+                 topology: Optional[MeshTopology] = None) -> Optional[ConvexParts]:
     """ConvexParts of a mesh whose every connected component is a closed convex body with
     outward (CCW) triangles: every vertex of a part lies on or behind every face plane of
     it (CONVEX_TOL_M), each plane has some vertex of its part behind it (no flat sheet),

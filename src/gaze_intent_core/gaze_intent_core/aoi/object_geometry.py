@@ -10,13 +10,13 @@ import numpy as np
 
 from .mesh import MIN_TRIANGLE_AREA_M2, Mesh, convex_parts, mesh_topology, object_mesh
 from .rays import cross
-from .scene import SHAPE_MESH
+from .scene import SHAPE_MESH, ObjectDesc
 
 GEOMETRY_CACHE_SIZE = 64  # geometries kept per analyzer (a gripper mesh changes with its opening)
 _PARAMETRIC = {}          # (shape, dimensions, sides) -> Mesh of the parametric shapes, bounded
 
 
-def shared_mesh(obj, sides: int) -> Mesh:
+def shared_mesh(obj: ObjectDesc, sides: int) -> Mesh:
     """object_mesh, shared between objects and analyzers for boxes and prisms (read-only)."""
     if obj.shape == SHAPE_MESH:
         return object_mesh(obj, sides)
@@ -80,7 +80,7 @@ class GeometryCache:
         self._geoms = {}             # geometry key -> ObjectGeometry
         self._tris_checked = None  # (triangle array, vertex count, int64 copy, topology) accepted
 
-    def get(self, key, obj) -> ObjectGeometry:
+    def get(self, key: tuple, obj: ObjectDesc) -> ObjectGeometry:
         """The ObjectGeometry of scene object `obj` whose geometry key is `key`."""
         g = self._geoms.get(key)
         if g is None:
