@@ -80,7 +80,7 @@ import numpy as np
 
 from gaze_intent_core.arbitration.autopilot import Autopilot, AutopilotStep
 from gaze_intent_core.arbitration.goals import (Goal, GoalGeometry, Selection, allowed_goals,
-                                                 select)
+                                                select)
 from gaze_intent_core.arbitration.params import ArbitrationParams
 from gaze_intent_core.geometry import slerp
 

@@ -60,7 +60,8 @@ class TopicSpec:
     description: str
 
 
-# the head-pose gaze source (nodes/gaze_follower.py), recorded when it runs (graph.sh does not run it)
+# the head-pose gaze source (nodes/gaze_follower.py), recorded when it runs (graph.sh does not
+# run it)
 GAZE_FOLLOWER_SAMPLE = "/gaze_follower/sample"
 GAZE_FOLLOWER_AOI = "/gaze_follower/aoi"
 

@@ -34,6 +34,7 @@ from ..operator.model import OperatorModel
 from ..operator.percept import Percept, SeenObject
 from ..operator.profile import load_profile
 
+
 def _vec(p):
     return np.array([p.x, p.y, p.z], float)
 

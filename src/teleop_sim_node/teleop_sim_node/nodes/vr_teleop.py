@@ -30,6 +30,7 @@ from gaze_intent_nodes.bag.schema import CONTROLLER_JOY, CONTROLLER_POSE, OPERAT
 
 from ..operator.devices import SOURCES, ControllerSample, SimControllerSource, TrackingNoise
 
+
 def hand_sample_from_msg(msg: OperatorHand):
     p, q = msg.pose.position, msg.pose.orientation
     return ControllerSample(stamp_to_sec(msg.header.stamp), np.array([p.x, p.y, p.z]),
