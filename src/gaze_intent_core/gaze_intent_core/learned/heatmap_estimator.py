@@ -32,6 +32,7 @@ from ..intent.decision import NONE
 from ..intent.estimator import (INPUT_BAD_LAYOUT, INPUT_BAD_STAMP, INPUT_OK, INPUT_OUT_OF_RANGE,
                                 INPUT_STATUS_NAMES, Estimate, InputError, check_stamp)
 from ..intent.features import AoiLayout
+from ..timing import stamp_to_sec
 from .heatmap import HeatmapModel, candidate_masks
 from .inputs import FEATURES, InputState, SceneSnapshot, gaze_on_table
 
@@ -124,7 +125,7 @@ class LstmEstimator:
         if topic == "/world/scene":
             self.scene = SceneSnapshot(msg)
             return True
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = stamp_to_sec(msg.header.stamp)
         try:
             check_stamp(t, now, topic)
         except InputError as exc:
@@ -157,7 +158,7 @@ class LstmEstimator:
                         error=text)
 
     def estimate(self, msg, now=None):
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = stamp_to_sec(msg.header.stamp)
         try:
             check_stamp(t, now, "AoI")
         except InputError as exc:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaze_intent_core.imitation.camera import ViewCamera, decode_jpeg
+from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.bag.schema import (ARBITRATION_COMMAND as COMMAND, GAZE_SAMPLE as GAZE,
                                           OPERATOR_VIEW as VIEW, OPERATOR_VIEW_INFO as INFO,
                                           WORLD_GRIPPER_POSE as POSE, WORLD_TRIAL as TRIAL, deserialize)
@@ -48,10 +49,6 @@ class Session:
     camera: ViewCamera
     samples: list
     trials: dict                  # trial_id -> TrialEvent of its end (success, failure_reason, ...)
-
-
-def _t(stamp):
-    return stamp.sec + 1e-9 * stamp.nanosec
 
 
 def read_session(path) -> Session:
@@ -103,7 +100,7 @@ def read_session(path) -> Session:
     samples = []
     for t_bag, raw, msgtype in got[VIEW]:
         img = deserialize(raw, msgtype)
-        t = _t(img.header.stamp)
+        t = stamp_to_sec(img.header.stamp)
         if not len(pt) or not len(ct):
             continue
         gaze = np.full(2, np.nan)
