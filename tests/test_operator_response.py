@@ -52,7 +52,7 @@ def toy_digest(prof, seed=3, **model_kw):
 def session_digest(operator, scene, mode="off", seed=7):
     """sha256 of every message (topic, stamp, CDR) of a one-trial generated session."""
     from gaze_intent_experiments.datagen.generate import profile_path, session_seed
-    from gaze_intent_experiments.datagen.loop import SessionLoop
+    from gaze_intent_experiments.datagen.loop import SessionLoop, SessionSpec
     from teleop_sim_node.world.protocol import Schedule
 
     h = hashlib.sha256()
@@ -62,8 +62,8 @@ def session_digest(operator, scene, mode="off", seed=7):
             h.update(topic.encode() + np.int64(int(round(t * 1e9))).tobytes() + bytes(self._serialize(msg)))
 
     s = session_seed(seed, operator, scene)
-    loop = Hashing(scene, profile_path(operator), Schedule.cycled(1, [scene], s).trials, s, 1.0,
-                   arbitration_mode=mode, participant=operator)
+    loop = Hashing(SessionSpec(scene, profile_path(operator), Schedule.cycled(1, [scene], s).trials, s, 1.0,
+                               arbitration_mode=mode, participant=operator))
     loop.run(max_sim_s=40.0)
     return h.hexdigest()
 
