@@ -8,3 +8,4 @@
     seed: 1
     rate_hz: 100.0     # [Hz] /operator/eye and /operator/hand; the model behaves the same at >= 50 Hz. Sim-time
                        # timers fire at most once per /clock tick (100 Hz from the world), so more is not possible live
+    publish_head: false  # /operator/head for the head-pose gaze source (scripts/gaze_follower.sh)

@@ -10,7 +10,7 @@ pytestmark = [pytest.mark.process, pytest.mark.slow]
 
 # topic: nominal rate on the sim clock (config/*.yaml)
 RATES = {"/clock": 100.0, "/world/scene": 100.0, "/world/gripper/pose": 100.0, "/operator/eye": 100.0,
-         "/operator/head": 100.0, "/operator/hand": 100.0, "/teleop/controller/pose": 90.0, "/teleop/controller/joy": 90.0,
+         "/operator/hand": 100.0, "/teleop/controller/pose": 90.0, "/teleop/controller/joy": 90.0,
          "/arbitration/command": 90.0, "/gaze/sample": 100.0, "/gaze/aoi": 100.0}
 
 

@@ -98,3 +98,40 @@ def test_synthetic_operator_refuses_a_bad_profile(ros, tmp_path):
     with pytest.raises(ParameterError, match="profile"):
         SyntheticOperator(context=ros.context, parameter_overrides=[
             rclpy.parameter.Parameter("profile", value="/nonexistent.yaml")])
+
+
+def test_synthetic_operator_publishes_its_head_only_when_asked(ros):
+    """publish_head: /operator/head at the eye samples' times, the head of operator.head fed the
+    published eyes; off by default (the generator's bags hold no head)."""
+    import rclpy.parameter
+    from gaze_intent_msgs.msg import OperatorEye, SceneState
+    from geometry_msgs.msg import PoseStamped
+    from teleop_sim_node.nodes.synthetic_operator import SyntheticOperator
+    from teleop_sim_node.operator.head import replay_head
+    from teleop_sim_node.operator.profile import load_profile
+
+    from gaze_intent_nodes.qos import LATCHED, STREAM
+
+    for publish in (False, True):
+        node = ros.add(SyntheticOperator(context=ros.context, parameter_overrides=[
+            rclpy.parameter.Parameter("profile", value=OP1), rclpy.parameter.Parameter("rate_hz", value=100.0),
+            rclpy.parameter.Parameter("publish_head", value=publish)]))
+        helper = ros.node("head_test_helper_%d" % publish)
+        eyes, heads = [], []
+        helper.create_subscription(OperatorEye, "/operator/eye", eyes.append, STREAM)
+        helper.create_subscription(PoseStamped, "/operator/head", heads.append, STREAM)
+        helper.create_publisher(SceneState, "/world/scene", LATCHED).publish(_scene_msg())
+        assert ros.spin_until(lambda: len(eyes) >= 100 and (not publish or len(heads) >= len(eyes) >= 100),
+                              timeout_s=30.0)
+        if not publish:
+            assert not heads and node.pub_head is None
+            node.destroy_node()
+            continue
+        n = min(len(eyes), len(heads))
+        expect = replay_head(load_profile(OP1).head, 1, [
+            (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, (m.direction.x, m.direction.y, m.direction.z),
+             m.eyes_open and m.movement == OperatorEye.MOVEMENT_FIXATION) for m in eyes[:n]])
+        # the replay steps on the stamps, rounded to ns: the lag's factor differs in the 8th digit
+        for h, want in zip(heads[:n], expect):
+            q = h.pose.orientation
+            assert np.allclose((q.x, q.y, q.z, q.w), want.quat, atol=1e-6) and h.header.frame_id == "viewer"

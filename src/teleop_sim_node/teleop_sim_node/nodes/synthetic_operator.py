@@ -4,10 +4,13 @@ Subscribes what a person sees: /world/scene (SceneState, LATCHED) and
 /world/gripper/pose (PoseStamped, STREAM). Never /world/trial (ground truth).
 Publishes /operator/eye (OperatorEye) and /operator/hand (OperatorHand) at `rate_hz`
 on a timer of the node's clock (sim time under use_sim_time), STREAM QoS: both are
-recorded device inputs and must not drop samples on loopback. Also /operator/head
-(PoseStamped in the viewer frame, at the same times): the head orientation of
-operator.head, what a headset that tracks no eyes reports (its position is the
-viewer's origin; only the orientation is modelled).
+recorded device inputs and must not drop samples on loopback. With `publish_head`
+also /operator/head (PoseStamped in the viewer frame, at the same times): the head
+orientation of operator.head, what a headset that tracks no eyes reports (its
+position is the viewer's origin; only the orientation is modelled). It is off by
+default because only the head-pose gaze source (nodes/gaze_follower.py) reads it,
+and the generator's bags, which hold no head, keep the live graph's schema; the
+same head is rebuilt from a bag's /operator/eye by operator.head.replay_head.
 
 The model is teleop_sim_node.operator.OperatorModel; the percepts are built by
 module-level functions and the messages by gaze_intent_nodes.messages.operator, so
@@ -96,6 +99,8 @@ class SyntheticOperator(Node):
         p = declare_validated(self, [
             Param("profile", "", "operator profile YAML (config/operators/*.yaml)", _check_profile, read_only=True),
             Param("seed", 1, "seed of the operator's random generator", non_negative, read_only=True),
+            Param("publish_head", False, "also publish /operator/head (the head pose of operator.head)",
+                  None, read_only=True),
             Param("rate_hz", 200.0, "publish rate of /operator/eye and /operator/hand [Hz]", in_range(50.0, 2000.0),
                   read_only=True),
         ])
@@ -107,8 +112,10 @@ class SyntheticOperator(Node):
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub_eye = self.create_publisher(OperatorEye, OPERATOR_EYE, STREAM)
         self.pub_hand = self.create_publisher(OperatorHand, OPERATOR_HAND, STREAM)
-        self.head = HeadModel(self.profile.head, np.random.default_rng(head_seed(int(p["seed"]))))
-        self.pub_head = self.create_publisher(PoseStamped, OPERATOR_HEAD, STREAM)
+        self.head = self.pub_head = None
+        if p["publish_head"]:
+            self.head = HeadModel(self.profile.head, np.random.default_rng(head_seed(int(p["seed"]))))
+            self.pub_head = self.create_publisher(PoseStamped, OPERATOR_HEAD, STREAM)
         self.diag.subscribe(SceneState, WORLD_SCENE, self._on_scene, LATCHED)
         self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self._on_gripper, STREAM)
         self.ticks = Periodic(p["rate_hz"])
@@ -133,8 +140,9 @@ class SyntheticOperator(Node):
                 continue
             self.pub_eye.publish(eye_to_msg(eye, t))
             self.pub_hand.publish(hand_to_msg(hand, t))
-            head = self.head.step(t, eye.direction, eye.eyes_open and eye.movement == OperatorEye.MOVEMENT_FIXATION)
-            self.pub_head.publish(head_to_msg(head))
+            if self.head is not None:
+                fixating = eye.eyes_open and eye.movement == OperatorEye.MOVEMENT_FIXATION
+                self.pub_head.publish(head_to_msg(self.head.step(t, eye.direction, fixating)))
 
 
 def main(args=None):
