@@ -78,16 +78,22 @@ def _fixating(m):
     return bool(m.eyes_open) and m.movement == 0
 
 
-def train_follower(bags, profiles_dir, train_fraction, seed=0):
-    """A follower trained on `bags` (eye tracker as the teacher) over each bag's first fraction."""
+def _span_s(bag):
+    """(start, end) of a bag's messages, in seconds."""
     from rosbags.rosbag2 import Reader
 
+    with Reader(bag) as r:
+        return r.start_time * 1e-9, r.end_time * 1e-9
+
+
+def train_follower(bags, profiles_dir, train_fraction, seed=0):
+    """A follower trained on `bags` (eye tracker as the teacher) over each bag's first fraction."""
     follower = HeadGazeFollower(FollowerConfig(), seed=seed)
     offset = 0.0
     for bag in bags:
         _op, prof = _profile_of(bag, profiles_dir)
-        with Reader(bag) as r:
-            until = (r.start_time + train_fraction * (r.end_time - r.start_time)) * 1e-9
+        start, end = _span_s(bag)
+        until = start + train_fraction * (end - start)
         head, h = _heads(prof, seed), None
         last_t = 0.0
         for c, _t, _raw, m in _messages(bag, (EYE, GAZE), until):
@@ -169,25 +175,8 @@ def derive_bag(bag, out, follower, profiles_dir, seed=0, until_s=None):
 
 def _derive_job(job):
     bag, out, follower_file, profiles, until_s = job
-    with _bag_span(bag) as (t0, _t1):
-        until = None if until_s is None else t0 + until_s
+    until = None if until_s is None else _span_s(bag)[0] + until_s
     return derive_bag(bag, out, HeadGazeFollower.load(follower_file), profiles, until_s=until)
-
-
-class _bag_span:
-    """(start, end) of a bag in seconds, as a context manager over its reader."""
-
-    def __init__(self, bag):
-        from rosbags.rosbag2 import Reader
-
-        self.reader = Reader(bag)
-
-    def __enter__(self):
-        self.reader.open()
-        return self.reader.start_time * 1e-9, self.reader.end_time * 1e-9
-
-    def __exit__(self, *exc):
-        self.reader.close()
 
 
 def _summary(errs):
