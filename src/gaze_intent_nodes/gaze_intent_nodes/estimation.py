@@ -9,6 +9,18 @@ from gaze_intent_nodes.messages.intent import estimate_to_msg
 from gaze_intent_nodes.bag.schema import CONTROLLER_JOY, WORLD_SCENE
 
 
+def step_aoi(estimator, msg, now=None):
+    """`estimator.core.step` on AoI message `msg` (the GHMM's and the fused estimator's per-sample
+    core); a refused sample sets the estimator's last_error / last_fault for the node's log."""
+    est = estimator.core.step(stamp_to_sec(msg.header.stamp), msg.names, msg.kinds, msg.indices,
+                              msg.likelihoods, msg.valid, now)
+    if est.input_status != INPUT_OK:
+        estimator.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
+            est.error, est.input_status)
+        estimator.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
+    return est
+
+
 class EstimatorCore:
     """The estimator at message level: `on_joy(Joy, now)`, `on_aoi(AoiLikelihoods, out, now) -> IntentEstimate`.
 
@@ -100,13 +112,7 @@ class EstimatorCore:
 
     def estimate(self, msg, now=None):
         """The Estimate for AoI sample `msg`; input_status != INPUT_OK: refused."""
-        est = self.core.step(stamp_to_sec(msg.header.stamp), msg.names, msg.kinds, msg.indices,
-                             msg.likelihoods, msg.valid, now)
-        if est.input_status != INPUT_OK:
-            self.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
-                est.error, est.input_status)
-            self.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
-        return est
+        return step_aoi(self, msg, now)
 
     def on_aoi(self, msg, out=None, now=None):
         """The estimate for `msg` as an IntentEstimate (filled into `out` if given)."""

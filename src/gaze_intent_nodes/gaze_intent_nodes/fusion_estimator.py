@@ -11,10 +11,11 @@ refused AoI sample gets an estimate with its input_status and no scores.
 """
 import numpy as np
 
-from gaze_intent_core.intent.estimator import INPUT_OK, INPUT_STATUS_NAMES, InputError
+from gaze_intent_core.intent.estimator import INPUT_STATUS_NAMES, InputError
 from gaze_intent_core.learned.fusion_estimator import load_fused
 from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.bag.schema import CONTROLLER_JOY, CONTROLLER_POSE, WORLD_SCENE
+from gaze_intent_nodes.estimation import step_aoi
 from gaze_intent_nodes.params import Param
 
 
@@ -70,13 +71,7 @@ class FusedEstimator:
 
     def estimate(self, msg, now=None):
         """The Estimate of one AoI message (ROS-free)."""
-        est = self.core.step(stamp_to_sec(msg.header.stamp), msg.names, msg.kinds, msg.indices,
-                             msg.likelihoods, msg.valid, now)
-        if est.input_status != INPUT_OK:
-            self.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
-                est.error, est.input_status)
-            self.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
-        return est
+        return step_aoi(self, msg, now)
 
     def describe(self):
         f = self.core.fusion
