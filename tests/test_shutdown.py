@@ -44,6 +44,18 @@ def wait_gone(proc, timeout_s):
     return None
 
 
+def stop_hung(proc):
+    """A node that did not stop: its threads' Python stacks (run_node's SIGUSR1 faulthandler), then
+    SIGKILL to its group; returns its output with the stacks, which say where it hangs."""
+    try:
+        os.kill(proc.pid, signal.SIGUSR1)
+        time.sleep(2.0)
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    return proc.communicate(timeout=20)[0]
+
+
 def read_bag(bag):
     """Every message of the bag through the rosbags reader (it refuses an unclosed bag): {topic: count}."""
     from rosbags.rosbag2 import Reader
@@ -85,14 +97,10 @@ def test_sigint_stops_every_node_kind_cleanly(ros, tmp_path, cpu_hogs):
         for s, p in procs.items():      # seconds from the SIGINT until each is gone
             g = wait_gone(p, max(0.0, t_sig + GONE_WITHIN_S - time.monotonic()))
             gone[s] = None if g is None else time.monotonic() - t_sig
-        outs = {}
-        for s, p in procs.items():
-            if gone[s] is None:
-                os.killpg(p.pid, signal.SIGKILL)
-            outs[s] = p.communicate(timeout=20)[0]
+        outs = {s: stop_hung(p) if gone[s] is None else p.communicate(timeout=20)[0] for s, p in procs.items()}
     print("stopped after SIGINT within: " + ", ".join("%s %.2f s" % (s[:-3], g) for s, g in gone.items() if g))
     for s, p in procs.items():
-        assert gone[s] is not None, "%s still running %.0f s after SIGINT" % (s, GONE_WITHIN_S)
+        assert gone[s] is not None, "%s still running %.0f s after SIGINT:\n%s" % (s, GONE_WITHIN_S, outs[s][-6000:])
         assert "Traceback" not in outs[s] and "RCLError" not in outs[s], s + ":\n" + outs[s][-3000:]
         assert p.returncode == 0, "%s: exit status %s\n%s" % (s, p.returncode, outs[s][-3000:])
     counts = read_bag(bag)
