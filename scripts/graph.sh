@@ -13,6 +13,7 @@
 # if every node ran to the end and stopped cleanly and the bag is closed; else it
 # names what failed on stderr and exits 1 (130 after Ctrl-C).
 set -uo pipefail
+trap 'exit 130' INT; trap 'exit 143' TERM      # until the nodes run (see ros2run.sh)
 top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 # shellcheck disable=SC1091
 source "$top/tools/env.sh"

@@ -6,6 +6,7 @@
 # Prints OUT on the last line, and exits 0, only if every node ran to the end, stopped cleanly
 # and OUT is closed; else names what failed and exits 1 (130 after Ctrl-C, which stops all at once).
 set -uo pipefail
+trap 'exit 130' INT; trap 'exit 143' TERM      # until the nodes run (see ros2run.sh)
 top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 # shellcheck disable=SC1091
 source "$top/tools/env.sh"

@@ -4,6 +4,11 @@
 # PREFIX/lib/PKG/EXE on AMENT_PREFIX_PATH, which is what `ros2 run` does (there
 # is no ros2 CLI on PyPI). Sources this workspace first.
 set -euo pipefail
+# A SIGINT/SIGTERM that reaches this script before it execs the node ends it (130/143): without
+# a trap, a SIGINT that came about 10 ms after the start was seen lost, and the node started
+# afterwards ran on. exec resets the traps: the node starts with the default dispositions and
+# installs its own handlers.
+trap 'exit 130' INT; trap 'exit 143' TERM
 top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 pkg=$1 exe=$2
 shift 2

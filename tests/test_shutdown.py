@@ -2,6 +2,7 @@
 with exit status 0 and no traceback, and a recorder's bag closed; SIGINT to graph.sh stops the
 whole graph at once with a complete bag; a SIGKILLed recorder makes graph.sh fail."""
 import os
+import shutil
 import signal
 import subprocess
 import time
@@ -45,15 +46,20 @@ def wait_gone(proc, timeout_s):
 
 
 def stop_hung(proc):
-    """A node that did not stop: its threads' Python stacks (run_node's SIGUSR1 faulthandler), then
+    """A node that did not stop: its threads' Python stacks (run_node's SIGUSR1 faulthandler) and,
+    where gdb is installed, their native stacks (a hang inside the DDS shows only there), then
     SIGKILL to its group; returns its output with the stacks, which say where it hangs."""
+    native = ""
     try:
         os.kill(proc.pid, signal.SIGUSR1)
         time.sleep(2.0)
+        if shutil.which("gdb"):
+            native = subprocess.run(["gdb", "-p", str(proc.pid), "-batch", "-ex", "thread apply all bt"],
+                                    capture_output=True, text=True, timeout=120).stdout
         os.killpg(proc.pid, signal.SIGKILL)
-    except ProcessLookupError:
+    except (ProcessLookupError, subprocess.TimeoutExpired):
         pass
-    return proc.communicate(timeout=20)[0]
+    return proc.communicate(timeout=20)[0] + "\nnative stacks:\n" + native
 
 
 def read_bag(bag):
@@ -100,7 +106,7 @@ def test_sigint_stops_every_node_kind_cleanly(ros, tmp_path, cpu_hogs):
         outs = {s: stop_hung(p) if gone[s] is None else p.communicate(timeout=20)[0] for s, p in procs.items()}
     print("stopped after SIGINT within: " + ", ".join("%s %.2f s" % (s[:-3], g) for s, g in gone.items() if g))
     for s, p in procs.items():
-        assert gone[s] is not None, "%s still running %.0f s after SIGINT:\n%s" % (s, GONE_WITHIN_S, outs[s][-6000:])
+        assert gone[s] is not None, "%s still running %.0f s after SIGINT:\n%s" % (s, GONE_WITHIN_S, outs[s][-20000:])
         assert "Traceback" not in outs[s] and "RCLError" not in outs[s], s + ":\n" + outs[s][-3000:]
         assert p.returncode == 0, "%s: exit status %s\n%s" % (s, p.returncode, outs[s][-3000:])
     counts = read_bag(bag)
@@ -215,3 +221,36 @@ def test_sigint_to_every_node_of_a_busy_graph(tmp_path, cpu_hogs):
     died = [line for line in out.splitlines() if "died before the end" in line]
     assert all("(exit status 0," in line for line in died), out
     assert read_bag(bag).get("/clock", 0) > 0
+
+
+def test_a_teardown_that_hangs_ends_the_process(tmp_path):
+    """run_node's watchdog: a node whose teardown never returns (as Fast DDS's can, see
+    common.TEARDOWN_S) still ends after the bound, with the run's exit status and one line that
+    names the node."""
+    import sys
+
+    script = tmp_path / "stuck.py"
+    script.write_text(
+        "import sys, time\n"
+        "from rclpy.node import Node\n"
+        "from gaze_intent_nodes import common\n"
+        "common.TEARDOWN_S = 1.0\n"
+        "class Stuck(Node):\n"
+        "    def __init__(self):\n"
+        "        super().__init__('stuck_teardown')\n"
+        "        common._stop_signal.append(2)      # stop at once: only the teardown is left\n"
+        "    def destroy_node(self):\n"
+        "        super().destroy_node()\n"
+        "        time.sleep(3600)\n"
+        "sys.exit(common.run_node(Stuck))\n")
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 0, (proc.returncode, err)
+    assert err.strip().splitlines() == [
+        "warning: stuck_teardown: the DDS teardown did not finish within 1 s (a Fast DDS timer "
+        "deadlock); exiting without it"], err

@@ -1,6 +1,8 @@
 """Helpers shared by every node: time stamps, queued messages and the standard main()."""
+import os
 import re
 import sys
+import threading
 import time
 
 import rclpy
@@ -96,6 +98,28 @@ def _on_stop_signal(signum, _frame):
     _stop_signal.append(signum)
 
 
+# Fast DDS 2.14 can deadlock while it destroys a reader's or writer's timers (deadline,
+# liveliness, heartbeat): ResourceEvent::unregister_timer waits for the participant's event
+# thread, which waits on a send lock (eProsima/Fast-DDS#6193, #6502; tests/test_shutdown.py's
+# CI failure, reproduced by bench/fastdds_teardown_hang.py). The node's own cleanup (the bag
+# closed, the world's abort events) is over by then, so a teardown that has not finished after
+# this long ends the process instead of hanging it; the bound is far above a teardown's
+# normal duration beside CPU hogs (under 1 s) and under tests/test_shutdown.py's 30 s.
+TEARDOWN_S = 20.0
+
+
+def _exit_if_teardown_hangs(done, name, code, timeout_s):
+    """On its own thread: if `done` is not set within `timeout_s`, one line on stderr and
+    os._exit(code). The main thread releases the GIL while it waits inside the DDS, so this
+    thread runs."""
+    if done.wait(timeout_s):
+        return
+    sys.stderr.write("warning: %s: the DDS teardown did not finish within %.0f s (a Fast DDS "
+                     "timer deadlock); exiting without it\n" % (name, timeout_s))
+    sys.stderr.flush()
+    os._exit(code)
+
+
 def run_node(node_factory, args=None, poll_s=0.1):
     """The Jazzy main(): init, build the node, spin, clean shutdown on Ctrl-C/SIGTERM.
 
@@ -134,7 +158,7 @@ def run_node(node_factory, args=None, poll_s=0.1):
         message = re.sub(r"\s*,? at \S+:\d+", "", str(exc)).replace("\n", " ").strip()
         print("error: %s" % message, file=sys.stderr)
         return 2
-    node = None
+    node = executor = None
     code = 0
     try:
         node = node_factory()
@@ -148,9 +172,20 @@ def run_node(node_factory, args=None, poll_s=0.1):
         print("error: %s" % exc, file=sys.stderr)
         code = 2
     finally:
+        # every DDS entity goes while the watchdog runs, the participant too (destroying the
+        # context), so that none is left for the interpreter's exit, when no thread runs
+        done = threading.Event()
+        name = node.get_name() if node is not None else "node"
+        exit_code = code if sys.exc_info()[0] is None else 1
+        threading.Thread(target=_exit_if_teardown_hangs, args=(done, name, exit_code, TEARDOWN_S),
+                         daemon=True).start()
         if node is not None:
             node.destroy_node()
+        if executor is not None:
+            executor.shutdown(timeout_sec=0)
         rclpy.try_shutdown()
+        rclpy.get_default_context().destroy()
+        done.set()
         # done: a further signal must not kill the exiting interpreter (Python's finalization puts
         # a Python-level handler back to the default action, so a SIGTERM then would end a clean
         # stop "killed by signal"; an ignored signal stays ignored)
