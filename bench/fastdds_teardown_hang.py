@@ -55,7 +55,6 @@ def publish_forever(kind, scale):
         time.sleep(random.uniform(0.25 * period, 3.0 * period))
 
 
-
 def churn(kind, scale, seconds, stall_s, stacks_path):
     """Build/spin/destroy nodes for `seconds`; returns (iterations, stalled)."""
     import rclpy
