@@ -153,6 +153,61 @@ def test_small_or_agreeing_pull_is_followed_not_resisted():
     assert m.response.state.reactions == [] and m.response.state.agree_s == 0.0
 
 
+def scripted(gripper_at, hand_at, target, t_end=1.5, dt=0.005, percept_s=0.02, **prof_response):
+    """Feed a Response, tick by tick, a hand and a gripper seen (new percept every percept_s)."""
+    from teleop_sim_node.operator.profile import with_overrides
+    from teleop_sim_node.operator.response import Response
+    p = profile("op1")
+    if prof_response:
+        p = with_overrides(p, response=prof_response)
+    r = Response(p.response, p.hand.bump_detect_m)
+    pushes, seen = [], None
+    for i in range(int(round(t_end / dt)) + 1):
+        t = i * dt
+        if seen is None or i % int(round(percept_s / dt)) == 0:
+            seen = np.asarray(gripper_at(t), float)
+        push = r.step(t, dt, np.asarray(hand_at(t), float), seen, 0.05, np.asarray(target, float),
+                      "transport")
+        if push is not None:
+            pushes.append((t, push))
+    return r, pushes
+
+
+def test_slow_but_right_pull_is_followed_not_resisted():
+    # the hand has stopped over the disk at (0.2, 0); the autopilot carries the load slower, 10 cm
+    # behind the hand, toward the same disk (0.3, 0): going my way, though its offset from the hand
+    # points away from the target (the rule of the offset pushed back here)
+    def gripper(t):
+        return [0.1 + 0.06 * t, 0.0, 0.1]
+
+    r, pushes = scripted(gripper, lambda t: [0.2, 0.0, 0.1], [0.3, 0.0, 0.0], t_end=1.5)
+    assert pushes == [] and r.state.reactions == []
+    assert r.state.agree_s > 1.0 and r.state.trust > 0.5
+    # standing still at the disk, still behind the hand: it is where the operator wants the load
+    r, pushes = scripted(lambda t: [0.3, 0.0, 0.1], lambda t: [0.36, 0.0, 0.1], [0.3, 0.0, 0.0])
+    assert pushes == [] and r.state.agree_s > 1.0
+
+
+@pytest.mark.parametrize("rt", [0.05, 0.2])
+def test_scripted_wrong_pull_is_pushed_back_after_the_reaction_time(rt):
+    # the hand holds still; the gripper is carried sideways (+y) at 0.1 m/s, 90 deg off the way to
+    # the target (+x): pushed back once it is past resist_deviation_m, after the reaction time
+    def gripper(t):
+        return [0.0, 0.1 * t, 0.1]
+
+    r, pushes = scripted(gripper, lambda t: [0.0, 0.0, 0.1], [0.3, 0.0, 0.0], t_end=1.0,
+                         reaction_time_s=rt, resist_deviation_m=0.025, trust_recovery_s=30.0)
+    # (the scripted gripper goes on; the model judges again only after its push: pushing_until)
+    assert r.state.reactions and pushes
+    seen_t = r.state.reactions[0].t_seen
+    # first judged wrong on the first percept past 2.5 cm (0.26 s at 0.1 m/s, percepts every 20 ms)
+    assert 0.25 < seen_t <= 0.26 + 1e-9
+    t_push, push = pushes[0]
+    assert t_push == pytest.approx(seen_t + rt, abs=1e-9)
+    assert push[1] < -0.025 and abs(push[0]) < 1e-9       # against the pull, as seen then
+    assert r.state.trust == 0.0
+
+
 def test_trust_leaves_the_error_to_the_robot():
     m = OperatorModel(profile("op1"), np.random.default_rng(1), assisted=True)
     m.response.state.trust = 0.75
