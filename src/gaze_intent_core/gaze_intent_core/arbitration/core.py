@@ -324,6 +324,7 @@ class Arbitrator:
         self._lead = None             # goal name leading the allowed goals, and since when
         self._lead_since = 0.0
         self._carry_off = np.zeros(3)  # assist offset applied while carrying (rate-limited)
+        self._descent = None          # (pick goal name, horizontal offset) of the descent alignment
 
     # ---- inputs -------------------------------------------------------------------------
     def set_grasp(self, pressed: bool):
@@ -502,7 +503,7 @@ class Arbitrator:
         self._lead = goal.name
         rule = PHASE_RULES.get(goal.kind, other_rule)(sel, goals, u, self._vel, self.geometry,
                                                       self.mode)
-        a_max = p.place_alpha_max if goal.kind == "place" else None
+        a_max = {"place": p.place_alpha_max, "pick": p.pick_alpha_max}.get(goal.kind)
         a_conf = arbitration_alpha(sel.confidence, p, a_max)
         plan = Plan(goal, (rule.target, sel.orientation), a_conf * rule.proximity, sel.confidence,
                     lead=True,
@@ -574,6 +575,10 @@ class Arbitrator:
             cap = p.place_max_offset_m if self._grasp else p.pick_max_offset_m
             off = capped(a * (tp - base), cap)
             res.orientation = slerp(res.user.orientation, tq, a)
+            if self.goal.kind == "pick" and not self._grasp:
+                off = self._descent_aligned(off, tp, base, dt)
+        if not (a > 0 and self.goal is not None and self.goal.kind == "pick") or self._grasp:
+            self._descent = None
         if self._grasp:
             # carrying: the offset moves toward its value at a bounded speed (back to 0 as α falls)
             off = step_toward(self._carry_off, off, p.place_offset_speed_m_s * dt)
@@ -581,6 +586,26 @@ class Arbitrator:
                 off = self._load().clear_offset(base, off)
             self._carry_off = off
         return off
+
+    def _descent_aligned(self, off, tp, base, dt) -> np.ndarray:
+        """The pick offset on the final descent (pick_descent_align_m_s > 0): the whole horizontal
+        error, reached at autopilot_speed_m_s and held until the press, so that the press happens
+        on the axis whatever share of the error the operator leaves to the robot."""
+        p = self.params
+        if p.pick_descent_align_m_s <= 0:
+            return off
+        err = np.array([tp[0] - base[0], tp[1] - base[1], 0.0])
+        near = float(np.linalg.norm(err)) <= p.pick_near_m
+        name = self.goal.name
+        if self._descent is not None and (self._descent[0] != name or not near):
+            self._descent = None
+        if self._descent is None:
+            if not (near and self._vel[2] < -p.pick_descent_align_m_s):
+                return off
+            self._descent = (name, np.array([off[0], off[1], 0.0]))
+        held = step_toward(self._descent[1], err, p.autopilot_speed_m_s * dt)
+        self._descent = (name, held)
+        return np.array([held[0], held[1], off[2]])
 
     def _load(self):
         p = self.params
