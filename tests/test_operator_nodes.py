@@ -135,3 +135,36 @@ def test_synthetic_operator_publishes_its_head_only_when_asked(ros):
         for h, want in zip(heads[:n], expect):
             q = h.pose.orientation
             assert np.allclose((q.x, q.y, q.z, q.w), want.quat, atol=1e-6) and h.header.frame_id == "viewer"
+
+
+def test_synthetic_operator_is_assisted_from_the_first_assisted_arbitration_state(ros):
+    """/arbitration/state mode_name off leaves the calibrated unassisted operator; the first
+    blend (or expected, autopilot) state switches the response model on, and it stays on."""
+    import rclpy.parameter
+    from gaze_intent_msgs.msg import ArbitrationState
+    from teleop_sim_node.nodes.synthetic_operator import SyntheticOperator
+
+    from gaze_intent_nodes.qos import STREAM
+
+    node = ros.add(SyntheticOperator(context=ros.context, parameter_overrides=[
+        rclpy.parameter.Parameter("profile", value=OP1), rclpy.parameter.Parameter("rate_hz", value=100.0)]))
+    helper = ros.node("arb_state_test_helper")
+    pub = helper.create_publisher(ArbitrationState, "/arbitration/state", STREAM)
+    got = []
+    helper.create_subscription(ArbitrationState, "/arbitration/state", got.append, STREAM)
+    assert ros.spin_until(lambda: pub.get_subscription_count() >= 2, timeout_s=30.0)
+
+    def publish_until_received(mode):
+        n = len(got)
+        pub.publish(ArbitrationState(mode=0, mode_name=mode))
+        assert ros.spin_until(lambda: len(got) > n, timeout_s=30.0)
+
+    publish_until_received("off")
+    # the helper's own copy arrived; give the node's callback the same chance
+    ros.spin_until(lambda: False, timeout_s=0.5)
+    assert node.model.response is None
+    pub.publish(ArbitrationState(mode=1, mode_name="blend"))
+    assert ros.spin_until(lambda: node.model.response is not None, timeout_s=30.0)
+    publish_until_received("off")
+    ros.spin_until(lambda: False, timeout_s=0.5)
+    assert node.model.response is not None

@@ -12,6 +12,18 @@ default because only the head-pose gaze source (nodes/gaze_follower.py) reads it
 and the generator's bags, which hold no head, keep the live graph's schema; the
 same head is rebuilt from a bag's /operator/eye by operator.head.replay_head.
 
+Assistance: it subscribes /arbitration/state (ArbitrationState, STREAM) and, from
+the first state whose mode_name is an assisted mode (blend, expected, autopilot),
+runs the operator as assisted (OperatorModel.set_assisted: the response model,
+operator/response.py), as the generator does for a session of an assisted mode
+(datagen.loop: assisted = mode != off). The state, not a parameter of its own:
+the mode is the arbitration node's (read-only) parameter, so a second copy in the
+launch could disagree with it, and the state is what the graph runs. It stays
+assisted when a later state says off (the estimate went stale: the arbitration
+passes the hand through for a moment, the operator still knows the robot may
+help). Without an arbitration node, or with mode off, the operator is the
+calibrated unassisted one.
+
 The model is teleop_sim_node.operator.OperatorModel; the percepts are built by
 module-level functions and the messages by gaze_intent_nodes.messages.operator, so
 that the in-process generator builds the same percepts and messages without a Node
@@ -19,7 +31,7 @@ that the in-process generator builds the same percepts and messages without a No
 """
 import numpy as np
 
-from gaze_intent_msgs.msg import OperatorEye, OperatorHand, SceneState
+from gaze_intent_msgs.msg import ArbitrationState, OperatorEye, OperatorHand, SceneState
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
@@ -29,13 +41,15 @@ from gaze_intent_nodes.messages.operator import eye_to_msg, hand_to_msg, head_to
 from gaze_intent_nodes.params import Param, declare_validated, in_range, non_negative
 from gaze_intent_nodes.qos import LATCHED, STREAM
 from gaze_intent_core.timing import Periodic, stamp_to_sec
-from gaze_intent_nodes.bag.schema import (OPERATOR_EYE, OPERATOR_HAND, OPERATOR_HEAD,
-                                          WORLD_GRIPPER_POSE, WORLD_SCENE)
+from gaze_intent_nodes.bag.schema import (ARBITRATION_STATE, OPERATOR_EYE, OPERATOR_HAND,
+                                          OPERATOR_HEAD, WORLD_GRIPPER_POSE, WORLD_SCENE)
 
 from ..operator.head import HeadModel, head_seed
 from ..operator.model import OperatorModel
 from ..operator.percept import Percept, SeenObject
 from ..operator.profile import load_profile
+
+ASSISTED_MODES = ("blend", "expected", "autopilot")
 
 
 def _vec(p):
@@ -118,6 +132,7 @@ class SyntheticOperator(Node):
             self.pub_head = self.create_publisher(PoseStamped, OPERATOR_HEAD, STREAM)
         self.diag.subscribe(SceneState, WORLD_SCENE, self._on_scene, LATCHED)
         self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self._on_gripper, STREAM)
+        self.diag.subscribe(ArbitrationState, ARBITRATION_STATE, self._on_arbitration, STREAM)
         self.ticks = Periodic(p["rate_hz"])
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         self.get_logger().info("operator %s (%s), seed %d, %.0f Hz"
@@ -128,6 +143,12 @@ class SyntheticOperator(Node):
 
     def _on_gripper(self, msg):
         self.gripper = msg
+
+    def _on_arbitration(self, msg):
+        if self.model.response is None and msg.mode_name in ASSISTED_MODES:
+            self.model.set_assisted()
+            self.get_logger().info("arbitration mode %s: the operator responds to assistance"
+                                   % msg.mode_name)
 
     def _tick(self):
         if self.scene is None:

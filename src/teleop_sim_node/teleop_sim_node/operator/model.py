@@ -77,6 +77,13 @@ class OperatorModel:
         self.rest_check = math.inf
         self.response = Response(profile.response, profile.hand.bump_detect_m) if assisted else None
 
+    def set_assisted(self):
+        """Assistance on from now: the response model judges what the gripper does (the live
+        node learns the graph's mode from /arbitration/state); it draws nothing, so the streams
+        of random draws are those of an operator assisted from the start."""
+        if self.response is None:
+            self.response = Response(self.profile.response, self.profile.hand.bump_detect_m)
+
     def set_response(self, params):
         """Another response model (ResponseParams) for an assisted operator, before the session runs."""
         if self.response is None:
