@@ -85,22 +85,23 @@ def test_design_sessions_share_seeds_across_modes_and_paired_sessions_get_their_
 
     d = cl.Design(["op3", "op4"], ["lined_up", "triangle"], ["off", "blend"], trials=3, seed=7)
     ss = d.sessions(d.modes)
-    assert len(ss) == 2 * 2 * 2 and [s.mode for s in ss[:2]] == ["off", "blend"]
-    assert all(s.trials == 3 and s.paired_k is None and s.seed == session_seed(7, s.operator, s.configuration)
+    assert len(ss) == 2 * 2 * 2 and [s.session.arbitration_mode for s in ss[:2]] == ["off", "blend"]
+    assert all(len(s.session.trials) == 3 and s.paired_k is None
+               and s.session.seed == session_seed(7, s.session.participant, s.session.scene)
                for s in ss)
     assert ss[0].label() == ["op3", "lined_up", "off"]
+    assert ss[0].session.profile_path.endswith("op3.yaml")
     assert d.meta() == {"design": "sessions of trials", "trials_per_session": 3, "sessions": 1, "seed": 7,
                         "operators": ["op3", "op4"]}
     p = cl.Design(["op3"], ["triangle"], ["off", "blend"], trials=3, seed=7, paired=True)
     ps = p.sessions(["blend"])
-    assert [s.paired_k for s in ps] == [0, 1, 2] and all(s.trials == 1 for s in ps)
-    assert [s.seed - ps[0].seed for s in ps] == [0, 7919, 2 * 7919]
+    assert [s.paired_k for s in ps] == [0, 1, 2] and all(len(s.session.trials) == 1 for s in ps)
+    assert [s.session.seed - ps[0].session.seed for s in ps] == [0, 7919, 2 * 7919]
     assert ps[1].label() == ["op3", "triangle", "blend", 1]
     assert p.meta()["trials_per_session"] == 1 and p.meta()["sessions"] == 3
     # the paired session's one trial: the scene's k-th (pick, place) pair, seeded from the session
-    (t1,) = ps[1].trial_specs()
-    assert t1.scene == "triangle" and t1.seed == ps[1].seed * 7 + 1
-    assert len(ss[0].trial_specs()) == 3
+    (t1,) = ps[1].session.trials
+    assert t1.scene == "triangle" and t1.seed == ps[1].session.seed * 7 + 1
 
 
 def test_assistance_model_path_and_a_missing_model_is_refused_before_anything_runs(tmp_path):

@@ -86,7 +86,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from gaze_intent_experiments.datagen.loop import REPO
+from gaze_intent_experiments.datagen.loop import REPO, SessionSpec
 from gaze_intent_experiments.progress import Progress
 
 EV_START, EV_GRASP, EV_ATTEMPT, EV_RELEASE, EV_END = 2, 3, 4, 5, 6
@@ -112,36 +112,20 @@ class Assistance:
 
 
 @dataclass(frozen=True)
-class SessionSpec:
-    """One closed-loop session: an operator, a scene and a mode, its trials and seed."""
+class SessionJob:
+    """A pool worker's job: one session of the in-process loop (datagen.loop.SessionSpec: its
+    participant is the operator, its scene the configuration) and the assistance it runs with;
+    `paired_k`: in the paired design, the one trial is the scene's k-th pair."""
 
-    operator: str
-    configuration: str
-    mode: str
-    trials: int                      # trials in the session (1 in the paired design)
-    seed: int
-    paired_k: Optional[int] = None   # paired design: the one trial is the scene's k-th pair
-
-    def trial_specs(self) -> list:
-        """The session's trials: a cycled schedule, or the one trial of paired session k."""
-        from teleop_sim_node.world.protocol import Schedule
-
-        if self.paired_k is None:
-            return Schedule.cycled(self.trials, [self.configuration], self.seed).trials
-        return paired_trials(self.configuration, self.paired_k, self.seed)
+    session: SessionSpec
+    assistance: Optional[Assistance] = None
+    paired_k: Optional[int] = None
 
     def label(self) -> list:
         """The session's name in the worker's result: operator, configuration, mode[, paired k]."""
+        s = self.session
         k = [] if self.paired_k is None else [self.paired_k]
-        return [self.operator, self.configuration, self.mode] + k
-
-
-@dataclass(frozen=True)
-class SessionJob:
-    """A pool worker's job: one session and the assistance it runs with."""
-
-    session: SessionSpec
-    assistance: Assistance
+        return [s.participant, s.scene, s.arbitration_mode] + k
 
 
 @dataclass(frozen=True)
@@ -162,15 +146,25 @@ class Design:
                 "sessions": self.trials if self.paired else 1, "seed": self.seed,
                 "operators": list(self.operators)}
 
-    def sessions(self, modes) -> List[SessionSpec]:
-        """The sessions of `modes`, the modes innermost (one scene's sessions run side by side)."""
-        from gaze_intent_experiments.datagen.generate import session_seed
+    def sessions(self, modes, assistance: Optional[Assistance] = None) -> List[SessionJob]:
+        """The sessions of `modes`, the modes innermost (one scene's sessions run side by side):
+        a cycled schedule of `trials` per operator and configuration, or, paired, session k of
+        the one trial that is the scene's k-th (pick, place) pair, seeded from the session."""
+        from gaze_intent_experiments.datagen.generate import profile_path, session_seed
+        from teleop_sim_node.world.protocol import Schedule
+
+        def job(op, conf, mode, seed, k=None):
+            trials = (Schedule.cycled(self.trials, [conf], seed).trials if k is None
+                      else paired_trials(conf, k, seed))
+            spec = SessionSpec(conf, profile_path(op), trials, seed, 1.0, participant=op,
+                            arbitration_mode=mode)
+            return SessionJob(spec, assistance, k)
 
         if self.paired:
-            return [SessionSpec(op, conf, mode, 1, session_seed(self.seed, op, conf) + 7919 * k, k)
+            return [job(op, conf, mode, session_seed(self.seed, op, conf) + 7919 * k, k)
                     for op in self.operators for conf in self.configurations
                     for k in range(self.trials) for mode in modes]
-        return [SessionSpec(op, conf, mode, self.trials, session_seed(self.seed, op, conf))
+        return [job(op, conf, mode, session_seed(self.seed, op, conf))
                 for op in self.operators for conf in self.configurations for mode in modes]
 
 
@@ -312,39 +306,36 @@ def paired_trials(scene, k, seed):
 
 def run_session(job: SessionJob) -> dict:
     """One session through the in-process loop -> {"job": label, "trials": records, "wall_s"}."""
-    from gaze_intent_experiments.datagen.generate import profile_path
     from gaze_intent_nodes.estimation import EstimatorCore
-    from gaze_intent_experiments.datagen.loop import SessionSpec as LoopSpec, node_params
+    from gaze_intent_experiments.datagen.loop import node_params
     from gaze_intent_core.arbitration.core import Arbitrator
 
     s, a = job.session, job.assistance
+    op, conf, mode = s.participant, s.scene, s.arbitration_mode
     t0 = time.monotonic()
     est = None
-    if a.estimator == "model" and s.mode != "off":
+    if a.estimator == "model" and mode != "off":
         ip = node_params("intent_estimator")
         est = EstimatorCore.from_file(a.model_path(), a.model_kind, window_s=float(ip["window_s"]),
                                       kappa=ip.get("kappa"))   # unset: the model's calibrated κ
-    # s is this module's SessionSpec (the design's session); the loop takes datagen's
-    spec = LoopSpec(s.configuration, profile_path(s.operator), s.trial_specs(), s.seed, 1.0,
-                    participant=s.operator, arbitration_mode=s.mode)
-    loop = _loop_class()(spec, estimator=est)
-    if a.estimator == "oracle" and s.mode != "off":
+    loop = _loop_class()(s, estimator=est)
+    if a.estimator == "oracle" and mode != "off":
         loop.estimator = OracleEstimator(loop.protocol)
-    if a.overrides and s.mode != "off":
-        loop.arbitrator = Arbitrator(s.mode, arbitration_params(a.overrides))
-    if a.response and s.mode != "off":
+    if a.overrides and mode != "off":
+        loop.arbitrator = Arbitrator(mode, arbitration_params(a.overrides))
+    if a.response and mode != "off":
         loop.operator.set_response(response_params(loop.operator.profile, a.response))
     events = loop.run()
     recs = score_trials(events, np.array(loop.gripper_track), loop.arb_track)
     tasks = {task.trial_id: task for task in loop.operator.tasks}
     for r in recs:
-        r.update(operator=s.operator, configuration=s.configuration, mode=s.mode)
-        if s.paired_k is not None:
-            r.update(session=s.paired_k, session_seed=s.seed)
+        r.update(operator=op, configuration=conf, mode=mode)
+        if job.paired_k is not None:
+            r.update(session=job.paired_k, session_seed=s.seed)
         task = tasks.get(r["trial_id"])
-        r.update(operator_phases_s=operator_phases(task) if task else {}, bumps=task.bumps if task else 0,
-                 resists=task.resists if task else 0)
-    return {"job": s.label(), "trials": recs, "wall_s": round(time.monotonic() - t0, 1)}
+        r.update(operator_phases_s=operator_phases(task) if task else {},
+                 bumps=task.bumps if task else 0, resists=task.resists if task else 0)
+    return {"job": job.label(), "trials": recs, "wall_s": round(time.monotonic() - t0, 1)}
 
 
 def _run_indexed(item):
@@ -583,7 +574,7 @@ def evaluate(design: Design, assistance: Assistance, report: str, out_root: str,
     configurations = list(design.configurations)
     base_recs = load_baseline(baseline, design.meta(), configurations) if baseline else []
     run_modes = [m for m in design.modes if not (baseline and m == "off")]
-    todo = [SessionJob(s, assistance) for s in design.sessions(run_modes)]
+    todo = design.sessions(run_modes, assistance)
     if assistance.estimator == "model" and not os.path.isfile(assistance.model_path()):
         raise FileNotFoundError("model file %s missing (make train BAGS=... MODELS=%s)"
                                 % (assistance.model_path(), assistance.models))
