@@ -162,7 +162,7 @@ class ResponseParams:
     """Response to assistance it sees (operator/response.py); no effect without assistance."""
 
     reaction_time_s: float = _f(0.03, 0.5, "visual reaction time from first seeing a wrong pull to pushing back, s; plausible 0.05-0.2 (Helander et al. 1987)")
-    agree_angle_deg: float = _f(5.0, 90.0, "a pull counts as going where the operator intends when it points, horizontally, within this angle of the direction from the hand to its own target, deg; plausible 30-60 (no published value)")
+    agree_angle_deg: float = _f(5.0, 90.0, "the gripper goes where the operator intends when its seen motion points, horizontally, within this angle of the direction to the operator's own target (still, or moving with the hand: when the pull, gripper - hand, points so from the hand), deg; plausible 30-60 (no published value)")
     resist_deviation_m: float = _f(0.005, 0.1, "a pull that does not go the operator's way is resisted once the gripper is seen this far from where the hand put it, m; plausible 0.01-0.04 (no published threshold; the unassisted bump rule takes 3 cm for blocked)")
     trust_gain_per_s: float = _f(0.0, 10.0, "trust (0-1, the share of a seen error left to the robot) rises at this rate per second of seen pull that goes the operator's way, 1/s; plausible 0.5-2 (Aronson & Short 2024: users let go within a second or two)")
     trust_recovery_s: float = _f(0.0, 30.0, "after a wrong pull trust is 0 and starts rising again only after this long, s; plausible 1-5 (no published value)")
