@@ -105,7 +105,8 @@ class Assistance:
     model_kind: str = "semantic"    # "naive" | "semantic"
     estimator: str = "model"        # "model": the GHMM; "oracle": ground truth (OracleEstimator)
     overrides: dict = field(default_factory=dict)   # {name: value} over config/arbitration.yaml
-    response: dict = field(default_factory=dict)    # {name: value} over every profile's response section
+    # {name: value} over every profile's response section
+    response: dict = field(default_factory=dict)
 
     def model_path(self) -> str:
         return os.path.join(self.models, self.model_kind + ".npz")
@@ -487,7 +488,8 @@ def _fmt(v, f="%.2f"):
 
 def headline(result):
     """The README's table: per configuration and mode, the issue's measures against off."""
-    lines = ["| configuration | mode | trials | success | failed grasps / trial | time to grasp s | "
+    lines = ["| configuration | mode | trials | success | failed grasps / trial | time to grasp s "
+             "| "
              "time to place s | paired time to place vs off | wrong-goal pulls / trial | "
              "recovery s | push-backs / trial | goal |", "|---" * 12 + "|"]
     for conf in sorted({c for m in result.values() for c in m if c != "all"}):
@@ -541,13 +543,15 @@ def tables(result, header):
             tp = "n/a" if not (base["time_to_place_s"] and s["time_to_place_s"]) else "%+.1f %%" % (
                 100 * (s["time_to_place_s"] / base["time_to_place_s"] - 1))
             lines.append("")
-            lines.append("%s vs off: failed grasps x %s, time to place %s, success %+.2f; wrong-goal recovery: %s"
+            lines.append("%s vs off: failed grasps x %s, time to place %s, success %+.2f; "
+                         "wrong-goal recovery: %s"
                          % (mode, fg, tp, (s["success_rate"] or 0) - (base["success_rate"] or 0),
                             json.dumps(s["wrong_goal_recovery"])))
             pd = s.get("time_to_place_paired_vs_off")
             if pd:
                 lines.append("")
-                lines.append("%s vs off, paired trial by trial (%d trials successful in both): time to place "
+                lines.append("%s vs off, paired trial by trial (%d trials successful in both): "
+                             "time to place "
                              "%+.2f s +- %.2f s (standard error), %+.1f %% +- %.1f %%"
                              % (mode, pd["n"], pd["mean_s"], pd["se_s"], 100 * pd["rel"],
                                 100 * pd["rel"] * pd["se_s"] / pd["mean_s"] if pd["mean_s"] else 0.0))
@@ -555,7 +559,8 @@ def tables(result, header):
         rows = [(mode, by_conf[conf]) for mode, by_conf in result.items() if by_conf.get(conf, {}).get(
             "operator_phases_s")]
         if rows:
-            lines += ["Where the time goes (the operator's own phases, mean s per trial; bumps it reacted to):", "",
+            lines += ["Where the time goes (the operator's own phases, mean s per trial; bumps it "
+                      "reacted to):", "",
                       "| mode | " + " | ".join(PHASES) + " | bumps/trial |", "|---|" + "---|" * (len(PHASES) + 1)]
             for mode, st in rows:
                 lines.append("| %s | %s | %.2f |" % (mode, " | ".join("%.2f" % st["operator_phases_s"][ph]

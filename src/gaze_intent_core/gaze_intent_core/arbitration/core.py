@@ -324,7 +324,8 @@ class Arbitrator:
         self._lead = None             # goal name leading the allowed goals, and since when
         self._lead_since = 0.0
         self._carry_off = np.zeros(3)  # assist offset applied while carrying (rate-limited)
-        self._descent = None          # (pick goal name, horizontal offset) of the descent alignment
+        # (pick goal name, horizontal offset) of the descent alignment
+        self._descent = None
 
     # ---- inputs -------------------------------------------------------------------------
     def set_grasp(self, pressed: bool):

@@ -97,10 +97,12 @@ class ArbitrationNode(Node):
         try:
             p = declare_validated(self, param_specs())
         except InvalidParameterTypeException as exc:
-            # e.g. an integer in the YAML for a float parameter: rclpy's message names the parameter
+            # e.g. an integer in the YAML for a float parameter: rclpy's message names the
+            # parameter
             raise ParameterError("node arbitration: %s" % exc)
         mode = p.pop("mode")
-        try:      # the relations between parameters (near < far, threshold < full, workspace min < max)
+        # the relations between parameters (near < far, threshold < full, workspace min < max)
+        try:
             params = ArbitrationParams.from_dict(p)
         except ValueError as exc:
             raise ParameterError("node arbitration: %s" % exc)
@@ -123,7 +125,8 @@ class ArbitrationNode(Node):
     def on_joy(self, msg):
         pressed = joy_pressed(msg)
         if pressed is None:
-            self.get_logger().warn("/teleop/controller/joy: message has no buttons[0] (trigger); ignored",
+            self.get_logger().warn("/teleop/controller/joy: message has no buttons[0] (trigger); "
+                                   "ignored",
                                    throttle_duration_sec=2.0)
             return
         self.core.set_grasp(pressed)

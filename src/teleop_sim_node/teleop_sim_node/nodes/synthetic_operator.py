@@ -113,12 +113,14 @@ class SyntheticOperator(Node):
         p = declare_validated(self, [
             Param("profile", "", "operator profile YAML (config/operators/*.yaml)", _check_profile, read_only=True),
             Param("seed", 1, "seed of the operator's random generator", non_negative, read_only=True),
-            Param("publish_head", False, "also publish /operator/head (the head pose of operator.head)",
+            Param("publish_head", False, "also publish /operator/head (the head pose of "
+                                         "operator.head)",
                   None, read_only=True),
             Param("rate_hz", 200.0, "publish rate of /operator/eye and /operator/hand [Hz]", in_range(50.0, 2000.0),
                   read_only=True),
         ])
-        self.profile = load_profile(p["profile"])     # a bad file raises ProfileError (a ValueError): exit 2
+        # a bad file raises ProfileError (a ValueError): exit 2
+        self.profile = load_profile(p["profile"])
         self.model = OperatorModel(self.profile, np.random.default_rng(int(p["seed"])))
         self.scene = None
         self.objects = None
@@ -154,7 +156,8 @@ class SyntheticOperator(Node):
         if self.scene is None:
             return
         percept = percept_from_msgs(self.scene, self.gripper, self.objects)
-        # every tick time that has passed, even if this callback came late (gaze_intent_core.timing)
+        # every tick time that has passed, even if this callback came late
+        # (gaze_intent_core.timing)
         for t in self.ticks.due(self.get_clock().now().nanoseconds * 1e-9):
             eye, hand = self.model.update(t, percept)
             if eye is None:

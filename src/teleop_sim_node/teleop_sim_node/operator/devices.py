@@ -36,7 +36,8 @@ from gaze_intent_core.geometry import quat_multiply, quat_normalize, slerp
 
 from .motion import rotvec_to_quat
 
-TRIGGER_CLICK = 0.5   # trigger travel at which buttons[0] reads pressed (same as the operator model)
+# trigger travel at which buttons[0] reads pressed (same as the operator model)
+TRIGGER_CLICK = 0.5
 
 
 @dataclass(frozen=True)
@@ -114,7 +115,8 @@ class TrackingNoise:
 
 
 C_OPENVR_TO_WORLD = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-OPENVR_TRIGGER_AXIS = 1          # rAxis[1].x: the trigger (k_EButton_SteamVR_Trigger = 33 = axis 1)
+# rAxis[1].x: the trigger (k_EButton_SteamVR_Trigger = 33 = axis 1)
+OPENVR_TRIGGER_AXIS = 1
 OPENVR_TRIGGER_BUTTON = 33       # its bit in ulButtonPressed
 
 
@@ -172,7 +174,8 @@ class OpenVRControllerSource(ControllerSource):
         try:
             self.vr = openvr.init(openvr.VRApplication_Other)
         except openvr.OpenVRError as exc:
-            raise OSError("source openvr: the OpenVR runtime did not start (%s; is SteamVR running?)"
+            raise OSError("source openvr: the OpenVR runtime did not start (%s; is SteamVR "
+                          "running?)"
                           % type(exc).__name__) from None
         self.openvr = openvr
         self.origin = np.asarray(origin, float)

@@ -42,7 +42,8 @@ MOVEMENT_SMOOTH_PURSUIT = 3
 CROSS = "fixation_cross"   # pseudo-object: the screen centre
 SCENE = "scene"            # pseudo-object: a free-viewing point on the table
 GRIPPER = "gripper"        # the effector (name resolved from the scene)
-GRIPPER_CENTRE = np.array([0.0, 0.0, 0.12])   # TCP frame: the palm (0.11) and wrist (0.16) above the fingers (world/sim.py)
+# TCP frame: the palm (0.11) and wrist (0.16) above the fingers (world/sim.py)
+GRIPPER_CENTRE = np.array([0.0, 0.0, 0.12])
 GRIPPER_HALF_SIZE = (0.05, 0.03)               # horizontal, vertical half-size of palm + wrist
 
 
@@ -53,7 +54,8 @@ class Eyes:
         self.rng = rng
         self.state = "none"         # fixation | saccade
         self.target = SCENE         # what the current fixation / saccade is on
-        self.anchor = None          # world offset of the fixation point from the target's reference point
+        # world offset of the fixation point from the target's reference point
+        self.anchor = None
         self.free_point = None      # world point for SCENE / CROSS fixations
         self.t_end = -math.inf      # end of the current fixation or saccade
         self.sac_from = None
@@ -67,11 +69,13 @@ class Eyes:
         self.next_blink = None
         self.dir = np.array([1.0, 0.0, 0.0])
         self.pursuit = False
-        self.landings = []          # (t, target) of every saccade landing, for the task and for tests
+        # (t, target) of every saccade landing, for the task and for tests
+        self.landings = []
         self.planning_target = None
         self.aim_anchor = np.zeros(3)
         self.landing_error = 0.0
-        self.prev_ref = None        # the fixated object's reference point at the last tick (pursuit)
+        # the fixated object's reference point at the last tick (pursuit)
+        self.prev_ref = None
 
     # ---- object reference points -------------------------------------------------------
     def _ref(self, name, percept):
@@ -207,7 +211,8 @@ class Eyes:
         r = self.g.blink_rate_per_min / 60.0
         return r * (self.g.blink_task_factor if ctx == "task" else 1.0)
 
-    # ---- stepping ----------------------------------------------------------------------------------
+    # ---- stepping
+    # ----------------------------------------------------------------------------------
     def interrupt(self, t, latency):
         """The task changed what matters: end the current fixation soon (a task-driven saccade)."""
         if self.state == "fixation" and self.t_end > t + latency:
@@ -265,7 +270,8 @@ class Eyes:
         self.prev_ref = ref.copy()
 
     def _start_saccade(self, t, percept, task, ctx):
-        cur = self.direction(t, percept)[0]      # before free_point may move to the next scene point
+        # before free_point may move to the next scene point
+        cur = self.direction(t, percept)[0]
         if self.corrective:
             name, glance = self.target, self.glance
             gain, aim_anchor = 1.0, self.aim_anchor
@@ -342,7 +348,8 @@ class Eyes:
             self.corrective = False
             self.t_end = t + lat
 
-    # ---- output --------------------------------------------------------------------------------------
+    # ---- output
+    # --------------------------------------------------------------------------------------
     def direction(self, t, percept):
         """(unit direction in the viewer frame, movement type)."""
         if self.state == "saccade":

@@ -167,7 +167,8 @@ class Hand:
             target_point, percept.viewer_position, math.radians(self.per.relative_sd_deg) * k,
             self.per.depth_gain, 0.0, self.rng)
 
-    # ---- grasp geometry ---------------------------------------------------------------------------
+    # ---- grasp geometry
+    # ---------------------------------------------------------------------------
     def grasp_point(self, cyl):
         top = cyl.position[2] + cyl.half_height
         return np.array([cyl.position[0], cyl.position[1], top - min(self.p.grasp_depth_m, cyl.half_height)])

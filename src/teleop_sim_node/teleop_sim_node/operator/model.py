@@ -38,7 +38,8 @@ from .task import Task
 TICK_S = 0.005
 TRIGGER_CLICK = 0.5       # trigger travel at which the button registers (the grasp command)
 TOPPLE_TILT_RAD = 0.6     # a cylinder leaning this far is seen as toppled
-RESPONSE_PHASES = ("reach", "align", "approach", "transport", "place")   # the hand steers, nothing held or pressed
+# the hand steers, nothing held or pressed
+RESPONSE_PHASES = ("reach", "align", "approach", "transport", "place")
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,8 @@ class OperatorModel:
             self._step(self.t_tick)
         return self._eye_out(t), self._hand_out(t)
 
-    # ---- the task logic, once per tick ----------------------------------------------------------------
+    # ---- the task logic, once per tick
+    # ----------------------------------------------------------------
     def _step(self, t):
         pc = self.percept
         disp = pc.display
@@ -320,8 +322,10 @@ class OperatorModel:
         if task.bumps >= hp.max_bumps or getattr(task, "bump_ref", None) is None:
             return False
         moved = float(np.linalg.norm((cyl.position - task.bump_ref)[:2])) + cyl.half_height * cyl.tilt()
-        # The hand knows where it put the controller: at the pre-grasp point and in the slow final approach a gripper
-        # seen far from there is held up by something (the drive lags fast movements, so not before).
+        # The hand knows where it put the controller: at the pre-grasp point and in the slow final
+        # approach a gripper
+        # seen far from there is held up by something (the drive lags fast movements, so not
+        # before).
         v = float(np.linalg.norm(h.planned_position(t) - h.planned_position(t - 0.05))) / 0.05
         slow = task.phase in ("align", "approach") and v < 0.2
         # with assistance on, a gripper away from the hand is the robot's pull (self._respond)
@@ -436,7 +440,8 @@ class OperatorModel:
         h.next_check = t + hp.trigger_press_s + 0.1
         task.set_phase(t, "release")
 
-    # ---- outputs ------------------------------------------------------------------------------------
+    # ---- outputs
+    # ------------------------------------------------------------------------------------
     def _eye_out(self, t):
         pc, e = self.percept, self.eyes
         d, move = e.direction(t, pc)

@@ -66,39 +66,67 @@ class GazeParams:
     """Eyes: scanpath policy (what to look at next) and oculomotor statistics."""
 
     # -- fixation durations (gamma) ------------------------------------------------------
-    fixation_mean_s: float = _f(0.05, 2.0, "mean fixation duration (gamma), s; 0.2-0.4 s in scene viewing (Henderson 2003)")
+    fixation_mean_s: float = _f(0.05, 2.0, "mean fixation duration (gamma), s; 0.2-0.4 s in scene "
+                                           "viewing (Henderson 2003)")
     fixation_shape: float = _f(1.0, 30.0, "gamma shape k of fixation durations (CV = 1/sqrt(k))")
     fixation_min_s: float = _f(0.02, 0.5, "shortest fixation, s (express fixations ~80-100 ms)")
-    glance_fixation_mean_s: float = _f(0.05, 1.5, "mean duration of a glance (monitoring, distractor), s; shorter than target dwells")
-    planning_glance_mean_s: float = _f(0.05, 2.0, "mean fixation on the cue disk at cue onset (planning glance, §3.4), s")
-    cue_latency_mean_s: float = _f(0.05, 1.0, "latency of the first saccade after cue onset, s (saccadic reaction time ~200-250 ms)")
+    glance_fixation_mean_s: float = _f(0.05, 1.5, "mean duration of a glance (monitoring, "
+                                                  "distractor), s; shorter than target dwells")
+    planning_glance_mean_s: float = _f(0.05, 2.0, "mean fixation on the cue disk at cue onset "
+                                                  "(planning glance, §3.4), s")
+    cue_latency_mean_s: float = _f(0.05, 1.0, "latency of the first saccade after cue onset, s "
+                                              "(saccadic reaction time ~200-250 ms)")
     cue_latency_sd_s: float = _f(0.0, 0.5, "sd of that latency, s")
     # -- scanpath policy ----------------------------------------------------------------
-    reach_monitor_prob: float = _f(0.0, 1.0, "during the reach, probability that a gaze shift away from the home AoI goes to the gripper (monitoring glance, §3.4)")
-    reach_shift_prob: float = _f(0.0, 1.0, "during reach/transport, probability that a fixation ends with a shift away from the home AoI (else a refixation on it)")
-    follower_target_prob: float = _f(0.0, 1.0, "gripper followers: probability that a shift from the gripper goes back to the target (seed 001 §4.2.1)")
-    distractor_glance_prob: float = _f(0.0, 10.0, "during the reach, weight of a glance at a neighbouring pickable at zero distance (§3.4: more when close)")
-    distractor_distance_m: float = _f(0.01, 2.0, "distance scale of that weight: weight * exp(-d / scale) summed over distractors")
-    final_approach_dist_m: float = _f(0.0, 0.5, "gripper-target distance below which the gaze stays on the target (guiding the final approach)")
-    grasp_check_extra_s: float = _f(0.0, 3.0, "after the hand sees the object rise, how long the eyes keep checking it before moving to the place target (§3.4, ~30 % of the place phase)")
-    place_monitor_prob: float = _f(0.0, 1.0, "during the transport, probability that a shift from the home AoI goes to the gripper and its load")
-    place_distractor_prob: float = _f(0.0, 1.0, "probability that a shift during the transport goes to another cylinder (pick distractors in place, Fig. 5)")
-    rest_scan_radius_m: float = _f(0.0, 1.0, "during rest, fixations wander over the scene within this radius of the table centre, m")
+    reach_monitor_prob: float = _f(0.0, 1.0, "during the reach, probability that a gaze shift "
+                                             "away from the home AoI goes to the gripper "
+                                             "(monitoring glance, §3.4)")
+    reach_shift_prob: float = _f(0.0, 1.0, "during reach/transport, probability that a fixation "
+                                           "ends with a shift away from the home AoI (else a "
+                                           "refixation on it)")
+    follower_target_prob: float = _f(0.0, 1.0, "gripper followers: probability that a shift from "
+                                               "the gripper goes back to the target (seed 001 "
+                                               "§4.2.1)")
+    distractor_glance_prob: float = _f(0.0, 10.0, "during the reach, weight of a glance at a "
+                                                  "neighbouring pickable at zero distance (§3.4: "
+                                                  "more when close)")
+    distractor_distance_m: float = _f(0.01, 2.0, "distance scale of that weight: weight * exp(-d "
+                                                 "/ scale) summed over distractors")
+    final_approach_dist_m: float = _f(0.0, 0.5, "gripper-target distance below which the gaze "
+                                                "stays on the target (guiding the final approach)")
+    grasp_check_extra_s: float = _f(0.0, 3.0, "after the hand sees the object rise, how long the "
+                                              "eyes keep checking it before moving to the place "
+                                              "target (§3.4, ~30 % of the place phase)")
+    place_monitor_prob: float = _f(0.0, 1.0, "during the transport, probability that a shift from "
+                                             "the home AoI goes to the gripper and its load")
+    place_distractor_prob: float = _f(0.0, 1.0, "probability that a shift during the transport "
+                                                "goes to another cylinder (pick distractors in "
+                                                "place, Fig. 5)")
+    rest_scan_radius_m: float = _f(0.0, 1.0, "during rest, fixations wander over the scene within "
+                                             "this radius of the table centre, m")
     # -- saccades -----------------------------------------------------------------------
-    saccade_slope_s_per_deg: float = _f(0.0005, 0.01, "main sequence slope, s/deg (~2.2 ms/deg, Carpenter 1988)")
+    saccade_slope_s_per_deg: float = _f(0.0005, 0.01, "main sequence slope, s/deg (~2.2 ms/deg, "
+                                                      "Carpenter 1988)")
     saccade_intercept_s: float = _f(0.005, 0.1, "main sequence intercept, s (~21 ms)")
-    saccade_gain: float = _f(0.5, 1.2, "mean saccade amplitude gain (< 1: hypometric, ~0.9, Becker 1989)")
+    saccade_gain: float = _f(0.5, 1.2, "mean saccade amplitude gain (< 1: hypometric, ~0.9, "
+                                       "Becker 1989)")
     saccade_gain_sd: float = _f(0.0, 0.3, "sd of the amplitude gain")
-    corrective_threshold_deg: float = _f(0.1, 10.0, "a landing error above this triggers a corrective saccade")
+    corrective_threshold_deg: float = _f(0.1, 10.0, "a landing error above this triggers a "
+                                                    "corrective saccade")
     corrective_latency_s: float = _f(0.05, 0.5, "fixation before a corrective saccade, s (~130 ms)")
     # -- fixation point ---------------------------------------------------------------------
-    fixation_jitter_frac: float = _f(0.0, 1.0, "sd of the fixation point on an object as a fraction of its half-size (people do not fixate exact centres)")
-    drift_deg_per_sqrt_s: float = _f(0.0, 2.0, "ocular drift during a fixation, random-walk sd in deg/sqrt(s) (~0.1-0.3)")
+    fixation_jitter_frac: float = _f(0.0, 1.0, "sd of the fixation point on an object as a "
+                                               "fraction of its half-size (people do not fixate "
+                                               "exact centres)")
+    drift_deg_per_sqrt_s: float = _f(0.0, 2.0, "ocular drift during a fixation, random-walk sd in "
+                                               "deg/sqrt(s) (~0.1-0.3)")
     pursuit_gain: float = _f(0.0, 1.2, "smooth pursuit gain on the moving gripper (~0.9)")
-    pursuit_speed_deg_s: float = _f(0.0, 30.0, "gripper image speed above which following it counts as smooth pursuit, deg/s")
+    pursuit_speed_deg_s: float = _f(0.0, 30.0, "gripper image speed above which following it "
+                                               "counts as smooth pursuit, deg/s")
     # -- blinks -------------------------------------------------------------------------------
     blink_rate_per_min: float = _f(0.0, 60.0, "spontaneous blink rate at rest, 1/min (~15)")
-    blink_task_factor: float = _f(0.0, 2.0, "blink-rate multiplier during the cue (visual demand inhibits blinks, Stern 1984)")
+    blink_task_factor: float = _f(0.0, 2.0, "blink-rate multiplier during the cue (visual demand "
+                                            "inhibits blinks, Stern 1984)")
     blink_duration_mean_s: float = _f(0.05, 0.6, "mean blink duration, s (~0.15)")
     blink_duration_sd_s: float = _f(0.0, 0.2, "sd of the blink duration, s")
 
@@ -107,41 +135,69 @@ class GazeParams:
 class HandParams:
     """Hand: movement timing, trajectories, noise, grasp and release behaviour."""
 
-    onset_after_gaze_s: float = _f(0.0, 2.0, "hand onset after the eyes first land on the pick target, s (gaze leads the hand)")
+    onset_after_gaze_s: float = _f(0.0, 2.0, "hand onset after the eyes first land on the pick "
+                                             "target, s (gaze leads the hand)")
     onset_sd_s: float = _f(0.0, 1.0, "sd of that onset delay, s")
     fitts_a_s: float = _f(0.0, 2.0, "Fitts' law intercept a of MT = a + b log2(2D/W), s")
     fitts_b_s: float = _f(0.0, 2.0, "Fitts' law slope b, s/bit")
     fitts_width_m: float = _f(0.005, 0.5, "effective target width W in Fitts' law, m")
     duration_sd_frac: float = _f(0.0, 0.5, "relative sd of movement durations")
-    endpoint_sd_frac: float = _f(0.0, 0.2, "signal-dependent endpoint noise: sd = frac * amplitude per axis (Harris & Wolpert 1998)")
-    path_curvature_frac: float = _f(0.0, 0.3, "sd of the lateral bow of a movement path as a fraction of its length (hand paths are slightly curved)")
-    approach_back_m: float = _f(0.0, 0.4, "pre-grasp point this far toward the viewer from the grasp point, m")
-    approach_up_m: float = _f(0.0, 0.4, "pre-grasp point this far above the grasp point (above the cylinder top when the front is blocked), m")
-    grasp_depth_m: float = _f(0.0, 0.3, "aimed TCP height below the cylinder top, m (fingertips straddle the upper part)")
-    correction_threshold_m: float = _f(0.001, 0.2, "a perceived gripper-target error above this starts a corrective sub-movement, m")
+    endpoint_sd_frac: float = _f(0.0, 0.2, "signal-dependent endpoint noise: sd = frac * "
+                                           "amplitude per axis (Harris & Wolpert 1998)")
+    path_curvature_frac: float = _f(0.0, 0.3, "sd of the lateral bow of a movement path as a "
+                                              "fraction of its length (hand paths are slightly "
+                                              "curved)")
+    approach_back_m: float = _f(0.0, 0.4, "pre-grasp point this far toward the viewer from the "
+                                          "grasp point, m")
+    approach_up_m: float = _f(0.0, 0.4, "pre-grasp point this far above the grasp point (above "
+                                        "the cylinder top when the front is blocked), m")
+    grasp_depth_m: float = _f(0.0, 0.3, "aimed TCP height below the cylinder top, m (fingertips "
+                                        "straddle the upper part)")
+    correction_threshold_m: float = _f(0.001, 0.2, "a perceived gripper-target error above this "
+                                                   "starts a corrective sub-movement, m")
     correction_gain: float = _f(0.3, 1.5, "fraction of the perceived error a correction removes")
-    correction_duration_s: float = _f(0.05, 2.0, "duration of a corrective sub-movement, s (~0.2-0.4 s, Meyer et al. 1988)")
+    correction_duration_s: float = _f(0.05, 2.0, "duration of a corrective sub-movement, s "
+                                                 "(~0.2-0.4 s, Meyer et al. 1988)")
     correction_dwell_s: float = _f(0.0, 2.0, "visual check between sub-movements, s")
     max_corrections: int = _i(0, 20, "corrective sub-movements before pressing the trigger anyway")
-    trigger_press_s: float = _f(0.01, 1.0, "trigger travel time from open to fully pressed (and back), s")
+    trigger_press_s: float = _f(0.01, 1.0, "trigger travel time from open to fully pressed (and "
+                                           "back), s")
     grasp_settle_s: float = _f(0.0, 2.0, "wait after pressing before lifting (fingers close), s")
     lift_height_m: float = _f(0.0, 0.5, "lift above the grasp height before transport, m")
     lift_duration_s: float = _f(0.05, 3.0, "duration of the lift, s")
-    lift_detect_m: float = _f(0.002, 0.2, "the object is seen as held when it rose this much with the gripper; as missed when the gripper rose this much without it, m")
+    lift_detect_m: float = _f(0.002, 0.2, "the object is seen as held when it rose this much with "
+                                          "the gripper; as missed when the gripper rose this much "
+                                          "without it, m")
     max_grasp_attempts: int = _i(1, 20, "grasp attempts before giving up on the trial")
-    regrasp_back_m: float = _f(0.0, 0.3, "after a miss, back off this far (up and toward the viewer) before re-approaching, m")
-    final_approach_speed_m_s: float = _f(0.01, 2.0, "mean speed cap of the last sub-movement, pre-grasp to grasp: it takes at least distance / this before the duration noise (a careful, visually guided final approach; Jeannerod 1984: the slow phase of the reach), m/s")
-    bump_detect_m: float = _f(0.002, 0.1, "before the press, the target seen moving this much (or the gripper seen this far from where the hand put it: blocked) is a bump: stop, back off, re-approach, m")
-    bump_reaction_s: float = _f(0.05, 1.0, "visual reaction time to a bump before the hand stops and backs off, s (~0.2-0.3)")
-    max_bumps: int = _i(0, 10, "bumps the operator reacts to per trial; later ones it ignores (impatience)")
-    transport_clearance_m: float = _f(0.0, 0.5, "the held cylinder's bottom is carried this high above the table, m")
-    place_release_height_m: float = _f(0.0, 0.1, "released with the cylinder's bottom this high above the table, m")
-    place_tolerance_m: float = _f(0.001, 0.3, "released when the load is seen within this distance of the disk centre, m")
+    regrasp_back_m: float = _f(0.0, 0.3, "after a miss, back off this far (up and toward the "
+                                         "viewer) before re-approaching, m")
+    final_approach_speed_m_s: float = _f(0.01, 2.0, "mean speed cap of the last sub-movement, "
+                                                    "pre-grasp to grasp: it takes at least "
+                                                    "distance / this before the duration noise (a "
+                                                    "careful, visually guided final approach; "
+                                                    "Jeannerod 1984: the slow phase of the "
+                                                    "reach), m/s")
+    bump_detect_m: float = _f(0.002, 0.1, "before the press, the target seen moving this much (or "
+                                          "the gripper seen this far from where the hand put it: "
+                                          "blocked) is a bump: stop, back off, re-approach, m")
+    bump_reaction_s: float = _f(0.05, 1.0, "visual reaction time to a bump before the hand stops "
+                                           "and backs off, s (~0.2-0.3)")
+    max_bumps: int = _i(0, 10, "bumps the operator reacts to per trial; later ones it ignores "
+                               "(impatience)")
+    transport_clearance_m: float = _f(0.0, 0.5, "the held cylinder's bottom is carried this high "
+                                                "above the table, m")
+    place_release_height_m: float = _f(0.0, 0.1, "released with the cylinder's bottom this high "
+                                                 "above the table, m")
+    place_tolerance_m: float = _f(0.001, 0.3, "released when the load is seen within this "
+                                              "distance of the disk centre, m")
     retract_height_m: float = _f(0.0, 0.5, "after the release the gripper moves up this much, m")
-    rest_tolerance_m: float = _f(0.001, 0.2, "at the fixation cross the hand corrects until within this distance of the rest pose, m")
-    tremor_amplitude_m: float = _f(0.0, 0.005, "physiological tremor amplitude per axis (8-12 Hz), m")
+    rest_tolerance_m: float = _f(0.001, 0.2, "at the fixation cross the hand corrects until "
+                                             "within this distance of the rest pose, m")
+    tremor_amplitude_m: float = _f(0.0, 0.005, "physiological tremor amplitude per axis (8-12 "
+                                               "Hz), m")
     drift_amplitude_m: float = _f(0.0, 0.02, "slow postural sway amplitude per axis (0.2-1 Hz), m")
-    orientation_sd_rad: float = _f(0.0, 0.5, "sd of the wrist orientation about the upright pose per movement, rad")
+    orientation_sd_rad: float = _f(0.0, 0.5, "sd of the wrist orientation about the upright pose "
+                                             "per movement, rad")
     orientation_sway_rad: float = _f(0.0, 0.2, "slow orientation sway amplitude, rad")
 
 
@@ -149,23 +205,49 @@ class HandParams:
 class PerceptionParams:
     """What the eyes can tell the hand: localisation of targets and of the gripper-target error."""
 
-    localisation_sd_deg: float = _f(0.0, 5.0, "visual direction error of a target's position (per movement plan), deg")
-    depth_gain: float = _f(0.0, 20.0, "depth is judged from foreshortening: depth sd = gain * localisation sd * r^2 / h (h: eye height over the table)")
-    depth_bias_frac: float = _f(-0.3, 0.3, "relative bias of the perceived range (negative: targets seem nearer; depth compression in virtual scenes)")
-    relative_sd_deg: float = _f(0.0, 5.0, "error of the seen gripper-target offset (feedback during corrections), deg")
-    eccentricity_gain: float = _f(0.0, 5.0, "error multiplier per 10 deg of the target's eccentricity from the screen centre (peripheral screen regions are judged worse)")
-    occlusion_gain: float = _f(0.0, 10.0, "error multiplier when another object lies in front of the target on the line of sight (triangle position 0, §3.4)")
+    localisation_sd_deg: float = _f(0.0, 5.0, "visual direction error of a target's position (per "
+                                              "movement plan), deg")
+    depth_gain: float = _f(0.0, 20.0, "depth is judged from foreshortening: depth sd = gain * "
+                                      "localisation sd * r^2 / h (h: eye height over the table)")
+    depth_bias_frac: float = _f(-0.3, 0.3, "relative bias of the perceived range (negative: "
+                                           "targets seem nearer; depth compression in virtual "
+                                           "scenes)")
+    relative_sd_deg: float = _f(0.0, 5.0, "error of the seen gripper-target offset (feedback "
+                                          "during corrections), deg")
+    eccentricity_gain: float = _f(0.0, 5.0, "error multiplier per 10 deg of the target's "
+                                            "eccentricity from the screen centre (peripheral "
+                                            "screen regions are judged worse)")
+    occlusion_gain: float = _f(0.0, 10.0, "error multiplier when another object lies in front of "
+                                          "the target on the line of sight (triangle position 0, "
+                                          "§3.4)")
 
 
 @dataclass(frozen=True)
 class ResponseParams:
     """Response to assistance it sees (operator/response.py); no effect without assistance."""
 
-    reaction_time_s: float = _f(0.03, 0.5, "visual reaction time from first seeing a wrong pull to pushing back, s; plausible 0.05-0.2 (Helander et al. 1987)")
-    agree_angle_deg: float = _f(5.0, 90.0, "the gripper goes where the operator intends when its seen motion points, horizontally, within this angle of the direction to the operator's own target (still, or moving with the hand: when the pull, gripper - hand, points so from the hand), deg; plausible 30-60 (no published value)")
-    resist_deviation_m: float = _f(0.005, 0.1, "a pull that does not go the operator's way is resisted once the gripper is seen this far from where the hand put it, m; plausible 0.01-0.04 (no published threshold; the unassisted bump rule takes 3 cm for blocked)")
-    trust_gain_per_s: float = _f(0.0, 10.0, "trust (0-1, the share of a seen error left to the robot) rises at this rate per second of seen pull that goes the operator's way, 1/s; plausible 0.5-2 (Aronson & Short 2024: users let go within a second or two)")
-    trust_recovery_s: float = _f(0.0, 30.0, "after a wrong pull trust is 0 and starts rising again only after this long, s; plausible 1-5 (no published value)")
+    reaction_time_s: float = _f(0.03, 0.5, "visual reaction time from first seeing a wrong pull "
+                                           "to pushing back, s; plausible 0.05-0.2 (Helander et "
+                                           "al. 1987)")
+    agree_angle_deg: float = _f(5.0, 90.0, "the gripper goes where the operator intends when its "
+                                           "seen motion points, horizontally, within this angle "
+                                           "of the direction to the operator's own target (still, "
+                                           "or moving with the hand: when the pull, gripper - "
+                                           "hand, points so from the hand), deg; plausible 30-60 "
+                                           "(no published value)")
+    resist_deviation_m: float = _f(0.005, 0.1, "a pull that does not go the operator's way is "
+                                               "resisted once the gripper is seen this far from "
+                                               "where the hand put it, m; plausible 0.01-0.04 (no "
+                                               "published threshold; the unassisted bump rule "
+                                               "takes 3 cm for blocked)")
+    trust_gain_per_s: float = _f(0.0, 10.0, "trust (0-1, the share of a seen error left to the "
+                                            "robot) rises at this rate per second of seen pull "
+                                            "that goes the operator's way, 1/s; plausible 0.5-2 "
+                                            "(Aronson & Short 2024: users let go within a second "
+                                            "or two)")
+    trust_recovery_s: float = _f(0.0, 30.0, "after a wrong pull trust is 0 and starts rising "
+                                            "again only after this long, s; plausible 1-5 (no "
+                                            "published value)")
 
 
 @dataclass(frozen=True)
@@ -180,10 +262,14 @@ class HeadParams:
     within those ranges as individual habits; nothing is calibrated to a result.
     """
 
-    follow_gain: float = _f(0.0, 1.0, "share of a gaze shift's excess over the eye-only range that the head turns (0.3-0.9, Stahl 1999)")
-    eye_only_range_deg: float = _f(0.0, 30.0, "largest eye-in-head offset the eyes hold without a head movement, deg (~5-20, Stahl 1999)")
-    time_constant_s: float = _f(0.02, 1.0, "first-order lag of the head behind its target direction, s (head movements last 0.2-0.6 s)")
-    sway_sd_deg: float = _f(0.0, 5.0, "sd of the head's slow sway and tracking noise around its target, deg")
+    follow_gain: float = _f(0.0, 1.0, "share of a gaze shift's excess over the eye-only range "
+                                      "that the head turns (0.3-0.9, Stahl 1999)")
+    eye_only_range_deg: float = _f(0.0, 30.0, "largest eye-in-head offset the eyes hold without a "
+                                              "head movement, deg (~5-20, Stahl 1999)")
+    time_constant_s: float = _f(0.02, 1.0, "first-order lag of the head behind its target "
+                                           "direction, s (head movements last 0.2-0.6 s)")
+    sway_sd_deg: float = _f(0.0, 5.0, "sd of the head's slow sway and tracking noise around its "
+                                      "target, deg")
     sway_time_s: float = _f(0.05, 10.0, "correlation time of that sway, s")
 
 

@@ -76,7 +76,8 @@ class ResponseState:
     pushing_until: float = -math.inf          # a push-back under way: judged again after it
     reactions: List[Reaction] = field(default_factory=list)
     agree_s: float = 0.0                      # seconds of seen pulls that went the operator's way
-    seen: Deque[Tuple[float, np.ndarray, np.ndarray]] = field(default_factory=deque)  # t, seen, hand
+    # t, seen, hand
+    seen: Deque[Tuple[float, np.ndarray, np.ndarray]] = field(default_factory=deque)
 
 
 def points_toward(v: np.ndarray, d: np.ndarray, agree_angle_deg: float) -> bool:

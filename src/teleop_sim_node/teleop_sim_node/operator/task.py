@@ -24,9 +24,11 @@ class Task:
     t_phase: float = 0.0
     attempts: int = 0               # trigger presses so far
     bumps: int = 0                  # bumps seen and reacted to (stop, back off, re-approach)
-    resists: int = 0                # wrong pulls of the assistance pushed back (operator/response.py)
+    # wrong pulls of the assistance pushed back (operator/response.py)
+    resists: int = 0
     replan_transport: bool = False  # a push-back interrupted the transport: plan it again
-    bump_ref: Optional[object] = None        # the target's position when the current approach was planned
+    # the target's position when the current approach was planned
+    bump_ref: Optional[object] = None
     bump_t: Optional[float] = None           # when the hand reacts to a bump just seen
     gaze_on_pick_t: Optional[float] = None   # eyes first landed on the pick target
     gaze_on_disk_t: Optional[float] = None   # eyes landed on the disk after the grasp check
