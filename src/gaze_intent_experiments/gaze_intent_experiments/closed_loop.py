@@ -91,10 +91,12 @@ from gaze_intent_experiments.progress import Progress
 
 EV_START, EV_GRASP, EV_ATTEMPT, EV_RELEASE, EV_END = 2, 3, 4, 5, 6
 ASSISTED = 0.05
-METRICS = ("success_rate", "failed_grasps_per_trial", "repeated_attempts_per_trial", "time_to_grasp_s",
+METRICS = ("success_rate", "failed_grasps_per_trial", "repeated_attempts_per_trial",
+           "time_to_grasp_s",
            "time_to_place_s", "place_phase_s", "path_length_m", "wrong_goal_assist_rate",
            "wrong_goal_episodes_per_trial", "mean_alpha_assisted", "assisted_time_share")
-PHASES = ("onset", "reach", "align", "approach", "press", "lift", "miss", "check", "transport", "place", "release")
+PHASES = ("onset", "reach", "align", "approach", "press", "lift", "miss", "check", "transport",
+          "place", "release")
 
 
 @dataclass(frozen=True)
@@ -197,7 +199,8 @@ class OracleEstimator:
             probs[:] = 1.0 / len(names)
         else:
             probs[win] = self.p_true
-        return IntentEstimate(header=msg.header, intent_names=names, log_likelihoods=[0.0] * len(names),
+        return IntentEstimate(header=msg.header, intent_names=names,
+                              log_likelihoods=[0.0] * len(names),
                               probabilities=probs.tolist(), winner=win, winner_name=truth if win >= 0 else "",
                               confident=win >= 0, confidence=float(probs[win]) if win >= 0 else 0.0,
                               model_kind="oracle", model_id="oracle")
@@ -406,12 +409,15 @@ def _finish(c, track, arb, arb_t):
     if ep is not None:
         ep.update(duration_s=round(c["t_end"] - ep["t0"], 3), ended="trial ended")
         episodes.append(ep)
-    return {"trial_id": c["trial_id"], "pick": c["pick"], "place": c["place"], "success": c["success"],
+    return {"trial_id": c["trial_id"], "pick": c["pick"], "place": c["place"],
+            "success": c["success"],
             "failure": c["failure"], "failed_grasps": c["failed_grasps"],
             "repeated_attempts": max(0, c["grasp_attempts"] - 1) if tg is not None else c["failed_grasps"],
             "time_to_grasp_s": None if tg is None else round(tg - t0, 3),
-            "time_to_place_s": round(c["t_release"] - t0, 3) if c["success"] and c["t_release"] else None,
-            "place_phase_s": round(c["t_release"] - tg, 3) if c["success"] and c["t_release"] and tg else None,
+            "time_to_place_s": round(c["t_release"] - t0,
+                                     3) if c["success"] and c["t_release"] else None,
+            "place_phase_s": round(c["t_release"] - tg,
+                                   3) if c["success"] and c["t_release"] and tg else None,
             "path_length_m": round(path, 4), "samples": n_samples, "assisted_samples": n_assist,
             "wrong_samples": n_wrong, "alpha_sum": round(alpha_sum, 3), "wrong_episodes": episodes}
 
@@ -438,16 +444,19 @@ def summarise(recs):
         "time_to_place_s": _mean([r["time_to_place_s"] for r in recs]),
         "place_phase_s": _mean([r["place_phase_s"] for r in recs]),
         "path_length_m": _mean([r["path_length_m"] for r in recs]),
-        "wrong_goal_assist_rate": round(sum(r["wrong_samples"] for r in recs) / assisted, 4) if assisted else 0.0,
+        "wrong_goal_assist_rate": round(sum(r["wrong_samples"] for r in recs) / assisted,
+                                        4) if assisted else 0.0,
         "wrong_goal_episodes_per_trial": round(len(eps) / n, 4) if n else None,
         "wrong_goal_recovery": ended,
         "wrong_goal_mean_duration_s": _mean([e["duration_s"] for e in eps]),
         "success_rate_after_wrong_goal": _mean([float(r["success"]) for r in with_ep]),
-        "mean_alpha_assisted": round(sum(r["alpha_sum"] for r in recs) / assisted, 4) if assisted else 0.0,
+        "mean_alpha_assisted": round(sum(r["alpha_sum"] for r in recs) / assisted,
+                                     4) if assisted else 0.0,
         "assisted_time_share": round(assisted / max(1, sum(r["samples"] for r in recs)), 4),
         "bumps_per_trial": _mean([r.get("bumps", 0) for r in recs]),
         "resists_per_trial": _mean([r.get("resists", 0) for r in recs]),
-        "operator_phases_s": {ph: round(sum(r.get("operator_phases_s", {}).get(ph, 0.0) for r in recs) / n, 3)
+        "operator_phases_s": {ph: round(sum(r.get("operator_phases_s",
+                                                  {}).get(ph, 0.0) for r in recs) / n, 3)
                               for ph in PHASES} if n else {},
         "failures": sorted({r["failure"] for r in recs if not r["success"]}),
     }
@@ -459,13 +468,15 @@ def paired_delta(recs, mode, base="off"):
     by = {}
     for r in recs:
         if "session" in r and r["time_to_place_s"] is not None:
-            by.setdefault((r["operator"], r["configuration"], r["session"]), {})[r["mode"]] = r["time_to_place_s"]
+            by.setdefault((r["operator"], r["configuration"], r["session"]),
+                          {})[r["mode"]] = r["time_to_place_s"]
     pairs = [(v[mode], v[base]) for v in by.values() if mode in v and base in v]
     if len(pairs) < 2:
         return None
     d = np.array([a - b for a, b in pairs])
     ref = float(np.mean([b for _, b in pairs]))
-    return {"n": len(d), "mean_s": round(float(d.mean()), 4), "se_s": round(float(d.std(ddof=1) / np.sqrt(len(d))), 4),
+    return {"n": len(d), "mean_s": round(float(d.mean()), 4),
+            "se_s": round(float(d.std(ddof=1) / np.sqrt(len(d))), 4),
             "rel": round(float(d.mean()) / ref, 4)}
 
 
@@ -516,16 +527,22 @@ def headline(result):
 
 def tables(result, header):
     lines = [header, "", "Goal: %s." % GOAL, ""] + headline(result) + [""]
-    cols = [("success_rate", "success", "%.2f"), ("failed_grasps_per_trial", "failed grasps/trial", "%.2f"),
-            ("repeated_attempts_per_trial", "repeated/trial", "%.2f"), ("time_to_grasp_s", "t grasp [s]", "%.2f"),
-            ("time_to_place_s", "t place [s]", "%.2f"), ("place_phase_s", "grasp->place [s]", "%.2f"),
-            ("path_length_m", "path [m]", "%.3f"), ("wrong_goal_assist_rate", "wrong-goal share", "%.3f"),
+    cols = [("success_rate", "success", "%.2f"), ("failed_grasps_per_trial",
+                                                  "failed grasps/trial", "%.2f"),
+            ("repeated_attempts_per_trial", "repeated/trial",
+             "%.2f"), ("time_to_grasp_s", "t grasp [s]", "%.2f"),
+            ("time_to_place_s", "t place [s]", "%.2f"), ("place_phase_s", "grasp->place [s]",
+                                                         "%.2f"),
+            ("path_length_m", "path [m]", "%.3f"), ("wrong_goal_assist_rate", "wrong-goal share",
+                                                    "%.3f"),
             ("wrong_goal_episodes_per_trial", "wrong episodes/trial", "%.2f"),
             ("success_rate_after_wrong_goal", "success after wrong", "%.2f"),
-            ("assisted_time_share", "assisted time", "%.2f"), ("mean_alpha_assisted", "mean alpha", "%.2f")]
+            ("assisted_time_share", "assisted time", "%.2f"), ("mean_alpha_assisted",
+                                                               "mean alpha", "%.2f")]
     configs = sorted({c for m in result.values() for c in m})
     for conf in configs:
-        lines += ["### %s" % conf, "", "| mode | trials | " + " | ".join(c[1] for c in cols) + " |",
+        lines += ["### %s" % conf, "",
+                  "| mode | trials | " + " | ".join(c[1] for c in cols) + " |",
                   "|---|---|" + "---|" * len(cols)]
         for mode, by_conf in result.items():
             s = by_conf.get(conf)
@@ -556,7 +573,8 @@ def tables(result, header):
                              % (mode, pd["n"], pd["mean_s"], pd["se_s"], 100 * pd["rel"],
                                 100 * pd["rel"] * pd["se_s"] / pd["mean_s"] if pd["mean_s"] else 0.0))
         lines.append("")
-        rows = [(mode, by_conf[conf]) for mode, by_conf in result.items() if by_conf.get(conf, {}).get(
+        rows = [(mode, by_conf[conf]) for mode,
+                by_conf in result.items() if by_conf.get(conf, {}).get(
             "operator_phases_s")]
         if rows:
             lines += ["Where the time goes (the operator's own phases, mean s per trial; bumps it "
@@ -586,7 +604,8 @@ def evaluate(design: Design, assistance: Assistance, report: str, out_root: str,
     t0 = time.monotonic()
     results = [None] * len(todo)
     ctx = mp.get_context("spawn")
-    with Progress(len(todo), "closed-loop", unit="session") as bar, ctx.Pool(max(1, int(jobs))) as pool:
+    with Progress(len(todo), "closed-loop",
+                  unit="session") as bar, ctx.Pool(max(1, int(jobs))) as pool:
         for k, res in pool.imap_unordered(_run_indexed, enumerate(todo)):
             results[k] = res
             ok = sum(r["success"] for r in res["trials"])
@@ -605,7 +624,8 @@ def evaluate(design: Design, assistance: Assistance, report: str, out_root: str,
     with open(os.path.join(d, "closed_loop.json"), "w") as f:
         json.dump(dict(out, _meta=meta), f, indent=2)
     with open(os.path.join(d, "trials.json"), "w") as f:
-        json.dump(sorted(recs, key=lambda r: (r["mode"], r["operator"], r["configuration"], r.get("session", 0),
+        json.dump(sorted(recs, key=lambda r: (r["mode"], r["operator"], r["configuration"],
+                                              r.get("session", 0),
                                               r["trial_id"])), f, indent=1)
     header = ("# Closed-loop evaluation: %s\n\nOperators %s, %d trials per operator and "
               "configuration%s, seed %d, estimator %s (%s), same schedules and seeds in every "
@@ -646,7 +666,8 @@ def sweep(design: Design, assistance: Assistance, report: str, out_root: str, ki
             a = replace(assistance, response=dict(assistance.response, **{name: v}))
         else:
             a = replace(assistance, overrides=dict(assistance.overrides, **{name: v}))
-        out, d = evaluate(design, a, os.path.join(report, "sweep_" + name, str(v)), out_root, jobs=jobs,
+        out, d = evaluate(design, a, os.path.join(report, "sweep_" + name, str(v)), out_root,
+                          jobs=jobs,
                           baseline=base)
         if base is None and "off" in design.modes:
             base = d
@@ -784,15 +805,18 @@ def main(argv=None):
     from gaze_intent_core.arbitration.core import MODES
     bad = [m for m in a.modes if m not in MODES]
     if bad:
-        print("closed_loop: unknown mode(s) %s (one of %s)" % (", ".join(bad), ", ".join(MODES)), file=sys.stderr)
+        print("closed_loop: unknown mode(s) %s (one of %s)" % (", ".join(bad), ", ".join(MODES)),
+              file=sys.stderr)
         return 2
     try:
         overrides = parse_overrides(a.set)
         design = Design(a.operators, a.configurations, a.modes, a.trials, a.seed, a.paired)
-        assistance = Assistance(a.models, a.model_kind, a.estimator, overrides, parse_response(a.response))
+        assistance = Assistance(a.models, a.model_kind, a.estimator, overrides,
+                                parse_response(a.response))
         if a.sweep:
             kind, name, values = parse_sweep(a.sweep)
-            sweep(design, assistance, a.report, a.out, kind, name, values, jobs=a.jobs, baseline=a.baseline)
+            sweep(design, assistance, a.report, a.out, kind, name, values, jobs=a.jobs,
+                  baseline=a.baseline)
             with open(os.path.join(a.out, a.report, "sweep_%s.md" % name)) as f:
                 print(f.read())
             return 0

@@ -76,7 +76,8 @@ def param_specs():
     """Every parameter of the node: `mode` and one per ArbitrationParams field (its default, the
     description and range check of its field's metadata; an error names the parameter)."""
     d = ArbitrationParams()
-    specs = [Param("mode", "off", "arbitration mode: " + " | ".join(MODES), one_of(*MODES), read_only=True)]
+    specs = [Param("mode", "off", "arbitration mode: " + " | ".join(MODES), one_of(*MODES),
+                   read_only=True)]
     for f in fields(ArbitrationParams):
         default = getattr(d, f.name)
         default = [float(x) for x in default] if isinstance(default, tuple) else float(default)
@@ -86,7 +87,8 @@ def param_specs():
 
 
 def _range_error(name, value):
-    err = check_field(name, list(value) if not isinstance(value, (int, float, str, bool)) else value)
+    err = check_field(name, list(value) if not isinstance(value, (int, float, str,
+                                                                  bool)) else value)
     # check_field's text starts with the name; declare_validated names the parameter itself
     return None if err is None else err[len(name) + 1:]
 
@@ -114,7 +116,8 @@ class ArbitrationNode(Node):
         self.diag.subscribe(Joy, CONTROLLER_JOY, self.on_joy, STREAM)
         self.diag.subscribe(SceneState, WORLD_SCENE, self.on_scene, LATCHED)
         self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self.on_gripper, STREAM)
-        events = SubscriptionEventCallbacks(deadline=self.on_deadline, liveliness=self.on_liveliness)
+        events = SubscriptionEventCallbacks(deadline=self.on_deadline,
+                                            liveliness=self.on_liveliness)
         self.sub_estimate = self.diag.subscribe(IntentEstimate, INTENT_ESTIMATE, self.on_estimate,
                                                      ESTIMATE_QOS, event_callbacks=events)
         self.n_estimates = 0
@@ -171,10 +174,12 @@ class ArbitrationNode(Node):
         self._take_estimates()
         try:
             position, orientation = pose_arrays(msg.pose)
-            result = self.core.step(stamp_to_sec(msg.header.stamp), position, orientation, clock_s(self))
+            result = self.core.step(stamp_to_sec(msg.header.stamp), position, orientation,
+                                    clock_s(self))
         except ValueError as exc:
             self.diag.count("/teleop/controller/pose: not_finite")
-            self.get_logger().warn("/teleop/controller/pose: %s; ignored" % exc, throttle_duration_sec=2.0)
+            self.get_logger().warn("/teleop/controller/pose: %s; ignored" % exc,
+                                   throttle_duration_sec=2.0)
             return
         self.pub_cmd.publish(command_to_msg(result, msg.header))
         self.pub_state.publish(state_to_msg(result, msg.header))

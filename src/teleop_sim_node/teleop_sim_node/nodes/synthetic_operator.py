@@ -67,9 +67,11 @@ def objects_from_scene(scene):
         if o.kind == 3:
             continue
         c = o.color
-        out.append(SeenObject(name=o.name, kind=int(o.kind), index=int(o.index), position=_vec(o.pose.position),
+        out.append(SeenObject(name=o.name, kind=int(o.kind), index=int(o.index),
+                              position=_vec(o.pose.position),
                               quat=_quat(o.pose.orientation), dimensions=np.asarray(o.dimensions, float),
-                              shape=int(o.shape), color=(c.r, c.g, c.b, c.a), visible=bool(o.visible)))
+                              shape=int(o.shape), color=(c.r, c.g, c.b,
+                                                         c.a), visible=bool(o.visible)))
     return tuple(out)
 
 
@@ -84,14 +86,16 @@ def percept_from_msgs(scene, gripper_pose=None, objects=None):
     gp = gq = None
     if gripper_pose is not None:
         gp, gq = _vec(gripper_pose.pose.position), _quat(gripper_pose.pose.orientation)
-        objects = tuple(SeenObject(o.name, o.kind, o.index, gp, gq, o.dimensions, o.shape, o.color, o.visible)
+        objects = tuple(SeenObject(o.name, o.kind, o.index, gp, gq, o.dimensions, o.shape,
+                                   o.color, o.visible)
                         if o.kind == 2 else o for o in objects)
     else:
         for o in objects:
             if o.kind == 2:
                 gp, gq = o.position, o.quat
     t = stamp_to_sec(gripper_pose.header.stamp) if gripper_pose is not None else stamp_to_sec(scene.header.stamp)
-    return Percept(t=t, display=int(scene.display), trial_id=int(scene.trial_id), configuration=scene.configuration,
+    return Percept(t=t, display=int(scene.display), trial_id=int(scene.trial_id),
+                   configuration=scene.configuration,
                    viewer_position=_vec(scene.viewer_pose.position), viewer_quat=_quat(scene.viewer_pose.orientation),
                    viewer_hfov=float(scene.viewer_hfov), rest_position=_vec(scene.rest_pose.position),
                    rest_quat=_quat(scene.rest_pose.orientation), objects=objects,
@@ -111,12 +115,15 @@ class SyntheticOperator(Node):
     def __init__(self, **kwargs):
         super().__init__("synthetic_operator", **kwargs)
         p = declare_validated(self, [
-            Param("profile", "", "operator profile YAML (config/operators/*.yaml)", _check_profile, read_only=True),
-            Param("seed", 1, "seed of the operator's random generator", non_negative, read_only=True),
+            Param("profile", "", "operator profile YAML (config/operators/*.yaml)",
+                  _check_profile, read_only=True),
+            Param("seed", 1, "seed of the operator's random generator", non_negative,
+                  read_only=True),
             Param("publish_head", False, "also publish /operator/head (the head pose of "
                                          "operator.head)",
                   None, read_only=True),
-            Param("rate_hz", 200.0, "publish rate of /operator/eye and /operator/hand [Hz]", in_range(50.0, 2000.0),
+            Param("rate_hz", 200.0, "publish rate of /operator/eye and /operator/hand [Hz]",
+                  in_range(50.0, 2000.0),
                   read_only=True),
         ])
         # a bad file raises ProfileError (a ValueError): exit 2
@@ -130,7 +137,8 @@ class SyntheticOperator(Node):
         self.pub_hand = self.create_publisher(OperatorHand, OPERATOR_HAND, STREAM)
         self.head = self.pub_head = None
         if p["publish_head"]:
-            self.head = HeadModel(self.profile.head, np.random.default_rng(head_seed(int(p["seed"]))))
+            self.head = HeadModel(self.profile.head,
+                                  np.random.default_rng(head_seed(int(p["seed"]))))
             self.pub_head = self.create_publisher(PoseStamped, OPERATOR_HEAD, STREAM)
         self.diag.subscribe(SceneState, WORLD_SCENE, self._on_scene, LATCHED)
         self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self._on_gripper, STREAM)

@@ -96,7 +96,8 @@ class SimControllerSource(ControllerSource):
         a, b = self._s[k - 1], self._s[k]
         w = (tq - a.t) / max(1e-9, b.t - a.t)
         trig = a.trigger + w * (b.trigger - a.trigger)
-        return ControllerSample(tq, a.position + w * (b.position - a.position), slerp(a.quat, b.quat, w),
+        return ControllerSample(tq, a.position + w * (b.position - a.position),
+                                slerp(a.quat, b.quat, w),
                                 trig, a.pressed if w < 0.5 else b.pressed)
 
 
@@ -129,7 +130,8 @@ def openvr_to_world(m34, origin=(0.0, 0.0, 0.0)):
     if not np.all(np.isfinite(m)):
         raise ValueError("OpenVR pose matrix has non-finite entries")
     R = C_OPENVR_TO_WORLD @ m[:, :3] @ C_OPENVR_TO_WORLD.T
-    return np.asarray(origin, float) + C_OPENVR_TO_WORLD @ m[:, 3], quat_normalize(matrix_to_quat(R))
+    return np.asarray(origin, float) + C_OPENVR_TO_WORLD @ m[:,
+                                                             3], quat_normalize(matrix_to_quat(R))
 
 
 def trigger_from_state(axes, buttons_pressed):

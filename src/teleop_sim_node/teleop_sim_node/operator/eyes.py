@@ -102,7 +102,8 @@ class Eyes:
         else:
             o = percept.by_name(name)
             r, h = o.radius, o.half_height
-        off = np.array([self.rng.normal(0, j * r), self.rng.normal(0, j * r), self.rng.normal(0, j * h)])
+        off = np.array([self.rng.normal(0, j * r), self.rng.normal(0, j * r),
+                        self.rng.normal(0, j * h)])
         lim = np.array([r, r, max(h, 0.005)])
         off = np.clip(off, -lim, lim)
         if name != GRIPPER and name not in (SCENE, CROSS):
@@ -162,7 +163,8 @@ class Eyes:
                 w = np.array([w for _, w in distractors])
                 return names[int(rng.choice(len(names), p=w / w.sum()))], True
             if home == GRIPPER:
-                return (task.pick, True) if rng.random() < g.follower_target_prob else (GRIPPER, False)
+                return (task.pick,
+                        True) if rng.random() < g.follower_target_prob else (GRIPPER, False)
             if rng.random() < g.reach_monitor_prob:
                 return GRIPPER, True
             return home, False
@@ -184,7 +186,8 @@ class Eyes:
                 if others:
                     return others[int(rng.integers(len(others)))], True
             if home == GRIPPER:
-                return (task.disk, True) if rng.random() < g.follower_target_prob else (GRIPPER, False)
+                return (task.disk,
+                        True) if rng.random() < g.follower_target_prob else (GRIPPER, False)
             p_mon = g.place_monitor_prob * (0.5 if near else 1.0)
             if rng.random() < p_mon:
                 # mostly the gripper; its load now and then (the grasp was checked already)
@@ -230,17 +233,20 @@ class Eyes:
             self.free_point = percept.table_centre()
             self.target, self.anchor = CROSS if ctx == "cross" else SCENE, np.zeros(3)
             self.state, self.t_end = "fixation", t + self._fix_duration(self.g.fixation_mean_s)
-            self.dir = direction_to(self.point(percept), percept.viewer_position, percept.viewer_quat)
+            self.dir = direction_to(self.point(percept), percept.viewer_position,
+                                    percept.viewer_quat)
         if self.state == "saccade":
             if t >= self.t_end:
                 self._land(t, percept, task)
             return
         # fixation: pursuit of a moving target, drift, blinks, then maybe the next saccade
         self._pursue(t, dt, percept)
-        self.drift += self.rng.normal(0.0, math.radians(self.g.drift_deg_per_sqrt_s) * math.sqrt(dt), 2)
+        self.drift += self.rng.normal(0.0,
+                                      math.radians(self.g.drift_deg_per_sqrt_s) * math.sqrt(dt), 2)
         self.drift *= math.exp(-dt / 0.5)   # drift is bounded: slow re-centring by microsaccades
         if t >= self.next_blink:
-            dur = max(0.05, self.rng.normal(self.g.blink_duration_mean_s, self.g.blink_duration_sd_s))
+            dur = max(0.05, self.rng.normal(self.g.blink_duration_mean_s,
+                                            self.g.blink_duration_sd_s))
             self.blink_until = t + dur
             self.t_end += dur
             self.next_blink = t + dur + self.rng.exponential(1.0 / max(1e-6, self._blink_rate(ctx)))
@@ -282,7 +288,8 @@ class Eyes:
             if name == SCENE:
                 c = percept.table_centre()
                 r = self.g.rest_scan_radius_m
-                self.free_point = c + np.array([self.rng.uniform(-r, r), self.rng.uniform(-r, r), 0.0])
+                self.free_point = c + np.array([self.rng.uniform(-r, r), self.rng.uniform(-r, r),
+                                                0.0])
             elif name == CROSS:
                 self.free_point = percept.table_centre()
             aim_anchor = self._jitter(name, percept)
@@ -295,7 +302,8 @@ class Eyes:
             self.target, self.anchor, self.glance, self.corrective = name, aim_anchor, glance, False
             self._begin_fixation(t, name, glance)
             return
-        land = perturb_direction(rotate_towards(cur, aim_dir, gain), math.radians(0.1 * amp * self.g.saccade_gain_sd), self.rng)
+        land = perturb_direction(rotate_towards(cur, aim_dir, gain),
+                                 math.radians(0.1 * amp * self.g.saccade_gain_sd), self.rng)
         self.sac_from, self.sac_to, self.sac_t0 = cur, land, t
         self.t_end = t + self._saccade_duration(amp)
         self.state = "saccade"

@@ -82,7 +82,9 @@ class Hand:
 
     def _orient(self, t, base, duration):
         self.q_from = self.quat_no_sway(t)
-        self.q_to = quat_multiply(base, rotvec_to_quat(self.rng.normal(0.0, self.p.orientation_sd_rad, 3)))
+        self.q_to = quat_multiply(base,
+                                  rotvec_to_quat(self.rng.normal(0.0, self.p.orientation_sd_rad,
+                                                                 3)))
         self.q_t0, self.q_dur = t, max(0.05, duration)
 
     def quat_no_sway(self, t):
@@ -144,7 +146,8 @@ class Hand:
         """Multiplier of visual errors at `point`: eccentricity on the screen and occlusion."""
         ecc = eccentricity_deg(point, percept.viewer_position, percept.viewer_quat)
         k = 1.0 + self.per.eccentricity_gain * ecc / 10.0
-        if target_obj is not None and occluders(target_obj, percept.pickables(), percept.viewer_position):
+        if target_obj is not None and occluders(target_obj, percept.pickables(),
+                                                percept.viewer_position):
             k *= self.per.occlusion_gain if self.per.occlusion_gain > 1.0 else 1.0
         return k
 
@@ -163,7 +166,8 @@ class Hand:
         independent looks average, so the error falls as 1/sqrt(looks).
         """
         k = self.error_scale(target_point, percept, target_obj) / math.sqrt(max(1, looks))
-        return (np.asarray(target_point, float) - np.asarray(seen_point, float)) + perceived_offset(
+        return (np.asarray(target_point, float) - np.asarray(seen_point,
+                                                             float)) + perceived_offset(
             target_point, percept.viewer_position, math.radians(self.per.relative_sd_deg) * k,
             self.per.depth_gain, 0.0, self.rng)
 
@@ -171,7 +175,8 @@ class Hand:
     # ---------------------------------------------------------------------------
     def grasp_point(self, cyl):
         top = cyl.position[2] + cyl.half_height
-        return np.array([cyl.position[0], cyl.position[1], top - min(self.p.grasp_depth_m, cyl.half_height)])
+        return np.array([cyl.position[0], cyl.position[1], top - min(self.p.grasp_depth_m,
+                                                                     cyl.half_height)])
 
     def front_blocked(self, cyl, percept):
         """Another cylinder between the target and the viewer's side: approach from above (§3.4, triangle 0)."""
@@ -189,7 +194,8 @@ class Hand:
     def pre_grasp(self, grasp, cyl, percept):
         if self.front_blocked(cyl, percept):
             top = cyl.position[2] + cyl.half_height
-            return np.array([grasp[0], grasp[1], top + self.p.approach_up_m + self.p.grasp_depth_m]), True
+            return np.array([grasp[0], grasp[1],
+                             top + self.p.approach_up_m + self.p.grasp_depth_m]), True
         depth, _ = view_axes(cyl.position, percept.viewer_position)
         return grasp - depth * self.p.approach_back_m + UP * self.p.approach_up_m, False
 

@@ -76,7 +76,8 @@ class OperatorModel:
         self.last_trial_id = None
         self.display = None
         self.rest_check = math.inf
-        self.response = Response(profile.response, profile.hand.bump_detect_m) if assisted else None
+        self.response = Response(profile.response,
+                                 profile.hand.bump_detect_m) if assisted else None
 
     def set_assisted(self):
         """Assistance on from now: the response model judges what the gripper does (the live
@@ -106,7 +107,8 @@ class OperatorModel:
             return None, None
         if self.t_tick is None:
             self.t_tick = t
-            self.hand = Hand(self.profile, self._hand_rng, self.percept.rest_position, self.percept.rest_quat)
+            self.hand = Hand(self.profile, self._hand_rng, self.percept.rest_position,
+                             self.percept.rest_quat)
             self._step(t)
         while self.t_tick + self.tick_s <= t + 1e-9:
             self.t_tick += self.tick_s
@@ -149,7 +151,8 @@ class OperatorModel:
             h._orient(t, pc.rest_quat, end - t)
             self.rest_check = end + self.profile.hand.correction_dwell_s
             self.eyes.queue([CROSS])
-            self.eyes.interrupt(t, max(0.08, self._task_rng.normal(self.profile.gaze.cue_latency_mean_s,
+            self.eyes.interrupt(t, max(0.08,
+                                       self._task_rng.normal(self.profile.gaze.cue_latency_mean_s,
                                                              self.profile.gaze.cue_latency_sd_s)))
 
     def _rest_step(self, t):
@@ -172,7 +175,8 @@ class OperatorModel:
         self.tasks.append(self.task)
         self.last_trial_id = self.percept.trial_id
         hp = self.profile.hand
-        self.hand.onset_delay = max(0.05, self._task_rng.normal(hp.onset_after_gaze_s, hp.onset_sd_s))
+        self.hand.onset_delay = max(0.05, self._task_rng.normal(hp.onset_after_gaze_s,
+                                                                hp.onset_sd_s))
         self.hand.next_check = math.inf
         self.eyes.start_cue(t, self.task)
         if self.response is not None:
@@ -183,7 +187,8 @@ class OperatorModel:
         if h.trigger(t) > 0.0:
             h.press(t, False)
         if task.phase not in ("onset",):
-            h.move_through(t + self.profile.hand.trigger_press_s, [h.planned_position(t) + UP * self.profile.hand.retract_height_m],
+            h.move_through(t + self.profile.hand.trigger_press_s,
+                           [h.planned_position(t) + UP * self.profile.hand.retract_height_m],
                            [2 * self.profile.hand.fitts_width_m])
         task.outcome = task.outcome or outcome
         task.set_phase(t, "after")
@@ -261,7 +266,8 @@ class OperatorModel:
                 self._place_check(t, cyl)
         elif ph == "release":
             if t >= h.next_check:
-                h.move_through(t, [h.planned_position(t) + UP * hp.retract_height_m], [2 * hp.fitts_width_m])
+                h.move_through(t, [h.planned_position(t) + UP * hp.retract_height_m],
+                               [2 * hp.fitts_width_m])
                 task.released_t = task.released_t or t
                 task.outcome = "placed"
                 task.set_phase(t, "after")
@@ -273,7 +279,8 @@ class OperatorModel:
         pre, above = h.pre_grasp(grasp, cyl, pc)
         pts = ([via] if via is not None else []) + [pre]
         widths = [2 * hp.fitts_width_m] * len(pts)
-        end = h.move_through(t, pts, widths, bow_up=h.clearance_bow(t, pts[0], pc, exclude=cyl.name))
+        end = h.move_through(t, pts, widths, bow_up=h.clearance_bow(t, pts[0], pc,
+                                                                    exclude=cyl.name))
         h._orient(t, IDENTITY, end - t)
         h.aim = pre
         h.next_check = end + hp.correction_dwell_s
@@ -298,7 +305,8 @@ class OperatorModel:
             h.next_check = h.correct(t, err) + hp.correction_dwell_s
             return
         target = self._seen_tcp(t) + err_grasp
-        end = h.move_through(t, [target], [hp.fitts_width_m], max_speeds=[hp.final_approach_speed_m_s])
+        end = h.move_through(t, [target], [hp.fitts_width_m],
+                             max_speeds=[hp.final_approach_speed_m_s])
         h.aim = target
         h.corrections = 0
         h.next_check = end + hp.correction_dwell_s
@@ -383,7 +391,8 @@ class OperatorModel:
             return
         # visual servoing of the last centimetres: each check after a small correction pools
         # the looks before it (the error is judged better the longer the operator looks)
-        err = self._let_go(h.judged_offset(h.grasp_point(cyl), self._seen_tcp(t), self.percept, cyl,
+        err = self._let_go(h.judged_offset(h.grasp_point(cyl), self._seen_tcp(t), self.percept,
+                                           cyl,
                                            looks=1 + h.corrections))
         if np.linalg.norm(err) > hp.correction_threshold_m and h.corrections < hp.max_corrections:
             h.corrections += 1
@@ -414,10 +423,12 @@ class OperatorModel:
         judged = h.judged(disk.position, pc, None)
         off = h.load_offset
         hh = cyl.half_height
-        over = np.array([judged[0] - off[0], judged[1] - off[1], table_z + hp.transport_clearance_m + hh - off[2]])
+        over = np.array([judged[0] - off[0], judged[1] - off[1],
+                         table_z + hp.transport_clearance_m + hh - off[2]])
         down = np.array([over[0], over[1], table_z + hp.place_release_height_m + hh - off[2]])
         # the load hangs below the gripper: lift it over the other cylinders, not just the fingers
-        bow = h.clearance_bow(t, over, pc, exclude=cyl.name, hang=max(0.0, hh - off[2]), reach=cyl.radius)
+        bow = h.clearance_bow(t, over, pc, exclude=cyl.name, hang=max(0.0, hh - off[2]),
+                              reach=cyl.radius)
         end = h.move_through(t, [over, down], [2 * hp.fitts_width_m, hp.fitts_width_m], bow_up=bow)
         h._orient(t, IDENTITY, end - t)
         h.next_check = end + hp.correction_dwell_s
@@ -459,4 +470,5 @@ class OperatorModel:
     def _hand_out(self, t):
         h = self.hand
         trig = float(h.trigger(t))
-        return HandCommand(position=h.position(t), quat=h.quat(t), trigger=trig, trigger_pressed=trig >= TRIGGER_CLICK)
+        return HandCommand(position=h.position(t), quat=h.quat(t), trigger=trig,
+                           trigger_pressed=trig >= TRIGGER_CLICK)

@@ -83,7 +83,8 @@ class Percept:
         return sorted((o for o in self.objects if o.kind == KIND_PICKABLE), key=lambda o: o.index)
 
     def place_targets(self):
-        return sorted((o for o in self.objects if o.kind == KIND_PLACE_TARGET), key=lambda o: o.index)
+        return sorted((o for o in self.objects if o.kind == KIND_PLACE_TARGET),
+                      key=lambda o: o.index)
 
     def by_name(self, name):
         for o in self.objects:

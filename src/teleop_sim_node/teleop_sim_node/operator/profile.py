@@ -113,7 +113,8 @@ class GazeParams:
     saccade_gain_sd: float = _f(0.0, 0.3, "sd of the amplitude gain")
     corrective_threshold_deg: float = _f(0.1, 10.0, "a landing error above this triggers a "
                                                     "corrective saccade")
-    corrective_latency_s: float = _f(0.05, 0.5, "fixation before a corrective saccade, s (~130 ms)")
+    corrective_latency_s: float = _f(0.05, 0.5,
+                                     "fixation before a corrective saccade, s (~130 ms)")
     # -- fixation point ---------------------------------------------------------------------
     fixation_jitter_frac: float = _f(0.0, 1.0, "sd of the fixation point on an object as a "
                                                "fraction of its half-size (people do not fixate "
@@ -292,13 +293,15 @@ _TOP_KEYS = ("name", "style", "description") + tuple(_SECTIONS)
 
 def schema():
     """{section: {key: (type, (lo, hi), doc)}} -- the documented schema (for docs and tests)."""
-    return {sec: {f.name: (f.metadata["type"].__name__, f.metadata["range"], f.metadata["doc"]) for f in fields(cls)}
+    return {sec: {f.name: (f.metadata["type"].__name__, f.metadata["range"],
+                           f.metadata["doc"]) for f in fields(cls)}
             for sec, cls in _SECTIONS.items()}
 
 
 def _section(cls, data, where, sec):
     if not isinstance(data, dict):
-        raise ProfileError("%s: '%s' must be a mapping, got %r" % (where, sec, type(data).__name__))
+        raise ProfileError("%s: '%s' must be a mapping, got %r" % (where, sec,
+                                                                   type(data).__name__))
     names = [f.name for f in fields(cls)]
     unknown = sorted(set(data) - set(names))
     if unknown:
@@ -336,9 +339,11 @@ def profile_from_dict(data, where="<dict>"):
         if not isinstance(data[k], str) or (k == "name" and not data[k]):
             raise ProfileError("%s: %s must be a non-empty string, got %r" % (where, k, data[k]))
     if data["style"] not in STYLES:
-        raise ProfileError("%s: style must be one of %s, got %r" % (where, ", ".join(STYLES), data["style"]))
+        raise ProfileError("%s: style must be one of %s, got %r" % (where, ", ".join(STYLES),
+                                                                    data["style"]))
     sections = {sec: _section(cls, data[sec], where, sec) for sec, cls in _SECTIONS.items()}
-    prof = OperatorProfile(name=data["name"], style=data["style"], description=data["description"], **sections)
+    prof = OperatorProfile(name=data["name"], style=data["style"],
+                           description=data["description"], **sections)
     g = prof.gaze
     if g.fixation_min_s >= g.fixation_mean_s:
         raise ProfileError("%s: gaze.fixation_min_s (%g) must be below gaze.fixation_mean_s (%g)"

@@ -19,7 +19,8 @@ from gaze_intent_core.geometry import quat_to_matrix
 
 def to_viewer(point, viewer_position, viewer_quat):
     """Viewer-frame coordinates of a world point."""
-    return quat_to_matrix(viewer_quat).T @ (np.asarray(point, float) - np.asarray(viewer_position, float))
+    return quat_to_matrix(viewer_quat).T @ (np.asarray(point,
+                                                       float) - np.asarray(viewer_position, float))
 
 
 def direction_to(point, viewer_position, viewer_quat):
@@ -117,7 +118,8 @@ def occluders(target, others, viewer_position):
         if do >= dt:
             continue
         sep = np.radians(angle_deg(tp - v, op - v))
-        size = np.arctan2(max(target.radius, target.half_height), dt) + np.arctan2(max(o.radius, o.half_height), do)
+        size = np.arctan2(max(target.radius, target.half_height),
+                          dt) + np.arctan2(max(o.radius, o.half_height), do)
         if sep < size:
             out.append(o)
     return out
