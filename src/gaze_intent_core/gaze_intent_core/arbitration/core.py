@@ -106,6 +106,7 @@ class Disk:
 @dataclass
 class SceneInfo:
     """What arbitration needs from /world/scene (arbitration.nodes.scene_from_msg)."""
+
     task_shown: bool            # display == CUE
     viewer_position: np.ndarray
     cylinders: List[Cylinder]
@@ -115,6 +116,7 @@ class SceneInfo:
 @dataclass
 class EstimateInfo:
     """What arbitration needs from /intent/estimate (nodes.arbitration.estimate_from_msg)."""
+
     t: float
     intent_names: list
     probabilities: np.ndarray

@@ -24,14 +24,14 @@ _state = constructor(ArbitrationState)
 
 
 def command_to_msg(result, header):
-    """GripperCommand of a core.ArbitrationResult; `header` is taken as it is (the controller
-    sample's)."""
+    """Build the GripperCommand of a core.ArbitrationResult; `header` is taken as it is (the
+    controller sample's)."""
     return _command(header=header, pose=pose(result.position, result.orientation),
                     grasp=result.grasp)
 
 
 def state_to_msg(result, header):
-    """ArbitrationState of a core.ArbitrationResult (what was blended, how and why)."""
+    """Build the ArbitrationState of a core.ArbitrationResult (what was blended, how and why)."""
     return _state(header=header, mode=MODE_IDS[result.mode], mode_name=result.mode,
                   alpha=float(result.alpha), assisted_goal=result.assisted_goal,
                   assisted_goal_index=int(result.assisted_goal_index),
@@ -50,7 +50,8 @@ def joy_pressed(msg):
 
 
 def estimate_from_msg(msg):
-    """IntentEstimate -> core.EstimateInfo, as it is (the core judges it: core.check_estimate)."""
+    """Convert an IntentEstimate to a core.EstimateInfo, as it is (the core judges it:
+    core.check_estimate)."""
     status = int(msg.input_status)
     error = "" if status == IntentEstimate.INPUT_OK else "input_status %d, %s" % (
         status, INPUT_STATUS_NAMES.get(status, "unknown"))
@@ -71,7 +72,8 @@ def scene_object_info(o):
 
 
 def scene_from_msg(msg, object_info=scene_object_info):
-    """SceneState -> core.SceneInfo (cylinders, place disks, the viewer, whether a task is shown).
+    """Convert a SceneState to a core.SceneInfo (cylinders, place disks, the viewer, whether a
+    task is shown).
     `object_info`: scene_object_info or one that returns the same (the generator's, which
     converts only the objects that changed)."""
     cyl, disks = [], []

@@ -61,7 +61,7 @@ def _quat(q):
 
 
 def objects_from_scene(scene):
-    """SeenObject tuple of a SceneState (static scenery dropped: it is not a task object)."""
+    """Return the SeenObject tuple of a SceneState (static scenery dropped: it is not a task object)."""
     out = []
     for o in scene.objects:
         if o.kind == 3:

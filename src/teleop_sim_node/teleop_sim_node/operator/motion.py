@@ -44,7 +44,8 @@ class Segment:
         tau = (t - self.t0) / self.duration
         tau = min(1.0, max(0.0, tau))
         s = min_jerk(tau)
-        return self.p0 + (self.p1 - self.p0) * s + self.bow * (16.0 * tau * tau * (1 - tau) * (1 - tau))
+        bump = 16.0 * tau * tau * (1 - tau) * (1 - tau)
+        return self.p0 + (self.p1 - self.p0) * s + self.bow * bump
 
     def done(self, t):
         return t >= self.t1

@@ -56,7 +56,7 @@ class SeenObject:
         return 0.5 * float(max(self.dimensions[0], self.dimensions[1]))
 
     def tilt(self):
-        """Angle (rad) between the object's z axis and the world's up: a toppled cylinder is ~pi/2."""
+        """Angle (rad) between the object's z axis and the world's up (toppled: ~pi/2)."""
         x, y, z, w = self.quat / np.linalg.norm(self.quat)
         zz = 1.0 - 2.0 * (x * x + y * y)
         return float(np.arccos(np.clip(zz, -1.0, 1.0)))

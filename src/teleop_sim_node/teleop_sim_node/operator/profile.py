@@ -53,7 +53,8 @@ class ProfileError(ValueError):
 
 
 def _f(lo, hi, doc):
-    """A float field with an inclusive range and a description (no default: every key is required)."""
+    """A float field with an inclusive range and a description (no default: every key is
+    required)."""
     return field(metadata={"range": (lo, hi), "doc": doc, "type": float})
 
 
@@ -292,7 +293,7 @@ _TOP_KEYS = ("name", "style", "description") + tuple(_SECTIONS)
 
 
 def schema():
-    """{section: {key: (type, (lo, hi), doc)}} -- the documented schema (for docs and tests)."""
+    """Return the documented schema, {section: {key: (type, (lo, hi), doc)}} (docs, tests)."""
     return {sec: {f.name: (f.metadata["type"].__name__, f.metadata["range"],
                            f.metadata["doc"]) for f in fields(cls)}
             for sec, cls in _SECTIONS.items()}
@@ -328,7 +329,8 @@ def _section(cls, data, where, sec):
 def profile_from_dict(data, where="<dict>"):
     """Validate a parsed profile mapping; raise ProfileError naming `where` and the key."""
     if not isinstance(data, dict):
-        raise ProfileError("%s: a profile must be a mapping with keys %s" % (where, ", ".join(_TOP_KEYS)))
+        raise ProfileError("%s: a profile must be a mapping with keys %s"
+                           % (where, ", ".join(_TOP_KEYS)))
     unknown = sorted(set(data) - set(_TOP_KEYS))
     if unknown:
         raise ProfileError("%s: unknown key %s" % (where, unknown[0]))
@@ -368,7 +370,7 @@ def profile_to_dict(profile):
 
 
 def with_overrides(profile, **sections: Any):
-    """A copy with some fields replaced: with_overrides(p, hand={'fitts_b_s': 0.3}) (validated)."""
+    """Return a copy with some fields replaced, validated (e.g. hand={'fitts_b_s': 0.3})."""
     d = profile_to_dict(profile)
     for sec, vals in sections.items():
         if isinstance(vals, dict):

@@ -1,7 +1,8 @@
 """The operator's own understanding of the current trial (its beliefs, not ground truth).
 
 Phases (what the operator thinks it is doing), in order:
-  onset -> reach -> align -> approach -> press -> lift -> check -> transport -> place -> release -> after
+  onset -> reach -> align -> approach -> press -> lift -> check -> transport -> place
+  -> release -> after
 with `miss` looping back to the approach (a re-grasp) and `abort` when it
 sees the task fail (a toppled cylinder, too many misses, a dropped load).
 The eyes and the hand both read it; the eyes write the times they first land on

@@ -36,7 +36,8 @@ def angle_deg(u, v):
 
 
 def rotate_towards(u, v, frac):
-    """Unit vector a fraction `frac` of the way from u to v along the great circle (frac may be < 0 or > 1)."""
+    """Unit vector a fraction `frac` of the way from u to v along the great circle (frac may be
+    < 0 or > 1)."""
     u = u / np.linalg.norm(u)
     v = v / np.linalg.norm(v)
     c = float(np.clip(np.dot(u, v), -1.0, 1.0))
@@ -50,7 +51,7 @@ def rotate_towards(u, v, frac):
 
 
 def perturb_direction(u, sigma_rad, rng):
-    """u rotated by an isotropic 2-D normal error of sd sigma_rad."""
+    """Return u rotated by an isotropic 2-D normal error of sd sigma_rad."""
     u = u / np.linalg.norm(u)
     a = np.array([0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
     e1 = np.cross(a, u)
@@ -62,7 +63,8 @@ def perturb_direction(u, sigma_rad, rng):
 
 
 def ray_table_point(viewer_position, viewer_quat, z=0.0, fallback_range=1.5):
-    """Where the viewer's optical axis meets the table plane (the screen centre: the fixation cross)."""
+    """Where the viewer's optical axis meets the table plane (the screen centre: the fixation
+    cross)."""
     p = np.asarray(viewer_position, float)
     fwd = quat_to_matrix(viewer_quat)[:, 0]
     if fwd[2] < -1e-3:
@@ -78,7 +80,8 @@ def eccentricity_deg(point, viewer_position, viewer_quat):
 
 
 def view_axes(point, viewer_position):
-    """(depth, lateral) horizontal unit vectors at a point: along and across the horizontal line of sight."""
+    """Return (depth, lateral) horizontal unit vectors at a point: along and across the
+    horizontal line of sight."""
     d = np.asarray(point, float) - np.asarray(viewer_position, float)
     d[2] = 0.0
     n = np.linalg.norm(d)
@@ -88,7 +91,7 @@ def view_axes(point, viewer_position):
 
 
 def perceived_offset(point, viewer_position, sigma_rad, depth_gain, depth_bias_frac, rng):
-    """A random error (world vector) of the judged position of `point`, see the module docstring."""
+    """A random error (world vector) of the judged position of `point` (module docstring)."""
     p = np.asarray(point, float)
     v = np.asarray(viewer_position, float)
     depth, lateral = view_axes(p, v)
