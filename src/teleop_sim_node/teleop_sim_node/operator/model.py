@@ -87,14 +87,16 @@ class OperatorModel:
             self.response = Response(self.profile.response, self.profile.hand.bump_detect_m)
 
     def set_response(self, params):
-        """Another response model (ResponseParams) for an assisted operator, before the session runs."""
+        """Another response model (ResponseParams) for an assisted operator, before it runs."""
         if self.response is None:
-            raise ValueError("operator %s: a response model needs assistance on (assisted=True)" % self.profile.name)
+            raise ValueError("operator %s: a response model needs assistance on (assisted=True)"
+                             % self.profile.name)
         self.response = Response(params, self.profile.hand.bump_detect_m)
 
     # ------------------------------------------------------------------------------------
     def update(self, t, percept=None):
-        """Advance to time t with the latest percept; return (EyeCommand, HandCommand) or (None, None)."""
+        """Advance to time t with the latest percept; return (EyeCommand, HandCommand) or
+        (None, None)."""
         if self.t_tick is not None and self.percept is not None:
             # Ticks before t still see the previous percept: a look at the screen at t
             # cannot inform decisions before t (this keeps the behaviour rate-independent).
@@ -132,7 +134,8 @@ class OperatorModel:
             self._task_step(t)
         elif disp == DISPLAY_FIXATION and t >= self.rest_check:
             self._rest_step(t)
-        ctx = "cross" if disp == DISPLAY_FIXATION else ("task" if self.task is not None else "rest")
+        ctx = ("cross" if disp == DISPLAY_FIXATION else
+               ("task" if self.task is not None else "rest"))
         self.eyes.step(t, self.tick_s, pc, self.task, ctx)
 
     def _on_display(self, t, disp):
@@ -195,7 +198,9 @@ class OperatorModel:
 
     def _seen_tcp(self, t):
         pc = self.percept
-        return pc.gripper_position if pc.gripper_position is not None else self.hand.planned_position(t)
+        if pc.gripper_position is not None:
+            return pc.gripper_position
+        return self.hand.planned_position(t)
 
     def _task_step(self, t):
         task, h, pc = self.task, self.hand, self.percept
@@ -231,7 +236,8 @@ class OperatorModel:
                 h.grasp_ref = (float(self._seen_tcp(t)[2]), float(cyl.position[2]))
                 p0 = h.planned_position(t)
                 h.segments = [s for s in h.segments if s.t0 <= t][-1:]
-                dur = hp.lift_duration_s * max(0.3, 1.0 + self._task_rng.normal(0.0, hp.duration_sd_frac))
+                dur = hp.lift_duration_s * max(
+                    0.3, 1.0 + self._task_rng.normal(0.0, hp.duration_sd_frac))
                 h.segments.append(Segment(t, dur, p0, p0 + UP * hp.lift_height_m))
                 h.next_check = t + dur + 0.3
                 task.set_phase(t, "lift")
@@ -243,10 +249,12 @@ class OperatorModel:
                 task.check_done_t = t + self.profile.gaze.grasp_check_extra_s
                 h.load_offset = cyl.position - self._seen_tcp(t)
                 task.set_phase(t, "check")
-            elif (dz_g > 1.5 * hp.lift_detect_m and dz_c < 0.5 * hp.lift_detect_m) or t >= h.next_check:
+            elif ((dz_g > 1.5 * hp.lift_detect_m and dz_c < 0.5 * hp.lift_detect_m)
+                  or t >= h.next_check):
                 self._miss(t, cyl)
         elif ph == "check":
-            if task.check_done_t is not None and t >= task.check_done_t and not getattr(task, "_eyes_told", False):
+            checked = task.check_done_t is not None and t >= task.check_done_t
+            if checked and not getattr(task, "_eyes_told", False):
                 task._eyes_told = True
                 self.eyes.interrupt(t, 0.05)
             go = task.gaze_on_disk_t is not None and t >= task.gaze_on_disk_t + 0.5 * h.onset_delay
@@ -273,7 +281,8 @@ class OperatorModel:
                 task.set_phase(t, "after")
 
     def _plan_reach(self, t, cyl, via=None):
-        """The primary movement to the pre-grasp point (beside and above the target as it seems to be)."""
+        """The primary movement to the pre-grasp point (beside and above the target as it
+        seems to be)."""
         h, pc, hp = self.hand, self.percept, self.profile.hand
         grasp = h.judged(h.grasp_point(cyl), pc, cyl)
         pre, above = h.pre_grasp(grasp, cyl, pc)
@@ -300,7 +309,8 @@ class OperatorModel:
         pre, _ = h.pre_grasp(gp, cyl, pc)
         err_grasp = self._let_go(h.judged_offset(gp, self._seen_tcp(t), pc, cyl))
         err = err_grasp + (pre - gp)
-        if np.linalg.norm(err) > 2 * hp.correction_threshold_m and h.corrections < hp.max_corrections:
+        far = np.linalg.norm(err) > 2 * hp.correction_threshold_m
+        if far and h.corrections < hp.max_corrections:
             h.corrections += 1
             h.next_check = h.correct(t, err) + hp.correction_dwell_s
             return
@@ -329,7 +339,8 @@ class OperatorModel:
             return True
         if task.bumps >= hp.max_bumps or getattr(task, "bump_ref", None) is None:
             return False
-        moved = float(np.linalg.norm((cyl.position - task.bump_ref)[:2])) + cyl.half_height * cyl.tilt()
+        moved = (float(np.linalg.norm((cyl.position - task.bump_ref)[:2]))
+                 + cyl.half_height * cyl.tilt())
         # The hand knows where it put the controller: at the pre-grasp point and in the slow final
         # approach a gripper
         # seen far from there is held up by something (the drive lags fast movements, so not
@@ -338,7 +349,9 @@ class OperatorModel:
         slow = task.phase in ("align", "approach") and v < 0.2
         # with assistance on, a gripper away from the hand is the robot's pull (self._respond)
         held_up = slow and self.response is None
-        stuck = float(np.linalg.norm(h.planned_position(t) - self._seen_tcp(t))) if held_up else 0.0
+        stuck = 0.0
+        if held_up:
+            stuck = float(np.linalg.norm(h.planned_position(t) - self._seen_tcp(t)))
         if moved > hp.bump_detect_m or stuck > 2.5 * hp.bump_detect_m:
             task.bump_t = t + hp.bump_reaction_s
             return True
@@ -370,15 +383,16 @@ class OperatorModel:
         return True
 
     def _let_go(self, err):
-        """The part of a seen gripper-target error the operator corrects itself: with assistance on,
-        it leaves the share `trust` of the horizontal error to the robot (operator/response.py)."""
+        """The part of a seen gripper-target error the operator corrects itself: with assistance
+        on, it leaves the share `trust` of the horizontal error to the robot
+        (operator/response.py)."""
         if self.response is None:
             return err
         keep = 1.0 - self.response.let_go_share()
         return np.array([err[0] * keep, err[1] * keep, err[2]])
 
     def _back_off_and_reach(self, t, cyl):
-        h, hp = self.hand, self.profile.hand
+        hp = self.profile.hand
         from .viewgeom import view_axes
         depth, _ = view_axes(cyl.position, self.percept.viewer_position)
         back = self._seen_tcp(t) + UP * hp.regrasp_back_m - depth * hp.regrasp_back_m
@@ -465,7 +479,8 @@ class OperatorModel:
         elif name == SCENE:
             name = ""
         return EyeCommand(direction=d, point_of_regard=np.asarray(por, float),
-                          movement=MOVEMENT_BLINK if closed else move, eyes_open=not closed, fixated=name)
+                          movement=MOVEMENT_BLINK if closed else move, eyes_open=not closed,
+                          fixated=name)
 
     def _hand_out(self, t):
         h = self.hand
