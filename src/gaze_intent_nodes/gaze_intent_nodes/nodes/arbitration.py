@@ -41,8 +41,8 @@ pose stamps say.
 
 Parameters (config/arbitration.yaml, all read-only): `mode` and every field of
 arbitration.params.ArbitrationParams, declared from its one description
-(default, range and text in the field's metadata: `param_specs`). A bad value (out of its range, the wrong
-type, or a broken relation such as pick_near_m >= pick_far_m) is refused at
+(default, range and text in the field's metadata: `param_specs`). A bad value (out of its
+range, the wrong type, or a broken relation such as pick_near_m >= pick_far_m) is refused at
 start-up with a ParameterError naming the parameter.
 """
 import math
@@ -119,7 +119,7 @@ class ArbitrationNode(Node):
         events = SubscriptionEventCallbacks(deadline=self.on_deadline,
                                             liveliness=self.on_liveliness)
         self.sub_estimate = self.diag.subscribe(IntentEstimate, INTENT_ESTIMATE, self.on_estimate,
-                                                     ESTIMATE_QOS, event_callbacks=events)
+                                                ESTIMATE_QOS, event_callbacks=events)
         self.n_estimates = 0
         self.stale_events = 0
         self._estimate_mono = -math.inf   # monotonic time the last estimate was handled
@@ -145,9 +145,10 @@ class ArbitrationNode(Node):
         self._estimate_mono = time.monotonic()
         error = self.core.set_estimate(estimate_from_msg(msg))
         if error:
-            self.diag.count("/intent/estimate: " + ("input_status" if msg.input_status else "unusable"))
-            self.get_logger().warn("/intent/estimate: %s; assistance off until a usable estimate" % error,
-                                   throttle_duration_sec=2.0)
+            kind = "input_status" if msg.input_status else "unusable"
+            self.diag.count("/intent/estimate: " + kind)
+            self.get_logger().warn("/intent/estimate: %s; assistance off until a usable estimate"
+                                   % error, throttle_duration_sec=2.0)
 
     def _take_estimates(self):
         """Handle every estimate already queued (see the module docstring)."""
@@ -155,7 +156,8 @@ class ArbitrationNode(Node):
             self.on_estimate(msg)
 
     def _quiet_for(self, period_s):
-        """Whether no estimate has been handled for period_s (queued ones first): a QoS event is current."""
+        """Whether no estimate has been handled for period_s (queued ones first): a QoS event is
+        current."""
         self._take_estimates()
         return time.monotonic() - self._estimate_mono >= period_s
 
@@ -163,7 +165,8 @@ class ArbitrationNode(Node):
         if not self._quiet_for(ESTIMATE_DEADLINE_S):
             return                        # estimates ended the gap the event reports
         self.stale_events += 1
-        self.core.mark_stale("/intent/estimate deadline %.0f ms missed" % (1e3 * ESTIMATE_QOS.deadline.nanoseconds * 1e-9))
+        deadline_ms = 1e3 * ESTIMATE_QOS.deadline.nanoseconds * 1e-9
+        self.core.mark_stale("/intent/estimate deadline %.0f ms missed" % deadline_ms)
 
     def on_liveliness(self, info):
         if info.alive_count == 0 and self._quiet_for(ESTIMATE_LEASE_S):

@@ -61,17 +61,16 @@ def _quat(q):
 
 
 def objects_from_scene(scene):
-    """Return the SeenObject tuple of a SceneState (static scenery dropped: it is not a task object)."""
+    """Return the SeenObject tuple of a SceneState (static scenery dropped: no task object)."""
     out = []
     for o in scene.objects:
         if o.kind == 3:
             continue
         c = o.color
         out.append(SeenObject(name=o.name, kind=int(o.kind), index=int(o.index),
-                              position=_vec(o.pose.position),
-                              quat=_quat(o.pose.orientation), dimensions=np.asarray(o.dimensions, float),
-                              shape=int(o.shape), color=(c.r, c.g, c.b,
-                                                         c.a), visible=bool(o.visible)))
+                              position=_vec(o.pose.position), quat=_quat(o.pose.orientation),
+                              dimensions=np.asarray(o.dimensions, float), shape=int(o.shape),
+                              color=(c.r, c.g, c.b, c.a), visible=bool(o.visible)))
     return tuple(out)
 
 
@@ -93,11 +92,14 @@ def percept_from_msgs(scene, gripper_pose=None, objects=None):
         for o in objects:
             if o.kind == 2:
                 gp, gq = o.position, o.quat
-    t = stamp_to_sec(gripper_pose.header.stamp) if gripper_pose is not None else stamp_to_sec(scene.header.stamp)
+    stamp = gripper_pose.header.stamp if gripper_pose is not None else scene.header.stamp
+    t = stamp_to_sec(stamp)
     return Percept(t=t, display=int(scene.display), trial_id=int(scene.trial_id),
                    configuration=scene.configuration,
-                   viewer_position=_vec(scene.viewer_pose.position), viewer_quat=_quat(scene.viewer_pose.orientation),
-                   viewer_hfov=float(scene.viewer_hfov), rest_position=_vec(scene.rest_pose.position),
+                   viewer_position=_vec(scene.viewer_pose.position),
+                   viewer_quat=_quat(scene.viewer_pose.orientation),
+                   viewer_hfov=float(scene.viewer_hfov),
+                   rest_position=_vec(scene.rest_pose.position),
                    rest_quat=_quat(scene.rest_pose.orientation), objects=objects,
                    gripper_position=gp, gripper_quat=gq)
 

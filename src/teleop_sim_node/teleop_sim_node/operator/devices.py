@@ -50,7 +50,8 @@ class ControllerSample:
 
 
 class ControllerSource:
-    """Where controller samples come from. Implementations: SimControllerSource (the operator model)."""
+    """Where controller samples come from. Implementations: SimControllerSource (the operator
+    model)."""
 
     name = "abstract"
 
@@ -83,7 +84,8 @@ class SimControllerSource(ControllerSource):
             del self._s[:cut]
 
     def sample(self, t):
-        """The hand as it was at t - latency (interpolated), stamped with that time; None before any."""
+        """The hand as it was at t - latency (interpolated), stamped with that time; None before
+        any."""
         if not self._t:
             return None
         tq = t - self.latency_s
@@ -111,7 +113,8 @@ class TrackingNoise:
 
     def __call__(self, s: ControllerSample):
         p = s.position + self.rng.normal(0.0, self.position_sd_m, 3)
-        q = quat_normalize(quat_multiply(s.quat, rotvec_to_quat(self.rng.normal(0.0, self.orientation_sd_rad, 3))))
+        tilt = rotvec_to_quat(self.rng.normal(0.0, self.orientation_sd_rad, 3))
+        q = quat_normalize(quat_multiply(s.quat, tilt))
         return ControllerSample(s.t, p, q, float(np.clip(s.trigger, 0.0, 1.0)), bool(s.pressed))
 
 
@@ -135,7 +138,8 @@ def openvr_to_world(m34, origin=(0.0, 0.0, 0.0)):
 
 
 def trigger_from_state(axes, buttons_pressed):
-    """(travel in [0, 1], pressed) from OpenVR's controller state: rAxis[].x values and ulButtonPressed."""
+    """Return (travel in [0, 1], pressed) from OpenVR's controller state: rAxis[].x values and
+    ulButtonPressed."""
     travel = float(np.clip(axes[OPENVR_TRIGGER_AXIS], 0.0, 1.0))
     pressed = bool((int(buttons_pressed) >> OPENVR_TRIGGER_BUTTON) & 1) or travel >= TRIGGER_CLICK
     return travel, pressed
@@ -170,7 +174,8 @@ class OpenVRControllerSource(ControllerSource):
         try:
             import openvr
         except ImportError as exc:
-            raise OSError("source openvr: the openvr package is not installed (%s)" % exc) from None
+            raise OSError("source openvr: the openvr package is not installed (%s)"
+                          % exc) from None
         if not _quiet(openvr.isRuntimeInstalled):
             raise OSError("source openvr: no OpenVR runtime installed (install and start SteamVR)")
         try:

@@ -93,7 +93,8 @@ class Eyes:
         return None if o is None else o.position
 
     def _jitter(self, name, percept):
-        """A fixation point on the object, not its exact centre (landing positions spread over the object)."""
+        """A fixation point on the object, not its exact centre (landing positions spread over
+        the object)."""
         j = self.g.fixation_jitter_frac
         if name in (SCENE, CROSS):
             return np.zeros(3)
@@ -126,7 +127,8 @@ class Eyes:
             if o.name == pick or not o.visible or tgt is None:
                 continue
             d = float(np.linalg.norm((o.position - tgt.position)[:2]))
-            out.append((o.name, self.g.distractor_glance_prob * math.exp(-d / self.g.distractor_distance_m)))
+            w = self.g.distractor_glance_prob * math.exp(-d / self.g.distractor_distance_m)
+            out.append((o.name, w))
         return out
 
     def _choose(self, t, percept, task, ctx):
@@ -168,12 +170,14 @@ class Eyes:
             if rng.random() < g.reach_monitor_prob:
                 return GRIPPER, True
             return home, False
-        if phase in ("lift",) or (phase == "check" and (task.check_done_t is None or t < task.check_done_t)):
+        checking = task.check_done_t is None or t < task.check_done_t
+        if phase in ("lift",) or (phase == "check" and checking):
             return task.pick, False
         if phase in ("check", "transport", "place", "release"):
             near = phase in ("place", "release")
             home = task.disk
-            if self.style == "gripper_follower" and phase == "transport" and task.gaze_on_disk_t is not None:
+            on_disk = task.gaze_on_disk_t is not None
+            if self.style == "gripper_follower" and phase == "transport" and on_disk:
                 home = GRIPPER
             if task.gaze_on_disk_t is None:
                 return task.disk, False
@@ -249,13 +253,15 @@ class Eyes:
                                             self.g.blink_duration_sd_s))
             self.blink_until = t + dur
             self.t_end += dur
-            self.next_blink = t + dur + self.rng.exponential(1.0 / max(1e-6, self._blink_rate(ctx)))
+            rate = max(1e-6, self._blink_rate(ctx))
+            self.next_blink = t + dur + self.rng.exponential(1.0 / rate)
             return
         if t >= self.t_end:
             self._start_saccade(t, percept, task, ctx)
 
     def _pursue(self, t, dt, percept):
-        """Smooth pursuit of a moving fixated object with gain < 1; a catch-up saccade when it lags."""
+        """Smooth pursuit of a moving fixated object with gain < 1; a catch-up saccade when it
+        lags."""
         ref = self._ref(self.target, percept)
         self.pursuit = False
         if ref is None or self.target in (SCENE, CROSS):
@@ -299,7 +305,8 @@ class Eyes:
         amp = angle_deg(cur, aim_dir)
         if amp < 0.3:
             # a refixation within the fovea is not a saccade: just a new fixation on the same spot
-            self.target, self.anchor, self.glance, self.corrective = name, aim_anchor, glance, False
+            self.target, self.anchor = name, aim_anchor
+            self.glance, self.corrective = glance, False
             self._begin_fixation(t, name, glance)
             return
         land = perturb_direction(rotate_towards(cur, aim_dir, gain),

@@ -10,8 +10,9 @@ seen, then a slow final approach (`final_approach_speed_m_s`) brings the
 fingers down around it, and the last corrections pool successive looks (the
 error falls as 1/sqrt(looks)). A bump seen before the press (the target moves
 or tilts, or the gripper is not where the hand put it) stops the hand after a
-visual reaction time; it backs off and approaches again (model._bumped). All visual estimates carry the depth foreshortening of
-a 2-D screen (viewgeom.perceived_offset), so the rear position gets worse
+visual reaction time; it backs off and approaches again (model._bumped). All
+visual estimates carry the depth foreshortening of a 2-D screen
+(viewgeom.perceived_offset), so the rear position gets worse
 primary movements, more corrections, longer picking times and more misses
 (§3.4, Fig. 7). The hand knows its own command (proprioception) but judges
 success only by what it sees: the cylinder rising with the gripper is a grasp,
@@ -131,8 +132,10 @@ class Hand:
         """A corrective sub-movement removing `correction_gain` of a perceived error."""
         p0 = self.planned_position(t)
         d = float(np.linalg.norm(delta)) * self.p.correction_gain
-        end = p0 + self.p.correction_gain * np.asarray(delta) + self.rng.normal(0.0, self.p.endpoint_sd_frac * d, 3)
-        dur = self.p.correction_duration_s * max(0.3, 1.0 + self.rng.normal(0.0, self.p.duration_sd_frac))
+        end = (p0 + self.p.correction_gain * np.asarray(delta)
+               + self.rng.normal(0.0, self.p.endpoint_sd_frac * d, 3))
+        dur = self.p.correction_duration_s * max(
+            0.3, 1.0 + self.rng.normal(0.0, self.p.duration_sd_frac))
         self.segments = [s for s in self.segments if s.t0 <= t][-1:]
         self.segments.append(Segment(t, dur, p0, end))
         return t + dur
@@ -179,7 +182,8 @@ class Hand:
                                                                      cyl.half_height)])
 
     def front_blocked(self, cyl, percept):
-        """Another cylinder between the target and the viewer's side: approach from above (§3.4, triangle 0)."""
+        """Another cylinder between the target and the viewer's side: approach from above
+        (§3.4, triangle 0)."""
         depth, lateral = view_axes(cyl.position, percept.viewer_position)
         for o in percept.pickables():
             if o.name == cyl.name:
@@ -187,7 +191,8 @@ class Hand:
             d = o.position - cyl.position
             along = -float(np.dot(d[:2], depth[:2]))
             across = abs(float(np.dot(d[:2], lateral[:2])))
-            if 0 < along < self.p.approach_back_m + cyl.radius + o.radius + 0.05 and across < cyl.radius + o.radius + 0.05:
+            clear = cyl.radius + o.radius + 0.05
+            if 0 < along < self.p.approach_back_m + clear and across < clear:
                 return True
         return False
 
