@@ -174,3 +174,26 @@ def test_sweep_reuses_the_first_off_run_and_draws_the_tradeoff(tmp_path, monkeyp
     assert svg.startswith("<svg") and svg.count("<circle") == 2 and "blend, lined_up" in svg
     md = (tmp_path / "tr" / "sweep_confidence_threshold.md").read_text()
     assert "| 0.8 | blend | lined_up | 40.0 ± 5.0 % |" in md
+
+
+def test_combine_relabels_a_variant_and_keeps_two_batches_apart(tmp_path):
+    import json
+
+    from gaze_intent_experiments import closed_loop_combine as cc
+
+    def rec(mode, session, t):
+        return {"mode": mode, "operator": "op3", "configuration": "triangle", "session": session,
+                "time_to_place_s": t}
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    (a / "trials.json").write_text(json.dumps([rec("off", 0, 10.0), rec("blend", 0, 8.0)]))
+    (b / "trials.json").write_text(json.dumps([rec("off", 0, 12.0), rec("blend", 0, 13.0)]))
+    recs = cc.load_run("%s:blend=blend+x@100" % b)
+    assert [(r["mode"], r["session"]) for r in recs] == [("blend+x", 100)]
+    pooled = cc.load_run(str(a)) + cc.load_run("%s@100" % b)
+    d = cl.paired_delta(pooled, "blend")
+    assert d["n"] == 2 and d["mean_s"] == pytest.approx(-0.5)     # (8 - 10 + 13 - 12) / 2
+    with pytest.raises(ValueError, match="MODE=LABEL"):
+        cc.load_run("%s:blend" % a)
