@@ -48,7 +48,9 @@ def combine(out_dir: str, items: List[str]) -> dict:
     for r in recs:
         if r["mode"] not in modes:
             modes.append(r["mode"])
-    modes = ["off"] + [m for m in modes if m != "off"]
+    # off first, then the modes in the arbitration's order, then the relabelled variants
+    order = ["off", "blend", "expected", "autopilot"]
+    modes = sorted(modes, key=lambda m: (order.index(m) if m in order else len(order), m))
     confs = sorted({r["configuration"] for r in recs})
     res = summarise_modes(recs, modes, confs, True)
     os.makedirs(out_dir, exist_ok=True)
