@@ -1,10 +1,10 @@
 """`make closed-loop`: what assistance buys, measured in closed loop.
 
-    python -m gaze_intent_experiments.closed_loop --models models --report NAME \\
-        [--operators op3 op4] [--configurations lined_up triangle] [--trials 12] \\
-        [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle] [--jobs 2] [--paired] \\
-        [--set NAME=VALUE ...] [--response NAME=VALUE ...] [--baseline reports/<name>] \\
-        [--sweep [response.]NAME=V1,V2,...]
+    python -m gaze_intent_experiments.closed_loop --models models --report NAME
+        [--operators op3 op4] [--configurations lined_up triangle] [--trials 12]
+        [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle]
+        [--jobs 2] [--paired] [--set NAME=VALUE ...] [--response NAME=VALUE ...]
+        [--baseline reports/<name>] [--sweep [response.]NAME=V1,V2,...]
 
 The same synthetic operators, scenes, trial schedules and seeds run through the
 in-process loop (datagen.loop.SessionLoop: world, operator, devices, the intent
@@ -160,7 +160,7 @@ class Design:
             trials = (Schedule.cycled(self.trials, [conf], seed).trials if k is None
                       else paired_trials(conf, k, seed))
             spec = SessionSpec(conf, profile_path(op), trials, seed, 1.0, participant=op,
-                            arbitration_mode=mode)
+                               arbitration_mode=mode)
             return SessionJob(spec, assistance, k)
 
         if self.paired:
@@ -172,7 +172,8 @@ class Design:
 
 
 def operator_phases(task):
-    """Seconds the operator spent in each phase of one task (operator/task.py Task.log), up to 'after'."""
+    """Seconds the operator spent in each phase of one task (operator/task.py Task.log), up
+    to 'after'."""
     out = {}
     for (t0, ph), (t1, _) in zip(task.log, task.log[1:]):
         out[ph] = round(out.get(ph, 0.0) + (t1 - t0), 3)
@@ -180,7 +181,8 @@ def operator_phases(task):
 
 
 class OracleEstimator:
-    """Ground truth as an estimate (upper bound); reads the protocol, which the real estimator never does."""
+    """Ground truth as an estimate (upper bound); reads the protocol, which the real estimator
+    never does."""
 
     def __init__(self, protocol, p_true=0.9):
         self.protocol, self.p_true = protocol, p_true
@@ -191,7 +193,8 @@ class OracleEstimator:
     def on_aoi(self, msg):
         from gaze_intent_msgs.msg import IntentEstimate
         sc = self.protocol.world.scene
-        names = ["pick_%d" % i for i in range(sc.n_pick)] + ["place_%d" % j for j in range(sc.n_place)]
+        names = (["pick_%d" % i for i in range(sc.n_pick)]
+                 + ["place_%d" % j for j in range(sc.n_place)])
         truth = self.protocol.intention
         probs = np.full(len(names), (1 - self.p_true) / (len(names) - 1))
         win = names.index(truth) if truth in names else -1
@@ -201,8 +204,9 @@ class OracleEstimator:
             probs[win] = self.p_true
         return IntentEstimate(header=msg.header, intent_names=names,
                               log_likelihoods=[0.0] * len(names),
-                              probabilities=probs.tolist(), winner=win, winner_name=truth if win >= 0 else "",
-                              confident=win >= 0, confidence=float(probs[win]) if win >= 0 else 0.0,
+                              probabilities=probs.tolist(), winner=win,
+                              winner_name=truth if win >= 0 else "", confident=win >= 0,
+                              confidence=float(probs[win]) if win >= 0 else 0.0,
                               model_kind="oracle", model_id="oracle")
 
 
@@ -230,7 +234,8 @@ def _loop_class():
 
 
 def arbitration_params(overrides=None):
-    """ArbitrationParams of config/arbitration.yaml with `overrides` ({name: value}) applied (validated)."""
+    """Return the ArbitrationParams of config/arbitration.yaml with `overrides` ({name: value})
+    applied (validated)."""
     from gaze_intent_core.arbitration.core import ArbitrationParams
     from gaze_intent_experiments.datagen.loop import node_params
 
@@ -240,7 +245,8 @@ def arbitration_params(overrides=None):
 
 
 def parse_overrides(items):
-    """['name=value', ...] -> {name: value} (value a number, or comma-separated numbers for workspace_*)."""
+    """Parse ['name=value', ...] into {name: value} (value a number, or comma-separated numbers
+    for workspace_*)."""
     out = {}
     for it in items or []:
         name, eq, val = it.partition("=")
@@ -281,24 +287,28 @@ def parse_response(items):
 
 
 def load_baseline(path, meta_want, configurations):
-    """The `off` trial records of an earlier run (DIR/trials.json), checked against this run's design."""
+    """The `off` trial records of an earlier run (DIR/trials.json), checked against this run's
+    design."""
     with open(os.path.join(path, "closed_loop.json")) as f:
         meta = json.load(f)["_meta"]
     for k in ("design", "trials_per_session", "sessions", "seed", "operators"):
         if meta.get(k) != meta_want.get(k):
-            raise ValueError("baseline %s: %s is %r, this run has %r" % (path, k, meta.get(k), meta_want.get(k)))
+            raise ValueError("baseline %s: %s is %r, this run has %r"
+                             % (path, k, meta.get(k), meta_want.get(k)))
     missing = sorted(set(configurations) - set(meta["configurations"]))
     if missing:
         raise ValueError("baseline %s: no configuration(s) %s" % (path, ", ".join(missing)))
     with open(os.path.join(path, "trials.json")) as f:
-        recs = [r for r in json.load(f) if r["mode"] == "off" and r["configuration"] in configurations]
+        recs = [r for r in json.load(f)
+                if r["mode"] == "off" and r["configuration"] in configurations]
     if not recs:
         raise ValueError("baseline %s: no off trials" % path)
     return recs
 
 
 def paired_trials(scene, k, seed):
-    """The one trial of paired session k: the k-th (pick, place) pair of the scene, cycling, its own seed."""
+    """The one trial of paired session k: the k-th (pick, place) pair of the scene, cycling, its
+    own seed."""
     from teleop_sim_node.world.protocol import TrialSpec
     from teleop_sim_node.world.scene import load_scene
 
@@ -349,14 +359,15 @@ def _run_indexed(item):
 
 
 def score_trials(events, track, arb):
-    """Per-trial records from the trial events, the gripper track (t, x, y, z) and the arbitration states."""
+    """Per-trial records from the trial events, the gripper track (t, x, y, z) and the
+    arbitration states."""
     arb_t = np.array([a[0] for a in arb]) if arb else np.zeros(0)
     recs, cur = [], None
     for ev in events:
         if ev.event == EV_START:
             cur = {"trial_id": int(ev.trial_id), "t_start": ev.t, "pick": int(ev.pick_target),
-                   "place": int(ev.place_target), "failed_grasps": 0, "t_grasp": None, "t_release": None,
-                   "grasp_attempts": 0}
+                   "place": int(ev.place_target), "failed_grasps": 0, "t_grasp": None,
+                   "t_release": None, "grasp_attempts": 0}
         elif cur is None:
             continue
         elif ev.event == EV_ATTEMPT:
@@ -412,7 +423,8 @@ def _finish(c, track, arb, arb_t):
     return {"trial_id": c["trial_id"], "pick": c["pick"], "place": c["place"],
             "success": c["success"],
             "failure": c["failure"], "failed_grasps": c["failed_grasps"],
-            "repeated_attempts": max(0, c["grasp_attempts"] - 1) if tg is not None else c["failed_grasps"],
+            "repeated_attempts": (max(0, c["grasp_attempts"] - 1) if tg is not None
+                                  else c["failed_grasps"]),
             "time_to_grasp_s": None if tg is None else round(tg - t0, 3),
             "time_to_place_s": round(c["t_release"] - t0,
                                      3) if c["success"] and c["t_release"] else None,
@@ -463,7 +475,8 @@ def summarise(recs):
 
 
 def paired_delta(recs, mode, base="off"):
-    """Paired difference of the time to place, mode - base, over the paired sessions successful in both:
+    """Paired difference of the time to place, mode - base, over the paired sessions
+    successful in both:
     {"n", "mean_s", "se_s", "rel"} (rel: mean / base mean over the same sessions), or None."""
     by = {}
     for r in recs:
@@ -484,7 +497,7 @@ GOAL = "time to place >= 30 % shorter (paired), failed grasps <= half, success n
 
 
 def goal_met(s, base):
-    """Whether a mode's summary meets GOAL against the off summary (None when it cannot be told)."""
+    """Whether a mode's summary meets GOAL against the off summary (None: cannot be told)."""
     pd = s.get("time_to_place_paired_vs_off")
     if pd is None or base is None or s["success_rate"] is None:
         return None
@@ -511,14 +524,16 @@ def headline(result):
                 continue
             fg = _fmt(st["failed_grasps_per_trial"])
             if mode != "off" and base and base["failed_grasps_per_trial"]:
-                fg += " (x%.2f)" % (st["failed_grasps_per_trial"] / base["failed_grasps_per_trial"])
+                ratio = st["failed_grasps_per_trial"] / base["failed_grasps_per_trial"]
+                fg += " (x%.2f)" % ratio
             pd = st.get("time_to_place_paired_vs_off")
-            pds = "-" if not pd else "%+.1f ± %.1f %% (n %d)" % (
-                100 * pd["rel"], 100 * abs(pd["rel"]) * pd["se_s"] / abs(pd["mean_s"]) if pd["mean_s"] else 0.0,
-                pd["n"])
+            rel_se = (100 * abs(pd["rel"]) * pd["se_s"] / abs(pd["mean_s"])
+                      if pd and pd["mean_s"] else 0.0)
+            pds = "-" if not pd else "%+.1f ± %.1f %% (n %d)" % (100 * pd["rel"], rel_se, pd["n"])
             ok = goal_met(st, base) if mode != "off" else None
             lines.append("| %s | %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
-                conf, mode, st["trials"], _fmt(st["success_rate"]), fg, _fmt(st["time_to_grasp_s"]),
+                conf, mode, st["trials"], _fmt(st["success_rate"]), fg,
+                _fmt(st["time_to_grasp_s"]),
                 _fmt(st["time_to_place_s"]), pds, _fmt(st["wrong_goal_episodes_per_trial"]),
                 _fmt(st["wrong_goal_mean_duration_s"]), _fmt(st.get("resists_per_trial")),
                 "-" if ok is None else ("met" if ok else "not met")))
@@ -557,8 +572,9 @@ def tables(result, header):
                 continue
             fg = "n/a" if not base["failed_grasps_per_trial"] else "%.2f" % (
                 s["failed_grasps_per_trial"] / base["failed_grasps_per_trial"])
-            tp = "n/a" if not (base["time_to_place_s"] and s["time_to_place_s"]) else "%+.1f %%" % (
-                100 * (s["time_to_place_s"] / base["time_to_place_s"] - 1))
+            tp = "n/a"
+            if base["time_to_place_s"] and s["time_to_place_s"]:
+                tp = "%+.1f %%" % (100 * (s["time_to_place_s"] / base["time_to_place_s"] - 1))
             lines.append("")
             lines.append("%s vs off: failed grasps x %s, time to place %s, success %+.2f; "
                          "wrong-goal recovery: %s"
@@ -571,7 +587,8 @@ def tables(result, header):
                              "time to place "
                              "%+.2f s +- %.2f s (standard error), %+.1f %% +- %.1f %%"
                              % (mode, pd["n"], pd["mean_s"], pd["se_s"], 100 * pd["rel"],
-                                100 * pd["rel"] * pd["se_s"] / pd["mean_s"] if pd["mean_s"] else 0.0))
+                                100 * pd["rel"] * pd["se_s"] / pd["mean_s"]
+                                if pd["mean_s"] else 0.0))
         lines.append("")
         rows = [(mode, by_conf[conf]) for mode,
                 by_conf in result.items() if by_conf.get(conf, {}).get(
@@ -579,10 +596,11 @@ def tables(result, header):
         if rows:
             lines += ["Where the time goes (the operator's own phases, mean s per trial; bumps it "
                       "reacted to):", "",
-                      "| mode | " + " | ".join(PHASES) + " | bumps/trial |", "|---|" + "---|" * (len(PHASES) + 1)]
+                      "| mode | " + " | ".join(PHASES) + " | bumps/trial |",
+                      "|---|" + "---|" * (len(PHASES) + 1)]
             for mode, st in rows:
-                lines.append("| %s | %s | %.2f |" % (mode, " | ".join("%.2f" % st["operator_phases_s"][ph]
-                                                                    for ph in PHASES), st["bumps_per_trial"] or 0))
+                phases = " | ".join("%.2f" % st["operator_phases_s"][ph] for ph in PHASES)
+                lines.append("| %s | %s | %.2f |" % (mode, phases, st["bumps_per_trial"] or 0))
             lines.append("")
     return "\n".join(lines)
 
@@ -682,8 +700,10 @@ def sweep(design: Design, assistance: Assistance, report: str, out_root: str, ki
                              "time_saved": None if not pd else round(-pd["rel"], 4),
                              "time_saved_se": None if not pd or not pd["mean_s"] else round(
                                  abs(pd["rel"] * pd["se_s"] / pd["mean_s"]), 4),
-                             "failed_grasps_ratio": None if not b.get("failed_grasps_per_trial") else round(
-                                 st["failed_grasps_per_trial"] / b["failed_grasps_per_trial"], 3),
+                             "failed_grasps_ratio": (
+                                 None if not b.get("failed_grasps_per_trial") else round(
+                                     st["failed_grasps_per_trial"]
+                                     / b["failed_grasps_per_trial"], 3)),
                              "success": st["success_rate"], "success_off": b.get("success_rate"),
                              "wrong_goal_pulls_per_trial": st["wrong_goal_episodes_per_trial"],
                              "wrong_goal_recovery_s": st["wrong_goal_mean_duration_s"],
@@ -698,10 +718,11 @@ def sweep(design: Design, assistance: Assistance, report: str, out_root: str, ki
                    "rows": rows}, f, indent=1)
     lines = ["# Sweep of %s (%s): paired against off" % (name, kind), "", "Goal: %s." % GOAL, "",
              "| %s | mode | configuration | time saved | failed grasps vs off | success (off) | "
-             "wrong-goal pulls / trial | recovery s | push-backs / trial | goal |" % name, "|---" * 10 + "|"]
+             "wrong-goal pulls / trial | recovery s | push-backs / trial | goal |" % name,
+             "|---" * 10 + "|"]
     for r in rows:
-        ts = "-" if r["time_saved"] is None else "%.1f ± %.1f %%" % (100 * r["time_saved"],
-                                                                   100 * (r["time_saved_se"] or 0))
+        ts = "-" if r["time_saved"] is None else "%.1f ± %.1f %%" % (
+            100 * r["time_saved"], 100 * (r["time_saved_se"] or 0))
         lines.append("| %s | %s | %s | %s | %s | %s (%s) | %s | %s | %s | %s |" % (
             r["value"], r["mode"], r["configuration"], ts, _fmt(r["failed_grasps_ratio"], "x%.2f"),
             _fmt(r["success"]), _fmt(r["success_off"]), _fmt(r["wrong_goal_pulls_per_trial"]),
@@ -718,7 +739,8 @@ def tradeoff_svg(rows, name):
     """Time saved (y) against wrong-goal pulls per trial (x), one line per mode and configuration,
     each point labelled with the parameter's value (a plain SVG: no plotting library needed)."""
     W, H, L, B = 560, 380, 60, 50
-    pts = [r for r in rows if r["time_saved"] is not None and r["wrong_goal_pulls_per_trial"] is not None]
+    pts = [r for r in rows
+           if r["time_saved"] is not None and r["wrong_goal_pulls_per_trial"] is not None]
     xmax = max([r["wrong_goal_pulls_per_trial"] for r in pts] + [0.1]) * 1.15
     ys = [100 * r["time_saved"] for r in pts] + [0.0, 30.0]
     ylo, yhi = min(ys) - 5, max(ys) + 5
@@ -726,8 +748,9 @@ def tradeoff_svg(rows, name):
     def xy(x, y):
         return L + (W - L - 20) * x / xmax, H - B - (H - B - 20) * (y - ylo) / (yhi - ylo)
 
-    out = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" font-family="sans-serif" '
-           'font-size="11">' % (W, H), '<rect width="100%" height="100%" fill="white"/>']
+    out = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" '
+           'font-family="sans-serif" font-size="11">' % (W, H),
+           '<rect width="100%" height="100%" fill="white"/>']
     x0, y0 = xy(0, ylo)
     x1, y1 = xy(xmax, yhi)
     out.append('<rect x="%.1f" y="%.1f" width="%.1f" height="%.1f" fill="none" stroke="black"/>'
@@ -744,8 +767,8 @@ def tradeoff_svg(rows, name):
         out.append('<text x="%.1f" y="%.1f" text-anchor="end">%.0f</text>' % (x0 - 5, py + 4, yv))
     out.append('<text x="%.1f" y="%d" text-anchor="middle">wrong-goal pulls per trial</text>'
                % ((x0 + x1) / 2, H - 12))
-    out.append('<text x="14" y="%.1f" transform="rotate(-90 14 %.1f)" text-anchor="middle">time to place '
-               'saved, %% (paired)</text>' % ((y0 + y1) / 2, (y0 + y1) / 2))
+    out.append('<text x="14" y="%.1f" transform="rotate(-90 14 %.1f)" text-anchor="middle">'
+               'time to place saved, %% (paired)</text>' % ((y0 + y1) / 2, (y0 + y1) / 2))
     colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
     lines = sorted({(r["mode"], r["configuration"]) for r in pts if r["configuration"] != "all"})
     for i, key in enumerate(lines):
@@ -756,8 +779,10 @@ def tradeoff_svg(rows, name):
             c, " ".join("%.1f,%.1f" % p for p in coords)))
         for r, (px, py) in zip(ser, coords):
             out.append('<circle cx="%.1f" cy="%.1f" r="3" fill="%s"/>' % (px, py, c))
-            out.append('<text x="%.1f" y="%.1f" fill="%s">%s</text>' % (px + 4, py - 4, c, r["value"]))
-        out.append('<text x="%.1f" y="%.1f" fill="%s">%s, %s</text>' % (x0 + 8, y1 + 14 + 13 * i, c, *key))
+            out.append('<text x="%.1f" y="%.1f" fill="%s">%s</text>'
+                       % (px + 4, py - 4, c, r["value"]))
+        out.append('<text x="%.1f" y="%.1f" fill="%s">%s, %s</text>'
+                   % (x0 + 8, y1 + 14 + 13 * i, c, *key))
     out.append('<text x="%.1f" y="14">%s</text>' % (L, "trade-off over " + name))
     return "\n".join(out + ["</svg>"]) + "\n"
 
@@ -792,15 +817,19 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=os.path.join(REPO, "reports"))
     ap.add_argument("--paired", action="store_true",
-                    help="one session per trial (the modes compared trial by trial; see the module docstring)")
+                    help="one session per trial (the modes compared trial by trial; see the "
+                    "module docstring)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="override an arbitration parameter for the assisted modes (repeatable)")
     ap.add_argument("--response", action="append", default=[], metavar="NAME=VALUE",
-                    help="override a field of every operator's response model in the assisted modes (repeatable)")
+                    help="override a field of every operator's response model in the assisted "
+                    "modes (repeatable)")
     ap.add_argument("--sweep", metavar="[response.]NAME=V1,V2,...",
-                    help="one run per value of an arbitration or response parameter, against one off run")
+                    help="one run per value of an arbitration or response parameter, against "
+                    "one off run")
     ap.add_argument("--baseline", metavar="DIR",
-                    help="take the off trials from DIR/trials.json (an earlier run of the same design)")
+                    help="take the off trials from DIR/trials.json (an earlier run of the same "
+                    "design)")
     a = ap.parse_args(argv)
     from gaze_intent_core.arbitration.core import MODES
     bad = [m for m in a.modes if m not in MODES]
