@@ -85,22 +85,23 @@ def test_design_sessions_share_seeds_across_modes_and_paired_sessions_get_their_
 
     d = cl.Design(["op3", "op4"], ["lined_up", "triangle"], ["off", "blend"], trials=3, seed=7)
     ss = d.sessions(d.modes)
-    assert len(ss) == 2 * 2 * 2 and [s.mode for s in ss[:2]] == ["off", "blend"]
-    assert all(s.trials == 3 and s.paired_k is None and s.seed == session_seed(7, s.operator, s.configuration)
+    assert len(ss) == 2 * 2 * 2 and [s.session.arbitration_mode for s in ss[:2]] == ["off", "blend"]
+    assert all(len(s.session.trials) == 3 and s.paired_k is None
+               and s.session.seed == session_seed(7, s.session.participant, s.session.scene)
                for s in ss)
     assert ss[0].label() == ["op3", "lined_up", "off"]
+    assert ss[0].session.profile_path.endswith("op3.yaml")
     assert d.meta() == {"design": "sessions of trials", "trials_per_session": 3, "sessions": 1, "seed": 7,
                         "operators": ["op3", "op4"]}
     p = cl.Design(["op3"], ["triangle"], ["off", "blend"], trials=3, seed=7, paired=True)
     ps = p.sessions(["blend"])
-    assert [s.paired_k for s in ps] == [0, 1, 2] and all(s.trials == 1 for s in ps)
-    assert [s.seed - ps[0].seed for s in ps] == [0, 7919, 2 * 7919]
+    assert [s.paired_k for s in ps] == [0, 1, 2] and all(len(s.session.trials) == 1 for s in ps)
+    assert [s.session.seed - ps[0].session.seed for s in ps] == [0, 7919, 2 * 7919]
     assert ps[1].label() == ["op3", "triangle", "blend", 1]
     assert p.meta()["trials_per_session"] == 1 and p.meta()["sessions"] == 3
     # the paired session's one trial: the scene's k-th (pick, place) pair, seeded from the session
-    (t1,) = ps[1].trial_specs()
-    assert t1.scene == "triangle" and t1.seed == ps[1].seed * 7 + 1
-    assert len(ss[0].trial_specs()) == 3
+    (t1,) = ps[1].session.trials
+    assert t1.scene == "triangle" and t1.seed == ps[1].session.seed * 7 + 1
 
 
 def test_assistance_model_path_and_a_missing_model_is_refused_before_anything_runs(tmp_path):
@@ -173,3 +174,26 @@ def test_sweep_reuses_the_first_off_run_and_draws_the_tradeoff(tmp_path, monkeyp
     assert svg.startswith("<svg") and svg.count("<circle") == 2 and "blend, lined_up" in svg
     md = (tmp_path / "tr" / "sweep_confidence_threshold.md").read_text()
     assert "| 0.8 | blend | lined_up | 40.0 ± 5.0 % |" in md
+
+
+def test_combine_relabels_a_variant_and_keeps_two_batches_apart(tmp_path):
+    import json
+
+    from gaze_intent_experiments import closed_loop_combine as cc
+
+    def rec(mode, session, t):
+        return {"mode": mode, "operator": "op3", "configuration": "triangle", "session": session,
+                "time_to_place_s": t}
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    (a / "trials.json").write_text(json.dumps([rec("off", 0, 10.0), rec("blend", 0, 8.0)]))
+    (b / "trials.json").write_text(json.dumps([rec("off", 0, 12.0), rec("blend", 0, 13.0)]))
+    recs = cc.load_run("%s:blend=blend+x@100" % b)
+    assert [(r["mode"], r["session"]) for r in recs] == [("blend+x", 100)]
+    pooled = cc.load_run(str(a)) + cc.load_run("%s@100" % b)
+    d = cl.paired_delta(pooled, "blend")
+    assert d["n"] == 2 and d["mean_s"] == pytest.approx(-0.5)     # (8 - 10 + 13 - 12) / 2
+    with pytest.raises(ValueError, match="MODE=LABEL"):
+        cc.load_run("%s:blend" % a)

@@ -1,10 +1,10 @@
 """`make closed-loop`: what assistance buys, measured in closed loop.
 
-    python -m gaze_intent_experiments.closed_loop --models models --report NAME \\
-        [--operators op3 op4] [--configurations lined_up triangle] [--trials 12] \\
-        [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle] [--jobs 2] [--paired] \\
-        [--set NAME=VALUE ...] [--response NAME=VALUE ...] [--baseline reports/<name>] \\
-        [--sweep [response.]NAME=V1,V2,...]
+    python -m gaze_intent_experiments.closed_loop --models models --report NAME
+        [--operators op3 op4] [--configurations lined_up triangle] [--trials 12]
+        [--modes off blend expected] [--model-kind semantic] [--estimator model|oracle]
+        [--jobs 2] [--paired] [--set NAME=VALUE ...] [--response NAME=VALUE ...]
+        [--baseline reports/<name>] [--sweep [response.]NAME=V1,V2,...]
 
 The same synthetic operators, scenes, trial schedules and seeds run through the
 in-process loop (datagen.loop.SessionLoop: world, operator, devices, the intent
@@ -86,15 +86,17 @@ from typing import List, Optional
 
 import numpy as np
 
-from gaze_intent_experiments.datagen.loop import REPO
+from gaze_intent_experiments.datagen.loop import REPO, SessionSpec
 from gaze_intent_experiments.progress import Progress
 
 EV_START, EV_GRASP, EV_ATTEMPT, EV_RELEASE, EV_END = 2, 3, 4, 5, 6
 ASSISTED = 0.05
-METRICS = ("success_rate", "failed_grasps_per_trial", "repeated_attempts_per_trial", "time_to_grasp_s",
+METRICS = ("success_rate", "failed_grasps_per_trial", "repeated_attempts_per_trial",
+           "time_to_grasp_s",
            "time_to_place_s", "place_phase_s", "path_length_m", "wrong_goal_assist_rate",
            "wrong_goal_episodes_per_trial", "mean_alpha_assisted", "assisted_time_share")
-PHASES = ("onset", "reach", "align", "approach", "press", "lift", "miss", "check", "transport", "place", "release")
+PHASES = ("onset", "reach", "align", "approach", "press", "lift", "miss", "check", "transport",
+          "place", "release")
 
 
 @dataclass(frozen=True)
@@ -105,43 +107,28 @@ class Assistance:
     model_kind: str = "semantic"    # "naive" | "semantic"
     estimator: str = "model"        # "model": the GHMM; "oracle": ground truth (OracleEstimator)
     overrides: dict = field(default_factory=dict)   # {name: value} over config/arbitration.yaml
-    response: dict = field(default_factory=dict)    # {name: value} over every profile's response section
+    # {name: value} over every profile's response section
+    response: dict = field(default_factory=dict)
 
     def model_path(self) -> str:
         return os.path.join(self.models, self.model_kind + ".npz")
 
 
 @dataclass(frozen=True)
-class SessionSpec:
-    """One closed-loop session: an operator, a scene and a mode, its trials and seed."""
+class SessionJob:
+    """A pool worker's job: one session of the in-process loop (datagen.loop.SessionSpec: its
+    participant is the operator, its scene the configuration) and the assistance it runs with;
+    `paired_k`: in the paired design, the one trial is the scene's k-th pair."""
 
-    operator: str
-    configuration: str
-    mode: str
-    trials: int                      # trials in the session (1 in the paired design)
-    seed: int
-    paired_k: Optional[int] = None   # paired design: the one trial is the scene's k-th pair
-
-    def trial_specs(self) -> list:
-        """The session's trials: a cycled schedule, or the one trial of paired session k."""
-        from teleop_sim_node.world.protocol import Schedule
-
-        if self.paired_k is None:
-            return Schedule.cycled(self.trials, [self.configuration], self.seed).trials
-        return paired_trials(self.configuration, self.paired_k, self.seed)
+    session: SessionSpec
+    assistance: Optional[Assistance] = None
+    paired_k: Optional[int] = None
 
     def label(self) -> list:
         """The session's name in the worker's result: operator, configuration, mode[, paired k]."""
+        s = self.session
         k = [] if self.paired_k is None else [self.paired_k]
-        return [self.operator, self.configuration, self.mode] + k
-
-
-@dataclass(frozen=True)
-class SessionJob:
-    """A pool worker's job: one session and the assistance it runs with."""
-
-    session: SessionSpec
-    assistance: Assistance
+        return [s.participant, s.scene, s.arbitration_mode] + k
 
 
 @dataclass(frozen=True)
@@ -162,20 +149,31 @@ class Design:
                 "sessions": self.trials if self.paired else 1, "seed": self.seed,
                 "operators": list(self.operators)}
 
-    def sessions(self, modes) -> List[SessionSpec]:
-        """The sessions of `modes`, the modes innermost (one scene's sessions run side by side)."""
-        from gaze_intent_experiments.datagen.generate import session_seed
+    def sessions(self, modes, assistance: Optional[Assistance] = None) -> List[SessionJob]:
+        """The sessions of `modes`, the modes innermost (one scene's sessions run side by side):
+        a cycled schedule of `trials` per operator and configuration, or, paired, session k of
+        the one trial that is the scene's k-th (pick, place) pair, seeded from the session."""
+        from gaze_intent_experiments.datagen.generate import profile_path, session_seed
+        from teleop_sim_node.world.protocol import Schedule
+
+        def job(op, conf, mode, seed, k=None):
+            trials = (Schedule.cycled(self.trials, [conf], seed).trials if k is None
+                      else paired_trials(conf, k, seed))
+            spec = SessionSpec(conf, profile_path(op), trials, seed, 1.0, participant=op,
+                               arbitration_mode=mode)
+            return SessionJob(spec, assistance, k)
 
         if self.paired:
-            return [SessionSpec(op, conf, mode, 1, session_seed(self.seed, op, conf) + 7919 * k, k)
+            return [job(op, conf, mode, session_seed(self.seed, op, conf) + 7919 * k, k)
                     for op in self.operators for conf in self.configurations
                     for k in range(self.trials) for mode in modes]
-        return [SessionSpec(op, conf, mode, self.trials, session_seed(self.seed, op, conf))
+        return [job(op, conf, mode, session_seed(self.seed, op, conf))
                 for op in self.operators for conf in self.configurations for mode in modes]
 
 
 def operator_phases(task):
-    """Seconds the operator spent in each phase of one task (operator/task.py Task.log), up to 'after'."""
+    """Seconds the operator spent in each phase of one task (operator/task.py Task.log), up
+    to 'after'."""
     out = {}
     for (t0, ph), (t1, _) in zip(task.log, task.log[1:]):
         out[ph] = round(out.get(ph, 0.0) + (t1 - t0), 3)
@@ -183,7 +181,8 @@ def operator_phases(task):
 
 
 class OracleEstimator:
-    """Ground truth as an estimate (upper bound); reads the protocol, which the real estimator never does."""
+    """Ground truth as an estimate (upper bound); reads the protocol, which the real estimator
+    never does."""
 
     def __init__(self, protocol, p_true=0.9):
         self.protocol, self.p_true = protocol, p_true
@@ -194,7 +193,8 @@ class OracleEstimator:
     def on_aoi(self, msg):
         from gaze_intent_msgs.msg import IntentEstimate
         sc = self.protocol.world.scene
-        names = ["pick_%d" % i for i in range(sc.n_pick)] + ["place_%d" % j for j in range(sc.n_place)]
+        names = (["pick_%d" % i for i in range(sc.n_pick)]
+                 + ["place_%d" % j for j in range(sc.n_place)])
         truth = self.protocol.intention
         probs = np.full(len(names), (1 - self.p_true) / (len(names) - 1))
         win = names.index(truth) if truth in names else -1
@@ -202,9 +202,11 @@ class OracleEstimator:
             probs[:] = 1.0 / len(names)
         else:
             probs[win] = self.p_true
-        return IntentEstimate(header=msg.header, intent_names=names, log_likelihoods=[0.0] * len(names),
-                              probabilities=probs.tolist(), winner=win, winner_name=truth if win >= 0 else "",
-                              confident=win >= 0, confidence=float(probs[win]) if win >= 0 else 0.0,
+        return IntentEstimate(header=msg.header, intent_names=names,
+                              log_likelihoods=[0.0] * len(names),
+                              probabilities=probs.tolist(), winner=win,
+                              winner_name=truth if win >= 0 else "", confident=win >= 0,
+                              confidence=float(probs[win]) if win >= 0 else 0.0,
                               model_kind="oracle", model_id="oracle")
 
 
@@ -232,7 +234,8 @@ def _loop_class():
 
 
 def arbitration_params(overrides=None):
-    """ArbitrationParams of config/arbitration.yaml with `overrides` ({name: value}) applied (validated)."""
+    """Return the ArbitrationParams of config/arbitration.yaml with `overrides` ({name: value})
+    applied (validated)."""
     from gaze_intent_core.arbitration.core import ArbitrationParams
     from gaze_intent_experiments.datagen.loop import node_params
 
@@ -242,7 +245,8 @@ def arbitration_params(overrides=None):
 
 
 def parse_overrides(items):
-    """['name=value', ...] -> {name: value} (value a number, or comma-separated numbers for workspace_*)."""
+    """Parse ['name=value', ...] into {name: value} (value a number, or comma-separated numbers
+    for workspace_*)."""
     out = {}
     for it in items or []:
         name, eq, val = it.partition("=")
@@ -283,24 +287,28 @@ def parse_response(items):
 
 
 def load_baseline(path, meta_want, configurations):
-    """The `off` trial records of an earlier run (DIR/trials.json), checked against this run's design."""
+    """The `off` trial records of an earlier run (DIR/trials.json), checked against this run's
+    design."""
     with open(os.path.join(path, "closed_loop.json")) as f:
         meta = json.load(f)["_meta"]
     for k in ("design", "trials_per_session", "sessions", "seed", "operators"):
         if meta.get(k) != meta_want.get(k):
-            raise ValueError("baseline %s: %s is %r, this run has %r" % (path, k, meta.get(k), meta_want.get(k)))
+            raise ValueError("baseline %s: %s is %r, this run has %r"
+                             % (path, k, meta.get(k), meta_want.get(k)))
     missing = sorted(set(configurations) - set(meta["configurations"]))
     if missing:
         raise ValueError("baseline %s: no configuration(s) %s" % (path, ", ".join(missing)))
     with open(os.path.join(path, "trials.json")) as f:
-        recs = [r for r in json.load(f) if r["mode"] == "off" and r["configuration"] in configurations]
+        recs = [r for r in json.load(f)
+                if r["mode"] == "off" and r["configuration"] in configurations]
     if not recs:
         raise ValueError("baseline %s: no off trials" % path)
     return recs
 
 
 def paired_trials(scene, k, seed):
-    """The one trial of paired session k: the k-th (pick, place) pair of the scene, cycling, its own seed."""
+    """The one trial of paired session k: the k-th (pick, place) pair of the scene, cycling, its
+    own seed."""
     from teleop_sim_node.world.protocol import TrialSpec
     from teleop_sim_node.world.scene import load_scene
 
@@ -312,39 +320,36 @@ def paired_trials(scene, k, seed):
 
 def run_session(job: SessionJob) -> dict:
     """One session through the in-process loop -> {"job": label, "trials": records, "wall_s"}."""
-    from gaze_intent_experiments.datagen.generate import profile_path
     from gaze_intent_nodes.estimation import EstimatorCore
-    from gaze_intent_experiments.datagen.loop import SessionSpec as LoopSpec, node_params
+    from gaze_intent_experiments.datagen.loop import node_params
     from gaze_intent_core.arbitration.core import Arbitrator
 
     s, a = job.session, job.assistance
+    op, conf, mode = s.participant, s.scene, s.arbitration_mode
     t0 = time.monotonic()
     est = None
-    if a.estimator == "model" and s.mode != "off":
+    if a.estimator == "model" and mode != "off":
         ip = node_params("intent_estimator")
         est = EstimatorCore.from_file(a.model_path(), a.model_kind, window_s=float(ip["window_s"]),
                                       kappa=ip.get("kappa"))   # unset: the model's calibrated κ
-    # s is this module's SessionSpec (the design's session); the loop takes datagen's
-    spec = LoopSpec(s.configuration, profile_path(s.operator), s.trial_specs(), s.seed, 1.0,
-                    participant=s.operator, arbitration_mode=s.mode)
-    loop = _loop_class()(spec, estimator=est)
-    if a.estimator == "oracle" and s.mode != "off":
+    loop = _loop_class()(s, estimator=est)
+    if a.estimator == "oracle" and mode != "off":
         loop.estimator = OracleEstimator(loop.protocol)
-    if a.overrides and s.mode != "off":
-        loop.arbitrator = Arbitrator(s.mode, arbitration_params(a.overrides))
-    if a.response and s.mode != "off":
+    if a.overrides and mode != "off":
+        loop.arbitrator = Arbitrator(mode, arbitration_params(a.overrides))
+    if a.response and mode != "off":
         loop.operator.set_response(response_params(loop.operator.profile, a.response))
     events = loop.run()
     recs = score_trials(events, np.array(loop.gripper_track), loop.arb_track)
     tasks = {task.trial_id: task for task in loop.operator.tasks}
     for r in recs:
-        r.update(operator=s.operator, configuration=s.configuration, mode=s.mode)
-        if s.paired_k is not None:
-            r.update(session=s.paired_k, session_seed=s.seed)
+        r.update(operator=op, configuration=conf, mode=mode)
+        if job.paired_k is not None:
+            r.update(session=job.paired_k, session_seed=s.seed)
         task = tasks.get(r["trial_id"])
-        r.update(operator_phases_s=operator_phases(task) if task else {}, bumps=task.bumps if task else 0,
-                 resists=task.resists if task else 0)
-    return {"job": s.label(), "trials": recs, "wall_s": round(time.monotonic() - t0, 1)}
+        r.update(operator_phases_s=operator_phases(task) if task else {},
+                 bumps=task.bumps if task else 0, resists=task.resists if task else 0)
+    return {"job": job.label(), "trials": recs, "wall_s": round(time.monotonic() - t0, 1)}
 
 
 def _run_indexed(item):
@@ -354,14 +359,15 @@ def _run_indexed(item):
 
 
 def score_trials(events, track, arb):
-    """Per-trial records from the trial events, the gripper track (t, x, y, z) and the arbitration states."""
+    """Per-trial records from the trial events, the gripper track (t, x, y, z) and the
+    arbitration states."""
     arb_t = np.array([a[0] for a in arb]) if arb else np.zeros(0)
     recs, cur = [], None
     for ev in events:
         if ev.event == EV_START:
             cur = {"trial_id": int(ev.trial_id), "t_start": ev.t, "pick": int(ev.pick_target),
-                   "place": int(ev.place_target), "failed_grasps": 0, "t_grasp": None, "t_release": None,
-                   "grasp_attempts": 0}
+                   "place": int(ev.place_target), "failed_grasps": 0, "t_grasp": None,
+                   "t_release": None, "grasp_attempts": 0}
         elif cur is None:
             continue
         elif ev.event == EV_ATTEMPT:
@@ -414,12 +420,16 @@ def _finish(c, track, arb, arb_t):
     if ep is not None:
         ep.update(duration_s=round(c["t_end"] - ep["t0"], 3), ended="trial ended")
         episodes.append(ep)
-    return {"trial_id": c["trial_id"], "pick": c["pick"], "place": c["place"], "success": c["success"],
+    return {"trial_id": c["trial_id"], "pick": c["pick"], "place": c["place"],
+            "success": c["success"],
             "failure": c["failure"], "failed_grasps": c["failed_grasps"],
-            "repeated_attempts": max(0, c["grasp_attempts"] - 1) if tg is not None else c["failed_grasps"],
+            "repeated_attempts": (max(0, c["grasp_attempts"] - 1) if tg is not None
+                                  else c["failed_grasps"]),
             "time_to_grasp_s": None if tg is None else round(tg - t0, 3),
-            "time_to_place_s": round(c["t_release"] - t0, 3) if c["success"] and c["t_release"] else None,
-            "place_phase_s": round(c["t_release"] - tg, 3) if c["success"] and c["t_release"] and tg else None,
+            "time_to_place_s": round(c["t_release"] - t0,
+                                     3) if c["success"] and c["t_release"] else None,
+            "place_phase_s": round(c["t_release"] - tg,
+                                   3) if c["success"] and c["t_release"] and tg else None,
             "path_length_m": round(path, 4), "samples": n_samples, "assisted_samples": n_assist,
             "wrong_samples": n_wrong, "alpha_sum": round(alpha_sum, 3), "wrong_episodes": episodes}
 
@@ -446,34 +456,40 @@ def summarise(recs):
         "time_to_place_s": _mean([r["time_to_place_s"] for r in recs]),
         "place_phase_s": _mean([r["place_phase_s"] for r in recs]),
         "path_length_m": _mean([r["path_length_m"] for r in recs]),
-        "wrong_goal_assist_rate": round(sum(r["wrong_samples"] for r in recs) / assisted, 4) if assisted else 0.0,
+        "wrong_goal_assist_rate": round(sum(r["wrong_samples"] for r in recs) / assisted,
+                                        4) if assisted else 0.0,
         "wrong_goal_episodes_per_trial": round(len(eps) / n, 4) if n else None,
         "wrong_goal_recovery": ended,
         "wrong_goal_mean_duration_s": _mean([e["duration_s"] for e in eps]),
         "success_rate_after_wrong_goal": _mean([float(r["success"]) for r in with_ep]),
-        "mean_alpha_assisted": round(sum(r["alpha_sum"] for r in recs) / assisted, 4) if assisted else 0.0,
+        "mean_alpha_assisted": round(sum(r["alpha_sum"] for r in recs) / assisted,
+                                     4) if assisted else 0.0,
         "assisted_time_share": round(assisted / max(1, sum(r["samples"] for r in recs)), 4),
         "bumps_per_trial": _mean([r.get("bumps", 0) for r in recs]),
         "resists_per_trial": _mean([r.get("resists", 0) for r in recs]),
-        "operator_phases_s": {ph: round(sum(r.get("operator_phases_s", {}).get(ph, 0.0) for r in recs) / n, 3)
+        "operator_phases_s": {ph: round(sum(r.get("operator_phases_s",
+                                                  {}).get(ph, 0.0) for r in recs) / n, 3)
                               for ph in PHASES} if n else {},
         "failures": sorted({r["failure"] for r in recs if not r["success"]}),
     }
 
 
 def paired_delta(recs, mode, base="off"):
-    """Paired difference of the time to place, mode - base, over the paired sessions successful in both:
+    """Paired difference of the time to place, mode - base, over the paired sessions
+    successful in both:
     {"n", "mean_s", "se_s", "rel"} (rel: mean / base mean over the same sessions), or None."""
     by = {}
     for r in recs:
         if "session" in r and r["time_to_place_s"] is not None:
-            by.setdefault((r["operator"], r["configuration"], r["session"]), {})[r["mode"]] = r["time_to_place_s"]
+            by.setdefault((r["operator"], r["configuration"], r["session"]),
+                          {})[r["mode"]] = r["time_to_place_s"]
     pairs = [(v[mode], v[base]) for v in by.values() if mode in v and base in v]
     if len(pairs) < 2:
         return None
     d = np.array([a - b for a, b in pairs])
     ref = float(np.mean([b for _, b in pairs]))
-    return {"n": len(d), "mean_s": round(float(d.mean()), 4), "se_s": round(float(d.std(ddof=1) / np.sqrt(len(d))), 4),
+    return {"n": len(d), "mean_s": round(float(d.mean()), 4),
+            "se_s": round(float(d.std(ddof=1) / np.sqrt(len(d))), 4),
             "rel": round(float(d.mean()) / ref, 4)}
 
 
@@ -481,7 +497,7 @@ GOAL = "time to place >= 30 % shorter (paired), failed grasps <= half, success n
 
 
 def goal_met(s, base):
-    """Whether a mode's summary meets GOAL against the off summary (None when it cannot be told)."""
+    """Whether a mode's summary meets GOAL against the off summary (None: cannot be told)."""
     pd = s.get("time_to_place_paired_vs_off")
     if pd is None or base is None or s["success_rate"] is None:
         return None
@@ -496,7 +512,8 @@ def _fmt(v, f="%.2f"):
 
 def headline(result):
     """The README's table: per configuration and mode, the issue's measures against off."""
-    lines = ["| configuration | mode | trials | success | failed grasps / trial | time to grasp s | "
+    lines = ["| configuration | mode | trials | success | failed grasps / trial | time to grasp s "
+             "| "
              "time to place s | paired time to place vs off | wrong-goal pulls / trial | "
              "recovery s | push-backs / trial | goal |", "|---" * 12 + "|"]
     for conf in sorted({c for m in result.values() for c in m if c != "all"}):
@@ -507,14 +524,16 @@ def headline(result):
                 continue
             fg = _fmt(st["failed_grasps_per_trial"])
             if mode != "off" and base and base["failed_grasps_per_trial"]:
-                fg += " (x%.2f)" % (st["failed_grasps_per_trial"] / base["failed_grasps_per_trial"])
+                ratio = st["failed_grasps_per_trial"] / base["failed_grasps_per_trial"]
+                fg += " (x%.2f)" % ratio
             pd = st.get("time_to_place_paired_vs_off")
-            pds = "-" if not pd else "%+.1f ± %.1f %% (n %d)" % (
-                100 * pd["rel"], 100 * abs(pd["rel"]) * pd["se_s"] / abs(pd["mean_s"]) if pd["mean_s"] else 0.0,
-                pd["n"])
+            rel_se = (100 * abs(pd["rel"]) * pd["se_s"] / abs(pd["mean_s"])
+                      if pd and pd["mean_s"] else 0.0)
+            pds = "-" if not pd else "%+.1f ± %.1f %% (n %d)" % (100 * pd["rel"], rel_se, pd["n"])
             ok = goal_met(st, base) if mode != "off" else None
             lines.append("| %s | %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
-                conf, mode, st["trials"], _fmt(st["success_rate"]), fg, _fmt(st["time_to_grasp_s"]),
+                conf, mode, st["trials"], _fmt(st["success_rate"]), fg,
+                _fmt(st["time_to_grasp_s"]),
                 _fmt(st["time_to_place_s"]), pds, _fmt(st["wrong_goal_episodes_per_trial"]),
                 _fmt(st["wrong_goal_mean_duration_s"]), _fmt(st.get("resists_per_trial")),
                 "-" if ok is None else ("met" if ok else "not met")))
@@ -523,16 +542,22 @@ def headline(result):
 
 def tables(result, header):
     lines = [header, "", "Goal: %s." % GOAL, ""] + headline(result) + [""]
-    cols = [("success_rate", "success", "%.2f"), ("failed_grasps_per_trial", "failed grasps/trial", "%.2f"),
-            ("repeated_attempts_per_trial", "repeated/trial", "%.2f"), ("time_to_grasp_s", "t grasp [s]", "%.2f"),
-            ("time_to_place_s", "t place [s]", "%.2f"), ("place_phase_s", "grasp->place [s]", "%.2f"),
-            ("path_length_m", "path [m]", "%.3f"), ("wrong_goal_assist_rate", "wrong-goal share", "%.3f"),
+    cols = [("success_rate", "success", "%.2f"), ("failed_grasps_per_trial",
+                                                  "failed grasps/trial", "%.2f"),
+            ("repeated_attempts_per_trial", "repeated/trial",
+             "%.2f"), ("time_to_grasp_s", "t grasp [s]", "%.2f"),
+            ("time_to_place_s", "t place [s]", "%.2f"), ("place_phase_s", "grasp->place [s]",
+                                                         "%.2f"),
+            ("path_length_m", "path [m]", "%.3f"), ("wrong_goal_assist_rate", "wrong-goal share",
+                                                    "%.3f"),
             ("wrong_goal_episodes_per_trial", "wrong episodes/trial", "%.2f"),
             ("success_rate_after_wrong_goal", "success after wrong", "%.2f"),
-            ("assisted_time_share", "assisted time", "%.2f"), ("mean_alpha_assisted", "mean alpha", "%.2f")]
+            ("assisted_time_share", "assisted time", "%.2f"), ("mean_alpha_assisted",
+                                                               "mean alpha", "%.2f")]
     configs = sorted({c for m in result.values() for c in m})
     for conf in configs:
-        lines += ["### %s" % conf, "", "| mode | trials | " + " | ".join(c[1] for c in cols) + " |",
+        lines += ["### %s" % conf, "",
+                  "| mode | trials | " + " | ".join(c[1] for c in cols) + " |",
                   "|---|---|" + "---|" * len(cols)]
         for mode, by_conf in result.items():
             s = by_conf.get(conf)
@@ -547,28 +572,35 @@ def tables(result, header):
                 continue
             fg = "n/a" if not base["failed_grasps_per_trial"] else "%.2f" % (
                 s["failed_grasps_per_trial"] / base["failed_grasps_per_trial"])
-            tp = "n/a" if not (base["time_to_place_s"] and s["time_to_place_s"]) else "%+.1f %%" % (
-                100 * (s["time_to_place_s"] / base["time_to_place_s"] - 1))
+            tp = "n/a"
+            if base["time_to_place_s"] and s["time_to_place_s"]:
+                tp = "%+.1f %%" % (100 * (s["time_to_place_s"] / base["time_to_place_s"] - 1))
             lines.append("")
-            lines.append("%s vs off: failed grasps x %s, time to place %s, success %+.2f; wrong-goal recovery: %s"
+            lines.append("%s vs off: failed grasps x %s, time to place %s, success %+.2f; "
+                         "wrong-goal recovery: %s"
                          % (mode, fg, tp, (s["success_rate"] or 0) - (base["success_rate"] or 0),
                             json.dumps(s["wrong_goal_recovery"])))
             pd = s.get("time_to_place_paired_vs_off")
             if pd:
                 lines.append("")
-                lines.append("%s vs off, paired trial by trial (%d trials successful in both): time to place "
+                lines.append("%s vs off, paired trial by trial (%d trials successful in both): "
+                             "time to place "
                              "%+.2f s +- %.2f s (standard error), %+.1f %% +- %.1f %%"
                              % (mode, pd["n"], pd["mean_s"], pd["se_s"], 100 * pd["rel"],
-                                100 * pd["rel"] * pd["se_s"] / pd["mean_s"] if pd["mean_s"] else 0.0))
+                                100 * pd["rel"] * pd["se_s"] / pd["mean_s"]
+                                if pd["mean_s"] else 0.0))
         lines.append("")
-        rows = [(mode, by_conf[conf]) for mode, by_conf in result.items() if by_conf.get(conf, {}).get(
+        rows = [(mode, by_conf[conf]) for mode,
+                by_conf in result.items() if by_conf.get(conf, {}).get(
             "operator_phases_s")]
         if rows:
-            lines += ["Where the time goes (the operator's own phases, mean s per trial; bumps it reacted to):", "",
-                      "| mode | " + " | ".join(PHASES) + " | bumps/trial |", "|---|" + "---|" * (len(PHASES) + 1)]
+            lines += ["Where the time goes (the operator's own phases, mean s per trial; bumps it "
+                      "reacted to):", "",
+                      "| mode | " + " | ".join(PHASES) + " | bumps/trial |",
+                      "|---|" + "---|" * (len(PHASES) + 1)]
             for mode, st in rows:
-                lines.append("| %s | %s | %.2f |" % (mode, " | ".join("%.2f" % st["operator_phases_s"][ph]
-                                                                    for ph in PHASES), st["bumps_per_trial"] or 0))
+                phases = " | ".join("%.2f" % st["operator_phases_s"][ph] for ph in PHASES)
+                lines.append("| %s | %s | %.2f |" % (mode, phases, st["bumps_per_trial"] or 0))
             lines.append("")
     return "\n".join(lines)
 
@@ -583,14 +615,15 @@ def evaluate(design: Design, assistance: Assistance, report: str, out_root: str,
     configurations = list(design.configurations)
     base_recs = load_baseline(baseline, design.meta(), configurations) if baseline else []
     run_modes = [m for m in design.modes if not (baseline and m == "off")]
-    todo = [SessionJob(s, assistance) for s in design.sessions(run_modes)]
+    todo = design.sessions(run_modes, assistance)
     if assistance.estimator == "model" and not os.path.isfile(assistance.model_path()):
         raise FileNotFoundError("model file %s missing (make train BAGS=... MODELS=%s)"
                                 % (assistance.model_path(), assistance.models))
     t0 = time.monotonic()
     results = [None] * len(todo)
     ctx = mp.get_context("spawn")
-    with Progress(len(todo), "closed-loop", unit="session") as bar, ctx.Pool(max(1, int(jobs))) as pool:
+    with Progress(len(todo), "closed-loop",
+                  unit="session") as bar, ctx.Pool(max(1, int(jobs))) as pool:
         for k, res in pool.imap_unordered(_run_indexed, enumerate(todo)):
             results[k] = res
             ok = sum(r["success"] for r in res["trials"])
@@ -609,7 +642,8 @@ def evaluate(design: Design, assistance: Assistance, report: str, out_root: str,
     with open(os.path.join(d, "closed_loop.json"), "w") as f:
         json.dump(dict(out, _meta=meta), f, indent=2)
     with open(os.path.join(d, "trials.json"), "w") as f:
-        json.dump(sorted(recs, key=lambda r: (r["mode"], r["operator"], r["configuration"], r.get("session", 0),
+        json.dump(sorted(recs, key=lambda r: (r["mode"], r["operator"], r["configuration"],
+                                              r.get("session", 0),
                                               r["trial_id"])), f, indent=1)
     header = ("# Closed-loop evaluation: %s\n\nOperators %s, %d trials per operator and "
               "configuration%s, seed %d, estimator %s (%s), same schedules and seeds in every "
@@ -650,7 +684,8 @@ def sweep(design: Design, assistance: Assistance, report: str, out_root: str, ki
             a = replace(assistance, response=dict(assistance.response, **{name: v}))
         else:
             a = replace(assistance, overrides=dict(assistance.overrides, **{name: v}))
-        out, d = evaluate(design, a, os.path.join(report, "sweep_" + name, str(v)), out_root, jobs=jobs,
+        out, d = evaluate(design, a, os.path.join(report, "sweep_" + name, str(v)), out_root,
+                          jobs=jobs,
                           baseline=base)
         if base is None and "off" in design.modes:
             base = d
@@ -665,8 +700,10 @@ def sweep(design: Design, assistance: Assistance, report: str, out_root: str, ki
                              "time_saved": None if not pd else round(-pd["rel"], 4),
                              "time_saved_se": None if not pd or not pd["mean_s"] else round(
                                  abs(pd["rel"] * pd["se_s"] / pd["mean_s"]), 4),
-                             "failed_grasps_ratio": None if not b.get("failed_grasps_per_trial") else round(
-                                 st["failed_grasps_per_trial"] / b["failed_grasps_per_trial"], 3),
+                             "failed_grasps_ratio": (
+                                 None if not b.get("failed_grasps_per_trial") else round(
+                                     st["failed_grasps_per_trial"]
+                                     / b["failed_grasps_per_trial"], 3)),
                              "success": st["success_rate"], "success_off": b.get("success_rate"),
                              "wrong_goal_pulls_per_trial": st["wrong_goal_episodes_per_trial"],
                              "wrong_goal_recovery_s": st["wrong_goal_mean_duration_s"],
@@ -681,10 +718,11 @@ def sweep(design: Design, assistance: Assistance, report: str, out_root: str, ki
                    "rows": rows}, f, indent=1)
     lines = ["# Sweep of %s (%s): paired against off" % (name, kind), "", "Goal: %s." % GOAL, "",
              "| %s | mode | configuration | time saved | failed grasps vs off | success (off) | "
-             "wrong-goal pulls / trial | recovery s | push-backs / trial | goal |" % name, "|---" * 10 + "|"]
+             "wrong-goal pulls / trial | recovery s | push-backs / trial | goal |" % name,
+             "|---" * 10 + "|"]
     for r in rows:
-        ts = "-" if r["time_saved"] is None else "%.1f ± %.1f %%" % (100 * r["time_saved"],
-                                                                   100 * (r["time_saved_se"] or 0))
+        ts = "-" if r["time_saved"] is None else "%.1f ± %.1f %%" % (
+            100 * r["time_saved"], 100 * (r["time_saved_se"] or 0))
         lines.append("| %s | %s | %s | %s | %s | %s (%s) | %s | %s | %s | %s |" % (
             r["value"], r["mode"], r["configuration"], ts, _fmt(r["failed_grasps_ratio"], "x%.2f"),
             _fmt(r["success"]), _fmt(r["success_off"]), _fmt(r["wrong_goal_pulls_per_trial"]),
@@ -701,7 +739,8 @@ def tradeoff_svg(rows, name):
     """Time saved (y) against wrong-goal pulls per trial (x), one line per mode and configuration,
     each point labelled with the parameter's value (a plain SVG: no plotting library needed)."""
     W, H, L, B = 560, 380, 60, 50
-    pts = [r for r in rows if r["time_saved"] is not None and r["wrong_goal_pulls_per_trial"] is not None]
+    pts = [r for r in rows
+           if r["time_saved"] is not None and r["wrong_goal_pulls_per_trial"] is not None]
     xmax = max([r["wrong_goal_pulls_per_trial"] for r in pts] + [0.1]) * 1.15
     ys = [100 * r["time_saved"] for r in pts] + [0.0, 30.0]
     ylo, yhi = min(ys) - 5, max(ys) + 5
@@ -709,8 +748,9 @@ def tradeoff_svg(rows, name):
     def xy(x, y):
         return L + (W - L - 20) * x / xmax, H - B - (H - B - 20) * (y - ylo) / (yhi - ylo)
 
-    out = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" font-family="sans-serif" '
-           'font-size="11">' % (W, H), '<rect width="100%" height="100%" fill="white"/>']
+    out = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" '
+           'font-family="sans-serif" font-size="11">' % (W, H),
+           '<rect width="100%" height="100%" fill="white"/>']
     x0, y0 = xy(0, ylo)
     x1, y1 = xy(xmax, yhi)
     out.append('<rect x="%.1f" y="%.1f" width="%.1f" height="%.1f" fill="none" stroke="black"/>'
@@ -727,8 +767,8 @@ def tradeoff_svg(rows, name):
         out.append('<text x="%.1f" y="%.1f" text-anchor="end">%.0f</text>' % (x0 - 5, py + 4, yv))
     out.append('<text x="%.1f" y="%d" text-anchor="middle">wrong-goal pulls per trial</text>'
                % ((x0 + x1) / 2, H - 12))
-    out.append('<text x="14" y="%.1f" transform="rotate(-90 14 %.1f)" text-anchor="middle">time to place '
-               'saved, %% (paired)</text>' % ((y0 + y1) / 2, (y0 + y1) / 2))
+    out.append('<text x="14" y="%.1f" transform="rotate(-90 14 %.1f)" text-anchor="middle">'
+               'time to place saved, %% (paired)</text>' % ((y0 + y1) / 2, (y0 + y1) / 2))
     colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
     lines = sorted({(r["mode"], r["configuration"]) for r in pts if r["configuration"] != "all"})
     for i, key in enumerate(lines):
@@ -739,8 +779,10 @@ def tradeoff_svg(rows, name):
             c, " ".join("%.1f,%.1f" % p for p in coords)))
         for r, (px, py) in zip(ser, coords):
             out.append('<circle cx="%.1f" cy="%.1f" r="3" fill="%s"/>' % (px, py, c))
-            out.append('<text x="%.1f" y="%.1f" fill="%s">%s</text>' % (px + 4, py - 4, c, r["value"]))
-        out.append('<text x="%.1f" y="%.1f" fill="%s">%s, %s</text>' % (x0 + 8, y1 + 14 + 13 * i, c, *key))
+            out.append('<text x="%.1f" y="%.1f" fill="%s">%s</text>'
+                       % (px + 4, py - 4, c, r["value"]))
+        out.append('<text x="%.1f" y="%.1f" fill="%s">%s, %s</text>'
+                   % (x0 + 8, y1 + 14 + 13 * i, c, *key))
     out.append('<text x="%.1f" y="14">%s</text>' % (L, "trade-off over " + name))
     return "\n".join(out + ["</svg>"]) + "\n"
 
@@ -775,28 +817,35 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=os.path.join(REPO, "reports"))
     ap.add_argument("--paired", action="store_true",
-                    help="one session per trial (the modes compared trial by trial; see the module docstring)")
+                    help="one session per trial (the modes compared trial by trial; see the "
+                    "module docstring)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="override an arbitration parameter for the assisted modes (repeatable)")
     ap.add_argument("--response", action="append", default=[], metavar="NAME=VALUE",
-                    help="override a field of every operator's response model in the assisted modes (repeatable)")
+                    help="override a field of every operator's response model in the assisted "
+                    "modes (repeatable)")
     ap.add_argument("--sweep", metavar="[response.]NAME=V1,V2,...",
-                    help="one run per value of an arbitration or response parameter, against one off run")
+                    help="one run per value of an arbitration or response parameter, against "
+                    "one off run")
     ap.add_argument("--baseline", metavar="DIR",
-                    help="take the off trials from DIR/trials.json (an earlier run of the same design)")
+                    help="take the off trials from DIR/trials.json (an earlier run of the same "
+                    "design)")
     a = ap.parse_args(argv)
     from gaze_intent_core.arbitration.core import MODES
     bad = [m for m in a.modes if m not in MODES]
     if bad:
-        print("closed_loop: unknown mode(s) %s (one of %s)" % (", ".join(bad), ", ".join(MODES)), file=sys.stderr)
+        print("closed_loop: unknown mode(s) %s (one of %s)" % (", ".join(bad), ", ".join(MODES)),
+              file=sys.stderr)
         return 2
     try:
         overrides = parse_overrides(a.set)
         design = Design(a.operators, a.configurations, a.modes, a.trials, a.seed, a.paired)
-        assistance = Assistance(a.models, a.model_kind, a.estimator, overrides, parse_response(a.response))
+        assistance = Assistance(a.models, a.model_kind, a.estimator, overrides,
+                                parse_response(a.response))
         if a.sweep:
             kind, name, values = parse_sweep(a.sweep)
-            sweep(design, assistance, a.report, a.out, kind, name, values, jobs=a.jobs, baseline=a.baseline)
+            sweep(design, assistance, a.report, a.out, kind, name, values, jobs=a.jobs,
+                  baseline=a.baseline)
             with open(os.path.join(a.out, a.report, "sweep_%s.md" % name)) as f:
                 print(f.read())
             return 0

@@ -41,8 +41,8 @@ pose stamps say.
 
 Parameters (config/arbitration.yaml, all read-only): `mode` and every field of
 arbitration.params.ArbitrationParams, declared from its one description
-(default, range and text in the field's metadata: `param_specs`). A bad value (out of its range, the wrong
-type, or a broken relation such as pick_near_m >= pick_far_m) is refused at
+(default, range and text in the field's metadata: `param_specs`). A bad value (out of its
+range, the wrong type, or a broken relation such as pick_near_m >= pick_far_m) is refused at
 start-up with a ParameterError naming the parameter.
 """
 import math
@@ -76,7 +76,8 @@ def param_specs():
     """Every parameter of the node: `mode` and one per ArbitrationParams field (its default, the
     description and range check of its field's metadata; an error names the parameter)."""
     d = ArbitrationParams()
-    specs = [Param("mode", "off", "arbitration mode: " + " | ".join(MODES), one_of(*MODES), read_only=True)]
+    specs = [Param("mode", "off", "arbitration mode: " + " | ".join(MODES), one_of(*MODES),
+                   read_only=True)]
     for f in fields(ArbitrationParams):
         default = getattr(d, f.name)
         default = [float(x) for x in default] if isinstance(default, tuple) else float(default)
@@ -86,7 +87,8 @@ def param_specs():
 
 
 def _range_error(name, value):
-    err = check_field(name, list(value) if not isinstance(value, (int, float, str, bool)) else value)
+    err = check_field(name, list(value) if not isinstance(value, (int, float, str,
+                                                                  bool)) else value)
     # check_field's text starts with the name; declare_validated names the parameter itself
     return None if err is None else err[len(name) + 1:]
 
@@ -97,10 +99,12 @@ class ArbitrationNode(Node):
         try:
             p = declare_validated(self, param_specs())
         except InvalidParameterTypeException as exc:
-            # e.g. an integer in the YAML for a float parameter: rclpy's message names the parameter
+            # e.g. an integer in the YAML for a float parameter: rclpy's message names the
+            # parameter
             raise ParameterError("node arbitration: %s" % exc)
         mode = p.pop("mode")
-        try:      # the relations between parameters (near < far, threshold < full, workspace min < max)
+        # the relations between parameters (near < far, threshold < full, workspace min < max)
+        try:
             params = ArbitrationParams.from_dict(p)
         except ValueError as exc:
             raise ParameterError("node arbitration: %s" % exc)
@@ -112,9 +116,10 @@ class ArbitrationNode(Node):
         self.diag.subscribe(Joy, CONTROLLER_JOY, self.on_joy, STREAM)
         self.diag.subscribe(SceneState, WORLD_SCENE, self.on_scene, LATCHED)
         self.diag.subscribe(PoseStamped, WORLD_GRIPPER_POSE, self.on_gripper, STREAM)
-        events = SubscriptionEventCallbacks(deadline=self.on_deadline, liveliness=self.on_liveliness)
+        events = SubscriptionEventCallbacks(deadline=self.on_deadline,
+                                            liveliness=self.on_liveliness)
         self.sub_estimate = self.diag.subscribe(IntentEstimate, INTENT_ESTIMATE, self.on_estimate,
-                                                     ESTIMATE_QOS, event_callbacks=events)
+                                                ESTIMATE_QOS, event_callbacks=events)
         self.n_estimates = 0
         self.stale_events = 0
         self._estimate_mono = -math.inf   # monotonic time the last estimate was handled
@@ -123,7 +128,8 @@ class ArbitrationNode(Node):
     def on_joy(self, msg):
         pressed = joy_pressed(msg)
         if pressed is None:
-            self.get_logger().warn("/teleop/controller/joy: message has no buttons[0] (trigger); ignored",
+            self.get_logger().warn("/teleop/controller/joy: message has no buttons[0] (trigger); "
+                                   "ignored",
                                    throttle_duration_sec=2.0)
             return
         self.core.set_grasp(pressed)
@@ -139,9 +145,10 @@ class ArbitrationNode(Node):
         self._estimate_mono = time.monotonic()
         error = self.core.set_estimate(estimate_from_msg(msg))
         if error:
-            self.diag.count("/intent/estimate: " + ("input_status" if msg.input_status else "unusable"))
-            self.get_logger().warn("/intent/estimate: %s; assistance off until a usable estimate" % error,
-                                   throttle_duration_sec=2.0)
+            kind = "input_status" if msg.input_status else "unusable"
+            self.diag.count("/intent/estimate: " + kind)
+            self.get_logger().warn("/intent/estimate: %s; assistance off until a usable estimate"
+                                   % error, throttle_duration_sec=2.0)
 
     def _take_estimates(self):
         """Handle every estimate already queued (see the module docstring)."""
@@ -149,7 +156,8 @@ class ArbitrationNode(Node):
             self.on_estimate(msg)
 
     def _quiet_for(self, period_s):
-        """Whether no estimate has been handled for period_s (queued ones first): a QoS event is current."""
+        """Whether no estimate has been handled for period_s (queued ones first): a QoS event is
+        current."""
         self._take_estimates()
         return time.monotonic() - self._estimate_mono >= period_s
 
@@ -157,7 +165,8 @@ class ArbitrationNode(Node):
         if not self._quiet_for(ESTIMATE_DEADLINE_S):
             return                        # estimates ended the gap the event reports
         self.stale_events += 1
-        self.core.mark_stale("/intent/estimate deadline %.0f ms missed" % (1e3 * ESTIMATE_QOS.deadline.nanoseconds * 1e-9))
+        deadline_ms = 1e3 * ESTIMATE_QOS.deadline.nanoseconds * 1e-9
+        self.core.mark_stale("/intent/estimate deadline %.0f ms missed" % deadline_ms)
 
     def on_liveliness(self, info):
         if info.alive_count == 0 and self._quiet_for(ESTIMATE_LEASE_S):
@@ -168,10 +177,12 @@ class ArbitrationNode(Node):
         self._take_estimates()
         try:
             position, orientation = pose_arrays(msg.pose)
-            result = self.core.step(stamp_to_sec(msg.header.stamp), position, orientation, clock_s(self))
+            result = self.core.step(stamp_to_sec(msg.header.stamp), position, orientation,
+                                    clock_s(self))
         except ValueError as exc:
             self.diag.count("/teleop/controller/pose: not_finite")
-            self.get_logger().warn("/teleop/controller/pose: %s; ignored" % exc, throttle_duration_sec=2.0)
+            self.get_logger().warn("/teleop/controller/pose: %s; ignored" % exc,
+                                   throttle_duration_sec=2.0)
             return
         self.pub_cmd.publish(command_to_msg(result, msg.header))
         self.pub_state.publish(state_to_msg(result, msg.header))

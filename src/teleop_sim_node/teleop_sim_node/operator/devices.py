@@ -36,7 +36,8 @@ from gaze_intent_core.geometry import quat_multiply, quat_normalize, slerp
 
 from .motion import rotvec_to_quat
 
-TRIGGER_CLICK = 0.5   # trigger travel at which buttons[0] reads pressed (same as the operator model)
+# trigger travel at which buttons[0] reads pressed (same as the operator model)
+TRIGGER_CLICK = 0.5
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,8 @@ class ControllerSample:
 
 
 class ControllerSource:
-    """Where controller samples come from. Implementations: SimControllerSource (the operator model)."""
+    """Where controller samples come from. Implementations: SimControllerSource (the operator
+    model)."""
 
     name = "abstract"
 
@@ -82,7 +84,8 @@ class SimControllerSource(ControllerSource):
             del self._s[:cut]
 
     def sample(self, t):
-        """The hand as it was at t - latency (interpolated), stamped with that time; None before any."""
+        """The hand as it was at t - latency (interpolated), stamped with that time; None before
+        any."""
         if not self._t:
             return None
         tq = t - self.latency_s
@@ -95,7 +98,8 @@ class SimControllerSource(ControllerSource):
         a, b = self._s[k - 1], self._s[k]
         w = (tq - a.t) / max(1e-9, b.t - a.t)
         trig = a.trigger + w * (b.trigger - a.trigger)
-        return ControllerSample(tq, a.position + w * (b.position - a.position), slerp(a.quat, b.quat, w),
+        return ControllerSample(tq, a.position + w * (b.position - a.position),
+                                slerp(a.quat, b.quat, w),
                                 trig, a.pressed if w < 0.5 else b.pressed)
 
 
@@ -109,12 +113,14 @@ class TrackingNoise:
 
     def __call__(self, s: ControllerSample):
         p = s.position + self.rng.normal(0.0, self.position_sd_m, 3)
-        q = quat_normalize(quat_multiply(s.quat, rotvec_to_quat(self.rng.normal(0.0, self.orientation_sd_rad, 3))))
+        tilt = rotvec_to_quat(self.rng.normal(0.0, self.orientation_sd_rad, 3))
+        q = quat_normalize(quat_multiply(s.quat, tilt))
         return ControllerSample(s.t, p, q, float(np.clip(s.trigger, 0.0, 1.0)), bool(s.pressed))
 
 
 C_OPENVR_TO_WORLD = np.array([[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-OPENVR_TRIGGER_AXIS = 1          # rAxis[1].x: the trigger (k_EButton_SteamVR_Trigger = 33 = axis 1)
+# rAxis[1].x: the trigger (k_EButton_SteamVR_Trigger = 33 = axis 1)
+OPENVR_TRIGGER_AXIS = 1
 OPENVR_TRIGGER_BUTTON = 33       # its bit in ulButtonPressed
 
 
@@ -127,11 +133,13 @@ def openvr_to_world(m34, origin=(0.0, 0.0, 0.0)):
     if not np.all(np.isfinite(m)):
         raise ValueError("OpenVR pose matrix has non-finite entries")
     R = C_OPENVR_TO_WORLD @ m[:, :3] @ C_OPENVR_TO_WORLD.T
-    return np.asarray(origin, float) + C_OPENVR_TO_WORLD @ m[:, 3], quat_normalize(matrix_to_quat(R))
+    return np.asarray(origin, float) + C_OPENVR_TO_WORLD @ m[:,
+                                                             3], quat_normalize(matrix_to_quat(R))
 
 
 def trigger_from_state(axes, buttons_pressed):
-    """(travel in [0, 1], pressed) from OpenVR's controller state: rAxis[].x values and ulButtonPressed."""
+    """Return (travel in [0, 1], pressed) from OpenVR's controller state: rAxis[].x values and
+    ulButtonPressed."""
     travel = float(np.clip(axes[OPENVR_TRIGGER_AXIS], 0.0, 1.0))
     pressed = bool((int(buttons_pressed) >> OPENVR_TRIGGER_BUTTON) & 1) or travel >= TRIGGER_CLICK
     return travel, pressed
@@ -166,13 +174,15 @@ class OpenVRControllerSource(ControllerSource):
         try:
             import openvr
         except ImportError as exc:
-            raise OSError("source openvr: the openvr package is not installed (%s)" % exc) from None
+            raise OSError("source openvr: the openvr package is not installed (%s)"
+                          % exc) from None
         if not _quiet(openvr.isRuntimeInstalled):
             raise OSError("source openvr: no OpenVR runtime installed (install and start SteamVR)")
         try:
             self.vr = openvr.init(openvr.VRApplication_Other)
         except openvr.OpenVRError as exc:
-            raise OSError("source openvr: the OpenVR runtime did not start (%s; is SteamVR running?)"
+            raise OSError("source openvr: the OpenVR runtime did not start (%s; is SteamVR "
+                          "running?)"
                           % type(exc).__name__) from None
         self.openvr = openvr
         self.origin = np.asarray(origin, float)

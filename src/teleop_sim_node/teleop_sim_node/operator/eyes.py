@@ -42,7 +42,8 @@ MOVEMENT_SMOOTH_PURSUIT = 3
 CROSS = "fixation_cross"   # pseudo-object: the screen centre
 SCENE = "scene"            # pseudo-object: a free-viewing point on the table
 GRIPPER = "gripper"        # the effector (name resolved from the scene)
-GRIPPER_CENTRE = np.array([0.0, 0.0, 0.12])   # TCP frame: the palm (0.11) and wrist (0.16) above the fingers (world/sim.py)
+# TCP frame: the palm (0.11) and wrist (0.16) above the fingers (world/sim.py)
+GRIPPER_CENTRE = np.array([0.0, 0.0, 0.12])
 GRIPPER_HALF_SIZE = (0.05, 0.03)               # horizontal, vertical half-size of palm + wrist
 
 
@@ -53,7 +54,8 @@ class Eyes:
         self.rng = rng
         self.state = "none"         # fixation | saccade
         self.target = SCENE         # what the current fixation / saccade is on
-        self.anchor = None          # world offset of the fixation point from the target's reference point
+        # world offset of the fixation point from the target's reference point
+        self.anchor = None
         self.free_point = None      # world point for SCENE / CROSS fixations
         self.t_end = -math.inf      # end of the current fixation or saccade
         self.sac_from = None
@@ -67,11 +69,13 @@ class Eyes:
         self.next_blink = None
         self.dir = np.array([1.0, 0.0, 0.0])
         self.pursuit = False
-        self.landings = []          # (t, target) of every saccade landing, for the task and for tests
+        # (t, target) of every saccade landing, for the task and for tests
+        self.landings = []
         self.planning_target = None
         self.aim_anchor = np.zeros(3)
         self.landing_error = 0.0
-        self.prev_ref = None        # the fixated object's reference point at the last tick (pursuit)
+        # the fixated object's reference point at the last tick (pursuit)
+        self.prev_ref = None
 
     # ---- object reference points -------------------------------------------------------
     def _ref(self, name, percept):
@@ -89,7 +93,8 @@ class Eyes:
         return None if o is None else o.position
 
     def _jitter(self, name, percept):
-        """A fixation point on the object, not its exact centre (landing positions spread over the object)."""
+        """A fixation point on the object, not its exact centre (landing positions spread over
+        the object)."""
         j = self.g.fixation_jitter_frac
         if name in (SCENE, CROSS):
             return np.zeros(3)
@@ -98,7 +103,8 @@ class Eyes:
         else:
             o = percept.by_name(name)
             r, h = o.radius, o.half_height
-        off = np.array([self.rng.normal(0, j * r), self.rng.normal(0, j * r), self.rng.normal(0, j * h)])
+        off = np.array([self.rng.normal(0, j * r), self.rng.normal(0, j * r),
+                        self.rng.normal(0, j * h)])
         lim = np.array([r, r, max(h, 0.005)])
         off = np.clip(off, -lim, lim)
         if name != GRIPPER and name not in (SCENE, CROSS):
@@ -121,7 +127,8 @@ class Eyes:
             if o.name == pick or not o.visible or tgt is None:
                 continue
             d = float(np.linalg.norm((o.position - tgt.position)[:2]))
-            out.append((o.name, self.g.distractor_glance_prob * math.exp(-d / self.g.distractor_distance_m)))
+            w = self.g.distractor_glance_prob * math.exp(-d / self.g.distractor_distance_m)
+            out.append((o.name, w))
         return out
 
     def _choose(self, t, percept, task, ctx):
@@ -158,16 +165,19 @@ class Eyes:
                 w = np.array([w for _, w in distractors])
                 return names[int(rng.choice(len(names), p=w / w.sum()))], True
             if home == GRIPPER:
-                return (task.pick, True) if rng.random() < g.follower_target_prob else (GRIPPER, False)
+                return (task.pick,
+                        True) if rng.random() < g.follower_target_prob else (GRIPPER, False)
             if rng.random() < g.reach_monitor_prob:
                 return GRIPPER, True
             return home, False
-        if phase in ("lift",) or (phase == "check" and (task.check_done_t is None or t < task.check_done_t)):
+        checking = task.check_done_t is None or t < task.check_done_t
+        if phase in ("lift",) or (phase == "check" and checking):
             return task.pick, False
         if phase in ("check", "transport", "place", "release"):
             near = phase in ("place", "release")
             home = task.disk
-            if self.style == "gripper_follower" and phase == "transport" and task.gaze_on_disk_t is not None:
+            on_disk = task.gaze_on_disk_t is not None
+            if self.style == "gripper_follower" and phase == "transport" and on_disk:
                 home = GRIPPER
             if task.gaze_on_disk_t is None:
                 return task.disk, False
@@ -180,7 +190,8 @@ class Eyes:
                 if others:
                     return others[int(rng.integers(len(others)))], True
             if home == GRIPPER:
-                return (task.disk, True) if rng.random() < g.follower_target_prob else (GRIPPER, False)
+                return (task.disk,
+                        True) if rng.random() < g.follower_target_prob else (GRIPPER, False)
             p_mon = g.place_monitor_prob * (0.5 if near else 1.0)
             if rng.random() < p_mon:
                 # mostly the gripper; its load now and then (the grasp was checked already)
@@ -207,7 +218,8 @@ class Eyes:
         r = self.g.blink_rate_per_min / 60.0
         return r * (self.g.blink_task_factor if ctx == "task" else 1.0)
 
-    # ---- stepping ----------------------------------------------------------------------------------
+    # ---- stepping
+    # ----------------------------------------------------------------------------------
     def interrupt(self, t, latency):
         """The task changed what matters: end the current fixation soon (a task-driven saccade)."""
         if self.state == "fixation" and self.t_end > t + latency:
@@ -225,26 +237,31 @@ class Eyes:
             self.free_point = percept.table_centre()
             self.target, self.anchor = CROSS if ctx == "cross" else SCENE, np.zeros(3)
             self.state, self.t_end = "fixation", t + self._fix_duration(self.g.fixation_mean_s)
-            self.dir = direction_to(self.point(percept), percept.viewer_position, percept.viewer_quat)
+            self.dir = direction_to(self.point(percept), percept.viewer_position,
+                                    percept.viewer_quat)
         if self.state == "saccade":
             if t >= self.t_end:
                 self._land(t, percept, task)
             return
         # fixation: pursuit of a moving target, drift, blinks, then maybe the next saccade
         self._pursue(t, dt, percept)
-        self.drift += self.rng.normal(0.0, math.radians(self.g.drift_deg_per_sqrt_s) * math.sqrt(dt), 2)
+        self.drift += self.rng.normal(0.0,
+                                      math.radians(self.g.drift_deg_per_sqrt_s) * math.sqrt(dt), 2)
         self.drift *= math.exp(-dt / 0.5)   # drift is bounded: slow re-centring by microsaccades
         if t >= self.next_blink:
-            dur = max(0.05, self.rng.normal(self.g.blink_duration_mean_s, self.g.blink_duration_sd_s))
+            dur = max(0.05, self.rng.normal(self.g.blink_duration_mean_s,
+                                            self.g.blink_duration_sd_s))
             self.blink_until = t + dur
             self.t_end += dur
-            self.next_blink = t + dur + self.rng.exponential(1.0 / max(1e-6, self._blink_rate(ctx)))
+            rate = max(1e-6, self._blink_rate(ctx))
+            self.next_blink = t + dur + self.rng.exponential(1.0 / rate)
             return
         if t >= self.t_end:
             self._start_saccade(t, percept, task, ctx)
 
     def _pursue(self, t, dt, percept):
-        """Smooth pursuit of a moving fixated object with gain < 1; a catch-up saccade when it lags."""
+        """Smooth pursuit of a moving fixated object with gain < 1; a catch-up saccade when it
+        lags."""
         ref = self._ref(self.target, percept)
         self.pursuit = False
         if ref is None or self.target in (SCENE, CROSS):
@@ -265,7 +282,8 @@ class Eyes:
         self.prev_ref = ref.copy()
 
     def _start_saccade(self, t, percept, task, ctx):
-        cur = self.direction(t, percept)[0]      # before free_point may move to the next scene point
+        # before free_point may move to the next scene point
+        cur = self.direction(t, percept)[0]
         if self.corrective:
             name, glance = self.target, self.glance
             gain, aim_anchor = 1.0, self.aim_anchor
@@ -276,7 +294,8 @@ class Eyes:
             if name == SCENE:
                 c = percept.table_centre()
                 r = self.g.rest_scan_radius_m
-                self.free_point = c + np.array([self.rng.uniform(-r, r), self.rng.uniform(-r, r), 0.0])
+                self.free_point = c + np.array([self.rng.uniform(-r, r), self.rng.uniform(-r, r),
+                                                0.0])
             elif name == CROSS:
                 self.free_point = percept.table_centre()
             aim_anchor = self._jitter(name, percept)
@@ -286,10 +305,12 @@ class Eyes:
         amp = angle_deg(cur, aim_dir)
         if amp < 0.3:
             # a refixation within the fovea is not a saccade: just a new fixation on the same spot
-            self.target, self.anchor, self.glance, self.corrective = name, aim_anchor, glance, False
+            self.target, self.anchor = name, aim_anchor
+            self.glance, self.corrective = glance, False
             self._begin_fixation(t, name, glance)
             return
-        land = perturb_direction(rotate_towards(cur, aim_dir, gain), math.radians(0.1 * amp * self.g.saccade_gain_sd), self.rng)
+        land = perturb_direction(rotate_towards(cur, aim_dir, gain),
+                                 math.radians(0.1 * amp * self.g.saccade_gain_sd), self.rng)
         self.sac_from, self.sac_to, self.sac_t0 = cur, land, t
         self.t_end = t + self._saccade_duration(amp)
         self.state = "saccade"
@@ -342,7 +363,8 @@ class Eyes:
             self.corrective = False
             self.t_end = t + lat
 
-    # ---- output --------------------------------------------------------------------------------------
+    # ---- output
+    # --------------------------------------------------------------------------------------
     def direction(self, t, percept):
         """(unit direction in the viewer frame, movement type)."""
         if self.state == "saccade":

@@ -10,8 +10,9 @@ seen, then a slow final approach (`final_approach_speed_m_s`) brings the
 fingers down around it, and the last corrections pool successive looks (the
 error falls as 1/sqrt(looks)). A bump seen before the press (the target moves
 or tilts, or the gripper is not where the hand put it) stops the hand after a
-visual reaction time; it backs off and approaches again (model._bumped). All visual estimates carry the depth foreshortening of
-a 2-D screen (viewgeom.perceived_offset), so the rear position gets worse
+visual reaction time; it backs off and approaches again (model._bumped). All
+visual estimates carry the depth foreshortening of a 2-D screen
+(viewgeom.perceived_offset), so the rear position gets worse
 primary movements, more corrections, longer picking times and more misses
 (§3.4, Fig. 7). The hand knows its own command (proprioception) but judges
 success only by what it sees: the cylinder rising with the gripper is a grasp,
@@ -82,7 +83,9 @@ class Hand:
 
     def _orient(self, t, base, duration):
         self.q_from = self.quat_no_sway(t)
-        self.q_to = quat_multiply(base, rotvec_to_quat(self.rng.normal(0.0, self.p.orientation_sd_rad, 3)))
+        self.q_to = quat_multiply(base,
+                                  rotvec_to_quat(self.rng.normal(0.0, self.p.orientation_sd_rad,
+                                                                 3)))
         self.q_t0, self.q_dur = t, max(0.05, duration)
 
     def quat_no_sway(self, t):
@@ -129,8 +132,10 @@ class Hand:
         """A corrective sub-movement removing `correction_gain` of a perceived error."""
         p0 = self.planned_position(t)
         d = float(np.linalg.norm(delta)) * self.p.correction_gain
-        end = p0 + self.p.correction_gain * np.asarray(delta) + self.rng.normal(0.0, self.p.endpoint_sd_frac * d, 3)
-        dur = self.p.correction_duration_s * max(0.3, 1.0 + self.rng.normal(0.0, self.p.duration_sd_frac))
+        end = (p0 + self.p.correction_gain * np.asarray(delta)
+               + self.rng.normal(0.0, self.p.endpoint_sd_frac * d, 3))
+        dur = self.p.correction_duration_s * max(
+            0.3, 1.0 + self.rng.normal(0.0, self.p.duration_sd_frac))
         self.segments = [s for s in self.segments if s.t0 <= t][-1:]
         self.segments.append(Segment(t, dur, p0, end))
         return t + dur
@@ -144,7 +149,8 @@ class Hand:
         """Multiplier of visual errors at `point`: eccentricity on the screen and occlusion."""
         ecc = eccentricity_deg(point, percept.viewer_position, percept.viewer_quat)
         k = 1.0 + self.per.eccentricity_gain * ecc / 10.0
-        if target_obj is not None and occluders(target_obj, percept.pickables(), percept.viewer_position):
+        if target_obj is not None and occluders(target_obj, percept.pickables(),
+                                                percept.viewer_position):
             k *= self.per.occlusion_gain if self.per.occlusion_gain > 1.0 else 1.0
         return k
 
@@ -163,17 +169,21 @@ class Hand:
         independent looks average, so the error falls as 1/sqrt(looks).
         """
         k = self.error_scale(target_point, percept, target_obj) / math.sqrt(max(1, looks))
-        return (np.asarray(target_point, float) - np.asarray(seen_point, float)) + perceived_offset(
+        return (np.asarray(target_point, float) - np.asarray(seen_point,
+                                                             float)) + perceived_offset(
             target_point, percept.viewer_position, math.radians(self.per.relative_sd_deg) * k,
             self.per.depth_gain, 0.0, self.rng)
 
-    # ---- grasp geometry ---------------------------------------------------------------------------
+    # ---- grasp geometry
+    # ---------------------------------------------------------------------------
     def grasp_point(self, cyl):
         top = cyl.position[2] + cyl.half_height
-        return np.array([cyl.position[0], cyl.position[1], top - min(self.p.grasp_depth_m, cyl.half_height)])
+        return np.array([cyl.position[0], cyl.position[1], top - min(self.p.grasp_depth_m,
+                                                                     cyl.half_height)])
 
     def front_blocked(self, cyl, percept):
-        """Another cylinder between the target and the viewer's side: approach from above (§3.4, triangle 0)."""
+        """Another cylinder between the target and the viewer's side: approach from above
+        (§3.4, triangle 0)."""
         depth, lateral = view_axes(cyl.position, percept.viewer_position)
         for o in percept.pickables():
             if o.name == cyl.name:
@@ -181,14 +191,16 @@ class Hand:
             d = o.position - cyl.position
             along = -float(np.dot(d[:2], depth[:2]))
             across = abs(float(np.dot(d[:2], lateral[:2])))
-            if 0 < along < self.p.approach_back_m + cyl.radius + o.radius + 0.05 and across < cyl.radius + o.radius + 0.05:
+            clear = cyl.radius + o.radius + 0.05
+            if 0 < along < self.p.approach_back_m + clear and across < clear:
                 return True
         return False
 
     def pre_grasp(self, grasp, cyl, percept):
         if self.front_blocked(cyl, percept):
             top = cyl.position[2] + cyl.half_height
-            return np.array([grasp[0], grasp[1], top + self.p.approach_up_m + self.p.grasp_depth_m]), True
+            return np.array([grasp[0], grasp[1],
+                             top + self.p.approach_up_m + self.p.grasp_depth_m]), True
         depth, _ = view_axes(cyl.position, percept.viewer_position)
         return grasp - depth * self.p.approach_back_m + UP * self.p.approach_up_m, False
 

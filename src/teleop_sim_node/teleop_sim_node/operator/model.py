@@ -38,7 +38,8 @@ from .task import Task
 TICK_S = 0.005
 TRIGGER_CLICK = 0.5       # trigger travel at which the button registers (the grasp command)
 TOPPLE_TILT_RAD = 0.6     # a cylinder leaning this far is seen as toppled
-RESPONSE_PHASES = ("reach", "align", "approach", "transport", "place")   # the hand steers, nothing held or pressed
+# the hand steers, nothing held or pressed
+RESPONSE_PHASES = ("reach", "align", "approach", "transport", "place")
 
 
 @dataclass(frozen=True)
@@ -75,17 +76,27 @@ class OperatorModel:
         self.last_trial_id = None
         self.display = None
         self.rest_check = math.inf
-        self.response = Response(profile.response, profile.hand.bump_detect_m) if assisted else None
+        self.response = Response(profile.response,
+                                 profile.hand.bump_detect_m) if assisted else None
+
+    def set_assisted(self):
+        """Assistance on from now: the response model judges what the gripper does (the live
+        node learns the graph's mode from /arbitration/state); it draws nothing, so the streams
+        of random draws are those of an operator assisted from the start."""
+        if self.response is None:
+            self.response = Response(self.profile.response, self.profile.hand.bump_detect_m)
 
     def set_response(self, params):
-        """Another response model (ResponseParams) for an assisted operator, before the session runs."""
+        """Another response model (ResponseParams) for an assisted operator, before it runs."""
         if self.response is None:
-            raise ValueError("operator %s: a response model needs assistance on (assisted=True)" % self.profile.name)
+            raise ValueError("operator %s: a response model needs assistance on (assisted=True)"
+                             % self.profile.name)
         self.response = Response(params, self.profile.hand.bump_detect_m)
 
     # ------------------------------------------------------------------------------------
     def update(self, t, percept=None):
-        """Advance to time t with the latest percept; return (EyeCommand, HandCommand) or (None, None)."""
+        """Advance to time t with the latest percept; return (EyeCommand, HandCommand) or
+        (None, None)."""
         if self.t_tick is not None and self.percept is not None:
             # Ticks before t still see the previous percept: a look at the screen at t
             # cannot inform decisions before t (this keeps the behaviour rate-independent).
@@ -98,14 +109,16 @@ class OperatorModel:
             return None, None
         if self.t_tick is None:
             self.t_tick = t
-            self.hand = Hand(self.profile, self._hand_rng, self.percept.rest_position, self.percept.rest_quat)
+            self.hand = Hand(self.profile, self._hand_rng, self.percept.rest_position,
+                             self.percept.rest_quat)
             self._step(t)
         while self.t_tick + self.tick_s <= t + 1e-9:
             self.t_tick += self.tick_s
             self._step(self.t_tick)
         return self._eye_out(t), self._hand_out(t)
 
-    # ---- the task logic, once per tick ----------------------------------------------------------------
+    # ---- the task logic, once per tick
+    # ----------------------------------------------------------------
     def _step(self, t):
         pc = self.percept
         disp = pc.display
@@ -121,7 +134,8 @@ class OperatorModel:
             self._task_step(t)
         elif disp == DISPLAY_FIXATION and t >= self.rest_check:
             self._rest_step(t)
-        ctx = "cross" if disp == DISPLAY_FIXATION else ("task" if self.task is not None else "rest")
+        ctx = ("cross" if disp == DISPLAY_FIXATION else
+               ("task" if self.task is not None else "rest"))
         self.eyes.step(t, self.tick_s, pc, self.task, ctx)
 
     def _on_display(self, t, disp):
@@ -140,7 +154,8 @@ class OperatorModel:
             h._orient(t, pc.rest_quat, end - t)
             self.rest_check = end + self.profile.hand.correction_dwell_s
             self.eyes.queue([CROSS])
-            self.eyes.interrupt(t, max(0.08, self._task_rng.normal(self.profile.gaze.cue_latency_mean_s,
+            self.eyes.interrupt(t, max(0.08,
+                                       self._task_rng.normal(self.profile.gaze.cue_latency_mean_s,
                                                              self.profile.gaze.cue_latency_sd_s)))
 
     def _rest_step(self, t):
@@ -163,7 +178,8 @@ class OperatorModel:
         self.tasks.append(self.task)
         self.last_trial_id = self.percept.trial_id
         hp = self.profile.hand
-        self.hand.onset_delay = max(0.05, self._task_rng.normal(hp.onset_after_gaze_s, hp.onset_sd_s))
+        self.hand.onset_delay = max(0.05, self._task_rng.normal(hp.onset_after_gaze_s,
+                                                                hp.onset_sd_s))
         self.hand.next_check = math.inf
         self.eyes.start_cue(t, self.task)
         if self.response is not None:
@@ -174,14 +190,17 @@ class OperatorModel:
         if h.trigger(t) > 0.0:
             h.press(t, False)
         if task.phase not in ("onset",):
-            h.move_through(t + self.profile.hand.trigger_press_s, [h.planned_position(t) + UP * self.profile.hand.retract_height_m],
+            h.move_through(t + self.profile.hand.trigger_press_s,
+                           [h.planned_position(t) + UP * self.profile.hand.retract_height_m],
                            [2 * self.profile.hand.fitts_width_m])
         task.outcome = task.outcome or outcome
         task.set_phase(t, "after")
 
     def _seen_tcp(self, t):
         pc = self.percept
-        return pc.gripper_position if pc.gripper_position is not None else self.hand.planned_position(t)
+        if pc.gripper_position is not None:
+            return pc.gripper_position
+        return self.hand.planned_position(t)
 
     def _task_step(self, t):
         task, h, pc = self.task, self.hand, self.percept
@@ -217,7 +236,8 @@ class OperatorModel:
                 h.grasp_ref = (float(self._seen_tcp(t)[2]), float(cyl.position[2]))
                 p0 = h.planned_position(t)
                 h.segments = [s for s in h.segments if s.t0 <= t][-1:]
-                dur = hp.lift_duration_s * max(0.3, 1.0 + self._task_rng.normal(0.0, hp.duration_sd_frac))
+                dur = hp.lift_duration_s * max(
+                    0.3, 1.0 + self._task_rng.normal(0.0, hp.duration_sd_frac))
                 h.segments.append(Segment(t, dur, p0, p0 + UP * hp.lift_height_m))
                 h.next_check = t + dur + 0.3
                 task.set_phase(t, "lift")
@@ -229,10 +249,12 @@ class OperatorModel:
                 task.check_done_t = t + self.profile.gaze.grasp_check_extra_s
                 h.load_offset = cyl.position - self._seen_tcp(t)
                 task.set_phase(t, "check")
-            elif (dz_g > 1.5 * hp.lift_detect_m and dz_c < 0.5 * hp.lift_detect_m) or t >= h.next_check:
+            elif ((dz_g > 1.5 * hp.lift_detect_m and dz_c < 0.5 * hp.lift_detect_m)
+                  or t >= h.next_check):
                 self._miss(t, cyl)
         elif ph == "check":
-            if task.check_done_t is not None and t >= task.check_done_t and not getattr(task, "_eyes_told", False):
+            checked = task.check_done_t is not None and t >= task.check_done_t
+            if checked and not getattr(task, "_eyes_told", False):
                 task._eyes_told = True
                 self.eyes.interrupt(t, 0.05)
             go = task.gaze_on_disk_t is not None and t >= task.gaze_on_disk_t + 0.5 * h.onset_delay
@@ -252,19 +274,22 @@ class OperatorModel:
                 self._place_check(t, cyl)
         elif ph == "release":
             if t >= h.next_check:
-                h.move_through(t, [h.planned_position(t) + UP * hp.retract_height_m], [2 * hp.fitts_width_m])
+                h.move_through(t, [h.planned_position(t) + UP * hp.retract_height_m],
+                               [2 * hp.fitts_width_m])
                 task.released_t = task.released_t or t
                 task.outcome = "placed"
                 task.set_phase(t, "after")
 
     def _plan_reach(self, t, cyl, via=None):
-        """The primary movement to the pre-grasp point (beside and above the target as it seems to be)."""
+        """The primary movement to the pre-grasp point (beside and above the target as it
+        seems to be)."""
         h, pc, hp = self.hand, self.percept, self.profile.hand
         grasp = h.judged(h.grasp_point(cyl), pc, cyl)
         pre, above = h.pre_grasp(grasp, cyl, pc)
         pts = ([via] if via is not None else []) + [pre]
         widths = [2 * hp.fitts_width_m] * len(pts)
-        end = h.move_through(t, pts, widths, bow_up=h.clearance_bow(t, pts[0], pc, exclude=cyl.name))
+        end = h.move_through(t, pts, widths, bow_up=h.clearance_bow(t, pts[0], pc,
+                                                                    exclude=cyl.name))
         h._orient(t, IDENTITY, end - t)
         h.aim = pre
         h.next_check = end + hp.correction_dwell_s
@@ -284,12 +309,14 @@ class OperatorModel:
         pre, _ = h.pre_grasp(gp, cyl, pc)
         err_grasp = self._let_go(h.judged_offset(gp, self._seen_tcp(t), pc, cyl))
         err = err_grasp + (pre - gp)
-        if np.linalg.norm(err) > 2 * hp.correction_threshold_m and h.corrections < hp.max_corrections:
+        far = np.linalg.norm(err) > 2 * hp.correction_threshold_m
+        if far and h.corrections < hp.max_corrections:
             h.corrections += 1
             h.next_check = h.correct(t, err) + hp.correction_dwell_s
             return
         target = self._seen_tcp(t) + err_grasp
-        end = h.move_through(t, [target], [hp.fitts_width_m], max_speeds=[hp.final_approach_speed_m_s])
+        end = h.move_through(t, [target], [hp.fitts_width_m],
+                             max_speeds=[hp.final_approach_speed_m_s])
         h.aim = target
         h.corrections = 0
         h.next_check = end + hp.correction_dwell_s
@@ -312,14 +339,19 @@ class OperatorModel:
             return True
         if task.bumps >= hp.max_bumps or getattr(task, "bump_ref", None) is None:
             return False
-        moved = float(np.linalg.norm((cyl.position - task.bump_ref)[:2])) + cyl.half_height * cyl.tilt()
-        # The hand knows where it put the controller: at the pre-grasp point and in the slow final approach a gripper
-        # seen far from there is held up by something (the drive lags fast movements, so not before).
+        moved = (float(np.linalg.norm((cyl.position - task.bump_ref)[:2]))
+                 + cyl.half_height * cyl.tilt())
+        # The hand knows where it put the controller: at the pre-grasp point and in the slow final
+        # approach a gripper
+        # seen far from there is held up by something (the drive lags fast movements, so not
+        # before).
         v = float(np.linalg.norm(h.planned_position(t) - h.planned_position(t - 0.05))) / 0.05
         slow = task.phase in ("align", "approach") and v < 0.2
         # with assistance on, a gripper away from the hand is the robot's pull (self._respond)
         held_up = slow and self.response is None
-        stuck = float(np.linalg.norm(h.planned_position(t) - self._seen_tcp(t))) if held_up else 0.0
+        stuck = 0.0
+        if held_up:
+            stuck = float(np.linalg.norm(h.planned_position(t) - self._seen_tcp(t)))
         if moved > hp.bump_detect_m or stuck > 2.5 * hp.bump_detect_m:
             task.bump_t = t + hp.bump_reaction_s
             return True
@@ -351,15 +383,16 @@ class OperatorModel:
         return True
 
     def _let_go(self, err):
-        """The part of a seen gripper-target error the operator corrects itself: with assistance on,
-        it leaves the share `trust` of the horizontal error to the robot (operator/response.py)."""
+        """The part of a seen gripper-target error the operator corrects itself: with assistance
+        on, it leaves the share `trust` of the horizontal error to the robot
+        (operator/response.py)."""
         if self.response is None:
             return err
         keep = 1.0 - self.response.let_go_share()
         return np.array([err[0] * keep, err[1] * keep, err[2]])
 
     def _back_off_and_reach(self, t, cyl):
-        h, hp = self.hand, self.profile.hand
+        hp = self.profile.hand
         from .viewgeom import view_axes
         depth, _ = view_axes(cyl.position, self.percept.viewer_position)
         back = self._seen_tcp(t) + UP * hp.regrasp_back_m - depth * hp.regrasp_back_m
@@ -372,7 +405,8 @@ class OperatorModel:
             return
         # visual servoing of the last centimetres: each check after a small correction pools
         # the looks before it (the error is judged better the longer the operator looks)
-        err = self._let_go(h.judged_offset(h.grasp_point(cyl), self._seen_tcp(t), self.percept, cyl,
+        err = self._let_go(h.judged_offset(h.grasp_point(cyl), self._seen_tcp(t), self.percept,
+                                           cyl,
                                            looks=1 + h.corrections))
         if np.linalg.norm(err) > hp.correction_threshold_m and h.corrections < hp.max_corrections:
             h.corrections += 1
@@ -403,10 +437,12 @@ class OperatorModel:
         judged = h.judged(disk.position, pc, None)
         off = h.load_offset
         hh = cyl.half_height
-        over = np.array([judged[0] - off[0], judged[1] - off[1], table_z + hp.transport_clearance_m + hh - off[2]])
+        over = np.array([judged[0] - off[0], judged[1] - off[1],
+                         table_z + hp.transport_clearance_m + hh - off[2]])
         down = np.array([over[0], over[1], table_z + hp.place_release_height_m + hh - off[2]])
         # the load hangs below the gripper: lift it over the other cylinders, not just the fingers
-        bow = h.clearance_bow(t, over, pc, exclude=cyl.name, hang=max(0.0, hh - off[2]), reach=cyl.radius)
+        bow = h.clearance_bow(t, over, pc, exclude=cyl.name, hang=max(0.0, hh - off[2]),
+                              reach=cyl.radius)
         end = h.move_through(t, [over, down], [2 * hp.fitts_width_m, hp.fitts_width_m], bow_up=bow)
         h._orient(t, IDENTITY, end - t)
         h.next_check = end + hp.correction_dwell_s
@@ -429,7 +465,8 @@ class OperatorModel:
         h.next_check = t + hp.trigger_press_s + 0.1
         task.set_phase(t, "release")
 
-    # ---- outputs ------------------------------------------------------------------------------------
+    # ---- outputs
+    # ------------------------------------------------------------------------------------
     def _eye_out(self, t):
         pc, e = self.percept, self.eyes
         d, move = e.direction(t, pc)
@@ -442,9 +479,11 @@ class OperatorModel:
         elif name == SCENE:
             name = ""
         return EyeCommand(direction=d, point_of_regard=np.asarray(por, float),
-                          movement=MOVEMENT_BLINK if closed else move, eyes_open=not closed, fixated=name)
+                          movement=MOVEMENT_BLINK if closed else move, eyes_open=not closed,
+                          fixated=name)
 
     def _hand_out(self, t):
         h = self.hand
         trig = float(h.trigger(t))
-        return HandCommand(position=h.position(t), quat=h.quat(t), trigger=trig, trigger_pressed=trig >= TRIGGER_CLICK)
+        return HandCommand(position=h.position(t), quat=h.quat(t), trigger=trig,
+                           trigger_pressed=trig >= TRIGGER_CLICK)

@@ -1,7 +1,8 @@
 """The operator's own understanding of the current trial (its beliefs, not ground truth).
 
 Phases (what the operator thinks it is doing), in order:
-  onset -> reach -> align -> approach -> press -> lift -> check -> transport -> place -> release -> after
+  onset -> reach -> align -> approach -> press -> lift -> check -> transport -> place
+  -> release -> after
 with `miss` looping back to the approach (a re-grasp) and `abort` when it
 sees the task fail (a toppled cylinder, too many misses, a dropped load).
 The eyes and the hand both read it; the eyes write the times they first land on
@@ -24,9 +25,11 @@ class Task:
     t_phase: float = 0.0
     attempts: int = 0               # trigger presses so far
     bumps: int = 0                  # bumps seen and reacted to (stop, back off, re-approach)
-    resists: int = 0                # wrong pulls of the assistance pushed back (operator/response.py)
+    # wrong pulls of the assistance pushed back (operator/response.py)
+    resists: int = 0
     replan_transport: bool = False  # a push-back interrupted the transport: plan it again
-    bump_ref: Optional[object] = None        # the target's position when the current approach was planned
+    # the target's position when the current approach was planned
+    bump_ref: Optional[object] = None
     bump_t: Optional[float] = None           # when the hand reacts to a bump just seen
     gaze_on_pick_t: Optional[float] = None   # eyes first landed on the pick target
     gaze_on_disk_t: Optional[float] = None   # eyes landed on the disk after the grasp check
