@@ -82,11 +82,29 @@ def test_fused_node_refuses_bad_model_and_prior_files_at_start_up(ros, fused_fil
         _node(ros, model_kind="fused", model_file=bad)
     with pytest.raises(ValueError, match=r"fusion model file .*naive.npz: (weights|metadata)"):
         _node(ros, model_kind="fused", model_file=NAIVE)
-    # the node refuses every parameter override its first declaration does not name, prior_file
-    # included (nodes/intent_estimator.py declares extra_params after that check), so the prior
-    # file's refusal is checked on the estimator the node builds
-    from gaze_intent_nodes.fusion_estimator import FusedEstimator
-
     (tmp_path / "prior.npz").write_bytes(b"junk")
     with pytest.raises(ValueError, match=r"prior file .*prior.npz: file"):
-        FusedEstimator.from_params(dict(model_file=fused_file, prior_file=str(tmp_path / "prior.npz")))
+        _node(ros, model_kind="fused", model_file=fused_file, prior_file=str(tmp_path / "prior.npz"))
+
+
+def test_fused_node_takes_the_prior_file_override(ros, fused_file, tmp_path):
+    from gaze_intent_core.learned.prior import OperatorPrior
+    from gaze_intent_nodes.params import ParameterError
+
+    prior = str(tmp_path / "prior_op3.npz")
+    OperatorPrior.fit(np.array([[0.15, 0.65, 0.2, 0.05, 0.2, 0.0, 0.25]] * 5), n_components=1,
+                      operator="op3").save(prior)
+    node = ros.add(_node(ros, model_kind="fused", model_file=fused_file, prior_file=prior))
+    assert node.get_parameter("prior_file").value == prior
+    assert node.core.core.prior.operator == "op3" and node.core.core.prior.n_trials == 5
+    assert "prior operator op3 (5 trials)" in node.core.describe()
+    # a value of the wrong type, a misspelt name, and the estimator's parameter given to a kind
+    # that has none: one line each naming the parameter
+    with pytest.raises(ParameterError, match=r"^node intent_estimator: parameter 'prior_file' must be "
+                                             r"a string, got 5 \(an integer\)"):
+        _node(ros, model_kind="fused", model_file=fused_file, prior_file=5)
+    with pytest.raises(ParameterError, match=r"parameter 'prior_fil' is not a parameter of this node "
+                                             r"\(did you mean 'prior_file'\?\)"):
+        _node(ros, model_kind="fused", model_file=fused_file, prior_fil=prior)
+    with pytest.raises(ParameterError, match=r"parameter 'prior_file' is not a parameter of this node"):
+        _node(ros, model_kind="semantic", model_file=NAIVE, prior_file=prior)

@@ -235,6 +235,13 @@ SCRIPT_CASES = [
     # an integer for a double is taken: the node goes on to refuse the damaged model file (a zlib.error before)
     ("intent_estimator.sh", lambda d: ["-p", "window_s:=1", "-p", "model_file:=%s" % damaged_model(d)],
      "metadata.json is damaged (zlib.error"),
+    # the fused estimator's own parameter, declared once model_kind is known: taken, so the node
+    # goes on to refuse the file it names (it was refused as an unknown name before)
+    ("intent_estimator.sh", lambda d: ["-p", "model_kind:=fused", "-p", "model_file:=models/fused.npz",
+                                       "-p", "prior_file:=%s" % random_file(d, "prior.npz")],
+     "prior.npz: file"),
+    ("intent_estimator.sh", lambda d: ["-p", "model_kind:=fused", "-p", "model_file:=models/fused.npz",
+                                       "-p", "prior_file:=5"], "parameter 'prior_file' must be a string, got 5"),
     ("gripper_world.sh", lambda d: ["-p", "real_time_factor:=.inf"], "parameter 'real_time_factor' must be finite"),
     ("gripper_world.sh", lambda d: ["-p", "rest_duration:=2", "-p", "scene:=%s" % random_file(d, "scene.yaml")],
      "scene.yaml: not a text file"),

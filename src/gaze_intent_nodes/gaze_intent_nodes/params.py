@@ -299,9 +299,12 @@ def _builtin(name):
 
 # -- declaration --------------------------------------------------------------------------------
 
-def declare_validated(node, specs, argv=None):
+def declare_validated(node, specs, argv=None, last=True):
     """Declare `specs` (list of Param) on `node`; return {name: value}. Raises ParameterError.
-    `argv`: the command line rclpy was initialised with (default sys.argv)."""
+    `argv`: the command line rclpy was initialised with (default sys.argv). `last`: this is the
+    node's last declaration, so an override that no parameter declared so far takes is refused;
+    a node whose further parameters depend on a first one (intent_estimator's model_kind)
+    declares that first set with last=False and the rest with last=True."""
     by_name = {}
     values = {}
     origins = {}
@@ -332,11 +335,13 @@ def declare_validated(node, specs, argv=None):
             if err:
                 fail(k, err)
     unknown = sorted(k for k in given if not node.has_parameter(k) and not _builtin(k))
-    if unknown:
-        close = difflib.get_close_matches(unknown[0], list(by_name), n=3)
+    if unknown and last:
+        # the hint names every parameter declared so far, of this call and of earlier ones
+        declared = sorted(n for n in node.list_parameters([], 0).names if not _builtin(n))
+        close = difflib.get_close_matches(unknown[0], declared, n=3)
         fail(unknown[0], "is not a parameter of this node%s" % (
             " (did you mean %s?)" % " or ".join("'%s'" % c for c in close) if close
-            else "; its parameters: " + ", ".join(sorted(by_name))))
+            else "; its parameters: " + ", ".join(declared)))
 
     def pre_set(params):
         # `ros2 param set NODE window_s 2` sends an integer: take it for the double, as at start-up

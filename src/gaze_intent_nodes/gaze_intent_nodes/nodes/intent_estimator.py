@@ -114,10 +114,11 @@ class IntentEstimatorNode(Node):
                   lambda v: None if math.isfinite(v) and v <= 0.01 else
                   "must be finite and at most 0.01 s (0: off, < 0: auto), got %r" % (v,),
                   read_only=True),
-        ])
+        ], last=False)
+        # the estimator's own parameters exist only once model_kind is known: overrides that neither
+        # set declares are refused by this second declaration
         cls = ESTIMATORS[p["model_kind"]]()
-        if cls.extra_params:
-            p.update(declare_validated(self, cls.extra_params))
+        p.update(declare_validated(self, cls.extra_params))
         self.core = cls.from_params(p)   # raises ValueError on a bad model file (run_node: exit code 2)
         if hasattr(self.core, "core"):      # the GHMM: the κ it resolved (the model file's if not given)
             p["kappa"] = self.core.core.kappa
