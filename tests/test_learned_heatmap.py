@@ -69,6 +69,27 @@ def test_net_shapes_and_heatmap_sums_to_one():
     assert len(hmap.HeatmapModel("hand").columns) == 6 and len(hmap.HeatmapModel("gaze").columns) == 3
 
 
+@pytest.mark.parametrize("inputs, hidden, channels, history", [("both", 100, 16, HISTORY), ("hand", 12, 4, 7),
+                                                               ("gaze", 5, 2, 1)])
+def test_numpy_forward_equals_torch(inputs, hidden, channels, history):
+    from gaze_intent_core.learned.heatmap_numpy import NumpyHeatmap
+
+    m = hmap.HeatmapModel(inputs, hidden=hidden, channels=channels, history=history, seed=3)
+    with torch.no_grad():              # weights of a trained net's size, not the init's small ones
+        for p in m.net.parameters():
+            p.mul_(3.0)
+    m.net.eval()
+    f = NumpyHeatmap.from_model(m)
+    w = np.random.default_rng(5).normal(size=(40, history, len(FEATURES))).astype(np.float32)
+    with torch.no_grad():
+        want = m.net(m.select(w)).reshape(len(w), -1).numpy()
+    got = np.stack([f.logits(x) for x in w])
+    assert np.abs(want).max() > 1.0 and np.allclose(got, want, rtol=0, atol=1e-5 * np.abs(want).max())
+    maps = np.stack([f(x) for x in w])
+    assert np.allclose(maps, m.predict(w).reshape(len(w), -1), rtol=0, atol=1e-5)
+    assert np.allclose(maps.sum(axis=1), 1.0, atol=1e-5)
+
+
 def test_labels_and_losses_on_analytic_cases():
     goal = cell_centres()[10, 20]
     y = hmap.gaussian_labels([goal])

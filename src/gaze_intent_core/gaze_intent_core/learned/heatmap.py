@@ -140,13 +140,6 @@ class HeatmapModel:
                for i in range(0, len(windows), batch)]
         return np.concatenate(out) if out else np.zeros((0, GRID, GRID), dtype=np.float32)
 
-    def predict_one(self, window):
-        """One (T, len(FEATURES)) window -> its (GRID * GRID,) heat map, flat (the live path: no batch
-        bookkeeping; the net must be in eval mode, as `load` leaves it)."""
-        x = torch.from_numpy(np.ascontiguousarray(window[:, self.columns], dtype=np.float32))[None]
-        with torch.inference_mode():
-            return torch.softmax(self.net(x).reshape(-1), dim=0).numpy()
-
     def metadata(self):
         meta = dict(self.meta)
         meta.update(format=FORMAT, format_version=FORMAT_VERSION, inputs=self.inputs,

@@ -34,6 +34,7 @@ from ..intent.estimator import (INPUT_BAD_LAYOUT, INPUT_BAD_STAMP, INPUT_OK, INP
 from ..intent.features import AoiLayout
 from ..timing import stamp_to_sec
 from .heatmap import HeatmapModel, candidate_masks
+from .heatmap_numpy import NumpyHeatmap
 from .inputs import FEATURES, InputState, SceneSnapshot, gaze_on_table
 
 GRASP_COLUMN = FEATURES.index("grasp")
@@ -84,6 +85,7 @@ class LstmEstimator:
 
     def __init__(self, model: HeatmapModel, threshold=DEFAULT_THRESHOLD, rate_hz=100.0):
         self.model = model
+        self.forward = NumpyHeatmap.from_model(model)   # the net's weights, for one window at a time
         self.model_id = model.model_id
         self.threshold = float(threshold)
         self.rate_hz = float(rate_hz)
@@ -184,7 +186,7 @@ class LstmEstimator:
         if key != self._masks_key:
             self._masks = masks_of(sc.pick[:self._n_pick], sc.place[:n_place])
             self._masks_key = key
-        hm = self.model.predict_one(self.state.window())
+        hm = self.forward(self.state.window())
         mass, winner = readout(hm, grasping, self._n_pick, self._masks, self.threshold)
         if not np.all(np.isfinite(mass)):
             self.state.history.clear()
