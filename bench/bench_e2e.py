@@ -17,6 +17,16 @@ Three processes per case, on one ROS_DOMAIN_ID with localhost-only discovery:
 3. ``listen``: subscribes /intent/estimate (raw, reads only the header stamp)
    and records ``time.time_ns()`` at arrival.
 
+The learned estimators (``--kinds lstm,fused``) read more than the AoI stream:
+for them the replay also publishes the latched /world/scene (the lined-up
+layout of the AoIs, viewer 1.1 m behind the table) once, and per sample before
+the AoI sample /gaze/sample (the ray to the fixated object, invalid on blinks),
+/teleop/controller/pose and /world/gripper/pose (a hand moving towards the
+fixated object), all stamped with the wall clock. Model files: lstm
+``heatmap_M3.npz`` (the thesis' gaze + hand model), else ``<kind>.npz``.
+With ``--rss-every S`` the estimator process's RSS is sampled every S seconds
+(memory over a session, `rss_mb` in the result).
+
 Latency = arrival - stamp of the AoI sample that the estimate answers (the
 node copies that stamp). Lost = measured AoI samples with no estimate by the
 end (the replay's end + ``--drain`` seconds); late = estimates later than 50 ms
@@ -25,7 +35,7 @@ teleoperation). The publisher's own lateness against its schedule is reported
 too (it shares the machine).
 
     python bench/bench_e2e.py run --models DIR [--rates 100,1000] [--duration 60] [--kinds semantic]
-    # writes bench/results/e2e.json
+        [--impls ours,reference] [--rss-every 0] [--out bench/results/e2e.json]
 """
 import argparse
 import json
@@ -63,6 +73,48 @@ def aoi_stream(n, rate, seed=0):
     return L, valid
 
 
+EYE = (-1.1, 0.0, 0.75)
+PICK = [(0.3, 0.25), (0.0, 0.25), (-0.3, 0.25)]
+PLACE = [(0.3, -0.25), (0.0, -0.25), (-0.3, -0.25)]
+GRIPPER = (-0.2, 0.0, 0.3)
+# what each estimator reads besides /gaze/aoi (learned.api INPUT_TOPICS; the GHMMs: Joy only)
+LEARNED_INPUTS = {"lstm": ("scene", "gaze", "hand", "gripper"), "fused": ("scene", "hand")}
+
+
+def model_file_of(models, kind):
+    """The model file the bench runs `kind` with (scripts/intent_estimator.sh's ESTIMATOR default)."""
+    return os.path.join(models, "heatmap_M3.npz" if kind == "lstm" else kind + ".npz")
+
+
+def bench_scene():
+    """(SceneState of the lined-up layout matching NAMES/KINDS/INDICES, viewer rotation (3, 3))."""
+    from gaze_intent_msgs.msg import SceneObject, SceneState
+
+    from gaze_intent_core.geometry import look_at_matrix, matrix_to_quat
+
+    R = look_at_matrix(np.array(EYE), (0.05, 0.0, 0.0))
+    s = SceneState(scene_name="lined_up", configuration="lined_up", trial_id=1, display=2)
+    s.viewer_pose.position.x, s.viewer_pose.position.y, s.viewer_pose.position.z = EYE
+    o = s.viewer_pose.orientation
+    o.x, o.y, o.z, o.w = matrix_to_quat(R)
+    objs = []
+    for kind, pos, r, prefix in ((0, PICK, 0.05, "cylinder_"), (1, PLACE, 0.06, "place_")):
+        for i, (x, y) in enumerate(pos):
+            ob = SceneObject(name="%s%d" % (prefix, i), kind=kind, index=i, dimensions=[r, r, 0.2])
+            ob.pose.position.x, ob.pose.position.y = x, y
+            ob.color.r, ob.color.a = 1.0, 1.0
+            objs.append(ob)
+    g = SceneObject(name="gripper", kind=2, index=0)
+    g.pose.position.x, g.pose.position.y, g.pose.position.z = GRIPPER
+    s.objects = objs + [g]
+    return s, R
+
+
+def target_points():
+    """(7, 3): the world point of each AoI of NAMES (the objects' centres, the gripper)."""
+    return np.array([(x, y, 0.1) for x, y in PICK] + [(x, y, 0.0) for x, y in PLACE] + [GRIPPER])
+
+
 def wait_for(pred, timeout, step=0.05):
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
@@ -81,17 +133,35 @@ def cmd_publish(a):
     from gaze_intent_msgs.msg import AoiLikelihoods
     from gaze_intent_nodes.qos import STREAM
 
+    from geometry_msgs.msg import PoseStamped
+
+    from gaze_intent_msgs.msg import GazeSample, SceneState
+    from gaze_intent_nodes.bag.schema import (CONTROLLER_JOY, CONTROLLER_POSE, GAZE_AOI, GAZE_SAMPLE,
+                                              WORLD_GRIPPER_POSE, WORLD_SCENE)
+    from gaze_intent_nodes.qos import LATCHED
+
     rclpy.init()
     node = rclpy.create_node("bench_replay")
-    pub_aoi = node.create_publisher(AoiLikelihoods, "/gaze/aoi", STREAM)
-    pub_joy = node.create_publisher(Joy, "/teleop/controller/joy", STREAM)
+    pub_aoi = node.create_publisher(AoiLikelihoods, GAZE_AOI, STREAM)
+    pub_joy = node.create_publisher(Joy, CONTROLLER_JOY, STREAM)
+    inputs = set(a.inputs.split(",")) if a.inputs else set()
+    pubs = {}
+    if "scene" in inputs:
+        pubs["scene"] = node.create_publisher(SceneState, WORLD_SCENE, LATCHED)
+    if "gaze" in inputs:
+        pubs["gaze"] = node.create_publisher(GazeSample, GAZE_SAMPLE, STREAM)
+    if "hand" in inputs:
+        pubs["hand"] = node.create_publisher(PoseStamped, CONTROLLER_POSE, STREAM)
+    if "gripper" in inputs:
+        pubs["gripper"] = node.create_publisher(PoseStamped, WORLD_GRIPPER_POSE, STREAM)
     rate = float(a.rate)
     n_warm = int(round(a.warmup * rate))
     n = n_warm + int(round(a.duration * rate))
     L, valid = aoi_stream(n, rate, a.seed)
+    fixated = L.argmax(axis=1)
     joy_every = max(1, int(round(rate / 100.0)))
     ok = wait_for(lambda: pub_aoi.get_subscription_count() >= 1 and (a.transport_only or pub_joy.get_subscription_count() >= 1)
-                  and os.path.exists(a.ready), 30.0)
+                  and all(p.get_subscription_count() >= 1 for p in pubs.values()) and os.path.exists(a.ready), 30.0)
     if not ok:
         print("publish: estimator/listener not matched within 30 s", file=sys.stderr)
         pathlib.Path(a.done).write_text("0")
@@ -101,6 +171,17 @@ def cmd_publish(a):
                          visible_fraction=[1.0] * len(NAMES), sigma_deg=1.0)
     msg.header.frame_id = "viewer"
     joy = Joy(axes=[0.0], buttons=[0])
+    scene, R = bench_scene()
+    if "scene" in pubs:
+        scene.header.stamp.sec, scene.header.stamp.nanosec = divmod(time.time_ns(), 1_000_000_000)
+        pubs["scene"].publish(scene)
+    points = target_points()
+    eye = np.array(EYE)
+    gaze = GazeSample(confidence=1.0)
+    gaze.header.frame_id = "viewer"
+    hand, grip = PoseStamped(), PoseStamped()
+    hand.header.frame_id = grip.header.frame_id = "world"
+    hand_at = np.array(GRIPPER, dtype=float)
     stamps = np.zeros(n, dtype=np.int64)
     lag = np.zeros(n)
     start = time.monotonic() + 0.1
@@ -118,6 +199,23 @@ def cmd_publish(a):
             joy.header.stamp.sec, joy.header.stamp.nanosec = divmod(ns, 1_000_000_000)
             pub_joy.publish(joy)
         ok = bool(valid[i])
+        if pubs:
+            # the hand moves 1 % of the way to the fixated object per sample (a reach of ~0.5 s)
+            goal = points[fixated[i]]
+            hand_at += 0.01 * (goal + (0.0, 0.0, 0.1) - hand_at)
+            ns = time.time_ns()
+            sec_ns = divmod(ns, 1_000_000_000)
+            if "gaze" in pubs:
+                d = R.T @ ((goal - eye) / np.linalg.norm(goal - eye))
+                gaze.valid, gaze.status = ok, 0 if ok else 1
+                gaze.direction.x, gaze.direction.y, gaze.direction.z = d.tolist()
+                gaze.header.stamp.sec, gaze.header.stamp.nanosec = sec_ns
+                pubs["gaze"].publish(gaze)
+            for key, m in (("hand", hand), ("gripper", grip)):
+                if key in pubs:
+                    m.header.stamp.sec, m.header.stamp.nanosec = sec_ns
+                    m.pose.position.x, m.pose.position.y, m.pose.position.z = hand_at.tolist()
+                    pubs[key].publish(m)
         msg.valid = ok
         msg.status = 0 if ok else 1
         msg.likelihoods = L[i].tolist() if ok else [0.0] * len(NAMES)
@@ -222,7 +320,17 @@ def stop(p, sig=signal.SIGINT, timeout=10.0):
             p.wait()
 
 
-def run_case(impl, kind, rate, model_file, duration, warmup, drain, tmp, env, seed=0):
+def proc_rss_mb(pid):
+    try:
+        for line in pathlib.Path("/proc/%d/status" % pid).read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float("nan")
+
+
+def run_case(impl, kind, rate, model_file, duration, warmup, drain, tmp, env, seed=0, rss_every=0.0):
     """One (estimator, model kind, rate) case -> result dict."""
     tag = "%s_%s_%d" % (impl, kind, rate)
     files = {k: os.path.join(tmp, "%s.%s" % (tag, k)) for k in ("ready", "done", "pub.npz", "sub.npz", "est.log")}
@@ -243,14 +351,23 @@ def run_case(impl, kind, rate, model_file, duration, warmup, drain, tmp, env, se
                                  "--out", files["sub.npz"]], env=env)
     pub = subprocess.Popen(me + ["publish", "--rate", str(rate), "--duration", str(duration), "--warmup", str(warmup),
                                  "--seed", str(seed), "--ready", files["ready"], "--done", files["done"],
+                                 "--inputs", ",".join(LEARNED_INPUTS.get(kind, ())),
                                  "--out", files["pub.npz"]], env=env)
     cpu0 = None
+    rss = []
     try:
         if wait_for(lambda: os.path.exists(files["ready"]) or est.poll() is not None, 60.0) and est.poll() is None:
             cpu0 = proc_cpu_s(est.pid)
         if est.poll() is not None:
             raise RuntimeError("estimator exited with %s" % est.returncode)
-        pub.wait(timeout=warmup + duration + 120)
+        t_rss = time.monotonic()
+        deadline = t_rss + warmup + duration + 120
+        while pub.poll() is None:
+            if time.monotonic() > deadline:
+                raise subprocess.TimeoutExpired(pub.args, warmup + duration + 120)
+            if rss_every > 0 and time.monotonic() >= t_rss + rss_every * len(rss):
+                rss.append((round(time.monotonic() - t_rss, 1), proc_rss_mb(est.pid)))
+            time.sleep(0.2)
         cpu1 = proc_cpu_s(est.pid)
         lis.wait(timeout=drain + 60)
     except (subprocess.TimeoutExpired, RuntimeError):
@@ -285,7 +402,10 @@ def run_case(impl, kind, rate, model_file, duration, warmup, drain, tmp, env, se
             "publisher_lag_ms": {"p50": float(np.percentile(lag_ms, 50)), "p99": float(np.percentile(lag_ms, 99)),
                                  "max": float(lag_ms.max())},
             "histogram_ms": np.histogram(lat, bins=[0, 0.5, 1, 2, 3, 5, 10, 20, 50, 100, 1e3, 1e9])[0].tolist()
-            if len(lat) else []}
+            if len(lat) else [],
+            "model_file": model_file,
+            "rss_mb": {"samples": rss, "max": max(v for _, v in rss), "first": rss[0][1], "last": rss[-1][1]}
+            if rss else None}
 
 
 def cmd_run(a):
@@ -298,12 +418,15 @@ def cmd_run(a):
     results = []
     with tempfile.TemporaryDirectory(prefix="bench_e2e_") as tmp:
         for kind in kinds:
-            model_file = os.path.join(a.models, kind + ".npz")
+            model_file = model_file_of(a.models, kind)
             for rate in rates:
                 for impl in impls:                  # ours and the reference back to back: same conditions
+                    if impl == "reference" and kind in LEARNED_INPUTS:
+                        continue                    # the hmmlearn reference scores GHMMs only
                     load0 = os.getloadavg()
                     t0 = time.monotonic()
-                    r = run_case(impl, kind, rate, model_file, a.duration, max(a.warmup, 1.5), a.drain, tmp, env)
+                    r = run_case(impl, kind, rate, model_file, a.duration, max(a.warmup, 1.5), a.drain, tmp, env,
+                                 rss_every=a.rss_every)
                     r["load_average"] = [load0, os.getloadavg()]
                     r["wall_s"] = time.monotonic() - t0
                     results.append(r)
@@ -334,6 +457,7 @@ def main(argv=None):
     p.add_argument("--warmup", type=float, default=2.0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--transport-only", action="store_true", help="do not wait for a Joy subscriber")
+    p.add_argument("--inputs", default="", help="also publish these of scene,gaze,hand,gripper")
     for k in ("ready", "done", "out"):
         p.add_argument("--" + k, required=True)
     p = sub.add_parser("listen")
@@ -353,6 +477,7 @@ def main(argv=None):
     p.add_argument("--duration", type=float, default=60.0)
     p.add_argument("--warmup", type=float, default=2.0)
     p.add_argument("--drain", type=float, default=5.0)
+    p.add_argument("--rss-every", type=float, default=0.0, help="sample the estimator's RSS every S s (0: off)")
     p.add_argument("--out", default=str(ROOT / "bench" / "results" / "e2e.json"))
     a = ap.parse_args(argv)
     return {"publish": cmd_publish, "listen": cmd_listen, "run": cmd_run}[a.cmd](a)
