@@ -1,6 +1,8 @@
 """The progress helper: plain lines in a log, a tqdm bar in a terminal."""
 import io
 
+import pytest
+
 from gaze_intent_experiments.progress import Progress
 
 
@@ -74,3 +76,20 @@ def test_a_pty_without_a_window_size_still_shows_the_bar(monkeypatch):
         os.close(master)
         os.close(slave)
     assert "dataset: 100%" in text and "3/3" in text
+
+
+def _square(x):
+    return x * x
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_run_jobs_keeps_the_items_order_and_counts_each(jobs, capsys):
+    """intent.dataset.run_jobs, the one job loop of intent.train and intent.train_heatmap."""
+    from gaze_intent_experiments.intent.dataset import run_jobs
+
+    got = run_jobs(_square, [3, 1, 2, 5], jobs, "squares", unit="item", note=lambda r: "got %d" % r)
+    assert got == [9, 1, 4, 25]
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("squares:")]
+    assert len(lines) == 4 and lines[-1].startswith("squares: 4/4 item")
+    assert sorted(ln.rsplit(": ", 1)[1] for ln in lines) == ["got 1", "got 25", "got 4", "got 9"]
+    assert run_jobs(_square, [], jobs) == []

@@ -301,15 +301,7 @@ def read_bag(path):
 
 def load_trials(directory, jobs=1):
     """Every trial of every bag under `directory` (bags read in `jobs` processes)."""
-    paths = find_bags(directory)
-    if int(jobs) > 1 and len(paths) > 1:
-        import multiprocessing as mp
-
-        # each worker in its own session: on a loaded machine it gets its own CPU share
-        with mp.get_context("fork").Pool(min(int(jobs), len(paths)), initializer=_own_session) as pool:
-            bags = pool.map(read_bag, paths, chunksize=1)
-    else:
-        bags = [read_bag(p) for p in paths]
+    bags = run_jobs(read_bag, find_bags(directory), jobs)
     return [t for b in bags for t in b.trials]
 
 
@@ -318,6 +310,41 @@ def _own_session():
         os.setsid()
     except OSError:
         pass
+
+
+def _indexed(job):
+    fn, k, item = job
+    return k, fn(item)
+
+
+def run_jobs(fn, items, jobs=1, desc=None, unit="job", note=str):
+    """[fn(item) for item in items], in `jobs` forked processes when jobs > 1 and there is more than
+    one item (fork: the workers share what the parent loaded; each in its own session, so on a
+    loaded machine it gets its own CPU share). `fn` must be a module-level function. With `desc`
+    a Progress display counts the items as they finish, `note(result)` naming each."""
+    from ..progress import Progress
+
+    items = list(items)
+    out = [None] * len(items)
+    bar = Progress(len(items), desc, unit=unit) if desc else None
+    try:
+        if int(jobs) > 1 and len(items) > 1:
+            import multiprocessing as mp
+
+            with mp.get_context("fork").Pool(min(int(jobs), len(items)), initializer=_own_session) as pool:
+                for k, res in pool.imap_unordered(_indexed, [(fn, k, x) for k, x in enumerate(items)]):
+                    out[k] = res
+                    if bar:
+                        bar.update(1, note(res))
+        else:
+            for k, x in enumerate(items):
+                out[k] = fn(x)
+                if bar:
+                    bar.update(1, note(out[k]))
+    finally:
+        if bar:
+            bar.close()
+    return out
 
 
 @dataclass

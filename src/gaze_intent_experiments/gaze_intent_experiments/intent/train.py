@@ -43,8 +43,7 @@ import numpy as np
 
 from gaze_intent_core.hmm import GaussianHMM
 from gaze_intent_core.yaml_file import YamlFileError, read_yaml
-from ..progress import Progress
-from .dataset import load_trials, split_trials
+from .dataset import load_trials, run_jobs, split_trials
 from gaze_intent_core.intent.models import MODEL_NAMES, IntentModel, git_commit, model_spec, save_model
 
 DEFAULT_CONFIG = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), "config", "training.yaml")
@@ -316,21 +315,7 @@ def main(argv=None):
     names = a.only.split(",") if a.only else MODEL_NAMES
     global _JOB_STATE
     _JOB_STATE = dict(train=train, calibration=split.calibration, cfg=cfg, rate_hz=rate_hz, models=a.models)
-    if a.jobs > 1 and len(names) > 1:
-        import multiprocessing as mp
-
-        from .dataset import _own_session
-
-        # fork: the workers share the loaded trials (see evaluate.run)
-        with Progress(len(names), "train", unit="model") as bar, \
-                mp.get_context("fork").Pool(a.jobs, initializer=_own_session) as pool:
-            for name in pool.imap_unordered(_train_job, names, chunksize=1):
-                bar.update(1, name)
-    else:
-        with Progress(len(names), "train", unit="model") as bar:
-            for name in names:
-                _train_job(name)
-                bar.update(1, name)
+    run_jobs(_train_job, names, a.jobs, "train", unit="model")
     print("trained in %.1f s" % (time.time() - t0))
     return 0
 

@@ -29,7 +29,7 @@ import sys
 import time
 from types import SimpleNamespace
 
-from .dataset import find_bags, split_trials
+from .dataset import find_bags, run_jobs, split_trials
 from .train import DEFAULT_SPLIT, load_config
 
 MODELS = (("M1", "hand", "all"), ("M2", "gaze", "all"), ("M3", "both", "all"),
@@ -72,21 +72,18 @@ def split_keys(bag_features, cfg):
 
 
 def load_features(bags_dir, cache, jobs=1, log=_log):
-    from .heatmap_data import bag_features
-
     paths = find_bags(bags_dir)
     t0 = time.time()
-    if jobs > 1 and len(paths) > 1:
-        import multiprocessing as mp
-
-        from .dataset import _own_session
-
-        with mp.get_context("fork").Pool(min(jobs, len(paths)), initializer=_own_session) as pool:
-            out = pool.starmap(bag_features, [(p, cache) for p in paths], chunksize=1)
-    else:
-        out = [bag_features(p, cache) for p in paths]
+    out = run_jobs(_features_job, [(p, cache) for p in paths], jobs, "inputs", unit="bag",
+                   note=lambda bf: os.path.basename(bf.bag))
     log("inputs of %d bags in %.0f s (cache %s)" % (len(paths), time.time() - t0, cache))
     return out
+
+
+def _features_job(args):
+    from .heatmap_data import bag_features
+
+    return bag_features(*args)
 
 
 def train_one(name, inputs, operators, train_keys, bfs, models_dir, k, n, log=_log, **kw):
@@ -144,16 +141,7 @@ def main(argv=None):
              dict(epochs=a.epochs, samples=a.samples, loss=a.loss))
             for k, (name, inputs, who) in enumerate(m for m in MODELS if m[0] in names)]
     print("training %d heat-map models on %d trials of %s" % (len(jobs), len(train_keys), ",".join(ops)), flush=True)
-    if a.jobs > 1 and len(jobs) > 1:
-        import multiprocessing as mp
-
-        from .dataset import _own_session
-
-        with mp.get_context("fork").Pool(a.jobs, initializer=_own_session) as pool:
-            pool.map(_job, jobs, chunksize=1)
-    else:
-        for j in jobs:
-            _job(j)
+    run_jobs(_job, jobs, a.jobs, "train_heatmap", unit="model", note=os.path.basename)
     print("heat-map models trained in %.1f s" % (time.time() - t0), flush=True)
     return 0
 
