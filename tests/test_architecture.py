@@ -140,7 +140,6 @@ TOPIC_LITERALS_ALLOWED = {"gaze_intent_experiments/gaze_intent_experiments/datag
                           "gaze_intent_experiments/gaze_intent_experiments/closed_loop.py",
                           # the core's message-level estimators name the topics they read; the
                           # core may not import bag.schema (direction core -> nodes): open
-                          "gaze_intent_core/gaze_intent_core/learned/api.py",
                           "gaze_intent_core/gaze_intent_core/learned/heatmap_estimator.py"}
 
 

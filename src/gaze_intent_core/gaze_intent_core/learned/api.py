@@ -8,14 +8,15 @@ The node (nodes/intent_estimator.py) looks the model_kind up in its ESTIMATORS r
 parameters plus the estimator's `extra_params`, builds it with
 `from_params(p)` once at start-up (a bad model file raises ValueError naming
 the file and the field: the node exits with code 2), subscribes every topic
-of `inputs`, and before it scores an AoI sample passes on every input message
+of `inputs` with the type and QoS kind gaze_intent_nodes.bag.schema's TOPICS
+give it (a latched one: only its latest message counts), and before it scores an AoI sample passes on every input message
 already queued, so inputs stamped at or before the sample are in whichever
 order the executor served the subscriptions.
 
     class MessageEstimator(Protocol):
         kind: str                       # IntentEstimate.model_kind
         model_id: str
-        inputs: tuple                   # topics of INPUT_TOPICS it reads besides /gaze/aoi
+        inputs: tuple                   # the topics it reads besides /gaze/aoi (bag.schema TOPICS)
         extra_params: list              # gaze_intent_nodes.params.Param it needs beyond the common ones
         last_error: str                 # after a refusal: one line for the node's throttled log
         last_fault: str                 # after a refusal: "<topic>: <reason>" for /diagnostics
@@ -27,17 +28,6 @@ order the executor served the subscriptions.
         def describe(self) -> str                       # the start-up log line
 """
 from typing import Protocol
-
-# The input topics an estimator may read, and their message types (package/msg/Type): the node
-# subscribes these by name; /world/scene with the latched QoS, the others as streams.
-INPUT_TOPICS = {
-    "/teleop/controller/joy": "sensor_msgs/msg/Joy",
-    "/gaze/sample": "gaze_intent_msgs/msg/GazeSample",
-    "/teleop/controller/pose": "geometry_msgs/msg/PoseStamped",
-    "/world/gripper/pose": "geometry_msgs/msg/PoseStamped",
-    "/world/scene": "gaze_intent_msgs/msg/SceneState",
-}
-LATCHED_INPUTS = ("/world/scene",)
 
 
 class MessageEstimator(Protocol):

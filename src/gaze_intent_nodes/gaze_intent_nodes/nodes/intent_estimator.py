@@ -41,22 +41,19 @@ was wrong) and counted on /diagnostics (NodeDiagnostics.count, topic/reason -> c
 """
 import math
 
-from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from sensor_msgs.msg import Joy
 
-from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, IntentEstimate, SceneState
+from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate
 from gaze_intent_core.intent.estimator import INPUT_OK
-from gaze_intent_core.learned.api import INPUT_TOPICS, LATCHED_INPUTS
 from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.common import clock_s, run_node, serve_queued, take_pending
 from gaze_intent_nodes.diagnostics import NodeDiagnostics
 from gaze_intent_nodes.estimation import EstimatorCore
 from gaze_intent_nodes.messages.intent import estimate_to_msg
 from gaze_intent_nodes.params import Param, declare_validated, finite, in_range, one_of
-from gaze_intent_nodes.qos import ESTIMATE_QOS, LATCHED, STREAM
-from gaze_intent_nodes.bag.schema import (CONTROLLER_JOY, CONTROLLER_POSE, GAZE_AOI, GAZE_SAMPLE,
-                                          INTENT_ESTIMATE, WORLD_GRIPPER_POSE, WORLD_SCENE)
+from gaze_intent_nodes.qos import BY_KIND, ESTIMATE_QOS, STREAM
+from gaze_intent_nodes.bag.schema import (CONTROLLER_JOY, GAZE_AOI, INTENT_ESTIMATE, TOPIC_BY_NAME,
+                                          msg_class)
 
 
 MAX_BATCH = 1000          # AoI samples per wake-up at most
@@ -88,9 +85,6 @@ ESTIMATORS = {
     "lstm": _lazy("gaze_intent_core.learned.heatmap_estimator", "LstmEstimator"),
     "fused": _lazy("gaze_intent_nodes.fusion_estimator", "FusedEstimator"),
 }
-INPUT_TYPES = {CONTROLLER_JOY: Joy, GAZE_SAMPLE: GazeSample, CONTROLLER_POSE: PoseStamped,
-               WORLD_GRIPPER_POSE: PoseStamped, WORLD_SCENE: SceneState}
-assert set(INPUT_TYPES) == set(INPUT_TOPICS)
 
 
 class IntentEstimatorNode(Node):
@@ -129,14 +123,13 @@ class IntentEstimatorNode(Node):
         # streamed inputs are taken before each AoI sample (_take_inputs); the executor's callback only
         # serves what arrives while no AoI sample comes. Of a latched input (the scene, 100 Hz) only the
         # latest matters: the queue is drained there too, so a busy estimator does not overflow it.
+        # Each input's type and QoS kind are bag.schema's (TOPICS).
         self._input_subs, self._latched_subs = [], []
         for topic in self.core.inputs:
-            if topic in LATCHED_INPUTS:
-                sub = self.diag.subscribe(INPUT_TYPES[topic], topic, lambda m, t=topic: self.on_input(t, m), LATCHED)
-                self._latched_subs.append((topic, sub))
-            else:
-                sub = self.diag.subscribe(INPUT_TYPES[topic], topic, lambda m, t=topic: self.on_input(t, m), STREAM)
-                self._input_subs.append((topic, sub))
+            spec = TOPIC_BY_NAME[topic]
+            sub = self.diag.subscribe(msg_class(spec.msgtype), topic,
+                                      lambda m, t=topic: self.on_input(t, m), BY_KIND[spec.qos])
+            (self._latched_subs if spec.qos == "latched" else self._input_subs).append((topic, sub))
         self._joy_sub = dict(self._input_subs).get(CONTROLLER_JOY)
         self._out = IntentEstimate(check_fields=False)
         self._polled = -1e9
