@@ -6,39 +6,10 @@ import os
 import numpy as np
 import pytest
 
-from test_learned_node import _node, _script
+from test_learned_node import _node, _run, _script
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NAIVE = os.path.join(REPO, "models", "naive.npz")
-
-
-def _run(ros, node, scene, script):
-    """Publish the scene and the script's messages of the fused estimator's inputs and /gaze/aoi through a
-    helper node; the estimates received, in order."""
-    from geometry_msgs.msg import PoseStamped
-    from sensor_msgs.msg import Joy
-
-    from gaze_intent_msgs.msg import AoiLikelihoods, IntentEstimate, SceneState
-    from gaze_intent_nodes.qos import LATCHED, STREAM
-
-    helper = ros.node("feeder")
-    got = []
-    helper.create_subscription(IntentEstimate, "/intent/estimate", got.append, STREAM)
-    types = {"/teleop/controller/pose": PoseStamped, "/teleop/controller/joy": Joy, "/gaze/aoi": AoiLikelihoods}
-    pubs = {t: helper.create_publisher(c, t, STREAM) for t, c in types.items()}
-    pub_scene = helper.create_publisher(SceneState, "/world/scene", LATCHED)
-    assert ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values())
-                          and pub_scene.get_subscription_count() and node.pub.get_subscription_count(), 10.0)
-    pub_scene.publish(scene)
-    assert ros.spin_until(lambda: node.core.scene is not None, 10.0)
-    for topic, msg in script:
-        if topic not in pubs:
-            continue
-        n_before = len(got)
-        pubs[topic].publish(msg)
-        if topic == "/gaze/aoi":
-            assert ros.spin_until(lambda: len(got) > n_before, 10.0), "no estimate for %s" % msg.header.stamp
-    return got
 
 
 @pytest.fixture

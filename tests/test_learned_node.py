@@ -106,28 +106,28 @@ def model_file(tmp_path):
 
 
 def _run(ros, node, scene, script):
-    """Publish the scene and the script through a helper node; the estimates received, in order."""
-    from gaze_intent_msgs.msg import AoiLikelihoods, GazeSample, IntentEstimate, SceneState
-    from geometry_msgs.msg import PoseStamped
-    from sensor_msgs.msg import Joy
-
-    from gaze_intent_nodes.qos import LATCHED, STREAM
+    """Publish the scene, then the script's messages of the topics the node's estimator reads
+    (`inputs`, types and QoS kinds from bag.schema's TOPICS) and /gaze/aoi, through a helper node;
+    the estimates received, in order. Shared by the lstm and fused node tests."""
+    from gaze_intent_msgs.msg import IntentEstimate
+    from gaze_intent_nodes.bag.schema import GAZE_AOI, TOPIC_BY_NAME, WORLD_SCENE, msg_class
+    from gaze_intent_nodes.qos import BY_KIND, STREAM
 
     helper = ros.node("feeder")
     got = []
     helper.create_subscription(IntentEstimate, "/intent/estimate", got.append, STREAM)
-    types = {"/gaze/sample": GazeSample, "/teleop/controller/pose": PoseStamped, "/world/gripper/pose": PoseStamped,
-             "/teleop/controller/joy": Joy, "/gaze/aoi": AoiLikelihoods}
-    pubs = {t: helper.create_publisher(c, t, STREAM) for t, c in types.items()}
-    pub_scene = helper.create_publisher(SceneState, "/world/scene", LATCHED)
+    specs = [TOPIC_BY_NAME[t] for t in (*node.core.inputs, GAZE_AOI)]
+    pubs = {s.topic: helper.create_publisher(msg_class(s.msgtype), s.topic, BY_KIND[s.qos]) for s in specs}
     assert ros.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values())
-                          and pub_scene.get_subscription_count() and node.pub.get_subscription_count(), 10.0)
-    pub_scene.publish(scene)
+                          and node.pub.get_subscription_count(), 10.0)
+    pubs[WORLD_SCENE].publish(scene)
     assert ros.spin_until(lambda: node.core.scene is not None, 10.0)
     for topic, msg in script:
+        if topic not in pubs:
+            continue
         n_before = len(got)
         pubs[topic].publish(msg)
-        if topic == "/gaze/aoi":
+        if topic == GAZE_AOI:
             assert ros.spin_until(lambda: len(got) > n_before, 10.0), "no estimate for %s" % msg.header.stamp
     return got
 
