@@ -15,14 +15,15 @@ def step_aoi(estimator, msg, now=None):
     est = estimator.core.step(stamp_to_sec(msg.header.stamp), msg.names, msg.kinds, msg.indices,
                               msg.likelihoods, msg.valid, now)
     if est.input_status != INPUT_OK:
-        estimator.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (
-            est.error, est.input_status)
+        estimator.last_error = ("/gaze/aoi: %s; refused (estimate says input_status %d, no scores)"
+                                % (est.error, est.input_status))
         estimator.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[est.input_status]
     return est
 
 
 class EstimatorCore:
-    """The estimator at message level: `on_joy(Joy, now)`, `on_aoi(AoiLikelihoods, out, now) -> IntentEstimate`.
+    """The estimator at message level: `on_joy(Joy, now)`, `on_aoi(AoiLikelihoods, out, now) ->
+    IntentEstimate`.
 
     Used by the node and by the in-process loop. `now` is the node's clock in
     seconds (None: no clock, no stamp check). A malformed Joy message is dropped
@@ -35,7 +36,8 @@ class EstimatorCore:
     extra_params = []
 
     def __init__(self, model, window_s=0.9, kappa=None, rate_hz=100.0):
-        if kappa is None or kappa != kappa:   # not given (None / NaN): the κ the model was calibrated with
+        # not given (None / NaN): the κ the model was calibrated with
+        if kappa is None or kappa != kappa:
             kappa = float(model.metadata.get("kappa", 0.0))
         self.core = IntentEstimator(model, window_s=window_s, kappa=kappa, rate_hz=rate_hz)
         self.last_error = ""
@@ -49,9 +51,10 @@ class EstimatorCore:
 
     @classmethod
     def from_params(cls, p):
-        """The learned.api factory: the node's parameters -> the estimator (ValueError on a bad file)."""
-        return cls.from_file(p["model_file"], p["model_kind"], window_s=p["window_s"], kappa=p["kappa"],
-                             rate_hz=p["rate_hz"])
+        """The learned.api factory: the node's parameters -> the estimator (ValueError on a bad
+        file)."""
+        return cls.from_file(p["model_file"], p["model_kind"], window_s=p["window_s"],
+                             kappa=p["kappa"], rate_hz=p["rate_hz"])
 
     @property
     def model(self):
@@ -67,8 +70,9 @@ class EstimatorCore:
 
     def describe(self):
         m = self.core.model
-        return "model %s (%s, %d HMMs), window %.2f s = last %d valid samples at %g Hz, kappa %g" % (
-            m.model_id, m.name, len(m.hmms), self.core.window_s, self.core.window, self.core.rate_hz, self.core.kappa)
+        return ("model %s (%s, %d HMMs), window %.2f s = last %d valid samples at %g Hz, kappa %g"
+                % (m.model_id, m.name, len(m.hmms), self.core.window_s, self.core.window,
+                   self.core.rate_hz, self.core.kappa))
 
     def on_input(self, topic, msg, now=None):
         """learned.api: the Joy states; the scene is only checked (on_scene)."""
@@ -87,7 +91,8 @@ class EstimatorCore:
             return True
         self._scene_shape = shape
         if self.model.kind == "naive" and shape != (3, 3):
-            self.last_error = ("scene %s has %d pickables and %d place targets: the naive model serves 3 and 3 "
+            self.last_error = ("scene %s has %d pickables and %d place targets: the naive model "
+                               "serves 3 and 3 "
                                "only (use model_kind semantic)" % (msg.scene_name, *shape))
             self.last_fault = "/world/scene: naive_layout"
             return False

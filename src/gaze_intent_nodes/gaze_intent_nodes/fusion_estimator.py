@@ -1,4 +1,5 @@
-"""intent_estimator's model_kind `fused`: the message-level estimator (gaze_intent_core.learned.api)
+"""intent_estimator's model_kind `fused`: the message-level estimator
+(gaze_intent_core.learned.api)
 around the ROS-free `learned.fusion_estimator.FusedCore`.
 
 Inputs besides /gaze/aoi: the controller trigger (Joy buttons[0]), the
@@ -24,7 +25,8 @@ class FusedEstimator:
 
     kind = "fused"
     inputs = (CONTROLLER_JOY, CONTROLLER_POSE, WORLD_SCENE)
-    extra_params = [Param("prior_file", "", "operator prior file (learned.prior .npz); '' = uniform prior",
+    extra_params = [Param("prior_file", "", "operator prior file (learned.prior .npz); '' = "
+                                            "uniform prior",
                           lambda v: None, read_only=True)]
 
     def __init__(self, core):
@@ -59,7 +61,8 @@ class FusedEstimator:
                 p = msg.pose.position
                 xyz = np.array([p.x, p.y, p.z], float)
                 if not np.isfinite(xyz).all():
-                    return self._drop(topic, "not_finite", "position %s is not finite" % xyz.tolist())
+                    return self._drop(topic, "not_finite",
+                                      "position %s is not finite" % xyz.tolist())
                 self.core.on_hand(stamp_to_sec(msg.header.stamp), xyz)
             elif topic == WORLD_SCENE:
                 self.core.on_scene(msg)
@@ -75,7 +78,8 @@ class FusedEstimator:
 
     def describe(self):
         f = self.core.fusion
-        return ("fused model %s: GHMM %s at %.2f s, AoI window %.2f s, hand horizon %.2f s, weights %s, "
+        return ("fused model %s: GHMM %s at %.2f s, AoI window %.2f s, hand horizon %.2f s, "
+                "weights %s, "
                 "kappa %.3f, prior %s"
                 % (self.model_id, f.gaze_model, self.core.window_s, f.aoi_window_s, f.horizon_s,
                    np.round(f.weights, 3).tolist(), self.core.kappa,

@@ -56,6 +56,7 @@ KIND_PLACE_TARGET = 1
 @dataclass
 class Candidates:
     """The candidate goals of a trial in intent-name order."""
+
     names: list
     xy: np.ndarray          # (K, 2) world frame, metres
     color: np.ndarray       # (K, 3) r g b in [0, 1]
@@ -68,8 +69,8 @@ class Candidates:
 
 
 def candidates_from_scene(scene, intent_names):
-    """SceneState (duck-typed) -> Candidates for `intent_names` (pick_i, place_j); ValueError if the
-    scene lacks one."""
+    """From a SceneState (duck-typed): the Candidates for `intent_names` (pick_i, place_j);
+    ValueError if the scene lacks one."""
     objs = {}
     for o in scene.objects:
         if int(o.kind) == KIND_PICKABLE:
@@ -78,14 +79,17 @@ def candidates_from_scene(scene, intent_names):
             objs["place_%d" % int(o.index)] = o
     missing = [n for n in intent_names if n not in objs]
     if missing:
-        raise ValueError("scene of trial %s has no object for %s" % (getattr(scene, "trial_id", "?"), missing))
+        raise ValueError("scene of trial %s has no object for %s" % (getattr(scene, "trial_id",
+                                                                             "?"), missing))
     os_ = [objs[n] for n in intent_names]
     return Candidates(
         names=list(intent_names),
         xy=np.array([[o.pose.position.x, o.pose.position.y] for o in os_], float),
-        # a place disk's colour is the cue (shown on the target disk only, in the pick target's colour):
+        # a place disk's colour is the cue (shown on the target disk only, in the pick target's
+        # colour):
         # as a feature it would hand the answer to the prior; place disks count as colourless
-        color=np.array([[o.color.r, o.color.g, o.color.b] if n.startswith("pick_") else [0.0, 0.0, 0.0]
+        color=np.array([[o.color.r, o.color.g,
+                         o.color.b] if n.startswith("pick_") else [0.0, 0.0, 0.0]
                         for n, o in zip(intent_names, os_)], float),
         size=np.array([[o.dimensions[0], o.dimensions[2]] for o in os_], float),
         action=np.array([0 if n.startswith("pick_") else 1 for n in intent_names], int))
@@ -108,7 +112,8 @@ def hand_features(hand_now, hand_then, grasp, cands):
 
 def gaze_features(ll, n):
     """(T, K) per-sample window log-likelihoods, shifted so that each row's maximum is 0 (the
-    posterior is shift-invariant per row). A goal not scored (-inf) while others were gets the row's
+    posterior is shift-invariant per row). A goal not scored (-inf) while others were gets the
+    row's
     lowest score; a row without a window (n = 0 or nothing scored) is 0 for every goal."""
     ll = np.asarray(ll, float)
     n = np.asarray(n, float).reshape(-1)
@@ -123,13 +128,15 @@ def gaze_features(ll, n):
 
 
 def aoi_columns(layout, intent_names):
-    """The AoI likelihood column of each goal (pick_i: a_i, place_j: b_j) in the message's order."""
+    """The AoI likelihood column of each goal (pick_i: a_i, place_j: b_j) in the message's
+    order."""
     return np.array([layout.pick[int(n[5:])] if n.startswith("pick_") else layout.place[int(n[6:])]
                      for n in intent_names], int)
 
 
 def aoi_features(likelihoods, valid, columns, window):
-    """(T, K) log(AOI_EPS + mean AoI likelihood of each goal over the last `window` valid samples at
+    """(T, K) log(AOI_EPS + mean AoI likelihood of each goal over the last `window` valid samples
+    at
     or before each sample); log(AOI_EPS) for every goal before the first valid sample."""
     L = np.asarray(likelihoods, float)[:, columns]
     v = np.asarray(valid, bool)
@@ -145,7 +152,8 @@ def aoi_features(likelihoods, valid, columns, window):
 
 def stack_features(gaze, aoi, hand):
     """(T, K, 5) in FEATURES order, signed as they enter the log posterior."""
-    return np.concatenate([np.asarray(gaze, float)[:, :, None], np.asarray(aoi, float)[:, :, None], hand],
+    return np.concatenate([np.asarray(gaze, float)[:, :, None], np.asarray(aoi, float)[:, :, None],
+                           hand],
                           axis=2) * SIGNS
 
 
@@ -158,7 +166,8 @@ def log_posterior(X, weights, log_prior):
 
 
 def fit_weights(X, y, log_prior, x0=None, l2=1e-4):
-    """Maximum-likelihood weights (F,) of the conditional logit: X (N, K, F) signed features, y (N,)
+    """Maximum-likelihood weights (F,) of the conditional logit: X (N, K, F) signed features, y
+    (N,)
     true goal index, log_prior (N, K). Returns (weights, mean NLL)."""
     from scipy.optimize import minimize
 
@@ -182,6 +191,7 @@ def fit_weights(X, y, log_prior, x0=None, l2=1e-4):
 @dataclass
 class FusionModel:
     """Weights and operating point of the fused estimator, and the GHMM it reads the gaze from."""
+
     weights: np.ndarray
     horizon_s: float
     kappa: float
@@ -193,7 +203,8 @@ class FusionModel:
 
     def save(self, path):
         meta = dict(format=FORMAT, format_version=FORMAT_VERSION, features=list(FEATURES),
-                    horizon_s=float(self.horizon_s), kappa=float(self.kappa), gaze_model=self.gaze_model,
+                    horizon_s=float(self.horizon_s), kappa=float(self.kappa),
+                    gaze_model=self.gaze_model,
                     window_s=float(self.window_s), aoi_window_s=float(self.aoi_window_s),
                     metadata=self.metadata)
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
@@ -206,7 +217,8 @@ class FusionModel:
 
     @classmethod
     def load(cls, path):
-        """Read and check a fusion model file (module docstring); ValueError naming file and field."""
+        """Read and check a fusion model file (module docstring); ValueError naming file and
+        field."""
         def fail(fld, problem):
             raise ValueError("fusion model file %s: %s: %s" % (path, fld, problem))
         if not os.path.exists(path):
@@ -228,9 +240,12 @@ class FusionModel:
             except ValueError as exc:
                 fail("weights", str(exc))
         if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            fail("format", "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta, FORMAT))
+            fail("format",
+                 "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta,
+                                      FORMAT))
         if meta.get("format_version") != FORMAT_VERSION:
-            fail("format_version", "%r, expected %d" % (meta.get("format_version"), FORMAT_VERSION))
+            fail("format_version", "%r, expected %d" % (meta.get("format_version"),
+                                                        FORMAT_VERSION))
         if meta.get("features") != list(FEATURES):
             fail("features", "%r, expected %r" % (meta.get("features"), list(FEATURES)))
         if w.shape != (len(FEATURES),) or not np.isfinite(w).all():
@@ -245,5 +260,6 @@ class FusionModel:
         g = meta.get("gaze_model")
         if not isinstance(g, str) or not g:
             fail("gaze_model", "%r is not a file name" % (g,))
-        return cls(w, float(meta["horizon_s"]), float(k), g, float(meta["window_s"]), float(meta["aoi_window_s"]),
+        return cls(w, float(meta["horizon_s"]), float(k), g, float(meta["window_s"]),
+                   float(meta["aoi_window_s"]),
                    dict(meta.get("metadata") or {}), model_id=os.path.basename(path))

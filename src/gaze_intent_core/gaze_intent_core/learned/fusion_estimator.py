@@ -31,8 +31,8 @@ from ..intent.decision import NONE
 from ..intent.estimator import INPUT_OK, Estimate, IntentEstimator
 from ..intent.features import GRASP_LAG_S
 from ..intent.models import load_model
-from .fusion import (AOI_EPS, FusionModel, aoi_columns, candidates_from_scene, gaze_features, hand_features,
-                     log_posterior, stack_features)
+from .fusion import (AOI_EPS, FusionModel, aoi_columns, candidates_from_scene, gaze_features,
+                     hand_features, log_posterior, stack_features)
 from .prior import OperatorPrior
 
 HISTORY_MARGIN_S = 1.0      # hand history kept beyond the horizon
@@ -44,11 +44,13 @@ class FusedCore:
 
     kind = "fused"
 
-    def __init__(self, fusion, gaze_model, prior=None, window_s=None, rate_hz=100.0, kappa=None, model_id="fused"):
+    def __init__(self, fusion, gaze_model, prior=None, window_s=None, rate_hz=100.0, kappa=None,
+                 model_id="fused"):
         self.fusion = fusion
         self.kappa = float(fusion.kappa if kappa is None or kappa != kappa else kappa)
         self.window_s = float(fusion.window_s if window_s is None else window_s)
-        self.gaze = IntentEstimator(gaze_model, window_s=self.window_s, kappa=-np.inf, rate_hz=rate_hz)
+        self.gaze = IntentEstimator(gaze_model, window_s=self.window_s, kappa=-np.inf,
+                                    rate_hz=rate_hz)
         self.prior = prior if prior is not None else OperatorPrior()
         self.model_id = model_id
         self._hand_t, self._hand_p = [], []
@@ -147,8 +149,8 @@ class FusedCore:
 
 
 def load_fused(model_file, prior_file="", window_s=None, rate_hz=100.0, kappa=None):
-    """FusedCore from a fusion model file (and its GHMM file beside it) and an optional prior file;
-    ValueError / FileNotFoundError naming the file and field."""
+    """The FusedCore of a fusion model file (and its GHMM file beside it) and an optional prior
+    file; ValueError / FileNotFoundError naming the file and field."""
     fusion = FusionModel.load(model_file)
     gaze = load_model(fusion.gaze_model_path(model_file), expect_kind="naive")
     prior = OperatorPrior.load(prior_file) if prior_file else None

@@ -29,7 +29,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from .inputs import FEATURES, GRID, HISTORY, INPUT_SETS, TABLE_HALF_X, TABLE_HALF_Y, cell_centres, cell_size, to_cells
+from .inputs import (FEATURES, GRID, HISTORY, INPUT_SETS, TABLE_HALF_X, TABLE_HALF_Y, cell_centres,
+                     cell_size, to_cells)
 
 FORMAT = "gaze_intent_nodes.heatmap"
 FORMAT_VERSION = 1
@@ -83,7 +84,8 @@ def loss_fn(logits, target, kind="mse"):
 
 
 def peak_error_cells(heatmaps, goals_xy):
-    """(N,) distance from each map's most probable cell centre to its goal, in cells (rows and columns
+    """(N,) distance from each map's most probable cell centre to its goal, in cells (rows and
+    columns
     counted in their own cell sizes)."""
     h = np.asarray(heatmaps).reshape(len(heatmaps), -1)
     k = h.argmax(axis=1)
@@ -100,7 +102,8 @@ def kl_divergence(target, pred, eps=1e-12):
 
 def candidate_masks(centres_xy, radii, margin_m=None):
     """(K, GRID * GRID) float 0/1: the cells whose centre lies within each candidate's radius plus
-    `margin_m` (default half a cell diagonal, so even a small object owns the cell it stands in)."""
+    `margin_m` (default half a cell diagonal, so even a small object owns the cell it stands
+    in)."""
     if margin_m is None:
         margin_m = 0.5 * float(np.hypot(*cell_size()))
     c = np.asarray(centres_xy, dtype=float).reshape(-1, 2)
@@ -111,18 +114,21 @@ def candidate_masks(centres_xy, radii, margin_m=None):
 
 def candidate_mass(heatmap, centres_xy, radii, margin_m=None):
     """Each candidate's heat-map mass (`candidate_masks`)."""
-    return candidate_masks(centres_xy, radii, margin_m) @ np.asarray(heatmap, dtype=float).reshape(-1)
+    return candidate_masks(centres_xy, radii,
+                           margin_m) @ np.asarray(heatmap, dtype=float).reshape(-1)
 
 
 class HeatmapModel:
     """A trained net with what it was trained on (`meta`); `predict` maps windows to heat maps."""
 
-    def __init__(self, inputs="both", hidden=HIDDEN, channels=CHANNELS, history=HISTORY, seed=0, meta=None):
+    def __init__(self, inputs="both", hidden=HIDDEN, channels=CHANNELS, history=HISTORY, seed=0,
+                 meta=None):
         if inputs not in INPUT_SETS:
             raise ValueError("inputs %r: expected one of %s" % (inputs, ", ".join(INPUT_SETS)))
         self.inputs = inputs
         self.columns = list(INPUT_SETS[inputs])
-        self.hidden, self.channels, self.history, self.seed = int(hidden), int(channels), int(history), int(seed)
+        self.hidden, self.channels = int(hidden), int(channels)
+        self.history, self.seed = int(history), int(seed)
         torch.manual_seed(self.seed)
         self.net = HeatmapNet(len(self.columns), self.hidden, self.channels)
         self.meta = dict(meta or {})
@@ -130,7 +136,8 @@ class HeatmapModel:
 
     def select(self, windows):
         """(B, T, len(FEATURES)) rows -> the model's input columns as a float32 tensor."""
-        return torch.from_numpy(np.ascontiguousarray(np.asarray(windows, dtype=np.float32)[..., self.columns]))
+        x = np.asarray(windows, dtype=np.float32)[..., self.columns]
+        return torch.from_numpy(np.ascontiguousarray(x))
 
     @torch.no_grad()
     def predict(self, windows, batch=4096):
@@ -149,8 +156,10 @@ class HeatmapModel:
         return meta
 
     def save(self, path):
-        arrays = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in self.net.state_dict().items()}
-        arrays[META_KEY] = np.frombuffer(json.dumps(self.metadata(), sort_keys=True).encode(), dtype=np.uint8)
+        arrays = {k: v.detach().cpu().numpy().astype(np.float32) for k,
+                  v in self.net.state_dict().items()}
+        arrays[META_KEY] = np.frombuffer(json.dumps(self.metadata(), sort_keys=True).encode(),
+                                         dtype=np.uint8)
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         tmp = path + ".tmp.npz"
         np.savez(tmp, **arrays)
@@ -158,7 +167,8 @@ class HeatmapModel:
 
     @classmethod
     def load(cls, path):
-        """Read and check a model file; ValueError("model file <path>: <field> ...") on anything wrong."""
+        """Read and check a model file; ValueError("model file <path>: <field> ...") on anything
+        wrong."""
         def fail(problem):
             raise ValueError("model file %s: %s" % (path, problem))
         if not os.path.exists(path):
@@ -187,21 +197,24 @@ class HeatmapModel:
             fail("inputs %r: expected one of %s" % (meta.get("inputs"), ", ".join(INPUT_SETS)))
         cols = [FEATURES[i] for i in INPUT_SETS[meta["inputs"]]]
         if meta.get("features") != cols:
-            fail("features %r do not match inputs %r (%r)" % (meta.get("features"), meta["inputs"], cols))
+            fail("features %r do not match inputs %r (%r)" % (meta.get("features"), meta["inputs"],
+                                                              cols))
         for key in ("hidden", "channels", "history"):
             v = meta.get(key)
             if not isinstance(v, int) or isinstance(v, bool) or not 1 <= v <= 10000:
                 fail("%s %r is not a positive integer" % (key, v))
         if meta["channels"] % 2:
             fail("channels %d is not even" % meta["channels"])
-        model = cls(meta["inputs"], meta["hidden"], meta["channels"], meta["history"], int(meta.get("seed", 0)), meta)
+        model = cls(meta["inputs"], meta["hidden"], meta["channels"], meta["history"],
+                    int(meta.get("seed", 0)), meta)
         state = model.net.state_dict()
         if set(arrays) != set(state):
             fail("tensors %s, expected %s" % (sorted(arrays), sorted(state)))
         for k, v in state.items():
             a = arrays[k]
             if a.dtype != np.float32 or tuple(a.shape) != tuple(v.shape):
-                fail("%s is %s %s, expected float32 %s" % (k, a.dtype, tuple(a.shape), tuple(v.shape)))
+                fail("%s is %s %s, expected float32 %s" % (k, a.dtype, tuple(a.shape),
+                                                           tuple(v.shape)))
             if not np.all(np.isfinite(a)):
                 fail("%s has non-finite values" % k)
         model.net.load_state_dict({k: torch.from_numpy(a.copy()) for k, a in arrays.items()})

@@ -42,14 +42,17 @@ DEFAULT_THRESHOLD = 0.5     # more than half of the heat map's mass on one candi
 
 
 def masks_of(pick, place):
-    """(K, GRID * GRID) masks of the candidates pick_0.., place_0.. ([[x, y, radius]] per index)."""
+    """(K, GRID * GRID) masks of the candidates pick_0.., place_0.. ([[x, y, radius]] per
+    index)."""
     c = np.asarray(list(pick) + list(place), dtype=float).reshape(-1, 3)
     return candidate_masks(c[:, :2], c[:, 2])
 
 
 def readout(heatmaps, grasping, n_pick, masks, threshold):
-    """(masses, winners) of heat maps (B, GRID, GRID) or one (GRID, GRID); `masks` from `masks_of`, the
-    first `n_pick` rows the pick candidates; `grasping` per map: the place candidates count, else the
+    """(masses, winners) of heat maps (B, GRID, GRID) or one (GRID, GRID); `masks` from `masks_of`,
+    the
+    first `n_pick` rows the pick candidates; `grasping` per map: the place candidates count, else
+    the
     pick candidates (the others get 0); the winner is the top candidate if its mass exceeds
     `threshold`, else NONE. The live estimator and the offline evaluation both score with this."""
     one = np.ndim(heatmaps) == 2 or (np.ndim(heatmaps) == 1)
@@ -79,13 +82,14 @@ class LstmEstimator:
     """Messages in, `Estimate` per AoI sample out (see the module docstring)."""
 
     kind = "lstm"
-    inputs = ("/gaze/sample", "/teleop/controller/pose", "/teleop/controller/joy", "/world/gripper/pose",
-              "/world/scene")
+    inputs = ("/gaze/sample", "/teleop/controller/pose", "/teleop/controller/joy",
+              "/world/gripper/pose", "/world/scene")
     extra_params = []
 
     def __init__(self, model: HeatmapModel, threshold=DEFAULT_THRESHOLD, rate_hz=100.0):
         self.model = model
-        self.forward = NumpyHeatmap.from_model(model)   # the net's weights, for one window at a time
+        # the net's weights, for one window at a time
+        self.forward = NumpyHeatmap.from_model(model)
         self.model_id = model.model_id
         self.threshold = float(threshold)
         self.rate_hz = float(rate_hz)
@@ -100,7 +104,8 @@ class LstmEstimator:
 
     @classmethod
     def from_params(cls, p):
-        """From the node's parameters: model_file (a heat-map model), kappa (the mass threshold; not
+        """From the node's parameters: model_file (a heat-map model), kappa (the mass threshold;
+        not
         given / NaN: DEFAULT_THRESHOLD), rate_hz. torch runs on one thread."""
         import torch
 
@@ -109,14 +114,17 @@ class LstmEstimator:
         k = p.get("kappa", float("nan"))
         threshold = DEFAULT_THRESHOLD if k is None or k != k else float(k)
         if not 0.0 <= threshold < 1.0:
-            raise ValueError("kappa %r: the lstm estimator's threshold is a heat-map mass in [0, 1)" % (k,))
+            raise ValueError("kappa %r: the lstm estimator's threshold is a heat-map mass in [0, "
+                             "1)" % (k,))
         return cls(model, threshold, p.get("rate_hz", 100.0))
 
     def describe(self):
         m = self.model
-        return ("lstm heat map %s (%s inputs %s, trained on %s), %d steps of %.0f ms, mass threshold %g"
+        return ("lstm heat map %s (%s inputs %s, trained on %s), %d steps of %.0f ms, mass "
+                "threshold %g"
                 % (self.model_id, m.inputs, ",".join(m.meta.get("features", [])),
-                   "+".join(m.meta.get("trained_on", [])) or "?", m.history, 1e3 / self.rate_hz, self.threshold))
+                   "+".join(m.meta.get("trained_on",
+                                       [])) or "?", m.history, 1e3 / self.rate_hz, self.threshold))
 
     def _drop(self, topic, reason, text):
         self.last_error = "%s: %s; ignored" % (topic, text)
@@ -136,7 +144,8 @@ class LstmEstimator:
             point = None
             if msg.valid and self.scene is not None:
                 d = msg.direction
-                point = gaze_on_table((d.x, d.y, d.z), self.scene.viewer_position, self.scene.viewer_quat)
+                point = gaze_on_table((d.x, d.y, d.z), self.scene.viewer_position,
+                                      self.scene.viewer_quat)
             self.state.on_gaze(t, point)
         elif topic == "/teleop/controller/joy":
             if len(msg.buttons) < 1:
@@ -146,18 +155,22 @@ class LstmEstimator:
             pos = _finite_position(msg)
             if pos is None:
                 return self._drop(topic, "out_of_range", "a position that is not finite")
-            (self.state.on_hand if topic == "/teleop/controller/pose" else self.state.on_gripper)(t, pos)
+            if topic == "/teleop/controller/pose":
+                self.state.on_hand(t, pos)
+            else:
+                self.state.on_gripper(t, pos)
         else:
             return self._drop(topic, "unknown_topic", "not an input of the lstm estimator")
         return True
 
     def _refused(self, t, status, text):
-        self.last_error = "/gaze/aoi: %s; refused (estimate says input_status %d, no scores)" % (text, status)
+        self.last_error = ("/gaze/aoi: %s; refused (estimate says input_status %d, no scores)"
+                           % (text, status))
         self.last_fault = "/gaze/aoi: " + INPUT_STATUS_NAMES[status]
         k = len(self._intents)
-        return Estimate(t, list(self._intents), np.full(k, -np.inf), np.zeros(k), NONE, 0.0, 0, self.threshold,
-                        self.model.history / self.rate_hz, self.kind, self.model_id, input_status=status,
-                        error=text)
+        return Estimate(t, list(self._intents), np.full(k, -np.inf), np.zeros(k), NONE, 0.0, 0,
+                        self.threshold, self.model.history / self.rate_hz, self.kind,
+                        self.model_id, input_status=status, error=text)
 
     def estimate(self, msg, now=None):
         t = stamp_to_sec(msg.header.stamp)
@@ -171,18 +184,25 @@ class LstmEstimator:
                 layout = AoiLayout.from_fields(*key)
             except ValueError as exc:
                 return self._refused(t, INPUT_BAD_LAYOUT, str(exc))
-            self._layout_key, self._intents, self._n_pick = key, layout.intent_names(), len(layout.pick)
-            self.state.history.clear()     # a new scene: a new stream, as the GHMM's window restarts
+            self._layout_key, self._intents = key, layout.intent_names()
+            self._n_pick = len(layout.pick)
+            # a new scene: a new stream, as the GHMM's window restarts
+            self.state.history.clear()
         sc = self.scene
         n_place = len(self._intents) - self._n_pick
         if sc is None or len(sc.pick) < self._n_pick or len(sc.place) < n_place:
-            return self._refused(t, INPUT_BAD_LAYOUT, "the AoI layout has %d pickables and %d place targets, the "
-                                 "last /world/scene %s" % (self._n_pick, n_place, "none yet" if sc is None else
-                                                           "%d and %d" % (len(sc.pick), len(sc.place))))
+            return self._refused(t, INPUT_BAD_LAYOUT, "the AoI layout has %d pickables and %d "
+                                                      "place targets, the "
+                                 "last /world/scene %s" % (self._n_pick, n_place,
+                                                           "none yet" if sc is None else
+                                                           "%d and %d" % (len(sc.pick),
+                                                                          len(sc.place))))
         row = self.state.row(t)
         grasping = bool(row[GRASP_COLUMN] >= 0.5)
-        # while grasping the pick candidates get no mass, so the carried one's motion changes nothing
-        key = (self._n_pick, n_place, grasping or _rounded(sc.pick[:self._n_pick]), _rounded(sc.place[:n_place]))
+        # while grasping the pick candidates get no mass, so the carried one's motion changes
+        # nothing
+        key = (self._n_pick, n_place, grasping or _rounded(sc.pick[:self._n_pick]),
+               _rounded(sc.place[:n_place]))
         if key != self._masks_key:
             self._masks = masks_of(sc.pick[:self._n_pick], sc.place[:n_place])
             self._masks_key = key
@@ -190,10 +210,12 @@ class LstmEstimator:
         mass, winner = readout(hm, grasping, self._n_pick, self._masks, self.threshold)
         if not np.all(np.isfinite(mass)):
             self.state.history.clear()
-            return self._refused(t, INPUT_OUT_OF_RANGE, "the heat map became non-finite; inputs restarted")
+            return self._refused(t, INPUT_OUT_OF_RANGE, "the heat map became non-finite; inputs "
+                                                        "restarted")
         with np.errstate(divide="ignore"):
             ll = np.log(mass)
         self.last_error = self.last_fault = ""
-        return Estimate(t, list(self._intents), ll, mass, winner, float(mass.max()) if len(mass) else 0.0,
-                        len(self.state.history), self.threshold, self.model.history / self.rate_hz, self.kind,
-                        self.model_id, input_status=INPUT_OK)
+        return Estimate(t, list(self._intents), ll, mass, winner,
+                        float(mass.max()) if len(mass) else 0.0,
+                        len(self.state.history), self.threshold, self.model.history / self.rate_hz,
+                        self.kind, self.model_id, input_status=INPUT_OK)

@@ -47,7 +47,8 @@ class WindowSet:
 
 
 def window_set(bag_features, keep, stride=1, offset=0):
-    """The samples of the phases of trials `keep(trial)` accepts, every `stride`-th row from `offset`."""
+    """The samples of the phases of trials `keep(trial)` accepts, every `stride`-th row from
+    `offset`."""
     rows, bags, rr, goals, phases, actions, prog = [], [], [], [], [], [], []
     n_phase = 0
     for bf in bag_features:
@@ -97,14 +98,15 @@ def train(model: HeatmapModel, data: WindowSet, epochs=8, batch=128, lr=2e-3, lo
             count += len(idx)
         history.append(total / max(count, 1))
         if log:
-            log("  %s epoch %d/%d  loss %.4f  (%.0f s)" % (model.model_id, ep + 1, epochs, history[-1],
-                                                          time.monotonic() - t0))
+            log("  %s epoch %d/%d  loss %.4f  (%.0f s)"
+                % (model.model_id, ep + 1, epochs, history[-1], time.monotonic() - t0))
     model.net.eval()
     return history
 
 
 def score(model: HeatmapModel, data: WindowSet, batch=4096):
-    """Per sample: peak distance error in cells, KL(label || prediction); and the heat maps' peaks."""
+    """Per sample: peak distance error in cells, KL(label || prediction); and the heat maps'
+    peaks."""
     err, kl = np.empty(len(data)), np.empty(len(data))
     for i in range(0, len(data), batch):
         idx = np.arange(i, min(i + batch, len(data)))

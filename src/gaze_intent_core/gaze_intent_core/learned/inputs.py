@@ -4,7 +4,8 @@ Per step: the gaze point on the table (the gaze ray's intersection with the
 table top z = 0), whether that gaze sample was valid, the controller's
 velocity in the table plane, the trigger (grasp) state and the gripper
 position. `InputState` builds the rows from the messages as they come, and the
-same class serves the offline extraction from bags (gaze_intent_experiments.intent.heatmap_data) and the
+same class serves the offline extraction from bags (gaze_intent_experiments.intent.heatmap_data)
+and the
 node (`learned.heatmap_estimator.LstmEstimator`), so training and live inference see one
 feature definition.
 
@@ -35,7 +36,8 @@ TABLE_HALF_X = 0.5
 TABLE_HALF_Y = 0.65
 GRID = 28
 HISTORY = 25
-VELOCITY_SPAN_S = 0.05      # the controller's velocity: position difference over this span (90 Hz pose)
+# the controller's velocity: position difference over this span (90 Hz pose)
+VELOCITY_SPAN_S = 0.05
 POSE_KEEP_S = 0.5           # controller positions kept for the velocity
 
 FEATURES = ("gaze_x", "gaze_y", "gaze_valid", "hand_vx", "hand_vy", "grasp",
@@ -46,7 +48,8 @@ INPUT_SETS = {"hand": HAND_FEATURES, "gaze": GAZE_FEATURES, "both": GAZE_FEATURE
 
 
 def gaze_on_table(direction, viewer_position, viewer_quat):
-    """The gaze ray (unit `direction` in the viewer frame) hits the table plane z = 0 at (x, y); None if
+    """The gaze ray (unit `direction` in the viewer frame) hits the table plane z = 0 at (x, y);
+    None if
     it points level or up, or the direction is zero / not finite (an invalid sample)."""
     d = np.asarray(direction, dtype=float)
     if not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9:
@@ -60,7 +63,8 @@ def gaze_on_table(direction, viewer_position, viewer_quat):
 
 
 def cell_centres():
-    """(GRID, GRID, 2) world (x, y) of the heat map's cell centres: row 0 is the table's rear (+x, top
+    """(GRID, GRID, 2) world (x, y) of the heat map's cell centres: row 0 is the table's rear (+x,
+    top
     of the operator's screen), column 0 its left (+y)."""
     r = (np.arange(GRID) + 0.5) / GRID
     xs = TABLE_HALF_X - 2 * TABLE_HALF_X * r
@@ -81,7 +85,8 @@ def to_cells(xy):
 
 
 class InputState:
-    """The latest inputs, and one feature row per step (`row(t)`); `history` keeps the last HISTORY.
+    """The latest inputs, and one feature row per step (`row(t)`); `history` keeps the last
+    HISTORY.
 
     Inputs come with their stamps in any order across streams; each stream's own
     stamps should increase (an older one than the last is ignored). The grasp
@@ -90,7 +95,8 @@ class InputState:
 
     def __init__(self, history=HISTORY):
         self.history = deque(maxlen=int(history))
-        self._gaze = (0.0, 0.0)        # last valid gaze point, scaled; held through invalid samples
+        # last valid gaze point, scaled; held through invalid samples
+        self._gaze = (0.0, 0.0)
         self._gaze_t = -np.inf
         self._gaze_valid = 0.0
         self._poses = deque()          # (t, x, y) of the controller
@@ -103,14 +109,16 @@ class InputState:
         self.__init__(self.history.maxlen)
 
     def on_gaze(self, t, point):
-        """A gaze sample: its table point (x, y) in metres, or None when invalid / off the table plane."""
+        """A gaze sample: its table point (x, y) in metres, or None when invalid / off the table
+        plane."""
         if t < self._gaze_t:
             return
         self._gaze_t = t
         if point is None:
             self._gaze_valid = 0.0
             return
-        self._gaze = (float(np.clip(point[0] / TABLE_HALF_X, -3, 3)), float(np.clip(point[1] / TABLE_HALF_Y, -3, 3)))
+        self._gaze = (float(np.clip(point[0] / TABLE_HALF_X, -3, 3)),
+                      float(np.clip(point[1] / TABLE_HALF_Y, -3, 3)))
         self._gaze_valid = 1.0
 
     def on_hand(self, t, position):
@@ -151,13 +159,15 @@ class InputState:
         """The feature row of the step stamped t (FEATURES order), appended to `history`."""
         vx, vy = self._velocity()
         g = self._gripper
-        r = np.array([self._gaze[0], self._gaze[1], self._gaze_valid, vx, vy, self._grasp_at(t - GRASP_LAG_S),
+        r = np.array([self._gaze[0], self._gaze[1], self._gaze_valid, vx, vy,
+                      self._grasp_at(t - GRASP_LAG_S),
                       g[0] / TABLE_HALF_X, g[1] / TABLE_HALF_Y, g[2]], dtype=np.float32)
         self.history.append(r)
         return r
 
     def window(self):
-        """(HISTORY, n_features) float32: the last rows, the first repeated before HISTORY steps exist."""
+        """(HISTORY, n_features) float32: the last rows, the first repeated before HISTORY steps
+        exist."""
         rows = list(self.history)
         if not rows:
             return np.zeros((self.history.maxlen, len(FEATURES)), dtype=np.float32)
@@ -176,7 +186,8 @@ class SceneSnapshot:
         for o in msg.objects:
             if o.kind in (KIND_PICKABLE, KIND_PLACE_TARGET):
                 d = pick if o.kind == KIND_PICKABLE else place
-                d[int(o.index)] = [float(o.pose.position.x), float(o.pose.position.y), float(o.dimensions[0])]
+                d[int(o.index)] = [float(o.pose.position.x), float(o.pose.position.y),
+                                   float(o.dimensions[0])]
         self.pick = [pick[i] for i in sorted(pick)]
         self.place = [place[i] for i in sorted(place)]
         self.trial_id = int(msg.trial_id)

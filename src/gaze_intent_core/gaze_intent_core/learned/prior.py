@@ -43,6 +43,7 @@ PRIOR_FORMAT_VERSION = 1
 @dataclass
 class Gmm:
     """A Gaussian mixture: weights (C,), means (C, D), covariances (C, D, D)."""
+
     weights: np.ndarray
     means: np.ndarray
     covs: np.ndarray
@@ -146,7 +147,8 @@ class OperatorPrior:
         Without, the seed's density of the chosen objects alone, which also
         prefers whatever the scenes merely offer often (module docstring).
         """
-        F = np.atleast_2d(np.asarray(chosen_features, float)) if len(chosen_features) else np.zeros((0, 7))
+        F = np.atleast_2d(np.asarray(chosen_features,
+                                     float)) if len(chosen_features) else np.zeros((0, 7))
         if not len(F):
             return cls(None, floor, operator, 0)
         gmm, _ = fit_gmm(standardise(F), n_components, seed=seed, reg=reg)
@@ -169,13 +171,15 @@ class OperatorPrior:
 
     def save(self, path):
         """An .npz of the mixtures' arrays and a JSON metadata member (no pickle)."""
-        meta = dict(format=PRIOR_FORMAT, format_version=PRIOR_FORMAT_VERSION, features=list(OBJECT_FEATURES),
+        meta = dict(format=PRIOR_FORMAT, format_version=PRIOR_FORMAT_VERSION,
+                    features=list(OBJECT_FEATURES),
                     floor=self.floor, operator=self.operator, n_trials=self.n_trials,
                     fitted=self.gmm is not None, base=self.base is not None)
         arrays = {"metadata": np.array(json.dumps(meta))}
         for prefix, g in (("", self.gmm), ("base_", self.base)):
             if g is not None:
-                arrays.update({prefix + "weights": g.weights, prefix + "means": g.means, prefix + "covs": g.covs})
+                arrays.update({prefix + "weights": g.weights, prefix + "means": g.means,
+                               prefix + "covs": g.covs})
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         tmp = path + ".tmp.npz"
         np.savez(tmp, **arrays)
@@ -200,10 +204,12 @@ class OperatorPrior:
             except ValueError as exc:
                 fail("metadata", "not JSON (%s)" % exc)
             if not isinstance(meta, dict) or meta.get("format") != PRIOR_FORMAT:
-                fail("format", "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta,
-                                                   PRIOR_FORMAT))
+                fail("format",
+                     "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta,
+                                          PRIOR_FORMAT))
             if meta.get("format_version") != PRIOR_FORMAT_VERSION:
-                fail("format_version", "%r, expected %d" % (meta.get("format_version"), PRIOR_FORMAT_VERSION))
+                fail("format_version", "%r, expected %d" % (meta.get("format_version"),
+                                                            PRIOR_FORMAT_VERSION))
             if meta.get("features") != list(OBJECT_FEATURES):
                 fail("features", "%r, expected %r" % (meta.get("features"), list(OBJECT_FEATURES)))
             floor = meta.get("floor")
@@ -231,7 +237,8 @@ def _read_gmm(npz, prefix, fail):
     d, w = len(OBJECT_FEATURES), arr["weights"]
     c = len(w)
     if w.ndim != 1 or not c or (w <= 0).any() or abs(w.sum() - 1.0) > 1e-6:
-        fail(prefix + "weights", "must be C > 0 positive weights summing to 1 (sum %.6g)" % w.sum())
+        fail(prefix + "weights",
+             "must be C > 0 positive weights summing to 1 (sum %.6g)" % w.sum())
     if arr["means"].shape != (c, d):
         fail(prefix + "means", "shape %s, expected %s" % (arr["means"].shape, (c, d)))
     if arr["covs"].shape != (c, d, d):

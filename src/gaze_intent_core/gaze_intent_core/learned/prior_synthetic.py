@@ -39,13 +39,14 @@ def choose(ci, si, rng):
 
 
 def gaze_loglik(pos, target, sigma_m, rng):
-    """log N(observed gaze | each object's position, sigma) for a gaze aimed at `target`."""
+    """The log N(observed gaze | each object's position, sigma) for a gaze aimed at `target`."""
     obs = pos[target] + rng.normal(0.0, sigma_m)
     return -0.5 * ((obs - pos) / sigma_m) ** 2
 
 
 def learn(n_train, k_train, rng, n_components=3, seed=0, ratio=True):
-    """OperatorPrior from n_train choices in scenes of k_train objects (`ratio`: against the objects
+    """The OperatorPrior from n_train choices in scenes of k_train objects (`ratio`: against the
+    objects
     offered, `prior.OperatorPrior.fit`)."""
     chosen, offered = [], []
     for _ in range(n_train):
@@ -57,7 +58,8 @@ def learn(n_train, k_train, rng, n_components=3, seed=0, ratio=True):
 
 
 def map_accuracy(prior, ks, n_test, sigma_m, rng):
-    """{K: (accuracy with the learned prior, accuracy with a uniform prior)} over n_test scenes each;
+    """{K: (accuracy with the learned prior, accuracy with a uniform prior)} over n_test scenes
+    each;
     both see the same scenes, choices and gaze."""
     out = {}
     for k in ks:
@@ -72,8 +74,10 @@ def map_accuracy(prior, ks, n_test, sigma_m, rng):
     return out
 
 
-def sweep(seed=3, n_train=50, ks=(2, 4, 6, 8, 12, 16, 20), n_test=400, sigma_m=0.06, repeats=3, ratio=True):
-    """The Fig. 4g curve: mean over `repeats` instructors' learned priors, {K: (learned, uniform)}."""
+def sweep(seed=3, n_train=50, ks=(2, 4, 6, 8, 12, 16, 20), n_test=400, sigma_m=0.06, repeats=3,
+          ratio=True):
+    """The Fig. 4g curve: mean over `repeats` instructors' learned priors, {K: (learned,
+    uniform)}."""
     acc = {int(k): np.zeros(2) for k in ks}
     for r in range(repeats):
         rng = np.random.default_rng(seed + r)

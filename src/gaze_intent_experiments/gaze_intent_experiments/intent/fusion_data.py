@@ -30,7 +30,8 @@ from .dataset import read_bag
 
 
 def _hand_and_scenes(path, search_from):
-    """(hand stamps (N,), hand xyz (N, 3), {trial_id: its first SceneState}) of one bag; the scene of
+    """(hand stamps (N,), hand xyz (N, 3), {trial_id: its first SceneState}) of one bag; the scene
+    of
     trial id k is looked for from log time search_from[k] (seconds) on."""
     from rosbags.rosbag2 import Reader
 
@@ -75,7 +76,8 @@ class FusionTrial:
 
     def __init__(self, trial, hand, candidates):
         self.trial = trial
-        self.hand = hand                  # (len(trial.stream), 3) world frame, NaN before the first pose
+        # (len(trial.stream), 3) world frame, NaN before the first pose
+        self.hand = hand
         self.candidates = candidates      # learned.fusion.Candidates
 
     def __getattr__(self, name):

@@ -26,7 +26,8 @@ never happens counts as never (above every time, in the median).
 Prior (seed 003): per test trial the prior learned by EM from the same
 operator's clean trials recorded before it (`prior.OperatorPrior`, features
 of the chosen cylinder and place disk against those of every candidate offered),
-against the uniform prior the weights were fitted with; and the synthetic known-preference sweep over the number of
+against the uniform prior the weights were fitted with; and the synthetic known-preference sweep
+over the number of
 candidates (`prior_synthetic.sweep`).
 """
 import argparse
@@ -41,9 +42,9 @@ from gaze_intent_core.intent.kappa import ScoredSet, curve, kappa_for_predictabi
 from gaze_intent_core.intent.models import load_model
 from gaze_intent_core.intent.scoring import StreamScores
 from gaze_intent_core.learned import prior_synthetic
-from gaze_intent_core.learned.fusion import (FEATURES, Candidates, FusionModel, aoi_columns, aoi_features,
-                                             fit_weights, gaze_features, hand_features, log_posterior,
-                                             stack_features)
+from gaze_intent_core.learned.fusion import (FEATURES, Candidates, FusionModel, aoi_columns,
+                                             aoi_features, fit_weights, gaze_features,
+                                             hand_features, log_posterior, stack_features)
 from gaze_intent_core.learned.prior import OperatorPrior
 
 from . import paper
@@ -57,7 +58,8 @@ AOI_WINDOW_S = 0.3              # the AoI term's window: a fixation's span, shor
 TARGET_PREDICTABILITY = 0.8     # the issue's goal: accuracy >= 95 % at predictability >= 80 %
 STABLE_S = 0.3                  # arbitration core's stable_s default
 RATE_HZ = 100.0
-FIT_STRIDE = 3                  # every 3rd calibration sample enters the fit (neighbours are near copies)
+# every 3rd calibration sample enters the fit (neighbours are near copies)
+FIT_STRIDE = 3
 RELIABILITY_BINS = 10
 
 
@@ -76,15 +78,18 @@ def trial_block(ft, model, window_s):
     lo = int(np.searchsorted(s.t, s.t[ks[0]] - max(max(HORIZONS_S) + 0.5, 2.0)))
     hi = ks[-1] + 1
     cols = aoi_columns(s.layout, sc.intents)
-    return dict(key=tr.key, participant=tr.participant, configuration=tr.configuration, intents=sc.intents,
+    return dict(key=tr.key, participant=tr.participant, configuration=tr.configuration,
+                intents=sc.intents,
                 labels=[p.label for p in tr.phases], t=s.t[ks], t_rel=s.t[ks] - t0, ll=ll, n=n,
                 grasp=s.grasp[ks], hand=ft.hand[ks], truth=truth, phase=phase, kpos=ks - lo,
-                hist_t=s.t[lo:hi], hist_hand=ft.hand[lo:hi], hist_aoi=s.likelihoods[lo:hi][:, cols],
+                hist_t=s.t[lo:hi], hist_hand=ft.hand[lo:hi], hist_aoi=s.likelihoods[lo:hi][:,
+                                                                                           cols],
                 hist_valid=s.valid[lo:hi], cands=ft.candidates, start=tr.t_start)
 
 
 def hand_then(b, horizon_s):
-    """The hand position horizon_s before each sample (latest at or before; NaN before the history)."""
+    """The hand position horizon_s before each sample (latest at or before; NaN before the
+    history)."""
     k = np.searchsorted(b["hist_t"], b["t"] - horizon_s, side="right") - 1
     out = np.full((len(k), 3), np.nan)
     ok = k >= 0
@@ -95,13 +100,15 @@ def hand_then(b, horizon_s):
 def features(b, horizon_s):
     """(N, K, F) signed fusion features of a trial block."""
     K = len(b["intents"])
-    aoi = aoi_features(b["hist_aoi"], b["hist_valid"], np.arange(K), round(AOI_WINDOW_S * RATE_HZ))[b["kpos"]]
+    aoi = aoi_features(b["hist_aoi"], b["hist_valid"], np.arange(K),
+                       round(AOI_WINDOW_S * RATE_HZ))[b["kpos"]]
     return stack_features(gaze_features(b["ll"], b["n"]), aoi,
-                          hand_features(b["hand"], hand_then(b, horizon_s), b["grasp"], b["cands"]))
+                          hand_features(b["hand"], hand_then(b, horizon_s), b["grasp"],
+                                        b["cands"]))
 
 
-_ARRAYS = ("t", "t_rel", "ll", "n", "grasp", "hand", "truth", "phase", "kpos", "hist_t", "hist_hand", "hist_aoi",
-           "hist_valid")
+_ARRAYS = ("t", "t_rel", "ll", "n", "grasp", "hand", "truth", "phase", "kpos", "hist_t",
+           "hist_hand", "hist_aoi", "hist_valid")
 _CANDS = ("xy", "color", "size", "action")
 
 
@@ -113,7 +120,8 @@ def save_blocks(path, blocks):
             arrays["%d/%s" % (i, k)] = np.asarray(b[k])
         for k in _CANDS:
             arrays["%d/c_%s" % (i, k)] = getattr(b["cands"], k)
-        meta.append({k: b[k] for k in ("key", "participant", "configuration", "intents", "labels", "start")})
+        meta.append({k: b[k] for k in ("key", "participant", "configuration", "intents", "labels",
+                                       "start")})
     arrays["blocks.json"] = np.array(json.dumps(meta))
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     np.savez(path, **arrays)
@@ -157,8 +165,8 @@ def scored(blocks, best, top, training_ops):
         seq.append(b["phase"] + len(labels))
         labels += b["labels"]
         groups += ["seen" if b["participant"] in training_ops else "unseen"] * len(b["labels"])
-    return ScoredSet(list(blocks[0]["intents"]), np.concatenate(truth), np.concatenate(seq), labels, groups,
-                     {0: np.concatenate(best)}, {0: np.concatenate(top)})
+    return ScoredSet(list(blocks[0]["intents"]), np.concatenate(truth), np.concatenate(seq),
+                     labels, groups, {0: np.concatenate(best)}, {0: np.concatenate(top)})
 
 
 def ghmm_best_top(b):
@@ -169,13 +177,15 @@ def ghmm_best_top(b):
 
 
 def first_stable(b, pred, stable_n):
-    """Per phase: seconds from its start to the first sample right for stable_n samples in a row, inf
+    """Per phase: seconds from its start to the first sample right for stable_n samples in a row,
+    inf
     if none."""
     out = []
     for j in range(len(b["labels"])):
         m = b["phase"] == j
         ok = (pred[m] == b["truth"][m]).astype(int)
-        run = np.convolve(ok, np.ones(stable_n, int), "valid") if len(ok) >= stable_n else np.zeros(0)
+        run = np.convolve(ok, np.ones(stable_n, int),
+                          "valid") if len(ok) >= stable_n else np.zeros(0)
         hit = np.flatnonzero(run == stable_n)
         out.append(float(b["t_rel"][m][hit[0]]) if len(hit) else float("inf"))
     return out
@@ -191,7 +201,8 @@ def timing(blocks, preds):
 
 
 def reliability(probs, truth, bins=RELIABILITY_BINS):
-    """Reliability diagram of the top posterior: per bin (confidence, accuracy, samples) and ECE."""
+    """Reliability diagram of the top posterior: per bin (confidence, accuracy, samples) and
+    ECE."""
     conf = probs.max(axis=1)
     hit = probs.argmax(axis=1) == truth
     edges = np.linspace(1.0 / probs.shape[1], 1.0, bins + 1)
@@ -202,18 +213,20 @@ def reliability(probs, truth, bins=RELIABILITY_BINS):
         if not m.any():
             continue
         c, a = float(conf[m].mean()), float(hit[m].mean())
-        rows.append({"lo": float(edges[i]), "hi": float(edges[i + 1]), "confidence": c, "accuracy": a,
-                     "samples": int(m.sum())})
+        rows.append({"lo": float(edges[i]), "hi": float(edges[i + 1]), "confidence": c,
+                     "accuracy": a, "samples": int(m.sum())})
         ece += m.sum() / len(conf) * abs(a - c)
     return {"bins": rows, "ece": float(ece)}
 
 
-PRIOR_MIN_TRIALS = 10           # fewer earlier trials: the uniform prior (a mixture of a few points is noise)
+# fewer earlier trials: the uniform prior (a mixture of a few points is noise)
+PRIOR_MIN_TRIALS = 10
 
 
 def learned_log_priors(blocks_all, floor=0.05):
     """{trial key: log prior (K,)}: per trial, the prior learned from the clean trials its operator
-    recorded before it in the same configuration (one bag: the scene's positions), the features of the
+    recorded before it in the same configuration (one bag: the scene's positions), the features of
+    the
     chosen pick cylinder and place disk against those of every candidate offered; uniform before
     PRIOR_MIN_TRIALS such trials."""
     out = {}
@@ -223,7 +236,8 @@ def learned_log_priors(blocks_all, floor=0.05):
     for (op, _), bs in groups.items():
         chosen, offered = [], []
         for n, b in enumerate(sorted(bs, key=lambda b: b["start"])):
-            pr = (OperatorPrior.fit(np.array(chosen), floor=floor, operator=op, offered_features=np.array(offered))
+            pr = (OperatorPrior.fit(np.array(chosen), floor=floor, operator=op,
+                                    offered_features=np.array(offered))
                   if n >= PRIOR_MIN_TRIALS else OperatorPrior())
             F = b["cands"].features()
             out[b["key"]] = np.log(pr.probabilities(F))
@@ -240,21 +254,27 @@ def summary_block(ss, kappa, training_ops, blocks, probs_or_pred):
     for g, t in talls.items():
         if t is not None:
             s = t.summary()
-            out[g] = {k: s[k] for k in ("accuracy", "predictability", "samples", "sequences", "labels",
-                                        "confusion", "no_prediction")}
+            out[g] = {k: s[k] for k in ("accuracy", "predictability", "samples", "sequences",
+                                        "labels", "confusion", "no_prediction")}
     pred = ss.predictions(0, kappa)
     cuts = np.cumsum([0] + [len(b["t"]) for b in blocks])
     preds = [pred[cuts[i]:cuts[i + 1]] for i in range(len(blocks))]
     for g in ("all", "unseen", "seen"):
-        sel = [i for i, b in enumerate(blocks) if g == "all" or (b["participant"] in training_ops) == (g == "seen")]
-        out.setdefault(g, {})["first_stable_correct"] = timing([blocks[i] for i in sel], [preds[i] for i in sel])
-    unseen = np.concatenate([np.full(len(b["t"]), b["participant"] not in training_ops) for b in blocks])
-    out["kappa_curve_unseen"] = curve(ss.top[0][unseen], (ss.best[0] == ss.truth)[unseen], extra=[kappa])
+        sel = [i for i, b in enumerate(blocks)
+               if g == "all" or (b["participant"] in training_ops) == (g == "seen")]
+        out.setdefault(g,
+                       {})["first_stable_correct"] = timing([blocks[i] for i in sel],
+                                                            [preds[i] for i in sel])
+    unseen = np.concatenate([np.full(len(b["t"]),
+                                     b["participant"] not in training_ops) for b in blocks])
+    out["kappa_curve_unseen"] = curve(ss.top[0][unseen], (ss.best[0] == ss.truth)[unseen],
+                                      extra=[kappa])
     return out
 
 
 def load_blocks(bags, models_dir, cfg, jobs, log, cache=""):
-    """({(role, configuration): [block]}, every clean trial's block). `cache`: an .npz of the blocks
+    """({(role, configuration): [block]}, every clean trial's block). `cache`: an .npz of the
+    blocks
     (and a .roles.json of the split beside it) read if it exists, else written."""
     model = load_model(os.path.join(models_dir, "naive.npz"), expect_kind="naive")
     roles_path = cache + ".roles.json" if cache else ""
@@ -270,7 +290,8 @@ def load_blocks(bags, models_dir, cfg, jobs, log, cache=""):
         split = split_of([ft.trial for ft in fts], cfg)
         trained = set(model.metadata.get("training", {}).get("trials", []))
         roles = {"%s/%s" % (role, c): [t.key for t in sets.get(c, []) if t.key not in trained]
-                 for role, sets in (("calibration", split.calibration), ("test", split.test)) for c in CONFIGS}
+                 for role, sets in (("calibration", split.calibration),
+                                    ("test", split.test)) for c in CONFIGS}
         every = [trial_block(ft, model, paper.DEFAULT_WINDOW_S.get(ft.trial.configuration, 0.9))
                  for ft in fts if ft.trial.clean]
         if cache:
@@ -289,19 +310,21 @@ def run(bags, models_dir, out_path, report_dir, jobs=1, log=print, cache=""):
     fit_blocks = blocks[("calibration", "lined_up")] + blocks[("calibration", "triangle")]
     if any(b["participant"] not in training_ops for b in fit_blocks):
         raise RuntimeError("a fitting trial is not a training operator's")
-    log("fitting on %d calibration trials of %s" % (len(fit_blocks), sorted({b["participant"] for b in fit_blocks})))
+    log("fitting on %d calibration trials of %s"
+        % (len(fit_blocks), sorted({b["participant"] for b in fit_blocks})))
     weights, horizon, nll = fit(fit_blocks, log)
     cal_top = np.concatenate([posterior(b, weights, horizon).max(axis=1) for b in fit_blocks])
     kappa = kappa_for_predictability(cal_top, TARGET_PREDICTABILITY)
     log("weights %s, horizon %.1f s, kappa %.4f" % (np.round(weights, 3).tolist(), horizon, kappa))
     log_priors = learned_log_priors(every)
-    results = {"weights": dict(zip(FEATURES, weights.tolist())), "horizon_s": horizon, "kappa": kappa,
-               "fit_nll": {str(k): v for k, v in nll.items()},
+    results = {"weights": dict(zip(FEATURES, weights.tolist())), "horizon_s": horizon,
+               "kappa": kappa, "fit_nll": {str(k): v for k, v in nll.items()},
                "fit_trials": len(fit_blocks), "target_predictability": TARGET_PREDICTABILITY,
                "stable_s": STABLE_S, "configs": {}}
     for c in CONFIGS:
         test, cal = blocks[("test", c)], blocks[("calibration", c)]
-        # GHMM at its calibrated κ (the paper's predictability on this configuration's calibration set)
+        # GHMM at its calibrated κ (the paper's predictability on this configuration's calibration
+        # set)
         gb = [ghmm_best_top(b) for b in test]
         k_ghmm = kappa_for_predictability(np.concatenate([ghmm_best_top(b)[1] for b in cal]),
                                           paper.predictability("naive", c))
@@ -309,22 +332,29 @@ def run(bags, models_dir, out_path, report_dir, jobs=1, log=print, cache=""):
         entry = {"ghmm_naive": summary_block(ss_g, k_ghmm, training_ops, test, None),
                  "window_s": paper.DEFAULT_WINDOW_S[c]}
         for name, lp in (("fused_uniform", None), ("fused_learned_prior", log_priors)):
-            P = [posterior(b, weights, horizon, None if lp is None else lp[b["key"]]) for b in test]
-            ss = scored(test, [p.argmax(axis=1) for p in P], [p.max(axis=1) for p in P], training_ops)
+            P = [posterior(b, weights, horizon,
+                           None if lp is None else lp[b["key"]]) for b in test]
+            ss = scored(test, [p.argmax(axis=1) for p in P], [p.max(axis=1) for p in P],
+                        training_ops)
             e = summary_block(ss, kappa, training_ops, test, None)
-            unseen = np.concatenate([np.full(len(b["t"]), b["participant"] not in training_ops) for b in test])
+            unseen = np.concatenate([np.full(len(b["t"]),
+                                             b["participant"] not in training_ops) for b in test])
             e["reliability_unseen"] = reliability(np.concatenate(P)[unseen], ss.truth[unseen])
             # the GHMM's operating point, for a like-for-like time comparison
-            k_same = kappa_for_predictability(ss.top[0][unseen], entry["ghmm_naive"]["unseen"]["predictability"])
-            e["at_ghmm_predictability"] = summary_block(ss, k_same, training_ops, test, None)["unseen"]
+            k_same = kappa_for_predictability(ss.top[0][unseen],
+                                              entry["ghmm_naive"]["unseen"]["predictability"])
+            e["at_ghmm_predictability"] = summary_block(ss, k_same, training_ops, test,
+                                                        None)["unseen"]
             e["at_ghmm_predictability"]["kappa"] = k_same
             entry[name] = e
         results["configs"][c] = entry
     results["synthetic_prior_sweep"] = {str(k): {"learned": v[0], "uniform": v[1]}
                                         for k, v in prior_synthetic.sweep().items()}
     gaze_file = os.path.join(models_dir, "naive.npz")
-    gaze_rel = os.path.relpath(gaze_file, os.path.dirname(os.path.abspath(out_path))) if out_path else gaze_file
-    fm = FusionModel(weights, horizon, kappa, gaze_rel, paper.DEFAULT_WINDOW_S["lined_up"], AOI_WINDOW_S,
+    gaze_rel = (os.path.relpath(gaze_file, os.path.dirname(os.path.abspath(out_path)))
+                if out_path else gaze_file)
+    fm = FusionModel(weights, horizon, kappa, gaze_rel, paper.DEFAULT_WINDOW_S["lined_up"],
+                     AOI_WINDOW_S,
                      metadata={"fit": "calibration sets of %s" % sorted(training_ops),
                                "fit_trials": sorted(b["key"] for b in fit_blocks),
                                "window_s_by_configuration": dict(paper.DEFAULT_WINDOW_S)})
@@ -345,7 +375,8 @@ def main(argv=None):
     ap.add_argument("--out", default="models/fused.npz", help="fusion model file ('' = none)")
     ap.add_argument("--report", default="reports/fusion", help="report folder ('' = none)")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--cache", default="", help="trial blocks .npz: read if it exists, else written")
+    ap.add_argument("--cache", default="", help="trial blocks .npz: read if it exists, else "
+                                                "written")
     a = ap.parse_args(argv)
     try:
         res = run(a.bags, a.models, a.out, a.report, a.jobs, cache=a.cache)

@@ -1,7 +1,8 @@
 """Bags -> the LSTM heat map's per-step inputs and labelled phases (offline, no ROS middleware).
 
 A bag is streamed once in log order (`rosbags`, the project typestore): each
-message goes into one `gaze_intent_core.learned.inputs.InputState` as the node would get it, and every
+message goes into one `gaze_intent_core.learned.inputs.InputState` as the node would get it, and
+every
 gaze sample gives one feature row once every message logged at or before its
 stamp is in (the node takes every queued input before it scores a sample).
 Nothing but the rows (T x 9 float32) and a few numbers per trial is kept, so a
@@ -74,7 +75,8 @@ def _stream_bag(path):
     state = InputState()
     ts, rows, events, cues = [], [], [], {}
     scene, n_scene, pending = None, 0, None
-    topics = (GAZE_SAMPLE, CONTROLLER_POSE, WORLD_GRIPPER_POSE, CONTROLLER_JOY, WORLD_TRIAL, WORLD_SCENE)
+    topics = (GAZE_SAMPLE, CONTROLLER_POSE, WORLD_GRIPPER_POSE, CONTROLLER_JOY, WORLD_TRIAL,
+              WORLD_SCENE)
     with Reader(path) as reader:
         conns = [c for c in reader.connections if c.topic in topics]
         for conn, t_ns, raw in reader.messages(connections=conns):
@@ -100,7 +102,8 @@ def _stream_bag(path):
                 point = None
                 if msg.valid and scene is not None:
                     d = msg.direction
-                    point = gaze_on_table((d.x, d.y, d.z), scene.viewer_position, scene.viewer_quat)
+                    point = gaze_on_table((d.x, d.y, d.z), scene.viewer_position,
+                                          scene.viewer_quat)
                 state.on_gaze(t, point)
                 pending = t
             elif topic == CONTROLLER_POSE:
@@ -122,8 +125,8 @@ def extract_bag(path):
     """One bag folder -> BagFeatures (rows for every gaze sample, trials with phases and goals)."""
     participant = str(bag_metadata(path).get("participant", ""))
     t, X, events, cues = _stream_bag(path)
-    stream = AoiStream(None, t, np.zeros((len(t), 0)), X[:, 2] > 0.5, X[:, FEATURES.index("grasp")].astype(float),
-                       path, participant)
+    stream = AoiStream(None, t, np.zeros((len(t), 0)), X[:, 2] > 0.5,
+                       X[:, FEATURES.index("grasp")].astype(float), path, participant)
     out = []
     for tr in trials_from_events(events, [stream], path, participant):
         cue = cues.get(tr.trial_id)
@@ -131,7 +134,8 @@ def extract_bag(path):
             continue      # no cue seen (the bag ended first): no goal to label
         phases = [(p.action, p.label, int(p.i0), int(p.i1)) for p in tr.phases]
         out.append(TrialGoals(tr.key, participant, tr.configuration, tr.scene_name, bool(tr.clean),
-                              bool(tr.success), tr.pick_target, tr.place_target, phases, cue.pick, cue.place))
+                              bool(tr.success), tr.pick_target, tr.place_target, phases, cue.pick,
+                              cue.place))
     return BagFeatures(path, participant, t, X, out)
 
 
@@ -150,7 +154,8 @@ def _cache_path(cache_dir, bag):
 
 
 def save_features(path, bf):
-    meta = dict(version=CACHE_VERSION, features=list(FEATURES), bag=bf.bag, participant=bf.participant,
+    meta = dict(version=CACHE_VERSION, features=list(FEATURES), bag=bf.bag,
+                participant=bf.participant,
                 source=bag_signature(bf.bag) if os.path.isdir(bf.bag) else None,
                 trials=[vars(g) for g in bf.trials])
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)

@@ -44,14 +44,17 @@ import numpy as np
 from gaze_intent_core.hmm import GaussianHMM
 from gaze_intent_core.yaml_file import YamlFileError, read_yaml
 from .dataset import load_trials, run_jobs, split_trials
-from gaze_intent_core.intent.models import MODEL_NAMES, IntentModel, git_commit, model_spec, save_model
+from gaze_intent_core.intent.models import (MODEL_NAMES, IntentModel, git_commit, model_spec,
+                                            save_model)
 
-DEFAULT_CONFIG = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), "config", "training.yaml")
+DEFAULT_CONFIG = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), "config",
+                              "training.yaml")
 DEFAULT_SPLIT = {"train_trials": 40,
                  "test_trials": {"lined_up": {"op1": 8, "op2": 8, "op3": 24, "op4": 24},
                                  "triangle": {"op1": 20, "op2": 20, "op3": 19, "op4": 19}}}
-DEFAULTS = dict(training_operators=["op1", "op2"], train_configuration="lined_up", split=DEFAULT_SPLIT,
-                n_states={"naive": 5, "semantic": 4}, restarts=5, n_iter=100, tol=0.01, min_covar=1e-3,
+DEFAULTS = dict(training_operators=["op1", "op2"], train_configuration="lined_up",
+                split=DEFAULT_SPLIT, n_states={"naive": 5, "semantic": 4}, restarts=5, n_iter=100,
+                tol=0.01, min_covar=1e-3,
                 seed=2021, window_s=0.9, rate_hz=None, kappa=0.0, kappa_calibration="paper")
 
 
@@ -71,7 +74,8 @@ def _number(lo=None, hi=None, lo_open=False, allow_none=False, integer=False):
     def check(v):
         if v is None and allow_none:
             return None
-        ok = (not isinstance(v, bool) and isinstance(v, int if integer else (int, float)) and math.isfinite(v)
+        kinds = int if integer else (int, float)
+        ok = (not isinstance(v, bool) and isinstance(v, kinds) and math.isfinite(v)
               and (lo is None or v > lo or (v == lo and not lo_open)) and (hi is None or v <= hi))
         return None if ok else "must be %s, got %r" % (what, v)
     return check
@@ -91,8 +95,10 @@ def _n_states(v):
 def _split(v):
     """{train_trials: N, test_trials: {configuration: {operator: N}}} with counts >= 0."""
     count = _number(0, 100000, integer=True)
-    if not isinstance(v, dict) or set(v) - {"train_trials", "test_trials"} or "train_trials" not in v:
-        return "must be {train_trials: N, test_trials: {configuration: {operator: N}}}, got %r" % (v,)
+    keys = {"train_trials", "test_trials"}
+    if not isinstance(v, dict) or set(v) - keys or "train_trials" not in v:
+        return ("must be {train_trials: N, test_trials: {configuration: {operator: N}}}, got %r"
+                % (v,))
     if count(v["train_trials"]):
         return "train_trials %s" % count(v["train_trials"])
     tests = v.get("test_trials") or {}
@@ -107,12 +113,16 @@ def _split(v):
 
 CONFIG_CHECKS = dict(
     training_operators=_names,
-    train_configuration=lambda v: None if isinstance(v, str) and v else "must be a scene name, got %r" % (v,),
+    train_configuration=lambda v: None if isinstance(v, str) and v else "must be a scene name, "
+                                                                        "got %r" % (v,),
     split=_split, n_states=_n_states,
-    kappa_calibration=lambda v: None if v in ("paper", None) else "must be 'paper' or null, got %r" % (v,),
+    kappa_calibration=lambda v: None if v in ("paper",
+                                              None) else "must be 'paper' or null, got %r" % (v,),
     restarts=_number(1, 1000, integer=True), n_iter=_number(1, 100000, integer=True),
-    tol=_number(0.0), min_covar=_number(0.0, lo_open=True), seed=_number(0, 2**32 - 1, integer=True),
-    window_s=_number(0.0, 60.0, lo_open=True), rate_hz=_number(0.0, 2000.0, lo_open=True, allow_none=True),
+    tol=_number(0.0), min_covar=_number(0.0,
+                                        lo_open=True), seed=_number(0, 2**32 - 1, integer=True),
+    window_s=_number(0.0, 60.0,
+                     lo_open=True), rate_hz=_number(0.0, 2000.0, lo_open=True, allow_none=True),
     kappa=_number())
 
 
@@ -130,7 +140,8 @@ def load_config(path=None):
         raise ValueError("training config %s: %s" % (path, exc.problem)) from None
     data = {} if data is None else data
     if not isinstance(data, dict):
-        raise ValueError("training config %s: expected a mapping of keys, got a %s" % (path, type(data).__name__))
+        raise ValueError("training config %s: expected a mapping of keys, got a %s"
+                         % (path, type(data).__name__))
     for key, value in data.items():
         if key not in CONFIG_CHECKS:
             close = difflib.get_close_matches(str(key), list(CONFIG_CHECKS), n=1)
@@ -146,8 +157,8 @@ def load_config(path=None):
 def split_of(trials, cfg):
     """The protocol's train / test / calibration sets (`dataset.split_trials`) for a config."""
     sp = cfg.get("split") or DEFAULT_SPLIT
-    return split_trials(trials, cfg["training_operators"], cfg["train_configuration"], sp["train_trials"],
-                        sp.get("test_trials") or {})
+    return split_trials(trials, cfg["training_operators"], cfg["train_configuration"],
+                        sp["train_trials"], sp.get("test_trials") or {})
 
 
 def training_trials(trials, cfg):
@@ -155,7 +166,8 @@ def training_trials(trials, cfg):
 
 
 def phase_sequences(model_kind, grasp_state, trials):
-    """{hmm name: [X (T, D)]} training sequences: naive per intention, semantic per action (target arrangement)."""
+    """{hmm name: [X (T, D)]} training sequences: naive per intention, semantic per action (target
+    arrangement)."""
     from gaze_intent_core.intent.features import FeatureBuilder, model_of_intent
 
     fb = FeatureBuilder(model_kind, grasp_state)
@@ -180,8 +192,9 @@ def fit_best(seqs, n_states, cfg, seed):
     lengths = [len(x) for x in seqs]
     best, scores, iters = None, [], []
     for r in range(int(cfg["restarts"])):
-        h = GaussianHMM(n_components=int(n_states), covariance_type="diag", n_iter=int(cfg["n_iter"]),
-                        tol=float(cfg["tol"]), random_state=seed + 1000 * r, min_covar=float(cfg["min_covar"]))
+        h = GaussianHMM(n_components=int(n_states), covariance_type="diag",
+                        n_iter=int(cfg["n_iter"]), tol=float(cfg["tol"]),
+                        random_state=seed + 1000 * r, min_covar=float(cfg["min_covar"]))
         h.fit(X, lengths)
         ll = h.score(X, lengths)
         scores.append(ll)
@@ -194,15 +207,19 @@ def fit_best(seqs, n_states, cfg, seed):
 def train_model(name, trials, cfg, log=print):
     kind, gs = model_spec(name)
     seqs = phase_sequences(kind, gs, trials)
-    expected = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"] if kind == "naive" else ["pick", "place"]
+    naive = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]
+    expected = naive if kind == "naive" else ["pick", "place"]
     missing = [k for k in expected if not seqs.get(k)]
     if missing:
-        raise ValueError("no training sequences for %s (%s): check --operators and the bags" % (name, ", ".join(missing)))
+        raise ValueError("no training sequences for %s (%s): check --operators and the bags"
+                         % (name, ", ".join(missing)))
     hmms, summary = {}, {}
     for k, key in enumerate(expected):
-        h, scores, iters = fit_best(seqs[key], cfg["n_states"][kind], cfg, int(cfg["seed"]) + 97 * k)
+        h, scores, iters = fit_best(seqs[key], cfg["n_states"][kind], cfg,
+                                    int(cfg["seed"]) + 97 * k)
         hmms[key] = h
-        summary[key] = {"sequences": len(seqs[key]), "samples": int(sum(len(x) for x in seqs[key])),
+        summary[key] = {"sequences": len(seqs[key]),
+                        "samples": int(sum(len(x) for x in seqs[key])),
                         "restart_log_likelihoods": [float(s) for s in scores],
                         "restart_em_iterations": iters}
         log("  %-16s %-8s %3d sequences, %6d samples, best log-likelihood %.1f of %d restarts"
@@ -244,19 +261,23 @@ def calibrate_model(model, calibration, cfg, rate_hz, log=print):
         target = kappa_target(model.name, c)
         if target is None or not trials:
             continue
-        r = calibrate(model, trials, paper.DEFAULT_WINDOW_S.get(c, float(cfg["window_s"])), target, rate_hz)
+        r = calibrate(model, trials, paper.DEFAULT_WINDOW_S.get(c, float(cfg["window_s"])), target,
+                      rate_hz)
         if r is None:
             continue
         out[c] = r
-        log("  %-16s κ %-9s %10.2f at Δt %.1f s: calibration predictability %.3f (paper %.3f), accuracy %.3f, "
-            "%d trials" % (model.name, c, r["kappa"], r["window_s"], r["calibration_predictability"], target,
+        log("  %-16s κ %-9s %10.2f at Δt %.1f s: calibration predictability %.3f (paper %.3f), "
+            "accuracy %.3f, "
+            "%d trials" % (model.name, c, r["kappa"], r["window_s"],
+                           r["calibration_predictability"], target,
                            r["calibration_accuracy"], r["calibration_trials"]))
     model.metadata["kappa_calibrated"] = out
     tc = cfg["train_configuration"]
     if tc in out:
         model.metadata["kappa"] = out[tc]["kappa"]
-        model.metadata["kappa_source"] = ("calibrated on the %s calibration set at Δt %.1f s to the paper's "
-                                          "predictability %.3f" % (tc, out[tc]["window_s"], out[tc]["target_predictability"]))
+        model.metadata["kappa_source"] = (
+            "calibrated on the %s calibration set at Δt %.1f s to the paper's predictability %.3f"
+            % (tc, out[tc]["window_s"], out[tc]["target_predictability"]))
     return out
 
 
@@ -278,12 +299,15 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--bags", required=True, help="folder of bags (searched recursively)")
     ap.add_argument("--models", required=True, help="output folder for the model files")
-    ap.add_argument("--config", default=None, help="training config (default config/training.yaml)")
-    ap.add_argument("--operators", default=None, help="comma-separated training operators (default from config)")
+    ap.add_argument("--config", default=None,
+                    help="training config (default config/training.yaml)")
+    ap.add_argument("--operators", default=None, help="comma-separated training operators "
+                                                      "(default from config)")
     ap.add_argument("--restarts", type=int, default=None)
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--jobs", type=int, default=1, help="train the models in this many processes")
-    ap.add_argument("--only", default=None, help="comma-separated subset of %s" % ",".join(MODEL_NAMES))
+    ap.add_argument("--only", default=None,
+                    help="comma-separated subset of %s" % ",".join(MODEL_NAMES))
     a = ap.parse_args(argv)
     try:
         cfg = load_config(a.config)
@@ -301,7 +325,8 @@ def main(argv=None):
     split = split_of(trials, cfg)
     train = split.train
     print("bags %s: %d trials, %d clean; training on %d (operators %s, %s, %d each)"
-          % (a.bags, len(trials), sum(t.clean for t in trials), len(train), ",".join(cfg["training_operators"]),
+          % (a.bags, len(trials), sum(t.clean for t in trials), len(train),
+             ",".join(cfg["training_operators"]),
              cfg["train_configuration"], (cfg.get("split") or DEFAULT_SPLIT)["train_trials"]))
     for s in split.shortfall:
         print("warning: fewer clean trials than the split asks for: %s" % s, file=sys.stderr)
@@ -314,7 +339,8 @@ def main(argv=None):
     rate_hz = float(cfg["rate_hz"]) if cfg.get("rate_hz") is not None else eye_tracker_rate_hz()
     names = a.only.split(",") if a.only else MODEL_NAMES
     global _JOB_STATE
-    _JOB_STATE = dict(train=train, calibration=split.calibration, cfg=cfg, rate_hz=rate_hz, models=a.models)
+    _JOB_STATE = dict(train=train, calibration=split.calibration, cfg=cfg, rate_hz=rate_hz,
+                      models=a.models)
     run_jobs(_train_job, names, a.jobs, "train", unit="model")
     print("trained in %.1f s" % (time.time() - t0))
     return 0

@@ -40,7 +40,8 @@ BATCH = 256
 LR = 2e-3
 LOSS = "mse"
 SEED = 17
-DEFAULT_CACHE = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), ".stamps", "heatmap_features")
+DEFAULT_CACHE = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), ".stamps",
+                             "heatmap_features")
 
 
 def _log(text):
@@ -52,22 +53,25 @@ def model_path(models_dir, name):
 
 
 def as_split_trial(g, bag):
-    """A TrialGoals in the shape dataset.split_trials orders and filters (trial ids rise with time)."""
-    return SimpleNamespace(goals=g, clean=g.clean, configuration=g.configuration, participant=g.participant,
-                           bag=bag, t_start=float(g.key.rsplit("/", 1)[1]), trial_id=int(g.key.rsplit("/", 1)[1]),
-                           phases=g.phases)
+    """A TrialGoals in the shape dataset.split_trials orders and filters (trial ids rise with
+    time)."""
+    trial_id = int(g.key.rsplit("/", 1)[1])
+    return SimpleNamespace(goals=g, clean=g.clean, configuration=g.configuration,
+                           participant=g.participant, bag=bag, t_start=float(trial_id),
+                           trial_id=trial_id, phases=g.phases)
 
 
 def split_keys(bag_features, cfg):
     """(training trial keys, {configuration: [test trial keys]}) by the module docstring's rule."""
     trials = [as_split_trial(g, bf.bag) for bf in bag_features for g in bf.trials]
     sp = cfg.get("split") or DEFAULT_SPLIT
-    split = split_trials(trials, cfg["training_operators"], cfg["train_configuration"], sp["train_trials"],
-                         sp["test_trials"])
+    split = split_trials(trials, cfg["training_operators"], cfg["train_configuration"],
+                         sp["train_trials"], sp["test_trials"])
     test = {c: [t.goals.key for t in ts] for c, ts in split.test.items()}
     held = {k for ks in test.values() for k in ks}
     ops = set(cfg["training_operators"])
-    train = [t.goals.key for t in trials if t.clean and t.participant in ops and t.goals.key not in held]
+    train = [t.goals.key for t in trials
+             if t.clean and t.participant in ops and t.goals.key not in held]
     return train, test
 
 
@@ -97,17 +101,21 @@ def train_one(name, inputs, operators, train_keys, bfs, models_dir, k, n, log=_l
     data = window_set(bfs, lambda g: g.key in keys and g.participant in operators)
     model = HeatmapModel(inputs, seed=SEED, meta={"name": name})
     t0 = time.time()
-    losses = train(model, data, epochs=kw.get("epochs", EPOCHS), batch=BATCH, lr=LR, loss=kw.get("loss", LOSS),
+    losses = train(model, data, epochs=kw.get("epochs", EPOCHS), batch=BATCH, lr=LR,
+                   loss=kw.get("loss", LOSS),
                    samples_per_epoch=kw.get("samples", SAMPLES_PER_EPOCH),
                    log=lambda s: log("[%d/%d] %s" % (k, n, s.strip())))
-    model.meta.update(trained_on=sorted(operators), train_trials=len({g for g in keys}), train_samples=len(data),
-                      epochs=len(losses), samples_per_epoch=kw.get("samples", SAMPLES_PER_EPOCH), batch=BATCH,
-                      lr=LR, loss=kw.get("loss", LOSS), loss_per_epoch=[round(x, 5) for x in losses],
+    model.meta.update(trained_on=sorted(operators), train_trials=len({g for g in keys}),
+                      train_samples=len(data),
+                      epochs=len(losses), samples_per_epoch=kw.get("samples",
+                                                                   SAMPLES_PER_EPOCH), batch=BATCH,
+                      lr=LR, loss=kw.get("loss",
+                                         LOSS), loss_per_epoch=[round(x, 5) for x in losses],
                       train_wall_s=round(time.time() - t0, 1))
     path = model_path(models_dir, name)
     model.save(path)
-    log("[%d/%d] wrote %s (%s inputs, %s, %d windows, %.0f s)" % (k, n, path, inputs, "+".join(sorted(operators)),
-                                                                   len(data), time.time() - t0))
+    log("[%d/%d] wrote %s (%s inputs, %s, %d windows, %.0f s)"
+        % (k, n, path, inputs, "+".join(sorted(operators)), len(data), time.time() - t0))
     return path
 
 
@@ -120,7 +128,8 @@ def main(argv=None):
     ap.add_argument("--bags", required=True)
     ap.add_argument("--models", required=True)
     ap.add_argument("--config", default=None)
-    ap.add_argument("--cache", default=DEFAULT_CACHE, help="per-bag input cache (default .stamps/heatmap_features)")
+    ap.add_argument("--cache", default=DEFAULT_CACHE, help="per-bag input cache (default "
+                                                           ".stamps/heatmap_features)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--only", default=None, help="comma-separated subset of M1..M6")
     ap.add_argument("--epochs", type=int, default=EPOCHS)
@@ -137,10 +146,12 @@ def main(argv=None):
     train_keys, _test = split_keys(bfs, cfg)
     ops = list(cfg["training_operators"])
     names = a.only.split(",") if a.only else [m[0] for m in MODELS]
-    jobs = [((name, inputs, set(ops) if who == "all" else {ops[0]}, train_keys, bfs, a.models, k + 1, len(names)),
+    jobs = [((name, inputs, set(ops) if who == "all" else {ops[0]}, train_keys, bfs, a.models,
+              k + 1, len(names)),
              dict(epochs=a.epochs, samples=a.samples, loss=a.loss))
             for k, (name, inputs, who) in enumerate(m for m in MODELS if m[0] in names)]
-    print("training %d heat-map models on %d trials of %s" % (len(jobs), len(train_keys), ",".join(ops)), flush=True)
+    print("training %d heat-map models on %d trials of %s" % (len(jobs), len(train_keys),
+                                                              ",".join(ops)), flush=True)
     run_jobs(_job, jobs, a.jobs, "train_heatmap", unit="model", note=os.path.basename)
     print("heat-map models trained in %.1f s" % (time.time() - t0), flush=True)
     return 0

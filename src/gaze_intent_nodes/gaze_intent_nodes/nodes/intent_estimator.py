@@ -19,7 +19,8 @@ not counted; fewer before W have arrived), rate_hz the eye-tracker rate
 A missing or bad model file, a model of the other
 kind, or a scene the model cannot score (naive with n, m != 3) is refused with
 a clear error (run_node: exit code 2). The core is
-gaze_intent_core.intent.estimator; `EstimatorCore` (gaze_intent_nodes.estimation) is its message-level adapter
+gaze_intent_core.intent.estimator; `EstimatorCore` (gaze_intent_nodes.estimation) is its
+message-level adapter
 (Joy / AoiLikelihoods in, IntentEstimate out) shared by this node and the fast
 in-process loop (datagen.loop), so both run one code path.
 
@@ -70,7 +71,8 @@ def auto_poll_period(poll_period_s, rate_hz):
 
 
 def _lazy(module, name):
-    """The estimator class `name` of `module`, imported when the node asks for it (torch only then)."""
+    """The estimator class `name` of `module`, imported when the node asks for it (torch only
+    then)."""
     def load():
         import importlib
 
@@ -78,7 +80,8 @@ def _lazy(module, name):
     return load
 
 
-# model_kind -> the learned.api MessageEstimator class (a loader: imported only for the kind chosen)
+# model_kind -> the learned.api MessageEstimator class (a loader: imported only for the kind
+# chosen)
 ESTIMATORS = {
     "naive": lambda: EstimatorCore,
     "semantic": lambda: EstimatorCore,
@@ -91,37 +94,50 @@ class IntentEstimatorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("intent_estimator", **kwargs)
         p = declare_validated(self, [
-            Param("model_kind", "semantic", " | ".join(ESTIMATORS), one_of(*ESTIMATORS), read_only=True),
-            Param("model_file", "models/semantic.npz", "model file written by intent.train (GHMMs) or "
-                  "intent.train_heatmap (lstm)", lambda v: None if v else "must name a model file", read_only=True),
-            Param("window_s", 0.9, "window Δt in seconds (§4.2): W = round(window_s × rate_hz) valid samples",
+            Param("model_kind", "semantic", " | ".join(ESTIMATORS), one_of(*ESTIMATORS),
+                  read_only=True),
+            Param("model_file", "models/semantic.npz", "model file written by intent.train "
+                                                       "(GHMMs) or "
+                  "intent.train_heatmap (lstm)", lambda v: None if v else "must name a model file",
+                  read_only=True),
+            Param("window_s", 0.9, "window Δt in seconds (§4.2): W = round(window_s × rate_hz) "
+                                   "valid samples",
                   in_range(0.01, 60.0), read_only=True),
             Param("rate_hz", 100.0, "eye-tracker AoI rate in Hz (config/eye_tracker.yaml rate_hz)",
                   in_range(1.0, 2000.0), read_only=True),
             # κ may be negative (log-likelihoods of densities have no sign); not given (the NaN
             # default): the κ the model file was calibrated with
-            Param("kappa", float("nan"), "log-likelihood threshold κ (§4.1; lstm: heat-map mass threshold); not "
-                  "given: the model file's calibrated κ (metadata kappa, intent.train)", finite, read_only=True),
-            Param("poll_period_s", -1.0, "wait for the next AoI sample in the callback, polling at this period, "
-                  "instead of one executor wake-up per sample (0: never; < 0: auto, 0.8 of the sample period "
+            Param("kappa", float("nan"), "log-likelihood threshold κ (§4.1; lstm: heat-map mass "
+                                         "threshold); not "
+                  "given: the model file's calibrated κ (metadata kappa, intent.train)", finite,
+                  read_only=True),
+            Param("poll_period_s", -1.0, "wait for the next AoI sample in the callback, polling "
+                                         "at this period, "
+                  "instead of one executor wake-up per sample (0: never; < 0: auto, 0.8 of the "
+                  "sample period "
                   "from rate_hz 300 Hz up)",
                   lambda v: None if math.isfinite(v) and v <= 0.01 else
                   "must be finite and at most 0.01 s (0: off, < 0: auto), got %r" % (v,),
                   read_only=True),
         ], last=False)
-        # the estimator's own parameters exist only once model_kind is known: overrides that neither
+        # the estimator's own parameters exist only once model_kind is known: overrides that
+        # neither
         # set declares are refused by this second declaration
         cls = ESTIMATORS[p["model_kind"]]()
         p.update(declare_validated(self, cls.extra_params))
-        self.core = cls.from_params(p)   # raises ValueError on a bad model file (run_node: exit code 2)
-        if hasattr(self.core, "core"):      # the GHMM: the κ it resolved (the model file's if not given)
+        # raises ValueError on a bad model file (run_node: exit code 2)
+        self.core = cls.from_params(p)
+        # the GHMM: the κ it resolved (the model file's if not given)
+        if hasattr(self.core, "core"):
             p["kappa"] = self.core.core.kappa
         self.poll_s = auto_poll_period(p["poll_period_s"], p["rate_hz"])
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub = self.create_publisher(IntentEstimate, INTENT_ESTIMATE, ESTIMATE_QOS)
         self._aoi_sub = self.diag.subscribe(AoiLikelihoods, GAZE_AOI, self.on_aoi, STREAM)
-        # streamed inputs are taken before each AoI sample (_take_inputs); the executor's callback only
-        # serves what arrives while no AoI sample comes. Of a latched input (the scene, 100 Hz) only the
+        # streamed inputs are taken before each AoI sample (_take_inputs); the executor's callback
+        # only
+        # serves what arrives while no AoI sample comes. Of a latched input (the scene, 100 Hz)
+        # only the
         # latest matters: the queue is drained there too, so a busy estimator does not overflow it.
         # Each input's type and QoS kind are bag.schema's (TOPICS).
         self._input_subs, self._latched_subs = [], []
@@ -129,7 +145,8 @@ class IntentEstimatorNode(Node):
             spec = TOPIC_BY_NAME[topic]
             sub = self.diag.subscribe(msg_class(spec.msgtype), topic,
                                       lambda m, t=topic: self.on_input(t, m), BY_KIND[spec.qos])
-            (self._latched_subs if spec.qos == "latched" else self._input_subs).append((topic, sub))
+            (self._latched_subs if spec.qos == "latched" else self._input_subs).append((topic,
+                                                                                        sub))
         self._joy_sub = dict(self._input_subs).get(CONTROLLER_JOY)
         self._out = IntentEstimate(check_fields=False)
         self._polled = -1e9
@@ -158,12 +175,16 @@ class IntentEstimatorNode(Node):
                      poll_s=self.poll_s, ok=self.context.ok)
 
     def _take_inputs(self, aoi):
-        # The GHMM reads only Joy, whose state matters GRASP_LAG_S (50 ms) after its stamp and which
-        # arrives some 30 ms before that: looking whenever the AoI stream has advanced JOY_POLL_S (stream
+        # The GHMM reads only Joy, whose state matters GRASP_LAG_S (50 ms) after its stamp and
+        # which
+        # arrives some 30 ms before that: looking whenever the AoI stream has advanced JOY_POLL_S
+        # (stream
         # time, so bursts are handled too) is enough, and spares a take per AoI sample at 1 kHz. An
-        # estimator that reads streams at the sample's own stamp (gaze, poses) takes them every sample.
+        # estimator that reads streams at the sample's own stamp (gaze, poses) takes them every
+        # sample.
         t = stamp_to_sec(aoi.header.stamp)
-        if self._input_subs == [(CONTROLLER_JOY, self._joy_sub)] and abs(t - self._polled) < JOY_POLL_S:
+        if self._input_subs == [(CONTROLLER_JOY,
+                                 self._joy_sub)] and abs(t - self._polled) < JOY_POLL_S:
             return
         self._polled = t
         for topic, sub in self._input_subs:
