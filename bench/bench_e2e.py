@@ -161,9 +161,9 @@ def cmd_publish(a):
     fixated = L.argmax(axis=1)
     joy_every = max(1, int(round(rate / 100.0)))
     ok = wait_for(lambda: pub_aoi.get_subscription_count() >= 1 and (a.transport_only or pub_joy.get_subscription_count() >= 1)
-                  and all(p.get_subscription_count() >= 1 for p in pubs.values()) and os.path.exists(a.ready), 30.0)
+                  and all(p.get_subscription_count() >= 1 for p in pubs.values()) and os.path.exists(a.ready), 120.0)
     if not ok:
-        print("publish: estimator/listener not matched within 30 s", file=sys.stderr)
+        print("publish: estimator/listener not matched within 120 s", file=sys.stderr)
         pathlib.Path(a.done).write_text("0")
         return 3
     time.sleep(0.5)                      # let the reliable readers' discovery settle
@@ -356,7 +356,7 @@ def run_case(impl, kind, rate, model_file, duration, warmup, drain, tmp, env, se
     cpu0 = None
     rss = []
     try:
-        if wait_for(lambda: os.path.exists(files["ready"]) or est.poll() is not None, 60.0) and est.poll() is None:
+        if wait_for(lambda: os.path.exists(files["ready"]) or est.poll() is not None, 120.0) and est.poll() is None:
             cpu0 = proc_cpu_s(est.pid)
         if est.poll() is not None:
             raise RuntimeError("estimator exited with %s" % est.returncode)

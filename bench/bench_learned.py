@@ -8,7 +8,12 @@ gaze, controller, gripper, Joy and scene messages, deserialised by rosbags)
 go in log order into both message-level estimators (the node's code path:
 `LstmEstimator` and `EstimatorCore`, learned.api), and each one's `estimate`
 per AoI sample is timed with the thread's CPU clock; torch on one thread as
-in the node. Goal: <= 1 ms per estimate at 100 Hz.
+in the node. Goal: <= 1 ms per estimate at 100 Hz. Two designs of the LSTM
+window's forward pass side by side on the same windows: the node's
+(`learned.heatmap_numpy`, numpy from the torch weights) as "lstm", and the
+torch module on one thread as "lstm_torch_forward" (the forward pass only:
+the estimator's bookkeeping around it is in "lstm"). numpy's BLAS runs on one
+thread, as scripts/ros2run.sh sets it for the nodes.
 
 Memory: the process's RSS after importing rclpy, the node module and torch and
 loading the model, then while the LSTM estimator serves a --session-s session
@@ -22,7 +27,9 @@ import pathlib
 import sys
 import time
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")   # as scripts/ros2run.sh, before numpy loads
+
+import numpy as np  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -82,8 +89,15 @@ def main(argv=None):
     rss_loaded = rss_mb()
     topics = set(lstm.inputs) | set(ghmm.inputs) | {"/gaze/aoi"}
     msgs = read_messages(a.bag, a.seconds, topics)
-    cpu = {"lstm": [], "semantic": []}
+    cpu = {"lstm": [], "semantic": [], "lstm_torch_forward": []}
     winners = {"lstm": 0, "semantic": 0}
+    model = lstm.model
+
+    def torch_forward(window):
+        x = torch.from_numpy(np.ascontiguousarray(window[:, model.columns], dtype=np.float32))[None]
+        with torch.inference_mode():
+            return torch.softmax(model.net(x).reshape(-1), dim=0).numpy()
+
     for topic, m in msgs:
         if topic != "/gaze/aoi":
             lstm.on_input(topic, m)
@@ -95,15 +109,22 @@ def main(argv=None):
             e = est.estimate(m)
             cpu[name].append((time.thread_time_ns() - c0) * 1e-6)
             winners[name] += e.winner >= 0
+        w = lstm.state.window()
+        c0 = time.thread_time_ns()
+        torch_forward(w)
+        cpu["lstm_torch_forward"].append((time.thread_time_ns() - c0) * 1e-6)
     res = {"bag": a.bag, "seconds": a.seconds, "estimates": len(cpu["lstm"]), "torch_threads": torch.get_num_threads(),
            "load_average": os.getloadavg(), "cpu_ms_per_estimate": {}, "share_with_prediction": {}}
     for name, xs in cpu.items():
         x = np.asarray(xs)
         res["cpu_ms_per_estimate"][name] = {"mean": float(x.mean()), "p50": float(np.median(x)),
                                             "p99": float(np.quantile(x, 0.99)), "max": float(x.max())}
-        res["share_with_prediction"][name] = winners[name] / max(len(xs), 1)
+        if name in winners:
+            res["share_with_prediction"][name] = winners[name] / max(len(xs), 1)
     r = res["cpu_ms_per_estimate"]
     res["lstm_over_ghmm_mean"] = r["lstm"]["mean"] / r["semantic"]["mean"]
+    print("lstm forward pass in torch (the other design): mean %.3f p50 %.3f p99 %.3f ms"
+          % (r["lstm_torch_forward"]["mean"], r["lstm_torch_forward"]["p50"], r["lstm_torch_forward"]["p99"]))
     print("CPU per estimate (ms): lstm mean %.3f p50 %.3f p99 %.3f | semantic GHMM mean %.3f p50 %.3f p99 %.3f "
           "(%d estimates, load %.1f)" % (r["lstm"]["mean"], r["lstm"]["p50"], r["lstm"]["p99"], r["semantic"]["mean"],
                                          r["semantic"]["p50"], r["semantic"]["p99"], len(cpu["lstm"]),
