@@ -29,7 +29,7 @@ import sys
 import time
 from types import SimpleNamespace
 
-from .dataset import find_bags, split_trials
+from .dataset import find_bags, run_jobs, split_trials
 from .train import DEFAULT_SPLIT, load_config
 
 MODELS = (("M1", "hand", "all"), ("M2", "gaze", "all"), ("M3", "both", "all"),
@@ -40,7 +40,8 @@ BATCH = 256
 LR = 2e-3
 LOSS = "mse"
 SEED = 17
-DEFAULT_CACHE = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), ".stamps", "heatmap_features")
+DEFAULT_CACHE = os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), ".stamps",
+                             "heatmap_features")
 
 
 def _log(text):
@@ -52,41 +53,41 @@ def model_path(models_dir, name):
 
 
 def as_split_trial(g, bag):
-    """A TrialGoals in the shape dataset.split_trials orders and filters (trial ids rise with time)."""
-    return SimpleNamespace(goals=g, clean=g.clean, configuration=g.configuration, participant=g.participant,
-                           bag=bag, t_start=float(g.key.rsplit("/", 1)[1]), trial_id=int(g.key.rsplit("/", 1)[1]),
-                           phases=g.phases)
+    """A TrialGoals in the shape dataset.split_trials orders and filters (trial ids rise with
+    time)."""
+    trial_id = int(g.key.rsplit("/", 1)[1])
+    return SimpleNamespace(goals=g, clean=g.clean, configuration=g.configuration,
+                           participant=g.participant, bag=bag, t_start=float(trial_id),
+                           trial_id=trial_id, phases=g.phases)
 
 
 def split_keys(bag_features, cfg):
     """(training trial keys, {configuration: [test trial keys]}) by the module docstring's rule."""
     trials = [as_split_trial(g, bf.bag) for bf in bag_features for g in bf.trials]
     sp = cfg.get("split") or DEFAULT_SPLIT
-    split = split_trials(trials, cfg["training_operators"], cfg["train_configuration"], sp["train_trials"],
-                         sp["test_trials"])
+    split = split_trials(trials, cfg["training_operators"], cfg["train_configuration"],
+                         sp["train_trials"], sp["test_trials"])
     test = {c: [t.goals.key for t in ts] for c, ts in split.test.items()}
     held = {k for ks in test.values() for k in ks}
     ops = set(cfg["training_operators"])
-    train = [t.goals.key for t in trials if t.clean and t.participant in ops and t.goals.key not in held]
+    train = [t.goals.key for t in trials
+             if t.clean and t.participant in ops and t.goals.key not in held]
     return train, test
 
 
 def load_features(bags_dir, cache, jobs=1, log=_log):
-    from .heatmap_data import bag_features
-
     paths = find_bags(bags_dir)
     t0 = time.time()
-    if jobs > 1 and len(paths) > 1:
-        import multiprocessing as mp
-
-        from .dataset import _own_session
-
-        with mp.get_context("fork").Pool(min(jobs, len(paths)), initializer=_own_session) as pool:
-            out = pool.starmap(bag_features, [(p, cache) for p in paths], chunksize=1)
-    else:
-        out = [bag_features(p, cache) for p in paths]
+    out = run_jobs(_features_job, [(p, cache) for p in paths], jobs, "inputs", unit="bag",
+                   note=lambda bf: os.path.basename(bf.bag))
     log("inputs of %d bags in %.0f s (cache %s)" % (len(paths), time.time() - t0, cache))
     return out
+
+
+def _features_job(args):
+    from .heatmap_data import bag_features
+
+    return bag_features(*args)
 
 
 def train_one(name, inputs, operators, train_keys, bfs, models_dir, k, n, log=_log, **kw):
@@ -100,17 +101,21 @@ def train_one(name, inputs, operators, train_keys, bfs, models_dir, k, n, log=_l
     data = window_set(bfs, lambda g: g.key in keys and g.participant in operators)
     model = HeatmapModel(inputs, seed=SEED, meta={"name": name})
     t0 = time.time()
-    losses = train(model, data, epochs=kw.get("epochs", EPOCHS), batch=BATCH, lr=LR, loss=kw.get("loss", LOSS),
+    losses = train(model, data, epochs=kw.get("epochs", EPOCHS), batch=BATCH, lr=LR,
+                   loss=kw.get("loss", LOSS),
                    samples_per_epoch=kw.get("samples", SAMPLES_PER_EPOCH),
                    log=lambda s: log("[%d/%d] %s" % (k, n, s.strip())))
-    model.meta.update(trained_on=sorted(operators), train_trials=len({g for g in keys}), train_samples=len(data),
-                      epochs=len(losses), samples_per_epoch=kw.get("samples", SAMPLES_PER_EPOCH), batch=BATCH,
-                      lr=LR, loss=kw.get("loss", LOSS), loss_per_epoch=[round(x, 5) for x in losses],
+    model.meta.update(trained_on=sorted(operators), train_trials=len({g for g in keys}),
+                      train_samples=len(data),
+                      epochs=len(losses), samples_per_epoch=kw.get("samples",
+                                                                   SAMPLES_PER_EPOCH), batch=BATCH,
+                      lr=LR, loss=kw.get("loss",
+                                         LOSS), loss_per_epoch=[round(x, 5) for x in losses],
                       train_wall_s=round(time.time() - t0, 1))
     path = model_path(models_dir, name)
     model.save(path)
-    log("[%d/%d] wrote %s (%s inputs, %s, %d windows, %.0f s)" % (k, n, path, inputs, "+".join(sorted(operators)),
-                                                                   len(data), time.time() - t0))
+    log("[%d/%d] wrote %s (%s inputs, %s, %d windows, %.0f s)"
+        % (k, n, path, inputs, "+".join(sorted(operators)), len(data), time.time() - t0))
     return path
 
 
@@ -123,7 +128,8 @@ def main(argv=None):
     ap.add_argument("--bags", required=True)
     ap.add_argument("--models", required=True)
     ap.add_argument("--config", default=None)
-    ap.add_argument("--cache", default=DEFAULT_CACHE, help="per-bag input cache (default .stamps/heatmap_features)")
+    ap.add_argument("--cache", default=DEFAULT_CACHE, help="per-bag input cache (default "
+                                                           ".stamps/heatmap_features)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--only", default=None, help="comma-separated subset of M1..M6")
     ap.add_argument("--epochs", type=int, default=EPOCHS)
@@ -140,20 +146,13 @@ def main(argv=None):
     train_keys, _test = split_keys(bfs, cfg)
     ops = list(cfg["training_operators"])
     names = a.only.split(",") if a.only else [m[0] for m in MODELS]
-    jobs = [((name, inputs, set(ops) if who == "all" else {ops[0]}, train_keys, bfs, a.models, k + 1, len(names)),
+    jobs = [((name, inputs, set(ops) if who == "all" else {ops[0]}, train_keys, bfs, a.models,
+              k + 1, len(names)),
              dict(epochs=a.epochs, samples=a.samples, loss=a.loss))
             for k, (name, inputs, who) in enumerate(m for m in MODELS if m[0] in names)]
-    print("training %d heat-map models on %d trials of %s" % (len(jobs), len(train_keys), ",".join(ops)), flush=True)
-    if a.jobs > 1 and len(jobs) > 1:
-        import multiprocessing as mp
-
-        from .dataset import _own_session
-
-        with mp.get_context("fork").Pool(a.jobs, initializer=_own_session) as pool:
-            pool.map(_job, jobs, chunksize=1)
-    else:
-        for j in jobs:
-            _job(j)
+    print("training %d heat-map models on %d trials of %s" % (len(jobs), len(train_keys),
+                                                              ",".join(ops)), flush=True)
+    run_jobs(_job, jobs, a.jobs, "train_heatmap", unit="model", note=os.path.basename)
     print("heat-map models trained in %.1f s" % (time.time() - t0), flush=True)
     return 0
 
