@@ -12,18 +12,20 @@ pixel coordinates p (u right, v down; imitation.camera). `to_pixels` / `to_norma
 convert; `mixture_density_map` evaluates the mixture on pixel centres as a saliency map.
 """
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
 
+from .config import JsonConfig
+
 LOG_2PI = math.log(2.0 * math.pi)
 
 
 @dataclass(frozen=True)
-class NetConfig:
+class NetConfig(JsonConfig):
     """What builds a network; saved in its model file."""
 
     width: int = 160              # input image size [px]
@@ -33,17 +35,6 @@ class NetConfig:
     hidden: int = 64
     components: int = 2           # MDN only
     min_log_sigma: float = -5.0   # sd >= exp(-5) of the half-width: a fraction of a pixel
-
-    def to_dict(self):
-        d = asdict(self)
-        d["channels"] = list(self.channels)
-        return d
-
-    @classmethod
-    def from_dict(cls, d):
-        d = dict(d)
-        d["channels"] = tuple(int(c) for c in d["channels"])
-        return cls(**d)
 
 
 class SpatialSoftmax(nn.Module):

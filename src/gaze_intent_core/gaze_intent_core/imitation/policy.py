@@ -16,8 +16,19 @@ commanded grasp). Output: the TCP velocity command (m/s) and the grasp logit.
 
 The MDN's predictions are inputs computed without gradients (`gaze_points`): the policy's
 loss never reaches the MDN, as in the seed.
+
+What the policy outputs (`PolicyConfig.action`; imitation.control turns it into commands):
+- "velocity": the TCP velocity command over the next `step_s` (VEL_SCALE units), the seed's.
+- "chunk": the commanded TCP position at `chunk` times `step_s` apart (world frame,
+  POS_SCALE units): an action chunk, followed open loop for `replan_s`.
+- "keypose": the commanded TCP position at the next change of the grasp (the press in the
+  pick phase, the release in the place phase; world frame, POS_SCALE units) and the grasp
+  logit there; the way to it is imitation.control's.
+
+Positions are absolute, not relative to the TCP: a network that has learnt little then
+points at the demonstrations' mean pose instead of running away with the TCP.
 """
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -25,31 +36,38 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from .config import JsonConfig
 from .mdn import SpatialSoftmax, to_normalised, to_pixels
 
 VEL_SCALE = 0.3            # m/s: the velocity targets are learnt in this unit
+POS_SCALE = 0.3            # m: the position targets (chunk, keypose) are learnt in this unit
 PROPRIO = 4                # TCP x, y, z [m] and the commanded grasp (0 / 1)
+ACTIONS = ("velocity", "chunk", "keypose")
 
 
 @dataclass(frozen=True)
-class PolicyConfig:
+class PolicyConfig(JsonConfig):
+    """What builds a policy network and says what its output means; saved in its model file."""
+
     width: int = 160
     height: int = 120
     crop: int = 25
     views: int = 2             # 2: gaze crops; 1: the whole image downscaled (the baseline)
     channels: tuple = (16, 16, 16)
     hidden: int = 64
+    action: str = "velocity"   # one of ACTIONS
+    chunk: int = 1             # positions per output (chunk); 1 for velocity and keypose
+    step_s: float = 0.1        # time between the chunk's positions / of a velocity step [s]
+    replan_s: float = 0.1      # the policy runs every replan_s [s] (its control period)
 
-    def to_dict(self):
-        d = asdict(self)
-        d["channels"] = list(self.channels)
-        return d
-
-    @classmethod
-    def from_dict(cls, d):
-        d = dict(d)
-        d["channels"] = tuple(int(c) for c in d["channels"])
-        return cls(**d)
+    def __post_init__(self):
+        if self.action not in ACTIONS:
+            raise ValueError("action %r is not one of %s" % (self.action, ", ".join(ACTIONS)))
+        if self.chunk < 1 or (self.action != "chunk" and self.chunk != 1):
+            raise ValueError("chunk %r: >= 1, and 1 unless action is chunk" % (self.chunk,))
+        if not (self.step_s > 0 and self.replan_s > 0):
+            raise ValueError("step_s and replan_s must be > 0 s, got %r, %r"
+                             % (self.step_s, self.replan_s))
 
 
 def crop_boxes(points, width, height, crop):
@@ -96,11 +114,11 @@ class GazePolicy(nn.Module):
         self.softmax = SpatialSoftmax()
         n_in = cfg.views * (2 * chans[-1] + 2) + PROPRIO
         self.fc1 = nn.Linear(n_in, cfg.hidden)
-        self.fc2 = nn.Linear(cfg.hidden, 4)
+        self.fc2 = nn.Linear(cfg.hidden, 3 * cfg.chunk + 1)
 
     def forward(self, views, centres, proprio):
         """views uint8 (B, V, h, w, 3), centres (B, V, 2) normalised, proprio (B, PROPRIO) ->
-        (velocity (B, 3) in VEL_SCALE units, grasp logit (B,))."""
+        (motion (B, 3 * chunk) in the action's unit, grasp logit (B,))."""
         b, v = views.shape[:2]
         x = views.reshape(b * v, *views.shape[2:]).permute(0, 3, 1, 2)
         x = x.to(torch.float32) / 255.0 - 0.5
@@ -108,7 +126,7 @@ class GazePolicy(nn.Module):
         h = F.relu(self.fc1(torch.cat([k, centres.reshape(b, -1).to(torch.float32),
                                        proprio.to(torch.float32)], dim=1)))
         o = self.fc2(h)
-        return o[:, :3], o[:, 3]
+        return o[:, :-1], o[:, -1]
 
 
 class ImagePolicy(GazePolicy):

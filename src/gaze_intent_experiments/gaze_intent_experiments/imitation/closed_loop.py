@@ -2,7 +2,8 @@
 gripper through the world's trial protocol (a driver: it runs the world, unlike the rest of
 this package).
 
-    python -m gaze_intent_experiments.imitation.closed_loop [--models models/imitation] [--seeds 0,1,2,3]
+    python -m gaze_intent_experiments.imitation.closed_loop [--models models/imitation]
+        [--policies DIR] [--seeds 0,1,2,3]
         [--trials 9] [--conditions train,distractor,removed] [--kinds gaze_policy,image_policy]
         [--report reports/imitation] [--jobs 2]
 
@@ -11,9 +12,10 @@ fourth cylinder at the table centre in a colour no training trial had (never a t
 `removed` the lined-up scene without its middle cylinder. Per trial: rest and fixation
 are the world's protocol with the TCP commanded to the rest pose (what the operator does
 before the cue, not the policy's task); from the cue to the outcome the policy drives:
-every 1 / RATE_HZ s the view is rendered and JPEG-coded as recorded, the MDN predicts the
-gaze, the policy gives a TCP velocity and the grasp, and the command integrates that
-velocity at every physics step. Outcome and failure reason from /world/trial's TRIAL_END.
+every replan_s of its config the view is rendered and JPEG-coded as recorded, the MDN
+predicts the gaze, the policy gives its output, and imitation.control.Follower turns it
+into the command at every physics step. Outcome and failure reason from /world/trial's
+TRIAL_END.
 """
 import argparse
 import json
@@ -27,7 +29,6 @@ import numpy as np
 
 from .train_mdn import REPO
 
-RATE_HZ = 10.0
 DISTRACTOR_RGBA = (0.95, 0.55, 0.85, 1.0)        # pink: not in any training palette
 CONDITIONS = {"train": "lined_up", "distractor": "lined_up_distractor", "removed": "lined_up_minus_one"}
 TARGETS = 3                                       # pick targets of the lined-up scene (the distractor is none)
@@ -51,7 +52,7 @@ def schedule(condition, n, seed):
 
 
 class PolicyDriver:
-    """The MDN + a policy: (RGB view, TCP position, grasp) -> (velocity m/s, grasp)."""
+    """The MDN + a policy: (RGB view, TCP position, grasp) -> (motion, grasp logit, gaze px)."""
 
     def __init__(self, mdn, policy):
         self.mdn, self.policy = mdn, policy
@@ -59,41 +60,48 @@ class PolicyDriver:
     def act(self, rgb, tcp, grasp):
         import torch
 
-        from gaze_intent_core.imitation.policy import VEL_SCALE, gaze_points, policy_inputs
+        from gaze_intent_core.imitation.policy import gaze_points, policy_inputs
         gaze = gaze_points(self.mdn, rgb[None])[0]
-        v, c, p = policy_inputs(self.policy.cfg, rgb, gaze, np.concatenate([tcp, [1.0 if grasp else 0.0]]))
+        v, c, p = policy_inputs(self.policy.cfg, rgb, gaze,
+                                np.concatenate([tcp, [1.0 if grasp else 0.0]]))
         with torch.no_grad():
-            vel, g = self.policy(torch.as_tensor(v[None]), torch.as_tensor(c[None]), torch.as_tensor(p[None]))
-        return vel.numpy()[0].astype(float) * VEL_SCALE, bool(float(g[0]) > 0.0), gaze
+            m, g = self.policy(torch.as_tensor(v[None]), torch.as_tensor(c[None]),
+                               torch.as_tensor(p[None]))
+        return m.numpy()[0].astype(float), float(g[0]), gaze
 
 
 def run_trials(driver, condition, n, seed, max_sim_s=None, log=None):
-    """Run n trials of `condition`; a list of outcome dicts (success, failure_reason, detail, ...)."""
+    """Run n trials of `condition`; a list of outcome dicts (success, failure_reason, detail, ...,
+    and where the first grasp press was: its horizontal distance to the target cylinder's axis
+    and the nearest cylinder then)."""
     from teleop_sim_node.world.protocol import ProtocolConfig, Schedule, TrialProtocol
     from teleop_sim_node.world.scene import load_scene
     from teleop_sim_node.world.view import OperatorView, decode_jpeg
 
+    from gaze_intent_core.imitation.control import Follower
+
     specs = schedule(condition, n, seed)
     world = _world(load_scene(CONDITIONS[condition]), seed)
     protocol = TrialProtocol(world, Schedule(specs), ProtocolConfig(rest_s=0.5), seed=seed)
-    view = OperatorView(world, driver.policy.cfg.width, driver.policy.cfg.height)
+    cfg = driver.policy.cfg
+    view = OperatorView(world, cfg.width, cfg.height)
     sc = world.scene
     rest, orn = np.asarray(sc.rest_position, float), np.asarray(sc.rest_orientation, float)
-    cmd, vel, grasp, driving = rest.copy(), np.zeros(3), False, False
-    next_act, out, path, last_tcp = 0.0, [], 0.0, None
+    follow = Follower(cfg, rest, sc.workspace_min, sc.workspace_max)
+    driving, next_act, out, trial = False, 0.0, [], {}
     dt = world.time_step
     try:
         while not protocol.finished and (max_sim_s is None or world.time < max_sim_s):
             if driving:
                 if world.time + 1e-9 >= next_act:
                     st = world.state()
-                    if last_tcp is not None:
-                        path += float(np.linalg.norm(st.tcp_position - last_tcp))
-                    last_tcp = st.tcp_position
+                    _track(trial, st, follow.grasp)
                     _, jpeg = view.frame()
-                    vel, grasp, _ = driver.act(decode_jpeg(jpeg), st.tcp_position, st.grasp_command)
-                    next_act += 1.0 / RATE_HZ
-                cmd = np.clip(cmd + vel * dt, sc.workspace_min, sc.workspace_max)
+                    motion, logit, _ = driver.act(decode_jpeg(jpeg), st.tcp_position,
+                                                  st.grasp_command)
+                    follow.plan(world.time, st.tcp_position, motion, logit)
+                    next_act += cfg.replan_s
+                cmd, grasp = follow.command(world.time, dt)
                 world.set_command(cmd, orn, grasp)
             else:
                 world.set_command(rest, orn, False)
@@ -104,20 +112,38 @@ def run_trials(driver, condition, n, seed, max_sim_s=None, log=None):
                     cols[TARGETS:] = DISTRACTOR_RGBA
                     world.set_colors(cols)
                 elif ev.event == EVENT_TRIAL_START:
-                    driving, cmd, next_act, path, last_tcp = True, rest.copy(), world.time, 0.0, None
+                    driving, next_act = True, world.time
+                    follow.reset(rest)
+                    trial = {"pick": int(ev.pick_target), "path": 0.0, "last": None}
                 elif ev.event == EVENT_TRIAL_END:
                     driving = False
-                    out.append({"condition": condition, "seed": seed, "trial": int(ev.trial_id),
-                                "pick": int(ev.pick_target), "place": int(ev.place_target),
-                                "success": bool(ev.success), "failure_reason": int(ev.failure_reason),
-                                "failure": FAILURES.get(int(ev.failure_reason), str(ev.failure_reason)),
-                                "detail": ev.failure_detail, "attempts": int(ev.grasp_attempts),
-                                "tcp_path_m": round(path, 3)})
+                    out.append(_outcome(condition, seed, ev, trial))
                     if log:
                         log(out[-1])
     finally:
         world.close()
     return out
+
+
+def _track(trial, st, grasp):
+    """The TCP's path and, at the first press, where the TCP was relative to the cylinders."""
+    if trial.get("last") is not None:
+        trial["path"] += float(np.linalg.norm(st.tcp_position - trial["last"]))
+    trial["last"] = st.tcp_position
+    if grasp and "press_dist_m" not in trial:
+        d = np.linalg.norm(st.cylinder_positions[:, :2] - st.tcp_position[:2], axis=1)
+        trial["press_dist_m"] = round(float(d[trial["pick"]]), 3)
+        trial["press_nearest"] = int(np.argmin(d))
+
+
+def _outcome(condition, seed, ev, trial):
+    return {"condition": condition, "seed": seed, "trial": int(ev.trial_id),
+            "pick": int(ev.pick_target), "place": int(ev.place_target),
+            "success": bool(ev.success), "failure_reason": int(ev.failure_reason),
+            "failure": FAILURES.get(int(ev.failure_reason), str(ev.failure_reason)),
+            "detail": ev.failure_detail, "attempts": int(ev.grasp_attempts),
+            "tcp_path_m": round(trial.get("path", 0.0), 3),
+            "press_dist_m": trial.get("press_dist_m"), "press_nearest": trial.get("press_nearest")}
 
 
 def _world(scene, seed):
@@ -129,13 +155,13 @@ def _world(scene, seed):
 
 
 def _job(args):
-    models, kind, condition, seed, trials, threads = args
+    models, policies, kind, condition, seed, trials, threads = args
     import torch
 
     from gaze_intent_core.imitation import modelfile
     torch.set_num_threads(threads)
     mdn, _ = modelfile.load(os.path.join(models, "gaze_mdn.npz"), kind="mdn")
-    pol, _ = modelfile.load(os.path.join(models, "%s_s%d.npz" % (kind, seed)), kind=kind)
+    pol, _ = modelfile.load(os.path.join(policies, "%s_s%d.npz" % (kind, seed)), kind=kind)
     t0 = time.monotonic()
     res = run_trials(PolicyDriver(mdn, pol), condition, trials, 1000 + seed)
     for r in res:
@@ -159,9 +185,15 @@ def summarise(results):
                     if not t["success"]:
                         fails[t["failure"]] = fails.get(t["failure"], 0) + 1
             n = sum(len(run["trials"]) for run in runs)
+            presses = [t for run in runs for t in run["trials"] if t.get("press_dist_m") is not None]
+            press = {"pressed": len(presses),
+                     "on_target": sum(t["press_nearest"] == t["pick"] for t in presses),
+                     "median_dist_m": float(np.median([t["press_dist_m"] for t in presses]))
+                     if presses else None}
             sem = float(np.std(rates, ddof=1) / math.sqrt(len(rates))) if len(rates) > 1 else float("nan")
             table.setdefault(kind, {})[cond] = {"success": float(np.mean(rates)) if rates else float("nan"),
-                                                "sem": sem, "seeds": len(rates), "trials": n, "failures": fails}
+                                                "sem": sem, "seeds": len(rates), "trials": n, "failures": fails,
+                                                "press": press}
     return table
 
 
@@ -180,12 +212,24 @@ def table_md(table, conditions):
             if c in conds and conds[c]["failures"]:
                 lines.append("- %s, %s: %s" % (kind, c, ", ".join("%s %d" % kv for kv in
                                                                    sorted(conds[c]["failures"].items()))))
+    lines += ["", "First grasp press (trials with one; nearest cylinder = the target; median "
+              "horizontal distance of the TCP to the target's axis):", ""]
+    for kind, conds in table.items():
+        for c in conditions:
+            pr = conds.get(c, {}).get("press")
+            if pr:
+                med = "-" if pr["median_dist_m"] is None else "%.3f m" % pr["median_dist_m"]
+                lines.append("- %s, %s: pressed %d, at the target %d, median %s"
+                             % (kind, c, pr["pressed"], pr["on_target"], med))
     return "\n".join(lines)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--models", default=os.path.join(REPO, "models", "imitation"))
+    ap.add_argument("--models", default=os.path.join(REPO, "models", "imitation"),
+                    help="the folder of gaze_mdn.npz")
+    ap.add_argument("--policies", default=None,
+                    help="the folder of <kind>_s<seed>.npz (default: --models)")
     ap.add_argument("--report", default=os.path.join(REPO, "reports", "imitation"))
     ap.add_argument("--seeds", default="0,1,2,3")
     ap.add_argument("--trials", type=int, default=9)
@@ -198,7 +242,7 @@ def main(argv=None):
     if bad:
         print("closed_loop: unknown condition %s (of %s)" % (bad[0], ", ".join(CONDITIONS)), file=sys.stderr)
         return 2
-    jobs = [(a.models, k, c, int(s), a.trials, 1) for s in a.seeds.split(",") for k in a.kinds.split(",")
+    jobs = [(a.models, a.policies or a.models, k, c, int(s), a.trials, 1) for s in a.seeds.split(",") for k in a.kinds.split(",")
             for c in conditions]
     t0 = time.monotonic()
     results = []

@@ -6,7 +6,10 @@ valid /gaze/sample nearest in time, within MAX_GAZE_DT_S, projected by the image
 CameraInfo), every valid gaze point within GAZE_WINDOW_S of it (the ground truth of the
 saliency metrics), the gripper's TCP position and the commanded one with the grasp at
 that time, the command POLICY_HORIZON_S later (the policy's target), and the trial it
-belongs to with that trial's outcome (/world/trial).
+belongs to with that trial's outcome (/world/trial); for the position policies also the
+commanded positions at FUTURE_STEPS times POLICY_HORIZON_S after the image (an action
+chunk's targets) and the keypose: the commanded position and grasp at the next change of the
+commanded grasp (the press in the pick phase, the release in the place phase).
 """
 import os
 from dataclasses import dataclass
@@ -23,6 +26,7 @@ from ..intent.dataset import bag_metadata, find_bags
 MAX_GAZE_DT_S = 0.03
 GAZE_WINDOW_S = 0.1
 POLICY_HORIZON_S = 0.1
+FUTURE_STEPS = 10
 EVENT_TRIAL_START, EVENT_GRASP, EVENT_TRIAL_END = 2, 3, 6
 
 
@@ -39,6 +43,9 @@ class ViewSample:
     next_grasp: bool
     trial_id: int                 # 0: between trials
     phase: str                    # "pick", "place" or "" (rest, fixation, after the outcome)
+    future: np.ndarray            # (FUTURE_STEPS, 3) commanded positions k POLICY_HORIZON_S later
+    keypose: np.ndarray           # (3,) commanded position at the next grasp change (NaN: none)
+    keypose_grasp: bool           # the commanded grasp after that change
 
 
 @dataclass
@@ -114,11 +121,24 @@ def read_session(path) -> Session:
         i_c, i_n = latest(ct, t), latest(ct, t + POLICY_HORIZON_S)
         k = int(np.searchsorted(ph_t, t, side="right")) - 1
         trial_id, phase = (phases[k][1], phases[k][2]) if k >= 0 else (0, "")
-        samples.append(ViewSample(t, bytes(img.data), gaze, points, pp[latest(pt, t)], cp[i_c], bool(cg[i_c]),
-                                  cp[i_n], bool(cg[i_n]), trial_id, phase))
+        future = cp[[latest(ct, t + k * POLICY_HORIZON_S) for k in range(1, FUTURE_STEPS + 1)]]
+        keypose, keypose_grasp = _keypose(ct, cp, cg, i_c)
+        samples.append(ViewSample(t, bytes(img.data), gaze, points, pp[latest(pt, t)], cp[i_c],
+                                  bool(cg[i_c]), cp[i_n], bool(cg[i_n]), trial_id, phase, future,
+                                  keypose, keypose_grasp))
     name = os.path.basename(os.path.normpath(path))
     return Session(path, str(meta.get("participant", name.split("_")[0])), str(meta.get("scene", "")), cam,
                    samples, trials)
+
+
+def _keypose(ct, cp, cg, i):
+    """(position, grasp) of the first command after index i whose grasp differs from command
+    i's; (NaN, grasp) if the grasp never changes again."""
+    change = np.flatnonzero(cg[i + 1:] != cg[i])
+    if not len(change):
+        return np.full(3, np.nan), bool(cg[i])
+    j = i + 1 + int(change[0])
+    return cp[j].copy(), bool(cg[j])
 
 
 def read_sessions(directory, participants=None):

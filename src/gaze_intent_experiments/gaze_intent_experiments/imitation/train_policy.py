@@ -1,13 +1,19 @@
 """Behaviour cloning of the gaze-cropped policy and of the whole-image baseline on the
 successful trials of the training operators.
 
-    python -m gaze_intent_experiments.imitation.train_policy --bags DIR [--mdn models/imitation/gaze_mdn.npz]
-        [--models models/imitation] [--seeds 0,1,2,3] [--epochs 8] [--train op1,op2]
+    python -m gaze_intent_experiments.imitation.train_policy --bags DIR
+        [--mdn models/imitation/gaze_mdn.npz] [--models models/imitation] [--seeds 0,1,2,3]
+        [--epochs 20] [--train op1,op2] [--action keypose] [--kinds gaze_policy,image_policy]
 
-Samples: every image of the pick and place phases of a successful trial. Target: the
-commanded TCP velocity over the next data.POLICY_HORIZON_S and the commanded grasp then.
-The MDN's gaze points are computed once, without gradients, before training (the policy's
-loss never reaches the MDN). One model file per policy kind and training seed.
+Samples: every image of the pick and place phases of a successful trial. Targets, per
+`--action` (imitation.policy): the commanded TCP velocity over the next
+data.POLICY_HORIZON_S and the commanded grasp then (velocity); the commanded positions
+over the next data.FUTURE_STEPS steps (chunk); the commanded position and grasp at the next
+change of the grasp (keypose); positions in the world frame. The MDN's gaze
+points and the policies' inputs (the crops, the downscaled view) are computed once,
+without gradients, before training: the policy's loss never reaches the MDN, and the
+images are decoded a batch at a time (only the small inputs are kept). One model file per
+policy kind and training seed, `<kind>_s<seed>.npz` in --models.
 """
 import argparse
 import os
@@ -19,14 +25,20 @@ import torch
 from torch.nn import functional as F
 
 from gaze_intent_core.imitation import modelfile
-from gaze_intent_core.imitation.policy import (VEL_SCALE, GazePolicy, ImagePolicy, PolicyConfig, gaze_points,
-                                               policy_inputs)
+from gaze_intent_core.imitation.policy import (POS_SCALE, VEL_SCALE, GazePolicy, ImagePolicy,
+                                               PolicyConfig, gaze_points, policy_inputs)
 
-from .data import POLICY_HORIZON_S, decode_batch, read_sessions
+from .data import FUTURE_STEPS, POLICY_HORIZON_S, decode_batch, read_sessions
 from .train_mdn import REPO, seeded
+from ..progress import Progress
+
+KINDS = {"gaze_policy": (GazePolicy, 2), "image_policy": (ImagePolicy, 1)}
+# the control period of each action (the closed loop and the node run the policy at it)
+REPLAN_S = {"velocity": 0.1, "chunk": 0.5, "keypose": 0.1}
 
 
 def bc_samples(sessions):
+    """The pick / place images of the successful trials."""
     out = []
     for s in sessions:
         ok = {k for k, ev in s.trials.items() if ev.success}
@@ -38,42 +50,73 @@ def proprio(x):
     return np.concatenate([x.tcp, [1.0 if x.grasp else 0.0]])
 
 
-def with_gaze(mdn, samples, batch=64):
-    """The MDN's two predicted gaze points (N, K, 2) px of every sample."""
-    out = [gaze_points(mdn, decode_batch(samples[b:b + batch])) for b in range(0, len(samples), batch)]
-    return np.concatenate(out)
+def config_for(action, kind, width, height):
+    """The policy config of an action and kind at the view's size (the seed's 40 / 256 crop)."""
+    crop = max(8, round(40 / 256 * width))
+    return PolicyConfig(width=width, height=height, crop=crop, views=KINDS[kind][1], action=action,
+                        chunk=FUTURE_STEPS if action == "chunk" else 1, step_s=POLICY_HORIZON_S,
+                        replan_s=REPLAN_S[action])
 
 
-def batch_tensors(cfg, samples, gaze):
-    imgs = decode_batch(samples)
-    parts = [policy_inputs(cfg, imgs[i], gaze[i], proprio(s)) for i, s in enumerate(samples)]
-    return tuple(torch.as_tensor(np.stack(p)) for p in zip(*parts))
+def targets(action, samples):
+    """(motion (N, 3 * chunk) float32, grasp (N,) float32, keep (N,) bool) of the samples."""
+    if action == "velocity":
+        m = np.stack([(s.next_command - s.command) / POLICY_HORIZON_S / VEL_SCALE
+                      for s in samples])
+        g = [s.next_grasp for s in samples]
+    elif action == "chunk":
+        m = (np.stack([s.future for s in samples]) / POS_SCALE).reshape(len(samples), -1)
+        g = [s.next_grasp for s in samples]
+    else:
+        m = np.stack([s.keypose for s in samples]) / POS_SCALE
+        g = [s.keypose_grasp for s in samples]
+    keep = np.isfinite(m).all(axis=1)
+    return m.astype(np.float32), np.asarray(g, np.float32), keep
 
 
-def train_policy(net, samples, gaze, epochs, seed, lr=1e-3, batch=32, label="", log=print):
+def precompute(mdn, cfgs, samples, batch=64, log=print):
+    """Per config: the inputs (views uint8, centres, proprio) of every sample, decoding the images
+    a batch at a time; the MDN's gaze points without gradients."""
+    out = {k: ([], [], []) for k in cfgs}
+    bar = Progress(total=len(samples), desc="policy inputs", unit="image", min_step=0.1)
+    with bar:
+        for b0 in range(0, len(samples), batch):
+            part = samples[b0:b0 + batch]
+            imgs = decode_batch(part)
+            gaze = gaze_points(mdn, imgs)
+            for k, cfg in cfgs.items():
+                for i, s in enumerate(part):
+                    for acc, x in zip(out[k], policy_inputs(cfg, imgs[i], gaze[i], proprio(s))):
+                        acc.append(x)
+            bar.update(len(part))
+    return {k: tuple(torch.as_tensor(np.stack(a)) for a in v) for k, v in out.items()}
+
+
+def train_policy(net, inputs, motion, grasp, epochs, seed, lr=1e-3, batch=32, label="", log=print):
+    """Adam on the squared error of the motion + the grasp's cross-entropy; eval mode after."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     opt = torch.optim.Adam(net.parameters(), lr=lr)
-    vel = torch.as_tensor(np.stack([(s.next_command - s.command) / POLICY_HORIZON_S / VEL_SCALE for s in samples]),
-                          dtype=torch.float32)
-    grasp = torch.as_tensor([1.0 if s.next_grasp else 0.0 for s in samples])
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(1, epochs))
+    motion, grasp = torch.as_tensor(motion), torch.as_tensor(grasp)
+    views, centres, prop = inputs
     t0 = time.monotonic()
     for ep in range(epochs):
-        order = rng.permutation(len(samples))
+        order = torch.as_tensor(rng.permutation(len(motion)))
         tot, n = 0.0, 0
         net.train()
         for b0 in range(0, len(order), batch):
             idx = order[b0:b0 + batch]
-            v, c, p = batch_tensors(net.cfg, [samples[i] for i in idx], gaze[idx])
-            pv, pg = net(v, c, p)
-            loss = F.mse_loss(pv, vel[idx]) + F.binary_cross_entropy_with_logits(pg, grasp[idx])
+            pm, pg = net(views[idx], centres[idx], prop[idx])
+            loss = F.mse_loss(pm, motion[idx]) + F.binary_cross_entropy_with_logits(pg, grasp[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
             tot += float(loss.detach()) * len(idx)
             n += len(idx)
-        log("[%6.1f s] %-16s epoch %d/%d  loss %.4f  (%d samples)" % (time.monotonic() - t0, label, ep + 1,
-                                                                     epochs, tot / n, n))
+        sched.step()
+        log("[%6.1f s] %-24s epoch %d/%d  loss %.4f  (%d samples)" % (
+            time.monotonic() - t0, label, ep + 1, epochs, tot / n, n))
     net.eval()
     return net
 
@@ -84,11 +127,18 @@ def main(argv=None):
     ap.add_argument("--mdn", default=os.path.join(REPO, "models", "imitation", "gaze_mdn.npz"))
     ap.add_argument("--models", default=os.path.join(REPO, "models", "imitation"))
     ap.add_argument("--seeds", default="0,1,2,3")
-    ap.add_argument("--epochs", type=int, default=8)
+    ap.add_argument("--epochs", type=int, default=20)
     ap.add_argument("--train", default="op1,op2")
+    ap.add_argument("--action", default="keypose", choices=sorted(REPLAN_S))
+    ap.add_argument("--kinds", default="gaze_policy,image_policy")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
+    kinds = a.kinds.split(",")
+    bad = [k for k in kinds if k not in KINDS]
+    if bad:
+        print("train_policy: unknown kind %s (of %s)" % (bad[0], ", ".join(KINDS)), file=sys.stderr)
+        return 2
     try:
         mdn, _ = modelfile.load(a.mdn, kind="mdn")
         sessions = read_sessions(a.bags, set(a.train.split(",")))
@@ -97,23 +147,29 @@ def main(argv=None):
         return 2
     samples = bc_samples(sessions)
     if not samples:
-        print("train_policy: no successful trials with images of %s under %s" % (a.train, a.bags), file=sys.stderr)
+        print("train_policy: no successful trials with images of %s under %s"
+              % (a.train, a.bags), file=sys.stderr)
         return 2
+    motion, grasp, keep = targets(a.action, samples)
+    samples = [s for s, k in zip(samples, keep) if k]
+    motion, grasp = motion[keep], grasp[keep]
+    trials = len({(s.bag, k) for s in sessions for k, e in s.trials.items() if e.success})
+    print("train_policy: %d samples of %d successful trials (%s), action %s"
+          % (len(samples), trials, a.train, a.action), flush=True)
     cam = sessions[0].camera
-    gaze = with_gaze(mdn, samples)
-    print("train_policy: %d samples of %d successful trials (%s)" % (
-        len(samples), len({(s.bag, k) for s in sessions for k, e in s.trials.items() if e.success}), a.train),
-        flush=True)
+    cfgs = {k: config_for(a.action, k, cam.width, cam.height) for k in kinds}
+    inputs = precompute(mdn, cfgs, samples)
     os.makedirs(a.models, exist_ok=True)
-    crop = max(8, round(40 / 256 * cam.width))
     for seed in (int(s) for s in a.seeds.split(",")):
-        for cls, views in ((GazePolicy, 2), (ImagePolicy, 1)):
-            cfg = PolicyConfig(width=cam.width, height=cam.height, crop=crop, views=views)
-            net = train_policy(seeded(cls, cfg, seed), samples, gaze, a.epochs, seed, label="%s s%d" % (cls.kind, seed),
+        for kind in kinds:
+            cls = KINDS[kind][0]
+            net = train_policy(seeded(cls, cfgs[kind], seed), inputs[kind], motion, grasp, a.epochs,
+                               seed, label="%s %s s%d" % (kind, a.action, seed),
                                log=lambda s: print(s, flush=True))
-            modelfile.save(os.path.join(a.models, "%s_s%d.npz" % (cls.kind, seed)), net,
-                           {"train_operators": a.train.split(","), "samples": len(samples), "epochs": a.epochs,
-                            "seed": seed, "mdn": os.path.basename(a.mdn)})
+            modelfile.save(os.path.join(a.models, "%s_s%d.npz" % (kind, seed)), net,
+                           {"train_operators": a.train.split(","), "samples": len(samples),
+                            "trials": trials, "epochs": a.epochs, "seed": seed,
+                            "mdn": os.path.basename(a.mdn)})
     return 0
 
 

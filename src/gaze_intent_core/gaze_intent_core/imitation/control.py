@@ -1,0 +1,97 @@
+"""From a policy's output to the gripper's command between two policy steps (ROS-free).
+
+`Follower(cfg, ...)` takes each policy output with `plan(t, tcp, motion, grasp_logit)` and
+gives the commanded TCP position and grasp at every physics step with `command(t, dt)`;
+`target` is where the policy's latest output points (the assistance target the node
+publishes). What the output means is the policy's `action` (imitation.policy):
+
+- "velocity": the command moves at the predicted velocity until the next output.
+- "chunk": the command runs through the chunk's positions (position k at t + k step_s),
+  linearly between them, and holds the last; the grasp is the predicted one.
+- "keypose": the command goes to the predicted keypose at `speed`, first up to
+  `hover_z` and across when it is more than `xy_tol` away horizontally (a held cylinder
+  clears the others, an open hand passes over them), then straight to it; the grasp
+  switches to the predicted one once the TCP is within `arrive_tol` of the keypose. The
+  learnt part is where to go and what to do there; the way there is this fixed primitive.
+
+Commands are clamped to the workspace box.
+"""
+from typing import Optional, Tuple
+
+import numpy as np
+
+from .policy import POS_SCALE, VEL_SCALE, PolicyConfig
+
+
+class Follower:
+    """The command between policy steps for one policy config."""
+
+    def __init__(self, cfg: PolicyConfig, start, workspace_min, workspace_max, speed=0.3,
+                 hover_z=0.36, xy_tol=0.02, arrive_tol=0.015):
+        self.cfg = cfg
+        self.lo, self.hi = np.asarray(workspace_min, float), np.asarray(workspace_max, float)
+        self.speed, self.hover_z, self.xy_tol, self.arrive_tol = speed, hover_z, xy_tol, arrive_tol
+        self.reset(start)
+
+    def reset(self, start, grasp: bool = False):
+        """Start over at the commanded position `start` (a new trial)."""
+        self.cmd = np.clip(np.asarray(start, float), self.lo, self.hi)
+        self.grasp = bool(grasp)
+        self.target: Optional[np.ndarray] = None
+        self.target_grasp = self.grasp
+        self._vel = np.zeros(3)
+        self._path: Tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros((0, 3)))
+        self._tcp = self.cmd.copy()
+
+    def plan(self, t: float, tcp, motion, grasp_logit: float):
+        """A new policy output at time t (motion: the network's first output, 3 * chunk values,
+        in the action's unit; the grasp logit)."""
+        tcp = np.asarray(tcp, float)
+        m = np.asarray(motion, float).reshape(-1, 3)
+        g = float(grasp_logit) > 0.0
+        self._tcp = tcp
+        a = self.cfg.action
+        if a == "velocity":
+            self._vel = m[0] * VEL_SCALE
+            self.grasp = g
+            self.target = self.cmd + self._vel * self.cfg.step_s
+        elif a == "chunk":
+            pts = m * POS_SCALE
+            times = t + self.cfg.step_s * np.arange(1, len(pts) + 1)
+            self._path = (np.concatenate([[t], times]), np.vstack([self.cmd, pts]))
+            self.grasp = g
+            self.target = pts[-1]
+        else:
+            self.target = np.clip(m[0] * POS_SCALE, self.lo, self.hi)
+            self.target_grasp = g
+
+    def command(self, t: float, dt: float, tcp=None) -> Tuple[np.ndarray, bool]:
+        """The commanded (position, grasp) at time t, dt after the last command (tcp: the TCP
+        now, for the keypose's arrival; the one of the last plan if None)."""
+        a = self.cfg.action
+        if a == "velocity":
+            self.cmd = self.cmd + self._vel * dt
+        elif a == "chunk":
+            ts, ps = self._path
+            if len(ts):
+                self.cmd = np.array([np.interp(t, ts, ps[:, k]) for k in range(3)])
+        elif self.target is not None:
+            self._keypose_step(dt, self._tcp if tcp is None else np.asarray(tcp, float))
+        self.cmd = np.clip(self.cmd, self.lo, self.hi)
+        return self.cmd.copy(), self.grasp
+
+    def _keypose_step(self, dt, tcp):
+        goal = self.target
+        if float(np.linalg.norm(tcp - goal)) < self.arrive_tol:
+            self.grasp = self.target_grasp
+        far = float(np.linalg.norm((goal - self.cmd)[:2])) > self.xy_tol
+        if far and self.cmd[2] < self.hover_z - 0.01:
+            way = np.array([self.cmd[0], self.cmd[1], self.hover_z])      # up first
+        elif far:
+            way = np.array([goal[0], goal[1], self.hover_z])              # across at the hover
+        else:
+            way = goal                                                    # down onto it
+        step = way - self.cmd
+        n = float(np.linalg.norm(step))
+        lim = self.speed * dt
+        self.cmd = way.copy() if n <= lim else self.cmd + step * (lim / n)
