@@ -23,7 +23,8 @@ def test_an_untrained_policy_drives_the_gripper_and_the_protocol_judges_the_tria
     """Untrained (seeded) MDN and policy, one trial with the distractor: the gripper moves under
     the policy's commands, the trial ends with an outcome and a failure reason, and the
     distractor is painted in its unseen colour."""
-    from gaze_intent_experiments.imitation.closed_loop import DISTRACTOR_RGBA, PolicyDriver, run_trials
+    from gaze_intent_experiments.imitation.closed_loop import DISTRACTOR_RGBA, run_trials
+    from gaze_intent_core.imitation.runtime import PolicyDriver
     from gaze_intent_core.imitation.mdn import GazeMDN, NetConfig
     from gaze_intent_core.imitation.policy import GazePolicy, PolicyConfig
 

@@ -25,6 +25,7 @@ setup(
             "intent_estimator = gaze_intent_nodes.nodes.intent_estimator:main",
             "live_view = gaze_intent_nodes.nodes.live_view:main",
             "gaze_follower = gaze_intent_nodes.nodes.gaze_follower:main",
+            "imitation_policy = gaze_intent_nodes.nodes.imitation_policy:main",
         ],
     },
 )

@@ -90,7 +90,7 @@ class ViewCamera:
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
     def intrinsics(self):
-        """CameraInfo's K (row-major 3x3) and P (3x4), the ROS pixel-centre convention."""
+        """The CameraInfo's K (row-major 3x3) and P (3x4), the ROS pixel-centre convention."""
         cx, cy = 0.5 * self.width - 0.5, 0.5 * self.height - 0.5
         k = (self.f, 0.0, cx, 0.0, self.f, cy, 0.0, 0.0, 1.0)
         p = (self.f, 0.0, cx, 0.0, 0.0, self.f, cy, 0.0, 0.0, 0.0, 1.0, 0.0)

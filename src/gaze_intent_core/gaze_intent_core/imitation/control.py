@@ -2,8 +2,8 @@
 
 `Follower(cfg, ...)` takes each policy output with `plan(t, tcp, motion, grasp_logit)` and
 gives the commanded TCP position and grasp at every physics step with `command(t, dt)`;
-`target` is where the policy's latest output points (the assistance target the node
-publishes). What the output means is the policy's `action` (imitation.policy):
+`target` is where the policy's latest output points (runtime.target_of, the assistance
+target the node publishes). What the output means is the policy's `action` (imitation.policy):
 
 - "velocity": the command moves at the predicted velocity until the next output.
 - "chunk": the command runs through the chunk's positions (position k at t + k step_s),
@@ -21,6 +21,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from .policy import POS_SCALE, VEL_SCALE, PolicyConfig
+from .runtime import target_of
 
 
 class Follower:
@@ -48,26 +49,24 @@ class Follower:
         in the action's unit; the grasp logit)."""
         tcp = np.asarray(tcp, float)
         m = np.asarray(motion, float).reshape(-1, 3)
-        g = float(grasp_logit) > 0.0
         self._tcp = tcp
         a = self.cfg.action
+        target, g = target_of(self.cfg, tcp, m, grasp_logit)
+        self.target = np.clip(target, self.lo, self.hi)
         if a == "velocity":
             self._vel = m[0] * VEL_SCALE
             self.grasp = g
-            self.target = self.cmd + self._vel * self.cfg.step_s
         elif a == "chunk":
             pts = m * POS_SCALE
             times = t + self.cfg.step_s * np.arange(1, len(pts) + 1)
             self._path = (np.concatenate([[t], times]), np.vstack([self.cmd, pts]))
             self.grasp = g
-            self.target = pts[-1]
         else:
-            self.target = np.clip(m[0] * POS_SCALE, self.lo, self.hi)
             self.target_grasp = g
 
     def command(self, t: float, dt: float, tcp=None) -> Tuple[np.ndarray, bool]:
-        """The commanded (position, grasp) at time t, dt after the last command (tcp: the TCP
-        now, for the keypose's arrival; the one of the last plan if None)."""
+        """Position and grasp commanded at time t, dt after the previous call; tcp is the TCP
+        now, for the keypose's arrival (None: the TCP of the last plan)."""
         a = self.cfg.action
         if a == "velocity":
             self.cmd = self.cmd + self._vel * dt

@@ -115,7 +115,7 @@ class GazeRegressor(nn.Module):
 
 
 def mixture_log_prob(x, mu, log_sigma, rho, log_w):
-    """log p(x) (B,) of points x (B, 2) under the bivariate mixtures (torch)."""
+    """The log density log p(x) (B,) of points x (B, 2) under the bivariate mixtures (torch)."""
     d = (x[:, None, :] - mu) / torch.exp(log_sigma)              # (B, K, 2)
     one_m = 1.0 - rho * rho
     z = d[..., 0] ** 2 + d[..., 1] ** 2 - 2.0 * rho * d[..., 0] * d[..., 1]

@@ -117,7 +117,7 @@ class GazePolicy(nn.Module):
         self.fc2 = nn.Linear(cfg.hidden, 3 * cfg.chunk + 1)
 
     def forward(self, views, centres, proprio):
-        """views uint8 (B, V, h, w, 3), centres (B, V, 2) normalised, proprio (B, PROPRIO) ->
+        """Map views uint8 (B, V, h, w, 3), centres (B, V, 2) normalised, proprio (B, PROPRIO) ->
         (motion (B, 3 * chunk) in the action's unit, grasp logit (B,))."""
         b, v = views.shape[:2]
         x = views.reshape(b * v, *views.shape[2:]).permute(0, 3, 1, 2)

@@ -27,18 +27,22 @@ import time
 
 import numpy as np
 
+from gaze_intent_core.imitation.runtime import PolicyDriver
+
 from .train_mdn import REPO
 
 DISTRACTOR_RGBA = (0.95, 0.55, 0.85, 1.0)        # pink: not in any training palette
-CONDITIONS = {"train": "lined_up", "distractor": "lined_up_distractor", "removed": "lined_up_minus_one"}
-TARGETS = 3                                       # pick targets of the lined-up scene (the distractor is none)
+CONDITIONS = {"train": "lined_up", "distractor": "lined_up_distractor",
+              "removed": "lined_up_minus_one"}
+TARGETS = 3            # pick targets of the lined-up scene (the distractor is none)
 FAILURES = {0: "none", 1: "toppled", 2: "dropped", 3: "fell off table", 4: "no grasp (timeout)",
-            5: "place timeout", 6: "misplaced", 7: "wrong object", 8: "aborted", 9: "too many attempts"}
+            5: "place timeout", 6: "misplaced", 7: "wrong object", 8: "aborted",
+            9: "too many attempts"}
 EVENT_REST, EVENT_TRIAL_START, EVENT_TRIAL_END = 0, 2, 6
 
 
 def schedule(condition, n, seed):
-    """n trials of a condition, the targets cycling over the pick/place pairs it has."""
+    """The n trials of a condition, the targets cycling over the pick/place pairs it has."""
     from teleop_sim_node.world.protocol import TrialSpec
     from teleop_sim_node.world.scene import load_scene
 
@@ -47,27 +51,9 @@ def schedule(condition, n, seed):
     pairs = [(a, b) for a in range(picks) for b in range(scene.n_place)]
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(pairs))
-    return [TrialSpec(CONDITIONS[condition], *pairs[order[k % len(pairs)]], seed=int(rng.integers(1, 2**31)))
+    return [TrialSpec(CONDITIONS[condition], *pairs[order[k % len(pairs)]],
+                      seed=int(rng.integers(1, 2**31)))
             for k in range(n)]
-
-
-class PolicyDriver:
-    """The MDN + a policy: (RGB view, TCP position, grasp) -> (motion, grasp logit, gaze px)."""
-
-    def __init__(self, mdn, policy):
-        self.mdn, self.policy = mdn, policy
-
-    def act(self, rgb, tcp, grasp):
-        import torch
-
-        from gaze_intent_core.imitation.policy import gaze_points, policy_inputs
-        gaze = gaze_points(self.mdn, rgb[None])[0]
-        v, c, p = policy_inputs(self.policy.cfg, rgb, gaze,
-                                np.concatenate([tcp, [1.0 if grasp else 0.0]]))
-        with torch.no_grad():
-            m, g = self.policy(torch.as_tensor(v[None]), torch.as_tensor(c[None]),
-                               torch.as_tensor(p[None]))
-        return m.numpy()[0].astype(float), float(g[0]), gaze
 
 
 def run_trials(driver, condition, n, seed, max_sim_s=None, log=None):
@@ -166,38 +152,41 @@ def _job(args):
     res = run_trials(PolicyDriver(mdn, pol), condition, trials, 1000 + seed)
     for r in res:
         r["kind"] = kind
-    return {"kind": kind, "condition": condition, "seed": seed, "trials": res, "wall_s": time.monotonic() - t0}
+    return {"kind": kind, "condition": condition, "seed": seed, "trials": res,
+            "wall_s": time.monotonic() - t0}
 
 
 def summarise(results):
-    """{kind: {condition: {"success", "sem", "n", "failures"}}}: success over the training seeds'
-    rates, the standard error across seeds (the seed's protocol)."""
+    """{kind: {condition: {"success", "sem", "seeds", "trials", "failures", "press"}}}: success
+    over the training seeds' rates, the standard error across seeds (the seed's protocol)."""
     out = {}
     for r in results:
         out.setdefault(r["kind"], {}).setdefault(r["condition"], []).append(r)
     table = {}
     for kind, conds in out.items():
         for cond, runs in conds.items():
-            rates = [np.mean([t["success"] for t in run["trials"]]) for run in runs if run["trials"]]
+            trials = [t for run in runs for t in run["trials"]]
+            rates = [np.mean([t["success"] for t in run["trials"]]) for run in runs
+                     if run["trials"]]
             fails = {}
-            for run in runs:
-                for t in run["trials"]:
-                    if not t["success"]:
-                        fails[t["failure"]] = fails.get(t["failure"], 0) + 1
-            n = sum(len(run["trials"]) for run in runs)
-            presses = [t for run in runs for t in run["trials"] if t.get("press_dist_m") is not None]
+            for t in trials:
+                if not t["success"]:
+                    fails[t["failure"]] = fails.get(t["failure"], 0) + 1
+            presses = [t for t in trials if t.get("press_dist_m") is not None]
             press = {"pressed": len(presses),
                      "on_target": sum(t["press_nearest"] == t["pick"] for t in presses),
                      "median_dist_m": float(np.median([t["press_dist_m"] for t in presses]))
                      if presses else None}
-            sem = float(np.std(rates, ddof=1) / math.sqrt(len(rates))) if len(rates) > 1 else float("nan")
-            table.setdefault(kind, {})[cond] = {"success": float(np.mean(rates)) if rates else float("nan"),
-                                                "sem": sem, "seeds": len(rates), "trials": n, "failures": fails,
-                                                "press": press}
+            sem = float(np.std(rates, ddof=1) / math.sqrt(len(rates))) if len(rates) > 1 \
+                else float("nan")
+            table.setdefault(kind, {})[cond] = {
+                "success": float(np.mean(rates)) if rates else float("nan"), "sem": sem,
+                "seeds": len(rates), "trials": len(trials), "failures": fails, "press": press}
     return table
 
 
 def table_md(table, conditions):
+    """The table of success +- s.e. per policy and condition, the failures and the presses."""
     lines = ["| policy | " + " | ".join(conditions) + " |", "|---" * (len(conditions) + 1) + "|"]
     for kind, conds in table.items():
         cells = []
@@ -210,8 +199,8 @@ def table_md(table, conditions):
     for kind, conds in table.items():
         for c in conditions:
             if c in conds and conds[c]["failures"]:
-                lines.append("- %s, %s: %s" % (kind, c, ", ".join("%s %d" % kv for kv in
-                                                                   sorted(conds[c]["failures"].items()))))
+                fails = sorted(conds[c]["failures"].items())
+                lines.append("- %s, %s: %s" % (kind, c, ", ".join("%s %d" % kv for kv in fails)))
     lines += ["", "First grasp press (trials with one; nearest cylinder = the target; median "
               "horizontal distance of the TCP to the target's axis):", ""]
     for kind, conds in table.items():
@@ -240,10 +229,11 @@ def main(argv=None):
     conditions = a.conditions.split(",")
     bad = [c for c in conditions if c not in CONDITIONS]
     if bad:
-        print("closed_loop: unknown condition %s (of %s)" % (bad[0], ", ".join(CONDITIONS)), file=sys.stderr)
+        print("closed_loop: unknown condition %s (of %s)" % (bad[0], ", ".join(CONDITIONS)),
+              file=sys.stderr)
         return 2
-    jobs = [(a.models, a.policies or a.models, k, c, int(s), a.trials, 1) for s in a.seeds.split(",") for k in a.kinds.split(",")
-            for c in conditions]
+    jobs = [(a.models, a.policies or a.models, k, c, int(s), a.trials, 1)
+            for s in a.seeds.split(",") for k in a.kinds.split(",") for c in conditions]
     t0 = time.monotonic()
     results = []
     os.makedirs(a.report, exist_ok=True)
@@ -252,20 +242,25 @@ def main(argv=None):
             results.append(r)
             ok = sum(t["success"] for t in r["trials"])
             print("[%6.1f s] %-13s %-10s seed %d: %d/%d successful (%.0f s)" % (
-                time.monotonic() - t0, r["kind"], r["condition"], r["seed"], ok, len(r["trials"]), r["wall_s"]),
-                flush=True)
-            md = write_report(a.report, results, conditions, len(jobs))   # after every job: a partial run counts
+                time.monotonic() - t0, r["kind"], r["condition"], r["seed"], ok,
+                len(r["trials"]), r["wall_s"]), flush=True)
+            # after every job: a partial run counts
+            md = write_report(a.report, results, conditions, len(jobs))
     print(md)
     return 0
 
 
 def write_report(report, results, conditions, n_jobs):
+    """closed_loop.json (every trial) and closed_loop.md (the table) in `report`."""
     table = summarise(results)
     with open(os.path.join(report, "closed_loop.json"), "w") as f:
-        json.dump({"table": table, "jobs_done": len(results), "jobs": n_jobs, "runs": results}, f, indent=1)
-    md = table_md(table, conditions) + "\n\n%d of %d (policy, condition, seed) runs done.\n" % (len(results), n_jobs)
+        json.dump({"table": table, "jobs_done": len(results), "jobs": n_jobs, "runs": results}, f,
+                  indent=1)
+    md = table_md(table, conditions) + "\n\n%d of %d (policy, condition, seed) runs done.\n" % (
+        len(results), n_jobs)
     with open(os.path.join(report, "closed_loop.md"), "w") as f:
-        f.write("# Closed loop: the policy alone drives the gripper (seed 000's conditions)\n\n" + md)
+        f.write("# Closed loop: the policy alone drives the gripper (seed 000's conditions)\n\n"
+                + md)
     return md
 
 

@@ -20,7 +20,8 @@ from gaze_intent_core.imitation.camera import ViewCamera, decode_jpeg
 from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.bag.schema import (ARBITRATION_COMMAND as COMMAND, GAZE_SAMPLE as GAZE,
                                           OPERATOR_VIEW as VIEW, OPERATOR_VIEW_INFO as INFO,
-                                          WORLD_GRIPPER_POSE as POSE, WORLD_TRIAL as TRIAL, deserialize)
+                                          WORLD_GRIPPER_POSE as POSE, WORLD_TRIAL as TRIAL,
+                                          deserialize)
 
 from ..intent.dataset import bag_metadata, find_bags
 MAX_GAZE_DT_S = 0.03
@@ -55,7 +56,7 @@ class Session:
     scene: str
     camera: ViewCamera
     samples: list
-    trials: dict                  # trial_id -> TrialEvent of its end (success, failure_reason, ...)
+    trials: dict                  # trial_id -> TrialEvent of its end (success, failure_reason)
 
 
 def read_session(path) -> Session:
@@ -75,19 +76,21 @@ def read_session(path) -> Session:
                 if info is None:
                     info = deserialize(raw, c.msgtype)
                 continue
-            got[c.topic].append((t_ns * 1e-9, raw if c.topic == VIEW else deserialize(raw, c.msgtype), c.msgtype))
+            msg = raw if c.topic == VIEW else deserialize(raw, c.msgtype)
+            got[c.topic].append((t_ns * 1e-9, msg, c.msgtype))
     if info is None:
         raise ValueError("%s: %s without %s" % (path, VIEW, INFO))
     cam = ViewCamera.from_camera_info(info)
 
     g = [(t, m) for t, m, _ in got[GAZE] if m.valid]
     gt = np.array([t for t, _ in g])
-    gpx = cam.project_direction(np.array([[m.direction.x, m.direction.y, m.direction.z] for _, m in g])
+    gpx = cam.project_direction(np.array([[m.direction.x, m.direction.y, m.direction.z]
+                                          for _, m in g])
                                 ).reshape(-1, 2) if g else np.zeros((0, 2))
     pt = np.array([t for t, _, _ in got[POSE]])
-    pp = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for _, m, _ in got[POSE]])
+    pp = np.array([_xyz(m.pose.position) for _, m, _ in got[POSE]])
     ct = np.array([t for t, _, _ in got[COMMAND]])
-    cp = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for _, m, _ in got[COMMAND]])
+    cp = np.array([_xyz(m.pose.position) for _, m, _ in got[COMMAND]])
     cg = np.array([bool(m.grasp) for _, m, _ in got[COMMAND]])
     trials, phases = {}, []              # phases: (t, trial_id, phase) in order
     for t, ev, _ in got[TRIAL]:
@@ -127,8 +130,13 @@ def read_session(path) -> Session:
                                   bool(cg[i_c]), cp[i_n], bool(cg[i_n]), trial_id, phase, future,
                                   keypose, keypose_grasp))
     name = os.path.basename(os.path.normpath(path))
-    return Session(path, str(meta.get("participant", name.split("_")[0])), str(meta.get("scene", "")), cam,
+    return Session(path, str(meta.get("participant", name.split("_")[0])),
+                   str(meta.get("scene", "")), cam,
                    samples, trials)
+
+
+def _xyz(p):
+    return [p.x, p.y, p.z]
 
 
 def _keypose(ct, cp, cg, i):

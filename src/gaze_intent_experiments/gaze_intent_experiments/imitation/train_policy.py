@@ -1,7 +1,7 @@
 """Behaviour cloning of the gaze-cropped policy and of the whole-image baseline on the
 successful trials of the training operators.
 
-    python -m gaze_intent_experiments.imitation.train_policy --bags DIR
+    python -m gaze_intent_experiments.imitation.train_policy --bags DIR[,DIR...]
         [--mdn models/imitation/gaze_mdn.npz] [--models models/imitation] [--seeds 0,1,2,3]
         [--epochs 20] [--train op1,op2] [--action keypose] [--kinds gaze_policy,image_policy]
 
@@ -137,11 +137,13 @@ def main(argv=None):
     kinds = a.kinds.split(",")
     bad = [k for k in kinds if k not in KINDS]
     if bad:
-        print("train_policy: unknown kind %s (of %s)" % (bad[0], ", ".join(KINDS)), file=sys.stderr)
+        print("train_policy: unknown kind %s (of %s)" % (bad[0], ", ".join(KINDS)),
+              file=sys.stderr)
         return 2
     try:
         mdn, _ = modelfile.load(a.mdn, kind="mdn")
-        sessions = read_sessions(a.bags, set(a.train.split(",")))
+        ops = set(a.train.split(","))
+        sessions = [x for d in a.bags.split(",") for x in read_sessions(d, ops)]
     except (OSError, ValueError) as exc:
         print("train_policy: %s" % exc, file=sys.stderr)
         return 2
@@ -163,8 +165,8 @@ def main(argv=None):
     for seed in (int(s) for s in a.seeds.split(",")):
         for kind in kinds:
             cls = KINDS[kind][0]
-            net = train_policy(seeded(cls, cfgs[kind], seed), inputs[kind], motion, grasp, a.epochs,
-                               seed, label="%s %s s%d" % (kind, a.action, seed),
+            net = train_policy(seeded(cls, cfgs[kind], seed), inputs[kind], motion, grasp,
+                               a.epochs, seed, label="%s %s s%d" % (kind, a.action, seed),
                                log=lambda s: print(s, flush=True))
             modelfile.save(os.path.join(a.models, "%s_s%d.npz" % (kind, seed)), net,
                            {"train_operators": a.train.split(","), "samples": len(samples),

@@ -49,6 +49,7 @@ ARBITRATION_STATE = "/arbitration/state"
 DIAGNOSTICS = "/diagnostics"
 OPERATOR_VIEW = "/operator/view"
 OPERATOR_VIEW_INFO = "/operator/view/camera_info"
+IMITATION_TARGET = "/imitation/target"
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,10 @@ TOPICS = (
               "the operator's screen, JPEG, rendered through the viewer camera (world.view)"),
     TopicSpec(OPERATOR_VIEW_INFO, "sensor_msgs/msg/CameraInfo", "stream", 10.0,
               "intrinsics of /operator/view (optical frame of the viewer), one per image"),
+    # only when the imitation policy runs (nodes/imitation_policy.py): where it sends the TCP and
+    # the grasp it wants there, a gripper command as the arbitration's own (mode learned blends it)
+    TopicSpec(IMITATION_TARGET, "gaze_intent_msgs/msg/GripperCommand", "stream", 10.0,
+              "the learnt policy's target from /operator/view (seed 000), the assistance target"),
     # live graph only (gaze_intent_nodes.diagnostics): the fast generator has no DDS to lose
     # messages on
     TopicSpec(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "status", 0.0,

@@ -11,12 +11,14 @@ from gaze_intent_core.timing import stamp_to_sec
 from .build import constructor
 from .std import pose, pose_arrays
 
-# autopilot has no MODE_ constant in the message: adding one would change ArbitrationState's
-# definition in every recorded bag (mode_name says "autopilot", the reason whether the robot or
-# the user is in control)
+# autopilot and learned have no MODE_ constant in the message: adding one would change
+# ArbitrationState's definition in every recorded bag (mode_name says "autopilot", the reason
+# whether the robot or the user is in control)
 MODE_AUTOPILOT = 3
+MODE_LEARNED = 4          # the same for learned (arbitration.learned)
 MODE_IDS = {"off": ArbitrationState.MODE_OFF, "blend": ArbitrationState.MODE_BLEND,
-            "expected": ArbitrationState.MODE_EXPECTED, "autopilot": MODE_AUTOPILOT}
+            "expected": ArbitrationState.MODE_EXPECTED, "autopilot": MODE_AUTOPILOT,
+            "learned": MODE_LEARNED}
 
 
 _command = constructor(GripperCommand)

@@ -2,7 +2,9 @@
 
 Modes (parameter `mode`): off, blend, expected and autopilot (blend, and the
 robot takes the final approach when it is sure and the user agrees; the state's
-mode is 3, mode_name "autopilot", its reason says who is in control).
+mode is 3, mode_name "autopilot", its reason says who is in control), and learned
+(blend toward the imitation policy's /imitation/target instead of the estimate's
+goal, arbitration.learned; the state's mode is 4).
 
 Subscribes /teleop/controller/pose (PoseStamped), /teleop/controller/joy (Joy,
 buttons[0] = trigger), /intent/estimate (IntentEstimate), /world/scene
@@ -57,6 +59,7 @@ from sensor_msgs.msg import Joy
 
 from gaze_intent_msgs.msg import ArbitrationState, GripperCommand, IntentEstimate, SceneState
 from gaze_intent_core.arbitration.core import MODES, ArbitrationParams, Arbitrator
+from gaze_intent_core.arbitration.learned import LEARNED, LearnedArbitrator
 from gaze_intent_core.arbitration.params import check_field, param_doc
 from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.common import clock_s, run_node, take_pending
@@ -68,15 +71,16 @@ from gaze_intent_nodes.params import Param, ParameterError, declare_validated, o
 from gaze_intent_nodes.qos import (ESTIMATE_DEADLINE_S, ESTIMATE_LEASE_S, ESTIMATE_QOS, LATCHED,
                                    STREAM)
 from gaze_intent_nodes.bag.schema import (ARBITRATION_COMMAND, ARBITRATION_STATE, CONTROLLER_JOY,
-                                          CONTROLLER_POSE, INTENT_ESTIMATE, WORLD_GRIPPER_POSE,
-                                          WORLD_SCENE)
+                                          CONTROLLER_POSE, IMITATION_TARGET, INTENT_ESTIMATE,
+                                          WORLD_GRIPPER_POSE, WORLD_SCENE)
 
 
 def param_specs():
     """Every parameter of the node: `mode` and one per ArbitrationParams field (its default, the
     description and range check of its field's metadata; an error names the parameter)."""
     d = ArbitrationParams()
-    specs = [Param("mode", "off", "arbitration mode: " + " | ".join(MODES), one_of(*MODES), read_only=True)]
+    modes = MODES + (LEARNED,)
+    specs = [Param("mode", "off", "arbitration mode: " + " | ".join(modes), one_of(*modes), read_only=True)]
     for f in fields(ArbitrationParams):
         default = getattr(d, f.name)
         default = [float(x) for x in default] if isinstance(default, tuple) else float(default)
@@ -104,7 +108,7 @@ class ArbitrationNode(Node):
             params = ArbitrationParams.from_dict(p)
         except ValueError as exc:
             raise ParameterError("node arbitration: %s" % exc)
-        self.core = Arbitrator(mode, params)
+        self.core = LearnedArbitrator(params) if mode == LEARNED else Arbitrator(mode, params)
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
         self.pub_cmd = self.create_publisher(GripperCommand, ARBITRATION_COMMAND, STREAM)
         self.pub_state = self.create_publisher(ArbitrationState, ARBITRATION_STATE, STREAM)
@@ -115,6 +119,8 @@ class ArbitrationNode(Node):
         events = SubscriptionEventCallbacks(deadline=self.on_deadline, liveliness=self.on_liveliness)
         self.sub_estimate = self.diag.subscribe(IntentEstimate, INTENT_ESTIMATE, self.on_estimate,
                                                      ESTIMATE_QOS, event_callbacks=events)
+        if mode == LEARNED:
+            self.diag.subscribe(GripperCommand, IMITATION_TARGET, self.on_learned, STREAM)
         self.n_estimates = 0
         self.stale_events = 0
         self._estimate_mono = -math.inf   # monotonic time the last estimate was handled
@@ -142,6 +148,12 @@ class ArbitrationNode(Node):
             self.diag.count("/intent/estimate: " + ("input_status" if msg.input_status else "unusable"))
             self.get_logger().warn("/intent/estimate: %s; assistance off until a usable estimate" % error,
                                    throttle_duration_sec=2.0)
+
+    def on_learned(self, msg):
+        error = self.core.set_learned(stamp_to_sec(msg.header.stamp), pose_arrays(msg.pose)[0], msg.grasp)
+        if error:
+            self.diag.count("/imitation/target: not_finite")
+            self.get_logger().warn("/imitation/target: %s; ignored" % error, throttle_duration_sec=2.0)
 
     def _take_estimates(self):
         """Handle every estimate already queued (see the module docstring)."""
