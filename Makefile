@@ -67,9 +67,9 @@ gaze-following: setup
 
 train-imitation: setup
 	@$(ENV) nice python -m gaze_intent_experiments.imitation.train_mdn --bags $(IMAGE_BAGS) --models $(MODELS)/imitation \
-	  --report reports/imitation --epochs $(or $(EPOCHS),8) && \
+	  --report reports/imitation --epochs $(or $(MDN_EPOCHS),6) && \
 	$(ENV) nice python -m gaze_intent_experiments.imitation.train_policy --bags $(IMAGE_BAGS) --models $(MODELS)/imitation \
-	  --mdn $(MODELS)/imitation/gaze_mdn.npz --seeds $(SEEDS) --epochs $(or $(EPOCHS),8)
+	  --mdn $(MODELS)/imitation/gaze_mdn.npz --seeds $(SEEDS) --epochs $(or $(EPOCHS),12) --action $(or $(ACTION),keypose)
 
 eval-imitation: setup
 	@$(ENV) nice python -m gaze_intent_experiments.imitation.closed_loop --models $(MODELS)/imitation --report reports/imitation \

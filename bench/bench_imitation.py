@@ -36,7 +36,8 @@ def inference(models, n=50):
 
     from gaze_intent_core.imitation import modelfile
     from gaze_intent_core.imitation.mdn import GazeMDN, NetConfig
-    from gaze_intent_core.imitation.policy import GazePolicy, ImagePolicy, PolicyConfig, gaze_points, policy_inputs
+    from gaze_intent_core.imitation.policy import GazePolicy, ImagePolicy, PolicyConfig
+    from gaze_intent_core.imitation.runtime import PolicyDriver
     from teleop_sim_node.world.scene import load_scene
     from teleop_sim_node.world.sim import GripperWorld
     from teleop_sim_node.world.view import OperatorView, decode_jpeg
@@ -53,15 +54,11 @@ def inference(models, n=50):
     world = GripperWorld(load_scene("lined_up"), 0.01, 3, seed=1)
     view = OperatorView(world, 160, 120)
     rgb, jpeg = view.frame()
-    prop = np.zeros(4)
+    tcp = np.array([-0.4, 0.0, 0.3])
 
     def policy(net):
-        def run():
-            g = gaze_points(mdn, rgb[None])[0]
-            v, c, p = policy_inputs(net.cfg, rgb, g, prop)
-            with torch.no_grad():
-                net(torch.as_tensor(v[None]), torch.as_tensor(c[None]), torch.as_tensor(p[None]))
-        return run
+        driver = PolicyDriver(mdn, net)        # what the closed loop and the node run per image
+        return lambda: driver.act(rgb, tcp, False)
 
     with torch.no_grad():
         out = {"render_ms (reference)": _median_ms(lambda: world.render(160, 120), n),
@@ -102,15 +99,20 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--models", default=os.path.join(TOP, "models", "imitation"))
     ap.add_argument("--out", default=os.path.join(TOP, "bench", "results", "imitation.json"))
+    ap.add_argument("--no-generation", action="store_true", help="inference only")
     a = ap.parse_args(argv)
-    res = {"inference": inference(a.models), "generation": generation(), "load_avg": os.getloadavg()}
+    res = {"inference": inference(a.models), "load_avg": os.getloadavg()}
+    if not a.no_generation:
+        res["generation"] = generation()
     os.makedirs(os.path.dirname(a.out), exist_ok=True)
     with open(a.out, "w") as f:
         json.dump(res, f, indent=1)
     print("| inference, one core | ms per image (median CPU) |\n|---|---|")
     for k, v in res["inference"].items():
         print("| %s | %.2f |" % (k, v))
-    g = res["generation"]
+    g = res.get("generation")
+    if g is None:
+        return 0
     print("\n| generator, one trial | CPU s | bag bytes |\n|---|---|---|")
     for k in ("view 0 Hz", "view 10 Hz"):
         print("| %s | %.2f | %d |" % (k, g[k]["cpu_s"], g[k]["bytes"]))

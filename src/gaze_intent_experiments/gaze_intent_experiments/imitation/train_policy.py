@@ -3,7 +3,8 @@ successful trials of the training operators.
 
     python -m gaze_intent_experiments.imitation.train_policy --bags DIR[,DIR...]
         [--mdn models/imitation/gaze_mdn.npz] [--models models/imitation] [--seeds 0,1,2,3]
-        [--epochs 20] [--train op1,op2] [--action keypose] [--kinds gaze_policy,image_policy]
+        [--epochs 20] [--train op1,op2] [--scenes lined_up] [--action keypose]
+        [--kinds gaze_policy,image_policy]
 
 Samples: every image of the pick and place phases of a successful trial. Targets, per
 `--action` (imitation.policy): the commanded TCP velocity over the next
@@ -129,6 +130,8 @@ def main(argv=None):
     ap.add_argument("--seeds", default="0,1,2,3")
     ap.add_argument("--epochs", type=int, default=20)
     ap.add_argument("--train", default="op1,op2")
+    ap.add_argument("--scenes", default="lined_up",
+                    help="scenes of the sessions to learn from (the closed loop's training scene)")
     ap.add_argument("--action", default="keypose", choices=sorted(REPLAN_S))
     ap.add_argument("--kinds", default="gaze_policy,image_policy")
     ap.add_argument("--threads", type=int, default=1)
@@ -143,14 +146,15 @@ def main(argv=None):
     try:
         mdn, _ = modelfile.load(a.mdn, kind="mdn")
         ops = set(a.train.split(","))
-        sessions = [x for d in a.bags.split(",") for x in read_sessions(d, ops)]
+        sessions = [x for d in a.bags.split(",") for x in read_sessions(d, ops)
+                    if x.scene in a.scenes.split(",")]
     except (OSError, ValueError) as exc:
         print("train_policy: %s" % exc, file=sys.stderr)
         return 2
     samples = bc_samples(sessions)
     if not samples:
-        print("train_policy: no successful trials with images of %s under %s"
-              % (a.train, a.bags), file=sys.stderr)
+        print("train_policy: no successful trials with images of %s in %s under %s"
+              % (a.train, a.scenes, a.bags), file=sys.stderr)
         return 2
     motion, grasp, keep = targets(a.action, samples)
     samples = [s for s, k in zip(samples, keep) if k]
