@@ -55,3 +55,19 @@ def test_the_policy_loss_never_reaches_the_mdn():
     (vel.sum() + grasp.sum()).backward()
     assert all(q.grad is None for q in mdn.parameters())
     assert any(q.grad is not None and q.grad.abs().sum() > 0 for q in pol.parameters())
+
+
+def test_keypose_follower_goes_up_across_and_down_and_grasps_on_arrival():
+    from gaze_intent_core.imitation.control import Follower
+    from gaze_intent_core.imitation.policy import POS_SCALE
+
+    cfg = PolicyConfig(action="keypose")
+    f = Follower(cfg, [-0.4, 0.0, 0.30], [-0.6, -0.7, 0.005], [0.6, 0.7, 0.6])
+    goal = np.array([0.0, 0.25, 0.12])
+    f.plan(0.0, f.cmd, goal / POS_SCALE, 5.0)
+    path = [f.command(0.01 * k, 0.01, tcp=f.cmd)[0] for k in range(1, 600)]
+    z = np.array([p[2] for p in path])
+    assert z.max() > f.hover_z - 0.01 and np.allclose(path[-1], goal)
+    first_over = next(i for i, p in enumerate(path) if np.linalg.norm(p[:2] - goal[:2]) < 0.02)
+    assert z[first_over] > f.hover_z - 0.02                  # across at the hover, then down
+    assert f.grasp                                           # closed on arrival
