@@ -173,6 +173,8 @@ def test_the_node_knows_every_mode():
     from gaze_intent_nodes.messages.arbitration import MODE_IDS
     from gaze_intent_nodes.nodes.arbitration import param_specs
 
-    assert set(MODE_IDS) == set(MODES) and len(set(MODE_IDS.values())) == len(MODES)
+    from gaze_intent_core.arbitration.learned import LEARNED
+
+    assert set(MODE_IDS) == set(MODES) | {LEARNED} and len(set(MODE_IDS.values())) == len(MODE_IDS)
     mode = next(s for s in param_specs() if s.name == "mode")
     assert "autopilot" in mode.description

@@ -63,7 +63,10 @@ def test_one_target_per_new_image_and_bad_images_are_skipped(ros, tmp_path):
     assert len(got) == 1 and got[0].header.stamp.sec == 1 and got[0].header.stamp.nanosec == 6e8
     p = got[0].pose.position
     assert np.all(np.isfinite([p.x, p.y, p.z])) and got[0].header.frame_id == "world"
+    # one at a time: the node looks at the newest image at each timer tick, so a second image
+    # sent at once can replace the first before it is looked at
     pub_view.publish(_view(1.7, b"not a jpeg"))
+    assert ros.spin_until(lambda: sum(node.diag.counts.values()) >= 1, 30.0)
     pub_view.publish(_view(1.8, encode_jpeg(img[:60, :80], 90)))
     assert ros.spin_until(lambda: sum(node.diag.counts.values()) >= 2, 30.0)
     assert set(node.diag.counts) == {"/operator/view: undecodable", "/operator/view: size"}
