@@ -16,10 +16,10 @@ pytestmark = pytest.mark.process
 
 def aoi_msg(k, stamp_ns):
     from gaze_intent_msgs.msg import AoiLikelihoods
-    from gaze_intent_nodes.common import sec_to_stamp
+    from gaze_intent_nodes.messages.std import stamp
 
     m = AoiLikelihoods()
-    m.header.stamp = sec_to_stamp(stamp_ns * 1e-9)
+    m.header.stamp = stamp(stamp_ns * 1e-9)
     m.names = ["a0", "R"]
     m.likelihoods = [float(k), 0.5]
     m.valid = True

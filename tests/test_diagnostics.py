@@ -14,10 +14,10 @@ pytestmark = pytest.mark.process
 
 def aoi(k):
     from gaze_intent_msgs.msg import AoiLikelihoods
-    from gaze_intent_nodes.common import sec_to_stamp
+    from gaze_intent_nodes.messages.std import stamp
 
     m = AoiLikelihoods()
-    m.header.stamp = sec_to_stamp(1.0 + 0.01 * k)
+    m.header.stamp = stamp(1.0 + 0.01 * k)
     m.names = ["a0", "R"]
     m.likelihoods = [float(k), 0.5]
     m.valid = True

@@ -103,9 +103,9 @@ def test_a_real_time_factor_change_keeps_sim_time_continuous(ros):
 
 def _command(ros_world, stamp_s):
     from gaze_intent_msgs.msg import GripperCommand
-    from gaze_intent_nodes.common import sec_to_stamp
+    from gaze_intent_nodes.messages.std import stamp
     cmd = GripperCommand()
-    cmd.header.stamp = sec_to_stamp(stamp_s)
+    cmd.header.stamp = stamp(stamp_s)
     cmd.header.frame_id = "world"
     p = ros_world.world.state().tcp_position
     cmd.pose.position.x, cmd.pose.position.y, cmd.pose.position.z = (float(v) for v in p)

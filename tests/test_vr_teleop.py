@@ -14,7 +14,7 @@ def test_vr_teleop_node_rate_noise_and_trigger(ros):
     from sensor_msgs.msg import Joy
     from teleop_sim_node.nodes.vr_teleop import VrTeleop
 
-    from gaze_intent_nodes.common import sec_to_stamp
+    from gaze_intent_nodes.messages.std import stamp
     from gaze_intent_nodes.qos import STREAM
 
     ros.add(VrTeleop(context=ros.context, parameter_overrides=[rclpy.parameter.Parameter("latency_s", value=0.0)]))
@@ -27,7 +27,7 @@ def test_vr_teleop_node_rate_noise_and_trigger(ros):
 
     def feed(pressed):
         m = OperatorHand()
-        m.header.stamp = sec_to_stamp(clock.now().nanoseconds * 1e-9)
+        m.header.stamp = stamp(clock.now().nanoseconds * 1e-9)
         m.header.frame_id = "world"
         m.pose.position.x, m.pose.position.y, m.pose.position.z = 0.1, 0.2, 0.3
         m.pose.orientation.w = 1.0

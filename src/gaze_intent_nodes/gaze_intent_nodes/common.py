@@ -4,7 +4,6 @@ import sys
 import time
 
 import rclpy
-from builtin_interfaces.msg import Time
 from rclpy.executors import ExternalShutdownException
 
 from .diagnostics import seen_by
@@ -16,14 +15,6 @@ def clock_s(node):
     limits."""
     ns = node.get_clock().now().nanoseconds
     return ns * 1e-9 if ns > 0 else None
-
-
-def sec_to_stamp(t, stamp_cls=None):
-    """builtin_interfaces/Time for a time in seconds."""
-    if stamp_cls is None:
-        stamp_cls = Time
-    ns = int(round(t * 1e9))
-    return stamp_cls(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def take_pending(sub):
