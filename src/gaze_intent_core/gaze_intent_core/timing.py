@@ -6,10 +6,17 @@ most once per /clock tick), the samples whose times have passed are all taken,
 each stamped with its own sample time. The fast generator uses the same class on
 its stepped clock, so both paths produce the same sample times.
 """
-from typing import List, Optional
+from typing import List, Optional, Protocol
 
 
-def stamp_to_sec(stamp) -> float:
+class Stamp(Protocol):
+    """What stamp_to_sec reads: builtin_interfaces/Time or any object with these fields."""
+
+    sec: int
+    nanosec: int
+
+
+def stamp_to_sec(stamp: Stamp) -> float:
     """A builtin_interfaces/Time (or anything with `sec` and `nanosec`) in seconds: the one
     conversion of the nodes, the fast generator and the dataset reader, so that all three read
     the same float from a stamp."""

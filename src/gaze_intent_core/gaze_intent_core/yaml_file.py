@@ -5,18 +5,19 @@ Each loader keeps its own error class and wording for the keys; `read_yaml` rais
 `YamlFileError(path, problem)` for the file as a whole (missing, not text, not YAML,
 not a mapping), and the loader re-raises it as its own error naming the file.
 """
-from typing import Any
+import os
+from typing import Any, Union
 
 import yaml
 
 
 class YamlFileError(ValueError):
-    def __init__(self, path, problem: str):
+    def __init__(self, path: Union[str, os.PathLike], problem: str):
         self.path, self.problem = str(path), problem
         super().__init__("%s: %s" % (path, problem))
 
 
-def read_yaml(path, mapping: bool = True) -> Any:
+def read_yaml(path: Union[str, os.PathLike], mapping: bool = True) -> Any:
     """The document of the YAML file at `path` (a dict if `mapping`); YamlFileError otherwise."""
     try:
         with open(path, "rb") as f:

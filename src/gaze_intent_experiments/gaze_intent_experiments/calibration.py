@@ -49,18 +49,22 @@ SEMANTIC = ("pick_target", "pick_distractors", "place_target", "place_distractor
 PAPER_PICK_SUCCESS = {"lined_up": (71.4, 88.9, 79.6), "triangle": (68.6, 88.6, 85.2)}
 # Approximate reading of Figs. 5-6 from the text (see the module docstring), percent of phase time.
 PAPER_SHARES = {
-    "pick": {"pick_target": "largest (~40)", "pick_distractors": "some (~10-15)", "place_target": "brief (~10)",
+    "pick": {"pick_target": "largest (~40)", "pick_distractors": "some (~10-15)",
+             "place_target": "brief (~10)",
              "place_distractors": "~0", "robot": "large, with the target (~30)"},
     # "for about the initial 30 %" of the place phase the picked object is looked at: that alone is
     # ~25-30 % of the phase.
-    "place": {"pick_target": "first ~30 % of the phase (~25-30)", "pick_distractors": "little (<5)",
-              "place_target": "largest (~50)", "place_distractors": "~0", "robot": "discrete (~25)"},
+    "place": {"pick_target": "first ~30 % of the phase (~25-30)",
+              "pick_distractors": "little (<5)",
+              "place_target": "largest (~50)", "place_distractors": "~0",
+              "robot": "discrete (~25)"},
 }
 
 
 @dataclass
 class TrialRecord:
     """One trial, as any source (this loop, a bag) can provide it."""
+
     operator: str
     configuration: str
     pick_target: int
@@ -73,7 +77,8 @@ class TrialRecord:
     t_grasp: float                 # press that held (EVENT_GRASP), nan if none
     t_end: float                   # EVENT_TRIAL_END
     gaze_t: List[float] = field(default_factory=list)       # gaze sample stamps
-    gaze_aoi: List[str] = field(default_factory=list)       # looked-at AoI name ("a0", "b1", "R") or ""
+    # looked-at AoI name ("a0", "b1", "R") or ""
+    gaze_aoi: List[str] = field(default_factory=list)
 
     @property
     def pick_ok(self):
@@ -111,7 +116,8 @@ def _phase_samples(rec, phase):
 
 
 def gaze_shares(records: Sequence[TrialRecord], phase):
-    """Percent of the phase's gaze samples per semantic AoI (invalid/none samples excluded), pooled."""
+    """Percent of the phase's gaze samples per semantic AoI (invalid/none samples excluded),
+    pooled."""
     counts = dict.fromkeys(SEMANTIC, 0)
     for r in records:
         if not r.grasped:
@@ -159,12 +165,14 @@ def picking_times(records, configuration, n_positions):
     for i in range(n_positions):
         v = [r.t_grasp - r.t_start for r in records
              if r.configuration == configuration and r.pick_target == i and r.pick_ok]
-        out.append((float(np.mean(v)) if v else float("nan"), float(np.std(v)) if v else float("nan"), len(v)))
+        out.append((float(np.mean(v)) if v else float("nan"),
+                    float(np.std(v)) if v else float("nan"), len(v)))
     return out
 
 
 # ---------------------------------------------------------------- the closed loop
-def run_session(profile, scene_name, n_trials, seed, rate_hz=100.0, aoi_every=2, rest_s=1.0, tracker_deg=0.6):
+def run_session(profile, scene_name, n_trials, seed, rate_hz=100.0, aoi_every=2, rest_s=1.0,
+                tracker_deg=0.6):
     """Run n_trials closed-loop trials of one operator in one scene; return TrialRecords.
 
     rest_s: the protocol's rest period (5 s in the paper) is shortened, as the
@@ -186,7 +194,8 @@ def run_session(profile, scene_name, n_trials, seed, rate_hz=100.0, aoi_every=2,
     dt = 1.0 / rate_hz
     world = GripperWorld(scene, time_step=dt, seed=int(rng.integers(1 << 31)))
     sched = P.Schedule.random(n_trials, [scene_name], seed=int(rng.integers(1 << 31)))
-    proto = P.TrialProtocol(world, sched, P.ProtocolConfig(rest_s=rest_s), seed=int(rng.integers(1 << 31)))
+    proto = P.TrialProtocol(world, sched, P.ProtocolConfig(rest_s=rest_s),
+                            seed=int(rng.integers(1 << 31)))
     model = OperatorModel(profile, np.random.default_rng(int(rng.integers(1 << 31))))
     analyzer = AoiAnalyzer()
     records, cur = [], None
@@ -199,7 +208,8 @@ def run_session(profile, scene_name, n_trials, seed, rate_hz=100.0, aoi_every=2,
         step += 1
         for ev in proto.update():
             if ev.event == P.EVENT_TRIAL_START:
-                cur = TrialRecord(profile.name, ev.configuration, ev.pick_target, ev.place_target, False, 0, 0,
+                cur = TrialRecord(profile.name, ev.configuration, ev.pick_target, ev.place_target,
+                                  False, 0, 0,
                                   False, ev.t, math.nan, math.nan)
                 bias = tracker_rng.normal(0.0, math.radians(tracker_deg) / math.sqrt(2), 2)
             elif cur is not None and ev.event == P.EVENT_GRASP:
@@ -253,30 +263,37 @@ def report(records, scenes_n):
         paper = PAPER_PICK_SUCCESS.get(conf)
         lines.append("  %-9s %s   %s" % (conf, "  ".join("%s (%2d)" % (_fmt(v), c) for v, c in ms),
                                         "/".join("%.1f" % x for x in paper) if paper else "-"))
-    lines.append("picking time s, mean (sd) of successful picks; paper Fig. 7: position 0 (rear) longest")
+    lines.append("picking time s, mean (sd) of successful picks; paper Fig. 7: position 0 (rear) "
+                 "longest")
     for conf, n in scenes_n.items():
         pt = picking_times(records, conf, n)
         lines.append("  %-9s %s" % (conf, "  ".join("%s (%.2f)" % (_fmt(m), s) for m, s, _ in pt)))
     for phase in ("pick", "place"):
-        lines.append("gaze share %% in the %s phase      measured   paper (approx., from the text)" % phase)
+        lines.append("gaze share %% in the %s phase      measured   paper (approx., from the text)"
+                     % phase)
         for conf in scenes_n:
             sh = gaze_shares([r for r in records if r.configuration == conf], phase)
-            lines.append("  %-9s " % conf + "  ".join("%s %s" % (k, _fmt(sh[k])) for k in SEMANTIC))
-        lines.append("  paper     " + "; ".join("%s %s" % (k, v) for k, v in PAPER_SHARES[phase].items()))
+            lines.append("  %-9s " % conf
+                         + "  ".join("%s %s" % (k, _fmt(sh[k])) for k in SEMANTIC))
+        lines.append("  paper     "
+                     + "; ".join("%s %s" % (k, v) for k, v in PAPER_SHARES[phase].items()))
     tc = time_course(records, "place", "pick_target")
-    lines.append("place phase, %% of gaze on the picked object per tenth: " + " ".join("%.0f" % v for v in tc))
+    lines.append("place phase, %% of gaze on the picked object per tenth: "
+                 + " ".join("%.0f" % v for v in tc))
     fails = {}
     for r in records:
         if not r.success:
             fails[r.failure_reason] = fails.get(r.failure_reason, 0) + 1
     lines.append("trials %d, whole-trial success %.0f %%, failures by reason %s"
-                 % (len(records), 100.0 * sum(r.success for r in records) / max(1, len(records)), fails))
+                 % (len(records), 100.0 * sum(r.success for r in records) / max(1, len(records)),
+                    fails))
     return "\n".join(lines)
 
 
 def default_operator_dir():
     here = os.path.dirname(os.path.abspath(__file__))
-    root = os.environ.get("GAZE_INTENT_ROOT") or os.path.abspath(os.path.join(here, "..", "..", ".."))
+    root = os.environ.get("GAZE_INTENT_ROOT") or os.path.abspath(os.path.join(here, "..", "..",
+                                                                              ".."))
     return os.path.join(root, "config", "operators")
 
 
@@ -306,14 +323,16 @@ def main(argv=None):
 
 
 def print_reports(records, scenes_n, json_path=""):
-    """The report pooled, then per operator; the records without their gaze to `json_path` if given."""
+    """The report pooled, then per operator; the records without their gaze to `json_path` if
+    given."""
     print(report(records, scenes_n))
     for op in sorted({r.operator for r in records}):
         print("\n[%s]" % op)
         print(report([r for r in records if r.operator == op], scenes_n))
     if json_path:
         with open(json_path, "w") as fh:
-            json.dump([{k: v for k, v in asdict(r).items() if not k.startswith("gaze")} for r in records], fh, indent=1)
+            json.dump([{k: v for k, v in asdict(r).items() if not k.startswith("gaze")}
+                       for r in records], fh, indent=1)
 
 
 if __name__ == "__main__":

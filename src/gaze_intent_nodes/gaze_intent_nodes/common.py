@@ -116,7 +116,8 @@ def run_node(node_factory, args=None, poll_s=0.1):
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _on_stop_signal)
     # SIGUSR1 prints every thread's Python stack to stderr (from C, so also while the main thread
-    # is blocked in rcl or the DDS): how a node that does not stop is diagnosed (tests/test_shutdown.py)
+    # is blocked in rcl or the DDS): how a node that does not stop is diagnosed
+    # (tests/test_shutdown.py)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)

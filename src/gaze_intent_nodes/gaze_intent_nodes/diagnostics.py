@@ -43,7 +43,8 @@ _SEEN = weakref.WeakKeyDictionary()
 
 
 def seen_by(sub):
-    """The function to report a message info taken on `sub` to, or None if no diagnostics watch it."""
+    """The function to report a message info taken on `sub` to, or None if no diagnostics watch
+    it."""
     return _SEEN.get(sub)
 
 
@@ -97,7 +98,8 @@ class NodeDiagnostics:
         several publishers, whose losses only the DDS event counts (see above)."""
         st = self.stats(topic, gaps)
         events = event_callbacks or SubscriptionEventCallbacks()
-        events.message_lost = self._chain(events.message_lost, lambda info: self._on_message_lost(st, info))
+        events.message_lost = self._chain(events.message_lost,
+                                          lambda info: self._on_message_lost(st, info))
         events.incompatible_qos = self._chain(events.incompatible_qos,
                                               lambda info: self._on_incompatible(topic, info))
         seen = st.seen
@@ -106,7 +108,8 @@ class NodeDiagnostics:
             seen(info)
             callback(msg)
 
-        sub = self.node.create_subscription(msg_type, topic, cb, qos, event_callbacks=events, **kwargs)
+        sub = self.node.create_subscription(msg_type, topic, cb, qos, event_callbacks=events,
+                                            **kwargs)
         _SEEN[sub] = seen
         return sub
 
@@ -139,8 +142,8 @@ class NodeDiagnostics:
 
     def _on_incompatible(self, topic, info):
         self.count("%s incompatible qos" % topic)
-        self.node.get_logger().error("%s: a publisher offers an incompatible QoS (policy id %d); no message "
-                                     "from it arrives" % (topic, info.last_policy_kind),
+        self.node.get_logger().error("%s: a publisher offers an incompatible QoS (policy id %d); "
+                                     "no message from it arrives" % (topic, info.last_policy_kind),
                                      throttle_duration_sec=LOG_EVERY_S)
 
     def _log_loss(self, st):
@@ -148,7 +151,8 @@ class NodeDiagnostics:
         total = st.lost + st.lost_dds
         if now - st.logged_at >= LOG_EVERY_S and total > st.logged_lost:
             self.node.get_logger().warning(
-                "%s: %d messages lost (%d in all: %d by sequence gaps, %d by DDS events; %d received)"
+                "%s: %d messages lost (%d in all: %d by sequence gaps, %d by DDS events; %d "
+                "received)"
                 % (st.topic, total - st.logged_lost, total, st.lost, st.lost_dds, st.received))
             st.logged_lost, st.logged_at = total, now
 
@@ -165,14 +169,16 @@ class NodeDiagnostics:
             values += [KeyValue(key="%s received" % topic, value=str(st.received)),
                        KeyValue(key="%s lost" % topic, value=str(st.lost)),
                        KeyValue(key="%s lost (dds event)" % topic, value=str(st.lost_dds)),
-                       KeyValue(key="%s rate_hz" % topic, value="%.1f" % ((st.received - st.period_received) / dt))]
+                       KeyValue(key="%s rate_hz" % topic,
+                                value="%.1f" % ((st.received - st.period_received) / dt))]
             st.period_received = st.received
             if st.lost or st.lost_dds:
                 lost_topics.append("%s %d" % (topic, st.lost + st.lost_dds))
         values += [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
         level = DiagnosticStatus.WARN if lost_topics else DiagnosticStatus.OK
         message = ("lost: " + ", ".join(lost_topics)) if lost_topics else "no message lost"
-        return DiagnosticStatus(level=level, name=self.node.get_fully_qualified_name(), message=message,
+        return DiagnosticStatus(level=level, name=self.node.get_fully_qualified_name(),
+                                message=message,
                                 hardware_id="", values=values)
 
     def publish(self):

@@ -43,7 +43,8 @@ class PupilCoreSource(PupilGazeSource):
     def __init__(self, cfg, seed, p):
         corners = np.asarray(p["pupil_screen_corners"], float)
         if corners.shape != (8,):
-            raise ValueError("parameter 'pupil_screen_corners' must be 8 numbers (4 corners x, y), got %d"
+            raise ValueError("parameter 'pupil_screen_corners' must be 8 numbers (4 corners x, "
+                             "y), got %d"
                              % corners.size)
         super().__init__(host=p["pupil_host"], port=p["pupil_port"], topic=p["pupil_topic"],
                          screen_corners=corners.reshape(4, 2), min_confidence=cfg.min_confidence,
@@ -70,23 +71,32 @@ class HeadAttentionSource:
         if self.head is None or t - self.head[0] > self.max_age_s:
             return [device.GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, device.STATUS_LOST)]
         a = self.follower.estimate(self.head[1], self.head[2])
-        return [device.GazeSampleData(t, a.direction, a.azimuth, a.elevation, 1.0, device.STATUS_VALID)]
+        return [device.GazeSampleData(t, a.direction, a.azimuth, a.elevation, 1.0,
+                                      device.STATUS_VALID)]
 
 
 SOURCES = {"sim": SimEyeSource, "pupil_core": PupilCoreSource, "head": HeadAttentionSource}
 _CFG = device.EyeTrackerConfig()
 PARAMS = [
     Param("source", "sim", "gaze source: " + ", ".join(SOURCES), one_of(*SOURCES), read_only=True),
-    Param("rate_hz", _CFG.rate_hz, "tracker sampling rate (Pupil Core in the paper: 100 Hz)", in_range(1.0, 2000.0),
+    Param("rate_hz", _CFG.rate_hz, "tracker sampling rate (Pupil Core in the paper: 100 Hz)",
+          in_range(1.0, 2000.0),
           True),
-    Param("sigma_deg", DEFAULT_SIGMA_DEG, "gaze density sigma of the AoI analysis (paper §3.3: 2 deg)", positive, True),
-    Param("accuracy_deg", _CFG.accuracy_deg, "calibration offset (Pupil Core: 0.6 deg)", non_negative, True),
-    Param("drift_deg", _CFG.drift_deg, "RMS of the slow drift on top of the offset", non_negative, True),
+    Param("sigma_deg", DEFAULT_SIGMA_DEG,
+          "gaze density sigma of the AoI analysis (paper §3.3: 2 deg)", positive, True),
+    Param("accuracy_deg", _CFG.accuracy_deg, "calibration offset (Pupil Core: 0.6 deg)",
+          non_negative, True),
+    Param("drift_deg", _CFG.drift_deg, "RMS of the slow drift on top of the offset", non_negative,
+          True),
     Param("drift_tau_s", _CFG.drift_tau_s, "time constant of the drift", positive, True),
-    Param("precision_deg", _CFG.precision_deg, "RMS sample-to-sample noise (0.08 deg, seed 001)", non_negative, True),
-    Param("min_confidence", _CFG.min_confidence, "below: STATUS_LOW_CONFIDENCE", in_range(0.0, 1.0), True),
-    Param("dropout_rate_hz", _CFG.dropout_rate_hz, "tracking losses per second", non_negative, True),
-    Param("dropout_mean_s", _CFG.dropout_mean_s, "mean duration of a tracking loss", positive, True),
+    Param("precision_deg", _CFG.precision_deg, "RMS sample-to-sample noise (0.08 deg, seed 001)",
+          non_negative, True),
+    Param("min_confidence", _CFG.min_confidence, "below: STATUS_LOW_CONFIDENCE",
+          in_range(0.0, 1.0), True),
+    Param("dropout_rate_hz", _CFG.dropout_rate_hz, "tracking losses per second", non_negative,
+          True),
+    Param("dropout_mean_s", _CFG.dropout_mean_s, "mean duration of a tracking loss", positive,
+          True),
     Param("latency_s", _CFG.latency_s, "delivery delay after capture", in_range(0.0, 1.0), True),
     Param("eye_timeout_s", _CFG.eye_timeout_s, "older eye input counts as lost", positive, True),
     Param("seed", 0, "random seed of the device model", non_negative, True),
@@ -94,14 +104,17 @@ PARAMS = [
     Param("warn_period_s", 2.0, "throttle period of input warnings (wall time)", positive, True),
     Param("pupil_host", "127.0.0.1", "pupil_core: host of Pupil Capture", None, True),
     Param("pupil_port", 50020, "pupil_core: Pupil Remote port", in_range(1, 65535), True),
-    Param("pupil_topic", "gaze.3d.", "pupil_core: 'gaze.3d.' (world camera) or 'surfaces.<name>' (the screen)",
-          lambda v: None if v.startswith(("gaze.", "surfaces.")) else "must start with gaze. or surfaces.", True),
+    Param("pupil_topic", "gaze.3d.",
+          "pupil_core: 'gaze.3d.' (world camera) or 'surfaces.<name>' (the screen)",
+          lambda v: None if v.startswith(("gaze.", "surfaces."))
+          else "must start with gaze. or surfaces.", True),
     Param("pupil_screen_corners", [0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0],
-          "pupil_core, gaze.* topics: the screen's bottom-left, bottom-right, top-right, top-left corners in "
-          "world-camera norm_pos (x, y each)", None, True),
+          "pupil_core, gaze.* topics: the screen's bottom-left, bottom-right, top-right, top-left "
+          "corners in world-camera norm_pos (x, y each)", None, True),
     Param("pupil_screen_aspect", 16.0 / 9.0, "pupil_core: screen width / height", positive, True),
 ]
-CFG_KEYS = ("rate_hz", "accuracy_deg", "drift_deg", "drift_tau_s", "precision_deg", "min_confidence",
+CFG_KEYS = ("rate_hz", "accuracy_deg", "drift_deg", "drift_tau_s", "precision_deg",
+            "min_confidence",
             "dropout_rate_hz", "dropout_mean_s", "latency_s", "eye_timeout_s")
 
 
@@ -120,21 +133,25 @@ class EyeTrackerCore:
         self.rate_hz = cfg.rate_hz
         self.sigma = float(p.get("sigma_deg", DEFAULT_SIGMA_DEG))
         self.analyzer = AoiAnalyzer(self.sigma, int(p.get("cylinder_sides", 16)))
-        self.source = SOURCES[p.get("source", "sim")](cfg, int(p.get("seed", 0) if seed is None else seed), p)
+        self.source = SOURCES[p.get("source", "sim")](cfg, int(p.get("seed", 0) if seed is None
+                                                               else seed), p)
         self.scene, self.scene_error, self.gripper = None, None, None
         self.warn = warn or (lambda key, text: None)
 
     @classmethod
     def from_params(cls, params, seed=None, warn=None, reuse_unchanged=False):
-        """From a parameter dict (e.g. config/eye_tracker.yaml); missing keys take the declared defaults."""
+        """From a parameter dict (e.g. config/eye_tracker.yaml); missing keys take the declared
+        defaults."""
         p = {spec.name: spec.default for spec in PARAMS}
         p.update(params)
         return cls(p, seed, warn, reuse_unchanged)
 
     def set_scene(self, m: SceneState):
         try:
-            self.scene, self.scene_error = objects_from_scene_msg(m, self.scene, self.reuse_unchanged), None
-            if hasattr(self.source, "set_view"):        # a device source maps screen points with the viewer camera
+            self.scene, self.scene_error = objects_from_scene_msg(m, self.scene,
+                                                                  self.reuse_unchanged), None
+            # a device source maps screen points with the viewer camera
+            if hasattr(self.source, "set_view"):
                 self.source.set_view(m.viewer_hfov)
         except AoiInputError as exc:
             self.scene, self.scene_error = None, "/world/scene unusable: %s" % exc
@@ -161,14 +178,17 @@ class EyeTrackerCore:
             return aoi_to_msg(s.t, None, status=status, sigma_deg=self.sigma)
         if scene.has_effector() and self.gripper is None:
             self.warn("gripper", "no /world/gripper/pose received yet: no gripper AoI")
-            return aoi_to_msg(s.t, scene, status=AoiLikelihoods.STATUS_NO_SCENE, sigma_deg=self.sigma)
+            return aoi_to_msg(s.t, scene, status=AoiLikelihoods.STATUS_NO_SCENE,
+                              sigma_deg=self.sigma)
         try:
             if scene.has_effector():
                 scene = scene.with_effector_pose(*self.gripper)
             result = self.analyzer.analyze(s.direction, scene)
-            if not (np.all(np.isfinite(result.likelihoods)) and np.all(np.isfinite(result.visible_fraction))):
+            if not (np.all(np.isfinite(result.likelihoods))
+                    and np.all(np.isfinite(result.visible_fraction))):
                 raise AoiInputError("non-finite likelihoods (scene poses?)")
         except AoiInputError as exc:
             self.warn("aoi", "AoI analysis refused its input: %s" % exc)
-            return aoi_to_msg(s.t, scene, status=AoiLikelihoods.STATUS_INVALID_INPUT, sigma_deg=self.sigma)
+            return aoi_to_msg(s.t, scene, status=AoiLikelihoods.STATUS_INVALID_INPUT,
+                              sigma_deg=self.sigma)
         return aoi_to_msg(s.t, scene, result, sigma_deg=self.sigma)

@@ -1,4 +1,5 @@
-"""Parameter declaration with descriptors and validation (as ros2/demos' demo_nodes_py declares them).
+"""Parameter declaration with descriptors and validation (as ros2/demos' demo_nodes_py declares
+them).
 
 `declare_validated(node, specs)` declares each parameter with a description and
 refuses a bad value at start-up with one line naming the node and the parameter;
@@ -61,15 +62,18 @@ def _is_number(v):
 
 
 def finite(v):
-    return None if (_is_number(v) and math.isfinite(v)) else "must be a finite number, got %r" % (v,)
+    return None if (_is_number(v)
+                    and math.isfinite(v)) else "must be a finite number, got %r" % (v,)
 
 
 def positive(v):
-    return None if (_is_number(v) and math.isfinite(v) and v > 0) else "must be finite and > 0, got %r" % (v,)
+    return None if (_is_number(v) and math.isfinite(v)
+                    and v > 0) else "must be finite and > 0, got %r" % (v,)
 
 
 def non_negative(v):
-    return None if (_is_number(v) and math.isfinite(v) and v >= 0) else "must be finite and >= 0, got %r" % (v,)
+    return None if (_is_number(v) and math.isfinite(v)
+                    and v >= 0) else "must be finite and >= 0, got %r" % (v,)
 
 
 def in_range(lo, hi):
@@ -81,7 +85,8 @@ def in_range(lo, hi):
 
 def one_of(*choices):
     def check(v):
-        return None if v in choices else "must be one of %s, got %r" % (", ".join(map(repr, choices)), v)
+        return None if v in choices else "must be one of %s, got %r" % (", ".join(map(repr,
+                                                                                      choices)), v)
     return check
 
 
@@ -100,7 +105,8 @@ def _kind(value):
     for t in (bool, int, float, str):
         if isinstance(value, t):
             return t, False
-    raise ValueError("a Param default must be a bool, int, float, str or a list of one of these, got %r" % (value,))
+    raise ValueError("a Param default must be a bool, int, float, str or a list of one of these, "
+                     "got %r" % (value,))
 
 
 def _describe(v):
@@ -110,12 +116,13 @@ def _describe(v):
         return "%r (a list)" % (list(v),)
     for t in (bool, int, float, str):
         if isinstance(v, t):
-            return "%r (%s)" % (v, {bool: "a bool", int: "an integer", float: "a double", str: "a string"}[t])
+            return "%r (%s)" % (v, {bool: "a bool", int: "an integer", float: "a double",
+                                    str: "a string"}[t])
     return repr(v)
 
 
 def _coerce_scalar(t, v):
-    """v as type t (an integer is taken for a float), or None if it does not fit."""
+    """V as type t (an integer is taken for a float), or None if it does not fit."""
     if t is float and _is_number(v):
         return float(v)
     if t is int and isinstance(v, int) and not isinstance(v, bool) and _INT64[0] <= v <= _INT64[1]:
@@ -135,7 +142,8 @@ def coerce(default, value, name="name"):
         out = None if not items else [_coerce_scalar(t, x) for x in items]
         if out is None or any(x is None for x in out):
             return None, "must be a non-empty list of %ss, got %s" % (
-                {bool: "bool", int: "integer", float: "number", str: "string"}[t], _describe(value))
+                {bool: "bool", int: "integer", float: "number", str: "string"}[t],
+                _describe(value))
         return out, None
     out = _coerce_scalar(t, value)
     if out is None:
@@ -195,7 +203,8 @@ def _rcl_value(node):
 def _node_pattern(pattern):
     """A regex for an rcl node-name pattern (/**: any namespace, *: one name)."""
     parts = [p for p in pattern.strip("/").split("/") if p]
-    rx = "".join("(/[^/]+)*" if p == "**" else "/[^/]+" if p == "*" else "/" + re.escape(p) for p in parts)
+    rx = "".join("(/[^/]+)*" if p == "**" else "/[^/]+" if p == "*" else "/" + re.escape(p)
+                 for p in parts)
     return re.compile("^%s$" % rx)
 
 
@@ -229,7 +238,8 @@ def _file_values(path, node_name, fqn):
         for k, v in node.value:
             key = str(k.value)
             if key == "ros__parameters":
-                if isinstance(v, yaml.MappingNode) and _matches("/".join(path_keys), node_name, fqn):
+                if isinstance(v, yaml.MappingNode) and _matches("/".join(path_keys), node_name,
+                                                                fqn):
                     params(v, "")
             else:
                 walk(v, path_keys + [key])
@@ -285,7 +295,8 @@ def overrides(node, argv=None, origins=None):
     """{name: value} of every override given to `node`: rclpy's (parameter_overrides and the
     --ros-args), corrected by command_line_values where rcl's merge kept an earlier value of
     another type; `origins` as for command_line_values."""
-    # rclpy keeps the overrides in Node._parameter_overrides (no public accessor; stable Humble-Jazzy)
+    # rclpy keeps the overrides in Node._parameter_overrides (no public accessor; stable
+    # Humble-Jazzy)
     given = {k: p.value for k, p in node._parameter_overrides.items()}
     for k, v in command_line_values(node, argv, origins).items():
         if k not in given or not _same_type(given[k], v):
@@ -310,7 +321,8 @@ def declare_validated(node, specs, argv=None):
     def fail(name, err):
         where = origins.get(name, "-p")
         raise ParameterError("node %s: parameter '%s' %s%s" % (node.get_name(), name, err,
-                                                               "" if where == "-p" else " (in %s)" % where))
+                                                               "" if where == "-p"
+                                                               else " (in %s)" % where))
 
     for spec in specs:
         value = given.get(spec.name, spec.default)
@@ -322,7 +334,8 @@ def declare_validated(node, specs, argv=None):
         if err:
             fail(spec.name, err)
         desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
-        values[spec.name] = node.declare_parameter(spec.name, value, desc, ignore_override=True).value
+        values[spec.name] = node.declare_parameter(spec.name, value, desc,
+                                                   ignore_override=True).value
         by_name[spec.name] = spec
 
     for k in BUILTIN_PARAMETERS:
@@ -360,7 +373,8 @@ def declare_validated(node, specs, argv=None):
             if err is None and spec.check is not None:
                 err = spec.check(v)
             if err:
-                return SetParametersResult(successful=False, reason="parameter '%s' %s" % (p.name, err))
+                return SetParametersResult(successful=False,
+                                           reason="parameter '%s' %s" % (p.name, err))
         return SetParametersResult(successful=True)
 
     node.add_pre_set_parameters_callback(pre_set)

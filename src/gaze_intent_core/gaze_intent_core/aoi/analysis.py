@@ -165,7 +165,7 @@ class AoiAnalyzer:
         self._ctx = GridContext.create()
 
     def analyze(self, gaze_dir: Sequence[float], scene: SceneDesc) -> AoiResult:
-        """AoI likelihoods of one gaze direction (viewer frame, any length > 0)."""
+        """`AoI` likelihoods of one gaze direction (viewer frame, any length > 0)."""
         if (type(gaze_dir) is tuple and len(gaze_dir) == 3
                 and all(type(c) is float for c in gaze_dir)):
             x, y, z = gaze_dir
@@ -241,5 +241,5 @@ class AoiAnalyzer:
 
 def compute_aoi(gaze_dir: Sequence[float], scene: SceneDesc, sigma_deg: float = DEFAULT_SIGMA_DEG,
                 sides: int = DEFAULT_SIDES) -> AoiResult:
-    """AoI likelihoods of a gaze direction, building the geometry anew (one-shot convenience)."""
+    """`AoI` likelihoods of a gaze direction, building the geometry anew (one-shot convenience)."""
     return AoiAnalyzer(sigma_deg, sides).analyze(gaze_dir, scene)

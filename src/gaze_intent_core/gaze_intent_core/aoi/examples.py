@@ -20,16 +20,19 @@ def viewer_quat(position=VIEWER_POSITION, target=(0.0, 0.0, 0.1)):
     return tuple(matrix_to_quat(look_at_matrix(position, target)))
 
 
-def lined_up_scene(n=3, m=3, spacing=0.3, place_visible=(True,), gripper=(0.0, 0.0, 0.35), table=True):
-    """n cylinders, m disks (place_visible cycles over them), a gripper box, a table."""
+def lined_up_scene(n=3, m=3, spacing=0.3, place_visible=(True,), gripper=(0.0, 0.0, 0.35),
+                   table=True):
+    """N cylinders, m disks (place_visible cycles over them), a gripper box, a table."""
     objs = []
     xs = lambda k: spacing * ((k - 1) / 2.0 - np.arange(k))   # rear (largest x) first
     for i, x in enumerate(xs(n)):
-        objs.append(ObjectDesc("cylinder_%d" % i, KIND_PICKABLE, i, SHAPE_CYLINDER, (0.05, 0.05, 0.2),
+        objs.append(ObjectDesc("cylinder_%d" % i, KIND_PICKABLE, i, SHAPE_CYLINDER,
+                               (0.05, 0.05, 0.2),
                                (float(x), 0.3, 0.1), IDENTITY))
     for j, x in enumerate(xs(m)):
         vis = bool(place_visible[j % len(place_visible)])
-        objs.append(ObjectDesc("place_%d" % j, KIND_PLACE_TARGET, j, SHAPE_DISK, (0.07, 0.07, 0.005),
+        objs.append(ObjectDesc("place_%d" % j, KIND_PLACE_TARGET, j, SHAPE_DISK,
+                               (0.07, 0.07, 0.005),
                                (float(x), -0.3, 0.0025), IDENTITY, visible=vis))
     if gripper is not None:
         objs.append(ObjectDesc("gripper", KIND_EFFECTOR, 0, SHAPE_BOX, (0.04, 0.12, 0.16),

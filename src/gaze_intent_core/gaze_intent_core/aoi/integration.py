@@ -8,12 +8,13 @@ The azimuth profile is widened by 1/cos(el_gaze) so that the density is isotropi
 on the sphere, not on the map (a no-op straight ahead, 6 % at 20 deg).
 """
 import math
-from typing import Tuple
+from typing import List, Tuple
 
 import numpy as np
 from scipy.special import erf
 
 from .grid import RES_DEG, view_grid
+from .object_view import ObjectView
 
 DEFAULT_SIGMA_DEG = 2.0          # paper §3.3
 
@@ -49,7 +50,7 @@ class PixelConcat:
     __slots__ = ("keys", "raster_of", "weights_of", "pos", "order", "start", "total", "rows",
                  "cols", "weights", "obj")
 
-    def __init__(self, drawn, visible_sr):
+    def __init__(self, drawn: List[Tuple[int, ObjectView]], visible_sr: np.ndarray):
         """drawn: [(object index, object_view.ObjectView)]; visible_sr: their pixel weights."""
         n = sum(view.n for _, view in drawn)
         cap = max(2 * n, 1024)

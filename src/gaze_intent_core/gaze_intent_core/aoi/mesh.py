@@ -130,6 +130,7 @@ CONVEX_TOL_M = 1e-9  # how far a vertex may lie in front of a face plane of its 
 @dataclass
 class ConvexParts:
     """A mesh that is a union of closed convex bodies, one per connected component."""
+
     normals: np.ndarray              # (Q*P, 3) object-frame outward unit normals: part q's in rows
     offsets: np.ndarray              # (Q*P,)   q*P .. q*P+P-1, zero-padded (n = 0: never binds)
     n_parts: int                     # Q
@@ -146,6 +147,7 @@ class ConvexParts:
 @dataclass
 class MeshTopology:
     """What convex_parts needs of a mesh's triangle indices alone (found once per index array)."""
+
     tri_part: np.ndarray             # (K,) part of each triangle
     n_parts: int
     tri_order: np.ndarray            # as ConvexParts
@@ -162,7 +164,7 @@ class MeshTopology:
 
 
 def mesh_topology(triangles, n_vertices: int) -> Optional[MeshTopology]:
-    """MeshTopology of a mesh whose connected components (triangles sharing vertex indices)
+    """`MeshTopology` of a mesh whose connected components (triangles sharing vertex indices)
     are closed, consistently oriented surfaces: every directed edge occurs once and its
     reverse once. None for any other mesh (open, non-manifold, inconsistently oriented)."""
     t = np.asarray(triangles, np.int64)
@@ -202,7 +204,7 @@ def mesh_topology(triangles, n_vertices: int) -> Optional[MeshTopology]:
 
 def convex_parts(vertices, triangles,
                  topology: Optional[MeshTopology] = None) -> Optional[ConvexParts]:
-    """ConvexParts of a mesh whose every connected component is a closed convex body with
+    """`ConvexParts` of a mesh whose every connected component is a closed convex body with
     outward (CCW) triangles: every vertex of a part lies on or behind every face plane of
     it (CONVEX_TOL_M), each plane has some vertex of its part behind it (no flat sheet),
     and the part's volume is positive. None for any other mesh. Coplanar neighbouring

@@ -8,7 +8,8 @@ from typing import Optional
 
 import numpy as np
 
-from .mesh import MIN_TRIANGLE_AREA_M2, Mesh, convex_parts, mesh_topology, object_mesh
+from .mesh import (MIN_TRIANGLE_AREA_M2, ConvexParts, Mesh, MeshTopology, convex_parts,
+                   mesh_topology, object_mesh)
 from .rays import cross
 from .scene import SHAPE_MESH, ObjectDesc
 
@@ -42,7 +43,8 @@ class ObjectGeometry:
     __slots__ = ("convex", "vertices", "tris", "tri_normals", "tri_offsets", "plane_normals",
                  "plane_offsets", "parts", "topo", "cover")
 
-    def __init__(self, mesh: Mesh, tri_normals=None, topo=None, parts=None):
+    def __init__(self, mesh: Mesh, tri_normals: Optional[np.ndarray] = None,
+                 topo: Optional[MeshTopology] = None, parts: Optional[ConvexParts] = None):
         """`tri_normals`, `topo`, `parts`: of a SHAPE_MESH known to the caller, else found here."""
         self.convex = mesh.convex
         self.vertices, self.tris = v, t = mesh.vertices, mesh.triangles

@@ -14,7 +14,7 @@ decide which are the object's. Hence a silhouette may be drawn a hair too large.
 Triangles straddling the eye plane are clipped to x >= NEAR_M first.
 """
 from dataclasses import dataclass
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -161,7 +161,8 @@ class Raster:
     __slots__ = ("rows", "cols", "flat", "rays", "n", "box", "pixel_sr", "bins", "all_in",
                  "active")
 
-    def __init__(self, pixels, all_in, active, ctx: GridContext):
+    def __init__(self, pixels: Optional[Tuple[np.ndarray, np.ndarray, tuple]], all_in: bool,
+                 active: Optional[np.ndarray], ctx: GridContext):
         if pixels is None:
             rows = cols = np.zeros(0, np.intp)
             box = None

@@ -23,15 +23,18 @@ KIND_NAMES = {KIND_PICKABLE: "pickable", KIND_PLACE_TARGET: "place_target",
               KIND_EFFECTOR: "effector", KIND_STATIC: "static"}
 AOI_KINDS = (KIND_PICKABLE, KIND_PLACE_TARGET, KIND_EFFECTOR)  # also the AoI order
 
-SHAPE_CYLINDER = 0      # dimensions = [radius_x, radius_y, height], axis local z, origin at the centre
+# dimensions = [radius_x, radius_y, height], axis local z, origin at the centre
+SHAPE_CYLINDER = 0
 SHAPE_BOX = 1           # dimensions = [size_x, size_y, size_z], origin at the centre
 SHAPE_DISK = 2          # a flat cylinder: [radius_x, radius_y, thickness]
 SHAPE_MESH = 3          # mesh_vertices (N,3) / mesh_triangles (K,3), CCW seen from outside
-SHAPE_NAMES = {SHAPE_CYLINDER: "cylinder", SHAPE_BOX: "box", SHAPE_DISK: "disk", SHAPE_MESH: "mesh"}
+SHAPE_NAMES = {SHAPE_CYLINDER: "cylinder", SHAPE_BOX: "box", SHAPE_DISK: "disk",
+               SHAPE_MESH: "mesh"}
 
 
 class AoiInputError(ValueError):
-    """The scene or gaze given to the AoI analysis is unusable; the text says which input and why."""
+    """The scene or gaze given to the AoI analysis is unusable; the text says which input and
+    why."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,7 +70,7 @@ def aoi_name(kind, index):
 
 
 def aoi_layout(objects):
-    """AoI order of a scene: object positions sorted a_0..a_{n-1}, b_0..b_{m-1}, R, and
+    """`AoI` order of a scene: object positions sorted a_0..a_{n-1}, b_0..b_{m-1}, R, and
     their (names, object_names, kinds, indices) (paper §3.3, eq. 1)."""
     order = sorted((i for i, o in enumerate(objects) if o.kind in AOI_KINDS),
                    key=lambda i: (AOI_KINDS.index(objects[i].kind), objects[i].index))
@@ -90,7 +93,8 @@ def _check_object(o):
     if pos.shape != (3,) or not np.all(np.isfinite(pos)):
         raise AoiInputError("%s: position %s is not a finite 3-vector" % (where, pos.tolist()))
     if q.shape != (4,) or not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
-        raise AoiInputError("%s: orientation %s is not a finite non-zero quaternion" % (where, q.tolist()))
+        raise AoiInputError("%s: orientation %s is not a finite non-zero quaternion"
+                            % (where, q.tolist()))
     if o.shape != SHAPE_MESH:
         d = np.asarray(o.dimensions, float)
         if d.shape != (3,) or not np.all(np.isfinite(d)) or np.any(d <= 0):
@@ -112,10 +116,13 @@ class SceneDesc:
         visibility and mesh arrays), reuse its checks and geometry key."""
         self.viewer_position = np.asarray(viewer_position, float).reshape(3)
         self.viewer_quat = np.asarray(viewer_quat, float).reshape(4)
-        if (previous is not None and self.viewer_position.tobytes() == previous.viewer_position.tobytes()
+        if (previous is not None
+            and self.viewer_position.tobytes() == previous.viewer_position.tobytes()
                 and self.viewer_quat.tobytes() == previous.viewer_quat.tobytes()):
-            self.viewer_position, self.viewer_quat = previous.viewer_position, previous.viewer_quat  # checked
-        elif not (np.all(np.isfinite(self.viewer_position)) and np.all(np.isfinite(self.viewer_quat))
+            # checked
+            self.viewer_position, self.viewer_quat = previous.viewer_position, previous.viewer_quat
+        elif not (np.all(np.isfinite(self.viewer_position))
+                  and np.all(np.isfinite(self.viewer_quat))
                   and np.linalg.norm(self.viewer_quat) > 1e-9):
             raise AoiInputError("viewer pose %s %s is not finite" % (self.viewer_position.tolist(),
                                                                    self.viewer_quat.tolist()))
@@ -127,7 +134,8 @@ class SceneDesc:
             if p is not None and p[0] is o:
                 gkey = p[1]
             elif p is not None and _same_geometry(o, p[0]):
-                if not _pose_surely_valid(o):  # else _check_object would pass: only the pose is new
+                # else _check_object would pass: only the pose is new
+                if not _pose_surely_valid(o):
                     _check_object(o)
                 gkey = p[1]
             else:
@@ -136,7 +144,8 @@ class SceneDesc:
             gkeys.append(gkey)
         gkeys = tuple(gkeys)
         same = previous is not None and gkeys == previous.geometry_key
-        if not same:                       # names, kinds and indices are in the keys: checked before if same
+        # names, kinds and indices are in the keys: checked before if same
+        if not same:
             _check_names(self.objects)
         self.positions = np.array([o.position for o in self.objects], float).reshape(-1, 3)
         self.quats = np.array([o.quat for o in self.objects], float).reshape(-1, 4)
@@ -145,9 +154,11 @@ class SceneDesc:
         self._by_name = {o.name: (o, g) for o, g in zip(self.objects, gkeys)}
         # the AoI layout depends only on the objects' names, kinds and indices (in the keys)
         self._sig = previous._sig if same else tuple(g[:3] for g in gkeys)
-        if previous is not None and (self.geometry_key is previous.geometry_key or self._sig == previous._sig):
+        if previous is not None and (self.geometry_key is previous.geometry_key
+                                     or self._sig == previous._sig):
             self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds, self.aoi_indices = (
-                previous.aoi_order, previous.aoi_names, previous.aoi_object_names, previous.aoi_kinds,
+                previous.aoi_order, previous.aoi_names, previous.aoi_object_names,
+                previous.aoi_kinds,
                 previous.aoi_indices)
             self._effectors = previous._effectors
         else:
@@ -166,10 +177,12 @@ class SceneDesc:
             idx = np.flatnonzero(changed).tolist()
             if len(idx) > 4:
                 self.rotations[changed] = quats_to_matrices(self.quats[changed])
-            else:                                              # the same arithmetic in Python floats
+            # the same arithmetic in Python floats
+            else:
                 for i in idx:
                     x, y, z, w = self.quats[i].tolist()
-                    n = math.sqrt(x * x + y * y + z * z + w * w)   # np.linalg.norm of four, bit for bit
+                    # np.linalg.norm of four, bit for bit
+                    n = math.sqrt(x * x + y * y + z * z + w * w)
                     self.rotations[i] = _quat_to_matrix(x / n, y / n, z / n, w / n)
         else:
             self.rotations = quats_to_matrices(self.quats)
@@ -181,7 +194,8 @@ class SceneDesc:
         """A copy whose effector(s) take this pose (the fresher /world/gripper/pose)."""
         px, py, pz = position = _floats(position, 3)
         qx, qy, qz, qw = quat = _floats(quat, 4)
-        nq = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)   # as np.linalg.norm of four, bit for bit
+        # as np.linalg.norm of four, bit for bit
+        nq = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
         if not (math.isfinite(px + py + pz) and math.isfinite(nq) and nq > 1e-9):
             raise AoiInputError("gripper pose %s %s is not finite" % (list(position), list(quat)))
         new = object.__new__(SceneDesc)
@@ -256,7 +270,7 @@ def _dimensions_surely_valid(d):
 
 
 def _same_geometry(o, p):
-    """o and p share everything but the pose (mesh arrays by identity: no byte comparison)."""
+    """O and p share everything but the pose (mesh arrays by identity: no byte comparison)."""
     return (o.name == p.name and o.kind == p.kind and o.index == p.index and o.shape == p.shape
             and o.visible == p.visible and tuple(o.dimensions) == tuple(p.dimensions)
             and o.mesh_vertices is p.mesh_vertices and o.mesh_triangles is p.mesh_triangles)

@@ -71,7 +71,8 @@ def screen_to_direction(sx, sy, hfov, aspect):
 class PupilRemote:
     """The REQ side: SUB_PORT and time sync, each request bounded by `timeout_s`."""
 
-    def __init__(self, ctx, host="127.0.0.1", port=50020, timeout_s=REQUEST_TIMEOUT_S, clock=time.monotonic):
+    def __init__(self, ctx, host="127.0.0.1", port=50020, timeout_s=REQUEST_TIMEOUT_S,
+                 clock=time.monotonic):
         self.ctx, self.host, self.port, self.timeout_s, self.clock = ctx, host, int(port), timeout_s, clock
         self.sock = None
 
@@ -88,13 +89,15 @@ class PupilRemote:
             return self.sock.recv_string()
         except zmq.Again:
             self.close()
-            raise PupilError("Pupil Remote at %s:%d did not answer %r within %.1f s (is Pupil Capture running "
-                             "with Pupil Remote on?)" % (self.host, self.port, text, self.timeout_s)) from None
+            raise PupilError("Pupil Remote at %s:%d did not answer %r within %.1f s (is Pupil "
+                             "Capture running with Pupil Remote on?)"
+                             % (self.host, self.port, text, self.timeout_s)) from None
 
     def sub_port(self):
         reply = self._request("SUB_PORT")
         if not reply.isdigit():
-            raise PupilError("Pupil Remote at %s:%d answered SUB_PORT with %r" % (self.host, self.port, reply))
+            raise PupilError("Pupil Remote at %s:%d answered SUB_PORT with %r"
+                             % (self.host, self.port, reply))
         return int(reply)
 
     def clock_offset(self):
@@ -105,7 +108,8 @@ class PupilRemote:
         try:
             pupil_t = float(reply)
         except ValueError:
-            raise PupilError("Pupil Remote at %s:%d answered 't' with %r" % (self.host, self.port, reply)) from None
+            raise PupilError("Pupil Remote at %s:%d answered 't' with %r"
+                             % (self.host, self.port, reply)) from None
         return pupil_t - 0.5 * (t0 + t1)
 
     def close(self):
@@ -117,14 +121,16 @@ class PupilRemote:
 class PupilGazeSource:
     """step(t) -> [GazeSampleData] of the gaze data received since the last step."""
 
-    def __init__(self, host="127.0.0.1", port=50020, topic="gaze.3d.", screen_corners=None, min_confidence=0.6,
+    def __init__(self, host="127.0.0.1", port=50020, topic="gaze.3d.", screen_corners=None,
+                 min_confidence=0.6,
                  hfov=math.radians(60.0), aspect=16 / 9, lost_after_s=0.1, reconnect_s=1.0,
                  timeout_s=REQUEST_TIMEOUT_S, clock=time.monotonic):
         if not (topic.startswith("gaze.") or topic.startswith("surfaces.")):
             raise ValueError("pupil topic must start with 'gaze.' or 'surfaces.', got %r" % topic)
         self.topic = topic
         self.surface = topic.startswith("surfaces.")
-        corners = screen_corners if screen_corners is not None else [[0, 0], [1, 0], [1, 1], [0, 1]]
+        corners = screen_corners if screen_corners is not None else [[0, 0], [1, 0], [1, 1],
+                                                                     [0, 1]]
         self.H = screen_transform(corners)
         self.min_confidence, self.hfov, self.aspect = float(min_confidence), float(hfov), float(aspect)
         self.lost_after_s, self.reconnect_s, self.clock = float(lost_after_s), float(reconnect_s), clock
@@ -162,20 +168,24 @@ class PupilGazeSource:
         t = float(pupil_t) - self.offset
         conf = float(confidence)
         if not (math.isfinite(conf) and conf >= self.min_confidence):
-            return GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, conf if math.isfinite(conf) else 0.0,
+            return GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0,
+                                  conf if math.isfinite(conf) else 0.0,
                                   STATUS_LOW_CONFIDENCE)
         sx, sy = norm_pos if self.surface else apply_transform(self.H, norm_pos)
-        if not (on_screen and math.isfinite(sx) and math.isfinite(sy) and 0 <= sx <= 1 and 0 <= sy <= 1):
+        if not (on_screen and math.isfinite(sx) and math.isfinite(sy) and 0 <= sx <= 1
+                and 0 <= sy <= 1):
             return GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, conf, STATUS_LOST)
         d = screen_to_direction(sx, sy, self.hfov, self.aspect)
-        return GazeSampleData(t, tuple(float(c) for c in d), math.atan2(d[1], d[0]), math.asin(d[2]), conf,
+        return GazeSampleData(t, tuple(float(c) for c in d), math.atan2(d[1], d[0]),
+                              math.asin(d[2]), conf,
                               STATUS_VALID)
 
     def decode(self, payload):
         """[GazeSampleData] of one msgpack payload (a gaze datum or a surface datum)."""
         m = msgpack.unpackb(payload, raw=False)
         if self.surface:
-            return [self._sample(g["timestamp"], g["norm_pos"], g["confidence"], bool(g.get("on_surf", True)))
+            return [self._sample(g["timestamp"], g["norm_pos"], g["confidence"],
+                                 bool(g.get("on_surf", True)))
                     for g in m.get("gaze_on_surfaces", [])]
         return [self._sample(m["timestamp"], m["norm_pos"], m["confidence"])]
 
@@ -205,7 +215,8 @@ class PupilGazeSource:
         return [GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, STATUS_LOST)]
 
     def close(self):
-        """Close the sockets and the ZeroMQ context (an open socket would block the process's exit)."""
+        """Close the sockets and the ZeroMQ context (an open socket would block the process's
+        exit)."""
         self.remote.close()
         self.sub = None
         self.ctx.destroy(linger=0)

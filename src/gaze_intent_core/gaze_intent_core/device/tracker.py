@@ -33,7 +33,8 @@ STATUS_BLINK = 1
 STATUS_LOW_CONFIDENCE = 2
 STATUS_LOST = 3
 STATUS_INVALID_INPUT = 4
-STATUS_NAMES = {STATUS_VALID: "valid", STATUS_BLINK: "blink", STATUS_LOW_CONFIDENCE: "low confidence",
+STATUS_NAMES = {STATUS_VALID: "valid", STATUS_BLINK: "blink",
+                STATUS_LOW_CONFIDENCE: "low confidence",
                 STATUS_LOST: "lost", STATUS_INVALID_INPUT: "invalid input"}
 
 
@@ -60,13 +61,15 @@ class EyeTrackerConfig:
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError("eye tracker %s must be finite and >= 0, got %r" % (name, v))
         if not 0.0 <= self.min_confidence <= 1.0:
-            raise ValueError("eye tracker min_confidence must be in [0, 1], got %r" % self.min_confidence)
+            raise ValueError("eye tracker min_confidence must be in [0, 1], got %r"
+                             % self.min_confidence)
         return self
 
 
 @dataclass
 class EyeInput:
     """The operator's eyes at time `t` (OperatorEye): viewer-frame direction, lids."""
+
     t: float
     direction: tuple
     eyes_open: bool = True

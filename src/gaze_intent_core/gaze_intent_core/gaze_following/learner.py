@@ -37,10 +37,12 @@ class ActorCritic:
     def act(self, u, rng, beta=None):
         """(action drawn from the policy, the policy)."""
         p = self.policy(u, beta)
-        return min(int(np.searchsorted(p.cumsum(), rng.random() * p.sum(), side="right")), len(p) - 1), p
+        return min(int(np.searchsorted(p.cumsum(), rng.random() * p.sum(), side="right")),
+                   len(p) - 1), p
 
     def update(self, u, action, reward, p=None):
-        """One TD step for (u, action, reward); returns delta. p: the policy the action was drawn from."""
+        """One TD step for (u, action, reward); returns delta. p: the policy the action was drawn
+        from."""
         if p is None:
             p = self.policy(u)
         delta = reward - float(self.w @ u)

@@ -78,7 +78,8 @@ class BinWorld:
                                 r[self.bin_depth] * np.cos(self.bin_angle)], axis=1)
         self.caregiver_bin = self.bin_index(DIRECTIONS_DEG.index(0.0), DEPTHS_M.index(0.5))
         self.caregiver_dir = int(self.bin_dir[self.caregiver_bin])
-        # the caregiver faces the robot (-y); a pose is the angle from that, to the robot's right > 0
+        # the caregiver faces the robot (-y); a pose is the angle from that, to the robot's right >
+        # 0
         rel = self.bin_xy - self.bin_xy[self.caregiver_bin]
         ahead = -rel[:, 1]
         angle = np.degrees(np.arctan2(rel[:, 0], ahead))
@@ -103,12 +104,14 @@ class BinWorld:
 class Scene:
     """Objects of one scene, per bin: saliency Phi (0 = none; the caregiver's bin holds the
     caregiver), perceived phi (habituated), and what the robot sees from each direction."""
+
     original: np.ndarray     # (n_bins,) Phi
     perceived: np.ndarray    # (n_bins,) phi
     present: np.ndarray      # (n_bins,) bool, objects and the caregiver
     attended: int            # the bin the caregiver looks at (-1: at the robot)
     visible: np.ndarray      # (n_dirs, n_bins) bool: bins seen while facing each direction
-    foveation: np.ndarray    # (n_dirs, n_bins): f_j (eq. 6) of each bin's object from each direction, 0 if none
+    # (n_dirs, n_bins): f_j (eq. 6) of each bin's object from each direction, 0 if none
+    foveation: np.ndarray
 
 
 def sample_scene(world, rng):
@@ -130,7 +133,8 @@ def sample_scene(world, rng):
     dir_angles = np.radians(np.asarray(DIRECTIONS_DEG))
     theta = angle[None, :] - dir_angles[:, None]
     foveation = np.exp(-theta ** 2 / np.radians(cfg.sigma_f_deg) ** 2) * present
-    return Scene(original, original.copy(), present, attended, _visibility(world, present), foveation)
+    return Scene(original, original.copy(), present, attended, _visibility(world, present),
+                 foveation)
 
 
 def _visibility(world, present):
@@ -172,7 +176,8 @@ class GazeFollowingEnv:
         self._see()
 
     def head_pose(self):
-        """The caregiver's pose index (its line of sight to what it attends to; 2 = at the robot)."""
+        """The caregiver's pose index (its line of sight to what it attends to; 2 = at the
+        robot)."""
         a = self.scene.attended
         return int(self.world.bin_pose[a]) if a >= 0 else HEAD_POSES_DEG.index(0.0)
 
@@ -180,7 +185,8 @@ class GazeFollowingEnv:
         """Eq. 5: visible locations get the foveated, habituated saliency there; the rest decay."""
         d = self.world.bin_dir[self.fixation]
         visible = self.scene.visible[d]
-        self.s = np.where(visible, self.scene.foveation[d] * self.scene.perceived, self.world.config.decay * self.s)
+        self.s = np.where(visible, self.scene.foveation[d] * self.scene.perceived,
+                          self.world.config.decay * self.s)
         self._face_visible = bool(visible[self.world.caregiver_bin])
 
     def state(self):
@@ -197,7 +203,8 @@ class GazeFollowingEnv:
         self.fixation = a = int(action)
         looked = np.zeros(self.world.n_bins, dtype=bool)
         looked[a] = True
-        sc.perceived = habituation_step(sc.perceived, sc.original, looked, cfg.shift_s, cfg.tau_h_s, cfg.alpha_h)
+        sc.perceived = habituation_step(sc.perceived, sc.original, looked, cfg.shift_s,
+                                        cfg.tau_h_s, cfg.alpha_h)
         self._see()
         self.shifts += 1
         return float(self.s[a])

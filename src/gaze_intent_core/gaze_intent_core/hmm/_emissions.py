@@ -35,7 +35,7 @@ _SERIAL = 1 << 17   # m * n * k of one BLAS call, below OpenBLAS's threading thr
 
 
 def matmul_serial(a, b):
-    """a @ b for 2-D arrays, split so that no BLAS call starts threads.
+    """A @ b for 2-D arrays, split so that no BLAS call starts threads.
 
     OpenBLAS runs a product with m * n * k >= 2**18 on all cores. For the
     skinny products here (samples x a few states) the threads cost more than
@@ -94,10 +94,12 @@ def _from_full(c, covariance_type, name):
         return c[0]
     d = np.diagonal(c, axis1=1, axis2=2)
     if np.count_nonzero(c) != np.count_nonzero(d):
-        raise ValueError(f"{name}: {covariance_type!r} covariances given as matrices must be diagonal")
+        raise ValueError(f"{name}: {covariance_type!r} covariances given as matrices must be "
+                         f"diagonal")
     if covariance_type == "spherical":
         if not np.array_equal(d, np.broadcast_to(d[:, :1], d.shape)):
-            raise ValueError(f"{name}: 'spherical' covariances given as matrices must be multiples of I")
+            raise ValueError(f"{name}: 'spherical' covariances given as matrices must be "
+                             f"multiples of I")
         return d[:, 0].copy()
     return d.copy()
 
@@ -109,13 +111,15 @@ def check_covars(covars, covariance_type, n_components, n_features=None, name="c
     None when not yet known (covariances set before means).
     """
     if covariance_type not in COVARIANCE_TYPES:
-        raise ValueError(f"covariance_type must be one of {COVARIANCE_TYPES}, got {covariance_type!r}")
+        raise ValueError(f"covariance_type must be one of {COVARIANCE_TYPES}, got "
+                         f"{covariance_type!r}")
     try:
         c = np.array(covars, dtype=float)
     except (TypeError, ValueError) as e:
         raise ValueError(f"{name} is not a float array ({e})") from None
     if covariance_type == "spherical" and c.ndim >= 2 and c.shape[0] == n_components and c.size == n_components:
-        c = c.reshape(n_components)   # one variance per state, as (n, 1) or (n, 1, 1, 1): hmmlearn takes these
+        # one variance per state, as (n, 1) or (n, 1, 1, 1): hmmlearn takes these
+        c = c.reshape(n_components)
     nf = n_features if n_features is not None else (c.shape[-1] if c.ndim >= 2 else None)
     if nf is not None and covariance_type != "full" and c.shape == (n_components, nf, nf):
         c = _from_full(c, covariance_type, name)
@@ -160,7 +164,8 @@ def floor_covars(covars, covariance_type, min_covar):
     w, v = np.linalg.eigh(mats)
     low = w[:, 0] < min_covar
     if low.any():
-        mats[low] = (v[low] * np.maximum(w[low], min_covar)[:, None, :]) @ np.swapaxes(v[low], 1, 2)
+        mats[low] = (v[low] * np.maximum(w[low], min_covar)[:, None, :]) @ np.swapaxes(v[low], 1,
+                                                                                       2)
     return mats.reshape(covars.shape)
 
 
@@ -244,5 +249,5 @@ class GaussianTable:
         return self.feature_writer(X.shape[0])[1](X)
 
     def log_prob(self, X):
-        """log N(x_t | state s) for every row of X (n, n_features): (n, n_states)."""
+        """Log N(x_t | state s) for every row of X (n, n_features): (n, n_states)."""
         return matmul_serial(self.features(X), self.weights)

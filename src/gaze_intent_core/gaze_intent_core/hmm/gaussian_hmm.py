@@ -173,7 +173,7 @@ def _logsumexp0(a):
 
 def _forward(log_startprob, transmat, frames, batch, packed=True, prefixes=None, log_start=None,
              return_offset=False):
-    """log P(x) of each sequence (input order), and the forward lattice if ``packed``.
+    """Log P(x) of each sequence (input order), and the forward lattice if ``packed``.
 
     ``frames`` are the emission log-densities, packed (n_states, n_rows) if
     ``packed``; otherwise (n_rows, n_states) in row order, gathered step by
@@ -229,7 +229,7 @@ def _forward(log_startprob, transmat, frames, batch, packed=True, prefixes=None,
 
 
 def _backward(transmat, frames, batch, log_end=None, return_offset=False):
-    """log beta minus a per-sample constant, packed like ``frames``.
+    """Log beta minus a per-sample constant, packed like ``frames``.
 
     ``log_end`` (n_states, n_sequences, sorted order) replaces log beta = 0 at
     each sequence's last sample; with ``return_offset`` the constants are
@@ -296,7 +296,8 @@ def _chunk_rows(single, k):
 
 
 def _at(values, offset, batch, cols):
-    """True log values (n_states, n_sequences, input order) at packed columns ``cols`` (sorted order)."""
+    """True log values (n_states, n_sequences, input order) at packed columns ``cols`` (sorted
+    order)."""
     inv = np.empty_like(batch.order)
     inv[batch.order] = np.arange(len(inv))
     c = cols[inv]
@@ -326,15 +327,18 @@ def _chunked_lattices(log_startprob, transmat, rows, starts, lengths, backward=T
     # forward (1): every chunk from every previous state (first chunks: from startprob_)
     f_chunk, f_state, f_single, f_rows = _chunk_rows(first, k)
     fb = _Batch(a[f_chunk], ln[f_chunk])
-    start = np.where(f_state[:, None] < 0, log_startprob[None, :], log_a[np.maximum(f_state, 0)])   # (rows, k)
-    _, lat, off = _forward(zeros, transmat, rows[:, fb.perm], fb, log_start=start[fb.order].T, return_offset=True)
+    # (rows, k)
+    start = np.where(f_state[:, None] < 0, log_startprob[None, :], log_a[np.maximum(f_state, 0)])
+    _, lat, off = _forward(zeros, transmat, rows[:, fb.perm], fb, log_start=start[fb.order].T,
+                           return_offset=True)
     at_end = _at(lat, off, fb, fb.last)                                 # (k, rows)
     # (2) the true forward vector at every chunk's last sample
     end = np.empty((n_ch, k))
     end[first] = at_end[:, f_single[first]].T
     for cc in range(1, int(nc.max())):
         chs = np.flatnonzero(c == cc)
-        loc = at_end[:, f_rows[chs]]                                    # (k state, chunks, k previous)
+        # (k state, chunks, k previous)
+        loc = at_end[:, f_rows[chs]]
         end[chs] = _logsumexp(loc + end[chs - 1][None, :, :], axis=2).T
     log_prob = _logsumexp(end[last], axis=1)
     # (3) every chunk once more, from its true start
@@ -342,7 +346,8 @@ def _chunked_lattices(log_startprob, transmat, rows, starts, lengths, backward=T
     oth = np.flatnonzero(~first)
     start[oth] = _logsumexp(end[oth - 1][:, :, None] + log_a[None, :, :], axis=1)
     fb = _Batch(a, ln)
-    _, lat, off = _forward(zeros, transmat, rows[:, fb.perm], fb, log_start=start[fb.order].T, return_offset=True)
+    _, lat, off = _forward(zeros, transmat, rows[:, fb.perm], fb, log_start=start[fb.order].T,
+                           return_offset=True)
     alpha = np.ascontiguousarray(fb.unpack(lat + off).T)
     if not backward:
         return log_prob, alpha, None
@@ -350,11 +355,15 @@ def _chunked_lattices(log_startprob, transmat, rows, starts, lengths, backward=T
     # backward (1): every chunk to every end state (last chunks: to beta = 1)
     b_chunk, b_state, b_single, b_rows = _chunk_rows(last, k)
     bb = _Batch(a[b_chunk], ln[b_chunk])
-    log_end = np.where(b_state[:, None] < 0, 0.0, np.where(np.arange(k)[None, :] == b_state[:, None], 0.0, -np.inf))
-    lat, off = _backward(transmat, rows[:, bb.perm], bb, log_end=log_end[bb.order].T, return_offset=True)
-    at_first = _at(lat, off, bb, np.arange(len(bb.starts)))             # (k, rows): beta at each row's first sample
+    log_end = np.where(b_state[:, None] < 0, 0.0,
+                       np.where(np.arange(k)[None, :] == b_state[:, None], 0.0, -np.inf))
+    lat, off = _backward(transmat, rows[:, bb.perm], bb, log_end=log_end[bb.order].T,
+                         return_offset=True)
+    # (k, rows): beta at each row's first sample
+    at_first = _at(lat, off, bb, np.arange(len(bb.starts)))
     # one step back: beta at the sample before each chunk
-    pre = _logsumexp(log_a[:, :, None] + (rows[:, a[b_chunk]] + at_first)[None, :, :], axis=1)   # (k, rows)
+    # (k, rows)
+    pre = _logsumexp(log_a[:, :, None] + (rows[:, a[b_chunk]] + at_first)[None, :, :], axis=1)
     # (2) the true backward vector at every chunk's last sample
     e_beta = np.zeros((n_ch, k))
     for cc in range(int(nc.max()) - 2, -1, -1):
@@ -367,7 +376,8 @@ def _chunked_lattices(log_startprob, transmat, rows, starts, lengths, backward=T
             e_beta[chs[~nl]] = _logsumexp(pre[:, b_rows[m]] + e_beta[m][None, :, :], axis=2).T
     # (3) every chunk once more, to its true end
     bb = _Batch(a, ln)
-    lat, off = _backward(transmat, rows[:, bb.perm], bb, log_end=e_beta[bb.order].T, return_offset=True)
+    lat, off = _backward(transmat, rows[:, bb.perm], bb, log_end=e_beta[bb.order].T,
+                         return_offset=True)
     beta = np.ascontiguousarray(bb.unpack(lat + off).T)
     return log_prob, alpha, beta
 
@@ -382,7 +392,8 @@ def _lattices(log_startprob, transmat, frames, batch, backward=True):
         log_prob, alpha = _forward(log_startprob, transmat, frames, batch)
         return log_prob, alpha, (_backward(transmat, frames, batch) if backward else None)
     rows = np.ascontiguousarray(batch.unpack(frames).T)
-    log_prob, alpha, beta = _chunked_lattices(log_startprob, transmat, rows, batch.starts, batch.lengths, backward)
+    log_prob, alpha, beta = _chunked_lattices(log_startprob, transmat, rows, batch.starts,
+                                              batch.lengths, backward)
     return (batch.unsort(log_prob), alpha[:, batch.perm],
             beta[:, batch.perm] if beta is not None else None)
 
@@ -547,7 +558,8 @@ def _kmeans(X, k, rng, n_init=3, n_iter=50, tol=1e-4):
             dist = (centres * centres).sum(axis=1)[:, None] - 2.0 * matmul_serial(centres, xt) + sq
             label = dist.argmin(axis=0)
             counts = np.bincount(label, minlength=k)
-            sums = np.stack([np.bincount(label, X[:, f], minlength=k) for f in range(X.shape[1])], axis=1)
+            sums = np.stack([np.bincount(label, X[:, f], minlength=k) for f in range(X.shape[1])],
+                            axis=1)
             new = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], centres)
             moved = ((new - centres) ** 2).sum(axis=1).max()
             centres = new
@@ -598,6 +610,10 @@ def _parameter(name, doc):
     return property(fget, fset, doc=doc)
 
 
+# A long class on purpose: it is hmmlearn's GaussianHMM interface (hyperparameters, checked
+# parameter properties, fit, score, decode, predict, sample, aic/bic) in one object, so that a
+# reader who knows hmmlearn finds each method where it expects it; the numerics are the module's
+# functions above, which the methods call.
 class GaussianHMM:
     """Hidden Markov model with Gaussian emissions (hmmlearn-compatible).
 
@@ -677,7 +693,8 @@ class GaussianHMM:
     def n_features(self, value):
         if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 1:
             raise ValueError(f"n_features must be a positive integer, got {value!r}")
-        known = self.n_features if ("means_" in self._params or "_covars_" in self._params) else None
+        known = self.n_features if ("means_" in self._params
+                                    or "_covars_" in self._params) else None
         if known is not None and known != value and not (
                 "means_" not in self._params and self.covariance_type == "spherical"):
             raise ValueError(f"n_features = {value}, but the parameters are for {known} features")
@@ -685,7 +702,8 @@ class GaussianHMM:
 
     def _check_hyperparameters(self):
         def positive_int(name, value, minimum):
-            if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
+            if not isinstance(value, numbers.Integral) or isinstance(value,
+                                                                     bool) or value < minimum:
                 raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
         positive_int("n_components", self.n_components, 1)
         positive_int("n_iter", self.n_iter, 0)
@@ -700,11 +718,14 @@ class GaussianHMM:
         for name in ("params", "init_params"):
             value = getattr(self, name)
             if not isinstance(value, str) or not set(value) <= set(_PARAM_CODES):
-                raise ValueError(f"{name} may contain only the letters {_PARAM_CODES!r}, got {value!r}")
+                raise ValueError(f"{name} may contain only the letters {_PARAM_CODES!r}, got "
+                                 f"{value!r}")
         if self.algorithm not in DECODER_ALGORITHMS:
-            raise ValueError(f"algorithm must be one of {DECODER_ALGORITHMS}, got {self.algorithm!r}")
+            raise ValueError(f"algorithm must be one of {DECODER_ALGORITHMS}, got "
+                             f"{self.algorithm!r}")
         if self.implementation not in ("log", "scaling"):
-            raise ValueError(f"implementation must be 'log' or 'scaling', got {self.implementation!r}")
+            raise ValueError(f"implementation must be 'log' or 'scaling', got "
+                             f"{self.implementation!r}")
         for name in ("startprob_prior", "transmat_prior", "means_prior", "means_weight",
                      "covars_prior", "covars_weight"):
             value = np.asarray(getattr(self, name), dtype=float)
@@ -751,18 +772,22 @@ class GaussianHMM:
         source = tuple(params[n].tobytes() for n in _PARAM_NAMES)
         # The compiled form gets arrays of its own, which later edits cannot reach; a value
         # edited in place since it was checked is checked again, as an assignment would be.
-        p = {n: (params[n].copy() if b == self._trusted[n] else self._check_parameter(n, params[n]))
+        p = {n: (params[n].copy() if b == self._trusted[n]
+                 else self._check_parameter(n, params[n]))
              for n, b in zip(_PARAM_NAMES, source)}
         k, nf = self.n_components, p["means_"].shape[1]
-        for name in ("startprob_", "transmat_", "means_") + (("_covars_",) if self.covariance_type != "tied" else ()):
+        for name in ("startprob_", "transmat_",
+                     "means_") + (("_covars_",) if self.covariance_type != "tied" else ()):
             if p[name].shape[0] != k:
-                raise ValueError(f"{name.lstrip('_')} is for {p[name].shape[0]} states but n_components is {k}")
+                raise ValueError(f"{name.lstrip('_')} is for {p[name].shape[0]} states but "
+                                 f"n_components is {k}")
         cnf = n_features_of(p["_covars_"], self.covariance_type)
         if cnf is not None and cnf != nf:
             raise ValueError(f"covars_ are for {cnf} features but means_ has {nf}")
         with np.errstate(divide="ignore"):
             c = _Compiled(np.log(p["startprob_"]), p["transmat_"], np.log(p["transmat_"]),
-                          GaussianTable([(p["means_"], p["_covars_"], self.covariance_type)]), nf, source)
+                          GaussianTable([(p["means_"], p["_covars_"], self.covariance_type)]), nf,
+                          source)
         self._compiled_cache = c
         return c
 
@@ -780,7 +805,8 @@ class GaussianHMM:
     def score(self, X, lengths=None):
         """Log-likelihood of X (summed over its sequences)."""
         c, _, batch, frames = self._packed(X, lengths)
-        return float(_lattices(c.log_startprob, c.transmat, frames, batch, backward=False)[0].sum())
+        return float(_lattices(c.log_startprob, c.transmat, frames, batch,
+                               backward=False)[0].sum())
 
     @_underflow_ok
     def score_samples(self, X, lengths=None):
@@ -807,7 +833,7 @@ class GaussianHMM:
         return float(log_prob.sum()), batch.unpack(path[None])[:, 0]
 
     def _path_log_prob(self, X, lengths, path):
-        """log P(X, path), summed over the sequences; -inf where the path takes an impossible
+        """Log P(X, path), summed over the sequences; -inf where the path takes an impossible
         step (per-sample MAP states need not form a possible path)."""
         c = self._compiled()
         X, starts, _ = _check_X(X, lengths, c.n_features)
@@ -829,7 +855,8 @@ class GaussianHMM:
         reports it). All windows run as one batch through the forward pass.
         """
         if not isinstance(window, numbers.Integral) or window < 1:
-            raise ValueError(f"window must be a positive integer number of samples, got {window!r}")
+            raise ValueError(f"window must be a positive integer number of samples, got "
+                             f"{window!r}")
         c = self._compiled()
         X, starts, lens = _check_X(X, lengths, c.n_features)
         t = np.arange(len(X))
@@ -928,16 +955,19 @@ class GaussianHMM:
         X = _check_X(X, None, None)[0]
         rng = _rng(self.random_state)
         k = self.n_components
-        n_scalars = sum(v for code, v in self._n_fit_scalars(X.shape[1]).items() if code in self.params)
+        n_scalars = sum(v for code, v in self._n_fit_scalars(X.shape[1]).items()
+                        if code in self.params)
         if X.size < n_scalars or len(X) < k:
-            _log.warning("%d samples of %d features (%d values) for %d states with %d free parameters: "
-                         "fitting will find a degenerate solution", len(X), X.shape[1], X.size, k, n_scalars)
+            _log.warning("%d samples of %d features (%d values) for %d states with %d free "
+                         "parameters: fitting will find a degenerate solution", len(X), X.shape[1],
+                         X.size, k, n_scalars)
 
         def needs(code, name):
             if code in self.init_params:
                 if name in self._params:
-                    _log.warning("%s is set but will be overwritten during initialization, because "
-                                 "init_params contains %r (remove it to keep the value)", name.strip("_"), code)
+                    _log.warning("%s is set but will be overwritten during initialization, "
+                                 "because init_params contains %r (remove it to keep the value)",
+                                 name.strip("_"), code)
                 return True
             return name not in self._params
 
@@ -973,7 +1003,8 @@ class GaussianHMM:
             if self.covariance_type in ("spherical", "diag"):
                 stats["obs**2"] = matmul_serial(post, Xp * Xp)
             else:
-                stats["obs*obs.T"] = np.stack([matmul_serial((Xp * p[:, None]).T, Xp) for p in post])
+                stats["obs*obs.T"] = np.stack([matmul_serial((Xp * p[:, None]).T, Xp)
+                                               for p in post])
         return stats, float(log_prob.sum())
 
     def _mstep(self, stats):

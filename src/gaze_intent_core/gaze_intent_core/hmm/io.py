@@ -96,7 +96,8 @@ class ModelBank:
         if self.window_s is not None:
             if (not isinstance(self.window_s, (int, float)) or isinstance(self.window_s, bool)
                     or not math.isfinite(self.window_s) or self.window_s <= 0):
-                raise ValueError(f"window_s must be a positive number of seconds, got {self.window_s!r}")
+                raise ValueError(f"window_s must be a positive number of seconds, got "
+                                 f"{self.window_s!r}")
             self.window_s = float(self.window_s)
         if not isinstance(self.metadata, dict):
             raise ValueError(f"metadata must be a dict, got {type(self.metadata).__name__}")
@@ -113,8 +114,9 @@ class ModelBank:
     def single(self, path="<bank>"):
         """The one model of a single-model bank."""
         if len(self.models) != 1:
-            raise ModelFileError(path, f"holds {len(self.models)} models ({', '.join(self.models)}); "
-                                       f"use ModelBank.load")
+            raise ModelFileError(path,
+                                 f"holds {len(self.models)} models ({', '.join(self.models)}); "
+                                 f"use ModelBank.load")
         return next(iter(self.models.values()))
 
     # -- writing ------------------------------------------------------------
@@ -139,7 +141,8 @@ class ModelBank:
                     for f in _FIELDS:
                         arr = m._covars_ if f == "covars_" else getattr(m, f)
                         with zf.open(f"{name}/{f}.npy", "w", force_zip64=True) as out:
-                            np.lib.format.write_array(out, np.ascontiguousarray(arr), allow_pickle=False)
+                            np.lib.format.write_array(out, np.ascontiguousarray(arr),
+                                                      allow_pickle=False)
             os.replace(tmp, path)
         finally:
             tmp.unlink(missing_ok=True)
@@ -162,7 +165,8 @@ class ModelBank:
             fail("holds a single array, not a .npz archive of models")
         if not magic.startswith(b"PK\x03\x04") or not zipfile.is_zipfile(path):
             # np.load would take such bytes for a pickle and say so: name what is wrong instead
-            fail("not a readable .npz archive (no zip signature or directory: truncated, or not a model file)")
+            fail("not a readable .npz archive (no zip signature or directory: truncated, or not a "
+                 "model file)")
         try:
             npz = np.load(path, allow_pickle=False)
         except _CORRUPT as e:
@@ -173,7 +177,8 @@ class ModelBank:
             extra = sorted(set(npz.files) - expected)
             if extra:
                 fail(f"unexpected member {extra[0]!r}")
-            models = {name: _read_model(npz, name, spec, fail) for name, spec in meta["models"].items()}
+            models = {name: _read_model(npz, name, spec, fail)
+                      for name, spec in meta["models"].items()}
         try:
             return cls(models, feature_names=meta.get("feature_names"),
                        window_s=meta.get("window_s"), metadata=meta.get("metadata") or {})
@@ -214,8 +219,10 @@ def _read_metadata(npz, fail):
     if meta.get("format") != FORMAT:
         fail(f"format is {meta.get('format')!r}, expected {FORMAT!r}")
     version = meta.get("format_version")
-    if not isinstance(version, int) or isinstance(version, bool) or not 1 <= version <= FORMAT_VERSION:
-        fail(f"format_version {version!r} is not supported (this reader knows 1 to {FORMAT_VERSION})")
+    if not isinstance(version, int) or isinstance(version,
+                                                  bool) or not 1 <= version <= FORMAT_VERSION:
+        fail(f"format_version {version!r} is not supported (this reader knows 1 to "
+             f"{FORMAT_VERSION})")
     if not isinstance(meta.get("models"), dict) or not meta["models"]:
         fail("models is missing or empty")
     return meta
@@ -232,7 +239,8 @@ def _read_model(npz, name, spec, fail):
     if not isinstance(nf, int) or isinstance(nf, bool) or nf < 1:
         fail(f"{where}.n_features must be a positive integer, got {nf!r}")
     try:
-        model = GaussianHMM(n_components=spec["n_components"], covariance_type=spec["covariance_type"],
+        model = GaussianHMM(n_components=spec["n_components"],
+                            covariance_type=spec["covariance_type"],
                             min_covar=spec.get("min_covar", 1e-3))
     except ValueError as e:
         fail(f"{where}: {e}")

@@ -54,7 +54,8 @@ import numpy as np
 from ._emissions import GaussianTable
 from .gaussian_hmm import GaussianHMM
 
-# Columns are rescaled once a sum falls below _RESCALE (see the module docstring). A step that takes a
+# Columns are rescaled once a sum falls below _RESCALE (see the module docstring). A step that
+# takes a
 # column below _FAIL (a single step shrinking it by more than 1e100) is redone
 # in the log domain: below 1e-300 the subnormal spacing (5e-324) would cost
 # more than 1e-23 relative precision per step.
@@ -92,7 +93,8 @@ class SlidingWindowScorer:
     def __init__(self, models, window):
         self.names, models = _channels(models)
         if not isinstance(window, (int, np.integer)) or window < 1:
-            raise ValueError(f"window must be a positive integer number of samples, got {window!r}")
+            raise ValueError(f"window must be a positive integer number of samples, got "
+                             f"{window!r}")
         compiled = [m._compiled() for m in models]
         n_features = {c.n_features for c in compiled}
         if len(n_features) != 1:
@@ -101,7 +103,8 @@ class SlidingWindowScorer:
         self.n_channels = n_ch = len(models)
         self.n_features = n_features.pop()
         k = max(m.n_components for m in models)
-        self._table = table = GaussianTable([(m.means_, m._covars_, m.covariance_type) for m in models])
+        self._table = table = GaussianTable([(m.means_, m._covars_, m.covariance_type)
+                                             for m in models])
         # States are padded to the largest n_components: a padded state has
         # log-density -inf and no transitions, so it never holds mass.
         cols = np.full((n_ch, k), -1)
@@ -123,7 +126,8 @@ class SlidingWindowScorer:
         both[1, -1] += log_pi
         # both layouts give (channels, 2, k) contiguous
         self._w_shared = np.ascontiguousarray(both.transpose(1, 2, 0, 3).reshape(table.n_phi, -1))
-        self._w_chan = np.ascontiguousarray(both.transpose(2, 1, 0, 3).reshape(n_ch, table.n_phi, 2 * k))
+        self._w_chan = np.ascontiguousarray(both.transpose(2, 1, 0, 3).reshape(n_ch, table.n_phi,
+                                                                               2 * k))
         self._lp_chan = np.empty((n_ch, 1, 2 * k))
         self._phi_shared, self._fill_shared = table.feature_writer(1)
         self._phi_chan, self._fill_chan = table.feature_writer(n_ch)
@@ -172,7 +176,8 @@ class SlidingWindowScorer:
             np.matmul(self._phi_chan3, self._w_chan, out=self._lp_chan)
             lp = self._lp_views[1]
         else:
-            raise ValueError(f"sample must have shape {self._shape_shared} or {self._shape_chan}, got {x.shape}")
+            raise ValueError(f"sample must have shape {self._shape_shared} or {self._shape_chan}, "
+                             f"got {x.shape}")
         m, mf, e = self._m, self._mf, self._e
         np.maximum.reduce(lp, axis=2, out=self._mx)         # m (the shift) and mf (new window)
         np.subtract(lp, self._mx_col, out=e)

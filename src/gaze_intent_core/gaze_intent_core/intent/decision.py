@@ -13,12 +13,15 @@ One function, used by the live estimator and the offline evaluation alike.
   ratios, comparable across window lengths. confidence = probabilities[winner]
   (0 when no winner). Intents that were not scored (-inf) get probability 0.
 """
+from typing import Tuple
+
 import numpy as np
 
 NONE = -1
 
 
-def decide(log_likelihoods, n_samples, kappa):
+def decide(log_likelihoods: np.ndarray, n_samples: int,
+           kappa: float) -> Tuple[int, np.ndarray, float]:
     """(winner index or NONE, probabilities, confidence) for one window."""
     ll = np.asarray(log_likelihoods, dtype=float)
     if n_samples <= 0:
@@ -41,7 +44,7 @@ def decide(log_likelihoods, n_samples, kappa):
     return NONE, probs, 0.0
 
 
-def winners(log_likelihoods, n_samples, kappa):
+def winners(log_likelihoods: np.ndarray, n_samples: np.ndarray, kappa: float) -> np.ndarray:
     """Vectorised `decide` winner: (T, K) log-likelihoods, (T,) sample counts -> (T,) indices."""
     ll = np.asarray(log_likelihoods, dtype=float)
     if ll.size == 0:

@@ -20,9 +20,9 @@ samples; a test holds the two together.
 The grasp state of a sample stamped t is the latest controller trigger state
 with stamp at or before t - features.GRASP_LAG_S (the same rule as
 `dataset.grasp_at`), so it does not depend on the arrival order of the Joy and
-AoI streams; Joy messages with later stamps are kept for the next samples. Intent names come from the AoI message layout (pick_0..pick_{n-1},
-place_0..place_{m-1}); a change of layout (a new scene) restarts the window,
-as a new stream does offline.
+AoI streams; Joy messages with later stamps are kept for the next samples. Intent names come from
+the AoI message layout (pick_0..pick_{n-1}, place_0..place_{m-1}); a change of layout (a new scene)
+restarts the window, as a new stream does offline.
 
 Input checks (what the message documents is what is scored; nothing else
 enters the window): a sample whose likelihoods are not one per AoI
@@ -59,17 +59,22 @@ INPUT_BAD_SHAPE = 1
 INPUT_OUT_OF_RANGE = 2
 INPUT_BAD_LAYOUT = 3
 INPUT_BAD_STAMP = 4
-INPUT_STATUS_NAMES = {INPUT_OK: "ok", INPUT_BAD_SHAPE: "bad_shape", INPUT_OUT_OF_RANGE: "out_of_range",
+INPUT_STATUS_NAMES = {INPUT_OK: "ok", INPUT_BAD_SHAPE: "bad_shape",
+                      INPUT_OUT_OF_RANGE: "out_of_range",
                       INPUT_BAD_LAYOUT: "bad_layout", INPUT_BAD_STAMP: "bad_stamp"}
 # AoI likelihoods are the mean over an object's visible area of exp(-theta^2 / 2 sigma^2)
 # (aoi/analysis.py, msgs/msg/AoiLikelihoods.msg): in [0, 1]
 LIKELIHOOD_MAX = 1.0
-# A stamp this far ahead of the node's clock is refused. The node's clock can lag the stamps: sim time
-# (/clock at 100 Hz) moves only when the node handles a /clock message, and after a stall of the node
-# that comes after the queued samples it serves first. A stamp within this window harms nothing (the
+# A stamp this far ahead of the node's clock is refused. The node's clock can lag the stamps: sim
+# time
+# (/clock at 100 Hz) moves only when the node handles a /clock message, and after a stall of the
+# node
+# that comes after the queued samples it serves first. A stamp within this window harms nothing
+# (the
 # grasp history keeps joy_history_s = 5 s before the stream's time), so it is wide.
 STAMP_AHEAD_S = 3.0
-MAX_JOY_STATES = 10000     # the grasp history's bound whatever the stamps (110 s of the 90 Hz controller)
+# the grasp history's bound whatever the stamps (110 s of the 90 Hz controller)
+MAX_JOY_STATES = 10000
 
 
 class InputError(ValueError):
@@ -81,10 +86,11 @@ class InputError(ValueError):
 
 
 def check_stamp(t, now, what):
-    """InputError (INPUT_BAD_STAMP) if stamp t is more than STAMP_AHEAD_S ahead of the clock `now`
+    """`InputError` (INPUT_BAD_STAMP) if stamp t is more than STAMP_AHEAD_S ahead of the clock `now`
     (None: no clock to compare with, nothing refused)."""
     if now is not None and t > now + STAMP_AHEAD_S:
-        raise InputError(INPUT_BAD_STAMP, "%s stamp %.3f s is %.3f s ahead of the node's clock (%.3f s; at most "
+        raise InputError(INPUT_BAD_STAMP,
+                         "%s stamp %.3f s is %.3f s ahead of the node's clock (%.3f s; at most "
                          "%.1f s allowed)" % (what, t, t - now, now, STAMP_AHEAD_S))
 
 
@@ -98,7 +104,8 @@ def check_likelihoods(likelihoods, width, valid):
         bad = ~((L >= 0.0) & (L <= LIKELIHOOD_MAX))      # NaN fails both
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
-            raise InputError(INPUT_OUT_OF_RANGE, "likelihood %d is %r, outside [0, %g] (%d of %d out of range)"
+            raise InputError(INPUT_OUT_OF_RANGE,
+                             "likelihood %d is %r, outside [0, %g] (%d of %d out of range)"
                              % (k, float(L[k]), LIKELIHOOD_MAX, int(bad.sum()), width))
     return L
 
@@ -116,7 +123,8 @@ class Estimate:
     window_s: float
     model_kind: str
     model_id: str
-    input_status: int = INPUT_OK    # INPUT_*: not OK = the sample was refused and nothing is scored
+    # INPUT_*: not OK = the sample was refused and nothing is scored
+    input_status: int = INPUT_OK
     error: str = ""                 # why it was refused (for the node's log)
 
     @property
@@ -145,8 +153,8 @@ class IntentEstimator:
 
     # -- inputs ------------------------------------------------------------
     def on_joy(self, t, pressed, now=None):
-        """Controller trigger state with its stamp (kept sorted by stamp); InputError (nothing kept)
-        for a stamp ahead of the clock `now` (see check_stamp)."""
+        """Controller trigger state with its stamp (kept sorted by stamp); InputError (nothing
+        kept) for a stamp ahead of the clock `now` (see check_stamp)."""
         check_stamp(t, now, "Joy")
         self.n_joy += 1
         k = bisect.bisect_right(self._joy_t, t)
@@ -155,8 +163,10 @@ class IntentEstimator:
         self._trim()
 
     def _trim(self):
-        # Forget states older than the history before the stream's time (not before the newest stamp:
-        # one stamp from the future would then cut every real state), but keep the latest one before it.
+        # Forget states older than the history before the stream's time (not before the newest
+        # stamp:
+        # one stamp from the future would then cut every real state), but keep the latest one
+        # before it.
         if self._t_query is not None:
             cut = bisect.bisect_left(self._joy_t, self._t_query - self.joy_history_s) - 1
             if cut > 0:
@@ -171,10 +181,12 @@ class IntentEstimator:
         return self._joy_p[k] if k >= 0 else 0.0
 
     def set_layout(self, layout):
-        """Refuse a scene the model cannot score (ValueError); restart the window on a new layout."""
+        """Refuse a scene the model cannot score (ValueError); restart the window on a new
+        layout."""
         self.model.check_layout(layout)
         intents = layout.intent_names()
-        self._scorer = SlidingWindowScorer([self.model.hmm_for(name) for name in intents], self.window)
+        self._scorer = SlidingWindowScorer([self.model.hmm_for(name) for name in intents],
+                                           self.window)
         self.layout = layout
         self.intents = intents
         self._ll = np.full(len(intents), -np.inf)
@@ -184,7 +196,8 @@ class IntentEstimator:
         return min(self._scorer.n_seen, self.window) if self._scorer is not None else 0
 
     def step(self, t, names, kinds, indices, likelihoods, valid, now=None):
-        """One AoI sample (the message's fields; `now`: the node's clock, None for none) -> Estimate.
+        """One AoI sample (the message's fields; `now`: the node's clock, None for none) ->
+        Estimate.
 
         A refused sample (module docstring: Input checks) leaves the state as
         it was and gives an estimate with its input_status and no scores.
@@ -203,24 +216,32 @@ class IntentEstimator:
         except InputError as exc:
             return self.refused(t, exc.status, str(exc))
         if valid:
-            X = self.model.builder.stacked(L[None, :], [self.grasp_at(t - GRASP_LAG_S)], self.layout)
-            x = X[0]      # naive: one vector shared by every intent's HMM; semantic: one row per candidate
+            X = self.model.builder.stacked(L[None, :], [self.grasp_at(t - GRASP_LAG_S)],
+                                           self.layout)
+            # naive: one vector shared by every intent's HMM; semantic: one row per candidate
+            x = X[0]
             ll = self._scorer.update(x)
             if np.isnan(ll).any():
-                # no sample the checks pass can do this; if one did, the window's state is lost: start
+                # no sample the checks pass can do this; if one did, the window's state is lost:
+                # start
                 # it again rather than let NaN out for the next W samples
                 self._scorer.reset()
                 self._ll = np.full(len(self.intents), -np.inf)
-                return self.refused(t, INPUT_OUT_OF_RANGE, "the window's scores became NaN; window restarted")
+                return self.refused(t, INPUT_OUT_OF_RANGE,
+                                    "the window's scores became NaN; window restarted")
             self._ll = ll
         n = self.window_samples
         ll = self._ll.copy()
         winner, probs, conf = decide(ll, n, self.kappa)
-        return Estimate(t, list(self.intents), ll, probs, winner, conf, n, self.kappa, self.window_s,
+        return Estimate(t, list(self.intents), ll, probs, winner, conf, n, self.kappa,
+                        self.window_s,
                         self.model.kind, self.model.model_id)
 
     def refused(self, t, status, error):
-        """The estimate of a refused sample: its status, no scores (the current intents, -inf, 0, none)."""
+        """The estimate of a refused sample: its status, no scores (the current intents, -inf, 0,
+        none)."""
         k = len(self.intents)
-        return Estimate(t, list(self.intents), np.full(k, -np.inf), np.zeros(k), NONE, 0.0, 0, self.kappa,
-                        self.window_s, self.model.kind, self.model.model_id, input_status=status, error=error)
+        return Estimate(t, list(self.intents), np.full(k, -np.inf), np.zeros(k), NONE, 0.0, 0,
+                        self.kappa,
+                        self.window_s, self.model.kind, self.model.model_id, input_status=status,
+                        error=error)

@@ -93,6 +93,7 @@ class AoiLayout:
 
     `pick[i]` is the column of a_i, `place[j]` the column of b_j, `effector` the column of R.
     """
+
     pick: tuple
     place: tuple
     effector: int
@@ -130,13 +131,16 @@ class AoiLayout:
             if not idx:
                 raise ValueError("AoI message has no %s AoI" % label)
             if idx != list(range(len(idx))):
-                raise ValueError("AoI message: %s indices %s are not 0..%d" % (label, idx, len(idx) - 1))
+                raise ValueError("AoI message: %s indices %s are not 0..%d"
+                                 % (label, idx, len(idx) - 1))
         if len(by_kind[KIND_EFFECTOR]) != 1:
             raise ValueError("AoI message: expected exactly one effector AoI (R), got %d"
                              % len(by_kind[KIND_EFFECTOR]))
         pick = tuple(by_kind[KIND_PICKABLE][i] for i in range(len(by_kind[KIND_PICKABLE])))
-        place = tuple(by_kind[KIND_PLACE_TARGET][i] for i in range(len(by_kind[KIND_PLACE_TARGET])))
-        return cls(pick=pick, place=place, effector=next(iter(by_kind[KIND_EFFECTOR].values())), names=names)
+        place = tuple(by_kind[KIND_PLACE_TARGET][i]
+                      for i in range(len(by_kind[KIND_PLACE_TARGET])))
+        return cls(pick=pick, place=place, effector=next(iter(by_kind[KIND_EFFECTOR].values())),
+                   names=names)
 
     @classmethod
     def from_msg(cls, msg):
@@ -144,7 +148,8 @@ class AoiLayout:
 
     def intent_names(self):
         """pick_0..pick_{n-1}, place_0..place_{m-1}: the intentions this scene offers."""
-        return [pick_name(i) for i in range(self.n_pick)] + [place_name(j) for j in range(self.n_place)]
+        return [pick_name(i) for i in range(self.n_pick)] + [place_name(j)
+                                                             for j in range(self.n_place)]
 
 
 def _as_inputs(likelihoods, grasp, layout):
@@ -152,7 +157,8 @@ def _as_inputs(likelihoods, grasp, layout):
     if L.ndim == 1:
         L = L[None, :]
     if L.ndim != 2 or L.shape[1] != layout.width:
-        raise ValueError("AoI likelihoods have shape %s, the layout has %d AoIs" % (L.shape, layout.width))
+        raise ValueError("AoI likelihoods have shape %s, the layout has %d AoIs"
+                         % (L.shape, layout.width))
     g = np.asarray(grasp, dtype=float).reshape(-1)
     if g.shape[0] != L.shape[0]:
         raise ValueError("grasp state has %d samples, likelihoods %d" % (g.shape[0], L.shape[0]))
@@ -162,8 +168,8 @@ def _as_inputs(likelihoods, grasp, layout):
 def naive_features(likelihoods, grasp, layout, grasp_state=True):
     """(T, 8) [a0 a1 a2 b0 b1 b2 R grasp] (or (T, 7) without grasp); n = m = 3 only."""
     if layout.n_pick != 3 or layout.n_place != 3:
-        raise ValueError("the naive model needs 3 pickables and 3 place targets, the scene has %d and %d "
-                         "(use the semantic model)" % (layout.n_pick, layout.n_place))
+        raise ValueError("the naive model needs 3 pickables and 3 place targets, the scene has %d "
+                         "and %d (use the semantic model)" % (layout.n_pick, layout.n_place))
     L, g = _as_inputs(likelihoods, grasp, layout)
     cols = list(layout.pick) + list(layout.place) + [layout.effector]
     X = L[:, cols]
@@ -209,7 +215,8 @@ def model_of_intent(kind, intent):
 
 
 class FeatureBuilder:
-    """kind + grasp_state -> observations per intent for a layout (the one place features are made)."""
+    """kind + grasp_state -> observations per intent for a layout (the one place features are
+    made)."""
 
     def __init__(self, kind, grasp_state=True):
         if kind not in MODEL_KINDS:
@@ -225,8 +232,9 @@ class FeatureBuilder:
     def check_layout(self, layout):
         """Raise ValueError if this arrangement cannot be built for the layout."""
         if self.kind == "naive" and (layout.n_pick != 3 or layout.n_place != 3):
-            raise ValueError("the naive model needs 3 pickables and 3 place targets, the scene has %d and %d "
-                             "(use the semantic model)" % (layout.n_pick, layout.n_place))
+            raise ValueError("the naive model needs 3 pickables and 3 place targets, the scene "
+                             "has %d and %d (use the semantic model)"
+                             % (layout.n_pick, layout.n_place))
 
     def build(self, likelihoods, grasp, layout):
         """{intent name: (T, dim)} in layout.intent_names() order.

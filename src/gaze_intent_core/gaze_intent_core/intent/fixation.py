@@ -25,7 +25,8 @@ from .features import pick_name, place_name
 
 
 def top_aoi_names(likelihoods, valid, layout):
-    """Per sample: the intent name of the most likely AoI, "R" for the gripper, None if none/invalid."""
+    """Per sample: the intent name of the most likely AoI, "R" for the gripper, None if
+    none/invalid."""
     L = np.asarray(likelihoods, dtype=float)
     cols = list(layout.pick) + list(layout.place) + [layout.effector]
     names = [pick_name(i) for i in range(layout.n_pick)] + \

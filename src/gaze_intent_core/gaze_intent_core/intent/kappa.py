@@ -33,6 +33,7 @@ def trial_indices(trial):
 @dataclass
 class ScoredSet:
     """Best intent and top log-likelihood per action sample of `trials`, per window Δt."""
+
     intents: list
     truth: np.ndarray                  # (N,) index of the true intention in `intents`
     seq: np.ndarray                    # (N,) index of the action (sequence)
@@ -71,7 +72,7 @@ class ScoredSet:
 
 
 def score_set(model, trials, windows, rate_hz, training_operators=(), keep_traces=0):
-    """ScoredSet of `model` on `trials` at every Δt of `windows`; None if the model cannot score
+    """`ScoredSet` of `model` on `trials` at every Δt of `windows`; None if the model cannot score
     their scene (layout). Every sample of an action is scored with the window ending at it."""
     windows = sorted({float(w) for w in windows})
     intents, truth, seq, labels, groups = None, [], [], [], []
@@ -88,7 +89,8 @@ def score_set(model, trials, windows, rate_hz, training_operators=(), keep_trace
         if intents is None:
             intents = list(sc.intents)
         elif list(sc.intents) != intents:
-            raise ValueError("trials with different intentions in one set (%s vs %s)" % (sc.intents, intents))
+            raise ValueError("trials with different intentions in one set (%s vs %s)"
+                             % (sc.intents, intents))
         index = {n: i for i, n in enumerate(intents)}
         for ph in tr.phases:
             truth.append(np.full(ph.n_samples, index[ph.label]))
@@ -104,14 +106,17 @@ def score_set(model, trials, windows, rate_hz, training_operators=(), keep_trace
             best[w].append(b)
             top[w].append(t)
             if w == windows[0] and len(traces) < keep_traces:
-                traces.append(dict(trial=tr.key, t=(tr.stream.t[ks] - tr.t_start).tolist(), intents=intents,
+                traces.append(dict(trial=tr.key, t=(tr.stream.t[ks] - tr.t_start).tolist(),
+                                   intents=intents,
                                    ll=LL.tolist(), t_grasp=tr.t_grasp - tr.t_start,
-                                   labels=[p.label for p in tr.phases], window_s=w, window_samples=sc.window(w)))
+                                   labels=[p.label for p in tr.phases], window_s=w,
+                                   window_samples=sc.window(w)))
     if intents is None:
         return None
     cat = lambda xs, dt: np.concatenate(xs).astype(dt) if xs else np.zeros(0, dt)  # noqa: E731
     return ScoredSet(intents, cat(truth, int), cat(seq, int), labels, groups,
-                     {w: cat(best[w], int) for w in windows}, {w: cat(top[w], float) for w in windows}, traces)
+                     {w: cat(best[w], int) for w in windows},
+                     {w: cat(top[w], float) for w in windows}, traces)
 
 
 def rates(top, correct, kappa):
@@ -138,8 +143,8 @@ def kappa_for_predictability(top, target):
 
 
 def curve(top, correct, extra=(), points=CURVE_POINTS):
-    """[{kappa, accuracy, predictability}] over κ = quantiles of the finite top scores (and `extra`),
-    sorted by κ."""
+    """[{kappa, accuracy, predictability}] over κ = quantiles of the finite top scores (and
+    `extra`), sorted by κ."""
     top = np.asarray(top, dtype=float)
     fin = top[np.isfinite(top)]
     ks = list(np.quantile(fin, np.linspace(0.0, 1.0, points))) if len(fin) else []
@@ -152,7 +157,7 @@ def curve(top, correct, extra=(), points=CURVE_POINTS):
 
 
 def calibrate(model, trials, window_s, target, rate_hz):
-    """κ of `model` at Δt such that the predictability on `trials` (calibration data) is `target`:
+    """Κ of `model` at Δt such that the predictability on `trials` (calibration data) is `target`:
     {"kappa", "window_s", "target_predictability", "calibration_predictability",
     "calibration_accuracy", "calibration_trials", "calibration_samples"}, or None."""
     s = score_set(model, trials, [window_s], rate_hz)
@@ -161,5 +166,7 @@ def calibrate(model, trials, window_s, target, rate_hz):
     w = float(window_s)
     k = kappa_for_predictability(s.top[w], target)
     acc, pred = s.rates(w, k)
-    return {"kappa": k, "window_s": w, "target_predictability": float(target), "calibration_predictability": pred,
-            "calibration_accuracy": acc, "calibration_trials": len(trials), "calibration_samples": len(s)}
+    return {"kappa": k, "window_s": w, "target_predictability": float(target),
+            "calibration_predictability": pred,
+            "calibration_accuracy": acc, "calibration_trials": len(trials),
+            "calibration_samples": len(s)}

@@ -31,8 +31,10 @@ class Tally:
         self.index = {n: i for i, n in enumerate(self.labels)}
         k = len(self.labels)
         self.confusion = np.zeros((k, k), dtype=np.int64)   # rows true, columns predicted
-        self.no_prediction = np.zeros(k, dtype=np.int64)    # samples of each true label with no prediction
-        self.sequences = []                                  # (label, accuracy, predictability) per action
+        # samples of each true label with no prediction
+        self.no_prediction = np.zeros(k, dtype=np.int64)
+        # (label, accuracy, predictability) per action
+        self.sequences = []
 
     def add(self, true_label, predicted_names):
         """One action: its label and, per sample, the predicted intent name or None."""
@@ -43,7 +45,8 @@ class Tally:
             if p is None:
                 self.no_prediction[r] += 1
                 continue
-            if p not in self.index:  # an intent this evaluation does not list (e.g. pick_4): count as wrong
+            # an intent this evaluation does not list (e.g. pick_4): count as wrong
+            if p not in self.index:
                 self._grow(p)
             self.confusion[r, self.index[p]] += 1
             delivered += 1
@@ -117,7 +120,8 @@ def accuracy_predictability(true_label, predicted_names):
 
 
 def normalized_confusion(confusion):
-    """Row-normalised confusion (Figs. 13, 16): each true label's delivered predictions sum to 1."""
+    """Row-normalised confusion (Figs. 13, 16): each true label's delivered predictions sum to
+    1."""
     c = np.asarray(confusion, dtype=float)
     s = c.sum(axis=1, keepdims=True)
     return np.divide(c, s, out=np.zeros_like(c), where=s > 0)

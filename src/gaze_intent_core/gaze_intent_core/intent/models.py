@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 from ..hmm import ModelBank
 from .features import MODEL_KINDS, FeatureBuilder, feature_names, model_of_intent
 
-FORMAT = "gaze_intent_model/2"   # 2: an hmm.ModelBank file (1 was the stand-in engine's .npz + .json)
+# 2: an hmm.ModelBank file (1 was the stand-in engine's .npz + .json)
+FORMAT = "gaze_intent_model/2"
 MODEL_NAMES = ("naive", "semantic", "naive_no_gs", "semantic_no_gs")
 
 
@@ -39,7 +40,8 @@ class IntentModel:
     hmms: dict
     metadata: dict = field(default_factory=dict)
     model_id: str = ""
-    window_s: float = 0.9     # the default Δt it was trained for (the node's window_s overrides it)
+    # the default Δt it was trained for (the node's window_s overrides it)
+    window_s: float = 0.9
 
     def __post_init__(self):
         self.builder = FeatureBuilder(self.kind, self.grasp_state)
@@ -56,7 +58,7 @@ class IntentModel:
         return self.hmms[key]
 
     def check_layout(self, layout):
-        """ValueError if this model cannot score the scene's AoIs."""
+        """`ValueError` if this model cannot score the scene's AoIs."""
         self.builder.check_layout(layout)
         for intent in layout.intent_names():
             self.hmm_for(intent)
@@ -64,7 +66,8 @@ class IntentModel:
 
 def git_commit(repo_dir=None):
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo_dir or os.path.dirname(__file__),
+        return subprocess.run(["git", "rev-parse", "HEAD"],
+                              cwd=repo_dir or os.path.dirname(__file__),
                               capture_output=True, text=True, timeout=5).stdout.strip()
     except Exception:  # noqa: BLE001  (no git: metadata says so)
         return ""
@@ -82,13 +85,15 @@ def save_model(path, model):
 
 
 def load_model(path, expect_kind=None):
-    """Load and validate a model file; ValueError (hmm.ModelFileError) / FileNotFoundError on anything wrong."""
+    """Load and validate a model file; ValueError (hmm.ModelFileError) / FileNotFoundError on
+    anything wrong."""
     if not os.path.exists(path):
         raise FileNotFoundError("model file %s does not exist" % path)
     bank = ModelBank.load(path)
     meta = dict(bank.metadata)
     if meta.get("format") != FORMAT:
-        raise ValueError("model file %s: format %r, expected %r" % (path, meta.get("format"), FORMAT))
+        raise ValueError("model file %s: format %r, expected %r"
+                         % (path, meta.get("format"), FORMAT))
     kind = meta.get("kind")
     if kind not in MODEL_KINDS:
         raise ValueError("model file %s: kind %r unknown" % (path, kind))
@@ -114,4 +119,5 @@ def load_model(path, expect_kind=None):
                             arrangement, names))
     if bank.window_s is None:
         raise ValueError("model file %s: no window_s" % path)
-    return IntentModel(kind, gs, dict(bank.models), meta, model_id=os.path.basename(path), window_s=bank.window_s)
+    return IntentModel(kind, gs, dict(bank.models), meta, model_id=os.path.basename(path),
+                       window_s=bank.window_s)

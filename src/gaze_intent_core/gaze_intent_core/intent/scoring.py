@@ -22,7 +22,8 @@ from .features import window_bounds, window_length
 
 
 class StreamScores:
-    """One (model, stream) at the samples `ks`, reusable for every Δt <= max_window_s at `rate_hz`."""
+    """One (model, stream) at the samples `ks`, reusable for every Δt <= max_window_s at
+    `rate_hz`."""
 
     def __init__(self, model, stream, ks, max_window_s, rate_hz):
         ks = np.asarray(ks, dtype=int)
@@ -34,7 +35,8 @@ class StreamScores:
         self.max_window = window_length(max_window_s, rate_hz)
         self.ks = ks
         self.valid = np.asarray(stream.valid, dtype=bool)
-        _, self.end = window_bounds(self.valid, self.max_window)     # valid samples at or before each k
+        # valid samples at or before each k
+        _, self.end = window_bounds(self.valid, self.max_window)
         # Only the valid samples the windows at ks can reach. A window is cut by the sample count
         # since the stream start, so the part kept starts either at the stream start or at least
         # max_window valid samples before the first window end: every window in it is then the

@@ -1,6 +1,7 @@
 """Compare two generated datasets (or two bags) message by message.
 
-    python -m gaze_intent_experiments.datagen.compare A B [--tol 1e-9] [--max-report 20] [--skip TOPIC ...] [--aoi]
+    python -m gaze_intent_experiments.datagen.compare A B [--tol 1e-9] [--max-report 20] [--skip
+    TOPIC ...] [--aoi]
 
 A and B are bag directories (`<dir>/metadata.yaml`) or dataset directories
 holding bags (`<dir>/<bag>/metadata.yaml`, as `make dataset` writes them). For
@@ -82,7 +83,8 @@ def compare_values(a, b, tol, path="msg"):
             raise Difference("%s: shape %s != %s" % (path, xa.shape, xb.shape))
         if xa.dtype.kind in "fc" or xb.dtype.kind in "fc":
             fa, fb = xa.astype(float), xb.astype(float)
-            bad = ~((fa == fb) | (np.abs(fa - fb) <= tol * np.maximum(1.0, np.maximum(np.abs(fa), np.abs(fb))))
+            bad = ~((fa == fb) | (np.abs(fa - fb) <= tol
+                                  * np.maximum(1.0, np.maximum(np.abs(fa), np.abs(fb))))
                     | (np.isnan(fa) & np.isnan(fb)))
             if bad.any():
                 i = int(np.flatnonzero(bad.ravel())[0])
@@ -92,12 +94,15 @@ def compare_values(a, b, tol, path="msg"):
             raise Difference("%s[%d]: %r != %r" % (path, i, xa.ravel()[i], xb.ravel()[i]))
         return
     if isinstance(a, (list, tuple)) or isinstance(b, (list, tuple)):
-        if not isinstance(a, (list, tuple)) or not isinstance(b, (list, tuple)) or len(a) != len(b):
+        if not isinstance(a, (list, tuple)) or not isinstance(b,
+                                                              (list, tuple)) or len(a) != len(b):
             raise Difference("%s: %r != %r" % (path, a, b))
         for i, (x, y) in enumerate(zip(a, b)):
             compare_values(x, y, tol, "%s[%d]" % (path, i))
         return
-    if hasattr(a, "__dataclass_fields__") or hasattr(a, "__slots__") and not isinstance(a, (str, bytes)):
+    if hasattr(a, "__dataclass_fields__") or hasattr(a, "__slots__") and not isinstance(a,
+                                                                                        (str,
+                                                                                         bytes)):
         if type(a).__name__ != type(b).__name__:
             raise Difference("%s: type %s != %s" % (path, type(a).__name__, type(b).__name__))
         fields = getattr(a, "__dataclass_fields__", None) or a.__slots__
@@ -187,7 +192,8 @@ def aoi_differences(a_dir, b_dir, topic=GAZE_AOI):
     from gaze_intent_nodes.bag.schema import typestore
 
     store = typestore()
-    st = {"n": 0, "differing": 0, "lik_max": 0.0, "lik_sum": 0.0, "frac_max": 0.0, "frac_sum": 0.0, "values": 0,
+    st = {"n": 0, "differing": 0, "lik_max": 0.0, "lik_sum": 0.0, "frac_max": 0.0, "frac_sum": 0.0,
+          "values": 0,
           "validity": 0}
     with Reader(a_dir) as ra, Reader(b_dir) as rb:
         ia = ra.messages([c for c in ra.connections if c.topic == topic])
@@ -195,14 +201,16 @@ def aoi_differences(a_dir, b_dir, topic=GAZE_AOI):
         for (ca, ta, da), (cb, tb, db) in zip(ia, ib):
             if ta != tb:
                 raise Difference("%s: %s @ %d vs %s @ %d" % (topic, a_dir, ta, b_dir, tb))
-            ma, mb = store.deserialize_cdr(bytes(da), ca.msgtype), store.deserialize_cdr(bytes(db), cb.msgtype)
+            ma, mb = store.deserialize_cdr(bytes(da), ca.msgtype), store.deserialize_cdr(bytes(db),
+                                                                                         cb.msgtype)
             if ma.valid != mb.valid:
                 st["validity"] += 1
                 continue
             if not ma.valid:
                 continue
             dl = np.abs(np.asarray(ma.likelihoods, float) - np.asarray(mb.likelihoods, float))
-            df = np.abs(np.asarray(ma.visible_fraction, float) - np.asarray(mb.visible_fraction, float))
+            df = np.abs(np.asarray(ma.visible_fraction, float)
+                        - np.asarray(mb.visible_fraction, float))
             st["n"] += 1
             st["values"] += len(dl)
             if len(dl):
@@ -216,9 +224,10 @@ def aoi_differences(a_dir, b_dir, topic=GAZE_AOI):
 
 def _aoi_line(name, st):
     v = max(st["values"], 1)
-    return ("%s: /gaze/aoi %d valid samples, %d differ; likelihood |diff| max %.3g mean %.3g; visible fraction "
-            "|diff| max %.3g mean %.3g; valid in one only: %d" % (
-                name, st["n"], st["differing"], st["lik_max"], st["lik_sum"] / v, st["frac_max"], st["frac_sum"] / v,
+    return ("%s: /gaze/aoi %d valid samples, %d differ; likelihood |diff| max %.3g mean %.3g; "
+            "visible fraction |diff| max %.3g mean %.3g; valid in one only: %d" % (
+                name, st["n"], st["differing"], st["lik_max"], st["lik_sum"] / v, st["frac_max"],
+                st["frac_sum"] / v,
                 st["validity"]))
 
 
@@ -255,14 +264,18 @@ def compare_datasets(a, b, tol=1e-9, max_report=20, out=print, skip=(), aoi=Fals
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Compare two generated datasets or bags message by message.")
+    ap = argparse.ArgumentParser(description="Compare two generated datasets or bags message by "
+                                 "message.")
     ap.add_argument("a")
     ap.add_argument("b")
-    ap.add_argument("--tol", type=float, default=1e-9, help="float tolerance (absolute, relative above 1)")
+    ap.add_argument("--tol", type=float, default=1e-9,
+                    help="float tolerance (absolute, relative above 1)")
     ap.add_argument("--max-report", type=int, default=20)
     ap.add_argument("--skip", action="append", default=[], metavar="TOPIC",
-                    help="compare only count, order and timestamps of this topic's messages (repeatable)")
-    ap.add_argument("--aoi", action="store_true", help="also report the size of the /gaze/aoi differences")
+                    help="compare only count, order and timestamps of this topic's messages "
+                    "(repeatable)")
+    ap.add_argument("--aoi", action="store_true",
+                    help="also report the size of the /gaze/aoi differences")
     a = ap.parse_args(argv)
     return compare_datasets(a.a, a.b, a.tol, a.max_report, skip=tuple(a.skip), aoi=a.aoi)
 

@@ -1,6 +1,7 @@
 """`make dataset`: generate a dataset of rosbag2 bags from a spec file, fast.
 
-    python -m gaze_intent_experiments.datagen.generate --spec config/datasets/paper.yaml --out bags/dataset \
+    python -m gaze_intent_experiments.datagen.generate --spec config/datasets/paper.yaml --out
+    bags/dataset \
         [--jobs 2] [--executor local|ray] [--limit N] [--view-rate HZ]
 
 A spec names operator profiles (config/operators/<name>.yaml), scenes
@@ -61,7 +62,8 @@ def load_spec(path):
         fail("'name' must be a non-empty string, got %r" % (spec["name"],))
     ops = spec["operators"]
     if not isinstance(ops, list) or not ops or not all(isinstance(op, str) and op for op in ops):
-        fail("'operators' must be a list of profile names (config/operators/<name>.yaml), got %r" % (ops,))
+        fail("'operators' must be a list of profile names (config/operators/<name>.yaml), got %r"
+             % (ops,))
     if not isinstance(spec["scenes"], dict) or not spec["scenes"]:
         fail("'scenes' must map scene names to trials per operator")
     for op in ops:
@@ -69,7 +71,8 @@ def load_spec(path):
             fail("operators: no profile %s" % profile_path(op))
     for scene, n in spec["scenes"].items():
         if not isinstance(scene, str) or not os.path.isfile(resolve_scene_path(scene)):
-            fail("scenes: no scene file %s" % (resolve_scene_path(scene) if isinstance(scene, str) else scene))
+            fail("scenes: no scene file %s"
+                 % (resolve_scene_path(scene) if isinstance(scene, str) else scene))
         per_op = n if isinstance(n, dict) else {op: n for op in ops}
         if set(per_op) != set(ops):
             fail("scenes.%s must give trials for exactly the operators %s, got %s"
@@ -93,7 +96,8 @@ def trials_per_session(spec, operator, scene):
 
 
 def profile_path(name):
-    return name if name.endswith(".yaml") else os.path.join(REPO, "config", "operators", name + ".yaml")
+    return name if name.endswith(".yaml") else os.path.join(REPO, "config", "operators",
+                                                            name + ".yaml")
 
 
 def session_seed(base, operator, scene):
@@ -157,7 +161,8 @@ def generate(spec_path, out, jobs=2, progress=True, executor="local", limit=None
             n = trials_per_session(spec, op, scene)
             path = os.path.join(out, "%s_%s" % (os.path.basename(op).replace(".yaml", ""), scene))
             if os.path.exists(path):
-                raise FileExistsError("%s exists already; a bag is never overwritten (choose another --out)" % path)
+                raise FileExistsError("%s exists already; a bag is never overwritten (choose "
+                                      "another --out)" % path)
             todo.append(BagJob(op, scene, n, session_seed(spec["seed"], op, scene), rest_s, path,
                                float(view_rate)))
     if limit is not None:
@@ -175,23 +180,29 @@ def generate(spec_path, out, jobs=2, progress=True, executor="local", limit=None
             bar.update(res["trials"], "%s %d trials (%d ok), %.0f s sim in %.1f s" % (
                 res["bag"], res["trials"], res["successes"], res["sim_s"], res["wall_s"]))
     wall = time.monotonic() - t0
-    index = {"spec": os.path.relpath(os.path.abspath(spec_path), REPO), "name": spec["name"], "wall_s": round(wall, 1),
-             "jobs": jobs, "executor": executor, "sessions": sorted(results, key=lambda r: r["bag"])}
+    index = {"spec": os.path.relpath(os.path.abspath(spec_path), REPO), "name": spec["name"],
+             "wall_s": round(wall, 1),
+             "jobs": jobs, "executor": executor,
+             "sessions": sorted(results, key=lambda r: r["bag"])}
     with open(os.path.join(out, "index.json"), "w") as f:
         json.dump(index, f, indent=2)
     return index
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Generate a dataset of rosbag2 bags from a spec file.")
+    ap = argparse.ArgumentParser(description="Generate a dataset of rosbag2 bags from a spec "
+                                 "file.")
     ap.add_argument("--spec", default=os.path.join(REPO, "config", "datasets", "paper.yaml"))
     ap.add_argument("--out", default=os.path.join(REPO, "bags", "dataset"))
-    ap.add_argument("--jobs", type=int, default=2, help="worker processes (local) or CPUs of a local Ray instance")
+    ap.add_argument("--jobs", type=int, default=2,
+                    help="worker processes (local) or CPUs of a local Ray instance")
     ap.add_argument("--executor", choices=EXECUTORS, default=None,
                     help="local multiprocessing, or ray (the default when RAY_ADDRESS is set)")
-    ap.add_argument("--limit", type=int, default=None, help="only the first LIMIT sessions of the spec")
+    ap.add_argument("--limit", type=int, default=None,
+                    help="only the first LIMIT sessions of the spec")
     ap.add_argument("--view-rate", type=float, default=0.0,
-                    help="also record the operator's view at this sim-time rate [Hz, 0-30]; 0 = no images")
+                    help="also record the operator's view at this sim-time rate [Hz, 0-30]; 0 = "
+                    "no images")
     a = ap.parse_args(argv)
     if not 0.0 <= a.view_rate <= 30.0:
         print("dataset: --view-rate must be in 0..30 Hz, got %g" % a.view_rate, file=sys.stderr)

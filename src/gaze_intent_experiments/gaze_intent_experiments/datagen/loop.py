@@ -91,24 +91,33 @@ class SessionLoop:
                                   substeps=int(wp["substeps"]), seed=seed)
         self.protocol = TrialProtocol(self.world, Schedule(list(spec.trials)),
                                       ProtocolConfig(rest_s=spec.rest_s), seed=seed)
-        # the operator knows whether assistance is on (operator/response.py judges what it sees then)
-        self.operator = OperatorModel(load_profile(spec.profile_path), np.random.default_rng(seed + 1),
+        # the operator knows whether assistance is on (operator/response.py judges what it sees
+        # then)
+        self.operator = OperatorModel(load_profile(spec.profile_path),
+                                      np.random.default_rng(seed + 1),
                                       assisted=spec.arbitration_mode != "off")
         self.vr = SimControllerSource(latency_s=float(vp["latency_s"]))
-        self.vr_noise = TrackingNoise(np.random.default_rng(seed + 2), float(vp["position_noise_m"]),
+        self.vr_noise = TrackingNoise(np.random.default_rng(seed + 2),
+                                      float(vp["position_noise_m"]),
                                       float(vp["orientation_noise_rad"]))
-        # the loop never modifies a message it hands over: unchanged scene objects need no comparison
-        self.eye = eyenode.EyeTrackerCore.from_params(node_params("eye_tracker", config_dir), seed=seed + 3,
+        # the loop never modifies a message it hands over: unchanged scene objects need no
+        # comparison
+        self.eye = eyenode.EyeTrackerCore.from_params(node_params("eye_tracker", config_dir),
+                                                      seed=seed + 3,
                                                       reuse_unchanged=not reference)
         self.reference = bool(reference)
-        ap = {k: v for k, v in node_params("arbitration", config_dir).items() if k not in ("mode", "use_sim_time")}
+        ap = {k: v for k, v in node_params("arbitration", config_dir).items()
+              if k not in ("mode", "use_sim_time")}
         self.arbitrator = Arbitrator(spec.arbitration_mode, ArbitrationParams.from_dict(ap))
-        self.estimator = estimator    # nodes.intent_estimator.EstimatorCore (messages in, IntentEstimate out)
+        # nodes.intent_estimator.EstimatorCore (messages in, IntentEstimate out)
+        self.estimator = estimator
         self.writer = writer
         self.participant = spec.participant
         self.dt = float(wp["time_step"])
-        self.clocks = {"world": Periodic(float(wp["publish_rate"]), 0.0), "operator": Periodic(float(op["rate_hz"]), 0.0),
-                       "vr": Periodic(float(vp["rate_hz"]), 0.0), "eye": Periodic(self.eye.rate_hz, 0.0)}
+        self.clocks = {"world": Periodic(float(wp["publish_rate"]), 0.0),
+                       "operator": Periodic(float(op["rate_hz"]), 0.0),
+                       "vr": Periodic(float(vp["rate_hz"]), 0.0),
+                       "eye": Periodic(self.eye.rate_hz, 0.0)}
         self.view = None
         if spec.view_rate > 0:
             from teleop_sim_node.world.view import OperatorView
@@ -122,9 +131,12 @@ class SessionLoop:
         self._gripper_msg = None
         self._objects = None
         self._last_vr_t = None
-        self._seen = {}               # id(SceneObject) -> (it, its objects_from_scene entries), last message
-        self._arb_scene = None        # (the SceneObjects and fields scene_from_msg read, its SceneInfo)
-        self._arb_objects = {}        # id(SceneObject) -> (it, scene_object_info(it)), last message
+        # id(SceneObject) -> (it, its objects_from_scene entries), last message
+        self._seen = {}
+        # (the SceneObjects and fields scene_from_msg read, its SceneInfo)
+        self._arb_scene = None
+        # id(SceneObject) -> (it, scene_object_info(it)), last message
+        self._arb_objects = {}
 
     def _operator_objects(self, msg, objects_from_scene):
         """objects_from_scene(msg), converting only the SceneObjects that are not the very objects
@@ -179,7 +191,8 @@ class SessionLoop:
         from gaze_intent_nodes.messages.std import pose_arrays
 
         world, protocol = self.world, self.protocol
-        scene_msg = wm.scene_to_msg if self.reference else wm.SceneMsgBuilder()  # reuses unchanged parts
+        # reuses unchanged parts
+        scene_msg = wm.scene_to_msg if self.reference else wm.SceneMsgBuilder()
         t = 0.0
         while not protocol.finished and t < max_sim_s:
             # world node: step, protocol, publish (every time step at the publish rate)
@@ -200,20 +213,24 @@ class SessionLoop:
                 self.eye.set_scene(self._scene_msg)
                 self.eye.set_gripper(self._gripper_msg)
                 self.arbitrator.set_scene(scene_from_msg(self._scene_msg) if self.reference
-                                          else self._arbitration_scene(self._scene_msg, scene_from_msg, scene_object_info))
+                                          else self._arbitration_scene(self._scene_msg,
+                                                                       scene_from_msg,
+                                                                       scene_object_info))
                 self.arbitrator.set_gripper(stamp_to_sec(self._gripper_msg.header.stamp),
                                             *pose_arrays(self._gripper_msg.pose))
             if self.view is not None:
                 for _ in self.clocks["view"].due(t):
                     _, jpeg = self.view.frame()
                     self._out("/operator/view", t, wm.view_image_msg(jpeg, t))
-                    self._out("/operator/view/camera_info", t, wm.view_info_msg(self.view.camera, t))
+                    self._out("/operator/view/camera_info", t,
+                              wm.view_info_msg(self.view.camera, t))
             for ev in events:
                 self.events.append(ev)
                 self._out("/world/trial", t, wm.trial_event_to_msg(ev))
             # synthetic_operator node
             for tk in self.clocks["operator"].due(t):
-                eye, hand = self.operator.update(tk, percept_from_msgs(self._scene_msg, self._gripper_msg,
+                eye, hand = self.operator.update(tk, percept_from_msgs(self._scene_msg,
+                                                                       self._gripper_msg,
                                                                        self._objects))
                 if eye is None:
                     continue
@@ -256,6 +273,7 @@ class SessionLoop:
 
 class _Objects:
     """A stand-in SceneState holding some objects (what objects_from_scene reads)."""
+
     __slots__ = ("objects",)
 
     def __init__(self, objects):

@@ -11,7 +11,8 @@ head pose). Performance is the share
 of correct first turns in 100 trials, the test repeated 10 times (mean and
 standard error), at several test inverse temperatures beta.
 
-    python -m gaze_intent_experiments.gaze_following.experiment [--report reports/gaze_following] [--quick]
+    python -m gaze_intent_experiments.gaze_following.experiment [--report reports/gaze_following]
+    [--quick]
 """
 import argparse
 import dataclasses
@@ -63,7 +64,7 @@ TEST_STAYS = 40   # shifts after which the habituated caregiver's saliency is ta
 
 
 def trial_state(world, pose, caregiver_saliency):
-    """u in a test trial: only the caregiver in the saliency map (no objects), pose h shown."""
+    """U in a test trial: only the caregiver in the saliency map (no objects), pose h shown."""
     u = np.zeros(world.n_state)
     u[world.caregiver_bin] = caregiver_saliency
     u[world.n_bins + pose] = 1.0
@@ -88,25 +89,29 @@ def first_turn_policy(M, world, pose, beta, stays=TEST_STAYS):
         p = softmax_policy(M @ trial_state(world, pose, phi_c), beta)
         out += still * p
         still *= p[c]
-        phi_c = float(habituation_step(phi_c, cfg.caregiver_saliency, True, cfg.shift_s, cfg.tau_h_s,
+        phi_c = float(habituation_step(phi_c, cfg.caregiver_saliency, True, cfg.shift_s,
+                                       cfg.tau_h_s,
                                        cfg.alpha_h))   # looked at for one more shift
     p[c] = 0.0
     if p.sum() > 0:
         out += still * p / p.sum()
     out[c] = 0.0
-    return out / out.sum() if out.sum() > 0 else np.where(np.arange(world.n_bins) == c, 0.0, 1.0 / (world.n_bins - 1))
+    return out / out.sum() if out.sum() > 0 else np.where(np.arange(world.n_bins) == c, 0.0,
+                                                          1.0 / (world.n_bins - 1))
 
 
 def first_turn_performance(M, world, beta, rng, trials=100, repeats=10):
     """(mean, standard error, per-repeat shares) of correct first turns."""
     targets = np.flatnonzero(world.gaze_target)
     policies = [first_turn_policy(M, world, h, beta) for h in range(world.n_poses)]
-    on_line = [np.isin(np.arange(world.n_bins), world.line_of_sight[h]) for h in range(world.n_poses)]
+    on_line = [np.isin(np.arange(world.n_bins), world.line_of_sight[h])
+               for h in range(world.n_poses)]
     cdf = np.cumsum(policies, axis=1)
     cdf /= cdf[:, -1:]
     on_line = np.asarray(on_line)
     poses = world.bin_pose[rng.choice(targets, size=(repeats, trials))]
-    turns = np.minimum((cdf[poses] <= rng.random((repeats, trials))[..., None]).sum(axis=-1), world.n_bins - 1)
+    turns = np.minimum((cdf[poses] <= rng.random((repeats, trials))[..., None]).sum(axis=-1),
+                       world.n_bins - 1)
     shares = on_line[poses, turns].mean(axis=1)
     return float(shares.mean()), float(shares.std(ddof=1) / np.sqrt(len(shares))), shares.tolist()
 
@@ -127,7 +132,8 @@ def run_condition(cfg, seed):
     for it, M, _w in stored:
         row = {"iteration": it}
         for beta in cfg.test_betas:
-            mean, se, _ = first_turn_performance(M, world, beta, rng, cfg.test_trials, cfg.test_repeats)
+            mean, se, _ = first_turn_performance(M, world, beta, rng, cfg.test_trials,
+                                                 cfg.test_repeats)
             row["beta_%g" % beta] = {"mean": mean, "se": se}
         curve.append(row)
     return world, stored, curve
@@ -150,10 +156,12 @@ def main(argv=None):
         base = dataclasses.replace(base, iterations=20_000, checkpoint_every=2_000)
     conditions = {
         "mean_objects_1": base,
-        "mean_objects_4": dataclasses.replace(base, world=dataclasses.replace(base.world, mean_objects=4.0)),
+        "mean_objects_4": dataclasses.replace(base, world=dataclasses.replace(base.world,
+                                                                              mean_objects=4.0)),
     }
     os.makedirs(args.report, exist_ok=True)
-    out = {"config": {name: dataclasses.asdict(c) for name, c in conditions.items()}, "conditions": {}}
+    out = {"config": {name: dataclasses.asdict(c) for name, c in conditions.items()},
+           "conditions": {}}
     figures = {}
     t0 = time.monotonic()
     for name, cfg in conditions.items():

@@ -29,7 +29,8 @@ def write_report(results, figures, folder):
     for ax, (name, cond) in zip(np.atleast_1d(axes), conds.items()):
         for key in betas:
             its, mean, se = _curve(cond["runs"], key)
-            ax.errorbar(its / 1000, mean, yerr=se, capsize=2, label="test " + key.replace("_", " = "))
+            ax.errorbar(its / 1000, mean, yerr=se, capsize=2,
+                        label="test " + key.replace("_", " = "))
         ax.axhline(cond["chance"], color="gray", ls=":", label="chance")
         ax.set_title(name.replace("_", " "))
         ax.set_xlabel("training iterations (K)")
@@ -49,22 +50,27 @@ def write_report(results, figures, folder):
         sc = ax.scatter(world.bin_xy[:, 0], world.bin_xy[:, 1], c=wts, s=420, cmap="coolwarm",
                         vmin=-np.abs(wts).max(), vmax=np.abs(wts).max())
         los = world.line_of_sight[h]
-        ax.scatter(world.bin_xy[los, 0], world.bin_xy[los, 1], s=620, facecolors="none", edgecolors="k")
+        ax.scatter(world.bin_xy[los, 0], world.bin_xy[los, 1], s=620, facecolors="none",
+                   edgecolors="k")
         c = world.bin_xy[world.caregiver_bin]
-        ax.annotate("caregiver", c, ha="center", va="bottom", fontsize=8, xytext=(0, 14), textcoords="offset points")
+        ax.annotate("caregiver", c, ha="center", va="bottom", fontsize=8, xytext=(0, 14),
+                    textcoords="offset points")
         ax.plot([0], [0], "k^")
-        ax.set_title("caregiver looks at %+g deg (iteration %d K)" % (pose_deg, it // 1000), fontsize=9)
+        ax.set_title("caregiver looks at %+g deg (iteration %d K)" % (pose_deg, it // 1000),
+                     fontsize=9)
         ax.set_aspect("equal")
         fig.colorbar(sc, ax=ax, shrink=0.7)
-    fig.suptitle("weights from the head pose to the action values (circled: its line of sight)", fontsize=9)
+    fig.suptitle("weights from the head pose to the action values (circled: its line of sight)",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(os.path.join(folder, "fig7_weights.png"), dpi=110)
     plt.close(fig)
 
     lines = ["# Seed 004: learning gaze following by actor-critic", "",
-             "`python -m gaze_intent_experiments.gaze_following.experiment` (`make gaze-following`), "
-             "%d training runs per condition, %.0f s. Test: correct first head turns in %d trials, "
-             "repeated %d times (mean ± standard error of the repeats, averaged over runs)." % (
+             "`python -m gaze_intent_experiments.gaze_following.experiment` (`make "
+             "gaze-following`), %d training runs per condition, %.0f s. Test: correct first head "
+             "turns in %d trials, repeated %d times (mean ± standard error of the repeats, "
+             "averaged over runs)." % (
                  len(conds["mean_objects_1"]["runs"]), results["seconds"],
                  results["config"]["mean_objects_1"]["test_trials"],
                  results["config"]["mean_objects_1"]["test_repeats"]), "",
@@ -80,7 +86,8 @@ def write_report(results, figures, folder):
             for b in betas:
                 vals = [run[i][b]["mean"] for run in cond["runs"]]
                 se = np.mean([run[i][b]["se"] for run in cond["runs"]])
-                cells.append("%.3f ± %.3f (runs %s)" % (np.mean(vals), se, ", ".join("%.2f" % v for v in vals)))
+                cells.append("%.3f ± %.3f (runs %s)"
+                             % (np.mean(vals), se, ", ".join("%.2f" % v for v in vals)))
             lines.append("| %d | %s |" % (row["iteration"], " | ".join(cells)))
         lines.append("")
     with open(os.path.join(folder, "report.md"), "w") as f:

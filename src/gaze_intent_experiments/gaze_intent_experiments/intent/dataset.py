@@ -54,6 +54,7 @@ FAILURE_NONE = 0
 @dataclass
 class AoiStream:
     """A run of AoI samples with one layout, in stamp order."""
+
     layout: AoiLayout
     t: np.ndarray              # (T,) seconds
     likelihoods: np.ndarray    # (T, K) in message column order
@@ -69,6 +70,7 @@ class AoiStream:
 @dataclass
 class Phase:
     """One labelled action of a trial: samples [i0, i1) of `stream`."""
+
     label: str                 # pick_<i> / place_<j>
     action: str                # "pick" | "place"
     t0: float
@@ -169,7 +171,8 @@ def grasp_at(aoi_t, joy_t, joy_pressed):
 
 
 def streams_from_messages(aoi_msgs, joy_msgs, bag="", participant=""):
-    """AoiLikelihoods + Joy messages -> list of AoiStream (a new stream where the layout changes)."""
+    """`AoiLikelihoods` + Joy messages -> list of AoiStream (a new stream where the layout
+    changes)."""
     joy_t = [stamp_to_sec(m.header.stamp) for m in joy_msgs if len(m.buttons) >= 1]
     joy_p = [float(bool(m.buttons[0])) for m in joy_msgs if len(m.buttons) >= 1]
     items = sorted(((stamp_to_sec(m.header.stamp), n, m) for n, m in enumerate(aoi_msgs)),
@@ -199,12 +202,13 @@ def streams_from_messages(aoi_msgs, joy_msgs, bag="", participant=""):
                 L[r] = m.likelihoods
             else:
                 valid[r] = False  # a valid flag with a wrong-sized array cannot be used
-        out.append(AoiStream(layout, t, L, valid, grasp_at(t - GRASP_LAG_S, joy_t, joy_p), bag, participant))
+        out.append(AoiStream(layout, t, L, valid, grasp_at(t - GRASP_LAG_S, joy_t, joy_p), bag,
+                             participant))
     return out
 
 
 def trials_from_events(events, streams, bag="", participant=""):
-    """TrialEvent messages + streams -> [Trial] (only trials that started in the bag); phases as in
+    """`TrialEvent` messages + streams -> [Trial] (only trials that started in the bag); phases as in
     the module docstring."""
     events = sorted(events, key=lambda e: (stamp_to_sec(e.header.stamp), e.event))
     open_trials = {}
@@ -212,7 +216,8 @@ def trials_from_events(events, streams, bag="", participant=""):
     for e in events:
         t = stamp_to_sec(e.header.stamp)
         if e.event == EVENT_TRIAL_START:
-            open_trials[e.trial_id] = dict(ev=e, t_start=t, t_grasp=np.nan, t_release=np.nan, grasp_attempts=0)
+            open_trials[e.trial_id] = dict(ev=e, t_start=t, t_grasp=np.nan, t_release=np.nan,
+                                           grasp_attempts=0)
         elif e.trial_id in open_trials and e.event == EVENT_GRASP:
             tr = open_trials[e.trial_id]
             if np.isnan(tr["t_grasp"]):
@@ -242,8 +247,10 @@ def trials_from_events(events, streams, bag="", participant=""):
             success=bool(end.success) if end is not None else False,
             grasp_attempts=int(end.grasp_attempts) if end is not None else tr["grasp_attempts"],
             failure_reason=int(end.failure_reason) if end is not None else 255,
-            failure_detail=str(end.failure_detail) if end is not None else "trial did not end in the bag",
-            t_start=tr["t_start"], t_grasp=tr["t_grasp"], t_end=tr["t_end"], t_release=tr["t_release"],
+            failure_detail=str(end.failure_detail) if end is not None
+            else "trial did not end in the bag",
+            t_start=tr["t_start"], t_grasp=tr["t_grasp"], t_end=tr["t_end"],
+            t_release=tr["t_release"],
             stream=stream)
         trial.phases = phases_of(trial, stream)
         out.append(trial)
@@ -267,7 +274,8 @@ def phases_of(trial, stream):
     if np.isnan(tg):
         # never grasped: the whole trial was a (failed) pick attempt
         return [] if np.isnan(te) else [Phase(pick, "pick", t0, te, i(t0), i(te, "right"))]
-    # the cut as the grasp feature sees it (features.GRASP_LAG_S), never past the trial's last event
+    # the cut as the grasp feature sees it (features.GRASP_LAG_S), never past the trial's last
+    # event
     last = tr if not np.isnan(tr) else te
     t_cut = tg + GRASP_LAG_S if np.isnan(last) else min(tg + GRASP_LAG_S, last)
     k, lo = i(t_cut), max(i(t0), i(tg - PRESS_SEARCH_S + GRASP_LAG_S))
@@ -277,7 +285,8 @@ def phases_of(trial, stream):
         t_cut = float(t[k])
     out = [Phase(pick, "pick", t0, t_cut, i(t0), k)]
     if not np.isnan(last):
-        out.append(Phase("place_%d" % trial.place_target, "place", t_cut, last, k, i(last, "right")))
+        out.append(Phase("place_%d" % trial.place_target, "place", t_cut, last, k,
+                         i(last, "right")))
     return out
 
 
@@ -306,7 +315,8 @@ def load_trials(directory, jobs=1):
         import multiprocessing as mp
 
         # each worker in its own session: on a loaded machine it gets its own CPU share
-        with mp.get_context("fork").Pool(min(int(jobs), len(paths)), initializer=_own_session) as pool:
+        with mp.get_context("fork").Pool(min(int(jobs), len(paths)),
+                                         initializer=_own_session) as pool:
             bags = pool.map(read_bag, paths, chunksize=1)
     else:
         bags = [read_bag(p) for p in paths]
@@ -323,10 +333,13 @@ def _own_session():
 @dataclass
 class Split:
     """The paper's data sets (§4.1), from `split_trials`."""
+
     train: list                     # [Trial]
     test: dict                      # {configuration: [Trial]}
-    calibration: dict               # {configuration: [Trial]}: the training operators' other clean trials
-    shortfall: list                 # ["<configuration> <operator>: <role> n of m", ...] where counts were not met
+    # {configuration: [Trial]}: the training operators' other clean trials
+    calibration: dict
+    # ["<configuration> <operator>: <role> n of m", ...] where counts were not met
+    shortfall: list
 
 
 def _trial_order(t):
@@ -373,7 +386,8 @@ def split_trials(trials, training_operators, train_configuration, train_trials, 
 
 
 def split_counts(split):
-    """{"train": {intention: sequences}, "test": {configuration: {...}}, "calibration": {...}} plus totals."""
+    """{"train": {intention: sequences}, "test": {configuration: {...}}, "calibration": {...}} plus
+    totals."""
     def per_intention(ts):
         c = {}
         for t in ts:

@@ -1,7 +1,8 @@
 """Evaluate the trained GHMMs and the fixation baseline on bags; reproduce §4.2-4.5.
 
     python -m gaze_intent_experiments.intent.evaluate --bags BAGS --models MODELS --report NAME \
-        [--reports-dir reports] [--config config/training.yaml] [--window-s 0.9] [--kappa 0] [--rate-hz 100]
+        [--reports-dir reports] [--config config/training.yaml] [--window-s 0.9] [--kappa 0]
+        [--rate-hz 100]
 
 Test sequences (§4.1): the count-based split of config/training.yaml
 (`dataset.split_trials`): lined-up = 8 unseen clean trials of each training
@@ -88,22 +89,23 @@ def measured_rate_hz(trials):
 
 
 def test_trials(trials, models, cfg):
-    """{configuration: [trial]}: the split's test sets (`train.split_of`), without any trial a model
-    was trained on (its metadata lists them)."""
+    """{configuration: [trial]}: the split's test sets (`train.split_of`), without any trial a
+    model was trained on (its metadata lists them)."""
     return split_sets(trials, models, cfg)[0]
 
 
 def split_sets(trials, models, cfg, log=None):
-    """(test, calibration, split) per the protocol: `train.split_of`; a trial a model was trained on
-    is never tested or used for κ, and a model trained on another split is reported."""
+    """(test, calibration, split) per the protocol: `train.split_of`; a trial a model was trained
+    on is never tested or used for κ, and a model trained on another split is reported."""
     split = split_of(trials, cfg)
     trained = set()
     for name, m in models.items():
         keys = set(m.metadata.get("training", {}).get("trials", []))
         trained |= keys
         if log and keys and keys != {t.key for t in split.train}:
-            log("warning: %s was trained on %d trials that are not this split's %d training trials "
-                "(retrain, or evaluate with its training config)" % (name, len(keys), len(split.train)))
+            log("warning: %s was trained on %d trials that are not this split's %d training "
+                "trials (retrain, or evaluate with its training config)"
+                % (name, len(keys), len(split.train)))
     keep = lambda d: {c: [t for t in ts if t.key not in trained] for c, ts in d.items()}  # noqa: E731
     return keep(split.test), keep(split.calibration), split
 
@@ -113,7 +115,8 @@ def operator_group(trial, training_ops):
 
 
 def evaluate_fixation(trials, window_s, training_ops):
-    """Table 3 baseline; time-based (Δt seconds, `fixation` docstring), unlike the GHMM sample window."""
+    """Table 3 baseline; time-based (Δt seconds, `fixation` docstring), unlike the GHMM sample
+    window."""
     out = {g: None for g in ("all", "seen", "unseen")}
     for tr in trials:
         s = tr.stream
@@ -121,7 +124,8 @@ def evaluate_fixation(trials, window_s, training_ops):
         # the whole stream up to the trial end, so that a fixation may have begun before the phase
         hi = max(p.i1 for p in tr.phases)
         lo = int(np.searchsorted(s.t, tr.t_start - window_s - 5.0))
-        preds = fixation_predictions(s.t[lo:hi], s.likelihoods[lo:hi], s.valid[lo:hi], s.layout, window_s)
+        preds = fixation_predictions(s.t[lo:hi], s.likelihoods[lo:hi], s.valid[lo:hi], s.layout,
+                                     window_s)
         group = operator_group(tr, training_ops)
         for g in ("all", group):
             if out[g] is None:
@@ -142,7 +146,8 @@ def sequence_counts(trials):
     return dict(sorted(c.items()), total=sum(c.values()))
 
 
-def evaluate_model_config(name, configuration, model, test, cal, w_main, windows, kappa0, training_ops, rate_hz, keep_traces=0,
+def evaluate_model_config(name, configuration, model, test, cal, w_main, windows, kappa0,
+                          training_ops, rate_hz, keep_traces=0,
                           train_counts=None):
     """One model on one configuration: the metrics.json block (κ = kappa0 at the top level, as the
     paper's κ = 0 table; `kappa_calibrated`, `kappa_curve`, `counts`), its window sweep and traces.
@@ -151,24 +156,30 @@ def evaluate_model_config(name, configuration, model, test, cal, w_main, windows
     if st is None:
         return None
     target = paper.predictability(name, configuration)
-    sc = score_set(model, cal, windows, rate_hz, training_ops) if (cal and target is not None) else None
-    kcal = {w: kappa_for_predictability(sc.top[w], target) for w in windows} if sc is not None else {}
+    sc = score_set(model, cal, windows, rate_hz,
+                   training_ops) if (cal and target is not None) else None
+    kcal = {w: kappa_for_predictability(sc.top[w], target)
+            for w in windows} if sc is not None else {}
     block = dict(_block(st.tallies(w_main, kappa0)), window_s=w_main, kappa=kappa0)
     block["counts"] = {"train": train_counts or {}, "test": sequence_counts(test),
                        "calibration": sequence_counts(cal or [])}
     correct = st.best[w_main] == st.truth
     k_main = kcal.get(w_main)
-    block["kappa_curve"] = curve(st.top[w_main], correct, extra=[kappa0] + ([k_main] if k_main is not None else []))
+    block["kappa_curve"] = curve(st.top[w_main], correct,
+                                 extra=[kappa0] + ([k_main] if k_main is not None else []))
     if k_main is not None:
         b = _block(st.tallies(w_main, k_main))
         ca, cp = sc.rates(w_main, k_main)
         block["kappa_calibrated"] = dict(
             kappa=k_main, window_s=w_main, paper_predictability=target,
-            accuracy_at_paper_predictability=b["accuracy"], predictability_at_kappa=b["predictability"],
-            calibration={"accuracy": ca, "predictability": cp, "trials": len(cal), "samples": len(sc),
+            accuracy_at_paper_predictability=b["accuracy"],
+            predictability_at_kappa=b["predictability"],
+            calibration={"accuracy": ca, "predictability": cp, "trials": len(cal),
+                         "samples": len(sc),
                          "operators": sorted({t.participant for t in cal})},
-            **{k: b[k] for k in ("samples", "delivered", "correct", "sequences", "per_intention", "labels",
-                                 "confusion", "no_prediction", "per_sequence", "by_operator")})
+            **{k: b[k]
+               for k in ("samples", "delivered", "correct", "sequences", "per_intention", "labels",
+                         "confusion", "no_prediction", "per_sequence", "by_operator")})
     else:
         block["kappa_calibrated"] = None
     sweep = {}
@@ -180,23 +191,26 @@ def evaluate_model_config(name, configuration, model, test, cal, w_main, windows
                 a1, p1 = st.rates(w, k_main)
                 a2, p2 = st.rates(w, kcal[w])
                 e["at_kappa_calibrated"] = {"kappa": k_main, "accuracy": a1, "predictability": p1}
-                e["at_paper_predictability"] = {"kappa": kcal[w], "accuracy": a2, "predictability": p2}
+                e["at_paper_predictability"] = {"kappa": kcal[w], "accuracy": a2,
+                                                "predictability": p2}
             sweep["%.1f" % w] = e
     for tr in st.traces:
         k = k_main if k_main is not None else kappa0
         ll = np.asarray(tr["ll"], dtype=float)
-        best = np.argmax(np.where(np.isfinite(ll), ll, -np.inf), axis=1) if ll.size else np.zeros(0, int)
+        best = np.argmax(np.where(np.isfinite(ll), ll, -np.inf),
+                         axis=1) if ll.size else np.zeros(0, int)
         top = ll[np.arange(len(ll)), best] if ll.size else np.zeros(0)
         tr.update(kappa=k, winner=np.where(top > k, best, -1).tolist())
     return dict(block=block, sweep=sweep, traces=st.traces, scored=st, kcal=kcal)
 
 
-OPTIMUM_MIN_PREDICTABILITY = 0.1   # a Δt that predicts (almost) nothing has no accuracy worth a peak
+# a Δt that predicts (almost) nothing has no accuracy worth a peak
+OPTIMUM_MIN_PREDICTABILITY = 0.1
 
 
 def _optimum(sweep, key):
-    """(window_s, entry) of the highest accuracy in a sweep under `key` (None: the κ0 numbers), among
-    the windows with a predictability of at least OPTIMUM_MIN_PREDICTABILITY."""
+    """(window_s, entry) of the highest accuracy in a sweep under `key` (None: the κ0 numbers),
+    among the windows with a predictability of at least OPTIMUM_MIN_PREDICTABILITY."""
     best = None
     for w, e in sweep.items():
         v = e if key is None else e.get(key)
@@ -219,7 +233,7 @@ def _block(tallies):
 
 
 def _clean(x):
-    """NaN -> None for JSON."""
+    """`NaN` -> None for JSON."""
     if isinstance(x, float) and not math.isfinite(x):
         return None
     if isinstance(x, dict):
@@ -244,14 +258,16 @@ def _evaluate_job(job):
     model = st["models"][name]
     swept = name in ("naive", "semantic")
     windows = sorted({w_main} | ({float(w) for w in st["sweep"]} if swept else set()))
-    r = evaluate_model_config(name, c, model, st["tests"][c], st["cals"].get(c, []), w_main, windows, st["kappa"],
+    r = evaluate_model_config(name, c, model, st["tests"][c], st["cals"].get(c, []), w_main,
+                              windows, st["kappa"],
                               st["training_ops"], st["rate_hz"], keep_traces=2 if swept else 0,
                               train_counts=st["train_counts"])
     if r is None:
         return None
     opt = {}
     if r["sweep"]:
-        for key, label in ((None, "kappa_0"), ("at_paper_predictability", "at_paper_predictability"),
+        for key, label in ((None, "kappa_0"),
+                           ("at_paper_predictability", "at_paper_predictability"),
                            ("at_kappa_calibrated", "at_kappa_calibrated")):
             o = _optimum(r["sweep"], key)
             if o:
@@ -264,13 +280,16 @@ def _evaluate_job(job):
             b = _block(r["scored"].tallies(w_opt, k_opt))
             b0 = _block(r["scored"].tallies(w_opt, st["kappa"]))
             opt["tables"] = {"window_s": w_opt, "kappa": k_opt,
-                             "at_paper_predictability": {k: b[k] for k in ("accuracy", "predictability",
-                                                                          "per_intention", "by_operator")},
-                             "kappa_0": {k: b0[k] for k in ("accuracy", "predictability", "by_operator")}}
+                             "at_paper_predictability": {k: b[k]
+                                                         for k in ("accuracy", "predictability",
+                                                                  "per_intention", "by_operator")},
+                             "kappa_0": {k: b0[k]
+                                         for k in ("accuracy", "predictability", "by_operator")}}
     return dict(block=r["block"], sweep=r["sweep"], optimum=opt, traces=r["traces"])
 
 
-def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=paper.WINDOW_SWEEP_S, log=print,
+def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=paper.WINDOW_SWEEP_S,
+        log=print,
         rate_hz=None, jobs=1):
     t0 = time.time()
     if rate_hz is None:
@@ -279,7 +298,8 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
     trials = load_trials(bags, jobs)
     measured = measured_rate_hz(trials)
     if math.isfinite(measured) and abs(measured - rate_hz) > 0.1 * rate_hz:
-        log("warning: the bags' AoI rate is %.1f Hz, the windows assume rate_hz %.1f Hz (use --rate-hz)"
+        log("warning: the bags' AoI rate is %.1f Hz, the windows assume rate_hz %.1f Hz (use "
+            "--rate-hz)"
             % (measured, rate_hz))
     models = {}
     for name in MODEL_NAMES:
@@ -303,18 +323,25 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
         "training_operators": sorted(training_ops),
         "operators": sorted({t.participant for t in trials}),
         "counts": split_counts(split),
-        "paper_counts": {"train_sequences": paper.TRAIN_SEQUENCES, "test_sequences": paper.TEST_SEQUENCES},
+        "paper_counts": {"train_sequences": paper.TRAIN_SEQUENCES,
+                         "test_sequences": paper.TEST_SEQUENCES},
         "test_sequences": {c: {"trials": len(tests[c]),
                                "sequences": sum(len(t.phases) for t in tests[c]),
-                               "seen_operator_trials": sum(t.participant in training_ops for t in tests[c])}
+                               "seen_operator_trials": sum(t.participant in training_ops
+                                                           for t in tests[c])}
                            for c in configs},
-        "training_sequences": {n: {k: v["sequences"] for k, v in m.metadata.get("training", {}).get("per_hmm", {}).items()}
+        "training_sequences": {n: {k: v["sequences"]
+                                   for k, v in m.metadata.get("training", {}).get("per_hmm",
+                                                                                  {}).items()}
                                for n, m in models.items()},
         "kappa": kappa, "windows_s": {}, "window_samples": {},
         "rate_hz": rate_hz, "measured_rate_hz": measured,
-        "window_rule": "the last round(window_s * rate_hz) valid AoI samples; invalid samples skipped",
-        "kappa_rule": "kappa_calibrated: κ per model and configuration such that the predictability on the "
-                      "calibration set (the training operators' clean trials in neither training nor test) "
+        "window_rule": "the last round(window_s * rate_hz) valid AoI samples; invalid samples "
+        "skipped",
+        "kappa_rule": "kappa_calibrated: κ per model and configuration such that the "
+        "predictability on the "
+                      "calibration set (the training operators' clean trials in neither training "
+        "nor test) "
                       "is the paper's (Table 2); the test set is scored at that κ"}}
     traces = {}
     jobs_list = []
@@ -325,12 +352,14 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
         for name in models:
             jobs_list.append((name, c, w_main))
     global _JOB_STATE
-    _JOB_STATE = dict(models=models, tests=tests, cals=cals, sweep=sweep, kappa=kappa, training_ops=training_ops,
+    _JOB_STATE = dict(models=models, tests=tests, cals=cals, sweep=sweep, kappa=kappa,
+                      training_ops=training_ops,
                       rate_hz=rate_hz, train_counts=train_counts)
     if int(jobs) > 1 and len(jobs_list) > 1:
         import multiprocessing as mp
 
-        # fork: the workers share the loaded trials; each in its own session so that it gets its own
+        # fork: the workers share the loaded trials; each in its own session so that it gets its
+        # own
         # share of a loaded machine's CPU (scheduler autogroups) instead of splitting this one's
         with Progress(len(jobs_list), "eval", unit="job") as bar, \
                 mp.get_context("fork").Pool(int(jobs), initializer=_worker_init) as pool:
@@ -356,15 +385,18 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
             metrics["optimum"].setdefault(name, {})[c] = r["optimum"]
         m = metrics[name][c]
         kc = m.get("kappa_calibrated") or {}
-        log("  %-15s %-9s Δt %.1f (%d samples)  κ0: accuracy %.3f predictability %.3f | κ %.1f: accuracy %s "
-            "predictability %s (%d sequences)"
+        log("  %-15s %-9s Δt %.1f (%d samples)  κ0: accuracy %.3f predictability %.3f | κ %.1f: "
+            "accuracy %s predictability %s (%d sequences)"
             % (name, c, w_main, window_length(w_main, rate_hz), m["accuracy"], m["predictability"],
-               kc.get("kappa", float("nan")), "%.3f" % kc["accuracy_at_paper_predictability"] if kc else "-",
+               kc.get("kappa", float("nan")),
+               "%.3f" % kc["accuracy_at_paper_predictability"] if kc else "-",
                "%.3f" % kc["predictability_at_kappa"] if kc else "-", m["sequences"]))
     for c in configs:
         for w in paper.FIXATION_WINDOWS_S:
             name = "fixation_%.1f" % w
-            metrics.setdefault(name, {})[c] = dict(_block(evaluate_fixation(tests[c], w, training_ops)), window_s=w)
+            metrics.setdefault(name,
+                               {})[c] = dict(_block(evaluate_fixation(tests[c], w, training_ops)),
+                                             window_s=w)
     metrics["dataset"]["elapsed_s"] = time.time() - t0
     metrics = _clean(metrics)
     os.makedirs(report_dir, exist_ok=True)
@@ -379,8 +411,8 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
 
 
 def _heatmap_section(bags, models_dir, report_dir, cfg, metrics, jobs, log):
-    """The LSTM heat maps (evaluate_heatmap), when their model files are in `models_dir`: heatmap.json
-    and a section of report.md beside the GHMMs' numbers."""
+    """The LSTM heat maps (evaluate_heatmap), when their model files are in `models_dir`:
+    heatmap.json and a section of report.md beside the GHMMs' numbers."""
     from .evaluate_heatmap import evaluate as evaluate_heatmaps, report_lines
 
     hm = evaluate_heatmaps(bags, models_dir, cfg, jobs=jobs, log=log)
@@ -398,16 +430,20 @@ def main(argv=None):
     ap.add_argument("--bags", required=True)
     ap.add_argument("--models", required=True)
     ap.add_argument("--report", required=True, help="report name: writes <reports-dir>/<name>/")
-    ap.add_argument("--reports-dir", default=os.path.join(os.environ.get("GAZE_INTENT_ROOT", os.getcwd()), "reports"))
+    ap.add_argument("--reports-dir", default=os.path.join(os.environ.get("GAZE_INTENT_ROOT",
+                                                                         os.getcwd()), "reports"))
     ap.add_argument("--config", default=None)
     ap.add_argument("--window-s", type=float, default=None, help="one Δt for every configuration")
     ap.add_argument("--kappa", type=float, default=None)
-    ap.add_argument("--jobs", type=int, default=1, help="evaluate models x configurations in this many processes")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="evaluate models x configurations in this many processes")
     ap.add_argument("--rate-hz", type=float, default=None,
-                    help="eye-tracker AoI rate (default: config rate_hz, else config/eye_tracker.yaml)")
+                    help="eye-tracker AoI rate (default: config rate_hz, else "
+                    "config/eye_tracker.yaml)")
     a = ap.parse_args(argv)
     try:
-        run(a.bags, a.models, os.path.join(a.reports_dir, a.report), load_config(a.config), a.window_s, a.kappa,
+        run(a.bags, a.models, os.path.join(a.reports_dir, a.report), load_config(a.config),
+            a.window_s, a.kappa,
             rate_hz=a.rate_hz, jobs=a.jobs)
     except (FileNotFoundError, ValueError) as exc:
         print("error: %s" % exc, file=sys.stderr)

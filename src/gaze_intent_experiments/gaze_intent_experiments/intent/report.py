@@ -21,7 +21,8 @@ def _pct(v):
 
 
 def _get(metrics, model, config, key):
-    return (metrics.get(model) or {}).get(config, {}).get(key) if isinstance(metrics.get(model), dict) else None
+    return (metrics.get(model) or {}).get(config, {}).get(key) if isinstance(metrics.get(model),
+                                                                             dict) else None
 
 
 def _plt():
@@ -69,7 +70,8 @@ def fig_trace(path, tr, title):
         ax.set_ylim(max(finite.min(), np.percentile(finite, 5) - 50), finite.max() + 20)
     ax.set_xlabel("time since trial start (s)")
     ax.set_ylabel("window log-likelihood")
-    ax.set_title("%s  (truth: %s, Δt %.1f s)" % (title, " then ".join(tr["labels"]), tr["window_s"]), fontsize=9)
+    ax.set_title("%s  (truth: %s, Δt %.1f s)"
+                 % (title, " then ".join(tr["labels"]), tr["window_s"]), fontsize=9)
     ax.legend(fontsize=7, ncol=4, loc="lower right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -85,11 +87,13 @@ def fig_curve(path, metrics, config):
         if not b or not b.get("kappa_curve"):
             continue
         c = [p for p in b["kappa_curve"] if p["accuracy"] is not None]
-        ax.plot([p["predictability"] for p in c], [p["accuracy"] for p in c], "-", lw=1.0, color="C%d" % k,
+        ax.plot([p["predictability"] for p in c], [p["accuracy"] for p in c], "-", lw=1.0,
+                color="C%d" % k,
                 label=name)
         kc = b.get("kappa_calibrated")
         if kc:
-            ax.plot([kc["predictability_at_kappa"]], [kc["accuracy_at_paper_predictability"]], "o", color="C%d" % k,
+            ax.plot([kc["predictability_at_kappa"]], [kc["accuracy_at_paper_predictability"]], "o",
+                    color="C%d" % k,
                     ms=5)
         pa, pp = paper.accuracy(name, config), paper.predictability(name, config)
         if pa is not None:
@@ -99,7 +103,8 @@ def fig_curve(path, metrics, config):
     ax.set_ylim(0, 1)
     ax.set_xlabel("predictability")
     ax.set_ylabel("accuracy")
-    ax.set_title("accuracy vs predictability over κ, %s (o: calibrated κ, x: κ = 0, *: paper)" % config, fontsize=8)
+    ax.set_title("accuracy vs predictability over κ, %s (o: calibrated κ, x: κ = 0, *: paper)"
+                 % config, fontsize=8)
     ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -110,7 +115,8 @@ def fig_sweep(path, sweep, config):
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.4), sharey=True)
     for ax, key, title in ((axes[0], None, "κ = 0"), (axes[1], "at_paper_predictability",
-                                                        "κ recalibrated per Δt to the paper's predictability")):
+                                                        "κ recalibrated per Δt to the paper's "
+                                                      "predictability")):
         for name, style in (("naive", "-"), ("semantic", "--")):
             d = (sweep.get(name) or {}).get(config)
             if not d:
@@ -118,7 +124,8 @@ def fig_sweep(path, sweep, config):
             ws = [w for w in sorted(d, key=float) if key is None or d[w].get(key)]
             x = [float(w) for w in ws]
             v = [d[w] if key is None else d[w][key] for w in ws]
-            ax.plot(x, [e["accuracy"] for e in v], "o" + style, ms=3, color="C0", label="%s accuracy" % name)
+            ax.plot(x, [e["accuracy"] for e in v], "o" + style, ms=3, color="C0",
+                    label="%s accuracy" % name)
             ax.plot(x, [e["predictability"] for e in v], "s" + style, ms=3, color="C1",
                     label="%s predictability" % name)
             if key is not None:
@@ -152,47 +159,56 @@ def _counts_table(ds):
     if not c:
         return []
     keys = ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]
-    L = ["| set | " + " | ".join(keys) + " | sequences | paper | trials per operator |", "|---" * (len(keys) + 4) + "|"]
+    L = ["| set | " + " | ".join(keys) + " | sequences | paper | trials per operator |",
+         "|---" * (len(keys) + 4) + "|"]
     rows = [("train (lined-up)", c.get("train") or {}, 160)]
     for conf, d in (c.get("test") or {}).items():
         rows.append(("test %s" % conf, d, {"lined_up": 128, "triangle": 156}.get(conf)))
     for conf, d in (c.get("calibration") or {}).items():
         rows.append(("calibration %s" % conf, d, None))
     for label, d, pap in rows:
-        L.append("| %s | %s | %s | %s | %s |" % (label, " | ".join(str(d.get(k, 0)) for k in keys), d.get("total", 0),
-                                                 "-" if pap is None else pap,
-                                                 ", ".join("%s %d" % kv for kv in (d.get("by_operator") or {}).items())))
-    L += ["", "Paper (§4.1): 160 training sequences, 19-31 per naive model; test 128 lined-up (17-28 per intention) "
-          "and 156 triangle (19-33 per intention)."]
+        L.append("| %s | %s | %s | %s | %s |"
+                 % (label, " | ".join(str(d.get(k, 0)) for k in keys), d.get("total", 0),
+                    "-" if pap is None else pap,
+                    ", ".join("%s %d" % kv for kv in (d.get("by_operator") or {}).items())))
+    L += ["",
+          "Paper (§4.1): 160 training sequences, 19-31 per naive model; test 128 lined-up (17-28 "
+          "per intention) and 156 triangle (19-33 per intention)."]
     if c.get("shortfall"):
         L += ["", "**Short of the split's counts:** " + "; ".join(c["shortfall"])]
     return L
 
 
 def write_report(report_dir, metrics, traces):
-    configs = sorted({c for m, v in metrics.items() if m not in ("window_sweep", "dataset", "optimum")
-                      and isinstance(v, dict) for c in v}, key=lambda c: (c not in ("lined_up", "triangle"), c))
+    configs = sorted({c for m, v in metrics.items()
+                      if m not in ("window_sweep", "dataset", "optimum")
+                      and isinstance(v, dict) for c in v},
+                     key=lambda c: (c not in ("lined_up", "triangle"), c))
     ds = metrics["dataset"]
     L = ["# Intent estimation report", "",
-         "Fuchs & Belardinelli 2021 §4 reproduced on `%s`. Paper numbers from `gaze_intent_experiments/intent/paper.py`; "
-         "ours / paper, percent. Accuracy = correct / delivered predictions, predictability = samples with a "
-         "prediction above κ / samples of the action (§4.2), pooled over all test samples." % ds["bags"],
+         "Fuchs & Belardinelli 2021 §4 reproduced on `%s`. Paper numbers from "
+         "`gaze_intent_experiments/intent/paper.py`; ours / paper, percent. Accuracy = correct / "
+         "delivered predictions, predictability = samples with a prediction above κ / samples of "
+         "the action (§4.2), pooled over all test samples." % ds["bags"],
          "",
-         "Dataset: %d trials (%d clean), operators %s, training operators %s. Windows: %s. A GHMM window of Δt is "
-         "the last round(Δt × rate_hz) valid AoI samples (rate_hz %s Hz; invalid samples skipped, not counted); "
-         "the fixation baseline's Δt is in seconds." % (
-             ds["trials"], ds["clean_trials"], ", ".join(ds["operators"]), ", ".join(ds["training_operators"]),
-             ", ".join("%s %.1f s (%s samples)" % (c, w, (ds.get("window_samples") or {}).get(c, "?"))
-                       for c, w in ds["windows_s"].items()), "%g" % ds["rate_hz"] if "rate_hz" in ds else "?"), "",
+         "Dataset: %d trials (%d clean), operators %s, training operators %s. Windows: %s. A GHMM "
+         "window of Δt is the last round(Δt × rate_hz) valid AoI samples (rate_hz %s Hz; invalid "
+         "samples skipped, not counted); the fixation baseline's Δt is in seconds." % (
+             ds["trials"], ds["clean_trials"], ", ".join(ds["operators"]),
+             ", ".join(ds["training_operators"]),
+             ", ".join("%s %.1f s (%s samples)"
+                       % (c, w, (ds.get("window_samples") or {}).get(c, "?"))
+                       for c, w in ds["windows_s"].items()),
+             "%g" % ds["rate_hz"] if "rate_hz" in ds else "?"), "",
          "## Data sizes: sequences per intention (split of config/training.yaml)", ""]
     L += _counts_table(ds)
     L += ["", "## Like for like: accuracy at the paper's predictability", "",
-          "κ per model and configuration chosen on the calibration set (the training operators' clean trials "
-          "in neither training nor test) so that its predictability is the paper's (Table 2); the test set "
-          "scored at that κ. The paper's feature units are not given, so its κ = 0 is not our operating point "
-          "(the κ = 0 tables follow).", "",
-          "| model | configuration | κ | accuracy | paper | predictability (test) | paper | seen ops acc | "
-          "unseen ops acc |", "|---|---|---|---|---|---|---|---|---|"]
+          "κ per model and configuration chosen on the calibration set (the training operators' "
+          "clean trials in neither training nor test) so that its predictability is the paper's "
+          "(Table 2); the test set scored at that κ. The paper's feature units are not given, so "
+          "its κ = 0 is not our operating point (the κ = 0 tables follow).", "",
+          "| model | configuration | κ | accuracy | paper | predictability (test) | paper | seen "
+          "ops acc | unseen ops acc |", "|---|---|---|---|---|---|---|---|---|"]
     for name in MODELS:
         for c in configs:
             b = (metrics.get(name) or {}).get(c)
@@ -201,17 +217,23 @@ def write_report(report_dir, metrics, traces):
                 continue
             bo = kc.get("by_operator", {})
             L.append("| %s | %s | %.1f | **%s** | %s | %s | %s | %s | %s |" % (
-                name, c, kc["kappa"], _pct(kc["accuracy_at_paper_predictability"]), _pct(paper.accuracy(name, c)),
+                name, c, kc["kappa"], _pct(kc["accuracy_at_paper_predictability"]),
+                _pct(paper.accuracy(name, c)),
                 _pct(kc["predictability_at_kappa"]), _pct(paper.predictability(name, c)),
-                _pct((bo.get("seen") or {}).get("accuracy")), _pct((bo.get("unseen") or {}).get("accuracy"))))
-    L += ["", "Accuracy-predictability curves over κ (test set; o: the calibrated κ, x: κ = 0, *: the paper):", ""]
+                _pct((bo.get("seen") or {}).get("accuracy")),
+                _pct((bo.get("unseen") or {}).get("accuracy"))))
+    L += ["",
+          "Accuracy-predictability curves over κ (test set; o: the calibrated κ, x: κ = 0, *: the "
+          "paper):", ""]
     for c in configs:
         if any(((metrics.get(n) or {}).get(c) or {}).get("kappa_curve") for n in MODELS):
             fn = "kappa_curve_%s.png" % c
             fig_curve(os.path.join(report_dir, fn), metrics, c)
             L.append("![kappa curve %s](%s)" % (c, fn))
-    L += ["", "## Tables 1-2 at κ = %g: with and without the grasp-state feature" % ds["kappa"], "",
-          "| model | configuration | accuracy | paper | predictability | paper | seen ops acc/pred | unseen ops acc/pred |",
+    L += ["", "## Tables 1-2 at κ = %g: with and without the grasp-state feature" % ds["kappa"],
+          "",
+          "| model | configuration | accuracy | paper | predictability | paper | seen ops "
+          "acc/pred | unseen ops acc/pred |",
           "|---|---|---|---|---|---|---|---|"]
     for name in MODELS:
         for c in configs:
@@ -219,21 +241,25 @@ def write_report(report_dir, metrics, traces):
             if not b:
                 continue
             bo = b.get("by_operator", {})
-            grp = ["%s / %s" % (_pct((bo.get(g) or {}).get("accuracy")), _pct((bo.get(g) or {}).get("predictability")))
+            grp = ["%s / %s" % (_pct((bo.get(g) or {}).get("accuracy")),
+                                _pct((bo.get(g) or {}).get("predictability")))
                    for g in ("seen", "unseen")]
             L.append("| %s | %s | %s | %s | %s | %s | %s | %s |" % (
-                name, c, _pct(b["accuracy"]), _pct(paper.accuracy(name, c)), _pct(b["predictability"]),
+                name, c, _pct(b["accuracy"]), _pct(paper.accuracy(name, c)),
+                _pct(b["predictability"]),
                 _pct(paper.predictability(name, c)), grp[0], grp[1]))
     L += ["", "Chance: 16.7 % with the grasp state, 33.3 % given it (§4.4).", "",
           "## Table 3: fixation baseline", "",
-          "| Δt (s) | configuration | accuracy | paper | predictability | paper |", "|---|---|---|---|---|---|"]
+          "| Δt (s) | configuration | accuracy | paper | predictability | paper |",
+          "|---|---|---|---|---|---|"]
     for w in paper.FIXATION_WINDOWS_S:
         name = "fixation_%.1f" % w
         for c in configs:
             b = (metrics.get(name) or {}).get(c)
             if b:
-                L.append("| %.1f | %s | %s | %s | %s | %s |" % (w, c, _pct(b["accuracy"]), _pct(paper.accuracy(name, c)),
-                                                              _pct(b["predictability"]), _pct(paper.predictability(name, c))))
+                L.append("| %.1f | %s | %s | %s | %s | %s |"
+                         % (w, c, _pct(b["accuracy"]), _pct(paper.accuracy(name, c)),
+                          _pct(b["predictability"]), _pct(paper.predictability(name, c))))
     L += ["", "## Per intention (with grasp state)", ""]
     for name in ("naive", "semantic"):
         for c in configs:
@@ -241,29 +267,34 @@ def write_report(report_dir, metrics, traces):
             if not b:
                 continue
             kc = (b.get("kappa_calibrated") or {}).get("per_intention") or {}
-            L += ["%s, %s:" % (name, c), "", "| intention | sequences | accuracy, calibrated κ | predictability | "
+            L += ["%s, %s:" % (name, c), "",
+                  "| intention | sequences | accuracy, calibrated κ | predictability | "
                   "accuracy, κ = 0 | predictability |", "|---|---|---|---|---|---|"]
             for k, v in b["per_intention"].items():
                 w = kc.get(k) or {}
-                L.append("| %s | %d | %s | %s | %s | %s |" % (k, v["sequences"], _pct(w.get("accuracy")),
-                                                             _pct(w.get("predictability")), _pct(v["accuracy"]),
-                                                             _pct(v["predictability"])))
+                L.append("| %s | %d | %s | %s | %s | %s |"
+                         % (k, v["sequences"], _pct(w.get("accuracy")),
+                           _pct(w.get("predictability")), _pct(v["accuracy"]),
+                           _pct(v["predictability"])))
             L.append("")
     L += ["## Confusion matrices (Figs. 13, 16, 17), at the calibrated κ", ""]
     for name in MODELS:
         for c in configs:
-            b = ((metrics.get(name) or {}).get(c) or {}).get("kappa_calibrated") or (metrics.get(name) or {}).get(c)
+            b = ((metrics.get(name) or {}).get(c)
+                 or {}).get("kappa_calibrated") or (metrics.get(name) or {}).get(c)
             if not b or not b["delivered"]:
                 continue
             fn = "confusion_%s_%s.png" % (name, c)
             fig_confusion(os.path.join(report_dir, fn), b, "%s, %s (row-normalised)" % (name, c))
             L.append("![%s %s](%s)" % (name, c, fn))
     L += ["", "## Window sweep (Fig. 12)", "",
-          "Paper optimum (naive, κ = 0): lined-up 0.9 s (78 % / 77 %), triangle 1.3 s (75 % / 78 %). Ours: the "
-          "Δt of highest test accuracy at κ = 0, at the main window's calibrated κ held for every Δt, and at κ "
-          "recalibrated for each Δt to the paper's predictability (a fair comparison of windows: the same "
-          "predictability everywhere). Windows with a predictability below 10 % are not counted as peaks.", "",
-          "| model | configuration | peak, κ = 0 | peak, calibrated κ held | peak at the paper's predictability |",
+          "Paper optimum (naive, κ = 0): lined-up 0.9 s (78 % / 77 %), triangle 1.3 s (75 % / 78 "
+          "%). Ours: the Δt of highest test accuracy at κ = 0, at the main window's calibrated κ "
+          "held for every Δt, and at κ recalibrated for each Δt to the paper's predictability (a "
+          "fair comparison of windows: the same predictability everywhere). Windows with a "
+          "predictability below 10 % are not counted as peaks.", "",
+          "| model | configuration | peak, κ = 0 | peak, calibrated κ held | peak at the paper's "
+          "predictability |",
           "|---|---|---|---|---|"]
     for name in ("naive", "semantic"):
         for c in configs:
@@ -272,11 +303,12 @@ def write_report(report_dir, metrics, traces):
                 continue
             f = lambda e: "-" if not e else "%.1f s: %s / %s" % (e["window_s"], _pct(e["accuracy"]),  # noqa: E731
                                                                   _pct(e["predictability"]))
-            L.append("| %s | %s | %s | %s | %s |" % (name, c, f(o.get("kappa_0")), f(o.get("at_kappa_calibrated")),
-                                                     f(o.get("at_paper_predictability"))))
+            L.append("| %s | %s | %s | %s | %s |"
+                     % (name, c, f(o.get("kappa_0")), f(o.get("at_kappa_calibrated")),
+                        f(o.get("at_paper_predictability"))))
     L += ["", "Tables at our own optimal Δt (the peak at the paper's predictability):", "",
-          "| model | configuration | Δt | κ | accuracy | paper | predictability | paper | accuracy at κ = 0 | "
-          "predictability |", "|---|---|---|---|---|---|---|---|---|---|"]
+          "| model | configuration | Δt | κ | accuracy | paper | predictability | paper | "
+          "accuracy at κ = 0 | predictability |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name in ("naive", "semantic"):
         for c in configs:
             t = ((metrics.get("optimum") or {}).get(name, {}).get(c) or {}).get("tables")
@@ -284,8 +316,10 @@ def write_report(report_dir, metrics, traces):
                 continue
             a, z = t["at_paper_predictability"], t["kappa_0"]
             L.append("| %s | %s | %.1f | %.1f | %s | %s | %s | %s | %s | %s |" % (
-                name, c, t["window_s"], t["kappa"], _pct(a["accuracy"]), _pct(paper.accuracy(name, c)),
-                _pct(a["predictability"]), _pct(paper.predictability(name, c)), _pct(z["accuracy"]),
+                name, c, t["window_s"], t["kappa"], _pct(a["accuracy"]),
+                _pct(paper.accuracy(name, c)),
+                _pct(a["predictability"]), _pct(paper.predictability(name, c)),
+                _pct(z["accuracy"]),
                 _pct(z["predictability"])))
     L.append("")
     for c in configs:
@@ -297,7 +331,8 @@ def write_report(report_dir, metrics, traces):
     for (name, c), trs in sorted(traces.items()):
         for k, tr in enumerate(trs[:1]):
             fn = "trace_%s_%s_%d.png" % (name, c, k)
-            fig_trace(os.path.join(report_dir, fn), tr, "%s, %s, trial %s" % (name, c, tr["trial"]))
+            fig_trace(os.path.join(report_dir, fn), tr,
+                      "%s, %s, trial %s" % (name, c, tr["trial"]))
             L.append("![trace %s %s](%s)" % (name, c, fn))
     L.append("")
     with open(os.path.join(report_dir, "report.md"), "w", encoding="utf-8") as f:

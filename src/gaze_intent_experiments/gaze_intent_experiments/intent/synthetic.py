@@ -31,16 +31,19 @@ class SessionSpec:
     configuration: str = "lined_up"
     participant: str = "op1"
     seed: int = 0
-    target_share: float = 0.75      # fraction of a phase's fixations on its target (after the opening glances)
+    # fraction of a phase's fixations on its target (after the opening glances)
+    target_share: float = 0.75
     blink_prob: float = 0.004       # per-sample probability that a blink (0.1 s invalid) starts
     label_noise: float = 0.0        # fraction of trials whose recorded labels are random
-    column_order: tuple = ()        # permutation of the 2n+... AoI columns in the message ('' = canonical)
+    # permutation of the 2n+... AoI columns in the message ('' = canonical)
+    column_order: tuple = ()
     rest_s: float = 1.0
     t0: float = 10.0
 
 
 def _aoi_meta(spec):
-    names = ["a%d" % i for i in range(spec.n_pick)] + ["b%d" % j for j in range(spec.n_place)] + ["R"]
+    names = ["a%d" % i for i in range(spec.n_pick)] + ["b%d" % j
+                                                       for j in range(spec.n_place)] + ["R"]
     kinds = [0] * spec.n_pick + [1] * spec.n_place + [2]
     indices = list(range(spec.n_pick)) + list(range(spec.n_place)) + [0]
     objects = ["cylinder_%d" % i for i in range(spec.n_pick)] + \
@@ -82,7 +85,8 @@ def session(spec):
     rng = np.random.default_rng(spec.seed)
     names, kinds, indices, objects, order = _aoi_meta(spec)
     canon_col = {}  # canonical AoI name -> message column
-    canon_names = ["a%d" % i for i in range(spec.n_pick)] + ["b%d" % j for j in range(spec.n_place)] + ["R"]
+    canon_names = ["a%d" % i for i in range(spec.n_pick)] + ["b%d" % j
+                                                             for j in range(spec.n_place)] + ["R"]
     for col, k in enumerate(order):
         canon_col[canon_names[k]] = col
     n_aoi = len(names)
@@ -103,19 +107,23 @@ def session(spec):
             ri, rj = int(rng.integers(spec.n_pick)), int(rng.integers(spec.n_place))
         truth.append((i, j))
         tid = k + 1
-        common = dict(trial_id=tid, scene_name=spec.configuration, configuration=spec.configuration,
+        common = dict(trial_id=tid, scene_name=spec.configuration,
+                      configuration=spec.configuration,
                       pick_target=ri, place_target=rj, seed=spec.seed)
         t_start = t
         events.append((t_start, dict(common, event=2, intention="pick_%d" % ri, grasp_attempts=0)))
         pick_d = rng.uniform(1.8, 2.8)
         pick_others = ["a%d" % q for q in range(spec.n_pick) if q != i] + ["R", "R"]
-        for a, d in _fixations(rng, pick_d, ["b%d" % j], "a%d" % i, pick_others, spec.target_share):
+        for a, d in _fixations(rng, pick_d, ["b%d" % j], "a%d" % i, pick_others,
+                               spec.target_share):
             gaze_plan.append((t, t + d, a))
             t += d
         t_grasp = t
-        events.append((t_grasp, dict(common, event=3, intention="place_%d" % rj, grasp_attempts=1)))
+        events.append((t_grasp,
+                       dict(common, event=3, intention="place_%d" % rj, grasp_attempts=1)))
         place_d = rng.uniform(1.8, 2.8)
-        place_others = ["R", "R", "a%d" % i] + ["b%d" % q for q in range(spec.n_place) if q != j][:1]
+        place_others = ["R", "R",
+                        "a%d" % i] + ["b%d" % q for q in range(spec.n_place) if q != j][:1]
         check = ["a%d" % i] * 2   # visual check of the grasp (§3.4)
         for a, d in _fixations(rng, place_d, check, "b%d" % j, place_others, spec.target_share):
             gaze_plan.append((t, t + d, a))
@@ -139,9 +147,10 @@ def session(spec):
             blink_until = tk + 0.1
         valid = tk >= blink_until
         row = _likelihood_row(rng, n_aoi, canon_col[gaze_plan[p][2]]) if valid else np.zeros(n_aoi)
-        aoi.append((float(tk), dict(names=names, object_names=objects, kinds=kinds, indices=indices,
-                                    likelihoods=row.tolist(), visible_fraction=[1.0] * n_aoi,
-                                    valid=bool(valid), status=0 if valid else 1, sigma_deg=2.0)))
+        aoi.append((float(tk),
+                    dict(names=names, object_names=objects, kinds=kinds, indices=indices,
+                         likelihoods=row.tolist(), visible_fraction=[1.0] * n_aoi,
+                         valid=bool(valid), status=0 if valid else 1, sigma_deg=2.0)))
     joy = []
     tj = spec.t0 + 0.0037  # the controller's clock is not aligned to the eye tracker's
     while tj < t_stop:
@@ -159,7 +168,8 @@ def _stamp(t):
 
 
 def to_messages(data):
-    """Plain session data -> {"aoi": [AoiLikelihoods], "joy": [Joy], "events": [TrialEvent]} (rclpy types)."""
+    """Plain session data -> {"aoi": [AoiLikelihoods], "joy": [Joy], "events": [TrialEvent]} (rclpy
+    types)."""
     from gaze_intent_msgs.msg import AoiLikelihoods, TrialEvent
     from sensor_msgs.msg import Joy
     from std_msgs.msg import Header
@@ -169,12 +179,14 @@ def to_messages(data):
         aoi.append(AoiLikelihoods(header=Header(stamp=_stamp(t), frame_id="viewer"), **f))
     joy = [Joy(header=Header(stamp=_stamp(t)), axes=[1.0 if p else 0.0], buttons=[1 if p else 0])
            for t, p in data["joy"]]
-    events = [TrialEvent(header=Header(stamp=_stamp(t), frame_id="world"), **f) for t, f in data["events"]]
+    events = [TrialEvent(header=Header(stamp=_stamp(t), frame_id="world"), **f)
+              for t, f in data["events"]]
     return dict(aoi=aoi, joy=joy, events=events)
 
 
 def write_bag(path, spec, data=None):
-    """Write one synthetic session to a bag folder (participant in metadata). Returns the messages."""
+    """Write one synthetic session to a bag folder (participant in metadata). Returns the
+    messages."""
     from rclpy.serialization import serialize_message
 
     from gaze_intent_nodes.bag.schema import CONTROLLER_JOY, GAZE_AOI, WORLD_TRIAL

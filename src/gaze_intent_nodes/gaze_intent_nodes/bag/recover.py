@@ -51,8 +51,8 @@ def _string_map(buf, off):
 
 
 def scan(mcap_path):
-    """Yield ('channel', id, topic, msgtype, offered_qos), ('message', channel_id, log_time, data) and
-    ('metadata', name, {key: value}) from complete records."""
+    """Yield ('channel', id, topic, msgtype, offered_qos), ('message', channel_id, log_time, data)
+    and ('metadata', name, {key: value}) from complete records."""
     with open(mcap_path, "rb") as f:
         data = f.read()
     if not data.startswith(MAGIC):
@@ -71,7 +71,8 @@ def scan(mcap_path):
             topic, off = _string(rec, 4)
             _encoding, off = _string(rec, off)
             (n,) = struct.unpack_from("<I", rec, off)
-            return ("channel", cid, topic, schemas.get(sid), get_qos(bytes(rec[off + 4:off + 4 + n])) or None)
+            return ("channel", cid, topic, schemas.get(sid),
+                    get_qos(bytes(rec[off + 4:off + 4 + n])) or None)
         elif op == OP_METADATA:
             name, off = _string(rec, 0)
             return ("metadata", name, _string_map(rec, off)[0])
@@ -127,7 +128,8 @@ def recover(bag, out=None):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Rebuild a readable bag from a killed recorder's MCAP file.")
+    ap = argparse.ArgumentParser(description="Rebuild a readable bag from a killed recorder's "
+                                 "MCAP file.")
     ap.add_argument("bag")
     ap.add_argument("--out", default=None)
     a = ap.parse_args(argv)

@@ -25,7 +25,8 @@ from .schema import TOPIC_BY_NAME, rosbags_qos, typestore
 STORAGES = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
 
 
-_MSG_RECORD = struct.Struct("<BQHIQQ")     # MCAP Message record: opcode, length, channel, sequence, times
+# MCAP Message record: opcode, length, channel, sequence, times
+_MSG_RECORD = struct.Struct("<BQHIQQ")
 OP_METADATA = 0x0C
 CUSTOM_DATA_RECORD = "gaze_intent_nodes/custom_data"
 
@@ -53,10 +54,12 @@ def _can_inline(writer):
     st = writer.storage
     return (type(st) is McapWriter and writer.compression_mode == CompressionMode.NONE
             and isinstance(getattr(st, "chunk", None), PendingChunk)
-            and all(hasattr(st, a) for a in ("message_start_time", "message_end_time", "channel_stats",
-                                             "close_chunk"))
+            and all(hasattr(st, a)
+                    for a in ("message_start_time", "message_end_time", "channel_stats",
+                              "close_chunk"))
             and isinstance(getattr(writer, "counts", None), dict)
-            and all(isinstance(getattr(writer, a, None), int) for a in ("min_timestamp", "max_timestamp")))
+            and all(isinstance(getattr(writer, a, None), int)
+                    for a in ("min_timestamp", "max_timestamp")))
 
 
 class BagExistsError(FileExistsError):
@@ -103,7 +106,8 @@ class BagWriter:
             msgtype = spec.msgtype
         if qos is None:
             qos = [rosbags_qos(spec.qos if spec else "stream")]
-        conn = self._writer.add_connection(topic, msgtype, typestore=self._store, offered_qos_profiles=qos)
+        conn = self._writer.add_connection(topic, msgtype, typestore=self._store,
+                                           offered_qos_profiles=qos)
         self._conns[topic] = conn
         self.counts[topic] = 0
         return conn
@@ -113,7 +117,8 @@ class BagWriter:
         bag also at once in the file (a Metadata record between chunks), for bag.recover."""
         self._writer.set_custom_data(key, str(value))
         if self.storage == "mcap":
-            self._writer.storage.bio.write(metadata_record(CUSTOM_DATA_RECORD, self._writer.custom_data))
+            self._writer.storage.bio.write(metadata_record(CUSTOM_DATA_RECORD,
+                                                           self._writer.custom_data))
 
     def write(self, topic, t_ns, raw):
         conn = self._conns.get(topic) or self.add_topic(topic)
@@ -124,7 +129,7 @@ class BagWriter:
         self.counts[topic] += 1
 
     def _write_mcap(self, conn, ts, data):
-        """rosbags' Writer.write + McapWriter.write for an uncompressed MCAP bag, inlined: the
+        """`rosbags`' Writer.write + McapWriter.write for an uncompressed MCAP bag, inlined: the
         same records and bookkeeping (tests/test_datagen_fast.py compares the files), without
         Writer.write's search of its connection list and the per-field BytesIO writes."""
         w = self._writer

@@ -19,9 +19,12 @@ the `world` frame, metres.
 import math
 
 import numpy as np
-from foxglove.messages import (ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, LinePrimitive,
-                               LinePrimitiveLineType, Point3, Pose, Quaternion, SceneEntity, SceneUpdate,
-                               SpherePrimitive, TextPrimitive, Timestamp, TriangleListPrimitive, Vector3)
+from foxglove.messages import (ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive,
+                               LinePrimitive,
+                               LinePrimitiveLineType, Point3, Pose, Quaternion, SceneEntity,
+                               SceneUpdate,
+                               SpherePrimitive, TextPrimitive, Timestamp, TriangleListPrimitive,
+                               Vector3)
 
 from gaze_intent_core.aoi.mesh import object_mesh
 from gaze_intent_core.aoi.scene import ObjectDesc
@@ -65,7 +68,8 @@ def object_pose(obj, gripper_pose=None):
 
 
 def object_shape(obj, gripper_pose=None):
-    """The plain drawing of a SceneObject: {"id", "primitive" (cylinder | cube | triangles), "position",
+    """The plain drawing of a SceneObject: {"id", "primitive" (cylinder | cube | triangles),
+    "position",
     "quat", "size" (bounding box, m), "rgba"}; the effector at `gripper_pose` (a Pose) if given."""
     pos, quat = object_pose(obj, gripper_pose)
     d = [float(v) for v in obj.dimensions]
@@ -92,25 +96,30 @@ def object_entity(obj, stamp, gripper_pose=None):
     size = Vector3(x=s["size"][0], y=s["size"][1], z=s["size"][2])
     kw = {}
     if s["primitive"] == "cylinder":
-        kw["cylinders"] = [CylinderPrimitive(pose=pose, size=size, bottom_scale=1.0, top_scale=1.0, color=color)]
+        kw["cylinders"] = [CylinderPrimitive(pose=pose, size=size, bottom_scale=1.0, top_scale=1.0,
+                                             color=color)]
     elif s["primitive"] == "cube":
         kw["cubes"] = [CubePrimitive(pose=pose, size=size, color=color)]
     else:
-        kw["triangles"] = [TriangleListPrimitive(pose=pose, points=[Point3(x=a, y=b, z=c) for a, b, c in s["points"]],
+        kw["triangles"] = [TriangleListPrimitive(pose=pose, points=[Point3(x=a, y=b, z=c)
+                                                                    for a, b, c in s["points"]],
                                                  color=color, indices=s["indices"])]
-    return SceneEntity(timestamp=timestamp(stamp), frame_id=FRAME, id=s["id"], frame_locked=False, **kw)
+    return SceneEntity(timestamp=timestamp(stamp), frame_id=FRAME, id=s["id"], frame_locked=False,
+                       **kw)
 
 
 def viewer_entity(scene):
     """The operator's viewpoint: an arrow along the viewer's +x (its line of sight)."""
     pose = fox_pose(_xyz(scene.viewer_pose.position), _xyzw(scene.viewer_pose.orientation))
     return SceneEntity(timestamp=timestamp(scene.header.stamp), frame_id=FRAME, id="viewer",
-                       arrows=[ArrowPrimitive(pose=pose, shaft_length=0.15, shaft_diameter=0.02, head_length=0.05,
+                       arrows=[ArrowPrimitive(pose=pose, shaft_length=0.15, shaft_diameter=0.02,
+                                              head_length=0.05,
                                               head_diameter=0.05, color=VIEWER_COLOR)])
 
 
 def scene_update(scene, gripper_pose=None):
-    """SceneUpdate of a SceneState: every object and the viewer; `gripper_pose` (Pose) poses the effector."""
+    """`SceneUpdate` of a SceneState: every object and the viewer; `gripper_pose` (Pose) poses the
+    effector."""
     ents = [object_entity(o, scene.header.stamp, gripper_pose) for o in scene.objects]
     ents.append(viewer_entity(scene))
     return SceneUpdate(entities=ents)
@@ -123,11 +132,13 @@ def _object_desc(obj, gripper_pose=None):
         verts = np.asarray(obj.mesh_vertices, float).reshape(-1, 3)
         tris = np.asarray(obj.mesh_triangles, np.int64).reshape(-1, 3)
     return ObjectDesc(str(obj.name), int(obj.kind), int(obj.index), int(obj.shape),
-                      tuple(float(v) for v in obj.dimensions), pos, quat, bool(obj.visible), verts, tris)
+                      tuple(float(v) for v in obj.dimensions), pos, quat, bool(obj.visible), verts,
+                      tris)
 
 
 def world_triangles(scene, gripper_pose=None):
-    """(triangles (K, 3, 3) in the world frame, owner names (K,)) of the objects drawn on the screen."""
+    """(triangles (K, 3, 3) in the world frame, owner names (K,)) of the objects drawn on the
+    screen."""
     tris, owners = [], []
     for o in scene.objects:
         if not o.visible:
@@ -144,7 +155,8 @@ def world_triangles(scene, gripper_pose=None):
 
 
 def ray_triangles(origin, direction, tris):
-    """(distance, index) of the nearest triangle the ray meets (Moller-Trumbore), or (None, None)."""
+    """(distance, index) of the nearest triangle the ray meets (Moller-Trumbore), or (None,
+    None)."""
     if len(tris) == 0:
         return None, None
     e1, e2 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
@@ -188,8 +200,9 @@ def gaze_valid(gaze):
 
 
 def gaze_geometry(scene, gaze, gripper_pose=None, tris=None):
-    """{"origin", "end", "hit" (or None), "object" (or None)} of a valid GazeSample in the world frame;
-    None for an invalid one. The ray ends at the hit point, or RAY_MISS_M out when it meets nothing."""
+    """{"origin", "end", "hit" (or None), "object" (or None)} of a valid GazeSample in the world
+    frame; None for an invalid one. The ray ends at the hit point, or RAY_MISS_M out when it meets
+    nothing."""
     if not gaze_valid(gaze):
         return None
     origin, d = gaze_ray(scene, _xyz(gaze.direction))
@@ -199,7 +212,7 @@ def gaze_geometry(scene, gaze, gripper_pose=None, tris=None):
 
 
 def gaze_update(scene, gaze, gripper_pose=None, tris=None):
-    """SceneUpdate with entity 'gaze': the ray from the viewer to its hit point and a sphere there.
+    """`SceneUpdate` with entity 'gaze': the ray from the viewer to its hit point and a sphere there.
 
     An invalid sample (blink, low confidence, lost) replaces the ray with a grey
     label, so the view never shows a stale ray as current.
@@ -211,17 +224,23 @@ def gaze_update(scene, gaze, gripper_pose=None, tris=None):
         label = TextPrimitive(pose=fox_pose(origin, (0, 0, 0, 1)), billboard=True, font_size=14.0,
                               scale_invariant=True, color=Color(r=0.6, g=0.6, b=0.6, a=1.0),
                               text="gaze invalid (status %d)" % int(gaze.status))
-        return SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=FRAME, id="gaze", texts=[label])])
-    line = LinePrimitive(type=LinePrimitiveLineType.LineStrip, pose=fox_pose((0, 0, 0), (0, 0, 0, 1)),
+        return SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=FRAME, id="gaze",
+                                                 texts=[label])])
+    line = LinePrimitive(type=LinePrimitiveLineType.LineStrip,
+                         pose=fox_pose((0, 0, 0), (0, 0, 0, 1)),
                          thickness=2.0, scale_invariant=True,
-                         points=[Point3(x=float(a), y=float(b), z=float(c)) for a, b, c in (g["origin"], g["end"])],
+                         points=[Point3(x=float(a), y=float(b), z=float(c))
+                                 for a, b, c in (g["origin"], g["end"])],
                          color=GAZE_COLOR)
     kw = {"lines": [line]}
     if g["hit"] is not None:
-        kw["spheres"] = [SpherePrimitive(pose=fox_pose(g["hit"], (0, 0, 0, 1)), size=Vector3(x=0.02, y=0.02, z=0.02),
+        kw["spheres"] = [SpherePrimitive(pose=fox_pose(g["hit"], (0, 0, 0, 1)),
+                                         size=Vector3(x=0.02, y=0.02, z=0.02),
                                          color=GAZE_COLOR)]
-        kw["texts"] = [TextPrimitive(pose=fox_pose(g["hit"] + np.array([0, 0, 0.03]), (0, 0, 0, 1)), billboard=True,
-                                     font_size=12.0, scale_invariant=True, color=GAZE_COLOR, text=g["object"])]
+        kw["texts"] = [TextPrimitive(pose=fox_pose(g["hit"] + np.array([0, 0, 0.03]),
+                                                   (0, 0, 0, 1)), billboard=True,
+                                     font_size=12.0, scale_invariant=True, color=GAZE_COLOR,
+                                     text=g["object"])]
     return SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=FRAME, id="gaze", **kw)])
 
 
@@ -231,41 +250,55 @@ def _t(stamp):
 
 def _finite(x):
     x = float(x)
-    return x if math.isfinite(x) else None     # JSON has no inf/nan; -inf log-likelihood = not scored
+    # JSON has no inf/nan; -inf log-likelihood = not scored
+    return x if math.isfinite(x) else None
 
 
 def aoi_record(aoi):
-    """/gaze/aoi -> {"t", "valid", "status", "likelihood": {name: value}, "visible_fraction": {...}}."""
+    """/gaze/aoi -> {"t", "valid", "status", "likelihood": {name: value}, "visible_fraction":
+    {...}}."""
     return {"t": _t(aoi.header.stamp), "valid": bool(aoi.valid), "status": int(aoi.status),
             "likelihood": {str(n): _finite(v) for n, v in zip(aoi.names, aoi.likelihoods)},
-            "visible_fraction": {str(n): _finite(v) for n, v in zip(aoi.names, aoi.visible_fraction)}}
+            "visible_fraction": {str(n): _finite(v)
+                                 for n, v in zip(aoi.names, aoi.visible_fraction)}}
 
 
 def intent_record(est):
     """/intent/estimate -> {"t", "probability": {intent: p}, "winner", "confidence", ...}."""
     return {"t": _t(est.header.stamp),
-            "probability": {str(n): _finite(p) for n, p in zip(est.intent_names, est.probabilities)},
-            "winner": str(est.winner_name), "confident": bool(est.confident), "confidence": _finite(est.confidence),
+            "probability": {str(n): _finite(p)
+                            for n, p in zip(est.intent_names, est.probabilities)},
+            "winner": str(est.winner_name), "confident": bool(est.confident),
+            "confidence": _finite(est.confidence),
             "window_samples": int(est.window_samples), "model": str(est.model_id)}
 
 
 def arbitration_record(state):
     """/arbitration/state -> {"t", "alpha", "assisted_goal", "mode", "stale", "reason"}."""
-    return {"t": _t(state.header.stamp), "alpha": _finite(state.alpha), "assisted_goal": str(state.assisted_goal),
+    return {"t": _t(state.header.stamp), "alpha": _finite(state.alpha),
+            "assisted_goal": str(state.assisted_goal),
             "assisted_goal_index": int(state.assisted_goal_index), "mode": str(state.mode_name),
-            "stale": bool(state.estimate_stale), "clamped": bool(state.clamped), "reason": str(state.reason)}
+            "stale": bool(state.estimate_stale), "clamped": bool(state.clamped),
+            "reason": str(state.reason)}
 
 
 def assist_update(state):
-    """SceneUpdate with entity 'assist': an arrow at the assistance pose, its length alpha x 0.2 m."""
+    """`SceneUpdate` with entity 'assist': an arrow at the assistance pose, its length alpha x 0.2
+    m."""
     alpha = float(state.alpha)
     kw = {}
     if alpha > 0 and math.isfinite(alpha):
-        pose = fox_pose(_xyz(state.assist_pose.position), (0.0, 0.7071067811865476, 0.0, 0.7071067811865476))
-        kw["arrows"] = [ArrowPrimitive(pose=pose, shaft_length=0.2 * alpha, shaft_diameter=0.01, head_length=0.03,
-                                       head_diameter=0.03, color=Color(r=0.1, g=0.8, b=0.2, a=1.0))]
-        kw["texts"] = [TextPrimitive(pose=fox_pose(_xyz(state.assist_pose.position), (0, 0, 0, 1)), billboard=True,
-                                     font_size=12.0, scale_invariant=True, color=Color(r=0.1, g=0.8, b=0.2, a=1.0),
+        pose = fox_pose(_xyz(state.assist_pose.position),
+                        (0.0, 0.7071067811865476, 0.0, 0.7071067811865476))
+        kw["arrows"] = [ArrowPrimitive(pose=pose, shaft_length=0.2 * alpha, shaft_diameter=0.01,
+                                       head_length=0.03,
+                                       head_diameter=0.03,
+                                       color=Color(r=0.1, g=0.8, b=0.2, a=1.0))]
+        kw["texts"] = [TextPrimitive(pose=fox_pose(_xyz(state.assist_pose.position), (0, 0, 0, 1)),
+                                     billboard=True,
+                                     font_size=12.0, scale_invariant=True,
+                                     color=Color(r=0.1, g=0.8, b=0.2, a=1.0),
                                      text="%s a=%.2f" % (state.assisted_goal, alpha))]
-    return SceneUpdate(entities=[SceneEntity(timestamp=timestamp(state.header.stamp), frame_id=FRAME, id="assist",
+    return SceneUpdate(entities=[SceneEntity(timestamp=timestamp(state.header.stamp),
+                                             frame_id=FRAME, id="assist",
                                              **kw)])

@@ -22,7 +22,8 @@ GAZE_BGR = (30, 30, 230)
 DISPLAY_NAMES = {0: "REST", 1: "FIXATION", 2: "CUE", 3: "DONE"}
 SIDES = 16
 KIND_STATIC = 3                    # SceneObject.KIND_STATIC
-LIGHT = np.array([-0.5, 0.3, 1.0]) / np.linalg.norm([-0.5, 0.3, 1.0])   # world frame: above, from the operator's side
+# world frame: above, from the operator's side
+LIGHT = np.array([-0.5, 0.3, 1.0]) / np.linalg.norm([-0.5, 0.3, 1.0])
 
 
 class Camera:
@@ -43,7 +44,8 @@ class Camera:
     def project_viewer(self, v):
         """Pixels (..., 2) of viewer-frame points/directions (x forward)."""
         x = np.maximum(v[..., 0], 1e-6)
-        return np.stack([0.5 * self.w - self.f * v[..., 1] / x, 0.5 * self.h - self.f * v[..., 2] / x], axis=-1)
+        return np.stack([0.5 * self.w - self.f * v[..., 1] / x,
+                         0.5 * self.h - self.f * v[..., 2] / x], axis=-1)
 
 
 def _bgr(c, shade=1.0):
@@ -73,14 +75,16 @@ def draw_scene(img, scene, gripper_pose, cam):
     # scenery (the table) first: its large triangles' centroids say little about what they hide
     polys.sort(key=lambda p: (p[0], p[1]))
     for _, _, tri, color in polys:
-        cv2.fillConvexPoly(img, np.round(tri * 16).astype(np.int32), color, lineType=cv2.LINE_AA, shift=4)
+        cv2.fillConvexPoly(img, np.round(tri * 16).astype(np.int32), color, lineType=cv2.LINE_AA,
+                           shift=4)
 
 
 def draw_gaze(img, gaze, cam):
     if gaze is None:
         return
     if not gaze_valid(gaze):
-        cv2.putText(img, "gaze invalid", (10, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (120, 120, 120), 1, cv2.LINE_AA)
+        cv2.putText(img, "gaze invalid", (10, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (120, 120, 120),
+                    1, cv2.LINE_AA)
         return
     d = np.array([gaze.direction.x, gaze.direction.y, gaze.direction.z])
     if d[0] <= 0:
@@ -92,7 +96,8 @@ def draw_gaze(img, gaze, cam):
 
 
 def draw_bars(img, estimate, state):
-    """Intention probabilities as bars at the bottom left; alpha and the assisted goal at the bottom right."""
+    """Intention probabilities as bars at the bottom left; alpha and the assisted goal at the
+    bottom right."""
     h, w = img.shape[:2]
     font = cv2.FONT_HERSHEY_SIMPLEX
     if estimate is not None and len(estimate.intent_names):
@@ -103,9 +108,11 @@ def draw_bars(img, estimate, state):
             p = float(p) if math.isfinite(p) else 0.0
             x = x0 + i * (bar_w + 8)
             cv2.rectangle(img, (x, top), (x + bar_w, base), (255, 255, 255), -1)
-            cv2.rectangle(img, (x, int(base - p * (base - top))), (x + bar_w, base), (200, 120, 40), -1)
+            cv2.rectangle(img, (x, int(base - p * (base - top))), (x + bar_w, base),
+                          (200, 120, 40), -1)
             edge = (0, 0, 0) if i == int(estimate.winner) else (160, 160, 160)
-            cv2.rectangle(img, (x, top), (x + bar_w, base), edge, 2 if i == int(estimate.winner) else 1)
+            cv2.rectangle(img, (x, top), (x + bar_w, base), edge,
+                          2 if i == int(estimate.winner) else 1)
             label = name.replace("pick_", "a").replace("place_", "b")
             cv2.putText(img, label, (x, h - 8), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
     if state is not None:
@@ -114,11 +121,13 @@ def draw_bars(img, estimate, state):
         cv2.rectangle(img, (x0, y - 12), (x1, y), (255, 255, 255), -1)
         cv2.rectangle(img, (x0, y - 12), (int(x0 + alpha * (x1 - x0)), y), (60, 170, 40), -1)
         cv2.rectangle(img, (x0, y - 12), (x1, y), (120, 120, 120), 1)
-        cv2.putText(img, "alpha %.2f %s" % (alpha, state.assisted_goal), (x0, h - 8), font, 0.45, (0, 0, 0), 1,
+        cv2.putText(img, "alpha %.2f %s" % (alpha, state.assisted_goal), (x0, h - 8), font, 0.45,
+                    (0, 0, 0), 1,
                     cv2.LINE_AA)
 
 
-def render_frame(scene, gripper_pose=None, gaze=None, estimate=None, state=None, width=640, height=360, t=None):
+def render_frame(scene, gripper_pose=None, gaze=None, estimate=None, state=None, width=640,
+                 height=360, t=None):
     """One BGR frame (height, width, 3) of the operator's screen with the overlays."""
     img = np.full((height, width, 3), BACKGROUND, np.uint8)
     if scene is None:
@@ -127,8 +136,10 @@ def render_frame(scene, gripper_pose=None, gaze=None, estimate=None, state=None,
     draw_scene(img, scene, gripper_pose, cam)
     draw_gaze(img, gaze, cam)
     draw_bars(img, estimate, state)
-    label = "trial %d  %s" % (int(scene.trial_id), DISPLAY_NAMES.get(int(scene.display), str(scene.display)))
+    label = "trial %d  %s" % (int(scene.trial_id),
+                              DISPLAY_NAMES.get(int(scene.display), str(scene.display)))
     if t is not None:
         label += "  t=%.2f s" % t
-    cv2.putText(img, label, (width - 260, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, label, (width - 260, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1,
+                cv2.LINE_AA)
     return img

@@ -28,7 +28,8 @@ from ..bag.schema import typestore
 HEADER = b"\x00\x01\x00\x00"          # CDR_LE encapsulation, options 0
 _PRIM = {  # type: (struct code, size)
     "bool": ("?", 1), "byte": ("B", 1), "char": ("B", 1), "int8": ("b", 1), "uint8": ("B", 1),
-    "int16": ("h", 2), "uint16": ("H", 2), "int32": ("i", 4), "uint32": ("I", 4), "int64": ("q", 8),
+    "int16": ("h", 2), "uint16": ("H", 2), "int32": ("i", 4), "uint32": ("I", 4),
+    "int64": ("q", 8),
     "uint64": ("Q", 8), "float32": ("f", 4), "float64": ("d", 8),
 }
 _PADS = [b"\0" * k for k in range(8)]
@@ -56,7 +57,8 @@ class _Gen:
         self.store = store
         self.cache_types = cache_types
         self.funcs = {}               # typename -> encoder(buf, msg)
-        self.uses_cache = set()       # typenames whose encoder (transitively) caches nested messages
+        # typenames whose encoder (transitively) caches nested messages
+        self.uses_cache = set()
         self.env = {"_PADS": _PADS, "_U32": _U32, "_seq_block": _seq_block, "_tolist": _tolist}
         self.n = 0
 
@@ -141,7 +143,8 @@ class _Gen:
                 continue
             if it[0] == "str":
                 lines.append("    s%d = %s.encode()" % (k, it[1]))
-                lines.append("    buf += _PADS[-(len(buf) - 4) & 3] + _U32.pack(len(s%d) + 1) + s%d + b'\\0'" % (k, k))
+                lines.append("    buf += _PADS[-(len(buf) - 4) & 3] + _U32.pack(len(s%d) + 1) + "
+                             "s%d + b'\\0'" % (k, k))
                 k += 1
             elif it[0] == "strseq":
                 # a sequence of strings starts 4-aligned and keeps 4-alignment inside: its bytes do
@@ -285,7 +288,8 @@ class Serializer:
         except (struct.error, AttributeError, TypeError, ValueError, OverflowError) as exc:
             if rotate:
                 g._now = {}
-            raise SerializeError("cdr: %s: a field's value does not fit its type (%s)" % (cls.__name__, exc)) \
+            raise SerializeError("cdr: %s: a field's value does not fit its type (%s)"
+                                 % (cls.__name__, exc)) \
                 from None
         return bytes(buf)
 

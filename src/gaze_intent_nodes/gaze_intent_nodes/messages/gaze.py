@@ -25,7 +25,7 @@ _aoi = constructor(AoiLikelihoods)
 
 
 def gaze_sample_to_msg(s: device.GazeSampleData, frame_id="viewer") -> GazeSample:
-    """GazeSample of one tracker sample."""
+    """`GazeSample` of one tracker sample."""
     return _gaze_sample(header=header(s.t, frame_id), direction=vector3(s.direction),
                         azimuth=s.azimuth, elevation=s.elevation, confidence=s.confidence,
                         valid=s.valid, status=s.status)
@@ -33,7 +33,7 @@ def gaze_sample_to_msg(s: device.GazeSampleData, frame_id="viewer") -> GazeSampl
 
 def aoi_to_msg(t, scene, result=None, status=AoiLikelihoods.STATUS_VALID,
                sigma_deg=DEFAULT_SIGMA_DEG, frame_id="viewer") -> AoiLikelihoods:
-    """AoiLikelihoods of one sample; without a result: invalid, zeros, the scene's AoI names
+    """`AoiLikelihoods` of one sample; without a result: invalid, zeros, the scene's AoI names
     if known."""
     if scene is not None:
         names, object_names = list(scene.aoi_names), list(scene.aoi_object_names)

@@ -1,4 +1,5 @@
-"""SceneState -> the AoI analysis' SceneDesc (the eye tracker's and the calibration's conversion)."""
+"""SceneState -> the AoI analysis' SceneDesc (the eye tracker's and the calibration's
+conversion)."""
 import numpy as np
 
 from gaze_intent_msgs.msg import SceneState
@@ -8,11 +9,13 @@ from gaze_intent_core.aoi.scene import ObjectDesc, SceneDesc
 
 def pose_tuples(p):
     """(position, quaternion xyzw) of a geometry_msgs/Pose, as tuples of floats."""
-    return (p.position.x, p.position.y, p.position.z), (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+    return (p.position.x, p.position.y, p.position.z), (p.orientation.x, p.orientation.y,
+                                                        p.orientation.z, p.orientation.w)
 
 
-def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_unchanged=False) -> SceneDesc:
-    """SceneState -> SceneDesc (raises AoiInputError naming the bad object).
+def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None,
+                           reuse_unchanged=False) -> SceneDesc:
+    """`SceneState` -> SceneDesc (raises AoiInputError naming the bad object).
 
     `previous`: the SceneDesc of the last message. An object whose fields are all
     unchanged is that message's ObjectDesc again; one that only moved keeps its mesh
@@ -26,7 +29,8 @@ def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_un
     generator's messages share their unchanged sub-messages, world.messages.
     SceneMsgBuilder). Off for received messages."""
     prev = {o.name: o for o in previous.objects} if previous is not None else {}
-    src = getattr(previous, "source_objects", None) if reuse_unchanged and previous is not None else None
+    src = getattr(previous, "source_objects",
+                  None) if reuse_unchanged and previous is not None else None
     objs = []
     for o in msg.objects:
         p = prev.get(o.name)
@@ -40,14 +44,17 @@ def objects_from_scene_msg(msg: SceneState, previous: SceneDesc = None, reuse_un
                 objs.append(p)
                 continue
             else:
-                objs.append(ObjectDesc(p.name, p.kind, p.index, p.shape, p.dimensions, pos, quat, p.visible,
+                objs.append(ObjectDesc(p.name, p.kind, p.index, p.shape, p.dimensions, pos, quat,
+                                       p.visible,
                                        p.mesh_vertices, p.mesh_triangles))
                 continue
         tris = np.asarray(o.mesh_triangles)
         if (p is not None and p.mesh_triangles is not None and p.mesh_triangles.shape == tris.shape
-                and p.mesh_triangles.dtype == tris.dtype and np.array_equal(p.mesh_triangles, tris)):
+                and p.mesh_triangles.dtype == tris.dtype
+                and np.array_equal(p.mesh_triangles, tris)):
             tris = p.mesh_triangles
-        objs.append(ObjectDesc(o.name, int(o.kind), int(o.index), int(o.shape), tuple(o.dimensions), pos, quat,
+        objs.append(ObjectDesc(o.name, int(o.kind), int(o.index), int(o.shape),
+                               tuple(o.dimensions), pos, quat,
                                bool(o.visible), np.asarray(o.mesh_vertices, float), tris))
     vp, vq = pose_tuples(msg.viewer_pose)
     desc = SceneDesc(vp, vq, objs, previous=previous)
@@ -63,7 +70,8 @@ def _same_fields(o, p, q=None):
     q in all but the pose); mesh arrays that are q's very arrays then need no comparison
     (the generator's messages share an unchanged gripper mesh, world.messages.
     SceneMsgBuilder; only with reuse_unchanged)."""
-    if not (o.kind == p.kind and o.index == p.index and o.shape == p.shape and bool(o.visible) == p.visible
+    if not (o.kind == p.kind and o.index == p.index and o.shape == p.shape
+            and bool(o.visible) == p.visible
             and tuple(o.dimensions) == tuple(p.dimensions)):
         return False
     if p.mesh_vertices is None or p.mesh_triangles is None:
@@ -74,7 +82,9 @@ def _same_fields(o, p, q=None):
             return True
     if len(o.mesh_vertices) != p.mesh_vertices.size or len(o.mesh_triangles) != p.mesh_triangles.size:
         return False
-    if len(o.mesh_vertices) and not (np.array_equal(np.asarray(o.mesh_vertices, float), p.mesh_vertices)
-                                     and np.array_equal(np.asarray(o.mesh_triangles), p.mesh_triangles)):
+    if len(o.mesh_vertices) and not (np.array_equal(np.asarray(o.mesh_vertices, float),
+                                                    p.mesh_vertices)
+                                     and np.array_equal(np.asarray(o.mesh_triangles),
+                                                        p.mesh_triangles)):
         return False
     return True

@@ -37,14 +37,16 @@ class BagPlayerNode(Node):
     def __init__(self):
         super().__init__("bag_player")
         p = declare_validated(self, [
-            Param("bag", "", "bag to play", lambda v: None if v else "must name a bag (-p bag:=bags/NAME)"),
+            Param("bag", "", "bag to play",
+                  lambda v: None if v else "must name a bag (-p bag:=bags/NAME)"),
             Param("rate", 1.0, "playback rate factor (2.0 = twice as fast)", positive),
             Param("topics", [""], "topics to play ([''] = all in the bag)"),
             Param("remap", [""], "topic remaps 'from:=to'"),
             Param("publish_clock", False, "publish /clock from the bag's timestamps"),
             Param("loop", False, "start again at the end"),
             Param("start_delay_s", 0.5, "wall seconds to wait before playing", non_negative),
-            Param("wait_for_subscribers_s", 0.0, "before playing, wait up to this long (wall seconds) until "
+            Param("wait_for_subscribers_s", 0.0,
+                  "before playing, wait up to this long (wall seconds) until "
                   "every played topic has a subscriber (0 = do not wait)", non_negative),
             Param("exit_when_done", True, "shut down after the last message (unless loop)"),
         ])
@@ -54,7 +56,8 @@ class BagPlayerNode(Node):
         self.reader = Reader(p["bag"])
         self.reader.open()
         self.conns = [c for c in self.reader.connections
-                      if (not wanted or c.topic in wanted) and not (p["publish_clock"] and c.topic == CLOCK)]
+                      if (not wanted or c.topic in wanted)
+                      and not (p["publish_clock"] and c.topic == CLOCK)]
         if not self.conns:
             raise ValueError("bag %s has none of the topics %s" % (p["bag"], sorted(wanted)))
         self.diag = NodeDiagnostics(self)   # /diagnostics: losses per subscription, counters
@@ -62,8 +65,10 @@ class BagPlayerNode(Node):
         for c in self.conns:
             spec = TOPIC_BY_NAME.get(c.topic)
             self.pubs[c.topic] = self.create_publisher(
-                msg_class(c.msgtype), self.remap.get(c.topic, c.topic), Q.BY_KIND[spec.qos] if spec else Q.STREAM)
-        self.clock_pub = self.create_publisher(Clock, CLOCK, Q.CLOCK) if p["publish_clock"] else None
+                msg_class(c.msgtype), self.remap.get(c.topic, c.topic),
+                Q.BY_KIND[spec.qos] if spec else Q.STREAM)
+        self.clock_pub = self.create_publisher(Clock, CLOCK,
+                                               Q.CLOCK) if p["publish_clock"] else None
         self.played = 0
         self.done = False
         self.create_timer(p["start_delay_s"], self._play_once_started)
@@ -80,7 +85,8 @@ class BagPlayerNode(Node):
             if missing and time.monotonic() - self._wait_started < self.p["wait_for_subscribers_s"]:
                 return  # the timer comes back
             if missing:
-                self.get_logger().warning("playing although nobody subscribes to %s" % ", ".join(missing))
+                self.get_logger().warning("playing although nobody subscribes to %s"
+                                          % ", ".join(missing))
         self._started = True
         while not shutdown_requested():
             self._play()

@@ -4,9 +4,9 @@ with `rosbags`, writing the serialized messages as received (never decoded).
 Parameters: `topics` (default: every topic of the bag schema), `output` (a bag
 path; "" = a new timestamped bag under `bag_dir`), `storage`, `flush_interval_s`
 (a SIGKILL loses at most this much; recover with `python -m
-gaze_intent_nodes.bag.recover`). Each topic's connection is created at its first message with the QoS its
-publishers offer (as discovered, like ros2 bag record). Timestamps are the node clock at reception (sim
-time under use_sim_time), as ros2 bag record does. SIGINT/SIGTERM close the bag.
+gaze_intent_nodes.bag.recover`). Each topic's connection is created at its first message with the
+QoS its publishers offer (as discovered, like ros2 bag record). Timestamps are the node clock at
+reception (sim time under use_sim_time), as ros2 bag record does. SIGINT/SIGTERM close the bag.
 
 Losing nothing on a loaded machine: each subscription's queue holds RECORD_DEPTH
 messages (deeper than the publishers' histories: a reader may queue more than a
@@ -35,14 +35,17 @@ DRAIN_LIMIT = 500        # messages one callback takes before the executor serve
 
 
 def record_qos(kind):
-    """The recorder's subscription profile for a QoS kind: the publishers' profile, a deeper queue."""
+    """The recorder's subscription profile for a QoS kind: the publishers' profile, a deeper
+    queue."""
     q = QOS[kind]
-    return QoSProfile(history=q.history, depth=max(q.depth, RECORD_DEPTH), reliability=q.reliability,
+    return QoSProfile(history=q.history, depth=max(q.depth, RECORD_DEPTH),
+                      reliability=q.reliability,
                       durability=q.durability)
 
 
 def offered_qos(node, topic):
-    """The QoS the topic's publishers offer (as discovered), in rosbags' form; None if none known."""
+    """The QoS the topic's publishers offer (as discovered), in rosbags' form; None if none
+    known."""
     from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                     QosTime)
 
@@ -53,7 +56,8 @@ def offered_qos(node, topic):
     out = []
     for info in node.get_publishers_info_by_topic(topic):
         q = info.qos_profile
-        out.append(Qos(QosHistory(int(q.history)), int(q.depth), QosReliability(int(q.reliability)),
+        out.append(Qos(QosHistory(int(q.history)), int(q.depth),
+                       QosReliability(int(q.reliability)),
                        QosDurability(int(q.durability)), t(q.deadline), t(q.lifespan),
                        QosLiveliness(int(q.liveliness)), t(q.liveliness_lease_duration),
                        bool(q.avoid_ros_namespace_conventions)))
@@ -64,28 +68,36 @@ class BagRecorderNode(Node):
     def __init__(self):
         super().__init__("bag_recorder")
         p = declare_validated(self, [
-            Param("topics", [t.topic for t in TOPICS], "topics to record (default: the whole bag schema)",
+            Param("topics", [t.topic for t in TOPICS],
+                  "topics to record (default: the whole bag schema)",
                   lambda v: None if all(t in TOPIC_BY_NAME for t in v) else
-                  "names topics outside the bag schema: %s" % [t for t in v if t not in TOPIC_BY_NAME]),
+                  "names topics outside the bag schema: %s"
+                  % [t for t in v if t not in TOPIC_BY_NAME]),
             Param("output", "", "bag path to create; empty = a timestamped bag under bag_dir"),
             Param("bag_dir", "bags", "directory for timestamped bags"),
             Param("storage", "mcap", "rosbag2 storage: mcap | sqlite3", one_of(*STORAGES)),
-            Param("participant", "", "operator / participant id stored in the bag metadata (custom_data)"),
-            Param("flush_interval_s", 1.0, "seconds between flushes to disk (bounds loss on SIGKILL)", positive),
+            Param("participant", "",
+                  "operator / participant id stored in the bag metadata (custom_data)"),
+            Param("flush_interval_s", 1.0,
+                  "seconds between flushes to disk (bounds loss on SIGKILL)", positive),
         ])
         path = p["output"] or timestamped_path(p["bag_dir"])
         self.writer = BagWriter(path, p["storage"])  # refuses an existing path
-        # the executor thread writes (into memory), the flusher thread flushes: one lock between them
+        # the executor thread writes (into memory), the flusher thread flushes: one lock between
+        # them
         self._lock = threading.Lock()
         if p["participant"]:
             self.writer.set_metadata("participant", p["participant"])
-        self.get_logger().info("recording %d topics to %s" % (len(p["topics"]), os.path.abspath(path)))
+        self.get_logger().info("recording %d topics to %s"
+                               % (len(p["topics"]), os.path.abspath(path)))
         self.diag = NodeDiagnostics(self)
         self._subs = {}
         for topic in p["topics"]:
             spec = TOPIC_BY_NAME[topic]
-            self._subs[topic] = self.diag.subscribe(msg_class(spec.msgtype), topic, self._make_cb(topic, spec.msgtype),
-                                                    record_qos(spec.qos), raw=True, gaps=topic != DIAGNOSTICS)
+            self._subs[topic] = self.diag.subscribe(msg_class(spec.msgtype), topic,
+                                                    self._make_cb(topic, spec.msgtype),
+                                                    record_qos(spec.qos), raw=True,
+                                                    gaps=topic != DIAGNOSTICS)
         self._stop = threading.Event()
         self._flusher = threading.Thread(target=self._flush_loop, args=(p["flush_interval_s"],),
                                          name="bag_flush", daemon=True)
@@ -120,7 +132,8 @@ class BagRecorderNode(Node):
             with self._lock:
                 fd = self.writer.flush(sync=False)
             if fd is not None:
-                os.fsync(fd)         # the file stays open: destroy_node closes it after joining this thread
+                # the file stays open: destroy_node closes it after joining this thread
+                os.fsync(fd)
 
     def destroy_node(self):
         # what arrived before the stop is in the bag: a recorder behind on a loaded machine still

@@ -1,4 +1,5 @@
-"""Node `live_view`: the running graph (or a replayed bag) in Foxglove, over its WebSocket protocol.
+"""Node `live_view`: the running graph (or a replayed bag) in Foxglove, over its WebSocket
+protocol.
 
 Subscribes /world/scene (latched), /world/gripper/pose, /gaze/sample, /gaze/aoi,
 /intent/estimate and /arbitration/state and serves, on a foxglove-sdk WebSocket
@@ -38,7 +39,8 @@ JUMP_BACK_NS = 1_000_000_000
 
 
 class LiveView:
-    """The node's logic without rclpy: messages in, Foxglove channels out (tests drive it directly)."""
+    """The node's logic without rclpy: messages in, Foxglove channels out (tests drive it
+    directly)."""
 
     def __init__(self, context, max_rate_hz=30.0):
         self.min_dt_ns = int(1e9 / max_rate_hz)
@@ -50,7 +52,8 @@ class LiveView:
         self.ch_arb = foxglove.Channel("/live/arbitration", schema=JSON_OBJECT, context=context)
         self.scene = None
         self.gripper = None
-        self._tris = None             # world triangles of the last scene + gripper pose (gaze hits)
+        # world triangles of the last scene + gripper pose (gaze hits)
+        self._tris = None
         self._sent = {}               # channel -> message time (ns) last sent
 
     def _due(self, key, t_ns):
@@ -80,7 +83,8 @@ class LiveView:
             return
         if self._tris is None:
             self._tris = convert.world_triangles(self.scene, self.gripper)
-        self.ch_gaze.log(convert.gaze_update(self.scene, msg, self.gripper, self._tris), log_time=t)
+        self.ch_gaze.log(convert.gaze_update(self.scene, msg, self.gripper, self._tris),
+                         log_time=t)
 
     def on_aoi(self, msg):
         self.ch_aoi.log(convert.aoi_record(msg), log_time=convert.stamp_ns(msg.header.stamp))
@@ -96,7 +100,8 @@ class LiveView:
 
 
 def _port(v):
-    return None if (isinstance(v, int) and 0 <= v <= 65535) else "must be a TCP port in [0, 65535], got %r" % (v,)
+    return None if (isinstance(v, int)
+                    and 0 <= v <= 65535) else "must be a TCP port in [0, 65535], got %r" % (v,)
 
 
 class LiveViewNode(Node):
@@ -105,17 +110,21 @@ class LiveViewNode(Node):
         p = declare_validated(self, [
             Param("host", "127.0.0.1", "address the Foxglove WebSocket server binds to",
                   lambda v: None if v else "must name an address", read_only=True),
-            Param("port", 8765, "TCP port of the Foxglove WebSocket server (0: any free port)", _port, read_only=True),
-            Param("max_rate_hz", 30.0, "most 3-D scene/gaze updates per second of message time", positive,
+            Param("port", 8765, "TCP port of the Foxglove WebSocket server (0: any free port)",
+                  _port, read_only=True),
+            Param("max_rate_hz", 30.0, "most 3-D scene/gaze updates per second of message time",
+                  positive,
                   read_only=True),
         ])
         self.fox = foxglove.Context()
         self.view = LiveView(self.fox, p["max_rate_hz"])
         try:
-            self.server = foxglove.start_server(name="gaze_intent live_view", host=p["host"], port=p["port"],
+            self.server = foxglove.start_server(name="gaze_intent live_view", host=p["host"],
+                                                port=p["port"],
                                                 context=self.fox)
         except Exception as exc:   # the SDK raises its own RuntimeError for a port in use
-            raise OSError("node live_view: cannot serve Foxglove on %s:%d: %s" % (p["host"], p["port"], exc)) from exc
+            raise OSError("node live_view: cannot serve Foxglove on %s:%d: %s"
+                          % (p["host"], p["port"], exc)) from exc
         self.port = self.server.port
         v = self.view
         self.create_subscription(SceneState, WORLD_SCENE, v.on_scene, LATCHED)
@@ -124,7 +133,8 @@ class LiveViewNode(Node):
         self.create_subscription(AoiLikelihoods, GAZE_AOI, v.on_aoi, STREAM)
         self.create_subscription(IntentEstimate, INTENT_ESTIMATE, v.on_estimate, STREAM)
         self.create_subscription(ArbitrationState, ARBITRATION_STATE, v.on_arbitration, STREAM)
-        self.get_logger().info("Foxglove WebSocket server on ws://%s:%d (open config/foxglove/layout.json)"
+        self.get_logger().info("Foxglove WebSocket server on ws://%s:%d (open "
+                               "config/foxglove/layout.json)"
                                % (p["host"], self.port))
 
     def destroy_node(self):

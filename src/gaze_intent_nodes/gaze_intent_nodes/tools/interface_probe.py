@@ -20,7 +20,8 @@ def message_types():
     from gaze_intent_nodes.bag.schema import msg_dir
     import gaze_intent_msgs.msg as m
 
-    names = sorted(os.path.splitext(os.path.basename(p))[0] for p in glob.glob(os.path.join(msg_dir(), "*.msg")))
+    names = sorted(os.path.splitext(os.path.basename(p))[0]
+                   for p in glob.glob(os.path.join(msg_dir(), "*.msg")))
     return [(n, getattr(m, n)) for n in names]
 
 
@@ -36,7 +37,8 @@ def talk(duration_s):
 
     rclpy.init()
     node = rclpy.create_node("interface_probe_talker")
-    pubs = [(node.create_publisher(cls, topic_of(n), STREAM), filled(cls(), 1)) for n, cls in message_types()]
+    pubs = [(node.create_publisher(cls, topic_of(n), STREAM), filled(cls(), 1))
+            for n, cls in message_types()]
     end = time.monotonic() + duration_s
     try:
         while time.monotonic() < end:
@@ -66,7 +68,8 @@ def listen(timeout_s):
             got.setdefault(name, msg == expected[name])
         return cb
 
-    subs = [node.create_subscription(cls, topic_of(n), make_cb(n), STREAM) for n, cls in message_types()]
+    subs = [node.create_subscription(cls, topic_of(n), make_cb(n), STREAM)
+            for n, cls in message_types()]
     end = time.monotonic() + timeout_s
     try:
         while time.monotonic() < end and len(got) < len(expected):
@@ -79,7 +82,8 @@ def listen(timeout_s):
         state = "missing" if name not in got else ("ok" if got[name] else "MISMATCH")
         print("  %-18s %s" % (name, state))
     ok = len(got) == len(expected) and all(got.values())
-    print("interface probe: %d/%d message types passed between two processes" % (sum(got.values()), len(expected)))
+    print("interface probe: %d/%d message types passed between two processes"
+          % (sum(got.values()), len(expected)))
     return 0 if ok else 1
 
 
@@ -92,7 +96,8 @@ def main(argv=None):
         return talk(a.timeout)
     if a.role == "listen":
         return listen(a.timeout)
-    talker = subprocess.Popen([sys.executable, "-m", __spec__.name, "talk", "--timeout", str(a.timeout + 5)])
+    talker = subprocess.Popen([sys.executable, "-m", __spec__.name, "talk", "--timeout",
+                               str(a.timeout + 5)])
     try:
         return listen(a.timeout)
     finally:

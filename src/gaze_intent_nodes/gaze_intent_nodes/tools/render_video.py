@@ -49,8 +49,10 @@ def frames(bag, fps=15.0, width=640, height=360):
                 if WORLD_SCENE in latest:
                     grip = msg(WORLD_GRIPPER_POSE)
                     yield (t_next - t0) * 1e-9, render_frame(
-                        msg(WORLD_SCENE), grip.pose if grip is not None else None, msg(GAZE_SAMPLE),
-                        msg(INTENT_ESTIMATE), msg(ARBITRATION_STATE), width, height, (t_next - t0) * 1e-9)
+                        msg(WORLD_SCENE), grip.pose if grip is not None else None,
+                        msg(GAZE_SAMPLE),
+                        msg(INTENT_ESTIMATE), msg(ARBITRATION_STATE), width, height,
+                        (t_next - t0) * 1e-9)
                 t_next += step
             latest[c.topic] = (c.msgtype, raw)
 
@@ -64,7 +66,8 @@ def render(bag, out, fps=15.0, width=640, height=360):
     try:
         for _, img in frames(bag, fps, width, height):
             if writer is None:
-                writer = cv2.VideoWriter(out, cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height))
+                writer = cv2.VideoWriter(out, cv2.VideoWriter_fourcc(*"mp4v"), fps,
+                                         (width, height))
                 if not writer.isOpened():
                     raise OSError("cannot write %s (OpenCV has no MP4 writer?)" % out)
             writer.write(img)
@@ -98,7 +101,8 @@ def main(argv=None):
     except (OSError, ValueError) as exc:
         print("render_video: %s" % exc, file=sys.stderr)
         return 2
-    print("video: %s (%d frames at %g fps, %.1f s to render)" % (out, n, a.fps, time.monotonic() - t))
+    print("video: %s (%d frames at %g fps, %.1f s to render)"
+          % (out, n, a.fps, time.monotonic() - t))
     return 0
 
 

@@ -25,11 +25,13 @@ from gaze_intent_nodes.bag.schema import INTENT_ESTIMATE, TOPIC_BY_NAME, WORLD_T
 
 E_START, E_GRASP, E_END = 2, 3, 6
 FAILURES = {0: "", 1: "toppled", 2: "dropped", 3: "fell off table", 4: "no grasp (timeout)",
-            5: "place timeout", 6: "misplaced", 7: "wrong object", 8: "aborted", 9: "too many attempts"}
+            5: "place timeout", 6: "misplaced", 7: "wrong object", 8: "aborted",
+            9: "too many attempts"}
 READ_TOPICS = (WORLD_TRIAL, INTENT_ESTIMATE)
 # what reading a damaged bag raises (rosbags' reader and bag.recover's scan): bad magic or
 # structure, records cut short, lengths that overflow
-_DAMAGE = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, OverflowError, struct.error)
+_DAMAGE = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, OverflowError,
+           struct.error)
 
 
 class BagError(ValueError):
@@ -48,19 +50,22 @@ def load_session(bag):
     """read_session's tuple and a problem: None for a complete bag; for a bag its recorder
     did not close, the messages of its complete MCAP chunks and the line saying so."""
     if not os.path.isdir(bag):
-        raise BagError("bag %s: %s" % (bag, "not a directory (a bag is a folder)" if os.path.exists(bag)
-                                       else "no such bag"))
+        raise BagError("bag %s: %s"
+                       % (bag, "not a directory (a bag is a folder)" if os.path.exists(bag)
+                          else "no such bag"))
     if os.path.isfile(os.path.join(bag, "metadata.yaml")):
         try:
             return _read_complete(bag) + (None,)
         except _DAMAGE as exc:
-            why = "its files cannot be read (%s)" % (str(exc).splitlines()[0].rstrip(".") or type(exc).__name__)
+            why = "its files cannot be read (%s)" % (str(exc).splitlines()[0].rstrip(".")
+                                                     or type(exc).__name__)
     else:
         why = "no metadata.yaml (its recorder did not stop cleanly)"
     events, estimates, counts, duration, n_bad, why = _read_chunks(bag, why)
     problem = ("bag %s: %s; summarised from the %d messages of its complete MCAP chunks%s; "
                "python -m gaze_intent_nodes.bag.recover %s rebuilds a complete bag"
-               % (bag, why, sum(counts.values()), " (%d undecodable, skipped)" % n_bad if n_bad else "", bag))
+               % (bag, why, sum(counts.values()),
+                  " (%d undecodable, skipped)" % n_bad if n_bad else "", bag))
     return events, estimates, counts, duration, problem
 
 
@@ -91,7 +96,8 @@ def _read_chunks(bag, why):
     files = sorted(glob.glob(os.path.join(bag, "*.mcap")))
     if not files:
         raise BagError("bag %s: %s, and no .mcap file to read (%s)" % (
-            bag, why, "a killed sqlite3 recording keeps nothing" if glob.glob(os.path.join(bag, "*.db3"))
+            bag, why,
+            "a killed sqlite3 recording keeps nothing" if glob.glob(os.path.join(bag, "*.db3"))
             else "not a bag"))
     events, estimates, counts = [], [], Counter()
     channels, times, n_bad, damage = {}, [], 0, []
@@ -113,7 +119,8 @@ def _read_chunks(bag, why):
                     except Exception:          # noqa: BLE001 - any damage in one message: skip it, count it
                         n_bad += 1
         except _DAMAGE as exc:                 # what came before the damage is kept
-            damage.append("%s: %s" % (os.path.basename(path), str(exc).splitlines()[0] or type(exc).__name__))
+            damage.append("%s: %s" % (os.path.basename(path),
+                                      str(exc).splitlines()[0] or type(exc).__name__))
     if not counts:
         raise BagError("bag %s: %s, and its MCAP file holds no complete chunk%s" % (
             bag, why, " (%s)" % "; ".join(damage) if damage else " (nothing was flushed)"))
@@ -128,12 +135,14 @@ def trials(events):
     out, cur = [], None
     for t, m in events:
         if m.event == E_START:
-            cur = {"id": m.trial_id, "scene": m.configuration or m.scene_name, "pick": m.pick_target,
+            cur = {"id": m.trial_id, "scene": m.configuration or m.scene_name,
+                   "pick": m.pick_target,
                    "place": m.place_target, "t_start": t, "t_grasp": None}
         elif cur is not None and m.event == E_GRASP and cur["t_grasp"] is None:
             cur["t_grasp"] = t
         elif cur is not None and m.event == E_END:
-            cur.update(t_end=t, success=m.success, failure=FAILURES.get(m.failure_reason, str(m.failure_reason)),
+            cur.update(t_end=t, success=m.success,
+                       failure=FAILURES.get(m.failure_reason, str(m.failure_reason)),
                        attempts=m.grasp_attempts)
             out.append(cur)
             cur = None
@@ -153,7 +162,8 @@ def recognition_line(tr, estimates):
 
 
 def recognition(tr, estimates):
-    """(first correct time after phase start, share of correct samples) for pick and place phases."""
+    """(first correct time after phase start, share of correct samples) for pick and place
+    phases."""
     res = {}
     phases = [("pick", "pick_%d" % tr["pick"], tr["t_start"], tr["t_grasp"] or tr["t_end"]),
               ("place", "place_%d" % tr["place"], tr["t_grasp"], tr["t_end"])]
@@ -162,7 +172,8 @@ def recognition(tr, estimates):
             continue
         inside = [(t, w) for t, w in estimates if t0 <= t < t1]
         correct = [t for t, w in inside if w == label]
-        res[name] = (correct[0] - t0 if correct else None, len(correct) / len(inside) if inside else 0.0)
+        res[name] = (correct[0] - t0 if correct else None,
+                     len(correct) / len(inside) if inside else 0.0)
     return res
 
 
@@ -176,22 +187,26 @@ def summarize(bag, rates=False, out=None, err=None):
         err.write("warning: %s\n" % problem)
     rows = trials(events)
     w = out.write
-    w("session %s: %d trials, %.1f s%s\n" % (bag, len(rows), duration, " (incomplete bag)" if problem else ""))
-    w("%-5s %-9s %-5s %-6s %-8s %-8s %-9s %-9s %s\n" % ("trial", "scene", "pick", "place", "success", "attempts",
-                                                        "grasp_s", "place_s", "failure"))
+    w("session %s: %d trials, %.1f s%s\n"
+      % (bag, len(rows), duration, " (incomplete bag)" if problem else ""))
+    w("%-5s %-9s %-5s %-6s %-8s %-8s %-9s %-9s %s\n"
+      % ("trial", "scene", "pick", "place", "success", "attempts",
+         "grasp_s", "place_s", "failure"))
     for tr in rows:
         tg = "%.2f" % (tr["t_grasp"] - tr["t_start"]) if tr["t_grasp"] else "-"
         tp = "%.2f" % (tr["t_end"] - tr["t_grasp"]) if tr["t_grasp"] else "-"
-        w("%-5d %-9s %-5d %-6d %-8s %-8d %-9s %-9s %s\n" % (tr["id"], tr["scene"], tr["pick"], tr["place"],
-                                                           "yes" if tr["success"] else "no", tr["attempts"],
-                                                           tg, tp, tr["failure"]))
+        w("%-5d %-9s %-5d %-6d %-8s %-8d %-9s %-9s %s\n"
+          % (tr["id"], tr["scene"], tr["pick"], tr["place"],
+            "yes" if tr["success"] else "no", tr["attempts"],
+            tg, tp, tr["failure"]))
         if estimates:
             w(recognition_line(tr, estimates))
     if rates and duration > 0:
         w("topic rates over %.1f s:\n" % duration)
         for topic in sorted(counts):
             nominal = TOPIC_BY_NAME[topic].rate_hz if topic in TOPIC_BY_NAME else 0
-            w("  %-26s %7d msgs %7.1f Hz (nominal %g)\n" % (topic, counts[topic], counts[topic] / duration, nominal))
+            w("  %-26s %7d msgs %7.1f Hz (nominal %g)\n"
+              % (topic, counts[topic], counts[topic] / duration, nominal))
     return rows
 
 

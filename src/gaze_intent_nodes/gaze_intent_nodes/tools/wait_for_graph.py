@@ -30,12 +30,14 @@ def main(argv=None):
     deadline = time.monotonic() + a.timeout
     try:
         while True:
-            missing = {t: (node.count_subscribers(t), n) for t, n in needs.items() if node.count_subscribers(t) < n}
+            missing = {t: (node.count_subscribers(t), n) for t, n in needs.items()
+                       if node.count_subscribers(t) < n}
             if not missing:
                 return 0
             if time.monotonic() > deadline:
                 print("wait_for_graph: after %.0f s still missing: %s" % (a.timeout, ", ".join(
-                    "%s %d/%d" % (t, have, n) for t, (have, n) in missing.items())), file=sys.stderr)
+                    "%s %d/%d" % (t, have, n) for t, (have, n) in missing.items())),
+                      file=sys.stderr)
                 return 1
             rclpy.spin_once(node, timeout_sec=0.1)
     finally:

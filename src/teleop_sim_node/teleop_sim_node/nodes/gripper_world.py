@@ -48,7 +48,8 @@ from gaze_intent_msgs.msg import GripperCommand, SceneState, TrialEvent
 from gaze_intent_msgs.srv import ResetWorld, StartTrial
 from gaze_intent_core.timing import Periodic, stamp_to_sec
 from gaze_intent_nodes import qos
-from gaze_intent_nodes.bag.schema import (ARBITRATION_COMMAND, CLOCK, GAZE_AOI, OPERATOR_VIEW, OPERATOR_VIEW_INFO,
+from gaze_intent_nodes.bag.schema import (ARBITRATION_COMMAND, CLOCK, GAZE_AOI, OPERATOR_VIEW,
+                                          OPERATOR_VIEW_INFO,
                                           WORLD_GRIPPER_POSE, WORLD_SCENE, WORLD_TRIAL)
 from gaze_intent_nodes.messages.cdr import Serializer
 from gaze_intent_nodes.common import run_node
@@ -87,14 +88,16 @@ def parse_match_spec(v):
     return out
 
 
-# a late callback catches up at most this many steps at once (5x real time at rtf 1): half /clock's depth
+# a late callback catches up at most this many steps at once (5x real time at rtf 1): half /clock's
+# depth
 MAX_STEPS_PER_CALLBACK = 5
 
 # the world's own endpoints whose DDS matches start_when_matched can wait for
 MATCHABLE = (CLOCK, WORLD_SCENE, WORLD_GRIPPER_POSE, WORLD_TRIAL, ARBITRATION_COMMAND)
 
 
-# topics the pre-roll can wait for: what the live graph sends back to the world (the controller chain:
+# topics the pre-roll can wait for: what the live graph sends back to the world (the controller
+# chain:
 # operator -> vr_teleop -> arbitration) and the eye tracker's output
 GATE_TOPICS = (ARBITRATION_COMMAND, GAZE_AOI)
 
@@ -105,50 +108,74 @@ def parse_gate_spec(v):
     topics = [x.strip() for x in v.split(",") if x.strip()]
     bad = [t for t in topics if t not in GATE_TOPICS]
     if bad:
-        raise ValueError("has %s; each item must be one of %s" % (", ".join(map(repr, bad)), ", ".join(GATE_TOPICS)))
+        raise ValueError("has %s; each item must be one of %s"
+                         % (", ".join(map(repr, bad)), ", ".join(GATE_TOPICS)))
     return topics
 
 
 def _string_list(v):
-    return None if isinstance(v, list) and all(isinstance(s, str) and s for s in v) else "must be a list of scene names"
+    return None if isinstance(v, list) and all(isinstance(s, str) and s
+                                               for s in v) else "must be a list of scene names"
 
 
 PARAMS = [
     Param("scene", "lined_up", "scene file stem in config/scenes/ or a path", read_only=True),
-    Param("time_step", 0.01, "physics step [s] (one stepSimulation call)", in_range(1e-4, 0.05), read_only=True),
-    Param("substeps", 3, "solver sub-steps per physics step (PyBullet numSubSteps)", in_range(1, 20), read_only=True),
-    Param("publish_rate", 100.0, "sim-time rate of /world/scene, /world/gripper/pose and /clock [Hz]",
+    Param("time_step", 0.01, "physics step [s] (one stepSimulation call)", in_range(1e-4, 0.05),
+          read_only=True),
+    Param("substeps", 3, "solver sub-steps per physics step (PyBullet numSubSteps)",
+          in_range(1, 20), read_only=True),
+    Param("publish_rate", 100.0,
+          "sim-time rate of /world/scene, /world/gripper/pose and /clock [Hz]",
           in_range(1.0, 1000.0), read_only=True),
-    Param("real_time_factor", 1.0, "sim seconds per wall second (1 = wall clock, larger = faster)", positive),
-    Param("rest_duration", 5.0, "rest period before the fixation cross [s] (paper: 5 s)", non_negative, read_only=True),
-    Param("schedule_trials", 0, "automatic trials to run (0: wait for /world/start_trial)", non_negative, read_only=True),
-    Param("schedule_scenes", ["lined_up", "triangle"], "scenes the automatic trials alternate over "
+    Param("real_time_factor", 1.0, "sim seconds per wall second (1 = wall clock, larger = faster)",
+          positive),
+    Param("rest_duration", 5.0, "rest period before the fixation cross [s] (paper: 5 s)",
+          non_negative, read_only=True),
+    Param("schedule_trials", 0, "automatic trials to run (0: wait for /world/start_trial)",
+          non_negative, read_only=True),
+    Param("schedule_scenes", ["lined_up", "triangle"],
+          "scenes the automatic trials alternate over "
           "(targets balanced over the pick/place pairs)", _string_list, read_only=True),
     Param("exit_when_done", False, "shut the node down once the automatic schedule is finished "
           "(scripts/graph.sh stops the graph then)", read_only=True),
-    Param("exit_grace_s", 1.0, "sim seconds to keep publishing after the last trial before exiting",
+    Param("exit_grace_s", 1.0,
+          "sim seconds to keep publishing after the last trial before exiting",
           non_negative, read_only=True),
-    Param("seed", 1, "seed of every random draw of the world and the schedule", non_negative, read_only=True),
-    Param("start_when_matched", "", "hold sim time at 0 (publish nothing) until each listed endpoint of the world "
-          "has at least COUNT DDS matches, 'TOPIC:COUNT,...' (publishers: their subscriptions; "
-          "/arbitration/command: its publishers); '' = start at once", _refused_by(parse_match_spec), read_only=True),
-    Param("start_settle_s", 0.5, "wall seconds to wait after those matches before the first tick (the other side's "
-          "matching of the world's endpoints lags its own)", in_range(0.0, 30.0), read_only=True),
-    Param("start_timeout_s", 60.0, "give up (exit 1, naming what is missing) if the matches are not there, or the "
-          "start_gate topics not arriving, after this many wall seconds", positive, read_only=True),
-    Param("start_gate", "", "topics whose messages must have been arriving for start_gate_s of sim time before the "
-          "protocol starts (a pre-roll: the clock, scene and gripper run, no trial), comma-separated, of "
-          + ", ".join(GATE_TOPICS) + "; '' = no pre-roll", _refused_by(parse_gate_spec), read_only=True),
-    Param("start_gate_s", 0.5, "sim seconds each start_gate topic must have been arriving", in_range(0.0, 60.0),
+    Param("seed", 1, "seed of every random draw of the world and the schedule", non_negative,
           read_only=True),
-    Param("max_command_lag_s", 0.5, "hold sim time while the newest /arbitration/command (its stamp) is more than "
-          "this many sim seconds behind the world, as long as commands keep arriving (one in the last wall second; "
-          "unstamped ones do not count); 0 = never hold", in_range(0.0, 60.0), read_only=True),
-    Param("camera_rate", 0.0, "/operator/view image rate [Hz, sim time; a divisor of publish_rate]; 0 = off",
+    Param("start_when_matched", "",
+          "hold sim time at 0 (publish nothing) until each listed endpoint of the world "
+          "has at least COUNT DDS matches, 'TOPIC:COUNT,...' (publishers: their subscriptions; "
+          "/arbitration/command: its publishers); '' = start at once",
+          _refused_by(parse_match_spec), read_only=True),
+    Param("start_settle_s", 0.5,
+          "wall seconds to wait after those matches before the first tick (the other side's "
+          "matching of the world's endpoints lags its own)", in_range(0.0, 30.0), read_only=True),
+    Param("start_timeout_s", 60.0,
+          "give up (exit 1, naming what is missing) if the matches are not there, or the "
+          "start_gate topics not arriving, after this many wall seconds", positive,
+          read_only=True),
+    Param("start_gate", "",
+          "topics whose messages must have been arriving for start_gate_s of sim time before the "
+          "protocol starts (a pre-roll: the clock, scene and gripper run, no trial), "
+          "comma-separated, of "
+          + ", ".join(GATE_TOPICS) + "; '' = no pre-roll", _refused_by(parse_gate_spec),
+          read_only=True),
+    Param("start_gate_s", 0.5, "sim seconds each start_gate topic must have been arriving",
+          in_range(0.0, 60.0),
+          read_only=True),
+    Param("max_command_lag_s", 0.5,
+          "hold sim time while the newest /arbitration/command (its stamp) is more than "
+          "this many sim seconds behind the world, as long as commands keep arriving (one in the "
+          "last wall second; unstamped ones do not count); 0 = never hold", in_range(0.0, 60.0),
+          read_only=True),
+    Param("camera_rate", 0.0,
+          "/operator/view image rate [Hz, sim time; a divisor of publish_rate]; 0 = off",
           in_range(0.0, 30.0), read_only=True),
     Param("camera_width", 160, "rendered image width [px]", in_range(16, 1920), read_only=True),
     Param("camera_height", 120, "rendered image height [px]", in_range(16, 1080), read_only=True),
-    Param("camera_jpeg_quality", 90, "JPEG quality of /operator/view", in_range(1, 100), read_only=True),
+    Param("camera_jpeg_quality", 90, "JPEG quality of /operator/view", in_range(1, 100),
+          read_only=True),
 ]
 
 
@@ -159,15 +186,20 @@ class GripperWorldNode(Node):
         if self.get_parameter("use_sim_time").value:
             raise ParameterError("node gripper_world: parameter 'use_sim_time' must be false: "
                                  "the world publishes /clock and runs on wall timers")
-        self.world = GripperWorld(load_scene(v["scene"]), v["time_step"], v["substeps"], seed=v["seed"])
-        schedule = Schedule.cycled(v["schedule_trials"], v["schedule_scenes"], v["seed"]) if v["schedule_trials"] else None
+        self.world = GripperWorld(load_scene(v["scene"]), v["time_step"], v["substeps"],
+                                  seed=v["seed"])
+        schedule = Schedule.cycled(v["schedule_trials"], v["schedule_scenes"],
+                                   v["seed"]) if v["schedule_trials"] else None
         self.exit_when_done = bool(v["exit_when_done"]) and schedule is not None
         self.exit_grace_s = float(v["exit_grace_s"])
         self._done_at = None
-        self.protocol = TrialProtocol(self.world, schedule, ProtocolConfig(rest_s=v["rest_duration"]), seed=v["seed"])
+        self.protocol = TrialProtocol(self.world, schedule,
+                                      ProtocolConfig(rest_s=v["rest_duration"]), seed=v["seed"])
         self.period = 1.0 / v["publish_rate"]
-        self.camera_every = round(v["publish_rate"] / v["camera_rate"]) if v["camera_rate"] > 0 else 0
-        self.view = (OperatorView(self.world, v["camera_width"], v["camera_height"], v["camera_jpeg_quality"])
+        self.camera_every = round(v["publish_rate"]
+                                  / v["camera_rate"]) if v["camera_rate"] > 0 else 0
+        self.view = (OperatorView(self.world, v["camera_width"], v["camera_height"],
+                                  v["camera_jpeg_quality"])
                      if self.camera_every else None)
         self.ticks = 0
         self._scene_msg, self._cdr = m.SceneMsgBuilder(), Serializer()
@@ -180,13 +212,15 @@ class GripperWorldNode(Node):
         if self.camera_every:
             self.pub_view = self.create_publisher(CompressedImage, OPERATOR_VIEW, qos.STREAM)
             self.pub_view_info = self.create_publisher(CameraInfo, OPERATOR_VIEW_INFO, qos.STREAM)
-        sub_command = self.diag.subscribe(GripperCommand, ARBITRATION_COMMAND, self._on_command, qos.STREAM)
+        sub_command = self.diag.subscribe(GripperCommand, ARBITRATION_COMMAND, self._on_command,
+                                          qos.STREAM)
         counters = {CLOCK: self.pub_clock.get_subscription_count,
                     WORLD_SCENE: self.pub_scene.get_subscription_count,
                     WORLD_GRIPPER_POSE: self.pub_pose.get_subscription_count,
                     WORLD_TRIAL: self.pub_trial.get_subscription_count,
                     ARBITRATION_COMMAND: sub_command.get_publisher_count}
-        self._wait = [(t, n, counters[t]) for t, n in parse_match_spec(v["start_when_matched"]).items()] or None
+        self._wait = [(t, n, counters[t])
+                      for t, n in parse_match_spec(v["start_when_matched"]).items()] or None
         self._settle_s, self._start_timeout_s = float(v["start_settle_s"]), float(v["start_timeout_s"])
         self._matched = None
         # pre-roll: sim time of the first message on each gate topic (None: not yet)
@@ -194,17 +228,21 @@ class GripperWorldNode(Node):
         self._gate_s = float(v["start_gate_s"])
         if self._gate is not None and GAZE_AOI in self._gate:
             from gaze_intent_msgs.msg import AoiLikelihoods
-            self.diag.subscribe(AoiLikelihoods, GAZE_AOI, lambda _m: self._gate_seen(GAZE_AOI), qos.STREAM)
+            self.diag.subscribe(AoiLikelihoods, GAZE_AOI, lambda _m: self._gate_seen(GAZE_AOI),
+                                qos.STREAM)
         self.create_service(StartTrial, "/world/start_trial", self._on_start_trial)
         self.create_service(ResetWorld, "/world/reset", self._on_reset)
         # A steady clock: immune to /clock (which we publish) and to wall-clock jumps.
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._created = self._wall()    # start_timeout_s counts from here
-        # the scaled wall clock the steps follow: rtf * wall seconds, piecewise over real_time_factor changes
+        # the scaled wall clock the steps follow: rtf * wall seconds, piecewise over
+        # real_time_factor changes
         self._rtf, self._scaled_at, self._wall_at = float(v["real_time_factor"]), 0.0, None
-        self.steps = Periodic(v["publish_rate"])   # anchored at the first tick after the start condition
+        # anchored at the first tick after the start condition
+        self.steps = Periodic(v["publish_rate"])
         self._first_tick_wall = None
-        # command lag guard: (sim stamp, wall arrival) of the newest command; holds counted for the exit line
+        # command lag guard: (sim stamp, wall arrival) of the newest command; holds counted for the
+        # exit line
         self._max_lag = float(v["max_command_lag_s"])
         self._cmd = None
         self._held_ticks, self._held_steps = 0, 0
@@ -231,10 +269,12 @@ class GripperWorldNode(Node):
                 self._rtf = float(prm.value)
                 self.timer.cancel()
                 self.destroy_timer(self.timer)
-                self.timer = self.create_timer(self.period / self._rtf, self._tick, clock=self.steady)
+                self.timer = self.create_timer(self.period / self._rtf, self._tick,
+                                               clock=self.steady)
 
     def _ready(self):
-        """True once start_when_matched holds and start_settle_s has passed (always True without it)."""
+        """True once start_when_matched holds and start_settle_s has passed (always True without
+        it)."""
         now = self._wall()
         missing = ["%s %d/%d" % (t, have(), n) for t, n, have in self._wait if have() < n]
         if missing:
@@ -246,7 +286,8 @@ class GripperWorldNode(Node):
         self._matched = now if self._matched is None else self._matched
         if now - self._matched < self._settle_s:
             return False
-        self.get_logger().info("every endpoint matched after %.2f s: starting" % (self._matched - self._created))
+        self.get_logger().info("every endpoint matched after %.2f s: starting"
+                               % (self._matched - self._created))
         self._wait = None
         return True
 
@@ -255,18 +296,22 @@ class GripperWorldNode(Node):
             self._gate[topic] = self.world.time
 
     def _gate_open(self, t):
-        """True once every start_gate topic has been arriving for start_gate_s (always True without one)."""
+        """True once every start_gate topic has been arriving for start_gate_s (always True without
+        one)."""
         if any(t0 is None or t - t0 < self._gate_s for t0 in self._gate.values()):
             waited = self._wall() - self._created
             if waited > self._start_timeout_s:
                 self.get_logger().error("start_gate: after %.0f s nothing arrived on %s" % (
-                    self._start_timeout_s, ", ".join(k for k, t0 in self._gate.items() if t0 is None) or "-"))
+                    self._start_timeout_s,
+                    ", ".join(k for k, t0 in self._gate.items() if t0 is None) or "-"))
                 raise SystemExit(1)
             return False
-        self.get_logger().info("pre-roll done at %.2f s of sim time: %s arriving; starting the protocol"
+        self.get_logger().info("pre-roll done at %.2f s of sim time: %s arriving; starting the "
+                               "protocol"
                                % (t, ", ".join(self._gate)))
         self._gate = None
-        # the /gaze/aoi subscription only served the gate: 100 messages/s the world need not wake up for
+        # the /gaze/aoi subscription only served the gate: 100 messages/s the world need not wake
+        # up for
         for sub in [s for s in self.subscriptions if s.topic_name == GAZE_AOI]:
             self.destroy_subscription(sub)
         return True
@@ -279,7 +324,8 @@ class GripperWorldNode(Node):
             self._first_tick_wall = now
         if self._behind_commands(now):
             self._held_ticks += 1
-            while self.steps.take(self._scaled(now)) is not None:   # dropped: sim time yields to the loop
+            # dropped: sim time yields to the loop
+            while self.steps.take(self._scaled(now)) is not None:
                 self._held_steps += 1
             return
         budget_end = now + self.period / self._rtf
@@ -292,7 +338,8 @@ class GripperWorldNode(Node):
                 break
 
     def _behind_commands(self, now):
-        """True while the controllers' newest command lags the world by more than max_command_lag_s."""
+        """True while the controllers' newest command lags the world by more than
+        max_command_lag_s."""
         if not self._max_lag or self._cmd is None:
             return False
         stamp, arrived = self._cmd
@@ -303,14 +350,17 @@ class GripperWorldNode(Node):
         self.world.step(self.period)
         st = self.world.state()
         if self._gate is not None and not self._gate_open(st.time):
-            events = []                  # pre-roll: the protocol (and the schedule) has not started
+            # pre-roll: the protocol (and the schedule) has not started
+            events = []
         else:
             events = self.protocol.update(st)
-        if events:  # the protocol may have changed the display (disk, colours, reset): read it again
+        # the protocol may have changed the display (disk, colours, reset): read it again
+        if events:
             st = self.world.state()
         cdr = self._cdr.serialize
         self.pub_clock.publish(cdr(m.clock_to_msg(st.time)))
-        self.pub_scene.publish(cdr(self._scene_msg(st, self.protocol.display, self.protocol.trial_id)))
+        self.pub_scene.publish(cdr(self._scene_msg(st, self.protocol.display,
+                                                   self.protocol.trial_id)))
         self.pub_pose.publish(cdr(m.gripper_pose_to_msg(st)))
         for ev in events:
             self.pub_trial.publish(m.trial_event_to_msg(ev))
@@ -319,10 +369,11 @@ class GripperWorldNode(Node):
             self._done_at = st.time if self._done_at is None else self._done_at
             if st.time - self._done_at >= self.exit_grace_s:
                 wall = self._wall() - self._first_tick_wall
-                self.get_logger().info("schedule finished (%d trials): shutting down; sim %.2f s in %.2f s wall "
-                                       "(sim/wall %.4f); held %d times for /arbitration/command, %.2f s of sim "
-                                       "time dropped" % (self.protocol.trial_id, st.time, wall, st.time / wall,
-                                                         self._held_ticks, self._held_steps * self.period))
+                self.get_logger().info("schedule finished (%d trials): shutting down; sim %.2f s "
+                                       "in %.2f s wall (sim/wall %.4f); held %d times for "
+                                       "/arbitration/command, %.2f s of sim time dropped"
+                                       % (self.protocol.trial_id, st.time, wall, st.time / wall,
+                                          self._held_ticks, self._held_steps * self.period))
                 raise SystemExit(0)
         if self.camera_every and self.ticks % self.camera_every == 0:
             _, jpeg = self.view.frame()
@@ -337,17 +388,20 @@ class GripperWorldNode(Node):
         check = self.world.set_command(*m.command_from_msg(msg))
         if check.problems:
             verb = "clamped" if check.accepted else "rejected"
-            self.get_logger().warning("/arbitration/command %s: %s" % (verb, check.message), throttle_duration_sec=2.0)
+            self.get_logger().warning("/arbitration/command %s: %s" % (verb, check.message),
+                                      throttle_duration_sec=2.0)
 
     def _on_start_trial(self, req, res):
         try:
-            spec = self.protocol.start_trial(TrialSpec(scene=req.scene, pick=req.pick_target, place=req.place_target,
+            spec = self.protocol.start_trial(TrialSpec(scene=req.scene, pick=req.pick_target,
+                                                       place=req.place_target,
                                                        seed=req.seed, skip_rest=req.skip_rest))
         except (ValueError, ProtocolBusy) as exc:
             res.success, res.message = False, str(exc)
             return res
         res.success, res.trial_id, res.pick_target, res.place_target = True, self.protocol.trial_id, spec.pick, spec.place
-        res.message = "trial %d: pick_%d place_%d in %s" % (res.trial_id, spec.pick, spec.place, self.world.scene.name)
+        res.message = "trial %d: pick_%d place_%d in %s" % (res.trial_id, spec.pick, spec.place,
+                                                            self.world.scene.name)
         return res
 
     def _on_reset(self, req, res):

@@ -34,20 +34,26 @@ from ..operator.devices import SOURCES, ControllerSample, SimControllerSource, T
 def hand_sample_from_msg(msg: OperatorHand):
     p, q = msg.pose.position, msg.pose.orientation
     return ControllerSample(stamp_to_sec(msg.header.stamp), np.array([p.x, p.y, p.z]),
-                            np.array([q.x, q.y, q.z, q.w]), float(msg.trigger), bool(msg.trigger_pressed))
+                            np.array([q.x, q.y, q.z, q.w]), float(msg.trigger),
+                            bool(msg.trigger_pressed))
 
 
 class VrTeleop(Node):
     def __init__(self, **kwargs):
         super().__init__("vr_teleop", **kwargs)
         p = declare_validated(self, [
-            Param("source", "sim", "controller source: sim (from /operator/hand)", one_of(*sorted(SOURCES)),
+            Param("source", "sim", "controller source: sim (from /operator/hand)",
+                  one_of(*sorted(SOURCES)),
                   read_only=True),
-            Param("rate_hz", 90.0, "controller sampling rate [Hz] (Vive: 90)", in_range(1.0, 1000.0), read_only=True),
-            Param("latency_s", 0.02, "motion-to-report latency [s]", in_range(0.0, 1.0), read_only=True),
-            Param("position_noise_m", 0.0003, "tracking jitter, rms per axis [m] (Lighthouse: sub-mm)",
+            Param("rate_hz", 90.0, "controller sampling rate [Hz] (Vive: 90)",
+                  in_range(1.0, 1000.0), read_only=True),
+            Param("latency_s", 0.02, "motion-to-report latency [s]", in_range(0.0, 1.0),
+                  read_only=True),
+            Param("position_noise_m", 0.0003,
+                  "tracking jitter, rms per axis [m] (Lighthouse: sub-mm)",
                   in_range(0.0, 0.01), read_only=True),
-            Param("orientation_noise_rad", 0.0005, "orientation jitter, rms per axis [rad]", in_range(0.0, 0.1),
+            Param("orientation_noise_rad", 0.0005, "orientation jitter, rms per axis [rad]",
+                  in_range(0.0, 0.1),
                   read_only=True),
             Param("seed", 1, "seed of the tracking noise", non_negative, read_only=True),
         ])
@@ -67,11 +73,13 @@ class VrTeleop(Node):
         self.source.push(hand_sample_from_msg(msg))
 
     def _tick(self):
-        # every sample time that has passed, even if this callback came late (gaze_intent_core.timing)
+        # every sample time that has passed, even if this callback came late
+        # (gaze_intent_core.timing)
         for t in self.samples.due(self.get_clock().now().nanoseconds * 1e-9):
             s = self.source.sample(t)
             if s is None or (self._last_t is not None and s.t <= self._last_t):
-                continue   # nothing new (or the clock stood still): a device does not repeat a sample
+                # nothing new (or the clock stood still): a device does not repeat a sample
+                continue
             self._last_t = s.t
             s = self.noise(s)
             self.pub_pose.publish(controller_pose_msg(s))

@@ -1,9 +1,11 @@
 """The gripper world core (ROS-free): scene files, PyBullet physics, the trial protocol.
 
 - scene.py     load_scene(name or path) -> Scene; SceneError names file and key
-- sim.py       GripperWorld: one DIRECT BulletClient, fixed steps, floating gripper, physical grasps
+- sim.py       GripperWorld: one DIRECT BulletClient, fixed steps, floating gripper, physical
+  grasps
 - protocol.py  TrialProtocol (rest -> fixation -> cue -> grasp -> release -> outcome), Schedule
-- messages.py  scene_to_msg, gripper_pose_to_msg, trial_event_to_msg, clock_to_msg (message types only)
+- messages.py  scene_to_msg, gripper_pose_to_msg, trial_event_to_msg, clock_to_msg (message types
+  only)
 - scripted.py  ScriptedPickPlace, a waypoint driver for tests and benchmarks
 
 Driving it without ROS (what the node and the fast data generator both do)::

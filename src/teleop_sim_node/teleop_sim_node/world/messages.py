@@ -55,7 +55,8 @@ def _object(name, kind, index, pose_, shape, dimensions, color, visible, verts=(
     # the builder's own arrays (never modified, like every message the generator hands over) are
     # shared, not copied: an unchanged gripper mesh is then the very same array in consecutive
     # messages, which the eye tracker need not compare (messages.scene.objects_from_scene_msg)
-    return _object_msg(name=name, kind=kind, index=index, pose=pose_, shape=shape, dimensions=dimensions,
+    return _object_msg(name=name, kind=kind, index=index, pose=pose_, shape=shape,
+                       dimensions=dimensions,
                        color=color, visible=visible, mesh_vertices=verts, mesh_triangles=tris)
 
 
@@ -68,14 +69,16 @@ def _gripper_vertices(opening):
     global _FIXED_BOXES
     boxes = gripper_boxes(opening)
     if _FIXED_BOXES is None or _FIXED_BOXES[0] != boxes[:2]:
-        fixed = np.vstack([_BOX_CORNERS * np.asarray(size) + np.asarray(centre) for _, centre, size in boxes[:2]])
+        fixed = np.vstack([_BOX_CORNERS * np.asarray(size) + np.asarray(centre)
+                           for _, centre, size in boxes[:2]])
         _FIXED_BOXES = (boxes[:2], fixed)
     return np.vstack([_FIXED_BOXES[1]] + [_BOX_CORNERS * np.asarray(size) + np.asarray(centre)
                                           for _, centre, size in boxes[2:]])
 
 
 class SceneMsgBuilder:
-    """SceneState messages for a stream of world states, reusing what did not change (module docstring)."""
+    """SceneState messages for a stream of world states, reusing what did not change (module
+    docstring)."""
 
     def __init__(self):
         self._scene = None
@@ -96,7 +99,8 @@ class SceneMsgBuilder:
         self._rest = pose(sc.rest_position, sc.rest_orientation)
         self._centers = [sc.place_center(j) for j in range(sc.n_place)]
         sx, sy, sz = sc.table_size
-        self._table = _object("table", SceneObject.KIND_STATIC, 0, pose((0.0, 0.0, -sz / 2.0), _UPRIGHT),
+        self._table = _object("table", SceneObject.KIND_STATIC, 0,
+                              pose((0.0, 0.0, -sz / 2.0), _UPRIGHT),
                               SceneObject.SHAPE_BOX, [float(sx), float(sy), float(sz)],
                               _color((0.75, 0.68, 0.55, 1.0)), True)
         self._grip_color = _color((0.45, 0.45, 0.5, 1.0))
@@ -128,34 +132,41 @@ class SceneMsgBuilder:
                 ("p", j), (shown, np.asarray(rgba, float).tobytes()),
                 lambda: _object("place_%d" % j, SceneObject.KIND_PLACE_TARGET, j,
                                 pose(self._centers[j], _UPRIGHT), SceneObject.SHAPE_DISK,
-                                [sc.disk_radius, sc.disk_radius, sc.disk_thickness], _color(rgba), shown)))
+                                [sc.disk_radius, sc.disk_radius, sc.disk_thickness], _color(rgba),
+                                shown)))
         objects.append(self._table)
         tp, tq, op = state.tcp_position, state.tcp_orientation, state.finger_opening
         objects.append(self._reuse(
             "g", (tp.tobytes(), tq.tobytes(), float(op)),
-            lambda: _object("gripper", SceneObject.KIND_EFFECTOR, 0, pose(tp, tq), SceneObject.SHAPE_MESH,
-                            [0.0, 0.0, 0.0], self._grip_color, True, self._gripper_vertices(op), self._tris)))
-        return _scene_msg(header=header(state.time if t is None else t, WORLD_FRAME), trial_id=int(trial_id),
+            lambda: _object("gripper", SceneObject.KIND_EFFECTOR, 0, pose(tp, tq),
+                            SceneObject.SHAPE_MESH,
+                            [0.0, 0.0, 0.0], self._grip_color, True, self._gripper_vertices(op),
+                            self._tris)))
+        return _scene_msg(header=header(state.time if t is None else t, WORLD_FRAME),
+                          trial_id=int(trial_id),
                           scene_name=sc.name, configuration=sc.configuration, display=int(display),
-                          viewer_pose=self._viewer, viewer_hfov=float(sc.viewer_hfov), rest_pose=self._rest,
+                          viewer_pose=self._viewer, viewer_hfov=float(sc.viewer_hfov),
+                          rest_pose=self._rest,
                           objects=objects)
 
 
 def scene_to_msg(state, display, trial_id, t=None):
-    """SceneState of a WorldState; stamped with the state's sim time unless t is given."""
+    """`SceneState` of a WorldState; stamped with the state's sim time unless t is given."""
     return SceneMsgBuilder()(state, display, trial_id, t)
 
 
 def gripper_pose_to_msg(state):
-    """PoseStamped of the TCP at the state's time."""
+    """`PoseStamped` of the TCP at the state's time."""
     return pose_stamped(state.time, WORLD_FRAME, state.tcp_position, state.tcp_orientation)
 
 
 def trial_event_to_msg(ev):
-    return _trial_event(header=header(ev.t, WORLD_FRAME), trial_id=int(ev.trial_id), event=int(ev.event),
+    return _trial_event(header=header(ev.t, WORLD_FRAME), trial_id=int(ev.trial_id),
+                        event=int(ev.event),
                         scene_name=ev.scene_name, configuration=ev.configuration,
                         pick_target=int(ev.pick_target), place_target=int(ev.place_target),
-                        intention=ev.intention, grasp_attempts=int(ev.grasp_attempts), success=bool(ev.success),
+                        intention=ev.intention, grasp_attempts=int(ev.grasp_attempts),
+                        success=bool(ev.success),
                         failure_reason=int(ev.failure_reason), failure_detail=ev.failure_detail,
                         seed=int(ev.seed) & 0xFFFFFFFFFFFFFFFF)
 
@@ -165,7 +176,8 @@ def clock_to_msg(t):
 
 
 def view_image_msg(jpeg, t, frame="viewer_optical"):
-    """sensor_msgs/CompressedImage of the operator's view (world.view.OperatorView.frame's JPEG)."""
+    """sensor_msgs/CompressedImage of the operator's view (world.view.OperatorView.frame's
+    JPEG)."""
     return _compressed_image(header=header(t, frame), format="jpeg", data=array.array("B", jpeg))
 
 

@@ -1,4 +1,5 @@
-"""The trial protocol of Fuchs & Belardinelli 2021 §3.2 as a state machine, and schedules (ROS-free).
+"""The trial protocol of Fuchs & Belardinelli 2021 §3.2 as a state machine, and schedules
+(ROS-free).
 
     rest (rest_s, 5 s in the paper) -> fixation (wait until the TCP is back at the
     rest pose) -> start (the cue: the disk in the pick target's colour appears) ->
@@ -45,7 +46,8 @@ FAILURE_WRONG_OBJECT, FAILURE_ABORTED, FAILURE_TOO_MANY_ATTEMPTS = 7, 8, 9
 DISPLAY_REST, DISPLAY_FIXATION, DISPLAY_CUE, DISPLAY_DONE = 0, 1, 2, 3
 
 EVENT_NAMES = {EVENT_REST: "REST", EVENT_FIXATION: "FIXATION", EVENT_TRIAL_START: "TRIAL_START",
-               EVENT_GRASP: "GRASP", EVENT_GRASP_ATTEMPT: "GRASP_ATTEMPT", EVENT_RELEASE: "RELEASE",
+               EVENT_GRASP: "GRASP", EVENT_GRASP_ATTEMPT: "GRASP_ATTEMPT",
+               EVENT_RELEASE: "RELEASE",
                EVENT_TRIAL_END: "TRIAL_END", EVENT_RESET: "RESET"}
 
 
@@ -59,14 +61,17 @@ class Phase(enum.Enum):
     DONE = "done"            # outcome shown
 
 
-DISPLAY_OF_PHASE = {Phase.IDLE: DISPLAY_REST, Phase.REST: DISPLAY_REST, Phase.FIXATION: DISPLAY_FIXATION,
-                    Phase.REACH: DISPLAY_CUE, Phase.TRANSPORT: DISPLAY_CUE, Phase.SETTLE: DISPLAY_CUE,
+DISPLAY_OF_PHASE = {Phase.IDLE: DISPLAY_REST, Phase.REST: DISPLAY_REST,
+                    Phase.FIXATION: DISPLAY_FIXATION,
+                    Phase.REACH: DISPLAY_CUE, Phase.TRANSPORT: DISPLAY_CUE,
+                    Phase.SETTLE: DISPLAY_CUE,
                     Phase.DONE: DISPLAY_DONE}
 
 
 @dataclass(frozen=True)
 class TrialSpec:
     """One trial to run. Negative targets and seed 0 are drawn from the protocol's generator."""
+
     scene: str = ""          # scene file stem or path; "" keeps the current scene
     pick: int = -1
     place: int = -1
@@ -77,6 +82,7 @@ class TrialSpec:
 @dataclass
 class TrialEventData:
     """The fields of gaze_intent_msgs/TrialEvent; `t` is the stamp (sim time)."""
+
     t: float
     trial_id: int
     event: int
@@ -101,7 +107,8 @@ class ProtocolConfig:
     rest_s: float = 5.0          # paper §3.2: "a resting time of 5 s"
     done_s: float = 1.0          # outcome display before the next rest
     settle_s: float = 0.5        # after the release, before the outcome is judged
-    grasp_check_s: float = 0.6   # a press must hold something within this (the fingers close in ~0.15 s)
+    # a press must hold something within this (the fingers close in ~0.15 s)
+    grasp_check_s: float = 0.6
     drop_grace_s: float = 0.3
     fixation_hold_s: float = 0.2  # the TCP must stay at the rest pose this long
 
@@ -115,7 +122,8 @@ class Schedule:
 
     @classmethod
     def random(cls, n, scenes, seed, scene_dir=None):
-        """n trials over `scenes` (stems or paths), scene, pick, place and seed drawn from one generator."""
+        """N trials over `scenes` (stems or paths), scene, pick, place and seed drawn from one
+        generator."""
         if not scenes:
             raise ValueError("Schedule.random: the scene list is empty")
         rng = np.random.default_rng(seed)
@@ -124,13 +132,15 @@ class Schedule:
         for _ in range(int(n)):
             k = int(rng.integers(len(scenes)))
             trials.append(TrialSpec(scene=scenes[k], pick=int(rng.integers(loaded[k].n_pick)),
-                                    place=int(rng.integers(loaded[k].n_place)), seed=int(rng.integers(1, 2 ** 63))))
+                                    place=int(rng.integers(loaded[k].n_place)),
+                                    seed=int(rng.integers(1, 2 ** 63))))
         return cls(trials)
 
     @classmethod
     def cycled(cls, n, scenes, seed, scene_dir=None):
-        """n trials alternating over `scenes`; within a scene the targets cycle through every
-        (pick, place) pair, shuffled anew each cycle, so every configuration and pair is balanced."""
+        """N trials alternating over `scenes`; within a scene the targets cycle through every
+        (pick, place) pair, shuffled anew each cycle, so every configuration and pair is
+        balanced."""
         if not scenes:
             raise ValueError("Schedule.cycled: the scene list is empty")
         rng = np.random.default_rng(seed)
@@ -143,7 +153,8 @@ class Schedule:
                 pairs = [(a, b) for a in range(loaded[i].n_pick) for b in range(loaded[i].n_place)]
                 queues[i] = [pairs[j] for j in rng.permutation(len(pairs))]
             pick, place = queues[i].pop()
-            trials.append(TrialSpec(scene=scenes[i], pick=pick, place=place, seed=int(rng.integers(1, 2 ** 62))))
+            trials.append(TrialSpec(scene=scenes[i], pick=pick, place=place,
+                                    seed=int(rng.integers(1, 2 ** 62))))
         return cls(trials)
 
     def __len__(self):
@@ -165,7 +176,8 @@ class ProtocolBusy(RuntimeError):
 
 
 class TrialProtocol:
-    def __init__(self, world, schedule: Optional[Schedule] = None, config: ProtocolConfig = ProtocolConfig(),
+    def __init__(self, world, schedule: Optional[Schedule] = None,
+                 config: ProtocolConfig = ProtocolConfig(),
                  seed=0, scene_dir=None):
         self.world = world
         self.schedule = schedule or Schedule()
@@ -210,20 +222,25 @@ class TrialProtocol:
 
     # ------------------------------------------------------------ requests
     def resolve(self, spec: TrialSpec):
-        """Validate a request and draw what it leaves open; raises ValueError/SceneError, changes nothing."""
+        """Validate a request and draw what it leaves open; raises ValueError/SceneError, changes
+        nothing."""
         scene = self.world.scene if not spec.scene else load_scene(spec.scene, self.scene_dir)
-        for name, idx, n in (("pick_target", spec.pick, scene.n_pick), ("place_target", spec.place, scene.n_place)):
+        for name, idx, n in (("pick_target", spec.pick, scene.n_pick),
+                             ("place_target", spec.place, scene.n_place)):
             if idx >= n:
-                raise ValueError("%s %d out of range: scene '%s' has %d (use -1 for random)" % (name, idx, scene.name, n))
+                raise ValueError("%s %d out of range: scene '%s' has %d (use -1 for random)"
+                                 % (name, idx, scene.name, n))
         pick = spec.pick if spec.pick >= 0 else int(self.rng.integers(scene.n_pick))
         place = spec.place if spec.place >= 0 else int(self.rng.integers(scene.n_place))
         seed = spec.seed if spec.seed > 0 else int(self.rng.integers(1, 2 ** 63))
         return scene, replace(spec, pick=pick, place=place, seed=seed)
 
     def start_trial(self, spec: TrialSpec):
-        """Begin a trial now (from IDLE or DONE); returns the resolved spec. Raises ProtocolBusy/ValueError."""
+        """Begin a trial now (from IDLE or DONE); returns the resolved spec. Raises
+        ProtocolBusy/ValueError."""
         if self.active:
-            raise ProtocolBusy("trial %d is running (phase %s); reset the world first" % (self.trial_id, self.phase.value))
+            raise ProtocolBusy("trial %d is running (phase %s); reset the world first"
+                               % (self.trial_id, self.phase.value))
         scene, spec = self.resolve(spec)
         self._begin(scene, spec)
         return spec
@@ -236,7 +253,8 @@ class TrialProtocol:
         return out
 
     def reset(self, scene_name=""):
-        """Abort any trial, optionally switch scene, put everything back. Raises SceneError before changing anything."""
+        """Abort any trial, optionally switch scene, put everything back. Raises SceneError before
+        changing anything."""
         scene = load_scene(scene_name, self.scene_dir) if scene_name else None
         if self.active:
             self._end(False, FAILURE_ABORTED, "aborted by a world reset")
@@ -274,9 +292,11 @@ class TrialProtocol:
             self._set_phase(Phase.FIXATION)
             self._emit(EVENT_FIXATION)
         elif self.phase == Phase.FIXATION:
-            at_rest = (np.linalg.norm(st.tcp_position - st.scene.rest_position) <= lim.rest_tolerance_m
+            at_rest = (np.linalg.norm(st.tcp_position - st.scene.rest_position)
+                       <= lim.rest_tolerance_m
                        and not st.grasp_command)
-            self._fix_since = (self._fix_since if self._fix_since is not None else t) if at_rest else None
+            self._fix_since = (self._fix_since if self._fix_since is not None
+                               else t) if at_rest else None
             if self._fix_since is not None and t - self._fix_since >= c.fixation_hold_s:
                 self._cue()
         elif self.phase in (Phase.REACH, Phase.TRANSPORT, Phase.SETTLE):
@@ -300,7 +320,8 @@ class TrialProtocol:
                 if st.held >= 0:
                     press_t, self._press_t = self._press_t, None
                     if st.held != self.spec.pick:
-                        self._end(False, FAILURE_WRONG_OBJECT, "grasped cylinder %d instead of %d" % (st.held, self.spec.pick))
+                        self._end(False, FAILURE_WRONG_OBJECT,
+                                  "grasped cylinder %d instead of %d" % (st.held, self.spec.pick))
                         return
                     self._set_phase(Phase.TRANSPORT, t0=press_t)
                     self._emit(EVENT_GRASP, t=press_t, intention="place_%d" % self.spec.place)
@@ -309,31 +330,39 @@ class TrialProtocol:
                     press_t, self._press_t = self._press_t, None
                     self._emit(EVENT_GRASP_ATTEMPT, t=press_t)
                     if self.attempts >= lim.max_grasp_attempts:
-                        self._end(False, FAILURE_TOO_MANY_ATTEMPTS, "%d grasp attempts without a hold" % self.attempts)
+                        self._end(False, FAILURE_TOO_MANY_ATTEMPTS,
+                                  "%d grasp attempts without a hold" % self.attempts)
                         return
             if dt_phase >= lim.pick_timeout_s:
-                self._end(False, FAILURE_NO_GRASP_TIMEOUT, "no grasp within %.1f s" % lim.pick_timeout_s)
+                self._end(False, FAILURE_NO_GRASP_TIMEOUT,
+                          "no grasp within %.1f s" % lim.pick_timeout_s)
         elif self.phase == Phase.TRANSPORT:
             if released:
                 self._emit(EVENT_RELEASE)
                 self._set_phase(Phase.SETTLE)
                 return
-            self._lost_since = None if st.held == self.spec.pick else (self._lost_since if self._lost_since is not None else t)
+            self._lost_since = None if st.held == self.spec.pick else (self._lost_since
+                                                                       if self._lost_since is not None else t)
             if self._lost_since is not None and t - self._lost_since >= c.drop_grace_s:
-                self._end(False, FAILURE_DROPPED, "cylinder %d slipped out of the gripper" % self.spec.pick)
+                self._end(False, FAILURE_DROPPED,
+                          "cylinder %d slipped out of the gripper" % self.spec.pick)
             elif dt_phase >= lim.place_timeout_s:
-                self._end(False, FAILURE_PLACE_TIMEOUT, "no release within %.1f s" % lim.place_timeout_s)
+                self._end(False, FAILURE_PLACE_TIMEOUT,
+                          "no release within %.1f s" % lim.place_timeout_s)
         elif self.phase == Phase.SETTLE and dt_phase >= c.settle_s:
             i, j = self.spec.pick, self.spec.place
             tilt = np.degrees(st.cylinder_tilts[i])
             pos = st.cylinder_positions[i]
             dist = float(np.linalg.norm(pos[:2] - sc.place_positions[j]))
             if st.held == i:
-                self._end(False, FAILURE_MISPLACED, "cylinder %d still in the gripper after the release" % i)
+                self._end(False, FAILURE_MISPLACED,
+                          "cylinder %d still in the gripper after the release" % i)
             elif tilt > lim.upright_tilt_deg:
-                self._end(False, FAILURE_TOPPLED, "cylinder %d not upright after the release (tilt %.0f deg)" % (i, tilt))
+                self._end(False, FAILURE_TOPPLED,
+                          "cylinder %d not upright after the release (tilt %.0f deg)" % (i, tilt))
             elif dist > lim.success_radius_m:
-                self._end(False, FAILURE_MISPLACED, "cylinder %d released %.3f m from disk %d (limit %.2f m)"
+                self._end(False, FAILURE_MISPLACED,
+                          "cylinder %d released %.3f m from disk %d (limit %.2f m)"
                           % (i, dist, j, lim.success_radius_m))
             else:
                 self._end(True, FAILURE_NONE, "placed %.3f m from disk %d" % (dist, j))
@@ -347,7 +376,8 @@ class TrialProtocol:
                 return True
         for k, tilt in enumerate(st.cylinder_tilts):
             if k != st.held and np.degrees(tilt) > lim.toppled_tilt_deg:
-                self._end(False, FAILURE_TOPPLED, "cylinder %d toppled (tilt %.0f deg)" % (k, np.degrees(tilt)))
+                self._end(False, FAILURE_TOPPLED,
+                          "cylinder %d toppled (tilt %.0f deg)" % (k, np.degrees(tilt)))
                 return True
         return False
 
@@ -390,6 +420,7 @@ class TrialProtocol:
         spec = self.spec or TrialSpec()
         sc = self.world.scene
         self._events.append(TrialEventData(
-            t=self.world.time if t is None else t, trial_id=self.trial_id, event=event, scene_name=sc.name,
+            t=self.world.time if t is None else t, trial_id=self.trial_id, event=event,
+            scene_name=sc.name,
             configuration=sc.configuration, pick_target=spec.pick, place_target=spec.place,
             grasp_attempts=self.attempts, seed=spec.seed, **fields))

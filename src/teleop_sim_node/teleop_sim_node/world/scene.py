@@ -35,17 +35,22 @@ class SceneError(ValueError):
     def __init__(self, path, key, problem):
         self.path, self.key, self.problem = path, key, problem
         where = "scene file %s" % path
-        super().__init__("%s: key '%s': %s" % (where, key, problem) if key else "%s: %s" % (where, problem))
+        super().__init__("%s: key '%s': %s" % (where, key, problem) if key
+                         else "%s: %s" % (where, problem))
 
 
 @dataclass(frozen=True)
 class ProtocolLimits:
     """Per-scene parameters of the trial protocol (paper §3.2)."""
-    pick_timeout_s: float = 20.0      # no successful grasp within this after the cue: FAILURE_NO_GRASP_TIMEOUT
-    place_timeout_s: float = 20.0     # no release within this after the grasp: FAILURE_PLACE_TIMEOUT
+
+    # no successful grasp within this after the cue: FAILURE_NO_GRASP_TIMEOUT
+    pick_timeout_s: float = 20.0
+    # no release within this after the grasp: FAILURE_PLACE_TIMEOUT
+    place_timeout_s: float = 20.0
     rest_tolerance_m: float = 0.04    # TCP this close to the rest pose ends the fixation phase
     success_radius_m: float = 0.10    # paper: released "within 10 cm of the placing disk"
-    max_grasp_attempts: int = 3       # more presses than this end the trial (FAILURE_TOO_MANY_ATTEMPTS)
+    # more presses than this end the trial (FAILURE_TOO_MANY_ATTEMPTS)
+    max_grasp_attempts: int = 3
     upright_tilt_deg: float = 15.0    # axis tilt below this counts as upright
     toppled_tilt_deg: float = 45.0    # axis tilt above this counts as toppled
 
@@ -109,7 +114,8 @@ def scene_dir():
 
 
 def resolve_scene_path(name_or_path, directory=None):
-    """A stem ("lined_up") is looked up in config/scenes/; anything with a slash or .yaml is a path."""
+    """A stem ("lined_up") is looked up in config/scenes/; anything with a slash or .yaml is a
+    path."""
     if os.sep in name_or_path or name_or_path.endswith((".yaml", ".yml")):
         return name_or_path
     return os.path.join(directory or scene_dir(), name_or_path + ".yaml")
@@ -157,7 +163,8 @@ class _Reader:
     def vector(self, key, n, default=KeyError):
         v = self.get(key, default)
         ok = (isinstance(v, (list, tuple)) and len(v) == n
-              and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in v))
+              and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                      for c in v))
         if not ok:
             raise self.err(key, "expected a list of %d numbers, got %r" % (n, v))
         return np.array(v, dtype=float)
@@ -197,10 +204,12 @@ def load_scene(name_or_path, directory=None):
     if np.any((colors < 0) | (colors > 1)):
         raise r.err("colors", "RGBA components must be in [0, 1]")
     half = table[:2] / 2.0
-    for key, pts, margin in (("pickables.positions", picks, radius), ("place_targets.positions", places, 0.0)):
+    for key, pts, margin in (("pickables.positions", picks, radius),
+                             ("place_targets.positions", places, 0.0)):
         for i, p in enumerate(pts):
             if np.any(np.abs(p) + margin > half):
-                raise r.err("%s[%d]" % (key, i), "%s is not on the table (half size %s)" % (p.tolist(), half.tolist()))
+                raise r.err("%s[%d]" % (key, i),
+                            "%s is not on the table (half size %s)" % (p.tolist(), half.tolist()))
     for i in range(len(picks)):
         for k in range(i + 1, len(picks)):
             if np.linalg.norm(picks[i] - picks[k]) < 2 * radius:
@@ -208,13 +217,15 @@ def load_scene(name_or_path, directory=None):
 
     ws_min, ws_max = r.vector("workspace.min", 3), r.vector("workspace.max", 3)
     if np.any(ws_min >= ws_max):
-        raise r.err("workspace", "min %s must be below max %s" % (ws_min.tolist(), ws_max.tolist()))
+        raise r.err("workspace",
+                    "min %s must be below max %s" % (ws_min.tolist(), ws_max.tolist()))
     rest_p = r.vector("rest_pose.position", 3)
     if np.any(rest_p < ws_min) or np.any(rest_p > ws_max):
         raise r.err("rest_pose.position", "%s is outside the workspace" % rest_p.tolist())
     rest_q = r.vector("rest_pose.orientation", 4, default=[0.0, 0.0, 0.0, 1.0])
     if abs(np.linalg.norm(rest_q) - 1.0) > 1e-3:
-        raise r.err("rest_pose.orientation", "not a unit quaternion (norm %.4f)" % np.linalg.norm(rest_q))
+        raise r.err("rest_pose.orientation",
+                    "not a unit quaternion (norm %.4f)" % np.linalg.norm(rest_q))
 
     eye = r.vector("viewer.position", 3)
     look_at = r.vector("viewer.look_at", 3)
@@ -230,7 +241,8 @@ def load_scene(name_or_path, directory=None):
         place_timeout_s=r.number("protocol.place_timeout_s", d.place_timeout_s, positive=True),
         rest_tolerance_m=r.number("protocol.rest_tolerance_m", d.rest_tolerance_m, positive=True),
         success_radius_m=r.number("protocol.success_radius_m", d.success_radius_m, positive=True),
-        max_grasp_attempts=r.integer("protocol.max_grasp_attempts", d.max_grasp_attempts, minimum=1),
+        max_grasp_attempts=r.integer("protocol.max_grasp_attempts", d.max_grasp_attempts,
+                                     minimum=1),
         upright_tilt_deg=r.number("protocol.upright_tilt_deg", d.upright_tilt_deg, positive=True),
         toppled_tilt_deg=r.number("protocol.toppled_tilt_deg", d.toppled_tilt_deg, positive=True),
     )

@@ -36,7 +36,8 @@ class ScriptedPickPlace:
         c = np.asarray(cylinder_center, float) + np.asarray(offset, float)
         grasp_z = c[2] + cylinder_height / 2.0 - 0.08
         px, py = place_xy
-        place_z = cylinder_height / 2.0 + (grasp_z - c[2]) + 0.003   # cylinder base just above the table
+        # cylinder base just above the table
+        place_z = cylinder_height / 2.0 + (grasp_z - c[2]) + 0.003
         hz = self.hover_z
         self.waypoints = [
             (np.array([c[0], c[1], hz]), False, 0.0),

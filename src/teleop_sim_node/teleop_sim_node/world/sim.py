@@ -113,6 +113,7 @@ class GripperParams:
 @dataclass(frozen=True)
 class CommandCheck:
     """What set_command did with a command: accepted (possibly clamped) or rejected."""
+
     accepted: bool
     clamped: bool = False
     problems: tuple = ()              # one text per bad field, naming it
@@ -125,6 +126,7 @@ class CommandCheck:
 @dataclass
 class WorldState:
     """A snapshot of the world for the protocol and the message builders (numpy only)."""
+
     time: float
     scene: object                     # scene.Scene
     tcp_position: np.ndarray
@@ -142,7 +144,8 @@ class WorldState:
     def __post_init__(self):
         if self.cylinder_tilts is None:
             q = self.cylinder_orientations
-            cos_tilt = 1.0 - 2.0 * (q[:, 0] ** 2 + q[:, 1] ** 2)   # R[2, 2] of each unit quaternion
+            # R[2, 2] of each unit quaternion
+            cos_tilt = 1.0 - 2.0 * (q[:, 0] ** 2 + q[:, 1] ** 2)
             self.cylinder_tilts = np.arccos(np.clip(np.abs(cos_tilt), 0.0, 1.0))
 
 
@@ -156,7 +159,8 @@ class GripperWorld:
 
     def __init__(self, scene, time_step=0.01, substeps=3, gripper=None, seed=0):
         if not (time_step > 0 and substeps >= 1):
-            raise ValueError("time_step must be > 0 and substeps >= 1, got %r, %r" % (time_step, substeps))
+            raise ValueError("time_step must be > 0 and substeps >= 1, got %r, %r"
+                             % (time_step, substeps))
         self.time_step = float(time_step)
         self.substeps = int(substeps)
         self.params = gripper or GripperParams()
@@ -186,8 +190,10 @@ class GripperWorld:
         col = bc.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=h)
         self.cylinders = []
         for i in range(scene.n_pick):
-            vis = bc.createVisualShape(p.GEOM_CYLINDER, radius=r, length=h, rgbaColor=list(scene.colors[i]))
-            body = bc.createMultiBody(scene.cylinder_mass, col, vis, scene.cylinder_center(i).tolist())
+            vis = bc.createVisualShape(p.GEOM_CYLINDER, radius=r, length=h,
+                                       rgbaColor=list(scene.colors[i]))
+            body = bc.createMultiBody(scene.cylinder_mass, col, vis,
+                                      scene.cylinder_center(i).tolist())
             # Sleeping resting cylinders halves the cost of a step; any contact wakes them.
             bc.changeDynamics(body, -1, lateralFriction=scene.cylinder_friction,
                               spinningFriction=0.001, rollingFriction=0.0001,
@@ -197,11 +203,13 @@ class GripperWorld:
         # Place disks are what the screen shows, not obstacles: visual-only bodies.
         self.disks = []
         for j in range(scene.n_place):
-            vis = bc.createVisualShape(p.GEOM_CYLINDER, radius=scene.disk_radius, length=scene.disk_thickness,
+            vis = bc.createVisualShape(p.GEOM_CYLINDER, radius=scene.disk_radius,
+                                       length=scene.disk_thickness,
                                        rgbaColor=[1, 1, 1, 0])
             self.disks.append(bc.createMultiBody(0, -1, vis, scene.place_center(j).tolist()))
 
-        self.gripper = bc.loadURDF(GRIPPER_URDF, scene.rest_position.tolist(), scene.rest_orientation.tolist(),
+        self.gripper = bc.loadURDF(GRIPPER_URDF, scene.rest_position.tolist(),
+                                   scene.rest_orientation.tolist(),
                                    flags=p.URDF_USE_INERTIA_FROM_FILE)
         self.fingers = (0, 1)
         for link in (-1,) + self.fingers:
@@ -236,7 +244,8 @@ class GripperWorld:
     def reset_gripper(self, position=None, orientation=None):
         """Put the gripper (open, at rest unless given) and its drive target there. Resets only."""
         pos = np.asarray(self.scene.rest_position if position is None else position, float)
-        orn = np.asarray(self.scene.rest_orientation if orientation is None else orientation, float)
+        orn = np.asarray(self.scene.rest_orientation if orientation is None else orientation,
+                         float)
         self._release()
         com = pos + quat_to_matrix(orn) @ self._com_in_tcp
         self._bc.resetBasePositionAndOrientation(self.gripper, com.tolist(), orn.tolist())
@@ -251,7 +260,8 @@ class GripperWorld:
         """Stand every cylinder back at its scene position (between trials only)."""
         self._release()
         for i, body in enumerate(self.cylinders):
-            self._bc.resetBasePositionAndOrientation(body, self.scene.cylinder_center(i).tolist(), [0, 0, 0, 1])
+            self._bc.resetBasePositionAndOrientation(body, self.scene.cylinder_center(i).tolist(),
+                                                     [0, 0, 0, 1])
             self._bc.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0])
 
     def set_colors(self, colors):
@@ -289,11 +299,13 @@ class GripperWorld:
             return CommandCheck(False, False, tuple(problems))
         norm = float(np.linalg.norm(orn))
         if abs(norm - 1.0) > 0.01:
-            return CommandCheck(False, False, ("pose.orientation is not a unit quaternion (norm %.4f)" % norm,))
+            return CommandCheck(False, False,
+                                ("pose.orientation is not a unit quaternion (norm %.4f)" % norm,))
         clamped = np.clip(pos, self.scene.workspace_min, self.scene.workspace_max)
         for a, v, c in zip("xyz", pos, clamped):
             if v != c:
-                problems.append("pose.position.%s %.3f clamped to the workspace bound %.3f" % (a, v, c))
+                problems.append("pose.position.%s %.3f clamped to the workspace bound %.3f"
+                                % (a, v, c))
         self._cmd_pos, self._cmd_orn, self._cmd_grasp = clamped, orn / norm, bool(grasp)
         return CommandCheck(True, bool(problems), tuple(problems))
 
@@ -307,7 +319,8 @@ class GripperWorld:
         return self._steps
 
     def step(self, dt=None):
-        """Advance by `dt` seconds (default one time_step) in whole physics steps; returns the count.
+        """Advance by `dt` seconds (default one time_step) in whole physics steps; returns the
+        count.
 
         A remainder smaller than one step is carried to the next call, so sim time
         never drifts from the sum of the dts asked for.
@@ -329,12 +342,16 @@ class GripperWorld:
         self._target_pos = self._cmd_pos.copy() if dist <= max_step else self._target_pos + delta * (max_step / dist)
         ang = quat_angle(self._target_orn, self._cmd_orn)
         max_rot = self.params.max_angular_speed * dt
-        self._target_orn = self._cmd_orn.copy() if ang <= max_rot else slerp(self._target_orn, self._cmd_orn, max_rot / ang)
+        self._target_orn = self._cmd_orn.copy() if ang <= max_rot else slerp(self._target_orn,
+                                                                             self._cmd_orn,
+                                                                             max_rot / ang)
         self._apply_drive()
         half = 0.0 if self._cmd_grasp else MAX_HALF_OPENING
         for j in self.fingers:
-            self._bc.setJointMotorControl2(self.gripper, j, p.POSITION_CONTROL, targetPosition=half,
-                                           force=self.params.finger_force, maxVelocity=self.params.finger_speed)
+            self._bc.setJointMotorControl2(self.gripper, j, p.POSITION_CONTROL,
+                                           targetPosition=half,
+                                           force=self.params.finger_force,
+                                           maxVelocity=self.params.finger_speed)
         if not self._cmd_grasp:
             self._release()
         elif self._attach is None and self.params.attach_on_antipodal:
@@ -376,9 +393,11 @@ class GripperWorld:
         cp, co = bc.getBasePositionAndOrientation(self.cylinders[i])
         inv_p, inv_o = bc.invertTransform(gp, go)
         rel_p, rel_o = bc.multiplyTransforms(inv_p, inv_o, cp, co)
-        self._attach = bc.createConstraint(self.gripper, -1, self.cylinders[i], -1, p.JOINT_FIXED, [0, 0, 0],
+        self._attach = bc.createConstraint(self.gripper, -1, self.cylinders[i], -1, p.JOINT_FIXED,
+                                           [0, 0, 0],
                                            parentFramePosition=rel_p, childFramePosition=[0, 0, 0],
-                                           parentFrameOrientation=rel_o, childFrameOrientation=[0, 0, 0, 1])
+                                           parentFrameOrientation=rel_o,
+                                           childFrameOrientation=[0, 0, 0, 1])
         bc.changeConstraint(self._attach, maxForce=self.params.attach_max_force)
         self._attached = i
 
@@ -412,11 +431,14 @@ class GripperWorld:
         cpos, corn = self.cylinder_poses()
         return WorldState(time=self.time, scene=self.scene, tcp_position=pos, tcp_orientation=orn,
                           finger_opening=self.finger_opening(), grasp_command=self._cmd_grasp,
-                          cylinder_positions=cpos, cylinder_orientations=corn, colors=self.colors.copy(),
-                          place_visible=self.place_visible, disk_color=self.disk_color.copy(), held=self.held())
+                          cylinder_positions=cpos, cylinder_orientations=corn,
+                          colors=self.colors.copy(),
+                          place_visible=self.place_visible, disk_color=self.disk_color.copy(),
+                          held=self.held())
 
     def render(self, width=320, height=180):
-        """The operator's view from the scene's viewer pose (TinyRenderer): uint8 (height, width, 3)."""
+        """The operator's view from the scene's viewer pose (TinyRenderer): uint8 (height, width,
+        3)."""
         s = self.scene
         R = quat_to_matrix(s.viewer_orientation)
         eye = s.viewer_position
