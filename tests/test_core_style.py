@@ -17,10 +17,11 @@ import pytest
 CORE = (pathlib.Path(__file__).resolve().parents[1] / "src" / "gaze_intent_core"
         / "gaze_intent_core")
 
-# the core modules whose public functions carry type hints; learned/, imitation/ and arbitration/
-# are not yet covered
-TYPED = ["geometry.py", "timing.py", "yaml_file.py", "intent/decision.py", "aoi/integration.py",
-         "aoi/object_geometry.py", "aoi/raster.py"]
+# the core modules whose public functions carry type hints (not yet: device/pupil,
+# hmm/gaussian_hmm, intent/{estimator,features,kappa,metrics,models}, gaze_following; learned/,
+# imitation/ and arbitration/ are other changes' own)
+TYPED = ["geometry.py", "timing.py", "yaml_file.py", "device/tracker.py", "aoi", "hmm/io.py",
+         "hmm/streaming.py", "intent/decision.py", "intent/fixation.py", "intent/scoring.py"]
 
 MAX_FUNCTION_LINES = 80
 MAX_CLASS_LINES = 300

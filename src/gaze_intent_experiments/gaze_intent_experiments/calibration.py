@@ -213,7 +213,8 @@ def run_session(profile, scene_name, n_trials, seed, rate_hz=100.0, aoi_every=2,
                                   False, ev.t, math.nan, math.nan)
                 bias = tracker_rng.normal(0.0, math.radians(tracker_deg) / math.sqrt(2), 2)
             elif cur is not None and ev.event == P.EVENT_GRASP:
-                cur.grasped, cur.t_grasp, cur.grasp_attempts = True, ev.t, ev.grasp_attempts or proto.attempts
+                cur.grasped, cur.t_grasp = True, ev.t
+                cur.grasp_attempts = ev.grasp_attempts or proto.attempts
             elif cur is not None and ev.event == P.EVENT_TRIAL_END:
                 cur.success, cur.failure_reason, cur.t_end = ev.success, ev.failure_reason, ev.t
                 if not cur.grasped:
@@ -262,7 +263,7 @@ def report(records, scenes_n):
         ms = pick_success(records, conf, n)
         paper = PAPER_PICK_SUCCESS.get(conf)
         lines.append("  %-9s %s   %s" % (conf, "  ".join("%s (%2d)" % (_fmt(v), c) for v, c in ms),
-                                        "/".join("%.1f" % x for x in paper) if paper else "-"))
+                                         "/".join("%.1f" % x for x in paper) if paper else "-"))
     lines.append("picking time s, mean (sd) of successful picks; paper Fig. 7: position 0 (rear) "
                  "longest")
     for conf, n in scenes_n.items():

@@ -18,7 +18,8 @@ from gaze_intent_core.aoi.analysis import DEFAULT_SIGMA_DEG, AoiAnalyzer
 from gaze_intent_core.aoi.scene import AoiInputError
 from gaze_intent_core.device import tracker as device
 from gaze_intent_core.device.pupil import PupilGazeSource
-from gaze_intent_nodes.messages.gaze import AOI_STATUS, aoi_to_msg, eye_input_from_msg, gaze_sample_to_msg
+from gaze_intent_nodes.messages.gaze import (AOI_STATUS, aoi_to_msg, eye_input_from_msg,
+                                             gaze_sample_to_msg)
 from gaze_intent_nodes.messages.scene import objects_from_scene_msg, pose_tuples
 from gaze_intent_nodes.params import Param, in_range, non_negative, one_of, positive
 
@@ -174,7 +175,8 @@ class EyeTrackerCore:
             return aoi_to_msg(s.t, scene, status=AOI_STATUS[s.status], sigma_deg=self.sigma)
         if scene is None:
             self.warn("scene", self.scene_error or "no /world/scene received yet")
-            status = AoiLikelihoods.STATUS_INVALID_INPUT if self.scene_error else AoiLikelihoods.STATUS_NO_SCENE
+            status = (AoiLikelihoods.STATUS_INVALID_INPUT if self.scene_error
+                      else AoiLikelihoods.STATUS_NO_SCENE)
             return aoi_to_msg(s.t, None, status=status, sigma_deg=self.sigma)
         if scene.has_effector() and self.gripper is None:
             self.warn("gripper", "no /world/gripper/pose received yet: no gripper AoI")

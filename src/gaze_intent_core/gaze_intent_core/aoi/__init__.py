@@ -10,5 +10,6 @@
 - device.py: EyeTrackerModel, what a Pupil-Core-like tracker adds (rate, error, dropouts, latency)
 """
 from .analysis import AoiAnalyzer, AoiResult, compute_aoi  # noqa: F401
-from gaze_intent_core.device.tracker import EyeInput, EyeTrackerConfig, EyeTrackerModel, GazeSampleData  # noqa: F401
+from gaze_intent_core.device.tracker import (  # noqa: F401
+    EyeInput, EyeTrackerConfig, EyeTrackerModel, GazeSampleData)
 from .scene import AoiInputError, ObjectDesc, SceneDesc  # noqa: F401

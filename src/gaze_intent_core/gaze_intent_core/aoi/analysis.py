@@ -85,7 +85,7 @@ class SceneLayout:
     its last pose. Views of objects whose geometry is unchanged come over from the previous
     layout (a new gripper mesh does not redo the cylinders)."""
 
-    def __init__(self, scene, old=None):
+    def __init__(self, scene: SceneDesc, old: Optional["SceneLayout"] = None):
         objs = scene.objects
         n = len(objs)
         self.gkeys = scene.geometry_key
@@ -173,7 +173,7 @@ class AoiAnalyzer:
             x, y, z = (float(c) for c in np.asarray(gaze_dir, float).reshape(3))
         n = math.sqrt(x * x + y * y + z * z)
         if not math.isfinite(n) or n < 1e-9:
-            raise AoiInputError("gaze direction %s is not a finite non-zero vector" % [x, y, z])
+            raise AoiInputError("gaze direction %s is not a finite non-zero vector" % ([x, y, z],))
         az, el = math.atan2(y, x), math.atan2(z, math.hypot(x, y))
         with np.errstate(divide="ignore", invalid="ignore"):
             lik_o, frac_o = self._likelihoods(scene, az, el)

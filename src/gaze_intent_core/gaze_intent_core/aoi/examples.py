@@ -6,6 +6,8 @@ table top is z = 0. The viewer sits in front of the table (-x) and above it,
 looking at the table centre. This is not the world's scene file, only a stand-in
 with the same proportions so the AoI core can be tested without the world.
 """
+from typing import Optional, Sequence
+
 import numpy as np
 
 from ..geometry import look_at_matrix, matrix_to_quat
@@ -16,15 +18,21 @@ VIEWER_POSITION = (-1.1, 0.0, 0.7)
 IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 
-def viewer_quat(position=VIEWER_POSITION, target=(0.0, 0.0, 0.1)):
+def viewer_quat(position: Sequence[float] = VIEWER_POSITION,
+                target: Sequence[float] = (0.0, 0.0, 0.1)) -> tuple:
     return tuple(matrix_to_quat(look_at_matrix(position, target)))
 
 
-def lined_up_scene(n=3, m=3, spacing=0.3, place_visible=(True,), gripper=(0.0, 0.0, 0.35),
-                   table=True):
+def lined_up_scene(n: int = 3, m: int = 3, spacing: float = 0.3,
+                   place_visible: Sequence[bool] = (True,),
+                   gripper: Optional[Sequence[float]] = (0.0, 0.0, 0.35),
+                   table: bool = True) -> SceneDesc:
     """N cylinders, m disks (place_visible cycles over them), a gripper box, a table."""
     objs = []
-    xs = lambda k: spacing * ((k - 1) / 2.0 - np.arange(k))   # rear (largest x) first
+
+    def xs(k):
+        return spacing * ((k - 1) / 2.0 - np.arange(k))   # rear (largest x) first
+
     for i, x in enumerate(xs(n)):
         objs.append(ObjectDesc("cylinder_%d" % i, KIND_PICKABLE, i, SHAPE_CYLINDER,
                                (0.05, 0.05, 0.2),
@@ -43,7 +51,7 @@ def lined_up_scene(n=3, m=3, spacing=0.3, place_visible=(True,), gripper=(0.0, 0
     return SceneDesc(VIEWER_POSITION, viewer_quat(), objs)
 
 
-def direction_to(scene, point):
+def direction_to(scene: SceneDesc, point: Sequence[float]) -> np.ndarray:
     """Unit viewer-frame direction from the viewer to a world point."""
     from ..geometry import quat_to_matrix
     d = (np.asarray(point, float) - scene.viewer_position) @ quat_to_matrix(scene.viewer_quat)

@@ -84,7 +84,7 @@ def prism_mesh(rx: float, ry: float, height: float, sides: int = DEFAULT_SIDES) 
     return Mesh(v, tris, normals, offsets)
 
 
-def given_mesh(vertices, triangles, where: str = "mesh") -> Mesh:
+def given_mesh(vertices: np.ndarray, triangles: np.ndarray, where: str = "mesh") -> Mesh:
     """Validate a SHAPE_MESH: finite (N,3) vertices, (K,3) indices in range, no zero area."""
     v = np.asarray(vertices, float)
     t = np.asarray(triangles)
@@ -163,7 +163,7 @@ class MeshTopology:
     adj_hi: np.ndarray
 
 
-def mesh_topology(triangles, n_vertices: int) -> Optional[MeshTopology]:
+def mesh_topology(triangles: np.ndarray, n_vertices: int) -> Optional[MeshTopology]:
     """`MeshTopology` of a mesh whose connected components (triangles sharing vertex indices)
     are closed, consistently oriented surfaces: every directed edge occurs once and its
     reverse once. None for any other mesh (open, non-manifold, inconsistently oriented)."""
@@ -202,7 +202,7 @@ def mesh_topology(triangles, n_vertices: int) -> Optional[MeshTopology]:
                         np.cumsum(vcount) - vcount, pair_tri, pair_vert, mine[lo], other[lo])
 
 
-def convex_parts(vertices, triangles,
+def convex_parts(vertices: np.ndarray, triangles: np.ndarray,
                  topology: Optional[MeshTopology] = None) -> Optional[ConvexParts]:
     """`ConvexParts` of a mesh whose every connected component is a closed convex body with
     outward (CCW) triangles: every vertex of a part lies on or behind every face plane of

@@ -50,7 +50,7 @@ class ObjectDesc:
     mesh_vertices: Optional[np.ndarray] = None   # (N, 3) object frame, SHAPE_MESH only
     mesh_triangles: Optional[np.ndarray] = None  # (K, 3) vertex indices, SHAPE_MESH only
 
-    def geometry_key(self):
+    def geometry_key(self) -> tuple:
         """Everything except the pose: equal keys let the analysis reuse the prepared mesh."""
         mesh = None
         if self.shape == SHAPE_MESH:
@@ -60,7 +60,7 @@ class ObjectDesc:
                 tuple(float(d) for d in self.dimensions), bool(self.visible), mesh)
 
 
-def aoi_name(kind, index):
+def aoi_name(kind: int, index: int) -> str:
     """The paper's AoI names: a_i, b_j, R (§3.3)."""
     if kind == KIND_PICKABLE:
         return "a%d" % index
@@ -69,7 +69,7 @@ def aoi_name(kind, index):
     return "R" if index == 0 else "R%d" % index
 
 
-def aoi_layout(objects):
+def aoi_layout(objects: Sequence[ObjectDesc]) -> Tuple[tuple, tuple, tuple, tuple, tuple]:
     """`AoI` order of a scene: object positions sorted a_0..a_{n-1}, b_0..b_{m-1}, R, and
     their (names, object_names, kinds, indices) (paper §3.3, eq. 1)."""
     order = sorted((i for i, o in enumerate(objects) if o.kind in AOI_KINDS),
@@ -110,7 +110,8 @@ class SceneDesc:
     dimensions or poses, duplicate names or two objects claiming the same AoI.
     """
 
-    def __init__(self, viewer_position, viewer_quat, objects: Sequence[ObjectDesc], previous=None):
+    def __init__(self, viewer_position: Sequence[float], viewer_quat: Sequence[float],
+                 objects: Sequence[ObjectDesc], previous: Optional["SceneDesc"] = None):
         """`previous`: an earlier SceneDesc (the last /world/scene); objects that are the same
         ObjectDesc, or share its geometry (same name, kind, index, shape, dimensions,
         visibility and mesh arrays), reuse its checks and geometry key."""
@@ -124,8 +125,8 @@ class SceneDesc:
         elif not (np.all(np.isfinite(self.viewer_position))
                   and np.all(np.isfinite(self.viewer_quat))
                   and np.linalg.norm(self.viewer_quat) > 1e-9):
-            raise AoiInputError("viewer pose %s %s is not finite" % (self.viewer_position.tolist(),
-                                                                   self.viewer_quat.tolist()))
+            raise AoiInputError("viewer pose %s %s is not finite"
+                                % (self.viewer_position.tolist(), self.viewer_quat.tolist()))
         self.objects = tuple(objects)
         prev = previous._by_name if previous is not None else {}
         gkeys = []
@@ -156,14 +157,15 @@ class SceneDesc:
         self._sig = previous._sig if same else tuple(g[:3] for g in gkeys)
         if previous is not None and (self.geometry_key is previous.geometry_key
                                      or self._sig == previous._sig):
-            self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds, self.aoi_indices = (
+            (self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds,
+             self.aoi_indices) = (
                 previous.aoi_order, previous.aoi_names, previous.aoi_object_names,
                 previous.aoi_kinds,
                 previous.aoi_indices)
             self._effectors = previous._effectors
         else:
-            self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds, self.aoi_indices = \
-                aoi_layout(self.objects)
+            (self.aoi_order, self.aoi_names, self.aoi_object_names, self.aoi_kinds,
+             self.aoi_indices) = aoi_layout(self.objects)
             self._effectors = [i for i, o in enumerate(self.objects) if o.kind == KIND_EFFECTOR]
         # rotations once per scene: the per-sample path only composes them with the viewer's
         if previous is not None and (self.viewer_quat is previous.viewer_quat
@@ -187,10 +189,11 @@ class SceneDesc:
         else:
             self.rotations = quats_to_matrices(self.quats)
 
-    def has_effector(self):
+    def has_effector(self) -> bool:
         return bool(self._effectors)
 
-    def with_effector_pose(self, position, quat):
+    def with_effector_pose(self, position: Sequence[float],
+                           quat: Sequence[float]) -> "SceneDesc":
         """A copy whose effector(s) take this pose (the fresher /world/gripper/pose)."""
         px, py, pz = position = _floats(position, 3)
         qx, qy, qz, qw = quat = _floats(quat, 4)
@@ -276,7 +279,7 @@ def _same_geometry(o, p):
             and o.mesh_vertices is p.mesh_vertices and o.mesh_triangles is p.mesh_triangles)
 
 
-def quats_to_matrices(q):
+def quats_to_matrices(q: np.ndarray) -> np.ndarray:
     """Rotation matrices (n,3,3) of quaternions (n,4) x y z w (normalised here)."""
     q = np.asarray(q, float).reshape(-1, 4)
     q = q / np.linalg.norm(q, axis=1, keepdims=True)

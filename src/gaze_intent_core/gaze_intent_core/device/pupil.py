@@ -33,7 +33,8 @@ import msgpack
 import numpy as np
 import zmq
 
-from gaze_intent_core.device.tracker import STATUS_LOST, STATUS_LOW_CONFIDENCE, STATUS_VALID, GazeSampleData
+from gaze_intent_core.device.tracker import (STATUS_LOST, STATUS_LOW_CONFIDENCE, STATUS_VALID,
+                                             GazeSampleData)
 
 REQUEST_TIMEOUT_S = 2.0
 MAX_PER_STEP = 1000
@@ -73,7 +74,8 @@ class PupilRemote:
 
     def __init__(self, ctx, host="127.0.0.1", port=50020, timeout_s=REQUEST_TIMEOUT_S,
                  clock=time.monotonic):
-        self.ctx, self.host, self.port, self.timeout_s, self.clock = ctx, host, int(port), timeout_s, clock
+        self.ctx, self.host, self.port = ctx, host, int(port)
+        self.timeout_s, self.clock = timeout_s, clock
         self.sock = None
 
     def _request(self, text):
@@ -132,8 +134,10 @@ class PupilGazeSource:
         corners = screen_corners if screen_corners is not None else [[0, 0], [1, 0], [1, 1],
                                                                      [0, 1]]
         self.H = screen_transform(corners)
-        self.min_confidence, self.hfov, self.aspect = float(min_confidence), float(hfov), float(aspect)
-        self.lost_after_s, self.reconnect_s, self.clock = float(lost_after_s), float(reconnect_s), clock
+        self.min_confidence = float(min_confidence)
+        self.hfov, self.aspect = float(hfov), float(aspect)
+        self.lost_after_s, self.reconnect_s = float(lost_after_s), float(reconnect_s)
+        self.clock = clock
         self.ctx = zmq.Context()
         self.remote = PupilRemote(self.ctx, host, port, timeout_s, clock)
         self.sub = None

@@ -51,7 +51,7 @@ class EyeTrackerConfig:
     latency_s: float = 0.0
     eye_timeout_s: float = 0.1      # an eye stream older than this is a lost track
 
-    def validate(self):
+    def validate(self) -> "EyeTrackerConfig":
         for name in ("rate_hz", "drift_tau_s", "dropout_mean_s", "eye_timeout_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -85,7 +85,7 @@ class GazeSampleData:
     status: int
 
     @property
-    def valid(self):
+    def valid(self) -> bool:
         return self.status == STATUS_VALID
 
 
@@ -111,7 +111,7 @@ class EyeTrackerModel:
     the seed and the sequence of calls.
     """
 
-    def __init__(self, config: EyeTrackerConfig = None, seed=0):
+    def __init__(self, config: Optional[EyeTrackerConfig] = None, seed: int = 0):
         self.cfg = (config or EyeTrackerConfig()).validate()
         self.rng = np.random.default_rng(seed)
         a = self.rng.uniform(0.0, 2.0 * math.pi)
@@ -131,14 +131,17 @@ class EyeTrackerModel:
             if self.rng.random() < -math.expm1(-self.cfg.dropout_rate_hz * dt):
                 self._dropout_until = t + self.rng.exponential(self.cfg.dropout_mean_s)
 
-    def capture(self, t, eye: Optional[EyeInput]) -> GazeSampleData:
+    def capture(self, t: float, eye: Optional[EyeInput]) -> GazeSampleData:
         """The sample the tracker records at time t."""
         self._advance(t)
         cfg = self.cfg
         # drawn every sample whatever the outcome, so one seed gives one noise sequence
         noise = self.rng.normal(0.0, math.radians(cfg.precision_deg) / 2.0, 2)
         conf = float(self.rng.beta(30.0, 1.5))               # mean 0.95, rarely below 0.8
-        bad = lambda status, c=0.0: GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, c, status)
+
+        def bad(status, c=0.0):
+            return GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, c, status)
+
         if eye is None or t - eye.t > cfg.eye_timeout_s or t < self._dropout_until:
             return bad(STATUS_LOST)
         d = np.asarray(eye.direction, float)
@@ -154,7 +157,7 @@ class EyeTrackerModel:
         return GazeSampleData(t, tuple(float(c) for c in g), math.atan2(g[1], g[0]),
                               math.atan2(g[2], math.hypot(g[0], g[1])), conf, STATUS_VALID)
 
-    def step(self, t, eye: Optional[EyeInput]) -> List[GazeSampleData]:
+    def step(self, t: float, eye: Optional[EyeInput]) -> List[GazeSampleData]:
         """Capture at t; return every sample whose delivery time (capture + latency) has come."""
         self._queue.append(self.capture(t, eye))
         out = []

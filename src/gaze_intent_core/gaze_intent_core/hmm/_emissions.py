@@ -117,7 +117,8 @@ def check_covars(covars, covariance_type, n_components, n_features=None, name="c
         c = np.array(covars, dtype=float)
     except (TypeError, ValueError) as e:
         raise ValueError(f"{name} is not a float array ({e})") from None
-    if covariance_type == "spherical" and c.ndim >= 2 and c.shape[0] == n_components and c.size == n_components:
+    if (covariance_type == "spherical" and c.ndim >= 2 and c.shape[0] == n_components
+            and c.size == n_components):
         # one variance per state, as (n, 1) or (n, 1, 1, 1): hmmlearn takes these
         c = c.reshape(n_components)
     nf = n_features if n_features is not None else (c.shape[-1] if c.ndim >= 2 else None)

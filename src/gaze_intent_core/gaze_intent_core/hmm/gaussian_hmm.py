@@ -937,7 +937,8 @@ class GaussianHMM:
             raise ValueError(f"X has {X.shape[1]} features, the model has {c.n_features}")
         batch = _Batch(starts, lens)
         Xp = X[batch.perm]   # EM runs in packed order throughout
-        self.monitor_.tol, self.monitor_.n_iter, self.monitor_.verbose = self.tol, self.n_iter, self.verbose
+        self.monitor_.tol, self.monitor_.n_iter = self.tol, self.n_iter
+        self.monitor_.verbose = self.verbose
         self.monitor_._reset()
         for _ in range(self.n_iter):
             stats, log_prob = self._estep(Xp, batch)

@@ -35,11 +35,15 @@ import zipfile
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
 
 from ._emissions import compact_shape
 from .gaussian_hmm import GaussianHMM
+
+if TYPE_CHECKING:
+    from .streaming import SlidingWindowScorer
 
 FORMAT = "gaze_intent_nodes.hmm"
 FORMAT_VERSION = 1
@@ -49,7 +53,7 @@ _FIELDS = ("startprob_", "transmat_", "means_", "covars_")
 class ModelFileError(ValueError):
     """A model file that cannot be read or is inconsistent."""
 
-    def __init__(self, path, problem):
+    def __init__(self, path: Union[str, os.PathLike], problem: str):
         self.path = str(path)
         self.problem = problem
         super().__init__(f"model file {path}: {problem}")
@@ -106,12 +110,12 @@ class ModelBank:
         except (TypeError, ValueError) as e:
             raise ValueError(f"metadata is not JSON-serialisable ({e})") from None
 
-    def scorer(self, window):
+    def scorer(self, window: int) -> "SlidingWindowScorer":
         """A :class:`SlidingWindowScorer` with one channel per model, in order."""
         from .streaming import SlidingWindowScorer
         return SlidingWindowScorer(self.models, window)
 
-    def single(self, path="<bank>"):
+    def single(self, path: Union[str, os.PathLike] = "<bank>") -> GaussianHMM:
         """The one model of a single-model bank."""
         if len(self.models) != 1:
             raise ModelFileError(path,
@@ -121,7 +125,7 @@ class ModelBank:
 
     # -- writing ------------------------------------------------------------
 
-    def save(self, path):
+    def save(self, path: Union[str, os.PathLike]) -> None:
         path = pathlib.Path(path)
         meta = {
             "format": FORMAT,
@@ -150,7 +154,7 @@ class ModelBank:
     # -- reading ------------------------------------------------------------
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: Union[str, os.PathLike]) -> "ModelBank":
         def fail(problem):
             raise ModelFileError(path, problem) from None
 

@@ -48,11 +48,15 @@ many there are. :func:`score_windows` gives the same numbers offline.
 """
 
 from collections.abc import Mapping
+from typing import Optional, Sequence, Union
 
 import numpy as np
 
 from ._emissions import GaussianTable
 from .gaussian_hmm import GaussianHMM
+
+# one model, a sequence of models or a mapping name -> model: one channel each
+Models = Union[GaussianHMM, Sequence[GaussianHMM], Mapping]
 
 # Columns are rescaled once a sum falls below _RESCALE (see the module docstring). A step that
 # takes a
@@ -90,7 +94,7 @@ class SlidingWindowScorer:
     differ.
     """
 
-    def __init__(self, models, window):
+    def __init__(self, models: Models, window: int):
         self.names, models = _channels(models)
         if not isinstance(window, (int, np.integer)) or window < 1:
             raise ValueError(f"window must be a positive integer number of samples, got "
@@ -151,7 +155,7 @@ class SlidingWindowScorer:
         self._shift = np.empty(n_ch)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget all samples (e.g. at the start of a new trial)."""
         # Unused columns hold any valid distribution; each is overwritten
         # by its window's start before it is read.
@@ -161,7 +165,7 @@ class SlidingWindowScorer:
         self._shift[:] = 0.0
         self.n_seen = 0
 
-    def update(self, x):
+    def update(self, x: np.ndarray) -> np.ndarray:
         """Add sample ``x``; log-likelihood of the last min(n_seen, window) samples per channel."""
         # Buffers are preallocated and calls write in place: at W = 90 the
         # cost is the number of numpy calls, not their arithmetic (so
@@ -238,7 +242,8 @@ class SlidingWindowScorer:
         return d_scale
 
 
-def score_windows(models, X, window, lengths=None):
+def score_windows(models: Models, X: np.ndarray, window: int,
+                  lengths: Optional[Sequence[int]] = None) -> np.ndarray:
     """Offline counterpart of :class:`SlidingWindowScorer` for recorded data.
 
     ``X`` is (n_samples, n_features) shared by all channels, or

@@ -86,8 +86,8 @@ class InputError(ValueError):
 
 
 def check_stamp(t, now, what):
-    """`InputError` (INPUT_BAD_STAMP) if stamp t is more than STAMP_AHEAD_S ahead of the clock `now`
-    (None: no clock to compare with, nothing refused)."""
+    """`InputError` (INPUT_BAD_STAMP) if stamp t is more than STAMP_AHEAD_S ahead of the clock
+    `now` (None: no clock to compare with, nothing refused)."""
     if now is not None and t > now + STAMP_AHEAD_S:
         raise InputError(INPUT_BAD_STAMP,
                          "%s stamp %.3f s is %.3f s ahead of the node's clock (%.3f s; at most "

@@ -19,12 +19,15 @@ is delivered iff that AoI has been the most likely since at least t - Δt
 longer than Δt is no evidence of a fixation). A valid sample with every
 likelihood 0 (gaze on no AoI) has no most likely AoI and ends a run.
 """
+from typing import List, Optional, Sequence
+
 import numpy as np
 
-from .features import pick_name, place_name
+from .features import AoiLayout, pick_name, place_name
 
 
-def top_aoi_names(likelihoods, valid, layout):
+def top_aoi_names(likelihoods: np.ndarray, valid: Sequence[bool],
+                  layout: AoiLayout) -> List[Optional[str]]:
     """Per sample: the intent name of the most likely AoI, "R" for the gripper, None if
     none/invalid."""
     L = np.asarray(likelihoods, dtype=float)
@@ -40,7 +43,8 @@ def top_aoi_names(likelihoods, valid, layout):
     return out
 
 
-def fixation_predictions(t, likelihoods, valid, layout, window_s):
+def fixation_predictions(t: Sequence[float], likelihoods: np.ndarray, valid: Sequence[bool],
+                         layout: AoiLayout, window_s: float) -> List[Optional[str]]:
     """Per sample the predicted intent name or None (the Table 3 baseline)."""
     t = np.asarray(t, dtype=float)
     top = top_aoi_names(likelihoods, valid, layout)

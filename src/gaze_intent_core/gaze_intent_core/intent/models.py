@@ -53,8 +53,8 @@ class IntentModel:
     def hmm_for(self, intent):
         key = model_of_intent(self.kind, intent)
         if key not in self.hmms:
-            raise ValueError("model %s has no HMM for intent %s (has %s)" % (self.model_id, intent,
-                                                                            ", ".join(sorted(self.hmms))))
+            raise ValueError("model %s has no HMM for intent %s (has %s)"
+                             % (self.model_id, intent, ", ".join(sorted(self.hmms))))
         return self.hmms[key]
 
     def check_layout(self, layout):

@@ -14,18 +14,36 @@ valid sample at or before it (an invalid sample repeats it).
 `StreamScores` keeps the features of one (model, stream) and scores every Δt
 of the Fig. 12 sweep from them, one `score_windows` pass per window length.
 """
+from typing import TYPE_CHECKING, List, Optional, Protocol, Sequence, Tuple
+
 import numpy as np
 
 from ..hmm import score_windows
 from .decision import winners
-from .features import window_bounds, window_length
+from .features import AoiLayout, window_bounds, window_length
+
+if TYPE_CHECKING:
+    from .models import IntentModel
+
+
+class Stream(Protocol):
+    """What scoring reads of a recorded AoI stream (the dataset reader's AoiStream)."""
+
+    layout: AoiLayout
+    valid: np.ndarray          # (T,) bool
+    likelihoods: np.ndarray    # (T, n_aoi)
+    grasp: np.ndarray          # (T,)
+
+    def __len__(self) -> int:
+        ...
 
 
 class StreamScores:
     """One (model, stream) at the samples `ks`, reusable for every Δt <= max_window_s at
     `rate_hz`."""
 
-    def __init__(self, model, stream, ks, max_window_s, rate_hz):
+    def __init__(self, model: "IntentModel", stream: Stream, ks: Sequence[int],
+                 max_window_s: float, rate_hz: float):
         ks = np.asarray(ks, dtype=int)
         layout = stream.layout
         model.check_layout(layout)
@@ -52,7 +70,7 @@ class StreamScores:
         self.hmms = [model.hmm_for(name) for name in self.intents]
         self._tables = {}
 
-    def window(self, window_s):
+    def window(self, window_s: float) -> int:
         """W, the window in valid samples, for a Δt (ValueError if longer than the tables)."""
         w = window_length(window_s, self.rate_hz)
         if w > self.max_window:
@@ -66,7 +84,7 @@ class StreamScores:
             self._tables[w] = score_windows(self.hmms, self.X, w)
         return self._tables[w]
 
-    def logliks(self, window_s):
+    def logliks(self, window_s: float) -> Tuple[np.ndarray, np.ndarray]:
         """(log-likelihoods (len(ks), K), valid samples per window (len(ks),)) for a window Δt."""
         w = self.window(window_s)
         e = self.end[self.ks]
@@ -77,12 +95,14 @@ class StreamScores:
             LL[ok] = self._table(w)[e[ok] - 1 - self.v0]
         return LL, n
 
-    def predictions(self, window_s, kappa):
+    def predictions(self, window_s: float,
+                    kappa: float) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         LL, n = self.logliks(window_s)
         return winners(LL, n, kappa), LL, n
 
 
-def score_stream(model, stream, window_s, rate_hz, ks=None):
+def score_stream(model: "IntentModel", stream: Stream, window_s: float, rate_hz: float,
+                 ks: Optional[Sequence[int]] = None) -> Tuple[List[str], np.ndarray, np.ndarray]:
     """(intent names, log-likelihoods (T', K), samples per window) at samples ks (default all)."""
     ks = np.arange(len(stream)) if ks is None else np.asarray(ks)
     sc = StreamScores(model, stream, ks, window_s, rate_hz)

@@ -40,8 +40,8 @@ def records_from_trials(trials):
 
 def markdown(recs):
     """docs/CALIBRATION.md's tables, per operator and pooled."""
-    from gaze_intent_experiments.calibration import PAPER_PICK_SUCCESS, SEMANTIC, gaze_shares, pick_success, \
-        picking_times
+    from gaze_intent_experiments.calibration import (PAPER_PICK_SUCCESS, SEMANTIC, gaze_shares,
+                                                     pick_success, picking_times)
 
     ops = sorted({r.operator for r in recs})
     confs = [c for c in ("lined_up", "triangle") if any(r.configuration == c for r in recs)]

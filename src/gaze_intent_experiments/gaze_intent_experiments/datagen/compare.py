@@ -142,8 +142,8 @@ def compare_bags(a_dir, b_dir, tol=1e-9, max_report=20, out=print, skip=()):
             if qa != qb:
                 diffs.append("%s: offered QoS %s vs %s" % (t, qa, qb))
             if x.ext.serialization_format != y.ext.serialization_format:
-                diffs.append("%s: serialization %s vs %s" % (t, x.ext.serialization_format,
-                                                           y.ext.serialization_format))
+                diffs.append("%s: serialization %s vs %s"
+                             % (t, x.ext.serialization_format, y.ext.serialization_format))
             if x.msgdef != y.msgdef or x.digest != y.digest:
                 diffs.append("%s: message definition differs" % t)
         ma, mb = _metadata(a_dir), _metadata(b_dir)
@@ -201,8 +201,8 @@ def aoi_differences(a_dir, b_dir, topic=GAZE_AOI):
         for (ca, ta, da), (cb, tb, db) in zip(ia, ib):
             if ta != tb:
                 raise Difference("%s: %s @ %d vs %s @ %d" % (topic, a_dir, ta, b_dir, tb))
-            ma, mb = store.deserialize_cdr(bytes(da), ca.msgtype), store.deserialize_cdr(bytes(db),
-                                                                                         cb.msgtype)
+            ma = store.deserialize_cdr(bytes(da), ca.msgtype)
+            mb = store.deserialize_cdr(bytes(db), cb.msgtype)
             if ma.valid != mb.valid:
                 st["validity"] += 1
                 continue

@@ -184,10 +184,11 @@ class SessionLoop:
         from teleop_sim_node.world import messages as wm
         from teleop_sim_node.nodes.synthetic_operator import objects_from_scene, percept_from_msgs
         from teleop_sim_node.nodes.vr_teleop import hand_sample_from_msg
-        from gaze_intent_nodes.messages.arbitration import command_to_msg, estimate_from_msg, joy_pressed, \
-            scene_from_msg, scene_object_info, state_to_msg
-        from gaze_intent_nodes.messages.operator import controller_joy_msg, controller_pose_msg, eye_to_msg, \
-            hand_to_msg
+        from gaze_intent_nodes.messages.arbitration import (command_to_msg, estimate_from_msg,
+                                                            joy_pressed, scene_from_msg,
+                                                            scene_object_info, state_to_msg)
+        from gaze_intent_nodes.messages.operator import (controller_joy_msg, controller_pose_msg,
+                                                         eye_to_msg, hand_to_msg)
         from gaze_intent_nodes.messages.std import pose_arrays
 
         world, protocol = self.world, self.protocol

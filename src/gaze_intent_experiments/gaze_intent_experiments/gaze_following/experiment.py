@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gaze_intent_core.gaze_following.learner import ActorCritic, softmax_policy
-from gaze_intent_core.gaze_following.world import HEAD_POSES_DEG, BinWorld, GazeFollowingEnv, WorldConfig, habituation_step
+from gaze_intent_core.gaze_following.world import (HEAD_POSES_DEG, BinWorld, GazeFollowingEnv,
+                                                   WorldConfig, habituation_step)
 
 
 @dataclass(frozen=True)
@@ -171,9 +172,10 @@ def main(argv=None):
             runs.append(curve)
             if k == 0:
                 figures[name] = (world, stored)
+        sight = {str(HEAD_POSES_DEG[h]): world.line_of_sight[h].tolist()
+                 for h in range(world.n_poses)}
         out["conditions"][name] = {"runs": runs, "chance": chance_level(world),
-                                   "line_of_sight": {str(HEAD_POSES_DEG[h]): world.line_of_sight[h].tolist()
-                                                     for h in range(world.n_poses)}}
+                                   "line_of_sight": sight}
     out["seconds"] = time.monotonic() - t0
     with open(os.path.join(args.report, "metrics.json"), "w") as f:
         json.dump(out, f, indent=1)

@@ -208,8 +208,8 @@ def streams_from_messages(aoi_msgs, joy_msgs, bag="", participant=""):
 
 
 def trials_from_events(events, streams, bag="", participant=""):
-    """`TrialEvent` messages + streams -> [Trial] (only trials that started in the bag); phases as in
-    the module docstring."""
+    """`TrialEvent` messages + streams -> [Trial] (only trials that started in the bag); phases as
+    in the module docstring."""
     events = sorted(events, key=lambda e: (stamp_to_sec(e.header.stamp), e.event))
     open_trials = {}
     trials = []

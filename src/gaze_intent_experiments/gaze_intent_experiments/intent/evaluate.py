@@ -106,7 +106,10 @@ def split_sets(trials, models, cfg, log=None):
             log("warning: %s was trained on %d trials that are not this split's %d training "
                 "trials (retrain, or evaluate with its training config)"
                 % (name, len(keys), len(split.train)))
-    keep = lambda d: {c: [t for t in ts if t.key not in trained] for c, ts in d.items()}  # noqa: E731
+
+    def keep(d):
+        return {c: [t for t in ts if t.key not in trained] for c, ts in d.items()}
+
     return keep(split.test), keep(split.calibration), split
 
 
@@ -280,9 +283,9 @@ def _evaluate_job(job):
             b = _block(r["scored"].tallies(w_opt, k_opt))
             b0 = _block(r["scored"].tallies(w_opt, st["kappa"]))
             opt["tables"] = {"window_s": w_opt, "kappa": k_opt,
-                             "at_paper_predictability": {k: b[k]
-                                                         for k in ("accuracy", "predictability",
-                                                                  "per_intention", "by_operator")},
+                             "at_paper_predictability": {
+                                 k: b[k] for k in ("accuracy", "predictability", "per_intention",
+                                                   "by_operator")},
                              "kappa_0": {k: b0[k]
                                          for k in ("accuracy", "predictability", "by_operator")}}
     return dict(block=r["block"], sweep=r["sweep"], optimum=opt, traces=r["traces"])
@@ -310,8 +313,8 @@ def run(bags, models_dir, report_dir, cfg, window_s=None, kappa=None, sweep=pape
             log("warning: %s missing; %s not evaluated" % (path, name))
     if not models:
         raise FileNotFoundError("no model files in %s (run intent.train)" % models_dir)
-    training_ops = set(next(iter(models.values())).metadata.get("training", {}).get("operators",
-                                                                                   cfg["training_operators"]))
+    trained_on = next(iter(models.values())).metadata.get("training", {})
+    training_ops = set(trained_on.get("operators", cfg["training_operators"]))
     kappa = float(cfg["kappa"] if kappa is None else kappa)
     tests, cals, split = split_sets(trials, models, cfg, log)
     for sh in split.shortfall:

@@ -114,9 +114,9 @@ def fig_curve(path, metrics, config):
 def fig_sweep(path, sweep, config):
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.4), sharey=True)
-    for ax, key, title in ((axes[0], None, "κ = 0"), (axes[1], "at_paper_predictability",
-                                                        "κ recalibrated per Δt to the paper's "
-                                                      "predictability")):
+    for ax, key, title in ((axes[0], None, "κ = 0"),
+                           (axes[1], "at_paper_predictability",
+                            "κ recalibrated per Δt to the paper's predictability")):
         for name, style in (("naive", "-"), ("semantic", "--")):
             d = (sweep.get(name) or {}).get(config)
             if not d:
@@ -259,7 +259,7 @@ def write_report(report_dir, metrics, traces):
             if b:
                 L.append("| %.1f | %s | %s | %s | %s | %s |"
                          % (w, c, _pct(b["accuracy"]), _pct(paper.accuracy(name, c)),
-                          _pct(b["predictability"]), _pct(paper.predictability(name, c))))
+                            _pct(b["predictability"]), _pct(paper.predictability(name, c))))
     L += ["", "## Per intention (with grasp state)", ""]
     for name in ("naive", "semantic"):
         for c in configs:
@@ -274,8 +274,8 @@ def write_report(report_dir, metrics, traces):
                 w = kc.get(k) or {}
                 L.append("| %s | %d | %s | %s | %s | %s |"
                          % (k, v["sequences"], _pct(w.get("accuracy")),
-                           _pct(w.get("predictability")), _pct(v["accuracy"]),
-                           _pct(v["predictability"])))
+                            _pct(w.get("predictability")), _pct(v["accuracy"]),
+                            _pct(v["predictability"])))
             L.append("")
     L += ["## Confusion matrices (Figs. 13, 16, 17), at the calibrated κ", ""]
     for name in MODELS:
@@ -301,8 +301,11 @@ def write_report(report_dir, metrics, traces):
             o = (metrics.get("optimum") or {}).get(name, {}).get(c)
             if not o:
                 continue
-            f = lambda e: "-" if not e else "%.1f s: %s / %s" % (e["window_s"], _pct(e["accuracy"]),  # noqa: E731
-                                                                  _pct(e["predictability"]))
+
+            def f(e):
+                return "-" if not e else "%.1f s: %s / %s" % (e["window_s"], _pct(e["accuracy"]),
+                                                              _pct(e["predictability"]))
+
             L.append("| %s | %s | %s | %s | %s |"
                      % (name, c, f(o.get("kappa_0")), f(o.get("at_kappa_calibrated")),
                         f(o.get("at_paper_predictability"))))

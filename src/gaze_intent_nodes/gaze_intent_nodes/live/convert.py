@@ -212,7 +212,8 @@ def gaze_geometry(scene, gaze, gripper_pose=None, tris=None):
 
 
 def gaze_update(scene, gaze, gripper_pose=None, tris=None):
-    """`SceneUpdate` with entity 'gaze': the ray from the viewer to its hit point and a sphere there.
+    """`SceneUpdate` with entity 'gaze': the ray from the viewer to its hit point and a sphere
+    there.
 
     An invalid sample (blink, low confidence, lost) replaces the ray with a grey
     label, so the view never shows a stale ray as current.

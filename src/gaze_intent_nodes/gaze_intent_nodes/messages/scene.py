@@ -80,7 +80,8 @@ def _same_fields(o, p, q=None):
         mv, mt, qv, qt = o.mesh_vertices, o.mesh_triangles, q.mesh_vertices, q.mesh_triangles
         if (mv is qv or not len(mv) and not len(qv)) and (mt is qt or not len(mt) and not len(qt)):
             return True
-    if len(o.mesh_vertices) != p.mesh_vertices.size or len(o.mesh_triangles) != p.mesh_triangles.size:
+    if (len(o.mesh_vertices) != p.mesh_vertices.size
+            or len(o.mesh_triangles) != p.mesh_triangles.size):
         return False
     if len(o.mesh_vertices) and not (np.array_equal(np.asarray(o.mesh_vertices, float),
                                                     p.mesh_vertices)

@@ -82,7 +82,8 @@ class BagPlayerNode(Node):
             if self._wait_started is None:
                 self._wait_started = time.monotonic()
             missing = [t for t, pub in self.pubs.items() if pub.get_subscription_count() == 0]
-            if missing and time.monotonic() - self._wait_started < self.p["wait_for_subscribers_s"]:
+            waited = time.monotonic() - self._wait_started
+            if missing and waited < self.p["wait_for_subscribers_s"]:
                 return  # the timer comes back
             if missing:
                 self.get_logger().warning("playing although nobody subscribes to %s"

@@ -116,7 +116,8 @@ def _read_chunks(bag, why):
                 if topic in READ_TOPICS:
                     try:
                         _collect(topic, deserialize(item[3], msgtype), events, estimates)
-                    except Exception:          # noqa: BLE001 - any damage in one message: skip it, count it
+                    # any damage in one message: skip it, count it
+                    except Exception:          # noqa: BLE001
                         n_bad += 1
         except _DAMAGE as exc:                 # what came before the damage is kept
             damage.append("%s: %s" % (os.path.basename(path),
@@ -197,8 +198,8 @@ def summarize(bag, rates=False, out=None, err=None):
         tp = "%.2f" % (tr["t_end"] - tr["t_grasp"]) if tr["t_grasp"] else "-"
         w("%-5d %-9s %-5d %-6d %-8s %-8d %-9s %-9s %s\n"
           % (tr["id"], tr["scene"], tr["pick"], tr["place"],
-            "yes" if tr["success"] else "no", tr["attempts"],
-            tg, tp, tr["failure"]))
+             "yes" if tr["success"] else "no", tr["attempts"],
+             tg, tp, tr["failure"]))
         if estimates:
             w(recognition_line(tr, estimates))
     if rates and duration > 0:

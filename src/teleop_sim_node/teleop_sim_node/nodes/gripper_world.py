@@ -221,7 +221,8 @@ class GripperWorldNode(Node):
                     ARBITRATION_COMMAND: sub_command.get_publisher_count}
         self._wait = [(t, n, counters[t])
                       for t, n in parse_match_spec(v["start_when_matched"]).items()] or None
-        self._settle_s, self._start_timeout_s = float(v["start_settle_s"]), float(v["start_timeout_s"])
+        self._settle_s = float(v["start_settle_s"])
+        self._start_timeout_s = float(v["start_timeout_s"])
         self._matched = None
         # pre-roll: sim time of the first message on each gate topic (None: not yet)
         self._gate = {t: None for t in parse_gate_spec(v["start_gate"])} or None
@@ -399,7 +400,8 @@ class GripperWorldNode(Node):
         except (ValueError, ProtocolBusy) as exc:
             res.success, res.message = False, str(exc)
             return res
-        res.success, res.trial_id, res.pick_target, res.place_target = True, self.protocol.trial_id, spec.pick, spec.place
+        res.success, res.trial_id = True, self.protocol.trial_id
+        res.pick_target, res.place_target = spec.pick, spec.place
         res.message = "trial %d: pick_%d place_%d in %s" % (res.trial_id, spec.pick, spec.place,
                                                             self.world.scene.name)
         return res

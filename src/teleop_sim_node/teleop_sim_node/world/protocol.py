@@ -341,8 +341,10 @@ class TrialProtocol:
                 self._emit(EVENT_RELEASE)
                 self._set_phase(Phase.SETTLE)
                 return
-            self._lost_since = None if st.held == self.spec.pick else (self._lost_since
-                                                                       if self._lost_since is not None else t)
+            if st.held == self.spec.pick:
+                self._lost_since = None
+            elif self._lost_since is None:
+                self._lost_since = t
             if self._lost_since is not None and t - self._lost_since >= c.drop_grace_s:
                 self._end(False, FAILURE_DROPPED,
                           "cylinder %d slipped out of the gripper" % self.spec.pick)

@@ -339,7 +339,10 @@ class GripperWorld:
         delta = self._cmd_pos - self._target_pos
         dist = float(np.linalg.norm(delta))
         max_step = self.params.max_speed * dt
-        self._target_pos = self._cmd_pos.copy() if dist <= max_step else self._target_pos + delta * (max_step / dist)
+        if dist <= max_step:
+            self._target_pos = self._cmd_pos.copy()
+        else:
+            self._target_pos = self._target_pos + delta * (max_step / dist)
         ang = quat_angle(self._target_orn, self._cmd_orn)
         max_rot = self.params.max_angular_speed * dt
         self._target_orn = self._cmd_orn.copy() if ang <= max_rot else slerp(self._target_orn,
