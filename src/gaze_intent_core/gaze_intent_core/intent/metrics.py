@@ -18,6 +18,8 @@ was delivered: a metric of zero predictions is undefined, not 0.
 
 Predictions are indices into a list of intent names, NONE (-1) for no prediction.
 """
+from typing import Iterable, Optional, Sequence, Tuple
+
 import numpy as np
 
 NONE = -1
@@ -26,7 +28,7 @@ NONE = -1
 class Tally:
     """Counts of one group of actions: samples, delivered, correct, confusion."""
 
-    def __init__(self, labels):
+    def __init__(self, labels: Iterable[str]):
         self.labels = list(labels)
         self.index = {n: i for i, n in enumerate(self.labels)}
         k = len(self.labels)
@@ -36,7 +38,7 @@ class Tally:
         # (label, accuracy, predictability) per action
         self.sequences = []
 
-    def add(self, true_label, predicted_names):
+    def add(self, true_label: str, predicted_names: Sequence[Optional[str]]) -> None:
         """One action: its label and, per sample, the predicted intent name or None."""
         r = self.index[true_label]
         n = len(predicted_names)
@@ -62,7 +64,7 @@ class Tally:
         self.confusion = c
         self.no_prediction = np.append(self.no_prediction, 0)
 
-    def rows(self, mask=None):
+    def rows(self, mask: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         c, none = self.confusion, self.no_prediction
         if mask is not None:
             c, none = c[mask], none[mask]
@@ -72,7 +74,7 @@ class Tally:
         samples = delivered + int(none.sum())
         return samples, delivered, correct
 
-    def summary(self):
+    def summary(self) -> dict:
         """The metrics.json block of one model and configuration."""
         samples, delivered, correct = self.rows()
         per = {}
@@ -101,17 +103,18 @@ class Tally:
         }
 
 
-def ratio(a, b):
+def ratio(a: float, b: float) -> float:
     return float(a) / float(b) if b else float("nan")
 
 
-def nanmean(xs):
+def nanmean(xs: Sequence[float]) -> float:
     xs = np.asarray(xs, dtype=float)
     xs = xs[np.isfinite(xs)]
     return float(xs.mean()) if len(xs) else float("nan")
 
 
-def accuracy_predictability(true_label, predicted_names):
+def accuracy_predictability(true_label: str,
+                            predicted_names: Sequence[Optional[str]]) -> Tuple[float, float]:
     """The two §4.2 numbers of a single action (for tests and quick checks)."""
     t = Tally([true_label])
     t.add(true_label, predicted_names)
@@ -119,7 +122,7 @@ def accuracy_predictability(true_label, predicted_names):
     return s["accuracy"], s["predictability"]
 
 
-def normalized_confusion(confusion):
+def normalized_confusion(confusion: np.ndarray) -> np.ndarray:
     """Row-normalised confusion (Figs. 13, 16): each true label's delivered predictions sum to
     1."""
     c = np.asarray(confusion, dtype=float)

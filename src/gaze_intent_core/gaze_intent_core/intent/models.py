@@ -17,16 +17,17 @@ ValueError; FileNotFoundError for a missing file).
 import os
 import subprocess
 from dataclasses import dataclass, field
+from typing import Optional, Tuple, Union
 
-from ..hmm import ModelBank
-from .features import MODEL_KINDS, FeatureBuilder, feature_names, model_of_intent
+from ..hmm import GaussianHMM, ModelBank
+from .features import MODEL_KINDS, AoiLayout, FeatureBuilder, feature_names, model_of_intent
 
 # 2: an hmm.ModelBank file (1 was the stand-in engine's .npz + .json)
 FORMAT = "gaze_intent_model/2"
 MODEL_NAMES = ("naive", "semantic", "naive_no_gs", "semantic_no_gs")
 
 
-def model_spec(name):
+def model_spec(name: str) -> Tuple[str, bool]:
     """metrics/model name -> (kind, grasp_state)."""
     if name not in MODEL_NAMES:
         raise ValueError("model name %r unknown (one of %s)" % (name, ", ".join(MODEL_NAMES)))
@@ -47,24 +48,24 @@ class IntentModel:
         self.builder = FeatureBuilder(self.kind, self.grasp_state)
 
     @property
-    def name(self):
+    def name(self) -> str:
         return self.kind + ("" if self.grasp_state else "_no_gs")
 
-    def hmm_for(self, intent):
+    def hmm_for(self, intent: str) -> GaussianHMM:
         key = model_of_intent(self.kind, intent)
         if key not in self.hmms:
             raise ValueError("model %s has no HMM for intent %s (has %s)"
                              % (self.model_id, intent, ", ".join(sorted(self.hmms))))
         return self.hmms[key]
 
-    def check_layout(self, layout):
+    def check_layout(self, layout: AoiLayout) -> None:
         """`ValueError` if this model cannot score the scene's AoIs."""
         self.builder.check_layout(layout)
         for intent in layout.intent_names():
             self.hmm_for(intent)
 
 
-def git_commit(repo_dir=None):
+def git_commit(repo_dir: Optional[str] = None) -> str:
     try:
         return subprocess.run(["git", "rev-parse", "HEAD"],
                               cwd=repo_dir or os.path.dirname(__file__),
@@ -73,7 +74,7 @@ def git_commit(repo_dir=None):
         return ""
 
 
-def save_model(path, model):
+def save_model(path: Union[str, os.PathLike], model: IntentModel) -> None:
     """Write `model` as one hmm.ModelBank file (the directory is created)."""
     meta = dict(model.metadata)
     meta.pop("window_s", None)           # a field of the bank, not free metadata
@@ -84,7 +85,8 @@ def save_model(path, model):
     bank.save(path)
 
 
-def load_model(path, expect_kind=None):
+def load_model(path: Union[str, os.PathLike],
+               expect_kind: Optional[str] = None) -> IntentModel:
     """Load and validate a model file; ValueError (hmm.ModelFileError) / FileNotFoundError on
     anything wrong."""
     if not os.path.exists(path):
