@@ -122,7 +122,7 @@ def _describe(v):
 
 
 def _coerce_scalar(t, v):
-    """V as type t (an integer is taken for a float), or None if it does not fit."""
+    """`v` as type t (an integer is taken for a float), or None if it does not fit."""
     if t is float and _is_number(v):
         return float(v)
     if t is int and isinstance(v, int) and not isinstance(v, bool) and _INT64[0] <= v <= _INT64[1]:

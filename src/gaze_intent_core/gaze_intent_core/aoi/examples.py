@@ -27,7 +27,7 @@ def lined_up_scene(n: int = 3, m: int = 3, spacing: float = 0.3,
                    place_visible: Sequence[bool] = (True,),
                    gripper: Optional[Sequence[float]] = (0.0, 0.0, 0.35),
                    table: bool = True) -> SceneDesc:
-    """N cylinders, m disks (place_visible cycles over them), a gripper box, a table."""
+    """`n` cylinders, m disks (place_visible cycles over them), a gripper box, a table."""
     objs = []
 
     def xs(k):

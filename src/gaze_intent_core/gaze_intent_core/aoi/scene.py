@@ -273,7 +273,7 @@ def _dimensions_surely_valid(d):
 
 
 def _same_geometry(o, p):
-    """O and p share everything but the pose (mesh arrays by identity: no byte comparison)."""
+    """`o` and `p` share everything but the pose (mesh arrays by identity: no byte comparison)."""
     return (o.name == p.name and o.kind == p.kind and o.index == p.index and o.shape == p.shape
             and o.visible == p.visible and tuple(o.dimensions) == tuple(p.dimensions)
             and o.mesh_vertices is p.mesh_vertices and o.mesh_triangles is p.mesh_triangles)

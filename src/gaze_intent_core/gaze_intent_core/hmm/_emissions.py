@@ -35,7 +35,7 @@ _SERIAL = 1 << 17   # m * n * k of one BLAS call, below OpenBLAS's threading thr
 
 
 def matmul_serial(a, b):
-    """A @ b for 2-D arrays, split so that no BLAS call starts threads.
+    """`a @ b` for 2-D arrays, split so that no BLAS call starts threads.
 
     OpenBLAS runs a product with m * n * k >= 2**18 on all cores. For the
     skinny products here (samples x a few states) the threads cost more than
@@ -250,5 +250,5 @@ class GaussianTable:
         return self.feature_writer(X.shape[0])[1](X)
 
     def log_prob(self, X):
-        """Log N(x_t | state s) for every row of X (n, n_features): (n, n_states)."""
+        """`log` N(x_t | state s) for every row of X (n, n_features): (n, n_states)."""
         return matmul_serial(self.features(X), self.weights)

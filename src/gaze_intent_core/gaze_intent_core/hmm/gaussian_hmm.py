@@ -173,7 +173,7 @@ def _logsumexp0(a):
 
 def _forward(log_startprob, transmat, frames, batch, packed=True, prefixes=None, log_start=None,
              return_offset=False):
-    """Log P(x) of each sequence (input order), and the forward lattice if ``packed``.
+    """`log` P(x) of each sequence (input order), and the forward lattice if ``packed``.
 
     ``frames`` are the emission log-densities, packed (n_states, n_rows) if
     ``packed``; otherwise (n_rows, n_states) in row order, gathered step by
@@ -229,7 +229,7 @@ def _forward(log_startprob, transmat, frames, batch, packed=True, prefixes=None,
 
 
 def _backward(transmat, frames, batch, log_end=None, return_offset=False):
-    """Log beta minus a per-sample constant, packed like ``frames``.
+    """`log` beta minus a per-sample constant, packed like ``frames``.
 
     ``log_end`` (n_states, n_sequences, sorted order) replaces log beta = 0 at
     each sequence's last sample; with ``return_offset`` the constants are
@@ -833,7 +833,7 @@ class GaussianHMM:
         return float(log_prob.sum()), batch.unpack(path[None])[:, 0]
 
     def _path_log_prob(self, X, lengths, path):
-        """Log P(X, path), summed over the sequences; -inf where the path takes an impossible
+        """`log` P(X, path), summed over the sequences; -inf where the path takes an impossible
         step (per-sample MAP states need not form a possible path)."""
         c = self._compiled()
         X, starts, _ = _check_X(X, lengths, c.n_features)

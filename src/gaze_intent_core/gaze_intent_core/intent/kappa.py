@@ -157,8 +157,8 @@ def curve(top, correct, extra=(), points=CURVE_POINTS):
 
 
 def calibrate(model, trials, window_s, target, rate_hz):
-    """Κ of `model` at Δt such that the predictability on `trials` (calibration data) is `target`:
-    {"kappa", "window_s", "target_predictability", "calibration_predictability",
+    """`κ` of `model` at Δt such that the predictability on `trials` (calibration data) is
+    `target`: {"kappa", "window_s", "target_predictability", "calibration_predictability",
     "calibration_accuracy", "calibration_trials", "calibration_samples"}, or None."""
     s = score_set(model, trials, [window_s], rate_hz)
     if s is None or not len(s):

@@ -65,7 +65,7 @@ TEST_STAYS = 40   # shifts after which the habituated caregiver's saliency is ta
 
 
 def trial_state(world, pose, caregiver_saliency):
-    """U in a test trial: only the caregiver in the saliency map (no objects), pose h shown."""
+    """`u` in a test trial: only the caregiver in the saliency map (no objects), pose h shown."""
     u = np.zeros(world.n_state)
     u[world.caregiver_bin] = caregiver_saliency
     u[world.n_bins + pose] = 1.0

@@ -49,7 +49,7 @@ def filled(msg, seed=0):
 
 
 def to_plain(obj):
-    """Rclpy message or rosbags dataclass -> nested plain Python (lists, floats, strs)."""
+    """`rclpy` message or rosbags dataclass -> nested plain Python (lists, floats, strs)."""
     import numpy as np
 
     if hasattr(obj, "get_fields_and_field_types"):

@@ -122,7 +122,7 @@ class Schedule:
 
     @classmethod
     def random(cls, n, scenes, seed, scene_dir=None):
-        """N trials over `scenes` (stems or paths), scene, pick, place and seed drawn from one
+        """`n` trials over `scenes` (stems or paths), scene, pick, place and seed drawn from one
         generator."""
         if not scenes:
             raise ValueError("Schedule.random: the scene list is empty")
@@ -138,7 +138,7 @@ class Schedule:
 
     @classmethod
     def cycled(cls, n, scenes, seed, scene_dir=None):
-        """N trials alternating over `scenes`; within a scene the targets cycle through every
+        """`n` trials alternating over `scenes`; within a scene the targets cycle through every
         (pick, place) pair, shuffled anew each cycle, so every configuration and pair is
         balanced."""
         if not scenes:
