@@ -16,6 +16,7 @@ best intent and its window log-likelihood (the top score) per Δt: accuracy and
 predictability at any κ follow without rescoring.
 """
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -23,10 +24,13 @@ from .decision import NONE
 from .metrics import Tally, ratio
 from .scoring import StreamScores
 
+if TYPE_CHECKING:
+    from .models import IntentModel
+
 CURVE_POINTS = 41      # κ values of a curve: quantiles of the top scores, 0 ... 100 %
 
 
-def trial_indices(trial):
+def trial_indices(trial: Any) -> np.ndarray:
     return np.concatenate([np.arange(p.i0, p.i1) for p in trial.phases])
 
 
@@ -46,15 +50,15 @@ class ScoredSet:
     def __len__(self):
         return len(self.truth)
 
-    def predictions(self, window_s, kappa):
+    def predictions(self, window_s: float, kappa: float) -> np.ndarray:
         top = self.top[window_s]
         return np.where(top > kappa, self.best[window_s], NONE)
 
-    def rates(self, window_s, kappa):
+    def rates(self, window_s: float, kappa: float) -> Tuple[float, float]:
         """(accuracy, predictability) pooled over every sample (§4.2)."""
         return rates(self.top[window_s], self.best[window_s] == self.truth, kappa)
 
-    def tallies(self, window_s, kappa):
+    def tallies(self, window_s: float, kappa: float) -> Dict[str, Optional[Tally]]:
         """{"all", "seen", "unseen": Tally or None} at κ (the full metrics.json blocks)."""
         pred = self.predictions(window_s, kappa)
         out = {g: None for g in ("all", "seen", "unseen")}
@@ -71,7 +75,9 @@ class ScoredSet:
         return out
 
 
-def score_set(model, trials, windows, rate_hz, training_operators=(), keep_traces=0):
+def score_set(model: "IntentModel", trials: Sequence[Any], windows: Iterable[float],
+              rate_hz: float, training_operators: Iterable[str] = (),
+              keep_traces: int = 0) -> Optional["ScoredSet"]:
     """`ScoredSet` of `model` on `trials` at every Δt of `windows`; None if the model cannot score
     their scene (layout). Every sample of an action is scored with the window ending at it."""
     windows = sorted({float(w) for w in windows})
@@ -119,14 +125,14 @@ def score_set(model, trials, windows, rate_hz, training_operators=(), keep_trace
                      {w: cat(top[w], float) for w in windows}, traces)
 
 
-def rates(top, correct, kappa):
+def rates(top: np.ndarray, correct: np.ndarray, kappa: float) -> Tuple[float, float]:
     """(accuracy, predictability) of samples with top scores `top` at κ."""
     top = np.asarray(top, dtype=float)
     d = top > kappa
     return ratio(int(np.sum(correct & d)), int(d.sum())), ratio(int(d.sum()), len(top))
 
 
-def kappa_for_predictability(top, target):
+def kappa_for_predictability(top: np.ndarray, target: float) -> float:
     """The κ at which a share `target` of these samples has a prediction (top > κ): the midpoint
     between the round(target N)-th and the next highest top score. +inf-free: with no finite
     score κ is 0."""
@@ -142,7 +148,8 @@ def kappa_for_predictability(top, target):
     return float(0.5 * (fin[d - 1] + fin[d]))
 
 
-def curve(top, correct, extra=(), points=CURVE_POINTS):
+def curve(top: np.ndarray, correct: np.ndarray, extra: Iterable[float] = (),
+          points: int = CURVE_POINTS) -> List[Dict[str, Optional[float]]]:
     """[{kappa, accuracy, predictability}] over κ = quantiles of the finite top scores (and
     `extra`), sorted by κ."""
     top = np.asarray(top, dtype=float)
@@ -156,7 +163,8 @@ def curve(top, correct, extra=(), points=CURVE_POINTS):
     return out
 
 
-def calibrate(model, trials, window_s, target, rate_hz):
+def calibrate(model: "IntentModel", trials: Sequence[Any], window_s: float, target: float,
+              rate_hz: float) -> Optional[dict]:
     """`κ` of `model` at Δt such that the predictability on `trials` (calibration data) is
     `target`: {"kappa", "window_s", "target_predictability", "calibration_predictability",
     "calibration_accuracy", "calibration_trials", "calibration_samples"}, or None."""
