@@ -18,11 +18,11 @@ CORE = (pathlib.Path(__file__).resolve().parents[1] / "src" / "gaze_intent_core"
         / "gaze_intent_core")
 
 # the core modules whose public functions carry type hints (not yet: device/pupil,
-# hmm/gaussian_hmm, intent/{estimator,features}, gaze_following; learned/,
-# imitation/ and arbitration/ are other changes' own)
-TYPED = ["geometry.py", "timing.py", "yaml_file.py", "device/tracker.py", "aoi", "hmm/io.py",
-         "hmm/streaming.py", "intent/decision.py", "intent/fixation.py", "intent/kappa.py",
-         "intent/metrics.py", "intent/models.py", "intent/scoring.py"]
+# hmm/gaussian_hmm, intent/{estimator,features}; learned/, imitation/ and arbitration/ are other
+# changes' own)
+TYPED = ["geometry.py", "timing.py", "yaml_file.py", "device/tracker.py", "aoi", "gaze_following",
+         "hmm/io.py", "hmm/streaming.py", "intent/decision.py", "intent/fixation.py",
+         "intent/kappa.py", "intent/metrics.py", "intent/models.py", "intent/scoring.py"]
 
 MAX_FUNCTION_LINES = 80
 MAX_CLASS_LINES = 300

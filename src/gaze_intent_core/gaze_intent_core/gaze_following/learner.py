@@ -6,10 +6,12 @@
   reward, with no bootstrapped next-state value (a contextual bandit).
 - Updates: w += eta delta u (eq. 3); M[a', :] += eta (1[a = a'] - P[a' | u]) delta u (eq. 4).
 """
+from typing import Dict, Optional
+
 import numpy as np
 
 
-def softmax_policy(m, beta):
+def softmax_policy(m: np.ndarray, beta: float) -> np.ndarray:
     """P(a) of eq. 2, stable for any beta (beta = inf: uniform over the argmax ties)."""
     m = np.asarray(m, dtype=float)
     if np.isinf(beta):
@@ -21,7 +23,7 @@ def softmax_policy(m, beta):
 
 
 class ActorCritic:
-    def __init__(self, n_state, n_actions, eta=0.05, beta=1.0):
+    def __init__(self, n_state: int, n_actions: int, eta: float = 0.05, beta: float = 1.0):
         if eta <= 0 or not np.isfinite(eta):
             raise ValueError(f"eta must be a positive number, got {eta!r}")
         if beta < 0 or np.isnan(beta):
@@ -31,16 +33,18 @@ class ActorCritic:
         self.eta = float(eta)
         self.beta = float(beta)
 
-    def policy(self, u, beta=None):
+    def policy(self, u: np.ndarray, beta: Optional[float] = None) -> np.ndarray:
         return softmax_policy(self.M @ u, self.beta if beta is None else beta)
 
-    def act(self, u, rng, beta=None):
+    def act(self, u: np.ndarray, rng: np.random.Generator,
+            beta: Optional[float] = None) -> int:
         """(action drawn from the policy, the policy)."""
         p = self.policy(u, beta)
         return min(int(np.searchsorted(p.cumsum(), rng.random() * p.sum(), side="right")),
                    len(p) - 1), p
 
-    def update(self, u, action, reward, p=None):
+    def update(self, u: np.ndarray, action: int, reward: float,
+               p: Optional[np.ndarray] = None) -> float:
         """One TD step for (u, action, reward); returns delta. p: the policy the action was drawn
         from."""
         if p is None:
@@ -52,5 +56,5 @@ class ActorCritic:
         self.M += self.eta * delta * np.outer(g, u)
         return delta
 
-    def copy_params(self):
+    def copy_params(self) -> Dict[str, np.ndarray]:
         return {"M": self.M.copy(), "w": self.w.copy()}

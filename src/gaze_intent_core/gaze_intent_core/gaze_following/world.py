@@ -29,6 +29,7 @@ is that of its reference [5], which we do not have); each is a parameter of
 :class:`WorldConfig`.
 """
 from dataclasses import dataclass
+from typing import Union
 
 import numpy as np
 
@@ -50,7 +51,8 @@ class WorldConfig:
     fov_deg: float = 30.0            # half the robot's horizontal field of view
 
 
-def habituation_step(phi, original, looked_at, dt, tau_h, alpha_h):
+def habituation_step(phi: np.ndarray, original: np.ndarray, looked_at: Union[int, np.ndarray],
+                     dt: float, tau_h: float, alpha_h: float) -> np.ndarray:
     """Perceived saliencies after dt under eq. 7, solved exactly for a constant S.
 
     d phi / dt = alpha_H / tau_H (Phi - phi) - S / tau_H, with S = Phi while the
@@ -64,7 +66,7 @@ def habituation_step(phi, original, looked_at, dt, tau_h, alpha_h):
 class BinWorld:
     """The fixed geometry: bins, the caregiver, which bins each head pose points at."""
 
-    def __init__(self, config=WorldConfig()):
+    def __init__(self, config: WorldConfig = WorldConfig()):
         self.config = config
         d = np.radians(DIRECTIONS_DEG)
         r = np.asarray(DEPTHS_M)
@@ -92,11 +94,11 @@ class BinWorld:
         self.line_of_sight = [np.flatnonzero(self.gaze_target & (self.bin_pose == h))
                               for h in range(self.n_poses)]
 
-    def bin_index(self, direction, depth):
+    def bin_index(self, direction: int, depth: int) -> int:
         return direction * self.n_depths + depth
 
     @property
-    def n_state(self):
+    def n_state(self) -> int:
         return self.n_bins + self.n_poses
 
 
@@ -114,7 +116,7 @@ class Scene:
     foveation: np.ndarray
 
 
-def sample_scene(world, rng):
+def sample_scene(world: "BinWorld", rng: np.random.Generator) -> "Scene":
     """A scene as the seed draws them: geometric count, uniform bins, exponential saliencies;
     the caregiver attends to one of the objects it can look at (the robot when there is none)."""
     cfg = world.config
@@ -160,14 +162,14 @@ class GazeFollowingEnv:
     reward is the saliency at that bin after the shift (the seed's r_a).
     """
 
-    def __init__(self, world, rng, shifts_per_scene=8):
+    def __init__(self, world: BinWorld, rng: np.random.Generator, shifts_per_scene: int = 8):
         self.world = world
         self.rng = rng
         self.shifts_per_scene = shifts_per_scene
         self.s = np.zeros(world.n_bins)
         self.new_scene()
 
-    def new_scene(self):
+    def new_scene(self) -> None:
         w = self.world
         self.scene = sample_scene(w, self.rng)
         self.fixation = w.caregiver_bin
@@ -175,7 +177,7 @@ class GazeFollowingEnv:
         self.s[:] = 0.0
         self._see()
 
-    def head_pose(self):
+    def head_pose(self) -> int:
         """The caregiver's pose index (its line of sight to what it attends to; 2 = at the
         robot)."""
         a = self.scene.attended
@@ -189,14 +191,14 @@ class GazeFollowingEnv:
                           self.world.config.decay * self.s)
         self._face_visible = bool(visible[self.world.caregiver_bin])
 
-    def state(self):
+    def state(self) -> np.ndarray:
         u = np.zeros(self.world.n_state)
         u[:self.world.n_bins] = self.s
         if self._face_visible:
             u[self.world.n_bins + self.head_pose()] = 1.0
         return u
 
-    def step(self, action):
+    def step(self, action: int) -> float:
         """Shift gaze to bin `action`; returns the reward. Habituation runs over the shift
         for what the robot now looks at (eq. 7); a scene lasts shifts_per_scene shifts."""
         cfg, sc = self.world.config, self.scene
@@ -209,5 +211,5 @@ class GazeFollowingEnv:
         self.shifts += 1
         return float(self.s[a])
 
-    def scene_over(self):
+    def scene_over(self) -> bool:
         return self.shifts >= self.shifts_per_scene
