@@ -17,12 +17,10 @@ import pytest
 CORE = (pathlib.Path(__file__).resolve().parents[1] / "src" / "gaze_intent_core"
         / "gaze_intent_core")
 
-# the core modules whose public functions carry type hints (not yet: device/pupil,
-# hmm/gaussian_hmm, intent/{estimator,features}; learned/, imitation/ and arbitration/ are other
-# changes' own)
+# the core modules whose public functions carry type hints (not yet: device/pupil and
+# hmm/gaussian_hmm; learned/, imitation/ and arbitration/ are other changes' own)
 TYPED = ["geometry.py", "timing.py", "yaml_file.py", "device/tracker.py", "aoi", "gaze_following",
-         "hmm/io.py", "hmm/streaming.py", "intent/decision.py", "intent/fixation.py",
-         "intent/kappa.py", "intent/metrics.py", "intent/models.py", "intent/scoring.py"]
+         "hmm/io.py", "hmm/streaming.py", "intent"]
 
 MAX_FUNCTION_LINES = 80
 MAX_CLASS_LINES = 300

@@ -46,12 +46,16 @@ few samples and the estimator recovers by itself.
 """
 import bisect
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Optional, Sequence
 
 import numpy as np
 
 from ..hmm import SlidingWindowScorer
 from .decision import NONE, decide
 from .features import GRASP_LAG_S, AoiLayout, window_length
+
+if TYPE_CHECKING:
+    from .models import IntentModel
 
 # IntentEstimate.input_status (msgs/msg/IntentEstimate.msg documents each value)
 INPUT_OK = 0
@@ -80,12 +84,12 @@ MAX_JOY_STATES = 10000
 class InputError(ValueError):
     """A refused input: `status` is one of INPUT_*, the text says what was wrong."""
 
-    def __init__(self, status, text):
+    def __init__(self, status: int, text: str):
         super().__init__(text)
         self.status = status
 
 
-def check_stamp(t, now, what):
+def check_stamp(t: float, now: Optional[float], what: str) -> None:
     """`InputError` (INPUT_BAD_STAMP) if stamp t is more than STAMP_AHEAD_S ahead of the clock
     `now` (None: no clock to compare with, nothing refused)."""
     if now is not None and t > now + STAMP_AHEAD_S:
@@ -94,7 +98,7 @@ def check_stamp(t, now, what):
                          "%.1f s allowed)" % (what, t, t - now, now, STAMP_AHEAD_S))
 
 
-def check_likelihoods(likelihoods, width, valid):
+def check_likelihoods(likelihoods: Sequence[float], width: int, valid: bool) -> np.ndarray:
     """The likelihoods as a float array, or InputError: one per AoI always; finite and in
     [0, LIKELIHOOD_MAX] when the sample is valid (an invalid sample's values are never read)."""
     L = np.asarray(likelihoods, dtype=float)
@@ -128,14 +132,15 @@ class Estimate:
     error: str = ""                 # why it was refused (for the node's log)
 
     @property
-    def winner_name(self):
+    def winner_name(self) -> str:
         return self.intent_names[self.winner] if self.winner != NONE else ""
 
 
 class IntentEstimator:
     """`step` one AoI sample at a time; `window` = W valid samples (window_s at rate_hz)."""
 
-    def __init__(self, model, window_s=0.9, kappa=0.0, rate_hz=100.0, joy_history_s=5.0):
+    def __init__(self, model: "IntentModel", window_s: float = 0.9, kappa: float = 0.0,
+                 rate_hz: float = 100.0, joy_history_s: float = 5.0):
         self.window = window_length(window_s, rate_hz)    # ValueError unless both > 0
         self.model = model
         self.window_s = float(window_s)
@@ -152,7 +157,7 @@ class IntentEstimator:
         self._t_query = None    # the stream's time: the last grasp_at time (trims the history)
 
     # -- inputs ------------------------------------------------------------
-    def on_joy(self, t, pressed, now=None):
+    def on_joy(self, t: float, pressed: bool, now: Optional[float] = None) -> None:
         """Controller trigger state with its stamp (kept sorted by stamp); InputError (nothing
         kept) for a stamp ahead of the clock `now` (see check_stamp)."""
         check_stamp(t, now, "Joy")
@@ -174,13 +179,13 @@ class IntentEstimator:
         if len(self._joy_t) > MAX_JOY_STATES:
             del self._joy_t[:-MAX_JOY_STATES], self._joy_p[:-MAX_JOY_STATES]
 
-    def grasp_at(self, t):
+    def grasp_at(self, t: float) -> float:
         self._t_query = t
         self._trim()
         k = bisect.bisect_right(self._joy_t, t) - 1
         return self._joy_p[k] if k >= 0 else 0.0
 
-    def set_layout(self, layout):
+    def set_layout(self, layout: AoiLayout) -> None:
         """Refuse a scene the model cannot score (ValueError); restart the window on a new
         layout."""
         self.model.check_layout(layout)
@@ -192,10 +197,11 @@ class IntentEstimator:
         self._ll = np.full(len(intents), -np.inf)
 
     @property
-    def window_samples(self):
+    def window_samples(self) -> int:
         return min(self._scorer.n_seen, self.window) if self._scorer is not None else 0
 
-    def step(self, t, names, kinds, indices, likelihoods, valid, now=None):
+    def step(self, t: float, names: Sequence[str], kinds: Sequence[int], indices: Sequence[int],
+             likelihoods: Sequence[float], valid: bool, now: Optional[float] = None) -> "Estimate":
         """One AoI sample (the message's fields; `now`: the node's clock, None for none) ->
         Estimate.
 
@@ -237,7 +243,7 @@ class IntentEstimator:
                         self.window_s,
                         self.model.kind, self.model.model_id)
 
-    def refused(self, t, status, error):
+    def refused(self, t: float, status: int, error: str) -> "Estimate":
         """The estimate of a refused sample: its status, no scores (the current intents, -inf, 0,
         none)."""
         k = len(self.intents)

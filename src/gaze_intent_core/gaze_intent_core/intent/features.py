@@ -40,6 +40,7 @@ fixed-length `hmm.SlidingWindowScorer` fed the valid samples:
 both apply it, through `window_length` and `window_bounds`.
 """
 from dataclasses import dataclass
+from typing import Any, Dict, List, Sequence, Tuple
 
 import numpy as np
 
@@ -68,7 +69,7 @@ GRASP_COLUMN = "grasp"
 GRASP_LAG_S = 0.05
 
 
-def feature_names(kind, grasp_state=True):
+def feature_names(kind: str, grasp_state: bool = True) -> List[str]:
     """Column names of the observation vector of a model kind (stored in model metadata)."""
     if kind == "naive":
         names = list(NAIVE_AOIS)
@@ -79,11 +80,11 @@ def feature_names(kind, grasp_state=True):
     return names + ([GRASP_COLUMN] if grasp_state else [])
 
 
-def pick_name(i):
+def pick_name(i: int) -> str:
     return "pick_%d" % i
 
 
-def place_name(j):
+def place_name(j: int) -> str:
     return "place_%d" % j
 
 
@@ -100,19 +101,20 @@ class AoiLayout:
     names: tuple
 
     @property
-    def n_pick(self):
+    def n_pick(self) -> int:
         return len(self.pick)
 
     @property
-    def n_place(self):
+    def n_place(self) -> int:
         return len(self.place)
 
     @property
-    def width(self):
+    def width(self) -> int:
         return len(self.names)
 
     @classmethod
-    def from_fields(cls, names, kinds, indices):
+    def from_fields(cls, names: Sequence[str], kinds: Sequence[int],
+                    indices: Sequence[int]) -> "AoiLayout":
         """Build from the message's `names`, `kinds`, `indices`; ValueError names what is wrong."""
         names, kinds, indices = tuple(names), [int(k) for k in kinds], [int(i) for i in indices]
         if not (len(names) == len(kinds) == len(indices)):
@@ -143,10 +145,10 @@ class AoiLayout:
                    names=names)
 
     @classmethod
-    def from_msg(cls, msg):
+    def from_msg(cls, msg: Any) -> "AoiLayout":
         return cls.from_fields(msg.names, msg.kinds, msg.indices)
 
-    def intent_names(self):
+    def intent_names(self) -> List[str]:
         """pick_0..pick_{n-1}, place_0..place_{m-1}: the intentions this scene offers."""
         return [pick_name(i) for i in range(self.n_pick)] + [place_name(j)
                                                              for j in range(self.n_place)]
@@ -165,7 +167,8 @@ def _as_inputs(likelihoods, grasp, layout):
     return L, g
 
 
-def naive_features(likelihoods, grasp, layout, grasp_state=True):
+def naive_features(likelihoods: np.ndarray, grasp: np.ndarray, layout: AoiLayout,
+                   grasp_state: bool = True) -> np.ndarray:
     """(T, 8) [a0 a1 a2 b0 b1 b2 R grasp] (or (T, 7) without grasp); n = m = 3 only."""
     if layout.n_pick != 3 or layout.n_place != 3:
         raise ValueError("the naive model needs 3 pickables and 3 place targets, the scene has %d "
@@ -176,13 +179,15 @@ def naive_features(likelihoods, grasp, layout, grasp_state=True):
     return np.column_stack([X, g]) if grasp_state else X.copy()
 
 
-def semantic_features(likelihoods, grasp, layout, grasp_state=True):
+def semantic_features(likelihoods: np.ndarray, grasp: np.ndarray, layout: AoiLayout,
+                      grasp_state: bool = True) -> Dict[str, np.ndarray]:
     """{intent name: (T, 5)} eq. 2 for pick_i, eq. 3 for place_i ((T, 4) without grasp)."""
     X = semantic_stacked(likelihoods, grasp, layout, grasp_state)
     return {name: X[:, c] for c, name in enumerate(layout.intent_names())}
 
 
-def semantic_stacked(likelihoods, grasp, layout, grasp_state=True):
+def semantic_stacked(likelihoods: np.ndarray, grasp: np.ndarray, layout: AoiLayout,
+                     grasp_state: bool = True) -> np.ndarray:
     """(T, n + m, 5): the arrangements of `semantic_features`, in layout.intent_names() order.
 
     Pick candidates first (eq. 2), then place candidates (eq. 3); the same
@@ -207,7 +212,7 @@ def semantic_stacked(likelihoods, grasp, layout, grasp_state=True):
     return X
 
 
-def model_of_intent(kind, intent):
+def model_of_intent(kind: str, intent: str) -> str:
     """Which HMM of a model scores an intent: itself (naive) or its action's GHMM (semantic)."""
     if kind == "naive":
         return intent
@@ -218,7 +223,7 @@ class FeatureBuilder:
     """kind + grasp_state -> observations per intent for a layout (the one place features are
     made)."""
 
-    def __init__(self, kind, grasp_state=True):
+    def __init__(self, kind: str, grasp_state: bool = True):
         if kind not in MODEL_KINDS:
             raise ValueError("model kind %r unknown (one of %s)" % (kind, ", ".join(MODEL_KINDS)))
         self.kind = kind
@@ -226,17 +231,18 @@ class FeatureBuilder:
         self.names = feature_names(kind, grasp_state)
 
     @property
-    def dim(self):
+    def dim(self) -> int:
         return len(self.names)
 
-    def check_layout(self, layout):
+    def check_layout(self, layout: AoiLayout) -> None:
         """Raise ValueError if this arrangement cannot be built for the layout."""
         if self.kind == "naive" and (layout.n_pick != 3 or layout.n_place != 3):
             raise ValueError("the naive model needs 3 pickables and 3 place targets, the scene "
                              "has %d and %d (use the semantic model)"
                              % (layout.n_pick, layout.n_place))
 
-    def build(self, likelihoods, grasp, layout):
+    def build(self, likelihoods: np.ndarray, grasp: np.ndarray,
+              layout: AoiLayout) -> Dict[str, np.ndarray]:
         """{intent name: (T, dim)} in layout.intent_names() order.
 
         Naive: every intent gets the same array (one vector per sample, §4.1).
@@ -246,7 +252,7 @@ class FeatureBuilder:
             return {name: X for name in layout.intent_names()}
         return {name: X[:, c] for c, name in enumerate(layout.intent_names())}
 
-    def stacked(self, likelihoods, grasp, layout):
+    def stacked(self, likelihoods: np.ndarray, grasp: np.ndarray, layout: AoiLayout) -> np.ndarray:
         """The observations as one array: naive (T, dim), shared by every intent's HMM;
         semantic (T, n + m, dim), one arrangement per intent in layout.intent_names() order.
         The layout of `hmm.SlidingWindowScorer.update` / `hmm.score_windows` input.
@@ -255,12 +261,13 @@ class FeatureBuilder:
             return naive_features(likelihoods, grasp, layout, self.grasp_state)
         return semantic_stacked(likelihoods, grasp, layout, self.grasp_state)
 
-    def for_intent(self, likelihoods, grasp, layout, intent):
+    def for_intent(self, likelihoods: np.ndarray, grasp: np.ndarray, layout: AoiLayout,
+                   intent: str) -> np.ndarray:
         """(T, dim) observations of one intent (training: the labelled intention's arrangement)."""
         return self.build(likelihoods, grasp, layout)[intent]
 
 
-def window_length(window_s, rate_hz):
+def window_length(window_s: float, rate_hz: float) -> int:
     """W, the window in valid samples: round(window_s x rate_hz), halves rounded up.
 
     ValueError unless both are positive and W >= 1.
@@ -276,7 +283,7 @@ def window_length(window_s, rate_hz):
     return w
 
 
-def window_bounds(valid, window):
+def window_bounds(valid: np.ndarray, window: int) -> Tuple[np.ndarray, np.ndarray]:
     """For each sample k, the half-open range [start_k, end_k) into the *valid* samples
     (in stream order) that forms its window: the last `window` (W) valid samples at or
     before k, fewer while fewer have arrived (end_k - start_k = min(end_k, W)).
