@@ -17,9 +17,9 @@ import pytest
 CORE = (pathlib.Path(__file__).resolve().parents[1] / "src" / "gaze_intent_core"
         / "gaze_intent_core")
 
-# the core modules whose public functions carry type hints (not yet: device/pupil and
-# hmm/gaussian_hmm; learned/, imitation/ and arbitration/ are other changes' own)
-TYPED = ["geometry.py", "timing.py", "yaml_file.py", "device/tracker.py", "aoi", "gaze_following",
+# the core modules whose public functions carry type hints (not yet: hmm/gaussian_hmm; learned/,
+# imitation/ and arbitration/ are other changes' own)
+TYPED = ["geometry.py", "timing.py", "yaml_file.py", "device", "aoi", "gaze_following",
          "hmm/io.py", "hmm/streaming.py", "intent"]
 
 MAX_FUNCTION_LINES = 80

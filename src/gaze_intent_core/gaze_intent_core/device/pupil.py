@@ -28,6 +28,7 @@ timeout: a missing device is a PupilError at start-up, never a hang.
 """
 import math
 import time
+from typing import Any, Callable, List, Optional, Sequence, Tuple
 
 import msgpack
 import numpy as np
@@ -44,7 +45,7 @@ class PupilError(OSError):
     """Pupil Capture cannot be reached or answers nonsense; the message says which."""
 
 
-def screen_transform(screen_corners):
+def screen_transform(screen_corners: Optional[Sequence[Sequence[float]]]) -> np.ndarray:
     """3x3 homography from world-camera norm_pos to screen coordinates (0..1, origin bottom left).
 
     screen_corners: the screen's bottom-left, bottom-right, top-right, top-left
@@ -56,12 +57,12 @@ def screen_transform(screen_corners):
     return cv2.getPerspectiveTransform(src, dst)
 
 
-def apply_transform(H, xy):
+def apply_transform(H: np.ndarray, xy: Sequence[float]) -> Tuple[float, float]:
     p = H @ np.array([xy[0], xy[1], 1.0])
     return p[0] / p[2], p[1] / p[2]
 
 
-def screen_to_direction(sx, sy, hfov, aspect):
+def screen_to_direction(sx: float, sy: float, hfov: float, aspect: float) -> np.ndarray:
     """Unit viewer-frame direction of screen point (sx, sy) (0..1, origin bottom left)
     for a pinhole viewer camera of horizontal field of view hfov and width/height aspect."""
     tx = math.tan(0.5 * hfov)
@@ -72,8 +73,9 @@ def screen_to_direction(sx, sy, hfov, aspect):
 class PupilRemote:
     """The REQ side: SUB_PORT and time sync, each request bounded by `timeout_s`."""
 
-    def __init__(self, ctx, host="127.0.0.1", port=50020, timeout_s=REQUEST_TIMEOUT_S,
-                 clock=time.monotonic):
+    def __init__(self, ctx: "zmq.Context", host: str = "127.0.0.1", port: int = 50020,
+                 timeout_s: float = REQUEST_TIMEOUT_S,
+                 clock: Callable[[], float] = time.monotonic):
         self.ctx, self.host, self.port = ctx, host, int(port)
         self.timeout_s, self.clock = timeout_s, clock
         self.sock = None
@@ -95,14 +97,14 @@ class PupilRemote:
                              "Capture running with Pupil Remote on?)"
                              % (self.host, self.port, text, self.timeout_s)) from None
 
-    def sub_port(self):
+    def sub_port(self) -> int:
         reply = self._request("SUB_PORT")
         if not reply.isdigit():
             raise PupilError("Pupil Remote at %s:%d answered SUB_PORT with %r"
                              % (self.host, self.port, reply))
         return int(reply)
 
-    def clock_offset(self):
+    def clock_offset(self) -> float:
         """Pupil time minus our clock (seconds), at the middle of a 't' round trip."""
         t0 = self.clock()
         reply = self._request("t")
@@ -114,7 +116,7 @@ class PupilRemote:
                              % (self.host, self.port, reply)) from None
         return pupil_t - 0.5 * (t0 + t1)
 
-    def close(self):
+    def close(self) -> None:
         if self.sock is not None:
             self.sock.close(0)
             self.sock = None
@@ -123,10 +125,12 @@ class PupilRemote:
 class PupilGazeSource:
     """step(t) -> [GazeSampleData] of the gaze data received since the last step."""
 
-    def __init__(self, host="127.0.0.1", port=50020, topic="gaze.3d.", screen_corners=None,
-                 min_confidence=0.6,
-                 hfov=math.radians(60.0), aspect=16 / 9, lost_after_s=0.1, reconnect_s=1.0,
-                 timeout_s=REQUEST_TIMEOUT_S, clock=time.monotonic):
+    def __init__(self, host: str = "127.0.0.1", port: int = 50020, topic: str = "gaze.3d.",
+                 screen_corners: Optional[Sequence[Sequence[float]]] = None,
+                 min_confidence: float = 0.6, hfov: float = math.radians(60.0),
+                 aspect: float = 16 / 9, lost_after_s: float = 0.1, reconnect_s: float = 1.0,
+                 timeout_s: float = REQUEST_TIMEOUT_S,
+                 clock: Callable[[], float] = time.monotonic):
         if not (topic.startswith("gaze.") or topic.startswith("surfaces.")):
             raise ValueError("pupil topic must start with 'gaze.' or 'surfaces.', got %r" % topic)
         self.topic = topic
@@ -149,7 +153,7 @@ class PupilGazeSource:
             self.close()
             raise
 
-    def connect(self):
+    def connect(self) -> None:
         port = self.remote.sub_port()
         self.offset = self.remote.clock_offset()
         if self.sub is not None:
@@ -160,12 +164,12 @@ class PupilGazeSource:
         self.sub.subscribe(self.topic)
         self.last_connect = self.clock()
 
-    def set_view(self, hfov):
+    def set_view(self, hfov: float) -> None:
         """The viewer camera's horizontal field of view (SceneState.viewer_hfov)."""
         if hfov > 0 and math.isfinite(hfov):
             self.hfov = float(hfov)
 
-    def push(self, _eye_msg):
+    def push(self, _eye_msg: Any) -> None:
         """The simulated operator's eyes are not this source's input."""
 
     def _sample(self, pupil_t, norm_pos, confidence, on_screen=True):
@@ -184,7 +188,7 @@ class PupilGazeSource:
                               math.asin(d[2]), conf,
                               STATUS_VALID)
 
-    def decode(self, payload):
+    def decode(self, payload: bytes) -> List[GazeSampleData]:
         """[GazeSampleData] of one msgpack payload (a gaze datum or a surface datum)."""
         m = msgpack.unpackb(payload, raw=False)
         if self.surface:
@@ -193,7 +197,7 @@ class PupilGazeSource:
                     for g in m.get("gaze_on_surfaces", [])]
         return [self._sample(m["timestamp"], m["norm_pos"], m["confidence"])]
 
-    def step(self, t):
+    def step(self, t: float) -> List[GazeSampleData]:
         out = []
         now = self.clock()
         while len(out) < MAX_PER_STEP:
@@ -218,7 +222,7 @@ class PupilGazeSource:
                 self.last_connect = now
         return [GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, STATUS_LOST)]
 
-    def close(self):
+    def close(self) -> None:
         """Close the sockets and the ZeroMQ context (an open socket would block the process's
         exit)."""
         self.remote.close()
