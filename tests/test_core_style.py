@@ -17,10 +17,10 @@ import pytest
 CORE = (pathlib.Path(__file__).resolve().parents[1] / "src" / "gaze_intent_core"
         / "gaze_intent_core")
 
-# the core modules whose public functions carry type hints (not yet: hmm/gaussian_hmm; learned/,
-# imitation/ and arbitration/ are other changes' own)
-TYPED = ["geometry.py", "timing.py", "yaml_file.py", "device", "aoi", "gaze_following",
-         "hmm/io.py", "hmm/streaming.py", "intent"]
+# the core modules whose public functions carry type hints: all but learned/, imitation/ and
+# arbitration/, which are other changes' own
+TYPED = ["geometry.py", "timing.py", "yaml_file.py", "device", "aoi", "gaze_following", "hmm",
+         "intent"]
 
 MAX_FUNCTION_LINES = 80
 MAX_CLASS_LINES = 300

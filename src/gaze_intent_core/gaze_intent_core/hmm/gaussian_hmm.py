@@ -66,7 +66,7 @@ import logging
 import numbers
 import sys
 from collections import deque
-from typing import NamedTuple
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -79,6 +79,11 @@ DECODER_ALGORITHMS = ("viterbi", "map")
 _PARAM_CODES = "stmc"
 _SUM_TOL = 1e-6          # probability vectors must sum to 1 within this
 _MIN_OCCUPANCY = 1e-10   # expected samples (transitions) below which a state (row) is unvisited
+
+# sequence lengths of a concatenated X (hmmlearn's `lengths`), None for one sequence
+Lengths = Optional[Sequence[int]]
+# hmmlearn's random_state: a seed, a RandomState, or None for numpy's global one
+RandomState = Union[None, int, np.random.RandomState]
 
 
 class NotFittedError(ValueError, AttributeError):
@@ -94,7 +99,7 @@ class ConvergenceMonitor:
     ``tol``. Subclass and override ``converged`` for another rule.
     """
 
-    def __init__(self, tol, n_iter, verbose):
+    def __init__(self, tol: float, n_iter: int, verbose: bool):
         self.tol = tol
         self.n_iter = n_iter
         self.verbose = verbose
@@ -109,7 +114,7 @@ class ConvergenceMonitor:
         self.iter = 0
         self.history.clear()
 
-    def report(self, log_prob):
+    def report(self, log_prob: float) -> None:
         if self.verbose:
             delta = log_prob - self.history[-1] if self.history else np.nan
             print(f"{self.iter + 1:>10d} {log_prob:>16.8f} {delta:>+16.8f}", file=sys.stderr)
@@ -120,7 +125,7 @@ class ConvergenceMonitor:
         self.iter += 1
 
     @property
-    def converged(self):
+    def converged(self) -> bool:
         return (self.iter == self.n_iter
                 or (len(self.history) >= 2 and self.history[-1] - self.history[-2] < self.tol))
 
@@ -632,11 +637,13 @@ class GaussianHMM:
     means_ = _parameter("means_", "State means, shape (n_components, n_features).")
     _covars_ = _parameter("_covars_", "Covariances in the compact form of covariance_type.")
 
-    def __init__(self, n_components=1, covariance_type="diag", min_covar=1e-3,
-                 startprob_prior=1.0, transmat_prior=1.0, means_prior=0, means_weight=0,
-                 covars_prior=1e-2, covars_weight=1, algorithm="viterbi", random_state=None,
-                 n_iter=10, tol=1e-2, verbose=False, params="stmc", init_params="stmc",
-                 implementation="log"):
+    def __init__(self, n_components: int = 1, covariance_type: str = "diag",
+                 min_covar: float = 1e-3, startprob_prior: Any = 1.0, transmat_prior: Any = 1.0,
+                 means_prior: Any = 0, means_weight: Any = 0, covars_prior: Any = 1e-2,
+                 covars_weight: Any = 1, algorithm: str = "viterbi",
+                 random_state: RandomState = None, n_iter: int = 10, tol: float = 1e-2,
+                 verbose: bool = False, params: str = "stmc", init_params: str = "stmc",
+                 implementation: str = "log"):
         self.n_components = n_components
         self.covariance_type = covariance_type
         self.min_covar = min_covar
@@ -669,16 +676,16 @@ class GaussianHMM:
     # -- parameters ---------------------------------------------------------
 
     @property
-    def covars_(self):
+    def covars_(self) -> np.ndarray:
         """Covariance matrices, (n_components, n_features, n_features) for every type."""
         return full_covars(self._covars_, self.covariance_type, self.n_components, self.n_features)
 
     @covars_.setter
-    def covars_(self, value):
+    def covars_(self, value: np.ndarray) -> None:
         self._covars_ = value
 
     @property
-    def n_features(self):
+    def n_features(self) -> int:
         if "means_" in self._params:
             return self._params["means_"].shape[1]
         if "_covars_" in self._params:
@@ -690,7 +697,7 @@ class GaussianHMM:
         raise AttributeError("n_features is not known: set means_ or fit the model")
 
     @n_features.setter
-    def n_features(self, value):
+    def n_features(self, value: int) -> None:
         if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 1:
             raise ValueError(f"n_features must be a positive integer, got {value!r}")
         known = self.n_features if ("means_" in self._params
@@ -802,25 +809,26 @@ class GaussianHMM:
         return c, Xp, batch, np.ascontiguousarray(c.table.log_prob(Xp).T)
 
     @_underflow_ok
-    def score(self, X, lengths=None):
+    def score(self, X: np.ndarray, lengths: Lengths = None) -> float:
         """Log-likelihood of X (summed over its sequences)."""
         c, _, batch, frames = self._packed(X, lengths)
         return float(_lattices(c.log_startprob, c.transmat, frames, batch,
                                backward=False)[0].sum())
 
     @_underflow_ok
-    def score_samples(self, X, lengths=None):
+    def score_samples(self, X: np.ndarray, lengths: Lengths = None) -> Tuple[float, np.ndarray]:
         """(log-likelihood of X, posteriors (n_samples, n_components))."""
         c, _, batch, frames = self._packed(X, lengths)
         log_prob, log_alpha, log_beta = _lattices(c.log_startprob, c.transmat, frames, batch)
         post = _posteriors(log_alpha, log_beta)
         return float(log_prob.sum()), batch.unpack(post)
 
-    def predict_proba(self, X, lengths=None):
+    def predict_proba(self, X: np.ndarray, lengths: Lengths = None) -> np.ndarray:
         return self.score_samples(X, lengths)[1]
 
     @_underflow_ok
-    def decode(self, X, lengths=None, algorithm=None):
+    def decode(self, X: np.ndarray, lengths: Lengths = None,
+               algorithm: Optional[str] = None) -> Tuple[float, np.ndarray]:
         """(log-probability, state sequence) by Viterbi or by per-sample MAP."""
         algorithm = algorithm or self.algorithm
         if algorithm not in DECODER_ALGORITHMS:
@@ -842,11 +850,11 @@ class GaussianHMM:
         emissions = c.table.log_prob(X)[np.arange(len(X)), path]
         return float(c.log_startprob[path[starts]].sum() + steps.sum() + emissions.sum())
 
-    def predict(self, X, lengths=None):
+    def predict(self, X: np.ndarray, lengths: Lengths = None) -> np.ndarray:
         return self.decode(X, lengths)[1]
 
     @_underflow_ok
-    def score_windows(self, X, window, lengths=None):
+    def score_windows(self, X: np.ndarray, window: int, lengths: Lengths = None) -> np.ndarray:
         """Log-likelihood of the window of ``window`` samples ending at each sample.
 
         Entry t is ``score(X[max(s, t - window + 1):t + 1])`` where s is the
@@ -865,7 +873,8 @@ class GaussianHMM:
                         _Batch(t - win_len + 1, win_len, packed=False), packed=False)
 
     @_underflow_ok
-    def score_prefixes(self, X, max_len, starts=None, lengths=None):
+    def score_prefixes(self, X: np.ndarray, max_len: int, starts: Optional[np.ndarray] = None,
+                       lengths: Lengths = None) -> np.ndarray:
         """Log-likelihood of ``X[s:s + L]`` for every start s and L = 1..max_len.
 
         Returns (n_starts, max_len); entry [i, L - 1] is
@@ -889,7 +898,8 @@ class GaussianHMM:
         return batch.unsort(table)
 
     @_underflow_ok
-    def sample(self, n_samples=1, random_state=None, currstate=None):
+    def sample(self, n_samples: int = 1, random_state: RandomState = None,
+               currstate: Optional[int] = None) -> Tuple[np.ndarray, np.ndarray]:
         """(X, states) drawn from the model; ``currstate`` fixes the first state."""
         c = self._compiled()
         rng = _rng(self.random_state if random_state is None else random_state)
@@ -918,16 +928,16 @@ class GaussianHMM:
     def _n_free_parameters(self):
         return sum(self._n_fit_scalars().values())
 
-    def aic(self, X, lengths=None):
+    def aic(self, X: np.ndarray, lengths: Lengths = None) -> float:
         return -2 * self.score(X, lengths) + 2 * self._n_free_parameters()
 
-    def bic(self, X, lengths=None):
+    def bic(self, X: np.ndarray, lengths: Lengths = None) -> float:
         return -2 * self.score(X, lengths) + self._n_free_parameters() * np.log(len(X))
 
     # -- training -----------------------------------------------------------
 
     @_underflow_ok
-    def fit(self, X, lengths=None):
+    def fit(self, X: np.ndarray, lengths: Lengths = None) -> "GaussianHMM":
         """Baum-Welch (MAP with hmmlearn's priors) from the parameters in init_params."""
         self._check_hyperparameters()
         X, starts, lens = _check_X(X, lengths, None)
@@ -1068,14 +1078,15 @@ class GaussianHMM:
 
     # -- files --------------------------------------------------------------
 
-    def save(self, path, *, feature_names=None, window_s=None, metadata=None):
+    def save(self, path: Any, *, feature_names: Optional[List[str]] = None,
+             window_s: Optional[float] = None, metadata: Optional[Dict[str, Any]] = None) -> None:
         """Write the model to ``path`` (.npz + JSON metadata, see :mod:`.io`)."""
         from .io import ModelBank
         ModelBank({"model": self}, feature_names=feature_names, window_s=window_s,
                   metadata=metadata or {}).save(path)
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: Any) -> "GaussianHMM":
         """The model in a file written by :meth:`save` (or a bank with one model)."""
         from .io import ModelBank
         return ModelBank.load(path).single(path)
