@@ -85,7 +85,7 @@ class SceneLayout:
     its last pose. Views of objects whose geometry is unchanged come over from the previous
     layout (a new gripper mesh does not redo the cylinders)."""
 
-    def __init__(self, scene, old=None):
+    def __init__(self, scene: SceneDesc, old: Optional["SceneLayout"] = None):
         objs = scene.objects
         n = len(objs)
         self.gkeys = scene.geometry_key
@@ -165,7 +165,7 @@ class AoiAnalyzer:
         self._ctx = GridContext.create()
 
     def analyze(self, gaze_dir: Sequence[float], scene: SceneDesc) -> AoiResult:
-        """AoI likelihoods of one gaze direction (viewer frame, any length > 0)."""
+        """`AoI` likelihoods of one gaze direction (viewer frame, any length > 0)."""
         if (type(gaze_dir) is tuple and len(gaze_dir) == 3
                 and all(type(c) is float for c in gaze_dir)):
             x, y, z = gaze_dir
@@ -173,7 +173,7 @@ class AoiAnalyzer:
             x, y, z = (float(c) for c in np.asarray(gaze_dir, float).reshape(3))
         n = math.sqrt(x * x + y * y + z * z)
         if not math.isfinite(n) or n < 1e-9:
-            raise AoiInputError("gaze direction %s is not a finite non-zero vector" % [x, y, z])
+            raise AoiInputError("gaze direction %s is not a finite non-zero vector" % ([x, y, z],))
         az, el = math.atan2(y, x), math.atan2(z, math.hypot(x, y))
         with np.errstate(divide="ignore", invalid="ignore"):
             lik_o, frac_o = self._likelihoods(scene, az, el)
@@ -241,5 +241,5 @@ class AoiAnalyzer:
 
 def compute_aoi(gaze_dir: Sequence[float], scene: SceneDesc, sigma_deg: float = DEFAULT_SIGMA_DEG,
                 sides: int = DEFAULT_SIDES) -> AoiResult:
-    """AoI likelihoods of a gaze direction, building the geometry anew (one-shot convenience)."""
+    """`AoI` likelihoods of a gaze direction, building the geometry anew (one-shot convenience)."""
     return AoiAnalyzer(sigma_deg, sides).analyze(gaze_dir, scene)

@@ -28,12 +28,14 @@ timeout: a missing device is a PupilError at start-up, never a hang.
 """
 import math
 import time
+from typing import Any, Callable, List, Optional, Sequence, Tuple
 
 import msgpack
 import numpy as np
 import zmq
 
-from gaze_intent_core.device.tracker import STATUS_LOST, STATUS_LOW_CONFIDENCE, STATUS_VALID, GazeSampleData
+from gaze_intent_core.device.tracker import (STATUS_LOST, STATUS_LOW_CONFIDENCE, STATUS_VALID,
+                                             GazeSampleData)
 
 REQUEST_TIMEOUT_S = 2.0
 MAX_PER_STEP = 1000
@@ -43,7 +45,7 @@ class PupilError(OSError):
     """Pupil Capture cannot be reached or answers nonsense; the message says which."""
 
 
-def screen_transform(screen_corners):
+def screen_transform(screen_corners: Optional[Sequence[Sequence[float]]]) -> np.ndarray:
     """3x3 homography from world-camera norm_pos to screen coordinates (0..1, origin bottom left).
 
     screen_corners: the screen's bottom-left, bottom-right, top-right, top-left
@@ -55,12 +57,12 @@ def screen_transform(screen_corners):
     return cv2.getPerspectiveTransform(src, dst)
 
 
-def apply_transform(H, xy):
+def apply_transform(H: np.ndarray, xy: Sequence[float]) -> Tuple[float, float]:
     p = H @ np.array([xy[0], xy[1], 1.0])
     return p[0] / p[2], p[1] / p[2]
 
 
-def screen_to_direction(sx, sy, hfov, aspect):
+def screen_to_direction(sx: float, sy: float, hfov: float, aspect: float) -> np.ndarray:
     """Unit viewer-frame direction of screen point (sx, sy) (0..1, origin bottom left)
     for a pinhole viewer camera of horizontal field of view hfov and width/height aspect."""
     tx = math.tan(0.5 * hfov)
@@ -71,8 +73,11 @@ def screen_to_direction(sx, sy, hfov, aspect):
 class PupilRemote:
     """The REQ side: SUB_PORT and time sync, each request bounded by `timeout_s`."""
 
-    def __init__(self, ctx, host="127.0.0.1", port=50020, timeout_s=REQUEST_TIMEOUT_S, clock=time.monotonic):
-        self.ctx, self.host, self.port, self.timeout_s, self.clock = ctx, host, int(port), timeout_s, clock
+    def __init__(self, ctx: "zmq.Context", host: str = "127.0.0.1", port: int = 50020,
+                 timeout_s: float = REQUEST_TIMEOUT_S,
+                 clock: Callable[[], float] = time.monotonic):
+        self.ctx, self.host, self.port = ctx, host, int(port)
+        self.timeout_s, self.clock = timeout_s, clock
         self.sock = None
 
     def _request(self, text):
@@ -88,16 +93,18 @@ class PupilRemote:
             return self.sock.recv_string()
         except zmq.Again:
             self.close()
-            raise PupilError("Pupil Remote at %s:%d did not answer %r within %.1f s (is Pupil Capture running "
-                             "with Pupil Remote on?)" % (self.host, self.port, text, self.timeout_s)) from None
+            raise PupilError("Pupil Remote at %s:%d did not answer %r within %.1f s (is Pupil "
+                             "Capture running with Pupil Remote on?)"
+                             % (self.host, self.port, text, self.timeout_s)) from None
 
-    def sub_port(self):
+    def sub_port(self) -> int:
         reply = self._request("SUB_PORT")
         if not reply.isdigit():
-            raise PupilError("Pupil Remote at %s:%d answered SUB_PORT with %r" % (self.host, self.port, reply))
+            raise PupilError("Pupil Remote at %s:%d answered SUB_PORT with %r"
+                             % (self.host, self.port, reply))
         return int(reply)
 
-    def clock_offset(self):
+    def clock_offset(self) -> float:
         """Pupil time minus our clock (seconds), at the middle of a 't' round trip."""
         t0 = self.clock()
         reply = self._request("t")
@@ -105,10 +112,11 @@ class PupilRemote:
         try:
             pupil_t = float(reply)
         except ValueError:
-            raise PupilError("Pupil Remote at %s:%d answered 't' with %r" % (self.host, self.port, reply)) from None
+            raise PupilError("Pupil Remote at %s:%d answered 't' with %r"
+                             % (self.host, self.port, reply)) from None
         return pupil_t - 0.5 * (t0 + t1)
 
-    def close(self):
+    def close(self) -> None:
         if self.sock is not None:
             self.sock.close(0)
             self.sock = None
@@ -117,17 +125,23 @@ class PupilRemote:
 class PupilGazeSource:
     """step(t) -> [GazeSampleData] of the gaze data received since the last step."""
 
-    def __init__(self, host="127.0.0.1", port=50020, topic="gaze.3d.", screen_corners=None, min_confidence=0.6,
-                 hfov=math.radians(60.0), aspect=16 / 9, lost_after_s=0.1, reconnect_s=1.0,
-                 timeout_s=REQUEST_TIMEOUT_S, clock=time.monotonic):
+    def __init__(self, host: str = "127.0.0.1", port: int = 50020, topic: str = "gaze.3d.",
+                 screen_corners: Optional[Sequence[Sequence[float]]] = None,
+                 min_confidence: float = 0.6, hfov: float = math.radians(60.0),
+                 aspect: float = 16 / 9, lost_after_s: float = 0.1, reconnect_s: float = 1.0,
+                 timeout_s: float = REQUEST_TIMEOUT_S,
+                 clock: Callable[[], float] = time.monotonic):
         if not (topic.startswith("gaze.") or topic.startswith("surfaces.")):
             raise ValueError("pupil topic must start with 'gaze.' or 'surfaces.', got %r" % topic)
         self.topic = topic
         self.surface = topic.startswith("surfaces.")
-        corners = screen_corners if screen_corners is not None else [[0, 0], [1, 0], [1, 1], [0, 1]]
+        corners = screen_corners if screen_corners is not None else [[0, 0], [1, 0], [1, 1],
+                                                                     [0, 1]]
         self.H = screen_transform(corners)
-        self.min_confidence, self.hfov, self.aspect = float(min_confidence), float(hfov), float(aspect)
-        self.lost_after_s, self.reconnect_s, self.clock = float(lost_after_s), float(reconnect_s), clock
+        self.min_confidence = float(min_confidence)
+        self.hfov, self.aspect = float(hfov), float(aspect)
+        self.lost_after_s, self.reconnect_s = float(lost_after_s), float(reconnect_s)
+        self.clock = clock
         self.ctx = zmq.Context()
         self.remote = PupilRemote(self.ctx, host, port, timeout_s, clock)
         self.sub = None
@@ -139,7 +153,7 @@ class PupilGazeSource:
             self.close()
             raise
 
-    def connect(self):
+    def connect(self) -> None:
         port = self.remote.sub_port()
         self.offset = self.remote.clock_offset()
         if self.sub is not None:
@@ -150,36 +164,40 @@ class PupilGazeSource:
         self.sub.subscribe(self.topic)
         self.last_connect = self.clock()
 
-    def set_view(self, hfov):
+    def set_view(self, hfov: float) -> None:
         """The viewer camera's horizontal field of view (SceneState.viewer_hfov)."""
         if hfov > 0 and math.isfinite(hfov):
             self.hfov = float(hfov)
 
-    def push(self, _eye_msg):
+    def push(self, _eye_msg: Any) -> None:
         """The simulated operator's eyes are not this source's input."""
 
     def _sample(self, pupil_t, norm_pos, confidence, on_screen=True):
         t = float(pupil_t) - self.offset
         conf = float(confidence)
         if not (math.isfinite(conf) and conf >= self.min_confidence):
-            return GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, conf if math.isfinite(conf) else 0.0,
+            return GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0,
+                                  conf if math.isfinite(conf) else 0.0,
                                   STATUS_LOW_CONFIDENCE)
         sx, sy = norm_pos if self.surface else apply_transform(self.H, norm_pos)
-        if not (on_screen and math.isfinite(sx) and math.isfinite(sy) and 0 <= sx <= 1 and 0 <= sy <= 1):
+        if not (on_screen and math.isfinite(sx) and math.isfinite(sy) and 0 <= sx <= 1
+                and 0 <= sy <= 1):
             return GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, conf, STATUS_LOST)
         d = screen_to_direction(sx, sy, self.hfov, self.aspect)
-        return GazeSampleData(t, tuple(float(c) for c in d), math.atan2(d[1], d[0]), math.asin(d[2]), conf,
+        return GazeSampleData(t, tuple(float(c) for c in d), math.atan2(d[1], d[0]),
+                              math.asin(d[2]), conf,
                               STATUS_VALID)
 
-    def decode(self, payload):
+    def decode(self, payload: bytes) -> List[GazeSampleData]:
         """[GazeSampleData] of one msgpack payload (a gaze datum or a surface datum)."""
         m = msgpack.unpackb(payload, raw=False)
         if self.surface:
-            return [self._sample(g["timestamp"], g["norm_pos"], g["confidence"], bool(g.get("on_surf", True)))
+            return [self._sample(g["timestamp"], g["norm_pos"], g["confidence"],
+                                 bool(g.get("on_surf", True)))
                     for g in m.get("gaze_on_surfaces", [])]
         return [self._sample(m["timestamp"], m["norm_pos"], m["confidence"])]
 
-    def step(self, t):
+    def step(self, t: float) -> List[GazeSampleData]:
         out = []
         now = self.clock()
         while len(out) < MAX_PER_STEP:
@@ -204,8 +222,9 @@ class PupilGazeSource:
                 self.last_connect = now
         return [GazeSampleData(t, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0, STATUS_LOST)]
 
-    def close(self):
-        """Close the sockets and the ZeroMQ context (an open socket would block the process's exit)."""
+    def close(self) -> None:
+        """Close the sockets and the ZeroMQ context (an open socket would block the process's
+        exit)."""
         self.remote.close()
         self.sub = None
         self.ctx.destroy(linger=0)

@@ -48,13 +48,18 @@ many there are. :func:`score_windows` gives the same numbers offline.
 """
 
 from collections.abc import Mapping
+from typing import Optional, Sequence, Union
 
 import numpy as np
 
 from ._emissions import GaussianTable
 from .gaussian_hmm import GaussianHMM
 
-# Columns are rescaled once a sum falls below _RESCALE (see the module docstring). A step that takes a
+# one model, a sequence of models or a mapping name -> model: one channel each
+Models = Union[GaussianHMM, Sequence[GaussianHMM], Mapping]
+
+# Columns are rescaled once a sum falls below _RESCALE (see the module docstring). A step that
+# takes a
 # column below _FAIL (a single step shrinking it by more than 1e100) is redone
 # in the log domain: below 1e-300 the subnormal spacing (5e-324) would cost
 # more than 1e-23 relative precision per step.
@@ -89,10 +94,11 @@ class SlidingWindowScorer:
     differ.
     """
 
-    def __init__(self, models, window):
+    def __init__(self, models: Models, window: int):
         self.names, models = _channels(models)
         if not isinstance(window, (int, np.integer)) or window < 1:
-            raise ValueError(f"window must be a positive integer number of samples, got {window!r}")
+            raise ValueError(f"window must be a positive integer number of samples, got "
+                             f"{window!r}")
         compiled = [m._compiled() for m in models]
         n_features = {c.n_features for c in compiled}
         if len(n_features) != 1:
@@ -101,7 +107,8 @@ class SlidingWindowScorer:
         self.n_channels = n_ch = len(models)
         self.n_features = n_features.pop()
         k = max(m.n_components for m in models)
-        self._table = table = GaussianTable([(m.means_, m._covars_, m.covariance_type) for m in models])
+        self._table = table = GaussianTable([(m.means_, m._covars_, m.covariance_type)
+                                             for m in models])
         # States are padded to the largest n_components: a padded state has
         # log-density -inf and no transitions, so it never holds mass.
         cols = np.full((n_ch, k), -1)
@@ -123,7 +130,8 @@ class SlidingWindowScorer:
         both[1, -1] += log_pi
         # both layouts give (channels, 2, k) contiguous
         self._w_shared = np.ascontiguousarray(both.transpose(1, 2, 0, 3).reshape(table.n_phi, -1))
-        self._w_chan = np.ascontiguousarray(both.transpose(2, 1, 0, 3).reshape(n_ch, table.n_phi, 2 * k))
+        self._w_chan = np.ascontiguousarray(both.transpose(2, 1, 0, 3).reshape(n_ch, table.n_phi,
+                                                                               2 * k))
         self._lp_chan = np.empty((n_ch, 1, 2 * k))
         self._phi_shared, self._fill_shared = table.feature_writer(1)
         self._phi_chan, self._fill_chan = table.feature_writer(n_ch)
@@ -147,7 +155,7 @@ class SlidingWindowScorer:
         self._shift = np.empty(n_ch)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget all samples (e.g. at the start of a new trial)."""
         # Unused columns hold any valid distribution; each is overwritten
         # by its window's start before it is read.
@@ -157,7 +165,7 @@ class SlidingWindowScorer:
         self._shift[:] = 0.0
         self.n_seen = 0
 
-    def update(self, x):
+    def update(self, x: np.ndarray) -> np.ndarray:
         """Add sample ``x``; log-likelihood of the last min(n_seen, window) samples per channel."""
         # Buffers are preallocated and calls write in place: at W = 90 the
         # cost is the number of numpy calls, not their arithmetic (so
@@ -172,7 +180,8 @@ class SlidingWindowScorer:
             np.matmul(self._phi_chan3, self._w_chan, out=self._lp_chan)
             lp = self._lp_views[1]
         else:
-            raise ValueError(f"sample must have shape {self._shape_shared} or {self._shape_chan}, got {x.shape}")
+            raise ValueError(f"sample must have shape {self._shape_shared} or {self._shape_chan}, "
+                             f"got {x.shape}")
         m, mf, e = self._m, self._mf, self._e
         np.maximum.reduce(lp, axis=2, out=self._mx)         # m (the shift) and mf (new window)
         np.subtract(lp, self._mx_col, out=e)
@@ -233,7 +242,8 @@ class SlidingWindowScorer:
         return d_scale
 
 
-def score_windows(models, X, window, lengths=None):
+def score_windows(models: Models, X: np.ndarray, window: int,
+                  lengths: Optional[Sequence[int]] = None) -> np.ndarray:
     """Offline counterpart of :class:`SlidingWindowScorer` for recorded data.
 
     ``X`` is (n_samples, n_features) shared by all channels, or

@@ -16,6 +16,7 @@ best intent and its window log-likelihood (the top score) per Δt: accuracy and
 predictability at any κ follow without rescoring.
 """
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -23,16 +24,20 @@ from .decision import NONE
 from .metrics import Tally, ratio
 from .scoring import StreamScores
 
+if TYPE_CHECKING:
+    from .models import IntentModel
+
 CURVE_POINTS = 41      # κ values of a curve: quantiles of the top scores, 0 ... 100 %
 
 
-def trial_indices(trial):
+def trial_indices(trial: Any) -> np.ndarray:
     return np.concatenate([np.arange(p.i0, p.i1) for p in trial.phases])
 
 
 @dataclass
 class ScoredSet:
     """Best intent and top log-likelihood per action sample of `trials`, per window Δt."""
+
     intents: list
     truth: np.ndarray                  # (N,) index of the true intention in `intents`
     seq: np.ndarray                    # (N,) index of the action (sequence)
@@ -45,15 +50,15 @@ class ScoredSet:
     def __len__(self):
         return len(self.truth)
 
-    def predictions(self, window_s, kappa):
+    def predictions(self, window_s: float, kappa: float) -> np.ndarray:
         top = self.top[window_s]
         return np.where(top > kappa, self.best[window_s], NONE)
 
-    def rates(self, window_s, kappa):
+    def rates(self, window_s: float, kappa: float) -> Tuple[float, float]:
         """(accuracy, predictability) pooled over every sample (§4.2)."""
         return rates(self.top[window_s], self.best[window_s] == self.truth, kappa)
 
-    def tallies(self, window_s, kappa):
+    def tallies(self, window_s: float, kappa: float) -> Dict[str, Optional[Tally]]:
         """{"all", "seen", "unseen": Tally or None} at κ (the full metrics.json blocks)."""
         pred = self.predictions(window_s, kappa)
         out = {g: None for g in ("all", "seen", "unseen")}
@@ -70,8 +75,10 @@ class ScoredSet:
         return out
 
 
-def score_set(model, trials, windows, rate_hz, training_operators=(), keep_traces=0):
-    """ScoredSet of `model` on `trials` at every Δt of `windows`; None if the model cannot score
+def score_set(model: "IntentModel", trials: Sequence[Any], windows: Iterable[float],
+              rate_hz: float, training_operators: Iterable[str] = (),
+              keep_traces: int = 0) -> Optional["ScoredSet"]:
+    """`ScoredSet` of `model` on `trials` at every Δt of `windows`; None if the model cannot score
     their scene (layout). Every sample of an action is scored with the window ending at it."""
     windows = sorted({float(w) for w in windows})
     intents, truth, seq, labels, groups = None, [], [], [], []
@@ -88,7 +95,8 @@ def score_set(model, trials, windows, rate_hz, training_operators=(), keep_trace
         if intents is None:
             intents = list(sc.intents)
         elif list(sc.intents) != intents:
-            raise ValueError("trials with different intentions in one set (%s vs %s)" % (sc.intents, intents))
+            raise ValueError("trials with different intentions in one set (%s vs %s)"
+                             % (sc.intents, intents))
         index = {n: i for i, n in enumerate(intents)}
         for ph in tr.phases:
             truth.append(np.full(ph.n_samples, index[ph.label]))
@@ -104,24 +112,27 @@ def score_set(model, trials, windows, rate_hz, training_operators=(), keep_trace
             best[w].append(b)
             top[w].append(t)
             if w == windows[0] and len(traces) < keep_traces:
-                traces.append(dict(trial=tr.key, t=(tr.stream.t[ks] - tr.t_start).tolist(), intents=intents,
+                traces.append(dict(trial=tr.key, t=(tr.stream.t[ks] - tr.t_start).tolist(),
+                                   intents=intents,
                                    ll=LL.tolist(), t_grasp=tr.t_grasp - tr.t_start,
-                                   labels=[p.label for p in tr.phases], window_s=w, window_samples=sc.window(w)))
+                                   labels=[p.label for p in tr.phases], window_s=w,
+                                   window_samples=sc.window(w)))
     if intents is None:
         return None
     cat = lambda xs, dt: np.concatenate(xs).astype(dt) if xs else np.zeros(0, dt)  # noqa: E731
     return ScoredSet(intents, cat(truth, int), cat(seq, int), labels, groups,
-                     {w: cat(best[w], int) for w in windows}, {w: cat(top[w], float) for w in windows}, traces)
+                     {w: cat(best[w], int) for w in windows},
+                     {w: cat(top[w], float) for w in windows}, traces)
 
 
-def rates(top, correct, kappa):
+def rates(top: np.ndarray, correct: np.ndarray, kappa: float) -> Tuple[float, float]:
     """(accuracy, predictability) of samples with top scores `top` at κ."""
     top = np.asarray(top, dtype=float)
     d = top > kappa
     return ratio(int(np.sum(correct & d)), int(d.sum())), ratio(int(d.sum()), len(top))
 
 
-def kappa_for_predictability(top, target):
+def kappa_for_predictability(top: np.ndarray, target: float) -> float:
     """The κ at which a share `target` of these samples has a prediction (top > κ): the midpoint
     between the round(target N)-th and the next highest top score. +inf-free: with no finite
     score κ is 0."""
@@ -137,9 +148,10 @@ def kappa_for_predictability(top, target):
     return float(0.5 * (fin[d - 1] + fin[d]))
 
 
-def curve(top, correct, extra=(), points=CURVE_POINTS):
-    """[{kappa, accuracy, predictability}] over κ = quantiles of the finite top scores (and `extra`),
-    sorted by κ."""
+def curve(top: np.ndarray, correct: np.ndarray, extra: Iterable[float] = (),
+          points: int = CURVE_POINTS) -> List[Dict[str, Optional[float]]]:
+    """[{kappa, accuracy, predictability}] over κ = quantiles of the finite top scores (and
+    `extra`), sorted by κ."""
     top = np.asarray(top, dtype=float)
     fin = top[np.isfinite(top)]
     ks = list(np.quantile(fin, np.linspace(0.0, 1.0, points))) if len(fin) else []
@@ -151,9 +163,10 @@ def curve(top, correct, extra=(), points=CURVE_POINTS):
     return out
 
 
-def calibrate(model, trials, window_s, target, rate_hz):
-    """κ of `model` at Δt such that the predictability on `trials` (calibration data) is `target`:
-    {"kappa", "window_s", "target_predictability", "calibration_predictability",
+def calibrate(model: "IntentModel", trials: Sequence[Any], window_s: float, target: float,
+              rate_hz: float) -> Optional[dict]:
+    """`κ` of `model` at Δt such that the predictability on `trials` (calibration data) is
+    `target`: {"kappa", "window_s", "target_predictability", "calibration_predictability",
     "calibration_accuracy", "calibration_trials", "calibration_samples"}, or None."""
     s = score_set(model, trials, [window_s], rate_hz)
     if s is None or not len(s):
@@ -161,5 +174,7 @@ def calibrate(model, trials, window_s, target, rate_hz):
     w = float(window_s)
     k = kappa_for_predictability(s.top[w], target)
     acc, pred = s.rates(w, k)
-    return {"kappa": k, "window_s": w, "target_predictability": float(target), "calibration_predictability": pred,
-            "calibration_accuracy": acc, "calibration_trials": len(trials), "calibration_samples": len(s)}
+    return {"kappa": k, "window_s": w, "target_predictability": float(target),
+            "calibration_predictability": pred,
+            "calibration_accuracy": acc, "calibration_trials": len(trials),
+            "calibration_samples": len(s)}

@@ -17,15 +17,17 @@ ValueError; FileNotFoundError for a missing file).
 import os
 import subprocess
 from dataclasses import dataclass, field
+from typing import Optional, Tuple, Union
 
-from ..hmm import ModelBank
-from .features import MODEL_KINDS, FeatureBuilder, feature_names, model_of_intent
+from ..hmm import GaussianHMM, ModelBank
+from .features import MODEL_KINDS, AoiLayout, FeatureBuilder, feature_names, model_of_intent
 
-FORMAT = "gaze_intent_model/2"   # 2: an hmm.ModelBank file (1 was the stand-in engine's .npz + .json)
+# 2: an hmm.ModelBank file (1 was the stand-in engine's .npz + .json)
+FORMAT = "gaze_intent_model/2"
 MODEL_NAMES = ("naive", "semantic", "naive_no_gs", "semantic_no_gs")
 
 
-def model_spec(name):
+def model_spec(name: str) -> Tuple[str, bool]:
     """metrics/model name -> (kind, grasp_state)."""
     if name not in MODEL_NAMES:
         raise ValueError("model name %r unknown (one of %s)" % (name, ", ".join(MODEL_NAMES)))
@@ -39,38 +41,40 @@ class IntentModel:
     hmms: dict
     metadata: dict = field(default_factory=dict)
     model_id: str = ""
-    window_s: float = 0.9     # the default Δt it was trained for (the node's window_s overrides it)
+    # the default Δt it was trained for (the node's window_s overrides it)
+    window_s: float = 0.9
 
     def __post_init__(self):
         self.builder = FeatureBuilder(self.kind, self.grasp_state)
 
     @property
-    def name(self):
+    def name(self) -> str:
         return self.kind + ("" if self.grasp_state else "_no_gs")
 
-    def hmm_for(self, intent):
+    def hmm_for(self, intent: str) -> GaussianHMM:
         key = model_of_intent(self.kind, intent)
         if key not in self.hmms:
-            raise ValueError("model %s has no HMM for intent %s (has %s)" % (self.model_id, intent,
-                                                                            ", ".join(sorted(self.hmms))))
+            raise ValueError("model %s has no HMM for intent %s (has %s)"
+                             % (self.model_id, intent, ", ".join(sorted(self.hmms))))
         return self.hmms[key]
 
-    def check_layout(self, layout):
-        """ValueError if this model cannot score the scene's AoIs."""
+    def check_layout(self, layout: AoiLayout) -> None:
+        """`ValueError` if this model cannot score the scene's AoIs."""
         self.builder.check_layout(layout)
         for intent in layout.intent_names():
             self.hmm_for(intent)
 
 
-def git_commit(repo_dir=None):
+def git_commit(repo_dir: Optional[str] = None) -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo_dir or os.path.dirname(__file__),
+        return subprocess.run(["git", "rev-parse", "HEAD"],
+                              cwd=repo_dir or os.path.dirname(__file__),
                               capture_output=True, text=True, timeout=5).stdout.strip()
     except Exception:  # noqa: BLE001  (no git: metadata says so)
         return ""
 
 
-def save_model(path, model):
+def save_model(path: Union[str, os.PathLike], model: IntentModel) -> None:
     """Write `model` as one hmm.ModelBank file (the directory is created)."""
     meta = dict(model.metadata)
     meta.pop("window_s", None)           # a field of the bank, not free metadata
@@ -81,14 +85,17 @@ def save_model(path, model):
     bank.save(path)
 
 
-def load_model(path, expect_kind=None):
-    """Load and validate a model file; ValueError (hmm.ModelFileError) / FileNotFoundError on anything wrong."""
+def load_model(path: Union[str, os.PathLike],
+               expect_kind: Optional[str] = None) -> IntentModel:
+    """Load and validate a model file; ValueError (hmm.ModelFileError) / FileNotFoundError on
+    anything wrong."""
     if not os.path.exists(path):
         raise FileNotFoundError("model file %s does not exist" % path)
     bank = ModelBank.load(path)
     meta = dict(bank.metadata)
     if meta.get("format") != FORMAT:
-        raise ValueError("model file %s: format %r, expected %r" % (path, meta.get("format"), FORMAT))
+        raise ValueError("model file %s: format %r, expected %r"
+                         % (path, meta.get("format"), FORMAT))
     kind = meta.get("kind")
     if kind not in MODEL_KINDS:
         raise ValueError("model file %s: kind %r unknown" % (path, kind))
@@ -114,4 +121,5 @@ def load_model(path, expect_kind=None):
                             arrangement, names))
     if bank.window_s is None:
         raise ValueError("model file %s: no window_s" % path)
-    return IntentModel(kind, gs, dict(bank.models), meta, model_id=os.path.basename(path), window_s=bank.window_s)
+    return IntentModel(kind, gs, dict(bank.models), meta, model_id=os.path.basename(path),
+                       window_s=bank.window_s)
