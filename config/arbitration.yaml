@@ -52,8 +52,6 @@
                                  # for blocked (operator/model.py _bumped); the drive lags ~1 cm at the end of fast
                                  # movements, and 2.2 cm made such bumps
     pick_alpha_max: 0.8          # toward a pick goal (1: the help takes the whole alignment within the cap)
-    pick_descent_align_m_s: 0.0  # > 0: on the hand's final descent (faster than this, within pick_near_m) the
-                                 #   help puts the gripper on the axis and holds it there until the press; 0: off
     place_alpha_max: 0.85        # while carrying, toward the disk: the operator's judged disk position errs by
     place_max_offset_m: 0.15     #   5-20 cm in depth, so the place help is strong (horizontal only, capped 15 cm)
     place_offset_speed_m_s: 0.4  #   and the offset moves at most 0.4 m/s (alpha falling cannot jerk the load)

@@ -436,31 +436,3 @@ def test_pick_centre_target_across_the_line_of_sight_above_the_top_and_onto_the_
     off = res[-1].position - low
     assert off[0] > 0.005 and abs(off[2]) < 1e-9
     assert np.linalg.norm(off) <= arb.params.pick_max_offset_m + 1e-9
-
-
-@pytest.mark.parametrize("descent", [0.0, 0.02])
-def test_descent_alignment_puts_the_gripper_on_the_axis_and_holds_it_there(descent):
-    # the hand descends 3.4 cm off the axis, then its last sideways centimetre: with the descent
-    # alignment the gripper ends on the axis and stays there; without it the cap keeps it off
-    gp = grasp_point(1)
-    arb = make("blend", pick_centre_height_m=0.02, pick_descent_align_m_s=descent)
-    side = np.array([-0.03, 0.015, 0.0])
-
-    def hand(t):
-        z = max(0.0, 0.06 - 0.05 * t)
-        drift = np.array([0.0, 0.01 * min(1.0, max(0.0, t - 2.0)), 0.0])
-        return gp + side + drift + np.array([0.0, 0.0, z])
-
-    res = run(arb, 0.0, 3.5, hand, p=0.99)
-    on_axis = [float(np.linalg.norm((r.position - gp)[:2])) for r in res]
-    off = [float(np.linalg.norm(r.position - r.user.position)) for r in res]
-    if descent:
-        assert max(on_axis[-45:]) < 0.002          # the last 0.5 s, through the sideways drift
-        assert max(off) <= arb.params.pick_near_m + 1e-9
-        # reached at the careful speed, not in a jump
-        steps = [np.linalg.norm((b.position - b.user.position) - (a.position - a.user.position))
-                 for a, b in zip(res, res[1:])]
-        assert max(steps) <= arb.params.autopilot_speed_m_s / 90.0 + 0.002
-    else:
-        assert min(on_axis[-45:]) > 0.015
-        assert max(off) <= arb.params.pick_max_offset_m + 1e-9

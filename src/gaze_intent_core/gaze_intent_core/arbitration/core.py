@@ -327,7 +327,6 @@ class Arbitrator:
         self._lead_since = 0.0
         self._carry_off = np.zeros(3)  # assist offset applied while carrying (rate-limited)
         # (pick goal name, horizontal offset) of the descent alignment
-        self._descent = None
 
     # ---- inputs -------------------------------------------------------------------------
     def set_grasp(self, pressed: bool):
@@ -578,10 +577,6 @@ class Arbitrator:
             cap = p.place_max_offset_m if self._grasp else p.pick_max_offset_m
             off = capped(a * (tp - base), cap)
             res.orientation = slerp(res.user.orientation, tq, a)
-            if self.goal.kind == "pick" and not self._grasp:
-                off = self._descent_aligned(off, tp, base, dt)
-        if not (a > 0 and self.goal is not None and self.goal.kind == "pick") or self._grasp:
-            self._descent = None
         if self._grasp:
             # carrying: the offset moves toward its value at a bounded speed (back to 0 as α falls)
             off = step_toward(self._carry_off, off, p.place_offset_speed_m_s * dt)
@@ -589,26 +584,6 @@ class Arbitrator:
                 off = self._load().clear_offset(base, off)
             self._carry_off = off
         return off
-
-    def _descent_aligned(self, off, tp, base, dt) -> np.ndarray:
-        """The pick offset on the final descent (pick_descent_align_m_s > 0): the whole horizontal
-        error, reached at autopilot_speed_m_s and held until the press, so that the press happens
-        on the axis whatever share of the error the operator leaves to the robot."""
-        p = self.params
-        if p.pick_descent_align_m_s <= 0:
-            return off
-        err = np.array([tp[0] - base[0], tp[1] - base[1], 0.0])
-        near = float(np.linalg.norm(err)) <= p.pick_near_m
-        name = self.goal.name
-        if self._descent is not None and (self._descent[0] != name or not near):
-            self._descent = None
-        if self._descent is None:
-            if not (near and self._vel[2] < -p.pick_descent_align_m_s):
-                return off
-            self._descent = (name, np.array([off[0], off[1], 0.0]))
-        held = step_toward(self._descent[1], err, p.autopilot_speed_m_s * dt)
-        self._descent = (name, held)
-        return np.array([held[0], held[1], off[2]])
 
     def _load(self):
         p = self.params

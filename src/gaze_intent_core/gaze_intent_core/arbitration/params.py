@@ -139,11 +139,6 @@ class ArbitrationParams:
     pick_alpha_max: float = param(
         0.8, "unit", "maximal assistance weight toward a pick goal in [0, 1] (1: the help takes "
         "the whole remaining alignment error within pick_max_offset_m)")
-    pick_descent_align_m_s: float = param(
-        0.0, "non_negative", "pick: > 0 once the hand descends faster than this [m/s] within "
-        "pick_near_m of the axis (horizontally), the help takes the whole horizontal alignment "
-        "(up to pick_near_m, reached at autopilot_speed_m_s) and holds the gripper on the axis "
-        "until the press: the hand's sideways motion no longer moves it; 0: off")
     # mode autopilot (arbitration/autopilot.py)
     autopilot_confidence: float = param(
         0.9, "unit", "autopilot: the robot takes over the final approach when the goal's "
