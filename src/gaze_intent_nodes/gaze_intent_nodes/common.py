@@ -92,10 +92,10 @@ def _on_stop_signal(signum, _frame):
 # Fast DDS 2.14 can deadlock while it destroys a reader's or writer's timers (deadline,
 # liveliness, heartbeat): ResourceEvent::unregister_timer waits for the participant's event
 # thread, which waits on a send lock (eProsima/Fast-DDS#6193, #6502; tests/test_shutdown.py's
-# CI failure, reproduced by bench/fastdds_teardown_hang.py). The node's own cleanup (the bag
-# closed, the world's abort events) is over by then, so a teardown that has not finished after
-# this long ends the process instead of hanging it; the bound is far above a teardown's
-# normal duration beside CPU hogs (under 1 s) and under tests/test_shutdown.py's 30 s.
+# CI failure, reproduced by bench/fastdds_teardown_hang.py). A teardown that has not finished
+# after this long ends the process instead of hanging it. The bound also covers the node's own
+# cleanup in destroy_node (the recorder closing its bag, the world's abort events), which
+# normally takes well under a second, and stays under tests/test_shutdown.py's 30 s.
 TEARDOWN_S = 20.0
 
 
