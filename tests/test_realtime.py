@@ -166,13 +166,15 @@ def test_graph_keeps_up_with_real_time_beside_two_cpu_hogs(tmp_path):
     try:
         out = subprocess.run([os.path.join(REPO, "scripts", "graph.sh"), "--trials", "1", "--rest", "2.0",
                               "--scenes", "lined_up", "--bag", bag], capture_output=True, text=True, timeout=600)
+        # read before the hogs are reaped: a reaped hog's CPU joins RUSAGE_CHILDREN, and counted twice
+        # it would hide as much foreign load as the hogs used
+        kids1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         hog_cpu = sum(_proc_cpu_s(h.pid) for h in hogs)
+        busy1, elapsed = _machine_busy_s(), time.monotonic() - t0
     finally:
         for h in hogs:
             h.kill()
             h.wait()
-    kids1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    busy1, elapsed = _machine_busy_s(), time.monotonic() - t0
     assert out.returncode == 0, out.stdout + out.stderr
     log = open(bag + ".logs/gripper_world.log").read()
     m = re.search(r"sim ([0-9.]+) s in ([0-9.]+) s wall", log)
