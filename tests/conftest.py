@@ -7,9 +7,17 @@ rclpy is imported lazily so the pure-numpy suites run without a ROS environment.
 """
 import os
 import random
+import signal
 import time
 
 import pytest
+
+# The process tests send SIGINT to scripts and nodes as Ctrl-C in a terminal would. A suite started
+# in the background of a non-interactive shell (`nohup make test &`) inherits SIGINT ignored, its
+# children too, and a shell cannot trap a signal ignored at its entry: graph.sh would never hear the
+# test's SIGINT. Children start with SIGINT at its default, as from a terminal.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # One domain per pytest process, chosen before any rclpy import in a test.
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(1, 100)))

@@ -75,6 +75,15 @@ def read_bag(bag):
 
 
 
+def test_scripts_start_with_sigint_deliverable():
+    """The signal the tests below send reaches the scripts' traps: a child starts with SIGINT not
+    ignored, however the suite itself was started (conftest)."""
+    status = subprocess.run(["bash", "-c", "grep SigIgn /proc/self/status"], capture_output=True,
+                            text=True).stdout
+    ignored = int(status.split()[1], 16)
+    assert not ignored & (1 << (signal.SIGINT - 1)), status
+
+
 def test_sigint_stops_every_node_kind_cleanly(ros, tmp_path, cpu_hogs):
     """Each node kind running (the world publishing /clock, so every timer fires) beside CPU hogs,
     SIGINT to it: it is gone at once with status 0 and no traceback, and the recorder's bag is
