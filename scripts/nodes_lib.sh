@@ -2,11 +2,25 @@
 # one that dies, stop them all (SIGTERM) with their exit status checked, check the bag is closed.
 # The sourcing script sets me (its name for messages), logs (the log directory) and bag.
 pids=() names=() failed=0
+# a shell cannot trap a signal it was started with ignored (a background job of a script starts so)
+if [ "$(trap -p INT)" = "trap -- '' SIGINT" ]; then
+  echo "$me: SIGINT is ignored here (started in the background of a script): stop it with SIGTERM" >&2
+fi
+starting=""
 run() { # name script args...: a node in the background (every process is, so that a signal to
   # this script is handled at once: bash runs a trap only between commands, or in `wait`)
   local name=$1; shift
+  starting=$name
   "$@" > "$logs/$name.log" 2>&1 &
   pids+=($!) names+=("$name")
+  starting=""
+}
+adopt_starting() { # a signal's trap can run between the fork above and the pids+= after it: the
+  # node just forked ($!) is then in no list, and stop_all would leave it running on its own
+  local pid last=${!:-}
+  [ -n "$starting" ] && [ -n "$last" ] || return 0
+  for pid in "${pids[@]}"; do [ "$pid" = "$last" ] && return 0; done
+  pids+=("$last") names+=("$starting")
 }
 status_text() { # exit status -> words
   if [ "$1" -gt 128 ]; then echo "killed by signal $(kill -l "$(($1 - 128))" 2>/dev/null || echo $(($1 - 128)))"
@@ -54,6 +68,7 @@ check_bag() {
 }
 on_signal() {
   trap '' INT TERM
+  adopt_starting
   echo "$me: stopping" >&2
   stop_all
   check_bag

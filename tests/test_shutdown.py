@@ -84,6 +84,34 @@ def test_scripts_start_with_sigint_deliverable():
     assert not ignored & (1 << (signal.SIGINT - 1)), status
 
 
+def test_scripts_start_with_sigint_deliverable():
+    """The signal the tests below send reaches the scripts' traps: a child starts with SIGINT not
+    ignored, however the suite itself was started (conftest)."""
+    status = subprocess.run(["bash", "-c", "grep SigIgn /proc/self/status"], capture_output=True,
+                            text=True).stdout
+    ignored = int(status.split()[1], 16)
+    assert not ignored & (1 << (signal.SIGINT - 1)), status
+
+
+def test_graph_sh_started_with_sigint_ignored_says_how_to_stop_it(tmp_path):
+    """Started as a background job of a script is (SIGINT ignored, which a shell cannot trap),
+    graph.sh says so at once, and SIGTERM while it starts its nodes stops every one of them."""
+    proc = start("graph.sh", "--trials", "1", "--bag", str(tmp_path / "ignored"),
+                 preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        first = proc.stdout.readline()
+    finally:
+        os.kill(proc.pid, signal.SIGTERM)
+        gone = wait_gone(proc, GONE_WITHIN_S)
+        left = subprocess.run(["ps", "-o", "pid,args", "-g", str(proc.pid)], capture_output=True,
+                              text=True).stdout
+        if gone is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        out = proc.communicate(timeout=20)[0]
+    assert first.startswith("graph.sh: SIGINT is ignored here") and "SIGTERM" in first, first
+    assert gone is not None, "still running %.0f s after SIGTERM:\n%s\n%s" % (GONE_WITHIN_S, left, out)
+
+
 def test_sigint_stops_every_node_kind_cleanly(ros, tmp_path, cpu_hogs):
     """Each node kind running (the world publishing /clock, so every timer fires) beside CPU hogs,
     SIGINT to it: it is gone at once with status 0 and no traceback, and the recorder's bag is
