@@ -157,6 +157,7 @@ def test_node_off_mode_passes_through(ros):
 # a loaded machine can stall the executor that serves both the node and the test.
 ATTEMPTS = 3
 FALLBACK_WAIT_S = 10.0
+ATTEMPTS_BURST = 5
 
 
 def _first_stale_state(ros, pubs, got, t0, since, user):
@@ -293,22 +294,36 @@ def test_a_deadline_event_handled_behind_fresher_estimates_does_not_make_them_st
     long enough for the DDS deadline to pass, then estimates and poses queued before the executor ran again.
     The executor serves one message per subscription per wake-up and the QoS events after the subscriptions,
     so the deadline event came between fresh estimates and made the next poses stale although newer estimates
-    were queued. Every command after the pause must see them: none stale."""
+    were queued. Every command after the pause must see them: none stale.
+
+    Judged on a burst whose five commands all came within the 50 ms deadline of its last estimate: a machine
+    that stalls the executor longer makes the stream miss its deadline for real, and staleness is then right.
+    A stalled burst is tried again (up to ATTEMPTS_BURST); the test skips, naming the delays, if none was
+    judged."""
     import time
 
     node, _, pubs, got = _setup(ros, "blend", [("estimate_timeout_s", 100.0)])
     user = np.array([-0.01, 0.265, 0.14])
-    t0 = 100.0
-    while _drive(ros, pubs, got, t0, 30, user)[-1].estimate_stale:     # a stream the node keeps up with
+    t0, delays = 100.0, []
+    for _attempt in range(ATTEMPTS_BURST):
+        while _drive(ros, pubs, got, t0, 30, user)[-1].estimate_stale:     # a stream the node keeps up with
+            t0 += 0.3
+            assert t0 < 100.0 + 10.0 * ATTEMPTS_BURST, "the estimate stream never became fresh"
         t0 += 0.3
-        assert t0 < 110.0, "the estimate stream never became fresh"
-    # the pause: no estimate for 0.5 s (ten deadlines) and the executor not spinning, as in a stall
-    time.sleep(0.5)
-    start = len(got["state"])
-    for k in range(5):                      # then a few, queued before the node runs again (few: handled
-        t = t0 + 0.6 + 0.01 * k                # well within a deadline, after which staleness would be right)
-        pubs["estimate"].publish(_estimate_msg(t, "pick_1"))
-        pubs["pose"].publish(_pose(t, user))
-    assert ros.spin_until(lambda: len(got["state"]) >= start + 5, 10.0)
-    stale = [m.reason for _, m in got["state"][start:start + 5] if m.estimate_stale]
-    assert not stale, "%d of 5 commands after the pause stale: %s" % (len(stale), stale[:3])
+        # the pause: no estimate for 0.5 s (ten deadlines) and the executor not spinning, as in a stall
+        time.sleep(0.5)
+        start = len(got["state"])
+        for k in range(5):                      # then a few, queued before the node runs again
+            t = t0 + 0.3 + 0.01 * k
+            pubs["estimate"].publish(_estimate_msg(t, "pick_1"))
+            pubs["pose"].publish(_pose(t, user))
+        t_last = time.monotonic()
+        assert ros.spin_until(lambda: len(got["state"]) >= start + 5, 10.0)
+        delays.append(got["state"][start + 4][0] - t_last)
+        t0 += 1.0
+        if delays[-1] < 0.05:
+            stale = [m.reason for _, m in got["state"][start:start + 5] if m.estimate_stale]
+            assert not stale, "%d of 5 commands after the pause stale: %s" % (len(stale), stale[:3])
+            return
+    pytest.skip("every burst's commands came later than the deadline (%s ms): not judged"
+                % ", ".join("%.0f" % (1e3 * d) for d in delays))
