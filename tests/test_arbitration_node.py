@@ -160,6 +160,18 @@ FALLBACK_WAIT_S = 10.0
 ATTEMPTS_BURST = 5
 
 
+def _drive_until_fresh(ros, pubs, got, t0, user):
+    """Drive 100 (estimate, pose) pairs, again until the last state is assisted and fresh (a loaded
+    machine can stall the executor past the 50 ms deadline, which makes a state stale for real);
+    returns the stamp just after the last pair."""
+    for _ in range(10):
+        states = _drive(ros, pubs, got, t0, 100, user)
+        t0 += 1.0
+        if states[-1].alpha > 0.3 and not states[-1].estimate_stale:
+            return t0
+    raise AssertionError("the estimate stream never became fresh: %s" % states[-1].reason)
+
+
 def _first_stale_state(ros, pubs, got, t0, since, user):
     """Spin (publishing the user's pose) until a stale state arrives after `since`; (wall time, state) or None."""
     t = t0
@@ -186,15 +198,13 @@ def test_killing_the_estimate_publisher_falls_back_to_off(ros):
             est_node = ros.node("fake_intent_estimator_%d" % attempt)
             pubs["estimate"] = est_node.create_publisher(IntentEstimate, "/intent/estimate", ESTIMATE_QOS)
             assert ros.spin_until(lambda: pubs["estimate"].get_subscription_count() > 0, 10.0)
-        t0 = 100.0 + 10.0 * attempt
-        states = _drive(ros, pubs, got, t0, 100, user)
-        assert states[-1].alpha > 0.3 and not states[-1].estimate_stale
+        t0 = _drive_until_fresh(ros, pubs, got, 100.0 + 10.0 * attempt, user)
         # kill the estimator: destroy its publisher (and node)
         ros.executor.remove_node(est_node)
         ros.nodes.remove(est_node)
         est_node.destroy_node()
         t_kill = time.monotonic()
-        fallback = _first_stale_state(ros, pubs, got, t0 + 1.0, t_kill, user)
+        fallback = _first_stale_state(ros, pubs, got, t0, t_kill, user)
         assert fallback is not None, "attempt %d: no fallback within %g s" % (attempt, FALLBACK_WAIT_S)
         tw, m = fallback
         latencies.append(tw - t_kill)
@@ -210,11 +220,9 @@ def test_a_silent_estimate_publisher_misses_the_deadline_and_falls_back_to_off(r
     user = np.array([-0.01, 0.265, 0.14])
     latencies = []
     for attempt in range(ATTEMPTS):
-        t0 = 100.0 + 10.0 * attempt
-        states = _drive(ros, pubs, got, t0, 100, user)
-        assert states[-1].alpha > 0.3 and not states[-1].estimate_stale
+        t0 = _drive_until_fresh(ros, pubs, got, 100.0 + 10.0 * attempt, user)
         t_stop = time.monotonic()          # the publisher stays alive but publishes nothing more
-        late = _first_stale_state(ros, pubs, got, t0 + 1.0, t_stop, user)
+        late = _first_stale_state(ros, pubs, got, t0, t_stop, user)
         assert late, "attempt %d: no fallback within %g s" % (attempt, FALLBACK_WAIT_S)
         tw, m = late
         latencies.append(tw - t_stop)

@@ -112,9 +112,12 @@ def test_rates_looked_at_object_wins_and_nan_input_gives_invalid_samples(ros):
     assert wins.count("a1") >= 0.9 * len(wins)
     assert all(0.0 <= x <= 1.0 for v in valid for x in v.likelihoods)
     # the gripper is looked at once the eyes move to it
+    # (each predicate reads every sample since the change, not only the newest: a loaded machine
+    # checks it seldom, and the newest can be a blink)
     op.target = (0.0, 0.0, 0.35)
-    assert ros.spin_until(lambda: op.aois[-1].valid and op.aois[-1].likelihoods[6] == max(op.aois[-1].likelihoods),
-                          timeout_s=5)
+    since = len(op.aois)
+    assert ros.spin_until(lambda: any(a.valid and a.likelihoods[6] == max(a.likelihoods) for a in op.aois[since:]),
+                          timeout_s=20)
     # NaN gaze: invalid samples, all zero, nothing non-finite, and the node keeps running
     op.nan = True
     op.aois.clear()
@@ -126,10 +129,13 @@ def test_rates_looked_at_object_wins_and_nan_input_gives_invalid_samples(ros):
     assert all(s.status == GazeSample.STATUS_INVALID_INPUT and not s.valid for s in op.samples[5:])
     assert all(math.isfinite(c) for s in op.samples for c in (s.direction.x, s.direction.y, s.direction.z))
     op.nan = False
-    assert ros.spin_until(lambda: op.aois[-1].valid, timeout_s=5)
+    since = len(op.aois)
+    assert ros.spin_until(lambda: any(a.valid for a in op.aois[since:]), timeout_s=20)
     # a scene with an unknown kind: invalid input, still running
     op.pub_scene.publish(scene_msg(desc, unknown_kind=True))
-    assert ros.spin_until(lambda: op.aois[-1].status == AoiLikelihoods.STATUS_INVALID_INPUT, timeout_s=5)
+    since = len(op.aois)
+    assert ros.spin_until(lambda: any(a.status == AoiLikelihoods.STATUS_INVALID_INPUT for a in op.aois[since:]),
+                          timeout_s=20)
     assert node.core.scene_error and "unknown kind" in node.core.scene_error
 
 
