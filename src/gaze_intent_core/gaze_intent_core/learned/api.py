@@ -28,7 +28,10 @@ subscriptions.
                                         # input_status != 0: refused, no scores (see last_error)
         def describe(self) -> str                       # the start-up log line
 """
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Optional, Protocol
+
+if TYPE_CHECKING:
+    from ..intent.estimator import Estimate
 
 
 class MessageEstimator(Protocol):
@@ -42,8 +45,8 @@ class MessageEstimator(Protocol):
     @classmethod
     def from_params(cls, p: dict) -> "MessageEstimator": ...
 
-    def on_input(self, topic: str, msg, now: float | None) -> bool: ...
+    def on_input(self, topic: str, msg: Any, now: Optional[float]) -> bool: ...
 
-    def estimate(self, msg, now: float | None = None): ...
+    def estimate(self, msg: Any, now: Optional[float] = None) -> "Estimate": ...
 
     def describe(self) -> str: ...

@@ -40,8 +40,10 @@ training record), loaded with allow_pickle=False; a bad file is refused with
 import json
 import os
 from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 FEATURES = ("gaze", "aoi", "progress", "distance", "action")
 SIGNS = np.array([1.0, 1.0, 1.0, -1.0, -1.0])     # how each feature enters the log posterior
@@ -63,12 +65,12 @@ class Candidates:
     size: np.ndarray        # (K, 2) radius, height [m]
     action: np.ndarray      # (K,) 0 pick, 1 place
 
-    def features(self):
+    def features(self) -> np.ndarray:
         """(K, 7) object features in prior.OBJECT_FEATURES order."""
         return np.column_stack([self.color, self.size, self.xy])
 
 
-def candidates_from_scene(scene, intent_names):
+def candidates_from_scene(scene: Any, intent_names: Sequence[str]) -> Candidates:
     """From a SceneState (duck-typed): the Candidates for `intent_names` (pick_i, place_j);
     ValueError if the scene lacks one."""
     objs = {}
@@ -95,7 +97,8 @@ def candidates_from_scene(scene, intent_names):
         action=np.array([0 if n.startswith("pick_") else 1 for n in intent_names], int))
 
 
-def hand_features(hand_now, hand_then, grasp, cands):
+def hand_features(hand_now: ArrayLike, hand_then: ArrayLike, grasp: ArrayLike,
+                  cands: Candidates) -> np.ndarray:
     """(T, K, 3) progress, distance, action mismatch for hand positions (T, 3) now and `horizon_s`
     before (NaN: unknown, features 0), grasp state (T,) 0/1."""
     now = np.asarray(hand_now, float)[:, None, :2]
@@ -110,7 +113,7 @@ def hand_features(hand_now, hand_then, grasp, cands):
     return np.stack([prog, dist, act], axis=2)
 
 
-def gaze_features(ll, n):
+def gaze_features(ll: ArrayLike, n: ArrayLike) -> np.ndarray:
     """(T, K) per-sample window log-likelihoods, shifted so that each row's maximum is 0 (the
     posterior is shift-invariant per row). A goal not scored (-inf) while others were gets the
     row's
@@ -127,14 +130,15 @@ def gaze_features(ll, n):
     return np.maximum(z, -GAZE_FLOOR)
 
 
-def aoi_columns(layout, intent_names):
+def aoi_columns(layout: Any, intent_names: Sequence[str]) -> np.ndarray:
     """The AoI likelihood column of each goal (pick_i: a_i, place_j: b_j) in the message's
     order."""
     return np.array([layout.pick[int(n[5:])] if n.startswith("pick_") else layout.place[int(n[6:])]
                      for n in intent_names], int)
 
 
-def aoi_features(likelihoods, valid, columns, window):
+def aoi_features(likelihoods: ArrayLike, valid: ArrayLike, columns: ArrayLike,
+                 window: int) -> np.ndarray:
     """(T, K) log(AOI_EPS + mean AoI likelihood of each goal over the last `window` valid samples
     at
     or before each sample); log(AOI_EPS) for every goal before the first valid sample."""
@@ -150,14 +154,14 @@ def aoi_features(likelihoods, valid, columns, window):
     return np.log(AOI_EPS + np.where(n > 0, total / np.maximum(n, 1), 0.0))
 
 
-def stack_features(gaze, aoi, hand):
+def stack_features(gaze: ArrayLike, aoi: ArrayLike, hand: ArrayLike) -> np.ndarray:
     """(T, K, 5) in FEATURES order, signed as they enter the log posterior."""
     return np.concatenate([np.asarray(gaze, float)[:, :, None], np.asarray(aoi, float)[:, :, None],
                            hand],
                           axis=2) * SIGNS
 
 
-def log_posterior(X, weights, log_prior):
+def log_posterior(X: np.ndarray, weights: ArrayLike, log_prior: ArrayLike) -> np.ndarray:
     """(T, K) normalised log posterior from signed features X (T, K, F), weights (F,) and the log
     prior (K,) or (T, K)."""
     z = X @ np.asarray(weights, float) + np.asarray(log_prior, float)
@@ -165,7 +169,8 @@ def log_posterior(X, weights, log_prior):
     return z - m - np.log(np.sum(np.exp(z - m), axis=1, keepdims=True))
 
 
-def fit_weights(X, y, log_prior, x0=None, l2=1e-4):
+def fit_weights(X: ArrayLike, y: ArrayLike, log_prior: ArrayLike, x0: Optional[ArrayLike] = None,
+                l2: float = 1e-4) -> Tuple[np.ndarray, float]:
     """Maximum-likelihood weights (F,) of the conditional logit: X (N, K, F) signed features, y
     (N,)
     true goal index, log_prior (N, K). Returns (weights, mean NLL)."""
@@ -201,7 +206,7 @@ class FusionModel:
     metadata: dict = field(default_factory=dict)
     model_id: str = "fused"
 
-    def save(self, path):
+    def save(self, path: str) -> None:
         meta = dict(format=FORMAT, format_version=FORMAT_VERSION, features=list(FEATURES),
                     horizon_s=float(self.horizon_s), kappa=float(self.kappa),
                     gaze_model=self.gaze_model,
@@ -212,11 +217,11 @@ class FusionModel:
         np.savez(tmp, weights=np.asarray(self.weights, float), metadata=np.array(json.dumps(meta)))
         os.replace(tmp, path)
 
-    def gaze_model_path(self, path):
+    def gaze_model_path(self, path: str) -> str:
         return os.path.join(os.path.dirname(os.path.abspath(path)), self.gaze_model)
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: str) -> "FusionModel":
         """Read and check a fusion model file (module docstring); ValueError naming file and
         field."""
         def fail(fld, problem):

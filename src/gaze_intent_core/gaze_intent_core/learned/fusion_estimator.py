@@ -24,15 +24,17 @@ message-level estimator (`learned.api`) around it.
 """
 import bisect
 from collections import deque
+from typing import Any, Optional, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..intent.decision import NONE
 from ..intent.estimator import INPUT_OK, Estimate, IntentEstimator
 from ..intent.features import GRASP_LAG_S
 from ..intent.models import load_model
-from .fusion import (AOI_EPS, FusionModel, aoi_columns, candidates_from_scene, gaze_features,
-                     hand_features, log_posterior, stack_features)
+from .fusion import (AOI_EPS, Candidates, FusionModel, aoi_columns, candidates_from_scene,
+                     gaze_features, hand_features, log_posterior, stack_features)
 from .prior import OperatorPrior
 
 HISTORY_MARGIN_S = 1.0      # hand history kept beyond the horizon
@@ -44,8 +46,9 @@ class FusedCore:
 
     kind = "fused"
 
-    def __init__(self, fusion, gaze_model, prior=None, window_s=None, rate_hz=100.0, kappa=None,
-                 model_id="fused"):
+    def __init__(self, fusion: FusionModel, gaze_model: Any, prior: Optional[OperatorPrior] = None,
+                 window_s: Optional[float] = None, rate_hz: float = 100.0,
+                 kappa: Optional[float] = None, model_id: str = "fused"):
         self.fusion = fusion
         self.kappa = float(fusion.kappa if kappa is None or kappa != kappa else kappa)
         self.window_s = float(fusion.window_s if window_s is None else window_s)
@@ -64,10 +67,10 @@ class FusedCore:
         self._aoi_key = None
         self._aoi_cols = None
 
-    def on_joy(self, t, pressed, now=None):
+    def on_joy(self, t: float, pressed: bool, now: Optional[float] = None) -> None:
         self.gaze.on_joy(t, pressed, now)
 
-    def on_hand(self, t, xyz):
+    def on_hand(self, t: float, xyz: ArrayLike) -> None:
         k = bisect.bisect_right(self._hand_t, t)
         self._hand_t.insert(k, float(t))
         self._hand_p.insert(k, np.asarray(xyz, float))
@@ -75,11 +78,11 @@ class FusedCore:
             del self._hand_t[:-MAX_HAND_STATES], self._hand_p[:-MAX_HAND_STATES]
 
     @property
-    def scene(self):
+    def scene(self) -> Any:
         """The scene the current candidates come from (None before the first)."""
         return self._scene
 
-    def on_scene(self, msg):
+    def on_scene(self, msg: Any) -> None:
         tid = int(msg.trial_id)
         if tid != self._trial_id:
             self._trial_id, self._scene, self._cands = tid, msg, None
@@ -99,7 +102,7 @@ class FusedCore:
             return self._hist[0][1]
         return np.full(3, np.nan)
 
-    def candidates(self, intents):
+    def candidates(self, intents: Sequence[str]) -> Optional[Candidates]:
         if self._scene is None:
             return None
         key = (self._trial_id, tuple(intents))
@@ -113,7 +116,8 @@ class FusedCore:
             self._cands_key = key
         return self._cands
 
-    def step(self, t, names, kinds, indices, likelihoods, valid, now=None):
+    def step(self, t: float, names: Sequence[str], kinds: Sequence[int], indices: Sequence[int],
+             likelihoods: ArrayLike, valid: bool, now: Optional[float] = None) -> Estimate:
         """One AoI sample -> Estimate (model_kind fused)."""
         est = self.gaze.step(t, names, kinds, indices, likelihoods, valid, now)
         est.model_kind, est.model_id, est.kappa = self.kind, self.model_id, self.kappa
@@ -148,7 +152,8 @@ class FusedCore:
                         est.window_samples, self.kappa, self.window_s, self.kind, self.model_id)
 
 
-def load_fused(model_file, prior_file="", window_s=None, rate_hz=100.0, kappa=None):
+def load_fused(model_file: str, prior_file: str = "", window_s: Optional[float] = None,
+               rate_hz: float = 100.0, kappa: Optional[float] = None) -> FusedCore:
     """The FusedCore of a fusion model file (and its GHMM file beside it) and an optional prior
     file; ValueError / FileNotFoundError naming the file and field."""
     fusion = FusionModel.load(model_file)

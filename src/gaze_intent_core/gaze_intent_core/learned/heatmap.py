@@ -24,8 +24,10 @@ the field.
 """
 import json
 import os
+from typing import Optional
 
 import numpy as np
+from numpy.typing import ArrayLike
 import torch
 from torch import nn
 
@@ -44,7 +46,7 @@ META_KEY = "metadata.json"
 class HeatmapNet(nn.Module):
     """(B, T, n_in) input rows -> (B, GRID, GRID) logits."""
 
-    def __init__(self, n_in, hidden=HIDDEN, channels=CHANNELS):
+    def __init__(self, n_in: int, hidden: int = HIDDEN, channels: int = CHANNELS):
         super().__init__()
         self.channels = int(channels)
         self.lstm = nn.LSTM(int(n_in), int(hidden), batch_first=True)
@@ -52,19 +54,19 @@ class HeatmapNet(nn.Module):
         self.up1 = nn.ConvTranspose2d(self.channels, self.channels // 2, 4, stride=2, padding=1)
         self.up2 = nn.ConvTranspose2d(self.channels // 2, 1, 4, stride=2, padding=1)
 
-    def forward(self, x):
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         _, (h, _) = self.lstm(x)
         z = self.dense(h[-1]).view(-1, self.channels, 7, 7)
         return self.up2(torch.relu(self.up1(z)))[:, 0]
 
 
-def log_heatmap(logits):
+def log_heatmap(logits: torch.Tensor) -> torch.Tensor:
     """Logits (B, GRID, GRID) -> log of the distribution over the cells."""
     b = logits.shape[0]
     return torch.log_softmax(logits.reshape(b, -1), dim=1).reshape(b, GRID, GRID)
 
 
-def gaussian_labels(goals_xy, sigma_m=SIGMA_M):
+def gaussian_labels(goals_xy: ArrayLike, sigma_m: float = SIGMA_M) -> np.ndarray:
     """(N, 2) goal positions in metres -> (N, GRID, GRID) float32 blobs, each summing to 1."""
     g = np.asarray(goals_xy, dtype=float).reshape(-1, 1, 1, 2)
     d2 = ((cell_centres()[None] - g) ** 2).sum(-1)
@@ -72,7 +74,7 @@ def gaussian_labels(goals_xy, sigma_m=SIGMA_M):
     return (w / w.sum(axis=(1, 2), keepdims=True)).astype(np.float32)
 
 
-def loss_fn(logits, target, kind="mse"):
+def loss_fn(logits: torch.Tensor, target: torch.Tensor, kind: str = "mse") -> torch.Tensor:
     """Mean over the batch of the loss between softmax(logits) and the target distributions."""
     logp = log_heatmap(logits)
     if kind == "mse":
@@ -83,7 +85,7 @@ def loss_fn(logits, target, kind="mse"):
     raise ValueError("loss %r: expected one of %s" % (kind, ", ".join(LOSSES)))
 
 
-def peak_error_cells(heatmaps, goals_xy):
+def peak_error_cells(heatmaps: ArrayLike, goals_xy: ArrayLike) -> np.ndarray:
     """(N,) distance from each map's most probable cell centre to its goal, in cells (rows and
     columns
     counted in their own cell sizes)."""
@@ -93,14 +95,15 @@ def peak_error_cells(heatmaps, goals_xy):
     return np.linalg.norm(peak - to_cells(np.asarray(goals_xy, dtype=float)), axis=1)
 
 
-def kl_divergence(target, pred, eps=1e-12):
+def kl_divergence(target: ArrayLike, pred: ArrayLike, eps: float = 1e-12) -> np.ndarray:
     """(N,) KL(target || pred) in nats over the grid (the thesis' order: true, then predicted)."""
     p = np.asarray(target, dtype=float).reshape(len(target), -1)
     q = np.asarray(pred, dtype=float).reshape(len(pred), -1)
     return (p * (np.log(p + eps) - np.log(q + eps))).sum(axis=1)
 
 
-def candidate_masks(centres_xy, radii, margin_m=None):
+def candidate_masks(centres_xy: ArrayLike, radii: ArrayLike,
+                    margin_m: Optional[float] = None) -> np.ndarray:
     """(K, GRID * GRID) float 0/1: the cells whose centre lies within each candidate's radius plus
     `margin_m` (default half a cell diagonal, so even a small object owns the cell it stands
     in)."""
@@ -112,7 +115,8 @@ def candidate_masks(centres_xy, radii, margin_m=None):
     return (d2 <= (r ** 2)[:, None, None]).reshape(len(c), -1).astype(float)
 
 
-def candidate_mass(heatmap, centres_xy, radii, margin_m=None):
+def candidate_mass(heatmap: ArrayLike, centres_xy: ArrayLike, radii: ArrayLike,
+                   margin_m: Optional[float] = None) -> np.ndarray:
     """Each candidate's heat-map mass (`candidate_masks`)."""
     return candidate_masks(centres_xy, radii,
                            margin_m) @ np.asarray(heatmap, dtype=float).reshape(-1)
@@ -121,8 +125,8 @@ def candidate_mass(heatmap, centres_xy, radii, margin_m=None):
 class HeatmapModel:
     """A trained net with what it was trained on (`meta`); `predict` maps windows to heat maps."""
 
-    def __init__(self, inputs="both", hidden=HIDDEN, channels=CHANNELS, history=HISTORY, seed=0,
-                 meta=None):
+    def __init__(self, inputs: str = "both", hidden: int = HIDDEN, channels: int = CHANNELS,
+                 history: int = HISTORY, seed: int = 0, meta: Optional[dict] = None):
         if inputs not in INPUT_SETS:
             raise ValueError("inputs %r: expected one of %s" % (inputs, ", ".join(INPUT_SETS)))
         self.inputs = inputs
@@ -134,20 +138,20 @@ class HeatmapModel:
         self.meta = dict(meta or {})
         self.model_id = str(self.meta.get("name", "heatmap"))
 
-    def select(self, windows):
+    def select(self, windows: ArrayLike) -> torch.Tensor:
         """(B, T, len(FEATURES)) rows -> the model's input columns as a float32 tensor."""
         x = np.asarray(windows, dtype=np.float32)[..., self.columns]
         return torch.from_numpy(np.ascontiguousarray(x))
 
     @torch.no_grad()
-    def predict(self, windows, batch=4096):
+    def predict(self, windows: ArrayLike, batch: int = 4096) -> np.ndarray:
         """(B, T, len(FEATURES)) -> (B, GRID, GRID) heat maps (each sums to 1), float32."""
         self.net.eval()
         out = [log_heatmap(self.net(self.select(windows[i:i + batch]))).exp().numpy()
                for i in range(0, len(windows), batch)]
         return np.concatenate(out) if out else np.zeros((0, GRID, GRID), dtype=np.float32)
 
-    def metadata(self):
+    def metadata(self) -> dict:
         meta = dict(self.meta)
         meta.update(format=FORMAT, format_version=FORMAT_VERSION, inputs=self.inputs,
                     features=[FEATURES[i] for i in self.columns], hidden=self.hidden,
@@ -155,7 +159,7 @@ class HeatmapModel:
                     table_half=[TABLE_HALF_X, TABLE_HALF_Y])
         return meta
 
-    def save(self, path):
+    def save(self, path: str) -> None:
         arrays = {k: v.detach().cpu().numpy().astype(np.float32) for k,
                   v in self.net.state_dict().items()}
         arrays[META_KEY] = np.frombuffer(json.dumps(self.metadata(), sort_keys=True).encode(),
@@ -166,7 +170,7 @@ class HeatmapModel:
         os.replace(tmp, path)
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: str) -> "HeatmapModel":
         """Read and check a model file; ValueError("model file <path>: <field> ...") on anything
         wrong."""
         def fail(problem):

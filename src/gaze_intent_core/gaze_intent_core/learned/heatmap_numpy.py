@@ -23,8 +23,14 @@ arithmetic here, in float32 like torch:
 model trained further afterwards needs a new snapshot. tests/test_learned_heatmap.py
 checks the output against torch's to 1e-5.
 """
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.sparse import csr_matrix
+
+if TYPE_CHECKING:
+    from .heatmap import HeatmapModel
 
 
 def _layer_matrix(layer, in_shape):
@@ -42,7 +48,8 @@ def _layer_matrix(layer, in_shape):
 class NumpyHeatmap:
     """One (T, len(FEATURES)) window -> its flat (GRID * GRID,) heat map, as HeatmapModel.net."""
 
-    def __init__(self, columns, w_ih, w_hh, b, a1, c1, m2, c2):
+    def __init__(self, columns: ArrayLike, w_ih: np.ndarray, w_hh: np.ndarray, b: ArrayLike,
+                 a1: ArrayLike, c1: ArrayLike, m2: ArrayLike, c2: float):
         self.columns = np.asarray(columns, dtype=np.intp)
         self.hidden = w_hh.shape[1]
         self.w_ih_t = np.ascontiguousarray(w_ih.T, dtype=np.float32)    # (n_in, 4H), gates scaled
@@ -56,7 +63,7 @@ class NumpyHeatmap:
         self.c2 = np.float32(c2)
 
     @classmethod
-    def from_model(cls, model):
+    def from_model(cls, model: "HeatmapModel") -> "NumpyHeatmap":
         """A snapshot of `model.net`'s weights (HeatmapModel)."""
         net = model.net
         h = model.hidden
@@ -75,7 +82,7 @@ class NumpyHeatmap:
         m2 = _layer_matrix(net.up2, (c // 2, 14, 14))
         return cls(model.columns, w_ih, w_hh, b, a1, c1, m2, float(sd["up2.bias"][0]))
 
-    def logits(self, window):
+    def logits(self, window: ArrayLike) -> np.ndarray:
         """(GRID * GRID,) logits of one window (T, len(FEATURES))."""
         x = np.asarray(window, dtype=np.float32)[:, self.columns]
         g_in = x @ self.w_ih_t + self.b
@@ -101,7 +108,7 @@ class NumpyHeatmap:
         np.maximum(u, 0.0, out=u)
         return self.m2_t @ u + self.c2
 
-    def __call__(self, window):
+    def __call__(self, window: ArrayLike) -> np.ndarray:
         """(GRID * GRID,) heat map (softmax of the logits), float32."""
         z = self.logits(window)
         e = np.exp(z - z.max())

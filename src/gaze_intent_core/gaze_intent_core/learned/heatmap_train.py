@@ -13,8 +13,10 @@ deterministic CPU kernels, so the same seed gives the same weights.
 """
 import time
 from dataclasses import dataclass
+from typing import Any, Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 import torch
 
 from .heatmap import HeatmapModel, gaussian_labels, kl_divergence, loss_fn, peak_error_cells
@@ -34,7 +36,7 @@ class WindowSet:
     def __len__(self):
         return len(self.row)
 
-    def windows(self, idx, history=HISTORY):
+    def windows(self, idx: ArrayLike, history: int = HISTORY) -> np.ndarray:
         """(len(idx), history, n_features) float32 windows of samples `idx`."""
         idx = np.asarray(idx)
         out = np.empty((len(idx), history, self.rows[0].shape[1]), dtype=np.float32)
@@ -46,7 +48,8 @@ class WindowSet:
         return out
 
 
-def window_set(bag_features, keep, stride=1, offset=0):
+def window_set(bag_features: Sequence[Any], keep: Callable[[Any], bool], stride: int = 1,
+               offset: int = 0) -> WindowSet:
     """The samples of the phases of trials `keep(trial)` accepts, every `stride`-th row from
     `offset`."""
     rows, bags, rr, goals, phases, actions, prog = [], [], [], [], [], [], []
@@ -73,8 +76,9 @@ def window_set(bag_features, keep, stride=1, offset=0):
                      cat(phases).astype(int), cat(actions).astype(int), cat(prog))
 
 
-def train(model: HeatmapModel, data: WindowSet, epochs=8, batch=128, lr=2e-3, loss="mse",
-          samples_per_epoch=None, log=None):
+def train(model: HeatmapModel, data: WindowSet, epochs: int = 8, batch: int = 128,
+          lr: float = 2e-3, loss: str = "mse", samples_per_epoch: Optional[int] = None,
+          log: Optional[Callable[[str], None]] = None) -> List[float]:
     """Adam on `data` for `epochs`; returns the mean training loss per epoch. `samples_per_epoch`
     (default all) are drawn without replacement each epoch from the seeded generator."""
     rng = np.random.default_rng(model.seed)
@@ -104,7 +108,8 @@ def train(model: HeatmapModel, data: WindowSet, epochs=8, batch=128, lr=2e-3, lo
     return history
 
 
-def score(model: HeatmapModel, data: WindowSet, batch=4096):
+def score(model: HeatmapModel, data: WindowSet,
+          batch: int = 4096) -> Tuple[np.ndarray, np.ndarray]:
     """Per sample: peak distance error in cells, KL(label || prediction); and the heat maps'
     peaks."""
     err, kl = np.empty(len(data)), np.empty(len(data))

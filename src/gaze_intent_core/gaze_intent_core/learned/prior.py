@@ -24,8 +24,10 @@ import json
 import math
 import os
 from dataclasses import dataclass
+from typing import Optional, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 OBJECT_FEATURES = ("r", "g", "b", "radius", "height", "x", "y")
 # colour in [0, 1]; sizes and positions in metres: 5 cm of size or 30 cm of position count
@@ -48,7 +50,7 @@ class Gmm:
     means: np.ndarray
     covs: np.ndarray
 
-    def log_component_density(self, X):
+    def log_component_density(self, X: ArrayLike) -> np.ndarray:
         """(N, C) log w_c N(x | mu_c, Sigma_c)."""
         X = np.atleast_2d(np.asarray(X, float))
         out = np.empty((len(X), len(self.weights)))
@@ -61,7 +63,7 @@ class Gmm:
                          - 0.5 * np.sum(z * z, axis=0))
         return out
 
-    def log_density(self, X):
+    def log_density(self, X: ArrayLike) -> np.ndarray:
         """(N,) log p(x)."""
         return _logsumexp(self.log_component_density(X), axis=1)
 
@@ -81,7 +83,8 @@ def _kmeanspp(X, k, rng):
     return np.array(centres)
 
 
-def fit_gmm(X, n_components, seed=0, n_iter=200, tol=1e-6, reg=1e-3):
+def fit_gmm(X: ArrayLike, n_components: int, seed: int = 0, n_iter: int = 200, tol: float = 1e-6,
+            reg: float = 1e-3) -> Tuple[Gmm, float]:
     """EM for a full-covariance GMM on X (N, D): (Gmm, final mean log-likelihood).
 
     `reg` is added to every covariance's diagonal (a variance floor: a component
@@ -115,7 +118,7 @@ def fit_gmm(X, n_components, seed=0, n_iter=200, tol=1e-6, reg=1e-3):
     return gmm, float(gmm.log_density(X).mean())
 
 
-def standardise(features):
+def standardise(features: ArrayLike) -> np.ndarray:
     """Object features (N, 7) in OBJECT_FEATURES order -> the units the GMM sees."""
     F = np.atleast_2d(np.asarray(features, float))
     if F.shape[1] != len(OBJECT_FEATURES):
@@ -127,7 +130,8 @@ def standardise(features):
 class OperatorPrior:
     """P(candidate) from a GMM over the features of the objects an operator chose."""
 
-    def __init__(self, gmm=None, floor=0.05, operator="", n_trials=0, base=None):
+    def __init__(self, gmm: Optional[Gmm] = None, floor: float = 0.05, operator: str = "",
+                 n_trials: int = 0, base: Optional[Gmm] = None):
         if not 0.0 < float(floor) <= 1.0:
             raise ValueError("prior floor %r must be in (0, 1]" % floor)
         self.gmm = gmm
@@ -137,8 +141,9 @@ class OperatorPrior:
         self.n_trials = int(n_trials)
 
     @classmethod
-    def fit(cls, chosen_features, n_components=3, floor=0.05, seed=0, operator="", reg=PRIOR_REG,
-            offered_features=None):
+    def fit(cls, chosen_features: ArrayLike, n_components: int = 3, floor: float = 0.05,
+            seed: int = 0, operator: str = "", reg: float = PRIOR_REG,
+            offered_features: Optional[ArrayLike] = None) -> "OperatorPrior":
         """From the features (N, 7) of N chosen objects; with no data the prior is uniform.
 
         With `offered_features` (every candidate of the same trials) the prior is
@@ -157,7 +162,7 @@ class OperatorPrior:
             base, _ = fit_gmm(standardise(offered_features), n_components, seed=seed, reg=reg)
         return cls(gmm, floor, operator, len(F), base)
 
-    def probabilities(self, candidate_features):
+    def probabilities(self, candidate_features: ArrayLike) -> np.ndarray:
         """(K,) prior over K candidates (uniform without a fitted mixture)."""
         F = standardise(candidate_features)
         k = len(F)
@@ -169,7 +174,7 @@ class OperatorPrior:
         p = np.exp(ld - ld.max())
         return (1.0 - self.floor) * p / p.sum() + self.floor / k
 
-    def save(self, path):
+    def save(self, path: str) -> None:
         """An .npz of the mixtures' arrays and a JSON metadata member (no pickle)."""
         meta = dict(format=PRIOR_FORMAT, format_version=PRIOR_FORMAT_VERSION,
                     features=list(OBJECT_FEATURES),
@@ -186,7 +191,7 @@ class OperatorPrior:
         os.replace(tmp, path)
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: str) -> "OperatorPrior":
         """Read and check a prior file; ValueError "prior file <path>: <field>: <problem>"."""
         def fail(field, problem):
             raise ValueError("prior file %s: %s: %s" % (path, field, problem))

@@ -9,7 +9,10 @@ compared with a uniform prior. The recorded datasets cannot show this: the
 protocol cues every (pick, place) pair equally often in random colours, so
 no operator there has a preference to learn.
 """
+from typing import Dict, Sequence, Tuple
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .prior import OperatorPrior
 
@@ -23,7 +26,8 @@ PREFERRED = {(1, 1), (2, 1)}
 PREFERENCE_RATIO = 10.0
 
 
-def scene(k, rng):
+def scene(k: int, rng: np.random.Generator
+          ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(features (K, 7), colour index (K,), size index (K,), positions along the line (K,))."""
     ci = rng.integers(len(PALETTE), size=k)
     si = rng.integers(len(RADII), size=k)
@@ -32,19 +36,21 @@ def scene(k, rng):
     return F, ci, si, pos
 
 
-def choose(ci, si, rng):
+def choose(ci: ArrayLike, si: ArrayLike, rng: np.random.Generator) -> int:
     """The instructor's choice under the known preference."""
     w = np.array([PREFERENCE_RATIO if (c, s) in PREFERRED else 1.0 for c, s in zip(ci, si)])
     return int(rng.choice(len(w), p=w / w.sum()))
 
 
-def gaze_loglik(pos, target, sigma_m, rng):
+def gaze_loglik(pos: np.ndarray, target: int, sigma_m: float,
+                rng: np.random.Generator) -> np.ndarray:
     """The log N(observed gaze | each object's position, sigma) for a gaze aimed at `target`."""
     obs = pos[target] + rng.normal(0.0, sigma_m)
     return -0.5 * ((obs - pos) / sigma_m) ** 2
 
 
-def learn(n_train, k_train, rng, n_components=3, seed=0, ratio=True):
+def learn(n_train: int, k_train: int, rng: np.random.Generator, n_components: int = 3,
+          seed: int = 0, ratio: bool = True) -> OperatorPrior:
     """The OperatorPrior from n_train choices in scenes of k_train objects (`ratio`: against the
     objects
     offered, `prior.OperatorPrior.fit`)."""
@@ -57,7 +63,8 @@ def learn(n_train, k_train, rng, n_components=3, seed=0, ratio=True):
                              offered_features=np.array(offered) if ratio else None)
 
 
-def map_accuracy(prior, ks, n_test, sigma_m, rng):
+def map_accuracy(prior: OperatorPrior, ks: Sequence[int], n_test: int, sigma_m: float,
+                 rng: np.random.Generator) -> Dict[int, Tuple[float, float]]:
     """{K: (accuracy with the learned prior, accuracy with a uniform prior)} over n_test scenes
     each;
     both see the same scenes, choices and gaze."""
@@ -74,8 +81,9 @@ def map_accuracy(prior, ks, n_test, sigma_m, rng):
     return out
 
 
-def sweep(seed=3, n_train=50, ks=(2, 4, 6, 8, 12, 16, 20), n_test=400, sigma_m=0.06, repeats=3,
-          ratio=True):
+def sweep(seed: int = 3, n_train: int = 50, ks: Sequence[int] = (2, 4, 6, 8, 12, 16, 20),
+          n_test: int = 400, sigma_m: float = 0.06, repeats: int = 3,
+          ratio: bool = True) -> Dict[int, Tuple[float, float]]:
     """The Fig. 4g curve: mean over `repeats` instructors' learned priors, {K: (learned,
     uniform)}."""
     acc = {int(k): np.zeros(2) for k in ks}
