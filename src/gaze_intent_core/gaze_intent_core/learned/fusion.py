@@ -45,6 +45,8 @@ from typing import Any, Optional, Sequence, Tuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .npz_file import check_format, json_member, open_npz, write_npz
+
 FEATURES = ("gaze", "aoi", "progress", "distance", "action")
 SIGNS = np.array([1.0, 1.0, 1.0, -1.0, -1.0])     # how each feature enters the log posterior
 GAZE_FLOOR = 5.0       # nats per sample below the best goal (module docstring)
@@ -212,10 +214,8 @@ class FusionModel:
                     gaze_model=self.gaze_model,
                     window_s=float(self.window_s), aoi_window_s=float(self.aoi_window_s),
                     metadata=self.metadata)
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        tmp = path + ".tmp.npz"
-        np.savez(tmp, weights=np.asarray(self.weights, float), metadata=np.array(json.dumps(meta)))
-        os.replace(tmp, path)
+        write_npz(path, {"weights": np.asarray(self.weights, float),
+                         "metadata": np.array(json.dumps(meta))})
 
     def gaze_model_path(self, path: str) -> str:
         return os.path.join(os.path.dirname(os.path.abspath(path)), self.gaze_model)
@@ -226,33 +226,15 @@ class FusionModel:
         field."""
         def fail(fld, problem):
             raise ValueError("fusion model file %s: %s: %s" % (path, fld, problem))
-        if not os.path.exists(path):
-            raise FileNotFoundError("fusion model file %s does not exist" % path)
-        try:
-            npz = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            fail("file", "not an npz archive (%s)" % exc)
-        with npz:
-            for key in ("weights", "metadata"):
-                if key not in npz.files:
-                    fail(key, "missing")
-            try:
-                meta = json.loads(str(npz["metadata"]))
-            except ValueError as exc:
-                fail("metadata", "not JSON (%s)" % exc)
+        with open_npz(path, "fusion model file", fail) as npz:
+            if "weights" not in npz.files:
+                fail("weights", "missing")
+            meta = json_member(npz, "metadata", fail)
             try:
                 w = np.asarray(npz["weights"], float)
             except ValueError as exc:
                 fail("weights", str(exc))
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            fail("format",
-                 "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta,
-                                      FORMAT))
-        if meta.get("format_version") != FORMAT_VERSION:
-            fail("format_version", "%r, expected %d" % (meta.get("format_version"),
-                                                        FORMAT_VERSION))
-        if meta.get("features") != list(FEATURES):
-            fail("features", "%r, expected %r" % (meta.get("features"), list(FEATURES)))
+        check_format(meta, FORMAT, FORMAT_VERSION, fail, FEATURES)
         if w.shape != (len(FEATURES),) or not np.isfinite(w).all():
             fail("weights", "must be %d finite numbers, got shape %s" % (len(FEATURES), w.shape))
         for key, lo in (("horizon_s", 0.0), ("window_s", 0.0), ("aoi_window_s", 0.0)):

@@ -33,6 +33,7 @@ from torch import nn
 
 from .inputs import (FEATURES, GRID, HISTORY, INPUT_SETS, TABLE_HALF_X, TABLE_HALF_Y, cell_centres,
                      cell_size, to_cells)
+from .npz_file import check_format, write_npz
 
 FORMAT = "gaze_intent_nodes.heatmap"
 FORMAT_VERSION = 1
@@ -164,10 +165,7 @@ class HeatmapModel:
                   v in self.net.state_dict().items()}
         arrays[META_KEY] = np.frombuffer(json.dumps(self.metadata(), sort_keys=True).encode(),
                                          dtype=np.uint8)
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        tmp = path + ".tmp.npz"
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
+        write_npz(path, arrays)
 
     @classmethod
     def load(cls, path: str) -> "HeatmapModel":
@@ -188,12 +186,8 @@ class HeatmapModel:
             meta = json.loads(bytes(arrays.pop(META_KEY)).decode())
         except ValueError as exc:
             fail("%s is not JSON (%s)" % (META_KEY, exc))
-        if not isinstance(meta, dict):
-            fail("%s is not an object" % META_KEY)
-        if meta.get("format") != FORMAT:
-            fail("format %r, expected %r" % (meta.get("format"), FORMAT))
-        if meta.get("format_version") != FORMAT_VERSION:
-            fail("format_version %r, expected %d" % (meta.get("format_version"), FORMAT_VERSION))
+        check_format(meta, FORMAT, FORMAT_VERSION,
+                     lambda field, problem: fail(field + " " + problem))
         for key, want in (("grid", GRID), ("table_half", [TABLE_HALF_X, TABLE_HALF_Y])):
             if meta.get(key) != want:
                 fail("%s %r, this code's heat map has %r" % (key, meta.get(key), want))

@@ -22,12 +22,13 @@ refused naming file and field.
 """
 import json
 import math
-import os
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from .npz_file import check_format, json_member, open_npz, write_npz
 
 OBJECT_FEATURES = ("r", "g", "b", "radius", "height", "x", "y")
 # colour in [0, 1]; sizes and positions in metres: 5 cm of size or 30 cm of position count
@@ -185,38 +186,16 @@ class OperatorPrior:
             if g is not None:
                 arrays.update({prefix + "weights": g.weights, prefix + "means": g.means,
                                prefix + "covs": g.covs})
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        tmp = path + ".tmp.npz"
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
+        write_npz(path, arrays)
 
     @classmethod
     def load(cls, path: str) -> "OperatorPrior":
         """Read and check a prior file; ValueError "prior file <path>: <field>: <problem>"."""
         def fail(field, problem):
             raise ValueError("prior file %s: %s: %s" % (path, field, problem))
-        if not os.path.exists(path):
-            raise FileNotFoundError("prior file %s does not exist" % path)
-        try:
-            npz = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            fail("file", "not an npz archive (%s)" % exc)
-        with npz:
-            if "metadata" not in npz.files:
-                fail("metadata", "missing")
-            try:
-                meta = json.loads(str(npz["metadata"]))
-            except ValueError as exc:
-                fail("metadata", "not JSON (%s)" % exc)
-            if not isinstance(meta, dict) or meta.get("format") != PRIOR_FORMAT:
-                fail("format",
-                     "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta,
-                                          PRIOR_FORMAT))
-            if meta.get("format_version") != PRIOR_FORMAT_VERSION:
-                fail("format_version", "%r, expected %d" % (meta.get("format_version"),
-                                                            PRIOR_FORMAT_VERSION))
-            if meta.get("features") != list(OBJECT_FEATURES):
-                fail("features", "%r, expected %r" % (meta.get("features"), list(OBJECT_FEATURES)))
+        with open_npz(path, "prior file", fail) as npz:
+            meta = json_member(npz, "metadata", fail)
+            check_format(meta, PRIOR_FORMAT, PRIOR_FORMAT_VERSION, fail, OBJECT_FEATURES)
             floor = meta.get("floor")
             if not isinstance(floor, (int, float)) or not 0.0 < floor <= 1.0:
                 fail("floor", "%r is not in (0, 1]" % (floor,))

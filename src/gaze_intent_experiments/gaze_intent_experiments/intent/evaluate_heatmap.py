@@ -217,6 +217,8 @@ def fig_over_time(path, res, configuration, names):
 
 def report_lines(report_dir, hm, ghmm_metrics=None):
     """report.md section: the thesis' metrics per model and the readout beside the GHMMs."""
+    from .report import figure
+
     res = hm["models"]
     L = ["", "## LSTM heat map (thesis, seed 001): six models on unseen operators", "",
          "Distance from the heat map's peak to the goal in cells of the 28 x 28 grid and "
@@ -247,9 +249,8 @@ def report_lines(report_dir, hm, ghmm_metrics=None):
     L += ["", "Over time within the action (unseen operators; the thesis' Fig. 4.5):", ""]
     for c in configs:
         for names, tag in ((["M1", "M2", "M3"], "all"), (["M4", "M5", "M6"], "one")):
-            fn = "heatmap_over_time_%s_%s.png" % (c, tag)
-            fig_over_time(os.path.join(report_dir, fn), res, c, names)
-            L.append("![heat map over time %s %s](%s)" % (c, tag, fn))
+            L.append(figure(report_dir, "heatmap_over_time_%s_%s.png" % (c, tag), fig_over_time,
+                            res, c, names, alt="heat map over time %s %s" % (c, tag)))
     L += ["", "### Readout to intentions beside the GHMMs", "",
           "Each candidate's probability is its heat-map mass (the action's candidates, by the "
           "grasp state); a "

@@ -34,6 +34,12 @@ def _plt():
     return plt
 
 
+def figure(report_dir, fn, draw, *args, alt):
+    """Draw a figure into report_dir/fn (`draw(path, *args)`); its markdown image line."""
+    draw(os.path.join(report_dir, fn), *args)
+    return "![%s](%s)" % (alt, fn)
+
+
 def fig_confusion(path, block, title):
     plt = _plt()
     labels = block["labels"]
@@ -227,9 +233,8 @@ def write_report(report_dir, metrics, traces):
           "paper):", ""]
     for c in configs:
         if any(((metrics.get(n) or {}).get(c) or {}).get("kappa_curve") for n in MODELS):
-            fn = "kappa_curve_%s.png" % c
-            fig_curve(os.path.join(report_dir, fn), metrics, c)
-            L.append("![kappa curve %s](%s)" % (c, fn))
+            L.append(figure(report_dir, "kappa_curve_%s.png" % c, fig_curve, metrics, c,
+                            alt="kappa curve %s" % c))
     L += ["", "## Tables 1-2 at κ = %g: with and without the grasp-state feature" % ds["kappa"],
           "",
           "| model | configuration | accuracy | paper | predictability | paper | seen ops "
@@ -284,9 +289,8 @@ def write_report(report_dir, metrics, traces):
                  or {}).get("kappa_calibrated") or (metrics.get(name) or {}).get(c)
             if not b or not b["delivered"]:
                 continue
-            fn = "confusion_%s_%s.png" % (name, c)
-            fig_confusion(os.path.join(report_dir, fn), b, "%s, %s (row-normalised)" % (name, c))
-            L.append("![%s %s](%s)" % (name, c, fn))
+            L.append(figure(report_dir, "confusion_%s_%s.png" % (name, c), fig_confusion, b,
+                            "%s, %s (row-normalised)" % (name, c), alt="%s %s" % (name, c)))
     L += ["", "## Window sweep (Fig. 12)", "",
           "Paper optimum (naive, κ = 0): lined-up 0.9 s (78 % / 77 %), triangle 1.3 s (75 % / 78 "
           "%). Ours: the Δt of highest test accuracy at κ = 0, at the main window's calibrated κ "
@@ -327,16 +331,14 @@ def write_report(report_dir, metrics, traces):
     L.append("")
     for c in configs:
         if any((metrics["window_sweep"].get(n) or {}).get(c) for n in ("naive", "semantic")):
-            fn = "window_sweep_%s.png" % c
-            fig_sweep(os.path.join(report_dir, fn), metrics["window_sweep"], c)
-            L.append("![sweep %s](%s)" % (c, fn))
+            L.append(figure(report_dir, "window_sweep_%s.png" % c, fig_sweep,
+                            metrics["window_sweep"], c, alt="sweep %s" % c))
     L += ["", "## Likelihood traces of example trials (Fig. 10)", ""]
     for (name, c), trs in sorted(traces.items()):
         for k, tr in enumerate(trs[:1]):
-            fn = "trace_%s_%s_%d.png" % (name, c, k)
-            fig_trace(os.path.join(report_dir, fn), tr,
-                      "%s, %s, trial %s" % (name, c, tr["trial"]))
-            L.append("![trace %s %s](%s)" % (name, c, fn))
+            L.append(figure(report_dir, "trace_%s_%s_%d.png" % (name, c, k), fig_trace, tr,
+                            "%s, %s, trial %s" % (name, c, tr["trial"]),
+                            alt="trace %s %s" % (name, c)))
     L.append("")
     with open(os.path.join(report_dir, "report.md"), "w", encoding="utf-8") as f:
         f.write("\n".join(L))

@@ -154,6 +154,16 @@ def load_config(path=None):
     return cfg
 
 
+def cli_config(path):
+    """load_config for a command line: the config, or None after the one-line error on stderr
+    (the command then exits with 2)."""
+    try:
+        return load_config(path)
+    except ValueError as exc:
+        print("error: %s" % exc, file=sys.stderr)
+        return None
+
+
 def split_of(trials, cfg):
     """The protocol's train / test / calibration sets (`dataset.split_trials`) for a config."""
     sp = cfg.get("split") or DEFAULT_SPLIT
@@ -309,10 +319,8 @@ def main(argv=None):
     ap.add_argument("--only", default=None,
                     help="comma-separated subset of %s" % ",".join(MODEL_NAMES))
     a = ap.parse_args(argv)
-    try:
-        cfg = load_config(a.config)
-    except ValueError as exc:
-        print("error: %s" % exc, file=sys.stderr)
+    cfg = cli_config(a.config)
+    if cfg is None:
         return 2
     if a.operators:
         cfg["training_operators"] = [s for s in a.operators.split(",") if s]
