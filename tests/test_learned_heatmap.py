@@ -11,8 +11,9 @@ torch = pytest.importorskip("torch")
 
 from gaze_intent_core.learned import heatmap as hmap  # noqa: E402
 from gaze_intent_core.learned.heatmap_train import WindowSet, score, train  # noqa: E402
-from gaze_intent_core.learned.inputs import (FEATURES, GRID, HISTORY, InputState, cell_centres,  # noqa: E402
-                                              gaze_on_table, to_cells)
+from gaze_intent_core.learned.inputs import (FEATURES, GAZE_MID_Z, GRID, HISTORY,  # noqa: E402
+                                              InputState, cell_centres, gaze_on_table, gaze_points,
+                                              to_cells)
 from gaze_intent_core.geometry import look_at_matrix, matrix_to_quat  # noqa: E402
 
 torch.set_num_threads(1)
@@ -32,6 +33,21 @@ def test_gaze_ray_hits_the_table_where_it_looks():
     assert gaze_on_table((0.0, 0.0, 0.0), eye, q) is None                      # invalid sample
 
 
+def test_gaze_points_on_the_table_and_at_the_cylinders_mid_height():
+    # the gaze on a cylinder's body at mid-height: the table point lies beyond it, the mid-height
+    # point on its axis
+    eye = np.array([-1.1, 0.0, 0.75])
+    body = np.array([0.0, 0.25, GAZE_MID_Z])
+    R = look_at_matrix(eye, np.array([0.05, 0.0, 0.0]))
+    d_viewer = R.T @ ((body - eye) / np.linalg.norm(body - eye))
+    x, y, mx, my = gaze_points(d_viewer, eye, matrix_to_quat(R))
+    assert (mx, my) == pytest.approx((0.0, 0.25), abs=1e-9)
+    s = eye[2] / (eye[2] - GAZE_MID_Z)          # the ray goes on to z = 0
+    assert (x, y) == pytest.approx(tuple(eye[:2] + s * (body[:2] - eye[:2])), abs=1e-9)
+    assert x > 0.15                               # 17 cm beyond the axis: the reason for mx, my
+    assert gaze_points((0.0, 0.0, 0.0), eye, matrix_to_quat(R)) is None
+
+
 def test_grid_orientation_and_cells():
     c = cell_centres()
     assert c.shape == (GRID, GRID, 2)
@@ -45,17 +61,18 @@ def test_input_state_velocity_grasp_lag_and_padding():
         s.on_hand(k / 90.0, (0.5 * k / 90.0, 0.0, 0.1))
     s.on_joy(0.0, False)
     s.on_joy(0.100, True)
-    s.on_gaze(0.1, (0.25, -0.325))
+    s.on_gaze(0.1, (0.25, -0.325, 0.1, 0.13))
     s.on_gripper(0.1, (0.25, 0.0, 0.2))
     r = s.row(0.12)                           # the press at 0.100 is not yet 50 ms old
     f = dict(zip(FEATURES, r))
     assert f["hand_vx"] == pytest.approx(0.5, rel=1e-5) and f["hand_vy"] == 0
     assert (f["gaze_x"], f["gaze_y"], f["gaze_valid"]) == pytest.approx((0.5, -0.5, 1.0))
+    assert (f["gaze_mx"], f["gaze_my"]) == pytest.approx((0.2, 0.2))
     assert f["grasp"] == 0.0 and f["gripper_z"] == pytest.approx(0.2)
     assert dict(zip(FEATURES, s.row(0.16)))["grasp"] == 1.0
     s.on_gaze(0.17, None)                     # invalid: the point is held, the flag drops
     f = dict(zip(FEATURES, s.row(0.17)))
-    assert (f["gaze_x"], f["gaze_valid"]) == pytest.approx((0.5, 0.0))
+    assert (f["gaze_x"], f["gaze_mx"], f["gaze_valid"]) == pytest.approx((0.5, 0.2, 0.0))
     w = s.window()
     assert w.shape == (4, len(FEATURES)) and np.array_equal(w[0], w[1])   # 3 rows, first repeated
 
@@ -66,7 +83,7 @@ def test_net_shapes_and_heatmap_sums_to_one():
     assert out.shape == (5, GRID, GRID)
     hm = m.predict(np.random.default_rng(0).normal(size=(3, HISTORY, len(FEATURES))))
     assert hm.shape == (3, GRID, GRID) and np.allclose(hm.sum(axis=(1, 2)), 1.0, atol=1e-5)
-    assert len(hmap.HeatmapModel("hand").columns) == 6 and len(hmap.HeatmapModel("gaze").columns) == 3
+    assert len(hmap.HeatmapModel("hand").columns) == 6 and len(hmap.HeatmapModel("gaze").columns) == 5
 
 
 @pytest.mark.parametrize("inputs, hidden, channels, history", [("both", 100, 16, HISTORY), ("hand", 12, 4, 7),

@@ -25,8 +25,10 @@ clock, a Joy with no buttons[0] or a pose that is not finite is dropped. Either
 way last_error / last_fault say so for the node's log and /diagnostics.
 """
 import math
+from typing import Any, Optional, Sequence, Tuple, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..intent.decision import NONE
 from ..intent.estimator import (INPUT_BAD_LAYOUT, INPUT_BAD_STAMP, INPUT_OK, INPUT_OUT_OF_RANGE,
@@ -35,20 +37,21 @@ from ..intent.features import AoiLayout
 from ..timing import stamp_to_sec
 from .heatmap import HeatmapModel, candidate_masks
 from .heatmap_numpy import NumpyHeatmap
-from .inputs import FEATURES, InputState, SceneSnapshot, gaze_on_table
+from .inputs import FEATURES, InputState, SceneSnapshot, gaze_points
 
 GRASP_COLUMN = FEATURES.index("grasp")
 DEFAULT_THRESHOLD = 0.5     # more than half of the heat map's mass on one candidate
 
 
-def masks_of(pick, place):
+def masks_of(pick: Sequence[Sequence[float]], place: Sequence[Sequence[float]]) -> np.ndarray:
     """(K, GRID * GRID) masks of the candidates pick_0.., place_0.. ([[x, y, radius]] per
     index)."""
     c = np.asarray(list(pick) + list(place), dtype=float).reshape(-1, 3)
     return candidate_masks(c[:, :2], c[:, 2])
 
 
-def readout(heatmaps, grasping, n_pick, masks, threshold):
+def readout(heatmaps: ArrayLike, grasping: ArrayLike, n_pick: int, masks: ArrayLike,
+            threshold: float) -> Tuple[np.ndarray, Union[int, np.ndarray]]:
     """(masses, winners) of heat maps (B, GRID, GRID) or one (GRID, GRID); `masks` from `masks_of`,
     the
     first `n_pick` rows the pick candidates; `grasping` per map: the place candidates count, else
@@ -86,7 +89,8 @@ class LstmEstimator:
               "/world/gripper/pose", "/world/scene")
     extra_params = []
 
-    def __init__(self, model: HeatmapModel, threshold=DEFAULT_THRESHOLD, rate_hz=100.0):
+    def __init__(self, model: HeatmapModel, threshold: float = DEFAULT_THRESHOLD,
+                 rate_hz: float = 100.0):
         self.model = model
         # the net's weights, for one window at a time
         self.forward = NumpyHeatmap.from_model(model)
@@ -103,7 +107,7 @@ class LstmEstimator:
         self._masks_key = None     # counts moved (the carried cylinder moves with the gripper)
 
     @classmethod
-    def from_params(cls, p):
+    def from_params(cls, p: dict) -> "LstmEstimator":
         """From the node's parameters: model_file (a heat-map model), kappa (the mass threshold;
         not
         given / NaN: DEFAULT_THRESHOLD), rate_hz. torch runs on one thread."""
@@ -118,7 +122,7 @@ class LstmEstimator:
                              "1)" % (k,))
         return cls(model, threshold, p.get("rate_hz", 100.0))
 
-    def describe(self):
+    def describe(self) -> str:
         m = self.model
         return ("lstm heat map %s (%s inputs %s, trained on %s), %d steps of %.0f ms, mass "
                 "threshold %g"
@@ -131,7 +135,7 @@ class LstmEstimator:
         self.last_fault = "%s: %s" % (topic, reason)
         return False
 
-    def on_input(self, topic, msg, now=None):
+    def on_input(self, topic: str, msg: Any, now: Optional[float] = None) -> bool:
         if topic == "/world/scene":
             self.scene = SceneSnapshot(msg)
             return True
@@ -144,8 +148,8 @@ class LstmEstimator:
             point = None
             if msg.valid and self.scene is not None:
                 d = msg.direction
-                point = gaze_on_table((d.x, d.y, d.z), self.scene.viewer_position,
-                                      self.scene.viewer_quat)
+                point = gaze_points((d.x, d.y, d.z), self.scene.viewer_position,
+                                    self.scene.viewer_quat)
             self.state.on_gaze(t, point)
         elif topic == "/teleop/controller/joy":
             if len(msg.buttons) < 1:
@@ -172,7 +176,7 @@ class LstmEstimator:
                         self.threshold, self.model.history / self.rate_hz, self.kind,
                         self.model_id, input_status=status, error=text)
 
-    def estimate(self, msg, now=None):
+    def estimate(self, msg: Any, now: Optional[float] = None) -> Estimate:
         t = stamp_to_sec(msg.header.stamp)
         try:
             check_stamp(t, now, "AoI")

@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gaze_intent_core.learned.inputs import FEATURES, InputState, SceneSnapshot, gaze_on_table
+from gaze_intent_core.learned.inputs import FEATURES, InputState, SceneSnapshot, gaze_points
+from gaze_intent_core.learned.npz_file import write_npz
 from gaze_intent_core.timing import stamp_to_sec
 from gaze_intent_nodes.bag.schema import (CONTROLLER_JOY, CONTROLLER_POSE, GAZE_SAMPLE,
                                           WORLD_GRIPPER_POSE, WORLD_SCENE, WORLD_TRIAL)
@@ -102,8 +103,8 @@ def _stream_bag(path):
                 point = None
                 if msg.valid and scene is not None:
                     d = msg.direction
-                    point = gaze_on_table((d.x, d.y, d.z), scene.viewer_position,
-                                          scene.viewer_quat)
+                    point = gaze_points((d.x, d.y, d.z), scene.viewer_position,
+                                        scene.viewer_quat)
                 state.on_gaze(t, point)
                 pending = t
             elif topic == CONTROLLER_POSE:
@@ -158,10 +159,8 @@ def save_features(path, bf):
                 participant=bf.participant,
                 source=bag_signature(bf.bag) if os.path.isdir(bf.bag) else None,
                 trials=[vars(g) for g in bf.trials])
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    tmp = path + ".tmp.npz"
-    np.savez(tmp, t=bf.t, X=bf.X, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8))
-    os.replace(tmp, path)
+    write_npz(path, {"t": bf.t, "X": bf.X,
+                     "meta": np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)})
 
 
 def load_features(path, bag=None):
