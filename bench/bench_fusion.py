@@ -88,7 +88,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     naive = load_model(os.path.join(a.models, "naive.npz"), expect_kind="naive")
     fusion = (FusionModel.load(a.fusion) if os.path.exists(a.fusion)
-              else FusionModel(np.array([3.0, 0.7, 6.0, 2.0, 4.0]), 0.4, 0.5, "naive.npz", 0.9))
+              else FusionModel(np.array([3.0, 0.7, 6.0, 2.0, 4.0, 0.4, 0.6]), 0.4, 0.5, "naive.npz",
+                               0.9, distance_cap_m=0.3))
     rng = np.random.default_rng(1)
     prior = OperatorPrior.fit(rng.uniform(0, 1, (40, 7)) * [1, 1, 1, 0.05, 0.2, 0.6, 0.5], n_components=3)
     data = inputs(a.samples)

@@ -24,17 +24,23 @@ def test_posterior_is_the_hand_computed_product():
     ll = np.array([[-30.0, -40.0]])          # window log-likelihoods of 10 samples
     now, then = np.array([[0.1, 0.25, 0.3]]), np.array([[-0.1, 0.25, 0.3]])
     aoi = np.log(AOI_EPS + np.array([[0.6, 0.1]]))
-    X = stack_features(gaze_features(ll, [10]), aoi, hand_features(now, then, [0.0], c))
-    w = np.array([2.0, 0.5, 5.0, 1.5, 3.0])
+    memory = np.log(AOI_EPS + np.array([[[0.3, 0.2], [0.4, 0.1]]]))   # (T, K, 1 s / 2 s)
+    w = np.array([2.0, 0.5, 5.0, 1.5, 3.0, 0.8, 1.2])
     prior = np.array([0.7, 0.3])
-    got = np.exp(log_posterior(X, w, np.log(prior)))[0]
     # by hand: gaze -3 / -4 per sample; progress toward pick_0: 0.4 - 0.2 = 0.2 m, toward place_0:
-    # |(-0.1, 0.5)| - |(0.1, 0.5)| = 0; distance now 0.2 / |(0.1, 0.5)|; place_0 disagrees with the
-    # released trigger
-    d_place = math.hypot(0.1, 0.5)
-    f0 = 0.7 * math.exp(2.0 * 0.0 + 0.5 * math.log(0.61) + 5.0 * 0.2 - 1.5 * 0.2)
-    f1 = 0.3 * math.exp(2.0 * -1.0 + 0.5 * math.log(0.11) + 5.0 * 0.0 - 1.5 * d_place - 3.0)
-    np.testing.assert_allclose(got, [f0 / (f0 + f1), f1 / (f0 + f1)], rtol=1e-12)
+    # |(-0.1, 0.5)| - |(0.1, 0.5)| = 0; distance now 0.2 / |(0.1, 0.5)|, at most the cap; place_0
+    # disagrees with the released trigger
+    for cap in (None, 0.3):
+        X = stack_features(gaze_features(ll, [10]), aoi, hand_features(now, then, [0.0], c, cap),
+                           memory)
+        got = np.exp(log_posterior(X, w, np.log(prior)))[0]
+        d_place = min(math.hypot(0.1, 0.5), cap or np.inf)
+        m0 = 0.8 * math.log(0.31) + 1.2 * math.log(0.21)
+        m1 = 0.8 * math.log(0.41) + 1.2 * math.log(0.11)
+        f0 = 0.7 * math.exp(2.0 * 0.0 + 0.5 * math.log(0.61) + 5.0 * 0.2 - 1.5 * 0.2 + m0)
+        f1 = 0.3 * math.exp(2.0 * -1.0 + 0.5 * math.log(0.11) + 5.0 * 0.0 - 1.5 * d_place - 3.0
+                            + m1)
+        np.testing.assert_allclose(got, [f0 / (f0 + f1), f1 / (f0 + f1)], rtol=1e-12)
 
 
 def test_gaze_features_without_a_window_are_uniform():
@@ -134,24 +140,25 @@ def test_prior_file_round_trip_and_refusal(tmp_path):
 
 
 def test_fusion_file_round_trip_and_refusal(tmp_path):
-    m = FusionModel(np.array([1.0, 2.0, 3.0, 4.0, 5.0]), 0.7, 0.6, "naive.npz", 0.9, 0.3, {"fit": "x"})
+    m = FusionModel(np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]), 0.7, 0.6, "naive.npz", 0.9, 0.3,
+                    {"fit": "x"}, distance_cap_m=0.25)
     path = str(tmp_path / "fused.npz")
     m.save(path)
     back = FusionModel.load(path)
     np.testing.assert_array_equal(back.weights, m.weights)
-    assert (back.horizon_s, back.kappa, back.gaze_model, back.window_s, back.aoi_window_s) == (
-        0.7, 0.6, "naive.npz", 0.9, 0.3)
+    assert (back.horizon_s, back.kappa, back.gaze_model, back.window_s, back.aoi_window_s,
+            back.distance_cap_m) == (0.7, 0.6, "naive.npz", 0.9, 0.3, 0.25)
     assert back.gaze_model_path(path) == str(tmp_path / "naive.npz")
     meta = json.loads(str(np.load(path)["metadata"]))
     for fld, value in (("kappa", 1.5), ("horizon_s", -1), ("aoi_window_s", None), ("features", ["gaze"]),
-                       ("format", "other")):
+                       ("format", "other"), ("distance_cap_m", 0), ("format_version", 1)):
         bad = dict(meta, **{fld: value})
         p = str(tmp_path / ("bad_%s.npz" % fld))
         np.savez(p, weights=m.weights, metadata=np.array(json.dumps(bad)))
         with pytest.raises(ValueError, match=r"fusion model file .*bad_%s.npz: %s:" % (fld, fld)):
             FusionModel.load(p)
     p = str(tmp_path / "bad_weights.npz")
-    np.savez(p, weights=np.array([1.0, np.nan, 0, 0, 0]), metadata=np.array(json.dumps(meta)))
+    np.savez(p, weights=np.array([1.0, np.nan, 0, 0, 0, 0, 0]), metadata=np.array(json.dumps(meta)))
     with pytest.raises(ValueError, match="weights"):
         FusionModel.load(p)
     p = str(tmp_path / "pickled.npz")

@@ -52,7 +52,8 @@ def _inputs(n=500, seed=4):
 
 
 def _fusion():
-    return FusionModel(np.array([3.0, 0.7, 6.0, 2.0, 4.0]), 0.4, 0.5, "naive.npz", 0.9, 0.3)
+    return FusionModel(np.array([3.0, 0.7, 6.0, 2.0, 4.0, 0.4, 0.6]), 0.4, 0.5, "naive.npz", 0.9, 0.3,
+                       distance_cap_m=0.3)
 
 
 def _live(core, t, L, valid, tj, pressed, hand, scene_at=0):
@@ -82,8 +83,11 @@ def test_live_posterior_equals_the_offline_one():
     k = np.searchsorted(t, t - fusion.horizon_s, side="right") - 1
     h_then = np.where((k >= 0)[:, None], h_now[np.clip(k, 0, None)], np.nan)
     cands = candidates_from_scene(_scene(7), intents)
-    aoi = aoi_features(L, valid, aoi_columns(layout, intents), 30)
-    X = stack_features(gaze_features(ll, n), aoi, hand_features(h_now, h_then, stream.grasp, cands))
+    cols = aoi_columns(layout, intents)
+    aoi = aoi_features(L, valid, cols, 30)
+    memory = np.stack([aoi_features(L, valid, cols, 100), aoi_features(L, valid, cols, 200)], axis=2)
+    X = stack_features(gaze_features(ll, n), aoi, hand_features(h_now, h_then, stream.grasp, cands, 0.3),
+                       memory)
     log_want = log_posterior(X, fusion.weights, np.log(prior.probabilities(cands.features())))
     want = np.exp(log_want)
     # log posteriors: the probabilities of a saturated posterior hide differences
@@ -104,8 +108,9 @@ def test_without_scene_or_hand_the_posterior_is_the_gaze_alone():
     layout = AoiLayout.from_fields(NAMES, KINDS, INDICES)
     _, ll, n = score_stream(model, AoiStream(layout, t, L, valid, grasp_at(t - GRASP_LAG_S, tj, pressed)), 0.9,
                             100.0)
-    aoi = aoi_features(L, valid, aoi_columns(layout, layout.intent_names()), 30)
-    X = stack_features(gaze_features(ll, n), aoi, np.zeros((len(t), 6, 3)))
+    cols = aoi_columns(layout, layout.intent_names())
+    memory = np.stack([aoi_features(L, valid, cols, 100), aoi_features(L, valid, cols, 200)], axis=2)
+    X = stack_features(gaze_features(ll, n), aoi_features(L, valid, cols, 30), np.zeros((len(t), 6, 3)), memory)
     np.testing.assert_allclose([e.probabilities for e in out], np.exp(log_posterior(X, _fusion().weights, 0.0)),
                                atol=1e-9)
 
@@ -131,7 +136,7 @@ def test_load_refuses_a_missing_gaze_model_and_a_bad_prior(tmp_path):
     with pytest.raises(FileNotFoundError, match="naive.npz"):
         load_fused(path)
     fp = str(tmp_path / "fp.npz")
-    FusionModel(np.ones(5), 0.4, 0.5, NAIVE, 0.9).save(fp)      # an absolute GHMM path
+    FusionModel(np.ones(7), 0.4, 0.5, NAIVE, 0.9).save(fp)      # an absolute GHMM path
     core = load_fused(fp)
     assert core.kappa == 0.5 and core.window_s == 0.9
     (tmp_path / "prior.npz").write_bytes(b"junk")

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from test_learned_node import _node, _run, _script
+from test_learned_node import _node, _reference, _run, _script
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NAIVE = os.path.join(REPO, "models", "naive.npz")
@@ -17,7 +17,8 @@ def fused_file(tmp_path):
     from gaze_intent_core.learned.fusion import FusionModel
 
     p = str(tmp_path / "fused.npz")
-    FusionModel(np.array([0.5, 0.5, 8.0, 4.0, 6.0]), 0.2, 0.4, NAIVE, 0.9, 0.3).save(p)
+    FusionModel(np.array([0.5, 0.5, 8.0, 4.0, 6.0, 0.3, 0.3]), 0.2, 0.4, NAIVE, 0.9, 0.3,
+                distance_cap_m=0.3).save(p)
     return p
 
 
@@ -27,14 +28,8 @@ def test_fused_node_gives_the_estimators_estimates(ros, fused_file):
     node = ros.add(_node(ros, model_kind="fused", model_file=fused_file))
     scene, script = _script(n=60, target=1)
     got = _run(ros, node, scene, script)
-    ref = FusedEstimator.from_params(dict(model_file=fused_file, window_s=0.9, rate_hz=100.0))
-    ref.on_input("/world/scene", scene)
-    want = []
-    for topic, msg in script:
-        if topic == "/gaze/aoi":
-            want.append(ref.estimate(msg))
-        elif topic in FusedEstimator.inputs:
-            assert ref.on_input(topic, msg)
+    want = _reference(FusedEstimator, dict(model_file=fused_file, window_s=0.9, rate_hz=100.0),
+                      scene, script)
     assert len(got) == len(want) == 60
     assert all(g.model_kind == "fused" and g.input_status == 0 for g in got)
     assert list(got[0].intent_names) == ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]
@@ -48,7 +43,7 @@ def test_fused_node_gives_the_estimators_estimates(ros, fused_file):
 def test_fused_node_refuses_bad_model_and_prior_files_at_start_up(ros, fused_file, tmp_path):
     meta = json.loads(str(np.load(fused_file)["metadata"]))
     bad = str(tmp_path / "bad.npz")
-    np.savez(bad, weights=np.ones(5), metadata=np.array(json.dumps(dict(meta, horizon_s=0))))
+    np.savez(bad, weights=np.ones(7), metadata=np.array(json.dumps(dict(meta, horizon_s=0))))
     with pytest.raises(ValueError, match=r"fusion model file .*bad.npz: horizon_s:"):
         _node(ros, model_kind="fused", model_file=bad)
     with pytest.raises(ValueError, match=r"fusion model file .*naive.npz: (weights|metadata)"):

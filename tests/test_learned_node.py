@@ -132,21 +132,27 @@ def _run(ros, node, scene, script):
     return got
 
 
+def _reference(estimator, params, scene, script):
+    """The estimates of the same messages straight into the estimator, in the same order."""
+    ref = estimator.from_params(params)
+    ref.on_input("/world/scene", scene)
+    want = []
+    for topic, msg in script:
+        if topic == "/gaze/aoi":
+            want.append(ref.estimate(msg))
+        elif topic in estimator.inputs:
+            assert ref.on_input(topic, msg)
+    return want
+
+
 def test_lstm_node_gives_the_estimators_estimates(ros, model_file):
     from gaze_intent_core.learned.heatmap_estimator import LstmEstimator
 
     node = ros.add(_node(ros, model_kind="lstm", model_file=model_file, kappa=0.0))
     scene, script = _script()
     got = _run(ros, node, scene, script)
-    # the same messages straight into the estimator, in the same order
-    ref = LstmEstimator.from_params(dict(model_file=model_file, kappa=0.0, rate_hz=100.0))
-    ref.on_input("/world/scene", scene)
-    want = []
-    for topic, msg in script:
-        if topic == "/gaze/aoi":
-            want.append(ref.estimate(msg))
-        else:
-            assert ref.on_input(topic, msg)
+    want = _reference(LstmEstimator, dict(model_file=model_file, kappa=0.0, rate_hz=100.0), scene,
+                      script)
     assert len(got) == len(want) == 40
     assert all(g.model_kind == "lstm" and g.input_status == 0 for g in got)
     assert list(got[0].intent_names) == ["pick_0", "pick_1", "pick_2", "place_0", "place_1", "place_2"]

@@ -79,9 +79,8 @@ class FusedEstimator:
     def describe(self):
         f = self.core.fusion
         return ("fused model %s: GHMM %s at %.2f s, AoI window %.2f s, hand horizon %.2f s, "
-                "weights %s, "
-                "kappa %.3f, prior %s"
+                "distance cap %s m, weights %s, kappa %.3f, prior %s"
                 % (self.model_id, f.gaze_model, self.core.window_s, f.aoi_window_s, f.horizon_s,
-                   np.round(f.weights, 3).tolist(), self.core.kappa,
+                   f.distance_cap_m, np.round(f.weights, 3).tolist(), self.core.kappa,
                    "operator %s (%d trials)" % (self.core.prior.operator, self.core.prior.n_trials)
                    if self.core.prior.gmm is not None else "uniform"))

@@ -3,7 +3,7 @@
 For the candidates g of a scene (pick_i = cylinder i, place_j = place disk j):
 
     log P(g | gaze, hand) = log P(g) + w_gaze G_g + w_aoi V_g + w_prog R_g - w_dist D_g - w_act A_g
-                            + const
+                            + w_1s M1_g + w_2s M2_g + const
 
 - P(g): the prior (`prior.OperatorPrior`; uniform without one).
 - G_g: the gaze likelihood, the GHMM window log-likelihood of g per valid
@@ -16,20 +16,33 @@ For the candidates g of a scene (pick_i = cylinder i, place_j = place disk j):
 - V_g: the AoI likelihood of g itself, log(AOI_EPS + the mean of g's AoI
   likelihood over the last `aoi_window_s` of valid samples): the gaze on the
   goal now, which the GHMM's longer window answers only later.
+- M1_g, M2_g: the same AoI term over the last 1 s and 2 s of valid samples
+  (AOI_MEMORY_S): where the operator has looked during the action. The
+  operator looks at the goal, then at the gripper as it travels, so the 0.3 s
+  term loses the goal again while the hand is still far from it; on op1/op2's
+  calibration trials these two terms take most of the AoI weight, and on the
+  unseen operators they lift the lined-up accuracy at 80 % predictability
+  from 93 % to 95-96 % (reports/fusion).
 - The hand likelihood, in the manner of Dragan & Srinivasa's goal-directed
   motion (P(g | xi_{S->Q}) proportional to exp(V_g(S) - V_g(Q)) with V_g the
   straight-line distance to g, the path cost being common to all goals):
   R_g = d(S, g) - d(Q, g), the hand's progress toward g in the table plane
-  over the last `horizon_s` (S the hand then, Q now), metres; D_g = d(Q, g),
-  how far the hand is from g now (a hand that stopped near a goal is there
-  for it); A_g = 1 when g's action disagrees with the grasp state (a place
+  over the last `horizon_s` (S the hand then, Q now), metres; D_g =
+  min(d(Q, g), `distance_cap_m`), how far the hand is from g now (a hand that
+  stopped near a goal is there for it), capped because a hand far from every
+  goal says nothing about which it will go to: uncapped, the rest pose (0.3-
+  0.6 m from every cylinder) named the nearest cylinder with confidence, and
+  most of the errors left at 80 % predictability were those guesses in the
+  first second of a pick, before the operator had looked (reports/fusion);
+  A_g = 1 when g's action disagrees with the grasp state (a place
   goal while the trigger is released, a pick goal while it is pressed).
   Without a hand position R, D are 0 for every goal.
 
 The weights are fitted by maximum likelihood of the true intention over the
 training operators' samples (`fit_weights`: a conditional logit, convex in
 the weights), so the posterior is a calibrated probability on those
-operators, not only an argmax; `horizon_s` is chosen on the same data. A
+operators, not only an argmax; `horizon_s` and `distance_cap_m` are chosen on
+the same data (the lowest fitted NLL). A
 prediction is delivered when the top posterior exceeds `kappa`.
 
 Model files: an .npz holding the weights and a JSON metadata member (format,
@@ -47,12 +60,13 @@ from numpy.typing import ArrayLike
 
 from .npz_file import check_format, json_member, open_npz, write_npz
 
-FEATURES = ("gaze", "aoi", "progress", "distance", "action")
-SIGNS = np.array([1.0, 1.0, 1.0, -1.0, -1.0])     # how each feature enters the log posterior
+FEATURES = ("gaze", "aoi", "progress", "distance", "action", "aoi_1s", "aoi_2s")
+SIGNS = np.array([1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])   # how each enters the log posterior
+AOI_MEMORY_S = (1.0, 2.0)      # the windows of aoi_1s, aoi_2s
 GAZE_FLOOR = 5.0       # nats per sample below the best goal (module docstring)
 AOI_EPS = 0.01         # AoI likelihoods are in [0, 1]; a goal not looked at is not impossible
 FORMAT = "gaze_intent_nodes.fusion"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 KIND_PICKABLE = 0      # SceneObject.KIND_*
 KIND_PLACE_TARGET = 1
 
@@ -100,9 +114,10 @@ def candidates_from_scene(scene: Any, intent_names: Sequence[str]) -> Candidates
 
 
 def hand_features(hand_now: ArrayLike, hand_then: ArrayLike, grasp: ArrayLike,
-                  cands: Candidates) -> np.ndarray:
-    """(T, K, 3) progress, distance, action mismatch for hand positions (T, 3) now and `horizon_s`
-    before (NaN: unknown, features 0), grasp state (T,) 0/1."""
+                  cands: Candidates, distance_cap_m: Optional[float] = None) -> np.ndarray:
+    """(T, K, 3) progress, distance (capped at `distance_cap_m`, None: not), action mismatch for
+    hand positions (T, 3) now and `horizon_s` before (NaN: unknown, features 0), grasp state (T,)
+    0/1."""
     now = np.asarray(hand_now, float)[:, None, :2]
     then = np.asarray(hand_then, float)[:, None, :2]
     g = cands.xy[None, :, :]
@@ -110,6 +125,8 @@ def hand_features(hand_now: ArrayLike, hand_then: ArrayLike, grasp: ArrayLike,
     d_then = np.linalg.norm(then - g, axis=2)
     prog = np.where(np.isfinite(d_then) & np.isfinite(d_now), d_then - d_now, 0.0)
     dist = np.where(np.isfinite(d_now), d_now, 0.0)
+    if distance_cap_m is not None:
+        dist = np.minimum(dist, distance_cap_m)
     pressed = np.asarray(grasp, float)[:, None] >= 0.5
     act = np.where(pressed, cands.action[None, :] == 0, cands.action[None, :] == 1).astype(float)
     return np.stack([prog, dist, act], axis=2)
@@ -156,10 +173,12 @@ def aoi_features(likelihoods: ArrayLike, valid: ArrayLike, columns: ArrayLike,
     return np.log(AOI_EPS + np.where(n > 0, total / np.maximum(n, 1), 0.0))
 
 
-def stack_features(gaze: ArrayLike, aoi: ArrayLike, hand: ArrayLike) -> np.ndarray:
-    """(T, K, 5) in FEATURES order, signed as they enter the log posterior."""
+def stack_features(gaze: ArrayLike, aoi: ArrayLike, hand: ArrayLike,
+                   memory: ArrayLike) -> np.ndarray:
+    """(T, K, 7) in FEATURES order, signed as they enter the log posterior: gaze, aoi (T, K),
+    hand (T, K, 3), memory (T, K, 2) the AoI terms over AOI_MEMORY_S."""
     return np.concatenate([np.asarray(gaze, float)[:, :, None], np.asarray(aoi, float)[:, :, None],
-                           hand],
+                           np.asarray(hand, float), np.asarray(memory, float)],
                           axis=2) * SIGNS
 
 
@@ -207,12 +226,15 @@ class FusionModel:
     aoi_window_s: float = 0.3
     metadata: dict = field(default_factory=dict)
     model_id: str = "fused"
+    distance_cap_m: Optional[float] = None    # the distance term's cap (module docstring)
 
     def save(self, path: str) -> None:
         meta = dict(format=FORMAT, format_version=FORMAT_VERSION, features=list(FEATURES),
                     horizon_s=float(self.horizon_s), kappa=float(self.kappa),
                     gaze_model=self.gaze_model,
                     window_s=float(self.window_s), aoi_window_s=float(self.aoi_window_s),
+                    distance_cap_m=(None if self.distance_cap_m is None
+                                    else float(self.distance_cap_m)),
                     metadata=self.metadata)
         write_npz(path, {"weights": np.asarray(self.weights, float),
                          "metadata": np.array(json.dumps(meta))})
@@ -247,6 +269,11 @@ class FusionModel:
         g = meta.get("gaze_model")
         if not isinstance(g, str) or not g:
             fail("gaze_model", "%r is not a file name" % (g,))
+        cap = meta.get("distance_cap_m")
+        if cap is not None and (not isinstance(cap, (int, float)) or not np.isfinite(cap)
+                                or cap <= 0):
+            fail("distance_cap_m", "%r is neither null nor a number > 0" % (cap,))
         return cls(w, float(meta["horizon_s"]), float(k), g, float(meta["window_s"]),
                    float(meta["aoi_window_s"]),
-                   dict(meta.get("metadata") or {}), model_id=os.path.basename(path))
+                   dict(meta.get("metadata") or {}), model_id=os.path.basename(path),
+                   distance_cap_m=None if cap is None else float(cap))

@@ -5,8 +5,8 @@ core (`intent.estimator.IntentEstimator`: the same window, grasp state and
 input checks) for the gaze likelihood, and adds the hand and the candidates
 by the offline rules of `intent.fusion_data`:
 
-- the AoI term's window is the last `aoi_window_s` x rate_hz valid samples,
-  restarted with the GHMM's window on a new layout;
+- the AoI terms' windows are the last `aoi_window_s` and AOI_MEMORY_S x
+  rate_hz valid samples, restarted with the GHMM's window on a new layout;
 - the hand at an AoI sample stamped t is the latest /teleop/controller/pose
   with stamp at or before t; the hand `horizon_s` before is the hand of the
   latest scored AoI sample stamped at or before t - horizon_s (as offline,
@@ -33,8 +33,9 @@ from ..intent.decision import NONE
 from ..intent.estimator import INPUT_OK, Estimate, IntentEstimator
 from ..intent.features import GRASP_LAG_S
 from ..intent.models import load_model
-from .fusion import (AOI_EPS, Candidates, FusionModel, aoi_columns, candidates_from_scene,
-                     gaze_features, hand_features, log_posterior, stack_features)
+from .fusion import (AOI_EPS, AOI_MEMORY_S, Candidates, FusionModel, aoi_columns,
+                     candidates_from_scene, gaze_features, hand_features, log_posterior,
+                     stack_features)
 from .prior import OperatorPrior
 
 HISTORY_MARGIN_S = 1.0      # hand history kept beyond the horizon
@@ -63,7 +64,9 @@ class FusedCore:
         self._cands = None
         self._cands_key = None
         self._log_prior = None
-        self._aoi = deque(maxlen=max(1, int(round(fusion.aoi_window_s * float(rate_hz)))))
+        # the AoI term's window and the memory terms' (AOI_MEMORY_S), in valid samples
+        self._aoi = [deque(maxlen=max(1, int(round(w * float(rate_hz)))))
+                     for w in (fusion.aoi_window_s,) + AOI_MEMORY_S]
         self._aoi_key = None
         self._aoi_cols = None
 
@@ -130,19 +133,25 @@ class FusedCore:
         k = len(intents)
         key = (tuple(names), tuple(kinds), tuple(indices))
         if key != self._aoi_key:
-            self._aoi.clear()
+            for d in self._aoi:
+                d.clear()
             self._aoi_key, self._aoi_cols = key, aoi_columns(self.gaze.layout, intents)
         if valid:
-            self._aoi.append(np.asarray(likelihoods, float)[self._aoi_cols])
-        v = np.log(AOI_EPS + (np.mean(self._aoi, axis=0) if self._aoi else np.zeros(k)))[None, :]
+            row = np.asarray(likelihoods, float)[self._aoi_cols]
+            for d in self._aoi:
+                d.append(row)
+        v = [np.log(AOI_EPS + (np.mean(d, axis=0) if d else np.zeros(k)))[None, :]
+             for d in self._aoi]
+        memory = np.stack(v[1:], axis=2)
         cands = self.candidates(intents)
         grasp = self.gaze.grasp_at(t - GRASP_LAG_S)
         g = gaze_features(est.log_likelihoods[None, :], [est.window_samples])
         if cands is None:
-            X = stack_features(g, v, np.zeros((1, k, 3)))
+            X = stack_features(g, v[0], np.zeros((1, k, 3)), memory)
             lp = np.zeros(k)
         else:
-            X = stack_features(g, v, hand_features(hand[None, :], then[None, :], [grasp], cands))
+            X = stack_features(g, v[0], hand_features(hand[None, :], then[None, :], [grasp], cands,
+                                                      self.fusion.distance_cap_m), memory)
             lp = self._log_prior
         logp = log_posterior(X, self.fusion.weights, lp)[0]
         p = np.exp(logp)

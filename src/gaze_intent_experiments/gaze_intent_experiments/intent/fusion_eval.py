@@ -42,7 +42,8 @@ from gaze_intent_core.intent.kappa import ScoredSet, curve, kappa_for_predictabi
 from gaze_intent_core.intent.models import load_model
 from gaze_intent_core.intent.scoring import StreamScores
 from gaze_intent_core.learned import prior_synthetic
-from gaze_intent_core.learned.fusion import (FEATURES, Candidates, FusionModel, aoi_columns,
+from gaze_intent_core.learned.fusion import (AOI_MEMORY_S, FEATURES, Candidates, FusionModel,
+                                             aoi_columns,
                                              aoi_features, fit_weights, gaze_features,
                                              hand_features, log_posterior, stack_features)
 from gaze_intent_core.learned.prior import OperatorPrior
@@ -54,6 +55,9 @@ from .train import load_config, split_of
 
 CONFIGS = ("lined_up", "triangle")
 HORIZONS_S = (0.2, 0.4, 0.7, 1.0, 1.5)
+# the distance term's caps tried (None: uncapped); a hand beyond the cap from every goal is equally
+# far from all of them (fusion.hand_features)
+DISTANCE_CAPS_M = (0.15, 0.2, 0.25, 0.3, 0.4, None)
 AOI_WINDOW_S = 0.3              # the AoI term's window: a fixation's span, short beside the GHMM's
 TARGET_PREDICTABILITY = 0.8     # the issue's goal: accuracy >= 95 % at predictability >= 80 %
 STABLE_S = 0.3                  # arbitration core's stable_s default
@@ -97,14 +101,14 @@ def hand_then(b, horizon_s):
     return out
 
 
-def features(b, horizon_s):
+def features(b, horizon_s, distance_cap_m=None):
     """(N, K, F) signed fusion features of a trial block."""
     K = len(b["intents"])
-    aoi = aoi_features(b["hist_aoi"], b["hist_valid"], np.arange(K),
-                       round(AOI_WINDOW_S * RATE_HZ))[b["kpos"]]
-    return stack_features(gaze_features(b["ll"], b["n"]), aoi,
+    aoi = [aoi_features(b["hist_aoi"], b["hist_valid"], np.arange(K),
+                        round(w * RATE_HZ))[b["kpos"]] for w in (AOI_WINDOW_S,) + AOI_MEMORY_S]
+    return stack_features(gaze_features(b["ll"], b["n"]), aoi[0],
                           hand_features(b["hand"], hand_then(b, horizon_s), b["grasp"],
-                                        b["cands"]))
+                                        b["cands"], distance_cap_m), np.stack(aoi[1:], axis=2))
 
 
 _ARRAYS = ("t", "t_rel", "ll", "n", "grasp", "hand", "truth", "phase", "kpos", "hist_t",
@@ -139,22 +143,25 @@ def load_blocks_file(path):
 
 
 def fit(blocks, log=print):
-    """(weights, horizon_s, {horizon: NLL}) on the fitting blocks (uniform prior)."""
+    """(weights, horizon_s, distance_cap_m, {"horizon/cap": NLL}) on the fitting blocks (uniform
+    prior): the pair of HORIZONS_S x DISTANCE_CAPS_M of the lowest NLL."""
     best, table = None, {}
+    y = np.concatenate([b["truth"][::FIT_STRIDE] for b in blocks])
     for h in HORIZONS_S:
-        X = np.concatenate([features(b, h)[::FIT_STRIDE] for b in blocks])
-        y = np.concatenate([b["truth"][::FIT_STRIDE] for b in blocks])
-        w, nll = fit_weights(X, y, np.zeros(X.shape[:2]))
-        table[h] = nll
-        log("  horizon %.1f s: NLL %.4f, weights %s" % (h, nll, np.round(w, 3).tolist()))
-        if best is None or nll < best[2]:
-            best = (w, h, nll)
-    return best[0], best[1], table
+        for cap in DISTANCE_CAPS_M:
+            X = np.concatenate([features(b, h, cap)[::FIT_STRIDE] for b in blocks])
+            w, nll = fit_weights(X, y, np.zeros(X.shape[:2]))
+            table["%g/%s" % (h, cap)] = nll
+            log("  horizon %.1f s, distance cap %s m: NLL %.4f, weights %s"
+                % (h, cap, nll, np.round(w, 3).tolist()))
+            if best is None or nll < best[3]:
+                best = (w, h, cap, nll)
+    return best[0], best[1], best[2], table
 
 
-def posterior(b, weights, horizon_s, log_prior=None):
+def posterior(b, weights, horizon_s, distance_cap_m, log_prior=None):
     lp = np.zeros(len(b["intents"])) if log_prior is None else log_prior
-    return np.exp(log_posterior(features(b, horizon_s), weights, lp))
+    return np.exp(log_posterior(features(b, horizon_s, distance_cap_m), weights, lp))
 
 
 def scored(blocks, best, top, training_ops):
@@ -312,13 +319,16 @@ def run(bags, models_dir, out_path, report_dir, jobs=1, log=print, cache=""):
         raise RuntimeError("a fitting trial is not a training operator's")
     log("fitting on %d calibration trials of %s"
         % (len(fit_blocks), sorted({b["participant"] for b in fit_blocks})))
-    weights, horizon, nll = fit(fit_blocks, log)
-    cal_top = np.concatenate([posterior(b, weights, horizon).max(axis=1) for b in fit_blocks])
+    weights, horizon, cap, nll = fit(fit_blocks, log)
+    cal_top = np.concatenate([posterior(b, weights, horizon, cap).max(axis=1)
+                              for b in fit_blocks])
     kappa = kappa_for_predictability(cal_top, TARGET_PREDICTABILITY)
-    log("weights %s, horizon %.1f s, kappa %.4f" % (np.round(weights, 3).tolist(), horizon, kappa))
+    log("weights %s, horizon %.1f s, distance cap %s m, kappa %.4f"
+        % (np.round(weights, 3).tolist(), horizon, cap, kappa))
     log_priors = learned_log_priors(every)
     results = {"weights": dict(zip(FEATURES, weights.tolist())), "horizon_s": horizon,
-               "kappa": kappa, "fit_nll": {str(k): v for k, v in nll.items()},
+               "distance_cap_m": cap, "kappa": kappa,
+               "fit_nll": {str(k): v for k, v in nll.items()},
                "fit_trials": len(fit_blocks), "target_predictability": TARGET_PREDICTABILITY,
                "stable_s": STABLE_S, "configs": {}}
     for c in CONFIGS:
@@ -332,7 +342,7 @@ def run(bags, models_dir, out_path, report_dir, jobs=1, log=print, cache=""):
         entry = {"ghmm_naive": summary_block(ss_g, k_ghmm, training_ops, test, None),
                  "window_s": paper.DEFAULT_WINDOW_S[c]}
         for name, lp in (("fused_uniform", None), ("fused_learned_prior", log_priors)):
-            P = [posterior(b, weights, horizon,
+            P = [posterior(b, weights, horizon, cap,
                            None if lp is None else lp[b["key"]]) for b in test]
             ss = scored(test, [p.argmax(axis=1) for p in P], [p.max(axis=1) for p in P],
                         training_ops)
@@ -357,7 +367,8 @@ def run(bags, models_dir, out_path, report_dir, jobs=1, log=print, cache=""):
                      AOI_WINDOW_S,
                      metadata={"fit": "calibration sets of %s" % sorted(training_ops),
                                "fit_trials": sorted(b["key"] for b in fit_blocks),
-                               "window_s_by_configuration": dict(paper.DEFAULT_WINDOW_S)})
+                               "window_s_by_configuration": dict(paper.DEFAULT_WINDOW_S)},
+                     distance_cap_m=cap)
     if out_path:
         fm.save(out_path)
         log("wrote %s" % out_path)

@@ -59,6 +59,13 @@ def _figures(results, out_dir):
     return names + ["prior_sweep.png"]
 
 
+def at_predictability(curve, predictability):
+    """The accuracy of the curve's point of the lowest predictability at or above the given one
+    (None if none reaches it)."""
+    pts = [p for p in curve if p["predictability"] >= predictability]
+    return min(pts, key=lambda p: p["predictability"])["accuracy"] if pts else None
+
+
 def write_report(results, out_dir):
     os.makedirs(out_dir, exist_ok=True)
     with open(os.path.join(out_dir, "metrics.json"), "w", encoding="utf-8") as f:
@@ -68,11 +75,11 @@ def write_report(results, out_dir):
     lines = ["# Fused gaze + hand estimator beside the naive GHMM (issue 17)", "",
              "`python -m gaze_intent_core.intent.fusion_eval` (module docstring: protocol). "
              "Weights fitted "
-             "on op1/op2's calibration trials (%d): %s, hand horizon %.1f s, κ = %.4f "
-             "(predictability %.0f %% "
+             "on op1/op2's calibration trials (%d): %s, hand horizon %.1f s, distance cap %s m, "
+             "κ = %.4f (predictability %.0f %% "
              "on those trials). Test: op3/op4 (unseen) and op1/op2's held-out test trials (seen)."
              % (results["fit_trials"], ", ".join("%s %.3f" % kv for kv in w.items()),
-                results["horizon_s"],
+                results["horizon_s"], results.get("distance_cap_m"),
                 results["kappa"], 100 * results["target_predictability"]), "",
              "| configuration | model | κ | unseen acc % | unseen pred % | first stable correct, "
              "median s "
@@ -94,6 +101,11 @@ def write_report(results, out_dir):
                     c, m, a["kappa"], _pct(a["accuracy"]), _pct(a["predictability"]),
                     _s(a["first_stable_correct"]["median_s"]),
                     _pct(a["first_stable_correct"]["reached"])))
+    lines += ["", "Accuracy at 80 % predictability on op3/op4's κ curve (read off the test "
+              "curve, not an operating point): " + ", ".join(
+                  "%s %s %s" % (c, m, _pct(at_predictability(e[m]["kappa_curve_unseen"], 0.8)))
+                  for c, e in results["configs"].items()
+                  for m in ("ghmm_naive", "fused_uniform", "fused_learned_prior"))]
     lines += ["", "ECE of the top posterior on op3/op4 (10 bins): " + ", ".join(
         "%s %s %.3f" % (c, m,
                         e[m]["reliability_unseen"]["ece"]) for c, e in results["configs"].items()
