@@ -42,6 +42,29 @@ HISTORY_MARGIN_S = 1.0      # hand history kept beyond the horizon
 MAX_HAND_STATES = 20000     # the hand history's bound whatever the stamps
 
 
+class _WindowMean:
+    """The mean of the last `n` rows appended, kept as a running sum (a window of 200 rows
+    averaged anew at every sample would cost more than the rest of the estimate)."""
+
+    def __init__(self, n):
+        self.rows = deque()
+        self.n = int(n)
+        self.sum = None
+
+    def clear(self):
+        self.rows.clear()
+        self.sum = None
+
+    def append(self, row):
+        self.rows.append(row)
+        self.sum = row.copy() if self.sum is None else self.sum + row
+        if len(self.rows) > self.n:
+            self.sum -= self.rows.popleft()
+
+    def mean(self, k):
+        return self.sum / len(self.rows) if self.rows else np.zeros(k)
+
+
 class FusedCore:
     """step() one AoI sample at a time; on_joy / on_hand / on_scene buffer the other inputs."""
 
@@ -65,7 +88,7 @@ class FusedCore:
         self._cands_key = None
         self._log_prior = None
         # the AoI term's window and the memory terms' (AOI_MEMORY_S), in valid samples
-        self._aoi = [deque(maxlen=max(1, int(round(w * float(rate_hz)))))
+        self._aoi = [_WindowMean(max(1, int(round(w * float(rate_hz)))))
                      for w in (fusion.aoi_window_s,) + AOI_MEMORY_S]
         self._aoi_key = None
         self._aoi_cols = None
@@ -140,8 +163,7 @@ class FusedCore:
             row = np.asarray(likelihoods, float)[self._aoi_cols]
             for d in self._aoi:
                 d.append(row)
-        v = [np.log(AOI_EPS + (np.mean(d, axis=0) if d else np.zeros(k)))[None, :]
-             for d in self._aoi]
+        v = [np.log(AOI_EPS + d.mean(k))[None, :] for d in self._aoi]
         memory = np.stack(v[1:], axis=2)
         cands = self.candidates(intents)
         grasp = self.gaze.grasp_at(t - GRASP_LAG_S)
