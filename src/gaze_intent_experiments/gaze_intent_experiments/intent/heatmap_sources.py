@@ -1,7 +1,7 @@
 """Where the heat map's distance error comes from (issue 17): a breakdown of the thesis' metric.
 
     python -m gaze_intent_experiments.intent.heatmap_sources --bags BAGS --models MODELS \
-        --out OUT.json [--cache DIR] [--only M1,M3] [--stride 4]
+        --out OUT.json [--cache DIR] [--only M1,M3] [--stride 4]     (and OUT.md, a table)
 
 The same test samples and the same metric as `evaluate_heatmap` (the peak's
 distance to the goal in cells, every STRIDE-th sample of every phase of the
@@ -24,6 +24,7 @@ reader of the inputs could reach at best bounds from above).
 """
 import argparse
 import json
+import os
 import sys
 
 import numpy as np
@@ -146,6 +147,36 @@ def analyse(bags, models_dir, cfg, names, cache=DEFAULT_CACHE, stride=STRIDE, lo
     return res
 
 
+def report_lines(res, command):
+    """A markdown table of `analyse`'s result, the unseen operators' rows."""
+    pct = (lambda v: "-" if v is None else "%.0f" % (100 * v))  # noqa: E731
+    num = (lambda v: "-" if v is None else "%.2f" % v)  # noqa: E731
+    L = ["# Where the heat map's distance error comes from (op3/op4)", "", "    " + command, "",
+         "Distance from the peak to the goal [cells], mean over the scored samples. 'revealed': "
+         "the gaze has come within %.0f cm of the goal in this phase (pick: the ray's point at "
+         "the cylinders' mid-height; place: on the table). Peak on another candidate: the wrong "
+         "object (a decision error), on none: between objects." % (100 * REVEAL_M), "",
+         "| model | configuration | mean | before revealed: samples % / error % | "
+         "after revealed | first 30 % of the action | rest | pick | place | "
+         "peak on another candidate: samples % / error % | peak on none: samples % | "
+         "per operator |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name in sorted(res):
+        for c, groups in sorted(res[name].items()):
+            b = groups.get("unseen")
+            if not b:
+                continue
+            L.append("| %s | %s | %s | %s / %s | %s | %s | %s | %s | %s | %s / %s | %s | %s |" % (
+                name, c, num(b["mean"]), pct(b["before_reveal"]["share_samples"]),
+                pct(b["before_reveal"]["share_error"]), num(b["after_reveal"]["mean"]),
+                num(b["early"]["mean"]), num(b["late"]["mean"]), num(b["pick"]["mean"]),
+                num(b["place"]["mean"]), pct(b["peak_on_other_candidate"]["share_samples"]),
+                pct(b["peak_on_other_candidate"]["share_error"]),
+                pct(b["peak_on_no_candidate"]["share_samples"]),
+                ", ".join("%s %.2f" % kv for kv in b["by_operator"].items())))
+    return L
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--bags", required=True)
@@ -165,7 +196,12 @@ def main(argv=None):
         return 2
     with open(a.out, "w", encoding="utf-8") as f:
         json.dump(res, f, indent=1, sort_keys=True)
-    print("wrote %s" % a.out)
+    md = os.path.splitext(a.out)[0] + ".md"
+    command = "python -m gaze_intent_experiments.intent.heatmap_sources " + " ".join(
+        sys.argv[1:] if argv is None else argv)
+    with open(md, "w", encoding="utf-8") as f:
+        f.write("\n".join(report_lines(res, command)) + "\n")
+    print("wrote %s and %s" % (a.out, md))
     return 0
 
 
