@@ -21,8 +21,8 @@ For the candidates g of a scene (pick_i = cylinder i, place_j = place disk j):
   operator looks at the goal, then at the gripper as it travels, so the 0.3 s
   term loses the goal again while the hand is still far from it; on op1/op2's
   calibration trials these two terms take most of the AoI weight, and on the
-  unseen operators they lift the lined-up accuracy at 80 % predictability
-  from 93 % to 95-96 % (reports/fusion).
+  unseen operators they alone lift the accuracy at 80 % predictability from
+  93.1 / 90.7 % to 94.7 / 91.1 % (lined-up / triangle; reports/fusion).
 - The hand likelihood, in the manner of Dragan & Srinivasa's goal-directed
   motion (P(g | xi_{S->Q}) proportional to exp(V_g(S) - V_g(Q)) with V_g the
   straight-line distance to g, the path cost being common to all goals):

@@ -95,13 +95,11 @@ def train_one(name, inputs, operators, train_keys, bfs, models_dir, k, n, log=_l
 
     from gaze_intent_core.learned.heatmap import HeatmapModel
     from gaze_intent_core.learned.heatmap_train import train, window_set
-    from gaze_intent_core.learned.inputs import HISTORY
 
     torch.set_num_threads(1)
     keys = set(train_keys)
     data = window_set(bfs, lambda g: g.key in keys and g.participant in operators)
-    model = HeatmapModel(inputs, history=kw.get("history", HISTORY), seed=SEED,
-                         meta={"name": name})
+    model = HeatmapModel(inputs, seed=SEED, meta={"name": name})
     t0 = time.time()
     losses = train(model, data, epochs=kw.get("epochs", EPOCHS), batch=BATCH, lr=LR,
                    loss=kw.get("loss", LOSS),
@@ -137,8 +135,6 @@ def main(argv=None):
     ap.add_argument("--epochs", type=int, default=EPOCHS)
     ap.add_argument("--samples", type=int, default=SAMPLES_PER_EPOCH, help="windows per epoch")
     ap.add_argument("--loss", default=LOSS, choices=("mse", "ce"))
-    ap.add_argument("--history", type=int, default=None, help="steps of 10 ms per window "
-                    "(default inputs.HISTORY)")
     a = ap.parse_args(argv)
     cfg = cli_config(a.config)
     if cfg is None:
@@ -150,8 +146,7 @@ def main(argv=None):
     names = a.only.split(",") if a.only else [m[0] for m in MODELS]
     jobs = [((name, inputs, set(ops) if who == "all" else {ops[0]}, train_keys, bfs, a.models,
               k + 1, len(names)),
-             dict(epochs=a.epochs, samples=a.samples, loss=a.loss,
-                  **({"history": a.history} if a.history else {})))
+             dict(epochs=a.epochs, samples=a.samples, loss=a.loss))
             for k, (name, inputs, who) in enumerate(m for m in MODELS if m[0] in names)]
     print("training %d heat-map models on %d trials of %s" % (len(jobs), len(train_keys),
                                                               ",".join(ops)), flush=True)
