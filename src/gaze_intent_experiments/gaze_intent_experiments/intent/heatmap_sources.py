@@ -12,15 +12,15 @@ GHMM split's test trials), cut by what could explain it:
 - whether the operator's gaze has reached the goal yet in this phase (a valid
   gaze point within REVEAL_M of the goal at or before the sample: the ray's
   point at the cylinders' mid-height for a pick, on the table for a place,
-  `inputs.GAZE_MID_Z`): before that, nothing in the inputs names the goal
-  among the candidates, so an error there is the operator's, not the
-  network's;
+  `inputs.GAZE_MID_Z`): before that the gaze has not named the goal, and the
+  simulated operator's hand sets off toward it only after its eye, so little
+  in the inputs tells the goal from the other candidates yet;
 - where the peak lies: on the goal's candidate (its mask, the readout's), on
   another candidate of the same action, or on none.
 
-Per group it reports the mean distance, each part's share of the samples and
-of the summed error, and the mean distance after the reveal (what a perfect
-reader of the inputs could reach at best bounds from above).
+Per group it reports the mean distance and each part's share of the samples
+and of the summed error; the mean after the reveal is the part of the error a
+better network could still remove.
 """
 import argparse
 import json
