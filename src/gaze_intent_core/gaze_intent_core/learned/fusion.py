@@ -3,7 +3,7 @@
 For the candidates g of a scene (pick_i = cylinder i, place_j = place disk j):
 
     log P(g | gaze, hand) = log P(g) + w_gaze G_g + w_aoi V_g + w_prog R_g - w_dist D_g - w_act A_g
-                            + const
+                            + w_1s M1_g + w_2s M2_g + const
 
 - P(g): the prior (`prior.OperatorPrior`; uniform without one).
 - G_g: the gaze likelihood, the GHMM window log-likelihood of g per valid
@@ -16,20 +16,33 @@ For the candidates g of a scene (pick_i = cylinder i, place_j = place disk j):
 - V_g: the AoI likelihood of g itself, log(AOI_EPS + the mean of g's AoI
   likelihood over the last `aoi_window_s` of valid samples): the gaze on the
   goal now, which the GHMM's longer window answers only later.
+- M1_g, M2_g: the same AoI term over the last 1 s and 2 s of valid samples
+  (AOI_MEMORY_S): where the operator has looked during the action. The
+  operator looks at the goal, then at the gripper as it travels, so the 0.3 s
+  term loses the goal again while the hand is still far from it; on op1/op2's
+  calibration trials these two terms take most of the AoI weight, and on the
+  unseen operators they alone lift the accuracy at 80 % predictability from
+  93.1 / 90.7 % to 94.7 / 91.1 % (lined-up / triangle; reports/fusion).
 - The hand likelihood, in the manner of Dragan & Srinivasa's goal-directed
   motion (P(g | xi_{S->Q}) proportional to exp(V_g(S) - V_g(Q)) with V_g the
   straight-line distance to g, the path cost being common to all goals):
   R_g = d(S, g) - d(Q, g), the hand's progress toward g in the table plane
-  over the last `horizon_s` (S the hand then, Q now), metres; D_g = d(Q, g),
-  how far the hand is from g now (a hand that stopped near a goal is there
-  for it); A_g = 1 when g's action disagrees with the grasp state (a place
+  over the last `horizon_s` (S the hand then, Q now), metres; D_g =
+  min(d(Q, g), `distance_cap_m`), how far the hand is from g now (a hand that
+  stopped near a goal is there for it), capped because a hand far from every
+  goal says nothing about which it will go to: uncapped, the rest pose (0.3-
+  0.6 m from every cylinder) named the nearest cylinder with confidence, and
+  most of the errors left at 80 % predictability were those guesses in the
+  first second of a pick, before the operator had looked (reports/fusion);
+  A_g = 1 when g's action disagrees with the grasp state (a place
   goal while the trigger is released, a pick goal while it is pressed).
   Without a hand position R, D are 0 for every goal.
 
 The weights are fitted by maximum likelihood of the true intention over the
 training operators' samples (`fit_weights`: a conditional logit, convex in
 the weights), so the posterior is a calibrated probability on those
-operators, not only an argmax; `horizon_s` is chosen on the same data. A
+operators, not only an argmax; `horizon_s` and `distance_cap_m` are chosen on
+the same data (the lowest fitted NLL). A
 prediction is delivered when the top posterior exceeds `kappa`.
 
 Model files: an .npz holding the weights and a JSON metadata member (format,
@@ -40,15 +53,20 @@ training record), loaded with allow_pickle=False; a bad file is refused with
 import json
 import os
 from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-FEATURES = ("gaze", "aoi", "progress", "distance", "action")
-SIGNS = np.array([1.0, 1.0, 1.0, -1.0, -1.0])     # how each feature enters the log posterior
+from .npz_file import check_format, json_member, open_npz, write_npz
+
+FEATURES = ("gaze", "aoi", "progress", "distance", "action", "aoi_1s", "aoi_2s")
+SIGNS = np.array([1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])   # how each enters the log posterior
+AOI_MEMORY_S = (1.0, 2.0)      # the windows of aoi_1s, aoi_2s
 GAZE_FLOOR = 5.0       # nats per sample below the best goal (module docstring)
 AOI_EPS = 0.01         # AoI likelihoods are in [0, 1]; a goal not looked at is not impossible
 FORMAT = "gaze_intent_nodes.fusion"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 KIND_PICKABLE = 0      # SceneObject.KIND_*
 KIND_PLACE_TARGET = 1
 
@@ -63,12 +81,12 @@ class Candidates:
     size: np.ndarray        # (K, 2) radius, height [m]
     action: np.ndarray      # (K,) 0 pick, 1 place
 
-    def features(self):
+    def features(self) -> np.ndarray:
         """(K, 7) object features in prior.OBJECT_FEATURES order."""
         return np.column_stack([self.color, self.size, self.xy])
 
 
-def candidates_from_scene(scene, intent_names):
+def candidates_from_scene(scene: Any, intent_names: Sequence[str]) -> Candidates:
     """From a SceneState (duck-typed): the Candidates for `intent_names` (pick_i, place_j);
     ValueError if the scene lacks one."""
     objs = {}
@@ -95,9 +113,11 @@ def candidates_from_scene(scene, intent_names):
         action=np.array([0 if n.startswith("pick_") else 1 for n in intent_names], int))
 
 
-def hand_features(hand_now, hand_then, grasp, cands):
-    """(T, K, 3) progress, distance, action mismatch for hand positions (T, 3) now and `horizon_s`
-    before (NaN: unknown, features 0), grasp state (T,) 0/1."""
+def hand_features(hand_now: ArrayLike, hand_then: ArrayLike, grasp: ArrayLike,
+                  cands: Candidates, distance_cap_m: Optional[float] = None) -> np.ndarray:
+    """(T, K, 3) progress, distance (capped at `distance_cap_m`, None: not), action mismatch for
+    hand positions (T, 3) now and `horizon_s` before (NaN: unknown, features 0), grasp state (T,)
+    0/1."""
     now = np.asarray(hand_now, float)[:, None, :2]
     then = np.asarray(hand_then, float)[:, None, :2]
     g = cands.xy[None, :, :]
@@ -105,12 +125,14 @@ def hand_features(hand_now, hand_then, grasp, cands):
     d_then = np.linalg.norm(then - g, axis=2)
     prog = np.where(np.isfinite(d_then) & np.isfinite(d_now), d_then - d_now, 0.0)
     dist = np.where(np.isfinite(d_now), d_now, 0.0)
+    if distance_cap_m is not None:
+        dist = np.minimum(dist, distance_cap_m)
     pressed = np.asarray(grasp, float)[:, None] >= 0.5
     act = np.where(pressed, cands.action[None, :] == 0, cands.action[None, :] == 1).astype(float)
     return np.stack([prog, dist, act], axis=2)
 
 
-def gaze_features(ll, n):
+def gaze_features(ll: ArrayLike, n: ArrayLike) -> np.ndarray:
     """(T, K) per-sample window log-likelihoods, shifted so that each row's maximum is 0 (the
     posterior is shift-invariant per row). A goal not scored (-inf) while others were gets the
     row's
@@ -127,14 +149,15 @@ def gaze_features(ll, n):
     return np.maximum(z, -GAZE_FLOOR)
 
 
-def aoi_columns(layout, intent_names):
+def aoi_columns(layout: Any, intent_names: Sequence[str]) -> np.ndarray:
     """The AoI likelihood column of each goal (pick_i: a_i, place_j: b_j) in the message's
     order."""
     return np.array([layout.pick[int(n[5:])] if n.startswith("pick_") else layout.place[int(n[6:])]
                      for n in intent_names], int)
 
 
-def aoi_features(likelihoods, valid, columns, window):
+def aoi_features(likelihoods: ArrayLike, valid: ArrayLike, columns: ArrayLike,
+                 window: int) -> np.ndarray:
     """(T, K) log(AOI_EPS + mean AoI likelihood of each goal over the last `window` valid samples
     at
     or before each sample); log(AOI_EPS) for every goal before the first valid sample."""
@@ -150,14 +173,16 @@ def aoi_features(likelihoods, valid, columns, window):
     return np.log(AOI_EPS + np.where(n > 0, total / np.maximum(n, 1), 0.0))
 
 
-def stack_features(gaze, aoi, hand):
-    """(T, K, 5) in FEATURES order, signed as they enter the log posterior."""
+def stack_features(gaze: ArrayLike, aoi: ArrayLike, hand: ArrayLike,
+                   memory: ArrayLike) -> np.ndarray:
+    """(T, K, 7) in FEATURES order, signed as they enter the log posterior: gaze, aoi (T, K),
+    hand (T, K, 3), memory (T, K, 2) the AoI terms over AOI_MEMORY_S."""
     return np.concatenate([np.asarray(gaze, float)[:, :, None], np.asarray(aoi, float)[:, :, None],
-                           hand],
+                           np.asarray(hand, float), np.asarray(memory, float)],
                           axis=2) * SIGNS
 
 
-def log_posterior(X, weights, log_prior):
+def log_posterior(X: np.ndarray, weights: ArrayLike, log_prior: ArrayLike) -> np.ndarray:
     """(T, K) normalised log posterior from signed features X (T, K, F), weights (F,) and the log
     prior (K,) or (T, K)."""
     z = X @ np.asarray(weights, float) + np.asarray(log_prior, float)
@@ -165,7 +190,8 @@ def log_posterior(X, weights, log_prior):
     return z - m - np.log(np.sum(np.exp(z - m), axis=1, keepdims=True))
 
 
-def fit_weights(X, y, log_prior, x0=None, l2=1e-4):
+def fit_weights(X: ArrayLike, y: ArrayLike, log_prior: ArrayLike, x0: Optional[ArrayLike] = None,
+                l2: float = 1e-4) -> Tuple[np.ndarray, float]:
     """Maximum-likelihood weights (F,) of the conditional logit: X (N, K, F) signed features, y
     (N,)
     true goal index, log_prior (N, K). Returns (weights, mean NLL)."""
@@ -200,54 +226,37 @@ class FusionModel:
     aoi_window_s: float = 0.3
     metadata: dict = field(default_factory=dict)
     model_id: str = "fused"
+    distance_cap_m: Optional[float] = None    # the distance term's cap (module docstring)
 
-    def save(self, path):
+    def save(self, path: str) -> None:
         meta = dict(format=FORMAT, format_version=FORMAT_VERSION, features=list(FEATURES),
                     horizon_s=float(self.horizon_s), kappa=float(self.kappa),
                     gaze_model=self.gaze_model,
                     window_s=float(self.window_s), aoi_window_s=float(self.aoi_window_s),
+                    distance_cap_m=(None if self.distance_cap_m is None
+                                    else float(self.distance_cap_m)),
                     metadata=self.metadata)
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        tmp = path + ".tmp.npz"
-        np.savez(tmp, weights=np.asarray(self.weights, float), metadata=np.array(json.dumps(meta)))
-        os.replace(tmp, path)
+        write_npz(path, {"weights": np.asarray(self.weights, float),
+                         "metadata": np.array(json.dumps(meta))})
 
-    def gaze_model_path(self, path):
+    def gaze_model_path(self, path: str) -> str:
         return os.path.join(os.path.dirname(os.path.abspath(path)), self.gaze_model)
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: str) -> "FusionModel":
         """Read and check a fusion model file (module docstring); ValueError naming file and
         field."""
         def fail(fld, problem):
             raise ValueError("fusion model file %s: %s: %s" % (path, fld, problem))
-        if not os.path.exists(path):
-            raise FileNotFoundError("fusion model file %s does not exist" % path)
-        try:
-            npz = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            fail("file", "not an npz archive (%s)" % exc)
-        with npz:
-            for key in ("weights", "metadata"):
-                if key not in npz.files:
-                    fail(key, "missing")
-            try:
-                meta = json.loads(str(npz["metadata"]))
-            except ValueError as exc:
-                fail("metadata", "not JSON (%s)" % exc)
+        with open_npz(path, "fusion model file", fail) as npz:
+            if "weights" not in npz.files:
+                fail("weights", "missing")
+            meta = json_member(npz, "metadata", fail)
             try:
                 w = np.asarray(npz["weights"], float)
             except ValueError as exc:
                 fail("weights", str(exc))
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-            fail("format",
-                 "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta,
-                                      FORMAT))
-        if meta.get("format_version") != FORMAT_VERSION:
-            fail("format_version", "%r, expected %d" % (meta.get("format_version"),
-                                                        FORMAT_VERSION))
-        if meta.get("features") != list(FEATURES):
-            fail("features", "%r, expected %r" % (meta.get("features"), list(FEATURES)))
+        check_format(meta, FORMAT, FORMAT_VERSION, fail, FEATURES)
         if w.shape != (len(FEATURES),) or not np.isfinite(w).all():
             fail("weights", "must be %d finite numbers, got shape %s" % (len(FEATURES), w.shape))
         for key, lo in (("horizon_s", 0.0), ("window_s", 0.0), ("aoi_window_s", 0.0)):
@@ -260,6 +269,11 @@ class FusionModel:
         g = meta.get("gaze_model")
         if not isinstance(g, str) or not g:
             fail("gaze_model", "%r is not a file name" % (g,))
+        cap = meta.get("distance_cap_m")
+        if cap is not None and (not isinstance(cap, (int, float)) or not np.isfinite(cap)
+                                or cap <= 0):
+            fail("distance_cap_m", "%r is neither null nor a number > 0" % (cap,))
         return cls(w, float(meta["horizon_s"]), float(k), g, float(meta["window_s"]),
                    float(meta["aoi_window_s"]),
-                   dict(meta.get("metadata") or {}), model_id=os.path.basename(path))
+                   dict(meta.get("metadata") or {}), model_id=os.path.basename(path),
+                   distance_cap_m=None if cap is None else float(cap))

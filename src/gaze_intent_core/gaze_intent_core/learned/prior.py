@@ -22,10 +22,13 @@ refused naming file and field.
 """
 import json
 import math
-import os
 from dataclasses import dataclass
+from typing import Optional, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from .npz_file import check_format, json_member, open_npz, write_npz
 
 OBJECT_FEATURES = ("r", "g", "b", "radius", "height", "x", "y")
 # colour in [0, 1]; sizes and positions in metres: 5 cm of size or 30 cm of position count
@@ -48,7 +51,7 @@ class Gmm:
     means: np.ndarray
     covs: np.ndarray
 
-    def log_component_density(self, X):
+    def log_component_density(self, X: ArrayLike) -> np.ndarray:
         """(N, C) log w_c N(x | mu_c, Sigma_c)."""
         X = np.atleast_2d(np.asarray(X, float))
         out = np.empty((len(X), len(self.weights)))
@@ -61,7 +64,7 @@ class Gmm:
                          - 0.5 * np.sum(z * z, axis=0))
         return out
 
-    def log_density(self, X):
+    def log_density(self, X: ArrayLike) -> np.ndarray:
         """(N,) log p(x)."""
         return _logsumexp(self.log_component_density(X), axis=1)
 
@@ -81,7 +84,8 @@ def _kmeanspp(X, k, rng):
     return np.array(centres)
 
 
-def fit_gmm(X, n_components, seed=0, n_iter=200, tol=1e-6, reg=1e-3):
+def fit_gmm(X: ArrayLike, n_components: int, seed: int = 0, n_iter: int = 200, tol: float = 1e-6,
+            reg: float = 1e-3) -> Tuple[Gmm, float]:
     """EM for a full-covariance GMM on X (N, D): (Gmm, final mean log-likelihood).
 
     `reg` is added to every covariance's diagonal (a variance floor: a component
@@ -115,7 +119,7 @@ def fit_gmm(X, n_components, seed=0, n_iter=200, tol=1e-6, reg=1e-3):
     return gmm, float(gmm.log_density(X).mean())
 
 
-def standardise(features):
+def standardise(features: ArrayLike) -> np.ndarray:
     """Object features (N, 7) in OBJECT_FEATURES order -> the units the GMM sees."""
     F = np.atleast_2d(np.asarray(features, float))
     if F.shape[1] != len(OBJECT_FEATURES):
@@ -127,7 +131,8 @@ def standardise(features):
 class OperatorPrior:
     """P(candidate) from a GMM over the features of the objects an operator chose."""
 
-    def __init__(self, gmm=None, floor=0.05, operator="", n_trials=0, base=None):
+    def __init__(self, gmm: Optional[Gmm] = None, floor: float = 0.05, operator: str = "",
+                 n_trials: int = 0, base: Optional[Gmm] = None):
         if not 0.0 < float(floor) <= 1.0:
             raise ValueError("prior floor %r must be in (0, 1]" % floor)
         self.gmm = gmm
@@ -137,8 +142,9 @@ class OperatorPrior:
         self.n_trials = int(n_trials)
 
     @classmethod
-    def fit(cls, chosen_features, n_components=3, floor=0.05, seed=0, operator="", reg=PRIOR_REG,
-            offered_features=None):
+    def fit(cls, chosen_features: ArrayLike, n_components: int = 3, floor: float = 0.05,
+            seed: int = 0, operator: str = "", reg: float = PRIOR_REG,
+            offered_features: Optional[ArrayLike] = None) -> "OperatorPrior":
         """From the features (N, 7) of N chosen objects; with no data the prior is uniform.
 
         With `offered_features` (every candidate of the same trials) the prior is
@@ -157,7 +163,7 @@ class OperatorPrior:
             base, _ = fit_gmm(standardise(offered_features), n_components, seed=seed, reg=reg)
         return cls(gmm, floor, operator, len(F), base)
 
-    def probabilities(self, candidate_features):
+    def probabilities(self, candidate_features: ArrayLike) -> np.ndarray:
         """(K,) prior over K candidates (uniform without a fitted mixture)."""
         F = standardise(candidate_features)
         k = len(F)
@@ -169,7 +175,7 @@ class OperatorPrior:
         p = np.exp(ld - ld.max())
         return (1.0 - self.floor) * p / p.sum() + self.floor / k
 
-    def save(self, path):
+    def save(self, path: str) -> None:
         """An .npz of the mixtures' arrays and a JSON metadata member (no pickle)."""
         meta = dict(format=PRIOR_FORMAT, format_version=PRIOR_FORMAT_VERSION,
                     features=list(OBJECT_FEATURES),
@@ -180,38 +186,16 @@ class OperatorPrior:
             if g is not None:
                 arrays.update({prefix + "weights": g.weights, prefix + "means": g.means,
                                prefix + "covs": g.covs})
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-        tmp = path + ".tmp.npz"
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
+        write_npz(path, arrays)
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: str) -> "OperatorPrior":
         """Read and check a prior file; ValueError "prior file <path>: <field>: <problem>"."""
         def fail(field, problem):
             raise ValueError("prior file %s: %s: %s" % (path, field, problem))
-        if not os.path.exists(path):
-            raise FileNotFoundError("prior file %s does not exist" % path)
-        try:
-            npz = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            fail("file", "not an npz archive (%s)" % exc)
-        with npz:
-            if "metadata" not in npz.files:
-                fail("metadata", "missing")
-            try:
-                meta = json.loads(str(npz["metadata"]))
-            except ValueError as exc:
-                fail("metadata", "not JSON (%s)" % exc)
-            if not isinstance(meta, dict) or meta.get("format") != PRIOR_FORMAT:
-                fail("format",
-                     "%r, expected %r" % (meta.get("format") if isinstance(meta, dict) else meta,
-                                          PRIOR_FORMAT))
-            if meta.get("format_version") != PRIOR_FORMAT_VERSION:
-                fail("format_version", "%r, expected %d" % (meta.get("format_version"),
-                                                            PRIOR_FORMAT_VERSION))
-            if meta.get("features") != list(OBJECT_FEATURES):
-                fail("features", "%r, expected %r" % (meta.get("features"), list(OBJECT_FEATURES)))
+        with open_npz(path, "prior file", fail) as npz:
+            meta = json_member(npz, "metadata", fail)
+            check_format(meta, PRIOR_FORMAT, PRIOR_FORMAT_VERSION, fail, OBJECT_FEATURES)
             floor = meta.get("floor")
             if not isinstance(floor, (int, float)) or not 0.0 < floor <= 1.0:
                 fail("floor", "%r is not in (0, 1]" % (floor,))

@@ -30,7 +30,7 @@ import time
 from types import SimpleNamespace
 
 from .dataset import find_bags, run_jobs, split_trials
-from .train import DEFAULT_SPLIT, load_config
+from .train import DEFAULT_SPLIT, cli_config
 
 MODELS = (("M1", "hand", "all"), ("M2", "gaze", "all"), ("M3", "both", "all"),
           ("M4", "hand", "one"), ("M5", "gaze", "one"), ("M6", "both", "one"))
@@ -136,10 +136,8 @@ def main(argv=None):
     ap.add_argument("--samples", type=int, default=SAMPLES_PER_EPOCH, help="windows per epoch")
     ap.add_argument("--loss", default=LOSS, choices=("mse", "ce"))
     a = ap.parse_args(argv)
-    try:
-        cfg = load_config(a.config)
-    except ValueError as exc:
-        print("error: %s" % exc, file=sys.stderr)
+    cfg = cli_config(a.config)
+    if cfg is None:
         return 2
     t0 = time.time()
     bfs = load_features(a.bags, a.cache, a.jobs)
