@@ -45,7 +45,9 @@ def estimates(bag):
 
 def test_replay_reproduces_live_estimates(tmp_path):
     live, replay = str(tmp_path / "live"), str(tmp_path / "replay")
-    out = subprocess.run([os.path.join(REPO, "scripts", "graph.sh"), "--trials", "1", "--rest", "1.0",
+    # two trials: under heavy load a trial can end without a grasp (a toppled cylinder was seen at a
+    # load average of 19), and the press and release are what this test is about
+    out = subprocess.run([os.path.join(REPO, "scripts", "graph.sh"), "--trials", "2", "--rest", "1.0",
                           "--scenes", "lined_up", "--estimator", "--bag", live],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
@@ -57,7 +59,7 @@ def test_replay_reproduces_live_estimates(tmp_path):
     common = sorted(set(a) & set(b))
     assert len(common) >= 0.99 * len(a), "replay produced %d of %d estimates" % (len(common), len(a))
     changes = trigger_changes(live)
-    assert len(changes) >= 2, "the trial has no grasp press and release"
+    assert len(changes) >= 2, "the session has no grasp press and release"
     differ = [s for s in common if a[s][0] != b[s][0]
               or not np.allclose(a[s][1], b[s][1], rtol=1e-9, atol=0, equal_nan=True)]
     assert not differ, "%d of %d estimates differ, first at %s: %s vs %s" % (
