@@ -36,6 +36,9 @@ The analyzer keeps each object's view (object_view.ObjectView) until its pose
 changes: a sample redoes the objects that moved, the depth test among AoI objects
 whose pixels may overlap, and the integration of the new gaze (bench/bench_aoi.py).
 """
+# annotations stay unevaluated: _likelihoods defines its make_view once per sample
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence, Tuple
@@ -177,9 +180,12 @@ class AoiAnalyzer:
         az, el = math.atan2(y, x), math.atan2(z, math.hypot(x, y))
         with np.errstate(divide="ignore", invalid="ignore"):
             lik_o, frac_o = self._likelihoods(scene, az, el)
-        k = scene.aoi_order
+        order = scene.aoi_order
+        # both rows in AoI order in one array: a handful of numbers, so the numpy calls are
+        # the cost
+        both = _clip01(np.array(([lik_o[k] for k in order], [frac_o[k] for k in order])))
         return AoiResult(scene.aoi_names, scene.aoi_object_names, scene.aoi_kinds,
-                         scene.aoi_indices, _clip01(lik_o[k]), _clip01(frac_o[k]), az, el)
+                         scene.aoi_indices, both[0], both[1], az, el)
 
     def _layout_of(self, scene) -> SceneLayout:
         """The layout of the scene's geometry: the last one, retargeted or built anew."""
@@ -191,10 +197,10 @@ class AoiAnalyzer:
         return lay
 
     def _likelihoods(self, scene, az, el):
-        """(likelihood, visible fraction) per scene object (not yet in AoI order)."""
+        """(likelihood, visible fraction) per scene object (lists, not yet in AoI order)."""
         objs = scene.objects
         n_obj = len(objs)
-        lik_o, frac_o = np.zeros(n_obj), np.zeros(n_obj)
+        lik_o, frac_o = [0.0] * n_obj, [0.0] * n_obj
         if not objs:
             return lik_o, frac_o
         lay = self._layout_of(scene)

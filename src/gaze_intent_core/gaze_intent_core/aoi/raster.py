@@ -194,12 +194,11 @@ def rasterise(geom: ObjectGeometry, cull: Culling, ctx: GridContext) -> Raster:
 def _all_in_grid(cull, bound):
     """Whether every vertex of a facing triangle is in front of the eye and on the heatmap."""
     x, y, bw, bh = bound
-    front = cull.front
     if (x >= GRID_LO and y >= GRID_LO and x + bw - 1 <= GRID_HI_COL and y + bh - 1 <= GRID_HI_ROW
-            and np.logical_and.reduce(front)):
-        return True                   # every vertex on the heatmap (implies the test below)
+            and cull.straddling is None):
+        return True                   # every vertex in front and on the heatmap (implies the test)
     p, tris = cull.projected, cull.tris
-    in_grid = (front & (p[:, 0] >= GRID_LO) & (p[:, 0] <= GRID_HI_COL)
+    in_grid = (cull.front & (p[:, 0] >= GRID_LO) & (p[:, 0] <= GRID_HI_COL)
                & (p[:, 1] >= GRID_LO) & (p[:, 1] <= GRID_HI_ROW))
     return bool(np.logical_and.reduce(
         ~cull.facing | (in_grid[tris[:, 0]] & in_grid[tris[:, 1]] & in_grid[tris[:, 2]])))
