@@ -1,8 +1,8 @@
 """House rules for the ROS-free core that a linter does not check (issue 16, item 7 and Checks).
 
-- Every public function of the covered core modules has a type hint on each parameter and on its
-  return (``__init__`` needs none on its return): public means no leading underscore on the
-  function, on its class or on its module.
+- Every public function of every core module (found on disk; the PENDING subpackages aside)
+  has a type hint on each parameter and on its return (``__init__`` needs none on its
+  return): public means no leading underscore on the function, on its class or on its module.
 - No function over 80 lines and no class over 300 lines anywhere in gaze_intent_core, unless a
   comment right above the definition (or its decorators) says why it is long: the comment must
   contain the word "long".
@@ -17,21 +17,23 @@ import pytest
 CORE = (pathlib.Path(__file__).resolve().parents[1] / "src" / "gaze_intent_core"
         / "gaze_intent_core")
 
-# the core modules whose public functions carry type hints: all but learned/, imitation/ and
-# arbitration/, which are other changes' own
-TYPED = ["geometry.py", "timing.py", "yaml_file.py", "device", "aoi", "gaze_following", "hmm",
-         "intent"]
+# subpackages whose type hints other changes are adding right now: the type-hint rule skips
+# them until those changes land (then this set is emptied); every other module of the core,
+# found on disk, is covered
+PENDING = {"learned", "imitation", "arbitration"}
 
 MAX_FUNCTION_LINES = 80
 MAX_CLASS_LINES = 300
 
 
-def _files(entries):
-    out = []
-    for e in entries:
-        p = CORE / e
-        out += sorted(p.rglob("*.py")) if p.is_dir() else [p]
-    return out
+def _core_files():
+    """Every Python file of the core, its subpackages found on disk."""
+    return sorted(CORE.rglob("*.py"))
+
+
+def _typed_files():
+    """The core's files under the type-hint rule: all but those of the PENDING subpackages."""
+    return [p for p in _core_files() if p.relative_to(CORE).parts[0] not in PENDING]
 
 
 def _unannotated(tree):
@@ -97,7 +99,7 @@ def _public_module(path):
                    for part in path.relative_to(CORE).parts)
 
 
-@pytest.mark.parametrize("path", _files(TYPED), ids=lambda p: str(p.relative_to(CORE)))
+@pytest.mark.parametrize("path", _typed_files(), ids=lambda p: str(p.relative_to(CORE)))
 def test_public_functions_of_the_core_have_type_hints(path):
     if not _public_module(path):
         pytest.skip("private module")
@@ -108,10 +110,19 @@ def test_public_functions_of_the_core_have_type_hints(path):
 
 def test_no_long_function_or_class_in_the_core_without_a_reason():
     bad = []
-    for path in _files(["."]):
+    for path in _core_files():
         for name, n, limit in _long_without_reason(path.read_text(encoding="utf-8")):
             bad.append("%s: %s has %d lines (limit %d)" % (path.relative_to(CORE), name, n, limit))
     assert not bad, "say why in a comment above the definition, or split it: " + "; ".join(bad)
+
+
+def test_the_rules_cover_every_subpackage_of_the_core_but_the_pending_ones():
+    subpackages = {p.parent.relative_to(CORE).parts[0] for p in CORE.glob("*/__init__.py")}
+    assert PENDING <= subpackages, "PENDING names no subpackage: %s" % sorted(PENDING - subpackages)
+    typed = {p.relative_to(CORE).parts[0] for p in _typed_files()}
+    assert typed >= subpackages - PENDING and not typed & PENDING
+    assert {"geometry.py", "timing.py", "yaml_file.py"} <= typed
+    assert len(_core_files()) > len(_typed_files())
 
 
 def test_the_checks_find_what_they_look_for():
