@@ -48,7 +48,7 @@ class PixelConcat:
     """
 
     __slots__ = ("keys", "raster_of", "weights_of", "pos", "order", "start", "total", "rows",
-                 "cols", "weights", "obj")
+                 "cols", "weights", "obj", "filled")
 
     def __init__(self, drawn: List[Tuple[int, ObjectView]], visible_sr: np.ndarray):
         """drawn: [(object index, object_view.ObjectView)]; visible_sr: their pixel weights."""
@@ -79,6 +79,8 @@ class PixelConcat:
             self.start.append(o)
             o = e
         self.total = o
+        # the filled part of each buffer, as integrate reads them every sample
+        self.filled = (self.weights[:o], self.rows[:o], self.cols[:o], self.obj[:o])
 
     def update(self, drawn: list, visible_sr: list) -> bool:
         """Take this sample's objects (False: not the same objects, or no room: build anew)."""
@@ -98,6 +100,5 @@ class PixelConcat:
 
     def integrate(self, gaz: np.ndarray, gel: np.ndarray, n_obj: int) -> list:
         """Per object index: the sum of visible solid angle x gaze density over its pixels."""
-        t = self.total
-        weights = self.weights[:t] * gel[self.rows[:t]] * gaz[self.cols[:t]]
-        return np.bincount(self.obj[:t], weights, n_obj).tolist()
+        weights, rows, cols, obj = self.filled
+        return np.bincount(obj, weights * gel[rows] * gaz[cols], n_obj).tolist()

@@ -27,24 +27,27 @@ from .rays import parts_active
 
 NEAR_M = 1e-4                    # triangles are clipped to x >= NEAR_M (in front of the eye)
 _NO_POINTS = np.zeros((0, 1, 2), np.int32)
-_SHARED = {}                     # (n, dtype, value) -> read-only array, bounded
 
 
-def _shared(n, dtype, value):
-    """A read-only np.full(n, value, dtype), the same object for every caller (never written)."""
-    key = (n, dtype, value)
-    a = _SHARED.get(key)
-    if a is None:
-        if len(_SHARED) >= 4096:
-            _SHARED.clear()
-        a = _SHARED[key] = np.full(n, value, dtype)
+class _Shared(dict):
+    """(n, dtype, value) -> a read-only np.full(n, value, dtype), the same object for every caller
+    (never written); bounded."""
+
+    def __missing__(self, key):
+        if len(self) >= 4096:
+            self.clear()
+        n, dtype, value = key
+        a = self[key] = np.full(n, value, dtype)
         a.flags.writeable = False
-    return a
+        return a
+
+
+_SHARED = _Shared()
 
 
 def all_true(n: int) -> np.ndarray:
     """A read-only all-True bool array of length n (shared)."""
-    return _shared(n, bool, True)
+    return _SHARED[n, bool, True]
 
 
 def single_bin(n: int) -> np.ndarray:
@@ -53,7 +56,7 @@ def single_bin(n: int) -> np.ndarray:
     np.bincount sums a bin's weights in their order; the analysis sums each object's
     pixels with it so that every sum is taken in the same order everywhere.
     """
-    return _shared(n, np.intp, 0)
+    return _SHARED[n, np.intp, 0]
 
 
 def clip_polygon_near(poly: np.ndarray) -> np.ndarray:
@@ -183,20 +186,19 @@ class Raster:
 
 def rasterise(geom: ObjectGeometry, cull: Culling, ctx: GridContext) -> Raster:
     """The Raster of an object (object_geometry.ObjectGeometry) at the pose `cull` describes."""
-    bound = cv2.boundingRect(cull.projected)
-    all_in = _all_in_grid(cull, bound)
+    x, y, bw, bh = bound = cv2.boundingRect(cull.projected)
+    # (nearly always) every vertex in front and on the heatmap, which implies _facing_in_grid
+    all_in = ((cull.straddling is None and x >= GRID_LO and y >= GRID_LO
+               and x + bw - 1 <= GRID_HI_COL and y + bh - 1 <= GRID_HI_ROW)
+              or _facing_in_grid(cull))
     active = parts_active(geom.parts, cull.facing) if geom.parts is not None else None
     polygons, bound = _silhouette(geom, cull, active, bound)
     pixels = _fill(polygons, bound, ctx.mask) if polygons is not None else None
     return Raster(pixels, all_in, active, ctx)
 
 
-def _all_in_grid(cull, bound):
+def _facing_in_grid(cull):
     """Whether every vertex of a facing triangle is in front of the eye and on the heatmap."""
-    x, y, bw, bh = bound
-    if (x >= GRID_LO and y >= GRID_LO and x + bw - 1 <= GRID_HI_COL and y + bh - 1 <= GRID_HI_ROW
-            and cull.straddling is None):
-        return True                   # every vertex in front and on the heatmap (implies the test)
     p, tris = cull.projected, cull.tris
     in_grid = (cull.front & (p[:, 0] >= GRID_LO) & (p[:, 0] <= GRID_HI_COL)
                & (p[:, 1] >= GRID_LO) & (p[:, 1] <= GRID_HI_ROW))
