@@ -121,11 +121,11 @@ def test_the_world_waits_for_a_controller_chain_that_lags_and_not_for_one_that_s
         wall[0] += 0.01
         node._tick()
         if wall[0] - node._cmd[1] < 0.9:
-            assert node.world.time <= 0.51 + 0.011, "the world ran ahead of its controllers"
+            assert node.world.time <= 0.01 + node._max_lag + 0.011, "the world ran ahead of its controllers"
     held = node.world.time
-    _command(node, held - 0.1)           # the chain caught up: the world runs again, on wall time from here
-    _run(node, wall, 0.1)
-    assert node.world.time == pytest.approx(held + 0.1)
+    _command(node, held)                 # the chain caught up: the world runs again, on wall time from here
+    _run(node, wall, node._max_lag / 2)
+    assert node.world.time == pytest.approx(held + node._max_lag / 2)
     for _ in range(105):                 # then no command for over 1 s: a stopped controller does not stop the world
         wall[0] += 0.01
         node._tick()
