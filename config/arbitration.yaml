@@ -68,3 +68,5 @@
     autopilot_speed_m_s: 0.10    # [m/s] a careful final approach a person can follow
     autopilot_handback_m: 0.04   # the hand 4 cm farther from the goal than its closest approach: handed back
     autopilot_place_above_m: 0.05  # place: first to 5 cm above the place pose, then down
+    autopilot_pick_above_m: 0.0  # pick: > 0 onto the axis first (this far above the top), then down; 0 via the pre-grasp
+    autopilot_place: 1.0         # 1: the robot takes the place approach too; 0: the place stays the blend's help

@@ -137,6 +137,51 @@ def test_a_press_ends_the_take_over_and_place_goes_above_the_disk_then_down():
     assert np.all(np.diff(z[above:]) <= 1e-12)                                   # ... then down
 
 
+def test_pick_above_goes_onto_the_axis_first_then_straight_down():
+    """autopilot_pick_above_m > 0: the gripper's horizontal motion only ever heads for the axis (the
+    operator judges a pull by it), then it descends on the axis into the grasp pose."""
+    arb = make(autopilot_pick_above_m=0.03)
+    cyl = arb.scene.cylinders[1]
+    res = drive(arb, 0.0, 5.0, lambda t: HAND)
+    k = next(k for k, r in enumerate(res) if engaged(r))
+    gp = grasp_point(1)
+    pos = np.array([r.position for r in res[k - 1:]])
+    to_axis = gp[:2] - pos[:-1, :2]
+    step = np.diff(pos[:, :2], axis=0)
+    moving = np.linalg.norm(step, axis=1) > 1e-9
+    cos = np.sum(step * to_axis, axis=1)[moving] / (
+        np.linalg.norm(step, axis=1)[moving] * np.linalg.norm(to_axis, axis=1)[moving])
+    assert moving.any() and np.all(cos > 0.999)                          # straight at the axis
+    on_axis = np.linalg.norm(pos[:, :2] - gp[:2], axis=1) < 1e-3
+    first = int(np.argmax(on_axis))
+    assert pos[first, 2] >= min(HAND[2], cyl.position[2] + cyl.half_height + 0.03) - 1e-6
+    assert np.all(on_axis[first:]) and np.all(np.diff(pos[first:, 2]) <= 1e-12)   # then down
+    assert engaged(res[-1]) and np.linalg.norm(res[-1].position - gp) < 1e-3
+    assert np.any(on_axis & (pos[:, 2] > gp[2] + 0.05))
+    # the default approach comes in diagonally: on the axis only at the grasp pose
+    arb = make()
+    res = drive(arb, 0.0, 5.0, lambda t: HAND)
+    pos = np.array([r.position for r in res if engaged(r)])
+    on_axis = np.linalg.norm(pos[:, :2] - gp[:2], axis=1) < 1e-3
+    assert not np.any(on_axis & (pos[:, 2] > gp[2] + 0.01))
+
+
+def test_autopilot_place_off_leaves_the_place_to_the_blend():
+    """autopilot_place = 0: while carrying the robot never takes over; the blend's place help pulls
+    the load over the disk (alpha < 1)."""
+    arb = make(autopilot_place=0.0)
+    drive(arb, 0.0, 4.0, lambda t: HAND)
+    cyl = arb.scene.cylinders[1]
+    arb.set_gripper(4.0, grasp_point(1), Q)
+    arb.set_grasp(True)
+    arb.step(4.0, HAND, Q)
+    cyl.position = grasp_point(1) + np.array([0.0, 0.0, -0.04])
+    over = np.array([0.02, -0.22, 0.30])
+    res = drive(arb, 4.0 + DT, 9.0, lambda t: over, goal="place_1")
+    assert not any(engaged(r) for r in res)
+    assert any(0 < r.alpha < 1.0 and r.assisted_goal == "place_1" for r in res)
+
+
 @settings(max_examples=12, deadline=None)
 @given(mode=st.sampled_from(MODES), seed=st.integers(0, 2 ** 31 - 1))
 def test_workspace_and_speed_clamps_hold_in_every_mode(mode, seed):

@@ -14,7 +14,11 @@ In mode `autopilot` the arbitration blends as in `blend` until
 
 and then the robot drives the gripper itself along the approach at
 `autopilot_speed_m_s` (a speed a person can follow): for pick to the pre-grasp
-point, then down the cylinder's axis into the grasp pose; for place to
+point, then down the cylinder's axis into the grasp pose (with
+`autopilot_pick_above_m` > 0: onto the axis at the current height, at least that
+far above the cylinder top, then straight down, so the gripper's horizontal
+motion always heads for the axis the operator aligns with); for place (unless
+`autopilot_place` is 0: the place stays the blend's help) to
 `autopilot_place_above_m` above the place pose (at least at the current height),
 then down. There it holds. The grasp and the release stay the user's button
 presses (a press or release ends the take-over, its offset latched as at every
@@ -35,7 +39,7 @@ so in its reason. While the robot drives, the state reports mode `autopilot`,
 clamps (workspace, speed, other cylinders' footprints) hold as in every mode.
 """
 from dataclasses import dataclass
-from typing import List, Optional
+from typing import TYPE_CHECKING, List, Optional
 
 import numpy as np
 
@@ -43,7 +47,13 @@ from gaze_intent_core.arbitration.goals import UP, Goal, GoalGeometry
 from gaze_intent_core.arbitration.params import ArbitrationParams
 from gaze_intent_core.geometry import slerp
 
+if TYPE_CHECKING:     # core imports this module: its types are named for the hints only
+    from gaze_intent_core.arbitration.core import Load, Plan
+
 ARRIVED_M = 1e-3        # a waypoint this close is reached (the drive then takes the next one)
+# autopilot_pick_above_m: a gripper this close to the axis horizontally goes straight down (the
+# open fingers clear a cylinder this far off centre)
+ON_AXIS_M = 0.01
 
 
 @dataclass
@@ -72,7 +82,7 @@ class AutopilotStep:
     reason: str = ""
 
 
-def agrees(vel, to_goal, p: ArbitrationParams) -> bool:
+def agrees(vel: np.ndarray, to_goal: np.ndarray, p: ArbitrationParams) -> bool:
     """The hand is slow, or heads toward the goal within autopilot_agree_cos."""
     speed = float(np.linalg.norm(vel))
     d = float(np.linalg.norm(to_goal))
@@ -88,15 +98,21 @@ class Autopilot:
         self.params = params
         self.engaged: Optional[Engagement] = None
 
-    def release(self):
+    def release(self) -> None:
         """End a take-over without a hand-back record (a grasp transition: the user's press)."""
         self.engaged = None
 
-    def waypoints(self, goal: Goal, geometry: GoalGeometry, cmd) -> List[np.ndarray]:
+    def waypoints(self, goal: Goal, geometry: GoalGeometry, cmd: np.ndarray) -> List[np.ndarray]:
         """The approach from the gripper's command `cmd` to the goal pose."""
         p = self.params
         if goal.kind == "pick":
-            pre, grasp, _ = geometry.pick_waypoints(geometry.cylinder(goal.number))
+            cyl = geometry.cylinder(goal.number)
+            pre, grasp, _ = geometry.pick_waypoints(cyl)
+            if p.autopilot_pick_above_m > 0:
+                top = float(cyl.position[2] + cyl.half_height)
+                z = max(float(cmd[2]), top + p.autopilot_pick_above_m)
+                on_axis = np.linalg.norm((cmd - grasp)[:2]) <= ON_AXIS_M
+                return [grasp] if on_axis else [np.array([grasp[0], grasp[1], z]), grasp]
             # already closer to the grasp point than the pre-grasp point is: straight in
             near = np.linalg.norm(cmd - grasp) < np.linalg.norm(pre - grasp)
             return [grasp] if near else [pre, grasp]
@@ -105,8 +121,9 @@ class Autopilot:
         above = np.array([final[0], final[1], z])
         return [above, final]
 
-    def step(self, plan, named: bool, t: float, u, vel, prev_cmd, user_q, dt: float,
-             geometry: GoalGeometry, refused_until: float, load=None) -> AutopilotStep:
+    def step(self, plan: "Plan", named: bool, t: float, u: np.ndarray, vel: np.ndarray,
+             prev_cmd: np.ndarray, user_q: np.ndarray, dt: float, geometry: GoalGeometry,
+             refused_until: float, load: Optional["Load"] = None) -> AutopilotStep:
         """Engage, drive, or hand back at one command.
 
         `plan`: the blend's core.Plan of this command (its goal, renormalised probability, α and
@@ -124,6 +141,8 @@ class Autopilot:
             return self._drive(e, u, prev_cmd, user_q, dt, load)
         goal = plan.goal
         confident = named and plan.confidence >= self.params.autopilot_confidence
+        if goal is not None and goal.kind == "place" and self.params.autopilot_place <= 0:
+            return AutopilotStep()
         if goal is None or not confident or plan.fall_now or plan.alpha <= 0.0 or \
                 refused_until > t or not agrees(vel, goal.position - u, self.params):
             return AutopilotStep()

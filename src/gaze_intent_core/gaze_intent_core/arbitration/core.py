@@ -74,9 +74,10 @@ agrees (arbitration.autopilot).
 """
 import math
 from dataclasses import dataclass, field
-from typing import List, Optional
+from typing import Collection, List, Optional, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from gaze_intent_core.arbitration.autopilot import Autopilot, AutopilotStep
 from gaze_intent_core.arbitration.goals import (Goal, GoalGeometry, Selection, allowed_goals,
@@ -228,7 +229,8 @@ class PhaseRule:
     disagrees: bool
 
 
-def pick_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry,
+def pick_rule(sel: Selection, goals: List[Goal], u: np.ndarray, vel: np.ndarray,
+              geometry: GoalGeometry,
               mode: str) -> PhaseRule:
     """The pick's final alignment.
 
@@ -254,7 +256,8 @@ def pick_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry,
     return PhaseRule(target, hd, proximity(hd, p, p.pick_near_m, p.pick_far_m), away)
 
 
-def place_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry,
+def place_rule(sel: Selection, goals: List[Goal], u: np.ndarray, vel: np.ndarray,
+               geometry: GoalGeometry,
                mode: str) -> PhaseRule:
     """Carrying: horizontal help over the disk (the height stays the user's). The operator's own
     corrections over the disk go any way (its depth judgement errs by several cm), so the hand over
@@ -268,7 +271,8 @@ def place_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry
                      other < min(hd, p.place_near_m))
 
 
-def other_rule(sel: Selection, goals: List[Goal], u, vel, geometry: GoalGeometry,
+def other_rule(sel: Selection, goals: List[Goal], u: np.ndarray, vel: np.ndarray,
+               geometry: GoalGeometry,
                mode: str) -> PhaseRule:
     """Goals of other kinds: 3-D distance, the hand moving away disagrees."""
     p = geometry.params
@@ -329,15 +333,15 @@ class Arbitrator:
         # (pick goal name, horizontal offset) of the descent alignment
 
     # ---- inputs -------------------------------------------------------------------------
-    def set_grasp(self, pressed: bool):
+    def set_grasp(self, pressed: bool) -> None:
         self._grasp = bool(pressed)
 
-    def set_scene(self, scene: Optional[SceneInfo]):
+    def set_scene(self, scene: Optional[SceneInfo]) -> None:
         self.scene = scene
         if scene is not None and not scene.task_shown:
             self._placed = -1         # the task is over: the objects are reset for the next one
 
-    def set_gripper(self, t: float, position, orientation):
+    def set_gripper(self, t: float, position: ArrayLike, orientation: ArrayLike) -> None:
         self.gripper = (float(t), np.asarray(position, float), np.asarray(orientation, float))
 
     def set_estimate(self, estimate: EstimateInfo) -> Optional[str]:
@@ -355,7 +359,7 @@ class Arbitrator:
         self._stale_event = ""
         return error
 
-    def mark_stale(self, reason: str):
+    def mark_stale(self, reason: str) -> None:
         """The estimate stream is gone (QoS deadline or liveliness): off until a new estimate."""
         self._stale_event = reason or "estimate stream stale"
 
@@ -399,7 +403,7 @@ class Arbitrator:
                 self._held_index, self._held_offset = best.index, best.position - self.gripper[1]
 
     # ---- the step --------------------------------------------------------------------------
-    def step(self, user_t: float, position, orientation,
+    def step(self, user_t: float, position: ArrayLike, orientation: ArrayLike,
              now: Optional[float] = None) -> ArbitrationResult:
         """One command for the user's pose at `user_t` (the latest trigger state applies); `now` is
         the node's clock in seconds (the speed limit's time base; None: the stamps)."""
@@ -604,7 +608,7 @@ class Load:
     offset: Optional[np.ndarray]
     clearance: float                # obstacle_clearance_m
 
-    def clear_at(self, tcp) -> bool:
+    def clear_at(self, tcp: np.ndarray) -> bool:
         """The held cylinder hanging at `tcp` is clear of the other cylinders (beside or above)."""
         held = next((c for c in self.scene.cylinders if c.index == self.index), None)
         if held is None or self.offset is None:
@@ -619,7 +623,7 @@ class Load:
                 return False
         return True
 
-    def clear_offset(self, base, off):
+    def clear_offset(self, base: np.ndarray, off: np.ndarray) -> np.ndarray:
         """While carrying: the (horizontal) assist offset halved until the load at base + offset
         clears the other cylinders (at most four times, else none)."""
         for _ in range(4):
@@ -647,7 +651,7 @@ def stale_reason(estimate: Optional[EstimateInfo], error: str, t: float, timeout
     return "last estimate %.3f s old" % age if age > timeout_s else ""
 
 
-def held_cylinder(scene: SceneInfo, tcp, held_index: int) -> Optional[Cylinder]:
+def held_cylinder(scene: SceneInfo, tcp: np.ndarray, held_index: int) -> Optional[Cylinder]:
     """The cylinder held at `tcp`: the nearest within 8 cm horizontally, if it is the one held so
     far (`held_index`, -1: none yet)."""
     best, bd = None, 0.08
@@ -658,8 +662,9 @@ def held_cylinder(scene: SceneInfo, tcp, held_index: int) -> Optional[Cylinder]:
     return best if best is not None and held_index in (-1, best.index) else None
 
 
-def safe_command(cmd, base, prev, dt, p: ArbitrationParams,
-                 floor_scene: Optional[SceneInfo] = None, exempt=()) -> tuple:
+def safe_command(cmd: ArrayLike, base: np.ndarray, prev: np.ndarray, dt: Optional[float],
+                 p: ArbitrationParams, floor_scene: Optional[SceneInfo] = None,
+                 exempt: Collection[int] = ()) -> Tuple[np.ndarray, bool]:
     """(command, clamped): above the footprints of floor_scene's cylinders but `exempt` (the
     assistance never pushes the gripper down into another cylinder's footprint below the user's own
     height `base`), into the workspace box, and within max_speed x dt of `prev` (dt None: no limit;

@@ -17,9 +17,15 @@
 """
 import math
 from dataclasses import dataclass
-from typing import List, Optional, Tuple
+from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from gaze_intent_core.arbitration.params import ArbitrationParams
+
+if TYPE_CHECKING:     # core imports this module: its scene types are named for the hints only
+    from gaze_intent_core.arbitration.core import Cylinder, Disk, SceneInfo
 
 UP = np.array([0.0, 0.0, 1.0])
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
@@ -68,7 +74,7 @@ def select(goals: List[Goal], mode: str) -> Selection:
     return Selection(g, g.probability, g.position, g.orientation)
 
 
-def axis_quat(axis) -> np.ndarray:
+def axis_quat(axis: ArrayLike) -> np.ndarray:
     """The rotation taking +z to `axis` (shortest arc): a gripper along a cylinder's axis."""
     a = np.asarray(axis, float)
     a = a / np.linalg.norm(a)
@@ -84,7 +90,7 @@ def axis_quat(axis) -> np.ndarray:
     return np.array([v[0], v[1], v[2], math.cos(ang / 2)])
 
 
-def cylinder_axis(q) -> np.ndarray:
+def cylinder_axis(q: ArrayLike) -> np.ndarray:
     """The body z axis of orientation `q` (x y z w)."""
     x, y, z, w = q
     return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
@@ -93,10 +99,10 @@ def cylinder_axis(q) -> np.ndarray:
 class GoalGeometry:
     """Goal poses in one scene: pick pre-grasp and grasp poses, place poses, centring targets."""
 
-    def __init__(self, scene, params):
+    def __init__(self, scene: "SceneInfo", params: ArbitrationParams):
         self.scene, self.params = scene, params
 
-    def cylinder(self, i):
+    def cylinder(self, i: int) -> Optional["Cylinder"]:
         return next((c for c in self.scene.cylinders if c.index == i), None)
 
     def _depth(self, cyl):
@@ -114,7 +120,7 @@ class GoalGeometry:
         depth = min(self.params.grasp_depth_m, cyl.half_height)
         return cyl.position + axis * (cyl.half_height - depth)
 
-    def pick_waypoints(self, cyl):
+    def pick_waypoints(self, cyl: "Cylinder") -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(pre-grasp point, grasp point, orientation) of cylinder `cyl`.
 
         The pre-grasp point is behind (toward the viewer) and above the grasp point, or straight
@@ -132,7 +138,8 @@ class GoalGeometry:
             pre = grasp - depth * p.approach_back_m + UP * p.approach_up_m
         return pre, grasp, axis_quat(axis)
 
-    def pick_pose(self, cyl, user_pos):
+    def pick_pose(self, cyl: "Cylinder",
+                  user_pos: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, orientation, grasp point): the pre-grasp pose sliding into the grasp pose as
         the hand nears the grasp point."""
         pre, grasp, quat = self.pick_waypoints(cyl)
@@ -155,7 +162,7 @@ class GoalGeometry:
                 return True
         return False
 
-    def centre_target(self, i: int, gp, user_pos) -> np.ndarray:
+    def centre_target(self, i: int, gp: np.ndarray, user_pos: np.ndarray) -> np.ndarray:
         """The pick help's target with pick_centre_height_m > 0.
 
         The user's position moved onto the cylinder axis horizontally, at the user's own height
@@ -172,7 +179,8 @@ class GoalGeometry:
             err -= depth * float(np.dot(err, depth))
         return user_pos + err
 
-    def place_pose(self, disk, held_offset):
+    def place_pose(self, disk: "Disk",
+                   held_offset: Optional[np.ndarray]) -> Tuple[np.ndarray, np.ndarray]:
         """The TCP pose that puts the held cylinder (centre = TCP + held_offset) on `disk`."""
         off = held_offset if held_offset is not None else np.array([0.0, 0.0, -0.04])
         cyl_hh = self.scene.cylinders[0].half_height if self.scene.cylinders else 0.1
@@ -180,7 +188,8 @@ class GoalGeometry:
         centre = disk.position + UP * up
         return centre - off, IDENTITY.copy()
 
-    def goal_pose(self, name, user_pos, grasp, placed, held_offset):
+    def goal_pose(self, name: str, user_pos: np.ndarray, grasp: bool, placed: int,
+                  held_offset: Optional[np.ndarray]) -> Optional[Tuple[np.ndarray, np.ndarray]]:
         """(position, orientation) of goal `name` if the grasp state allows it, else None."""
         parsed = parse_goal(name)
         if parsed is None:
@@ -217,8 +226,8 @@ def renormalised(goals: List[Goal]) -> List[Goal]:
     return [g for g in goals if g.probability > 0]
 
 
-def hand_fused(goals: List[Goal], geometry: GoalGeometry, user_pos, uniform: bool, sd: float,
-               far: float) -> List[Goal]:
+def hand_fused(goals: List[Goal], geometry: GoalGeometry, user_pos: np.ndarray, uniform: bool,
+               sd: float, far: float) -> List[Goal]:
     """Pick goals: P(g | gaze, hand) ~ P(g | gaze) L(hand | g), L = exp(-d^2 / 2 sd^2).
 
     d is the hand's horizontal distance to cylinder g's grasp point, capped at `far`
@@ -241,8 +250,9 @@ def hand_fused(goals: List[Goal], geometry: GoalGeometry, user_pos, uniform: boo
     return goals
 
 
-def allowed_goals(names, probabilities, geometry: GoalGeometry, user_pos, grasp_state,
-                  fuse: bool, uniform: bool = False) -> List[Goal]:
+def allowed_goals(names: Sequence[str], probabilities: Sequence[float], geometry: GoalGeometry,
+                  user_pos: np.ndarray, grasp_state: bool, fuse: bool,
+                  uniform: bool = False) -> List[Goal]:
     """The goals among the estimate's intents with a probability > 0 that the grasp state allows.
 
     grasp_state: (grasp pressed, the cylinder just put down, the held cylinder's offset). The

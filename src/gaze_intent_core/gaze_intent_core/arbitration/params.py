@@ -15,7 +15,7 @@ cylinder and 30 cm disk spacing; the closed-loop evaluation
 """
 import math
 from dataclasses import dataclass, field, fields
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -27,7 +27,7 @@ RANGES = {"unit": ("in [0, 1]", lambda v: 0.0 <= v <= 1.0),
           "non_negative": (">= 0", lambda v: v >= 0)}
 
 
-def param(default, kind: str, doc: str):
+def param(default: Any, kind: str, doc: str) -> Any:
     """A parameter field: its default, range kind (RANGES, or "box": 3 numbers) and description."""
     return field(default=default, metadata={"kind": kind, "doc": doc})
 
@@ -157,6 +157,15 @@ class ArbitrationParams:
     autopilot_place_above_m: float = param(
         0.05, "non_negative", "autopilot, place: the approach goes to this far above the place "
         "pose (at least at the current height), then down [m]")
+    autopilot_pick_above_m: float = param(
+        0.0, "non_negative", "autopilot, pick: > 0 the approach goes first onto the cylinder axis "
+        "at the current height (at least this far above the cylinder top), then straight down "
+        "to the grasp pose, so its horizontal motion always heads for the axis the operator "
+        "aligns with; 0: to the pre-grasp point behind and above, then in [m]")
+    autopilot_place: float = param(
+        1.0, "unit", "autopilot: 1 the robot also takes the place approach while carrying; 0 the "
+        "place stays the blend's help (the operator's own transport, the load pulled over the "
+        "disk)")
 
     def __post_init__(self):
         problems = [e for e in (check_field(f.name, getattr(self, f.name)) for f in fields(self))
@@ -209,7 +218,7 @@ def param_doc(name: str) -> str:
     return _FIELDS[name].metadata["doc"]
 
 
-def check_field(name: str, value) -> Optional[str]:
+def check_field(name: str, value: Any) -> Optional[str]:
     """Error text for a bad value of ArbitrationParams field `name` (None if fine)."""
     kind = param_kind(name)
     if kind == "box":
