@@ -197,3 +197,26 @@ def test_combine_relabels_a_variant_and_keeps_two_batches_apart(tmp_path):
     assert d["n"] == 2 and d["mean_s"] == pytest.approx(-0.5)     # (8 - 10 + 13 - 12) / 2
     with pytest.raises(ValueError, match="MODE=LABEL"):
         cc.load_run("%s:blend" % a)
+
+
+def test_a_paired_run_takes_the_first_sessions_of_a_larger_paired_baseline(tmp_path):
+    import json
+
+    design = cl.Design(["op3"], ["triangle"], ["off", "blend"], 2, seed=7, paired=True)
+    big = cl.Design(["op3"], ["triangle"], ["off", "blend"], 4, seed=7, paired=True)
+    (tmp_path / "closed_loop.json").write_text(json.dumps(
+        {"_meta": dict(big.meta(), configurations=["triangle"])}))
+    (tmp_path / "trials.json").write_text(json.dumps(
+        [{"mode": m, "configuration": "triangle", "session": k} for k in range(4)
+         for m in ("off", "blend")]))
+    recs = cl.load_baseline(str(tmp_path), design.meta(), ["triangle"])
+    assert sorted(r["session"] for r in recs) == [0, 1] and {r["mode"] for r in recs} == {"off"}
+    with pytest.raises(ValueError, match="sessions"):       # a smaller baseline does not do
+        cl.load_baseline(str(tmp_path), cl.Design(["op3"], ["triangle"], ["off"], 5, seed=7,
+                                                  paired=True).meta(), ["triangle"])
+    with pytest.raises(ValueError, match="seed"):
+        cl.load_baseline(str(tmp_path), cl.Design(["op3"], ["triangle"], ["off"], 2, seed=8,
+                                                  paired=True).meta(), ["triangle"])
+    unpaired = cl.Design(["op3"], ["triangle"], ["off"], 2, seed=7)
+    with pytest.raises(ValueError, match="design"):
+        cl.load_baseline(str(tmp_path), unpaired.meta(), ["triangle"])

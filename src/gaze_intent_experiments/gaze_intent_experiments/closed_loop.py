@@ -29,9 +29,9 @@ validated by core.ArbitrationParams) for the assisted modes: variants of the
 policy measured without editing the parameter file (the report's meta names
 them). `--baseline DIR` takes the `off` trials from an earlier run's
 DIR/trials.json instead of running them again (the same design, seed, trials,
-operators and configurations are required; `off` never reads the arbitration
-parameters or the estimator, so its trials are the same): several variants
-compared against one unassisted run, at half the cost.
+operators and configurations are required, or, paired, the baseline's first sessions;
+`off` never reads the arbitration parameters or the estimator, so its trials are
+the same): several variants compared against one unassisted run, at half the cost.
 
 `--response NAME=VALUE` overrides a field of every operator's response model
 (profile section `response`, operator/response.py: how the operator follows,
@@ -288,10 +288,14 @@ def parse_response(items):
 
 def load_baseline(path, meta_want, configurations):
     """The `off` trial records of an earlier run (DIR/trials.json), checked against this run's
-    design."""
+    design. A paired run may take the first sessions of a larger paired baseline: paired session
+    k's seed and trial depend only on the seed, the operator, the configuration and k."""
     with open(os.path.join(path, "closed_loop.json")) as f:
         meta = json.load(f)["_meta"]
+    paired = str(meta_want.get("design", "")).startswith("paired")
     for k in ("design", "trials_per_session", "sessions", "seed", "operators"):
+        if k == "sessions" and paired and meta.get(k, 0) >= meta_want.get(k, 0):
+            continue
         if meta.get(k) != meta_want.get(k):
             raise ValueError("baseline %s: %s is %r, this run has %r"
                              % (path, k, meta.get(k), meta_want.get(k)))
@@ -300,7 +304,8 @@ def load_baseline(path, meta_want, configurations):
         raise ValueError("baseline %s: no configuration(s) %s" % (path, ", ".join(missing)))
     with open(os.path.join(path, "trials.json")) as f:
         recs = [r for r in json.load(f)
-                if r["mode"] == "off" and r["configuration"] in configurations]
+                if r["mode"] == "off" and r["configuration"] in configurations
+                and r.get("session", 0) < meta_want["sessions"]]
     if not recs:
         raise ValueError("baseline %s: no off trials" % path)
     return recs
