@@ -170,8 +170,8 @@ def test_sweep_reuses_the_first_off_run_and_draws_the_tradeoff(tmp_path, monkeyp
                      (os.path.join("tr", "sweep_confidence_threshold", "0.8"),
                       str(tmp_path / "tr" / "sweep_confidence_threshold" / "0.4"))]
     assert [r["time_saved"] for r in rows] == [0.2, 0.4] and rows[0]["failed_grasps_ratio"] == 0.25
-    svg = (tmp_path / "tr" / "sweep_confidence_threshold.svg").read_text()
-    assert svg.startswith("<svg") and svg.count("<circle") == 2 and "blend, lined_up" in svg
+    png = (tmp_path / "tr" / "sweep_confidence_threshold.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 5000
     md = (tmp_path / "tr" / "sweep_confidence_threshold.md").read_text()
     assert "| 0.8 | blend | lined_up | 40.0 ± 5.0 % |" in md
 

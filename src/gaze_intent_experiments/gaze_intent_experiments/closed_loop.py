@@ -44,7 +44,7 @@ arbitration parameter (`response.NAME`: of the response model) against one
 reports/<name>/sweep_<NAME>/<value>/, and writes reports/<name>/sweep_<NAME>.{json,md}:
 per value, mode and configuration the paired time saved, failed grasps, success
 and wrong-goal pulls. Over `confidence_threshold` that is the trade-off curve of
-time saved against wrong-goal pulls (also drawn, sweep_<NAME>.svg); over the
+time saved against wrong-goal pulls (also drawn, sweep_<NAME>.png); over the
 response fields it is the sensitivity table.
 
 `--estimator oracle` replaces the GHMMs by the trial's ground truth (probability
@@ -680,7 +680,7 @@ def parse_sweep(item):
 def sweep(design: Design, assistance: Assistance, report: str, out_root: str, kind: str, name: str,
           values: list, jobs: int = 2, baseline: Optional[str] = None):
     """One evaluation per value of an arbitration (kind "arbitration") or response parameter, all
-    against the same off trials; writes report/sweep_<name>.{json,md,svg}, returns the rows."""
+    against the same off trials; writes report/sweep_<name>.{json,md,png}, returns the rows."""
     from dataclasses import replace
 
     rows, base = [], baseline
@@ -735,61 +735,43 @@ def sweep(design: Design, assistance: Assistance, report: str, out_root: str, ki
             "-" if r["goal_met"] is None else ("met" if r["goal_met"] else "not met")))
     with open(stem + ".md", "w") as f:
         f.write("\n".join(lines) + "\n")
-    with open(stem + ".svg", "w") as f:
-        f.write(tradeoff_svg(rows, name))
+    tradeoff_png(rows, name, stem + ".png")
     return rows
 
 
-def tradeoff_svg(rows, name):
-    """Time saved (y) against wrong-goal pulls per trial (x), one line per mode and configuration,
-    each point labelled with the parameter's value (a plain SVG: no plotting library needed)."""
-    W, H, L, B = 560, 380, 60, 50
+def tradeoff_png(rows, name, path):
+    """Draw time saved (y) against wrong-goal pulls per trial (x) into the PNG `path`: one line
+    per mode and configuration, each point labelled with the parameter's value and its standard
+    error as a vertical bar; the goal's 30 % dashed."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     pts = [r for r in rows
            if r["time_saved"] is not None and r["wrong_goal_pulls_per_trial"] is not None]
-    xmax = max([r["wrong_goal_pulls_per_trial"] for r in pts] + [0.1]) * 1.15
-    ys = [100 * r["time_saved"] for r in pts] + [0.0, 30.0]
-    ylo, yhi = min(ys) - 5, max(ys) + 5
-
-    def xy(x, y):
-        return L + (W - L - 20) * x / xmax, H - B - (H - B - 20) * (y - ylo) / (yhi - ylo)
-
-    out = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" '
-           'font-family="sans-serif" font-size="11">' % (W, H),
-           '<rect width="100%" height="100%" fill="white"/>']
-    x0, y0 = xy(0, ylo)
-    x1, y1 = xy(xmax, yhi)
-    out.append('<rect x="%.1f" y="%.1f" width="%.1f" height="%.1f" fill="none" stroke="black"/>'
-               % (x0, y1, x1 - x0, y0 - y1))
-    gx, gy = xy(0, 30.0)
-    out.append('<line x1="%.1f" y1="%.1f" x2="%.1f" y2="%.1f" stroke="grey" stroke-dasharray="4"/>'
-               % (x0, gy, x1, gy))
-    out.append('<text x="%.1f" y="%.1f" fill="grey">goal: 30 %%</text>' % (x1 - 60, gy - 4))
-    for k in range(5):
-        xv, yv = xmax * k / 4, ylo + (yhi - ylo) * k / 4
-        px, _ = xy(xv, ylo)
-        _, py = xy(0, yv)
-        out.append('<text x="%.1f" y="%.1f" text-anchor="middle">%.2f</text>' % (px, y0 + 15, xv))
-        out.append('<text x="%.1f" y="%.1f" text-anchor="end">%.0f</text>' % (x0 - 5, py + 4, yv))
-    out.append('<text x="%.1f" y="%d" text-anchor="middle">wrong-goal pulls per trial</text>'
-               % ((x0 + x1) / 2, H - 12))
-    out.append('<text x="14" y="%.1f" transform="rotate(-90 14 %.1f)" text-anchor="middle">'
-               'time to place saved, %% (paired)</text>' % ((y0 + y1) / 2, (y0 + y1) / 2))
-    colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
-    lines = sorted({(r["mode"], r["configuration"]) for r in pts if r["configuration"] != "all"})
-    for i, key in enumerate(lines):
-        c = colours[i % len(colours)]
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=110)
+    ax.axhline(30.0, color="grey", linestyle="--", linewidth=1)
+    ax.text(0.99, 30.0, "goal: 30 %", color="grey", ha="right", va="bottom",
+            transform=ax.get_yaxis_transform())
+    ax.axhline(0.0, color="black", linewidth=0.5)
+    for key in sorted({(r["mode"], r["configuration"]) for r in pts}):
         ser = [r for r in pts if (r["mode"], r["configuration"]) == key]
-        coords = [xy(r["wrong_goal_pulls_per_trial"], 100 * r["time_saved"]) for r in ser]
-        out.append('<polyline fill="none" stroke="%s" points="%s"/>' % (
-            c, " ".join("%.1f,%.1f" % p for p in coords)))
-        for r, (px, py) in zip(ser, coords):
-            out.append('<circle cx="%.1f" cy="%.1f" r="3" fill="%s"/>' % (px, py, c))
-            out.append('<text x="%.1f" y="%.1f" fill="%s">%s</text>'
-                       % (px + 4, py - 4, c, r["value"]))
-        out.append('<text x="%.1f" y="%.1f" fill="%s">%s, %s</text>'
-                   % (x0 + 8, y1 + 14 + 13 * i, c, *key))
-    out.append('<text x="%.1f" y="14">%s</text>' % (L, "trade-off over " + name))
-    return "\n".join(out + ["</svg>"]) + "\n"
+        x = [r["wrong_goal_pulls_per_trial"] for r in ser]
+        y = [100 * r["time_saved"] for r in ser]
+        err = [100 * (r["time_saved_se"] or 0.0) for r in ser]
+        style = "-o" if key[1] == "all" else ":o"
+        line = ax.errorbar(x, y, yerr=err, fmt=style, capsize=3, label="%s, %s" % key)
+        for r, xv, yv in zip(ser, x, y):
+            ax.annotate(str(r["value"]), (xv, yv), textcoords="offset points", xytext=(4, 4),
+                        color=line[0].get_color(), fontsize=8)
+    ax.set_xlabel("wrong-goal pulls per trial")
+    ax.set_ylabel("time to place saved, % (paired, ± s.e.)")
+    ax.set_title("trade-off over " + name)
+    if pts:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
 
 
 def summarise_modes(recs, modes, configurations, paired):
