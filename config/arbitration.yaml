@@ -47,11 +47,11 @@
                                  #   0: gaze only)
     pick_centre_height_m: 0.02   # > 0: pick help = onto the axis horizontally at the user's height (along the line
                                  #   of sight only below the cylinder top + this); 0: the sliding pre-grasp pose
-    pick_max_offset_m: 0.016     # before the grasp the gripper stays within 1.6 cm of the hand's command: an
-                                 # operator who sees it 3 cm from where its hand put it in the slow phases takes it
-                                 # for blocked (operator/model.py _bumped); the drive lags ~1 cm at the end of fast
-                                 # movements, and 2.2 cm made such bumps
-    pick_alpha_max: 0.8          # toward a pick goal (1: the help takes the whole alignment within the cap)
+    pick_max_offset_m: 0.04      # before the grasp the gripper stays within 4 cm of the hand's command: the
+                                 #   operator who knows assistance is on judges the pull by where it goes
+                                 #   (operator/response.py), and its primary-movement errors are a few cm
+    pick_alpha_max: 1.0          # toward a pick goal: the help takes the whole alignment error within the cap (the
+                                 #   trusting operator leaves that share to the robot; 0.8 left presses off the axis)
     place_alpha_max: 0.85        # while carrying, toward the disk: the operator's judged disk position errs by
     place_max_offset_m: 0.15     #   5-20 cm in depth, so the place help is strong (horizontal only, capped 15 cm)
     place_offset_speed_m_s: 0.4  #   and the offset moves at most 0.4 m/s (alpha falling cannot jerk the load)

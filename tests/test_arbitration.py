@@ -79,7 +79,7 @@ def test_blend_pulls_toward_the_goal_bounded(mode):
     user = g + np.array([-0.01, 0.015, 0.0])      # near the grasp point, hand at rest
     res = run(arb, 0.0, 1.5, lambda t: user, goal="pick_1", p=0.95)
     alphas = np.array([r.alpha for r in res])
-    assert alphas.max() <= ArbitrationParams().alpha_max + 1e-12
+    assert alphas.max() <= ArbitrationParams().pick_alpha_max + 1e-12       # toward a pick goal
     assert alphas[-1] > 0.3                         # assistance on
     last = res[-1]
     assert last.assisted_goal == "pick_1" and last.mode == mode
@@ -177,7 +177,7 @@ def test_command_stays_in_the_workspace_and_under_the_speed_limit():
         assert np.all(r.position <= np.array(p.workspace_max) + 1e-12)
         if prev is not None:
             assert np.linalg.norm(r.position - prev) <= p.max_speed / 90.0 + 1e-9
-        assert 0.0 <= r.alpha <= p.alpha_max
+        assert 0.0 <= r.alpha <= max(p.alpha_max, p.pick_alpha_max)
         prev = r.position
         t += 1.0 / 90.0
 
@@ -222,7 +222,7 @@ def test_pick_assistance_only_in_the_final_alignment():
     # over the cylinder (within pick_near_m of its axis): full assistance, offset capped
     over = g + np.array([-0.02, 0.02, 0.08])
     last = run(make("blend"), 0.0, 1.5, lambda t: over, p=0.99)[-1]
-    assert last.alpha == pytest.approx(p.alpha_max)
+    assert last.alpha == pytest.approx(p.pick_alpha_max)
     assert np.linalg.norm(last.position - over) <= p.pick_max_offset_m + 1e-9
     assert np.linalg.norm((last.position - g)[:2]) < np.linalg.norm((over - g)[:2])
 
@@ -367,7 +367,7 @@ def test_hand_fusion_names_the_cylinder_the_slow_hand_is_over():
     over0 = grasp_point(0) + np.array([-0.03, 0.0, 0.06])
     arb = make("blend", pick_hand_sd_m=0.04)
     res = run(arb, 0.0, 1.5, lambda t: over0, goal="pick_1", p=0.6)
-    assert res[-1].assisted_goal == "pick_0" and 0 < res[-1].alpha <= arb.params.alpha_max
+    assert res[-1].assisted_goal == "pick_0" and 0 < res[-1].alpha <= arb.params.pick_alpha_max
     # without the fusion the gaze's pick_1 leads and is too far away to be helped
     plain = make("blend")
     res = run(plain, 0.0, 1.5, lambda t: over0, goal="pick_1", p=0.6)
@@ -393,7 +393,7 @@ def test_hand_fusion_helps_without_a_gaze_winner_and_alpha_stays_bounded():
     over0 = grasp_point(0) + np.array([-0.02, 0.01, 0.03])
     arb = make("blend", pick_hand_sd_m=0.04)
     res = run(arb, 0.0, 1.5, lambda t: over0, goal=None)        # the estimator abstains (winner -1)
-    assert res[-1].assisted_goal == "pick_0" and 0 < res[-1].alpha <= arb.params.alpha_max
+    assert res[-1].assisted_goal == "pick_0" and 0 < res[-1].alpha <= arb.params.pick_alpha_max
     assert np.linalg.norm(res[-1].position - over0) <= arb.params.pick_max_offset_m + 1e-9
     off = make("off", pick_hand_sd_m=0.04)
     assert all(r.alpha == 0.0 for r in run(off, 0.0, 1.0, lambda t: over0, goal=None))

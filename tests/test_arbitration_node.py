@@ -99,7 +99,7 @@ def test_node_blends_scripted_estimates_into_the_users_command(ros):
     states = _drive(ros, pubs, got, 100.0, 100, user)
     last = states[-1]
     assert last.mode_name == "blend" and last.assisted_goal == "pick_1" and not last.estimate_stale
-    assert 0.3 < last.alpha <= node.core.params.alpha_max == 0.8      # the shipped default
+    assert 0.3 < last.alpha <= node.core.params.pick_alpha_max == 1.0      # the shipped default
     cmd = got["cmd"][-1].pose.position
     c = np.array([cmd.x, cmd.y, cmd.z])
     a = last.alpha
@@ -130,7 +130,7 @@ def test_node_hand_fusion_and_centring_help_the_cylinder_the_hand_rests_over(ros
     """The pick hand fusion and centring in the node: the estimate says pick_1 (0.7), the hand rests 3 cm in front of cylinder 0's axis
     (below its top): the node helps pick_0, onto the axis horizontally, the height the user's."""
     extra = [("pick_hand_sd_m", 0.04), ("pick_free_m", 0.12), ("pick_centre_height_m", 0.02),
-             ("pick_max_offset_m", 0.016), ("alpha_max", 0.8)]
+             ("pick_max_offset_m", 0.016), ("pick_alpha_max", 0.8)]
     node, _, pubs, got = _setup(ros, "blend", extra)
     user = np.array([0.27, 0.25, 0.14])
     states = _drive(ros, pubs, got, 100.0, 100, user, goal="pick_1", p=0.7)

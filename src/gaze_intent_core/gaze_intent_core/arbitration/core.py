@@ -9,7 +9,8 @@ Policy (Dragan & Srinivasa 2013, "A policy-blending formalism for shared
 control"): command = (1 - α)·user + α·assist in position, slerp in orientation,
 α = arbitration(confidence) · proximity(distance to the goal), bounded by
 `alpha_max` (`place_alpha_max` toward a place goal) < 1 so the user always
-keeps some control. The goals, their poses and the selection per mode (`off`:
+keeps some control (toward a pick goal `pick_alpha_max` may be 1: its offset
+stays within `pick_max_offset_m` of the user's command). The goals, their poses and the selection per mode (`off`:
 the user's command unchanged; `blend`: the most probable allowed goal;
 `expected`: the probability-weighted goal) are in arbitration.goals; every
 parameter is described in arbitration.params. Mode `autopilot` blends as `blend`
@@ -42,9 +43,8 @@ agrees (arbitration.autopilot).
   the hand moving away: velocity faster than `disagree_speed` at more than
   90° + to the goal direction (`disagree_cos`).
 - The assist offset α·(assist - user) is capped: `pick_max_offset_m` before the
-  grasp (an operator who sees the gripper far from where its hand put it during
-  the careful final approach takes it for blocked and backs off: the synthetic
-  operator does so beyond 3 cm, operator/model.py `_bumped`),
+  grasp (the operator judges a pull by where it goes, operator/response.py, and
+  the help only finishes an alignment its primary movement got within a few cm),
   `place_max_offset_m` while carrying (the operator's judged disk position errs
   by 5-20 cm in depth, so the place help is strong), shrunk where it would carry
   the held cylinder into another one. While carrying the offset changes at most

@@ -108,9 +108,9 @@ class ArbitrationParams:
     latch_decay_speed: float = param(0.08, "positive", "then it decays at this speed [m/s]")
     # the assist offset alpha * (assist - user)
     pick_max_offset_m: float = param(
-        0.016, "non_negative", "cap of the assist offset before the grasp [m]: an operator who "
-        "sees the gripper 3 cm from where its hand put it in the slow phases takes it for blocked "
-        "(operator/model.py _bumped), and the drive lags ~1 cm at the end of fast movements")
+        0.04, "non_negative", "cap of the assist offset before the grasp [m]: the operator who "
+        "knows assistance is on judges a pull by where it goes (operator/response.py), and its "
+        "primary-movement errors are a few cm")
     place_max_offset_m: float = param(
         0.15, "non_negative", "cap of the (horizontal) assist offset while carrying [m]: the "
         "judged disk position errs by 5-20 cm in depth")
@@ -137,7 +137,7 @@ class ArbitrationParams:
         "with the TCP below the cylinder top + this [m]; 0: the pre-grasp pose sliding into the "
         "grasp pose")
     pick_alpha_max: float = param(
-        0.8, "unit", "maximal assistance weight toward a pick goal in [0, 1] (1: the help takes "
+        1.0, "unit", "maximal assistance weight toward a pick goal in [0, 1] (1: the help takes "
         "the whole remaining alignment error within pick_max_offset_m)")
     # mode autopilot (arbitration/autopilot.py)
     autopilot_confidence: float = param(
