@@ -68,5 +68,7 @@
     autopilot_speed_m_s: 0.10    # [m/s] a careful final approach a person can follow
     autopilot_handback_m: 0.04   # the hand 4 cm farther from the goal than its closest approach: handed back
     autopilot_place_above_m: 0.05  # place: first to 5 cm above the place pose, then down
-    autopilot_pick_above_m: 0.0  # pick: > 0 onto the axis first (this far above the top), then down; 0 via the pre-grasp
-    autopilot_place: 1.0         # 1: the robot takes the place approach too; 0: the place stays the blend's help
+    autopilot_pick_above_m: 0.03 # pick: onto the axis first (3 cm above the top at least), then down; 0: via the
+                                 #   pre-grasp point, whose path the operator read as a pull away from the axis
+    autopilot_place: 0.0         # 0: the place stays the blend's help (the robot's slow carry dropped loads and
+                                 #   was released off the disk); 1: the robot takes the place approach too

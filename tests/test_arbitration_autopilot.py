@@ -115,7 +115,7 @@ def test_hands_back_when_the_estimate_changes():
 
 
 def test_a_press_ends_the_take_over_and_place_goes_above_the_disk_then_down():
-    arb = make()
+    arb = make(autopilot_place=1.0)
     drive(arb, 0.0, 4.0, lambda t: HAND)
     cyl = arb.scene.cylinders[1]
     arb.set_gripper(4.0, grasp_point(1), Q)
@@ -158,8 +158,8 @@ def test_pick_above_goes_onto_the_axis_first_then_straight_down():
     assert np.all(on_axis[first:]) and np.all(np.diff(pos[first:, 2]) <= 1e-12)   # then down
     assert engaged(res[-1]) and np.linalg.norm(res[-1].position - gp) < 1e-3
     assert np.any(on_axis & (pos[:, 2] > gp[2] + 0.05))
-    # the default approach comes in diagonally: on the axis only at the grasp pose
-    arb = make()
+    # via the pre-grasp point the approach comes in diagonally: on the axis only at the grasp pose
+    arb = make(autopilot_pick_above_m=0.0)
     res = drive(arb, 0.0, 5.0, lambda t: HAND)
     pos = np.array([r.position for r in res if engaged(r)])
     on_axis = np.linalg.norm(pos[:, :2] - gp[:2], axis=1) < 1e-3
