@@ -11,8 +11,9 @@ control"): command = (1 - α)·user + α·assist in position, slerp in orientati
 `alpha_max` (`place_alpha_max` toward a place goal) < 1 so the user always
 keeps some control (toward a pick goal `pick_alpha_max` may be 1: its offset
 stays within `pick_max_offset_m` of the user's command). The goals, their
-poses and the selection per mode (`off`: the user's command unchanged; `blend`: the most probable allowed goal;
-`expected`: the probability-weighted goal) are in arbitration.goals; every
+poses and the selection per mode (`off`: the user's command unchanged;
+`blend`: the most probable allowed goal; `expected`: the probability-weighted
+goal) are in arbitration.goals; every
 parameter is described in arbitration.params. Mode `autopilot` blends as `blend`
 and lets the robot take the final approach itself when it is sure and the user
 agrees (arbitration.autopilot).

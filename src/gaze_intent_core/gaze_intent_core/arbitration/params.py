@@ -158,9 +158,9 @@ class ArbitrationParams:
         0.05, "non_negative", "autopilot, place: the approach goes to this far above the place "
         "pose (at least at the current height), then down [m]")
     autopilot_pick_above_m: float = param(
-        0.03, "non_negative", "autopilot, pick: > 0 the approach goes first onto the cylinder axis "
-        "at the current height (at least this far above the cylinder top), then straight down "
-        "to the grasp pose, so its horizontal motion always heads for the axis the operator "
+        0.03, "non_negative", "autopilot, pick: > 0 the approach goes first onto the cylinder "
+        "axis at the current height (at least this far above the cylinder top), then straight "
+        "down to the grasp pose, so its horizontal motion always heads for the axis the operator "
         "aligns with; 0: to the pre-grasp point behind and above, then in [m]")
     autopilot_place: float = param(
         0.0, "unit", "autopilot: 1 the robot also takes the place approach while carrying; 0 the "
