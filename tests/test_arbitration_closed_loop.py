@@ -133,6 +133,8 @@ def test_goal_and_headline_table_against_off():
     assert len(rows) == 2 + 3
     assert "| triangle | blend | 48 | 0.90 | 0.10 (x0.25) |" in rows[3] and "-33.0 ± 3.3 % (n 40)" in rows[3]
     assert rows[3].endswith("| met |") and rows[4].endswith("| not met |") and rows[2].endswith("| - |")
+    rows = cl.headline({"off": {"triangle": off, "all": off}, "blend": {"triangle": fast, "all": slow}})
+    assert len(rows) == 2 + 4 and rows[-1].startswith("| all | blend |") and rows[-1].endswith("| not met |")
 
 
 def test_response_and_sweep_arguments_are_validated():

@@ -516,12 +516,16 @@ def _fmt(v, f="%.2f"):
 
 
 def headline(result):
-    """The README's table: per configuration and mode, the issue's measures against off."""
+    """The README's table: per configuration and mode, then over all configurations ("all"),
+    the issue's measures against off."""
     lines = ["| configuration | mode | trials | success | failed grasps / trial | time to grasp s "
              "| "
              "time to place s | paired time to place vs off | wrong-goal pulls / trial | "
              "recovery s | push-backs / trial | goal |", "|---" * 12 + "|"]
-    for conf in sorted({c for m in result.values() for c in m if c != "all"}):
+    confs = sorted({c for m in result.values() for c in m if c != "all"})
+    if any("all" in m for m in result.values()):
+        confs.append("all")
+    for conf in confs:
         base = result.get("off", {}).get(conf)
         for mode, by_conf in result.items():
             st = by_conf.get(conf)
