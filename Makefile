@@ -21,7 +21,7 @@ help:
 	@echo "make dataset    generate bags: SPEC=$(SPEC) BAGS=$(BAGS) [EXECUTOR=local|ray; ray if RAY_ADDRESS is set]"
 	@echo "make train      train the GHMMs and the LSTM heat maps: BAGS=$(BAGS) MODELS=$(MODELS)"
 	@echo "make eval       evaluate: BAGS=$(BAGS) MODELS=$(MODELS) REPORT=$(REPORT)"
-	@echo "make closed-loop  assistance on/off on unseen operators, paired (~10 min): MODELS=$(MODELS) REPORT=$(REPORT) [TRIALS=2 MODES=\"off blend autopilot\" SEED=2051 PAIRED=1; TRIALS=6: the README's headline batch]"
+	@echo "make closed-loop  assistance on/off on unseen operators, paired (~10 min): MODELS=$(MODELS) REPORT=$(REPORT) [TRIALS=2 MODES=\"off blend autopilot\" SEED=2051 PAIRED=1; TRIALS=3: the headline's batch 2051 whole]"
 	@echo "make bench      every benchmark in bench/"
 	@echo "make gaze-following  seed 004's actor-critic gaze-following experiment: reports/gaze_following/"
 	@echo "make train-imitation  seed 000: gaze MDN + both policies on image bags (datagen --view-rate): IMAGE_BAGS=$(IMAGE_BAGS)"
