@@ -133,6 +133,8 @@ def test_goal_and_headline_table_against_off():
     assert len(rows) == 2 + 3
     assert "| triangle | blend | 48 | 0.90 | 0.10 (x0.25) |" in rows[3] and "-33.0 ± 3.3 % (n 40)" in rows[3]
     assert rows[3].endswith("| met |") and rows[4].endswith("| not met |") and rows[2].endswith("| - |")
+    rows = cl.headline({"off": {"triangle": off, "all": off}, "blend": {"triangle": fast, "all": slow}})
+    assert len(rows) == 2 + 4 and rows[-1].startswith("| all | blend |") and rows[-1].endswith("| not met |")
 
 
 def test_response_and_sweep_arguments_are_validated():
@@ -170,8 +172,8 @@ def test_sweep_reuses_the_first_off_run_and_draws_the_tradeoff(tmp_path, monkeyp
                      (os.path.join("tr", "sweep_confidence_threshold", "0.8"),
                       str(tmp_path / "tr" / "sweep_confidence_threshold" / "0.4"))]
     assert [r["time_saved"] for r in rows] == [0.2, 0.4] and rows[0]["failed_grasps_ratio"] == 0.25
-    svg = (tmp_path / "tr" / "sweep_confidence_threshold.svg").read_text()
-    assert svg.startswith("<svg") and svg.count("<circle") == 2 and "blend, lined_up" in svg
+    png = (tmp_path / "tr" / "sweep_confidence_threshold.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 5000
     md = (tmp_path / "tr" / "sweep_confidence_threshold.md").read_text()
     assert "| 0.8 | blend | lined_up | 40.0 ± 5.0 % |" in md
 
@@ -197,3 +199,26 @@ def test_combine_relabels_a_variant_and_keeps_two_batches_apart(tmp_path):
     assert d["n"] == 2 and d["mean_s"] == pytest.approx(-0.5)     # (8 - 10 + 13 - 12) / 2
     with pytest.raises(ValueError, match="MODE=LABEL"):
         cc.load_run("%s:blend" % a)
+
+
+def test_a_paired_run_takes_the_first_sessions_of_a_larger_paired_baseline(tmp_path):
+    import json
+
+    design = cl.Design(["op3"], ["triangle"], ["off", "blend"], 2, seed=7, paired=True)
+    big = cl.Design(["op3"], ["triangle"], ["off", "blend"], 4, seed=7, paired=True)
+    (tmp_path / "closed_loop.json").write_text(json.dumps(
+        {"_meta": dict(big.meta(), configurations=["triangle"])}))
+    (tmp_path / "trials.json").write_text(json.dumps(
+        [{"mode": m, "configuration": "triangle", "session": k} for k in range(4)
+         for m in ("off", "blend")]))
+    recs = cl.load_baseline(str(tmp_path), design.meta(), ["triangle"])
+    assert sorted(r["session"] for r in recs) == [0, 1] and {r["mode"] for r in recs} == {"off"}
+    with pytest.raises(ValueError, match="sessions"):       # a smaller baseline does not do
+        cl.load_baseline(str(tmp_path), cl.Design(["op3"], ["triangle"], ["off"], 5, seed=7,
+                                                  paired=True).meta(), ["triangle"])
+    with pytest.raises(ValueError, match="seed"):
+        cl.load_baseline(str(tmp_path), cl.Design(["op3"], ["triangle"], ["off"], 2, seed=8,
+                                                  paired=True).meta(), ["triangle"])
+    unpaired = cl.Design(["op3"], ["triangle"], ["off"], 2, seed=7)
+    with pytest.raises(ValueError, match="design"):
+        cl.load_baseline(str(tmp_path), unpaired.meta(), ["triangle"])
