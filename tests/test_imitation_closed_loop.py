@@ -50,3 +50,48 @@ def test_an_untrained_policy_drives_the_gripper_and_the_protocol_judges_the_tria
     # the distractor (table centre) shows its colour in the rendered view
     pink = np.array(DISTRACTOR_RGBA[:3]) * 255
     assert (np.abs(seen[0][0].astype(float) - pink).sum(axis=-1) < 90).sum() > 5
+
+
+def test_closed_loop_refuses_an_unknown_condition_or_kind(capsys):
+    from gaze_intent_experiments.imitation.closed_loop import main
+
+    assert main(["--conditions", "train,banana", "--trials", "1"]) == 2
+    assert "unknown condition 'banana' (of train, distractor, removed)" in capsys.readouterr().err
+    assert main(["--kinds", "gaze_policy,oracle", "--trials", "1"]) == 2
+    assert "unknown kind 'oracle'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_mode_learned_runs_in_the_session_loop_with_model_files(tmp_path):
+    """closed_loop's run_session with mode learned: the policy's model files (untrained, seeded)
+    load from <models>/imitation, every rendered view gives the arbitration a target, and the
+    trial is scored like the other modes'."""
+    from gaze_intent_core.imitation import modelfile
+    from gaze_intent_core.imitation.mdn import GazeMDN, NetConfig
+    from gaze_intent_core.imitation.policy import GazePolicy, PolicyConfig
+    from gaze_intent_experiments import closed_loop as cl
+    from gaze_intent_experiments.imitation import assist
+
+    torch.manual_seed(0)
+    (tmp_path / "imitation").mkdir()
+    modelfile.save(str(tmp_path / "imitation" / "gaze_mdn.npz"), GazeMDN(NetConfig()))
+    modelfile.save(str(tmp_path / "imitation" / "gaze_policy_s0.npz"),
+                   GazePolicy(PolicyConfig(action="keypose", head="grid")))
+    made = []
+    real = assist.learned_mode
+
+    def spy(*a, **kw):
+        made.append(real(*a, **kw))
+        return made[-1]
+
+    cl.learned_mode = spy
+    try:
+        design = cl.Design(["op1"], ["lined_up"], ["learned"], trials=1, paired=True)
+        (job,) = design.sessions(["learned"], cl.Assistance(str(tmp_path)))
+        res = cl.run_session(job)
+    finally:
+        cl.learned_mode = real
+    (arb, target), = made
+    assert res["job"][2] == "learned" and len(res["trials"]) == 1
+    assert res["trials"][0]["mode"] == "learned"
+    assert target.targets > 20 and arb.target is not None

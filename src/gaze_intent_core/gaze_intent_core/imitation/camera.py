@@ -15,9 +15,11 @@ down: x_opt = -y_viewer, y_opt = -z_viewer, z_opt = x_viewer).
 """
 import math
 from dataclasses import dataclass
+from typing import Any, Tuple
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 from gaze_intent_core.geometry import quat_to_matrix
 
@@ -33,7 +35,8 @@ class ViewCamera:
     rotation: np.ndarray             # (3, 3) viewer -> world
 
     @classmethod
-    def from_viewer(cls, position, orientation, hfov, width, height):
+    def from_viewer(cls, position: ArrayLike, orientation: ArrayLike, hfov: float, width: int,
+                    height: int) -> "ViewCamera":
         """The camera of a viewer (position, quaternion xyzw, horizontal fov [rad]) at
         width x height px."""
         if int(width) < 8 or int(height) < 8:
@@ -44,13 +47,13 @@ class ViewCamera:
                    quat_to_matrix(orientation))
 
     @classmethod
-    def from_scene(cls, scene, width, height):
+    def from_scene(cls, scene: Any, width: int, height: int) -> "ViewCamera":
         """The camera of a world scene's viewer (teleop_sim_node.world.scene.Scene)."""
         return cls.from_viewer(scene.viewer_position, scene.viewer_orientation, scene.viewer_hfov,
                                width, height)
 
     @classmethod
-    def from_camera_info(cls, info):
+    def from_camera_info(cls, info: Any) -> "ViewCamera":
         """The image geometry of a sensor_msgs/CameraInfo as view_info_msg writes it (no pose: the
         viewer frame is the image's; project_point is then meaningless)."""
         width, height, f = int(info.width), int(info.height), float(info.k[0])
@@ -64,7 +67,7 @@ class ViewCamera:
         """Vertical field of view [rad] of the image."""
         return 2.0 * math.atan(0.5 * self.height / self.f)
 
-    def project_direction(self, d) -> np.ndarray:
+    def project_direction(self, d: ArrayLike) -> np.ndarray:
         """Pixels (..., 2) (u right, v down) of viewer-frame directions (..., 3) with x > 0;
         NaN where a direction does not point forward."""
         d = np.asarray(d, float)
@@ -76,12 +79,12 @@ class ViewCamera:
         uv[x <= 1e-9] = np.nan
         return uv
 
-    def project_point(self, p) -> np.ndarray:
+    def project_point(self, p: ArrayLike) -> np.ndarray:
         """Pixels (..., 2) of world points (..., 3)."""
         v = (np.asarray(p, float) - np.asarray(self.position)) @ self.rotation
         return self.project_direction(v)
 
-    def direction_of_pixel(self, uv) -> np.ndarray:
+    def direction_of_pixel(self, uv: ArrayLike) -> np.ndarray:
         """Unit viewer-frame directions (..., 3) through pixels (..., 2): the inverse of
         project_direction."""
         uv = np.asarray(uv, float)
@@ -89,7 +92,7 @@ class ViewCamera:
                       0.5 * self.height - uv[..., 1]], axis=-1)
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
-    def intrinsics(self):
+    def intrinsics(self) -> Tuple[tuple, tuple]:
         """The CameraInfo's K (row-major 3x3) and P (3x4), the ROS pixel-centre convention."""
         cx, cy = 0.5 * self.width - 0.5, 0.5 * self.height - 0.5
         k = (self.f, 0.0, cx, 0.0, self.f, cy, 0.0, 0.0, 1.0)
@@ -97,7 +100,7 @@ class ViewCamera:
         return k, p
 
 
-def encode_jpeg(rgb, quality=90) -> bytes:
+def encode_jpeg(rgb: np.ndarray, quality: int = 90) -> bytes:
     """JPEG bytes of an RGB uint8 image (OpenCV writes BGR)."""
     ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[:, :, ::-1]),
                            [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
@@ -106,7 +109,7 @@ def encode_jpeg(rgb, quality=90) -> bytes:
     return buf.tobytes()
 
 
-def decode_jpeg(data) -> np.ndarray:
+def decode_jpeg(data: bytes) -> np.ndarray:
     """RGB uint8 (height, width, 3) of JPEG bytes; ValueError if they are not an image."""
     img = cv2.imdecode(np.frombuffer(bytes(data), np.uint8), cv2.IMREAD_COLOR)
     if img is None:

@@ -1,7 +1,8 @@
 """The one JSON form of the imitation networks' config dataclasses (saved in their model files).
 
 A config is a frozen dataclass of numbers, strings and tuples of ints; JSON has no tuple,
-so `to_dict` writes tuples as lists and `from_dict` turns them back. `from_dict` wants
+so `to_dict` writes tuples as lists and `from_dict` turns them back (their numbers keep
+JSON's int or float). `from_dict` wants
 exactly the dataclass's fields: a missing or an unknown one is a ValueError naming it (the
 model file loader reports it under `config`), so a file never runs with a default it did
 not say.
@@ -16,7 +17,7 @@ class JsonConfig:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     @classmethod
-    def from_dict(cls, d: dict):
+    def from_dict(cls, d: dict) -> "JsonConfig":
         if not isinstance(d, dict):
             raise ValueError("expected a mapping of fields, got %r" % (d,))
         known = {f.name: f for f in fields(cls)}
@@ -28,7 +29,9 @@ class JsonConfig:
         out = {}
         for k, v in d.items():
             if isinstance(known[k].default, tuple):
-                out[k] = tuple(int(c) for c in v)
+                if not isinstance(v, list):
+                    raise ValueError("%s: expected a list, got %r" % (k, v))
+                out[k] = tuple(v)
             else:
                 out[k] = v
         return cls(**out)

@@ -13,9 +13,11 @@ convert; `mixture_density_map` evaluates the mixture on pixel centres as a salie
 """
 import math
 from dataclasses import dataclass
+from typing import Optional, Tuple
 
 import numpy as np
 import torch
+from numpy.typing import ArrayLike
 from torch import nn
 from torch.nn import functional as F
 
@@ -40,7 +42,7 @@ class NetConfig(JsonConfig):
 class SpatialSoftmax(nn.Module):
     """(B, C, h, w) -> (B, 2C): per channel the softmax-weighted mean (x, y) in -1..1."""
 
-    def forward(self, f):
+    def forward(self, f: torch.Tensor) -> torch.Tensor:
         b, c, h, w = f.shape
         p = F.softmax(f.reshape(b, c, h * w), dim=-1).reshape(b, c, h, w)
         xs = torch.linspace(-1.0 + 1.0 / w, 1.0 - 1.0 / w, w, dtype=f.dtype)
@@ -67,7 +69,7 @@ class Trunk(nn.Module):
         self.softmax = SpatialSoftmax()
         self.out_features = 2 * chans[-1]
 
-    def forward(self, img):
+    def forward(self, img: torch.Tensor) -> torch.Tensor:
         x = img.permute(0, 3, 1, 2).to(torch.float32) / 255.0 - 0.5
         if self.pool > 1:
             x = F.avg_pool2d(x, self.pool)
@@ -87,7 +89,7 @@ class GazeMDN(nn.Module):
         self.fc1 = nn.Linear(self.trunk.out_features, cfg.hidden)
         self.fc2 = nn.Linear(cfg.hidden, 6 * cfg.components)
 
-    def forward(self, img):
+    def forward(self, img: torch.Tensor) -> Tuple[torch.Tensor, ...]:
         k = self.cfg.components
         o = self.fc2(F.relu(self.fc1(self.trunk(img)))).reshape(-1, k, 6)
         mu = o[..., 0:2]
@@ -110,11 +112,12 @@ class GazeRegressor(nn.Module):
         self.fc1 = nn.Linear(self.trunk.out_features, cfg.hidden)
         self.fc2 = nn.Linear(cfg.hidden, 2)
 
-    def forward(self, img):
+    def forward(self, img: torch.Tensor) -> torch.Tensor:
         return self.fc2(F.relu(self.fc1(self.trunk(img))))
 
 
-def mixture_log_prob(x, mu, log_sigma, rho, log_w):
+def mixture_log_prob(x: torch.Tensor, mu: torch.Tensor, log_sigma: torch.Tensor,
+                     rho: torch.Tensor, log_w: torch.Tensor) -> torch.Tensor:
     """The log density log p(x) (B,) of points x (B, 2) under the bivariate mixtures (torch)."""
     d = (x[:, None, :] - mu) / torch.exp(log_sigma)              # (B, K, 2)
     one_m = 1.0 - rho * rho
@@ -123,17 +126,19 @@ def mixture_log_prob(x, mu, log_sigma, rho, log_w):
     return torch.logsumexp(log_w + log_n, dim=-1)
 
 
-def to_normalised(px, width, height):
+def to_normalised(px: ArrayLike, width: float, height: float) -> np.ndarray:
     """Pixel coordinates (..., 2) -> normalised -1..1."""
     return 2.0 * np.asarray(px, float) / np.array([width, height], float) - 1.0
 
 
-def to_pixels(n, width, height):
+def to_pixels(n: ArrayLike, width: float, height: float) -> np.ndarray:
     """Normalised coordinates (..., 2) -> pixels."""
     return 0.5 * (np.asarray(n, float) + 1.0) * np.array([width, height], float)
 
 
-def mixture_density_map(mu, log_sigma, rho, log_w, width, height, grid=None):
+def mixture_density_map(mu: ArrayLike, log_sigma: ArrayLike, rho: ArrayLike, log_w: ArrayLike,
+                        width: int, height: int,
+                        grid: Optional[Tuple[int, int]] = None) -> np.ndarray:
     """The mixture's density on pixel centres of a (height, width) image (numpy, one mixture:
     mu (K, 2), log_sigma (K, 2), rho (K,), log_w (K,) in normalised coordinates); `grid`
     (gh, gw) evaluates on a coarser grid of the same image instead."""

@@ -17,14 +17,17 @@ for all but KL.
 - KL: sum g log(eps + g / (s + eps)) of both normalised to sum 1 (eps as the
   benchmark's MATLAB code, 2.2204e-16).
 """
+from typing import Tuple
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 EPS = 2.2204e-16
 METRICS = ("AUC-Judd", "CC", "NSS", "SIM", "KL")
 HIGHER_IS_BETTER = {"AUC-Judd": True, "CC": True, "NSS": True, "SIM": True, "KL": False}
 
 
-def fixation_map(points, shape) -> np.ndarray:
+def fixation_map(points: ArrayLike, shape: Tuple[int, int]) -> np.ndarray:
     """Binary (H, W) map with the pixels of the points (u, v) inside the image set."""
     h, w = shape
     m = np.zeros((h, w), bool)
@@ -36,7 +39,7 @@ def fixation_map(points, shape) -> np.ndarray:
     return m
 
 
-def gaussian_map(points, shape, sigma_px) -> np.ndarray:
+def gaussian_map(points: ArrayLike, shape: Tuple[int, int], sigma_px: float) -> np.ndarray:
     """Sum of isotropic Gaussians (sd sigma_px) at the points, on pixel centres; not normalised."""
     h, w = shape
     p = np.asarray(points, float).reshape(-1, 2)
@@ -48,7 +51,7 @@ def gaussian_map(points, shape, sigma_px) -> np.ndarray:
     return gv.T @ gu
 
 
-def fixation_density(points, shape, sigma_px) -> np.ndarray:
+def fixation_density(points: ArrayLike, shape: Tuple[int, int], sigma_px: float) -> np.ndarray:
     """The gaze points blurred by a Gaussian of sd sigma_px, normalised to sum 1."""
     g = gaussian_map(points, shape, sigma_px)
     total = g.sum()
@@ -62,7 +65,7 @@ def _check(s, name="saliency map"):
     return s
 
 
-def auc_judd(s, fix) -> float:
+def auc_judd(s: np.ndarray, fix: np.ndarray) -> float:
     s, fix = _check(s), np.asarray(fix, bool)
     n_fix = int(fix.sum())
     if n_fix == 0:
@@ -79,7 +82,7 @@ def auc_judd(s, fix) -> float:
     return float(np.trapezoid(tp, fp))
 
 
-def nss(s, fix) -> float:
+def nss(s: np.ndarray, fix: np.ndarray) -> float:
     s, fix = _check(s), np.asarray(fix, bool)
     if not fix.any():
         return float("nan")
@@ -89,7 +92,7 @@ def nss(s, fix) -> float:
     return float(((s - s.mean()) / sd)[fix].mean())
 
 
-def cc(s, g) -> float:
+def cc(s: np.ndarray, g: np.ndarray) -> float:
     s, g = _check(s), _check(g, "fixation density")
     a, b = s - s.mean(), g - g.mean()
     den = np.sqrt((a * a).sum() * (b * b).sum())
@@ -101,17 +104,17 @@ def _normalised(m):
     return m / total if total > 0 else np.full(m.shape, 1.0 / m.size)
 
 
-def sim(s, g) -> float:
+def sim(s: np.ndarray, g: np.ndarray) -> float:
     s, g = _normalised(_check(s)), _normalised(_check(g, "fixation density"))
     return float(np.minimum(s, g).sum())
 
 
-def kl(s, g) -> float:
+def kl(s: np.ndarray, g: np.ndarray) -> float:
     s, g = _normalised(_check(s)), _normalised(_check(g, "fixation density"))
     return float((g * np.log(EPS + g / (s + EPS))).sum())
 
 
-def all_metrics(s, points, sigma_px) -> dict:
+def all_metrics(s: np.ndarray, points: ArrayLike, sigma_px: float) -> dict:
     """Every metric of one map against the gaze points of its image."""
     s = _check(s)
     fix = fixation_map(points, s.shape)

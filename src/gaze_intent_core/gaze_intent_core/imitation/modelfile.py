@@ -13,6 +13,7 @@ import io
 import json
 import os
 import zipfile
+from typing import Optional, Tuple
 
 import numpy as np
 import torch
@@ -22,7 +23,7 @@ FORMAT_VERSION = 1
 
 
 class ModelFileError(ValueError):
-    def __init__(self, path, problem):
+    def __init__(self, path: str, problem: str):
         self.path, self.problem = str(path), problem
         super().__init__("model file %s: %s" % (path, problem))
 
@@ -38,7 +39,7 @@ def _builders():
     return out
 
 
-def save(path, net, metadata=None):
+def save(path: str, net: torch.nn.Module, metadata: Optional[dict] = None) -> None:
     """Write `net` (a network of this package: .kind, .cfg) with JSON-serialisable metadata."""
     meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "kind": net.kind,
             "config": net.cfg.to_dict(), "metadata": metadata or {}}
@@ -53,7 +54,7 @@ def save(path, net, metadata=None):
     os.replace(tmp, path)
 
 
-def load(path, kind=None):
+def load(path: str, kind: Optional[str] = None) -> Tuple[torch.nn.Module, dict]:
     """(network in eval mode, metadata dict) of a model file; `kind` = the kind required."""
     def fail(problem):
         raise ModelFileError(path, problem)

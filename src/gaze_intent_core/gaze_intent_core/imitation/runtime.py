@@ -11,15 +11,18 @@ from typing import Tuple
 
 import numpy as np
 import torch
+from numpy.typing import ArrayLike
 
 from . import modelfile
-from .policy import POS_SCALE, VEL_SCALE, PolicyConfig, gaze_points, policy_inputs
+from .mdn import GazeMDN
+from .policy import (VEL_SCALE, GazePolicy, PolicyConfig, gaze_points, keypose_of,
+                     policy_inputs)
 
 
 class PolicyDriver:
     """The MDN + a policy: (RGB view, TCP position, grasp) -> (motion, grasp logit, gaze px)."""
 
-    def __init__(self, mdn, policy):
+    def __init__(self, mdn: GazeMDN, policy: GazePolicy):
         self.mdn, self.policy = mdn, policy
 
     @classmethod
@@ -36,7 +39,8 @@ class PolicyDriver:
                 % (net.cfg.width, net.cfg.height, mdn_file, mdn.cfg.width, mdn.cfg.height))
         return cls(mdn, net)
 
-    def act(self, rgb, tcp, grasp) -> Tuple[np.ndarray, float, np.ndarray]:
+    def act(self, rgb: np.ndarray, tcp: ArrayLike,
+            grasp: bool) -> Tuple[np.ndarray, float, np.ndarray]:
         """The policy's output for one view (uint8 (H, W, 3)) and the gripper's state."""
         gaze = gaze_points(self.mdn, rgb[None])[0]
         v, c, p = policy_inputs(self.policy.cfg, rgb, gaze,
@@ -47,11 +51,11 @@ class PolicyDriver:
         return m.numpy()[0].astype(float), float(g[0]), gaze
 
 
-def target_of(cfg: PolicyConfig, tcp, motion, grasp_logit: float) -> Tuple[np.ndarray, bool]:
+def target_of(cfg: PolicyConfig, tcp: ArrayLike, motion: ArrayLike,
+              grasp_logit: float) -> Tuple[np.ndarray, bool]:
     """(position, grasp) the policy's output points to (module docstring)."""
-    m = np.asarray(motion, float).reshape(-1, 3)
     if cfg.action == "velocity":
-        pos = np.asarray(tcp, float) + m[0] * VEL_SCALE * cfg.step_s
+        pos = np.asarray(tcp, float) + np.asarray(motion, float)[:3] * VEL_SCALE * cfg.step_s
     else:
-        pos = m[-1] * POS_SCALE
+        pos = keypose_of(cfg, motion)
     return pos, float(grasp_logit) > 0.0

@@ -29,6 +29,7 @@ import numpy as np
 
 from gaze_intent_core.imitation.runtime import PolicyDriver
 
+from .choices import parse_choices
 from .train_mdn import REPO
 
 DISTRACTOR_RGBA = (0.95, 0.55, 0.85, 1.0)        # pink: not in any training palette
@@ -226,14 +227,14 @@ def main(argv=None):
     ap.add_argument("--kinds", default="gaze_policy,image_policy")
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args(argv)
-    conditions = a.conditions.split(",")
-    bad = [c for c in conditions if c not in CONDITIONS]
-    if bad:
-        print("closed_loop: unknown condition %s (of %s)" % (bad[0], ", ".join(CONDITIONS)),
-              file=sys.stderr)
+    try:
+        conditions = parse_choices(a.conditions, CONDITIONS, "condition")
+        kinds = parse_choices(a.kinds, ("gaze_policy", "image_policy"), "kind")
+    except ValueError as exc:
+        print("closed_loop: %s" % exc, file=sys.stderr)
         return 2
     jobs = [(a.models, a.policies or a.models, k, c, int(s), a.trials, 1)
-            for s in a.seeds.split(",") for k in a.kinds.split(",") for c in conditions]
+            for s in a.seeds.split(",") for k in kinds for c in conditions]
     t0 = time.monotonic()
     results = []
     os.makedirs(a.report, exist_ok=True)

@@ -4,13 +4,14 @@ successful trials of the training operators.
     python -m gaze_intent_experiments.imitation.train_policy --bags DIR[,DIR...]
         [--mdn models/imitation/gaze_mdn.npz] [--models models/imitation] [--seeds 0,1,2,3]
         [--epochs 20] [--train op1,op2] [--scenes lined_up] [--action keypose]
-        [--kinds gaze_policy,image_policy]
+        [--head grid] [--components 5] [--kinds gaze_policy,image_policy]
 
 Samples: every image of the pick and place phases of a successful trial. Targets, per
 `--action` (imitation.policy): the commanded TCP velocity over the next
 data.POLICY_HORIZON_S and the commanded grasp then (velocity); the commanded positions
 over the next data.FUTURE_STEPS steps (chunk); the commanded position and grasp at the next
-change of the grasp (keypose); positions in the world frame. The MDN's gaze
+change of the grasp (keypose), read out by `--head` (imitation.policy: regress, mdn, grid);
+positions in the world frame. The MDN's gaze
 points and the policies' inputs (the crops, the downscaled view) are computed once,
 without gradients, before training: the policy's loss never reaches the MDN, and the
 images are decoded a batch at a time (only the small inputs are kept). One model file per
@@ -26,9 +27,11 @@ import torch
 from torch.nn import functional as F
 
 from gaze_intent_core.imitation import modelfile
-from gaze_intent_core.imitation.policy import (POS_SCALE, VEL_SCALE, GazePolicy, ImagePolicy,
-                                               PolicyConfig, gaze_points, policy_inputs)
+from gaze_intent_core.imitation.policy import (HEADS, POS_SCALE, VEL_SCALE, GazePolicy,
+                                               ImagePolicy, PolicyConfig, gaze_points, head_loss,
+                                               init_head, policy_inputs)
 
+from .choices import parse_choices
 from .data import FUTURE_STEPS, POLICY_HORIZON_S, decode_batch, read_sessions
 from .train_mdn import REPO, seeded
 from ..progress import Progress
@@ -51,12 +54,15 @@ def proprio(x):
     return np.concatenate([x.tcp, [1.0 if x.grasp else 0.0]])
 
 
-def config_for(action, kind, width, height):
-    """The policy config of an action and kind at the view's size (the seed's 40 / 256 crop)."""
+def config_for(action: str, kind: str, width: int, height: int, head: str = "regress",
+               components: int = 1) -> PolicyConfig:
+    """The policy config of an action, kind and head at the view's size (the seed's 40 / 256
+    crop)."""
     crop = max(8, round(40 / 256 * width))
     return PolicyConfig(width=width, height=height, crop=crop, views=KINDS[kind][1], action=action,
                         chunk=FUTURE_STEPS if action == "chunk" else 1, step_s=POLICY_HORIZON_S,
-                        replan_s=REPLAN_S[action])
+                        replan_s=REPLAN_S[action], head=head,
+                        components=components if head == "mdn" else 1)
 
 
 def targets(action, samples):
@@ -94,9 +100,11 @@ def precompute(mdn, cfgs, samples, batch=64, log=print):
 
 
 def train_policy(net, inputs, motion, grasp, epochs, seed, lr=1e-3, batch=32, label="", log=print):
-    """Adam on the squared error of the motion + the grasp's cross-entropy; eval mode after."""
+    """Adam on the head's loss of the motion (policy.head_loss) + the grasp's cross-entropy; eval
+    mode after."""
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
+    init_head(net, motion, seed)
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(1, epochs))
     motion, grasp = torch.as_tensor(motion), torch.as_tensor(grasp)
@@ -109,7 +117,8 @@ def train_policy(net, inputs, motion, grasp, epochs, seed, lr=1e-3, batch=32, la
         for b0 in range(0, len(order), batch):
             idx = order[b0:b0 + batch]
             pm, pg = net(views[idx], centres[idx], prop[idx])
-            loss = F.mse_loss(pm, motion[idx]) + F.binary_cross_entropy_with_logits(pg, grasp[idx])
+            loss = (head_loss(net.cfg, pm, motion[idx])
+                    + F.binary_cross_entropy_with_logits(pg, grasp[idx]))
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -133,17 +142,15 @@ def main(argv=None):
     ap.add_argument("--scenes", default="lined_up",
                     help="scenes of the sessions to learn from (the closed loop's training scene)")
     ap.add_argument("--action", default="keypose", choices=sorted(REPLAN_S))
+    ap.add_argument("--head", default="grid", choices=HEADS,
+                    help="how the keypose is read out (imitation.policy; mdn and grid: keypose)")
+    ap.add_argument("--components", type=int, default=5, help="the mdn head's components")
     ap.add_argument("--kinds", default="gaze_policy,image_policy")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
-    kinds = a.kinds.split(",")
-    bad = [k for k in kinds if k not in KINDS]
-    if bad:
-        print("train_policy: unknown kind %s (of %s)" % (bad[0], ", ".join(KINDS)),
-              file=sys.stderr)
-        return 2
     try:
+        kinds = parse_choices(a.kinds, KINDS, "kind")
         mdn, _ = modelfile.load(a.mdn, kind="mdn")
         ops = set(a.train.split(","))
         sessions = [x for d in a.bags.split(",") for x in read_sessions(d, ops)
@@ -163,7 +170,8 @@ def main(argv=None):
     print("train_policy: %d samples of %d successful trials (%s), action %s"
           % (len(samples), trials, a.train, a.action), flush=True)
     cam = sessions[0].camera
-    cfgs = {k: config_for(a.action, k, cam.width, cam.height) for k in kinds}
+    head = a.head if a.action == "keypose" else "regress"
+    cfgs = {k: config_for(a.action, k, cam.width, cam.height, head, a.components) for k in kinds}
     inputs = precompute(mdn, cfgs, samples)
     os.makedirs(a.models, exist_ok=True)
     for seed in (int(s) for s in a.seeds.split(",")):
@@ -175,7 +183,7 @@ def main(argv=None):
             modelfile.save(os.path.join(a.models, "%s_s%d.npz" % (kind, seed)), net,
                            {"train_operators": a.train.split(","), "samples": len(samples),
                             "trials": trials, "epochs": a.epochs, "seed": seed,
-                            "mdn": os.path.basename(a.mdn)})
+                            "mdn": os.path.basename(a.mdn), "bags": a.bags.split(",")})
     return 0
 
 
