@@ -87,6 +87,7 @@ from typing import List, Optional
 import numpy as np
 
 from gaze_intent_experiments.datagen.loop import REPO, SessionSpec
+from gaze_intent_experiments.imitation.assist import VIEW_RATE_HZ, learned_mode
 from gaze_intent_experiments.progress import Progress
 
 EV_START, EV_GRASP, EV_ATTEMPT, EV_RELEASE, EV_END = 2, 3, 4, 5, 6
@@ -220,8 +221,11 @@ def _loop_class():
             super().__init__(*a, **kw)
             self.gripper_track = []     # (t, x, y, z)
             self.arb_track = []         # (t, alpha, goal, reason)
+            self.learned = None         # mode learned: imitation.assist.LearnedTarget
 
         def _out(self, topic, t, msg):
+            if topic == "/operator/view" and self.learned is not None:
+                self.learned.on_view(t, msg)
             if topic == "/world/gripper/pose":
                 p = msg.pose.position
                 self.gripper_track.append((t, p.x, p.y, p.z))
@@ -328,14 +332,20 @@ def run_session(job: SessionJob) -> dict:
     op, conf, mode = s.participant, s.scene, s.arbitration_mode
     t0 = time.monotonic()
     est = None
-    if a.estimator == "model" and mode != "off":
+    if a.estimator == "model" and mode not in ("off", "learned"):
         ip = node_params("intent_estimator")
         est = EstimatorCore.from_file(a.model_path(), a.model_kind, window_s=float(ip["window_s"]),
                                       kappa=ip.get("kappa"))   # unset: the model's calibrated κ
-    loop = _loop_class()(s, estimator=est)
+    from dataclasses import replace
+    learned = mode == "learned"      # the loop runs blend's paths; the arbitrator is replaced
+    loop = _loop_class()(replace(s, arbitration_mode="blend", view_rate=VIEW_RATE_HZ)
+                         if learned else s, estimator=est)
+    if learned:
+        loop.arbitrator, loop.learned = learned_mode(a.models, loop.world,
+                                                     arbitration_params(a.overrides))
     if a.estimator == "oracle" and mode != "off":
         loop.estimator = OracleEstimator(loop.protocol)
-    if a.overrides and mode != "off":
+    if a.overrides and mode not in ("off", "learned"):
         loop.arbitrator = Arbitrator(mode, arbitration_params(a.overrides))
     if a.response and mode != "off":
         loop.operator.set_response(response_params(loop.operator.profile, a.response))
@@ -832,7 +842,7 @@ def main(argv=None):
                     "design)")
     a = ap.parse_args(argv)
     from gaze_intent_core.arbitration.core import MODES
-    bad = [m for m in a.modes if m not in MODES]
+    bad = [m for m in a.modes if m not in MODES + ("learned",)]
     if bad:
         print("closed_loop: unknown mode(s) %s (one of %s)" % (", ".join(bad), ", ".join(MODES)),
               file=sys.stderr)
