@@ -86,6 +86,7 @@ def test_keypose_follower_holds_after_the_press_and_keeps_the_keypose_it_goes_do
         t += 0.01
         f.command(t, 0.01, tcp=f.cmd)
     f.plan(t, f.cmd, other / POS_SCALE, 5.0)                 # a jump to another candidate: kept
+    assert np.allclose(f.target, goal)
     f.plan(t, f.cmd, (goal + [0.01, 0.0, 0.0]) / POS_SCALE, 5.0)   # a small correction: taken
     assert np.allclose(f.target, goal + [0.01, 0.0, 0.0])
     while not f.grasp:
