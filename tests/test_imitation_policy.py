@@ -160,3 +160,23 @@ def test_mixture_loss_is_the_gaussian_nll_and_the_grid_cells_tile_the_table():
     assert np.allclose(grid_centres(g, cells[1:2]), [[0.025, 0.275]])
     with pytest.raises(ValueError, match="head"):
         PolicyConfig(action="velocity", head="grid")
+
+
+def test_the_grid_reads_a_keypose_on_a_cell_corner_from_its_four_cells():
+    """Four cells around a corner at 0.175 each beat a lone cell at 0.3 (an argmax would take
+    the lone one), and their offsets, averaged by probability, give the corner."""
+    from gaze_intent_core.imitation.policy import POS_SCALE, grid_centres, keypose_of
+
+    cfg = PolicyConfig(action="keypose", head="grid")
+    n = cfg.grid_n[0] * cfg.grid_n[1]
+    corner = np.array([0.0, 0.25])                             # x on the 12th, y the 19th line
+    four = [11 * 28 + 18, 11 * 28 + 19, 12 * 28 + 18, 12 * 28 + 19]
+    lone = 4 * 28 + 5
+    p = np.full(n, 1e-6)
+    p[four], p[lone] = 0.175, 0.3
+    out = np.zeros(4 * n)
+    out[:n] = np.log(p)
+    offs = out[n:].reshape(n, 3)
+    offs[:, 2] = 0.14 / POS_SCALE
+    offs[four, :2] = (corner - grid_centres(cfg, four)) / cfg.grid_cell
+    assert np.allclose(keypose_of(cfg, out), [0.0, 0.25, 0.14], atol=1e-5)

@@ -41,8 +41,10 @@ How a keypose is read out of the network (`PolicyConfig.head`; `head_loss` train
 - "grid": a classification over square cells of `grid_cell` m on the table (x, y from
   `grid_lo`, `grid_n` cells) with an offset per cell (x, y within the cell, and the height),
   learnt by the cross-entropy of the keypose's cell and the squared error of that cell's
-  offset; read out as the most likely cell's centre + its offset. No candidate list: the
-  cells cover the table, and the argmax never averages two of them.
+  offset; read out in the 3 x 3 cells whose summed probability is the highest: their
+  centres + offsets averaged by their probabilities. No candidate list: the cells cover the
+  table, and the average never reaches beyond one cell around the best (a keypose on a
+  cell corner spreads its probability over four cells; the window collects them).
 """
 import math
 from dataclasses import dataclass
@@ -280,16 +282,23 @@ def head_loss(cfg: PolicyConfig, out: torch.Tensor, target: torch.Tensor) -> tor
 
 def keypose_of(cfg: PolicyConfig, motion: ArrayLike) -> np.ndarray:
     """The position [m] (3,) one motion output (cfg.outputs,) of a position action points to:
-    the chunk's last position, the keypose, the mixture's most likely mean or the most likely
-    cell's centre + offset (module docstring)."""
+    the chunk's last position, the keypose, the mixture's most likely mean or the grid's best
+    3 x 3 cells (module docstring)."""
     out = torch.as_tensor(np.asarray(motion, np.float32).reshape(1, -1))
     if cfg.head == "mdn":
         logw, mu, _ = _mixture(cfg, out)
         return mu[0, int(torch.argmax(logw[0]))].numpy().astype(float) * POS_SCALE
     if cfg.head == "grid":
         logits, offs = _grid(cfg, out)
-        cell = int(torch.argmax(logits[0]))
-        off = offs[0, cell].numpy().astype(float)
-        xy = grid_centres(cfg, [cell])[0] + off[:2] * cfg.grid_cell
-        return np.array([xy[0], xy[1], off[2] * POS_SCALE])
+        p = torch.softmax(logits[0].double(), dim=0).numpy().reshape(cfg.grid_n)
+        pooled = np.pad(p, 1)
+        pooled = sum(pooled[i:i + p.shape[0], j:j + p.shape[1]] for i in range(3) for j in range(3))
+        ix, iy = np.unravel_index(int(np.argmax(pooled)), p.shape)
+        cells = np.array([a * cfg.grid_n[1] + b
+                          for a in range(max(0, ix - 1), min(p.shape[0], ix + 2))
+                          for b in range(max(0, iy - 1), min(p.shape[1], iy + 2))])
+        w = p.reshape(-1)[cells] / p.reshape(-1)[cells].sum()
+        off = offs[0, cells].numpy().astype(float)
+        xy = w @ (grid_centres(cfg, cells) + off[:, :2] * cfg.grid_cell)
+        return np.array([xy[0], xy[1], float(w @ off[:, 2]) * POS_SCALE])
     return out.numpy().reshape(-1, 3)[-1].astype(float) * POS_SCALE

@@ -150,7 +150,8 @@ def _job(args):
     mdn, _ = modelfile.load(os.path.join(models, "gaze_mdn.npz"), kind="mdn")
     pol, _ = modelfile.load(os.path.join(policies, "%s_s%d.npz" % (kind, seed)), kind=kind)
     t0 = time.monotonic()
-    res = run_trials(PolicyDriver(mdn, pol), condition, trials, 1000 + seed)
+    res = run_trials(PolicyDriver(mdn, pol), condition, trials, 1000 + seed,
+                     log=lambda r: print("  trial %s" % json.dumps(r), flush=True))
     for r in res:
         r["kind"] = kind
     return {"kind": kind, "condition": condition, "seed": seed, "trials": res,
