@@ -10,6 +10,8 @@ Runs, in this order (the contention-sensitive end-to-end run last):
                bench_dataset.py      fast vs straightforward generator paths (CPU ratio, same messages)
   recorder     bench_recorder.py     messages/s a bag_recorder process writes without loss
   graph        bench_graph_cpu.py    scripts/graph.sh beside two CPU hogs: CPU per node (psutil), sim/wall factor
+  imitation    bench_imitation.py    seed 000: MDN + policy per image on one core vs the render of that image;
+                                     the generator with / without the view (full run only)
   e2e          bench_e2e.py          estimator over DDS at 100 Hz and 1 kHz vs the hmmlearn reference node
 
 and writes <results>/latest.json (every step's JSON, wall time, load average
@@ -44,7 +46,7 @@ sys.path.insert(0, str(BENCH))
 
 from machine import cpu_model  # noqa: E402  (bench/ is on sys.path from here)
 
-STEPS = ("cost_growth", "hmm", "aoi", "world", "dataset", "recorder", "graph", "e2e")
+STEPS = ("cost_growth", "hmm", "aoi", "world", "dataset", "recorder", "graph", "imitation", "e2e")
 
 
 def machine():
@@ -152,6 +154,11 @@ def step(name, a, env, res_dir, models, tmp):
                        "--trials", "1" if a.quick else "2", "--domain", env["ROS_DOMAIN_ID"], "--out", str(out)],
                       env, 3600)
         return p, wall, read_json(out)
+    if name == "imitation":
+        out = res_dir / "imitation.json"
+        p, wall = run([py, str(BENCH / "bench_imitation.py"), "--models", str(ROOT / "models" / "imitation"),
+                       "--out", str(out)] + (["--no-generation"] if a.quick else []), env, 1800)
+        return p, wall, read_json(out)
     if name == "e2e":
         out = res_dir / "e2e.json"
         dur = str(a.e2e_duration if a.e2e_duration else (8.0 if a.quick else 60.0))
@@ -227,6 +234,18 @@ def markdown(doc):
               % (a["n"], b["n"], a["ours_us"]["cpu"], b["ours_us"]["cpu"], a["reference_us"]["cpu"],
                  b["reference_us"]["cpu"], a["reference_over_ours_cpu"], b["reference_over_ours_cpu"],
                  cg["slopes"]["ours_semantic_vs_objects"], cg["slopes"]["reference_semantic_vs_objects"]), ""]
+    im = (s.get("imitation") or {}).get("result")
+    if im:
+        inf = im["inference"]
+        L += ["## Seed 000: per image on one core (bench_imitation.py, median CPU ms)", "",
+              "| what | ms | / render |", "|---|---:|---:|"]
+        ref = inf["render_ms (reference)"]
+        L += ["| %s | %.2f | %.2f |" % (k, v, v / ref) for k, v in inf.items()]
+        g = im.get("generation")
+        if g:
+            L += ["", "Generator, one trial, view off / on (10 Hz): CPU x%.3f, bag bytes x%.3f."
+                  % (g["ratio"]["cpu"], g["ratio"]["bytes"])]
+        L.append("")
     hm = (s.get("hmm") or {}).get("result")
     if hm:
         L += ["## HMM library vs hmmlearn (bench_hmm.py)", "",
