@@ -291,8 +291,8 @@ def keypose_of(cfg: PolicyConfig, motion: ArrayLike) -> np.ndarray:
     if cfg.head == "grid":
         logits, offs = _grid(cfg, out)
         p = torch.softmax(logits[0].double(), dim=0).numpy().reshape(cfg.grid_n)
-        pooled = np.pad(p, 1)
-        pooled = sum(pooled[i:i + p.shape[0], j:j + p.shape[1]] for i in range(3) for j in range(3))
+        pad, (nx, ny) = np.pad(p, 1), p.shape
+        pooled = sum(pad[i:i + nx, j:j + ny] for i in range(3) for j in range(3))
         ix, iy = np.unravel_index(int(np.argmax(pooled)), p.shape)
         cells = np.array([a * cfg.grid_n[1] + b
                           for a in range(max(0, ix - 1), min(p.shape[0], ix + 2))
