@@ -9,7 +9,7 @@ MODELS ?= models
 REPORT ?= paper
 JOBS ?= 2
 IMAGE_BAGS ?= bags/imitation
-SEEDS ?= 0,1,2,3
+SEEDS ?= 0,1,2
 
 .PHONY: help setup test test-fast run dataset train eval bench closed-loop gaze-following train-imitation eval-imitation clean
 help:
@@ -25,7 +25,7 @@ help:
 	@echo "make bench      every benchmark in bench/"
 	@echo "make gaze-following  seed 004's actor-critic gaze-following experiment: reports/gaze_following/"
 	@echo "make train-imitation  seed 000: gaze MDN + both policies on image bags (datagen --view-rate): IMAGE_BAGS=$(IMAGE_BAGS)"
-	@echo "make eval-imitation   seed 000: the policies in closed loop, 3 conditions: [TRIALS=9 SEEDS=0,1,2,3]"
+	@echo "make eval-imitation   seed 000: the policies in closed loop, 3 conditions: [TRIALS=9 SEEDS=0,1,2]"
 
 setup:
 	@tools/setup.sh

@@ -20,7 +20,7 @@ CORE = (pathlib.Path(__file__).resolve().parents[1] / "src" / "gaze_intent_core"
 # subpackages whose type hints other changes are adding right now: the type-hint rule skips
 # them until those changes land (then this set is emptied); every other module of the core,
 # found on disk, is covered
-PENDING = {"imitation", "arbitration"}
+PENDING = set()
 
 MAX_FUNCTION_LINES = 80
 MAX_CLASS_LINES = 300
@@ -122,7 +122,7 @@ def test_the_rules_cover_every_subpackage_of_the_core_but_the_pending_ones():
     typed = {p.relative_to(CORE).parts[0] for p in _typed_files()}
     assert typed >= subpackages - PENDING and not typed & PENDING
     assert {"geometry.py", "timing.py", "yaml_file.py"} <= typed
-    assert len(_core_files()) > len(_typed_files())
+    assert (len(_core_files()) > len(_typed_files())) == bool(PENDING)
 
 
 def test_the_checks_find_what_they_look_for():

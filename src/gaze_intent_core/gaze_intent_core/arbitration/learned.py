@@ -21,7 +21,7 @@ a policy at 10 Hz ages by its period between targets), and the GHMM's estimate s
 (set_estimate, mark_stale) is ignored in this mode.
 """
 import dataclasses
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -46,7 +46,7 @@ class LearnedArbitrator(Arbitrator):
         self.mode = LEARNED
         self.target = None            # (t, position, grasp) of the latest usable target
 
-    def set_learned(self, t: float, position, grasp: bool) -> Optional[str]:
+    def set_learned(self, t: float, position: Sequence[float], grasp: bool) -> Optional[str]:
         """A new target of the policy; returns why it is refused (not finite), else None."""
         pos = np.asarray(position, float).reshape(3)
         if not (np.all(np.isfinite(pos)) and np.isfinite(t)):
@@ -58,7 +58,7 @@ class LearnedArbitrator(Arbitrator):
     def set_estimate(self, estimate: EstimateInfo) -> Optional[str]:
         return None                   # the GHMM's estimate is not this mode's input
 
-    def mark_stale(self, reason: str):
+    def mark_stale(self, reason: str) -> None:
         pass
 
     def _plan(self, t, u, stale) -> Plan:
