@@ -21,7 +21,7 @@ gripper_world:
     start_gate: ""                # 'TOPIC,...' of /arbitration/command, /gaze/aoi: a pre-roll (clock, scene,
                                   # gripper; no trial) until they have been arriving start_gate_s; graph.sh sets it
     start_gate_s: 0.5             # [s sim]
-    max_command_lag_s: 0.1        # [s sim] hold sim time while /arbitration/command lags the world by more
+    max_command_lag_s: 0.5        # [s sim] hold sim time while /arbitration/command lags the world by more
                                   # (a starved controller chain: the world slows to its pace); 0 = never
     camera_rate: 0.0              # [Hz sim] the operator's view on /operator/view (+ camera_info); 0 = off
     camera_width: 160             # [px] also the size datagen --view-rate renders

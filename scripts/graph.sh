@@ -3,6 +3,7 @@
 #
 #   scripts/graph.sh [--trials N] [--scenes lined_up,triangle] [--profile config/operators/op1.yaml]
 #                    [--bag bags/NAME] [--rtf 1.0] [--rest 5.0] [--seed 1] [--estimator] [--mode off]
+#                    [--max-lag S]
 #
 # Starts bag_recorder, eye_tracker, synthetic_operator, vr_teleop, arbitration
 # (and intent_estimator with --estimator), then gripper_world, which owns /clock
@@ -11,14 +12,15 @@
 # this script, or to its process group) stops all of them the same way at once.
 # Logs go to <bag>.logs/. Prints the bag path on the last line, and exits 0, only
 # if every node ran to the end and stopped cleanly and the bag is closed; else it
-# names what failed on stderr and exits 1 (130 after Ctrl-C).
+# names what failed on stderr and exits 1 (130 after Ctrl-C). --max-lag S: the world
+# holds sim time while its controllers lag more than S sim seconds (its max_command_lag_s).
 set -uo pipefail
 trap 'exit 130' INT; trap 'exit 143' TERM      # until the nodes run (see ros2run.sh)
 top=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 # shellcheck disable=SC1091
 source "$top/tools/env.sh"
 trials=4 scenes="lined_up,triangle" profile="$top/config/operators/op1.yaml" rtf=1.0 rest=5.0 seed=1
-bag="" estimator=0 mode=off
+bag="" estimator=0 mode=off max_lag=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --trials) trials=$2; shift 2;;
@@ -30,7 +32,8 @@ while [ $# -gt 0 ]; do
     --seed) seed=$2; shift 2;;
     --estimator) estimator=1; shift;;
     --mode) mode=$2; shift 2;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0;;
+    --max-lag) max_lag=$2; shift 2;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0;;
     *) echo "graph.sh: unknown option $1" >&2; exit 2;;
   esac
 done
@@ -72,7 +75,7 @@ if [ $failed -ne 0 ]; then stop_all; exit 1; fi
 run gripper_world "$top/scripts/gripper_world.sh" -p "schedule_trials:=$trials" -p "schedule_scenes:=$scene_list" \
   -p "real_time_factor:=$rtf" -p "rest_duration:=$rest" -p "seed:=$seed" -p exit_when_done:=true \
   -p "start_when_matched:=/clock:$((5 + est)),/world/scene:$((4 + est)),/world/gripper/pose:4,/arbitration/command:1" \
-  -p "start_gate:=/arbitration/command,/gaze/aoi"
+  -p "start_gate:=/arbitration/command,/gaze/aoi" ${max_lag:+-p "max_command_lag_s:=$max_lag"}
 world_pid=$!
 wait $world_pid
 world_rc=$?

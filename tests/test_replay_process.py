@@ -45,9 +45,11 @@ def estimates(bag):
 
 def test_replay_reproduces_live_estimates(tmp_path):
     live, replay = str(tmp_path / "live"), str(tmp_path / "replay")
-    # two trials: under heavy load a trial can end without a grasp (a toppled cylinder was seen at a
-    # load average of 19), and the press and release are what this test is about
+    # two trials, and the world held to a 0.1 s lag of its controllers: under heavy load the default
+    # 0.5 s let trials end without a grasp (toppled cylinders at a load average of 14-19), and the
+    # press and release are what this test is about; the pace does not matter here
     out = subprocess.run([os.path.join(REPO, "scripts", "graph.sh"), "--trials", "2", "--rest", "1.0",
+                          "--max-lag", "0.1",
                           "--scenes", "lined_up", "--estimator", "--bag", live],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr

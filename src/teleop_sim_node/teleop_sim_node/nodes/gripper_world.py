@@ -21,10 +21,11 @@ of latency (the hand diverged to metres outside the workspace). So sim time
 holds while the newest /arbitration/command is more than max_command_lag_s
 older than the world (while commands keep arriving; a controller that stopped
 does not stop the world): the world then runs at the pace of the slowest link
-of its loop, and keeps wall pace whenever the graph can. The bound is 0.1 s,
-ten periods: with 0.5 s the operator steered over up to half a second of
-latency, and at a load average of 16-18 sessions failed 5 of 6 trials (4
-toppled) where 0.1 s succeeded in 6 of 6 at about the same sim/wall factor.
+of its loop, and keeps wall pace whenever the graph can. The bound trades pace
+for the loop's latency: beside two CPU hogs on 2 cores the chain lags 0.25-0.5 s
+at times, so 0.5 s keeps sim/wall at 0.84-1.00 where 0.1 and 0.25 s give 0.64-
+0.66; under heavier load the operator then steers over up to half a second of
+latency and trials fail (toppled) where 0.1 s kept them (README, "Real time").
 
 Each step's messages are built and serialised the fast generator's way
 (world.messages.SceneMsgBuilder, datagen.cdr.Serializer: the same bytes as the
@@ -167,7 +168,7 @@ PARAMS = [
     Param("start_gate_s", 0.5, "sim seconds each start_gate topic must have been arriving",
           in_range(0.0, 60.0),
           read_only=True),
-    Param("max_command_lag_s", 0.1,
+    Param("max_command_lag_s", 0.5,
           "hold sim time while the newest /arbitration/command (its stamp) is more than "
           "this many sim seconds behind the world, as long as commands keep arriving (one in the "
           "last wall second; unstamped ones do not count); 0 = never hold", in_range(0.0, 60.0),
