@@ -73,17 +73,6 @@ def read_bag(bag):
     return counts
 
 
-
-
-def test_scripts_start_with_sigint_deliverable():
-    """The signal the tests below send reaches the scripts' traps: a child starts with SIGINT not
-    ignored, however the suite itself was started (conftest)."""
-    status = subprocess.run(["bash", "-c", "grep SigIgn /proc/self/status"], capture_output=True,
-                            text=True).stdout
-    ignored = int(status.split()[1], 16)
-    assert not ignored & (1 << (signal.SIGINT - 1)), status
-
-
 def test_scripts_start_with_sigint_deliverable():
     """The signal the tests below send reaches the scripts' traps: a child starts with SIGINT not
     ignored, however the suite itself was started (conftest)."""
@@ -94,7 +83,7 @@ def test_scripts_start_with_sigint_deliverable():
 
 
 def test_graph_sh_started_with_sigint_ignored_says_how_to_stop_it(tmp_path):
-    """Started as a background job of a script is (SIGINT ignored, which a shell cannot trap),
+    """Started as a background job of a script (SIGINT ignored, which a shell cannot trap),
     graph.sh says so at once, and SIGTERM while it starts its nodes stops every one of them."""
     proc = start("graph.sh", "--trials", "1", "--bag", str(tmp_path / "ignored"),
                  preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
