@@ -149,16 +149,17 @@ def _proc_cpu_s(pid):
 
 @pytest.mark.process
 @pytest.mark.slow
-def test_graph_keeps_up_with_real_time_beside_two_cpu_hogs(tmp_path):
-    """A graph.sh session beside two busy processes (as many as the cores) runs at sim/wall close to 1.
+def test_world_keeps_wall_pace_beside_two_cpu_hogs_but_while_it_holds_for_its_controllers(tmp_path):
+    """A graph.sh session beside two busy processes (as many as the cores): the world's sim time
+    keeps up with the wall clock except for the time it holds on purpose while its controller
+    chain lags (max_command_lag_s): sim + held sim time >= 0.99 of the wall time.
 
-    Judged only when the test had the machine to itself: the CPU that others used meanwhile (the
-    machine's busy time less the hogs' and the graph's) must stay under a quarter of a core, else the
-    test skips, naming the figures; no code keeps a 2-core machine's graph at real time beside foreign
-    load (at a load average of 25-50 from other work it measured 0.1-0.5). With the machine to itself
-    the bound (>= 0.95) cannot flake: the world catches up after any late callback, and the whole
-    graph needs about 0.7-0.8 of a core per sim second (bench/bench_graph_cpu.py), every node less
-    than its fair share beside two hogs; the bench measures the figure itself (README)."""
+    The holds are the controllers' lag, which beside two hogs costs 0.06-0.16 of the pace
+    (README, "Real time"; bench/bench_graph_cpu.py measures it): not bounded here. A world that
+    fell behind on its own (an rcl timer skipping the periods it missed once gave sim/wall 0.90)
+    fails. Judged only when the test had the machine to itself: the CPU that others used
+    meanwhile (the machine's busy time less the hogs' and the graph's) must stay under a quarter
+    of a core, else the test skips, naming the figures."""
     import resource
     bag = str(tmp_path / "graph")
     t0, busy0, kids0 = time.monotonic(), _machine_busy_s(), resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -177,15 +178,16 @@ def test_graph_keeps_up_with_real_time_beside_two_cpu_hogs(tmp_path):
             h.wait()
     assert out.returncode == 0, out.stdout + out.stderr
     log = open(bag + ".logs/gripper_world.log").read()
-    m = re.search(r"sim ([0-9.]+) s in ([0-9.]+) s wall", log)
+    m = re.search(r"sim ([0-9.]+) s in ([0-9.]+) s wall.*, ([0-9.]+) s of sim time dropped", log)
     assert m, log[-2000:]
-    sim, wall = float(m.group(1)), float(m.group(2))
+    sim, wall, held = float(m.group(1)), float(m.group(2)), float(m.group(3))
     assert sim > 8.0, log[-2000:]
     ours = (kids1.ru_utime + kids1.ru_stime) - (kids0.ru_utime + kids0.ru_stime)   # graph.sh and its nodes
     ours += hog_cpu
     foreign = max(0.0, (busy1 - busy0) - ours) / elapsed
-    report = "sim %.2f s in %.2f s wall (sim/wall %.3f); foreign CPU %.2f cores" % (sim, wall, sim / wall, foreign)
+    report = ("sim %.2f s in %.2f s wall (sim/wall %.3f), held %.2f s for the controllers; foreign CPU "
+              "%.2f cores" % (sim, wall, sim / wall, held, foreign))
     print(report, file=sys.stderr)
     if foreign > 0.25:
         pytest.skip("the machine was busy with other work, not judged: " + report)
-    assert sim / wall >= 0.95, report
+    assert (sim + held) / wall >= 0.99, report

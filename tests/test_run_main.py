@@ -53,7 +53,7 @@ def test_summary_prints_success_times_and_mean_alpha(blend_bag):
     line = [ln for ln in text.splitlines() if ln.startswith("1 ")][0].split()
     t, a = read_alpha(blend_bag)
     p = ArbitrationParams()
-    assert len(t) > 100 and 0.0 <= a.min() and a.max() <= max(p.alpha_max, p.place_alpha_max) + 1e-9
+    assert len(t) > 100 and 0.0 <= a.min() and a.max() <= max(p.alpha_max, p.place_alpha_max, p.pick_alpha_max) + 1e-9
     tr = trials(read_session(blend_bag)[0])[0]
     mean, share = alpha_stats(t, a, tr["t_start"], tr["t_end"])
     assert line[4] == ("yes" if tr["success"] else "no")
