@@ -314,10 +314,7 @@ def test_a_deadline_event_handled_behind_fresher_estimates_does_not_make_them_st
     user = np.array([-0.01, 0.265, 0.14])
     t0, delays = 100.0, []
     for _attempt in range(ATTEMPTS_BURST):
-        while _drive(ros, pubs, got, t0, 30, user)[-1].estimate_stale:     # a stream the node keeps up with
-            t0 += 0.3
-            assert t0 < 100.0 + 10.0 * ATTEMPTS_BURST, "the estimate stream never became fresh"
-        t0 += 0.3
+        t0 = _drive_until_fresh(ros, pubs, got, t0, user)     # a stream the node keeps up with
         # the pause: no estimate for 0.5 s (ten deadlines) and the executor not spinning, as in a stall
         time.sleep(0.5)
         start = len(got["state"])
